@@ -1,0 +1,19 @@
+//! # gustlimit
+//!
+//! Accident vehicle speeds of high-sided road vehicles that meet a sudden, sharp-edged
+//! crosswind gust, after Y.L. Xu and W.H. Guo, "Dynamic behaviour of high-sided road vehicles
+//! subject to a sudden crosswind gust", *Wind and Structures* 6(5), 325–346 (2003).
+//!
+//! A lorry drives at constant speed `Uv` and, when its centre of gravity passes x = 0, is hit by
+//! a gust `Um` perpendicular to the road. Its body, axle bodies and tyres are a 15-DOF
+//! multi-body system (springs, dampers, a contact-force-dependent tyre sideslip damping) driven
+//! by the wind loads and the road roughness, integrated by Wilson-θ. Within the driver's
+//! reaction time (0.5 s) an accident is overturning (a tyre unloads), sideslip or rotation; the
+//! **accident vehicle speed** is the lowest speed on a grid at which one occurs.
+//!
+//! * [`model`]: the physics, synchronous and free of any I/O.
+//! * [`api`]: the request and response bodies shared by the command line and the service,
+//!   their defaults and validation.
+
+pub mod api;
+pub mod model;

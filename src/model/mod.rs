@@ -1,0 +1,15 @@
+//! The physics: a plain, synchronous library (no async, no HTTP).
+//!
+//! The modules follow the sections of the specification: [`vehicle`] (§2–§3, the vehicle as
+//! data and its assembly), [`road`] (§6), [`aero`] (§5, §8), [`integrator`] (§7, Wilson-θ),
+//! [`simulate`] (§7, one run through the gust) and [`accident`] (§1, criteria and the search).
+
+pub mod accident;
+pub mod aero;
+pub mod error;
+pub mod integrator;
+pub mod road;
+pub mod simulate;
+pub mod vehicle;
+
+pub use error::ModelError;

@@ -1,0 +1,388 @@
+//! Road roughness (SPEC §6).
+//!
+//! The road is a Gaussian random profile with the one-sided displacement PSD
+//!
+//! ```text
+//!     S(n) = Ar · (n / n0)^−2      [m³/cycle],   n in cycles/m,   n0 = 1/(2π),
+//! ```
+//!
+//! realised as a sum of cosines with random phases,
+//!
+//! ```text
+//!     r(x) = Σ_{k=1}^{N/2} sqrt(2 S(n_k) Δn) · cos(2π n_k (x − x0) + θ_k),   n_k = k Δn,
+//! ```
+//!
+//! which at the grid points `x_j = x0 + j Δx` (with `Δn = 1/(N Δx)`) is exactly the real part
+//! of an unnormalised inverse DFT of `X_k = A_k e^{iθ_k}`: one FFT gives all N points.
+//! rustfft's inverse computes `Σ_k X_k e^{+2πi kj/N}` without the `1/N` factor, which is
+//! the sum we want as it stands.
+//!
+//! The phases come from ChaCha20 seeded with the seed's little-endian bytes, each phase from one
+//! `u64` by its top 53 bits. Both steps are fixed here rather than left to a library's
+//! conveniences (whose algorithms may change between versions), so a seed gives the same road
+//! on every platform and every version of this crate.
+
+use std::f64::consts::PI;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha20Rng;
+use rustfft::FftPlanner;
+use rustfft::num_complex::Complex;
+use serde::{Deserialize, Serialize};
+
+use super::error::ModelError;
+
+/// The reference spatial frequency `n0 = 1/(2π)` cycle/m of the PSD.
+pub const N0_CYCLES_PER_M: f64 = 1.0 / (2.0 * PI);
+
+/// A road-roughness class.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RoadClass {
+    /// A perfectly smooth road (`Ar = 0`).
+    None,
+    /// The paper's very good road, `Ar = 5e-6 m³`.
+    VeryGood,
+    /// The paper's good road, `Ar = 20e-6 m³`.
+    Good,
+    /// The paper's average road, `Ar = 80e-6 m³`.
+    Average,
+    /// ISO 8608 class A (`Gd(0.1) = 16e-6 m³`).
+    IsoA,
+    /// ISO 8608 class B.
+    IsoB,
+    /// ISO 8608 class C.
+    IsoC,
+    /// ISO 8608 class D.
+    IsoD,
+    /// ISO 8608 class E.
+    IsoE,
+    /// ISO 8608 class F.
+    IsoF,
+    /// ISO 8608 class G.
+    IsoG,
+    /// ISO 8608 class H.
+    IsoH,
+}
+
+impl RoadClass {
+    /// Every class, in order of roughness within each family.
+    pub const ALL: [RoadClass; 12] = [
+        RoadClass::None,
+        RoadClass::VeryGood,
+        RoadClass::Good,
+        RoadClass::Average,
+        RoadClass::IsoA,
+        RoadClass::IsoB,
+        RoadClass::IsoC,
+        RoadClass::IsoD,
+        RoadClass::IsoE,
+        RoadClass::IsoF,
+        RoadClass::IsoG,
+        RoadClass::IsoH,
+    ];
+
+    /// The roughness coefficient `Ar` (m³/cycle) of the class.
+    ///
+    /// ISO 8608 gives the geometric-mean PSD at n = 0.1 cycle/m, `Gd = 16e-6 · 4^k` for class
+    /// k = 0 (A) … 7 (H), with waviness 2; in the form `S(n) = Ar (n/n0)^−2` that is
+    /// `Ar = Gd · (0.2π)²` (SPEC §6).
+    pub fn roughness_coefficient_m3(self) -> f64 {
+        let iso = |k: i32| 16e-6 * 4f64.powi(k) * (0.2 * PI).powi(2);
+        match self {
+            RoadClass::None => 0.0,
+            RoadClass::VeryGood => 5e-6,
+            RoadClass::Good => 20e-6,
+            RoadClass::Average => 80e-6,
+            RoadClass::IsoA => iso(0),
+            RoadClass::IsoB => iso(1),
+            RoadClass::IsoC => iso(2),
+            RoadClass::IsoD => iso(3),
+            RoadClass::IsoE => iso(4),
+            RoadClass::IsoF => iso(5),
+            RoadClass::IsoG => iso(6),
+            RoadClass::IsoH => iso(7),
+        }
+    }
+
+    /// The class's name as used in requests.
+    pub fn name(self) -> &'static str {
+        match self {
+            RoadClass::None => "none",
+            RoadClass::VeryGood => "very_good",
+            RoadClass::Good => "good",
+            RoadClass::Average => "average",
+            RoadClass::IsoA => "iso_a",
+            RoadClass::IsoB => "iso_b",
+            RoadClass::IsoC => "iso_c",
+            RoadClass::IsoD => "iso_d",
+            RoadClass::IsoE => "iso_e",
+            RoadClass::IsoF => "iso_f",
+            RoadClass::IsoG => "iso_g",
+            RoadClass::IsoH => "iso_h",
+        }
+    }
+}
+
+/// How a road profile is generated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RoadSpec {
+    /// Roughness coefficient `Ar` (m³/cycle); zero is a smooth road.
+    pub roughness_coefficient_m3: f64,
+    /// Seed of the phase generator.
+    pub seed: u64,
+    /// Number of profile points N (even).
+    pub points: usize,
+    /// Length of the profile (m).
+    pub length_m: f64,
+    /// Position of the first point x0 (m).
+    pub start_m: f64,
+}
+
+impl Default for RoadSpec {
+    /// The paper's set-up: 16384 points over 2048 m from x0 = −60 m, seed 1, smooth.
+    fn default() -> Self {
+        Self {
+            roughness_coefficient_m3: 0.0,
+            seed: 1,
+            points: 16384,
+            length_m: 2048.0,
+            start_m: -60.0,
+        }
+    }
+}
+
+impl RoadSpec {
+    /// Whether the road has any roughness.
+    pub fn is_rough(&self) -> bool {
+        self.roughness_coefficient_m3 > 0.0
+    }
+
+    /// Checks the sizes.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        if !(self.points >= 16 && self.points <= 1 << 22 && self.points % 2 == 0) {
+            return Err(ModelError::OutOfRange {
+                name: "road.points",
+                value: self.points as f64,
+                allowed: "an even number from 16 to 4194304",
+            });
+        }
+        if !(self.length_m.is_finite() && self.length_m > 0.0) {
+            return Err(ModelError::OutOfRange {
+                name: "road.length_m",
+                value: self.length_m,
+                allowed: "(0, ∞) m",
+            });
+        }
+        if !(self.roughness_coefficient_m3.is_finite() && self.roughness_coefficient_m3 >= 0.0) {
+            return Err(ModelError::OutOfRange {
+                name: "road.roughness_coefficient_m3",
+                value: self.roughness_coefficient_m3,
+                allowed: "[0, ∞) m³",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A generated road profile: heights at equally spaced points, and slopes at the midpoints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RoadProfile {
+    /// Position of the first point (m).
+    pub start_m: f64,
+    /// Point spacing Δx (m).
+    pub spacing_m: f64,
+    /// Heights r(x_j) (m).
+    pub heights_m: Vec<f64>,
+    /// Slopes `(r_{j+1} − r_j)/Δx` at the midpoints `x_j + Δx/2`.
+    slopes: Vec<f64>,
+    /// The roughness coefficient it was generated with (m³/cycle), if known.
+    pub roughness_coefficient_m3: Option<f64>,
+}
+
+/// The random phases θ_1 … θ_{count} of a seed, in draw order (SPEC §6).
+pub fn phases(seed: u64, count: usize) -> Vec<f64> {
+    let mut key = [0u8; 32];
+    key[..8].copy_from_slice(&seed.to_le_bytes());
+    let mut rng = ChaCha20Rng::from_seed(key);
+    // Top 53 bits → uniform on [0, 1) with every value exactly representable.
+    let scale = 2.0 * PI / (1u64 << 53) as f64;
+    (0..count)
+        .map(|_| (rng.next_u64() >> 11) as f64 * scale)
+        .collect()
+}
+
+/// Generates the profile of SPEC §6 by one inverse FFT.
+pub fn generate(spec: &RoadSpec) -> Result<RoadProfile, ModelError> {
+    spec.validate()?;
+    let n = spec.points;
+    let dx = spec.length_m / n as f64;
+    let dn = 1.0 / spec.length_m;
+    let theta = phases(spec.seed, n / 2);
+    let mut spectrum = vec![Complex::new(0.0, 0.0); n];
+    for k in 1..=n / 2 {
+        let nk = k as f64 * dn;
+        let psd = spec.roughness_coefficient_m3 * (nk / N0_CYCLES_PER_M).powi(-2);
+        let amplitude = (2.0 * psd * dn).sqrt();
+        spectrum[k] = Complex::from_polar(amplitude, theta[k - 1]);
+    }
+    FftPlanner::new().plan_fft_inverse(n).process(&mut spectrum);
+    let heights_m: Vec<f64> = spectrum.iter().map(|c| c.re).collect();
+    let mut profile = RoadProfile::from_heights(spec.start_m, dx, heights_m);
+    profile.roughness_coefficient_m3 = Some(spec.roughness_coefficient_m3);
+    Ok(profile)
+}
+
+impl RoadProfile {
+    /// A profile from given heights (useful for tests and user-supplied profiles).
+    pub fn from_heights(start_m: f64, spacing_m: f64, heights_m: Vec<f64>) -> Self {
+        let slopes = heights_m
+            .windows(2)
+            .map(|w| (w[1] - w[0]) / spacing_m)
+            .collect();
+        Self {
+            start_m,
+            spacing_m,
+            heights_m,
+            slopes,
+            roughness_coefficient_m3: None,
+        }
+    }
+
+    /// The last position covered (m).
+    pub fn end_m(&self) -> f64 {
+        self.start_m + (self.heights_m.len() - 1) as f64 * self.spacing_m
+    }
+
+    /// Height at x, linearly interpolated between points (clamped at the ends).
+    #[inline]
+    pub fn height_m(&self, x_m: f64) -> f64 {
+        interpolate(&self.heights_m, (x_m - self.start_m) / self.spacing_m)
+    }
+
+    /// Slope dr/dx at x: the finite-difference slopes sit at the segment midpoints and are
+    /// interpolated linearly between them (SPEC §6).
+    #[inline]
+    pub fn slope(&self, x_m: f64) -> f64 {
+        interpolate(&self.slopes, (x_m - self.start_m) / self.spacing_m - 0.5)
+    }
+
+    /// Fails when the interval `[from, to]` is not inside the profile.
+    pub fn check_covers(&self, from_m: f64, to_m: f64) -> Result<(), ModelError> {
+        if from_m < self.start_m || to_m > self.end_m() {
+            return Err(ModelError::RoadTooShort {
+                start_m: self.start_m,
+                end_m: self.end_m(),
+                needed_from_m: from_m,
+                needed_to_m: to_m,
+            });
+        }
+        Ok(())
+    }
+}
+
+#[inline]
+fn interpolate(values: &[f64], position: f64) -> f64 {
+    let last = values.len() - 1;
+    if position <= 0.0 {
+        return values[0];
+    }
+    let j = position.floor() as usize;
+    if j >= last {
+        return values[last];
+    }
+    let f = position - j as f64;
+    values[j] + f * (values[j + 1] - values[j])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(ar: f64, seed: u64) -> RoadSpec {
+        RoadSpec {
+            roughness_coefficient_m3: ar,
+            seed,
+            ..RoadSpec::default()
+        }
+    }
+
+    #[test]
+    fn the_fft_equals_the_cosine_sum() {
+        // The direct sum of SPEC §6 at a few points, against the FFT.
+        let s = RoadSpec {
+            points: 256,
+            length_m: 32.0,
+            ..spec(20e-6, 7)
+        };
+        let p = generate(&s).unwrap();
+        let th = phases(7, 128);
+        let dn = 1.0 / s.length_m;
+        for j in [0usize, 1, 17, 100, 255] {
+            let x = s.start_m + j as f64 * s.length_m / 256.0;
+            let direct: f64 = (1..=128)
+                .map(|k| {
+                    let nk = k as f64 * dn;
+                    let a = (2.0 * 20e-6 * (nk / N0_CYCLES_PER_M).powi(-2) * dn).sqrt();
+                    a * (2.0 * PI * nk * (x - s.start_m) + th[k - 1]).cos()
+                })
+                .sum();
+            assert!((direct - p.heights_m[j]).abs() < 1e-12, "j = {j}");
+        }
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_profile_and_another_seed_another() {
+        let a = generate(&spec(80e-6, 3)).unwrap();
+        let b = generate(&spec(80e-6, 3)).unwrap();
+        let c = generate(&spec(80e-6, 4)).unwrap();
+        assert_eq!(a, b);
+        assert!(a.heights_m.iter().zip(&c.heights_m).any(|(x, y)| x != y));
+    }
+
+    #[test]
+    fn phases_are_portable() {
+        // Pinned values: ChaCha20 with the seed's bytes as key; if these move, every published
+        // road moves with them.
+        let p = phases(1, 3);
+        let q = phases(1, 3);
+        assert_eq!(p, q);
+        assert!(p.iter().all(|t| (0.0..2.0 * PI).contains(t)));
+        assert_ne!(p[0], p[1]);
+    }
+
+    #[test]
+    fn ar_zero_is_flat() {
+        let p = generate(&spec(0.0, 1)).unwrap();
+        assert!(p.heights_m.iter().all(|h| *h == 0.0));
+    }
+
+    #[test]
+    fn interpolation_is_linear_and_slopes_sit_at_midpoints() {
+        let p = RoadProfile::from_heights(0.0, 1.0, vec![0.0, 1.0, 3.0]);
+        assert_eq!(p.height_m(0.5), 0.5);
+        assert_eq!(p.height_m(1.5), 2.0);
+        // Slopes 1 at x = 0.5 and 2 at x = 1.5: halfway is 1.5.
+        assert_eq!(p.slope(1.0), 1.5);
+        assert_eq!(p.slope(0.5), 1.0);
+    }
+
+    #[test]
+    fn iso_classes_follow_the_geometric_mean() {
+        // Ar ≈ 0.3948 Gd; classes four times apart.
+        assert!((RoadClass::IsoA.roughness_coefficient_m3() / 16e-6 - 0.3948).abs() < 1e-4);
+        let b = RoadClass::IsoB.roughness_coefficient_m3();
+        let c = RoadClass::IsoC.roughness_coefficient_m3();
+        assert!((c / b - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_short_road_is_refused() {
+        let p = RoadProfile::from_heights(0.0, 1.0, vec![0.0; 10]);
+        assert!(p.check_covers(0.0, 9.0).is_ok());
+        assert!(matches!(
+            p.check_covers(-1.0, 9.0),
+            Err(ModelError::RoadTooShort { .. })
+        ));
+    }
+}

@@ -1,0 +1,530 @@
+//! One run of the vehicle through the gust (SPEC §7).
+//!
+//! The centre of gravity starts `run_in_m` (50 m) before the gust at rest in static equilibrium
+//! and drives at constant speed over the road without wind; at sample
+//! `n_e = ⌈run_in/(Uv Δt) − 10⁻⁹⌉` it enters the gust. On a smooth road nothing moves before
+//! the gust, so the run-in is skipped (`n_e = 0`). The wind load is zero for samples `n < n_e`
+//! and full from `n_e` on, and the state at `n_e` is the one reached before the gust, so the
+//! step `n → n+1` carries the full load at both ends exactly when `n ≥ n_e`. The accident
+//! window is the samples `n_e + 1 … n_e + N`, `N = round(T/Δt)`, reported at times
+//! `(n − n_e) Δt` from the gust entry.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use super::accident::{AccidentType, Criteria};
+use super::aero::{Aero, BodyLoads};
+use super::error::ModelError;
+use super::integrator::{MAX_VARIABLE, State, WilsonSettings, WilsonTheta};
+use super::road::RoadProfile;
+use super::vehicle::{AssembledSystem, Vehicle};
+
+/// Distance of the centre of gravity from the gust at the start of a run on a rough road (m).
+pub const DEFAULT_RUN_IN_M: f64 = 50.0;
+
+/// A vehicle on a road in a wind, ready to be run at any speed.
+///
+/// Building one assembles the matrices and inverts the Wilson-θ effective stiffness once; every
+/// run, at any vehicle or gust speed, reuses them.
+#[derive(Debug, Clone)]
+pub struct Model {
+    system: AssembledSystem,
+    integrator: WilsonTheta,
+    sideslip_coefficient: f64,
+    reference_area_m2: f64,
+    reference_height_m: f64,
+    aero: Aero,
+    criteria: Criteria,
+    road: Option<Arc<RoadProfile>>,
+    run_in_m: f64,
+}
+
+/// Which samples of a run to keep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Recording {
+    /// Keep every `decimation`-th sample (1 keeps all); the last sample is always kept.
+    pub decimation: usize,
+    /// Keep the run-in before the gust too (negative times).
+    pub include_run_in: bool,
+}
+
+impl Default for Recording {
+    fn default() -> Self {
+        Self {
+            decimation: 1,
+            include_run_in: false,
+        }
+    }
+}
+
+/// Time histories of a run: every DOF and every contact force.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Histories {
+    /// Times from the gust entry (s).
+    pub time_s: Vec<f64>,
+    /// DOF names with units (`y_v_m`, `phi_v_rad`, …).
+    pub dof_names: Vec<String>,
+    /// `dofs[j][k]` is DOF `j` at `time_s[k]`.
+    pub dofs: Vec<Vec<f64>>,
+    /// `contact_forces_kn[i][k]` is the vertical contact force of tyre `i + 1` (kN).
+    pub contact_forces_kn: Vec<Vec<f64>>,
+}
+
+/// The time of first crossing of each accident criterion in the window (s from gust entry).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Crossings {
+    pub overturning_s: Option<f64>,
+    pub sideslip_s: Option<f64>,
+    pub rotation_s: Option<f64>,
+}
+
+/// What happened in the accident window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Lowest vertical contact force of each tyre over the window (kN).
+    pub min_contact_force_kn: Vec<f64>,
+    /// Largest |Yv| over the window (m).
+    pub max_abs_yv_m: f64,
+    /// Largest |ψv| over the window (rad).
+    pub max_abs_yaw_rad: f64,
+    /// Largest |Zv| over the window (m).
+    pub peak_abs_zv_m: f64,
+    /// First crossing of each criterion.
+    pub first_crossing: Crossings,
+    /// The accident, if any: the earliest criterion met (o, s, r at the same sample).
+    pub accident_type: Option<AccidentType>,
+    /// When the accident occurred (s from gust entry).
+    pub accident_time_s: Option<f64>,
+    /// The gust-entry sample `n_e`.
+    pub gust_entry_sample: usize,
+    /// Steps integrated.
+    pub steps: usize,
+    /// The most iterations any step needed for the contact forces to converge.
+    pub max_iterations_per_step: usize,
+}
+
+/// A full run: histories and summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Simulation {
+    pub histories: Histories,
+    pub summary: Summary,
+}
+
+impl Model {
+    /// Assembles the vehicle and prepares the integrator.
+    ///
+    /// `road` is `None` for a smooth road; the run-in then is skipped.
+    pub fn new(
+        vehicle: &Vehicle,
+        aero: Aero,
+        road: Option<Arc<RoadProfile>>,
+        criteria: Criteria,
+        solver: WilsonSettings,
+        run_in_m: f64,
+    ) -> Result<Self, ModelError> {
+        criteria.validate()?;
+        if !(aero.air_density_kgm3.is_finite() && aero.air_density_kgm3 > 0.0) {
+            return Err(ModelError::OutOfRange {
+                name: "aero.air_density_kgm3",
+                value: aero.air_density_kgm3,
+                allowed: "(0, ∞)",
+            });
+        }
+        if !(run_in_m.is_finite() && run_in_m > 0.0) {
+            return Err(ModelError::OutOfRange {
+                name: "road.run_in_m",
+                value: run_in_m,
+                allowed: "(0, ∞) m",
+            });
+        }
+        let system = vehicle.assemble()?;
+        if system.contacts.len() > MAX_VARIABLE {
+            return Err(ModelError::InvalidVehicle(format!(
+                "{} contact points; at most {MAX_VARIABLE}",
+                system.contacts.len()
+            )));
+        }
+        let sideslip: Vec<usize> = system.contacts.iter().map(|c| c.sideslip_dof).collect();
+        let integrator = WilsonTheta::new(
+            &system.mass,
+            &system.damping,
+            &system.stiffness,
+            &sideslip,
+            solver,
+        )?;
+        Ok(Self {
+            system,
+            integrator,
+            sideslip_coefficient: vehicle.sideslip_coefficient,
+            reference_area_m2: vehicle.reference_area_m2,
+            reference_height_m: vehicle.reference_height_m,
+            aero,
+            criteria,
+            road: road.filter(|r| r.heights_m.iter().any(|h| *h != 0.0)),
+            run_in_m,
+        })
+    }
+
+    /// The assembled system.
+    pub fn system(&self) -> &AssembledSystem {
+        &self.system
+    }
+
+    /// The accident criteria.
+    pub fn criteria(&self) -> &Criteria {
+        &self.criteria
+    }
+
+    /// Whether the road is rough (a run-in is simulated).
+    pub fn is_rough(&self) -> bool {
+        self.road.is_some()
+    }
+
+    /// The road's roughness coefficient (m³/cycle; 0 for a smooth road, NaN if unknown).
+    pub fn roughness_coefficient_m3(&self) -> f64 {
+        self.road
+            .as_ref()
+            .map_or(0.0, |r| r.roughness_coefficient_m3.unwrap_or(f64::NAN))
+    }
+
+    /// The gust-entry sample at a vehicle speed (SPEC §7).
+    pub fn gust_entry_sample(&self, speed_kmh: f64) -> usize {
+        if self.road.is_none() {
+            return 0;
+        }
+        let uv = speed_kmh / 3.6;
+        (self.run_in_m / (uv * self.integrator.settings().dt_s) - 1e-9)
+            .ceil()
+            .max(0.0) as usize
+    }
+
+    /// Wind loads on the body at these speeds.
+    pub fn body_loads(&self, speed_kmh: f64, gust_ms: f64) -> Result<BodyLoads, ModelError> {
+        self.aero.body_loads(
+            speed_kmh / 3.6,
+            gust_ms,
+            self.reference_area_m2,
+            self.reference_height_m,
+        )
+    }
+
+    /// A full run with its time histories.
+    pub fn simulate(
+        &self,
+        speed_kmh: f64,
+        gust_ms: f64,
+        recording: Recording,
+    ) -> Result<Simulation, ModelError> {
+        let decimation = recording.decimation.max(1);
+        let n_dofs = self.system.dofs();
+        let nc = self.system.contacts.len();
+        let mut h = Histories {
+            time_s: Vec::new(),
+            dof_names: self.system.dof_names.clone(),
+            dofs: vec![Vec::new(); n_dofs],
+            contact_forces_kn: vec![Vec::new(); nc],
+        };
+        let entry = self.gust_entry_sample(speed_kmh);
+        let last = entry
+            + self
+                .criteria
+                .window_samples(self.integrator.settings().dt_s);
+        let first = if recording.include_run_in { 0 } else { entry };
+        let summary = self.run(speed_kmh, gust_ms, false, |n, t, s, f| {
+            if n >= first && ((n - first) % decimation == 0 || n == last) {
+                h.time_s.push(t);
+                for (j, series) in h.dofs.iter_mut().enumerate() {
+                    series.push(s.u[j]);
+                }
+                for (i, series) in h.contact_forces_kn.iter_mut().enumerate() {
+                    series.push(f[i] / 1000.0);
+                }
+            }
+        })?;
+        Ok(Simulation {
+            histories: h,
+            summary,
+        })
+    }
+
+    /// A run that stops at the first accident: what the accident-speed search needs.
+    pub fn outcome(&self, speed_kmh: f64, gust_ms: f64) -> Result<Summary, ModelError> {
+        self.run(speed_kmh, gust_ms, true, |_, _, _, _| {})
+    }
+
+    /// The time-stepping loop; `observe(n, t, state, contact_forces_n)` sees every sample.
+    fn run<F>(
+        &self,
+        speed_kmh: f64,
+        gust_ms: f64,
+        stop_at_accident: bool,
+        mut observe: F,
+    ) -> Result<Summary, ModelError>
+    where
+        F: FnMut(usize, f64, &State, &[f64]),
+    {
+        if !(speed_kmh.is_finite() && speed_kmh > 0.0) {
+            return Err(ModelError::OutOfRange {
+                name: "vehicle_speed_kmh",
+                value: speed_kmh,
+                allowed: "(0, ∞) km/h",
+            });
+        }
+        if !(gust_ms.is_finite() && gust_ms >= 0.0) {
+            return Err(ModelError::OutOfRange {
+                name: "gust_speed_ms",
+                value: gust_ms,
+                allowed: "[0, ∞) m/s",
+            });
+        }
+        let sys = &self.system;
+        let n = sys.dofs();
+        let nc = sys.contacts.len();
+        let dt = self.integrator.settings().dt_s;
+        let uv = speed_kmh / 3.6;
+        let entry = self.gust_entry_sample(speed_kmh);
+        let window = self.criteria.window_samples(dt);
+        let total = entry + window;
+
+        // Wind: the generalised force vector once the gust acts (SPEC §8).
+        let loads = self.body_loads(speed_kmh, gust_ms)?;
+        let mut wind = vec![0.0; n];
+        for (dof, value) in [
+            (sys.body.sway, loads.sway_n),
+            (sys.body.heave, loads.heave_n),
+            (sys.body.roll, loads.roll_nm),
+            (sys.body.pitch, loads.pitch_nm),
+            (sys.body.yaw, loads.yaw_nm),
+        ] {
+            if let Some(i) = dof {
+                wind[i] += value;
+            } else if value != 0.0 {
+                return Err(ModelError::InvalidVehicle(
+                    "the main body lacks a DOF the wind loads".into(),
+                ));
+            }
+        }
+
+        // Road: each tyre's height relative to its height at the start (SPEC §6).
+        let x_start = -self.run_in_m;
+        let road_inputs = |sample: usize, zc: &mut [f64], rate: &mut [f64]| {
+            if let Some(road) = &self.road {
+                let x_cg = x_start + uv * sample as f64 * dt;
+                for (i, c) in sys.contacts.iter().enumerate() {
+                    zc[i] = road.height_m(x_cg + c.x_m) - road.height_m(x_start + c.x_m);
+                    rate[i] = road.slope(x_cg + c.x_m) * uv;
+                }
+            }
+        };
+        if let Some(road) = &self.road {
+            let (lo, hi) = sys
+                .contacts
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
+                    (lo.min(c.x_m), hi.max(c.x_m))
+                });
+            road.check_covers(x_start + lo, x_start + uv * total as f64 * dt + hi)?;
+        }
+        let road_force = |zc: &[f64], rate: &[f64], wind_on: bool, out: &mut [f64]| {
+            for (r, o) in out.iter_mut().enumerate() {
+                let mut f = if wind_on { wind[r] } else { 0.0 };
+                for i in 0..nc {
+                    f += sys.road_stiffness[(r, i)] * zc[i] + sys.road_damping[(r, i)] * rate[i];
+                }
+                *o = f;
+            }
+        };
+        let sideslip = |force_n: f64| self.sideslip_coefficient * force_n.max(0.0) / uv;
+
+        let mut integrator = self.integrator.clone();
+        let mut state = State::zeros(n);
+        let mut zc = vec![0.0; nc];
+        let mut rate = vec![0.0; nc];
+        let mut zc1 = vec![0.0; nc];
+        let mut rate1 = vec![0.0; nc];
+        road_inputs(0, &mut zc, &mut rate);
+        let mut forces: Vec<f64> = sys
+            .contacts
+            .iter()
+            .enumerate()
+            .map(|(i, c)| c.force_n(&state.u, &state.v, zc[i], rate[i]))
+            .collect();
+        let mut trial_forces = forces.clone();
+        let mut coeffs: Vec<f64> = forces.iter().map(|f| sideslip(*f)).collect();
+        let mut load_t = vec![0.0; n];
+        let mut load_t1 = vec![0.0; n];
+
+        let mut summary = Summary {
+            min_contact_force_kn: vec![f64::INFINITY; nc],
+            max_abs_yv_m: 0.0,
+            max_abs_yaw_rad: 0.0,
+            peak_abs_zv_m: 0.0,
+            first_crossing: Crossings::default(),
+            accident_type: None,
+            accident_time_s: None,
+            gust_entry_sample: entry,
+            steps: 0,
+            max_iterations_per_step: 0,
+        };
+        let time = |sample: usize| (sample as f64 - entry as f64) * dt;
+        observe(0, time(0), &state, &forces);
+        for step in 0..total {
+            let wind_on = step >= entry;
+            road_inputs(step + 1, &mut zc1, &mut rate1);
+            road_force(&zc, &rate, wind_on, &mut load_t);
+            road_force(&zc1, &rate1, wind_on, &mut load_t1);
+            let iterations = integrator.step(
+                &mut state,
+                &load_t,
+                &load_t1,
+                &mut coeffs,
+                time(step + 1),
+                |trial, c| {
+                    let mut change: f64 = 0.0;
+                    for (i, contact) in sys.contacts.iter().enumerate() {
+                        let f = contact.force_n(&trial.u, &trial.v, zc1[i], rate1[i]);
+                        change = change.max((f - trial_forces[i]).abs());
+                        trial_forces[i] = f;
+                        c[i] = sideslip(f);
+                    }
+                    change
+                },
+            )?;
+            summary.steps += 1;
+            summary.max_iterations_per_step = summary.max_iterations_per_step.max(iterations);
+            forces.copy_from_slice(&trial_forces);
+            std::mem::swap(&mut zc, &mut zc1);
+            std::mem::swap(&mut rate, &mut rate1);
+            let sample = step + 1;
+            observe(sample, time(sample), &state, &forces);
+            if sample > entry
+                && self.check(&state, &forces, time(sample), &mut summary)
+                && stop_at_accident
+            {
+                break;
+            }
+        }
+        Ok(summary)
+    }
+
+    /// Updates the summary with one window sample; returns whether an accident has occurred.
+    fn check(&self, state: &State, forces: &[f64], t: f64, s: &mut Summary) -> bool {
+        let sys = &self.system;
+        let c = &self.criteria;
+        let yv = sys.body.sway.map_or(0.0, |i| state.u[i]);
+        let yaw = sys.body.yaw.map_or(0.0, |i| state.u[i]);
+        let zv = sys.body.heave.map_or(0.0, |i| state.u[i]);
+        let mut lifted = false;
+        for (m, f) in s.min_contact_force_kn.iter_mut().zip(forces) {
+            *m = m.min(f / 1000.0);
+            lifted |= *f <= c.overturning_kn * 1000.0;
+        }
+        s.max_abs_yv_m = s.max_abs_yv_m.max(yv.abs());
+        s.max_abs_yaw_rad = s.max_abs_yaw_rad.max(yaw.abs());
+        s.peak_abs_zv_m = s.peak_abs_zv_m.max(zv.abs());
+        let met = [
+            (
+                AccidentType::Overturning,
+                lifted,
+                &mut s.first_crossing.overturning_s,
+            ),
+            (
+                AccidentType::Sideslip,
+                yv.abs() > c.sideslip_m,
+                &mut s.first_crossing.sideslip_s,
+            ),
+            (
+                AccidentType::Rotation,
+                yaw.abs() > c.rotation_rad,
+                &mut s.first_crossing.rotation_s,
+            ),
+        ];
+        // The earliest criterion wins; at the same sample the order is o, s, r (SPEC §1).
+        for (kind, hit, first) in met {
+            if hit && first.is_none() {
+                *first = Some(t);
+                if s.accident_type.is_none() {
+                    s.accident_type = Some(kind);
+                    s.accident_time_s = Some(t);
+                }
+            }
+        }
+        s.accident_type.is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::road::{RoadSpec, generate};
+    use crate::model::vehicle::TruckBuilder;
+
+    fn model(road: Option<Arc<RoadProfile>>) -> Model {
+        let v = TruckBuilder::new().build().unwrap();
+        Model::new(
+            &v,
+            Aero::default(),
+            road,
+            Criteria::default(),
+            WilsonSettings::default(),
+            DEFAULT_RUN_IN_M,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn no_wind_and_no_roughness_leaves_the_vehicle_at_rest() {
+        let s = model(None)
+            .simulate(60.0, 0.0, Recording::default())
+            .unwrap();
+        for series in &s.histories.dofs {
+            assert!(series.iter().all(|x| *x == 0.0));
+        }
+        let m = model(None);
+        for (i, c) in m.system().contacts.iter().enumerate() {
+            assert!(
+                s.histories.contact_forces_kn[i]
+                    .iter()
+                    .all(|f| (f - c.static_load_n / 1000.0).abs() < 1e-12)
+            );
+        }
+        assert_eq!(s.summary.accident_type, None);
+    }
+
+    #[test]
+    fn gust_entry_follows_the_run_in() {
+        let road = generate(&RoadSpec {
+            roughness_coefficient_m3: 20e-6,
+            ..RoadSpec::default()
+        })
+        .unwrap();
+        let m = model(Some(Arc::new(road)));
+        // 50 m at 40 km/h and Δt = 5 ms: 50 / (11.11 · 0.005) = 900 exactly.
+        assert_eq!(m.gust_entry_sample(40.0), 900);
+        assert_eq!(m.gust_entry_sample(45.0), 800);
+        assert_eq!(model(None).gust_entry_sample(40.0), 0);
+        let s = m
+            .simulate(
+                40.0,
+                20.0,
+                Recording {
+                    decimation: 10,
+                    include_run_in: false,
+                },
+            )
+            .unwrap();
+        assert_eq!(s.histories.time_s.first(), Some(&0.0));
+        assert!((s.histories.time_s.last().unwrap() - 0.5).abs() < 1e-12);
+        assert_eq!(s.summary.steps, 1000);
+    }
+
+    #[test]
+    fn the_first_crossing_decides_the_accident_type() {
+        // 20 m/s at 120 km/h overturns the paper's truck well inside the window.
+        let s = model(None).outcome(120.0, 20.0).unwrap();
+        assert_eq!(s.accident_type, Some(AccidentType::Overturning));
+        assert_eq!(s.accident_time_s, s.first_crossing.overturning_s);
+        assert!(s.steps < 100, "the search run stops at the accident");
+    }
+}
