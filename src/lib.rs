@@ -16,4 +16,7 @@
 //!   their defaults and validation.
 
 pub mod api;
+pub mod cli;
 pub mod model;
+pub mod plot;
+pub mod reproduce;

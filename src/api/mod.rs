@@ -1,1 +1,17 @@
-pub fn _x() {}
+//! Request and response bodies, their defaults and validation, and the operations that run
+//! them: one place shared by the command line and the HTTP service, so the two can never
+//! disagree.
+//!
+//! A request flows: parse ([`error::parse`]) → validate into a plan ([`ops::plan_simulate`],
+//! [`ops::plan_accident_speed`], [`ops::plan_sweep`]) → canonical key ([`ops::Plan`]) → run
+//! ([`ops::run_simulate`], …) → response.
+
+pub mod error;
+pub mod ops;
+pub mod request;
+pub mod response;
+pub mod setup;
+pub mod vehicles;
+
+pub use error::{ApiError, FieldError};
+pub use setup::Limits;

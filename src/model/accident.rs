@@ -22,7 +22,7 @@ use super::error::ModelError;
 use super::simulate::{Model, Summary};
 
 /// The kind of accident (SPEC §1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum AccidentType {
     /// A tyre's contact force fell to the threshold: the vehicle starts to overturn.
@@ -45,7 +45,7 @@ impl AccidentType {
 }
 
 /// Accident thresholds and the window in which they are checked.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Criteria {
     /// The driver's reaction time T (s).
     pub window_s: f64,
@@ -177,7 +177,9 @@ impl SpeedGrid {
 }
 
 /// How to search the grid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum SearchMethod {
     /// The paper's ascending climb.

@@ -13,7 +13,9 @@ use serde::{Deserialize, Serialize};
 use super::error::ModelError;
 
 /// Which sign convention the wind loads follow (SPEC §8).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema,
+)]
 pub enum Convention {
     /// Every load acts in its physical sense; Coleman & Baker's `CR` is about the ground, so the
     /// moment about the centre of gravity is `q·hv·(CR − CS)`. The default, for decisions.
@@ -59,7 +61,8 @@ pub fn coleman_baker(yaw_rad: f64) -> Coefficients {
 }
 
 /// A user's coefficient curves: a table over yaw angle, interpolated linearly.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct CoefficientTable {
     /// Yaw angles (degrees), strictly increasing.
     pub yaw_angle_deg: Vec<f64>,

@@ -259,11 +259,11 @@ impl WilsonTheta {
             }
             // z = (I + S D)⁻¹ y_d, then u(t+τ) = y − W D z.
             let mut a = [[0.0; MAX_VARIABLE + 1]; MAX_VARIABLE];
-            for l in 0..m {
+            for (l, row) in a.iter_mut().take(m).enumerate() {
                 for j in 0..m {
-                    a[l][j] = self.s[l * m + j] * a1 * coeffs[j] + if l == j { 1.0 } else { 0.0 };
+                    row[j] = self.s[l * m + j] * a1 * coeffs[j] + if l == j { 1.0 } else { 0.0 };
                 }
-                a[l][m] = self.y[self.variable_dofs[l]];
+                row[m] = self.y[self.variable_dofs[l]];
             }
             let z = solve_small(&mut a, m).ok_or(ModelError::SingularSystem { dt_s: dt, theta })?;
             for j in 0..m {
@@ -328,10 +328,12 @@ fn solve_small(
             return None;
         }
         a.swap(col, pivot);
-        for row in col + 1..m {
-            let f = a[row][col] / a[col][col];
-            for k in col..=m {
-                a[row][k] -= f * a[col][k];
+        let (top, bottom) = a.split_at_mut(col + 1);
+        let pivot_row = &top[col];
+        for row in bottom.iter_mut().take(m - col - 1) {
+            let f = row[col] / pivot_row[col];
+            for (x, p) in row[col..=m].iter_mut().zip(&pivot_row[col..=m]) {
+                *x -= f * p;
             }
         }
     }

@@ -344,11 +344,11 @@ mod tests {
     fn phases_are_portable() {
         // Pinned values: ChaCha20 with the seed's bytes as key; if these move, every published
         // road moves with them.
-        let p = phases(1, 3);
-        let q = phases(1, 3);
-        assert_eq!(p, q);
-        assert!(p.iter().all(|t| (0.0..2.0 * PI).contains(t)));
-        assert_ne!(p[0], p[1]);
+        assert_eq!(
+            phases(1, 3),
+            [3.6096413812182435, 3.2729845081668545, 2.1004549281630482]
+        );
+        assert!(phases(9, 1000).iter().all(|t| (0.0..2.0 * PI).contains(t)));
     }
 
     #[test]

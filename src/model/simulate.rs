@@ -72,7 +72,7 @@ pub struct Histories {
 }
 
 /// The time of first crossing of each accident criterion in the window (s from gust entry).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Crossings {
     pub overturning_s: Option<f64>,
     pub sideslip_s: Option<f64>,
@@ -80,7 +80,7 @@ pub struct Crossings {
 }
 
 /// What happened in the accident window.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Summary {
     /// Lowest vertical contact force of each tyre over the window (kN).
     pub min_contact_force_kn: Vec<f64>,

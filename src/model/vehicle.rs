@@ -331,7 +331,9 @@ impl Vehicle {
         let mut damping = DMatrix::zeros(n, n);
         let mut road_stiffness = DMatrix::zeros(n, nc);
         let mut road_damping = DMatrix::zeros(n, nc);
-        let mut rows: Vec<(Vec<(usize, f64)>, Option<(usize, f64)>)> = Vec::new();
+        // Each element's sparse B row and its road term (contact, ρ).
+        type ElementRow = (Vec<(usize, f64)>, Option<(usize, f64)>);
+        let mut rows: Vec<ElementRow> = Vec::new();
         for e in &self.elements {
             let mut b = vec![0.0; n];
             let mut road: Option<(usize, f64)> = None;
@@ -576,7 +578,7 @@ pub fn natural_frequencies(system: &AssembledSystem) -> Result<NaturalFrequencie
 /// The paper's truck parameters (Xu & Guo 2003, Table 1; SPEC §2), in SI units.
 ///
 /// Every field can be overridden by name in a request (`vehicle.parameters`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TruckParameters {
     /// Full length L (m); reported only (drag is not a DOF).

@@ -1,0 +1,92 @@
+//! Errors of the request layer.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+use utoipa::ToSchema;
+
+use crate::model::ModelError;
+
+/// A request field that is malformed or out of range.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema, Error)]
+#[error("{field}: {message}{}", allowed.as_ref().map(|a| format!(" (allowed: {a})")).unwrap_or_default())]
+pub struct FieldError {
+    /// Dotted path of the offending field, e.g. `road.class` or `gust_speeds_ms[2]`.
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+    /// The allowed range or values.
+    pub allowed: Option<String>,
+}
+
+impl FieldError {
+    /// A new field error.
+    pub fn new(
+        field: impl Into<String>,
+        message: impl Into<String>,
+        allowed: Option<String>,
+    ) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+            allowed,
+        }
+    }
+
+    /// A value outside its range.
+    pub fn range(field: &str, value: f64, allowed: String) -> Self {
+        Self::new(field, format!("{value} is out of range"), Some(allowed))
+    }
+}
+
+/// Everything that can go wrong answering a request.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ApiError {
+    /// The body is not valid JSON or does not fit the request's shape.
+    #[error("malformed request: {0}")]
+    Malformed(FieldError),
+    /// A field is out of its allowed range.
+    #[error("invalid request: {0}")]
+    Invalid(FieldError),
+    /// The model refused the inputs or could not complete the run.
+    #[error("the model could not answer: {0}")]
+    Model(ModelError),
+}
+
+impl From<FieldError> for ApiError {
+    fn from(e: FieldError) -> Self {
+        ApiError::Invalid(e)
+    }
+}
+
+impl From<ModelError> for ApiError {
+    fn from(e: ModelError) -> Self {
+        ApiError::Model(e)
+    }
+}
+
+/// Parses a request body, naming the path of a field that does not fit.
+///
+/// The body must be a JSON object (serde would otherwise read a struct from a positional array).
+pub fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
+    if body.iter().find(|b| !b.is_ascii_whitespace()) != Some(&b'{') {
+        return Err(ApiError::Malformed(FieldError::new(
+            "body",
+            "must be a JSON object",
+            None,
+        )));
+    }
+    let mut de = serde_json::Deserializer::from_slice(body);
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let field = if path == "." {
+            "body".to_string()
+        } else {
+            path
+        };
+        ApiError::Malformed(FieldError::new(field, inner.to_string(), None))
+    })?;
+    de.end()
+        .map_err(|e| ApiError::Malformed(FieldError::new("body", e.to_string(), None)))?;
+    Ok(value)
+}

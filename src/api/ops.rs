@@ -1,0 +1,368 @@
+//! The three operations, each split into a validation that yields a plan and a run of the plan.
+//!
+//! A plan is fully resolved (every default filled in), so its canonical JSON
+//! ([`Plan::canonical_key`]) identifies the answer: the service caches on it.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::error::{ApiError, FieldError};
+use super::request::{AccidentSpeedRequest, RoadClassName, SimulateRequest, SweepRequest};
+use super::response::{
+    AccidentSpeedResponse, SearchReport, SimulateResponse, SweepResponse, SweepRow,
+};
+use super::setup::{self, Limits, ModelSetup, RoadSetup, SearchSetup, check_run_length, within};
+use crate::model::accident::{SearchMethod, accident_speed};
+use crate::model::road::RoadProfile;
+use crate::model::simulate::Recording;
+
+/// A validated request: what runs and what identifies its answer.
+pub trait Plan: Serialize {
+    /// The canonical form of every input that changes the answer.
+    fn canonical_key(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+}
+
+/// A validated `simulate` request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimulatePlan {
+    pub setup: ModelSetup,
+    pub vehicle_speed_kmh: f64,
+    pub gust_speed_ms: f64,
+    pub decimation: usize,
+    pub include_run_in: bool,
+}
+impl Plan for SimulatePlan {}
+
+/// A validated `accident-speed` request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AccidentSpeedPlan {
+    pub setup: ModelSetup,
+    pub gust_speed_ms: f64,
+    pub search: SearchSetup,
+}
+impl Plan for AccidentSpeedPlan {}
+
+/// A validated `sweep` request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepPlan {
+    pub setup: ModelSetup,
+    pub gust_speeds_ms: Vec<f64>,
+    /// One resolved road per requested class.
+    pub roads: Vec<RoadSetup>,
+    pub suspension_scales: Vec<f64>,
+    /// A damping scale that holds for every row; `None` lets it follow each suspension scale.
+    pub fixed_damping_scale: Option<f64>,
+    pub search: SearchSetup,
+}
+impl Plan for SweepPlan {}
+
+fn gust(field: &str, value: f64) -> Result<f64, FieldError> {
+    within(field, value, 0.0, 80.0, "m/s")
+}
+
+fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str) -> Result<(), FieldError> {
+    if search.method == SearchMethod::Bisect && setup.road.roughness_coefficient_m3 > 0.0 {
+        return Err(FieldError::new(
+            field,
+            "bisect is valid only on a smooth road: on a rough road the outcome is not monotonic in speed and a bisection can skip the lowest accident speed",
+            Some("climb or auto on a rough road".into()),
+        ));
+    }
+    Ok(())
+}
+
+/// Validates a `simulate` request.
+pub fn plan_simulate(req: &SimulateRequest, limits: &Limits) -> Result<SimulatePlan, ApiError> {
+    let setup = ModelSetup::resolve(
+        &req.vehicle,
+        &req.road,
+        &req.aero,
+        &req.criteria,
+        &req.solver,
+        limits,
+    )?;
+    let vehicle_speed_kmh = within(
+        "vehicle_speed_kmh",
+        req.vehicle_speed_kmh,
+        0.1,
+        300.0,
+        "km/h",
+    )?;
+    let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
+    check_run_length(&setup, vehicle_speed_kmh, "vehicle_speed_kmh", limits)?;
+    let decimation = req.output.decimation.unwrap_or(1);
+    if decimation == 0 || decimation > 100_000 {
+        return Err(FieldError::range(
+            "output.decimation",
+            decimation as f64,
+            "[1, 100000]".into(),
+        )
+        .into());
+    }
+    let include_run_in = req.output.include_run_in.unwrap_or(false);
+    let window = setup.criteria.window_samples(setup.solver.dt_s);
+    let run_in = if include_run_in && setup.road.roughness_coefficient_m3 > 0.0 {
+        (setup.road.run_in_m / (vehicle_speed_kmh / 3.6 * setup.solver.dt_s)).ceil() as usize
+    } else {
+        0
+    };
+    let samples = (run_in + window) / decimation + 2;
+    if samples > limits.max_output_samples {
+        return Err(FieldError::range(
+            "output.decimation",
+            decimation as f64,
+            format!(
+                "a decimation that returns at most {} samples (this returns {samples})",
+                limits.max_output_samples
+            ),
+        )
+        .into());
+    }
+    Ok(SimulatePlan {
+        setup,
+        vehicle_speed_kmh,
+        gust_speed_ms,
+        decimation,
+        include_run_in,
+    })
+}
+
+/// Runs a `simulate` plan.
+pub fn run_simulate(plan: &SimulatePlan) -> Result<SimulateResponse, ApiError> {
+    let model = plan.setup.build()?;
+    let sim = model.simulate(
+        plan.vehicle_speed_kmh,
+        plan.gust_speed_ms,
+        Recording {
+            decimation: plan.decimation,
+            include_run_in: plan.include_run_in,
+        },
+    )?;
+    let h = sim.histories;
+    let mut series: BTreeMap<String, Vec<f64>> = h.dof_names.into_iter().zip(h.dofs).collect();
+    for (i, f) in h.contact_forces_kn.into_iter().enumerate() {
+        series.insert(format!("fv{}_kn", i + 1), f);
+    }
+    Ok(SimulateResponse {
+        vehicle_speed_kmh: plan.vehicle_speed_kmh,
+        gust_speed_ms: plan.gust_speed_ms,
+        time_s: h.time_s,
+        series,
+        static_contact_force_kn: model
+            .system()
+            .contacts
+            .iter()
+            .map(|c| c.static_load_n / 1000.0)
+            .collect(),
+        summary: sim.summary,
+        model: plan.setup.clone(),
+    })
+}
+
+/// Validates an `accident-speed` request.
+pub fn plan_accident_speed(
+    req: &AccidentSpeedRequest,
+    limits: &Limits,
+) -> Result<AccidentSpeedPlan, ApiError> {
+    let setup = ModelSetup::resolve(
+        &req.vehicle,
+        &req.road,
+        &req.aero,
+        &req.criteria,
+        &req.solver,
+        limits,
+    )?;
+    let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
+    let search = setup::search(&req.search, limits)?;
+    check_bisect(&setup, &search, "search.method")?;
+    check_run_length(&setup, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
+    Ok(AccidentSpeedPlan {
+        setup,
+        gust_speed_ms,
+        search,
+    })
+}
+
+/// Runs an `accident-speed` plan.
+pub fn run_accident_speed(plan: &AccidentSpeedPlan) -> Result<AccidentSpeedResponse, ApiError> {
+    let model = plan.setup.build()?;
+    let a = accident_speed(
+        &model,
+        plan.gust_speed_ms,
+        &plan.search.grid(),
+        plan.search.method,
+    )?;
+    Ok(AccidentSpeedResponse {
+        gust_speed_ms: plan.gust_speed_ms,
+        accident_speed_kmh: a.accident_speed_kmh,
+        accident_type: a.accident_type,
+        accident_time_s: a.accident_time_s,
+        last_safe_speed_kmh: a.last_safe_speed_kmh,
+        search: SearchReport {
+            requested: plan.search,
+            method_used: a.method,
+            evaluations: a.evaluations,
+        },
+        model: plan.setup.clone(),
+    })
+}
+
+/// Validates a `sweep` request.
+pub fn plan_sweep(req: &SweepRequest, limits: &Limits) -> Result<SweepPlan, ApiError> {
+    let classes = req
+        .road_classes
+        .clone()
+        .unwrap_or_else(|| vec![req.road.class.unwrap_or(RoadClassName::None)]);
+    if classes.is_empty() {
+        return Err(FieldError::new(
+            "road_classes",
+            "is empty",
+            Some("at least one class, or leave it out".into()),
+        )
+        .into());
+    }
+    // Each class resolves on its own; the custom roughness applies to `custom` only.
+    let roads = classes
+        .iter()
+        .enumerate()
+        .map(|(i, class)| {
+            let mut block = req.road.clone();
+            if *class != RoadClassName::Custom {
+                block.roughness_coefficient_m3 = None;
+            }
+            setup::road(&block, Some(*class), limits).map_err(|e| FieldError {
+                field: format!("{} (road_classes[{i}])", e.field),
+                ..e
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let setup = ModelSetup {
+        source: setup::SOURCE.into(),
+        vehicle: setup::vehicle(&req.vehicle)?,
+        road: roads[0].clone(),
+        aero: setup::aero(&req.aero, limits)?,
+        criteria: setup::criteria(&req.criteria, limits)?,
+        solver: setup::solver(&req.solver)?,
+    };
+    let search = setup::search(&req.search, limits)?;
+    if req.gust_speeds_ms.is_empty() {
+        return Err(FieldError::new(
+            "gust_speeds_ms",
+            "is empty",
+            Some("at least one gust speed".into()),
+        )
+        .into());
+    }
+    let gust_speeds_ms = req
+        .gust_speeds_ms
+        .iter()
+        .enumerate()
+        .map(|(i, g)| gust(&format!("gust_speeds_ms[{i}]"), *g))
+        .collect::<Result<Vec<_>, _>>()?;
+    let suspension_scales = match &req.suspension_scales {
+        Some(s) if s.is_empty() => {
+            return Err(FieldError::new(
+                "suspension_scales",
+                "is empty",
+                Some("at least one scale, or leave it out".into()),
+            )
+            .into());
+        }
+        Some(s) => s
+            .iter()
+            .enumerate()
+            .map(|(i, v)| within(&format!("suspension_scales[{i}]"), *v, 0.01, 1000.0, ""))
+            .collect::<Result<Vec<_>, _>>()?,
+        None => vec![setup.vehicle.suspension_scale],
+    };
+    let combinations = gust_speeds_ms.len() * roads.len() * suspension_scales.len();
+    if combinations > limits.max_sweep_combinations {
+        return Err(FieldError::range(
+            "gust_speeds_ms",
+            combinations as f64,
+            format!(
+                "at most {} combinations of gust speeds × road classes × suspension scales",
+                limits.max_sweep_combinations
+            ),
+        )
+        .into());
+    }
+    for road in &roads {
+        let row = ModelSetup {
+            road: road.clone(),
+            ..setup.clone()
+        };
+        check_bisect(&row, &search, "search.method")?;
+        check_run_length(&row, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
+    }
+    Ok(SweepPlan {
+        fixed_damping_scale: req
+            .vehicle
+            .damping_scale
+            .map(|_| setup.vehicle.damping_scale),
+        setup,
+        gust_speeds_ms,
+        roads,
+        suspension_scales,
+        search,
+    })
+}
+
+/// Runs a `sweep` plan: every combination in parallel on all cores.
+pub fn run_sweep(plan: &SweepPlan) -> Result<SweepResponse, ApiError> {
+    // One road profile per class, one model per (class, suspension scale).
+    let roads: Vec<(RoadClassName, ModelSetup, Option<Arc<RoadProfile>>)> = plan
+        .roads
+        .par_iter()
+        .map(|road| {
+            let s = ModelSetup {
+                road: road.clone(),
+                ..plan.setup.clone()
+            };
+            let profile = s.road_profile()?;
+            Ok::<_, ApiError>((road.class, s, profile))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut cells = Vec::new();
+    for (class, s, profile) in &roads {
+        for &scale in &plan.suspension_scales {
+            let mut s = s.clone();
+            s.vehicle.suspension_scale = scale;
+            s.vehicle.damping_scale = plan.fixed_damping_scale.unwrap_or(scale);
+            cells.push((*class, s, profile.clone()));
+        }
+    }
+    let models = cells
+        .par_iter()
+        .map(|(_, s, profile)| s.build_with_road(profile.clone()).map_err(ApiError::from))
+        .collect::<Result<Vec<_>, _>>()?;
+    let jobs: Vec<(usize, f64)> = (0..cells.len())
+        .flat_map(|c| plan.gust_speeds_ms.iter().map(move |g| (c, *g)))
+        .collect();
+    let rows = jobs
+        .par_iter()
+        .map(|&(c, g)| {
+            let a = accident_speed(&models[c], g, &plan.search.grid(), plan.search.method)?;
+            let (class, s, _) = &cells[c];
+            Ok(SweepRow {
+                gust_speed_ms: g,
+                road_class: *class,
+                suspension_scale: s.vehicle.suspension_scale,
+                damping_scale: s.vehicle.damping_scale,
+                accident_speed_kmh: a.accident_speed_kmh,
+                accident_type: a.accident_type,
+                last_safe_speed_kmh: a.last_safe_speed_kmh,
+            })
+        })
+        .collect::<Result<Vec<_>, ApiError>>()?;
+    Ok(SweepResponse {
+        rows,
+        search: plan.search,
+        model: plan.setup.clone(),
+    })
+}

@@ -1,0 +1,209 @@
+//! Request bodies, shared by the command line and the HTTP service.
+//!
+//! Field names are snake_case with the unit in the name. Every block is optional and every
+//! field in it has the specification's default; unknown fields are refused.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::model::accident::SearchMethod;
+use crate::model::aero::{CoefficientTable, Convention};
+
+/// Road-roughness class names accepted in requests.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, ToSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum RoadClassName {
+    /// Smooth road (the default).
+    None,
+    /// Xu & Guo's very good road, Ar = 5e-6 m³.
+    VeryGood,
+    /// Xu & Guo's good road, Ar = 20e-6 m³.
+    Good,
+    /// Xu & Guo's average road, Ar = 80e-6 m³.
+    Average,
+    IsoA,
+    IsoB,
+    IsoC,
+    IsoD,
+    IsoE,
+    IsoF,
+    IsoG,
+    IsoH,
+    /// `road.roughness_coefficient_m3` gives Ar.
+    Custom,
+}
+
+/// The vehicle: a preset, its suspension scales, and parameter overrides by name.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleBlock {
+    /// Vehicle preset; `xu-guo-truck` (the paper's truck, Table 1) is the default.
+    #[schema(example = "xu-guo-truck")]
+    pub preset: Option<String>,
+    /// Multiplies every spring stiffness (the paper's systems No. 1–5: 100, 10, 2, 1, 0.5). Default 1.
+    #[schema(example = 1.0)]
+    pub suspension_scale: Option<f64>,
+    /// Multiplies every damping coefficient; defaults to the suspension scale.
+    pub damping_scale: Option<f64>,
+    /// Overrides of the preset's parameters by name (see `GET /vehicles` for names, units and ranges).
+    pub parameters: Option<BTreeMap<String, f64>>,
+}
+
+/// The road: roughness class, seed and profile geometry (SPEC §6).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RoadBlock {
+    /// Roughness class; `none` (smooth) by default.
+    pub class: Option<RoadClassName>,
+    /// Roughness coefficient Ar (m³/cycle); only with `class: custom`.
+    pub roughness_coefficient_m3: Option<f64>,
+    /// Seed of the random phases; 1 by default.
+    pub seed: Option<u64>,
+    /// Number of profile points N (even); 16384 by default.
+    pub points: Option<usize>,
+    /// Profile length (m); 2048 by default.
+    pub length_m: Option<f64>,
+    /// Position of the first profile point x0 (m); −60 by default.
+    pub start_m: Option<f64>,
+    /// Distance driven on the rough road before the gust (m); 50 by default.
+    pub run_in_m: Option<f64>,
+}
+
+/// Wind loads (SPEC §5, §8).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AeroBlock {
+    /// Sign convention of the wind loads; `physical` by default.
+    pub convention: Option<Convention>,
+    /// Air density ρ (kg/m³); 1.225 by default.
+    pub air_density_kgm3: Option<f64>,
+    /// Coefficient curves in place of Coleman & Baker's formulas: a table over yaw angle.
+    pub coefficients: Option<CoefficientTable>,
+}
+
+/// Accident criteria (SPEC §1).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CriteriaBlock {
+    /// The window after gust entry in which the driver does not react (s); 0.5 by default.
+    pub window_s: Option<f64>,
+    /// Overturning when a contact force is at or below this (kN); 0 by default.
+    pub overturning_kn: Option<f64>,
+    /// Sideslip when |Yv| exceeds this (m); 0.5 by default.
+    pub sideslip_m: Option<f64>,
+    /// Rotation when |ψv| exceeds this (rad); 0.2 by default.
+    pub rotation_rad: Option<f64>,
+}
+
+/// The accident-speed search grid and method (SPEC §1).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SearchBlock {
+    /// Lowest grid speed (km/h); 2.5 by default.
+    pub min_speed_kmh: Option<f64>,
+    /// Highest grid speed (km/h); 200 by default.
+    pub max_speed_kmh: Option<f64>,
+    /// Grid step (km/h); 2.5 by default.
+    pub step_kmh: Option<f64>,
+    /// `climb` (the paper's), `bisect` (smooth roads only) or `auto` (default; returns the climb's answer).
+    pub method: Option<SearchMethod>,
+}
+
+/// The Wilson-θ integrator (SPEC §7).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SolverBlock {
+    /// Time step (s); 0.005 by default.
+    pub dt_s: Option<f64>,
+    /// Wilson θ (≥ 1.37); 1.4 by default.
+    pub theta: Option<f64>,
+    /// The per-step iteration stops when no contact force changes by more than this (N); 1e-3 by default.
+    pub tolerance_n: Option<f64>,
+    /// Iteration cap per step; 50 by default.
+    pub max_iterations: Option<usize>,
+}
+
+/// Which samples a simulation returns.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct OutputBlock {
+    /// Keep every n-th sample (the last is always kept); 1 by default.
+    pub decimation: Option<usize>,
+    /// Also return the run-in before the gust (negative times); false by default.
+    pub include_run_in: Option<bool>,
+}
+
+/// One run at one vehicle speed and gust speed: time histories and summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SimulateRequest {
+    /// Vehicle speed Uv (km/h).
+    #[schema(example = 40.0)]
+    pub vehicle_speed_kmh: f64,
+    /// Gust speed Um (m/s), perpendicular to the road.
+    #[schema(example = 20.0)]
+    pub gust_speed_ms: f64,
+    #[serde(default)]
+    pub vehicle: VehicleBlock,
+    #[serde(default)]
+    pub road: RoadBlock,
+    #[serde(default)]
+    pub aero: AeroBlock,
+    #[serde(default)]
+    pub criteria: CriteriaBlock,
+    #[serde(default)]
+    pub solver: SolverBlock,
+    #[serde(default)]
+    pub output: OutputBlock,
+}
+
+/// The accident vehicle speed of one gust speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AccidentSpeedRequest {
+    /// Gust speed Um (m/s).
+    #[schema(example = 20.0)]
+    pub gust_speed_ms: f64,
+    #[serde(default)]
+    pub vehicle: VehicleBlock,
+    #[serde(default)]
+    pub road: RoadBlock,
+    #[serde(default)]
+    pub aero: AeroBlock,
+    #[serde(default)]
+    pub criteria: CriteriaBlock,
+    #[serde(default)]
+    pub search: SearchBlock,
+    #[serde(default)]
+    pub solver: SolverBlock,
+}
+
+/// Accident speeds over gust speeds × road classes × suspension scales.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRequest {
+    /// Gust speeds (m/s).
+    #[schema(example = json!([10.0, 15.0, 20.0, 25.0]))]
+    pub gust_speeds_ms: Vec<f64>,
+    /// Road classes; defaults to `[road.class]`.
+    pub road_classes: Option<Vec<RoadClassName>>,
+    /// Suspension scales; defaults to `[vehicle.suspension_scale]`. The damping follows each
+    /// scale unless `vehicle.damping_scale` fixes it.
+    pub suspension_scales: Option<Vec<f64>>,
+    #[serde(default)]
+    pub vehicle: VehicleBlock,
+    #[serde(default)]
+    pub road: RoadBlock,
+    #[serde(default)]
+    pub aero: AeroBlock,
+    #[serde(default)]
+    pub criteria: CriteriaBlock,
+    #[serde(default)]
+    pub search: SearchBlock,
+    #[serde(default)]
+    pub solver: SolverBlock,
+}

@@ -1,0 +1,536 @@
+//! Validation: from a request's optional blocks to a fully resolved [`ModelSetup`].
+//!
+//! The resolved setup has every default filled in. It is echoed in every response (the
+//! `model` block: every constant the answer used) and its canonical JSON is the cache key, so
+//! two requests that differ only in field order or in spelling out a default share one entry.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::error::FieldError;
+use super::request::{
+    AeroBlock, CriteriaBlock, RoadBlock, RoadClassName, SearchBlock, SolverBlock, VehicleBlock,
+};
+use super::vehicles::{self, PRESET_XU_GUO_TRUCK};
+use crate::model::ModelError;
+use crate::model::accident::{Criteria, SearchMethod, SpeedGrid};
+use crate::model::aero::{Aero, CoefficientModel, CoefficientTable, Convention};
+use crate::model::integrator::WilsonSettings;
+use crate::model::road::{self, RoadClass, RoadProfile, RoadSpec};
+use crate::model::simulate::Model;
+use crate::model::vehicle::{TruckBuilder, TruckParameters};
+
+/// The source every answer rests on.
+pub const SOURCE: &str = "Y.L. Xu and W.H. Guo, \"Dynamic behaviour of high-sided road vehicles subject to a sudden crosswind gust\", Wind and Structures 6(5), 325-346 (2003)";
+
+/// Size limits of requests; the service reads them from its configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Longest accident window / simulated time after the gust (s).
+    pub max_window_s: f64,
+    /// Most time steps one run may take (run-in included).
+    pub max_steps_per_run: usize,
+    /// Most samples a simulation may return.
+    pub max_output_samples: usize,
+    /// Most combinations in one sweep.
+    pub max_sweep_combinations: usize,
+    /// Most speeds on a search grid.
+    pub max_grid_points: usize,
+    /// Most road-profile points.
+    pub max_road_points: usize,
+    /// Most rows of a coefficient table.
+    pub max_table_rows: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_window_s: 10.0,
+            max_steps_per_run: 400_000,
+            max_output_samples: 50_000,
+            max_sweep_combinations: 500,
+            max_grid_points: 2_000,
+            max_road_points: 1 << 20,
+            max_table_rows: 1_000,
+        }
+    }
+}
+
+/// The vehicle as resolved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct VehicleSetup {
+    pub preset: String,
+    pub suspension_scale: f64,
+    pub damping_scale: f64,
+    pub parameters: TruckParameters,
+}
+
+/// The road as resolved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct RoadSetup {
+    pub class: RoadClassName,
+    /// Ar (m³/cycle) of the class, or the custom value.
+    pub roughness_coefficient_m3: f64,
+    pub seed: u64,
+    pub points: usize,
+    pub length_m: f64,
+    pub start_m: f64,
+    pub run_in_m: f64,
+}
+
+/// The wind loads as resolved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct AeroSetup {
+    pub convention: Convention,
+    pub air_density_kgm3: f64,
+    /// `coleman_baker` (the formulas of SPEC §5) or `table`.
+    pub coefficient_source: String,
+    pub coefficients: Option<CoefficientTable>,
+}
+
+/// The integrator as resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SolverSetup {
+    pub dt_s: f64,
+    pub theta: f64,
+    pub tolerance_n: f64,
+    pub max_iterations: usize,
+}
+
+/// Every constant an answer used.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ModelSetup {
+    /// The paper the model follows.
+    pub source: String,
+    pub vehicle: VehicleSetup,
+    pub road: RoadSetup,
+    pub aero: AeroSetup,
+    pub criteria: Criteria,
+    pub solver: SolverSetup,
+}
+
+/// The search as resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SearchSetup {
+    pub min_speed_kmh: f64,
+    pub max_speed_kmh: f64,
+    pub step_kmh: f64,
+    pub method: SearchMethod,
+}
+
+impl SearchSetup {
+    /// The grid.
+    pub fn grid(&self) -> SpeedGrid {
+        SpeedGrid {
+            min_speed_kmh: self.min_speed_kmh,
+            max_speed_kmh: self.max_speed_kmh,
+            step_kmh: self.step_kmh,
+        }
+    }
+}
+
+/// Checks that a number is finite and within `[lo, hi]`.
+pub fn within(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f64, FieldError> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(value)
+    } else {
+        Err(FieldError::range(
+            field,
+            value,
+            format!(
+                "[{lo}, {hi}]{}{unit}",
+                if unit.is_empty() { "" } else { " " }
+            ),
+        ))
+    }
+}
+
+fn within_usize(field: &str, value: usize, lo: usize, hi: usize) -> Result<usize, FieldError> {
+    if (lo..=hi).contains(&value) {
+        Ok(value)
+    } else {
+        Err(FieldError::range(
+            field,
+            value as f64,
+            format!("[{lo}, {hi}]"),
+        ))
+    }
+}
+
+/// The model class of a road-class name (`custom` has none).
+pub fn road_class(name: RoadClassName) -> Option<RoadClass> {
+    Some(match name {
+        RoadClassName::None => RoadClass::None,
+        RoadClassName::VeryGood => RoadClass::VeryGood,
+        RoadClassName::Good => RoadClass::Good,
+        RoadClassName::Average => RoadClass::Average,
+        RoadClassName::IsoA => RoadClass::IsoA,
+        RoadClassName::IsoB => RoadClass::IsoB,
+        RoadClassName::IsoC => RoadClass::IsoC,
+        RoadClassName::IsoD => RoadClass::IsoD,
+        RoadClassName::IsoE => RoadClass::IsoE,
+        RoadClassName::IsoF => RoadClass::IsoF,
+        RoadClassName::IsoG => RoadClass::IsoG,
+        RoadClassName::IsoH => RoadClass::IsoH,
+        RoadClassName::Custom => return None,
+    })
+}
+
+/// Resolves the vehicle block.
+pub fn vehicle(block: &VehicleBlock) -> Result<VehicleSetup, FieldError> {
+    let preset = block
+        .preset
+        .clone()
+        .unwrap_or_else(|| PRESET_XU_GUO_TRUCK.to_string());
+    let base = vehicles::preset(&preset).ok_or_else(|| {
+        FieldError::new(
+            "vehicle.preset",
+            format!("unknown preset `{preset}`"),
+            Some(vehicles::preset_names().join(", ")),
+        )
+    })?;
+    let suspension_scale = within(
+        "vehicle.suspension_scale",
+        block.suspension_scale.unwrap_or(1.0),
+        0.01,
+        1000.0,
+        "",
+    )?;
+    let damping_scale = within(
+        "vehicle.damping_scale",
+        block.damping_scale.unwrap_or(suspension_scale),
+        0.0,
+        1000.0,
+        "",
+    )?;
+    let parameters = vehicles::apply_overrides(base, block.parameters.as_ref())?;
+    Ok(VehicleSetup {
+        preset,
+        suspension_scale,
+        damping_scale,
+        parameters,
+    })
+}
+
+/// Resolves the road block; `class` overrides the block's class (for sweeps).
+pub fn road(
+    block: &RoadBlock,
+    class: Option<RoadClassName>,
+    limits: &Limits,
+) -> Result<RoadSetup, FieldError> {
+    let class = class.or(block.class).unwrap_or(RoadClassName::None);
+    let roughness_coefficient_m3 = match (road_class(class), block.roughness_coefficient_m3) {
+        (None, Some(ar)) => within("road.roughness_coefficient_m3", ar, 0.0, 1e-2, "m³")?,
+        (None, None) => {
+            return Err(FieldError::new(
+                "road.roughness_coefficient_m3",
+                "is required with class `custom`",
+                Some("[0, 0.01] m³".into()),
+            ));
+        }
+        (Some(c), None) => c.roughness_coefficient_m3(),
+        (Some(_), Some(_)) => {
+            return Err(FieldError::new(
+                "road.roughness_coefficient_m3",
+                format!(
+                    "is only allowed with class `custom`, not `{}`",
+                    serde_json::to_value(class)
+                        .unwrap_or_default()
+                        .as_str()
+                        .unwrap_or("?")
+                ),
+                None,
+            ));
+        }
+    };
+    let points = block.points.unwrap_or(16384);
+    within_usize("road.points", points, 16, limits.max_road_points)?;
+    if points % 2 != 0 {
+        return Err(FieldError::new(
+            "road.points",
+            format!("{points} is odd"),
+            Some(format!(
+                "an even number in [16, {}]",
+                limits.max_road_points
+            )),
+        ));
+    }
+    Ok(RoadSetup {
+        class,
+        roughness_coefficient_m3,
+        seed: block.seed.unwrap_or(1),
+        points,
+        length_m: within(
+            "road.length_m",
+            block.length_m.unwrap_or(2048.0),
+            10.0,
+            100_000.0,
+            "m",
+        )?,
+        start_m: within(
+            "road.start_m",
+            block.start_m.unwrap_or(-60.0),
+            -100_000.0,
+            100_000.0,
+            "m",
+        )?,
+        run_in_m: within(
+            "road.run_in_m",
+            block.run_in_m.unwrap_or(50.0),
+            1.0,
+            10_000.0,
+            "m",
+        )?,
+    })
+}
+
+/// Resolves the aero block.
+pub fn aero(block: &AeroBlock, limits: &Limits) -> Result<AeroSetup, FieldError> {
+    if let Some(t) = &block.coefficients {
+        if t.yaw_angle_deg.len() > limits.max_table_rows {
+            return Err(FieldError::range(
+                "aero.coefficients.yaw_angle_deg",
+                t.yaw_angle_deg.len() as f64,
+                format!("at most {} rows", limits.max_table_rows),
+            ));
+        }
+        t.validate()
+            .map_err(|m| FieldError::new("aero.coefficients", m, None))?;
+    }
+    Ok(AeroSetup {
+        convention: block.convention.unwrap_or_default(),
+        air_density_kgm3: within(
+            "aero.air_density_kgm3",
+            block.air_density_kgm3.unwrap_or(1.225),
+            0.5,
+            1.5,
+            "kg/m³",
+        )?,
+        coefficient_source: if block.coefficients.is_some() {
+            "table"
+        } else {
+            "coleman_baker"
+        }
+        .into(),
+        coefficients: block.coefficients.clone(),
+    })
+}
+
+/// Resolves the criteria block.
+pub fn criteria(block: &CriteriaBlock, limits: &Limits) -> Result<Criteria, FieldError> {
+    let d = Criteria::default();
+    let window_s = block.window_s.unwrap_or(d.window_s);
+    if !(window_s.is_finite() && window_s > 0.0 && window_s <= limits.max_window_s) {
+        return Err(FieldError::range(
+            "criteria.window_s",
+            window_s,
+            format!("(0, {}] s", limits.max_window_s),
+        ));
+    }
+    let sideslip_m = block.sideslip_m.unwrap_or(d.sideslip_m);
+    if !(sideslip_m.is_finite() && sideslip_m > 0.0 && sideslip_m <= 100.0) {
+        return Err(FieldError::range(
+            "criteria.sideslip_m",
+            sideslip_m,
+            "(0, 100] m".into(),
+        ));
+    }
+    let rotation_rad = block.rotation_rad.unwrap_or(d.rotation_rad);
+    if !(rotation_rad.is_finite() && rotation_rad > 0.0 && rotation_rad <= std::f64::consts::PI) {
+        return Err(FieldError::range(
+            "criteria.rotation_rad",
+            rotation_rad,
+            "(0, π] rad".into(),
+        ));
+    }
+    Ok(Criteria {
+        window_s,
+        overturning_kn: within(
+            "criteria.overturning_kn",
+            block.overturning_kn.unwrap_or(d.overturning_kn),
+            -1000.0,
+            1000.0,
+            "kN",
+        )?,
+        sideslip_m,
+        rotation_rad,
+    })
+}
+
+/// Resolves the solver block.
+pub fn solver(block: &SolverBlock) -> Result<SolverSetup, FieldError> {
+    let d = WilsonSettings::default();
+    Ok(SolverSetup {
+        dt_s: within("solver.dt_s", block.dt_s.unwrap_or(d.dt_s), 1e-5, 0.05, "s")?,
+        theta: within(
+            "solver.theta",
+            block.theta.unwrap_or(d.theta),
+            1.37,
+            3.0,
+            "",
+        )?,
+        tolerance_n: within(
+            "solver.tolerance_n",
+            block.tolerance_n.unwrap_or(d.tolerance),
+            1e-9,
+            1e3,
+            "N",
+        )?,
+        max_iterations: within_usize(
+            "solver.max_iterations",
+            block.max_iterations.unwrap_or(d.max_iterations),
+            1,
+            1000,
+        )?,
+    })
+}
+
+/// Resolves the search block.
+pub fn search(block: &SearchBlock, limits: &Limits) -> Result<SearchSetup, FieldError> {
+    let d = SpeedGrid::default();
+    let min_speed_kmh = within(
+        "search.min_speed_kmh",
+        block.min_speed_kmh.unwrap_or(d.min_speed_kmh),
+        0.1,
+        300.0,
+        "km/h",
+    )?;
+    let max_speed_kmh = within(
+        "search.max_speed_kmh",
+        block.max_speed_kmh.unwrap_or(d.max_speed_kmh),
+        min_speed_kmh,
+        300.0,
+        "km/h",
+    )?;
+    let step_kmh = within(
+        "search.step_kmh",
+        block.step_kmh.unwrap_or(d.step_kmh),
+        0.01,
+        300.0,
+        "km/h",
+    )?;
+    let s = SearchSetup {
+        min_speed_kmh,
+        max_speed_kmh,
+        step_kmh,
+        method: block.method.unwrap_or_default(),
+    };
+    let points = s.grid().len();
+    if points > limits.max_grid_points {
+        return Err(FieldError::range(
+            "search.step_kmh",
+            step_kmh,
+            format!(
+                "a step that gives at most {} grid speeds (this gives {points})",
+                limits.max_grid_points
+            ),
+        ));
+    }
+    Ok(s)
+}
+
+/// Checks that one run at `speed_kmh` stays within the step limit.
+pub fn check_run_length(
+    setup: &ModelSetup,
+    speed_kmh: f64,
+    field: &str,
+    limits: &Limits,
+) -> Result<(), FieldError> {
+    let window = setup.criteria.window_samples(setup.solver.dt_s);
+    let run_in = if setup.road.roughness_coefficient_m3 > 0.0 {
+        (setup.road.run_in_m / (speed_kmh / 3.6 * setup.solver.dt_s)).ceil()
+    } else {
+        0.0
+    };
+    let steps = run_in + window as f64;
+    if steps > limits.max_steps_per_run as f64 {
+        return Err(FieldError::range(
+            field,
+            speed_kmh,
+            format!(
+                "a speed, time step and window that need at most {} steps per run (this needs {steps})",
+                limits.max_steps_per_run
+            ),
+        ));
+    }
+    Ok(())
+}
+
+impl ModelSetup {
+    /// Resolves all the model blocks.
+    pub fn resolve(
+        vehicle_block: &VehicleBlock,
+        road_block: &RoadBlock,
+        aero_block: &AeroBlock,
+        criteria_block: &CriteriaBlock,
+        solver_block: &SolverBlock,
+        limits: &Limits,
+    ) -> Result<Self, FieldError> {
+        Ok(Self {
+            source: SOURCE.into(),
+            vehicle: vehicle(vehicle_block)?,
+            road: road(road_block, None, limits)?,
+            aero: aero(aero_block, limits)?,
+            criteria: criteria(criteria_block, limits)?,
+            solver: solver(solver_block)?,
+        })
+    }
+
+    /// The road spec of the model.
+    pub fn road_spec(&self) -> RoadSpec {
+        RoadSpec {
+            roughness_coefficient_m3: self.road.roughness_coefficient_m3,
+            seed: self.road.seed,
+            points: self.road.points,
+            length_m: self.road.length_m,
+            start_m: self.road.start_m,
+        }
+    }
+
+    /// Generates the road profile (`None` for a smooth road).
+    pub fn road_profile(&self) -> Result<Option<Arc<RoadProfile>>, ModelError> {
+        if self.road.roughness_coefficient_m3 == 0.0 {
+            return Ok(None);
+        }
+        Ok(Some(Arc::new(road::generate(&self.road_spec())?)))
+    }
+
+    /// Builds the runnable model, with a road profile generated beforehand (or `None`).
+    pub fn build_with_road(&self, road: Option<Arc<RoadProfile>>) -> Result<Model, ModelError> {
+        let vehicle = TruckBuilder::new()
+            .parameters(self.vehicle.parameters)
+            .suspension_scale(self.vehicle.suspension_scale)
+            .damping_scale(self.vehicle.damping_scale)
+            .build()?;
+        let aero = Aero {
+            convention: self.aero.convention,
+            air_density_kgm3: self.aero.air_density_kgm3,
+            coefficients: match &self.aero.coefficients {
+                Some(t) => CoefficientModel::Table(t.clone()),
+                None => CoefficientModel::ColemanBaker,
+            },
+        };
+        let solver = WilsonSettings {
+            theta: self.solver.theta,
+            dt_s: self.solver.dt_s,
+            tolerance: self.solver.tolerance_n,
+            max_iterations: self.solver.max_iterations,
+        };
+        Model::new(
+            &vehicle,
+            aero,
+            road,
+            self.criteria,
+            solver,
+            self.road.run_in_m,
+        )
+    }
+
+    /// Builds the runnable model, generating its road.
+    pub fn build(&self) -> Result<Model, ModelError> {
+        self.build_with_road(self.road_profile()?)
+    }
+}

@@ -1,0 +1,279 @@
+//! The request layer shared by the CLI and the service: defaults, validation errors that name
+//! the field and the allowed range, and the canonical key.
+
+use gustlimit::api::error::parse;
+use gustlimit::api::ops::{self, Plan};
+use gustlimit::api::request::{AccidentSpeedRequest, SimulateRequest, SweepRequest};
+use gustlimit::api::{ApiError, FieldError, Limits};
+use gustlimit::model::accident::{AccidentType, SearchMethod};
+
+fn accident(body: &str) -> Result<ops::AccidentSpeedPlan, ApiError> {
+    let req: AccidentSpeedRequest = parse(body.as_bytes())?;
+    ops::plan_accident_speed(&req, &Limits::default())
+}
+
+fn field_of(e: ApiError) -> FieldError {
+    match e {
+        ApiError::Malformed(f) | ApiError::Invalid(f) => f,
+        ApiError::Model(m) => panic!("expected a field error, got {m}"),
+    }
+}
+
+#[test]
+fn defaults_reproduce_the_paper_set_up() {
+    let plan = accident(r#"{"gust_speed_ms": 20}"#).unwrap();
+    let s = &plan.setup;
+    assert_eq!(s.vehicle.preset, "xu-guo-truck");
+    assert_eq!(
+        (s.vehicle.suspension_scale, s.vehicle.damping_scale),
+        (1.0, 1.0)
+    );
+    assert_eq!(s.road.roughness_coefficient_m3, 0.0);
+    assert_eq!(
+        (s.road.seed, s.road.points, s.road.length_m, s.road.start_m),
+        (1, 16384, 2048.0, -60.0)
+    );
+    assert_eq!((s.solver.dt_s, s.solver.theta), (0.005, 1.4));
+    assert_eq!(
+        (
+            s.aero.air_density_kgm3,
+            s.vehicle.parameters.sideslip_coefficient
+        ),
+        (1.225, 1.0)
+    );
+    assert_eq!(
+        (
+            plan.search.min_speed_kmh,
+            plan.search.max_speed_kmh,
+            plan.search.step_kmh
+        ),
+        (2.5, 200.0, 2.5)
+    );
+    assert_eq!(plan.search.method, SearchMethod::Auto);
+    let r = ops::run_accident_speed(&plan).unwrap();
+    assert_eq!(
+        (r.accident_speed_kmh, r.accident_type),
+        (Some(80.0), Some(AccidentType::Overturning))
+    );
+    assert_eq!(r.last_safe_speed_kmh, Some(77.5));
+    assert_eq!(r.search.method_used, SearchMethod::Bisect);
+}
+
+#[test]
+fn damping_scale_follows_the_suspension_scale_unless_given() {
+    let p = accident(r#"{"gust_speed_ms": 20, "vehicle": {"suspension_scale": 10}}"#).unwrap();
+    assert_eq!(p.setup.vehicle.damping_scale, 10.0);
+    let p = accident(
+        r#"{"gust_speed_ms": 20, "vehicle": {"suspension_scale": 10, "damping_scale": 1}}"#,
+    )
+    .unwrap();
+    assert_eq!(p.setup.vehicle.damping_scale, 1.0);
+}
+
+#[test]
+fn bad_input_names_the_field_and_the_allowed_range() {
+    let cases: &[(&str, &str, Option<&str>)] = &[
+        (r#"{"gust_speed_ms": 20, "colour": "red"}"#, "colour", None),
+        (r#"{"gust_speed_ms": "NaN"}"#, "gust_speed_ms", None),
+        (
+            r#"{"gust_speed_ms": -1}"#,
+            "gust_speed_ms",
+            Some("[0, 80] m/s"),
+        ),
+        (
+            r#"{"gust_speed_ms": 1e6}"#,
+            "gust_speed_ms",
+            Some("[0, 80] m/s"),
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "vehicle": {"preset": "bus"}}"#,
+            "vehicle.preset",
+            Some("xu-guo-truck"),
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "road": {"class": "cobbles"}}"#,
+            "road.class",
+            None,
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "road": {"class": "custom"}}"#,
+            "road.roughness_coefficient_m3",
+            Some("[0, 0.01] m³"),
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "road": {"class": "good", "roughness_coefficient_m3": 1e-5}}"#,
+            "road.roughness_coefficient_m3",
+            None,
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "road": {"points": 1001}}"#,
+            "road.points",
+            None,
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "solver": {"dt_s": 0}}"#,
+            "solver.dt_s",
+            Some("[0.00001, 0.05] s"),
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "solver": {"theta": 1.3}}"#,
+            "solver.theta",
+            Some("[1.37, 3]"),
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "criteria": {"window_s": 100}}"#,
+            "criteria.window_s",
+            Some("(0, 10] s"),
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "search": {"method": "guess"}}"#,
+            "search.method",
+            None,
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "search": {"min_speed_kmh": 50, "max_speed_kmh": 40}}"#,
+            "search.max_speed_kmh",
+            Some("[50, 300] km/h"),
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "search": {"step_kmh": 0.01}}"#,
+            "search.step_kmh",
+            None,
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "vehicle": {"parameters": {"body_mass_kg": -5}}}"#,
+            "vehicle.parameters.body_mass_kg",
+            Some("[100, 100000] kg"),
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "vehicle": {"parameters": {"wings": 2}}}"#,
+            "vehicle.parameters.wings",
+            None,
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "road": {"class": "good"}, "search": {"method": "bisect"}}"#,
+            "search.method",
+            Some("climb or auto on a rough road"),
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "aero": {"air_density_kgm3": 12}}"#,
+            "aero.air_density_kgm3",
+            Some("[0.5, 1.5] kg/m³"),
+        ),
+        (r#"{"gust_speed_ms": 20} trailing"#, "body", None),
+        (r#"[1, 2]"#, "body", None),
+    ];
+    for (body, field, allowed) in cases {
+        let e = field_of(accident(body).expect_err(body));
+        assert_eq!(e.field, *field, "{body}: {e}");
+        if let Some(a) = allowed {
+            assert_eq!(e.allowed.as_deref(), Some(*a), "{body}");
+        }
+        assert!(!e.message.is_empty());
+    }
+}
+
+#[test]
+fn the_canonical_key_ignores_field_order_and_spelled_out_defaults() {
+    let a = accident(r#"{"gust_speed_ms": 20, "road": {"class": "good", "seed": 1}}"#).unwrap();
+    let b = accident(r#"{"road": {"seed": 1, "class": "good"}, "gust_speed_ms": 20.0, "aero": {"convention": "physical"}}"#).unwrap();
+    assert_eq!(a.canonical_key(), b.canonical_key());
+    for other in [
+        r#"{"gust_speed_ms": 20, "road": {"class": "good", "seed": 2}}"#,
+        r#"{"gust_speed_ms": 20, "road": {"class": "good"}, "aero": {"convention": "xu-guo-2003"}}"#,
+        r#"{"gust_speed_ms": 20.5, "road": {"class": "good"}}"#,
+    ] {
+        assert_ne!(
+            a.canonical_key(),
+            accident(other).unwrap().canonical_key(),
+            "{other}"
+        );
+    }
+}
+
+#[test]
+fn a_coefficient_table_replaces_the_formulas_and_must_cover_the_yaw_angle() {
+    // A table that reproduces Coleman & Baker at its rows gives nearly the formula's answer.
+    let rows: Vec<f64> = (0..=18).map(|i| i as f64 * 5.0).collect();
+    let c = |f: fn(f64) -> f64| rows.iter().map(|d| f(d.to_radians())).collect::<Vec<_>>();
+    let table = serde_json::json!({
+        "yaw_angle_deg": rows,
+        "side": c(|p| 5.2 * p.powf(0.382)),
+        "lift": c(|p| 0.93 * (1.0 + (3.0 * p).sin())),
+        "roll": c(|p| 7.3 * p.powf(0.294)),
+        "pitch": c(|p| -2.0 * p.powf(1.32)),
+        "yaw": c(|p| -2.0 * p.powf(1.77)),
+    });
+    let body =
+        serde_json::json!({"gust_speed_ms": 20, "aero": {"coefficients": table}}).to_string();
+    let r = ops::run_accident_speed(&accident(&body).unwrap()).unwrap();
+    assert!((r.accident_speed_kmh.unwrap() - 80.0).abs() <= 2.5);
+    assert_eq!(r.model.aero.coefficient_source, "table");
+    // A table that stops at 30° cannot answer at low speed (yaw angle near 90°).
+    let short = serde_json::json!({"gust_speed_ms": 20, "aero": {"coefficients": {
+        "yaw_angle_deg": [0, 30], "side": [0, 3], "lift": [1, 1], "roll": [0, 3], "pitch": [0, 0], "yaw": [0, 0]}}})
+    .to_string();
+    let e = ops::run_accident_speed(&accident(&short).unwrap()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ApiError::Model(gustlimit::model::ModelError::CoefficientTableRange { .. })
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn simulate_returns_every_series_and_respects_decimation() {
+    let req: SimulateRequest =
+        parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 10}}"#)
+            .unwrap();
+    let r = ops::run_simulate(&ops::plan_simulate(&req, &Limits::default()).unwrap()).unwrap();
+    assert_eq!(r.time_s.len(), 11);
+    assert_eq!(r.series.len(), 19, "15 DOFs and 4 contact forces");
+    for s in r.series.values() {
+        assert_eq!(s.len(), r.time_s.len());
+    }
+    assert!((r.series["y_v_m"][10] - 0.2755).abs() < 0.02 * 0.2755);
+    assert!((r.static_contact_force_kn[0] - 21.582).abs() < 1e-3);
+    // Too many samples for the limit is refused.
+    let limits = Limits {
+        max_output_samples: 50,
+        ..Limits::default()
+    };
+    let req: SimulateRequest = parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20}"#).unwrap();
+    assert_eq!(
+        field_of(ops::plan_simulate(&req, &limits).unwrap_err()).field,
+        "output.decimation"
+    );
+}
+
+#[test]
+fn a_sweep_answers_one_row_per_combination() {
+    let req: SweepRequest = parse(
+        br#"{"gust_speeds_ms": [15, 20], "road_classes": ["none", "custom"], "suspension_scales": [100, 1],
+            "road": {"roughness_coefficient_m3": 0}}"#,
+    )
+    .unwrap();
+    let plan = ops::plan_sweep(&req, &Limits::default()).unwrap();
+    let r = ops::run_sweep(&plan).unwrap();
+    assert_eq!(r.rows.len(), 8);
+    let row = r
+        .rows
+        .iter()
+        .find(|r| r.suspension_scale == 100.0 && r.gust_speed_ms == 20.0)
+        .unwrap();
+    assert_eq!(
+        (row.accident_speed_kmh, row.accident_type),
+        (Some(97.5), Some(AccidentType::Sideslip))
+    );
+    assert_eq!(row.damping_scale, 100.0);
+    let too_many = SweepRequest {
+        gust_speeds_ms: vec![10.0; 600],
+        ..req
+    };
+    assert_eq!(
+        field_of(ops::plan_sweep(&too_many, &Limits::default()).unwrap_err()).field,
+        "gust_speeds_ms"
+    );
+}

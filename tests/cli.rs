@@ -1,0 +1,100 @@
+//! The `gustlimit` binary: one JSON request in, one JSON response out, a clear error and a
+//! non-zero exit on bad input.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+fn run(args: &[&str], stdin: &str) -> (i32, String, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gustlimit"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary starts");
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn accident_speed_from_standard_input() {
+    let (code, out, _) = run(
+        &["accident-speed"],
+        r#"{"gust_speed_ms": 25, "vehicle": {"suspension_scale": 100}}"#,
+    );
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["accident_speed_kmh"], 72.5);
+    assert_eq!(v["accident_type"], "sideslip");
+    assert_eq!(v["model"]["aero"]["convention"], "physical");
+    assert!(
+        v["model"]["source"]
+            .as_str()
+            .unwrap()
+            .contains("Xu and W.H. Guo")
+    );
+}
+
+#[test]
+fn simulate_from_a_file() {
+    let dir = std::env::temp_dir().join(format!("gustlimit-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("req.json");
+    std::fs::write(
+        &file,
+        r#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "aero": {"convention": "xu-guo-2003"}}"#,
+    )
+    .unwrap();
+    let (code, out, _) = run(&["simulate", file.to_str().unwrap()], "");
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let min4 = v["summary"]["min_contact_force_kn"][3].as_f64().unwrap();
+    assert!((min4 - 4.581).abs() < 0.01 * 4.581, "{min4}");
+}
+
+#[test]
+fn sweep_rows() {
+    let (code, out, _) = run(
+        &["sweep"],
+        r#"{"gust_speeds_ms": [10, 25], "suspension_scales": [1]}"#,
+    );
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let speeds: Vec<f64> = v["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["accident_speed_kmh"].as_f64().unwrap())
+        .collect();
+    assert_eq!(speeds, vec![110.0, 55.0]);
+}
+
+#[test]
+fn bad_input_is_a_json_error_and_exit_code_2() {
+    for (body, field) in [
+        (
+            r#"{"gust_speed_ms": 20, "road": {"class": "bumpy"}}"#,
+            "road.class",
+        ),
+        (r#"{"gust_speed_ms": -3}"#, "gust_speed_ms"),
+        (r#"{"gust_speed_ms": 20, "extra": true}"#, "extra"),
+        ("not json", "body"),
+    ] {
+        let (code, out, err) = run(&["accident-speed"], body);
+        assert_eq!(code, 2, "{body}");
+        assert!(out.is_empty());
+        let v: serde_json::Value =
+            serde_json::from_str(&err).unwrap_or_else(|_| panic!("stderr is JSON: {err}"));
+        assert_eq!(v["field"], field, "{body}");
+    }
+}
