@@ -104,9 +104,10 @@ impl State {
 pub struct WilsonTheta {
     settings: WilsonSettings,
     n: usize,
-    /// Row-major n×n.
-    mass: Vec<f64>,
-    damping: Vec<f64>,
+    /// The mass matrix: its diagonal when it is diagonal (lumped masses), else dense.
+    mass: MassMatrix,
+    /// The constant damping `C₀`, sparse by rows (a vehicle's is mostly zeros).
+    damping: SparseRows,
     /// `K̂₀⁻¹`, row-major n×n.
     p: Vec<f64>,
     /// `W = P E`, column j at `w[j*n..]`.
@@ -183,11 +184,17 @@ impl WilsonTheta {
             }
             out
         };
+        let is_diagonal = (0..n).all(|i| (0..n).all(|j| i == j || mass[(i, j)] == 0.0));
+        let mass = if is_diagonal {
+            MassMatrix::Diagonal(mass.diagonal().iter().copied().collect())
+        } else {
+            MassMatrix::Dense(row_major(mass))
+        };
         Ok(Self {
             settings,
             n,
-            mass: row_major(mass),
-            damping: row_major(damping),
+            mass,
+            damping: SparseRows::new(damping),
             p: row_major(&p),
             w,
             s,
@@ -238,11 +245,14 @@ impl WilsonTheta {
             self.tc[i] = a1 * u + 2.0 * v + a3 * a;
         }
         for i in 0..n {
-            let row = i * n..(i + 1) * n;
+            let inertia = match &self.mass {
+                MassMatrix::Diagonal(d) => d[i] * self.tm[i],
+                MassMatrix::Dense(m) => dot(&m[i * n..(i + 1) * n], &self.tm),
+            };
             self.fhat[i] = load_t[i]
                 + theta * (load_t1[i] - load_t[i])
-                + dot(&self.mass[row.clone()], &self.tm)
-                + dot(&self.damping[row], &self.tc);
+                + inertia
+                + self.damping.row_dot(i, &self.tc);
         }
         for i in 0..n {
             self.y0[i] = dot(&self.p[i * n..(i + 1) * n], &self.fhat);
@@ -299,6 +309,46 @@ impl WilsonTheta {
             change_n: change,
             tolerance_n: self.settings.tolerance,
         })
+    }
+}
+
+/// A mass matrix, diagonal for lumped masses.
+#[derive(Debug, Clone)]
+enum MassMatrix {
+    Diagonal(Vec<f64>),
+    /// Row-major n×n.
+    Dense(Vec<f64>),
+}
+
+/// A matrix stored as its non-zero entries row by row.
+#[derive(Debug, Clone)]
+struct SparseRows {
+    /// Row `i` holds `entries[starts[i]..starts[i + 1]]`.
+    starts: Vec<usize>,
+    entries: Vec<(usize, f64)>,
+}
+
+impl SparseRows {
+    fn new(a: &DMatrix<f64>) -> Self {
+        let mut starts = vec![0];
+        let mut entries = Vec::new();
+        for i in 0..a.nrows() {
+            entries.extend(
+                (0..a.ncols())
+                    .filter(|&j| a[(i, j)] != 0.0)
+                    .map(|j| (j, a[(i, j)])),
+            );
+            starts.push(entries.len());
+        }
+        Self { starts, entries }
+    }
+
+    #[inline]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        self.entries[self.starts[i]..self.starts[i + 1]]
+            .iter()
+            .map(|&(j, a)| a * x[j])
+            .sum()
     }
 }
 

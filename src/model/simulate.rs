@@ -308,11 +308,19 @@ impl Model {
 
         // Road: each tyre's height relative to its height at the start (SPEC §6).
         let x_start = -self.run_in_m;
+        let start_heights: Vec<f64> = match &self.road {
+            Some(road) => sys
+                .contacts
+                .iter()
+                .map(|c| road.height_m(x_start + c.x_m))
+                .collect(),
+            None => vec![0.0; nc],
+        };
         let road_inputs = |sample: usize, zc: &mut [f64], rate: &mut [f64]| {
             if let Some(road) = &self.road {
                 let x_cg = x_start + uv * sample as f64 * dt;
                 for (i, c) in sys.contacts.iter().enumerate() {
-                    zc[i] = road.height_m(x_cg + c.x_m) - road.height_m(x_start + c.x_m);
+                    zc[i] = road.height_m(x_cg + c.x_m) - start_heights[i];
                     rate[i] = road.slope(x_cg + c.x_m) * uv;
                 }
             }
@@ -326,13 +334,16 @@ impl Model {
                 });
             road.check_covers(x_start + lo, x_start + uv * total as f64 * dt + hi)?;
         }
-        let road_force = |zc: &[f64], rate: &[f64], wind_on: bool, out: &mut [f64]| {
-            for (r, o) in out.iter_mut().enumerate() {
-                let mut f = if wind_on { wind[r] } else { 0.0 };
-                for i in 0..nc {
-                    f += sys.road_stiffness[(r, i)] * zc[i] + sys.road_damping[(r, i)] * rate[i];
-                }
-                *o = f;
+        // The road coupling's non-zero entries: (DOF, contact, per metre, per m/s).
+        let coupling: Vec<(usize, usize, f64, f64)> = (0..n)
+            .flat_map(|r| (0..nc).map(move |i| (r, i)))
+            .map(|(r, i)| (r, i, sys.road_stiffness[(r, i)], sys.road_damping[(r, i)]))
+            .filter(|&(_, _, k, c)| k != 0.0 || c != 0.0)
+            .collect();
+        let road_force = |zc: &[f64], rate: &[f64], out: &mut [f64]| {
+            out.fill(0.0);
+            for &(r, i, k, c) in &coupling {
+                out[r] += k * zc[i] + c * rate[i];
             }
         };
         let sideslip = |force_n: f64| self.sideslip_coefficient * force_n.max(0.0) / uv;
@@ -352,6 +363,10 @@ impl Model {
             .collect();
         let mut trial_forces = forces.clone();
         let mut coeffs: Vec<f64> = forces.iter().map(|f| sideslip(*f)).collect();
+        // Road forces at both ends of the step; the one at the end becomes the next start.
+        let mut road_t = vec![0.0; n];
+        let mut road_t1 = vec![0.0; n];
+        road_force(&zc, &rate, &mut road_t);
         let mut load_t = vec![0.0; n];
         let mut load_t1 = vec![0.0; n];
 
@@ -372,8 +387,12 @@ impl Model {
         for step in 0..total {
             let wind_on = step >= entry;
             road_inputs(step + 1, &mut zc1, &mut rate1);
-            road_force(&zc, &rate, wind_on, &mut load_t);
-            road_force(&zc1, &rate1, wind_on, &mut load_t1);
+            road_force(&zc1, &rate1, &mut road_t1);
+            let w = if wind_on { 1.0 } else { 0.0 };
+            for r in 0..n {
+                load_t[r] = road_t[r] + w * wind[r];
+                load_t1[r] = road_t1[r] + w * wind[r];
+            }
             let iterations = integrator.step(
                 &mut state,
                 &load_t,
@@ -396,6 +415,7 @@ impl Model {
             forces.copy_from_slice(&trial_forces);
             std::mem::swap(&mut zc, &mut zc1);
             std::mem::swap(&mut rate, &mut rate1);
+            std::mem::swap(&mut road_t, &mut road_t1);
             let sample = step + 1;
             observe(sample, time(sample), &state, &forces);
             if sample > entry
