@@ -19,24 +19,18 @@ use gustlimit::model::simulate::Recording;
 fn bench(c: &mut Criterion) {
     let limits = Limits::default();
 
-    let plan = ops::plan_simulate(&parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "road": {"class": "average", "seed": 1}}"#).unwrap(), &limits).unwrap();
+    let plan = ops::plan_simulate(
+        &parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "road": {"class": "average", "seed": 1}}"#).unwrap(),
+        &limits,
+    )
+    .unwrap();
     let model = plan.setup.build().unwrap();
     assert_eq!(
-        model
-            .simulate(40.0, 20.0, Recording::default())
-            .unwrap()
-            .summary
-            .steps,
+        model.simulate(40.0, 20.0, Recording::default()).unwrap().summary.steps,
         1000
     );
     c.bench_function("a_simulation_40kmh_20ms_average_road_1000_steps", |b| {
-        b.iter(|| {
-            black_box(
-                model
-                    .simulate(black_box(40.0), 20.0, Recording::default())
-                    .unwrap(),
-            )
-        })
+        b.iter(|| black_box(model.simulate(black_box(40.0), 20.0, Recording::default()).unwrap()))
     });
 
     let spec = RoadSpec {
@@ -48,8 +42,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(generate(black_box(&spec)).unwrap()))
     });
 
-    let search =
-        ops::plan_accident_speed(&parse(br#"{"gust_speed_ms": 20}"#).unwrap(), &limits).unwrap();
+    let search = ops::plan_accident_speed(&parse(br#"{"gust_speed_ms": 20}"#).unwrap(), &limits).unwrap();
     c.bench_function("c_accident_speed_search_20ms_smooth", |b| {
         b.iter(|| black_box(ops::run_accident_speed(black_box(&search)).unwrap()))
     });

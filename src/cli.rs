@@ -36,10 +36,7 @@ pub fn execute(op: Operation, body: &[u8], limits: &Limits) -> Result<String, Ap
         serde_json::to_string_pretty(v).unwrap_or_default()
     }
     Ok(match op {
-        Operation::Simulate => json(&ops::run_simulate(&ops::plan_simulate(
-            &parse(body)?,
-            limits,
-        )?)?),
+        Operation::Simulate => json(&ops::run_simulate(&ops::plan_simulate(&parse(body)?, limits)?)?),
         Operation::AccidentSpeed => json(&ops::run_accident_speed(&ops::plan_accident_speed(
             &parse(body)?,
             limits,

@@ -68,11 +68,7 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("{}", cli::error_json(&e));
             // 2: the request is at fault; 3: the model could not answer it.
-            ExitCode::from(if matches!(e, ApiError::Model(_)) {
-                3
-            } else {
-                2
-            })
+            ExitCode::from(if matches!(e, ApiError::Model(_)) { 3 } else { 2 })
         }
     }
 }

@@ -9,6 +9,8 @@ pub struct Line {
     pub points: Vec<(f64, f64)>,
     /// Draw dashed markers instead of a solid line.
     pub dashed: bool,
+    /// Palette index; `None` takes the line's position.
+    pub color: Option<usize>,
 }
 
 /// A chart: title, axis labels with units, lines, and vertical marker lines (e.g. the gust entry).
@@ -36,9 +38,7 @@ const PALETTE: [RGBColor; 6] = [
 fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
@@ -100,7 +100,7 @@ impl Chart {
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
             }
             for (i, line) in self.lines.iter().enumerate() {
-                let color = PALETTE[i % PALETTE.len()];
+                let color = PALETTE[line.color.unwrap_or(i) % PALETTE.len()];
                 let style = color.stroke_width(2);
                 let series = if line.dashed {
                     chart.draw_series(DashedLineSeries::new(line.points.clone(), 6, 3, style))

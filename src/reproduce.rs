@@ -9,13 +9,9 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use crate::api::request::{
-    AeroBlock, CriteriaBlock, RoadBlock, RoadClassName, SolverBlock, VehicleBlock,
-};
+use crate::api::request::{AeroBlock, CriteriaBlock, RoadBlock, RoadClassName, SolverBlock, VehicleBlock};
 use crate::api::setup::{Limits, ModelSetup};
-use crate::model::accident::{
-    AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed,
-};
+use crate::model::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use crate::model::aero::Convention;
 use crate::model::road::RoadClass;
 use crate::model::simulate::{Model, Recording, Simulation};
@@ -54,13 +50,7 @@ pub const PAPER_TABLE3: [(f64, [(f64, char); 7]); 2] = [
     ),
 ];
 /// The paper's natural frequencies (Hz), lateral and vertical, systems No. 1–5 (SPEC §3).
-pub const PAPER_FREQUENCIES: [(f64, f64); 5] = [
-    (9.80, 18.60),
-    (3.10, 5.71),
-    (1.39, 2.55),
-    (0.98, 1.81),
-    (0.69, 1.28),
-];
+pub const PAPER_FREQUENCIES: [(f64, f64); 5] = [(9.80, 18.60), (3.10, 5.71), (1.39, 2.55), (0.98, 1.81), (0.69, 1.28)];
 
 /// A model setup for the reproduction's cases.
 pub fn setup(
@@ -109,16 +99,11 @@ fn mean_sd(values: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-fn history_chart(
-    title: &str,
-    y_label: &str,
-    sims: &[(&str, &Simulation)],
-    series: &[(&str, &str, f64)],
-) -> Chart {
+fn history_chart(title: &str, y_label: &str, sims: &[(&str, &Simulation)], series: &[(&str, &str, f64)]) -> Chart {
     let mut lines = Vec::new();
     for (tag, sim) in sims {
         let h = &sim.histories;
-        for (name, label, scale) in series {
+        for (k, (name, label, scale)) in series.iter().enumerate() {
             let values: Vec<f64> = if let Some(tyre) = name.strip_prefix("fv") {
                 let i: usize = tyre.parse::<usize>().unwrap_or(1) - 1;
                 h.contact_forces_kn[i].clone()
@@ -128,13 +113,9 @@ fn history_chart(
             };
             lines.push(Line {
                 label: format!("{label} ({tag})"),
-                points: h
-                    .time_s
-                    .iter()
-                    .zip(values)
-                    .map(|(t, v)| (*t, v * scale))
-                    .collect(),
+                points: h.time_s.iter().zip(values).map(|(t, v)| (*t, v * scale)).collect(),
                 dashed: *tag != "physical",
+                color: Some(k),
             });
         }
     }
@@ -168,12 +149,12 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
     .ok();
 
     // Natural frequencies and static loads.
+    writeln!(md, "## Natural frequencies and static loads (SPEC §3, §4)\n").ok();
     writeln!(
         md,
-        "## Natural frequencies and static loads (SPEC §3, §4)\n"
+        "| system | scale | lateral, ours (Hz) | lateral, paper | vertical, ours (Hz) | vertical, paper |"
     )
     .ok();
-    writeln!(md, "| system | scale | lateral, ours (Hz) | lateral, paper | vertical, ours (Hz) | vertical, paper |").ok();
     writeln!(md, "|---|---|---|---|---|---|").ok();
     for (i, scale) in SUSPENSION_SCALES.iter().enumerate() {
         let s = setup(Convention::Physical, *scale, RoadClassName::None, 1, None);
@@ -190,13 +171,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         )
         .ok();
     }
-    let model = build(&setup(
-        Convention::Physical,
-        1.0,
-        RoadClassName::None,
-        1,
-        None,
-    ));
+    let model = build(&setup(Convention::Physical, 1.0, RoadClassName::None, 1, None));
     let loads: Vec<String> = model
         .system()
         .contacts
@@ -213,11 +188,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
     .ok();
 
     // Time histories.
-    writeln!(
-        md,
-        "## Time histories at 40 km/h in a 20 m/s gust (Figs. 5–8)\n"
-    )
-    .ok();
+    writeln!(md, "## Time histories at 40 km/h in a 20 m/s gust (Figs. 5–8)\n").ok();
     writeln!(
         md,
         "Normal suspension, smooth road, at the end of the 0.5 s window (the paper's t = 5.0 s).\n"
@@ -227,22 +198,18 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         .iter()
         .map(|c| {
             let m = build(&setup(*c, 1.0, RoadClassName::None, 1, None));
-            (
-                *c,
-                m.simulate(40.0, 20.0, Recording::default()).expect("runs"),
-            )
+            (*c, m.simulate(40.0, 20.0, Recording::default()).expect("runs"))
         })
         .collect();
     let at_end = |sim: &Simulation, name: &str| {
-        let j = sim
-            .histories
-            .dof_names
-            .iter()
-            .position(|n| n == name)
-            .unwrap_or(0);
+        let j = sim.histories.dof_names.iter().position(|n| n == name).unwrap_or(0);
         *sim.histories.dofs[j].last().unwrap_or(&f64::NAN)
     };
-    writeln!(md, "| quantity | paper | reference `physical` | ours `physical` | reference `xu-guo-2003` | ours `xu-guo-2003` |").ok();
+    writeln!(
+        md,
+        "| quantity | paper | reference `physical` | ours `physical` | reference `xu-guo-2003` | ours `xu-guo-2003` |"
+    )
+    .ok();
     writeln!(md, "|---|---|---|---|---|---|").ok();
     let (p, x) = (&sims[0].1, &sims[1].1);
     let rows: [(&str, &str, [f64; 2], f64, f64); 6] = [
@@ -374,7 +341,11 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
 
     // Table 3.
     writeln!(md, "## Table 3: accident vehicle speed on a smooth road\n").ok();
-    writeln!(md, "Accident speed (km/h) and type (o overturning, s sideslip, r rotation) on the 2.5 km/h grid, climb search.\n").ok();
+    writeln!(
+        md,
+        "Accident speed (km/h) and type (o overturning, s sideslip, r rotation) on the 2.5 km/h grid, climb search.\n"
+    )
+    .ok();
     let mut table3: Vec<(Convention, f64, Vec<AccidentSpeed>)> = Vec::new();
     for c in conventions {
         for scale in SUSPENSION_SCALES {
@@ -494,20 +465,14 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                 .filter_map(|(g, a)| a.accident_speed_kmh.map(|v| (*g, v)))
                 .collect(),
             dashed: *c != Convention::Physical,
+            color: None,
         });
     }
     fig9.lines.retain(|l| !l.points.is_empty());
     // Six lines are legible; keep the rigid and normal systems of both conventions plus 0.5×.
-    fig9.lines.retain(|l| {
-        ["100×", "1×", "0.5×"]
-            .iter()
-            .any(|p| l.label.starts_with(p))
-    });
-    std::fs::write(
-        figures.join("accident_speed_smooth.svg"),
-        fig9.to_svg(860, 480)?,
-    )
-    .map_err(|e| e.to_string())?;
+    fig9.lines
+        .retain(|l| ["100×", "1×", "0.5×"].iter().any(|p| l.label.starts_with(p)));
+    std::fs::write(figures.join("accident_speed_smooth.svg"), fig9.to_svg(860, 480)?).map_err(|e| e.to_string())?;
     writeln!(
         md,
         "\n![accident speed against gust speed](figures/accident_speed_smooth.svg)\n"
@@ -536,7 +501,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
     )
     .ok();
     writeln!(md, "|---|---|{}", "---|".repeat(GUSTS_MS.len())).ok();
-    let mut class_means: Vec<(String, Vec<f64>)> = Vec::new();
+    let mut class_means: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in conventions {
         let smooth = &table3
             .iter()
@@ -579,13 +544,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                         (
                             *seed,
                             *g,
-                            accident_speed(
-                                &models[(*seed - 1) as usize],
-                                *g,
-                                &grid,
-                                SearchMethod::Auto,
-                            )
-                            .expect("runs"),
+                            accident_speed(&models[(*seed - 1) as usize], *g, &grid, SearchMethod::Auto).expect("runs"),
                         )
                     })
                     .collect();
@@ -600,32 +559,22 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                     let (mean, sd) = mean_sd(&v);
                     let (lo, hi) = v
                         .iter()
-                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-                            (a.min(*x), b.max(*x))
-                        });
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
                     let o = results
                         .iter()
-                        .filter(|r| {
-                            r.1 == g && r.2.accident_type == Some(AccidentType::Overturning)
-                        })
+                        .filter(|r| r.1 == g && r.2.accident_type == Some(AccidentType::Overturning))
                         .count();
-                    cells.push(format!(
-                        "{mean:.1} ± {sd:.1} ({lo:.1}–{hi:.1}; {o}/{} o)",
-                        v.len()
-                    ));
-                    means.push(mean);
+                    cells.push(format!("{mean:.1} ± {sd:.1} ({lo:.1}–{hi:.1}; {o}/{} o)", v.len()));
+                    means.push((mean, sd / (v.len() as f64).sqrt()));
                 }
-                let label = format!(
-                    "{}{}",
-                    class.name(),
-                    if per_radian { ", Ar/2π" } else { "" }
-                );
+                let label = format!("{}{}", class.name(), if per_radian { ", Ar/2π" } else { "" });
                 writeln!(md, "| `{}` | {label} | {} |", c.name(), cells.join(" | ")).ok();
                 class_means.push((format!("{} {label}", c.name()), means));
             }
         }
     }
     writeln!(md).ok();
+    let mut exception_classes: Vec<&str> = Vec::new();
     for c in conventions {
         for suffix in ["", ", Ar/2π"] {
             let smooth = &table3
@@ -633,51 +582,96 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                 .find(|(cc, s, _)| *cc == c && *s == 1.0)
                 .expect("computed")
                 .2;
-            let mut previous: Vec<f64> = smooth
+            // (mean, standard error) of the next-smoother road; the smooth road has no spread.
+            let mut previous: Vec<(f64, f64)> = smooth
                 .iter()
-                .map(|a| a.accident_speed_kmh.unwrap_or(f64::INFINITY))
+                .map(|a| (a.accident_speed_kmh.unwrap_or(f64::INFINITY), 0.0))
                 .collect();
-            let mut holds = true;
+            let mut previous_name = "none";
+            let mut exceptions = Vec::new();
             for class in classes {
                 let key = format!("{} {}{suffix}", c.name(), class.name());
-                let m = &class_means
-                    .iter()
-                    .find(|(k, _)| *k == key)
-                    .expect("computed")
-                    .1;
-                holds &= m.iter().zip(&previous).all(|(a, b)| a <= b);
+                let m = &class_means.iter().find(|(k, _)| *k == key).expect("computed").1;
+                for (g, ((mean, se), (prev, prev_se))) in m.iter().zip(&previous).enumerate() {
+                    if mean > prev {
+                        exception_classes.push(class.name());
+                        let se = (se * se + prev_se * prev_se).sqrt();
+                        exceptions.push(format!(
+                            "{} above {previous_name} at {} m/s by {:.1} km/h (standard error {se:.1})",
+                            class.name(),
+                            GUSTS_MS[g],
+                            mean - prev
+                        ));
+                    }
+                }
                 previous = m.clone();
+                previous_name = class.name();
             }
             writeln!(
                 md,
                 "* Rougher road → lower mean accident speed, `{}`{suffix}: {}.",
                 c.name(),
-                if holds {
-                    "holds at every gust speed (none > very good > good > average)"
+                if exceptions.is_empty() {
+                    "holds at every gust speed (none > very good > good > average)".to_string()
                 } else {
-                    "does not hold at every gust speed"
+                    format!("holds except {}", exceptions.join("; "))
                 }
             )
             .ok();
         }
     }
+    // How far each class moves the mean accident speed from the smooth road, over the gusts.
+    let mut shifts = Vec::new();
+    for c in conventions {
+        let smooth = &table3
+            .iter()
+            .find(|(cc, s, _)| *cc == c && *s == 1.0)
+            .expect("computed")
+            .2;
+        for suffix in ["", ", Ar/2π"] {
+            for class in classes {
+                let key = format!("{} {}{suffix}", c.name(), class.name());
+                let m = &class_means.iter().find(|(k, _)| *k == key).expect("computed").1;
+                let d: Vec<f64> = m
+                    .iter()
+                    .zip(smooth.iter())
+                    .map(|((mean, _), a)| mean - a.accident_speed_kmh.unwrap_or(f64::NAN))
+                    .collect();
+                let (lo, hi) = d
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+                shifts.push(format!("`{}` {}{suffix}: {lo:+.1} to {hi:+.1}", c.name(), class.name()));
+            }
+        }
+    }
+    writeln!(
+        md,
+        "\nMean accident speed minus the smooth road's, least to most over the seven gusts (km/h): {}.\n\n\
+         On a rough road the accident speed depends on where the road's excitation stands at the moment of gust entry, so a \
+         single seed says little: judge a road class by many seeds.{}\n",
+        shifts.join("; "),
+        if !exception_classes.is_empty() && exception_classes.iter().all(|c| *c == "very_good") {
+            " The exceptions above are all on the very good road, which moves the mean by little either way."
+        } else {
+            ""
+        }
+
+    )
+    .ok();
 
     // Fig. 6 on rough roads: the drop of the lowest tyre-2 force.
     writeln!(md, "\n## Roughness and the lowest contact force (Fig. 6)\n").ok();
     writeln!(
         md,
         "Drop of the lowest tyre-2 contact force in the window against the smooth road, 40 km/h, 20 m/s, normal suspension, \
-         `physical`, mean over seeds 1–8. The paper's Fig. 6 shows 0.1, 0.7 and 2.7 kN; the reference implementation of SPEC §6 \
-         gives 1.3, 3.1, 6.8 kN (Ar per cycle) and 0.4, 1.0, 2.4 kN (Ar/2π).\n"
+         `physical`: mean and root-mean-square over road seeds 1–8 and over seeds 1–160. The paper's Fig. 6 shows 0.1, 0.7 and \
+         2.7 kN; the reference implementation of SPEC §6 reports 1.3, 3.1, 6.8 kN (Ar per cycle) and 0.4, 1.0, 2.4 kN (Ar/2π) \
+         over its 8 seeds.\n"
     )
     .ok();
     let smooth_min = sims[0].1.summary.min_contact_force_kn[1];
-    writeln!(
-        md,
-        "| road | drop, Ar (kN) | drop, Ar/2π (kN) | paper (kN) |"
-    )
-    .ok();
-    writeln!(md, "|---|---|---|---|").ok();
+    writeln!(md, "| road | Ar: mean, 8 seeds | Ar: rms, 8 | Ar: mean, 160 | Ar: rms, 160 | Ar/2π: mean, 8 | Ar/2π: rms, 8 | Ar/2π: mean, 160 | Ar/2π: rms, 160 | paper |").ok();
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|").ok();
     let mut fig6r = Chart {
         title: "Tyre 2 contact force on rough roads, seed 1, 40 km/h, 20 m/s".into(),
         x_label: "time after gust entry (s)".into(),
@@ -685,94 +679,87 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         x_markers: vec![(0.0, "gust entry".into())],
         ..Default::default()
     };
-    fig6r.lines.push(Line {
-        label: "smooth".into(),
-        points: sims[0]
-            .1
-            .histories
+    let trace = |sim: &Simulation| -> Vec<(f64, f64)> {
+        sim.histories
             .time_s
             .iter()
-            .zip(&sims[0].1.histories.contact_forces_kn[1])
+            .zip(&sim.histories.contact_forces_kn[1])
             .map(|(t, f)| (*t, *f))
-            .collect(),
+            .collect()
+    };
+    fig6r.lines.push(Line {
+        label: "smooth".into(),
+        points: trace(&sims[0].1),
         dashed: false,
+        color: None,
     });
-    let mut closer = (0.0, 0.0);
+    // Summed |ours − paper| over the three roads: [Ar mean, Ar rms, Ar/2π mean, Ar/2π rms] over 8 seeds.
+    let mut miss = [0.0f64; 4];
     for (class, paper) in classes.iter().zip([0.1, 0.7, 2.7]) {
-        let drops: Vec<f64> = [false, true]
-            .iter()
-            .map(|per_radian| {
-                let v: Vec<f64> = (1..=8u64)
-                    .into_par_iter()
-                    .map(|seed| {
-                        let s = if *per_radian {
-                            setup(
-                                Convention::Physical,
-                                1.0,
-                                RoadClassName::Custom,
-                                seed,
-                                Some(
-                                    class.roughness_coefficient_m3() / (2.0 * std::f64::consts::PI),
-                                ),
-                            )
-                        } else {
-                            setup(Convention::Physical, 1.0, class_name(*class), seed, None)
-                        };
-                        smooth_min
-                            - build(&s)
-                                .simulate(40.0, 20.0, Recording::default())
-                                .expect("runs")
-                                .summary
-                                .min_contact_force_kn[1]
-                    })
-                    .collect();
-                mean_sd(&v).0
-            })
-            .collect();
-        closer.0 += (drops[0] - paper).abs();
-        closer.1 += (drops[1] - paper).abs();
-        writeln!(
-            md,
-            "| {} | {:.1} | {:.1} | {paper} |",
-            class.name(),
-            drops[0],
-            drops[1]
-        )
-        .ok();
-        let sim = build(&setup(
-            Convention::Physical,
-            1.0,
-            class_name(*class),
-            1,
-            None,
-        ))
-        .simulate(40.0, 20.0, Recording::default())
-        .expect("runs");
+        let mut cells = Vec::new();
+        for divisor in [1.0, 2.0 * std::f64::consts::PI] {
+            let drops: Vec<f64> = (1..=160u64)
+                .into_par_iter()
+                .map(|seed| {
+                    let s = setup(
+                        Convention::Physical,
+                        1.0,
+                        RoadClassName::Custom,
+                        seed,
+                        Some(class.roughness_coefficient_m3() / divisor),
+                    );
+                    smooth_min
+                        - build(&s)
+                            .simulate(40.0, 20.0, Recording::default())
+                            .expect("runs")
+                            .summary
+                            .min_contact_force_kn[1]
+                })
+                .collect();
+            for n in [8, 160] {
+                let d = &drops[..n];
+                let mean = d.iter().sum::<f64>() / n as f64;
+                let rms = (d.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+                cells.push(format!("{mean:.1} | {rms:.1}"));
+                if n == 8 {
+                    let base = if divisor == 1.0 { 0 } else { 2 };
+                    miss[base] += (mean - paper).abs();
+                    miss[base + 1] += (rms - paper).abs();
+                }
+            }
+        }
+        writeln!(md, "| {} | {} | {paper} |", class.name(), cells.join(" | ")).ok();
+        let sim = build(&setup(Convention::Physical, 1.0, class_name(*class), 1, None))
+            .simulate(40.0, 20.0, Recording::default())
+            .expect("runs");
         fig6r.lines.push(Line {
             label: class.name().replace('_', " "),
-            points: sim
-                .histories
-                .time_s
-                .iter()
-                .zip(&sim.histories.contact_forces_kn[1])
-                .map(|(t, f)| (*t, *f))
-                .collect(),
+            points: trace(&sim),
             dashed: false,
+            color: None,
         });
     }
     writeln!(
         md,
-        "\nThe Ar/2π roads lie closer to the paper's trend (summed |difference| {:.1} kN against {:.1} kN for Ar per cycle). \
-         We keep the per-cycle definition, which is the literature's and matches ISO 8608; a user who wants the paper's weaker \
+        "\nThe change of the lowest force has both signs from seed to seed (the road may be lifting or pressing the tyre when the \
+         gust arrives), so its mean is much smaller than its typical size. The reference's figures lie close to our \
+         root-mean-square drop; our mean drop is smaller. Our phases come from our own portable generator, so our seeds are not \
+         the reference's roads and only the statistics can be compared. Summed over the three roads, our 8-seed figures miss \
+         the paper's by {:.1} (mean) and {:.1} kN (rms) with Ar per cycle, and by {:.1} and {:.1} kN with Ar/2π: {}. We keep \
+         the per-cycle definition, which is the literature's and matches ISO 8608; a user who wants the paper's weaker \
          roughness passes `road: {{class: \"custom\", roughness_coefficient_m3: Ar/2π}}`.\n",
-        closer.1, closer.0
+        miss[0],
+        miss[1],
+        miss[2],
+        miss[3],
+        if miss[2] < miss[0] && miss[3] < miss[1] {
+            "the Ar/2π roads lie closer to the paper's trend by either measure, so the paper's roughness acted more weakly than the per-cycle definition gives"
+        } else {
+            "neither definition lies closer to the paper's trend by both measures"
+        }
     )
     .ok();
-    std::fs::write(
-        figures.join("fig6_rough_roads.svg"),
-        fig6r.to_svg(860, 480)?,
-    )
-    .map_err(|e| e.to_string())?;
+    std::fs::write(figures.join("fig6_rough_roads.svg"), fig6r.to_svg(860, 480)?).map_err(|e| e.to_string())?;
     writeln!(md, "![tyre 2 on rough roads](figures/fig6_rough_roads.svg)").ok();
 
     let path = out.join("reproduction.md");

@@ -85,20 +85,12 @@ fn roughness_lowers_the_mean_accident_speed() {
     let grid = SpeedGrid::default();
     let speeds: Vec<f64> = (1..=10)
         .map(|seed| {
-            accident_speed(
-                &rough_model(RoadClass::Average, seed),
-                20.0,
-                &grid,
-                SearchMethod::Auto,
-            )
-            .unwrap()
-            .accident_speed_kmh
-            .unwrap()
+            accident_speed(&rough_model(RoadClass::Average, seed), 20.0, &grid, SearchMethod::Auto)
+                .unwrap()
+                .accident_speed_kmh
+                .unwrap()
         })
         .collect();
     let mean = speeds.iter().sum::<f64>() / speeds.len() as f64;
-    assert!(
-        mean < 70.0,
-        "mean accident speed on the average road {mean} km/h"
-    );
+    assert!(mean < 70.0, "mean accident speed on the average road {mean} km/h");
 }

@@ -24,10 +24,7 @@ fn defaults_reproduce_the_paper_set_up() {
     let plan = accident(r#"{"gust_speed_ms": 20}"#).unwrap();
     let s = &plan.setup;
     assert_eq!(s.vehicle.preset, "xu-guo-truck");
-    assert_eq!(
-        (s.vehicle.suspension_scale, s.vehicle.damping_scale),
-        (1.0, 1.0)
-    );
+    assert_eq!((s.vehicle.suspension_scale, s.vehicle.damping_scale), (1.0, 1.0));
     assert_eq!(s.road.roughness_coefficient_m3, 0.0);
     assert_eq!(
         (s.road.seed, s.road.points, s.road.length_m, s.road.start_m),
@@ -35,10 +32,7 @@ fn defaults_reproduce_the_paper_set_up() {
     );
     assert_eq!((s.solver.dt_s, s.solver.theta), (0.005, 1.4));
     assert_eq!(
-        (
-            s.aero.air_density_kgm3,
-            s.vehicle.parameters.sideslip_coefficient
-        ),
+        (s.aero.air_density_kgm3, s.vehicle.parameters.sideslip_coefficient),
         (1.225, 1.0)
     );
     assert_eq!(
@@ -63,10 +57,7 @@ fn defaults_reproduce_the_paper_set_up() {
 fn damping_scale_follows_the_suspension_scale_unless_given() {
     let p = accident(r#"{"gust_speed_ms": 20, "vehicle": {"suspension_scale": 10}}"#).unwrap();
     assert_eq!(p.setup.vehicle.damping_scale, 10.0);
-    let p = accident(
-        r#"{"gust_speed_ms": 20, "vehicle": {"suspension_scale": 10, "damping_scale": 1}}"#,
-    )
-    .unwrap();
+    let p = accident(r#"{"gust_speed_ms": 20, "vehicle": {"suspension_scale": 10, "damping_scale": 1}}"#).unwrap();
     assert_eq!(p.setup.vehicle.damping_scale, 1.0);
 }
 
@@ -75,16 +66,8 @@ fn bad_input_names_the_field_and_the_allowed_range() {
     let cases: &[(&str, &str, Option<&str>)] = &[
         (r#"{"gust_speed_ms": 20, "colour": "red"}"#, "colour", None),
         (r#"{"gust_speed_ms": "NaN"}"#, "gust_speed_ms", None),
-        (
-            r#"{"gust_speed_ms": -1}"#,
-            "gust_speed_ms",
-            Some("[0, 80] m/s"),
-        ),
-        (
-            r#"{"gust_speed_ms": 1e6}"#,
-            "gust_speed_ms",
-            Some("[0, 80] m/s"),
-        ),
+        (r#"{"gust_speed_ms": -1}"#, "gust_speed_ms", Some("[0, 80] m/s")),
+        (r#"{"gust_speed_ms": 1e6}"#, "gust_speed_ms", Some("[0, 80] m/s")),
         (
             r#"{"gust_speed_ms": 20, "vehicle": {"preset": "bus"}}"#,
             "vehicle.preset",
@@ -176,18 +159,17 @@ fn bad_input_names_the_field_and_the_allowed_range() {
 #[test]
 fn the_canonical_key_ignores_field_order_and_spelled_out_defaults() {
     let a = accident(r#"{"gust_speed_ms": 20, "road": {"class": "good", "seed": 1}}"#).unwrap();
-    let b = accident(r#"{"road": {"seed": 1, "class": "good"}, "gust_speed_ms": 20.0, "aero": {"convention": "physical"}}"#).unwrap();
+    let b = accident(
+        r#"{"road": {"seed": 1, "class": "good"}, "gust_speed_ms": 20.0, "aero": {"convention": "physical"}}"#,
+    )
+    .unwrap();
     assert_eq!(a.canonical_key(), b.canonical_key());
     for other in [
         r#"{"gust_speed_ms": 20, "road": {"class": "good", "seed": 2}}"#,
         r#"{"gust_speed_ms": 20, "road": {"class": "good"}, "aero": {"convention": "xu-guo-2003"}}"#,
         r#"{"gust_speed_ms": 20.5, "road": {"class": "good"}}"#,
     ] {
-        assert_ne!(
-            a.canonical_key(),
-            accident(other).unwrap().canonical_key(),
-            "{other}"
-        );
+        assert_ne!(a.canonical_key(), accident(other).unwrap().canonical_key(), "{other}");
     }
 }
 
@@ -204,8 +186,7 @@ fn a_coefficient_table_replaces_the_formulas_and_must_cover_the_yaw_angle() {
         "pitch": c(|p| -2.0 * p.powf(1.32)),
         "yaw": c(|p| -2.0 * p.powf(1.77)),
     });
-    let body =
-        serde_json::json!({"gust_speed_ms": 20, "aero": {"coefficients": table}}).to_string();
+    let body = serde_json::json!({"gust_speed_ms": 20, "aero": {"coefficients": table}}).to_string();
     let r = ops::run_accident_speed(&accident(&body).unwrap()).unwrap();
     assert!((r.accident_speed_kmh.unwrap() - 80.0).abs() <= 2.5);
     assert_eq!(r.model.aero.coefficient_source, "table");
@@ -226,8 +207,7 @@ fn a_coefficient_table_replaces_the_formulas_and_must_cover_the_yaw_angle() {
 #[test]
 fn simulate_returns_every_series_and_respects_decimation() {
     let req: SimulateRequest =
-        parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 10}}"#)
-            .unwrap();
+        parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 10}}"#).unwrap();
     let r = ops::run_simulate(&ops::plan_simulate(&req, &Limits::default()).unwrap()).unwrap();
     assert_eq!(r.time_s.len(), 11);
     assert_eq!(r.series.len(), 19, "15 DOFs and 4 contact forces");

@@ -12,12 +12,7 @@ fn run(args: &[&str], stdin: &str) -> (i32, String, String) {
         .stderr(Stdio::piped())
         .spawn()
         .expect("the binary starts");
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(stdin.as_bytes())
-        .unwrap();
+    child.stdin.take().unwrap().write_all(stdin.as_bytes()).unwrap();
     let out = child.wait_with_output().unwrap();
     (
         out.status.code().unwrap_or(-1),
@@ -37,12 +32,7 @@ fn accident_speed_from_standard_input() {
     assert_eq!(v["accident_speed_kmh"], 72.5);
     assert_eq!(v["accident_type"], "sideslip");
     assert_eq!(v["model"]["aero"]["convention"], "physical");
-    assert!(
-        v["model"]["source"]
-            .as_str()
-            .unwrap()
-            .contains("Xu and W.H. Guo")
-    );
+    assert!(v["model"]["source"].as_str().unwrap().contains("Xu and W.H. Guo"));
 }
 
 #[test]
@@ -64,10 +54,7 @@ fn simulate_from_a_file() {
 
 #[test]
 fn sweep_rows() {
-    let (code, out, _) = run(
-        &["sweep"],
-        r#"{"gust_speeds_ms": [10, 25], "suspension_scales": [1]}"#,
-    );
+    let (code, out, _) = run(&["sweep"], r#"{"gust_speeds_ms": [10, 25], "suspension_scales": [1]}"#);
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let speeds: Vec<f64> = v["rows"]
@@ -82,10 +69,7 @@ fn sweep_rows() {
 #[test]
 fn bad_input_is_a_json_error_and_exit_code_2() {
     for (body, field) in [
-        (
-            r#"{"gust_speed_ms": 20, "road": {"class": "bumpy"}}"#,
-            "road.class",
-        ),
+        (r#"{"gust_speed_ms": 20, "road": {"class": "bumpy"}}"#, "road.class"),
         (r#"{"gust_speed_ms": -3}"#, "gust_speed_ms"),
         (r#"{"gust_speed_ms": 20, "extra": true}"#, "extra"),
         ("not json", "body"),
@@ -93,8 +77,7 @@ fn bad_input_is_a_json_error_and_exit_code_2() {
         let (code, out, err) = run(&["accident-speed"], body);
         assert_eq!(code, 2, "{body}");
         assert!(out.is_empty());
-        let v: serde_json::Value =
-            serde_json::from_str(&err).unwrap_or_else(|_| panic!("stderr is JSON: {err}"));
+        let v: serde_json::Value = serde_json::from_str(&err).unwrap_or_else(|_| panic!("stderr is JSON: {err}"));
         assert_eq!(v["field"], field, "{body}");
     }
 }

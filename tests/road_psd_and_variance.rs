@@ -52,9 +52,7 @@ fn the_periodogram_recovers_the_psd_in_every_octave() {
         let ratio: f64 = band
             .clone()
             .map(|j| {
-                2.0 * buf[j].norm_sqr()
-                    / ((n * n) as f64 * dn)
-                    / psd(spec.roughness_coefficient_m3, j as f64 * dn)
+                2.0 * buf[j].norm_sqr() / ((n * n) as f64 * dn) / psd(spec.roughness_coefficient_m3, j as f64 * dn)
             })
             .sum::<f64>()
             / band.len() as f64;
@@ -78,17 +76,10 @@ fn across_seeds_the_height_at_a_point_has_the_psd_variance() {
         ..RoadSpec::default()
     };
     let dn = 1.0 / spec.length_m;
-    let expected: f64 = (1..=spec.points / 2)
-        .map(|k| psd(ar, k as f64 * dn) * dn)
-        .sum();
+    let expected: f64 = (1..=spec.points / 2).map(|k| psd(ar, k as f64 * dn) * dn).sum();
     let seeds = 400;
     let var = (1..=seeds)
-        .map(|seed| {
-            generate(&RoadSpec { seed, ..spec })
-                .unwrap()
-                .height_m(37.3)
-                .powi(2)
-        })
+        .map(|seed| generate(&RoadSpec { seed, ..spec }).unwrap().height_m(37.3).powi(2))
         .sum::<f64>()
         / seeds as f64;
     // The sample variance of 400 Gaussian values is within ±3·sqrt(2/400) ≈ ±21 % nearly always.

@@ -37,10 +37,7 @@ fn reflection(system: &AssembledSystem) -> DMatrix<f64> {
 fn assert_invariant(a: &DMatrix<f64>, r: &DMatrix<f64>, what: &str) {
     let reflected = r.transpose() * a * r;
     let diff = (&reflected - a).amax();
-    assert!(
-        diff <= 1e-9 * a.amax(),
-        "{what} changes under reflection by {diff}"
-    );
+    assert!(diff <= 1e-9 * a.amax(), "{what} changes under reflection by {diff}");
 }
 
 #[test]

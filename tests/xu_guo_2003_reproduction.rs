@@ -10,8 +10,7 @@ use gustlimit::model::vehicle::{TruckBuilder, natural_frequencies};
 use serde_json::Value;
 
 fn reference() -> Value {
-    serde_json::from_str(include_str!("data/xu_guo_2003_reference.json"))
-        .expect("reference data parses")
+    serde_json::from_str(include_str!("data/xu_guo_2003_reference.json")).expect("reference data parses")
 }
 
 fn model(convention: Convention, scale: f64) -> Model {
@@ -41,12 +40,7 @@ fn static_tyre_loads_are_exact() {
     let m = model(Convention::Physical, 1.0);
     let front = f(&r["static_tyre_loads_kn"]["front"]);
     let rear = f(&r["static_tyre_loads_kn"]["rear"]);
-    let loads: Vec<f64> = m
-        .system()
-        .contacts
-        .iter()
-        .map(|c| c.static_load_n / 1000.0)
-        .collect();
+    let loads: Vec<f64> = m.system().contacts.iter().map(|c| c.static_load_n / 1000.0).collect();
     // Tyres 1, 3 front; 2, 4 rear. The reference prints five significant figures.
     for (i, load) in loads.iter().enumerate() {
         let expected = if i % 2 == 0 { front } else { rear };
@@ -121,24 +115,9 @@ fn check_time_history(convention: Convention, key: &str) {
         tol_disp,
         "Ys front",
     );
-    close(
-        end_value(&sim, "y_c1_m"),
-        f(&want["yc1_m"]),
-        tol_disp,
-        "Yc1",
-    );
-    close(
-        end_value(&sim, "psi_v_rad"),
-        f(&want["yaw_rad"]),
-        tol_disp,
-        "yaw",
-    );
-    close(
-        end_value(&sim, "phi_v_rad"),
-        f(&want["roll_rad"]),
-        tol_disp,
-        "roll",
-    );
+    close(end_value(&sim, "y_c1_m"), f(&want["yc1_m"]), tol_disp, "Yc1");
+    close(end_value(&sim, "psi_v_rad"), f(&want["yaw_rad"]), tol_disp, "yaw");
+    close(end_value(&sim, "phi_v_rad"), f(&want["roll_rad"]), tol_disp, "roll");
     close(
         sim.summary.peak_abs_zv_m,
         f(&want["peak_abs_zv_m"]),
@@ -177,12 +156,7 @@ fn accident_type(name: &str) -> AccidentType {
 fn check_table3(convention: Convention, key: &str) {
     let r = &reference()["accident_speed_smooth_road"];
     let tolerance = f(&r["tolerance_kmh"]);
-    let gusts: Vec<f64> = r["gust_speeds_ms"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(f)
-        .collect();
+    let gusts: Vec<f64> = r["gust_speeds_ms"].as_array().unwrap().iter().map(f).collect();
     for (scale_key, scale) in [("100", 100.0), ("1", 1.0)] {
         let m = model(convention, scale);
         let rows = r["reference"][key][scale_key].as_array().unwrap();

@@ -20,11 +20,7 @@ pub struct FieldError {
 
 impl FieldError {
     /// A new field error.
-    pub fn new(
-        field: impl Into<String>,
-        message: impl Into<String>,
-        allowed: Option<String>,
-    ) -> Self {
+    pub fn new(field: impl Into<String>, message: impl Into<String>, allowed: Option<String>) -> Self {
         Self {
             field: field.into(),
             message: message.into(),
@@ -79,11 +75,7 @@ pub fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError>
     let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
-        let field = if path == "." {
-            "body".to_string()
-        } else {
-            path
-        };
+        let field = if path == "." { "body".to_string() } else { path };
         ApiError::Malformed(FieldError::new(field, inner.to_string(), None))
     })?;
     de.end()

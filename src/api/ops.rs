@@ -11,9 +11,7 @@ use serde::Serialize;
 
 use super::error::{ApiError, FieldError};
 use super::request::{AccidentSpeedRequest, RoadClassName, SimulateRequest, SweepRequest};
-use super::response::{
-    AccidentSpeedResponse, SearchReport, SimulateResponse, SweepResponse, SweepRow,
-};
+use super::response::{AccidentSpeedResponse, SearchReport, SimulateResponse, SweepResponse, SweepRow};
 use super::setup::{self, Limits, ModelSetup, RoadSetup, SearchSetup, check_run_length, within};
 use crate::model::accident::{SearchMethod, accident_speed};
 use crate::model::road::RoadProfile;
@@ -78,31 +76,13 @@ fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str) -> Result
 
 /// Validates a `simulate` request.
 pub fn plan_simulate(req: &SimulateRequest, limits: &Limits) -> Result<SimulatePlan, ApiError> {
-    let setup = ModelSetup::resolve(
-        &req.vehicle,
-        &req.road,
-        &req.aero,
-        &req.criteria,
-        &req.solver,
-        limits,
-    )?;
-    let vehicle_speed_kmh = within(
-        "vehicle_speed_kmh",
-        req.vehicle_speed_kmh,
-        0.1,
-        300.0,
-        "km/h",
-    )?;
+    let setup = ModelSetup::resolve(&req.vehicle, &req.road, &req.aero, &req.criteria, &req.solver, limits)?;
+    let vehicle_speed_kmh = within("vehicle_speed_kmh", req.vehicle_speed_kmh, 0.1, 300.0, "km/h")?;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
     check_run_length(&setup, vehicle_speed_kmh, "vehicle_speed_kmh", limits)?;
     let decimation = req.output.decimation.unwrap_or(1);
     if decimation == 0 || decimation > 100_000 {
-        return Err(FieldError::range(
-            "output.decimation",
-            decimation as f64,
-            "[1, 100000]".into(),
-        )
-        .into());
+        return Err(FieldError::range("output.decimation", decimation as f64, "[1, 100000]".into()).into());
     }
     let include_run_in = req.output.include_run_in.unwrap_or(false);
     let window = setup.criteria.window_samples(setup.solver.dt_s);
@@ -165,18 +145,8 @@ pub fn run_simulate(plan: &SimulatePlan) -> Result<SimulateResponse, ApiError> {
 }
 
 /// Validates an `accident-speed` request.
-pub fn plan_accident_speed(
-    req: &AccidentSpeedRequest,
-    limits: &Limits,
-) -> Result<AccidentSpeedPlan, ApiError> {
-    let setup = ModelSetup::resolve(
-        &req.vehicle,
-        &req.road,
-        &req.aero,
-        &req.criteria,
-        &req.solver,
-        limits,
-    )?;
+pub fn plan_accident_speed(req: &AccidentSpeedRequest, limits: &Limits) -> Result<AccidentSpeedPlan, ApiError> {
+    let setup = ModelSetup::resolve(&req.vehicle, &req.road, &req.aero, &req.criteria, &req.solver, limits)?;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
     let search = setup::search(&req.search, limits)?;
     check_bisect(&setup, &search, "search.method")?;
@@ -191,12 +161,7 @@ pub fn plan_accident_speed(
 /// Runs an `accident-speed` plan.
 pub fn run_accident_speed(plan: &AccidentSpeedPlan) -> Result<AccidentSpeedResponse, ApiError> {
     let model = plan.setup.build()?;
-    let a = accident_speed(
-        &model,
-        plan.gust_speed_ms,
-        &plan.search.grid(),
-        plan.search.method,
-    )?;
+    let a = accident_speed(&model, plan.gust_speed_ms, &plan.search.grid(), plan.search.method)?;
     Ok(AccidentSpeedResponse {
         gust_speed_ms: plan.gust_speed_ms,
         accident_speed_kmh: a.accident_speed_kmh,
@@ -251,12 +216,7 @@ pub fn plan_sweep(req: &SweepRequest, limits: &Limits) -> Result<SweepPlan, ApiE
     };
     let search = setup::search(&req.search, limits)?;
     if req.gust_speeds_ms.is_empty() {
-        return Err(FieldError::new(
-            "gust_speeds_ms",
-            "is empty",
-            Some("at least one gust speed".into()),
-        )
-        .into());
+        return Err(FieldError::new("gust_speeds_ms", "is empty", Some("at least one gust speed".into())).into());
     }
     let gust_speeds_ms = req
         .gust_speeds_ms
@@ -301,10 +261,7 @@ pub fn plan_sweep(req: &SweepRequest, limits: &Limits) -> Result<SweepPlan, ApiE
         check_run_length(&row, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
     }
     Ok(SweepPlan {
-        fixed_damping_scale: req
-            .vehicle
-            .damping_scale
-            .map(|_| setup.vehicle.damping_scale),
+        fixed_damping_scale: req.vehicle.damping_scale.map(|_| setup.vehicle.damping_scale),
         setup,
         gust_speeds_ms,
         roads,

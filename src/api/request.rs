@@ -12,9 +12,7 @@ use crate::model::accident::SearchMethod;
 use crate::model::aero::{CoefficientTable, Convention};
 
 /// Road-roughness class names accepted in requests.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, ToSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RoadClassName {
     /// Smooth road (the default).

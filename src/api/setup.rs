@@ -10,9 +10,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::error::FieldError;
-use super::request::{
-    AeroBlock, CriteriaBlock, RoadBlock, RoadClassName, SearchBlock, SolverBlock, VehicleBlock,
-};
+use super::request::{AeroBlock, CriteriaBlock, RoadBlock, RoadClassName, SearchBlock, SolverBlock, VehicleBlock};
 use super::vehicles::{self, PRESET_XU_GUO_TRUCK};
 use crate::model::ModelError;
 use crate::model::accident::{Criteria, SearchMethod, SpeedGrid};
@@ -140,10 +138,7 @@ pub fn within(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f
         Err(FieldError::range(
             field,
             value,
-            format!(
-                "[{lo}, {hi}]{}{unit}",
-                if unit.is_empty() { "" } else { " " }
-            ),
+            format!("[{lo}, {hi}]{}{unit}", if unit.is_empty() { "" } else { " " }),
         ))
     }
 }
@@ -152,11 +147,7 @@ fn within_usize(field: &str, value: usize, lo: usize, hi: usize) -> Result<usize
     if (lo..=hi).contains(&value) {
         Ok(value)
     } else {
-        Err(FieldError::range(
-            field,
-            value as f64,
-            format!("[{lo}, {hi}]"),
-        ))
+        Err(FieldError::range(field, value as f64, format!("[{lo}, {hi}]")))
     }
 }
 
@@ -181,10 +172,7 @@ pub fn road_class(name: RoadClassName) -> Option<RoadClass> {
 
 /// Resolves the vehicle block.
 pub fn vehicle(block: &VehicleBlock) -> Result<VehicleSetup, FieldError> {
-    let preset = block
-        .preset
-        .clone()
-        .unwrap_or_else(|| PRESET_XU_GUO_TRUCK.to_string());
+    let preset = block.preset.clone().unwrap_or_else(|| PRESET_XU_GUO_TRUCK.to_string());
     let base = vehicles::preset(&preset).ok_or_else(|| {
         FieldError::new(
             "vehicle.preset",
@@ -216,11 +204,7 @@ pub fn vehicle(block: &VehicleBlock) -> Result<VehicleSetup, FieldError> {
 }
 
 /// Resolves the road block; `class` overrides the block's class (for sweeps).
-pub fn road(
-    block: &RoadBlock,
-    class: Option<RoadClassName>,
-    limits: &Limits,
-) -> Result<RoadSetup, FieldError> {
+pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) -> Result<RoadSetup, FieldError> {
     let class = class.or(block.class).unwrap_or(RoadClassName::None);
     let roughness_coefficient_m3 = match (road_class(class), block.roughness_coefficient_m3) {
         (None, Some(ar)) => within("road.roughness_coefficient_m3", ar, 0.0, 1e-2, "m³")?,
@@ -237,10 +221,7 @@ pub fn road(
                 "road.roughness_coefficient_m3",
                 format!(
                     "is only allowed with class `custom`, not `{}`",
-                    serde_json::to_value(class)
-                        .unwrap_or_default()
-                        .as_str()
-                        .unwrap_or("?")
+                    serde_json::to_value(class).unwrap_or_default().as_str().unwrap_or("?")
                 ),
                 None,
             ));
@@ -252,10 +233,7 @@ pub fn road(
         return Err(FieldError::new(
             "road.points",
             format!("{points} is odd"),
-            Some(format!(
-                "an even number in [16, {}]",
-                limits.max_road_points
-            )),
+            Some(format!("an even number in [16, {}]", limits.max_road_points)),
         ));
     }
     Ok(RoadSetup {
@@ -263,13 +241,7 @@ pub fn road(
         roughness_coefficient_m3,
         seed: block.seed.unwrap_or(1),
         points,
-        length_m: within(
-            "road.length_m",
-            block.length_m.unwrap_or(2048.0),
-            10.0,
-            100_000.0,
-            "m",
-        )?,
+        length_m: within("road.length_m", block.length_m.unwrap_or(2048.0), 10.0, 100_000.0, "m")?,
         start_m: within(
             "road.start_m",
             block.start_m.unwrap_or(-60.0),
@@ -277,13 +249,7 @@ pub fn road(
             100_000.0,
             "m",
         )?,
-        run_in_m: within(
-            "road.run_in_m",
-            block.run_in_m.unwrap_or(50.0),
-            1.0,
-            10_000.0,
-            "m",
-        )?,
+        run_in_m: within("road.run_in_m", block.run_in_m.unwrap_or(50.0), 1.0, 10_000.0, "m")?,
     })
 }
 
@@ -365,13 +331,7 @@ pub fn solver(block: &SolverBlock) -> Result<SolverSetup, FieldError> {
     let d = WilsonSettings::default();
     Ok(SolverSetup {
         dt_s: within("solver.dt_s", block.dt_s.unwrap_or(d.dt_s), 1e-5, 0.05, "s")?,
-        theta: within(
-            "solver.theta",
-            block.theta.unwrap_or(d.theta),
-            1.37,
-            3.0,
-            "",
-        )?,
+        theta: within("solver.theta", block.theta.unwrap_or(d.theta), 1.37, 3.0, "")?,
         tolerance_n: within(
             "solver.tolerance_n",
             block.tolerance_n.unwrap_or(d.tolerance),
@@ -433,12 +393,7 @@ pub fn search(block: &SearchBlock, limits: &Limits) -> Result<SearchSetup, Field
 }
 
 /// Checks that one run at `speed_kmh` stays within the step limit.
-pub fn check_run_length(
-    setup: &ModelSetup,
-    speed_kmh: f64,
-    field: &str,
-    limits: &Limits,
-) -> Result<(), FieldError> {
+pub fn check_run_length(setup: &ModelSetup, speed_kmh: f64, field: &str, limits: &Limits) -> Result<(), FieldError> {
     let window = setup.criteria.window_samples(setup.solver.dt_s);
     let run_in = if setup.road.roughness_coefficient_m3 > 0.0 {
         (setup.road.run_in_m / (speed_kmh / 3.6 * setup.solver.dt_s)).ceil()
@@ -519,14 +474,7 @@ impl ModelSetup {
             tolerance: self.solver.tolerance_n,
             max_iterations: self.solver.max_iterations,
         };
-        Model::new(
-            &vehicle,
-            aero,
-            road,
-            self.criteria,
-            solver,
-            self.road.run_in_m,
-        )
+        Model::new(&vehicle, aero, road, self.criteria, solver, self.road.run_in_m)
     }
 
     /// Builds the runnable model, generating its road.

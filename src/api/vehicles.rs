@@ -35,35 +35,11 @@ pub struct ParameterInfo {
 /// (name, unit, description, min, max) of every truck parameter; the names are the fields of
 /// [`TruckParameters`].
 const RANGES: &[(&str, &str, &str, f64, f64)] = &[
-    (
-        "full_length_m",
-        "m",
-        "full length L (reported only)",
-        1.0,
-        50.0,
-    ),
+    ("full_length_m", "m", "full length L (reported only)", 1.0, 50.0),
     ("body_mass_kg", "kg", "body mass Mv", 100.0, 100_000.0),
-    (
-        "body_pitch_inertia_kgm2",
-        "kg·m²",
-        "body pitch inertia Jyv",
-        10.0,
-        1e7,
-    ),
-    (
-        "body_roll_inertia_kgm2",
-        "kg·m²",
-        "body roll inertia Jxv",
-        10.0,
-        1e7,
-    ),
-    (
-        "body_yaw_inertia_kgm2",
-        "kg·m²",
-        "body yaw inertia Jzv",
-        10.0,
-        1e8,
-    ),
+    ("body_pitch_inertia_kgm2", "kg·m²", "body pitch inertia Jyv", 10.0, 1e7),
+    ("body_roll_inertia_kgm2", "kg·m²", "body roll inertia Jxv", 10.0, 1e7),
+    ("body_yaw_inertia_kgm2", "kg·m²", "body yaw inertia Jzv", 10.0, 1e8),
     (
         "front_axle_body_mass_kg",
         "kg",
@@ -134,20 +110,8 @@ const RANGES: &[(&str, &str, &str, f64, f64)] = &[
         1.0,
         1e8,
     ),
-    (
-        "reference_area_m2",
-        "m²",
-        "aerodynamic reference area Af",
-        0.1,
-        200.0,
-    ),
-    (
-        "reference_height_m",
-        "m",
-        "aerodynamic reference height hv",
-        0.1,
-        10.0,
-    ),
+    ("reference_area_m2", "m²", "aerodynamic reference area Af", 0.1, 200.0),
+    ("reference_height_m", "m", "aerodynamic reference height hv", 0.1, 10.0),
     (
         "front_axle_to_cg_m",
         "m",
@@ -177,13 +141,7 @@ const RANGES: &[(&str, &str, &str, f64, f64)] = &[
         0.01,
         10.0,
     ),
-    (
-        "gravity_ms2",
-        "m/s²",
-        "gravitational acceleration g",
-        1.0,
-        30.0,
-    ),
+    ("gravity_ms2", "m/s²", "gravitational acceleration g", 1.0, 30.0),
 ];
 
 /// The parameters of a preset with units and ranges, in Table 1 order.
@@ -210,8 +168,8 @@ pub fn apply_overrides(
     let Some(overrides) = overrides else {
         return Ok(base);
     };
-    let mut values = serde_json::to_value(base)
-        .map_err(|e| FieldError::new("vehicle.parameters", e.to_string(), None))?;
+    let mut values =
+        serde_json::to_value(base).map_err(|e| FieldError::new("vehicle.parameters", e.to_string(), None))?;
     for (name, &value) in overrides {
         let field = format!("vehicle.parameters.{name}");
         let Some(&(_, unit, _, min, max)) = RANGES.iter().find(|r| r.0 == name) else {
@@ -224,8 +182,7 @@ pub fn apply_overrides(
         super::setup::within(&field, value, min, max, unit)?;
         values[name.as_str()] = serde_json::json!(value);
     }
-    serde_json::from_value(values)
-        .map_err(|e| FieldError::new("vehicle.parameters", e.to_string(), None))
+    serde_json::from_value(values).map_err(|e| FieldError::new("vehicle.parameters", e.to_string(), None))
 }
 
 #[cfg(test)]

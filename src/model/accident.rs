@@ -77,12 +77,7 @@ impl Criteria {
     /// Checks that every threshold is finite and the window positive.
     pub fn validate(&self) -> Result<(), ModelError> {
         let checks = [
-            (
-                "criteria.window_s",
-                self.window_s,
-                self.window_s > 0.0,
-                "(0, ∞) s",
-            ),
+            ("criteria.window_s", self.window_s, self.window_s > 0.0, "(0, ∞) s"),
             (
                 "criteria.overturning_kn",
                 self.overturning_kn,
@@ -104,11 +99,7 @@ impl Criteria {
         ];
         for (name, value, ok, allowed) in checks {
             if !(value.is_finite() && ok) {
-                return Err(ModelError::OutOfRange {
-                    name,
-                    value,
-                    allowed,
-                });
+                return Err(ModelError::OutOfRange { name, value, allowed });
             }
         }
         Ok(())
@@ -177,9 +168,7 @@ impl SpeedGrid {
 }
 
 /// How to search the grid.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SearchMethod {
     /// The paper's ascending climb.
@@ -232,12 +221,7 @@ pub fn accident_speed(
     }
 }
 
-fn answer(
-    grid: &SpeedGrid,
-    method: SearchMethod,
-    evaluations: usize,
-    hit: Option<(usize, Summary)>,
-) -> AccidentSpeed {
+fn answer(grid: &SpeedGrid, method: SearchMethod, evaluations: usize, hit: Option<(usize, Summary)>) -> AccidentSpeed {
     match hit {
         Some((k, s)) => AccidentSpeed {
             accident_speed_kmh: Some(grid.speed_kmh(k)),
@@ -274,11 +258,7 @@ where
 
 /// The climb, `batch` grid speeds at a time in parallel; the first batch with an accident
 /// gives its lowest accident speed, which is the climb's answer.
-pub fn climb_parallel<F>(
-    grid: &SpeedGrid,
-    eval: F,
-    batch: usize,
-) -> Result<AccidentSpeed, ModelError>
+pub fn climb_parallel<F>(grid: &SpeedGrid, eval: F, batch: usize) -> Result<AccidentSpeed, ModelError>
 where
     F: Fn(usize) -> Result<Summary, ModelError> + Sync,
 {
@@ -287,8 +267,7 @@ where
     let mut start = 0;
     while start < len {
         let end = (start + batch).min(len);
-        let results: Vec<Result<Summary, ModelError>> =
-            (start..end).into_par_iter().map(&eval).collect();
+        let results: Vec<Result<Summary, ModelError>> = (start..end).into_par_iter().map(&eval).collect();
         evaluations += end - start;
         for (k, r) in (start..end).zip(results) {
             let s = r?;
@@ -327,12 +306,7 @@ where
             lo = mid;
         }
     }
-    Ok(answer(
-        grid,
-        SearchMethod::Bisect,
-        evaluations,
-        Some((hi, at_hi)),
-    ))
+    Ok(answer(grid, SearchMethod::Bisect, evaluations, Some((hi, at_hi))))
 }
 
 #[cfg(test)]
@@ -376,10 +350,7 @@ mod tests {
             let c = climb(&g, eval).unwrap();
             let b = bisect(&g, eval).unwrap();
             let p = climb_parallel(&g, eval, 3).unwrap();
-            assert_eq!(
-                c.accident_speed_kmh, b.accident_speed_kmh,
-                "first = {first}"
-            );
+            assert_eq!(c.accident_speed_kmh, b.accident_speed_kmh, "first = {first}");
             assert_eq!(c.accident_speed_kmh, p.accident_speed_kmh);
             assert_eq!(c.last_safe_speed_kmh, b.last_safe_speed_kmh);
         }

@@ -13,9 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::error::ModelError;
 
 /// Which sign convention the wind loads follow (SPEC §8).
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema)]
 pub enum Convention {
     /// Every load acts in its physical sense; Coleman & Baker's `CR` is about the ground, so the
     /// moment about the centre of gravity is `q·hv·(CR − CS)`. The default, for decisions.
@@ -93,10 +91,7 @@ impl CoefficientTable {
             ("yaw", &self.yaw),
         ] {
             if col.len() != n {
-                return Err(format!(
-                    "column {name} has {} values for {n} yaw angles",
-                    col.len()
-                ));
+                return Err(format!("column {name} has {} values for {n} yaw angles", col.len()));
             }
             if col.iter().any(|v| !v.is_finite()) {
                 return Err(format!("column {name} has a value that is not finite"));

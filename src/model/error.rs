@@ -47,9 +47,7 @@ pub enum ModelError {
     NonFinite { time_s: f64 },
 
     /// The vehicle would leave the generated road profile.
-    #[error(
-        "the road profile covers x = {start_m} … {end_m} m, but the run needs {needed_from_m} … {needed_to_m} m"
-    )]
+    #[error("the road profile covers x = {start_m} … {end_m} m, but the run needs {needed_from_m} … {needed_to_m} m")]
     RoadTooShort {
         start_m: f64,
         end_m: f64,
@@ -58,9 +56,7 @@ pub enum ModelError {
     },
 
     /// A user coefficient table does not cover the yaw angle the run needs.
-    #[error(
-        "the aerodynamic coefficient table covers {min_deg}° … {max_deg}°, but the run needs {needed_deg}°"
-    )]
+    #[error("the aerodynamic coefficient table covers {min_deg}° … {max_deg}°, but the run needs {needed_deg}°")]
     CoefficientTableRange {
         min_deg: f64,
         max_deg: f64,
@@ -69,9 +65,7 @@ pub enum ModelError {
 
     /// Bisection is valid only where the outcome is monotonic in speed: on a smooth road
     /// (SPEC §1). On a rough road it can skip the lowest accident speed.
-    #[error(
-        "the bisect search is valid only on a smooth road (roughness coefficient {roughness_coefficient_m3} m³)"
-    )]
+    #[error("the bisect search is valid only on a smooth road (roughness coefficient {roughness_coefficient_m3} m³)")]
     BisectOnRoughRoad { roughness_coefficient_m3: f64 },
 
     /// Any other argument outside its range (the name says which).

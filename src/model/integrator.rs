@@ -249,10 +249,7 @@ impl WilsonTheta {
                 MassMatrix::Diagonal(d) => d[i] * self.tm[i],
                 MassMatrix::Dense(m) => dot(&m[i * n..(i + 1) * n], &self.tm),
             };
-            self.fhat[i] = load_t[i]
-                + theta * (load_t1[i] - load_t[i])
-                + inertia
-                + self.damping.row_dot(i, &self.tc);
+            self.fhat[i] = load_t[i] + theta * (load_t1[i] - load_t[i]) + inertia + self.damping.row_dot(i, &self.tc);
         }
         for i in 0..n {
             self.y0[i] = dot(&self.p[i * n..(i + 1) * n], &self.fhat);
@@ -333,11 +330,7 @@ impl SparseRows {
         let mut starts = vec![0];
         let mut entries = Vec::new();
         for i in 0..a.nrows() {
-            entries.extend(
-                (0..a.ncols())
-                    .filter(|&j| a[(i, j)] != 0.0)
-                    .map(|j| (j, a[(i, j)])),
-            );
+            entries.extend((0..a.ncols()).filter(|&j| a[(i, j)] != 0.0).map(|j| (j, a[(i, j)])));
             starts.push(entries.len());
         }
         Self { starts, entries }
@@ -368,10 +361,7 @@ fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
 }
 
 /// Gaussian elimination with partial pivoting on an augmented m×(m+1) system.
-fn solve_small(
-    a: &mut [[f64; MAX_VARIABLE + 1]; MAX_VARIABLE],
-    m: usize,
-) -> Option<[f64; MAX_VARIABLE]> {
+fn solve_small(a: &mut [[f64; MAX_VARIABLE + 1]; MAX_VARIABLE], m: usize) -> Option<[f64; MAX_VARIABLE]> {
     for col in 0..m {
         let pivot = (col..m).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
         if a[pivot][col].abs() < 1e-300 {
@@ -415,10 +405,7 @@ mod tests {
         let wn = (k / m).sqrt();
         let zeta = c / (2.0 * (k * m).sqrt());
         let wd = wn * (1.0 - zeta * zeta).sqrt();
-        f / k
-            * (1.0
-                - (-zeta * wn * t).exp()
-                    * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin()))
+        f / k * (1.0 - (-zeta * wn * t).exp() * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin()))
     }
 
     fn max_error(dt: f64) -> f64 {
@@ -440,8 +427,7 @@ mod tests {
         let mut worst: f64 = 0.0;
         let steps = (2.0 / dt).round() as usize;
         for n in 1..=steps {
-            w.step(&mut s, &[f], &[f], &mut [], n as f64 * dt, |_, _| 0.0)
-                .unwrap();
+            w.step(&mut s, &[f], &[f], &mut [], n as f64 * dt, |_, _| 0.0).unwrap();
             worst = worst.max((s.u[0] - exact(n as f64 * dt, m, c, k, f)).abs());
         }
         worst / (f / k)
@@ -487,15 +473,8 @@ mod tests {
     fn the_low_rank_update_equals_a_direct_solve() {
         // Three DOFs, one massless with variable damping: compare against K̂ built in full.
         let mass = DMatrix::from_row_slice(3, 3, &[2.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
-        let damp =
-            DMatrix::from_row_slice(3, 3, &[5.0, -1.0, 0.0, -1.0, 3.0, -2.0, 0.0, -2.0, 2.0]);
-        let stiff = DMatrix::from_row_slice(
-            3,
-            3,
-            &[
-                900.0, -300.0, 0.0, -300.0, 700.0, -400.0, 0.0, -400.0, 400.0,
-            ],
-        );
+        let damp = DMatrix::from_row_slice(3, 3, &[5.0, -1.0, 0.0, -1.0, 3.0, -2.0, 0.0, -2.0, 2.0]);
+        let stiff = DMatrix::from_row_slice(3, 3, &[900.0, -300.0, 0.0, -300.0, 700.0, -400.0, 0.0, -400.0, 400.0]);
         let settings = WilsonSettings::default();
         let mut w = WilsonTheta::new(&mass, &damp, &stiff, &[2], settings).unwrap();
         let mut s = State::zeros(3);
@@ -543,9 +522,6 @@ mod tests {
             c[0] += 1.0;
             1.0
         });
-        assert!(matches!(
-            r,
-            Err(ModelError::NotConverged { iterations: 3, .. })
-        ));
+        assert!(matches!(r, Err(ModelError::NotConverged { iterations: 3, .. })));
     }
 }

@@ -207,9 +207,7 @@ pub fn phases(seed: u64, count: usize) -> Vec<f64> {
     let mut rng = ChaCha20Rng::from_seed(key);
     // Top 53 bits → uniform on [0, 1) with every value exactly representable.
     let scale = 2.0 * PI / (1u64 << 53) as f64;
-    (0..count)
-        .map(|_| (rng.next_u64() >> 11) as f64 * scale)
-        .collect()
+    (0..count).map(|_| (rng.next_u64() >> 11) as f64 * scale).collect()
 }
 
 /// Generates the profile of SPEC §6 by one inverse FFT.
@@ -236,10 +234,7 @@ pub fn generate(spec: &RoadSpec) -> Result<RoadProfile, ModelError> {
 impl RoadProfile {
     /// A profile from given heights (useful for tests and user-supplied profiles).
     pub fn from_heights(start_m: f64, spacing_m: f64, heights_m: Vec<f64>) -> Self {
-        let slopes = heights_m
-            .windows(2)
-            .map(|w| (w[1] - w[0]) / spacing_m)
-            .collect();
+        let slopes = heights_m.windows(2).map(|w| (w[1] - w[0]) / spacing_m).collect();
         Self {
             start_m,
             spacing_m,

@@ -146,13 +146,7 @@ impl Model {
             )));
         }
         let sideslip: Vec<usize> = system.contacts.iter().map(|c| c.sideslip_dof).collect();
-        let integrator = WilsonTheta::new(
-            &system.mass,
-            &system.damping,
-            &system.stiffness,
-            &sideslip,
-            solver,
-        )?;
+        let integrator = WilsonTheta::new(&system.mass, &system.damping, &system.stiffness, &sideslip, solver)?;
         Ok(Self {
             system,
             integrator,
@@ -210,12 +204,7 @@ impl Model {
     }
 
     /// A full run with its time histories.
-    pub fn simulate(
-        &self,
-        speed_kmh: f64,
-        gust_ms: f64,
-        recording: Recording,
-    ) -> Result<Simulation, ModelError> {
+    pub fn simulate(&self, speed_kmh: f64, gust_ms: f64, recording: Recording) -> Result<Simulation, ModelError> {
         let decimation = recording.decimation.max(1);
         let n_dofs = self.system.dofs();
         let nc = self.system.contacts.len();
@@ -226,10 +215,7 @@ impl Model {
             contact_forces_kn: vec![Vec::new(); nc],
         };
         let entry = self.gust_entry_sample(speed_kmh);
-        let last = entry
-            + self
-                .criteria
-                .window_samples(self.integrator.settings().dt_s);
+        let last = entry + self.criteria.window_samples(self.integrator.settings().dt_s);
         let first = if recording.include_run_in { 0 } else { entry };
         let summary = self.run(speed_kmh, gust_ms, false, |n, t, s, f| {
             if n >= first && ((n - first) % decimation == 0 || n == last) {
@@ -242,10 +228,7 @@ impl Model {
                 }
             }
         })?;
-        Ok(Simulation {
-            histories: h,
-            summary,
-        })
+        Ok(Simulation { histories: h, summary })
     }
 
     /// A run that stops at the first accident: what the accident-speed search needs.
@@ -309,11 +292,7 @@ impl Model {
         // Road: each tyre's height relative to its height at the start (SPEC §6).
         let x_start = -self.run_in_m;
         let start_heights: Vec<f64> = match &self.road {
-            Some(road) => sys
-                .contacts
-                .iter()
-                .map(|c| road.height_m(x_start + c.x_m))
-                .collect(),
+            Some(road) => sys.contacts.iter().map(|c| road.height_m(x_start + c.x_m)).collect(),
             None => vec![0.0; nc],
         };
         let road_inputs = |sample: usize, zc: &mut [f64], rate: &mut [f64]| {
@@ -418,10 +397,7 @@ impl Model {
             std::mem::swap(&mut road_t, &mut road_t1);
             let sample = step + 1;
             observe(sample, time(sample), &state, &forces);
-            if sample > entry
-                && self.check(&state, &forces, time(sample), &mut summary)
-                && stop_at_accident
-            {
+            if sample > entry && self.check(&state, &forces, time(sample), &mut summary) && stop_at_accident {
                 break;
             }
         }
@@ -444,11 +420,7 @@ impl Model {
         s.max_abs_yaw_rad = s.max_abs_yaw_rad.max(yaw.abs());
         s.peak_abs_zv_m = s.peak_abs_zv_m.max(zv.abs());
         let met = [
-            (
-                AccidentType::Overturning,
-                lifted,
-                &mut s.first_crossing.overturning_s,
-            ),
+            (AccidentType::Overturning, lifted, &mut s.first_crossing.overturning_s),
             (
                 AccidentType::Sideslip,
                 yv.abs() > c.sideslip_m,
@@ -495,9 +467,7 @@ mod tests {
 
     #[test]
     fn no_wind_and_no_roughness_leaves_the_vehicle_at_rest() {
-        let s = model(None)
-            .simulate(60.0, 0.0, Recording::default())
-            .unwrap();
+        let s = model(None).simulate(60.0, 0.0, Recording::default()).unwrap();
         for series in &s.histories.dofs {
             assert!(series.iter().all(|x| *x == 0.0));
         }

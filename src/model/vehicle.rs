@@ -306,12 +306,7 @@ impl Vehicle {
                 }
                 None => {
                     reduced_of[i] = Some(names.len());
-                    names.push(format!(
-                        "{}_{}_{}",
-                        m.symbol(),
-                        self.bodies[b].symbol,
-                        m.unit()
-                    ));
+                    names.push(format!("{}_{}_{}", m.symbol(), self.bodies[b].symbol, m.unit()));
                     vertical.push(m.is_vertical());
                 }
             }
@@ -349,12 +344,8 @@ impl Vehicle {
                         let [x, y, z] = point_m;
                         // Point displacement along the axis, SPEC §2.
                         let terms: &[(Motion, f64)] = match e.axis {
-                            Axis::Vertical => {
-                                &[(Motion::Heave, 1.0), (Motion::Roll, y), (Motion::Pitch, -x)]
-                            }
-                            Axis::Lateral => {
-                                &[(Motion::Sway, 1.0), (Motion::Roll, -z), (Motion::Yaw, x)]
-                            }
+                            Axis::Vertical => &[(Motion::Heave, 1.0), (Motion::Roll, y), (Motion::Pitch, -x)],
+                            Axis::Lateral => &[(Motion::Sway, 1.0), (Motion::Roll, -z), (Motion::Yaw, x)],
                         };
                         for &(m, coef) in terms {
                             if let Some(i) = find(body, m) {
@@ -399,12 +390,12 @@ impl Vehicle {
         // 5. Contacts.
         let mut contacts = Vec::with_capacity(nc);
         for (ci, c) in self.contacts.iter().enumerate() {
-            let sway = find(c.tyre_body, Motion::Sway).ok_or_else(|| {
-                ModelError::InvalidVehicle(format!("contact {ci}: its tyre body has no sway DOF"))
-            })?;
-            let e = self.elements.get(c.support_element).ok_or_else(|| {
-                ModelError::InvalidVehicle(format!("contact {ci}: support element does not exist"))
-            })?;
+            let sway = find(c.tyre_body, Motion::Sway)
+                .ok_or_else(|| ModelError::InvalidVehicle(format!("contact {ci}: its tyre body has no sway DOF")))?;
+            let e = self
+                .elements
+                .get(c.support_element)
+                .ok_or_else(|| ModelError::InvalidVehicle(format!("contact {ci}: support element does not exist")))?;
             let (b, road) = &rows[c.support_element];
             let rho = match road {
                 Some((rc, rho)) if *rc == ci => *rho,
@@ -524,15 +515,9 @@ pub fn modes(system: &AssembledSystem) -> Result<Vec<Mode>, ModelError> {
     let keep = system.free_dofs_with_tyres_held();
     let m = system.mass.select_rows(&keep).select_columns(&keep);
     let k = system.stiffness.select_rows(&keep).select_columns(&keep);
-    let chol = m
-        .clone()
-        .cholesky()
-        .ok_or(ModelError::MassNotPositiveDefinite)?;
+    let chol = m.clone().cholesky().ok_or(ModelError::MassNotPositiveDefinite)?;
     let l = chol.l();
-    let l_inv = l
-        .clone()
-        .try_inverse()
-        .ok_or(ModelError::MassNotPositiveDefinite)?;
+    let l_inv = l.clone().try_inverse().ok_or(ModelError::MassNotPositiveDefinite)?;
     let a = &l_inv * &k * l_inv.transpose();
     let a = (&a + a.transpose()) * 0.5;
     let eig = a.symmetric_eigen();
@@ -720,13 +705,7 @@ impl TruckBuilder {
             roll_inertia_kgm2: p.body_roll_inertia_kgm2,
             pitch_inertia_kgm2: p.body_pitch_inertia_kgm2,
             yaw_inertia_kgm2: p.body_yaw_inertia_kgm2,
-            motions: vec![
-                Motion::Heave,
-                Motion::Sway,
-                Motion::Pitch,
-                Motion::Roll,
-                Motion::Yaw,
-            ],
+            motions: vec![Motion::Heave, Motion::Sway, Motion::Pitch, Motion::Roll, Motion::Yaw],
         }];
         let mut elements = Vec::new();
         let mut contacts = Vec::new();
@@ -869,10 +848,7 @@ mod tests {
     fn truck_has_fifteen_dofs_after_the_axle_rods() {
         let s = truck(1.0);
         assert_eq!(s.dofs(), 15);
-        assert_eq!(
-            s.dof_names.iter().filter(|n| n.starts_with("y_s_")).count(),
-            2
-        );
+        assert_eq!(s.dof_names.iter().filter(|n| n.starts_with("y_s_")).count(), 2);
         // The lateral DOF of a whole axle carries both its bodies' mass.
         let front = s.dof_names.iter().position(|n| n == "y_s_front_m").unwrap();
         assert_eq!(s.mass[(front, front)], 1600.0);
