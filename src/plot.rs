@@ -139,6 +139,7 @@ mod tests {
                 label: "Yv".into(),
                 points: vec![(0.0, 0.0), (0.5, 0.27)],
                 dashed: false,
+                color: None,
             }],
             x_markers: vec![(0.0, "gust entry".into())],
             y_markers: vec![(0.5, "sideslip limit".into())],
