@@ -14,7 +14,7 @@ use gustlimit::api::Limits;
 use gustlimit::api::error::parse;
 use gustlimit::api::ops;
 use gustlimit::model::road::{RoadClass, RoadSpec, generate};
-use gustlimit::model::simulate::Recording;
+use gustlimit::model::simulate::{Cancel, Recording};
 
 fn bench(c: &mut Criterion) {
     let limits = Limits::default();
@@ -44,7 +44,7 @@ fn bench(c: &mut Criterion) {
 
     let search = ops::plan_accident_speed(&parse(br#"{"gust_speed_ms": 20}"#).unwrap(), &limits).unwrap();
     c.bench_function("c_accident_speed_search_20ms_smooth", |b| {
-        b.iter(|| black_box(ops::run_accident_speed(black_box(&search)).unwrap()))
+        b.iter(|| black_box(ops::run_accident_speed(black_box(&search), &Cancel::new()).unwrap()))
     });
 
     let tables: Vec<ops::SweepPlan> = ["physical", "xu-guo-2003"]
@@ -61,7 +61,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("70_searches_smooth_road", |b| {
         b.iter(|| {
             for t in &tables {
-                black_box(ops::run_sweep(t).unwrap());
+                black_box(ops::run_sweep(t, &Cancel::new()).unwrap());
             }
         })
     });

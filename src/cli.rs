@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use crate::api::error::parse;
 use crate::api::{ApiError, Limits, ops};
+use crate::model::simulate::Cancel;
 
 /// Which operation a command runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,12 +37,18 @@ pub fn execute(op: Operation, body: &[u8], limits: &Limits) -> Result<String, Ap
         serde_json::to_string_pretty(v).unwrap_or_default()
     }
     Ok(match op {
-        Operation::Simulate => json(&ops::run_simulate(&ops::plan_simulate(&parse(body)?, limits)?)?),
-        Operation::AccidentSpeed => json(&ops::run_accident_speed(&ops::plan_accident_speed(
-            &parse(body)?,
-            limits,
-        )?)?),
-        Operation::Sweep => json(&ops::run_sweep(&ops::plan_sweep(&parse(body)?, limits)?)?),
+        Operation::Simulate => json(&ops::run_simulate(
+            &ops::plan_simulate(&parse(body)?, limits)?,
+            &Cancel::new(),
+        )?),
+        Operation::AccidentSpeed => json(&ops::run_accident_speed(
+            &ops::plan_accident_speed(&parse(body)?, limits)?,
+            &Cancel::new(),
+        )?),
+        Operation::Sweep => json(&ops::run_sweep(
+            &ops::plan_sweep(&parse(body)?, limits)?,
+            &Cancel::new(),
+        )?),
     })
 }
 
@@ -57,4 +64,37 @@ pub fn error_json(e: &ApiError) -> String {
         ApiError::Model(m) => serde_json::json!({"error": "model_error", "message": m.to_string()}),
     };
     serde_json::to_string_pretty(&v).unwrap_or_default()
+}
+
+/// A minimal HTTP/1.1 GET of `url` (`http://host:port/path`), true on a 200 answer within 2 s.
+///
+/// The container image has no curl; its health check runs `gustlimit healthcheck`.
+pub fn healthcheck(url: &str) -> bool {
+    use std::io::{Read, Write};
+    use std::net::{TcpStream, ToSocketAddrs};
+    use std::time::Duration;
+    let Some(rest) = url.strip_prefix("http://") else {
+        return false;
+    };
+    let (authority, path) = rest
+        .split_once('/')
+        .map(|(a, p)| (a, format!("/{p}")))
+        .unwrap_or((rest, "/".into()));
+    let Some(addr) = authority.to_socket_addrs().ok().and_then(|mut a| a.next()) else {
+        return false;
+    };
+    let Ok(mut stream) = TcpStream::connect_timeout(&addr, Duration::from_secs(2)) else {
+        return false;
+    };
+    let _ = stream.set_read_timeout(Some(Duration::from_secs(2)));
+    if write!(
+        stream,
+        "GET {path} HTTP/1.1\r\nHost: {authority}\r\nConnection: close\r\n\r\n"
+    )
+    .is_err()
+    {
+        return false;
+    }
+    let mut head = [0u8; 12];
+    stream.read_exact(&mut head).is_ok() && head.starts_with(b"HTTP/1.1 200")
 }

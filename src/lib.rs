@@ -20,3 +20,4 @@ pub mod cli;
 pub mod model;
 pub mod plot;
 pub mod reproduce;
+pub mod service;

@@ -6,23 +6,37 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use gustlimit::api::{ApiError, Limits};
 use gustlimit::cli::{self, Operation};
+use gustlimit::service::{self, config::Config};
 
 /// Accident vehicle speeds of high-sided lorries in a sudden crosswind gust (Xu & Guo 2003).
 #[derive(Parser)]
 #[command(version, about)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Runs the HTTP service (the default with no subcommand).
+    Serve {
+        /// A TOML file layered over the embedded defaults (environment variables override both).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
     /// One run: time histories and summary (JSON request from FILE or standard input).
     Simulate { file: Option<PathBuf> },
     /// The accident vehicle speed of one gust speed.
     AccidentSpeed { file: Option<PathBuf> },
     /// Accident speeds over gust speeds × road classes × suspension scales.
     Sweep { file: Option<PathBuf> },
+    /// Prints the OpenAPI document (the one committed as openapi/openapi.json).
+    Openapi,
+    /// Asks a running service's /healthz (for container health checks; exit 0 when healthy).
+    Healthcheck {
+        #[arg(long, default_value = "http://127.0.0.1:8080/healthz")]
+        url: String,
+    },
     /// Regenerates docs/reproduction.md and its figures (the paper's Tables 2, 3 and Figs. 5–8).
     Reproduce {
         /// Output folder.
@@ -34,9 +48,46 @@ enum Command {
     },
 }
 
+fn serve(config: Option<PathBuf>) -> ExitCode {
+    let config = match Config::load(config.as_deref()) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("invalid configuration: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    service::init_logging(&config);
+    let runtime = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("cannot start the runtime: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match runtime.block_on(service::serve(config)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("service failed: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (op, file) = match cli.command {
+    let (op, file) = match cli.command.unwrap_or(Command::Serve { config: None }) {
+        Command::Serve { config } => return serve(config),
+        Command::Openapi => {
+            println!("{}", service::openapi().to_pretty_json().unwrap_or_default());
+            return ExitCode::SUCCESS;
+        }
+        Command::Healthcheck { url } => {
+            return if cli::healthcheck(&url) {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            };
+        }
         Command::Simulate { file } => (Operation::Simulate, file),
         Command::AccidentSpeed { file } => (Operation::AccidentSpeed, file),
         Command::Sweep { file } => (Operation::Sweep, file),

@@ -6,6 +6,7 @@ use gustlimit::api::ops::{self, Plan};
 use gustlimit::api::request::{AccidentSpeedRequest, SimulateRequest, SweepRequest};
 use gustlimit::api::{ApiError, FieldError, Limits};
 use gustlimit::model::accident::{AccidentType, SearchMethod};
+use gustlimit::model::simulate::Cancel;
 
 fn accident(body: &str) -> Result<ops::AccidentSpeedPlan, ApiError> {
     let req: AccidentSpeedRequest = parse(body.as_bytes())?;
@@ -44,7 +45,7 @@ fn defaults_reproduce_the_paper_set_up() {
         (2.5, 200.0, 2.5)
     );
     assert_eq!(plan.search.method, SearchMethod::Auto);
-    let r = ops::run_accident_speed(&plan).unwrap();
+    let r = ops::run_accident_speed(&plan, &Cancel::new()).unwrap();
     assert_eq!(
         (r.accident_speed_kmh, r.accident_type),
         (Some(80.0), Some(AccidentType::Overturning))
@@ -187,14 +188,14 @@ fn a_coefficient_table_replaces_the_formulas_and_must_cover_the_yaw_angle() {
         "yaw": c(|p| -2.0 * p.powf(1.77)),
     });
     let body = serde_json::json!({"gust_speed_ms": 20, "aero": {"coefficients": table}}).to_string();
-    let r = ops::run_accident_speed(&accident(&body).unwrap()).unwrap();
+    let r = ops::run_accident_speed(&accident(&body).unwrap(), &Cancel::new()).unwrap();
     assert!((r.accident_speed_kmh.unwrap() - 80.0).abs() <= 2.5);
     assert_eq!(r.model.aero.coefficient_source, "table");
     // A table that stops at 30° cannot answer at low speed (yaw angle near 90°).
     let short = serde_json::json!({"gust_speed_ms": 20, "aero": {"coefficients": {
         "yaw_angle_deg": [0, 30], "side": [0, 3], "lift": [1, 1], "roll": [0, 3], "pitch": [0, 0], "yaw": [0, 0]}}})
     .to_string();
-    let e = ops::run_accident_speed(&accident(&short).unwrap()).unwrap_err();
+    let e = ops::run_accident_speed(&accident(&short).unwrap(), &Cancel::new()).unwrap_err();
     assert!(
         matches!(
             e,
@@ -208,7 +209,7 @@ fn a_coefficient_table_replaces_the_formulas_and_must_cover_the_yaw_angle() {
 fn simulate_returns_every_series_and_respects_decimation() {
     let req: SimulateRequest =
         parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 10}}"#).unwrap();
-    let r = ops::run_simulate(&ops::plan_simulate(&req, &Limits::default()).unwrap()).unwrap();
+    let r = ops::run_simulate(&ops::plan_simulate(&req, &Limits::default()).unwrap(), &Cancel::new()).unwrap();
     assert_eq!(r.time_s.len(), 11);
     assert_eq!(r.series.len(), 19, "15 DOFs and 4 contact forces");
     for s in r.series.values() {
@@ -236,7 +237,7 @@ fn a_sweep_answers_one_row_per_combination() {
     )
     .unwrap();
     let plan = ops::plan_sweep(&req, &Limits::default()).unwrap();
-    let r = ops::run_sweep(&plan).unwrap();
+    let r = ops::run_sweep(&plan, &Cancel::new()).unwrap();
     assert_eq!(r.rows.len(), 8);
     let row = r
         .rows

@@ -15,7 +15,7 @@ use super::response::{AccidentSpeedResponse, SearchReport, SimulateResponse, Swe
 use super::setup::{self, Limits, ModelSetup, RoadSetup, SearchSetup, check_run_length, within};
 use crate::model::accident::{SearchMethod, accident_speed};
 use crate::model::road::RoadProfile;
-use crate::model::simulate::Recording;
+use crate::model::simulate::{Cancel, Recording};
 
 /// A validated request: what runs and what identifies its answer.
 pub trait Plan: Serialize {
@@ -113,8 +113,8 @@ pub fn plan_simulate(req: &SimulateRequest, limits: &Limits) -> Result<SimulateP
 }
 
 /// Runs a `simulate` plan.
-pub fn run_simulate(plan: &SimulatePlan) -> Result<SimulateResponse, ApiError> {
-    let model = plan.setup.build()?;
+pub fn run_simulate(plan: &SimulatePlan, cancel: &Cancel) -> Result<SimulateResponse, ApiError> {
+    let model = plan.setup.build()?.with_cancel(cancel.clone());
     let sim = model.simulate(
         plan.vehicle_speed_kmh,
         plan.gust_speed_ms,
@@ -159,10 +159,11 @@ pub fn plan_accident_speed(req: &AccidentSpeedRequest, limits: &Limits) -> Resul
 }
 
 /// Runs an `accident-speed` plan.
-pub fn run_accident_speed(plan: &AccidentSpeedPlan) -> Result<AccidentSpeedResponse, ApiError> {
-    let model = plan.setup.build()?;
+pub fn run_accident_speed(plan: &AccidentSpeedPlan, cancel: &Cancel) -> Result<AccidentSpeedResponse, ApiError> {
+    let model = plan.setup.build()?.with_cancel(cancel.clone());
     let a = accident_speed(&model, plan.gust_speed_ms, &plan.search.grid(), plan.search.method)?;
     Ok(AccidentSpeedResponse {
+        cached: None,
         gust_speed_ms: plan.gust_speed_ms,
         accident_speed_kmh: a.accident_speed_kmh,
         accident_type: a.accident_type,
@@ -271,7 +272,7 @@ pub fn plan_sweep(req: &SweepRequest, limits: &Limits) -> Result<SweepPlan, ApiE
 }
 
 /// Runs a `sweep` plan: every combination in parallel on all cores.
-pub fn run_sweep(plan: &SweepPlan) -> Result<SweepResponse, ApiError> {
+pub fn run_sweep(plan: &SweepPlan, cancel: &Cancel) -> Result<SweepResponse, ApiError> {
     // One road profile per class, one model per (class, suspension scale).
     let roads: Vec<(RoadClassName, ModelSetup, Option<Arc<RoadProfile>>)> = plan
         .roads
@@ -296,7 +297,11 @@ pub fn run_sweep(plan: &SweepPlan) -> Result<SweepResponse, ApiError> {
     }
     let models = cells
         .par_iter()
-        .map(|(_, s, profile)| s.build_with_road(profile.clone()).map_err(ApiError::from))
+        .map(|(_, s, profile)| {
+            s.build_with_road(profile.clone())
+                .map(|m| m.with_cancel(cancel.clone()))
+                .map_err(ApiError::from)
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let jobs: Vec<(usize, f64)> = (0..cells.len())
         .flat_map(|c| plan.gust_speeds_ms.iter().map(move |g| (c, *g)))
@@ -318,6 +323,7 @@ pub fn run_sweep(plan: &SweepPlan) -> Result<SweepResponse, ApiError> {
         })
         .collect::<Result<Vec<_>, ApiError>>()?;
     Ok(SweepResponse {
+        cached: None,
         rows,
         search: plan.search,
         model: plan.setup.clone(),

@@ -30,6 +30,9 @@ pub struct SimulateResponse {
 /// The accident vehicle speed of one gust.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct AccidentSpeedResponse {
+    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cached: Option<bool>,
     pub gust_speed_ms: f64,
     /// The lowest grid speed with an accident (km/h); null when none occurs up to the maximum.
     pub accident_speed_kmh: Option<f64>,
@@ -70,6 +73,9 @@ pub struct SweepRow {
 /// A sweep's table: one row per combination (road class, then suspension scale, then gust).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SweepResponse {
+    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cached: Option<bool>,
     pub rows: Vec<SweepRow>,
     pub search: SearchSetup,
     /// The setup common to all rows (its road class and suspension scale are the request's

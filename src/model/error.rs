@@ -68,6 +68,10 @@ pub enum ModelError {
     #[error("the bisect search is valid only on a smooth road (roughness coefficient {roughness_coefficient_m3} m³)")]
     BisectOnRoughRoad { roughness_coefficient_m3: f64 },
 
+    /// The run was stopped from outside (its request ran out of time).
+    #[error("the run was cancelled")]
+    Cancelled,
+
     /// Any other argument outside its range (the name says which).
     #[error("{name} = {value} is outside {allowed}")]
     OutOfRange {

@@ -10,6 +10,7 @@
 //! `(n − n_e) Δt` from the gust entry.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::{Deserialize, Serialize};
 
@@ -38,6 +39,31 @@ pub struct Model {
     criteria: Criteria,
     road: Option<Arc<RoadProfile>>,
     run_in_m: f64,
+    cancel: Cancel,
+}
+
+/// A flag that stops runs in progress, shared between the caller and the runs.
+///
+/// A run checks it every 64 steps and ends with [`ModelError::Cancelled`]: this is how a
+/// service frees a worker whose request has run out of time.
+#[derive(Debug, Clone, Default)]
+pub struct Cancel(Arc<AtomicBool>);
+
+impl Cancel {
+    /// A flag that is not set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Asks every run that shares this flag to stop.
+    pub fn cancel(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether the flag is set.
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
 }
 
 /// Which samples of a run to keep.
@@ -157,7 +183,14 @@ impl Model {
             criteria,
             road: road.filter(|r| r.heights_m.iter().any(|h| *h != 0.0)),
             run_in_m,
+            cancel: Cancel::new(),
         })
+    }
+
+    /// Shares a cancellation flag with this model's runs.
+    pub fn with_cancel(mut self, cancel: Cancel) -> Self {
+        self.cancel = cancel;
+        self
     }
 
     /// The assembled system.
@@ -364,6 +397,9 @@ impl Model {
         let time = |sample: usize| (sample as f64 - entry as f64) * dt;
         observe(0, time(0), &state, &forces);
         for step in 0..total {
+            if step % 64 == 0 && self.cancel.is_cancelled() {
+                return Err(ModelError::Cancelled);
+            }
             let wind_on = step >= entry;
             road_inputs(step + 1, &mut zc1, &mut rate1);
             road_force(&zc1, &rate1, &mut road_t1);

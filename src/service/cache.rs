@@ -1,0 +1,119 @@
+//! The result cache of `/accident-speed` and `/sweep`.
+//!
+//! Keyed by the canonical JSON of the validated plan (every input that changes the answer,
+//! seed and convention included), holding the serialised response. Concurrent identical misses
+//! are computed once: moka runs one initialiser per key and the other callers wait for it.
+//! Failures are not cached.
+
+use std::future::Future;
+use std::time::Duration;
+
+use axum::body::Bytes;
+use moka::future::Cache;
+
+/// Whether a value came from the cache.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lookup {
+    /// Served from the cache, or from a concurrent identical request's run.
+    Hit,
+    /// Computed for this request.
+    Miss,
+}
+
+/// A bounded, expiring cache of serialised responses.
+#[derive(Debug, Clone)]
+pub struct ResultCache {
+    inner: Cache<String, Bytes>,
+}
+
+impl ResultCache {
+    /// At most `max_entries`, each kept for `ttl`.
+    pub fn new(max_entries: u64, ttl: Duration) -> Self {
+        Self {
+            inner: Cache::builder().max_capacity(max_entries).time_to_live(ttl).build(),
+        }
+    }
+
+    /// The cached value for `key`, or `compute`'s, computed once however many ask at once.
+    pub async fn get_or_compute<E, F>(&self, key: String, compute: F) -> Result<(Bytes, Lookup), std::sync::Arc<E>>
+    where
+        F: Future<Output = Result<Bytes, E>>,
+        E: Send + Sync + 'static,
+    {
+        let entry = self.inner.entry(key).or_try_insert_with(compute).await?;
+        let lookup = if entry.is_fresh() { Lookup::Miss } else { Lookup::Hit };
+        Ok((entry.into_value(), lookup))
+    }
+
+    /// Entries held now (approximate until pending maintenance runs).
+    pub fn entries(&self) -> u64 {
+        self.inner.entry_count()
+    }
+
+    /// Runs pending maintenance (evictions), so `entries` is exact.
+    pub async fn sync(&self) {
+        self.inner.run_pending_tasks().await;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    use super::*;
+
+    #[tokio::test]
+    async fn concurrent_identical_misses_compute_once() {
+        let cache = ResultCache::new(10, Duration::from_secs(60));
+        let runs = Arc::new(AtomicUsize::new(0));
+        let calls = (0..8).map(|_| {
+            let (cache, runs) = (cache.clone(), runs.clone());
+            tokio::spawn(async move {
+                cache
+                    .get_or_compute("k".into(), async move {
+                        runs.fetch_add(1, Ordering::SeqCst);
+                        tokio::time::sleep(Duration::from_millis(20)).await;
+                        Ok::<_, ()>(Bytes::from_static(b"{}"))
+                    })
+                    .await
+                    .unwrap()
+            })
+        });
+        let results = futures_join(calls).await;
+        assert_eq!(runs.load(Ordering::SeqCst), 1);
+        assert_eq!(results.iter().filter(|(_, l)| *l == Lookup::Miss).count(), 1);
+    }
+
+    async fn futures_join<T: Send + 'static>(handles: impl Iterator<Item = tokio::task::JoinHandle<T>>) -> Vec<T> {
+        let mut out = Vec::new();
+        for h in handles.collect::<Vec<_>>() {
+            out.push(h.await.unwrap());
+        }
+        out
+    }
+
+    #[tokio::test]
+    async fn failures_are_not_cached_and_the_cache_is_bounded() {
+        let cache = ResultCache::new(3, Duration::from_secs(60));
+        assert!(
+            cache
+                .get_or_compute("e".into(), async { Err::<Bytes, _>("boom") })
+                .await
+                .is_err()
+        );
+        let (_, l) = cache
+            .get_or_compute("e".into(), async { Ok::<_, ()>(Bytes::from_static(b"1")) })
+            .await
+            .unwrap();
+        assert_eq!(l, Lookup::Miss, "the error was not kept");
+        for i in 0..20 {
+            cache
+                .get_or_compute(format!("k{i}"), async { Ok::<_, ()>(Bytes::from_static(b"x")) })
+                .await
+                .unwrap();
+        }
+        cache.sync().await;
+        assert!(cache.entries() <= 3, "{} entries", cache.entries());
+    }
+}

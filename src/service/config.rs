@@ -1,0 +1,163 @@
+//! Service configuration: `config/default.toml` (embedded), then an optional file, then
+//! `GUSTLIMIT_<SECTION>__<KEY>` environment variables.
+
+use std::path::Path;
+
+use figment::Figment;
+use figment::providers::{Env, Format, Toml};
+use serde::{Deserialize, Serialize};
+
+use crate::api::Limits;
+
+/// The default configuration file, embedded so the binary runs without it.
+pub const DEFAULT_TOML: &str = include_str!("../../config/default.toml");
+
+/// All settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub server: ServerConfig,
+    pub solver: SolverConfig,
+    pub cache: CacheConfig,
+    pub limits: Limits,
+    pub log: LogConfig,
+}
+
+/// Listener, time limits and shutdown.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServerConfig {
+    pub bind: String,
+    pub port: u16,
+    pub request_timeout_s: f64,
+    pub body_limit_bytes: usize,
+    pub readiness_grace_s: f64,
+    pub shutdown_drain_s: f64,
+}
+
+/// The solver pool.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverConfig {
+    /// Solver runs at once; 0 means one per core.
+    pub workers: usize,
+    /// Requests that may wait for a worker.
+    pub queue_capacity: usize,
+}
+
+/// The result cache.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CacheConfig {
+    pub max_entries: u64,
+    pub ttl_s: f64,
+}
+
+/// Logging.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LogConfig {
+    /// `text` or `json`.
+    pub format: String,
+    pub level: String,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self::from_figment(Figment::from(Toml::string(DEFAULT_TOML)))
+            .expect("the embedded default configuration is valid")
+    }
+}
+
+impl Config {
+    /// Defaults, then `file` if given, then the environment.
+    pub fn load(file: Option<&Path>) -> Result<Self, String> {
+        let mut figment = Figment::from(Toml::string(DEFAULT_TOML));
+        if let Some(path) = file {
+            if !path.exists() {
+                return Err(format!("configuration file {} does not exist", path.display()));
+            }
+            figment = figment.merge(Toml::file(path));
+        }
+        Self::from_figment(figment.merge(Env::prefixed("GUSTLIMIT_").split("__")))
+    }
+
+    fn from_figment(figment: Figment) -> Result<Self, String> {
+        let config: Config = figment.extract().map_err(|e| e.to_string())?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Checks values that parse but make no sense.
+    pub fn validate(&self) -> Result<(), String> {
+        let s = &self.server;
+        for (name, v) in [
+            ("server.request_timeout_s", s.request_timeout_s),
+            ("server.readiness_grace_s", s.readiness_grace_s),
+            ("server.shutdown_drain_s", s.shutdown_drain_s),
+            ("cache.ttl_s", self.cache.ttl_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name} = {v} must be a finite number of seconds, 0 or more"));
+            }
+        }
+        if s.request_timeout_s == 0.0 {
+            return Err("server.request_timeout_s must be above 0".into());
+        }
+        if s.body_limit_bytes < 64 {
+            return Err("server.body_limit_bytes must be at least 64".into());
+        }
+        if !matches!(self.log.format.as_str(), "text" | "json") {
+            return Err(format!(
+                "log.format = {:?} must be \"text\" or \"json\"",
+                self.log.format
+            ));
+        }
+        Ok(())
+    }
+
+    /// Solver workers in force (the configured count, or one per core).
+    pub fn workers(&self) -> usize {
+        match self.solver.workers {
+            0 => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+            n => n,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_embedded_defaults_parse_and_match_the_api_limits() {
+        let c = Config::default();
+        assert_eq!(c.server.port, 8080);
+        assert_eq!(c.limits, Limits::default());
+        assert!(c.workers() >= 1);
+    }
+
+    #[test]
+    fn a_file_and_the_environment_override_the_defaults() {
+        let dir = std::env::temp_dir().join(format!("gustlimit-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("c.toml");
+        std::fs::write(&file, "[server]\nport = 9100\n[cache]\nmax_entries = 7\n").unwrap();
+        figment::Jail::expect_with(|jail| {
+            jail.set_env("GUSTLIMIT_CACHE__MAX_ENTRIES", "9");
+            let c = Config::load(Some(&file)).unwrap();
+            assert_eq!(c.server.port, 9100);
+            assert_eq!(c.cache.max_entries, 9);
+            assert_eq!(c.server.bind, "0.0.0.0");
+            Ok(())
+        });
+        figment::Jail::expect_with(|jail| {
+            jail.set_env("GUSTLIMIT_LOG__FORMAT", "xml");
+            assert!(Config::load(None).unwrap_err().contains("log.format"));
+            jail.set_env("GUSTLIMIT_LOG__FORMAT", "json");
+            jail.set_env("GUSTLIMIT_SERVER__COLOUR", "red");
+            assert!(Config::load(None).is_err(), "unknown keys are refused");
+            Ok(())
+        });
+    }
+}

@@ -1,0 +1,178 @@
+//! Errors as `application/problem+json` (RFC 9457). Internals never reach the client.
+
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use crate::api::{ApiError, FieldError};
+use crate::model::ModelError;
+
+/// The media type of error bodies.
+pub const PROBLEM_JSON: &str = "application/problem+json";
+
+/// An RFC 9457 problem document.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct Problem {
+    /// A URN naming the kind of problem, e.g. `urn:gustlimit:problem:invalid-field`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// A short summary of the kind.
+    pub title: String,
+    /// The HTTP status.
+    pub status: u16,
+    /// What went wrong with this request.
+    pub detail: String,
+    /// The request field at fault, as a dotted path (e.g. `road.class`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// The allowed range or values of that field.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub allowed: Option<String>,
+}
+
+/// Everything a handler can answer other than success.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AppError {
+    /// The request (or the model, on these inputs) cannot be answered.
+    Api(ApiError),
+    /// The body exceeds the configured limit.
+    PayloadTooLarge { limit_bytes: usize },
+    /// Every worker is busy and the queue is full.
+    Overloaded { retry_after_s: u64 },
+    /// The request ran past its time limit; its run was cancelled.
+    TimedOut { limit_s: f64 },
+    /// A solver job failed unexpectedly (a bug); the details go to the log only.
+    Internal,
+    /// No such route.
+    NotFound { path: String },
+    /// The route exists but not with this method.
+    MethodNotAllowed,
+    /// The service is shutting down.
+    ShuttingDown,
+}
+
+impl From<ApiError> for AppError {
+    fn from(e: ApiError) -> Self {
+        AppError::Api(e)
+    }
+}
+
+fn problem(status: StatusCode, slug: &str, title: &str, detail: String, field: Option<&FieldError>) -> Problem {
+    Problem {
+        kind: format!("urn:gustlimit:problem:{slug}"),
+        title: title.into(),
+        status: status.as_u16(),
+        detail,
+        field: field.map(|f| f.field.clone()),
+        allowed: field.and_then(|f| f.allowed.clone()),
+    }
+}
+
+impl AppError {
+    /// The status and problem document of this error.
+    pub fn to_problem(&self) -> Problem {
+        use StatusCode as S;
+        match self {
+            AppError::Api(ApiError::Malformed(f)) => problem(
+                S::BAD_REQUEST,
+                "malformed-request",
+                "Malformed request",
+                format!("{}: {}", f.field, f.message),
+                Some(f),
+            ),
+            AppError::Api(ApiError::Invalid(f)) => problem(
+                S::UNPROCESSABLE_ENTITY,
+                "invalid-field",
+                "Invalid field",
+                format!("{}: {}", f.field, f.message),
+                Some(f),
+            ),
+            AppError::Api(ApiError::Model(ModelError::Cancelled)) => {
+                AppError::TimedOut { limit_s: f64::NAN }.to_problem()
+            }
+            AppError::Api(ApiError::Model(m)) => problem(
+                S::UNPROCESSABLE_ENTITY,
+                "model-cannot-answer",
+                "The model cannot answer these inputs",
+                m.to_string(),
+                None,
+            ),
+            AppError::PayloadTooLarge { limit_bytes } => problem(
+                S::PAYLOAD_TOO_LARGE,
+                "payload-too-large",
+                "Request body too large",
+                format!("the body exceeds {limit_bytes} bytes"),
+                Some(&FieldError::new(
+                    "body",
+                    "too large",
+                    Some(format!("at most {limit_bytes} bytes")),
+                )),
+            ),
+            AppError::Overloaded { .. } => problem(
+                S::SERVICE_UNAVAILABLE,
+                "overloaded",
+                "Solver queue full",
+                "every solver worker is busy and the queue is full; retry after the Retry-After delay".into(),
+                None,
+            ),
+            AppError::TimedOut { limit_s } => problem(
+                S::SERVICE_UNAVAILABLE,
+                "timed-out",
+                "Time limit exceeded",
+                if limit_s.is_finite() {
+                    format!("the request did not finish within {limit_s} s; its run was cancelled")
+                } else {
+                    "the request ran out of time; its run was cancelled".into()
+                },
+                None,
+            ),
+            AppError::Internal => problem(
+                S::INTERNAL_SERVER_ERROR,
+                "internal",
+                "Internal error",
+                "the solver failed; the error is logged".into(),
+                None,
+            ),
+            AppError::NotFound { path } => {
+                problem(S::NOT_FOUND, "not-found", "Not found", format!("no route {path}"), None)
+            }
+            AppError::MethodNotAllowed => problem(
+                S::METHOD_NOT_ALLOWED,
+                "method-not-allowed",
+                "Method not allowed",
+                "this route does not take that method".into(),
+                None,
+            ),
+            AppError::ShuttingDown => problem(
+                S::SERVICE_UNAVAILABLE,
+                "shutting-down",
+                "Shutting down",
+                "the service is draining; retry on another replica".into(),
+                None,
+            ),
+        }
+    }
+}
+
+impl IntoResponse for AppError {
+    fn into_response(self) -> Response {
+        let p = self.to_problem();
+        let status = StatusCode::from_u16(p.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+        let body = serde_json::to_vec(&p).unwrap_or_default();
+        let mut response = (status, body).into_response();
+        let headers = response.headers_mut();
+        headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
+        let retry = match &self {
+            AppError::Overloaded { retry_after_s } => Some(*retry_after_s),
+            AppError::TimedOut { .. }
+            | AppError::ShuttingDown
+            | AppError::Api(ApiError::Model(ModelError::Cancelled)) => Some(1),
+            _ => None,
+        };
+        if let Some(s) = retry {
+            headers.insert(header::RETRY_AFTER, HeaderValue::from(s));
+        }
+        response
+    }
+}

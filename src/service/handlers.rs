@@ -1,0 +1,275 @@
+//! The HTTP handlers: thin shells over [`crate::api::ops`].
+//!
+//! Each solver endpoint runs parse → validate → canonical key → cache → pool → solve →
+//! serialise, each step in one place.
+
+use axum::body::Bytes;
+use axum::extract::State;
+use axum::extract::rejection::BytesRejection;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use super::AppState;
+use super::cache::Lookup;
+use super::error::{AppError, Problem};
+use super::pool::PoolError;
+use crate::api::error::parse;
+use crate::api::ops::{self, Plan};
+use crate::api::request::{AccidentSpeedRequest, SimulateRequest, SweepRequest};
+use crate::api::response::{AccidentSpeedResponse, SimulateResponse, SweepResponse};
+use crate::api::vehicles::{self, ParameterInfo};
+use crate::api::{ApiError, setup};
+use crate::model::simulate::Cancel;
+
+fn body_error(state: &AppState) -> impl Fn(BytesRejection) -> AppError + '_ {
+    move |rejection| {
+        if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            AppError::PayloadTooLarge {
+                limit_bytes: state.config.server.body_limit_bytes,
+            }
+        } else {
+            AppError::Api(ApiError::Malformed(crate::api::FieldError::new(
+                "body",
+                rejection.body_text(),
+                None,
+            )))
+        }
+    }
+}
+
+fn json_response(body: Bytes, cache: Option<Lookup>) -> Response {
+    let mut response = match cache {
+        // `{"cached":…,` spliced in front of the stored object's fields.
+        Some(lookup) if body.first() == Some(&b'{') => {
+            let flag: &[u8] = if lookup == Lookup::Hit {
+                b"{\"cached\":true,"
+            } else {
+                b"{\"cached\":false,"
+            };
+            let mut out = Vec::with_capacity(body.len() + flag.len());
+            out.extend_from_slice(flag);
+            out.extend_from_slice(&body[1..]);
+            out.into_response()
+        }
+        _ => body.into_response(),
+    };
+    let headers = response.headers_mut();
+    headers.insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
+    if let Some(lookup) = cache {
+        headers.insert(
+            "x-cache",
+            HeaderValue::from_static(if lookup == Lookup::Hit { "hit" } else { "miss" }),
+        );
+    }
+    response
+}
+
+/// Runs a solver job in the pool and serialises its answer, counting what happened.
+async fn solve<T, F>(state: &AppState, operation: &'static str, job: F) -> Result<Bytes, AppError>
+where
+    T: Serialize,
+    F: FnOnce(&Cancel) -> Result<T, ApiError> + Send + 'static,
+{
+    let timeout = std::time::Duration::from_secs_f64(state.config.server.request_timeout_s);
+    let result = state
+        .pool
+        .run(timeout, move |cancel| {
+            job(&cancel).map(|r| serde_json::to_vec(&r).unwrap_or_default())
+        })
+        .await;
+    let m = &state.metrics;
+    match result {
+        Ok(answer) => {
+            m.solver_run(operation);
+            Ok(Bytes::from(answer?))
+        }
+        Err(PoolError::Full) => {
+            m.rejected();
+            Err(AppError::Overloaded { retry_after_s: 1 })
+        }
+        Err(PoolError::TimedOut) => {
+            m.timed_out();
+            Err(AppError::TimedOut {
+                limit_s: state.config.server.request_timeout_s,
+            })
+        }
+        Err(PoolError::Panicked) => {
+            m.panicked();
+            tracing::error!(operation, "a solver job panicked");
+            Err(AppError::Internal)
+        }
+    }
+}
+
+/// The cached path of `/accident-speed` and `/sweep`.
+async fn cached<P, T, F>(state: &AppState, operation: &'static str, plan: P, run: F) -> Result<Response, AppError>
+where
+    P: Plan + Send + 'static,
+    T: Serialize,
+    F: FnOnce(&P, &Cancel) -> Result<T, ApiError> + Send + 'static,
+{
+    let key = format!("{operation}:{}", plan.canonical_key());
+    let (body, lookup) = state
+        .cache
+        .get_or_compute(key, solve(state, operation, move |cancel| run(&plan, cancel)))
+        .await
+        .map_err(|e| (*e).clone())?;
+    match lookup {
+        Lookup::Hit => state.metrics.cache_hit(operation),
+        Lookup::Miss => state.metrics.cache_miss(operation),
+    }
+    Ok(json_response(body, Some(lookup)))
+}
+
+/// The accident vehicle speed of one gust speed (SPEC §1; Xu & Guo 2003).
+#[utoipa::path(
+    post,
+    path = "/accident-speed",
+    tag = "solver",
+    request_body(content = AccidentSpeedRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "The lowest grid speed with an accident, its type, and every constant used. `cached` and the `x-cache` header say whether it came from the cache.", body = AccidentSpeedResponse,
+            headers(("x-cache" = String, description = "`hit` or `miss`"))),
+        (status = 400, description = "The body is not JSON or does not fit the request's shape.", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body is larger than the configured limit.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A field is out of range, or the model cannot answer these inputs.", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The solver queue is full or the request ran out of time.", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u64, description = "Seconds to wait before retrying"))),
+        (status = 500, description = "The solver failed; the error is logged.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn accident_speed(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let body = body.map_err(body_error(&state))?;
+    let request: AccidentSpeedRequest = parse(&body)?;
+    let plan = ops::plan_accident_speed(&request, &state.config.limits)?;
+    cached(&state, "accident_speed", plan, ops::run_accident_speed).await
+}
+
+/// Accident speeds over gust speeds × road classes × suspension scales (like the paper's Figs. 9–10).
+#[utoipa::path(
+    post,
+    path = "/sweep",
+    tag = "solver",
+    request_body(content = SweepRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "One row per combination: road class, then suspension scale, then gust speed.", body = SweepResponse,
+            headers(("x-cache" = String, description = "`hit` or `miss`"))),
+        (status = 400, description = "The body is not JSON or does not fit the request's shape.", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body is larger than the configured limit.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A field is out of range, or the model cannot answer these inputs.", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The solver queue is full or the request ran out of time.", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u64, description = "Seconds to wait before retrying"))),
+        (status = 500, description = "The solver failed; the error is logged.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn sweep(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Result<Response, AppError> {
+    let body = body.map_err(body_error(&state))?;
+    let request: SweepRequest = parse(&body)?;
+    let plan = ops::plan_sweep(&request, &state.config.limits)?;
+    cached(&state, "sweep", plan, ops::run_sweep).await
+}
+
+/// Time histories of every DOF and contact force at one vehicle speed, with a summary.
+#[utoipa::path(
+    post,
+    path = "/simulate",
+    tag = "solver",
+    request_body(content = SimulateRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "Time histories (from gust entry) and summary; `output.decimation` keeps it small.", body = SimulateResponse),
+        (status = 400, description = "The body is not JSON or does not fit the request's shape.", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body is larger than the configured limit.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A field is out of range, or the model cannot answer these inputs.", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The solver queue is full or the request ran out of time.", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u64, description = "Seconds to wait before retrying"))),
+        (status = 500, description = "The solver failed; the error is logged.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn simulate(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let body = body.map_err(body_error(&state))?;
+    let request: SimulateRequest = parse(&body)?;
+    let plan = ops::plan_simulate(&request, &state.config.limits)?;
+    let answer = solve(&state, "simulate", move |cancel| ops::run_simulate(&plan, cancel)).await?;
+    Ok(json_response(answer, None))
+}
+
+/// A vehicle preset and its parameters.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct VehiclePreset {
+    pub name: String,
+    pub description: String,
+    pub source: String,
+    /// Every parameter, with unit and allowed range; override any by name in `vehicle.parameters`.
+    pub parameters: Vec<ParameterInfo>,
+}
+
+/// The presets.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct VehiclesResponse {
+    pub presets: Vec<VehiclePreset>,
+}
+
+/// The vehicle presets and their parameters.
+#[utoipa::path(get, path = "/vehicles", tag = "reference", responses((status = 200, description = "The presets.", body = VehiclesResponse)))]
+pub async fn list_vehicles() -> axum::Json<VehiclesResponse> {
+    let presets = vehicles::preset_names()
+        .into_iter()
+        .filter_map(|name| {
+            vehicles::preset(name).map(|p| VehiclePreset {
+                name: name.into(),
+                description:
+                    "The paper's two-axle high-sided truck, 7,500 kg (Table 1), with Coleman & Baker's coefficients"
+                        .into(),
+                source: setup::SOURCE.into(),
+                parameters: vehicles::parameter_info(&p),
+            })
+        })
+        .collect();
+    axum::Json(VehiclesResponse { presets })
+}
+
+/// A health or readiness status.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct Status {
+    /// `ok` or `ready`.
+    pub status: String,
+}
+
+/// Liveness: the process answers.
+#[utoipa::path(get, path = "/healthz", tag = "operations", responses((status = 200, description = "Alive.", body = Status)))]
+pub async fn healthz() -> axum::Json<Status> {
+    axum::Json(Status { status: "ok".into() })
+}
+
+/// Readiness: 503 once shutdown has begun.
+#[utoipa::path(get, path = "/readyz", tag = "operations", responses(
+    (status = 200, description = "Ready for traffic.", body = Status),
+    (status = 503, description = "Shutting down.", body = Problem, content_type = "application/problem+json"),
+))]
+pub async fn readyz(State(state): State<AppState>) -> Result<axum::Json<Status>, AppError> {
+    if state.is_ready() {
+        Ok(axum::Json(Status { status: "ready".into() }))
+    } else {
+        Err(AppError::ShuttingDown)
+    }
+}
+
+/// Prometheus metrics: requests and latencies by route and status, solver runs, cache hits
+/// and misses, queue depth.
+#[utoipa::path(get, path = "/metrics", tag = "operations", responses((status = 200, description = "Prometheus text exposition format.", body = String, content_type = "text/plain")))]
+pub async fn metrics(State(state): State<AppState>) -> Response {
+    let text = state.metrics.render(state.gauges());
+    (
+        [(header::CONTENT_TYPE, "text/plain; version=0.0.4; charset=utf-8")],
+        text,
+    )
+        .into_response()
+}

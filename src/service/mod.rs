@@ -1,0 +1,146 @@
+//! The HTTP service: a thin shell over [`crate::api`] (axum on tokio).
+//!
+//! [`router::app`] builds the router from an [`AppState`]; tests drive it with `oneshot`.
+//! [`serve`] binds the listener, logs, and shuts down gracefully on SIGTERM or Ctrl-C:
+//! `/readyz` turns 503 first, then the listener closes and in-flight requests drain.
+
+pub mod cache;
+pub mod config;
+pub mod error;
+pub mod handlers;
+pub mod metrics;
+pub mod pool;
+pub mod router;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use config::Config;
+
+use self::cache::ResultCache;
+use self::metrics::{Metrics, PoolGauges};
+use self::pool::SolverPool;
+
+pub use router::{app, openapi};
+
+/// What every handler shares.
+#[derive(Debug, Clone)]
+pub struct AppState {
+    pub config: Arc<Config>,
+    pub pool: Arc<SolverPool>,
+    pub cache: ResultCache,
+    pub metrics: Arc<Metrics>,
+    ready: Arc<AtomicBool>,
+}
+
+impl AppState {
+    /// Fresh state for a configuration.
+    pub fn new(config: Config) -> Self {
+        let pool = SolverPool::new(config.workers(), config.solver.queue_capacity);
+        let cache = ResultCache::new(config.cache.max_entries, Duration::from_secs_f64(config.cache.ttl_s));
+        Self {
+            config: Arc::new(config),
+            pool: Arc::new(pool),
+            cache,
+            metrics: Arc::new(Metrics::default()),
+            ready: Arc::new(AtomicBool::new(true)),
+        }
+    }
+
+    /// Whether `/readyz` answers 200.
+    pub fn is_ready(&self) -> bool {
+        self.ready.load(Ordering::SeqCst)
+    }
+
+    /// Marks the service as draining: `/readyz` answers 503 from now on.
+    pub fn begin_shutdown(&self) {
+        self.ready.store(false, Ordering::SeqCst);
+    }
+
+    /// The pool and cache gauges for `/metrics`.
+    pub fn gauges(&self) -> PoolGauges {
+        PoolGauges {
+            workers: self.pool.workers(),
+            running: self.pool.running(),
+            queue_depth: self.pool.queue_depth(),
+            cache_entries: self.cache.entries(),
+        }
+    }
+}
+
+/// Sets up logging: text or JSON, the configured filter unless `RUST_LOG` is set.
+pub fn init_logging(config: &Config) {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(&config.log.level));
+    let builder = tracing_subscriber::fmt().with_env_filter(filter);
+    let _ = if config.log.format == "json" {
+        builder.json().try_init()
+    } else {
+        builder.try_init()
+    };
+}
+
+/// Resolves on SIGTERM or Ctrl-C.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
+}
+
+/// Serves until `shutdown` resolves, then drains (SPEC of the service issue: `/readyz` turns
+/// 503 first, for `readiness_grace_s`; then the listener closes and in-flight requests have
+/// `shutdown_drain_s` to finish).
+pub async fn serve_with<S>(config: Config, listener: tokio::net::TcpListener, shutdown: S) -> std::io::Result<()>
+where
+    S: std::future::Future<Output = ()> + Send + 'static,
+{
+    let state = AppState::new(config);
+    let grace = Duration::from_secs_f64(state.config.server.readiness_grace_s);
+    let drain = Duration::from_secs_f64(state.config.server.shutdown_drain_s);
+    let draining = Arc::new(tokio::sync::Notify::new());
+    let signal_state = state.clone();
+    let signal_draining = draining.clone();
+    let stop = async move {
+        shutdown.await;
+        tracing::info!("shutdown requested: readiness off");
+        signal_state.begin_shutdown();
+        tokio::time::sleep(grace).await;
+        tracing::info!("closing the listener and draining in-flight requests");
+        signal_draining.notify_one();
+    };
+    let server = axum::serve(listener, app(state)).with_graceful_shutdown(stop);
+    tokio::select! {
+        result = server => {
+            tracing::info!("drained; exiting");
+            result
+        }
+        _ = async { draining.notified().await; tokio::time::sleep(drain).await } => {
+            tracing::warn!(drain_s = drain.as_secs_f64(), "drain limit reached; exiting with requests in flight");
+            Ok(())
+        }
+    }
+}
+
+/// Binds the configured address and serves until SIGTERM or Ctrl-C.
+pub async fn serve(config: Config) -> std::io::Result<()> {
+    let addr = format!("{}:{}", config.server.bind, config.server.port);
+    let listener = tokio::net::TcpListener::bind(&addr).await?;
+    tracing::info!(address = %listener.local_addr()?, workers = config.workers(), "gustlimit listening");
+    serve_with(config, listener, shutdown_signal()).await
+}

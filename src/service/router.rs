@@ -1,0 +1,112 @@
+//! The router and the OpenAPI document.
+
+use std::time::Instant;
+
+use axum::Router;
+use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
+use axum::http::Uri;
+use axum::middleware::{self, Next};
+use axum::response::Response;
+use tower::ServiceBuilder;
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
+use tower_http::trace::TraceLayer;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+use utoipa_swagger_ui::SwaggerUi;
+
+use super::AppState;
+use super::error::AppError;
+use super::handlers;
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "gustlimit",
+        description = "Accident risk of high-sided road vehicles meeting a sudden, sharp-edged crosswind gust.\n\n\
+            The model is that of Y.L. Xu and W.H. Guo, \"Dynamic behaviour of high-sided road vehicles subject to a sudden \
+            crosswind gust\", Wind and Structures 6(5), 325-346 (2003): a 15-DOF lorry (body, axle bodies, tyres) with a \
+            contact-force-dependent tyre sideslip damping, Coleman & Baker's wind loads and a random road profile, integrated \
+            by Wilson-theta. An accident within the driver's 0.5 s reaction time is overturning (a tyre unloads), sideslip \
+            (0.5 m) or rotation (0.2 rad); the accident vehicle speed is the lowest speed on a 2.5 km/h grid at which one \
+            occurs.\n\nErrors are application/problem+json (RFC 9457) with the offending `field` and its `allowed` range.",
+        license(name = "MIT OR Apache-2.0"),
+    ),
+    tags(
+        (name = "solver", description = "Simulations and accident-speed searches"),
+        (name = "reference", description = "Vehicle presets"),
+        (name = "operations", description = "Health, readiness and metrics"),
+    )
+)]
+struct ApiDoc;
+
+fn api_router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .routes(routes!(handlers::accident_speed))
+        .routes(routes!(handlers::simulate))
+        .routes(routes!(handlers::sweep))
+        .routes(routes!(handlers::list_vehicles))
+        .routes(routes!(handlers::healthz))
+        .routes(routes!(handlers::readyz))
+        .routes(routes!(handlers::metrics))
+}
+
+/// The OpenAPI document, as served at `/openapi.json` and committed as `openapi/openapi.json`.
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    let mut doc = api_router().split_for_parts().1;
+    doc.info.version = env!("CARGO_PKG_VERSION").to_string();
+    doc
+}
+
+async fn not_found(uri: Uri) -> AppError {
+    AppError::NotFound {
+        path: uri.path().to_string(),
+    }
+}
+
+async fn method_not_allowed() -> AppError {
+    AppError::MethodNotAllowed
+}
+
+/// Counts every request by matched route, method and status, and times it.
+async fn track(State(state): State<AppState>, request: Request, next: Next) -> Response {
+    let started = Instant::now();
+    let route = request
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|p| p.as_str().to_string())
+        .unwrap_or_else(|| "unmatched".into());
+    let method = request.method().to_string();
+    let response = next.run(request).await;
+    state
+        .metrics
+        .record_request(&route, &method, response.status().as_u16(), started.elapsed());
+    response
+}
+
+/// The whole service as a router: every endpoint, the API page at `/docs`, the OpenAPI
+/// document at `/openapi.json`, request ids, tracing, metrics and the body limit.
+pub fn app(state: AppState) -> Router {
+    let (router, _) = api_router().split_for_parts();
+    let body_limit = state.config.server.body_limit_bytes;
+    router
+        .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi()))
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(DefaultBodyLimit::max(body_limit))
+        .layer(middleware::from_fn_with_state(state.clone(), track))
+        .layer(
+            ServiceBuilder::new()
+                .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
+                .layer(TraceLayer::new_for_http().make_span_with(|request: &Request| {
+                    let id = request
+                        .extensions()
+                        .get::<RequestId>()
+                        .and_then(|id| id.header_value().to_str().ok())
+                        .unwrap_or("-");
+                    tracing::info_span!("request", method = %request.method(), uri = %request.uri(), request_id = %id)
+                }))
+                .layer(PropagateRequestIdLayer::x_request_id()),
+        )
+        .with_state(state)
+}
