@@ -138,6 +138,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::result_large_err)] // figment's Jail closure returns its own error type
     fn a_file_and_the_environment_override_the_defaults() {
         let dir = std::env::temp_dir().join(format!("gustlimit-config-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -160,6 +160,14 @@ mod tests {
             .await;
         assert_eq!(r, Err(PoolError::TimedOut));
         // The slot frees as soon as the job sees the flag.
+        let deadline = std::time::Instant::now() + Duration::from_secs(1);
+        while pool.running() > 0 {
+            assert!(
+                std::time::Instant::now() < deadline,
+                "the cancelled job still holds its slot"
+            );
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        }
         assert_eq!(pool.run(Duration::from_secs(1), |_| 7).await, Ok(7));
     }
 

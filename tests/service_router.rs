@@ -1,0 +1,382 @@
+//! The service through its router (`tower::ServiceExt::oneshot`): every endpoint, validation
+//! errors, the cache, overload and time limits.
+
+use std::time::Duration;
+
+use axum::body::{Body, to_bytes};
+use axum::http::{HeaderMap, Request, StatusCode};
+use gustlimit::service::config::Config;
+use gustlimit::service::{AppState, app};
+use serde_json::Value;
+use tower::ServiceExt;
+
+struct Reply {
+    status: StatusCode,
+    headers: HeaderMap,
+    body: Vec<u8>,
+}
+
+impl Reply {
+    fn json(&self) -> Value {
+        serde_json::from_slice(&self.body)
+            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&self.body)))
+    }
+    fn content_type(&self) -> &str {
+        self.headers
+            .get("content-type")
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("")
+    }
+}
+
+async fn send(state: &AppState, method: &str, uri: &str, body: &str) -> Reply {
+    let request = Request::builder()
+        .method(method)
+        .uri(uri)
+        .header("content-type", "application/json")
+        .body(Body::from(body.to_string()))
+        .unwrap();
+    let response = app(state.clone()).oneshot(request).await.unwrap();
+    let status = response.status();
+    let headers = response.headers().clone();
+    let body = to_bytes(response.into_body(), usize::MAX).await.unwrap().to_vec();
+    Reply { status, headers, body }
+}
+
+fn state() -> AppState {
+    AppState::new(Config::default())
+}
+
+fn state_with(edit: impl FnOnce(&mut Config)) -> AppState {
+    let mut c = Config::default();
+    edit(&mut c);
+    AppState::new(c)
+}
+
+#[tokio::test]
+async fn health_and_readiness() {
+    let s = state();
+    let r = send(&s, "GET", "/healthz", "").await;
+    assert_eq!((r.status, r.json()["status"].as_str()), (StatusCode::OK, Some("ok")));
+    assert_eq!(send(&s, "GET", "/readyz", "").await.status, StatusCode::OK);
+    s.begin_shutdown();
+    let r = send(&s, "GET", "/readyz", "").await;
+    assert_eq!(r.status, StatusCode::SERVICE_UNAVAILABLE);
+    assert_eq!(r.content_type(), "application/problem+json");
+    assert_eq!(
+        send(&s, "GET", "/healthz", "").await.status,
+        StatusCode::OK,
+        "alive while draining"
+    );
+}
+
+#[tokio::test]
+async fn vehicles_lists_the_papers_truck_with_units_and_ranges() {
+    let r = send(&state(), "GET", "/vehicles", "").await;
+    assert_eq!(r.status, StatusCode::OK);
+    let v = r.json();
+    let truck = &v["presets"][0];
+    assert_eq!(truck["name"], "xu-guo-truck");
+    let mass = truck["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "body_mass_kg")
+        .unwrap();
+    assert_eq!(
+        (mass["value"].as_f64(), mass["unit"].as_str()),
+        (Some(4480.0), Some("kg"))
+    );
+    assert!(truck["source"].as_str().unwrap().contains("Wind and Structures"));
+}
+
+#[tokio::test]
+async fn accident_speed_is_computed_once_then_served_from_the_cache() {
+    let s = state();
+    let body = r#"{"gust_speed_ms": 20, "vehicle": {"suspension_scale": 100}}"#;
+    let first = send(&s, "POST", "/accident-speed", body).await;
+    assert_eq!(first.status, StatusCode::OK);
+    assert_eq!(first.headers["x-cache"], "miss");
+    let v = first.json();
+    assert_eq!(
+        (v["accident_speed_kmh"].as_f64(), v["accident_type"].as_str()),
+        (Some(97.5), Some("sideslip"))
+    );
+    assert_eq!(v["cached"], false);
+    // Same inputs, other field order and a spelled-out default: a hit.
+    let second = send(
+        &s,
+        "POST",
+        "/accident-speed",
+        r#"{"vehicle": {"suspension_scale": 100.0}, "road": {"class": "none"}, "gust_speed_ms": 20}"#,
+    )
+    .await;
+    assert_eq!(second.headers["x-cache"], "hit");
+    assert_eq!(second.json()["cached"], true);
+    assert_eq!(second.json()["accident_speed_kmh"], v["accident_speed_kmh"]);
+    // Another seed on a rough road is another answer.
+    let rough = send(
+        &s,
+        "POST",
+        "/accident-speed",
+        r#"{"gust_speed_ms": 20, "road": {"class": "good", "seed": 2}}"#,
+    )
+    .await;
+    assert_eq!(rough.headers["x-cache"], "miss");
+    assert_eq!(rough.json()["search"]["method_used"], "climb");
+    let metrics = String::from_utf8(send(&s, "GET", "/metrics", "").await.body).unwrap();
+    assert!(
+        metrics.contains("gustlimit_cache_hits_total{operation=\"accident_speed\"} 1"),
+        "{metrics}"
+    );
+    assert!(metrics.contains("gustlimit_cache_misses_total{operation=\"accident_speed\"} 2"));
+    assert!(metrics.contains("gustlimit_solver_runs_total{operation=\"accident_speed\"} 2"));
+    assert!(metrics.contains("http_requests_total{route=\"/accident-speed\",method=\"POST\",status=\"200\"} 3"));
+}
+
+#[tokio::test]
+async fn concurrent_identical_sweeps_run_the_solver_once() {
+    let s = state();
+    let body = r#"{"gust_speeds_ms": [10, 15, 20, 25], "suspension_scales": [100, 10, 2, 1, 0.5]}"#;
+    let replies = futures_all((0..6).map(|_| {
+        let s = s.clone();
+        tokio::spawn(async move { send(&s, "POST", "/sweep", body).await })
+    }))
+    .await;
+    for r in &replies {
+        assert_eq!(r.status, StatusCode::OK);
+        assert_eq!(r.json()["rows"].as_array().unwrap().len(), 20);
+    }
+    assert_eq!(replies.iter().filter(|r| r.headers["x-cache"] == "miss").count(), 1);
+    let metrics = String::from_utf8(send(&s, "GET", "/metrics", "").await.body).unwrap();
+    assert!(
+        metrics.contains("gustlimit_solver_runs_total{operation=\"sweep\"} 1"),
+        "{metrics}"
+    );
+}
+
+async fn futures_all<T: Send + 'static>(handles: impl Iterator<Item = tokio::task::JoinHandle<T>>) -> Vec<T> {
+    let handles: Vec<_> = handles.collect();
+    let mut out = Vec::new();
+    for h in handles {
+        out.push(h.await.unwrap());
+    }
+    out
+}
+
+#[tokio::test]
+async fn simulate_returns_histories_and_is_not_cached() {
+    let s = state();
+    let r = send(
+        &s,
+        "POST",
+        "/simulate",
+        r#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 20}}"#,
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::OK);
+    assert!(r.headers.get("x-cache").is_none());
+    let v = r.json();
+    assert_eq!(v["time_s"].as_array().unwrap().len(), 6);
+    let min2 = v["summary"]["min_contact_force_kn"][1].as_f64().unwrap();
+    assert!((min2 - 5.927).abs() < 0.01 * 5.927, "{min2}");
+    assert_eq!(v["series"]["fv2_kn"].as_array().unwrap().len(), 6);
+}
+
+#[tokio::test]
+async fn bad_requests_are_problem_json_naming_the_field() {
+    let s = state_with(|c| c.server.body_limit_bytes = 4096);
+    let big = format!(r#"{{"gust_speeds_ms": [{}]}}"#, vec!["10"; 3000].join(","));
+    let cases: Vec<(&str, &str, String, StatusCode, Option<&str>)> = vec![
+        (
+            "POST",
+            "/accident-speed",
+            r#"{"gust_speed_ms": 20, "wind": 3}"#.into(),
+            StatusCode::BAD_REQUEST,
+            Some("wind"),
+        ),
+        (
+            "POST",
+            "/accident-speed",
+            r#"{"gust_speed_ms": "Infinity"}"#.into(),
+            StatusCode::BAD_REQUEST,
+            Some("gust_speed_ms"),
+        ),
+        (
+            "POST",
+            "/accident-speed",
+            "{".into(),
+            StatusCode::BAD_REQUEST,
+            Some("body"),
+        ),
+        (
+            "POST",
+            "/accident-speed",
+            r#"{"gust_speed_ms": -5}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("gust_speed_ms"),
+        ),
+        (
+            "POST",
+            "/accident-speed",
+            r#"{"gust_speed_ms": 20, "solver": {"theta": 1.0}}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("solver.theta"),
+        ),
+        (
+            "POST",
+            "/simulate",
+            r#"{"vehicle_speed_kmh": 0, "gust_speed_ms": 20}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("vehicle_speed_kmh"),
+        ),
+        (
+            "POST",
+            "/simulate",
+            r#"{"gust_speed_ms": 20}"#.into(),
+            StatusCode::BAD_REQUEST,
+            None,
+        ),
+        (
+            "POST",
+            "/sweep",
+            r#"{"gust_speeds_ms": []}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("gust_speeds_ms"),
+        ),
+        (
+            "POST",
+            "/sweep",
+            r#"{"gust_speeds_ms": [20], "road_classes": ["moon"]}"#.into(),
+            StatusCode::BAD_REQUEST,
+            Some("road_classes[0]"),
+        ),
+        ("POST", "/sweep", big, StatusCode::PAYLOAD_TOO_LARGE, Some("body")),
+        ("GET", "/nowhere", String::new(), StatusCode::NOT_FOUND, None),
+        (
+            "GET",
+            "/accident-speed",
+            String::new(),
+            StatusCode::METHOD_NOT_ALLOWED,
+            None,
+        ),
+    ];
+    for (method, uri, body, status, field) in cases {
+        let r = send(&s, method, uri, &body).await;
+        let shown = &body[..body.len().min(60)];
+        assert_eq!(
+            r.status,
+            status,
+            "{method} {uri} {shown}: {}",
+            String::from_utf8_lossy(&r.body)
+        );
+        assert_eq!(r.content_type(), "application/problem+json", "{method} {uri} {shown}");
+        let p = r.json();
+        assert_eq!(p["status"].as_u64(), Some(status.as_u16() as u64));
+        assert!(p["type"].as_str().unwrap().starts_with("urn:gustlimit:problem:"));
+        if let Some(f) = field {
+            assert_eq!(p["field"].as_str(), Some(f), "{method} {uri} {shown}");
+        }
+    }
+    // The allowed range is named.
+    let r = send(&s, "POST", "/accident-speed", r#"{"gust_speed_ms": 81}"#).await;
+    assert_eq!(r.json()["allowed"], "[0, 80] m/s");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_full_queue_answers_503_at_once_with_retry_after() {
+    let s = state_with(|c| {
+        c.solver.workers = 1;
+        c.solver.queue_capacity = 0;
+    });
+    // Occupy the only worker.
+    let (tx, rx) = std::sync::mpsc::channel::<()>();
+    let pool = s.pool.clone();
+    let busy = tokio::spawn(async move { pool.run(Duration::from_secs(30), move |_| rx.recv().ok()).await });
+    while s.pool.running() == 0 {
+        tokio::task::yield_now().await;
+    }
+    let started = std::time::Instant::now();
+    let r = send(&s, "POST", "/accident-speed", r#"{"gust_speed_ms": 21}"#).await;
+    assert!(started.elapsed() < Duration::from_millis(200), "refused at once");
+    assert_eq!(r.status, StatusCode::SERVICE_UNAVAILABLE);
+    assert_eq!(r.headers["retry-after"], "1");
+    assert_eq!(r.json()["type"], "urn:gustlimit:problem:overloaded");
+    assert_eq!(
+        send(&s, "GET", "/healthz", "").await.status,
+        StatusCode::OK,
+        "health answers while every worker is busy"
+    );
+    tx.send(()).unwrap();
+    busy.await.unwrap().unwrap();
+    // Recovered, and the refusal was not cached.
+    let r = send(&s, "POST", "/accident-speed", r#"{"gust_speed_ms": 21}"#).await;
+    assert_eq!(
+        (r.status, &r.headers["x-cache"]),
+        (StatusCode::OK, &"miss".parse().unwrap())
+    );
+    let metrics = String::from_utf8(send(&s, "GET", "/metrics", "").await.body).unwrap();
+    assert!(metrics.contains("gustlimit_solver_rejected_total 1"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_request_past_its_time_limit_is_cancelled_and_frees_its_worker() {
+    let s = state_with(|c| {
+        c.solver.workers = 1;
+        c.server.request_timeout_s = 0.2;
+    });
+    // A climb from 0.5 km/h in steps of 0.5 km/h on a rough road with a fine time step: many
+    // seconds of work.
+    let heavy = r#"{"gust_speed_ms": 5, "road": {"class": "very_good"}, "solver": {"dt_s": 0.0005},
+        "search": {"min_speed_kmh": 3, "step_kmh": 0.5, "method": "climb"}}"#;
+    let started = std::time::Instant::now();
+    let r = send(&s, "POST", "/accident-speed", heavy).await;
+    assert_eq!(
+        r.status,
+        StatusCode::SERVICE_UNAVAILABLE,
+        "{}",
+        String::from_utf8_lossy(&r.body)
+    );
+    assert_eq!(r.json()["type"], "urn:gustlimit:problem:timed-out");
+    assert!(started.elapsed() < Duration::from_secs(2));
+    // The cancelled run lets go of the worker within a few steps.
+    let deadline = std::time::Instant::now() + Duration::from_secs(2);
+    while s.pool.running() > 0 {
+        assert!(std::time::Instant::now() < deadline, "the worker was not freed");
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    assert_eq!(
+        send(&s, "POST", "/accident-speed", r#"{"gust_speed_ms": 20}"#)
+            .await
+            .status,
+        StatusCode::OK
+    );
+}
+
+#[tokio::test]
+async fn the_api_page_and_document_are_served() {
+    let s = state();
+    let r = send(&s, "GET", "/openapi.json", "").await;
+    assert_eq!(r.status, StatusCode::OK);
+    let doc = r.json();
+    for path in [
+        "/accident-speed",
+        "/simulate",
+        "/sweep",
+        "/vehicles",
+        "/healthz",
+        "/readyz",
+        "/metrics",
+    ] {
+        assert!(doc["paths"].get(path).is_some(), "{path} is documented");
+    }
+    assert!(doc["info"]["description"].as_str().unwrap().contains("Xu and W.H. Guo"));
+    let page = send(&s, "GET", "/docs/", "").await;
+    assert_eq!(page.status, StatusCode::OK);
+    let html = String::from_utf8_lossy(&page.body);
+    assert!(html.contains("swagger"), "an interactive page");
+    assert!(
+        !html.contains("https://"),
+        "no request leaves the service: the page loads nothing from a CDN"
+    );
+}
