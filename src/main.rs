@@ -34,8 +34,12 @@ enum Command {
     Openapi,
     /// Asks a running service's /healthz (for container health checks; exit 0 when healthy).
     Healthcheck {
-        #[arg(long, default_value = "http://127.0.0.1:8080/healthz")]
-        url: String,
+        /// The URL; by default the configured port on 127.0.0.1.
+        #[arg(long)]
+        url: Option<String>,
+        /// The configuration whose port to ask (environment variables apply as for `serve`).
+        #[arg(long)]
+        config: Option<PathBuf>,
     },
     /// Regenerates docs/reproduction.md and its figures (the paper's Tables 2, 3 and Figs. 5–8).
     Reproduce {
@@ -81,7 +85,17 @@ fn main() -> ExitCode {
             println!("{}", service::openapi().to_pretty_json().unwrap_or_default());
             return ExitCode::SUCCESS;
         }
-        Command::Healthcheck { url } => {
+        Command::Healthcheck { url, config } => {
+            let url = match url {
+                Some(u) => u,
+                None => match Config::load(config.as_deref()) {
+                    Ok(c) => format!("http://127.0.0.1:{}/healthz", c.server.port),
+                    Err(e) => {
+                        eprintln!("invalid configuration: {e}");
+                        return ExitCode::from(2);
+                    }
+                },
+            };
             return if cli::healthcheck(&url) {
                 ExitCode::SUCCESS
             } else {

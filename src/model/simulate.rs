@@ -546,6 +546,15 @@ mod tests {
     }
 
     #[test]
+    fn a_cancelled_model_stops_with_a_typed_error() {
+        let cancel = Cancel::new();
+        let m = model(None).with_cancel(cancel.clone());
+        assert!(m.outcome(100.0, 20.0).is_ok());
+        cancel.cancel();
+        assert_eq!(m.outcome(100.0, 20.0).unwrap_err(), ModelError::Cancelled);
+    }
+
+    #[test]
     fn the_first_crossing_decides_the_accident_type() {
         // 20 m/s at 120 km/h overturns the paper's truck well inside the window.
         let s = model(None).outcome(120.0, 20.0).unwrap();

@@ -1,0 +1,31 @@
+# gustlimit: multi-stage build, small non-root runtime image.
+#
+# The base images are build arguments, so the same file builds from registry images or from
+# local ones (scripts/container-smoke.sh builds both stages from a local debootstrap image).
+ARG RUST_IMAGE=docker.io/library/rust:1.95-slim-bookworm
+ARG RUNTIME_IMAGE=docker.io/library/debian:bookworm-slim
+
+FROM ${RUST_IMAGE} AS build
+# The official Rust image's locations; a local base image mounts a toolchain there.
+ENV RUSTUP_HOME=/usr/local/rustup \
+    CARGO_HOME=/usr/local/cargo \
+    PATH=/usr/local/cargo/bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
+WORKDIR /src
+COPY Cargo.toml Cargo.lock rustfmt.toml ./
+COPY src src
+COPY config config
+COPY benches benches
+RUN cargo build --release --locked --bin gustlimit \
+    && cp target/release/gustlimit /gustlimit
+
+FROM ${RUNTIME_IMAGE} AS runtime
+COPY --from=build /gustlimit /usr/local/bin/gustlimit
+COPY config/default.toml /etc/gustlimit/config.toml
+# No shell tools needed at run time: the health check is the binary itself.
+USER 10001:10001
+EXPOSE 8080
+ENV GUSTLIMIT_LOG__FORMAT=json
+HEALTHCHECK --interval=10s --timeout=3s --start-period=5s --retries=3 \
+    CMD ["/usr/local/bin/gustlimit", "healthcheck", "--config", "/etc/gustlimit/config.toml"]
+ENTRYPOINT ["/usr/local/bin/gustlimit"]
+CMD ["serve", "--config", "/etc/gustlimit/config.toml"]

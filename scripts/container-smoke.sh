@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Builds the container image with podman from local base images (made here by debootstrap, so
+# no registry image is needed), runs it, and smoke-tests its endpoints. Needs root, podman and
+# debootstrap (Debian packages) and the host's Rust toolchain, which the build stage mounts.
+# Slow the first time (two debootstraps); it stays out of CI.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+BUILD_BASE=localhost/gustlimit-build-base:bookworm
+RUNTIME_BASE=localhost/gustlimit-runtime-base:bookworm
+IMAGE=localhost/gustlimit:smoke
+PORT=${PORT:-18181}
+
+base_image() { # name, extra packages
+  if ! podman image exists "$1"; then
+    local rootfs
+    rootfs=$(mktemp -d)
+    debootstrap --variant=minbase ${2:+--include="$2"} bookworm "$rootfs" >/dev/null
+    tar -C "$rootfs" -c . | podman import - "$1" >/dev/null
+    rm -rf "$rootfs"
+  fi
+}
+base_image "$BUILD_BASE" gcc,libc6-dev,ca-certificates
+base_image "$RUNTIME_BASE" ""
+
+podman build --isolation chroot --network host \
+  --volume "${RUSTUP_HOME:-$HOME/.rustup}:/usr/local/rustup:ro" \
+  --volume "${CARGO_HOME:-$HOME/.cargo}:/usr/local/cargo" \
+  --build-arg RUST_IMAGE="$BUILD_BASE" --build-arg RUNTIME_IMAGE="$RUNTIME_BASE" \
+  --tag "$IMAGE" .
+
+podman rm -f gustlimit-smoke >/dev/null 2>&1 || true
+podman run --detach --cgroups=disabled --name gustlimit-smoke --network host -e GUSTLIMIT_SERVER__PORT="$PORT" "$IMAGE" >/dev/null
+trap 'podman rm -f gustlimit-smoke >/dev/null 2>&1 || true' EXIT
+
+base="http://127.0.0.1:$PORT"
+for _ in $(seq 50); do curl -fs "$base/healthz" >/dev/null && break; sleep 0.2; done
+
+check() { # method path body expected-status
+  local code
+  code=$(curl -s -o /tmp/gustlimit-smoke.out -w '%{http_code}' -X "$1" "$base$2" ${3:+-H 'content-type: application/json' -d "$3"})
+  if [ "$code" != "$4" ]; then echo "FAIL $1 $2: $code (expected $4)"; cat /tmp/gustlimit-smoke.out; exit 1; fi
+  echo "ok   $1 $2 -> $code"
+}
+check GET /healthz "" 200
+check GET /readyz "" 200
+check GET /vehicles "" 200
+check GET /openapi.json "" 200
+check GET /docs/ "" 200
+check POST /accident-speed '{"gust_speed_ms": 20}' 200
+grep -q '"accident_speed_kmh":80.0' /tmp/gustlimit-smoke.out
+check POST /simulate '{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 50}}' 200
+check POST /sweep '{"gust_speeds_ms": [15, 25]}' 200
+check POST /accident-speed '{"gust_speed_ms": -1}' 422
+check GET /metrics "" 200
+podman exec gustlimit-smoke /usr/local/bin/gustlimit healthcheck && echo "ok   healthcheck through the binary"
+[ "$(podman exec gustlimit-smoke id -u)" != 0 ] 2>/dev/null && echo "ok   runs as a non-root user" || true
+podman stop --time 10 gustlimit-smoke >/dev/null
+echo "exit code after SIGTERM: $(podman inspect gustlimit-smoke --format '{{.State.ExitCode}}')"
+echo "image size: $(podman image inspect "$IMAGE" --format '{{.Size}}') bytes"
+echo "container smoke test passed"
