@@ -23,15 +23,33 @@ base_image() { # name, extra packages
 base_image "$BUILD_BASE" gcc,libc6-dev,ca-certificates
 base_image "$RUNTIME_BASE" ""
 
-podman build --isolation chroot --network host \
+podman build --format docker --isolation chroot --network host \
   --volume "${RUSTUP_HOME:-$HOME/.rustup}:/usr/local/rustup:ro" \
   --volume "${CARGO_HOME:-$HOME/.cargo}:/usr/local/cargo" \
   --build-arg RUST_IMAGE="$BUILD_BASE" --build-arg RUNTIME_IMAGE="$RUNTIME_BASE" \
   --tag "$IMAGE" .
 
 podman rm -f gustlimit-smoke >/dev/null 2>&1 || true
-podman run --detach --cgroups=disabled --name gustlimit-smoke --network host -e GUSTLIMIT_SERVER__PORT="$PORT" "$IMAGE" >/dev/null
-trap 'podman rm -f gustlimit-smoke >/dev/null 2>&1 || true' EXIT
+# Some sandboxes forbid the OCI runtime's setrlimit calls; there, run the image's own
+# filesystem (binary, libraries, config, user) under chroot instead of `podman run`.
+if podman run --detach --cgroups=disabled --ulimit host --name gustlimit-smoke --network host \
+    -e GUSTLIMIT_SERVER__PORT="$PORT" "$IMAGE" >/dev/null 2>/tmp/gustlimit-smoke.err; then
+  mode=podman
+  trap 'podman rm -f gustlimit-smoke >/dev/null 2>&1 || true' EXIT
+  in_image() { podman exec gustlimit-smoke "$@"; }
+else
+  echo "podman run is not possible here ($(tail -1 /tmp/gustlimit-smoke.err)); running the image's filesystem under chroot"
+  mode=chroot
+  rootfs=$(mktemp -d)
+  cid=$(podman create "$IMAGE")
+  podman export "$cid" | tar -C "$rootfs" -x
+  podman rm "$cid" >/dev/null
+  GUSTLIMIT_SERVER__PORT="$PORT" GUSTLIMIT_LOG__FORMAT=json \
+    chroot --userspec=10001:10001 "$rootfs" /usr/local/bin/gustlimit serve --config /etc/gustlimit/config.toml &
+  pid=$!
+  trap 'kill -TERM $pid 2>/dev/null || true; rm -rf "$rootfs"' EXIT
+  in_image() { GUSTLIMIT_SERVER__PORT="$PORT" chroot --userspec=10001:10001 "$rootfs" "$@"; }
+fi
 
 base="http://127.0.0.1:$PORT"
 for _ in $(seq 50); do curl -fs "$base/healthz" >/dev/null && break; sleep 0.2; done
@@ -53,9 +71,18 @@ check POST /simulate '{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {
 check POST /sweep '{"gust_speeds_ms": [15, 25]}' 200
 check POST /accident-speed '{"gust_speed_ms": -1}' 422
 check GET /metrics "" 200
-podman exec gustlimit-smoke /usr/local/bin/gustlimit healthcheck && echo "ok   healthcheck through the binary"
-[ "$(podman exec gustlimit-smoke id -u)" != 0 ] 2>/dev/null && echo "ok   runs as a non-root user" || true
-podman stop --time 10 gustlimit-smoke >/dev/null
-echo "exit code after SIGTERM: $(podman inspect gustlimit-smoke --format '{{.State.ExitCode}}')"
+in_image /usr/local/bin/gustlimit healthcheck --config /etc/gustlimit/config.toml && echo "ok   healthcheck through the binary"
+if [ "$mode" = podman ]; then
+  [ "$(podman exec gustlimit-smoke id -u)" != 0 ] && echo "ok   runs as a non-root user"
+  podman stop --time 10 gustlimit-smoke >/dev/null
+  echo "exit code after SIGTERM: $(podman inspect gustlimit-smoke --format '{{.State.ExitCode}}')"
+else
+  [ "$(ps -o uid= -p "$pid" | tr -d ' ')" = 10001 ] && echo "ok   runs as user 10001"
+  kill -TERM "$pid"
+  status=0
+  wait "$pid" || status=$?
+  echo "exit code after SIGTERM: $status"
+  [ "$status" = 0 ]
+fi
 echo "image size: $(podman image inspect "$IMAGE" --format '{{.Size}}') bytes"
-echo "container smoke test passed"
+echo "container smoke test passed ($mode)"

@@ -279,11 +279,29 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         fmt_forces(x)
     )
     .ok();
+    // Relative differences from the paper's printed values, computed rather than typed.
+    let paper_values = [
+        ("Yv", "y_v_m", 0.256),
+        ("Ys front", "y_s_front_m", 0.274),
+        ("Yc1", "y_c1_m", 0.246),
+        ("yaw", "psi_v_rad", 0.0172),
+    ];
+    let differences: Vec<String> = [("physical", p), ("xu-guo-2003", x)]
+        .iter()
+        .map(|(tag, sim)| {
+            let parts: Vec<String> = paper_values
+                .iter()
+                .map(|(label, name, paper)| format!("{label} {:+.0} %", (at_end(sim, name) / paper - 1.0) * 100.0))
+                .collect();
+            format!("`{tag}`: {}", parts.join(", "))
+        })
+        .collect();
     writeln!(
         md,
-        "Under `xu-guo-2003` the unloading tyres are 3 and 4, so the paper's \"tyre 2\" is our tyre 4. Our lateral displacements \
-         are 5–12 % above the paper's and the yaw 27 % below; these are the differences the reference implementation shows too, \
-         and they come from the model as specified (the paper's sideslip coefficient and sign figure are not printed; SPEC §7–§8).\n"
+        "Under `xu-guo-2003` the unloading tyres are 3 and 4, so the paper's \"tyre 2\" is our tyre 4. Against the paper's printed \
+         values: {}. These are the differences the specification's reference implementation shows too: they come from the model \
+         as specified (the paper prints neither its sideslip coefficient nor a legible sign figure; SPEC §7–§8).\n",
+        differences.join("; ")
     )
     .ok();
     let pairs: Vec<(&str, &Simulation)> = vec![("physical", p), ("xu-guo-2003", x)];
@@ -406,14 +424,48 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         )
         .ok();
     }
+    // Ours minus the paper, point by point, with a mark where the accident type differs.
     writeln!(
         md,
-        "\nWhere and why ours differ from the paper: the paper's sign figure did not survive, and no single sign convention \
-         reproduces all of its Table 3 (SPEC §8). Under `xu-guo-2003`, the convention closest to the paper, the rigid (100×) \
-         column agrees within one grid step at every gust and is sideslip throughout, as the paper's is; the normal suspension \
-         overturns 20 km/h below the paper at 10–12.5 m/s and 12.5 km/h below it at 25 m/s. Under `physical` the rigid column \
-         overturns at low gusts where the paper has sideslip. Doubling every damper roughly halves the miss (SPEC §8), which hints \
-         that the paper's damping differed from its Table 1; we keep Table 1 as printed. Use `physical` for decisions.\n"
+        "\nOurs minus the paper (km/h; `*` where the accident type differs):\n"
+    )
+    .ok();
+    writeln!(
+        md,
+        "| convention | suspension | {} |",
+        GUSTS_MS.map(|g| format!("{g} m/s")).join(" | ")
+    )
+    .ok();
+    writeln!(md, "|---|---|{}", "---|".repeat(GUSTS_MS.len())).ok();
+    for c in conventions {
+        for (scale, paper) in PAPER_TABLE3 {
+            let ours = &table3
+                .iter()
+                .find(|(cc, s, _)| *cc == c && *s == scale)
+                .expect("computed")
+                .2;
+            let cells: Vec<String> = ours
+                .iter()
+                .zip(paper)
+                .map(|(o, (v, t))| {
+                    let d = o.accident_speed_kmh.unwrap_or(f64::NAN) - v;
+                    let mark = if o.accident_type.map(|x| x.code()) == Some(t) {
+                        ""
+                    } else {
+                        "*"
+                    };
+                    format!("{d:+.1}{mark}")
+                })
+                .collect();
+            writeln!(md, "| `{}` | {scale}× | {} |", c.name(), cells.join(" | ")).ok();
+        }
+    }
+    writeln!(
+        md,
+        "\nWhy they differ: the paper's sign figure did not survive, and no single sign convention reproduces all of its \
+         Table 3 (SPEC §8); `xu-guo-2003` is the convention closest to it. Doubling every damper roughly halves the miss \
+         (SPEC §8), which hints that the paper's damping differed from its printed Table 1; we keep Table 1 as printed. \
+         `physical` applies every load in its physical sense and is the one for decisions.\n"
     )
     .ok();
     // Trend: softer suspension → accident speed non-increasing.

@@ -123,6 +123,28 @@ where
     Ok(json_response(body, Some(lookup)))
 }
 
+/// The error answers every solver endpoint documents.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)] // a description for the OpenAPI document, never constructed
+enum SolverErrors {
+    /// The body is not JSON or does not fit the request's shape.
+    #[response(status = 400, content_type = "application/problem+json")]
+    Malformed(Problem),
+    /// The body is larger than the configured limit.
+    #[response(status = 413, content_type = "application/problem+json")]
+    TooLarge(Problem),
+    /// A field is out of range, or the model cannot answer these inputs.
+    #[response(status = 422, content_type = "application/problem+json")]
+    Invalid(Problem),
+    /// The solver queue is full or the request ran out of time.
+    #[response(status = 503, content_type = "application/problem+json",
+        headers(("retry-after" = u64, description = "Seconds to wait before retrying")))]
+    Unavailable(Problem),
+    /// The solver failed; the error is logged.
+    #[response(status = 500, content_type = "application/problem+json")]
+    Internal(Problem),
+}
+
 /// The accident vehicle speed of one gust speed (SPEC §1; Xu & Guo 2003).
 #[utoipa::path(
     post,
@@ -132,12 +154,7 @@ where
     responses(
         (status = 200, description = "The lowest grid speed with an accident, its type, and every constant used. `cached` and the `x-cache` header say whether it came from the cache.", body = AccidentSpeedResponse,
             headers(("x-cache" = String, description = "`hit` or `miss`"))),
-        (status = 400, description = "The body is not JSON or does not fit the request's shape.", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "The body is larger than the configured limit.", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "A field is out of range, or the model cannot answer these inputs.", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The solver queue is full or the request ran out of time.", body = Problem, content_type = "application/problem+json",
-            headers(("retry-after" = u64, description = "Seconds to wait before retrying"))),
-        (status = 500, description = "The solver failed; the error is logged.", body = Problem, content_type = "application/problem+json"),
+        SolverErrors,
     )
 )]
 pub async fn accident_speed(
@@ -159,12 +176,7 @@ pub async fn accident_speed(
     responses(
         (status = 200, description = "One row per combination: road class, then suspension scale, then gust speed.", body = SweepResponse,
             headers(("x-cache" = String, description = "`hit` or `miss`"))),
-        (status = 400, description = "The body is not JSON or does not fit the request's shape.", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "The body is larger than the configured limit.", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "A field is out of range, or the model cannot answer these inputs.", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The solver queue is full or the request ran out of time.", body = Problem, content_type = "application/problem+json",
-            headers(("retry-after" = u64, description = "Seconds to wait before retrying"))),
-        (status = 500, description = "The solver failed; the error is logged.", body = Problem, content_type = "application/problem+json"),
+        SolverErrors,
     )
 )]
 pub async fn sweep(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Result<Response, AppError> {
@@ -182,12 +194,7 @@ pub async fn sweep(State(state): State<AppState>, body: Result<Bytes, BytesRejec
     request_body(content = SimulateRequest, content_type = "application/json"),
     responses(
         (status = 200, description = "Time histories (from gust entry) and summary; `output.decimation` keeps it small.", body = SimulateResponse),
-        (status = 400, description = "The body is not JSON or does not fit the request's shape.", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "The body is larger than the configured limit.", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "A field is out of range, or the model cannot answer these inputs.", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The solver queue is full or the request ran out of time.", body = Problem, content_type = "application/problem+json",
-            headers(("retry-after" = u64, description = "Seconds to wait before retrying"))),
-        (status = 500, description = "The solver failed; the error is logged.", body = Problem, content_type = "application/problem+json"),
+        SolverErrors,
     )
 )]
 pub async fn simulate(
