@@ -41,6 +41,7 @@ else
   echo "podman run is not possible here ($(tail -1 /tmp/gustlimit-smoke.err)); running the image's filesystem under chroot"
   mode=chroot
   rootfs=$(mktemp -d)
+  chmod 755 "$rootfs"
   cid=$(podman create "$IMAGE")
   podman export "$cid" | tar -C "$rootfs" -x
   podman rm "$cid" >/dev/null
