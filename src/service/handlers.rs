@@ -76,13 +76,16 @@ where
     let result = state
         .pool
         .run(timeout, move |cancel| {
-            job(&cancel).map(|r| serde_json::to_vec(&r).unwrap_or_default())
+            let started = std::time::Instant::now();
+            let answer = job(&cancel);
+            let solve = started.elapsed();
+            (answer.map(|r| serde_json::to_vec(&r).unwrap_or_default()), solve)
         })
         .await;
     let m = &state.metrics;
     match result {
-        Ok(answer) => {
-            m.solver_run(operation);
+        Ok((answer, solve)) => {
+            m.solver_run(operation, solve);
             Ok(Bytes::from(answer?))
         }
         Err(PoolError::Full) => {

@@ -18,6 +18,28 @@ struct Histogram {
     sum_s: f64,
 }
 
+impl Histogram {
+    fn observe(&mut self, elapsed: Duration) {
+        let s = elapsed.as_secs_f64();
+        for (count, bound) in self.counts.iter_mut().zip(BUCKETS_S) {
+            if s <= bound {
+                *count += 1;
+            }
+        }
+        self.count += 1;
+        self.sum_s += s;
+    }
+
+    fn render(&self, out: &mut String, name: &str, label: &str, value: &str) {
+        for (bound, count) in BUCKETS_S.iter().zip(self.counts) {
+            let _ = writeln!(out, "{name}_bucket{{{label}=\"{value}\",le=\"{bound}\"}} {count}");
+        }
+        let _ = writeln!(out, "{name}_bucket{{{label}=\"{value}\",le=\"+Inf\"}} {}", self.count);
+        let _ = writeln!(out, "{name}_sum{{{label}=\"{value}\"}} {}", self.sum_s);
+        let _ = writeln!(out, "{name}_count{{{label}=\"{value}\"}} {}", self.count);
+    }
+}
+
 /// The service's counters, gauges and histograms.
 #[derive(Debug, Default)]
 pub struct Metrics {
@@ -25,6 +47,8 @@ pub struct Metrics {
     requests: Mutex<BTreeMap<(String, String, u16), u64>>,
     /// route → latency histogram.
     latency: Mutex<BTreeMap<String, Histogram>>,
+    /// operation → time inside the solver (the request minus this is the service's overhead).
+    solve_time: Mutex<BTreeMap<&'static str, Histogram>>,
     /// operation → (cache hits, cache misses, solver runs).
     operations: Mutex<BTreeMap<&'static str, [u64; 3]>>,
     rejected: AtomicU64,
@@ -48,15 +72,7 @@ impl Metrics {
             *r.entry((route.to_string(), method.to_string(), status)).or_default() += 1;
         }
         if let Ok(mut l) = self.latency.lock() {
-            let h = l.entry(route.to_string()).or_default();
-            let s = elapsed.as_secs_f64();
-            for (count, bound) in h.counts.iter_mut().zip(BUCKETS_S) {
-                if s <= bound {
-                    *count += 1;
-                }
-            }
-            h.count += 1;
-            h.sum_s += s;
+            l.entry(route.to_string()).or_default().observe(elapsed);
         }
     }
 
@@ -76,9 +92,12 @@ impl Metrics {
         self.bump(op, 1);
     }
 
-    /// A solver job ran.
-    pub fn solver_run(&self, op: &'static str) {
+    /// A solver job ran, spending `solve` in the model itself.
+    pub fn solver_run(&self, op: &'static str, solve: Duration) {
         self.bump(op, 2);
+        if let Ok(mut t) = self.solve_time.lock() {
+            t.entry(op).or_default().observe(solve);
+        }
     }
 
     /// The queue was full.
@@ -119,27 +138,17 @@ impl Metrics {
         let _ = writeln!(out, "# TYPE http_request_duration_seconds histogram");
         if let Ok(l) = self.latency.lock() {
             for (route, h) in l.iter() {
-                for (bound, count) in BUCKETS_S.iter().zip(h.counts) {
-                    let _ = writeln!(
-                        out,
-                        "http_request_duration_seconds_bucket{{route=\"{route}\",le=\"{bound}\"}} {count}"
-                    );
-                }
-                let _ = writeln!(
-                    out,
-                    "http_request_duration_seconds_bucket{{route=\"{route}\",le=\"+Inf\"}} {}",
-                    h.count
-                );
-                let _ = writeln!(
-                    out,
-                    "http_request_duration_seconds_sum{{route=\"{route}\"}} {}",
-                    h.sum_s
-                );
-                let _ = writeln!(
-                    out,
-                    "http_request_duration_seconds_count{{route=\"{route}\"}} {}",
-                    h.count
-                );
+                h.render(&mut out, "http_request_duration_seconds", "route", route);
+            }
+        }
+        let _ = writeln!(
+            out,
+            "# HELP gustlimit_solve_duration_seconds Time inside the model per solver job, by operation."
+        );
+        let _ = writeln!(out, "# TYPE gustlimit_solve_duration_seconds histogram");
+        if let Ok(t) = self.solve_time.lock() {
+            for (op, h) in t.iter() {
+                h.render(&mut out, "gustlimit_solve_duration_seconds", "operation", op);
             }
         }
         let ops = self.operations.lock().map(|o| o.clone()).unwrap_or_default();

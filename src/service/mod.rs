@@ -16,6 +16,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
+use axum::serve::ListenerExt;
 use config::Config;
 
 use self::cache::ResultCache;
@@ -124,6 +125,13 @@ where
         tracing::info!("closing the listener and draining in-flight requests");
         signal_draining.notify_one();
     };
+    // Without TCP_NODELAY a response that leaves in two segments waits for the client's delayed
+    // ACK (~40 ms): it showed as a 50 ms p99 under load.
+    let listener = listener.tap_io(|tcp| {
+        if let Err(e) = tcp.set_nodelay(true) {
+            tracing::debug!("TCP_NODELAY not set: {e}");
+        }
+    });
     let server = axum::serve(listener, app(state)).with_graceful_shutdown(stop);
     tokio::select! {
         result = server => {
