@@ -101,13 +101,29 @@ impl SolverPool {
             let _slot = SlotGuard(permit, running);
             job(job_cancel)
         });
-        match tokio::time::timeout_at(deadline, handle).await {
+        // If the request goes away (the client disconnects and the handler is dropped), the
+        // run is cancelled too rather than finishing for nobody.
+        let mut abandon = CancelOnDrop(Some(cancel.clone()));
+        let outcome = match tokio::time::timeout_at(deadline, handle).await {
             Ok(Ok(value)) => Ok(value),
             Ok(Err(_)) => Err(PoolError::Panicked),
             Err(_) => {
                 cancel.cancel();
                 Err(PoolError::TimedOut)
             }
+        };
+        abandon.0 = None;
+        outcome
+    }
+}
+
+/// Cancels a run when dropped while still armed.
+struct CancelOnDrop(Option<Cancel>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        if let Some(c) = self.0.take() {
+            c.cancel();
         }
     }
 }
@@ -169,6 +185,30 @@ mod tests {
             tokio::time::sleep(Duration::from_millis(1)).await;
         }
         assert_eq!(pool.run(Duration::from_secs(1), |_| 7).await, Ok(7));
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn an_abandoned_request_cancels_its_run() {
+        let pool = Arc::new(SolverPool::new(1, 0));
+        let (seen_tx, seen_rx) = std::sync::mpsc::channel::<bool>();
+        let p = pool.clone();
+        let request = tokio::spawn(async move {
+            p.run(Duration::from_secs(30), move |cancel: Cancel| {
+                while !cancel.is_cancelled() {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                let _ = seen_tx.send(true);
+            })
+            .await
+        });
+        while pool.running() == 0 {
+            tokio::task::yield_now().await;
+        }
+        request.abort();
+        let seen = tokio::task::spawn_blocking(move || seen_rx.recv_timeout(Duration::from_secs(2)))
+            .await
+            .unwrap();
+        assert_eq!(seen, Ok(true), "the run saw the cancellation");
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
