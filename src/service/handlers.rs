@@ -73,9 +73,11 @@ where
     F: FnOnce(&Cancel) -> Result<T, ApiError> + Send + 'static,
 {
     let timeout = std::time::Duration::from_secs_f64(state.config.server.request_timeout_s);
+    let fault = state.fault.clone();
     let result = state
         .pool
         .run(timeout, move |cancel| {
+            fault.fire(operation);
             let started = std::time::Instant::now();
             let answer = job(&cancel);
             let solve = started.elapsed();

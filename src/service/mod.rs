@@ -25,6 +25,30 @@ use self::pool::SolverPool;
 
 pub use router::{app, openapi};
 
+/// A function every solver job calls before it runs, given the operation's name: a way for
+/// tests to inject faults (a panic) inside a job. Never set by the service itself.
+#[derive(Clone, Default)]
+pub struct FaultHook(Option<Arc<dyn Fn(&'static str) + Send + Sync>>);
+
+impl FaultHook {
+    /// Calls the hook, if any.
+    pub fn fire(&self, operation: &'static str) {
+        if let Some(f) = &self.0 {
+            f(operation);
+        }
+    }
+}
+
+impl std::fmt::Debug for FaultHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() {
+            "FaultHook(set)"
+        } else {
+            "FaultHook(none)"
+        })
+    }
+}
+
 /// What every handler shares.
 #[derive(Debug, Clone)]
 pub struct AppState {
@@ -32,6 +56,8 @@ pub struct AppState {
     pub pool: Arc<SolverPool>,
     pub cache: ResultCache,
     pub metrics: Arc<Metrics>,
+    /// Fault injection for tests.
+    pub fault: FaultHook,
     ready: Arc<AtomicBool>,
 }
 
@@ -45,8 +71,15 @@ impl AppState {
             pool: Arc::new(pool),
             cache,
             metrics: Arc::new(Metrics::default()),
+            fault: FaultHook::default(),
             ready: Arc::new(AtomicBool::new(true)),
         }
+    }
+
+    /// The same state with a fault hook (tests only).
+    pub fn with_fault_hook(mut self, hook: impl Fn(&'static str) + Send + Sync + 'static) -> Self {
+        self.fault = FaultHook(Some(Arc::new(hook)));
+        self
     }
 
     /// Whether `/readyz` answers 200.

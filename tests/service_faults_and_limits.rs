@@ -1,0 +1,209 @@
+//! Faults and limits through the router: a panicking solver job, and every kind of oversized or
+//! absurd input, each answered 4xx problem+json naming the problem.
+
+use axum::body::{Body, to_bytes};
+use axum::http::{Request, StatusCode};
+use gustlimit::service::config::Config;
+use gustlimit::service::{AppState, app};
+use serde_json::Value;
+use tower::ServiceExt;
+
+async fn send(state: &AppState, uri: &str, body: String) -> (StatusCode, String, Value) {
+    let request = Request::builder()
+        .method("POST")
+        .uri(uri)
+        .header("content-type", "application/json")
+        .body(Body::from(body))
+        .unwrap();
+    let response = app(state.clone()).oneshot(request).await.unwrap();
+    let status = response.status();
+    let content_type = response
+        .headers()
+        .get("content-type")
+        .map(|v| v.to_str().unwrap().to_string())
+        .unwrap_or_default();
+    let bytes = to_bytes(response.into_body(), usize::MAX).await.unwrap();
+    (
+        status,
+        content_type,
+        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
+    )
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_panic_inside_a_solver_job_fails_that_request_only() {
+    let state = AppState::new(Config::default()).with_fault_hook(|operation| {
+        if operation == "simulate" {
+            panic!("injected fault");
+        }
+    });
+    let (status, content_type, body) = send(
+        &state,
+        "/simulate",
+        r#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20}"#.into(),
+    )
+    .await;
+    assert_eq!(status, StatusCode::INTERNAL_SERVER_ERROR);
+    assert_eq!(content_type, "application/problem+json");
+    assert_eq!(body["type"], "urn:gustlimit:problem:internal");
+    assert!(
+        !body["detail"].as_str().unwrap().contains("injected"),
+        "internals stay in the log"
+    );
+    // The service goes on: other operations answer, and the worker is free again.
+    let (status, _, body) = send(&state, "/accident-speed", r#"{"gust_speed_ms": 20}"#.into()).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(body["accident_speed_kmh"], 80.0);
+    assert_eq!(state.pool.running(), 0);
+    let metrics = state.metrics.render(state.gauges());
+    assert!(metrics.contains("gustlimit_solver_panics_total 1"));
+}
+
+#[tokio::test]
+async fn every_kind_of_absurd_input_is_a_4xx_naming_the_problem() {
+    let state = AppState::new(Config::default());
+    let nested = format!("{}{}", "[".repeat(5000), "]".repeat(5000));
+    let deep_object = format!(
+        r#"{{"gust_speed_ms": 20, "vehicle": {}1{}}}"#,
+        r#"{"a":"#.repeat(200),
+        "}".repeat(200)
+    );
+    let huge_array = format!(r#"{{"gust_speeds_ms": [{}]}}"#, vec!["20"; 100_000].join(","));
+    let many_gusts = format!(r#"{{"gust_speeds_ms": [{}]}}"#, vec!["20"; 501].join(","));
+    let cases: Vec<(&str, &str, String, StatusCode, &str)> = vec![
+        (
+            "oversized body",
+            "/sweep",
+            huge_array,
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "body",
+        ),
+        (
+            "deeply nested arrays",
+            "/accident-speed",
+            nested,
+            StatusCode::BAD_REQUEST,
+            "body",
+        ),
+        (
+            "deeply nested objects",
+            "/accident-speed",
+            deep_object,
+            StatusCode::BAD_REQUEST,
+            "vehicle.a",
+        ),
+        (
+            "too many sweep combinations",
+            "/sweep",
+            many_gusts,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "gust_speeds_ms",
+        ),
+        (
+            "NaN as a string",
+            "/accident-speed",
+            r#"{"gust_speed_ms": "NaN"}"#.into(),
+            StatusCode::BAD_REQUEST,
+            "gust_speed_ms",
+        ),
+        (
+            "+Inf as a string",
+            "/accident-speed",
+            r#"{"gust_speed_ms": "+Inf"}"#.into(),
+            StatusCode::BAD_REQUEST,
+            "gust_speed_ms",
+        ),
+        (
+            "-Infinity as a string",
+            "/simulate",
+            r#"{"vehicle_speed_kmh": "-Infinity", "gust_speed_ms": 1}"#.into(),
+            StatusCode::BAD_REQUEST,
+            "vehicle_speed_kmh",
+        ),
+        (
+            "a number beyond f64",
+            "/accident-speed",
+            r#"{"gust_speed_ms": 1e400}"#.into(),
+            StatusCode::BAD_REQUEST,
+            "gust_speed_ms",
+        ),
+        (
+            "negative vehicle speed",
+            "/simulate",
+            r#"{"vehicle_speed_kmh": -40, "gust_speed_ms": 20}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "vehicle_speed_kmh",
+        ),
+        (
+            "negative search speed",
+            "/accident-speed",
+            r#"{"gust_speed_ms": 20, "search": {"min_speed_kmh": -5}}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "search.min_speed_kmh",
+        ),
+        (
+            "a 10⁶ m/s gust",
+            "/accident-speed",
+            r#"{"gust_speed_ms": 1e6}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "gust_speed_ms",
+        ),
+        (
+            "Δt = 0",
+            "/simulate",
+            r#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "solver": {"dt_s": 0}}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "solver.dt_s",
+        ),
+        (
+            "θ below 1.37",
+            "/accident-speed",
+            r#"{"gust_speed_ms": 20, "solver": {"theta": 1.36}}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "solver.theta",
+        ),
+        (
+            "a run too long",
+            "/simulate",
+            r#"{"vehicle_speed_kmh": 0.1, "gust_speed_ms": 20, "road": {"class": "good"}, "solver": {"dt_s": 0.0001}}"#
+                .into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "vehicle_speed_kmh",
+        ),
+        (
+            "a window too long",
+            "/simulate",
+            r#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "criteria": {"window_s": 3600}}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "criteria.window_s",
+        ),
+        (
+            "too many grid speeds",
+            "/accident-speed",
+            r#"{"gust_speed_ms": 20, "search": {"step_kmh": 0.05}}"#.into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "search.step_kmh",
+        ),
+        (
+            "a negative count",
+            "/simulate",
+            r#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": -1}}"#.into(),
+            StatusCode::BAD_REQUEST,
+            "output.decimation",
+        ),
+        (
+            "a seed beyond u64",
+            "/accident-speed",
+            r#"{"gust_speed_ms": 20, "road": {"seed": 18446744073709551616}}"#.into(),
+            StatusCode::BAD_REQUEST,
+            "road.seed",
+        ),
+    ];
+    for (what, uri, body, status, field) in cases {
+        let (got, content_type, problem) = send(&state, uri, body).await;
+        assert_eq!(got, status, "{what}: {problem}");
+        assert_eq!(content_type, "application/problem+json", "{what}");
+        assert_eq!(problem["field"].as_str(), Some(field), "{what}: {problem}");
+        assert!(!problem["detail"].as_str().unwrap_or("").is_empty(), "{what}");
+    }
+}
