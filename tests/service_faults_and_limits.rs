@@ -207,3 +207,72 @@ async fn every_kind_of_absurd_input_is_a_4xx_naming_the_problem() {
         assert!(!problem["detail"].as_str().unwrap_or("").is_empty(), "{what}");
     }
 }
+
+/// Every case schemathesis found, kept (see docs/reliability.md).
+#[tokio::test]
+async fn schemathesis_findings_stay_fixed() {
+    let state = AppState::new(Config::default());
+    // 1. Integers sent as floats with no fractional part are integers (JSON Schema says so).
+    let (status, _, body) = send(
+        &state,
+        "/accident-speed",
+        r#"{"gust_speed_ms": 20, "road": {"seed": 15014.0}}"#.into(),
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert_eq!(body["model"]["road"]["seed"], 15014);
+    let (status, _, body) = send(
+        &state,
+        "/simulate",
+        r#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 25.0}}"#.into(),
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert_eq!(body["time_s"].as_array().unwrap().len(), 5);
+    let (status, _, body) = send(
+        &state,
+        "/accident-speed",
+        r#"{"gust_speed_ms": 20, "road": {"seed": 1.5}}"#.into(),
+    )
+    .await;
+    assert_eq!(
+        (status, body["field"].as_str()),
+        (StatusCode::BAD_REQUEST, Some("road.seed"))
+    );
+    // 2. Ranges the validation enforces are in the schema, so generated "valid" data is valid.
+    let doc: Value = serde_json::to_value(gustlimit::service::openapi()).unwrap();
+    let schemas = &doc["components"]["schemas"];
+    assert_eq!(schemas["RoadBlock"]["properties"]["points"]["minimum"], 16);
+    assert_eq!(schemas["RoadBlock"]["properties"]["points"]["multipleOf"], 2);
+    assert_eq!(schemas["SweepRequest"]["properties"]["road_classes"]["minItems"], 1);
+    assert_eq!(
+        schemas["SweepRequest"]["properties"]["gust_speeds_ms"]["items"]["$ref"],
+        "#/components/schemas/GustSpeed"
+    );
+    assert_eq!(schemas["GustSpeed"]["maximum"], 80.0);
+    assert_eq!(
+        schemas["ParameterOverrides"]["properties"]["body_mass_kg"]["minimum"],
+        100.0
+    );
+    assert_eq!(schemas["ParameterOverrides"]["additionalProperties"], false);
+    let (status, _, body) = send(
+        &state,
+        "/accident-speed",
+        r#"{"gust_speed_ms": 20, "road": {"points": 0}}"#.into(),
+    )
+    .await;
+    assert_eq!(
+        (status, body["allowed"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("[16, 1048576]"))
+    );
+    let (status, _, body) = send(
+        &state,
+        "/sweep",
+        r#"{"gust_speeds_ms": [20], "road_classes": []}"#.into(),
+    )
+    .await;
+    assert_eq!(
+        (status, body["field"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("road_classes"))
+    );
+}

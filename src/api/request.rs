@@ -44,10 +44,13 @@ pub struct VehicleBlock {
     pub preset: Option<String>,
     /// Multiplies every spring stiffness (the paper's systems No. 1–5: 100, 10, 2, 1, 0.5). Default 1.
     #[schema(example = 1.0)]
+    #[schema(minimum = 0.01, maximum = 1000.0)]
     pub suspension_scale: Option<f64>,
     /// Multiplies every damping coefficient; defaults to the suspension scale.
+    #[schema(minimum = 0.0, maximum = 1000.0)]
     pub damping_scale: Option<f64>,
     /// Overrides of the preset's parameters by name (see `GET /vehicles` for names, units and ranges).
+    #[schema(value_type = Option<ParameterOverrides>)]
     pub parameters: Option<BTreeMap<String, f64>>,
 }
 
@@ -58,16 +61,24 @@ pub struct RoadBlock {
     /// Roughness class; `none` (smooth) by default.
     pub class: Option<RoadClassName>,
     /// Roughness coefficient Ar (m³/cycle); only with `class: custom`.
+    #[schema(minimum = 0.0, maximum = 0.01)]
     pub roughness_coefficient_m3: Option<f64>,
     /// Seed of the random phases; 1 by default.
+    #[serde(default, deserialize_with = "whole::opt_u64")]
+    #[schema(minimum = 0)]
     pub seed: Option<u64>,
     /// Number of profile points N (even); 16384 by default.
+    #[serde(default, deserialize_with = "whole::opt_usize")]
+    #[schema(minimum = 16, maximum = 1048576, multiple_of = 2)]
     pub points: Option<usize>,
     /// Profile length (m); 2048 by default.
+    #[schema(minimum = 10.0, maximum = 100000.0)]
     pub length_m: Option<f64>,
     /// Position of the first profile point x0 (m); −60 by default.
+    #[schema(minimum = -100000.0, maximum = 100000.0)]
     pub start_m: Option<f64>,
     /// Distance driven on the rough road before the gust (m); 50 by default.
+    #[schema(minimum = 1.0, maximum = 10000.0)]
     pub run_in_m: Option<f64>,
 }
 
@@ -78,6 +89,7 @@ pub struct AeroBlock {
     /// Sign convention of the wind loads; `physical` by default.
     pub convention: Option<Convention>,
     /// Air density ρ (kg/m³); 1.225 by default.
+    #[schema(minimum = 0.5, maximum = 1.5)]
     pub air_density_kgm3: Option<f64>,
     /// Coefficient curves in place of Coleman & Baker's formulas: a table over yaw angle.
     pub coefficients: Option<CoefficientTable>,
@@ -88,12 +100,16 @@ pub struct AeroBlock {
 #[serde(deny_unknown_fields)]
 pub struct CriteriaBlock {
     /// The window after gust entry in which the driver does not react (s); 0.5 by default.
+    #[schema(exclusive_minimum = 0.0, maximum = 10.0)]
     pub window_s: Option<f64>,
     /// Overturning when a contact force is at or below this (kN); 0 by default.
+    #[schema(minimum = -1000.0, maximum = 1000.0)]
     pub overturning_kn: Option<f64>,
     /// Sideslip when |Yv| exceeds this (m); 0.5 by default.
+    #[schema(exclusive_minimum = 0.0, maximum = 100.0)]
     pub sideslip_m: Option<f64>,
     /// Rotation when |ψv| exceeds this (rad); 0.2 by default.
+    #[schema(exclusive_minimum = 0.0, maximum = 3.141592653589793)]
     pub rotation_rad: Option<f64>,
 }
 
@@ -102,10 +118,13 @@ pub struct CriteriaBlock {
 #[serde(deny_unknown_fields)]
 pub struct SearchBlock {
     /// Lowest grid speed (km/h); 2.5 by default.
+    #[schema(minimum = 0.1, maximum = 300.0)]
     pub min_speed_kmh: Option<f64>,
     /// Highest grid speed (km/h); 200 by default.
+    #[schema(minimum = 0.1, maximum = 300.0)]
     pub max_speed_kmh: Option<f64>,
     /// Grid step (km/h); 2.5 by default.
+    #[schema(minimum = 0.01, maximum = 300.0)]
     pub step_kmh: Option<f64>,
     /// `climb` (the paper's), `bisect` (smooth roads only) or `auto` (default; returns the climb's answer).
     pub method: Option<SearchMethod>,
@@ -116,12 +135,17 @@ pub struct SearchBlock {
 #[serde(deny_unknown_fields)]
 pub struct SolverBlock {
     /// Time step (s); 0.005 by default.
+    #[schema(minimum = 0.00001, maximum = 0.05)]
     pub dt_s: Option<f64>,
     /// Wilson θ (≥ 1.37); 1.4 by default.
+    #[schema(minimum = 1.37, maximum = 3.0)]
     pub theta: Option<f64>,
     /// The per-step iteration stops when no contact force changes by more than this (N); 1e-3 by default.
+    #[schema(minimum = 1e-9, maximum = 1000.0)]
     pub tolerance_n: Option<f64>,
     /// Iteration cap per step; 50 by default.
+    #[serde(default, deserialize_with = "whole::opt_usize")]
+    #[schema(minimum = 1, maximum = 1000)]
     pub max_iterations: Option<usize>,
 }
 
@@ -130,6 +154,8 @@ pub struct SolverBlock {
 #[serde(deny_unknown_fields)]
 pub struct OutputBlock {
     /// Keep every n-th sample (the last is always kept); 1 by default.
+    #[serde(default, deserialize_with = "whole::opt_usize")]
+    #[schema(minimum = 1, maximum = 100000)]
     pub decimation: Option<usize>,
     /// Also return the run-in before the gust (negative times); false by default.
     pub include_run_in: Option<bool>,
@@ -140,10 +166,10 @@ pub struct OutputBlock {
 #[serde(deny_unknown_fields)]
 pub struct SimulateRequest {
     /// Vehicle speed Uv (km/h).
-    #[schema(example = 40.0)]
+    #[schema(example = 40.0, minimum = 0.1, maximum = 300.0)]
     pub vehicle_speed_kmh: f64,
     /// Gust speed Um (m/s), perpendicular to the road.
-    #[schema(example = 20.0)]
+    #[schema(example = 20.0, minimum = 0.0, maximum = 80.0)]
     pub gust_speed_ms: f64,
     #[serde(default)]
     pub vehicle: VehicleBlock,
@@ -164,7 +190,7 @@ pub struct SimulateRequest {
 #[serde(deny_unknown_fields)]
 pub struct AccidentSpeedRequest {
     /// Gust speed Um (m/s).
-    #[schema(example = 20.0)]
+    #[schema(example = 20.0, minimum = 0.0, maximum = 80.0)]
     pub gust_speed_ms: f64,
     #[serde(default)]
     pub vehicle: VehicleBlock,
@@ -185,12 +211,14 @@ pub struct AccidentSpeedRequest {
 #[serde(deny_unknown_fields)]
 pub struct SweepRequest {
     /// Gust speeds (m/s).
-    #[schema(example = json!([10.0, 15.0, 20.0, 25.0]))]
+    #[schema(example = json!([10.0, 15.0, 20.0, 25.0]), min_items = 1, value_type = Vec<GustSpeed>)]
     pub gust_speeds_ms: Vec<f64>,
     /// Road classes; defaults to `[road.class]`.
+    #[schema(min_items = 1)]
     pub road_classes: Option<Vec<RoadClassName>>,
     /// Suspension scales; defaults to `[vehicle.suspension_scale]`. The damping follows each
     /// scale unless `vehicle.damping_scale` fixes it.
+    #[schema(min_items = 1, value_type = Option<Vec<SuspensionScale>>)]
     pub suspension_scales: Option<Vec<f64>>,
     #[serde(default)]
     pub vehicle: VehicleBlock,
@@ -204,4 +232,96 @@ pub struct SweepRequest {
     pub search: SearchBlock,
     #[serde(default)]
     pub solver: SolverBlock,
+}
+
+fn bounded_number(description: &str, min: f64, max: f64) -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+    use utoipa::openapi::schema::{ObjectBuilder, Schema, Type};
+    let number = ObjectBuilder::new()
+        .schema_type(Type::Number)
+        .description(Some(description))
+        .minimum(Some(min))
+        .maximum(Some(max));
+    utoipa::openapi::RefOr::T(Schema::Object(number.build()))
+}
+
+/// A gust speed (m/s), for the schema of `gust_speeds_ms`.
+#[allow(dead_code)] // a schema for the OpenAPI document only
+pub struct GustSpeed;
+
+impl utoipa::PartialSchema for GustSpeed {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        bounded_number("Gust speed (m/s)", 0.0, 80.0)
+    }
+}
+
+impl ToSchema for GustSpeed {}
+
+/// A suspension scale, for the schema of `suspension_scales`.
+#[allow(dead_code)] // a schema for the OpenAPI document only
+pub struct SuspensionScale;
+
+impl utoipa::PartialSchema for SuspensionScale {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        bounded_number("Suspension scale (multiplies every spring)", 0.01, 1000.0)
+    }
+}
+
+impl ToSchema for SuspensionScale {}
+
+/// Parameter overrides by name, for the schema of `vehicle.parameters`: every name with its
+/// unit, meaning and allowed range (the table validation uses) and no other names.
+#[allow(dead_code)] // a schema for the OpenAPI document only
+pub struct ParameterOverrides;
+
+impl utoipa::PartialSchema for ParameterOverrides {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, Schema, Type};
+        let mut object = ObjectBuilder::new()
+            .description(Some(
+                "Overrides of the preset's parameters by name (SI units); see GET /vehicles.",
+            ))
+            .additional_properties(Some(AdditionalProperties::FreeForm(false)));
+        for (name, unit, description, min, max) in super::vehicles::parameter_ranges() {
+            let number = ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .description(Some(format!("{description} ({unit})")))
+                .minimum(Some(*min))
+                .maximum(Some(*max));
+            object = object.property(*name, number);
+        }
+        utoipa::openapi::RefOr::T(Schema::Object(object.build()))
+    }
+}
+
+impl ToSchema for ParameterOverrides {}
+
+/// Whole numbers that also arrive as floats with no fractional part (JSON Schema counts `1.0`
+/// as an integer, and so do JavaScript clients).
+mod whole {
+    use serde::de::Error;
+    use serde::{Deserialize, Deserializer};
+
+    fn whole<E: Error>(n: serde_json::Number, max: u64) -> Result<u64, E> {
+        n.as_u64()
+            // 2^64 itself would saturate to u64::MAX: refuse it and everything above.
+            .or_else(|| {
+                n.as_f64()
+                    .filter(|f| f.fract() == 0.0 && *f >= 0.0 && *f < 18_446_744_073_709_551_616.0)
+                    .map(|f| f as u64)
+            })
+            .filter(|v| *v <= max)
+            .ok_or_else(|| E::custom(format!("{n} is not a whole number from 0 to {max}")))
+    }
+
+    pub fn opt_u64<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
+        Option::<serde_json::Number>::deserialize(d)?
+            .map(|n| whole(n, u64::MAX))
+            .transpose()
+    }
+
+    pub fn opt_usize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<usize>, D::Error> {
+        Option::<serde_json::Number>::deserialize(d)?
+            .map(|n| whole(n, usize::MAX as u64).map(|v| v as usize))
+            .transpose()
+    }
 }

@@ -144,6 +144,11 @@ const RANGES: &[(&str, &str, &str, f64, f64)] = &[
     ("gravity_ms2", "m/s²", "gravitational acceleration g", 1.0, 30.0),
 ];
 
+/// (name, unit, description, min, max) of every truck parameter.
+pub fn parameter_ranges() -> &'static [(&'static str, &'static str, &'static str, f64, f64)] {
+    RANGES
+}
+
 /// The parameters of a preset with units and ranges, in Table 1 order.
 pub fn parameter_info(p: &TruckParameters) -> Vec<ParameterInfo> {
     let values = serde_json::to_value(p).unwrap_or_default();

@@ -10,7 +10,7 @@ use axum::response::Response;
 use tower::ServiceBuilder;
 use tower_http::LatencyUnit;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
-use tower_http::trace::{DefaultOnResponse, TraceLayer};
+use tower_http::trace::{DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use tracing::Level;
 use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;
@@ -111,7 +111,10 @@ pub fn app(state: AppState) -> Router {
                             tracing::info_span!("request", method = %request.method(), uri = %request.uri(), request_id = %id)
                         })
                         // One line per answered request, with status and latency, at info.
-                        .on_response(DefaultOnResponse::new().level(Level::INFO).latency_unit(LatencyUnit::Micros)),
+                        .on_response(DefaultOnResponse::new().level(Level::INFO).latency_unit(LatencyUnit::Micros))
+                        // A 503 under overload is deliberate: the response line above already
+                        // carries its status, so failures are not logged again as errors.
+                        .on_failure(DefaultOnFailure::new().level(Level::DEBUG)),
                 )
                 .layer(PropagateRequestIdLayer::x_request_id()),
         )

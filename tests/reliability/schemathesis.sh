@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Schema fuzzing: schemathesis (PyPI, v4) against the running release service and its own
+# committed openapi/openapi.json, every endpoint, every check but one, at least 1,000 cases.
+#
+# positive_data_acceptance is left out: it expects every schema-valid body to be accepted, and
+# a few documented constraints span several fields (a roughness coefficient only with class
+# `custom`, at most `limits.max_steps_per_run` steps for the lowest search speed, bisect only
+# on a smooth road, max_speed_kmh ≥ min_speed_kmh), which JSON Schema cannot state. Those
+# answer 422 naming the field; every other check must pass.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+PORT=${PORT:-18201}
+EXAMPLES=${EXAMPLES:-150}
+command -v schemathesis >/dev/null 2>&1 || python3 -m pip install --quiet 'schemathesis>=4,<5'
+GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEVEL=error \
+  GUSTLIMIT_SERVER__REQUEST_TIMEOUT_S=5 target/release/gustlimit serve &
+pid=$!
+trap 'kill -TERM $pid 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
+for _ in $(seq 100); do curl -fs "http://127.0.0.1:$PORT/healthz" >/dev/null 2>&1 && break; sleep 0.1; done
+out=$(mktemp)
+status=0
+schemathesis run openapi/openapi.json --url "http://127.0.0.1:$PORT" --checks all \
+  --exclude-checks positive_data_acceptance --max-examples "$EXAMPLES" --seed 1 \
+  --request-timeout 20 --continue-on-failure >"$out" 2>&1 || status=$?
+tail -20 "$out"
+cases=$(grep -oE '[0-9]+ generated' "$out" | grep -oE '[0-9]+' | tail -1)
+echo "schemathesis: ${cases:-0} cases generated, exit status $status"
+[ "${cases:-0}" -ge 1000 ] || { echo "fewer than 1,000 cases"; exit 1; }
+exit "$status"
