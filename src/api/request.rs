@@ -96,6 +96,7 @@ pub struct AeroBlock {
 }
 
 /// Accident criteria (SPEC §1).
+#[allow(clippy::approx_constant)] // the schema attribute needs π as a literal
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CriteriaBlock {
