@@ -3,6 +3,9 @@
 //! Field names are snake_case with the unit in the name. Every block is optional and every
 //! field in it has the specification's default; unknown fields are refused.
 
+// The criteria schema states the rotation limit π as the literal its attribute needs.
+#![allow(clippy::approx_constant)]
+
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
@@ -96,7 +99,6 @@ pub struct AeroBlock {
 }
 
 /// Accident criteria (SPEC §1).
-#[allow(clippy::approx_constant)] // the schema attribute needs π as a literal
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CriteriaBlock {
