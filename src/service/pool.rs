@@ -96,6 +96,7 @@ impl SolverPool {
         let running = self.running.clone();
         running.fetch_add(1, Ordering::SeqCst);
         let handle = tokio::task::spawn_blocking(move || {
+            lower_thread_priority();
             let _entered = span.enter();
             // Released when the job ends, whatever happens to the request that started it.
             let _slot = SlotGuard(permit, running);
@@ -114,6 +115,21 @@ impl SolverPool {
         };
         abandon.0 = None;
         outcome
+    }
+}
+
+/// Nice value of solver threads: below the async workers, so that `/healthz`, `/readyz`,
+/// `/metrics` and cache hits keep their latency while every core is solving.
+pub const SOLVER_NICE: i32 = 10;
+
+/// Lowers the calling thread's scheduling priority to [`SOLVER_NICE`] (Linux: nice values are
+/// per thread). Used for the blocking threads that run solver jobs and for rayon's workers.
+pub fn lower_thread_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: gettid and setpriority take no pointers; a failure leaves the priority as it was.
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        let _ = libc::setpriority(libc::PRIO_PROCESS, tid, SOLVER_NICE);
     }
 }
 

@@ -21,7 +21,9 @@ run_phase() { # name port seconds connections env...
   local rss_start
   rss_start=$(awk '/VmRSS/ {print $2}' "/proc/$pid/status")
   local status=0
-  python3 tests/reliability/load.py "$name" "$port" "$seconds" "$connections" || status=$?
+  # The load generator shares the service's two cores; niced, it stands for clients on other
+  # machines (its /healthz probe process restores normal priority when it may).
+  nice -n 10 python3 tests/reliability/load.py "$name" "$port" "$seconds" "$connections" || status=$?
   local peak
   peak=$(awk '/VmHWM/ {print $2}' "/proc/$pid/status")
   echo "$name: RSS at start ${rss_start} kB, peak ${peak} kB"
