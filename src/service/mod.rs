@@ -182,7 +182,9 @@ where
 pub async fn serve(config: Config) -> std::io::Result<()> {
     // Sweeps and rough-road searches fan out on rayon's pool; its threads run at the solver
     // priority too. (Only the first call sets the global pool; a second is harmless.)
-    let _ = rayon::ThreadPoolBuilder::new().start_handler(|_| pool::lower_thread_priority()).build_global();
+    let _ = rayon::ThreadPoolBuilder::new()
+        .start_handler(|_| pool::lower_thread_priority())
+        .build_global();
     let addr = format!("{}:{}", config.server.bind, config.server.port);
     let listener = tokio::net::TcpListener::bind(&addr).await?;
     tracing::info!(address = %listener.local_addr()?, workers = config.workers(), "gustlimit listening");
