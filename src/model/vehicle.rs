@@ -476,6 +476,8 @@ impl Vehicle {
             } else {
                 tyre.mass_kg * self.gravity_ms2
             };
+            // With no static share yet, `force_n` is minus the support spring's force at the
+            // static deflection: the load the tyre carries.
             c.static_load_n = 0.0;
             c.static_load_n = c.force_n(&u, &zero, 0.0, 0.0) + own;
         }
