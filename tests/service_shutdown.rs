@@ -68,11 +68,9 @@ fn sigterm_drains_in_flight_solves_and_exits_zero() {
         .collect();
     std::thread::sleep(Duration::from_millis(150));
     let term_sent = Instant::now();
-    let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
+    // SAFETY: kill takes no pointers; the pid is our own child's.
+    let killed = unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    assert_eq!(killed, 0);
 
     // Readiness turns 503 first, while the listener still answers.
     std::thread::sleep(Duration::from_millis(100));
