@@ -198,16 +198,42 @@ pub struct RelativeWind {
     pub yaw_angle_rad: f64,
 }
 
+/// The paper's gust direction: across the road, blowing toward +y (the leeward side).
+pub const CROSSWIND_RAD: f64 = std::f64::consts::FRAC_PI_2;
+
 /// Relative wind for a gust perpendicular to the road (SPEC §5).
 pub fn relative_wind(vehicle_speed_ms: f64, gust_speed_ms: f64) -> RelativeWind {
+    relative_wind_at(vehicle_speed_ms, gust_speed_ms, CROSSWIND_RAD)
+}
+
+/// Relative wind for a gust blowing at `direction_rad` from the vehicle's heading toward +y:
+/// π/2 is the paper's crosswind, 3π/2 the same from the other side, 0 a tailwind, π a headwind.
+///
+/// The air moves relative to the vehicle at `(Um cos β − Uv, Um sin β)`; the yaw angle is the
+/// signed angle of the incoming relative wind from the vehicle's nose,
+/// `atan2(Um sin β, Uv − Um cos β)`, in (−π, π].
+pub fn relative_wind_at(vehicle_speed_ms: f64, gust_speed_ms: f64, direction_rad: f64) -> RelativeWind {
+    let (sin, cos) = direction_rad.sin_cos();
+    let across = gust_speed_ms * sin;
+    let along = vehicle_speed_ms - gust_speed_ms * cos;
     RelativeWind {
-        speed_ms: gust_speed_ms.hypot(vehicle_speed_ms),
-        yaw_angle_rad: gust_speed_ms.atan2(vehicle_speed_ms),
+        speed_ms: across.hypot(along),
+        yaw_angle_rad: across.atan2(along),
     }
 }
 
+/// Wind loads with the relative wind they come from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindLoads {
+    pub loads: BodyLoads,
+    pub relative: RelativeWind,
+    /// The relative wind came from behind (|yaw angle| > 90°) and the coefficients were taken
+    /// at the mirrored angle π − |ψ|: Coleman & Baker's curves stop at 90°.
+    pub mirrored: bool,
+}
+
 impl Aero {
-    /// The loads on the body once the gust acts (SPEC §5, table of §8).
+    /// The loads on the body once the paper's crosswind gust acts (SPEC §5, table of §8).
     pub fn body_loads(
         &self,
         vehicle_speed_ms: f64,
@@ -215,14 +241,59 @@ impl Aero {
         reference_area_m2: f64,
         reference_height_m: f64,
     ) -> Result<BodyLoads, ModelError> {
-        if gust_speed_ms == 0.0 {
-            return Ok(BodyLoads::default());
+        let w = self.wind_loads(
+            vehicle_speed_ms,
+            gust_speed_ms,
+            CROSSWIND_RAD,
+            reference_area_m2,
+            reference_height_m,
+        )?;
+        Ok(w.loads)
+    }
+
+    /// Coefficients at a signed yaw angle: CS, CR and CY are odd in it, CL and CP even, and a
+    /// relative wind from behind (|ψ| > 90°) takes the mirrored angle π − |ψ|. Returns whether
+    /// it mirrored.
+    pub fn coefficients_at(&self, yaw_angle_rad: f64) -> Result<(Coefficients, bool), ModelError> {
+        let sign = if yaw_angle_rad < 0.0 { -1.0 } else { 1.0 };
+        let mut magnitude = yaw_angle_rad.abs();
+        let mirrored = magnitude > CROSSWIND_RAD;
+        if mirrored {
+            magnitude = std::f64::consts::PI - magnitude;
         }
-        let wind = relative_wind(vehicle_speed_ms, gust_speed_ms);
-        let c = self.coefficients.at(wind.yaw_angle_rad)?;
+        let c = self.coefficients.at(magnitude)?;
+        Ok((
+            Coefficients {
+                side: sign * c.side,
+                roll: sign * c.roll,
+                yaw: sign * c.yaw,
+                ..c
+            },
+            mirrored,
+        ))
+    }
+
+    /// The loads on the body for a gust blowing at `direction_rad` (see [`relative_wind_at`]).
+    pub fn wind_loads(
+        &self,
+        vehicle_speed_ms: f64,
+        gust_speed_ms: f64,
+        direction_rad: f64,
+        reference_area_m2: f64,
+        reference_height_m: f64,
+    ) -> Result<WindLoads, ModelError> {
+        let wind = relative_wind_at(vehicle_speed_ms, gust_speed_ms, direction_rad);
+        if gust_speed_ms == 0.0 {
+            return Ok(WindLoads {
+                loads: BodyLoads::default(),
+                relative: wind,
+                mirrored: false,
+            });
+        }
+        let (c, mirrored) = self.coefficients_at(wind.yaw_angle_rad)?;
         let q = 0.5 * self.air_density_kgm3 * wind.speed_ms.powi(2) * reference_area_m2;
         let hv = reference_height_m;
-        Ok(match self.convention {
+        let loads = match self.convention {
             Convention::Physical => BodyLoads {
                 sway_n: q * c.side,
                 heave_n: q * c.lift,
@@ -237,6 +308,11 @@ impl Aero {
                 pitch_nm: q * hv * c.pitch,
                 yaw_nm: -q * hv * c.yaw,
             },
+        };
+        Ok(WindLoads {
+            loads,
+            relative: wind,
+            mirrored,
         })
     }
 }
@@ -282,6 +358,53 @@ mod tests {
         assert_eq!(p.heave_n, -x.heave_n);
         assert_eq!(p.pitch_nm, -x.pitch_nm);
         assert!(x.roll_nm > 0.0);
+    }
+
+    #[test]
+    fn the_general_direction_reproduces_the_crosswind() {
+        let a = Aero::default();
+        for (v, g) in [(40.0 / 3.6, 20.0), (1.0, 35.0), (55.0, 7.5)] {
+            let old = a.body_loads(v, g, 10.5, 1.5).unwrap();
+            let new = a.wind_loads(v, g, 90f64.to_radians(), 10.5, 1.5).unwrap();
+            assert!(!new.mirrored);
+            let rel = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(1.0);
+            assert!(
+                rel(old.sway_n, new.loads.sway_n)
+                    && rel(old.roll_nm, new.loads.roll_nm)
+                    && rel(old.yaw_nm, new.loads.yaw_nm)
+            );
+            assert!(rel(old.heave_n, new.loads.heave_n) && rel(old.pitch_nm, new.loads.pitch_nm));
+        }
+    }
+
+    #[test]
+    fn wind_from_the_other_side_mirrors_the_lateral_loads() {
+        let a = Aero::default();
+        let left = a.wind_loads(15.0, 20.0, 90f64.to_radians(), 10.5, 1.5).unwrap().loads;
+        let right = a.wind_loads(15.0, 20.0, 270f64.to_radians(), 10.5, 1.5).unwrap().loads;
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(1.0);
+        assert!(
+            close(left.sway_n, -right.sway_n)
+                && close(left.roll_nm, -right.roll_nm)
+                && close(left.yaw_nm, -right.yaw_nm)
+        );
+        assert!(close(left.heave_n, right.heave_n) && close(left.pitch_nm, right.pitch_nm));
+    }
+
+    #[test]
+    fn a_relative_wind_from_behind_uses_the_mirrored_angle() {
+        let a = Aero::default();
+        // A 20 m/s tailwind at 60° from the heading overtakes a vehicle at 5 m/s.
+        let w = a.wind_loads(5.0, 20.0, 60f64.to_radians(), 10.5, 1.5).unwrap();
+        assert!(w.mirrored);
+        assert!(w.relative.yaw_angle_rad > std::f64::consts::FRAC_PI_2);
+        let (c, _) = a.coefficients_at(w.relative.yaw_angle_rad).unwrap();
+        assert_eq!(c, coleman_baker(std::f64::consts::PI - w.relative.yaw_angle_rad));
+        // A headwind straight on: zero yaw angle, no side force.
+        let head = a.wind_loads(20.0, 10.0, std::f64::consts::PI, 10.5, 1.5).unwrap();
+        // sin π is 1e-16, not 0, and CS = 5.2 ψ^0.382 is steep at 0: a hundredth of a newton.
+        assert!(head.relative.yaw_angle_rad.abs() < 1e-12 && head.loads.sway_n.abs() < 0.1);
+        assert!((head.relative.speed_ms - 30.0).abs() < 1e-12);
     }
 
     #[test]

@@ -40,6 +40,7 @@ pub struct Model {
     road: Option<Arc<RoadProfile>>,
     run_in_m: f64,
     cancel: Cancel,
+    gust: Gust,
 }
 
 /// A flag that stops runs in progress, shared between the caller and the runs.
@@ -63,6 +64,50 @@ impl Cancel {
     /// Whether the flag is set.
     pub fn is_cancelled(&self) -> bool {
         self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// How the gust arrives. The paper's is a sharp-edged step, which it notes is conservative.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum GustShape {
+    /// Full at once from the gust entry (SPEC §7).
+    #[default]
+    Step,
+    /// The gust speed rises linearly to full over `rise_s`.
+    Ramp { rise_s: f64 },
+    /// The gust speed rises as `½(1 − cos(π t/rise_s))` to full over `rise_s`.
+    OneMinusCos { rise_s: f64 },
+}
+
+impl GustShape {
+    /// The share of the full gust speed at `t_s` after the gust entry (0 before it).
+    pub fn factor(&self, t_s: f64) -> f64 {
+        match *self {
+            GustShape::Step => f64::from(u8::from(t_s >= 0.0)),
+            _ if t_s <= 0.0 => 0.0,
+            GustShape::Ramp { rise_s } => (t_s / rise_s).min(1.0),
+            GustShape::OneMinusCos { rise_s } if t_s < rise_s => {
+                0.5 * (1.0 - (std::f64::consts::PI * t_s / rise_s).cos())
+            }
+            GustShape::OneMinusCos { .. } => 1.0,
+        }
+    }
+}
+
+/// The gust: its direction of travel (see [`crate::model::aero::relative_wind_at`]) and shape.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gust {
+    /// From the vehicle's heading toward +y; π/2 is the paper's crosswind.
+    pub direction_rad: f64,
+    pub shape: GustShape,
+}
+
+impl Default for Gust {
+    fn default() -> Self {
+        Self {
+            direction_rad: crate::model::aero::CROSSWIND_RAD,
+            shape: GustShape::Step,
+        }
     }
 }
 
@@ -184,7 +229,30 @@ impl Model {
             road: road.filter(|r| r.heights_m.iter().any(|h| *h != 0.0)),
             run_in_m,
             cancel: Cancel::new(),
+            gust: Gust::default(),
         })
+    }
+
+    /// The gust's direction and shape (the paper's crosswind step by default).
+    pub fn with_gust(mut self, gust: Gust) -> Result<Self, ModelError> {
+        if !gust.direction_rad.is_finite() {
+            return Err(ModelError::OutOfRange {
+                name: "gust.direction",
+                value: gust.direction_rad,
+                allowed: "a finite angle",
+            });
+        }
+        if let GustShape::Ramp { rise_s } | GustShape::OneMinusCos { rise_s } = gust.shape {
+            if !(rise_s.is_finite() && rise_s > 0.0) {
+                return Err(ModelError::OutOfRange {
+                    name: "gust.rise_time_s",
+                    value: rise_s,
+                    allowed: "(0, ∞) s",
+                });
+            }
+        }
+        self.gust = gust;
+        Ok(self)
     }
 
     /// Shares a cancellation flag with this model's runs.
@@ -304,23 +372,22 @@ impl Model {
         let total = entry + window;
 
         // Wind: the generalised force vector once the gust acts (SPEC §8).
-        let loads = self.body_loads(speed_kmh, gust_ms)?;
-        let mut wind = vec![0.0; n];
-        for (dof, value) in [
-            (sys.body.sway, loads.sway_n),
-            (sys.body.heave, loads.heave_n),
-            (sys.body.roll, loads.roll_nm),
-            (sys.body.pitch, loads.pitch_nm),
-            (sys.body.yaw, loads.yaw_nm),
-        ] {
-            if let Some(i) = dof {
-                wind[i] += value;
-            } else if value != 0.0 {
-                return Err(ModelError::InvalidVehicle(
-                    "the main body lacks a DOF the wind loads".into(),
-                ));
+        let wind = self.wind_vector(uv, gust_ms)?;
+        // The gust's share at a sample: the step of SPEC §7 is full from n_e on, with the state
+        // at n_e the one reached before the gust, so a step n → n+1 has it at both ends when
+        // n ≥ n_e; a rising gust follows its shape sample by sample.
+        let share = |step: usize| -> (f64, f64) {
+            match self.gust.shape {
+                GustShape::Step => {
+                    let on = if step >= entry { 1.0 } else { 0.0 };
+                    (on, on)
+                }
+                shape => {
+                    let t = |k: usize| (k as f64 - entry as f64) * dt;
+                    (shape.factor(t(step)), shape.factor(t(step + 1)))
+                }
             }
-        }
+        };
 
         // Road: each tyre's height relative to its height at the start (SPEC §6).
         let x_start = -self.run_in_m;
@@ -400,13 +467,22 @@ impl Model {
             if step % 64 == 0 && self.cancel.is_cancelled() {
                 return Err(ModelError::Cancelled);
             }
-            let wind_on = step >= entry;
             road_inputs(step + 1, &mut zc1, &mut rate1);
             road_force(&zc1, &rate1, &mut road_t1);
-            let w = if wind_on { 1.0 } else { 0.0 };
-            for r in 0..n {
-                load_t[r] = road_t[r] + w * wind[r];
-                load_t1[r] = road_t1[r] + w * wind[r];
+            let (f_t, f_t1) = share(step);
+            if f_t.fract() == 0.0 && f_t1.fract() == 0.0 {
+                for r in 0..n {
+                    load_t[r] = road_t[r] + f_t * wind[r];
+                    load_t1[r] = road_t1[r] + f_t1 * wind[r];
+                }
+            } else {
+                self.rising_loads(
+                    uv,
+                    gust_ms,
+                    (f_t, f_t1),
+                    (&road_t, &road_t1),
+                    (&mut load_t, &mut load_t1),
+                )?;
             }
             let iterations = integrator.step(
                 &mut state,
@@ -438,6 +514,58 @@ impl Model {
             }
         }
         Ok(summary)
+    }
+
+    /// The generalised force vector of a gust of `speed_ms` in the gust's direction (SPEC §8).
+    fn wind_vector(&self, uv: f64, speed_ms: f64) -> Result<Vec<f64>, ModelError> {
+        let sys = &self.system;
+        let loads = self
+            .aero
+            .wind_loads(
+                uv,
+                speed_ms,
+                self.gust.direction_rad,
+                self.reference_area_m2,
+                self.reference_height_m,
+            )?
+            .loads;
+        let mut wind = vec![0.0; sys.dofs()];
+        for (dof, value) in [
+            (sys.body.sway, loads.sway_n),
+            (sys.body.heave, loads.heave_n),
+            (sys.body.roll, loads.roll_nm),
+            (sys.body.pitch, loads.pitch_nm),
+            (sys.body.yaw, loads.yaw_nm),
+        ] {
+            if let Some(i) = dof {
+                wind[i] += value;
+            } else if value != 0.0 {
+                return Err(ModelError::InvalidVehicle(
+                    "the main body lacks a DOF the wind loads".into(),
+                ));
+            }
+        }
+        Ok(wind)
+    }
+
+    /// Loads at both ends of a step while a gust rises: its speed, not its load, scales (the
+    /// dynamic pressure and the yaw angle both change). Kept out of the stepping loop.
+    #[inline(never)]
+    fn rising_loads(
+        &self,
+        uv: f64,
+        gust_ms: f64,
+        (f_t, f_t1): (f64, f64),
+        (road_t, road_t1): (&[f64], &[f64]),
+        (load_t, load_t1): (&mut [f64], &mut [f64]),
+    ) -> Result<(), ModelError> {
+        let w_t = self.wind_vector(uv, f_t * gust_ms)?;
+        let w_t1 = self.wind_vector(uv, f_t1 * gust_ms)?;
+        for r in 0..load_t.len() {
+            load_t[r] = road_t[r] + w_t[r];
+            load_t1[r] = road_t1[r] + w_t1[r];
+        }
+        Ok(())
     }
 
     /// Updates the summary with one window sample; returns whether an accident has occurred.
@@ -543,6 +671,98 @@ mod tests {
         assert_eq!(s.histories.time_s.first(), Some(&0.0));
         assert!((s.histories.time_s.last().unwrap() - 0.5).abs() < 1e-12);
         assert_eq!(s.summary.steps, 1000);
+    }
+
+    #[test]
+    fn the_papers_gust_given_explicitly_changes_nothing() {
+        let default = model(None).simulate(40.0, 20.0, Recording::default()).unwrap();
+        let gust = Gust {
+            direction_rad: 90f64.to_radians(),
+            shape: GustShape::Step,
+        };
+        let explicit = model(None)
+            .with_gust(gust)
+            .unwrap()
+            .simulate(40.0, 20.0, Recording::default())
+            .unwrap();
+        for (a, b) in default
+            .histories
+            .dofs
+            .iter()
+            .flatten()
+            .zip(explicit.histories.dofs.iter().flatten())
+        {
+            assert!((a - b).abs() <= 1e-12 * a.abs().max(1e-3), "{a} vs {b}");
+        }
+        assert_eq!(default.summary.accident_type, explicit.summary.accident_type);
+    }
+
+    #[test]
+    fn a_gust_from_the_other_side_mirrors_the_response() {
+        let left = model(None).simulate(60.0, 20.0, Recording::default()).unwrap();
+        let gust = Gust {
+            direction_rad: 270f64.to_radians(),
+            shape: GustShape::Step,
+        };
+        let right = model(None)
+            .with_gust(gust)
+            .unwrap()
+            .simulate(60.0, 20.0, Recording::default())
+            .unwrap();
+        let h = &left.histories;
+        let (l, r) = (h.dofs.len(), right.histories.dofs.len());
+        assert_eq!(l, r);
+        for (j, name) in h.dof_names.iter().enumerate() {
+            // Lateral motions, roll and yaw change sign; tyres 1↔3 and 2↔4 swap.
+            let lateral = name.starts_with("y_") || name.starts_with("phi_") || name.starts_with("psi_");
+            let mirror = name
+                .replace('1', "#")
+                .replace('3', "1")
+                .replace('#', "3")
+                .replace('2', "#")
+                .replace('4', "2")
+                .replace('#', "4");
+            let k = h.dof_names.iter().position(|n| *n == mirror).unwrap();
+            let sign = if lateral { -1.0 } else { 1.0 };
+            for (a, b) in h.dofs[j].iter().zip(&right.histories.dofs[k]) {
+                assert!((a - sign * b).abs() <= 1e-9 * a.abs().max(1e-6), "{name}: {a} vs {b}");
+            }
+        }
+        let (fl, fr) = (&left.summary.min_contact_force_kn, &right.summary.min_contact_force_kn);
+        for (i, k) in [(0, 2), (1, 3), (2, 0), (3, 1)] {
+            assert!((fl[i] - fr[k]).abs() < 1e-9, "tyre {} vs {}", i + 1, k + 1);
+        }
+    }
+
+    #[test]
+    fn a_rising_gust_is_gentler_than_the_step() {
+        assert!((GustShape::OneMinusCos { rise_s: 0.4 }.factor(0.2) - 0.5).abs() < 1e-15);
+        assert_eq!(GustShape::Ramp { rise_s: 0.4 }.factor(0.1), 0.25);
+        assert_eq!(GustShape::Ramp { rise_s: 0.4 }.factor(-0.1), 0.0);
+        assert_eq!(GustShape::OneMinusCos { rise_s: 0.4 }.factor(1.0), 1.0);
+        let step = model(None).simulate(40.0, 20.0, Recording::default()).unwrap().summary;
+        for shape in [GustShape::Ramp { rise_s: 0.3 }, GustShape::OneMinusCos { rise_s: 0.3 }] {
+            let gust = Gust {
+                shape,
+                ..Gust::default()
+            };
+            let rising = model(None)
+                .with_gust(gust)
+                .unwrap()
+                .simulate(40.0, 20.0, Recording::default())
+                .unwrap()
+                .summary;
+            assert!(
+                rising.min_contact_force_kn[1] > step.min_contact_force_kn[1] + 0.5,
+                "{shape:?}"
+            );
+            assert!(rising.max_abs_yv_m < step.max_abs_yv_m);
+        }
+        let bad = Gust {
+            shape: GustShape::Ramp { rise_s: 0.0 },
+            ..Gust::default()
+        };
+        assert!(matches!(model(None).with_gust(bad), Err(ModelError::OutOfRange { .. })));
     }
 
     #[test]
