@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use crate::api::request::{AeroBlock, CriteriaBlock, RoadBlock, RoadClassName, SolverBlock, VehicleBlock};
+use crate::api::request::{AeroBlock, CriteriaBlock, GustBlock, RoadBlock, RoadClassName, SolverBlock, VehicleBlock};
 use crate::api::setup::{Limits, ModelSetup};
 use crate::model::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use crate::model::aero::Convention;
@@ -78,6 +78,7 @@ pub fn setup(
         &vehicle,
         &road,
         &aero,
+        &GustBlock::default(),
         &CriteriaBlock::default(),
         &SolverBlock::default(),
         &Limits::default(),

@@ -258,3 +258,59 @@ fn a_sweep_answers_one_row_per_combination() {
         "gust_speeds_ms"
     );
 }
+
+#[test]
+fn the_gust_block_turns_and_shapes_the_gust() {
+    let run = |body: &str| ops::run_accident_speed(&accident(body).unwrap(), &Cancel::new()).unwrap();
+    let paper = run(r#"{"gust_speed_ms": 20}"#);
+    assert_eq!(paper.model.gust.direction_deg, 90.0);
+    assert_eq!(paper.mirrored_yaw_below_kmh, None);
+    // The truck is symmetric: a gust from the other side gives the same accident speed.
+    let other_side = run(r#"{"gust_speed_ms": 20, "gust": {"direction_deg": 270}}"#);
+    assert_eq!(other_side.accident_speed_kmh, paper.accident_speed_kmh);
+    assert_eq!(other_side.accident_type, paper.accident_type);
+    // A rising gust is gentler: the accident speed does not fall.
+    let ramp = run(r#"{"gust_speed_ms": 20, "gust": {"shape": "ramp", "rise_time_s": 0.3}}"#);
+    assert!(
+        ramp.accident_speed_kmh.unwrap() > paper.accident_speed_kmh.unwrap(),
+        "{:?}",
+        ramp.accident_speed_kmh
+    );
+    // A gust with a tailwind component overtakes slow vehicles.
+    let quartering = run(r#"{"gust_speed_ms": 20, "gust": {"direction_deg": 45}}"#);
+    let below = quartering.mirrored_yaw_below_kmh.unwrap();
+    assert!((below - 20.0 * 45f64.to_radians().cos() * 3.6).abs() < 1e-9);
+    for (body, field) in [
+        (
+            r#"{"gust_speed_ms": 20, "gust": {"rise_time_s": 0.3}}"#,
+            "gust.rise_time_s",
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "gust": {"shape": "one_minus_cos"}}"#,
+            "gust.rise_time_s",
+        ),
+        (
+            r#"{"gust_speed_ms": 20, "gust": {"direction_deg": 400}}"#,
+            "gust.direction_deg",
+        ),
+    ] {
+        assert_eq!(field_of(accident(body).unwrap_err()).field, field, "{body}");
+    }
+}
+
+#[test]
+fn a_simulation_says_when_the_relative_wind_comes_from_behind() {
+    let sim = |body: &[u8]| {
+        let req: SimulateRequest = parse(body).unwrap();
+        ops::run_simulate(&ops::plan_simulate(&req, &Limits::default()).unwrap(), &Cancel::new())
+            .unwrap()
+            .summary
+    };
+    let across = sim(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20}"#);
+    assert!(!across.yaw_angle_mirrored);
+    assert!((across.yaw_angle_deg - 20f64.atan2(40.0 / 3.6).to_degrees()).abs() < 1e-12);
+    assert!((across.relative_wind_speed_ms - 20f64.hypot(40.0 / 3.6)).abs() < 1e-12);
+    let behind = sim(br#"{"vehicle_speed_kmh": 10, "gust_speed_ms": 20, "gust": {"direction_deg": 30}}"#);
+    assert!(behind.yaw_angle_mirrored);
+    assert!(behind.yaw_angle_deg > 90.0);
+}

@@ -76,7 +76,15 @@ fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str) -> Result
 
 /// Validates a `simulate` request.
 pub fn plan_simulate(req: &SimulateRequest, limits: &Limits) -> Result<SimulatePlan, ApiError> {
-    let setup = ModelSetup::resolve(&req.vehicle, &req.road, &req.aero, &req.criteria, &req.solver, limits)?;
+    let setup = ModelSetup::resolve(
+        &req.vehicle,
+        &req.road,
+        &req.aero,
+        &req.gust,
+        &req.criteria,
+        &req.solver,
+        limits,
+    )?;
     let vehicle_speed_kmh = within("vehicle_speed_kmh", req.vehicle_speed_kmh, 0.1, 300.0, "km/h")?;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
     check_run_length(&setup, vehicle_speed_kmh, "vehicle_speed_kmh", limits)?;
@@ -146,7 +154,15 @@ pub fn run_simulate(plan: &SimulatePlan, cancel: &Cancel) -> Result<SimulateResp
 
 /// Validates an `accident-speed` request.
 pub fn plan_accident_speed(req: &AccidentSpeedRequest, limits: &Limits) -> Result<AccidentSpeedPlan, ApiError> {
-    let setup = ModelSetup::resolve(&req.vehicle, &req.road, &req.aero, &req.criteria, &req.solver, limits)?;
+    let setup = ModelSetup::resolve(
+        &req.vehicle,
+        &req.road,
+        &req.aero,
+        &req.gust,
+        &req.criteria,
+        &req.solver,
+        limits,
+    )?;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
     let search = setup::search(&req.search, limits)?;
     check_bisect(&setup, &search, "search.method")?;
@@ -169,6 +185,10 @@ pub fn run_accident_speed(plan: &AccidentSpeedPlan, cancel: &Cancel) -> Result<A
         accident_type: a.accident_type,
         accident_time_s: a.accident_time_s,
         last_safe_speed_kmh: a.last_safe_speed_kmh,
+        mirrored_yaw_below_kmh: {
+            let tail_ms = plan.gust_speed_ms * plan.setup.gust.direction_deg.to_radians().cos();
+            (tail_ms > 1e-9).then_some(tail_ms * 3.6)
+        },
         search: SearchReport {
             requested: plan.search,
             method_used: a.method,
@@ -212,6 +232,7 @@ pub fn plan_sweep(req: &SweepRequest, limits: &Limits) -> Result<SweepPlan, ApiE
         vehicle: setup::vehicle(&req.vehicle)?,
         road: roads[0].clone(),
         aero: setup::aero(&req.aero, limits)?,
+        gust: setup::gust(&req.gust)?,
         criteria: setup::criteria(&req.criteria, limits)?,
         solver: setup::solver(&req.solver)?,
     };

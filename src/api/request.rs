@@ -98,6 +98,35 @@ pub struct AeroBlock {
     pub coefficients: Option<CoefficientTable>,
 }
 
+/// How the gust arrives: the paper's sharp-edged step across the road by default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum GustShapeName {
+    /// Full at once (the paper's, and conservative).
+    #[default]
+    Step,
+    /// The gust speed rises linearly over `rise_time_s`.
+    Ramp,
+    /// The gust speed rises as ½(1 − cos(π t/rise_time_s)).
+    OneMinusCos,
+}
+
+/// The gust's direction and shape.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GustBlock {
+    /// The direction the gust blows toward, from the vehicle's heading toward its left: 90 (the
+    /// default) is the paper's crosswind, 270 the same from the other side, 0 a tailwind, 180 a
+    /// headwind (degrees).
+    #[schema(minimum = -360.0, maximum = 360.0)]
+    pub direction_deg: Option<f64>,
+    /// `step` (default), `ramp` or `one_minus_cos`.
+    pub shape: Option<GustShapeName>,
+    /// Rise time of a `ramp` or `one_minus_cos` gust (s); only with those shapes.
+    #[schema(exclusive_minimum = 0.0, maximum = 10.0)]
+    pub rise_time_s: Option<f64>,
+}
+
 /// Accident criteria (SPEC §1).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -181,6 +210,8 @@ pub struct SimulateRequest {
     #[serde(default)]
     pub aero: AeroBlock,
     #[serde(default)]
+    pub gust: GustBlock,
+    #[serde(default)]
     pub criteria: CriteriaBlock,
     #[serde(default)]
     pub solver: SolverBlock,
@@ -201,6 +232,8 @@ pub struct AccidentSpeedRequest {
     pub road: RoadBlock,
     #[serde(default)]
     pub aero: AeroBlock,
+    #[serde(default)]
+    pub gust: GustBlock,
     #[serde(default)]
     pub criteria: CriteriaBlock,
     #[serde(default)]
@@ -229,6 +262,8 @@ pub struct SweepRequest {
     pub road: RoadBlock,
     #[serde(default)]
     pub aero: AeroBlock,
+    #[serde(default)]
+    pub gust: GustBlock,
     #[serde(default)]
     pub criteria: CriteriaBlock,
     #[serde(default)]

@@ -43,6 +43,10 @@ pub struct AccidentSpeedResponse {
     /// The grid speed just below the accident speed; the top of the grid when no accident
     /// occurs; null when even the lowest grid speed has one.
     pub last_safe_speed_kmh: Option<f64>,
+    /// Below this vehicle speed a gust with a tailwind component overtakes the vehicle: the
+    /// relative wind comes from behind and the coefficients are taken at the mirrored yaw angle
+    /// (null when the gust has no tailwind component).
+    pub mirrored_yaw_below_kmh: Option<f64>,
     pub search: SearchReport,
     pub model: ModelSetup,
 }

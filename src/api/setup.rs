@@ -10,14 +10,17 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::error::FieldError;
-use super::request::{AeroBlock, CriteriaBlock, RoadBlock, RoadClassName, SearchBlock, SolverBlock, VehicleBlock};
+use super::request::{
+    AeroBlock, CriteriaBlock, GustBlock, GustShapeName, RoadBlock, RoadClassName, SearchBlock, SolverBlock,
+    VehicleBlock,
+};
 use super::vehicles::{self, PRESET_XU_GUO_TRUCK};
 use crate::model::ModelError;
 use crate::model::accident::{Criteria, SearchMethod, SpeedGrid};
 use crate::model::aero::{Aero, CoefficientModel, CoefficientTable, Convention};
 use crate::model::integrator::WilsonSettings;
 use crate::model::road::{self, RoadClass, RoadProfile, RoadSpec};
-use crate::model::simulate::Model;
+use crate::model::simulate::{Gust, GustShape, Model};
 use crate::model::vehicle::{TruckBuilder, TruckParameters};
 
 /// The source every answer rests on.
@@ -89,6 +92,49 @@ pub struct AeroSetup {
     pub coefficients: Option<CoefficientTable>,
 }
 
+/// The gust as resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct GustSetup {
+    pub direction_deg: f64,
+    pub shape: GustShapeName,
+    pub rise_time_s: Option<f64>,
+}
+
+/// Resolves the gust block.
+pub fn gust(block: &GustBlock) -> Result<GustSetup, FieldError> {
+    let shape = block.shape.unwrap_or_default();
+    let rise_time_s = match (shape, block.rise_time_s) {
+        (GustShapeName::Step, None) => None,
+        (GustShapeName::Step, Some(_)) => {
+            return Err(FieldError::new(
+                "gust.rise_time_s",
+                "is only allowed with shape `ramp` or `one_minus_cos`",
+                None,
+            ));
+        }
+        (_, None) => {
+            return Err(FieldError::new(
+                "gust.rise_time_s",
+                "is required with a rising gust",
+                Some("(0, 10] s".into()),
+            ));
+        }
+        (_, Some(t)) if t.is_finite() && t > 0.0 && t <= 10.0 => Some(t),
+        (_, Some(t)) => return Err(FieldError::range("gust.rise_time_s", t, "(0, 10] s".into())),
+    };
+    Ok(GustSetup {
+        direction_deg: within(
+            "gust.direction_deg",
+            block.direction_deg.unwrap_or(90.0),
+            -360.0,
+            360.0,
+            "°",
+        )?,
+        shape,
+        rise_time_s,
+    })
+}
+
 /// The integrator as resolved.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SolverSetup {
@@ -106,6 +152,7 @@ pub struct ModelSetup {
     pub vehicle: VehicleSetup,
     pub road: RoadSetup,
     pub aero: AeroSetup,
+    pub gust: GustSetup,
     pub criteria: Criteria,
     pub solver: SolverSetup,
 }
@@ -420,6 +467,7 @@ impl ModelSetup {
         vehicle_block: &VehicleBlock,
         road_block: &RoadBlock,
         aero_block: &AeroBlock,
+        gust_block: &GustBlock,
         criteria_block: &CriteriaBlock,
         solver_block: &SolverBlock,
         limits: &Limits,
@@ -429,6 +477,7 @@ impl ModelSetup {
             vehicle: vehicle(vehicle_block)?,
             road: road(road_block, None, limits)?,
             aero: aero(aero_block, limits)?,
+            gust: gust(gust_block)?,
             criteria: criteria(criteria_block, limits)?,
             solver: solver(solver_block)?,
         })
@@ -474,7 +523,17 @@ impl ModelSetup {
             tolerance: self.solver.tolerance_n,
             max_iterations: self.solver.max_iterations,
         };
-        Model::new(&vehicle, aero, road, self.criteria, solver, self.road.run_in_m)
+        let rise = self.gust.rise_time_s.unwrap_or(f64::NAN);
+        let shape = match self.gust.shape {
+            GustShapeName::Step => GustShape::Step,
+            GustShapeName::Ramp => GustShape::Ramp { rise_s: rise },
+            GustShapeName::OneMinusCos => GustShape::OneMinusCos { rise_s: rise },
+        };
+        let gust = Gust {
+            direction_rad: self.gust.direction_deg.to_radians(),
+            shape,
+        };
+        Model::new(&vehicle, aero, road, self.criteria, solver, self.road.run_in_m)?.with_gust(gust)
     }
 
     /// Builds the runnable model, generating its road.

@@ -173,6 +173,13 @@ pub struct Summary {
     pub steps: usize,
     /// The most iterations any step needed for the contact forces to converge.
     pub max_iterations_per_step: usize,
+    /// The relative wind of the full gust at this vehicle speed (m/s).
+    pub relative_wind_speed_ms: f64,
+    /// Its yaw angle from the vehicle's nose (degrees, signed: positive from the windward side).
+    pub yaw_angle_deg: f64,
+    /// The relative wind came from behind (|yaw angle| > 90°): the coefficients were taken at
+    /// the mirrored angle 180° − |yaw angle|.
+    pub yaw_angle_mirrored: bool,
 }
 
 /// A full run: histories and summary.
@@ -373,6 +380,13 @@ impl Model {
 
         // Wind: the generalised force vector once the gust acts (SPEC §8).
         let wind = self.wind_vector(uv, gust_ms)?;
+        let relative = self.aero.wind_loads(
+            uv,
+            gust_ms,
+            self.gust.direction_rad,
+            self.reference_area_m2,
+            self.reference_height_m,
+        )?;
         // The gust's share at a sample: the step of SPEC §7 is full from n_e on, with the state
         // at n_e the one reached before the gust, so a step n → n+1 has it at both ends when
         // n ≥ n_e; a rising gust follows its shape sample by sample.
@@ -460,6 +474,9 @@ impl Model {
             gust_entry_sample: entry,
             steps: 0,
             max_iterations_per_step: 0,
+            relative_wind_speed_ms: relative.relative.speed_ms,
+            yaw_angle_deg: relative.relative.yaw_angle_rad.to_degrees(),
+            yaw_angle_mirrored: relative.mirrored,
         };
         let time = |sample: usize| (sample as f64 - entry as f64) * dt;
         observe(0, time(0), &state, &forces);
