@@ -282,29 +282,31 @@ fn bounded_number(description: &str, min: f64, max: f64) -> utoipa::openapi::Ref
     utoipa::openapi::RefOr::T(Schema::Object(number.build()))
 }
 
-/// A gust speed (m/s), for the schema of `gust_speeds_ms`.
-#[allow(dead_code)] // a schema for the OpenAPI document only
-pub struct GustSpeed;
+/// A schema-only type for a bounded number (the items of a list field).
+macro_rules! bounded_number_schema {
+    ($(#[$doc:meta])* $name:ident, $description:literal, $min:expr, $max:expr) => {
+        $(#[$doc])*
+        #[allow(dead_code)] // a schema for the OpenAPI document only
+        pub struct $name;
 
-impl utoipa::PartialSchema for GustSpeed {
-    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
-        bounded_number("Gust speed (m/s)", 0.0, 80.0)
-    }
+        impl utoipa::PartialSchema for $name {
+            fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+                bounded_number($description, $min, $max)
+            }
+        }
+
+        impl ToSchema for $name {}
+    };
 }
 
-impl ToSchema for GustSpeed {}
-
-/// A suspension scale, for the schema of `suspension_scales`.
-#[allow(dead_code)] // a schema for the OpenAPI document only
-pub struct SuspensionScale;
-
-impl utoipa::PartialSchema for SuspensionScale {
-    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
-        bounded_number("Suspension scale (multiplies every spring)", 0.01, 1000.0)
-    }
-}
-
-impl ToSchema for SuspensionScale {}
+bounded_number_schema!(
+    /// A gust speed (m/s), for the schema of `gust_speeds_ms`.
+    GustSpeed, "Gust speed (m/s)", 0.0, 80.0
+);
+bounded_number_schema!(
+    /// A suspension scale, for the schema of `suspension_scales`.
+    SuspensionScale, "Suspension scale (multiplies every spring)", 0.01, 1000.0
+);
 
 /// Parameter overrides by name, for the schema of `vehicle.parameters`: every name with its
 /// unit, meaning and allowed range (the table validation uses) and no other names.
