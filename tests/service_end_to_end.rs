@@ -28,7 +28,7 @@ fn http(addr: std::net::SocketAddr, method: &str, path: &str, body: &str) -> (u1
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn serves_on_a_bound_port_and_drains_on_shutdown() {
     let mut config = Config::default();
-    config.server.readiness_grace_s = 0.2;
+    config.server.readiness_grace_s = 0.5;
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
@@ -46,10 +46,20 @@ async fn serves_on_a_bound_port_and_drains_on_shutdown() {
     assert_eq!(v["accident_type"], "overturning");
 
     stop_tx.send(()).unwrap();
-    // During the readiness grace /readyz says 503 while the listener still answers.
-    let (ready, _) = tokio::task::spawn_blocking(move || http(addr, "GET", "/readyz", ""))
-        .await
-        .unwrap();
+    // During the readiness grace /readyz turns 503 while the listener still answers (the stop
+    // signal is seen asynchronously, so ask until it shows, well within the grace).
+    let ready = tokio::task::spawn_blocking(move || {
+        let deadline = std::time::Instant::now() + Duration::from_millis(400);
+        loop {
+            let (status, _) = http(addr, "GET", "/readyz", "");
+            if status == 503 || std::time::Instant::now() > deadline {
+                return status;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    })
+    .await
+    .unwrap();
     assert_eq!(ready, 503);
     let result = tokio::time::timeout(Duration::from_secs(5), server)
         .await

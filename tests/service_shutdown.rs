@@ -73,8 +73,14 @@ fn sigterm_drains_in_flight_solves_and_exits_zero() {
     assert_eq!(killed, 0);
 
     // Readiness turns 503 first, while the listener still answers.
-    std::thread::sleep(Duration::from_millis(100));
-    let (ready, _) = http(addr, "GET", "/readyz", "").expect("the listener answers during the grace period");
+    let deadline = Instant::now() + Duration::from_millis(400);
+    let ready = loop {
+        let (status, _) = http(addr, "GET", "/readyz", "").expect("the listener answers during the grace period");
+        if status == 503 || Instant::now() > deadline {
+            break status;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
     assert_eq!(ready, 503);
 
     // The in-flight solves finish and are answered.
