@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use serde::{Deserialize, Serialize};
 
 use super::accident::{AccidentType, Criteria};
-use super::aero::{Aero, BodyLoads};
+use super::aero::{Aero, WindLoads};
 use super::error::ModelError;
 use super::integrator::{MAX_VARIABLE, State, WilsonSettings, WilsonTheta};
 use super::road::RoadProfile;
@@ -301,16 +301,6 @@ impl Model {
             .max(0.0) as usize
     }
 
-    /// Wind loads on the body at these speeds.
-    pub fn body_loads(&self, speed_kmh: f64, gust_ms: f64) -> Result<BodyLoads, ModelError> {
-        self.aero.body_loads(
-            speed_kmh / 3.6,
-            gust_ms,
-            self.reference_area_m2,
-            self.reference_height_m,
-        )
-    }
-
     /// A full run with its time histories.
     pub fn simulate(&self, speed_kmh: f64, gust_ms: f64, recording: Recording) -> Result<Simulation, ModelError> {
         let decimation = recording.decimation.max(1);
@@ -379,14 +369,7 @@ impl Model {
         let total = entry + window;
 
         // Wind: the generalised force vector once the gust acts (SPEC §8).
-        let wind = self.wind_vector(uv, gust_ms)?;
-        let relative = self.aero.wind_loads(
-            uv,
-            gust_ms,
-            self.gust.direction_rad,
-            self.reference_area_m2,
-            self.reference_height_m,
-        )?;
+        let (wind, relative) = self.wind_vector(uv, gust_ms)?;
         // The gust's share at a sample: the step of SPEC §7 is full from n_e on, with the state
         // at n_e the one reached before the gust, so a step n → n+1 has it at both ends when
         // n ≥ n_e; a rising gust follows its shape sample by sample.
@@ -534,18 +517,17 @@ impl Model {
     }
 
     /// The generalised force vector of a gust of `speed_ms` in the gust's direction (SPEC §8).
-    fn wind_vector(&self, uv: f64, speed_ms: f64) -> Result<Vec<f64>, ModelError> {
+    /// Also returns the loads and the relative wind they come from.
+    fn wind_vector(&self, uv: f64, speed_ms: f64) -> Result<(Vec<f64>, WindLoads), ModelError> {
         let sys = &self.system;
-        let loads = self
-            .aero
-            .wind_loads(
-                uv,
-                speed_ms,
-                self.gust.direction_rad,
-                self.reference_area_m2,
-                self.reference_height_m,
-            )?
-            .loads;
+        let w = self.aero.wind_loads(
+            uv,
+            speed_ms,
+            self.gust.direction_rad,
+            self.reference_area_m2,
+            self.reference_height_m,
+        )?;
+        let loads = w.loads;
         let mut wind = vec![0.0; sys.dofs()];
         for (dof, value) in [
             (sys.body.sway, loads.sway_n),
@@ -562,7 +544,7 @@ impl Model {
                 ));
             }
         }
-        Ok(wind)
+        Ok((wind, w))
     }
 
     /// Loads at both ends of a step while a gust rises: its speed, not its load, scales (the
@@ -576,8 +558,8 @@ impl Model {
         (road_t, road_t1): (&[f64], &[f64]),
         (load_t, load_t1): (&mut [f64], &mut [f64]),
     ) -> Result<(), ModelError> {
-        let w_t = self.wind_vector(uv, f_t * gust_ms)?;
-        let w_t1 = self.wind_vector(uv, f_t1 * gust_ms)?;
+        let (w_t, _) = self.wind_vector(uv, f_t * gust_ms)?;
+        let (w_t1, _) = self.wind_vector(uv, f_t1 * gust_ms)?;
         for r in 0..load_t.len() {
             load_t[r] = road_t[r] + w_t[r];
             load_t1[r] = road_t1[r] + w_t1[r];
