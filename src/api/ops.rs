@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::error::{ApiError, FieldError};
-use super::request::{AccidentSpeedRequest, RoadClassName, SimulateRequest, SweepRequest};
+use super::request::{AccidentSpeedRequest, RoadBlock, RoadClassName, SimulateRequest, SweepRequest};
 use super::response::{AccidentSpeedResponse, SearchReport, SimulateResponse, SweepResponse, SweepRow};
 use super::setup::{self, Limits, ModelSetup, RoadSetup, SearchSetup, check_run_length, within};
 use crate::model::accident::{SearchMethod, accident_speed};
@@ -227,14 +227,23 @@ pub fn plan_sweep(req: &SweepRequest, limits: &Limits) -> Result<SweepPlan, ApiE
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
+    // The blocks common to every row resolve as for any request; each row has its own road.
+    let common_road = RoadBlock {
+        class: None,
+        roughness_coefficient_m3: None,
+        ..req.road.clone()
+    };
     let setup = ModelSetup {
-        source: setup::SOURCE.into(),
-        vehicle: setup::vehicle(&req.vehicle)?,
         road: roads[0].clone(),
-        aero: setup::aero(&req.aero, limits)?,
-        gust: setup::gust(&req.gust)?,
-        criteria: setup::criteria(&req.criteria, limits)?,
-        solver: setup::solver(&req.solver)?,
+        ..ModelSetup::resolve(
+            &req.vehicle,
+            &common_road,
+            &req.aero,
+            &req.gust,
+            &req.criteria,
+            &req.solver,
+            limits,
+        )?
     };
     let search = setup::search(&req.search, limits)?;
     if req.gust_speeds_ms.is_empty() {
