@@ -8,7 +8,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::api::error::parse;
-use crate::api::{ApiError, Limits, ops};
+use crate::api::{ApiError, Context, decision, ops};
 use crate::model::simulate::Cancel;
 
 /// Which operation a command runs.
@@ -17,6 +17,9 @@ pub enum Operation {
     Simulate,
     AccidentSpeed,
     Sweep,
+    AccidentProbability,
+    CharacteristicWind,
+    SpeedLimits,
 }
 
 /// Reads a request from a file, or from standard input when `path` is `None` or `-`.
@@ -32,21 +35,33 @@ pub fn read_input(path: Option<&Path>) -> std::io::Result<Vec<u8>> {
 }
 
 /// Runs one operation on a request body and returns the response as pretty JSON.
-pub fn execute(op: Operation, body: &[u8], limits: &Limits) -> Result<String, ApiError> {
+pub fn execute(op: Operation, body: &[u8], ctx: &Context) -> Result<String, ApiError> {
     fn json<T: Serialize>(v: &T) -> String {
         serde_json::to_string_pretty(v).unwrap_or_default()
     }
     Ok(match op {
         Operation::Simulate => json(&ops::run_simulate(
-            &ops::plan_simulate(&parse(body)?, limits)?,
+            &ops::plan_simulate(&parse(body)?, ctx)?,
             &Cancel::new(),
         )?),
         Operation::AccidentSpeed => json(&ops::run_accident_speed(
-            &ops::plan_accident_speed(&parse(body)?, limits)?,
+            &ops::plan_accident_speed(&parse(body)?, ctx)?,
             &Cancel::new(),
         )?),
         Operation::Sweep => json(&ops::run_sweep(
-            &ops::plan_sweep(&parse(body)?, limits)?,
+            &ops::plan_sweep(&parse(body)?, ctx)?,
+            &Cancel::new(),
+        )?),
+        Operation::AccidentProbability => json(&decision::run_accident_probability(
+            &decision::plan_accident_probability(&parse(body)?, ctx)?,
+            &Cancel::new(),
+        )?),
+        Operation::CharacteristicWind => json(&decision::run_characteristic_wind(
+            &decision::plan_characteristic_wind(&parse(body)?, ctx)?,
+            &Cancel::new(),
+        )?),
+        Operation::SpeedLimits => json(&decision::run_speed_limits(
+            &decision::plan_speed_limits(&parse(body)?, ctx)?,
             &Cancel::new(),
         )?),
     })

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use gustlimit::api::{ApiError, Limits};
+use gustlimit::api::vehicles::Fleet;
+use gustlimit::api::{ApiError, Context};
 use gustlimit::cli::{self, Operation};
 use gustlimit::service::{self, config::Config};
 
@@ -12,6 +13,10 @@ use gustlimit::service::{self, config::Config};
 #[derive(Parser)]
 #[command(version, about)]
 struct Cli {
+    /// A TOML file layered over the embedded defaults (environment variables override both);
+    /// its limits and fleet apply to every subcommand.
+    #[arg(long, global = true)]
+    config: Option<PathBuf>,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -19,17 +24,21 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Runs the HTTP service (the default with no subcommand).
-    Serve {
-        /// A TOML file layered over the embedded defaults (environment variables override both).
-        #[arg(long)]
-        config: Option<PathBuf>,
-    },
+    Serve,
     /// One run: time histories and summary (JSON request from FILE or standard input).
     Simulate { file: Option<PathBuf> },
     /// The accident vehicle speed of one gust speed.
     AccidentSpeed { file: Option<PathBuf> },
     /// Accident speeds over gust speeds × road classes × suspension scales.
     Sweep { file: Option<PathBuf> },
+    /// Monte Carlo over road seeds: quantiles and distribution of the accident speed.
+    AccidentProbability { file: Option<PathBuf> },
+    /// The characteristic wind curve: the lowest gust with an accident at each vehicle speed.
+    CharacteristicWind { file: Option<PathBuf> },
+    /// The speed limit per vehicle class for a gust, or the restriction table of a gust ladder.
+    SpeedLimits { file: Option<PathBuf> },
+    /// Checks a folder of vehicle class files (as `fleet.dir` would load them) and lists them.
+    CheckFleet { dir: PathBuf },
     /// Prints the OpenAPI document (the one committed as openapi/openapi.json).
     Openapi,
     /// Asks a running service's /healthz (for container health checks; exit 0 when healthy).
@@ -37,9 +46,6 @@ enum Command {
         /// The URL; by default the configured port on 127.0.0.1.
         #[arg(long)]
         url: Option<String>,
-        /// The configuration whose port to ask (environment variables apply as for `serve`).
-        #[arg(long)]
-        config: Option<PathBuf>,
     },
     /// Regenerates docs/reproduction.md and its figures (the paper's Tables 2, 3 and Figs. 5–8).
     Reproduce {
@@ -52,13 +58,17 @@ enum Command {
     },
 }
 
+fn load(config: Option<&std::path::Path>) -> Result<Config, ExitCode> {
+    Config::load(config).map_err(|e| {
+        eprintln!("invalid configuration: {e}");
+        ExitCode::from(2)
+    })
+}
+
 fn serve(config: Option<PathBuf>) -> ExitCode {
-    let config = match Config::load(config.as_deref()) {
+    let config = match load(config.as_deref()) {
         Ok(c) => c,
-        Err(e) => {
-            eprintln!("invalid configuration: {e}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     service::init_logging(&config);
     let runtime = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
@@ -79,21 +89,33 @@ fn serve(config: Option<PathBuf>) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (op, file) = match cli.command.unwrap_or(Command::Serve { config: None }) {
-        Command::Serve { config } => return serve(config),
+    let config = cli.config;
+    let (op, file) = match cli.command.unwrap_or(Command::Serve) {
+        Command::Serve => return serve(config),
+        Command::CheckFleet { dir } => {
+            return match Fleet::load_dir(&dir) {
+                Ok(fleet) => {
+                    for c in fleet.classes() {
+                        println!("{}\t{}\t{}", c.name, c.description, c.source);
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("invalid fleet: {e}");
+                    ExitCode::from(2)
+                }
+            };
+        }
         Command::Openapi => {
             println!("{}", service::openapi().to_pretty_json().unwrap_or_default());
             return ExitCode::SUCCESS;
         }
-        Command::Healthcheck { url, config } => {
+        Command::Healthcheck { url } => {
             let url = match url {
                 Some(u) => u,
-                None => match Config::load(config.as_deref()) {
+                None => match load(config.as_deref()) {
                     Ok(c) => format!("http://127.0.0.1:{}/healthz", c.server.port),
-                    Err(e) => {
-                        eprintln!("invalid configuration: {e}");
-                        return ExitCode::from(2);
-                    }
+                    Err(code) => return code,
                 },
             };
             return if cli::healthcheck(&url) {
@@ -105,6 +127,9 @@ fn main() -> ExitCode {
         Command::Simulate { file } => (Operation::Simulate, file),
         Command::AccidentSpeed { file } => (Operation::AccidentSpeed, file),
         Command::Sweep { file } => (Operation::Sweep, file),
+        Command::AccidentProbability { file } => (Operation::AccidentProbability, file),
+        Command::CharacteristicWind { file } => (Operation::CharacteristicWind, file),
+        Command::SpeedLimits { file } => (Operation::SpeedLimits, file),
         Command::Reproduce { out, seeds } => {
             return match gustlimit::reproduce::write(&out, seeds) {
                 Ok(path) => {
@@ -125,7 +150,14 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match cli::execute(op, &body, &Limits::default()) {
+    let ctx = match load(config.as_deref()) {
+        Ok(c) => Context {
+            limits: c.limits,
+            fleet: c.vehicles.clone(),
+        },
+        Err(code) => return code,
+    };
+    match cli::execute(op, &body, &ctx) {
         Ok(json) => {
             println!("{json}");
             ExitCode::SUCCESS

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use crate::api::request::{AeroBlock, CriteriaBlock, GustBlock, RoadBlock, RoadClassName, SolverBlock, VehicleBlock};
-use crate::api::setup::{Limits, ModelSetup};
+use crate::api::setup::{Context, ModelSetup};
 use crate::model::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use crate::model::aero::Convention;
 use crate::model::road::RoadClass;
@@ -81,7 +81,7 @@ pub fn setup(
         &GustBlock::default(),
         &CriteriaBlock::default(),
         &SolverBlock::default(),
-        &Limits::default(),
+        &Context::default(),
     )
     .expect("the reproduction's cases are valid")
 }

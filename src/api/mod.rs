@@ -4,8 +4,10 @@
 //!
 //! A request flows: parse ([`error::parse`]) → validate into a plan ([`ops::plan_simulate`],
 //! [`ops::plan_accident_speed`], [`ops::plan_sweep`]) → canonical key ([`ops::Plan`]) → run
-//! ([`ops::run_simulate`], …) → response.
+//! ([`ops::run_simulate`], …) → response. The decision-support operations (Monte Carlo, the
+//! characteristic wind curve, the speed-limit advisory) follow the same shape in [`decision`].
 
+pub mod decision;
 pub mod error;
 pub mod ops;
 pub mod request;
@@ -14,4 +16,4 @@ pub mod setup;
 pub mod vehicles;
 
 pub use error::{ApiError, FieldError};
-pub use setup::Limits;
+pub use setup::{Context, Limits};

@@ -12,7 +12,7 @@ use serde::Serialize;
 use super::error::{ApiError, FieldError};
 use super::request::{AccidentSpeedRequest, RoadBlock, RoadClassName, SimulateRequest, SweepRequest};
 use super::response::{AccidentSpeedResponse, SearchReport, SimulateResponse, SweepResponse, SweepRow};
-use super::setup::{self, Limits, ModelSetup, RoadSetup, SearchSetup, check_run_length, within};
+use super::setup::{self, Context, ModelSetup, RoadSetup, SearchSetup, check_run_length, within};
 use crate::model::accident::{SearchMethod, accident_speed};
 use crate::model::road::RoadProfile;
 use crate::model::simulate::{Cancel, Recording};
@@ -59,11 +59,13 @@ pub struct SweepPlan {
 }
 impl Plan for SweepPlan {}
 
-fn gust(field: &str, value: f64) -> Result<f64, FieldError> {
+/// Checks a gust speed (m/s).
+pub(crate) fn gust(field: &str, value: f64) -> Result<f64, FieldError> {
     within(field, value, 0.0, 80.0, "m/s")
 }
 
-fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str) -> Result<(), FieldError> {
+/// Refuses a bisection on a rough road.
+pub(crate) fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str) -> Result<(), FieldError> {
     if search.method == SearchMethod::Bisect && setup.road.roughness_coefficient_m3 > 0.0 {
         return Err(FieldError::new(
             field,
@@ -75,7 +77,7 @@ fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str) -> Result
 }
 
 /// Validates a `simulate` request.
-pub fn plan_simulate(req: &SimulateRequest, limits: &Limits) -> Result<SimulatePlan, ApiError> {
+pub fn plan_simulate(req: &SimulateRequest, ctx: &Context) -> Result<SimulatePlan, ApiError> {
     let setup = ModelSetup::resolve(
         &req.vehicle,
         &req.road,
@@ -83,8 +85,9 @@ pub fn plan_simulate(req: &SimulateRequest, limits: &Limits) -> Result<SimulateP
         &req.gust,
         &req.criteria,
         &req.solver,
-        limits,
+        ctx,
     )?;
+    let limits = &ctx.limits;
     let vehicle_speed_kmh = within("vehicle_speed_kmh", req.vehicle_speed_kmh, 0.1, 300.0, "km/h")?;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
     check_run_length(&setup, vehicle_speed_kmh, "vehicle_speed_kmh", limits)?;
@@ -153,7 +156,7 @@ pub fn run_simulate(plan: &SimulatePlan, cancel: &Cancel) -> Result<SimulateResp
 }
 
 /// Validates an `accident-speed` request.
-pub fn plan_accident_speed(req: &AccidentSpeedRequest, limits: &Limits) -> Result<AccidentSpeedPlan, ApiError> {
+pub fn plan_accident_speed(req: &AccidentSpeedRequest, ctx: &Context) -> Result<AccidentSpeedPlan, ApiError> {
     let setup = ModelSetup::resolve(
         &req.vehicle,
         &req.road,
@@ -161,8 +164,9 @@ pub fn plan_accident_speed(req: &AccidentSpeedRequest, limits: &Limits) -> Resul
         &req.gust,
         &req.criteria,
         &req.solver,
-        limits,
+        ctx,
     )?;
+    let limits = &ctx.limits;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
     let search = setup::search(&req.search, limits)?;
     check_bisect(&setup, &search, "search.method")?;
@@ -199,7 +203,8 @@ pub fn run_accident_speed(plan: &AccidentSpeedPlan, cancel: &Cancel) -> Result<A
 }
 
 /// Validates a `sweep` request.
-pub fn plan_sweep(req: &SweepRequest, limits: &Limits) -> Result<SweepPlan, ApiError> {
+pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiError> {
+    let limits = &ctx.limits;
     let classes = req
         .road_classes
         .clone()
@@ -242,7 +247,7 @@ pub fn plan_sweep(req: &SweepRequest, limits: &Limits) -> Result<SweepPlan, ApiE
             &req.gust,
             &req.criteria,
             &req.solver,
-            limits,
+            ctx,
         )?
     };
     let search = setup::search(&req.search, limits)?;

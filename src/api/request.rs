@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::model::accident::SearchMethod;
+use crate::model::advisory::{GustUnit, SignUnit};
 use crate::model::aero::{CoefficientTable, Convention};
 
 /// Road-roughness class names accepted in requests.
@@ -272,6 +273,182 @@ pub struct SweepRequest {
     pub solver: SolverBlock,
 }
 
+/// Monte Carlo over road seeds: the distribution of the accident speed of one gust speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AccidentProbabilityRequest {
+    /// Gust speed Um (m/s).
+    #[schema(example = 20.0, minimum = 0.0, maximum = 80.0)]
+    pub gust_speed_ms: f64,
+    /// Road realisations: seeds `road.seed`, `road.seed + 1`, …; 20 by default. One seed gives
+    /// exactly the `/accident-speed` answer for `road.seed`.
+    #[serde(default, deserialize_with = "whole::opt_usize")]
+    #[schema(example = 100, minimum = 1, maximum = 10000)]
+    pub seeds: Option<usize>,
+    /// Quantiles of the accident speed to report, each in (0, 1]; `[0.05, 0.5, 0.95]` by default.
+    #[schema(value_type = Option<Vec<Share>>)]
+    pub quantiles: Option<Vec<f64>>,
+    /// Also run every grid speed on every road, to give the probability of an accident *at*
+    /// each speed (costly: seeds × grid runs); false by default.
+    pub outcomes_at_each_speed: Option<bool>,
+    #[serde(default)]
+    pub vehicle: VehicleBlock,
+    #[serde(default)]
+    pub road: RoadBlock,
+    #[serde(default)]
+    pub aero: AeroBlock,
+    #[serde(default)]
+    pub gust: GustBlock,
+    #[serde(default)]
+    pub criteria: CriteriaBlock,
+    #[serde(default)]
+    pub search: SearchBlock,
+    #[serde(default)]
+    pub solver: SolverBlock,
+}
+
+/// The gust grid of the characteristic wind curve.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GustGridBlock {
+    /// Lowest gust (m/s); 0 by default.
+    #[schema(minimum = 0.0, maximum = 80.0)]
+    pub min_ms: Option<f64>,
+    /// Highest gust (m/s); 60 by default.
+    #[schema(minimum = 0.0, maximum = 80.0)]
+    pub max_ms: Option<f64>,
+    /// Resolution of the answer (m/s); 0.1 by default.
+    #[schema(minimum = 0.01, maximum = 80.0)]
+    pub resolution_ms: Option<f64>,
+    /// Step of the first, coarse climb (m/s), refined by bisection; 2 by default.
+    #[schema(minimum = 0.01, maximum = 80.0)]
+    pub coarse_step_ms: Option<f64>,
+}
+
+/// The characteristic wind curve: the lowest gust that causes an accident at each vehicle speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CharacteristicWindRequest {
+    /// Vehicle speeds (km/h); 10, 20, …, 150 by default.
+    #[schema(example = json!([20.0, 40.0, 60.0, 80.0, 100.0]), min_items = 1, value_type = Option<Vec<VehicleSpeed>>)]
+    pub vehicle_speeds_kmh: Option<Vec<f64>>,
+    #[serde(default)]
+    pub gusts: GustGridBlock,
+    #[serde(default)]
+    pub vehicle: VehicleBlock,
+    #[serde(default)]
+    pub road: RoadBlock,
+    #[serde(default)]
+    pub aero: AeroBlock,
+    #[serde(default)]
+    pub gust: GustBlock,
+    #[serde(default)]
+    pub criteria: CriteriaBlock,
+    #[serde(default)]
+    pub solver: SolverBlock,
+}
+
+/// A vehicle class of an advisory: a fleet class, optionally modified, under a label.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleClassBlock {
+    /// The label in the table; the preset's name by default (with the suspension scale when set).
+    #[schema(example = "high-sided lorry")]
+    pub name: Option<String>,
+    /// A fleet class (`GET /vehicles`); `xu-guo-truck` by default.
+    #[schema(example = "xu-guo-truck")]
+    pub preset: Option<String>,
+    /// Multiplies every spring stiffness; the class's own by default.
+    #[schema(minimum = 0.01, maximum = 1000.0)]
+    pub suspension_scale: Option<f64>,
+    /// Multiplies every damping coefficient; follows the suspension scale by default.
+    #[schema(minimum = 0.0, maximum = 1000.0)]
+    pub damping_scale: Option<f64>,
+    /// Parameter overrides by name: a full parameter set can be given here.
+    #[schema(value_type = Option<ParameterOverrides>)]
+    pub parameters: Option<BTreeMap<String, f64>>,
+}
+
+/// The margins of a speed-limit advisory.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MarginBlock {
+    /// The design gust is the measured gust times this (≥ 1); 1 by default.
+    #[schema(minimum = 1.0, maximum = 3.0)]
+    pub gust_factor: Option<f64>,
+    /// The limit is at most the accident speed minus this (km/h); 0 by default.
+    #[schema(minimum = 0.0, maximum = 100.0)]
+    pub speed_margin_kmh: Option<f64>,
+    /// On a rough road, the quantile of the accident speed over road seeds that the limit rests
+    /// on (e.g. 0.05: at most 5 % of roads have an accident at or below it); 0.05 by default.
+    /// Ignored on a smooth road.
+    #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
+    pub quantile: Option<f64>,
+    /// On a rough road, how many road seeds the quantile is taken over (from `road.seed`); 20 by default.
+    #[serde(default, deserialize_with = "whole::opt_usize")]
+    #[schema(minimum = 1, maximum = 10000)]
+    pub seeds: Option<usize>,
+}
+
+/// How limits are posted.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SignageBlock {
+    /// Limits are multiples of this, in `unit`; 10 (km/h) or 5 (mph) by default.
+    #[schema(exclusive_minimum = 0.0, maximum = 50.0)]
+    pub step: Option<f64>,
+    /// `km/h` (default) or `mph`.
+    pub unit: Option<SignUnit>,
+    /// The highest limit ever posted, in `unit` (e.g. the road's normal limit); none by default.
+    #[schema(exclusive_minimum = 0.0, maximum = 200.0)]
+    pub max: Option<f64>,
+}
+
+/// A speed-limit advisory: the limit per vehicle class for the gust now, or the restriction
+/// table of a ladder of gust bands.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SpeedLimitsRequest {
+    /// The gust speed now, in `gust_unit`. Give this or `gust_ladder`.
+    #[schema(example = 20.0, minimum = 0.0, maximum = 300.0)]
+    pub gust_speed: Option<f64>,
+    /// The tops of the gust bands, ascending, in `gust_unit`: the table has one row per band
+    /// (previous top, top], each assessed at its top. Give this or `gust_speed`.
+    #[schema(example = json!([10.0, 15.0, 20.0, 25.0, 30.0]), min_items = 1, value_type = Option<Vec<GustReading>>)]
+    pub gust_ladder: Option<Vec<f64>>,
+    /// `m/s` (default), `km/h`, `mph` or `knots`.
+    pub gust_unit: Option<GustUnit>,
+    /// The direction the gust blows toward, from the deck's axis (degrees): 90 (default) is
+    /// straight across. Traffic in the other direction meets it at this + 180°.
+    #[schema(minimum = -360.0, maximum = 360.0)]
+    pub gust_direction_deg: Option<f64>,
+    /// Assess traffic in both directions and post the lower limit; true by default.
+    pub both_directions: Option<bool>,
+    /// The gust's shape: `step` (default, the paper's), `ramp` or `one_minus_cos`.
+    pub gust_shape: Option<GustShapeName>,
+    /// Rise time of a `ramp` or `one_minus_cos` gust (s).
+    #[schema(exclusive_minimum = 0.0, maximum = 10.0)]
+    pub gust_rise_time_s: Option<f64>,
+    /// The classes; every class of the fleet by default.
+    #[schema(min_items = 1)]
+    pub vehicle_classes: Option<Vec<VehicleClassBlock>>,
+    #[serde(default)]
+    pub margin: MarginBlock,
+    #[serde(default)]
+    pub signage: SignageBlock,
+    #[serde(default)]
+    pub road: RoadBlock,
+    #[serde(default)]
+    pub aero: AeroBlock,
+    #[serde(default)]
+    pub criteria: CriteriaBlock,
+    /// The accident-speed search; by default from one signage step to 200 km/h in 2.5 km/h.
+    #[serde(default)]
+    pub search: SearchBlock,
+    #[serde(default)]
+    pub solver: SolverBlock,
+}
+
 fn bounded_number(description: &str, min: f64, max: f64) -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
     use utoipa::openapi::schema::{ObjectBuilder, Schema, Type};
     let number = ObjectBuilder::new()
@@ -302,6 +479,18 @@ macro_rules! bounded_number_schema {
 bounded_number_schema!(
     /// A gust speed (m/s), for the schema of `gust_speeds_ms`.
     GustSpeed, "Gust speed (m/s)", 0.0, 80.0
+);
+bounded_number_schema!(
+    /// A vehicle speed (km/h), for the schema of `vehicle_speeds_kmh`.
+    VehicleSpeed, "Vehicle speed (km/h)", 0.1, 300.0
+);
+bounded_number_schema!(
+    /// A share in [0, 1], for the schema of `quantiles`.
+    Share, "A quantile, in (0, 1]", 0.0, 1.0
+);
+bounded_number_schema!(
+    /// A gust reading in the request's unit, for the schema of `gust_ladder`.
+    GustReading, "Gust speed in gust_unit", 0.0, 300.0
 );
 bounded_number_schema!(
     /// A suspension scale, for the schema of `suspension_scales`.

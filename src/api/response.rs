@@ -8,6 +8,8 @@ use utoipa::ToSchema;
 use super::request::RoadClassName;
 use super::setup::{ModelSetup, SearchSetup};
 use crate::model::accident::{AccidentType, SearchMethod};
+use crate::model::advisory::{GustUnit, Posting, Signage, Status};
+use crate::model::risk::{CriticalGust, GustGrid, ProbabilityPoint, SeedAccident};
 use crate::model::simulate::Summary;
 
 /// Time histories and summary of one run.
@@ -85,4 +87,131 @@ pub struct SweepResponse {
     /// The setup common to all rows (its road class and suspension scale are the request's
     /// defaults; each row names its own).
     pub model: ModelSetup,
+}
+
+/// One quantile of the accident speed over road seeds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct QuantilePoint {
+    pub quantile: f64,
+    /// The lower empirical quantile (km/h); null when it falls on a road with no accident on
+    /// the grid (above the grid's top).
+    pub accident_speed_kmh: Option<f64>,
+}
+
+/// The accident speed over road seeds: its quantiles and distribution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct AccidentProbabilityResponse {
+    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cached: Option<bool>,
+    pub gust_speed_ms: f64,
+    /// How many road realisations, seeds `base_seed` … `base_seed + seeds − 1`.
+    pub seeds: usize,
+    pub base_seed: u64,
+    pub quantiles: Vec<QuantilePoint>,
+    /// Roads with no accident anywhere on the grid.
+    pub seeds_with_no_accident: usize,
+    /// The accident speed of every road, in seed order.
+    pub accident_speeds: Vec<SeedAccident>,
+    /// At every grid speed: the share of roads whose accident speed is at or below it, and (if
+    /// asked) the share with an accident at it.
+    pub probability: Vec<ProbabilityPoint>,
+    pub search: SearchReport,
+    pub model: ModelSetup,
+}
+
+/// The characteristic wind curve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CharacteristicWindResponse {
+    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cached: Option<bool>,
+    pub gusts: GustGrid,
+    /// One point per vehicle speed, in the request's order.
+    pub curve: Vec<CriticalGust>,
+    pub model: ModelSetup,
+}
+
+/// The accident speed of one class for traffic in one direction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct DirectionAssessment {
+    /// The gust direction as this traffic meets it (from its heading toward its left, degrees).
+    pub gust_direction_deg: f64,
+    /// The accident speed the limit rests on (km/h; on a rough road the quantile over seeds);
+    /// null when none occurs on the grid.
+    pub accident_speed_kmh: Option<f64>,
+    pub accident_type: Option<AccidentType>,
+    /// The grid speed just below it; null when the lowest grid speed has an accident.
+    pub last_safe_speed_kmh: Option<f64>,
+    pub posting: Posting,
+}
+
+/// The limit of one class in one gust band.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ClassLimit {
+    pub class: String,
+    /// `open` (no accident on the grid), `restricted` or `closed`.
+    pub status: Status,
+    /// The posted limit in the sign's unit; null when closed, or open with no cap.
+    pub limit: Option<f64>,
+    pub limit_kmh: Option<f64>,
+    /// The accident type that binds (of the direction that binds); null when open.
+    pub binding_accident_type: Option<AccidentType>,
+    /// The accident speed that binds (km/h).
+    pub binding_accident_speed_kmh: Option<f64>,
+    /// The gust direction, as the binding traffic meets it (degrees).
+    pub binding_gust_direction_deg: f64,
+    /// True when a lower gust band of the ladder posted a lower limit and this band took it
+    /// (a limit never rises with the gust).
+    pub tightened_by_lower_band: bool,
+    /// Each traffic direction's own answer.
+    pub directions: Vec<DirectionAssessment>,
+}
+
+/// One gust band of the restriction table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct GustBandRow {
+    /// The band is (above, up_to] in the request's gust unit; `above` is null for the first band.
+    pub gust_above: Option<f64>,
+    pub gust_up_to: f64,
+    /// The gust the band is assessed at: its top times the gust factor (m/s).
+    pub design_gust_ms: f64,
+    pub limits: Vec<ClassLimit>,
+}
+
+/// A class as assessed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ClassSetup {
+    pub name: String,
+    /// Every constant the class's answers used (its `gust.direction_deg` is the deck's).
+    pub model: ModelSetup,
+}
+
+/// The speed-limit advisory or restriction table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SpeedLimitsResponse {
+    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cached: Option<bool>,
+    pub gust_unit: GustUnit,
+    /// The gust direction from the deck's axis (degrees).
+    pub gust_direction_deg: f64,
+    pub both_directions: bool,
+    pub margin: MarginSetup,
+    pub signage: Signage,
+    /// One row for `gust_speed`, one per band for `gust_ladder`.
+    pub table: Vec<GustBandRow>,
+    pub classes: Vec<ClassSetup>,
+    pub search: SearchSetup,
+}
+
+/// The margin policy as resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct MarginSetup {
+    pub gust_factor: f64,
+    pub speed_margin_kmh: f64,
+    /// The quantile over road seeds (rough roads only; null on a smooth road).
+    pub quantile: Option<f64>,
+    /// Road seeds the quantile is taken over (1 on a smooth road).
+    pub seeds: usize,
 }

@@ -14,7 +14,7 @@ use super::request::{
     AeroBlock, CriteriaBlock, GustBlock, GustShapeName, RoadBlock, RoadClassName, SearchBlock, SolverBlock,
     VehicleBlock,
 };
-use super::vehicles::{self, PRESET_XU_GUO_TRUCK};
+use super::vehicles::{self, Fleet, PRESET_XU_GUO_TRUCK};
 use crate::model::ModelError;
 use crate::model::accident::{Criteria, SearchMethod, SpeedGrid};
 use crate::model::aero::{Aero, CoefficientModel, CoefficientTable, Convention};
@@ -44,6 +44,8 @@ pub struct Limits {
     pub max_road_points: usize,
     /// Most rows of a coefficient table.
     pub max_table_rows: usize,
+    /// Most road seeds in one Monte Carlo or rough-road advisory.
+    pub max_seeds: usize,
 }
 
 impl Default for Limits {
@@ -56,6 +58,24 @@ impl Default for Limits {
             max_grid_points: 2_000,
             max_road_points: 1 << 20,
             max_table_rows: 1_000,
+            max_seeds: 1_000,
+        }
+    }
+}
+
+/// What validation needs besides the request: the size limits and the fleet.
+#[derive(Debug, Clone, Default)]
+pub struct Context {
+    pub limits: Limits,
+    pub fleet: Arc<Fleet>,
+}
+
+impl Context {
+    /// The embedded fleet with these limits.
+    pub fn with_limits(limits: Limits) -> Self {
+        Self {
+            limits,
+            ..Self::default()
         }
     }
 }
@@ -217,26 +237,32 @@ pub fn road_class(name: RoadClassName) -> Option<RoadClass> {
     })
 }
 
-/// Resolves the vehicle block.
-pub fn vehicle(block: &VehicleBlock) -> Result<VehicleSetup, FieldError> {
+/// Resolves the vehicle block against the fleet.
+pub fn vehicle(block: &VehicleBlock, fleet: &Fleet) -> Result<VehicleSetup, FieldError> {
     let preset = block.preset.clone().unwrap_or_else(|| PRESET_XU_GUO_TRUCK.to_string());
-    let base = vehicles::preset(&preset).ok_or_else(|| {
+    let class = fleet.get(&preset).ok_or_else(|| {
         FieldError::new(
             "vehicle.preset",
-            format!("unknown preset `{preset}`"),
-            Some(vehicles::preset_names().join(", ")),
+            format!("unknown vehicle class `{preset}`"),
+            Some(fleet.names().join(", ")),
         )
     })?;
+    let base = class.parameters;
     let suspension_scale = within(
         "vehicle.suspension_scale",
-        block.suspension_scale.unwrap_or(1.0),
+        block.suspension_scale.unwrap_or(class.suspension_scale),
         0.01,
         1000.0,
         "",
     )?;
+    // A class's own damping scale holds only while the request keeps its suspension scale.
+    let class_damping = match block.suspension_scale {
+        None => class.damping_scale,
+        Some(_) => None,
+    };
     let damping_scale = within(
         "vehicle.damping_scale",
-        block.damping_scale.unwrap_or(suspension_scale),
+        block.damping_scale.or(class_damping).unwrap_or(suspension_scale),
         0.0,
         1000.0,
         "",
@@ -470,11 +496,12 @@ impl ModelSetup {
         gust_block: &GustBlock,
         criteria_block: &CriteriaBlock,
         solver_block: &SolverBlock,
-        limits: &Limits,
+        ctx: &Context,
     ) -> Result<Self, FieldError> {
+        let limits = &ctx.limits;
         Ok(Self {
             source: SOURCE.into(),
-            vehicle: vehicle(vehicle_block)?,
+            vehicle: vehicle(vehicle_block, &ctx.fleet)?,
             road: road(road_block, None, limits)?,
             aero: aero(aero_block, limits)?,
             gust: gust(gust_block)?,

@@ -1,24 +1,203 @@
-//! Vehicle presets and their parameters, with units and allowed ranges.
+//! The fleet: vehicle classes defined in files under `config/vehicles/`, and the parameters of
+//! a class with units and allowed ranges.
+//!
+//! Each class is one TOML file (see `config/vehicles/xu-guo-truck.toml`): a name, a
+//! description, the source its numbers come from, an optional default suspension scale, and
+//! every [`TruckParameters`] value. The service loads the folder named by `fleet.dir` at
+//! start-up, or, when that is empty, the copy of `config/vehicles/` embedded in the binary.
+//! A file with a missing, unknown or out-of-range value, or whose truck cannot stand on its
+//! tyres, stops the start-up with a message naming the file and the key.
 
 use std::collections::BTreeMap;
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::error::FieldError;
-use crate::model::vehicle::TruckParameters;
+use crate::model::vehicle::{TruckBuilder, TruckParameters};
 
 /// The paper's truck (Xu & Guo 2003, Table 1).
 pub const PRESET_XU_GUO_TRUCK: &str = "xu-guo-truck";
 
-/// The names of all presets.
-pub fn preset_names() -> Vec<&'static str> {
-    vec![PRESET_XU_GUO_TRUCK]
+/// The fleet files embedded in the binary: `config/vehicles/`.
+pub const EMBEDDED_FILES: &[(&str, &str)] = &[(
+    "config/vehicles/xu-guo-truck.toml",
+    include_str!("../../config/vehicles/xu-guo-truck.toml"),
+)];
+
+/// One vehicle class of the fleet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleClass {
+    /// The name requests use in `vehicle.preset` (lower case letters, digits and `-`).
+    pub name: String,
+    pub description: String,
+    /// Where the numbers come from.
+    pub source: String,
+    /// The suspension scale the class uses unless a request sets one; 1 when absent.
+    #[serde(default = "one")]
+    pub suspension_scale: f64,
+    /// The damping scale; follows the suspension scale when absent.
+    #[serde(default)]
+    pub damping_scale: Option<f64>,
+    pub parameters: TruckParameters,
 }
 
-/// A preset's parameters.
-pub fn preset(name: &str) -> Option<TruckParameters> {
-    (name == PRESET_XU_GUO_TRUCK).then(TruckParameters::default)
+fn one() -> f64 {
+    1.0
+}
+
+/// A fleet file that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {message}")]
+pub struct FleetError {
+    /// The file (or folder) at fault.
+    pub file: String,
+    /// What is wrong, naming the key.
+    pub message: String,
+}
+
+/// The vehicle classes, by name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fleet {
+    classes: BTreeMap<String, VehicleClass>,
+}
+
+impl Default for Fleet {
+    /// The embedded copy of `config/vehicles/`.
+    fn default() -> Self {
+        Self::from_files(EMBEDDED_FILES.iter().map(|(f, t)| (f.to_string(), t.to_string())))
+            .expect("the embedded fleet files are valid")
+    }
+}
+
+impl Fleet {
+    /// Parses and validates fleet files given as (file name, TOML text).
+    pub fn from_files(files: impl IntoIterator<Item = (String, String)>) -> Result<Self, FleetError> {
+        let mut classes = BTreeMap::new();
+        for (file, text) in files {
+            let class = parse_class(&file, &text)?;
+            if classes.contains_key(&class.name) {
+                return Err(FleetError {
+                    file,
+                    message: format!("the name `{}` is already used by another file", class.name),
+                });
+            }
+            classes.insert(class.name.clone(), class);
+        }
+        if classes.is_empty() {
+            return Err(FleetError {
+                file: "fleet".into(),
+                message: "no vehicle classes (no *.toml files)".into(),
+            });
+        }
+        Ok(Self { classes })
+    }
+
+    /// Loads every `*.toml` file of a folder.
+    pub fn load_dir(dir: &Path) -> Result<Self, FleetError> {
+        let folder_error = |e: std::io::Error| FleetError {
+            file: dir.display().to_string(),
+            message: e.to_string(),
+        };
+        let mut paths: Vec<_> = std::fs::read_dir(dir)
+            .map_err(folder_error)?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        paths.sort();
+        let files = paths
+            .into_iter()
+            .map(|p| {
+                std::fs::read_to_string(&p)
+                    .map(|t| (p.display().to_string(), t))
+                    .map_err(|e| FleetError {
+                        file: p.display().to_string(),
+                        message: e.to_string(),
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        if files.is_empty() {
+            return Err(FleetError {
+                file: dir.display().to_string(),
+                message: "holds no *.toml vehicle class files".into(),
+            });
+        }
+        Self::from_files(files)
+    }
+
+    /// A class by name.
+    pub fn get(&self, name: &str) -> Option<&VehicleClass> {
+        self.classes.get(name)
+    }
+
+    /// Every class, by name.
+    pub fn classes(&self) -> impl Iterator<Item = &VehicleClass> {
+        self.classes.values()
+    }
+
+    /// The class names.
+    pub fn names(&self) -> Vec<&str> {
+        self.classes.keys().map(String::as_str).collect()
+    }
+}
+
+fn parse_class(file: &str, text: &str) -> Result<VehicleClass, FleetError> {
+    use figment::Figment;
+    use figment::providers::{Format, Toml};
+    let err = |message: String| FleetError {
+        file: file.to_string(),
+        message,
+    };
+    let class: VehicleClass = Figment::from(Toml::string(text))
+        .extract()
+        .map_err(|e| err(e.to_string()))?;
+    let name_ok = !class.name.is_empty()
+        && class.name.len() <= 64
+        && class
+            .name
+            .bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-');
+    if !name_ok {
+        return Err(err(format!(
+            "name = {:?} must be 1-64 lower-case letters, digits or '-'",
+            class.name
+        )));
+    }
+    if class.source.trim().is_empty() {
+        return Err(err("source must name where the parameters come from".into()));
+    }
+    let values = serde_json::to_value(class.parameters).map_err(|e| err(e.to_string()))?;
+    for &(name, unit, _, min, max) in RANGES {
+        let v = values[name].as_f64().unwrap_or(f64::NAN);
+        if !(v.is_finite() && (min..=max).contains(&v)) {
+            return Err(err(format!("parameters.{name} = {v} is outside [{min}, {max}] {unit}")));
+        }
+    }
+    for (key, v, lo, hi) in [
+        ("suspension_scale", class.suspension_scale, 0.01, 1000.0),
+        ("damping_scale", class.damping_scale.unwrap_or(1.0), 0.0, 1000.0),
+    ] {
+        if !(v.is_finite() && (lo..=hi).contains(&v)) {
+            return Err(err(format!("{key} = {v} is outside [{lo}, {hi}]")));
+        }
+    }
+    // The truck must assemble and stand on all four tyres at rest.
+    let system = TruckBuilder::new()
+        .parameters(class.parameters)
+        .suspension_scale(class.suspension_scale)
+        .damping_scale(class.damping_scale.unwrap_or(class.suspension_scale))
+        .build()
+        .and_then(|v| v.assemble())
+        .map_err(|e| err(format!("the vehicle cannot be assembled: {e}")))?;
+    if let Some(c) = system.contacts.iter().find(|c| c.static_load_n <= 0.0) {
+        return Err(err(format!(
+            "a tyre carries {} N at rest: the centre of gravity lies outside the axles",
+            c.static_load_n
+        )));
+    }
+    Ok(class)
 }
 
 /// One parameter of a vehicle: its unit, meaning and allowed range.
@@ -193,6 +372,37 @@ pub fn apply_overrides(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_shipped_truck_file_is_the_papers_table_1() {
+        let fleet = Fleet::default();
+        let truck = fleet.get(PRESET_XU_GUO_TRUCK).unwrap();
+        assert_eq!(truck.parameters, TruckParameters::default());
+        assert_eq!(truck.suspension_scale, 1.0);
+        assert_eq!(fleet.names(), vec![PRESET_XU_GUO_TRUCK]);
+    }
+
+    fn truck_file() -> String {
+        EMBEDDED_FILES[0].1.to_string()
+    }
+
+    #[test]
+    fn bad_fleet_files_are_refused_naming_the_file_and_key() {
+        let cases = [
+            (truck_file().replace("body_mass_kg = 4480.0", "body_mass_kg = -5.0"), "parameters.body_mass_kg = -5"),
+            (truck_file().replace("gravity_ms2 = 9.81\n", ""), "gravity_ms2"),
+            (truck_file().replace("[parameters]", "colour = \"red\"\n[parameters]"), "colour"),
+            (truck_file().replace("name = \"xu-guo-truck\"", "name = \"Big Truck\""), "name"),
+        ];
+        for (i, (text, key)) in cases.into_iter().enumerate() {
+            let e = Fleet::from_files([("a.toml".to_string(), text)]).unwrap_err();
+            assert_eq!(e.file, "a.toml");
+            assert!(e.message.contains(key), "{i}: {e}");
+        }
+        let twice = Fleet::from_files([("a.toml".to_string(), truck_file()), ("b.toml".to_string(), truck_file())]);
+        assert!(twice.unwrap_err().message.contains("already used"));
+        assert!(Fleet::from_files([]).is_err());
+    }
 
     #[test]
     fn every_parameter_has_a_range_and_its_default_lies_inside() {

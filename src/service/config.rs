@@ -2,12 +2,14 @@
 //! `GUSTLIMIT_<SECTION>__<KEY>` environment variables.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use figment::Figment;
 use figment::providers::{Env, Format, Toml};
 use serde::{Deserialize, Serialize};
 
 use crate::api::Limits;
+use crate::api::vehicles::Fleet;
 
 /// The default configuration file, embedded so the binary runs without it.
 pub const DEFAULT_TOML: &str = include_str!("../../config/default.toml");
@@ -20,7 +22,20 @@ pub struct Config {
     pub solver: SolverConfig,
     pub cache: CacheConfig,
     pub limits: Limits,
+    pub fleet: FleetConfig,
     pub log: LogConfig,
+    /// The vehicle classes, loaded from `fleet.dir` (or the embedded `config/vehicles/`).
+    #[serde(skip)]
+    pub vehicles: Arc<Fleet>,
+}
+
+/// Where the vehicle classes come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FleetConfig {
+    /// A folder of `*.toml` vehicle class files; empty for the copy of `config/vehicles/`
+    /// embedded in the binary.
+    pub dir: String,
 }
 
 /// Listener, time limits and shutdown.
@@ -83,8 +98,12 @@ impl Config {
     }
 
     fn from_figment(figment: Figment) -> Result<Self, String> {
-        let config: Config = figment.extract().map_err(|e| e.to_string())?;
+        let mut config: Config = figment.extract().map_err(|e| e.to_string())?;
         config.validate()?;
+        if !config.fleet.dir.is_empty() {
+            let fleet = Fleet::load_dir(Path::new(&config.fleet.dir)).map_err(|e| format!("fleet: {e}"))?;
+            config.vehicles = Arc::new(fleet);
+        }
         Ok(config)
     }
 
@@ -158,6 +177,13 @@ mod tests {
             jail.set_env("GUSTLIMIT_LOG__FORMAT", "json");
             jail.set_env("GUSTLIMIT_SERVER__COLOUR", "red");
             assert!(Config::load(None).is_err(), "unknown keys are refused");
+            Ok(())
+        });
+        figment::Jail::expect_with(|jail| {
+            jail.set_env("GUSTLIMIT_FLEET__DIR", "no/such/folder");
+            assert!(Config::load(None).unwrap_err().contains("no/such/folder"));
+            jail.set_env("GUSTLIMIT_FLEET__DIR", "config/vehicles");
+            assert_eq!(Config::load(None).unwrap().vehicles.names(), vec!["xu-guo-truck"]);
             Ok(())
         });
     }

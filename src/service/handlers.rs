@@ -17,10 +17,17 @@ use super::error::{AppError, Problem};
 use super::pool::PoolError;
 use crate::api::error::parse;
 use crate::api::ops::{self, Plan};
-use crate::api::request::{AccidentSpeedRequest, SimulateRequest, SweepRequest};
-use crate::api::response::{AccidentSpeedResponse, SimulateResponse, SweepResponse};
+use crate::api::decision;
+use crate::api::request::{
+    AccidentProbabilityRequest, AccidentSpeedRequest, CharacteristicWindRequest, SimulateRequest, SpeedLimitsRequest,
+    SweepRequest,
+};
+use crate::api::response::{
+    AccidentProbabilityResponse, AccidentSpeedResponse, CharacteristicWindResponse, SimulateResponse,
+    SpeedLimitsResponse, SweepResponse,
+};
 use crate::api::vehicles::{self, ParameterInfo};
-use crate::api::{ApiError, setup};
+use crate::api::ApiError;
 use crate::model::simulate::Cancel;
 
 fn body_error(state: &AppState) -> impl Fn(BytesRejection) -> AppError + '_ {
@@ -168,7 +175,7 @@ pub async fn accident_speed(
 ) -> Result<Response, AppError> {
     let body = body.map_err(body_error(&state))?;
     let request: AccidentSpeedRequest = parse(&body)?;
-    let plan = ops::plan_accident_speed(&request, &state.config.limits)?;
+    let plan = ops::plan_accident_speed(&request, &state.ctx)?;
     cached(&state, "accident_speed", plan, ops::run_accident_speed).await
 }
 
@@ -187,8 +194,75 @@ pub async fn accident_speed(
 pub async fn sweep(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Result<Response, AppError> {
     let body = body.map_err(body_error(&state))?;
     let request: SweepRequest = parse(&body)?;
-    let plan = ops::plan_sweep(&request, &state.config.limits)?;
+    let plan = ops::plan_sweep(&request, &state.ctx)?;
     cached(&state, "sweep", plan, ops::run_sweep).await
+}
+
+/// Monte Carlo over road seeds: quantiles and distribution of the accident speed of one gust.
+#[utoipa::path(
+    post,
+    path = "/accident-probability",
+    tag = "decision",
+    request_body(content = AccidentProbabilityRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "The accident speed of every road seed, its quantiles, and the share of roads with an accident at or below each grid speed.", body = AccidentProbabilityResponse,
+            headers(("x-cache" = String, description = "`hit` or `miss`"))),
+        SolverErrors,
+    )
+)]
+pub async fn accident_probability(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let body = body.map_err(body_error(&state))?;
+    let request: AccidentProbabilityRequest = parse(&body)?;
+    let plan = decision::plan_accident_probability(&request, &state.ctx)?;
+    cached(&state, "accident_probability", plan, decision::run_accident_probability).await
+}
+
+/// The characteristic wind curve: the lowest gust speed with an accident at each vehicle speed.
+#[utoipa::path(
+    post,
+    path = "/characteristic-wind",
+    tag = "decision",
+    request_body(content = CharacteristicWindRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "One critical gust per vehicle speed, with its accident type.", body = CharacteristicWindResponse,
+            headers(("x-cache" = String, description = "`hit` or `miss`"))),
+        SolverErrors,
+    )
+)]
+pub async fn characteristic_wind(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let body = body.map_err(body_error(&state))?;
+    let request: CharacteristicWindRequest = parse(&body)?;
+    let plan = decision::plan_characteristic_wind(&request, &state.ctx)?;
+    cached(&state, "characteristic_wind", plan, decision::run_characteristic_wind).await
+}
+
+/// The speed limit per vehicle class for the gust now, or a bridge's restriction table for a
+/// ladder of gust bands.
+#[utoipa::path(
+    post,
+    path = "/speed-limits",
+    tag = "decision",
+    request_body(content = SpeedLimitsRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "Per gust band and class: the posted limit (rounded down to the signage step) or `closed`, the accident that binds, and each traffic direction's answer.", body = SpeedLimitsResponse,
+            headers(("x-cache" = String, description = "`hit` or `miss`"))),
+        SolverErrors,
+    )
+)]
+pub async fn speed_limits(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let body = body.map_err(body_error(&state))?;
+    let request: SpeedLimitsRequest = parse(&body)?;
+    let plan = decision::plan_speed_limits(&request, &state.ctx)?;
+    cached(&state, "speed_limits", plan, decision::run_speed_limits).await
 }
 
 /// Time histories of every DOF and contact force at one vehicle speed, with a summary.
@@ -208,41 +282,44 @@ pub async fn simulate(
 ) -> Result<Response, AppError> {
     let body = body.map_err(body_error(&state))?;
     let request: SimulateRequest = parse(&body)?;
-    let plan = ops::plan_simulate(&request, &state.config.limits)?;
+    let plan = ops::plan_simulate(&request, &state.ctx)?;
     let answer = solve(&state, "simulate", move |cancel| ops::run_simulate(&plan, cancel)).await?;
     Ok(json_response(answer, None))
 }
 
-/// A vehicle preset and its parameters.
+/// A vehicle class of the fleet and its parameters.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct VehiclePreset {
+    /// The name to use in `vehicle.preset`.
     pub name: String,
     pub description: String,
+    /// Where the parameters come from.
     pub source: String,
+    /// The suspension scale the class uses unless a request sets one.
+    pub suspension_scale: f64,
     /// Every parameter, with unit and allowed range; override any by name in `vehicle.parameters`.
     pub parameters: Vec<ParameterInfo>,
 }
 
-/// The presets.
+/// The fleet.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct VehiclesResponse {
     pub presets: Vec<VehiclePreset>,
 }
 
-/// The vehicle presets and their parameters.
-#[utoipa::path(get, path = "/vehicles", tag = "reference", responses((status = 200, description = "The presets.", body = VehiclesResponse)))]
-pub async fn list_vehicles() -> axum::Json<VehiclesResponse> {
-    let presets = vehicles::preset_names()
-        .into_iter()
-        .filter_map(|name| {
-            vehicles::preset(name).map(|p| VehiclePreset {
-                name: name.into(),
-                description:
-                    "The paper's two-axle high-sided truck, 7,500 kg (Table 1), with Coleman & Baker's coefficients"
-                        .into(),
-                source: setup::SOURCE.into(),
-                parameters: vehicles::parameter_info(&p),
-            })
+/// The vehicle classes of the fleet (files under `config/vehicles/`, or the folder `fleet.dir`).
+#[utoipa::path(get, path = "/vehicles", tag = "reference", responses((status = 200, description = "The vehicle classes.", body = VehiclesResponse)))]
+pub async fn list_vehicles(State(state): State<AppState>) -> axum::Json<VehiclesResponse> {
+    let presets = state
+        .ctx
+        .fleet
+        .classes()
+        .map(|c| VehiclePreset {
+            name: c.name.clone(),
+            description: c.description.clone(),
+            source: c.source.clone(),
+            suspension_scale: c.suspension_scale,
+            parameters: vehicles::parameter_info(&c.parameters),
         })
         .collect();
     axum::Json(VehiclesResponse { presets })

@@ -53,6 +53,8 @@ impl std::fmt::Debug for FaultHook {
 #[derive(Debug, Clone)]
 pub struct AppState {
     pub config: Arc<Config>,
+    /// What validation needs: the limits and the fleet of the configuration.
+    pub ctx: Arc<crate::api::Context>,
     pub pool: Arc<SolverPool>,
     pub cache: ResultCache,
     pub metrics: Arc<Metrics>,
@@ -66,7 +68,12 @@ impl AppState {
     pub fn new(config: Config) -> Self {
         let pool = SolverPool::new(config.workers(), config.solver.queue_capacity);
         let cache = ResultCache::new(config.cache.max_entries, Duration::from_secs_f64(config.cache.ttl_s));
+        let ctx = crate::api::Context {
+            limits: config.limits,
+            fleet: config.vehicles.clone(),
+        };
         Self {
+            ctx: Arc::new(ctx),
             config: Arc::new(config),
             pool: Arc::new(pool),
             cache,

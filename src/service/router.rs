@@ -31,11 +31,15 @@ use super::handlers;
             contact-force-dependent tyre sideslip damping, Coleman & Baker's wind loads and a random road profile, integrated \
             by Wilson-theta. An accident within the driver's 0.5 s reaction time is overturning (a tyre unloads), sideslip \
             (0.5 m) or rotation (0.2 rad); the accident vehicle speed is the lowest speed on a 2.5 km/h grid at which one \
-            occurs.\n\nErrors are application/problem+json (RFC 9457) with the offending `field` and its `allowed` range.",
+            occurs.\n\nBeyond the paper, for operators: any wind direction and gusts that rise over a time, Monte Carlo over \
+            road realisations (`/accident-probability`), the characteristic wind curve (`/characteristic-wind`) and \
+            speed-limit advisories with margins and signage rounding, for the gust now or a ladder of gust bands \
+            (`/speed-limits`).\n\nErrors are application/problem+json (RFC 9457) with the offending `field` and its `allowed` range.",
         license(name = "MIT OR Apache-2.0"),
     ),
     tags(
         (name = "solver", description = "Simulations and accident-speed searches"),
+        (name = "decision", description = "Road uncertainty, the characteristic wind curve and speed-limit advisories"),
         (name = "reference", description = "Vehicle presets"),
         (name = "operations", description = "Health, readiness and metrics"),
     )
@@ -47,6 +51,9 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::accident_speed))
         .routes(routes!(handlers::simulate))
         .routes(routes!(handlers::sweep))
+        .routes(routes!(handlers::accident_probability))
+        .routes(routes!(handlers::characteristic_wind))
+        .routes(routes!(handlers::speed_limits))
         .routes(routes!(handlers::list_vehicles))
         .routes(routes!(handlers::healthz))
         .routes(routes!(handlers::readyz))

@@ -1,0 +1,640 @@
+//! The decision-support operations: Monte Carlo over road seeds, the characteristic wind
+//! curve and the speed-limit advisory, each a validation that yields a plan and a run of it.
+//!
+//! The physics and the decision rules are in [`crate::model::risk`] and
+//! [`crate::model::advisory`]; this module resolves requests into them.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::error::{ApiError, FieldError};
+use super::ops::{Plan, check_bisect, gust};
+use super::request::{
+    AccidentProbabilityRequest, CharacteristicWindRequest, GustBlock, SpeedLimitsRequest, VehicleBlock,
+};
+use super::response::{
+    AccidentProbabilityResponse, CharacteristicWindResponse, ClassLimit, ClassSetup, DirectionAssessment,
+    GustBandRow, MarginSetup, QuantilePoint, SearchReport, SpeedLimitsResponse,
+};
+use super::setup::{self, Context, ModelSetup, SearchSetup, check_run_length, within};
+use crate::model::ModelError;
+use crate::model::accident::{SearchMethod, SpeedGrid, accident_speed};
+use crate::model::advisory::{GustUnit, Posting, SignUnit, Signage, Status, post_limit};
+use crate::model::risk::{self, GustGrid, SeedAccident};
+use crate::model::road::RoadProfile;
+use crate::model::simulate::{Cancel, Model};
+
+/// A validated Monte Carlo request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AccidentProbabilityPlan {
+    pub setup: ModelSetup,
+    pub gust_speed_ms: f64,
+    pub seeds: usize,
+    pub quantiles: Vec<f64>,
+    pub outcomes_at_each_speed: bool,
+    pub search: SearchSetup,
+}
+impl Plan for AccidentProbabilityPlan {}
+
+/// A validated characteristic-wind request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CharacteristicWindPlan {
+    pub setup: ModelSetup,
+    pub vehicle_speeds_kmh: Vec<f64>,
+    pub gusts: GustGrid,
+}
+impl Plan for CharacteristicWindPlan {}
+
+/// A validated speed-limit request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpeedLimitsPlan {
+    /// One model per class; their gust direction is the deck's.
+    pub classes: Vec<(String, ModelSetup)>,
+    /// The gust readings (one, or the band tops), in `gust_unit`.
+    pub readings: Vec<f64>,
+    pub ladder: bool,
+    pub gust_unit: GustUnit,
+    pub gust_direction_deg: f64,
+    pub both_directions: bool,
+    pub margin: MarginSetup,
+    pub signage: Signage,
+    pub search: SearchSetup,
+}
+impl Plan for SpeedLimitsPlan {}
+
+fn seeds(field: &str, value: Option<usize>, limits: &setup::Limits) -> Result<usize, FieldError> {
+    let n = value.unwrap_or(20);
+    if n == 0 || n > limits.max_seeds {
+        return Err(FieldError::range(field, n as f64, format!("[1, {}]", limits.max_seeds)));
+    }
+    Ok(n)
+}
+
+/// Validates a Monte Carlo request.
+pub fn plan_accident_probability(
+    req: &AccidentProbabilityRequest,
+    ctx: &Context,
+) -> Result<AccidentProbabilityPlan, ApiError> {
+    let limits = &ctx.limits;
+    let setup = ModelSetup::resolve(
+        &req.vehicle,
+        &req.road,
+        &req.aero,
+        &req.gust,
+        &req.criteria,
+        &req.solver,
+        ctx,
+    )?;
+    let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
+    let seeds = seeds("seeds", req.seeds, limits)?;
+    let quantiles = req.quantiles.clone().unwrap_or_else(|| vec![0.05, 0.5, 0.95]);
+    if quantiles.is_empty() || quantiles.len() > 100 {
+        return Err(FieldError::range("quantiles", quantiles.len() as f64, "1 to 100 quantiles".into()).into());
+    }
+    for (i, q) in quantiles.iter().enumerate() {
+        if !(q.is_finite() && *q > 0.0 && *q <= 1.0) {
+            return Err(FieldError::range(&format!("quantiles[{i}]"), *q, "(0, 1]".into()).into());
+        }
+    }
+    let search = setup::search(&req.search, limits)?;
+    check_bisect(&setup, &search, "search.method")?;
+    check_run_length(&setup, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
+    let outcomes_at_each_speed = req.outcomes_at_each_speed.unwrap_or(false);
+    if outcomes_at_each_speed && seeds * search.grid().len() > limits.max_steps_per_run {
+        return Err(FieldError::range(
+            "outcomes_at_each_speed",
+            (seeds * search.grid().len()) as f64,
+            format!(
+                "at most {} runs (seeds × grid speeds) when every speed is run",
+                limits.max_steps_per_run
+            ),
+        )
+        .into());
+    }
+    Ok(AccidentProbabilityPlan {
+        setup,
+        gust_speed_ms,
+        seeds,
+        quantiles,
+        outcomes_at_each_speed,
+        search,
+    })
+}
+
+/// Builds the model of one road seed.
+fn seeded(setup: &ModelSetup, seed: u64, cancel: &Cancel) -> Result<Model, ModelError> {
+    let mut s = setup.clone();
+    s.road.seed = seed;
+    Ok(s.build()?.with_cancel(cancel.clone()))
+}
+
+/// The seeds of a Monte Carlo: `base, base + 1, …` (wrapping).
+fn seed_list(base: u64, n: usize) -> Vec<u64> {
+    (0..n as u64).map(|i| base.wrapping_add(i)).collect()
+}
+
+/// Runs a Monte Carlo plan.
+pub fn run_accident_probability(
+    plan: &AccidentProbabilityPlan,
+    cancel: &Cancel,
+) -> Result<AccidentProbabilityResponse, ApiError> {
+    let base = plan.setup.road.seed;
+    let all = seed_list(base, plan.seeds);
+    let grid = plan.search.grid();
+    // On a smooth road every seed is the same road: run it once.
+    let smooth = plan.setup.road.roughness_coefficient_m3 == 0.0;
+    let run_seeds = if smooth { &all[..1] } else { &all[..] };
+    let mut mc = risk::monte_carlo(
+        run_seeds,
+        |s| seeded(&plan.setup, s, cancel),
+        plan.gust_speed_ms,
+        &grid,
+        plan.outcomes_at_each_speed,
+    )?;
+    if smooth {
+        let one = mc.seeds[0].clone();
+        mc.seeds = all
+            .iter()
+            .map(|&seed| SeedAccident { seed, ..one.clone() })
+            .collect();
+    }
+    let speeds: Vec<Option<f64>> = mc.seeds.iter().map(|s| s.accident_speed_kmh).collect();
+    Ok(AccidentProbabilityResponse {
+        cached: None,
+        gust_speed_ms: plan.gust_speed_ms,
+        seeds: plan.seeds,
+        base_seed: base,
+        quantiles: plan
+            .quantiles
+            .iter()
+            .map(|&q| QuantilePoint {
+                quantile: q,
+                accident_speed_kmh: risk::quantile(&speeds, q),
+            })
+            .collect(),
+        seeds_with_no_accident: speeds.iter().filter(|s| s.is_none()).count(),
+        accident_speeds: mc.seeds,
+        probability: mc.probability,
+        search: SearchReport {
+            requested: plan.search,
+            method_used: match (plan.seeds, plan.search.method) {
+                _ if plan.outcomes_at_each_speed => SearchMethod::Climb,
+                (1, SearchMethod::Auto) if smooth => SearchMethod::Bisect,
+                (_, SearchMethod::Bisect) => SearchMethod::Bisect,
+                _ => SearchMethod::Climb,
+            },
+            evaluations: mc.evaluations,
+        },
+        model: plan.setup.clone(),
+    })
+}
+
+/// Validates a characteristic-wind request.
+pub fn plan_characteristic_wind(req: &CharacteristicWindRequest, ctx: &Context) -> Result<CharacteristicWindPlan, ApiError> {
+    let limits = &ctx.limits;
+    let setup = ModelSetup::resolve(
+        &req.vehicle,
+        &req.road,
+        &req.aero,
+        &req.gust,
+        &req.criteria,
+        &req.solver,
+        ctx,
+    )?;
+    let speeds = req
+        .vehicle_speeds_kmh
+        .clone()
+        .unwrap_or_else(|| (1..=15).map(|k| 10.0 * k as f64).collect());
+    if speeds.is_empty() || speeds.len() > limits.max_grid_points {
+        return Err(FieldError::range(
+            "vehicle_speeds_kmh",
+            speeds.len() as f64,
+            format!("1 to {} speeds", limits.max_grid_points),
+        )
+        .into());
+    }
+    for (i, v) in speeds.iter().enumerate() {
+        let field = format!("vehicle_speeds_kmh[{i}]");
+        within(&field, *v, 0.1, 300.0, "km/h")?;
+        check_run_length(&setup, *v, &field, limits)?;
+    }
+    let d = GustGrid::default();
+    let b = &req.gusts;
+    let min_ms = within("gusts.min_ms", b.min_ms.unwrap_or(d.min_ms), 0.0, 80.0, "m/s")?;
+    let max_ms = within("gusts.max_ms", b.max_ms.unwrap_or(d.max_ms), min_ms, 80.0, "m/s")?;
+    let gusts = GustGrid {
+        min_ms,
+        max_ms,
+        resolution_ms: within(
+            "gusts.resolution_ms",
+            b.resolution_ms.unwrap_or(d.resolution_ms),
+            0.01,
+            80.0,
+            "m/s",
+        )?,
+        coarse_step_ms: within(
+            "gusts.coarse_step_ms",
+            b.coarse_step_ms.unwrap_or(d.coarse_step_ms),
+            0.01,
+            80.0,
+            "m/s",
+        )?,
+    };
+    if gusts.len() > 100_000 {
+        return Err(FieldError::range(
+            "gusts.resolution_ms",
+            gusts.resolution_ms,
+            "a resolution that gives at most 100000 grid gusts".into(),
+        )
+        .into());
+    }
+    Ok(CharacteristicWindPlan {
+        setup,
+        vehicle_speeds_kmh: speeds,
+        gusts,
+    })
+}
+
+/// Runs a characteristic-wind plan.
+pub fn run_characteristic_wind(
+    plan: &CharacteristicWindPlan,
+    cancel: &Cancel,
+) -> Result<CharacteristicWindResponse, ApiError> {
+    let model = plan.setup.build()?.with_cancel(cancel.clone());
+    let curve = risk::characteristic_wind(&model, &plan.vehicle_speeds_kmh, &plan.gusts)?;
+    Ok(CharacteristicWindResponse {
+        cached: None,
+        gusts: plan.gusts,
+        curve,
+        model: plan.setup.clone(),
+    })
+}
+
+/// Renames the gust block's fields to the advisory's own.
+fn advisory_field(e: FieldError) -> FieldError {
+    let field = match e.field.as_str() {
+        "gust.direction_deg" => "gust_direction_deg".to_string(),
+        "gust.rise_time_s" => "gust_rise_time_s".to_string(),
+        f => f.to_string(),
+    };
+    FieldError { field, ..e }
+}
+
+/// Validates a speed-limit request.
+pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
+    let limits = &ctx.limits;
+    let gust_unit = req.gust_unit.unwrap_or_default();
+    let top_allowed = 80.0 / gust_unit.ms_per_unit();
+    let (readings, ladder) = match (&req.gust_speed, &req.gust_ladder) {
+        (Some(g), None) => (vec![*g], false),
+        (None, Some(l)) => (l.clone(), true),
+        _ => {
+            return Err(FieldError::new(
+                "gust_speed",
+                "give exactly one of gust_speed (the gust now) and gust_ladder (band tops)",
+                None,
+            )
+            .into());
+        }
+    };
+    if readings.is_empty() || readings.len() > 50 {
+        return Err(FieldError::range("gust_ladder", readings.len() as f64, "1 to 50 bands".into()).into());
+    }
+    for (i, g) in readings.iter().enumerate() {
+        let field = if ladder {
+            format!("gust_ladder[{i}]")
+        } else {
+            "gust_speed".into()
+        };
+        within(&field, *g, 0.0, top_allowed, unit_name(gust_unit))?;
+        if i > 0 && *g <= readings[i - 1] {
+            return Err(FieldError::new(field, format!("{g} is not above the band before it"), Some("ascending band tops".into())).into());
+        }
+    }
+    let gust_factor = within("margin.gust_factor", req.margin.gust_factor.unwrap_or(1.0), 1.0, 3.0, "")?;
+    let design_top = gust_unit.to_ms(readings[readings.len() - 1]) * gust_factor;
+    if design_top > 80.0 {
+        return Err(FieldError::range(
+            "margin.gust_factor",
+            gust_factor,
+            format!("a factor that keeps the design gust at most 80 m/s (this gives {design_top:.1} m/s)"),
+        )
+        .into());
+    }
+    let speed_margin_kmh = within(
+        "margin.speed_margin_kmh",
+        req.margin.speed_margin_kmh.unwrap_or(0.0),
+        0.0,
+        100.0,
+        "km/h",
+    )?;
+    let unit = req.signage.unit.unwrap_or_default();
+    let step_default = match unit {
+        SignUnit::KilometresPerHour => 10.0,
+        SignUnit::MilesPerHour => 5.0,
+    };
+    let step = req.signage.step.unwrap_or(step_default);
+    if !(step.is_finite() && step > 0.0 && step <= 50.0) {
+        return Err(FieldError::range("signage.step", step, "(0, 50]".into()).into());
+    }
+    let max = match req.signage.max {
+        Some(m) if m.is_finite() && m > 0.0 && m <= 200.0 => Some(m),
+        Some(m) => return Err(FieldError::range("signage.max", m, "(0, 200]".into()).into()),
+        None => None,
+    };
+    let signage = Signage { step, unit, max };
+    let gust_direction_deg = req.gust_direction_deg.unwrap_or(90.0);
+    let gust_block = GustBlock {
+        direction_deg: Some(gust_direction_deg),
+        shape: req.gust_shape,
+        rise_time_s: req.gust_rise_time_s,
+    };
+    let vehicle_classes = match &req.vehicle_classes {
+        Some(c) if c.is_empty() => {
+            return Err(FieldError::new("vehicle_classes", "is empty", Some("at least one class, or leave it out".into())).into());
+        }
+        Some(c) => c.clone(),
+        None => ctx
+            .fleet
+            .names()
+            .into_iter()
+            .map(|n| super::request::VehicleClassBlock {
+                preset: Some(n.to_string()),
+                ..Default::default()
+            })
+            .collect(),
+    };
+    if vehicle_classes.len() > 20 {
+        return Err(FieldError::range("vehicle_classes", vehicle_classes.len() as f64, "1 to 20 classes".into()).into());
+    }
+    // The search starts at one sign step unless asked otherwise: the lowest grid speed is the
+    // lowest limit there is a sign for.
+    let mut search_block = req.search.clone();
+    search_block.min_speed_kmh = search_block.min_speed_kmh.or(Some(signage.step_kmh().max(0.1)));
+    let search = setup::search(&search_block, limits)?;
+    let mut classes: Vec<(String, ModelSetup)> = Vec::new();
+    for (i, c) in vehicle_classes.iter().enumerate() {
+        let block = VehicleBlock {
+            preset: c.preset.clone(),
+            suspension_scale: c.suspension_scale,
+            damping_scale: c.damping_scale,
+            parameters: c.parameters.clone(),
+        };
+        let prefix = |e: FieldError| FieldError {
+            field: format!("vehicle_classes[{i}].{}", e.field.trim_start_matches("vehicle.")),
+            ..e
+        };
+        let setup = ModelSetup::resolve(
+            &block,
+            &req.road,
+            &req.aero,
+            &gust_block,
+            &req.criteria,
+            &req.solver,
+            ctx,
+        )
+        .map_err(|e| if e.field.starts_with("vehicle.") { prefix(e) } else { advisory_field(e) })?;
+        let name = c.name.clone().unwrap_or_else(|| match c.suspension_scale {
+            Some(s) => format!("{} ×{s}", setup.vehicle.preset),
+            None => setup.vehicle.preset.clone(),
+        });
+        if name.is_empty() || name.len() > 100 {
+            return Err(FieldError::new(format!("vehicle_classes[{i}].name"), "must be 1 to 100 characters", None).into());
+        }
+        if classes.iter().any(|(n, _)| *n == name) {
+            return Err(FieldError::new(format!("vehicle_classes[{i}].name"), format!("`{name}` is used twice"), Some("distinct names".into())).into());
+        }
+        classes.push((name, setup));
+    }
+    let rough = classes[0].1.road.roughness_coefficient_m3 > 0.0;
+    check_bisect(&classes[0].1, &search, "search.method")?;
+    check_run_length(&classes[0].1, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
+    let (quantile, seeds_n) = if rough {
+        let q = req.margin.quantile.unwrap_or(0.05);
+        if !(q.is_finite() && q > 0.0 && q <= 1.0) {
+            return Err(FieldError::range("margin.quantile", q, "(0, 1]".into()).into());
+        }
+        (Some(q), seeds("margin.seeds", req.margin.seeds, limits)?)
+    } else {
+        (None, 1)
+    };
+    let both_directions = req.both_directions.unwrap_or(true);
+    let searches = readings.len() * classes.len() * (1 + usize::from(both_directions)) * seeds_n;
+    if searches > limits.max_sweep_combinations {
+        return Err(FieldError::range(
+            "gust_ladder",
+            searches as f64,
+            format!(
+                "at most {} searches (bands × classes × directions × seeds)",
+                limits.max_sweep_combinations
+            ),
+        )
+        .into());
+    }
+    Ok(SpeedLimitsPlan {
+        classes,
+        readings,
+        ladder,
+        gust_unit,
+        gust_direction_deg,
+        both_directions,
+        margin: MarginSetup {
+            gust_factor,
+            speed_margin_kmh,
+            quantile,
+            seeds: seeds_n,
+        },
+        signage,
+        search,
+    })
+}
+
+fn unit_name(u: GustUnit) -> &'static str {
+    match u {
+        GustUnit::MetresPerSecond => "m/s",
+        GustUnit::KilometresPerHour => "km/h",
+        GustUnit::MilesPerHour => "mph",
+        GustUnit::Knots => "knots",
+    }
+}
+
+/// How strict a posting is: closed < restricted (by limit) < open.
+fn strictness(p: &Posting) -> (u8, f64) {
+    match p.status {
+        Status::Closed => (0, 0.0),
+        Status::Restricted => (1, p.limit_kmh.unwrap_or(0.0)),
+        Status::Open => (2, p.limit_kmh.unwrap_or(f64::INFINITY)),
+    }
+}
+
+/// The accident speed one direction rests on: the search on a smooth road, the quantile over
+/// seeds on a rough one (with the grid speed below it and the type of the road it came from).
+fn assess(answers: &[SeedAccident], quantile: Option<f64>, grid: &SpeedGrid) -> (Option<f64>, Option<crate::model::accident::AccidentType>, Option<f64>) {
+    let speeds: Vec<Option<f64>> = answers.iter().map(|a| a.accident_speed_kmh).collect();
+    let v_a = match quantile {
+        Some(q) => risk::quantile(&speeds, q),
+        None => speeds[0],
+    };
+    let Some(v) = v_a else {
+        return (None, None, Some(grid.speed_kmh(grid.len() - 1)));
+    };
+    let kind = answers
+        .iter()
+        .find(|a| a.accident_speed_kmh == Some(v))
+        .and_then(|a| a.accident_type);
+    let k = ((v - grid.min_speed_kmh) / grid.step_kmh).round() as usize;
+    (Some(v), kind, k.checked_sub(1).map(|j| grid.speed_kmh(j)))
+}
+
+/// Runs a speed-limit plan: every (band, class, direction, seed) search in parallel.
+pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<SpeedLimitsResponse, ApiError> {
+    let grid = plan.search.grid();
+    let first = &plan.classes[0].1;
+    let base_seed = first.road.seed;
+    let seeds = seed_list(base_seed, plan.margin.seeds);
+    // One road profile per seed, shared by every class and direction.
+    let profiles: Vec<Option<Arc<RoadProfile>>> = seeds
+        .par_iter()
+        .map(|&s| {
+            let mut setup = first.clone();
+            setup.road.seed = s;
+            setup.road_profile()
+        })
+        .collect::<Result<_, _>>()?;
+    let mut directions = vec![plan.gust_direction_deg];
+    if plan.both_directions {
+        let opposite = plan.gust_direction_deg + 180.0;
+        directions.push(if opposite > 360.0 { opposite - 360.0 } else { opposite });
+    }
+    // Models per (class, direction, seed).
+    let (n_dirs, n_seeds) = (directions.len(), seeds.len());
+    let cells: Vec<(usize, usize, usize)> = (0..plan.classes.len())
+        .flat_map(|c| (0..n_dirs).flat_map(move |d| (0..n_seeds).map(move |s| (c, d, s))))
+        .collect();
+    let models = cells
+        .par_iter()
+        .map(|&(c, d, s)| {
+            let mut setup = plan.classes[c].1.clone();
+            setup.gust.direction_deg = directions[d];
+            setup.road.seed = seeds[s];
+            setup
+                .build_with_road(profiles[s].clone())
+                .map(|m| m.with_cancel(cancel.clone()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let design: Vec<f64> = plan
+        .readings
+        .iter()
+        .map(|r| plan.gust_unit.to_ms(*r) * plan.margin.gust_factor)
+        .collect();
+    // Many searches run at once: each climbs in sequence, except a lone one.
+    let jobs: Vec<(usize, usize)> = (0..design.len()).flat_map(|b| (0..cells.len()).map(move |m| (b, m))).collect();
+    let method = match plan.search.method {
+        SearchMethod::Auto if jobs.len() > 1 && models[0].is_rough() => SearchMethod::Climb,
+        m => m,
+    };
+    let answers = jobs
+        .par_iter()
+        .map(|&(b, m)| {
+            accident_speed(&models[m], design[b], &grid, method).map(|a| SeedAccident {
+                seed: seeds[cells[m].2],
+                accident_speed_kmh: a.accident_speed_kmh,
+                accident_type: a.accident_type,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let per_direction = seeds.len();
+    let per_class = directions.len() * per_direction;
+    let per_band = plan.classes.len() * per_class;
+    let mut table: Vec<GustBandRow> = Vec::with_capacity(design.len());
+    for (b, &design_gust_ms) in design.iter().enumerate() {
+        let mut limits = Vec::with_capacity(plan.classes.len());
+        for (c, (name, _)) in plan.classes.iter().enumerate() {
+            let assessed: Vec<DirectionAssessment> = directions
+                .iter()
+                .enumerate()
+                .map(|(d, &dir)| {
+                    let start = b * per_band + c * per_class + d * per_direction;
+                    let (v_a, kind, last_safe) = assess(&answers[start..start + per_direction], plan.margin.quantile, &grid);
+                    DirectionAssessment {
+                        gust_direction_deg: dir,
+                        accident_speed_kmh: v_a,
+                        accident_type: kind,
+                        last_safe_speed_kmh: last_safe,
+                        posting: post_limit(
+                            v_a,
+                            last_safe,
+                            grid.speed_kmh(grid.len() - 1),
+                            plan.margin.speed_margin_kmh,
+                            &plan.signage,
+                        ),
+                    }
+                })
+                .collect();
+            let binding = assessed
+                .iter()
+                .min_by(|a, b| strictness(&a.posting).partial_cmp(&strictness(&b.posting)).unwrap_or(std::cmp::Ordering::Equal))
+                .cloned()
+                .unwrap_or_else(|| assessed[0].clone());
+            let mut limit = ClassLimit {
+                class: name.clone(),
+                status: binding.posting.status,
+                limit: binding.posting.limit,
+                limit_kmh: binding.posting.limit_kmh,
+                binding_accident_type: binding.accident_type,
+                binding_accident_speed_kmh: binding.accident_speed_kmh,
+                binding_gust_direction_deg: binding.gust_direction_deg,
+                tightened_by_lower_band: false,
+                directions: assessed,
+            };
+            // A limit never rises with the gust: a band takes the lower limit of the band below.
+            if let Some(prev) = table.last().map(|r| &r.limits[c]) {
+                let p = Posting {
+                    status: prev.status,
+                    limit: prev.limit,
+                    limit_kmh: prev.limit_kmh,
+                    safe_speed_kmh: None,
+                };
+                let here = Posting {
+                    status: limit.status,
+                    limit: limit.limit,
+                    limit_kmh: limit.limit_kmh,
+                    safe_speed_kmh: None,
+                };
+                if strictness(&p) < strictness(&here) {
+                    limit.status = prev.status;
+                    limit.limit = prev.limit;
+                    limit.limit_kmh = prev.limit_kmh;
+                    limit.tightened_by_lower_band = true;
+                }
+            }
+            limits.push(limit);
+        }
+        table.push(GustBandRow {
+            gust_above: (b > 0).then(|| plan.readings[b - 1]),
+            gust_up_to: plan.readings[b],
+            design_gust_ms,
+            limits,
+        });
+    }
+    Ok(SpeedLimitsResponse {
+        cached: None,
+        gust_unit: plan.gust_unit,
+        gust_direction_deg: plan.gust_direction_deg,
+        both_directions: plan.both_directions,
+        margin: plan.margin,
+        signage: plan.signage,
+        table,
+        classes: plan
+            .classes
+            .iter()
+            .map(|(name, model)| ClassSetup {
+                name: name.clone(),
+                model: model.clone(),
+            })
+            .collect(),
+        search: plan.search,
+    })
+}

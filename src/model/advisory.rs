@@ -1,0 +1,224 @@
+//! From an accident speed to a posted speed limit: units, margins and signage.
+//!
+//! The model answers in km/h and m/s; a bridge posts signs in km/h or mph, and its anemometers
+//! report gusts in m/s, km/h, mph or knots. This module holds the conversions and the one
+//! decision rule, [`post_limit`]:
+//!
+//! 1. the *safe speed* is the highest grid speed below the accident speed `v_a` that is also
+//!    at most `v_a − margin` (the speed margin of the policy), so with any margin the limit is
+//!    never above `v_a − margin` and never at `v_a` itself;
+//! 2. the posted limit is the safe speed rounded *down* to the signage step in the sign's unit,
+//!    and capped at the sign's maximum;
+//! 3. the road is **closed** to the class when no grid speed is safe, or the safe speed is
+//!    below one signage step (there is no sign for it); it is **open** (no wind restriction)
+//!    when no speed on the search grid has an accident.
+//!
+//! The gust-factor margin acts before the search (the design gust is the measured gust times
+//! the factor), and the quantile margin on rough roads chooses which road's accident speed is
+//! `v_a` (see [`super::risk`]).
+
+use serde::{Deserialize, Serialize};
+
+/// Exactly 1 mile = 1.609344 km; 1 nautical mile = 1.852 km.
+const KM_PER_MILE: f64 = 1.609344;
+const KM_PER_NAUTICAL_MILE: f64 = 1.852;
+
+/// A unit of gust speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema)]
+pub enum GustUnit {
+    /// Metres per second (the model's unit).
+    #[default]
+    #[serde(rename = "m/s")]
+    MetresPerSecond,
+    #[serde(rename = "km/h")]
+    KilometresPerHour,
+    #[serde(rename = "mph")]
+    MilesPerHour,
+    #[serde(rename = "knots")]
+    Knots,
+}
+
+impl GustUnit {
+    /// Metres per second in one of this unit.
+    pub fn ms_per_unit(self) -> f64 {
+        match self {
+            GustUnit::MetresPerSecond => 1.0,
+            GustUnit::KilometresPerHour => 1.0 / 3.6,
+            GustUnit::MilesPerHour => KM_PER_MILE / 3.6,
+            GustUnit::Knots => KM_PER_NAUTICAL_MILE / 3.6,
+        }
+    }
+
+    /// A speed in this unit, in m/s.
+    pub fn to_ms(self, value: f64) -> f64 {
+        value * self.ms_per_unit()
+    }
+}
+
+/// A unit of posted vehicle speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema)]
+pub enum SignUnit {
+    #[default]
+    #[serde(rename = "km/h")]
+    KilometresPerHour,
+    #[serde(rename = "mph")]
+    MilesPerHour,
+}
+
+impl SignUnit {
+    /// km/h in one of this unit.
+    pub fn kmh_per_unit(self) -> f64 {
+        match self {
+            SignUnit::KilometresPerHour => 1.0,
+            SignUnit::MilesPerHour => KM_PER_MILE,
+        }
+    }
+}
+
+/// How limits are posted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Signage {
+    /// Limits are whole multiples of this, in `unit` (e.g. 10 km/h or 5 mph).
+    pub step: f64,
+    pub unit: SignUnit,
+    /// The highest limit ever posted (e.g. the road's normal limit), in `unit`; none by default.
+    pub max: Option<f64>,
+}
+
+impl Default for Signage {
+    fn default() -> Self {
+        Self {
+            step: 10.0,
+            unit: SignUnit::KilometresPerHour,
+            max: None,
+        }
+    }
+}
+
+impl Signage {
+    /// One signage step in km/h: the lowest limit there is a sign for.
+    pub fn step_kmh(&self) -> f64 {
+        self.step * self.unit.kmh_per_unit()
+    }
+}
+
+/// Whether and how fast a class may cross.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// No speed on the search grid has an accident: no wind restriction (the cap, if any, holds).
+    Open,
+    /// A limit is posted.
+    Restricted,
+    /// No grid speed is safe, or the safe speed is below one signage step.
+    Closed,
+}
+
+/// A posted limit and what it rests on.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Posting {
+    pub status: Status,
+    /// The posted limit in the sign's unit; null when closed, or open with no cap.
+    pub limit: Option<f64>,
+    /// The same in km/h.
+    pub limit_kmh: Option<f64>,
+    /// The highest safe grid speed under the margin, before rounding (km/h); null when none.
+    pub safe_speed_kmh: Option<f64>,
+}
+
+/// Posts the limit for an accident speed `v_a` (None: no accident on the grid up to `top_kmh`)
+/// and the grid speed below it, `last_safe_kmh` (None: the lowest grid speed has an accident).
+pub fn post_limit(
+    accident_speed_kmh: Option<f64>,
+    last_safe_kmh: Option<f64>,
+    top_kmh: f64,
+    speed_margin_kmh: f64,
+    signage: &Signage,
+) -> Posting {
+    let per = signage.unit.kmh_per_unit();
+    let cap = signage.max.map(|m| (m / signage.step + 1e-9).floor() * signage.step);
+    let Some(v_a) = accident_speed_kmh else {
+        // Open: the grid's top is safe; a cap, if any, is what is posted.
+        let posted = cap.filter(|c| *c * per <= top_kmh + 1e-9);
+        return Posting {
+            status: Status::Open,
+            limit: posted,
+            limit_kmh: posted.map(|l| l * per),
+            safe_speed_kmh: Some(top_kmh),
+        };
+    };
+    let safe = last_safe_kmh
+        .map(|s| s.min(v_a - speed_margin_kmh))
+        .filter(|s| *s >= signage.step_kmh() - 1e-9);
+    let Some(safe) = safe else {
+        return Posting {
+            status: Status::Closed,
+            limit: None,
+            limit_kmh: None,
+            safe_speed_kmh: last_safe_kmh.map(|s| s.min(v_a - speed_margin_kmh)).filter(|s| *s > 0.0),
+        };
+    };
+    // Round down; the 1e-9 keeps an exact multiple (e.g. 80 km/h) from flooring to 70.
+    let mut limit = (safe / per / signage.step + 1e-9).floor() * signage.step;
+    if let Some(c) = cap {
+        limit = limit.min(c);
+    }
+    Posting {
+        status: Status::Restricted,
+        limit: Some(limit),
+        limit_kmh: Some(limit * per),
+        safe_speed_kmh: Some(safe),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gust_units_convert_exactly() {
+        assert!((GustUnit::KilometresPerHour.to_ms(36.0) - 10.0).abs() < 1e-12);
+        assert!((GustUnit::MilesPerHour.to_ms(50.0) - 22.352).abs() < 1e-12);
+        assert!((GustUnit::Knots.to_ms(40.0) - 20.577_777_777_777_78).abs() < 1e-9);
+        assert_eq!(GustUnit::MetresPerSecond.to_ms(17.5), 17.5);
+    }
+
+    #[test]
+    fn limits_round_down_to_the_sign_and_respect_the_margin() {
+        let kmh = Signage::default();
+        // v_a = 87.5, grid below 85: posted 80.
+        let p = post_limit(Some(87.5), Some(85.0), 200.0, 0.0, &kmh);
+        assert_eq!((p.status, p.limit), (Status::Restricted, Some(80.0)));
+        // A margin of 10 km/h: safe 77.5, posted 70.
+        let p = post_limit(Some(87.5), Some(85.0), 200.0, 10.0, &kmh);
+        assert_eq!((p.limit, p.safe_speed_kmh), (Some(70.0), Some(77.5)));
+        // An exact multiple stays.
+        assert_eq!(post_limit(Some(82.5), Some(80.0), 200.0, 0.0, &kmh).limit, Some(80.0));
+        // mph signs: 85 km/h is 52.8 mph, posted 50 mph = 80.4672 km/h.
+        let mph = Signage {
+            step: 5.0,
+            unit: SignUnit::MilesPerHour,
+            max: None,
+        };
+        let p = post_limit(Some(87.5), Some(85.0), 200.0, 0.0, &mph);
+        assert_eq!(p.limit, Some(50.0));
+        assert!((p.limit_kmh.unwrap() - 80.4672).abs() < 1e-9);
+    }
+
+    #[test]
+    fn closed_when_nothing_on_the_grid_is_safe_and_open_when_nothing_has_an_accident() {
+        let kmh = Signage::default();
+        assert_eq!(post_limit(Some(10.0), None, 200.0, 0.0, &kmh).status, Status::Closed);
+        // Safe below one sign step: closed too.
+        assert_eq!(post_limit(Some(12.5), Some(10.0), 200.0, 5.0, &kmh).status, Status::Closed);
+        assert_eq!(post_limit(Some(12.5), Some(10.0), 200.0, 0.0, &kmh).limit, Some(10.0));
+        let open = post_limit(None, Some(200.0), 200.0, 0.0, &kmh);
+        assert_eq!((open.status, open.limit), (Status::Open, None));
+        let capped = Signage {
+            max: Some(113.0),
+            ..kmh
+        };
+        assert_eq!(post_limit(None, Some(200.0), 200.0, 0.0, &capped).limit, Some(110.0));
+        assert_eq!(post_limit(Some(150.0), Some(147.5), 200.0, 0.0, &capped).limit, Some(110.0));
+    }
+}

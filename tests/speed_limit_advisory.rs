@@ -1,0 +1,201 @@
+//! The speed-limit advisory (`/speed-limits`): its limits against independent accident-speed
+//! searches, its monotonicity in the gust, and when it closes the road.
+
+use gustlimit::api::error::parse;
+use gustlimit::api::response::{ClassLimit, SpeedLimitsResponse};
+use gustlimit::api::{Context, decision, ops};
+use gustlimit::model::advisory::Status;
+use gustlimit::model::simulate::Cancel;
+use serde_json::{Value, json};
+
+fn advise(body: Value) -> SpeedLimitsResponse {
+    let req = parse(body.to_string().as_bytes()).unwrap();
+    let plan = decision::plan_speed_limits(&req, &Context::default()).unwrap();
+    decision::run_speed_limits(&plan, &Cancel::new()).unwrap()
+}
+
+/// The accident speed of an independent `/accident-speed` search on the same grid.
+fn accident_speed(gust_ms: f64, direction_deg: f64, suspension_scale: f64, min_kmh: f64) -> (Option<f64>, Option<f64>) {
+    let body = json!({
+        "gust_speed_ms": gust_ms,
+        "gust": {"direction_deg": direction_deg},
+        "vehicle": {"suspension_scale": suspension_scale},
+        "search": {"min_speed_kmh": min_kmh, "method": "climb"},
+    });
+    let req = parse(body.to_string().as_bytes()).unwrap();
+    let a = ops::run_accident_speed(
+        &ops::plan_accident_speed(&req, &Context::default()).unwrap(),
+        &Cancel::new(),
+    )
+    .unwrap();
+    (a.accident_speed_kmh, a.last_safe_speed_kmh)
+}
+
+/// A strictness order: closed < restricted (by limit) < open.
+fn rank(l: &ClassLimit) -> f64 {
+    match l.status {
+        Status::Closed => -1.0,
+        Status::Restricted => l.limit_kmh.unwrap(),
+        Status::Open => f64::INFINITY,
+    }
+}
+
+#[test]
+fn the_limit_is_never_above_the_accident_speed_minus_the_margin() {
+    // Two classes (suspension systems No. 1 and No. 4), a quartering wind, both directions,
+    // mph signs, a gust factor and a speed margin.
+    let ladder = [20.0, 30.0, 40.0, 50.0, 60.0];
+    let r = advise(json!({
+        "gust_ladder": ladder,
+        "gust_unit": "mph",
+        "gust_direction_deg": 60,
+        "vehicle_classes": [{"name": "No. 1", "suspension_scale": 100}, {"name": "No. 4"}],
+        "margin": {"gust_factor": 1.1, "speed_margin_kmh": 8},
+        "signage": {"unit": "mph", "step": 5},
+    }));
+    assert_eq!(r.table.len(), ladder.len());
+    let min_kmh = 5.0 * 1.609344;
+    let mut checked = 0;
+    for row in &r.table {
+        let design = row.gust_up_to * 1.609344 / 3.6 * 1.1;
+        assert!((row.design_gust_ms - design).abs() < 1e-12);
+        for (limit, scale) in row.limits.iter().zip([100.0, 1.0]) {
+            assert_eq!(limit.directions.len(), 2);
+            for d in &limit.directions {
+                let (v_a, last_safe) = accident_speed(design, d.gust_direction_deg, scale, min_kmh);
+                assert_eq!(d.accident_speed_kmh, v_a, "{} at {} mph", limit.class, row.gust_up_to);
+                assert_eq!(d.last_safe_speed_kmh, last_safe);
+                if let (Some(v), Some(posted)) = (v_a, d.posting.limit_kmh) {
+                    assert!(posted <= v - 8.0 + 1e-9, "{posted} km/h posted under an accident at {v}");
+                    // Whole multiples of 5 mph.
+                    let mph = d.posting.limit.unwrap();
+                    assert!((mph / 5.0 - (mph / 5.0).round()).abs() < 1e-9);
+                }
+                checked += 1;
+            }
+            // The binding direction is the stricter one.
+            let strictest = limit
+                .directions
+                .iter()
+                .map(|d| d.posting.limit_kmh.unwrap_or(if d.posting.status == Status::Closed { -1.0 } else { f64::INFINITY }))
+                .fold(f64::INFINITY, f64::min);
+            if !limit.tightened_by_lower_band {
+                assert_eq!(rank(limit), strictest, "{limit:?}");
+            }
+        }
+    }
+    assert_eq!(checked, ladder.len() * 2 * 2);
+}
+
+#[test]
+fn the_limit_does_not_rise_with_the_gust_and_closes_exactly_when_the_lowest_speed_has_an_accident() {
+    let gusts: Vec<f64> = (16..=64).map(|g| f64::from(g) / 2.0).collect();
+    let mut previous = f64::INFINITY;
+    let mut closed_seen = false;
+    for &g in &gusts {
+        // The single-gust form: no ladder to tighten it, so this is the model's own trend.
+        let r = advise(json!({"gust_speed": g, "both_directions": false}));
+        let limit = &r.table[0].limits[0];
+        assert!(!limit.tightened_by_lower_band);
+        let (v_a, last_safe) = accident_speed(g, 90.0, 1.0, 10.0);
+        // Closed exactly when the lowest grid speed (one 10 km/h sign step) has an accident.
+        assert_eq!(limit.status == Status::Closed, v_a == Some(10.0), "{g} m/s: {limit:?}");
+        assert_eq!(last_safe.is_none(), v_a == Some(10.0));
+        closed_seen |= limit.status == Status::Closed;
+        assert!(rank(limit) <= previous, "{g} m/s: {} after {previous}", rank(limit));
+        previous = rank(limit);
+    }
+    assert!(closed_seen, "the gusts reach one that closes the road");
+
+    // With a margin, closed exactly when no grid speed lies at or below v_a − margin.
+    for g in [26.0, 27.0, 27.5, 28.0] {
+        let r = advise(json!({"gust_speed": g, "both_directions": false, "margin": {"speed_margin_kmh": 15}}));
+        let limit = &r.table[0].limits[0];
+        let (v_a, _) = accident_speed(g, 90.0, 1.0, 10.0);
+        let safe_exists = v_a.is_some_and(|v| v - 15.0 >= 10.0 && v > 10.0);
+        assert_eq!(limit.status != Status::Closed, safe_exists, "{g} m/s: {v_a:?} {limit:?}");
+    }
+}
+
+#[test]
+fn a_ladder_is_monotone_and_the_same_as_its_bands_asked_one_by_one() {
+    let ladder = [10.0, 12.5, 15.0, 17.5, 20.0, 22.5, 25.0, 27.5, 30.0];
+    let table = advise(json!({"gust_ladder": ladder, "road": {"class": "none"}}));
+    let mut previous = f64::INFINITY;
+    for (row, &g) in table.table.iter().zip(&ladder) {
+        let alone = advise(json!({"gust_speed": g}));
+        let l = &row.limits[0];
+        assert!(rank(l) <= previous);
+        previous = rank(l);
+        if !l.tightened_by_lower_band {
+            assert_eq!(l.limit, alone.table[0].limits[0].limit, "{g} m/s");
+            assert_eq!(l.status, alone.table[0].limits[0].status);
+        }
+    }
+    // The paper's truck, smooth road, crosswind (Table 3's reference row for system No. 4):
+    // accident speeds 110, 102.5, …, 55 km/h for 10–25 m/s give 100, 100, 90, 80, 70, 60, 50.
+    let posted: Vec<Option<f64>> = table.table.iter().map(|r| r.limits[0].limit).collect();
+    assert_eq!(
+        &posted[..7],
+        &[Some(100.0), Some(100.0), Some(90.0), Some(80.0), Some(70.0), Some(60.0), Some(50.0)]
+    );
+}
+
+#[test]
+fn gust_units_directions_and_bad_input() {
+    // 20 m/s = 72 km/h = 38.877 knots: the same design gust, the same answer.
+    let ms = advise(json!({"gust_speed": 20}));
+    let kmh = advise(json!({"gust_speed": 72, "gust_unit": "km/h"}));
+    assert!((kmh.table[0].design_gust_ms - 20.0).abs() < 1e-12);
+    assert_eq!(ms.table[0].limits[0].limit, kmh.table[0].limits[0].limit);
+    // A crosswind meets both carriageways mirrored: the same accident speed.
+    let d = &ms.table[0].limits[0].directions;
+    assert_eq!((d[0].gust_direction_deg, d[1].gust_direction_deg), (90.0, 270.0));
+    assert_eq!(d[0].accident_speed_kmh, d[1].accident_speed_kmh);
+
+    let ctx = Context::default();
+    for (body, field) in [
+        (json!({}), "gust_speed"),
+        (json!({"gust_speed": 20, "gust_ladder": [20]}), "gust_speed"),
+        (json!({"gust_ladder": [20, 15]}), "gust_ladder[1]"),
+        (json!({"gust_speed": 200, "gust_unit": "mph"}), "gust_speed"),
+        (json!({"gust_speed": 70, "margin": {"gust_factor": 1.5}}), "margin.gust_factor"),
+        (json!({"gust_speed": 20, "vehicle_classes": [{"preset": "bus"}]}), "vehicle_classes[0].preset"),
+        (json!({"gust_speed": 20, "vehicle_classes": [{}, {}]}), "vehicle_classes[1].name"),
+        (json!({"gust_speed": 20, "gust_rise_time_s": 0.3}), "gust_rise_time_s"),
+        (json!({"gust_speed": 20, "road": {"class": "good"}, "margin": {"seeds": 0}}), "margin.seeds"),
+        (json!({"gust_speed": 20, "signage": {"step": 0}}), "signage.step"),
+    ] {
+        let req = parse(body.to_string().as_bytes()).unwrap();
+        let e = decision::plan_speed_limits(&req, &ctx).unwrap_err();
+        let gustlimit::api::ApiError::Invalid(f) = e else {
+            panic!("{body}: {e:?}")
+        };
+        assert_eq!(f.field, field, "{body}: {f:?}");
+    }
+}
+
+#[test]
+fn on_a_rough_road_the_limit_rests_on_the_quantile_over_road_seeds() {
+    let r = advise(json!({
+        "gust_speed": 20,
+        "both_directions": false,
+        "road": {"class": "good", "seed": 3},
+        "margin": {"quantile": 0.1, "seeds": 10},
+    }));
+    assert_eq!((r.margin.quantile, r.margin.seeds), (Some(0.1), 10));
+    // The same seeds through the Monte Carlo: its 10 % quantile is the binding accident speed.
+    let body = json!({"gust_speed_ms": 20, "seeds": 10, "quantiles": [0.1], "road": {"class": "good", "seed": 3}});
+    let req = parse(body.to_string().as_bytes()).unwrap();
+    let mc = decision::run_accident_probability(
+        &decision::plan_accident_probability(&req, &Context::default()).unwrap(),
+        &Cancel::new(),
+    )
+    .unwrap();
+    let l = &r.table[0].limits[0];
+    // The Monte Carlo's grid starts at 2.5 km/h, the advisory's at 10: compare above 10.
+    let q = mc.quantiles[0].accident_speed_kmh.unwrap();
+    assert!(q > 10.0, "{q}");
+    assert_eq!(l.binding_accident_speed_kmh, Some(q));
+    assert!(l.limit_kmh.unwrap() < q);
+}
