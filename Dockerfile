@@ -21,10 +21,13 @@ RUN cargo build --release --locked --bin gustlimit \
 FROM ${RUNTIME_IMAGE} AS runtime
 COPY --from=build /gustlimit /usr/local/bin/gustlimit
 COPY config/default.toml /etc/gustlimit/config.toml
+# The fleet: mount a folder of vehicle class files over this one to add classes.
+COPY config/vehicles /etc/gustlimit/vehicles
 # No shell tools needed at run time: the health check is the binary itself.
 USER 10001:10001
 EXPOSE 8080
-ENV GUSTLIMIT_LOG__FORMAT=json
+ENV GUSTLIMIT_LOG__FORMAT=json \
+    GUSTLIMIT_FLEET__DIR=/etc/gustlimit/vehicles
 HEALTHCHECK --interval=10s --timeout=3s --start-period=5s --retries=3 \
     CMD ["/usr/local/bin/gustlimit", "healthcheck", "--config", "/etc/gustlimit/config.toml"]
 ENTRYPOINT ["/usr/local/bin/gustlimit"]

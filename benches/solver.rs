@@ -10,14 +10,14 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use gustlimit::api::Limits;
+use gustlimit::api::Context;
 use gustlimit::api::error::parse;
 use gustlimit::api::ops;
 use gustlimit::model::road::{RoadClass, RoadSpec, generate};
 use gustlimit::model::simulate::{Cancel, Recording};
 
 fn bench(c: &mut Criterion) {
-    let limits = Limits::default();
+    let limits = Context::default();
 
     let plan = ops::plan_simulate(
         &parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "road": {"class": "average", "seed": 1}}"#).unwrap(),

@@ -48,10 +48,7 @@ pub fn execute(op: Operation, body: &[u8], ctx: &Context) -> Result<String, ApiE
             &ops::plan_accident_speed(&parse(body)?, ctx)?,
             &Cancel::new(),
         )?),
-        Operation::Sweep => json(&ops::run_sweep(
-            &ops::plan_sweep(&parse(body)?, ctx)?,
-            &Cancel::new(),
-        )?),
+        Operation::Sweep => json(&ops::run_sweep(&ops::plan_sweep(&parse(body)?, ctx)?, &Cancel::new())?),
         Operation::AccidentProbability => json(&decision::run_accident_probability(
             &decision::plan_accident_probability(&parse(body)?, ctx)?,
             &Cancel::new(),

@@ -4,13 +4,13 @@
 use gustlimit::api::error::parse;
 use gustlimit::api::ops::{self, Plan};
 use gustlimit::api::request::{AccidentSpeedRequest, SimulateRequest, SweepRequest};
-use gustlimit::api::{ApiError, FieldError, Limits};
+use gustlimit::api::{ApiError, Context, FieldError, Limits};
 use gustlimit::model::accident::{AccidentType, SearchMethod};
 use gustlimit::model::simulate::Cancel;
 
 fn accident(body: &str) -> Result<ops::AccidentSpeedPlan, ApiError> {
     let req: AccidentSpeedRequest = parse(body.as_bytes())?;
-    ops::plan_accident_speed(&req, &Limits::default())
+    ops::plan_accident_speed(&req, &Context::default())
 }
 
 fn field_of(e: ApiError) -> FieldError {
@@ -209,7 +209,7 @@ fn a_coefficient_table_replaces_the_formulas_and_must_cover_the_yaw_angle() {
 fn simulate_returns_every_series_and_respects_decimation() {
     let req: SimulateRequest =
         parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 10}}"#).unwrap();
-    let r = ops::run_simulate(&ops::plan_simulate(&req, &Limits::default()).unwrap(), &Cancel::new()).unwrap();
+    let r = ops::run_simulate(&ops::plan_simulate(&req, &Context::default()).unwrap(), &Cancel::new()).unwrap();
     assert_eq!(r.time_s.len(), 11);
     assert_eq!(r.series.len(), 19, "15 DOFs and 4 contact forces");
     for s in r.series.values() {
@@ -218,10 +218,10 @@ fn simulate_returns_every_series_and_respects_decimation() {
     assert!((r.series["y_v_m"][10] - 0.2755).abs() < 0.02 * 0.2755);
     assert!((r.static_contact_force_kn[0] - 21.582).abs() < 1e-3);
     // Too many samples for the limit is refused.
-    let limits = Limits {
+    let limits = Context::with_limits(Limits {
         max_output_samples: 50,
         ..Limits::default()
-    };
+    });
     let req: SimulateRequest = parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20}"#).unwrap();
     assert_eq!(
         field_of(ops::plan_simulate(&req, &limits).unwrap_err()).field,
@@ -236,7 +236,7 @@ fn a_sweep_answers_one_row_per_combination() {
             "road": {"roughness_coefficient_m3": 0}}"#,
     )
     .unwrap();
-    let plan = ops::plan_sweep(&req, &Limits::default()).unwrap();
+    let plan = ops::plan_sweep(&req, &Context::default()).unwrap();
     let r = ops::run_sweep(&plan, &Cancel::new()).unwrap();
     assert_eq!(r.rows.len(), 8);
     let row = r
@@ -254,7 +254,7 @@ fn a_sweep_answers_one_row_per_combination() {
         ..req
     };
     assert_eq!(
-        field_of(ops::plan_sweep(&too_many, &Limits::default()).unwrap_err()).field,
+        field_of(ops::plan_sweep(&too_many, &Context::default()).unwrap_err()).field,
         "gust_speeds_ms"
     );
 }
@@ -302,7 +302,7 @@ fn the_gust_block_turns_and_shapes_the_gust() {
 fn a_simulation_says_when_the_relative_wind_comes_from_behind() {
     let sim = |body: &[u8]| {
         let req: SimulateRequest = parse(body).unwrap();
-        ops::run_simulate(&ops::plan_simulate(&req, &Limits::default()).unwrap(), &Cancel::new())
+        ops::run_simulate(&ops::plan_simulate(&req, &Context::default()).unwrap(), &Cancel::new())
             .unwrap()
             .summary
     };

@@ -14,7 +14,11 @@ fn monte_carlo(body: Value) -> AccidentProbabilityResponse {
 }
 
 fn single(seed: u64, gust_ms: f64) -> gustlimit::api::response::AccidentSpeedResponse {
-    let body = json!({"gust_speed_ms": gust_ms, "road": {"class": "average", "seed": seed}});
+    single_on("average", seed, gust_ms)
+}
+
+fn single_on(class: &str, seed: u64, gust_ms: f64) -> gustlimit::api::response::AccidentSpeedResponse {
+    let body = json!({"gust_speed_ms": gust_ms, "road": {"class": class, "seed": seed}});
     let req = parse(body.to_string().as_bytes()).unwrap();
     ops::run_accident_speed(
         &ops::plan_accident_speed(&req, &Context::default()).unwrap(),
@@ -68,7 +72,10 @@ fn every_seed_is_its_own_search_and_the_base_seed_reproduces_the_answer() {
     );
     // Another base seed: other roads.
     let c = monte_carlo(json!({"gust_speed_ms": 22.5, "seeds": 6, "road": {"class": "average", "seed": 41}}));
-    assert_eq!(c.accident_speeds[0].accident_speed_kmh, a.accident_speeds[1].accident_speed_kmh);
+    assert_eq!(
+        c.accident_speeds[0].accident_speed_kmh,
+        a.accident_speeds[1].accident_speed_kmh
+    );
 }
 
 #[test]
@@ -102,8 +109,9 @@ fn the_probability_at_each_speed_counts_every_roads_outcome() {
 #[test]
 fn on_a_smooth_road_every_seed_is_the_same_road() {
     let mc = monte_carlo(json!({"gust_speed_ms": 20, "seeds": 50}));
-    let one = single(1, 20.0);
+    let one = single_on("none", 1, 20.0);
     assert_eq!(mc.seeds, 50);
+    assert_eq!(mc.accident_speeds.len(), 50);
     assert_eq!(one.accident_speed_kmh, Some(80.0));
     assert!(mc.accident_speeds.iter().all(|s| s.accident_speed_kmh == Some(80.0)));
     assert_eq!(mc.quantiles[0].accident_speed_kmh, Some(80.0));

@@ -7,7 +7,7 @@ use axum::http::Request;
 use gustlimit::api::error::parse;
 use gustlimit::api::ops::{self, Plan};
 use gustlimit::api::request::{AccidentSpeedRequest, SimulateRequest};
-use gustlimit::api::{ApiError, Limits};
+use gustlimit::api::{ApiError, Context};
 use gustlimit::model::simulate::Cancel;
 use gustlimit::service::config::Config;
 use gustlimit::service::{AppState, app};
@@ -62,7 +62,7 @@ proptest! {
     #[test]
     fn any_valid_accident_request_answers_finitely_or_with_a_typed_error(fields in accident_fields()) {
         let req: AccidentSpeedRequest = parse(object(&fields).as_bytes()).unwrap();
-        let plan = ops::plan_accident_speed(&req, &Limits::default()).unwrap();
+        let plan = ops::plan_accident_speed(&req, &Context::default()).unwrap();
         match ops::run_accident_speed(&plan, &Cancel::new()) {
             Ok(r) => {
                 prop_assert!(finite(r.accident_speed_kmh) && finite(r.last_safe_speed_kmh) && finite(r.accident_time_s));
@@ -86,7 +86,7 @@ proptest! {
         }
         let a: AccidentSpeedRequest = parse(object(&fields).as_bytes()).unwrap();
         let b: AccidentSpeedRequest = parse(object(&permuted).as_bytes()).unwrap();
-        let (pa, pb) = (ops::plan_accident_speed(&a, &Limits::default()).unwrap(), ops::plan_accident_speed(&b, &Limits::default()).unwrap());
+        let (pa, pb) = (ops::plan_accident_speed(&a, &Context::default()).unwrap(), ops::plan_accident_speed(&b, &Context::default()).unwrap());
         prop_assert_eq!(pa.canonical_key(), pb.canonical_key());
     }
 
@@ -95,7 +95,7 @@ proptest! {
         let road = if rough { format!(r#"{{"class": "good", "seed": {seed}}}"#) } else { "{}".into() };
         let body = format!(r#"{{"vehicle_speed_kmh": {speed}, "gust_speed_ms": {gust}, "vehicle": {{"suspension_scale": {scale}}}, "road": {road}, "output": {{"decimation": 10}}}}"#);
         let req: SimulateRequest = parse(body.as_bytes()).unwrap();
-        let plan = ops::plan_simulate(&req, &Limits::default()).unwrap();
+        let plan = ops::plan_simulate(&req, &Context::default()).unwrap();
         match ops::run_simulate(&plan, &Cancel::new()) {
             Ok(r) => {
                 for (name, series) in &r.series {
@@ -112,7 +112,7 @@ proptest! {
     #[test]
     fn any_bytes_are_parsed_or_refused_without_a_panic(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
         if let Ok(req) = parse::<AccidentSpeedRequest>(&bytes) {
-            let _ = ops::plan_accident_speed(&req, &Limits::default());
+            let _ = ops::plan_accident_speed(&req, &Context::default());
         }
         let _ = parse::<SimulateRequest>(&bytes);
     }
@@ -125,7 +125,7 @@ proptest! {
         0..8)) {
         let pairs: Vec<(String, String)> = fields.into_iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
         if let Ok(req) = parse::<AccidentSpeedRequest>(object(&pairs).as_bytes()) {
-            let _ = ops::plan_accident_speed(&req, &Limits::default());
+            let _ = ops::plan_accident_speed(&req, &Context::default());
         }
     }
 }
@@ -155,7 +155,7 @@ async fn the_answer_does_not_depend_on_cache_state() {
     // And the CLI's operation, with no cache at all, agrees.
     let req: AccidentSpeedRequest = parse(br#"{"gust_speed_ms": 17.5, "road": {"class": "good", "seed": 3}}"#).unwrap();
     let direct = ops::run_accident_speed(
-        &ops::plan_accident_speed(&req, &Limits::default()).unwrap(),
+        &ops::plan_accident_speed(&req, &Context::default()).unwrap(),
         &Cancel::new(),
     )
     .unwrap();

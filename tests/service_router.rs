@@ -380,3 +380,92 @@ async fn the_api_page_and_document_are_served() {
         "no request leaves the service: the page loads nothing from a CDN"
     );
 }
+
+#[tokio::test]
+async fn the_decision_endpoints_answer_and_cache() {
+    let s = state();
+    let table = r#"{"gust_ladder": [10, 20, 30], "vehicle_classes": [{"name": "No. 1", "suspension_scale": 100}, {"name": "No. 4"}]}"#;
+    let first = send(&s, "POST", "/speed-limits", table).await;
+    assert_eq!(first.status, StatusCode::OK, "{}", String::from_utf8_lossy(&first.body));
+    let v = first.json();
+    assert_eq!(v["cached"], false);
+    assert_eq!(v["table"].as_array().unwrap().len(), 3);
+    assert_eq!(v["table"][0]["limits"][1]["class"], "No. 4");
+    assert_eq!(v["table"][0]["limits"][1]["limit"], 100.0);
+    assert_eq!(v["table"][2]["limits"][1]["status"], "closed");
+    let again = send(&s, "POST", "/speed-limits", table).await;
+    assert_eq!(again.headers["x-cache"], "hit");
+    assert_eq!(again.json()["table"], v["table"]);
+
+    let mc = send(
+        &s,
+        "POST",
+        "/accident-probability",
+        r#"{"gust_speed_ms": 20, "seeds": 3, "road": {"class": "good"}}"#,
+    )
+    .await;
+    assert_eq!(mc.status, StatusCode::OK);
+    assert_eq!(mc.json()["accident_speeds"].as_array().unwrap().len(), 3);
+    let curve = send(&s, "POST", "/characteristic-wind", r#"{"vehicle_speeds_kmh": [80]}"#).await;
+    assert_eq!(curve.status, StatusCode::OK);
+    let g = curve.json()["curve"][0]["critical_gust_ms"].as_f64().unwrap();
+    assert!(g <= 20.0 && g > 17.5, "{g}");
+
+    let bad = send(
+        &s,
+        "POST",
+        "/speed-limits",
+        r#"{"gust_speed": 20, "gust_unit": "beaufort"}"#,
+    )
+    .await;
+    assert_eq!(bad.status, StatusCode::BAD_REQUEST);
+    let bad = send(&s, "POST", "/speed-limits", r#"{"gust_ladder": [30, 20]}"#).await;
+    assert_eq!(bad.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(bad.content_type(), "application/problem+json");
+    assert_eq!(bad.json()["field"], "gust_ladder[1]");
+}
+
+#[tokio::test]
+async fn the_fleet_comes_from_the_configured_folder() {
+    let dir = std::env::temp_dir().join(format!("gustlimit-fleet-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let truck = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/vehicles/xu-guo-truck.toml"
+    ))
+    .unwrap();
+    let stiff = truck
+        .replace("name = \"xu-guo-truck\"", "name = \"stiff-truck\"")
+        .replace("suspension_scale = 1.0", "suspension_scale = 100.0");
+    std::fs::write(dir.join("a.toml"), truck).unwrap();
+    std::fs::write(dir.join("b.toml"), stiff).unwrap();
+    // As the service loads `fleet.dir` at start-up (Config::load; its own test covers that path).
+    let c = Config {
+        vehicles: std::sync::Arc::new(gustlimit::api::vehicles::Fleet::load_dir(&dir).unwrap()),
+        ..Config::default()
+    };
+    let s = AppState::new(c);
+    let r = send(&s, "GET", "/vehicles", "").await;
+    let names: Vec<String> = r.json()["presets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(names, vec!["stiff-truck", "xu-guo-truck"]);
+    // Every class of the fleet is advised by default; the stiff one uses its file's scale.
+    let r = send(&s, "POST", "/speed-limits", r#"{"gust_speed": 20}"#).await;
+    let v = r.json();
+    assert_eq!(v["classes"][0]["model"]["vehicle"]["suspension_scale"], 100.0);
+    assert_eq!(v["table"][0]["limits"].as_array().unwrap().len(), 2);
+    let r = send(
+        &s,
+        "POST",
+        "/accident-speed",
+        r#"{"gust_speed_ms": 20, "vehicle": {"preset": "bus"}}"#,
+    )
+    .await;
+    assert_eq!(r.json()["field"], "vehicle.preset");
+    assert!(r.json()["allowed"].as_str().unwrap().contains("stiff-truck"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -66,7 +66,10 @@ fn the_limit_is_never_above_the_accident_speed_minus_the_margin() {
                 assert_eq!(d.accident_speed_kmh, v_a, "{} at {} mph", limit.class, row.gust_up_to);
                 assert_eq!(d.last_safe_speed_kmh, last_safe);
                 if let (Some(v), Some(posted)) = (v_a, d.posting.limit_kmh) {
-                    assert!(posted <= v - 8.0 + 1e-9, "{posted} km/h posted under an accident at {v}");
+                    assert!(
+                        posted <= v - 8.0 + 1e-9,
+                        "{posted} km/h posted under an accident at {v}"
+                    );
                     // Whole multiples of 5 mph.
                     let mph = d.posting.limit.unwrap();
                     assert!((mph / 5.0 - (mph / 5.0).round()).abs() < 1e-9);
@@ -77,7 +80,13 @@ fn the_limit_is_never_above_the_accident_speed_minus_the_margin() {
             let strictest = limit
                 .directions
                 .iter()
-                .map(|d| d.posting.limit_kmh.unwrap_or(if d.posting.status == Status::Closed { -1.0 } else { f64::INFINITY }))
+                .map(|d| {
+                    d.posting.limit_kmh.unwrap_or(if d.posting.status == Status::Closed {
+                        -1.0
+                    } else {
+                        f64::INFINITY
+                    })
+                })
                 .fold(f64::INFINITY, f64::min);
             if !limit.tightened_by_lower_band {
                 assert_eq!(rank(limit), strictest, "{limit:?}");
@@ -113,7 +122,11 @@ fn the_limit_does_not_rise_with_the_gust_and_closes_exactly_when_the_lowest_spee
         let limit = &r.table[0].limits[0];
         let (v_a, _) = accident_speed(g, 90.0, 1.0, 10.0);
         let safe_exists = v_a.is_some_and(|v| v - 15.0 >= 10.0 && v > 10.0);
-        assert_eq!(limit.status != Status::Closed, safe_exists, "{g} m/s: {v_a:?} {limit:?}");
+        assert_eq!(
+            limit.status != Status::Closed,
+            safe_exists,
+            "{g} m/s: {v_a:?} {limit:?}"
+        );
     }
 }
 
@@ -137,7 +150,15 @@ fn a_ladder_is_monotone_and_the_same_as_its_bands_asked_one_by_one() {
     let posted: Vec<Option<f64>> = table.table.iter().map(|r| r.limits[0].limit).collect();
     assert_eq!(
         &posted[..7],
-        &[Some(100.0), Some(100.0), Some(90.0), Some(80.0), Some(70.0), Some(60.0), Some(50.0)]
+        &[
+            Some(100.0),
+            Some(100.0),
+            Some(90.0),
+            Some(80.0),
+            Some(70.0),
+            Some(60.0),
+            Some(50.0)
+        ]
     );
 }
 
@@ -159,11 +180,23 @@ fn gust_units_directions_and_bad_input() {
         (json!({"gust_speed": 20, "gust_ladder": [20]}), "gust_speed"),
         (json!({"gust_ladder": [20, 15]}), "gust_ladder[1]"),
         (json!({"gust_speed": 200, "gust_unit": "mph"}), "gust_speed"),
-        (json!({"gust_speed": 70, "margin": {"gust_factor": 1.5}}), "margin.gust_factor"),
-        (json!({"gust_speed": 20, "vehicle_classes": [{"preset": "bus"}]}), "vehicle_classes[0].preset"),
-        (json!({"gust_speed": 20, "vehicle_classes": [{}, {}]}), "vehicle_classes[1].name"),
+        (
+            json!({"gust_speed": 70, "margin": {"gust_factor": 1.5}}),
+            "margin.gust_factor",
+        ),
+        (
+            json!({"gust_speed": 20, "vehicle_classes": [{"preset": "bus"}]}),
+            "vehicle_classes[0].preset",
+        ),
+        (
+            json!({"gust_speed": 20, "vehicle_classes": [{}, {}]}),
+            "vehicle_classes[1].name",
+        ),
         (json!({"gust_speed": 20, "gust_rise_time_s": 0.3}), "gust_rise_time_s"),
-        (json!({"gust_speed": 20, "road": {"class": "good"}, "margin": {"seeds": 0}}), "margin.seeds"),
+        (
+            json!({"gust_speed": 20, "road": {"class": "good"}, "margin": {"seeds": 0}}),
+            "margin.seeds",
+        ),
         (json!({"gust_speed": 20, "signage": {"step": 0}}), "signage.step"),
     ] {
         let req = parse(body.to_string().as_bytes()).unwrap();

@@ -5,12 +5,15 @@
 
 use gustlimit::api::error::parse;
 use gustlimit::api::ops::{self, Plan};
-use gustlimit::api::request::{AccidentSpeedRequest, SimulateRequest, SweepRequest};
-use gustlimit::api::Limits;
+use gustlimit::api::request::{
+    AccidentProbabilityRequest, AccidentSpeedRequest, CharacteristicWindRequest, SimulateRequest, SpeedLimitsRequest,
+    SweepRequest,
+};
+use gustlimit::api::{decision, Context};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let limits = Limits::default();
+    let limits = Context::default();
     if let Ok(req) = parse::<AccidentSpeedRequest>(data) {
         if let Ok(plan) = ops::plan_accident_speed(&req, &limits) {
             // Validation is idempotent: the request re-serialised validates to the same plan.
@@ -24,5 +27,14 @@ fuzz_target!(|data: &[u8]| {
     }
     if let Ok(req) = parse::<SweepRequest>(data) {
         let _ = ops::plan_sweep(&req, &limits);
+    }
+    if let Ok(req) = parse::<AccidentProbabilityRequest>(data) {
+        let _ = decision::plan_accident_probability(&req, &limits);
+    }
+    if let Ok(req) = parse::<CharacteristicWindRequest>(data) {
+        let _ = decision::plan_characteristic_wind(&req, &limits);
+    }
+    if let Ok(req) = parse::<SpeedLimitsRequest>(data) {
+        let _ = decision::plan_speed_limits(&req, &limits);
     }
 });

@@ -15,8 +15,8 @@ use super::request::{
     AccidentProbabilityRequest, CharacteristicWindRequest, GustBlock, SpeedLimitsRequest, VehicleBlock,
 };
 use super::response::{
-    AccidentProbabilityResponse, CharacteristicWindResponse, ClassLimit, ClassSetup, DirectionAssessment,
-    GustBandRow, MarginSetup, QuantilePoint, SearchReport, SpeedLimitsResponse,
+    AccidentProbabilityResponse, CharacteristicWindResponse, ClassLimit, ClassSetup, DirectionAssessment, GustBandRow,
+    MarginSetup, QuantilePoint, SearchReport, SpeedLimitsResponse,
 };
 use super::setup::{self, Context, ModelSetup, SearchSetup, check_run_length, within};
 use crate::model::ModelError;
@@ -155,10 +155,7 @@ pub fn run_accident_probability(
     )?;
     if smooth {
         let one = mc.seeds[0].clone();
-        mc.seeds = all
-            .iter()
-            .map(|&seed| SeedAccident { seed, ..one.clone() })
-            .collect();
+        mc.seeds = all.iter().map(|&seed| SeedAccident { seed, ..one.clone() }).collect();
     }
     let speeds: Vec<Option<f64>> = mc.seeds.iter().map(|s| s.accident_speed_kmh).collect();
     Ok(AccidentProbabilityResponse {
@@ -192,7 +189,10 @@ pub fn run_accident_probability(
 }
 
 /// Validates a characteristic-wind request.
-pub fn plan_characteristic_wind(req: &CharacteristicWindRequest, ctx: &Context) -> Result<CharacteristicWindPlan, ApiError> {
+pub fn plan_characteristic_wind(
+    req: &CharacteristicWindRequest,
+    ctx: &Context,
+) -> Result<CharacteristicWindPlan, ApiError> {
     let limits = &ctx.limits;
     let setup = ModelSetup::resolve(
         &req.vehicle,
@@ -310,10 +310,21 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
         };
         within(&field, *g, 0.0, top_allowed, unit_name(gust_unit))?;
         if i > 0 && *g <= readings[i - 1] {
-            return Err(FieldError::new(field, format!("{g} is not above the band before it"), Some("ascending band tops".into())).into());
+            return Err(FieldError::new(
+                field,
+                format!("{g} is not above the band before it"),
+                Some("ascending band tops".into()),
+            )
+            .into());
         }
     }
-    let gust_factor = within("margin.gust_factor", req.margin.gust_factor.unwrap_or(1.0), 1.0, 3.0, "")?;
+    let gust_factor = within(
+        "margin.gust_factor",
+        req.margin.gust_factor.unwrap_or(1.0),
+        1.0,
+        3.0,
+        "",
+    )?;
     let design_top = gust_unit.to_ms(readings[readings.len() - 1]) * gust_factor;
     if design_top > 80.0 {
         return Err(FieldError::range(
@@ -353,7 +364,12 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     };
     let vehicle_classes = match &req.vehicle_classes {
         Some(c) if c.is_empty() => {
-            return Err(FieldError::new("vehicle_classes", "is empty", Some("at least one class, or leave it out".into())).into());
+            return Err(FieldError::new(
+                "vehicle_classes",
+                "is empty",
+                Some("at least one class, or leave it out".into()),
+            )
+            .into());
         }
         Some(c) => c.clone(),
         None => ctx
@@ -367,7 +383,12 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
             .collect(),
     };
     if vehicle_classes.len() > 20 {
-        return Err(FieldError::range("vehicle_classes", vehicle_classes.len() as f64, "1 to 20 classes".into()).into());
+        return Err(FieldError::range(
+            "vehicle_classes",
+            vehicle_classes.len() as f64,
+            "1 to 20 classes".into(),
+        )
+        .into());
     }
     // The search starts at one sign step unless asked otherwise: the lowest grid speed is the
     // lowest limit there is a sign for.
@@ -395,16 +416,32 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
             &req.solver,
             ctx,
         )
-        .map_err(|e| if e.field.starts_with("vehicle.") { prefix(e) } else { advisory_field(e) })?;
+        .map_err(|e| {
+            if e.field.starts_with("vehicle.") {
+                prefix(e)
+            } else {
+                advisory_field(e)
+            }
+        })?;
         let name = c.name.clone().unwrap_or_else(|| match c.suspension_scale {
             Some(s) => format!("{} ×{s}", setup.vehicle.preset),
             None => setup.vehicle.preset.clone(),
         });
         if name.is_empty() || name.len() > 100 {
-            return Err(FieldError::new(format!("vehicle_classes[{i}].name"), "must be 1 to 100 characters", None).into());
+            return Err(FieldError::new(
+                format!("vehicle_classes[{i}].name"),
+                "must be 1 to 100 characters",
+                None,
+            )
+            .into());
         }
         if classes.iter().any(|(n, _)| *n == name) {
-            return Err(FieldError::new(format!("vehicle_classes[{i}].name"), format!("`{name}` is used twice"), Some("distinct names".into())).into());
+            return Err(FieldError::new(
+                format!("vehicle_classes[{i}].name"),
+                format!("`{name}` is used twice"),
+                Some("distinct names".into()),
+            )
+            .into());
         }
         classes.push((name, setup));
     }
@@ -471,7 +508,11 @@ fn strictness(p: &Posting) -> (u8, f64) {
 
 /// The accident speed one direction rests on: the search on a smooth road, the quantile over
 /// seeds on a rough one (with the grid speed below it and the type of the road it came from).
-fn assess(answers: &[SeedAccident], quantile: Option<f64>, grid: &SpeedGrid) -> (Option<f64>, Option<crate::model::accident::AccidentType>, Option<f64>) {
+fn assess(
+    answers: &[SeedAccident],
+    quantile: Option<f64>,
+    grid: &SpeedGrid,
+) -> (Option<f64>, Option<crate::model::accident::AccidentType>, Option<f64>) {
     let speeds: Vec<Option<f64>> = answers.iter().map(|a| a.accident_speed_kmh).collect();
     let v_a = match quantile {
         Some(q) => risk::quantile(&speeds, q),
@@ -530,7 +571,9 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
         .map(|r| plan.gust_unit.to_ms(*r) * plan.margin.gust_factor)
         .collect();
     // Many searches run at once: each climbs in sequence, except a lone one.
-    let jobs: Vec<(usize, usize)> = (0..design.len()).flat_map(|b| (0..cells.len()).map(move |m| (b, m))).collect();
+    let jobs: Vec<(usize, usize)> = (0..design.len())
+        .flat_map(|b| (0..cells.len()).map(move |m| (b, m)))
+        .collect();
     let method = match plan.search.method {
         SearchMethod::Auto if jobs.len() > 1 && models[0].is_rough() => SearchMethod::Climb,
         m => m,
@@ -557,7 +600,8 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
                 .enumerate()
                 .map(|(d, &dir)| {
                     let start = b * per_band + c * per_class + d * per_direction;
-                    let (v_a, kind, last_safe) = assess(&answers[start..start + per_direction], plan.margin.quantile, &grid);
+                    let (v_a, kind, last_safe) =
+                        assess(&answers[start..start + per_direction], plan.margin.quantile, &grid);
                     DirectionAssessment {
                         gust_direction_deg: dir,
                         accident_speed_kmh: v_a,
@@ -575,7 +619,11 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
                 .collect();
             let binding = assessed
                 .iter()
-                .min_by(|a, b| strictness(&a.posting).partial_cmp(&strictness(&b.posting)).unwrap_or(std::cmp::Ordering::Equal))
+                .min_by(|a, b| {
+                    strictness(&a.posting)
+                        .partial_cmp(&strictness(&b.posting))
+                        .unwrap_or(std::cmp::Ordering::Equal)
+                })
                 .cloned()
                 .unwrap_or_else(|| assessed[0].clone());
             let mut limit = ClassLimit {

@@ -389,17 +389,29 @@ mod tests {
     #[test]
     fn bad_fleet_files_are_refused_naming_the_file_and_key() {
         let cases = [
-            (truck_file().replace("body_mass_kg = 4480.0", "body_mass_kg = -5.0"), "parameters.body_mass_kg = -5"),
+            (
+                truck_file().replace("body_mass_kg = 4480.0", "body_mass_kg = -5.0"),
+                "parameters.body_mass_kg = -5",
+            ),
             (truck_file().replace("gravity_ms2 = 9.81\n", ""), "gravity_ms2"),
-            (truck_file().replace("[parameters]", "colour = \"red\"\n[parameters]"), "colour"),
-            (truck_file().replace("name = \"xu-guo-truck\"", "name = \"Big Truck\""), "name"),
+            (
+                truck_file().replace("[parameters]", "colour = \"red\"\n[parameters]"),
+                "colour",
+            ),
+            (
+                truck_file().replace("name = \"xu-guo-truck\"", "name = \"Big Truck\""),
+                "name",
+            ),
         ];
         for (i, (text, key)) in cases.into_iter().enumerate() {
             let e = Fleet::from_files([("a.toml".to_string(), text)]).unwrap_err();
             assert_eq!(e.file, "a.toml");
             assert!(e.message.contains(key), "{i}: {e}");
         }
-        let twice = Fleet::from_files([("a.toml".to_string(), truck_file()), ("b.toml".to_string(), truck_file())]);
+        let twice = Fleet::from_files([
+            ("a.toml".to_string(), truck_file()),
+            ("b.toml".to_string(), truck_file()),
+        ]);
         assert!(twice.unwrap_err().message.contains("already used"));
         assert!(Fleet::from_files([]).is_err());
     }

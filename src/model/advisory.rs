@@ -155,7 +155,9 @@ pub fn post_limit(
             status: Status::Closed,
             limit: None,
             limit_kmh: None,
-            safe_speed_kmh: last_safe_kmh.map(|s| s.min(v_a - speed_margin_kmh)).filter(|s| *s > 0.0),
+            safe_speed_kmh: last_safe_kmh
+                .map(|s| s.min(v_a - speed_margin_kmh))
+                .filter(|s| *s > 0.0),
         };
     };
     // Round down; the 1e-9 keeps an exact multiple (e.g. 80 km/h) from flooring to 70.
@@ -210,7 +212,10 @@ mod tests {
         let kmh = Signage::default();
         assert_eq!(post_limit(Some(10.0), None, 200.0, 0.0, &kmh).status, Status::Closed);
         // Safe below one sign step: closed too.
-        assert_eq!(post_limit(Some(12.5), Some(10.0), 200.0, 5.0, &kmh).status, Status::Closed);
+        assert_eq!(
+            post_limit(Some(12.5), Some(10.0), 200.0, 5.0, &kmh).status,
+            Status::Closed
+        );
         assert_eq!(post_limit(Some(12.5), Some(10.0), 200.0, 0.0, &kmh).limit, Some(10.0));
         let open = post_limit(None, Some(200.0), 200.0, 0.0, &kmh);
         assert_eq!((open.status, open.limit), (Status::Open, None));
@@ -219,6 +224,9 @@ mod tests {
             ..kmh
         };
         assert_eq!(post_limit(None, Some(200.0), 200.0, 0.0, &capped).limit, Some(110.0));
-        assert_eq!(post_limit(Some(150.0), Some(147.5), 200.0, 0.0, &capped).limit, Some(110.0));
+        assert_eq!(
+            post_limit(Some(150.0), Some(147.5), 200.0, 0.0, &capped).limit,
+            Some(110.0)
+        );
     }
 }

@@ -262,7 +262,11 @@ pub struct CriticalGust {
 }
 
 /// The characteristic wind curve: the critical gust at each vehicle speed, speeds in parallel.
-pub fn characteristic_wind(model: &Model, speeds_kmh: &[f64], gusts: &GustGrid) -> Result<Vec<CriticalGust>, ModelError> {
+pub fn characteristic_wind(
+    model: &Model,
+    speeds_kmh: &[f64],
+    gusts: &GustGrid,
+) -> Result<Vec<CriticalGust>, ModelError> {
     gusts.validate()?;
     speeds_kmh
         .par_iter()

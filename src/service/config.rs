@@ -182,7 +182,11 @@ mod tests {
         figment::Jail::expect_with(|jail| {
             jail.set_env("GUSTLIMIT_FLEET__DIR", "no/such/folder");
             assert!(Config::load(None).unwrap_err().contains("no/such/folder"));
-            jail.set_env("GUSTLIMIT_FLEET__DIR", "config/vehicles");
+            // The jail runs in a folder of its own: the shipped fleet by its full path.
+            jail.set_env(
+                "GUSTLIMIT_FLEET__DIR",
+                concat!(env!("CARGO_MANIFEST_DIR"), "/config/vehicles"),
+            );
             assert_eq!(Config::load(None).unwrap().vehicles.names(), vec!["xu-guo-truck"]);
             Ok(())
         });

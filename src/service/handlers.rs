@@ -15,9 +15,10 @@ use super::AppState;
 use super::cache::Lookup;
 use super::error::{AppError, Problem};
 use super::pool::PoolError;
+use crate::api::ApiError;
+use crate::api::decision;
 use crate::api::error::parse;
 use crate::api::ops::{self, Plan};
-use crate::api::decision;
 use crate::api::request::{
     AccidentProbabilityRequest, AccidentSpeedRequest, CharacteristicWindRequest, SimulateRequest, SpeedLimitsRequest,
     SweepRequest,
@@ -27,7 +28,6 @@ use crate::api::response::{
     SpeedLimitsResponse, SweepResponse,
 };
 use crate::api::vehicles::{self, ParameterInfo};
-use crate::api::ApiError;
 use crate::model::simulate::Cancel;
 
 fn body_error(state: &AppState) -> impl Fn(BytesRejection) -> AppError + '_ {
