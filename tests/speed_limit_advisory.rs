@@ -4,7 +4,7 @@
 use gustlimit::api::error::parse;
 use gustlimit::api::response::{ClassLimit, SpeedLimitsResponse};
 use gustlimit::api::{Context, decision, ops};
-use gustlimit::model::advisory::Status;
+use gustlimit::model::advisory::LimitStatus;
 use gustlimit::model::simulate::Cancel;
 use serde_json::{Value, json};
 
@@ -34,9 +34,9 @@ fn accident_speed(gust_ms: f64, direction_deg: f64, suspension_scale: f64, min_k
 /// A strictness order: closed < restricted (by limit) < open.
 fn rank(l: &ClassLimit) -> f64 {
     match l.status {
-        Status::Closed => -1.0,
-        Status::Restricted => l.limit_kmh.unwrap(),
-        Status::Open => f64::INFINITY,
+        LimitStatus::Closed => -1.0,
+        LimitStatus::Restricted => l.limit_kmh.unwrap(),
+        LimitStatus::Open => f64::INFINITY,
     }
 }
 
@@ -81,11 +81,13 @@ fn the_limit_is_never_above_the_accident_speed_minus_the_margin() {
                 .directions
                 .iter()
                 .map(|d| {
-                    d.posting.limit_kmh.unwrap_or(if d.posting.status == Status::Closed {
-                        -1.0
-                    } else {
-                        f64::INFINITY
-                    })
+                    d.posting
+                        .limit_kmh
+                        .unwrap_or(if d.posting.status == LimitStatus::Closed {
+                            -1.0
+                        } else {
+                            f64::INFINITY
+                        })
                 })
                 .fold(f64::INFINITY, f64::min);
             if !limit.tightened_by_lower_band {
@@ -108,9 +110,13 @@ fn the_limit_does_not_rise_with_the_gust_and_closes_exactly_when_the_lowest_spee
         assert!(!limit.tightened_by_lower_band);
         let (v_a, last_safe) = accident_speed(g, 90.0, 1.0, 10.0);
         // Closed exactly when the lowest grid speed (one 10 km/h sign step) has an accident.
-        assert_eq!(limit.status == Status::Closed, v_a == Some(10.0), "{g} m/s: {limit:?}");
+        assert_eq!(
+            limit.status == LimitStatus::Closed,
+            v_a == Some(10.0),
+            "{g} m/s: {limit:?}"
+        );
         assert_eq!(last_safe.is_none(), v_a == Some(10.0));
-        closed_seen |= limit.status == Status::Closed;
+        closed_seen |= limit.status == LimitStatus::Closed;
         assert!(rank(limit) <= previous, "{g} m/s: {} after {previous}", rank(limit));
         previous = rank(limit);
     }
@@ -123,7 +129,7 @@ fn the_limit_does_not_rise_with_the_gust_and_closes_exactly_when_the_lowest_spee
         let (v_a, _) = accident_speed(g, 90.0, 1.0, 10.0);
         let safe_exists = v_a.is_some_and(|v| v - 15.0 >= 10.0 && v > 10.0);
         assert_eq!(
-            limit.status != Status::Closed,
+            limit.status != LimitStatus::Closed,
             safe_exists,
             "{g} m/s: {v_a:?} {limit:?}"
         );

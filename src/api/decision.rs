@@ -21,7 +21,7 @@ use super::response::{
 use super::setup::{self, Context, ModelSetup, SearchSetup, check_run_length, within};
 use crate::model::ModelError;
 use crate::model::accident::{SearchMethod, SpeedGrid, accident_speed};
-use crate::model::advisory::{GustUnit, Posting, SignUnit, Signage, Status, post_limit};
+use crate::model::advisory::{GustUnit, LimitStatus, Posting, SignUnit, Signage, post_limit};
 use crate::model::risk::{self, GustGrid, SeedAccident};
 use crate::model::road::RoadProfile;
 use crate::model::simulate::{Cancel, Model};
@@ -500,9 +500,9 @@ fn unit_name(u: GustUnit) -> &'static str {
 /// How strict a posting is: closed < restricted (by limit) < open.
 fn strictness(p: &Posting) -> (u8, f64) {
     match p.status {
-        Status::Closed => (0, 0.0),
-        Status::Restricted => (1, p.limit_kmh.unwrap_or(0.0)),
-        Status::Open => (2, p.limit_kmh.unwrap_or(f64::INFINITY)),
+        LimitStatus::Closed => (0, 0.0),
+        LimitStatus::Restricted => (1, p.limit_kmh.unwrap_or(0.0)),
+        LimitStatus::Open => (2, p.limit_kmh.unwrap_or(f64::INFINITY)),
     }
 }
 

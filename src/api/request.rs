@@ -283,7 +283,7 @@ pub struct AccidentProbabilityRequest {
     /// Road realisations: seeds `road.seed`, `road.seed + 1`, …; 20 by default. One seed gives
     /// exactly the `/accident-speed` answer for `road.seed`.
     #[serde(default, deserialize_with = "whole::opt_usize")]
-    #[schema(example = 100, minimum = 1, maximum = 10000)]
+    #[schema(example = 100, minimum = 1, maximum = 1000)]
     pub seeds: Option<usize>,
     /// Quantiles of the accident speed to report, each in (0, 1]; `[0.05, 0.5, 0.95]` by default.
     #[schema(value_type = Option<Vec<Share>>)]
@@ -386,7 +386,7 @@ pub struct MarginBlock {
     pub quantile: Option<f64>,
     /// On a rough road, how many road seeds the quantile is taken over (from `road.seed`); 20 by default.
     #[serde(default, deserialize_with = "whole::opt_usize")]
-    #[schema(minimum = 1, maximum = 10000)]
+    #[schema(minimum = 1, maximum = 1000)]
     pub seeds: Option<usize>,
 }
 

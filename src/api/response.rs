@@ -8,7 +8,7 @@ use utoipa::ToSchema;
 use super::request::RoadClassName;
 use super::setup::{ModelSetup, SearchSetup};
 use crate::model::accident::{AccidentType, SearchMethod};
-use crate::model::advisory::{GustUnit, Posting, Signage, Status};
+use crate::model::advisory::{GustUnit, LimitStatus, Posting, Signage};
 use crate::model::risk::{CriticalGust, GustGrid, ProbabilityPoint, SeedAccident};
 use crate::model::simulate::Summary;
 
@@ -151,7 +151,7 @@ pub struct DirectionAssessment {
 pub struct ClassLimit {
     pub class: String,
     /// `open` (no accident on the grid), `restricted` or `closed`.
-    pub status: Status,
+    pub status: LimitStatus,
     /// The posted limit in the sign's unit; null when closed, or open with no cap.
     pub limit: Option<f64>,
     pub limit_kmh: Option<f64>,

@@ -105,7 +105,7 @@ impl Signage {
 /// Whether and how fast a class may cross.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
-pub enum Status {
+pub enum LimitStatus {
     /// No speed on the search grid has an accident: no wind restriction (the cap, if any, holds).
     Open,
     /// A limit is posted.
@@ -117,7 +117,7 @@ pub enum Status {
 /// A posted limit and what it rests on.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Posting {
-    pub status: Status,
+    pub status: LimitStatus,
     /// The posted limit in the sign's unit; null when closed, or open with no cap.
     pub limit: Option<f64>,
     /// The same in km/h.
@@ -141,7 +141,7 @@ pub fn post_limit(
         // Open: the grid's top is safe; a cap, if any, is what is posted.
         let posted = cap.filter(|c| *c * per <= top_kmh + 1e-9);
         return Posting {
-            status: Status::Open,
+            status: LimitStatus::Open,
             limit: posted,
             limit_kmh: posted.map(|l| l * per),
             safe_speed_kmh: Some(top_kmh),
@@ -152,7 +152,7 @@ pub fn post_limit(
         .filter(|s| *s >= signage.step_kmh() - 1e-9);
     let Some(safe) = safe else {
         return Posting {
-            status: Status::Closed,
+            status: LimitStatus::Closed,
             limit: None,
             limit_kmh: None,
             safe_speed_kmh: last_safe_kmh
@@ -166,7 +166,7 @@ pub fn post_limit(
         limit = limit.min(c);
     }
     Posting {
-        status: Status::Restricted,
+        status: LimitStatus::Restricted,
         limit: Some(limit),
         limit_kmh: Some(limit * per),
         safe_speed_kmh: Some(safe),
@@ -190,7 +190,7 @@ mod tests {
         let kmh = Signage::default();
         // v_a = 87.5, grid below 85: posted 80.
         let p = post_limit(Some(87.5), Some(85.0), 200.0, 0.0, &kmh);
-        assert_eq!((p.status, p.limit), (Status::Restricted, Some(80.0)));
+        assert_eq!((p.status, p.limit), (LimitStatus::Restricted, Some(80.0)));
         // A margin of 10 km/h: safe 77.5, posted 70.
         let p = post_limit(Some(87.5), Some(85.0), 200.0, 10.0, &kmh);
         assert_eq!((p.limit, p.safe_speed_kmh), (Some(70.0), Some(77.5)));
@@ -210,15 +210,18 @@ mod tests {
     #[test]
     fn closed_when_nothing_on_the_grid_is_safe_and_open_when_nothing_has_an_accident() {
         let kmh = Signage::default();
-        assert_eq!(post_limit(Some(10.0), None, 200.0, 0.0, &kmh).status, Status::Closed);
+        assert_eq!(
+            post_limit(Some(10.0), None, 200.0, 0.0, &kmh).status,
+            LimitStatus::Closed
+        );
         // Safe below one sign step: closed too.
         assert_eq!(
             post_limit(Some(12.5), Some(10.0), 200.0, 5.0, &kmh).status,
-            Status::Closed
+            LimitStatus::Closed
         );
         assert_eq!(post_limit(Some(12.5), Some(10.0), 200.0, 0.0, &kmh).limit, Some(10.0));
         let open = post_limit(None, Some(200.0), 200.0, 0.0, &kmh);
-        assert_eq!((open.status, open.limit), (Status::Open, None));
+        assert_eq!((open.status, open.limit), (LimitStatus::Open, None));
         let capped = Signage {
             max: Some(113.0),
             ..kmh
