@@ -81,3 +81,40 @@ fn bad_input_is_a_json_error_and_exit_code_2() {
         assert_eq!(v["field"], field, "{body}");
     }
 }
+
+#[test]
+fn speed_limits_and_the_fleet_check_from_the_command_line() {
+    let (code, out, _) = run(
+        &["speed-limits"],
+        r#"{"gust_speed": 45, "gust_unit": "mph", "signage": {"unit": "mph"}}"#,
+    );
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    // 45 mph = 20.1168 m/s. The grid starts at one sign step, 5 mph = 8.04672 km/h, by 2.5 km/h:
+    // the accident speed is 78.04672 km/h, the speed below it 75.54672 (46.9 mph): 45 mph.
+    assert!((v["table"][0]["design_gust_ms"].as_f64().unwrap() - 20.1168).abs() < 1e-9);
+    let v_a = v["table"][0]["limits"][0]["binding_accident_speed_kmh"]
+        .as_f64()
+        .unwrap();
+    assert!((v_a - 78.04672).abs() < 1e-9, "{v_a}");
+    assert_eq!(v["table"][0]["limits"][0]["limit"], 45.0);
+
+    let (code, _, err) = run(
+        &["speed-limits"],
+        r#"{"gust_speed": 20, "margin": {"gust_factor": 0.5}}"#,
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("margin.gust_factor"), "{err}");
+
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/config/vehicles");
+    let (code, out, _) = run(&["check-fleet", shipped], "");
+    assert_eq!(code, 0);
+    assert!(out.starts_with("xu-guo-truck\t"), "{out}");
+    let (code, _, err) = run(&["check-fleet", "/no/such/folder"], "");
+    assert_eq!(code, 2);
+    assert!(err.contains("/no/such/folder"), "{err}");
+    // A service configured with a bad fleet folder refuses to start, naming it.
+    let (code, _, err) = run(&["--config", "/no/such/file.toml", "accident-speed"], "{}");
+    assert_eq!(code, 2);
+    assert!(err.contains("/no/such/file.toml"), "{err}");
+}
