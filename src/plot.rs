@@ -1,9 +1,24 @@
-//! SVG line charts, shared by the reproduction document (and, later, the service).
+//! SVG line charts, shared by the reproduction document and the service's `format=svg`
+//! answers (plotters' SVG backend; nothing is fetched, fonts are the viewer's sans-serif).
+//!
+//! A [`Chart`] is data: lines, marked points (e.g. the accident type of each point, as in the
+//! paper's Figs. 9–10), and vertical and horizontal marker lines (the gust entry, an accident
+//! criterion). [`Chart::to_svg`] draws one; [`stack_svg`] draws several stacked in one image.
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 
+/// The shape of a marked point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum MarkShape {
+    Circle,
+    Triangle,
+    Cross,
+    Square,
+}
+
 /// One line of a chart.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Line {
     pub label: String,
     pub points: Vec<(f64, f64)>,
@@ -11,6 +26,8 @@ pub struct Line {
     pub dashed: bool,
     /// Palette index; `None` takes the line's position.
     pub color: Option<usize>,
+    /// Points drawn with a shape in the line's colour (e.g. the accident type at each point).
+    pub marks: Vec<(f64, f64, MarkShape)>,
 }
 
 /// A chart: title, axis labels with units, lines, and vertical marker lines (e.g. the gust entry).
@@ -24,6 +41,10 @@ pub struct Chart {
     pub x_markers: Vec<(f64, String)>,
     /// Horizontal lines at these y positions, with labels (e.g. an accident threshold).
     pub y_markers: Vec<(f64, String)>,
+    /// Legend entries for the mark shapes (e.g. circle = overturning).
+    pub mark_legend: Vec<(MarkShape, String)>,
+    /// Fixed y range; `None` fits the data.
+    pub y_range: Option<(f64, f64)>,
 }
 
 const PALETTE: [RGBColor; 6] = [
@@ -53,76 +74,140 @@ fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
 impl Chart {
     /// Renders the chart as an SVG document.
     pub fn to_svg(&self, width: u32, height: u32) -> Result<String, String> {
-        let mut svg = String::new();
-        {
-            let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
-            root.fill(&WHITE).map_err(|e| e.to_string())?;
-            let (x0, x1) = bounds(
-                self.lines
-                    .iter()
-                    .flat_map(|l| l.points.iter().map(|p| p.0))
-                    .chain(self.x_markers.iter().map(|m| m.0)),
-            );
-            let (y0, y1) = bounds(
+        stack_svg(std::slice::from_ref(self), width, height)
+    }
+
+    fn draw(&self, area: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String> {
+        let (x0, x1) = bounds(
+            self.lines
+                .iter()
+                .flat_map(|l| l.points.iter().map(|p| p.0))
+                .chain(self.x_markers.iter().map(|m| m.0)),
+        );
+        let (y0, y1) = self.y_range.unwrap_or_else(|| {
+            bounds(
                 self.lines
                     .iter()
                     .flat_map(|l| l.points.iter().map(|p| p.1))
                     .chain(self.y_markers.iter().map(|m| m.0)),
-            );
-            let mut chart = ChartBuilder::on(&root)
-                .caption(&self.title, ("sans-serif", 18))
-                .margin(12)
-                .x_label_area_size(42)
-                .y_label_area_size(64)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(|e| e.to_string())?;
+            )
+        });
+        let mut chart = ChartBuilder::on(area)
+            .caption(&self.title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (x, label) in &self.x_markers {
+            let style = BLACK.mix(0.5).stroke_width(1);
             chart
-                .configure_mesh()
-                .x_desc(&self.x_label)
-                .y_desc(&self.y_label)
-                .light_line_style(WHITE.mix(0.0))
-                .draw()
-                .map_err(|e| e.to_string())?;
-            for (x, label) in &self.x_markers {
-                let style = BLACK.mix(0.5).stroke_width(1);
-                chart
-                    .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 4, 4, style))
-                    .map_err(|e| e.to_string())?
-                    .label(label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
-            }
-            for (y, label) in &self.y_markers {
-                let style = RGBColor(120, 120, 120).stroke_width(1);
-                chart
-                    .draw_series(DashedLineSeries::new(vec![(x0, *y), (x1, *y)], 8, 4, style))
-                    .map_err(|e| e.to_string())?
-                    .label(label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
-            }
-            for (i, line) in self.lines.iter().enumerate() {
-                let color = PALETTE[line.color.unwrap_or(i) % PALETTE.len()];
-                let style = color.stroke_width(2);
-                let series = if line.dashed {
-                    chart.draw_series(DashedLineSeries::new(line.points.clone(), 6, 3, style))
-                } else {
-                    chart.draw_series(LineSeries::new(line.points.clone(), style))
-                };
-                series
-                    .map_err(|e| e.to_string())?
-                    .label(line.label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK.mix(0.4))
-                .position(SeriesLabelPosition::UpperLeft)
-                .draw()
-                .map_err(|e| e.to_string())?;
-            root.present().map_err(|e| e.to_string())?;
+                .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 4, 4, style))
+                .map_err(|e| e.to_string())?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
         }
-        Ok(svg)
+        for (y, label) in &self.y_markers {
+            let style = RGBColor(120, 120, 120).stroke_width(1);
+            chart
+                .draw_series(DashedLineSeries::new(vec![(x0, *y), (x1, *y)], 8, 4, style))
+                .map_err(|e| e.to_string())?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+        }
+        for (i, line) in self.lines.iter().enumerate() {
+            let color = PALETTE[line.color.unwrap_or(i) % PALETTE.len()];
+            let style = color.stroke_width(2);
+            let series = if line.dashed {
+                chart.draw_series(DashedLineSeries::new(line.points.clone(), 6, 3, style))
+            } else {
+                chart.draw_series(LineSeries::new(line.points.clone(), style))
+            };
+            series
+                .map_err(|e| e.to_string())?
+                .label(line.label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+            // One series per shape: each shape is its own element type.
+            let at = |want: MarkShape| {
+                line.marks
+                    .iter()
+                    .filter(move |m| m.2 == want)
+                    .map(|&(x, y, _)| (x, y))
+            };
+            let style = color.stroke_width(2);
+            chart
+                .draw_series(at(MarkShape::Circle).map(|p| Circle::new(p, 5, style)))
+                .map_err(|e| e.to_string())?;
+            chart
+                .draw_series(at(MarkShape::Triangle).map(|p| TriangleMarker::new(p, 6, style)))
+                .map_err(|e| e.to_string())?;
+            chart
+                .draw_series(at(MarkShape::Cross).map(|p| Cross::new(p, 5, style)))
+                .map_err(|e| e.to_string())?;
+            chart
+                .draw_series(
+                    at(MarkShape::Square).map(|p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style)),
+                )
+                .map_err(|e| e.to_string())?;
+        }
+        for (shape, label) in &self.mark_legend {
+            // An empty series that only carries the legend entry.
+            let entry = chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(|e| e.to_string())?
+                .label(label.clone());
+            let style = BLACK.stroke_width(2);
+            match shape {
+                MarkShape::Circle => entry.legend(move |(x, y)| Circle::new((x + 9, y), 5, style)),
+                MarkShape::Triangle => entry.legend(move |(x, y)| TriangleMarker::new((x + 9, y), 6, style)),
+                MarkShape::Cross => entry.legend(move |(x, y)| Cross::new((x + 9, y), 5, style)),
+                MarkShape::Square => entry.legend(move |(x, y)| Rectangle::new([(x + 5, y - 4), (x + 13, y + 4)], style)),
+            };
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        Ok(())
     }
+}
+
+/// Renders charts stacked top to bottom in one SVG document, each `panel_height` high.
+pub fn stack_svg(charts: &[Chart], width: u32, panel_height: u32) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let height = panel_height * charts.len().max(1) as u32;
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let panels = root.split_evenly((charts.len().max(1), 1));
+        for (chart, panel) in charts.iter().zip(&panels) {
+            chart.draw(panel)?;
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+/// The points of a step line: `(x_i, y_i)` held until `x_{i+1}` (for gust bands).
+pub fn steps(edges: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
+    let mut out = Vec::with_capacity(values.len() * 2);
+    for (i, v) in values.iter().enumerate() {
+        if let (Some(a), Some(b)) = (edges.get(i), edges.get(i + 1)) {
+            out.push((*a, *v));
+            out.push((*b, *v));
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -130,7 +215,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_chart_renders_its_title_labels_and_lines() {
+    fn a_chart_renders_its_title_labels_lines_and_marks() {
         let c = Chart {
             title: "Lateral displacement".into(),
             x_label: "time after gust entry (s)".into(),
@@ -138,11 +223,13 @@ mod tests {
             lines: vec![Line {
                 label: "Yv".into(),
                 points: vec![(0.0, 0.0), (0.5, 0.27)],
-                dashed: false,
-                color: None,
+                marks: vec![(0.5, 0.27, MarkShape::Triangle)],
+                ..Default::default()
             }],
             x_markers: vec![(0.0, "gust entry".into())],
             y_markers: vec![(0.5, "sideslip limit".into())],
+            mark_legend: vec![(MarkShape::Triangle, "sideslip".into())],
+            y_range: None,
         };
         let svg = c.to_svg(640, 400).unwrap();
         assert!(svg.starts_with("<svg"));
@@ -152,9 +239,31 @@ mod tests {
             "Yv (m)",
             "gust entry",
             "sideslip limit",
+            "sideslip",
         ] {
             assert!(svg.contains(text), "{text}");
         }
         assert!(svg.contains("<polyline"));
+        // The triangle mark is a closed polygon.
+        assert!(svg.contains("<polygon"), "{svg}");
+    }
+
+    #[test]
+    fn stacked_panels_and_step_lines() {
+        let c = Chart {
+            title: "Panel one".into(),
+            ..Default::default()
+        };
+        let d = Chart {
+            title: "Panel two".into(),
+            ..Default::default()
+        };
+        let svg = stack_svg(&[c, d], 600, 300).unwrap();
+        assert!(svg.contains("height=\"600\""));
+        assert!(svg.contains("Panel one") && svg.contains("Panel two"));
+        assert_eq!(
+            steps(&[0.0, 10.0, 20.0], &[100.0, 80.0]),
+            vec![(0.0, 100.0), (10.0, 100.0), (10.0, 80.0), (20.0, 80.0)]
+        );
     }
 }

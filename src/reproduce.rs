@@ -117,6 +117,7 @@ fn history_chart(title: &str, y_label: &str, sims: &[(&str, &Simulation)], serie
                 points: h.time_s.iter().zip(values).map(|(t, v)| (*t, v * scale)).collect(),
                 dashed: *tag != "physical",
                 color: Some(k),
+                ..Default::default()
             });
         }
     }
@@ -127,6 +128,7 @@ fn history_chart(title: &str, y_label: &str, sims: &[(&str, &Simulation)], serie
         lines,
         x_markers: vec![(0.0, "gust entry".into())],
         y_markers: vec![],
+        ..Default::default()
     }
 }
 
@@ -519,6 +521,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                 .collect(),
             dashed: *c != Convention::Physical,
             color: None,
+            ..Default::default()
         });
     }
     fig9.lines.retain(|l| !l.points.is_empty());
@@ -745,6 +748,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         points: trace(&sims[0].1),
         dashed: false,
         color: None,
+        ..Default::default()
     });
     // Summed |ours − paper| over the three roads: [Ar mean, Ar rms, Ar/2π mean, Ar/2π rms] over 8 seeds.
     let mut miss = [0.0f64; 4];
@@ -790,6 +794,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             points: trace(&sim),
             dashed: false,
             color: None,
+            ..Default::default()
         });
     }
     writeln!(
