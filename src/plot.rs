@@ -45,6 +45,20 @@ pub struct Chart {
     pub mark_legend: Vec<(MarkShape, String)>,
     /// Fixed y range; `None` fits the data.
     pub y_range: Option<(f64, f64)>,
+    /// Where the legend goes (upper right by default).
+    pub legend: Corner,
+    /// Draw the vertical marker with this index in red (e.g. the accident).
+    pub highlight_x_marker: Option<usize>,
+}
+
+/// A corner of the plotting area.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Corner {
+    #[default]
+    UpperRight,
+    UpperLeft,
+    LowerRight,
+    LowerLeft,
 }
 
 const PALETTE: [RGBColor; 6] = [
@@ -106,8 +120,12 @@ impl Chart {
             .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(|e| e.to_string())?;
-        for (x, label) in &self.x_markers {
-            let style = BLACK.mix(0.5).stroke_width(1);
+        for (k, (x, label)) in self.x_markers.iter().enumerate() {
+            let style = if self.highlight_x_marker == Some(k) {
+                RGBColor(200, 0, 0).stroke_width(2)
+            } else {
+                BLACK.mix(0.5).stroke_width(1)
+            };
             chart
                 .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 4, 4, style))
                 .map_err(|e| e.to_string())?
@@ -135,12 +153,7 @@ impl Chart {
                 .label(line.label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
             // One series per shape: each shape is its own element type.
-            let at = |want: MarkShape| {
-                line.marks
-                    .iter()
-                    .filter(move |m| m.2 == want)
-                    .map(|&(x, y, _)| (x, y))
-            };
+            let at = |want: MarkShape| line.marks.iter().filter(move |m| m.2 == want).map(|&(x, y, _)| (x, y));
             let style = color.stroke_width(2);
             chart
                 .draw_series(at(MarkShape::Circle).map(|p| Circle::new(p, 5, style)))
@@ -168,14 +181,21 @@ impl Chart {
                 MarkShape::Circle => entry.legend(move |(x, y)| Circle::new((x + 9, y), 5, style)),
                 MarkShape::Triangle => entry.legend(move |(x, y)| TriangleMarker::new((x + 9, y), 6, style)),
                 MarkShape::Cross => entry.legend(move |(x, y)| Cross::new((x + 9, y), 5, style)),
-                MarkShape::Square => entry.legend(move |(x, y)| Rectangle::new([(x + 5, y - 4), (x + 13, y + 4)], style)),
+                MarkShape::Square => {
+                    entry.legend(move |(x, y)| Rectangle::new([(x + 5, y - 4), (x + 13, y + 4)], style))
+                }
             };
         }
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK.mix(0.4))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(match self.legend {
+                Corner::UpperRight => SeriesLabelPosition::UpperRight,
+                Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+                Corner::LowerRight => SeriesLabelPosition::LowerRight,
+                Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+            })
             .draw()
             .map_err(|e| e.to_string())?;
         Ok(())
@@ -229,7 +249,7 @@ mod tests {
             x_markers: vec![(0.0, "gust entry".into())],
             y_markers: vec![(0.5, "sideslip limit".into())],
             mark_legend: vec![(MarkShape::Triangle, "sideslip".into())],
-            y_range: None,
+            ..Default::default()
         };
         let svg = c.to_svg(640, 400).unwrap();
         assert!(svg.starts_with("<svg"));

@@ -10,6 +10,7 @@
 pub mod decision;
 pub mod error;
 pub mod ops;
+pub mod render;
 pub mod request;
 pub mod response;
 pub mod setup;

@@ -50,6 +50,8 @@ pub enum AppError {
     MethodNotAllowed,
     /// The service is shutting down.
     ShuttingDown,
+    /// The asked-for answer format is not one this route gives.
+    NotAcceptable { asked: String, allowed: String },
 }
 
 impl From<ApiError> for AppError {
@@ -143,6 +145,13 @@ impl AppError {
                 "Method not allowed",
                 "this route does not take that method".into(),
                 None,
+            ),
+            AppError::NotAcceptable { asked, allowed } => problem(
+                S::NOT_ACCEPTABLE,
+                "not-acceptable",
+                "Format not available",
+                format!("this route cannot answer as {asked}"),
+                Some(&FieldError::new("format", "not available here", Some(allowed.clone()))),
             ),
             AppError::ShuttingDown => problem(
                 S::SERVICE_UNAVAILABLE,

@@ -4,9 +4,9 @@
 //! serialise, each step in one place.
 
 use axum::body::Bytes;
-use axum::extract::State;
-use axum::extract::rejection::BytesRejection;
-use axum::http::{HeaderValue, StatusCode, header};
+use axum::extract::rejection::{BytesRejection, QueryRejection};
+use axum::extract::{Query, State};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use utoipa::ToSchema;
@@ -14,9 +14,9 @@ use utoipa::ToSchema;
 use super::AppState;
 use super::cache::Lookup;
 use super::error::{AppError, Problem};
+use super::format::{self, FormatQuery, OutputFormat, Renderers};
 use super::pool::PoolError;
 use crate::api::ApiError;
-use crate::api::decision;
 use crate::api::error::parse;
 use crate::api::ops::{self, Plan};
 use crate::api::request::{
@@ -28,6 +28,7 @@ use crate::api::response::{
     SpeedLimitsResponse, SweepResponse,
 };
 use crate::api::vehicles::{self, ParameterInfo};
+use crate::api::{decision, render};
 use crate::model::simulate::Cancel;
 
 fn body_error(state: &AppState) -> impl Fn(BytesRejection) -> AppError + '_ {
@@ -115,8 +116,14 @@ where
     }
 }
 
-/// The cached path of `/accident-speed` and `/sweep`.
-async fn cached<P, T, F>(state: &AppState, operation: &'static str, plan: P, run: F) -> Result<Response, AppError>
+/// The cached path of every solver endpoint but `/simulate`: the JSON answer and whether it
+/// was a hit.
+async fn cached<P, T, F>(
+    state: &AppState,
+    operation: &'static str,
+    plan: P,
+    run: F,
+) -> Result<(Bytes, Lookup), AppError>
 where
     P: Plan + Send + 'static,
     T: Serialize,
@@ -132,7 +139,49 @@ where
         Lookup::Hit => state.metrics.cache_hit(operation),
         Lookup::Miss => state.metrics.cache_miss(operation),
     }
-    Ok(json_response(body, Some(lookup)))
+    Ok((body, lookup))
+}
+
+/// Every format: JSON, SVG and CSV.
+const ALL_FORMATS: &[OutputFormat] = &[OutputFormat::Json, OutputFormat::Svg, OutputFormat::Csv];
+
+/// The answer format of a request (the query parameter, then `Accept`).
+fn format_of(
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: &HeaderMap,
+    allowed: &[OutputFormat],
+) -> Result<OutputFormat, AppError> {
+    let query = query.map_err(|r| {
+        AppError::Api(ApiError::Malformed(crate::api::FieldError::new(
+            "format",
+            r.body_text(),
+            Some("json, svg, csv".into()),
+        )))
+    })?;
+    format::negotiate(query.format, headers, allowed)
+}
+
+/// The answer as JSON (with the `cached` flag) or drawn as SVG or CSV.
+async fn answer<T>(
+    json: Bytes,
+    cache: Option<Lookup>,
+    format: OutputFormat,
+    renderers: Renderers<T>,
+) -> Result<Response, AppError>
+where
+    T: serde::de::DeserializeOwned + Send + 'static,
+{
+    if format == OutputFormat::Json {
+        return Ok(json_response(json, cache));
+    }
+    let mut response = format::render(json, format, renderers).await?;
+    if let Some(lookup) = cache {
+        response.headers_mut().insert(
+            "x-cache",
+            HeaderValue::from_static(if lookup == Lookup::Hit { "hit" } else { "miss" }),
+        );
+    }
+    Ok(response)
 }
 
 /// The error answers every solver endpoint documents.
@@ -142,6 +191,9 @@ enum SolverErrors {
     /// The body is not JSON or does not fit the request's shape.
     #[response(status = 400, content_type = "application/problem+json")]
     Malformed(Problem),
+    /// The `format` (or the `Accept` header) asks for a format this route does not give.
+    #[response(status = 406, content_type = "application/problem+json")]
+    NotAcceptable(Problem),
     /// The body is larger than the configured limit.
     #[response(status = 413, content_type = "application/problem+json")]
     TooLarge(Problem),
@@ -162,6 +214,7 @@ enum SolverErrors {
     post,
     path = "/accident-speed",
     tag = "solver",
+    params(FormatQuery),
     request_body(content = AccidentSpeedRequest, content_type = "application/json"),
     responses(
         (status = 200, description = "The lowest grid speed with an accident, its type, and every constant used. `cached` and the `x-cache` header say whether it came from the cache.", body = AccidentSpeedResponse,
@@ -171,12 +224,16 @@ enum SolverErrors {
 )]
 pub async fn accident_speed(
     State(state): State<AppState>,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
+    format_of(query, &headers, &[OutputFormat::Json])?;
     let body = body.map_err(body_error(&state))?;
     let request: AccidentSpeedRequest = parse(&body)?;
     let plan = ops::plan_accident_speed(&request, &state.ctx)?;
-    cached(&state, "accident_speed", plan, ops::run_accident_speed).await
+    let (json, lookup) = cached(&state, "accident_speed", plan, ops::run_accident_speed).await?;
+    Ok(json_response(json, Some(lookup)))
 }
 
 /// Accident speeds over gust speeds × road classes × suspension scales (like the paper's Figs. 9–10).
@@ -184,18 +241,35 @@ pub async fn accident_speed(
     post,
     path = "/sweep",
     tag = "solver",
+    params(FormatQuery),
     request_body(content = SweepRequest, content_type = "application/json"),
     responses(
-        (status = 200, description = "One row per combination: road class, then suspension scale, then gust speed.", body = SweepResponse,
+        (status = 200, description = "One row per combination: road class, then suspension scale, then gust speed.", content((SweepResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
             headers(("x-cache" = String, description = "`hit` or `miss`"))),
         SolverErrors,
     )
 )]
-pub async fn sweep(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Result<Response, AppError> {
+pub async fn sweep(
+    State(state): State<AppState>,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let format = format_of(query, &headers, ALL_FORMATS)?;
     let body = body.map_err(body_error(&state))?;
     let request: SweepRequest = parse(&body)?;
     let plan = ops::plan_sweep(&request, &state.ctx)?;
-    cached(&state, "sweep", plan, ops::run_sweep).await
+    let (json, lookup) = cached(&state, "sweep", plan, ops::run_sweep).await?;
+    answer::<SweepResponse>(
+        json,
+        Some(lookup),
+        format,
+        Renderers {
+            svg: render::sweep_svg,
+            csv: render::sweep_csv,
+        },
+    )
+    .await
 }
 
 /// Monte Carlo over road seeds: quantiles and distribution of the accident speed of one gust.
@@ -203,21 +277,35 @@ pub async fn sweep(State(state): State<AppState>, body: Result<Bytes, BytesRejec
     post,
     path = "/accident-probability",
     tag = "decision",
+    params(FormatQuery),
     request_body(content = AccidentProbabilityRequest, content_type = "application/json"),
     responses(
-        (status = 200, description = "The accident speed of every road seed, its quantiles, and the share of roads with an accident at or below each grid speed.", body = AccidentProbabilityResponse,
+        (status = 200, description = "The accident speed of every road seed, its quantiles, and the share of roads with an accident at or below each grid speed.", content((AccidentProbabilityResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
             headers(("x-cache" = String, description = "`hit` or `miss`"))),
         SolverErrors,
     )
 )]
 pub async fn accident_probability(
     State(state): State<AppState>,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
+    let format = format_of(query, &headers, ALL_FORMATS)?;
     let body = body.map_err(body_error(&state))?;
     let request: AccidentProbabilityRequest = parse(&body)?;
     let plan = decision::plan_accident_probability(&request, &state.ctx)?;
-    cached(&state, "accident_probability", plan, decision::run_accident_probability).await
+    let (json, lookup) = cached(&state, "accident_probability", plan, decision::run_accident_probability).await?;
+    answer::<AccidentProbabilityResponse>(
+        json,
+        Some(lookup),
+        format,
+        Renderers {
+            svg: render::accident_probability_svg,
+            csv: render::accident_probability_csv,
+        },
+    )
+    .await
 }
 
 /// The characteristic wind curve: the lowest gust speed with an accident at each vehicle speed.
@@ -225,21 +313,35 @@ pub async fn accident_probability(
     post,
     path = "/characteristic-wind",
     tag = "decision",
+    params(FormatQuery),
     request_body(content = CharacteristicWindRequest, content_type = "application/json"),
     responses(
-        (status = 200, description = "One critical gust per vehicle speed, with its accident type.", body = CharacteristicWindResponse,
+        (status = 200, description = "One critical gust per vehicle speed, with its accident type.", content((CharacteristicWindResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
             headers(("x-cache" = String, description = "`hit` or `miss`"))),
         SolverErrors,
     )
 )]
 pub async fn characteristic_wind(
     State(state): State<AppState>,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
+    let format = format_of(query, &headers, ALL_FORMATS)?;
     let body = body.map_err(body_error(&state))?;
     let request: CharacteristicWindRequest = parse(&body)?;
     let plan = decision::plan_characteristic_wind(&request, &state.ctx)?;
-    cached(&state, "characteristic_wind", plan, decision::run_characteristic_wind).await
+    let (json, lookup) = cached(&state, "characteristic_wind", plan, decision::run_characteristic_wind).await?;
+    answer::<CharacteristicWindResponse>(
+        json,
+        Some(lookup),
+        format,
+        Renderers {
+            svg: render::characteristic_wind_svg,
+            csv: render::characteristic_wind_csv,
+        },
+    )
+    .await
 }
 
 /// The speed limit per vehicle class for the gust now, or a bridge's restriction table for a
@@ -248,21 +350,35 @@ pub async fn characteristic_wind(
     post,
     path = "/speed-limits",
     tag = "decision",
+    params(FormatQuery),
     request_body(content = SpeedLimitsRequest, content_type = "application/json"),
     responses(
-        (status = 200, description = "Per gust band and class: the posted limit (rounded down to the signage step) or `closed`, the accident that binds, and each traffic direction's answer.", body = SpeedLimitsResponse,
+        (status = 200, description = "Per gust band and class: the posted limit (rounded down to the signage step) or `closed`, the accident that binds, and each traffic direction's answer.", content((SpeedLimitsResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
             headers(("x-cache" = String, description = "`hit` or `miss`"))),
         SolverErrors,
     )
 )]
 pub async fn speed_limits(
     State(state): State<AppState>,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
+    let format = format_of(query, &headers, ALL_FORMATS)?;
     let body = body.map_err(body_error(&state))?;
     let request: SpeedLimitsRequest = parse(&body)?;
     let plan = decision::plan_speed_limits(&request, &state.ctx)?;
-    cached(&state, "speed_limits", plan, decision::run_speed_limits).await
+    let (json, lookup) = cached(&state, "speed_limits", plan, decision::run_speed_limits).await?;
+    answer::<SpeedLimitsResponse>(
+        json,
+        Some(lookup),
+        format,
+        Renderers {
+            svg: render::speed_limits_svg,
+            csv: render::speed_limits_csv,
+        },
+    )
+    .await
 }
 
 /// Time histories of every DOF and contact force at one vehicle speed, with a summary.
@@ -270,21 +386,34 @@ pub async fn speed_limits(
     post,
     path = "/simulate",
     tag = "solver",
+    params(FormatQuery),
     request_body(content = SimulateRequest, content_type = "application/json"),
     responses(
-        (status = 200, description = "Time histories (from gust entry) and summary; `output.decimation` keeps it small.", body = SimulateResponse),
+        (status = 200, description = "Time histories (from gust entry) and summary; `output.decimation` keeps it small.", content((SimulateResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv"))),
         SolverErrors,
     )
 )]
 pub async fn simulate(
     State(state): State<AppState>,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
+    let format = format_of(query, &headers, ALL_FORMATS)?;
     let body = body.map_err(body_error(&state))?;
     let request: SimulateRequest = parse(&body)?;
     let plan = ops::plan_simulate(&request, &state.ctx)?;
-    let answer = solve(&state, "simulate", move |cancel| ops::run_simulate(&plan, cancel)).await?;
-    Ok(json_response(answer, None))
+    let json = solve(&state, "simulate", move |cancel| ops::run_simulate(&plan, cancel)).await?;
+    answer::<SimulateResponse>(
+        json,
+        None,
+        format,
+        Renderers {
+            svg: render::simulate_svg,
+            csv: render::simulate_csv,
+        },
+    )
+    .await
 }
 
 /// A vehicle class of the fleet and its parameters.

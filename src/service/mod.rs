@@ -7,6 +7,7 @@
 pub mod cache;
 pub mod config;
 pub mod error;
+pub mod format;
 pub mod handlers;
 pub mod metrics;
 pub mod pool;

@@ -1,0 +1,469 @@
+//! Responses as pictures and tables: SVG charts (through [`crate::plot`], the module the
+//! reproduction document draws with) and CSV with a header row whose names carry their units.
+//!
+//! Charts follow the paper's figures: accident speed against gust speed with the accident type
+//! marked at each point (Figs. 9–10), time histories of displacements and contact forces with
+//! the gust entry and the accident criteria marked (Figs. 5–8), and, beyond the paper, the
+//! restriction table of an advisory as a step chart.
+
+use std::fmt::Write;
+
+use super::response::{
+    AccidentProbabilityResponse, CharacteristicWindResponse, SimulateResponse, SpeedLimitsResponse, SweepResponse,
+};
+use crate::model::accident::AccidentType;
+use crate::model::advisory::{GustUnit, LimitStatus, SignUnit};
+use crate::plot::{Chart, Corner, Line, MarkShape, stack_svg};
+
+/// The width of every chart (px); panels are `PANEL_HEIGHT` high.
+const WIDTH: u32 = 860;
+const PANEL_HEIGHT: u32 = 420;
+/// Points per line drawn: longer histories are thinned (every n-th sample, the last kept).
+const MAX_POINTS: usize = 2_000;
+
+fn shape(t: AccidentType) -> MarkShape {
+    match t {
+        AccidentType::Overturning => MarkShape::Circle,
+        AccidentType::Sideslip => MarkShape::Triangle,
+        AccidentType::Rotation => MarkShape::Cross,
+    }
+}
+
+fn accident_legend() -> Vec<(MarkShape, String)> {
+    vec![
+        (MarkShape::Circle, "overturning".into()),
+        (MarkShape::Triangle, "sideslip".into()),
+        (MarkShape::Cross, "rotation".into()),
+    ]
+}
+
+fn unit_label(u: GustUnit) -> &'static str {
+    match u {
+        GustUnit::MetresPerSecond => "m/s",
+        GustUnit::KilometresPerHour => "km/h",
+        GustUnit::MilesPerHour => "mph",
+        GustUnit::Knots => "knots",
+    }
+}
+
+fn sign_label(u: SignUnit) -> &'static str {
+    match u {
+        SignUnit::KilometresPerHour => "km/h",
+        SignUnit::MilesPerHour => "mph",
+    }
+}
+
+fn thin(time: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
+    let stride = time.len().div_ceil(MAX_POINTS).max(1);
+    let mut out: Vec<(f64, f64)> = time.iter().zip(values).step_by(stride).map(|(t, v)| (*t, *v)).collect();
+    if let (Some(t), Some(v)) = (time.last(), values.last()) {
+        if out.last().map(|p| p.0) != Some(*t) {
+            out.push((*t, *v));
+        }
+    }
+    out
+}
+
+/// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180).
+fn field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn num(v: Option<f64>) -> String {
+    v.map(|x| x.to_string()).unwrap_or_default()
+}
+
+fn kind(t: Option<AccidentType>) -> &'static str {
+    match t {
+        Some(AccidentType::Overturning) => "overturning",
+        Some(AccidentType::Sideslip) => "sideslip",
+        Some(AccidentType::Rotation) => "rotation",
+        None => "",
+    }
+}
+
+/// `/simulate` as three panels: lateral displacements, body rotations, contact forces.
+pub fn simulate_svg(r: &SimulateResponse) -> Result<String, String> {
+    let t = &r.time_s;
+    let c = &r.model.criteria;
+    let lines = |names: &[(&str, &str)]| -> Vec<Line> {
+        names
+            .iter()
+            .filter_map(|(key, label)| {
+                r.series.get(*key).map(|v| Line {
+                    label: (*label).into(),
+                    points: thin(t, v),
+                    ..Default::default()
+                })
+            })
+            .collect()
+    };
+    let mut x_markers = vec![
+        (0.0, "gust entry".to_string()),
+        (c.window_s, format!("driver reacts ({} s)", c.window_s)),
+    ];
+    let accident = r.summary.accident_time_s.zip(r.summary.accident_type);
+    if let Some((at, kind)) = accident {
+        x_markers.push((at, format!("{} at {at:.3} s", self::kind(Some(kind)))));
+    }
+    let highlight = accident.map(|_| 2);
+    let title = format!(
+        "{} km/h, gust {} m/s at {}°: ",
+        r.vehicle_speed_kmh, r.gust_speed_ms, r.model.gust.direction_deg
+    );
+    let panels = [
+        Chart {
+            title: format!("{title}lateral displacements"),
+            x_label: "time after gust entry (s)".into(),
+            y_label: "lateral displacement (m)".into(),
+            lines: lines(&[
+                ("y_v_m", "body Yv"),
+                ("y_s_front_m", "front axle Ys"),
+                ("y_c1_m", "tyre 1 Yc1"),
+            ]),
+            x_markers: x_markers.clone(),
+            y_markers: vec![(c.sideslip_m, format!("sideslip limit {} m", c.sideslip_m))],
+            legend: Corner::UpperLeft,
+            highlight_x_marker: highlight,
+            ..Default::default()
+        },
+        Chart {
+            title: format!("{title}body rotations"),
+            x_label: "time after gust entry (s)".into(),
+            y_label: "rotation (rad)".into(),
+            lines: lines(&[
+                ("phi_v_rad", "roll φv"),
+                ("psi_v_rad", "yaw ψv"),
+                ("theta_v_rad", "pitch θv"),
+            ]),
+            x_markers: x_markers.clone(),
+            y_markers: vec![(c.rotation_rad, format!("rotation limit {} rad", c.rotation_rad))],
+            highlight_x_marker: highlight,
+            ..Default::default()
+        },
+        Chart {
+            title: format!("{title}vertical contact forces"),
+            x_label: "time after gust entry (s)".into(),
+            y_label: "contact force (kN)".into(),
+            lines: lines(&[
+                ("fv1_kn", "Fv1 windward front"),
+                ("fv2_kn", "Fv2 windward rear"),
+                ("fv3_kn", "Fv3 leeward front"),
+                ("fv4_kn", "Fv4 leeward rear"),
+            ]),
+            x_markers,
+            y_markers: vec![(c.overturning_kn, format!("overturning at {} kN", c.overturning_kn))],
+            legend: Corner::LowerRight,
+            highlight_x_marker: highlight,
+            ..Default::default()
+        },
+    ];
+    stack_svg(&panels, WIDTH, PANEL_HEIGHT)
+}
+
+/// `/simulate` as CSV: `time_s` and every series, one row per sample.
+pub fn simulate_csv(r: &SimulateResponse) -> String {
+    let mut out = String::from("time_s");
+    for name in r.series.keys() {
+        out.push(',');
+        out.push_str(name);
+    }
+    out.push('\n');
+    for (k, t) in r.time_s.iter().enumerate() {
+        let _ = write!(out, "{t}");
+        for v in r.series.values() {
+            let _ = write!(out, ",{}", v[k]);
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// `/sweep` as the paper's Figs. 9–10: accident speed against gust speed, one line per road
+/// class and suspension, the accident type marked at each point.
+pub fn sweep_svg(r: &SweepResponse) -> Result<String, String> {
+    let mut lines: Vec<Line> = Vec::new();
+    let mut keys: Vec<(String, f64)> = Vec::new();
+    for row in &r.rows {
+        let class = serde_json::to_value(row.road_class)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        let key = (class.clone(), row.suspension_scale);
+        let i = match keys.iter().position(|k| *k == key) {
+            Some(i) => i,
+            None => {
+                keys.push(key);
+                let road = if class == "none" { "smooth" } else { class.as_str() };
+                lines.push(Line {
+                    label: format!("{road} road, suspension ×{}", row.suspension_scale),
+                    ..Default::default()
+                });
+                lines.len() - 1
+            }
+        };
+        if let Some(v) = row.accident_speed_kmh {
+            lines[i].points.push((row.gust_speed_ms, v));
+            if let Some(t) = row.accident_type {
+                lines[i].marks.push((row.gust_speed_ms, v, shape(t)));
+            }
+        }
+    }
+    Chart {
+        title: "Accident vehicle speed against gust speed".into(),
+        x_label: "gust speed Um (m/s)".into(),
+        y_label: "accident vehicle speed (km/h)".into(),
+        lines,
+        mark_legend: accident_legend(),
+        legend: Corner::LowerLeft,
+        ..Default::default()
+    }
+    .to_svg(WIDTH, PANEL_HEIGHT)
+}
+
+/// `/sweep` as CSV, one row per combination.
+pub fn sweep_csv(r: &SweepResponse) -> String {
+    let mut out = String::from(
+        "gust_speed_ms,road_class,suspension_scale,damping_scale,accident_speed_kmh,accident_type,last_safe_speed_kmh\n",
+    );
+    for row in &r.rows {
+        let class = serde_json::to_value(row.road_class)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{}",
+            row.gust_speed_ms,
+            class,
+            row.suspension_scale,
+            row.damping_scale,
+            num(row.accident_speed_kmh),
+            kind(row.accident_type),
+            num(row.last_safe_speed_kmh)
+        );
+    }
+    out
+}
+
+/// `/speed-limits` as a step chart: the posted limit of each class across the gust bands
+/// (closed drawn at 0 and marked with a square).
+pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, String> {
+    let unit = unit_label(r.gust_unit);
+    let sign = sign_label(r.signage.unit);
+    let mut edges: Vec<f64> = vec![r.table.first().and_then(|row| row.gust_above).unwrap_or(0.0)];
+    edges.extend(r.table.iter().map(|row| row.gust_up_to));
+    let n_classes = r.table.first().map_or(0, |row| row.limits.len());
+    let lines = (0..n_classes)
+        .map(|c| {
+            let values: Vec<f64> = r
+                .table
+                .iter()
+                .map(|row| match row.limits[c].status {
+                    LimitStatus::Closed => 0.0,
+                    _ => row.limits[c].limit.unwrap_or(f64::NAN),
+                })
+                .collect();
+            let marks = r
+                .table
+                .iter()
+                .zip(&values)
+                .filter(|(row, _)| row.limits[c].status == LimitStatus::Closed)
+                .map(|(row, _)| (row.gust_up_to, 0.0, MarkShape::Square))
+                .collect();
+            Line {
+                label: r.table[0].limits[c].class.clone(),
+                points: crate::plot::steps(&edges, &values)
+                    .into_iter()
+                    .filter(|p| p.1.is_finite())
+                    .collect(),
+                marks,
+                ..Default::default()
+            }
+        })
+        .collect();
+    let top = r
+        .table
+        .iter()
+        .flat_map(|row| row.limits.iter().filter_map(|l| l.limit))
+        .fold(0.0, f64::max);
+    Chart {
+        title: "Speed limit per vehicle class by gust band".into(),
+        x_label: format!("gust speed ({unit})"),
+        y_label: format!("posted limit ({sign}); 0 = closed"),
+        lines,
+        mark_legend: vec![(MarkShape::Square, "closed".into())],
+        legend: Corner::LowerLeft,
+        y_range: Some((-0.05 * top.max(10.0), 1.12 * top.max(10.0))),
+        ..Default::default()
+    }
+    .to_svg(WIDTH, PANEL_HEIGHT)
+}
+
+/// `/speed-limits` as CSV: one row per band and class, the restriction table a bridge publishes.
+pub fn speed_limits_csv(r: &SpeedLimitsResponse) -> String {
+    let unit = unit_label(r.gust_unit);
+    let sign = sign_label(r.signage.unit);
+    // Units in the column names, as everywhere: `ms`, `kmh`, `mph`, `knots`.
+    let token = |u: &str| u.replace("m/s", "ms").replace("km/h", "kmh");
+    let mut out = format!(
+        "gust_above_{u},gust_up_to_{u},design_gust_ms,class,status,limit_{s},limit_kmh,binding_accident_type,binding_accident_speed_kmh,binding_gust_direction_deg,tightened_by_lower_band\n",
+        u = token(unit),
+        s = token(sign),
+    );
+    for row in &r.table {
+        for l in &row.limits {
+            let status = match l.status {
+                LimitStatus::Open => "open",
+                LimitStatus::Restricted => "restricted",
+                LimitStatus::Closed => "closed",
+            };
+            let _ = writeln!(
+                out,
+                "{},{},{},{},{},{},{},{},{},{},{}",
+                num(row.gust_above),
+                row.gust_up_to,
+                row.design_gust_ms,
+                field(&l.class),
+                status,
+                num(l.limit),
+                num(l.limit_kmh),
+                kind(l.binding_accident_type),
+                num(l.binding_accident_speed_kmh),
+                l.binding_gust_direction_deg,
+                l.tightened_by_lower_band
+            );
+        }
+    }
+    out
+}
+
+/// `/characteristic-wind`: the critical gust against vehicle speed, the accident type marked.
+pub fn characteristic_wind_svg(r: &CharacteristicWindResponse) -> Result<String, String> {
+    let points: Vec<(f64, f64)> = r
+        .curve
+        .iter()
+        .filter_map(|p| p.critical_gust_ms.map(|g| (p.vehicle_speed_kmh, g)))
+        .collect();
+    let marks = r
+        .curve
+        .iter()
+        .filter_map(|p| Some((p.vehicle_speed_kmh, p.critical_gust_ms?, shape(p.accident_type?))))
+        .collect();
+    Chart {
+        title: "Characteristic wind curve".into(),
+        x_label: "vehicle speed (km/h)".into(),
+        y_label: "lowest gust speed with an accident (m/s)".into(),
+        lines: vec![Line {
+            label: "critical gust".into(),
+            points,
+            marks,
+            ..Default::default()
+        }],
+        mark_legend: accident_legend(),
+        legend: Corner::LowerLeft,
+        ..Default::default()
+    }
+    .to_svg(WIDTH, PANEL_HEIGHT)
+}
+
+/// `/characteristic-wind` as CSV.
+pub fn characteristic_wind_csv(r: &CharacteristicWindResponse) -> String {
+    let mut out = String::from("vehicle_speed_kmh,critical_gust_ms,accident_type,last_safe_gust_ms,evaluations\n");
+    for p in &r.curve {
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{}",
+            p.vehicle_speed_kmh,
+            num(p.critical_gust_ms),
+            kind(p.accident_type),
+            num(p.last_safe_gust_ms),
+            p.evaluations
+        );
+    }
+    out
+}
+
+/// `/accident-probability`: the share of roads with an accident at or below each speed (and at
+/// each speed, when computed).
+pub fn accident_probability_svg(r: &AccidentProbabilityResponse) -> Result<String, String> {
+    let mut lines = vec![Line {
+        label: "accident speed at or below v".into(),
+        points: r
+            .probability
+            .iter()
+            .map(|p| (p.vehicle_speed_kmh, p.share_accident_at_or_below))
+            .collect(),
+        ..Default::default()
+    }];
+    if r.probability.iter().all(|p| p.share_accident_at.is_some()) && !r.probability.is_empty() {
+        lines.push(Line {
+            label: "accident at v".into(),
+            points: r
+                .probability
+                .iter()
+                .filter_map(|p| p.share_accident_at.map(|s| (p.vehicle_speed_kmh, s)))
+                .collect(),
+            dashed: true,
+            ..Default::default()
+        });
+    }
+    let x_markers = r
+        .quantiles
+        .iter()
+        .filter_map(|q| {
+            q.accident_speed_kmh
+                .map(|v| (v, format!("{} % quantile {v} km/h", q.quantile * 100.0)))
+        })
+        .collect();
+    Chart {
+        title: format!("{} road realisations, gust {} m/s", r.seeds, r.gust_speed_ms),
+        x_label: "vehicle speed v (km/h)".into(),
+        y_label: "share of roads".into(),
+        lines,
+        x_markers,
+        y_range: Some((-0.02, 1.02)),
+        ..Default::default()
+    }
+    .to_svg(WIDTH, PANEL_HEIGHT)
+}
+
+/// `/accident-probability` as CSV, one row per grid speed.
+pub fn accident_probability_csv(r: &AccidentProbabilityResponse) -> String {
+    let mut out = String::from("vehicle_speed_kmh,share_accident_at_or_below,share_accident_at\n");
+    for p in &r.probability {
+        let _ = writeln!(
+            out,
+            "{},{},{}",
+            p.vehicle_speed_kmh,
+            p.share_accident_at_or_below,
+            num(p.share_accident_at)
+        );
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_fields_are_quoted_only_when_needed() {
+        assert_eq!(field("No. 1"), "No. 1");
+        assert_eq!(field("lorry, high-sided"), "\"lorry, high-sided\"");
+        assert_eq!(field("the \"big\" one"), "\"the \"\"big\"\" one\"");
+    }
+
+    #[test]
+    fn long_histories_are_thinned_keeping_the_last_sample() {
+        let t: Vec<f64> = (0..5001).map(f64::from).collect();
+        let p = thin(&t, &t);
+        assert!(p.len() <= MAX_POINTS + 1);
+        assert_eq!(p.last(), Some(&(5000.0, 5000.0)));
+        assert_eq!(thin(&t[..10], &t[..10]).len(), 10);
+    }
+}
