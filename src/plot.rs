@@ -134,11 +134,15 @@ impl Chart {
         }
         for (y, label) in &self.y_markers {
             let style = RGBColor(120, 120, 120).stroke_width(1);
-            chart
+            let series = chart
                 .draw_series(DashedLineSeries::new(vec![(x0, *y), (x1, *y)], 8, 4, style))
-                .map_err(|e| e.to_string())?
-                .label(label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+                .map_err(|e| e.to_string())?;
+            // A marker with no label (the second of a ± pair) stays out of the legend.
+            if !label.is_empty() {
+                series
+                    .label(label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+            }
         }
         for (i, line) in self.lines.iter().enumerate() {
             let color = PALETTE[line.color.unwrap_or(i) % PALETTE.len()];

@@ -137,7 +137,7 @@ async fn a_time_history_chart_marks_the_gust_entry_and_the_criteria() {
         "contact force (kN)",
         "rotation (rad)",
         "gust entry",
-        "sideslip limit 0.5 m",
+        "sideslip limit ±0.5 m",
         "overturning at 0 kN",
         "overturning at 0.185 s",
         "driver reacts (0.5 s)",

@@ -469,3 +469,23 @@ async fn the_fleet_comes_from_the_configured_folder() {
     assert!(r.json()["allowed"].as_str().unwrap().contains("stiff-truck"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[tokio::test]
+async fn the_operators_page_is_served_with_a_same_origin_policy() {
+    let s = state();
+    for (path, content_type) in [
+        ("/", "text/html; charset=utf-8"),
+        ("/ui/app.js", "text/javascript; charset=utf-8"),
+        ("/ui/app.css", "text/css; charset=utf-8"),
+    ] {
+        let r = send(&s, "GET", path, "").await;
+        assert_eq!(r.status, StatusCode::OK, "{path}");
+        assert_eq!(r.content_type(), content_type);
+        let csp = r.headers["content-security-policy"].to_str().unwrap();
+        assert!(csp.starts_with("default-src 'self'"), "{csp}");
+        assert!(!csp.contains("unsafe-inline"), "{csp}");
+    }
+    let page = String::from_utf8(send(&s, "GET", "/", "").await.body).unwrap();
+    assert!(page.contains("<script src=\"/ui/app.js\""));
+    assert!(page.contains("Xu and W.H. Guo"));
+}

@@ -508,25 +508,37 @@ fn strictness(p: &Posting) -> (u8, f64) {
 
 /// The accident speed one direction rests on: the search on a smooth road, the quantile over
 /// seeds on a rough one (with the grid speed below it and the type of the road it came from).
-fn assess(
-    answers: &[SeedAccident],
-    quantile: Option<f64>,
-    grid: &SpeedGrid,
-) -> (Option<f64>, Option<crate::model::accident::AccidentType>, Option<f64>) {
+fn assess(answers: &[SeedAccident], quantile: Option<f64>, grid: &SpeedGrid) -> Assessed {
     let speeds: Vec<Option<f64>> = answers.iter().map(|a| a.accident_speed_kmh).collect();
     let v_a = match quantile {
         Some(q) => risk::quantile(&speeds, q),
         None => speeds[0],
     };
     let Some(v) = v_a else {
-        return (None, None, Some(grid.speed_kmh(grid.len() - 1)));
+        return Assessed {
+            accident_speed_kmh: None,
+            accident_type: None,
+            last_safe_speed_kmh: Some(grid.speed_kmh(grid.len() - 1)),
+            road_seed: None,
+        };
     };
-    let kind = answers
-        .iter()
-        .find(|a| a.accident_speed_kmh == Some(v))
-        .and_then(|a| a.accident_type);
+    let road = answers.iter().find(|a| a.accident_speed_kmh == Some(v));
     let k = ((v - grid.min_speed_kmh) / grid.step_kmh).round() as usize;
-    (Some(v), kind, k.checked_sub(1).map(|j| grid.speed_kmh(j)))
+    Assessed {
+        accident_speed_kmh: Some(v),
+        accident_type: road.and_then(|a| a.accident_type),
+        last_safe_speed_kmh: k.checked_sub(1).map(|j| grid.speed_kmh(j)),
+        road_seed: quantile.and(road.map(|a| a.seed)),
+    }
+}
+
+/// What one direction's answer rests on.
+struct Assessed {
+    accident_speed_kmh: Option<f64>,
+    accident_type: Option<crate::model::accident::AccidentType>,
+    last_safe_speed_kmh: Option<f64>,
+    /// On a rough road, the road seed whose accident speed is the quantile.
+    road_seed: Option<u64>,
 }
 
 /// Runs a speed-limit plan: every (band, class, direction, seed) search in parallel.
@@ -600,16 +612,16 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
                 .enumerate()
                 .map(|(d, &dir)| {
                     let start = b * per_band + c * per_class + d * per_direction;
-                    let (v_a, kind, last_safe) =
-                        assess(&answers[start..start + per_direction], plan.margin.quantile, &grid);
+                    let a = assess(&answers[start..start + per_direction], plan.margin.quantile, &grid);
                     DirectionAssessment {
                         gust_direction_deg: dir,
-                        accident_speed_kmh: v_a,
-                        accident_type: kind,
-                        last_safe_speed_kmh: last_safe,
+                        accident_speed_kmh: a.accident_speed_kmh,
+                        accident_type: a.accident_type,
+                        last_safe_speed_kmh: a.last_safe_speed_kmh,
+                        road_seed: a.road_seed,
                         posting: post_limit(
-                            v_a,
-                            last_safe,
+                            a.accident_speed_kmh,
+                            a.last_safe_speed_kmh,
                             grid.speed_kmh(grid.len() - 1),
                             plan.margin.speed_margin_kmh,
                             &plan.signage,
@@ -634,6 +646,7 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
                 binding_accident_type: binding.accident_type,
                 binding_accident_speed_kmh: binding.accident_speed_kmh,
                 binding_gust_direction_deg: binding.gust_direction_deg,
+                binding_road_seed: binding.road_seed,
                 tightened_by_lower_band: false,
                 directions: assessed,
             };

@@ -111,6 +111,9 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, String> {
         x_markers.push((at, format!("{} at {at:.3} s", self::kind(Some(kind)))));
     }
     let highlight = accident.map(|_| 2);
+    // Tyres 1, 2 are on the side the paper's crosswind (90°) comes from; a gust blowing toward
+    // the vehicle's right (sin β < 0) comes from the side of tyres 3, 4.
+    let left_windward = r.model.gust.direction_deg.to_radians().sin() >= 0.0;
     let title = format!(
         "{} km/h, gust {} m/s at {}°: ",
         r.vehicle_speed_kmh, r.gust_speed_ms, r.model.gust.direction_deg
@@ -126,7 +129,10 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, String> {
                 ("y_c1_m", "tyre 1 Yc1"),
             ]),
             x_markers: x_markers.clone(),
-            y_markers: vec![(c.sideslip_m, format!("sideslip limit {} m", c.sideslip_m))],
+            y_markers: vec![
+                (c.sideslip_m, format!("sideslip limit ±{} m", c.sideslip_m)),
+                (-c.sideslip_m, String::new()),
+            ],
             legend: Corner::UpperLeft,
             highlight_x_marker: highlight,
             ..Default::default()
@@ -141,7 +147,10 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, String> {
                 ("theta_v_rad", "pitch θv"),
             ]),
             x_markers: x_markers.clone(),
-            y_markers: vec![(c.rotation_rad, format!("rotation limit {} rad", c.rotation_rad))],
+            y_markers: vec![
+                (c.rotation_rad, format!("rotation limit ±{} rad", c.rotation_rad)),
+                (-c.rotation_rad, String::new()),
+            ],
             highlight_x_marker: highlight,
             ..Default::default()
         },
@@ -149,12 +158,21 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, String> {
             title: format!("{title}vertical contact forces"),
             x_label: "time after gust entry (s)".into(),
             y_label: "contact force (kN)".into(),
-            lines: lines(&[
-                ("fv1_kn", "Fv1 windward front"),
-                ("fv2_kn", "Fv2 windward rear"),
-                ("fv3_kn", "Fv3 leeward front"),
-                ("fv4_kn", "Fv4 leeward rear"),
-            ]),
+            lines: lines(&if left_windward {
+                [
+                    ("fv1_kn", "Fv1 windward front"),
+                    ("fv2_kn", "Fv2 windward rear"),
+                    ("fv3_kn", "Fv3 leeward front"),
+                    ("fv4_kn", "Fv4 leeward rear"),
+                ]
+            } else {
+                [
+                    ("fv1_kn", "Fv1 leeward front"),
+                    ("fv2_kn", "Fv2 leeward rear"),
+                    ("fv3_kn", "Fv3 windward front"),
+                    ("fv4_kn", "Fv4 windward rear"),
+                ]
+            }),
             x_markers,
             y_markers: vec![(c.overturning_kn, format!("overturning at {} kN", c.overturning_kn))],
             legend: Corner::LowerRight,

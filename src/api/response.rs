@@ -143,6 +143,9 @@ pub struct DirectionAssessment {
     pub accident_type: Option<AccidentType>,
     /// The grid speed just below it; null when the lowest grid speed has an accident.
     pub last_safe_speed_kmh: Option<f64>,
+    /// On a rough road, the road seed whose accident speed is the quantile (to reproduce it
+    /// with `/simulate`); null on a smooth road or with no accident.
+    pub road_seed: Option<u64>,
     pub posting: Posting,
 }
 
@@ -161,6 +164,8 @@ pub struct ClassLimit {
     pub binding_accident_speed_kmh: Option<f64>,
     /// The gust direction, as the binding traffic meets it (degrees).
     pub binding_gust_direction_deg: f64,
+    /// On a rough road, the road seed of the binding accident speed.
+    pub binding_road_seed: Option<u64>,
     /// True when a lower gust band of the ladder posted a lower limit and this band took it
     /// (a limit never rises with the gust).
     pub tightened_by_lower_band: bool,

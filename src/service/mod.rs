@@ -12,6 +12,7 @@ pub mod handlers;
 pub mod metrics;
 pub mod pool;
 pub mod router;
+pub mod ui;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

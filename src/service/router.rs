@@ -93,13 +93,14 @@ async fn track(State(state): State<AppState>, request: Request, next: Next) -> R
     response
 }
 
-/// The whole service as a router: every endpoint, the API page at `/docs`, the OpenAPI
-/// document at `/openapi.json`, request ids, tracing, metrics and the body limit.
+/// The whole service as a router: every endpoint, the operator's page at `/`, the API page at
+/// `/docs`, the OpenAPI document at `/openapi.json`, request ids, tracing, metrics and the body limit.
 pub fn app(state: AppState) -> Router {
     let (router, _) = api_router().split_for_parts();
     let body_limit = state.config.server.body_limit_bytes;
     router
         .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi()))
+        .merge(super::ui::routes())
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(body_limit))

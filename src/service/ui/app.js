@@ -1,0 +1,160 @@
+// The operator's page: every number and chart comes from this service's own endpoints
+// (/vehicles, /speed-limits, /sweep?format=svg, /simulate?format=svg); nothing else is loaded.
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+const CURVE_GUSTS_MS = [10, 12.5, 15, 17.5, 20, 22.5, 25, 27.5, 30];
+let inflight = null;
+
+async function post(path, body, signal) {
+  const response = await fetch(path, {
+    method: "POST",
+    headers: { "content-type": "application/json" },
+    body: JSON.stringify(body),
+    signal,
+  });
+  const text = await response.text();
+  if (!response.ok) {
+    let detail = text;
+    try { const p = JSON.parse(text); detail = p.detail + (p.allowed ? " (allowed: " + p.allowed + ")" : ""); } catch (_) { /* not JSON */ }
+    throw new Error(path + ": " + detail);
+  }
+  return text;
+}
+
+function say(message, isError) {
+  const s = $("status");
+  s.textContent = message;
+  s.classList.toggle("error", Boolean(isError));
+}
+
+function limitText(l, sign) {
+  if (l.status === "closed") return "closed";
+  if (l.limit === null) return "no wind restriction";
+  return l.limit + " " + sign;
+}
+
+function cell(row, text, className) {
+  const td = document.createElement("td");
+  td.textContent = text;
+  if (className) td.className = className;
+  row.appendChild(td);
+  return td;
+}
+
+function showLimits(answer, selected) {
+  const body = $("limits").querySelector("tbody");
+  body.replaceChildren();
+  const band = answer.table[0];
+  const sign = answer.signage.unit;
+  $("limits-caption").textContent =
+    "Gust " + band.gust_up_to + " " + answer.gust_unit + " (design gust " + band.design_gust_ms.toFixed(1) +
+    " m/s) at " + answer.gust_direction_deg + "° to the deck, both directions of traffic.";
+  answer.classes.forEach((c, i) => {
+    const l = band.limits[i];
+    const tr = document.createElement("tr");
+    tr.dataset.class = c.model.vehicle.preset;
+    tr.dataset.status = l.status;
+    tr.dataset.limit = l.limit === null ? "" : String(l.limit);
+    tr.dataset.accidentSpeedKmh = l.binding_accident_speed_kmh === null ? "" : String(l.binding_accident_speed_kmh);
+    tr.classList.toggle("closed", l.status === "closed");
+    tr.classList.toggle("selected", c.model.vehicle.preset === selected);
+    const th = document.createElement("th");
+    th.scope = "row";
+    th.textContent = l.class;
+    tr.appendChild(th);
+    cell(tr, limitText(l, sign), "limit");
+    cell(tr, l.binding_accident_type || "none on the grid");
+    cell(tr, l.binding_accident_speed_kmh === null ? "–" : l.binding_accident_speed_kmh + " km/h");
+    body.appendChild(tr);
+  });
+}
+
+function showSvg(figure, svg, request) {
+  figure.dataset.request = JSON.stringify(request);
+  figure.innerHTML = svg;
+}
+
+async function assess(event) {
+  if (event) event.preventDefault();
+  const form = $("inputs");
+  if (!form.reportValidity()) return;
+  if (inflight) inflight.abort();
+  inflight = new AbortController();
+  const signal = inflight.signal;
+  const preset = $("vehicle").value;
+  const road = { class: $("road").value };
+  const limitsRequest = {
+    gust_speed: Number($("gust").value),
+    gust_unit: $("unit").value,
+    gust_direction_deg: Number($("direction").value),
+    road,
+    signage: { unit: $("sign").value },
+  };
+  say("Assessing…");
+  $("assess").disabled = true;
+  try {
+    const answer = JSON.parse(await post("/speed-limits", limitsRequest, signal));
+    $("limits").dataset.request = JSON.stringify(limitsRequest);
+    showLimits(answer, preset);
+    const index = Math.max(0, answer.classes.findIndex((c) => c.model.vehicle.preset === preset));
+    const mine = answer.table[0].limits[index];
+    const direction = mine.binding_gust_direction_deg;
+    // On a rough road, the road realisation whose accident speed binds the limit.
+    const seeded = mine.binding_road_seed === null ? road : { ...road, seed: mine.binding_road_seed };
+    const curveRequest = {
+      gust_speeds_ms: CURVE_GUSTS_MS,
+      vehicle: { preset },
+      road: seeded,
+      gust: { direction_deg: direction },
+    };
+    const speed = mine.binding_accident_speed_kmh ?? mine.limit_kmh ?? 100;
+    const historyRequest = {
+      vehicle_speed_kmh: speed,
+      gust_speed_ms: answer.table[0].design_gust_ms,
+      vehicle: { preset },
+      road: seeded,
+      gust: { direction_deg: direction },
+      output: { decimation: 2 },
+    };
+    const [curve, history] = await Promise.all([
+      post("/sweep?format=svg", curveRequest, signal),
+      post("/simulate?format=svg", historyRequest, signal),
+    ]);
+    showSvg($("curve"), curve, curveRequest);
+    showSvg($("history"), history, historyRequest);
+    $("history-caption").textContent =
+      "At " + speed + " km/h" + (mine.binding_accident_speed_kmh === null ? "" : ", the accident speed,") +
+      " in the design gust of " + historyRequest.gust_speed_ms.toFixed(1) + " m/s" +
+      (seeded.seed === undefined ? "" : ", on road realisation " + seeded.seed) + ".";
+    $("curve-help").textContent = "The selected class on the selected road" +
+      (seeded.seed === undefined ? "" : " (realisation " + seeded.seed + ", whose accident speed is the 5 % quantile the limit rests on)") +
+      ", wind at " + direction + "° to the traffic that binds; the accident type is marked at each point.";
+    say("Done: " + answer.classes.length + " class" + (answer.classes.length === 1 ? "" : "es") + " assessed.");
+    document.body.dataset.assessments = String(Number(document.body.dataset.assessments || 0) + 1);
+  } catch (e) {
+    if (e.name !== "AbortError") say(e.message, true);
+  } finally {
+    $("assess").disabled = false;
+  }
+}
+
+async function start() {
+  try {
+    const fleet = JSON.parse(await (await fetch("/vehicles")).text());
+    for (const p of fleet.presets) {
+      const o = document.createElement("option");
+      o.value = p.name;
+      o.textContent = p.name + " — " + p.description;
+      $("vehicle").appendChild(o);
+    }
+  } catch (e) {
+    say("Cannot load the vehicle classes: " + e.message, true);
+    return;
+  }
+  $("inputs").addEventListener("submit", assess);
+  for (const id of ["vehicle", "road", "unit", "sign"]) $(id).addEventListener("change", () => assess());
+  assess();
+}
+
+start();

@@ -1,0 +1,141 @@
+// The operator's page in a real browser: Debian's Chromium driven by playwright-core.
+//
+// It loads the page from a running service (BASE_URL), changes the inputs with the keyboard,
+// waits for the limit and the charts, checks that the numbers shown are the API's own, that the
+// drawn accident-speed curve follows the API's numbers, that every request stayed on the
+// service's origin, that the page fits a phone screen, and saves a screenshot (SCREENSHOT).
+// (playwright gives the browser a new, empty profile of its own.)
+import assert from "node:assert/strict";
+import { chromium } from "playwright-core";
+
+const BASE = process.env.BASE_URL ?? "http://127.0.0.1:18210";
+const SCREENSHOT = process.env.SCREENSHOT ?? "operator-page.png";
+
+async function api(path, body) {
+  const r = await fetch(BASE + path, {
+    method: "POST",
+    headers: { "content-type": "application/json" },
+    body: JSON.stringify(body),
+  });
+  assert.equal(r.status, 200, `${path}: ${await r.clone().text()}`);
+  return r.json();
+}
+
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+  args: [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
+  ],
+});
+let failed = false;
+try {
+  const page = await browser.newPage({ viewport: { width: 1100, height: 900 } });
+  const requests = [];
+  page.on("request", (r) => requests.push(r.url()));
+  const errors = [];
+  page.on("pageerror", (e) => errors.push(e.message));
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+
+  await page.goto(BASE + "/");
+  // The first assessment, on the defaults.
+  await page.waitForFunction(() => document.body.dataset.assessments === "1", null, { timeout: 30_000 });
+
+  // Change the inputs as a keyboard user would: Tab to each control, type, Enter to submit.
+  const order = [];
+  await page.keyboard.press("Tab"); // the skip link
+  for (let i = 0; i < 8; i++) {
+    await page.keyboard.press("Tab");
+    order.push(await page.evaluate(() => document.activeElement.id));
+  }
+  for (const id of ["vehicle", "road", "gust", "unit", "direction", "sign", "assess"]) {
+    assert.ok(order.includes(id), `#${id} is reachable with Tab: ${order}`);
+  }
+  await page.selectOption("#road", "very_good"); // a change submits by itself
+  await page.waitForFunction(() => document.body.dataset.assessments === "2", null, { timeout: 30_000 });
+  await page.selectOption("#unit", "mph");
+  await page.waitForFunction(() => document.body.dataset.assessments === "3", null, { timeout: 30_000 });
+  await page.focus("#gust");
+  await page.keyboard.press("Control+A");
+  await page.keyboard.type("50");
+  await page.focus("#direction");
+  await page.keyboard.press("Control+A");
+  await page.keyboard.type("75");
+  await page.keyboard.press("Enter");
+  await page.waitForFunction(() => document.body.dataset.assessments === "4", null, { timeout: 30_000 });
+  await page.waitForSelector("#curve svg polyline", { state: "attached" });
+  await page.waitForSelector("#history svg polyline", { state: "attached" });
+
+  // The request the page made carries the inputs.
+  const limitsRequest = JSON.parse(await page.getAttribute("#limits", "data-request"));
+  assert.deepEqual(limitsRequest, {
+    gust_speed: 50, gust_unit: "mph", gust_direction_deg: 75,
+    road: { class: "very_good" }, signage: { unit: "km/h" },
+  });
+  // The numbers shown are the API's.
+  const shown = await page.$$eval("#limits tbody tr", (rows) => rows.map((r) => ({
+    status: r.dataset.status, limit: r.dataset.limit, accident: r.dataset.accidentSpeedKmh,
+    text: r.querySelector("td.limit").textContent,
+  })));
+  const answer = await api("/speed-limits", limitsRequest);
+  const expected = answer.table[0].limits;
+  assert.equal(shown.length, expected.length);
+  shown.forEach((s, i) => {
+    const e = expected[i];
+    assert.equal(s.status, e.status);
+    assert.equal(s.limit, e.limit === null ? "" : String(e.limit));
+    assert.equal(s.accident, e.binding_accident_speed_kmh === null ? "" : String(e.binding_accident_speed_kmh));
+    if (e.status === "restricted") assert.equal(s.text, `${e.limit} km/h`);
+  });
+  assert.ok(expected.some((e) => e.status === "restricted"), "50 mph on a very good road posts a limit");
+  assert.ok(answer.table[0].design_gust_ms > 22.3 && answer.table[0].design_gust_ms < 22.4, "50 mph = 22.352 m/s");
+
+  // The drawn curve follows the API's accident speeds: one polyline point per gust with an
+  // accident, and the pixel height moves opposite to the accident speed (SVG y grows downward).
+  const curveRequest = JSON.parse(await page.getAttribute("#curve", "data-request"));
+  assert.equal(curveRequest.road.class, "very_good");
+  const sweep = await api("/sweep", curveRequest);
+  const speeds = sweep.rows.filter((r) => r.accident_speed_kmh !== null).map((r) => r.accident_speed_kmh);
+  const curves = await page.$$eval("#curve svg polyline", (lines) =>
+    lines.map((l) => l.getAttribute("points").trim().split(/\s+/).map((p) => p.split(",").map(Number)))
+      .filter((pts) => pts.length > 2));
+  assert.equal(curves.length, 1, "one curve for one class and road");
+  const drawn = curves[0];
+  assert.equal(drawn.length, speeds.length);
+  for (let k = 1; k < drawn.length; k++) {
+    assert.ok(drawn[k][0] > drawn[k - 1][0], "x grows with the gust");
+    const dv = speeds[k] - speeds[k - 1];
+    const dy = drawn[k][1] - drawn[k - 1][1];
+    assert.ok(dv === 0 ? Math.abs(dy) < 0.5 : Math.sign(dy) === -Math.sign(dv), `point ${k}: Δv ${dv}, Δy ${dy}`);
+  }
+  // The marks: one per accident on the curve, plus the three legend entries.
+  const marks = await page.$$eval("#curve svg circle, #curve svg polygon", (m) => m.length);
+  assert.equal(marks, speeds.length + 2, "a circle or triangle at each point, two in the legend");
+  const history = await page.textContent("#history svg");
+  assert.ok(history.includes("gust entry") && history.includes("contact force (kN)"));
+  // The history is run at the binding accident speed on the binding road: it shows that accident.
+  const binding = expected[0];
+  if (binding.binding_accident_type) {
+    assert.ok(history.includes(`${binding.binding_accident_type} at `), "the accident is marked on the time history");
+    assert.equal(curveRequest.road.seed, binding.binding_road_seed ?? undefined);
+  }
+
+  // Nothing left the service's origin, and the page raised no error.
+  assert.ok(requests.length >= 6, requests.join("\n"));
+  for (const u of requests) assert.ok(u.startsWith(BASE + "/"), `a request left the origin: ${u}`);
+  assert.deepEqual(errors, []);
+
+  await page.screenshot({ path: SCREENSHOT, fullPage: true });
+
+  // On a phone: nothing wider than the screen.
+  await page.setViewportSize({ width: 390, height: 844 });
+  const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  assert.ok(overflow <= 0, `the page is ${overflow} px wider than a phone screen`);
+  console.log(`operator page: ${shown.length} class(es), limit ${shown[0].text}, ${drawn.length}-point curve, ${requests.length} same-origin requests; screenshot ${SCREENSHOT}`);
+} catch (e) {
+  failed = true;
+  console.error(e);
+} finally {
+  await browser.close();
+}
+process.exit(failed ? 1 : 0);
