@@ -45,7 +45,7 @@ pub struct Chart {
     pub mark_legend: Vec<(MarkShape, String)>,
     /// Fixed y range; `None` fits the data.
     pub y_range: Option<(f64, f64)>,
-    /// Where the legend goes (upper right by default).
+    /// Where the legend goes (upper left by default).
     pub legend: Corner,
     /// Draw the vertical marker with this index in red (e.g. the accident).
     pub highlight_x_marker: Option<usize>,
@@ -54,8 +54,8 @@ pub struct Chart {
 /// A corner of the plotting area.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Corner {
-    #[default]
     UpperRight,
+    #[default]
     UpperLeft,
     LowerRight,
     LowerLeft,

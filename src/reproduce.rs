@@ -521,9 +521,16 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                 .collect(),
             dashed: *c != Convention::Physical,
             color: None,
-            ..Default::default()
+            // The accident type at each point, as the paper marks it.
+            marks: GUSTS_MS
+                .iter()
+                .zip(row)
+                .filter_map(|(g, a)| Some((*g, a.accident_speed_kmh?, crate::api::render::mark_of(a.accident_type?))))
+                .collect(),
         });
     }
+    fig9.mark_legend = crate::api::render::accident_legend();
+    fig9.legend = crate::plot::Corner::LowerLeft;
     fig9.lines.retain(|l| !l.points.is_empty());
     // Six lines are legible; keep the rigid and normal systems of both conventions plus 0.5×.
     fig9.lines

@@ -21,7 +21,8 @@ const PANEL_HEIGHT: u32 = 420;
 /// Points per line drawn: longer histories are thinned (every n-th sample, the last kept).
 const MAX_POINTS: usize = 2_000;
 
-fn shape(t: AccidentType) -> MarkShape {
+/// The mark of an accident type: ○ overturning, △ sideslip, × rotation.
+pub fn mark_of(t: AccidentType) -> MarkShape {
     match t {
         AccidentType::Overturning => MarkShape::Circle,
         AccidentType::Sideslip => MarkShape::Triangle,
@@ -29,7 +30,8 @@ fn shape(t: AccidentType) -> MarkShape {
     }
 }
 
-fn accident_legend() -> Vec<(MarkShape, String)> {
+/// The legend of the accident-type marks.
+pub fn accident_legend() -> Vec<(MarkShape, String)> {
     vec![
         (MarkShape::Circle, "overturning".into()),
         (MarkShape::Triangle, "sideslip".into()),
@@ -151,6 +153,7 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, String> {
                 (c.rotation_rad, format!("rotation limit ±{} rad", c.rotation_rad)),
                 (-c.rotation_rad, String::new()),
             ],
+            legend: Corner::UpperRight,
             highlight_x_marker: highlight,
             ..Default::default()
         },
@@ -227,7 +230,7 @@ pub fn sweep_svg(r: &SweepResponse) -> Result<String, String> {
         if let Some(v) = row.accident_speed_kmh {
             lines[i].points.push((row.gust_speed_ms, v));
             if let Some(t) = row.accident_type {
-                lines[i].marks.push((row.gust_speed_ms, v, shape(t)));
+                lines[i].marks.push((row.gust_speed_ms, v, mark_of(t)));
             }
         }
     }
@@ -370,7 +373,7 @@ pub fn characteristic_wind_svg(r: &CharacteristicWindResponse) -> Result<String,
     let marks = r
         .curve
         .iter()
-        .filter_map(|p| Some((p.vehicle_speed_kmh, p.critical_gust_ms?, shape(p.accident_type?))))
+        .filter_map(|p| Some((p.vehicle_speed_kmh, p.critical_gust_ms?, mark_of(p.accident_type?))))
         .collect();
     Chart {
         title: "Characteristic wind curve".into(),
