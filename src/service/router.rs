@@ -34,7 +34,8 @@ use super::handlers;
             occurs.\n\nBeyond the paper, for operators: any wind direction and gusts that rise over a time, Monte Carlo over \
             road realisations (`/accident-probability`), the characteristic wind curve (`/characteristic-wind`) and \
             speed-limit advisories with margins and signage rounding, for the gust now or a ladder of gust bands \
-            (`/speed-limits`).\n\nErrors are application/problem+json (RFC 9457) with the offending `field` and its `allowed` range.",
+            (`/speed-limits`).\n\nThe solver endpoints answer JSON, an SVG chart (`Accept: image/svg+xml` or `?format=svg`) \
+            or a CSV table (`Accept: text/csv` or `?format=csv`); the operator's page is at `/`.\n\nErrors are application/problem+json (RFC 9457) with the offending `field` and its `allowed` range.",
         license(name = "MIT OR Apache-2.0"),
     ),
     tags(
