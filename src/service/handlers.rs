@@ -16,7 +16,6 @@ use super::cache::Lookup;
 use super::error::{AppError, Problem};
 use super::format::{self, FormatQuery, OutputFormat, Renderers};
 use super::pool::PoolError;
-use crate::api::ApiError;
 use crate::api::error::parse;
 use crate::api::ops::{self, Plan};
 use crate::api::request::{
@@ -28,6 +27,7 @@ use crate::api::response::{
     SpeedLimitsResponse, SweepResponse,
 };
 use crate::api::vehicles::{self, ParameterInfo};
+use crate::api::{ApiError, Context};
 use crate::api::{decision, render};
 use crate::model::simulate::Cancel;
 
@@ -184,6 +184,49 @@ where
     Ok(response)
 }
 
+/// A solver endpoint: its operation name, validation, run and renderers.
+struct Endpoint<R, P, T> {
+    operation: &'static str,
+    /// Whether answers go through the cache (all but `/simulate`).
+    cached: bool,
+    plan: fn(&R, &Context) -> Result<P, ApiError>,
+    run: fn(&P, &Cancel) -> Result<T, ApiError>,
+    renderers: Renderers<T>,
+}
+
+/// A request as it arrived.
+struct Incoming {
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+}
+
+/// negotiate → parse → validate → (cache →) pool → solve → render, for every solver endpoint
+/// that gives all three formats.
+async fn serve_endpoint<R, P, T>(
+    state: &AppState,
+    incoming: Incoming,
+    e: Endpoint<R, P, T>,
+) -> Result<Response, AppError>
+where
+    R: serde::de::DeserializeOwned,
+    P: Plan + Send + 'static,
+    T: Serialize + serde::de::DeserializeOwned + Send + 'static,
+{
+    let format = format_of(incoming.query, &incoming.headers, ALL_FORMATS)?;
+    let body = incoming.body.map_err(body_error(state))?;
+    let request: R = parse(&body)?;
+    let plan = (e.plan)(&request, &state.ctx)?;
+    let run = e.run;
+    if e.cached {
+        let (json, lookup) = cached(state, e.operation, plan, run).await?;
+        answer(json, Some(lookup), format, e.renderers).await
+    } else {
+        let json = solve(state, e.operation, move |cancel| run(&plan, cancel)).await?;
+        answer(json, None, format, e.renderers).await
+    }
+}
+
 /// The error answers every solver endpoint documents.
 #[derive(utoipa::IntoResponses)]
 #[allow(dead_code)] // a description for the OpenAPI document, never constructed
@@ -255,21 +298,18 @@ pub async fn sweep(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let format = format_of(query, &headers, ALL_FORMATS)?;
-    let body = body.map_err(body_error(&state))?;
-    let request: SweepRequest = parse(&body)?;
-    let plan = ops::plan_sweep(&request, &state.ctx)?;
-    let (json, lookup) = cached(&state, "sweep", plan, ops::run_sweep).await?;
-    answer::<SweepResponse>(
-        json,
-        Some(lookup),
-        format,
-        Renderers {
+    let incoming = Incoming { query, headers, body };
+    let endpoint = Endpoint {
+        operation: "sweep",
+        cached: true,
+        plan: ops::plan_sweep,
+        run: ops::run_sweep,
+        renderers: Renderers {
             svg: render::sweep_svg,
             csv: render::sweep_csv,
         },
-    )
-    .await
+    };
+    serve_endpoint(&state, incoming, endpoint).await
 }
 
 /// Monte Carlo over road seeds: quantiles and distribution of the accident speed of one gust.
@@ -291,21 +331,18 @@ pub async fn accident_probability(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let format = format_of(query, &headers, ALL_FORMATS)?;
-    let body = body.map_err(body_error(&state))?;
-    let request: AccidentProbabilityRequest = parse(&body)?;
-    let plan = decision::plan_accident_probability(&request, &state.ctx)?;
-    let (json, lookup) = cached(&state, "accident_probability", plan, decision::run_accident_probability).await?;
-    answer::<AccidentProbabilityResponse>(
-        json,
-        Some(lookup),
-        format,
-        Renderers {
+    let incoming = Incoming { query, headers, body };
+    let endpoint = Endpoint {
+        operation: "accident_probability",
+        cached: true,
+        plan: decision::plan_accident_probability,
+        run: decision::run_accident_probability,
+        renderers: Renderers {
             svg: render::accident_probability_svg,
             csv: render::accident_probability_csv,
         },
-    )
-    .await
+    };
+    serve_endpoint(&state, incoming, endpoint).await
 }
 
 /// The characteristic wind curve: the lowest gust speed with an accident at each vehicle speed.
@@ -327,21 +364,18 @@ pub async fn characteristic_wind(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let format = format_of(query, &headers, ALL_FORMATS)?;
-    let body = body.map_err(body_error(&state))?;
-    let request: CharacteristicWindRequest = parse(&body)?;
-    let plan = decision::plan_characteristic_wind(&request, &state.ctx)?;
-    let (json, lookup) = cached(&state, "characteristic_wind", plan, decision::run_characteristic_wind).await?;
-    answer::<CharacteristicWindResponse>(
-        json,
-        Some(lookup),
-        format,
-        Renderers {
+    let incoming = Incoming { query, headers, body };
+    let endpoint = Endpoint {
+        operation: "characteristic_wind",
+        cached: true,
+        plan: decision::plan_characteristic_wind,
+        run: decision::run_characteristic_wind,
+        renderers: Renderers {
             svg: render::characteristic_wind_svg,
             csv: render::characteristic_wind_csv,
         },
-    )
-    .await
+    };
+    serve_endpoint(&state, incoming, endpoint).await
 }
 
 /// The speed limit per vehicle class for the gust now, or a bridge's restriction table for a
@@ -364,21 +398,18 @@ pub async fn speed_limits(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let format = format_of(query, &headers, ALL_FORMATS)?;
-    let body = body.map_err(body_error(&state))?;
-    let request: SpeedLimitsRequest = parse(&body)?;
-    let plan = decision::plan_speed_limits(&request, &state.ctx)?;
-    let (json, lookup) = cached(&state, "speed_limits", plan, decision::run_speed_limits).await?;
-    answer::<SpeedLimitsResponse>(
-        json,
-        Some(lookup),
-        format,
-        Renderers {
+    let incoming = Incoming { query, headers, body };
+    let endpoint = Endpoint {
+        operation: "speed_limits",
+        cached: true,
+        plan: decision::plan_speed_limits,
+        run: decision::run_speed_limits,
+        renderers: Renderers {
             svg: render::speed_limits_svg,
             csv: render::speed_limits_csv,
         },
-    )
-    .await
+    };
+    serve_endpoint(&state, incoming, endpoint).await
 }
 
 /// Time histories of every DOF and contact force at one vehicle speed, with a summary.
@@ -399,21 +430,18 @@ pub async fn simulate(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let format = format_of(query, &headers, ALL_FORMATS)?;
-    let body = body.map_err(body_error(&state))?;
-    let request: SimulateRequest = parse(&body)?;
-    let plan = ops::plan_simulate(&request, &state.ctx)?;
-    let json = solve(&state, "simulate", move |cancel| ops::run_simulate(&plan, cancel)).await?;
-    answer::<SimulateResponse>(
-        json,
-        None,
-        format,
-        Renderers {
+    let incoming = Incoming { query, headers, body };
+    let endpoint = Endpoint {
+        operation: "simulate",
+        cached: false,
+        plan: ops::plan_simulate,
+        run: ops::run_simulate,
+        renderers: Renderers {
             svg: render::simulate_svg,
             csv: render::simulate_csv,
         },
-    )
-    .await
+    };
+    serve_endpoint(&state, incoming, endpoint).await
 }
 
 /// A vehicle class of the fleet and its parameters.
