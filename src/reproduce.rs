@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use crate::api::request::{AeroBlock, CriteriaBlock, GustBlock, RoadBlock, RoadClassName, SolverBlock, VehicleBlock};
+use crate::api::request::{
+    AeroBlock, CriteriaBlock, GustBlock, ModelBlocks, RoadBlock, RoadClassName, SolverBlock, VehicleBlock,
+};
 use crate::api::setup::{Context, ModelSetup};
 use crate::model::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use crate::model::aero::Convention;
@@ -74,16 +76,15 @@ pub fn setup(
         convention: Some(convention),
         ..Default::default()
     };
-    ModelSetup::resolve(
-        &vehicle,
-        &road,
-        &aero,
-        &GustBlock::default(),
-        &CriteriaBlock::default(),
-        &SolverBlock::default(),
-        &Context::default(),
-    )
-    .expect("the reproduction's cases are valid")
+    let blocks = ModelBlocks {
+        vehicle: &vehicle,
+        road: &road,
+        aero: &aero,
+        gust: &GustBlock::default(),
+        criteria: &CriteriaBlock::default(),
+        solver: &SolverBlock::default(),
+    };
+    ModelSetup::resolve(blocks, &Context::default()).expect("the reproduction's cases are valid")
 }
 
 fn cell(a: &AccidentSpeed) -> String {

@@ -12,7 +12,7 @@ use serde::Serialize;
 use super::error::{ApiError, FieldError};
 use super::ops::{Plan, check_bisect, gust};
 use super::request::{
-    AccidentProbabilityRequest, CharacteristicWindRequest, GustBlock, SpeedLimitsRequest, VehicleBlock,
+    AccidentProbabilityRequest, CharacteristicWindRequest, GustBlock, ModelBlocks, SpeedLimitsRequest, VehicleBlock,
 };
 use super::response::{
     AccidentProbabilityResponse, CharacteristicWindResponse, ClassLimit, ClassSetup, DirectionAssessment, GustBandRow,
@@ -78,15 +78,7 @@ pub fn plan_accident_probability(
     ctx: &Context,
 ) -> Result<AccidentProbabilityPlan, ApiError> {
     let limits = &ctx.limits;
-    let setup = ModelSetup::resolve(
-        &req.vehicle,
-        &req.road,
-        &req.aero,
-        &req.gust,
-        &req.criteria,
-        &req.solver,
-        ctx,
-    )?;
+    let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
     let seeds = seeds("seeds", req.seeds, limits)?;
     let quantiles = req.quantiles.clone().unwrap_or_else(|| vec![0.05, 0.5, 0.95]);
@@ -194,15 +186,7 @@ pub fn plan_characteristic_wind(
     ctx: &Context,
 ) -> Result<CharacteristicWindPlan, ApiError> {
     let limits = &ctx.limits;
-    let setup = ModelSetup::resolve(
-        &req.vehicle,
-        &req.road,
-        &req.aero,
-        &req.gust,
-        &req.criteria,
-        &req.solver,
-        ctx,
-    )?;
+    let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
     let speeds = req
         .vehicle_speeds_kmh
         .clone()
@@ -407,16 +391,15 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
             field: format!("vehicle_classes[{i}].{}", e.field.trim_start_matches("vehicle.")),
             ..e
         };
-        let setup = ModelSetup::resolve(
-            &block,
-            &req.road,
-            &req.aero,
-            &gust_block,
-            &req.criteria,
-            &req.solver,
-            ctx,
-        )
-        .map_err(|e| {
+        let blocks = ModelBlocks {
+            vehicle: &block,
+            road: &req.road,
+            aero: &req.aero,
+            gust: &gust_block,
+            criteria: &req.criteria,
+            solver: &req.solver,
+        };
+        let setup = ModelSetup::resolve(blocks, ctx).map_err(|e| {
             if e.field.starts_with("vehicle.") {
                 prefix(e)
             } else {

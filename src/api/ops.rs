@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::error::{ApiError, FieldError};
-use super::request::{AccidentSpeedRequest, RoadBlock, RoadClassName, SimulateRequest, SweepRequest};
+use super::request::{AccidentSpeedRequest, ModelBlocks, RoadBlock, RoadClassName, SimulateRequest, SweepRequest};
 use super::response::{AccidentSpeedResponse, SearchReport, SimulateResponse, SweepResponse, SweepRow};
 use super::setup::{self, Context, ModelSetup, RoadSetup, SearchSetup, check_run_length, within};
 use crate::model::accident::{SearchMethod, accident_speed};
@@ -78,15 +78,7 @@ pub(crate) fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str
 
 /// Validates a `simulate` request.
 pub fn plan_simulate(req: &SimulateRequest, ctx: &Context) -> Result<SimulatePlan, ApiError> {
-    let setup = ModelSetup::resolve(
-        &req.vehicle,
-        &req.road,
-        &req.aero,
-        &req.gust,
-        &req.criteria,
-        &req.solver,
-        ctx,
-    )?;
+    let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
     let limits = &ctx.limits;
     let vehicle_speed_kmh = within("vehicle_speed_kmh", req.vehicle_speed_kmh, 0.1, 300.0, "km/h")?;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
@@ -157,15 +149,7 @@ pub fn run_simulate(plan: &SimulatePlan, cancel: &Cancel) -> Result<SimulateResp
 
 /// Validates an `accident-speed` request.
 pub fn plan_accident_speed(req: &AccidentSpeedRequest, ctx: &Context) -> Result<AccidentSpeedPlan, ApiError> {
-    let setup = ModelSetup::resolve(
-        &req.vehicle,
-        &req.road,
-        &req.aero,
-        &req.gust,
-        &req.criteria,
-        &req.solver,
-        ctx,
-    )?;
+    let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
     let limits = &ctx.limits;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
     let search = setup::search(&req.search, limits)?;
@@ -241,12 +225,10 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
     let setup = ModelSetup {
         road: roads[0].clone(),
         ..ModelSetup::resolve(
-            &req.vehicle,
-            &common_road,
-            &req.aero,
-            &req.gust,
-            &req.criteria,
-            &req.solver,
+            ModelBlocks {
+                road: &common_road,
+                ..req.model_blocks()
+            },
             ctx,
         )?
     };

@@ -449,6 +449,44 @@ pub struct SpeedLimitsRequest {
     pub solver: SolverBlock,
 }
 
+/// The blocks every model needs, borrowed from a request, resolved together by
+/// [`super::setup::ModelSetup::resolve`].
+#[derive(Debug, Clone, Copy)]
+pub struct ModelBlocks<'a> {
+    pub vehicle: &'a VehicleBlock,
+    pub road: &'a RoadBlock,
+    pub aero: &'a AeroBlock,
+    pub gust: &'a GustBlock,
+    pub criteria: &'a CriteriaBlock,
+    pub solver: &'a SolverBlock,
+}
+
+macro_rules! impl_model_blocks {
+    ($($request:ty),*) => {
+        $(impl $request {
+            /// The request's model blocks.
+            pub fn model_blocks(&self) -> ModelBlocks<'_> {
+                ModelBlocks {
+                    vehicle: &self.vehicle,
+                    road: &self.road,
+                    aero: &self.aero,
+                    gust: &self.gust,
+                    criteria: &self.criteria,
+                    solver: &self.solver,
+                }
+            }
+        })*
+    };
+}
+
+impl_model_blocks!(
+    SimulateRequest,
+    AccidentSpeedRequest,
+    SweepRequest,
+    AccidentProbabilityRequest,
+    CharacteristicWindRequest
+);
+
 fn bounded_number(description: &str, min: f64, max: f64) -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
     use utoipa::openapi::schema::{ObjectBuilder, Schema, Type};
     let number = ObjectBuilder::new()

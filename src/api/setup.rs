@@ -11,8 +11,8 @@ use utoipa::ToSchema;
 
 use super::error::FieldError;
 use super::request::{
-    AeroBlock, CriteriaBlock, GustBlock, GustShapeName, RoadBlock, RoadClassName, SearchBlock, SolverBlock,
-    VehicleBlock,
+    AeroBlock, CriteriaBlock, GustBlock, GustShapeName, ModelBlocks, RoadBlock, RoadClassName, SearchBlock,
+    SolverBlock, VehicleBlock,
 };
 use super::vehicles::{self, Fleet, PRESET_XU_GUO_TRUCK};
 use crate::model::ModelError;
@@ -489,24 +489,16 @@ pub fn check_run_length(setup: &ModelSetup, speed_kmh: f64, field: &str, limits:
 
 impl ModelSetup {
     /// Resolves all the model blocks.
-    pub fn resolve(
-        vehicle_block: &VehicleBlock,
-        road_block: &RoadBlock,
-        aero_block: &AeroBlock,
-        gust_block: &GustBlock,
-        criteria_block: &CriteriaBlock,
-        solver_block: &SolverBlock,
-        ctx: &Context,
-    ) -> Result<Self, FieldError> {
+    pub fn resolve(blocks: ModelBlocks<'_>, ctx: &Context) -> Result<Self, FieldError> {
         let limits = &ctx.limits;
         Ok(Self {
             source: SOURCE.into(),
-            vehicle: vehicle(vehicle_block, &ctx.fleet)?,
-            road: road(road_block, None, limits)?,
-            aero: aero(aero_block, limits)?,
-            gust: gust(gust_block)?,
-            criteria: criteria(criteria_block, limits)?,
-            solver: solver(solver_block)?,
+            vehicle: vehicle(blocks.vehicle, &ctx.fleet)?,
+            road: road(blocks.road, None, limits)?,
+            aero: aero(blocks.aero, limits)?,
+            gust: gust(blocks.gust)?,
+            criteria: criteria(blocks.criteria, limits)?,
+            solver: solver(blocks.solver)?,
         })
     }
 
