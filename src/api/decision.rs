@@ -54,7 +54,6 @@ pub struct SpeedLimitsPlan {
     pub classes: Vec<(String, ModelSetup)>,
     /// The gust readings (one, or the band tops), in `gust_unit`.
     pub readings: Vec<f64>,
-    pub ladder: bool,
     pub gust_unit: GustUnit,
     pub gust_direction_deg: f64,
     pub both_directions: bool,
@@ -456,7 +455,6 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     Ok(SpeedLimitsPlan {
         classes,
         readings,
-        ladder,
         gust_unit,
         gust_direction_deg,
         both_directions,
