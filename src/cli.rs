@@ -8,6 +8,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::api::error::parse;
+use crate::api::render::{self, Renderers};
 use crate::api::{ApiError, Context, decision, ops};
 use crate::model::simulate::Cancel;
 
@@ -34,34 +35,85 @@ pub fn read_input(path: Option<&Path>) -> std::io::Result<Vec<u8>> {
     }
 }
 
-/// Runs one operation on a request body and returns the response as pretty JSON.
-pub fn execute(op: Operation, body: &[u8], ctx: &Context) -> Result<String, ApiError> {
-    fn json<T: Serialize>(v: &T) -> String {
-        serde_json::to_string_pretty(v).unwrap_or_default()
+/// The format of a command's answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Format {
+    /// Pretty JSON (the default).
+    #[default]
+    Json,
+    /// An SVG chart (as the service's `?format=svg`).
+    Svg,
+    /// A CSV table (as the service's `?format=csv`).
+    Csv,
+}
+
+/// The answer in the chosen format (`renderers` is `None` for a JSON-only command).
+fn emit<T: Serialize>(value: &T, format: Format, renderers: Option<Renderers<T>>) -> Result<String, ApiError> {
+    let unavailable = || {
+        ApiError::Invalid(crate::api::FieldError::new(
+            "format",
+            "not available for this command",
+            Some("json".into()),
+        ))
+    };
+    match (format, renderers) {
+        (Format::Json, _) => Ok(serde_json::to_string_pretty(value).unwrap_or_default()),
+        (Format::Svg, Some(r)) => (r.svg)(value).map_err(ApiError::Render),
+        (Format::Csv, Some(r)) => Ok((r.csv)(value)),
+        (_, None) => Err(unavailable()),
     }
-    Ok(match op {
-        Operation::Simulate => json(&ops::run_simulate(
-            &ops::plan_simulate(&parse(body)?, ctx)?,
-            &Cancel::new(),
-        )?),
-        Operation::AccidentSpeed => json(&ops::run_accident_speed(
-            &ops::plan_accident_speed(&parse(body)?, ctx)?,
-            &Cancel::new(),
-        )?),
-        Operation::Sweep => json(&ops::run_sweep(&ops::plan_sweep(&parse(body)?, ctx)?, &Cancel::new())?),
-        Operation::AccidentProbability => json(&decision::run_accident_probability(
-            &decision::plan_accident_probability(&parse(body)?, ctx)?,
-            &Cancel::new(),
-        )?),
-        Operation::CharacteristicWind => json(&decision::run_characteristic_wind(
-            &decision::plan_characteristic_wind(&parse(body)?, ctx)?,
-            &Cancel::new(),
-        )?),
-        Operation::SpeedLimits => json(&decision::run_speed_limits(
-            &decision::plan_speed_limits(&parse(body)?, ctx)?,
-            &Cancel::new(),
-        )?),
-    })
+}
+
+/// Runs one operation on a request body and returns the response in `format`.
+pub fn execute(op: Operation, body: &[u8], ctx: &Context, format: Format) -> Result<String, ApiError> {
+    let cancel = Cancel::new();
+    match op {
+        Operation::Simulate => emit(
+            &ops::run_simulate(&ops::plan_simulate(&parse(body)?, ctx)?, &cancel)?,
+            format,
+            Some(Renderers {
+                svg: render::simulate_svg,
+                csv: render::simulate_csv,
+            }),
+        ),
+        Operation::AccidentSpeed => emit(
+            &ops::run_accident_speed(&ops::plan_accident_speed(&parse(body)?, ctx)?, &cancel)?,
+            format,
+            None,
+        ),
+        Operation::Sweep => emit(
+            &ops::run_sweep(&ops::plan_sweep(&parse(body)?, ctx)?, &cancel)?,
+            format,
+            Some(Renderers {
+                svg: render::sweep_svg,
+                csv: render::sweep_csv,
+            }),
+        ),
+        Operation::AccidentProbability => emit(
+            &decision::run_accident_probability(&decision::plan_accident_probability(&parse(body)?, ctx)?, &cancel)?,
+            format,
+            Some(Renderers {
+                svg: render::accident_probability_svg,
+                csv: render::accident_probability_csv,
+            }),
+        ),
+        Operation::CharacteristicWind => emit(
+            &decision::run_characteristic_wind(&decision::plan_characteristic_wind(&parse(body)?, ctx)?, &cancel)?,
+            format,
+            Some(Renderers {
+                svg: render::characteristic_wind_svg,
+                csv: render::characteristic_wind_csv,
+            }),
+        ),
+        Operation::SpeedLimits => emit(
+            &decision::run_speed_limits(&decision::plan_speed_limits(&parse(body)?, ctx)?, &cancel)?,
+            format,
+            Some(Renderers {
+                svg: render::speed_limits_svg,
+                csv: render::speed_limits_csv,
+            }),
+        ),
+    }
 }
 
 /// The error as a JSON object for standard error: `{error, field, message, allowed}`.
@@ -74,6 +126,7 @@ pub fn error_json(e: &ApiError) -> String {
             serde_json::json!({"error": "invalid_request", "field": f.field, "message": f.message, "allowed": f.allowed})
         }
         ApiError::Model(m) => serde_json::json!({"error": "model_error", "message": m.to_string()}),
+        ApiError::Render(m) => serde_json::json!({"error": "render_error", "message": m}),
     };
     serde_json::to_string_pretty(&v).unwrap_or_default()
 }

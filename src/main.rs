@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use gustlimit::api::vehicles::Fleet;
 use gustlimit::api::{ApiError, Context};
-use gustlimit::cli::{self, Operation};
+use gustlimit::cli::{self, Format, Operation};
 use gustlimit::service::{self, config::Config};
 
 /// Accident vehicle speeds of high-sided lorries in a sudden crosswind gust (Xu & Guo 2003).
@@ -26,17 +26,47 @@ enum Command {
     /// Runs the HTTP service (the default with no subcommand).
     Serve,
     /// One run: time histories and summary (JSON request from FILE or standard input).
-    Simulate { file: Option<PathBuf> },
+    Simulate {
+        file: Option<PathBuf>,
+        /// json (default), svg (a chart) or csv (a table).
+        #[arg(long, value_enum, default_value_t)]
+        format: Format,
+    },
     /// The accident vehicle speed of one gust speed.
-    AccidentSpeed { file: Option<PathBuf> },
+    AccidentSpeed {
+        file: Option<PathBuf>,
+        /// json (default), svg (a chart) or csv (a table).
+        #[arg(long, value_enum, default_value_t)]
+        format: Format,
+    },
     /// Accident speeds over gust speeds × road classes × suspension scales.
-    Sweep { file: Option<PathBuf> },
+    Sweep {
+        file: Option<PathBuf>,
+        /// json (default), svg (a chart) or csv (a table).
+        #[arg(long, value_enum, default_value_t)]
+        format: Format,
+    },
     /// Monte Carlo over road seeds: quantiles and distribution of the accident speed.
-    AccidentProbability { file: Option<PathBuf> },
+    AccidentProbability {
+        file: Option<PathBuf>,
+        /// json (default), svg (a chart) or csv (a table).
+        #[arg(long, value_enum, default_value_t)]
+        format: Format,
+    },
     /// The characteristic wind curve: the lowest gust with an accident at each vehicle speed.
-    CharacteristicWind { file: Option<PathBuf> },
+    CharacteristicWind {
+        file: Option<PathBuf>,
+        /// json (default), svg (a chart) or csv (a table).
+        #[arg(long, value_enum, default_value_t)]
+        format: Format,
+    },
     /// The speed limit per vehicle class for a gust, or the restriction table of a gust ladder.
-    SpeedLimits { file: Option<PathBuf> },
+    SpeedLimits {
+        file: Option<PathBuf>,
+        /// json (default), svg (a chart) or csv (a table).
+        #[arg(long, value_enum, default_value_t)]
+        format: Format,
+    },
     /// Checks a folder of vehicle class files (as `fleet.dir` would load them) and lists them.
     CheckFleet { dir: PathBuf },
     /// Prints the OpenAPI document (the one committed as openapi/openapi.json).
@@ -90,7 +120,7 @@ fn serve(config: Option<PathBuf>) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let config = cli.config;
-    let (op, file) = match cli.command.unwrap_or(Command::Serve) {
+    let (op, file, format) = match cli.command.unwrap_or(Command::Serve) {
         Command::Serve => return serve(config),
         Command::CheckFleet { dir } => {
             return match Fleet::load_dir(&dir) {
@@ -124,12 +154,12 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             };
         }
-        Command::Simulate { file } => (Operation::Simulate, file),
-        Command::AccidentSpeed { file } => (Operation::AccidentSpeed, file),
-        Command::Sweep { file } => (Operation::Sweep, file),
-        Command::AccidentProbability { file } => (Operation::AccidentProbability, file),
-        Command::CharacteristicWind { file } => (Operation::CharacteristicWind, file),
-        Command::SpeedLimits { file } => (Operation::SpeedLimits, file),
+        Command::Simulate { file, format } => (Operation::Simulate, file, format),
+        Command::AccidentSpeed { file, format } => (Operation::AccidentSpeed, file, format),
+        Command::Sweep { file, format } => (Operation::Sweep, file, format),
+        Command::AccidentProbability { file, format } => (Operation::AccidentProbability, file, format),
+        Command::CharacteristicWind { file, format } => (Operation::CharacteristicWind, file, format),
+        Command::SpeedLimits { file, format } => (Operation::SpeedLimits, file, format),
         Command::Reproduce { out, seeds } => {
             return match gustlimit::reproduce::write(&out, seeds) {
                 Ok(path) => {
@@ -157,7 +187,7 @@ fn main() -> ExitCode {
         },
         Err(code) => return code,
     };
-    match cli::execute(op, &body, &ctx) {
+    match cli::execute(op, &body, &ctx, format) {
         Ok(json) => {
             println!("{json}");
             ExitCode::SUCCESS

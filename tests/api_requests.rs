@@ -16,7 +16,7 @@ fn accident(body: &str) -> Result<ops::AccidentSpeedPlan, ApiError> {
 fn field_of(e: ApiError) -> FieldError {
     match e {
         ApiError::Malformed(f) | ApiError::Invalid(f) => f,
-        ApiError::Model(m) => panic!("expected a field error, got {m}"),
+        other => panic!("expected a field error, got {other}"),
     }
 }
 

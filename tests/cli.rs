@@ -118,3 +118,24 @@ fn speed_limits_and_the_fleet_check_from_the_command_line() {
     assert_eq!(code, 2);
     assert!(err.contains("/no/such/file.toml"), "{err}");
 }
+
+#[test]
+fn charts_and_tables_from_the_command_line() {
+    let body = r#"{"gust_speeds_ms": [10, 20], "suspension_scales": [100, 1]}"#;
+    let (code, csv, _) = run(&["sweep", "--format", "csv"], body);
+    assert_eq!(code, 0);
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "gust_speed_ms,road_class,suspension_scale,damping_scale,accident_speed_kmh,accident_type,last_safe_speed_kmh"
+    );
+    // Table 3's reference: system No. 1 at 20 m/s sideslips at 97.5 km/h; No. 4 overturns at 80.
+    assert_eq!(lines[2], "20,none,100,100,97.5,sideslip,95");
+    assert_eq!(lines[4], "20,none,1,1,80,overturning,77.5");
+    let (code, svg, _) = run(&["sweep", "--format", "svg"], body);
+    assert_eq!(code, 0);
+    assert!(svg.starts_with("<svg") && svg.contains("accident vehicle speed (km/h)"));
+    let (code, _, err) = run(&["accident-speed", "--format", "svg"], r#"{"gust_speed_ms": 20}"#);
+    assert_eq!(code, 2);
+    assert!(err.contains("\"field\": \"format\""), "{err}");
+}

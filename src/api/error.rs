@@ -46,6 +46,9 @@ pub enum ApiError {
     /// The model refused the inputs or could not complete the run.
     #[error("the model could not answer: {0}")]
     Model(ModelError),
+    /// An answer could not be drawn as a chart (a bug).
+    #[error("the answer could not be drawn: {0}")]
+    Render(String),
 }
 
 impl From<FieldError> for ApiError {

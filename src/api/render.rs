@@ -15,6 +15,12 @@ use crate::model::accident::AccidentType;
 use crate::model::advisory::{GustUnit, LimitStatus, SignUnit};
 use crate::plot::{Chart, Corner, Line, MarkShape, stack_svg};
 
+/// How one response type is drawn and tabulated.
+pub struct Renderers<T> {
+    pub svg: fn(&T) -> Result<String, String>,
+    pub csv: fn(&T) -> String,
+}
+
 /// The width of every chart (px); panels are `PANEL_HEIGHT` high.
 const WIDTH: u32 = 860;
 const PANEL_HEIGHT: u32 = 420;

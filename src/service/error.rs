@@ -93,6 +93,7 @@ impl AppError {
             AppError::Api(ApiError::Model(ModelError::Cancelled)) => {
                 AppError::TimedOut { limit_s: f64::NAN }.to_problem()
             }
+            AppError::Api(ApiError::Render(_)) => AppError::Internal.to_problem(),
             AppError::Api(ApiError::Model(m)) => problem(
                 S::UNPROCESSABLE_ENTITY,
                 "model-cannot-answer",

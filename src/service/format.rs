@@ -14,6 +14,7 @@ use serde::de::DeserializeOwned;
 use utoipa::{IntoParams, ToSchema};
 
 use super::error::AppError;
+pub use crate::api::render::Renderers;
 
 /// An answer format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
@@ -103,12 +104,6 @@ pub fn negotiate(
             allowed: names(),
         }),
     }
-}
-
-/// How one response type is drawn and tabulated.
-pub struct Renderers<T> {
-    pub svg: fn(&T) -> Result<String, String>,
-    pub csv: fn(&T) -> String,
 }
 
 /// The answer in the chosen format, from the JSON the solver (or the cache) produced.
