@@ -93,13 +93,13 @@ pub fn plan_accident_probability(
     check_bisect(&setup, &search, "search.method")?;
     check_run_length(&setup, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
     let outcomes_at_each_speed = req.outcomes_at_each_speed.unwrap_or(false);
-    if outcomes_at_each_speed && seeds * search.grid().len() > limits.max_steps_per_run {
+    if outcomes_at_each_speed && seeds * search.grid().len() > limits.max_runs_per_request {
         return Err(FieldError::range(
             "outcomes_at_each_speed",
             (seeds * search.grid().len()) as f64,
             format!(
                 "at most {} runs (seeds × grid speeds) when every speed is run",
-                limits.max_steps_per_run
+                limits.max_runs_per_request
             ),
         )
         .into());

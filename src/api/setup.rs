@@ -46,6 +46,8 @@ pub struct Limits {
     pub max_table_rows: usize,
     /// Most road seeds in one Monte Carlo or rough-road advisory.
     pub max_seeds: usize,
+    /// Most runs a Monte Carlo that runs every grid speed on every road may make.
+    pub max_runs_per_request: usize,
 }
 
 impl Default for Limits {
@@ -59,6 +61,7 @@ impl Default for Limits {
             max_road_points: 1 << 20,
             max_table_rows: 1_000,
             max_seeds: 1_000,
+            max_runs_per_request: 100_000,
         }
     }
 }
