@@ -442,8 +442,16 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     let both_directions = req.both_directions.unwrap_or(true);
     let searches = readings.len() * classes.len() * (1 + usize::from(both_directions)) * seeds_n;
     if searches > limits.max_sweep_combinations {
+        // Name the list that makes the product large.
+        let field = if seeds_n > 1 {
+            "margin.seeds"
+        } else if ladder {
+            "gust_ladder"
+        } else {
+            "vehicle_classes"
+        };
         return Err(FieldError::range(
-            "gust_ladder",
+            field,
             searches as f64,
             format!(
                 "at most {} searches (bands × classes × directions × seeds)",
