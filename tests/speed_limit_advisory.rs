@@ -204,6 +204,11 @@ fn gust_units_directions_and_bad_input() {
             "margin.seeds",
         ),
         (json!({"gust_speed": 20, "signage": {"step": 0}}), "signage.step"),
+        // 9 bands × 2 directions × 30 seeds = 540 searches, over the 500 allowed.
+        (
+            json!({"gust_ladder": [10, 12, 14, 16, 18, 20, 22, 24, 26], "road": {"class": "good"}, "margin": {"seeds": 30}}),
+            "margin.seeds",
+        ),
     ] {
         let req = parse(body.to_string().as_bytes()).unwrap();
         let e = decision::plan_speed_limits(&req, &ctx).unwrap_err();
