@@ -6,7 +6,9 @@
 //!     suspension systems No. 1–5) × 9 gust bands, both traffic directions, cold: the solver work;
 //! (g) the same table through the service from a cold cache (a fresh state and router every
 //!     iteration, so this includes building the router);
-//! (h) the same table through the service from a warm cache.
+//! (h) the same table through the service from a warm cache;
+//! (i) drawing a 35-row sweep (5 suspensions × 7 gusts) as SVG, and as CSV;
+//! (j) drawing a simulation's time histories (101 samples × 19 series, three panels) as SVG.
 
 use std::hint::black_box;
 
@@ -14,7 +16,7 @@ use axum::body::{Body, to_bytes};
 use axum::http::Request;
 use criterion::{Criterion, criterion_group, criterion_main};
 use gustlimit::api::error::parse;
-use gustlimit::api::{Context, decision};
+use gustlimit::api::{Context, decision, ops, render};
 use gustlimit::model::simulate::Cancel;
 use gustlimit::service::config::Config;
 use gustlimit::service::{AppState, app};
@@ -88,5 +90,41 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+fn bench_render(c: &mut Criterion) {
+    let ctx = Context::default();
+    let sweep = ops::run_sweep(
+        &ops::plan_sweep(
+            &parse(
+                br#"{"gust_speeds_ms": [10, 12.5, 15, 17.5, 20, 22.5, 25], "suspension_scales": [100, 10, 2, 1, 0.5]}"#,
+            )
+            .unwrap(),
+            &ctx,
+        )
+        .unwrap(),
+        &Cancel::new(),
+    )
+    .unwrap();
+    assert_eq!(sweep.rows.len(), 35);
+    c.bench_function("i_render_sweep_35_rows_svg", |b| {
+        b.iter(|| black_box(render::sweep_svg(&sweep).unwrap()))
+    });
+    c.bench_function("i_render_sweep_35_rows_csv", |b| {
+        b.iter(|| black_box(render::sweep_csv(&sweep)))
+    });
+    let sim = ops::run_simulate(
+        &ops::plan_simulate(
+            &parse(br#"{"vehicle_speed_kmh": 80, "gust_speed_ms": 20}"#).unwrap(),
+            &ctx,
+        )
+        .unwrap(),
+        &Cancel::new(),
+    )
+    .unwrap();
+    assert_eq!(sim.time_s.len(), 101);
+    c.bench_function("j_render_simulation_101_samples_svg", |b| {
+        b.iter(|| black_box(render::simulate_svg(&sim).unwrap()))
+    });
+}
+
+criterion_group!(benches, bench, bench_render);
 criterion_main!(benches);
