@@ -45,7 +45,8 @@ else
   cid=$(podman create "$IMAGE")
   podman export "$cid" | tar -C "$rootfs" -x
   podman rm "$cid" >/dev/null
-  GUSTLIMIT_SERVER__PORT="$PORT" GUSTLIMIT_LOG__FORMAT=json \
+  # The image's ENV, which chroot does not apply.
+  GUSTLIMIT_SERVER__PORT="$PORT" GUSTLIMIT_LOG__FORMAT=json GUSTLIMIT_FLEET__DIR=/etc/gustlimit/vehicles \
     chroot --userspec=10001:10001 "$rootfs" /usr/local/bin/gustlimit serve --config /etc/gustlimit/config.toml &
   pid=$!
   trap 'kill -TERM $pid 2>/dev/null || true; rm -rf "$rootfs"' EXIT
@@ -64,12 +65,17 @@ check() { # method path body expected-status
 check GET /healthz "" 200
 check GET /readyz "" 200
 check GET /vehicles "" 200
+grep -q '"name":"xu-guo-truck"' /tmp/gustlimit-smoke.out   # loaded from /etc/gustlimit/vehicles
+check GET / "" 200
 check GET /openapi.json "" 200
 check GET /docs/ "" 200
 check POST /accident-speed '{"gust_speed_ms": 20}' 200
 grep -q '"accident_speed_kmh":80.0' /tmp/gustlimit-smoke.out
 check POST /simulate '{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 50}}' 200
 check POST /sweep '{"gust_speeds_ms": [15, 25]}' 200
+check POST '/sweep?format=svg' '{"gust_speeds_ms": [15, 25]}' 200
+check POST /speed-limits '{"gust_ladder": [10, 20, 30]}' 200
+grep -q '"status":"closed"' /tmp/gustlimit-smoke.out
 check POST /accident-speed '{"gust_speed_ms": -1}' 422
 check GET /metrics "" 200
 in_image /usr/local/bin/gustlimit healthcheck --config /etc/gustlimit/config.toml && echo "ok   healthcheck through the binary"
