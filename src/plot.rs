@@ -70,6 +70,14 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(23, 190, 207),
 ];
 
+/// A tick label: at most four decimals, no trailing zeros, and never "-0".
+fn tick(v: &f64) -> String {
+    let v = if v.abs() < 1e-9 { 0.0 } else { *v };
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.into() }
+}
+
 fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
@@ -117,6 +125,8 @@ impl Chart {
             .configure_mesh()
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(|e| e.to_string())?;
@@ -270,6 +280,15 @@ mod tests {
         assert!(svg.contains("<polyline"));
         // The triangle mark is a closed polygon.
         assert!(svg.contains("<polygon"), "{svg}");
+    }
+
+    #[test]
+    fn tick_labels_are_short_and_never_negative_zero() {
+        assert_eq!(tick(&-1e-17), "0");
+        assert_eq!(tick(&0.05), "0.05");
+        assert_eq!(tick(&130.0), "130");
+        assert_eq!(tick(&-0.25), "-0.25");
+        assert_eq!(tick(&2.5), "2.5");
     }
 
     #[test]
