@@ -249,6 +249,21 @@ fn a_sweep_answers_one_row_per_combination() {
         (Some(97.5), Some(AccidentType::Sideslip))
     );
     assert_eq!(row.damping_scale, 100.0);
+    // The paper's crosswind has no tailwind component.
+    assert_eq!(row.mirrored_yaw_below_kmh, None);
+    let quartering = SweepRequest {
+        gust: serde_json::from_str(r#"{"direction_deg": 60}"#).unwrap(),
+        ..req.clone()
+    };
+    let r = ops::run_sweep(
+        &ops::plan_sweep(&quartering, &Context::default()).unwrap(),
+        &Cancel::new(),
+    )
+    .unwrap();
+    for row in &r.rows {
+        let expected = row.gust_speed_ms * 60f64.to_radians().cos() * 3.6;
+        assert!((row.mirrored_yaw_below_kmh.unwrap() - expected).abs() < 1e-9);
+    }
     let too_many = SweepRequest {
         gust_speeds_ms: vec![10.0; 600],
         ..req

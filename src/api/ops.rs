@@ -76,6 +76,14 @@ pub(crate) fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str
     Ok(())
 }
 
+/// Below this vehicle speed a gust with a tailwind component overtakes the vehicle, so the
+/// relative wind comes from behind and the coefficients are taken at the mirrored yaw angle
+/// (SPEC §5 extended to any direction); `None` without a tailwind component.
+pub fn mirrored_yaw_below_kmh(gust_ms: f64, direction_deg: f64) -> Option<f64> {
+    let tail_ms = gust_ms * direction_deg.to_radians().cos();
+    (tail_ms > 1e-9).then_some(tail_ms * 3.6)
+}
+
 /// Validates a `simulate` request.
 pub fn plan_simulate(req: &SimulateRequest, ctx: &Context) -> Result<SimulatePlan, ApiError> {
     let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
@@ -173,10 +181,7 @@ pub fn run_accident_speed(plan: &AccidentSpeedPlan, cancel: &Cancel) -> Result<A
         accident_type: a.accident_type,
         accident_time_s: a.accident_time_s,
         last_safe_speed_kmh: a.last_safe_speed_kmh,
-        mirrored_yaw_below_kmh: {
-            let tail_ms = plan.gust_speed_ms * plan.setup.gust.direction_deg.to_radians().cos();
-            (tail_ms > 1e-9).then_some(tail_ms * 3.6)
-        },
+        mirrored_yaw_below_kmh: mirrored_yaw_below_kmh(plan.gust_speed_ms, plan.setup.gust.direction_deg),
         search: SearchReport {
             requested: plan.search,
             method_used: a.method,
@@ -336,6 +341,7 @@ pub fn run_sweep(plan: &SweepPlan, cancel: &Cancel) -> Result<SweepResponse, Api
                 accident_speed_kmh: a.accident_speed_kmh,
                 accident_type: a.accident_type,
                 last_safe_speed_kmh: a.last_safe_speed_kmh,
+                mirrored_yaw_below_kmh: mirrored_yaw_below_kmh(g, s.gust.direction_deg),
             })
         })
         .collect::<Result<Vec<_>, ApiError>>()?;

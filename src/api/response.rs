@@ -74,6 +74,9 @@ pub struct SweepRow {
     pub accident_speed_kmh: Option<f64>,
     pub accident_type: Option<AccidentType>,
     pub last_safe_speed_kmh: Option<f64>,
+    /// Below this vehicle speed the relative wind comes from behind and the coefficients are
+    /// taken at the mirrored yaw angle (null when the gust has no tailwind component).
+    pub mirrored_yaw_below_kmh: Option<f64>,
 }
 
 /// A sweep's table: one row per combination (road class, then suspension scale, then gust).
