@@ -11,9 +11,16 @@
 //! reaction time (0.5 s) an accident is overturning (a tyre unloads), sideslip or rotation; the
 //! **accident vehicle speed** is the lowest speed on a grid at which one occurs.
 //!
+//! Beyond the paper, for the operator who must post a limit: any wind direction and gusts that
+//! rise over a time, Monte Carlo over road realisations, the characteristic wind curve, and a
+//! speed-limit advisory with margins and signage rounding ([`model::risk`],
+//! [`model::advisory`]).
+//!
 //! * [`model`]: the physics, synchronous and free of any I/O.
 //! * [`api`]: the request and response bodies shared by the command line and the service,
-//!   their defaults and validation.
+//!   their defaults and validation, the fleet, and the SVG/CSV renderings of answers.
+//! * [`service`]: the HTTP shell (axum), the operator's page at `/`.
+//! * [`plot`]: SVG charts shared by the service and the reproduction document ([`reproduce`]).
 
 pub mod api;
 pub mod cli;
