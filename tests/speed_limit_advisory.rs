@@ -151,21 +151,28 @@ fn a_ladder_is_monotone_and_the_same_as_its_bands_asked_one_by_one() {
             assert_eq!(l.status, alone.table[0].limits[0].status);
         }
     }
-    // The paper's truck, smooth road, crosswind (Table 3's reference row for system No. 4):
-    // accident speeds 110, 102.5, …, 55 km/h for 10–25 m/s give 100, 100, 90, 80, 70, 60, 50.
-    let posted: Vec<Option<f64>> = table.table.iter().map(|r| r.limits[0].limit).collect();
-    assert_eq!(
-        &posted[..7],
-        &[
-            Some(100.0),
-            Some(100.0),
-            Some(90.0),
-            Some(80.0),
-            Some(70.0),
-            Some(60.0),
-            Some(50.0)
-        ]
-    );
+    // The paper's truck, smooth road, crosswind: the posted limits are Table 3's reference
+    // accident speeds for system No. 4 (the copy in tests/data), less one 2.5 km/h grid step,
+    // rounded down to 10 km/h.
+    let reference: Value = serde_json::from_str(include_str!("data/xu_guo_2003_reference.json")).unwrap();
+    let rows = &reference["accident_speed_smooth_road"];
+    let gusts = rows["gust_speeds_ms"].as_array().unwrap();
+    let speeds = rows["reference"]["physical"]["1"].as_array().unwrap();
+    for (g, row) in gusts.iter().zip(speeds) {
+        let g = g.as_f64().unwrap();
+        let v_a = row[0].as_f64().unwrap();
+        let band = table.table.iter().find(|r| r.gust_up_to == g).unwrap();
+        let expected = ((v_a - 2.5) / 10.0).floor() * 10.0;
+        assert_eq!(band.limits[0].binding_accident_speed_kmh, Some(v_a), "{g} m/s");
+        assert_eq!(
+            band.limits[0]
+                .binding_accident_type
+                .map(|t| format!("{t:?}").to_lowercase())
+                .as_deref(),
+            row[1].as_str()
+        );
+        assert_eq!(band.limits[0].limit, Some(expected), "{g} m/s");
+    }
 }
 
 #[test]

@@ -102,20 +102,22 @@ where
     let n = seeds.len();
     let len = grid.len();
     let (per_seed, at_speed, evaluations): (Vec<SeedAccident>, Option<Vec<usize>>, usize) = if outcomes_at_each_speed {
-        // Every (seed, speed) pair; the models are built once per seed.
-        let models = seeds
+        // Every grid speed on every road. Each road's model lives only while its speeds run
+        // (nested parallelism), so memory stays bounded by the threads, not the seeds.
+        let rows = seeds
             .par_iter()
-            .map(|&s| make_model(s))
-            .collect::<Result<Vec<_>, _>>()?;
-        let pairs: Vec<(usize, usize)> = (0..n).flat_map(|i| (0..len).map(move |k| (i, k))).collect();
-        let outcomes = pairs
-            .par_iter()
-            .map(|&(i, k)| models[i].outcome(grid.speed_kmh(k), gust_ms).map(|s| s.accident_type))
+            .map(|&s| {
+                let model = make_model(s)?;
+                (0..len)
+                    .into_par_iter()
+                    .map(|k| model.outcome(grid.speed_kmh(k), gust_ms).map(|o| o.accident_type))
+                    .collect::<Result<Vec<_>, _>>()
+            })
             .collect::<Result<Vec<_>, _>>()?;
         let mut counts = vec![0usize; len];
         let per_seed = (0..n)
             .map(|i| {
-                let row = &outcomes[i * len..(i + 1) * len];
+                let row = &rows[i];
                 for (k, t) in row.iter().enumerate() {
                     counts[k] += usize::from(t.is_some());
                 }
@@ -127,7 +129,7 @@ where
                 }
             })
             .collect();
-        (per_seed, Some(counts), pairs.len())
+        (per_seed, Some(counts), n * len)
     } else {
         let method = if n == 1 {
             SearchMethod::Auto
