@@ -55,6 +55,8 @@ try {
   await page.waitForFunction(() => document.body.dataset.assessments === "2", null, { timeout: 30_000 });
   await page.selectOption("#unit", "mph");
   await page.waitForFunction(() => document.body.dataset.assessments === "3", null, { timeout: 30_000 });
+  // The gust field's range follows the unit: 80 m/s is 178 mph.
+  assert.equal(await page.getAttribute("#gust", "max"), "178");
   await page.focus("#gust");
   await page.keyboard.press("Control+A");
   await page.keyboard.type("50");

@@ -4,6 +4,8 @@
 
 const $ = (id) => document.getElementById(id);
 const CURVE_GUSTS_MS = [10, 12.5, 15, 17.5, 20, 22.5, 25, 27.5, 30];
+// m/s in one of each gust unit: the model takes gusts up to 80 m/s.
+const MS_PER_UNIT = { "m/s": 1, "km/h": 1 / 3.6, mph: 0.44704, knots: 1852 / 3600 };
 let inflight = null;
 
 async function post(path, body, signal) {
@@ -153,6 +155,10 @@ async function start() {
     return;
   }
   $("inputs").addEventListener("submit", assess);
+  // The gust field's range follows its unit.
+  const gustRange = () => { $("gust").max = String(Math.floor(80 / MS_PER_UNIT[$("unit").value])); };
+  $("unit").addEventListener("change", gustRange);
+  gustRange();
   for (const id of ["vehicle", "road", "unit", "sign"]) $(id).addEventListener("change", () => assess());
   assess();
 }
