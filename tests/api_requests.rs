@@ -3,7 +3,7 @@
 
 use gustlimit::api::error::parse;
 use gustlimit::api::ops::{self, Plan};
-use gustlimit::api::request::{AccidentSpeedRequest, SimulateRequest, SweepRequest};
+use gustlimit::api::request::{AccidentSpeedRequest, RoadClassName, SimulateRequest, SweepRequest};
 use gustlimit::api::{ApiError, Context, FieldError, Limits};
 use gustlimit::model::accident::{AccidentType, SearchMethod};
 use gustlimit::model::simulate::Cancel;
@@ -328,4 +328,48 @@ fn a_simulation_says_when_the_relative_wind_comes_from_behind() {
     let behind = sim(br#"{"vehicle_speed_kmh": 10, "gust_speed_ms": 20, "gust": {"direction_deg": 30}}"#);
     assert!(behind.yaw_angle_mirrored);
     assert!(behind.yaw_angle_deg > 90.0);
+}
+
+#[test]
+fn names_in_labels_and_tables_are_the_wire_names() {
+    use gustlimit::model::advisory::{GustUnit, LimitStatus, SignUnit};
+    let wire = |v: serde_json::Value| v.as_str().unwrap().to_string();
+    for c in [
+        RoadClassName::None,
+        RoadClassName::VeryGood,
+        RoadClassName::Good,
+        RoadClassName::Average,
+        RoadClassName::IsoA,
+        RoadClassName::IsoB,
+        RoadClassName::IsoC,
+        RoadClassName::IsoD,
+        RoadClassName::IsoE,
+        RoadClassName::IsoF,
+        RoadClassName::IsoG,
+        RoadClassName::IsoH,
+        RoadClassName::Custom,
+    ] {
+        assert_eq!(c.name(), wire(serde_json::to_value(c).unwrap()));
+    }
+    for t in [
+        AccidentType::Overturning,
+        AccidentType::Sideslip,
+        AccidentType::Rotation,
+    ] {
+        assert_eq!(t.name(), wire(serde_json::to_value(t).unwrap()));
+    }
+    for s in [LimitStatus::Open, LimitStatus::Restricted, LimitStatus::Closed] {
+        assert_eq!(s.name(), wire(serde_json::to_value(s).unwrap()));
+    }
+    for u in [
+        GustUnit::MetresPerSecond,
+        GustUnit::KilometresPerHour,
+        GustUnit::MilesPerHour,
+        GustUnit::Knots,
+    ] {
+        assert_eq!(u.symbol(), wire(serde_json::to_value(u).unwrap()));
+    }
+    for u in [SignUnit::KilometresPerHour, SignUnit::MilesPerHour] {
+        assert_eq!(u.symbol(), wire(serde_json::to_value(u).unwrap()));
+    }
 }

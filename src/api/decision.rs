@@ -291,7 +291,7 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
         } else {
             "gust_speed".into()
         };
-        within(&field, *g, 0.0, top_allowed, unit_name(gust_unit))?;
+        within(&field, *g, 0.0, top_allowed, gust_unit.symbol())?;
         if i > 0 && *g <= readings[i - 1] {
             return Err(FieldError::new(
                 field,
@@ -475,15 +475,6 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
         signage,
         search,
     })
-}
-
-fn unit_name(u: GustUnit) -> &'static str {
-    match u {
-        GustUnit::MetresPerSecond => "m/s",
-        GustUnit::KilometresPerHour => "km/h",
-        GustUnit::MilesPerHour => "mph",
-        GustUnit::Knots => "knots",
-    }
 }
 
 /// How strict a posting is: closed < restricted (by limit) < open.

@@ -12,7 +12,7 @@ use super::response::{
     AccidentProbabilityResponse, CharacteristicWindResponse, SimulateResponse, SpeedLimitsResponse, SweepResponse,
 };
 use crate::model::accident::AccidentType;
-use crate::model::advisory::{GustUnit, LimitStatus, SignUnit};
+use crate::model::advisory::LimitStatus;
 use crate::plot::{Chart, Corner, Line, MarkShape, stack_svg};
 
 /// How one response type is drawn and tabulated.
@@ -45,22 +45,6 @@ pub fn accident_legend() -> Vec<(MarkShape, String)> {
     ]
 }
 
-fn unit_label(u: GustUnit) -> &'static str {
-    match u {
-        GustUnit::MetresPerSecond => "m/s",
-        GustUnit::KilometresPerHour => "km/h",
-        GustUnit::MilesPerHour => "mph",
-        GustUnit::Knots => "knots",
-    }
-}
-
-fn sign_label(u: SignUnit) -> &'static str {
-    match u {
-        SignUnit::KilometresPerHour => "km/h",
-        SignUnit::MilesPerHour => "mph",
-    }
-}
-
 fn thin(time: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
     let stride = time.len().div_ceil(MAX_POINTS).max(1);
     let mut out: Vec<(f64, f64)> = time.iter().zip(values).step_by(stride).map(|(t, v)| (*t, *v)).collect();
@@ -86,12 +70,7 @@ fn num(v: Option<f64>) -> String {
 }
 
 fn kind(t: Option<AccidentType>) -> &'static str {
-    match t {
-        Some(AccidentType::Overturning) => "overturning",
-        Some(AccidentType::Sideslip) => "sideslip",
-        Some(AccidentType::Rotation) => "rotation",
-        None => "",
-    }
+    t.map_or("", AccidentType::name)
 }
 
 /// `/simulate` as three panels: lateral displacements, body rotations, contact forces.
@@ -214,18 +193,15 @@ pub fn simulate_csv(r: &SimulateResponse) -> String {
 /// class and suspension, the accident type marked at each point.
 pub fn sweep_svg(r: &SweepResponse) -> Result<String, String> {
     let mut lines: Vec<Line> = Vec::new();
-    let mut keys: Vec<(String, f64)> = Vec::new();
+    let mut keys: Vec<(&str, f64)> = Vec::new();
     for row in &r.rows {
-        let class = serde_json::to_value(row.road_class)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default();
-        let key = (class.clone(), row.suspension_scale);
+        let class = row.road_class.name();
+        let key = (class, row.suspension_scale);
         let i = match keys.iter().position(|k| *k == key) {
             Some(i) => i,
             None => {
                 keys.push(key);
-                let road = if class == "none" { "smooth" } else { class.as_str() };
+                let road = if class == "none" { "smooth" } else { class };
                 lines.push(Line {
                     label: format!("{road} road, suspension ×{}", row.suspension_scale),
                     ..Default::default()
@@ -258,10 +234,7 @@ pub fn sweep_csv(r: &SweepResponse) -> String {
         "gust_speed_ms,road_class,suspension_scale,damping_scale,accident_speed_kmh,accident_type,last_safe_speed_kmh\n",
     );
     for row in &r.rows {
-        let class = serde_json::to_value(row.road_class)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default();
+        let class = row.road_class.name();
         let _ = writeln!(
             out,
             "{},{},{},{},{},{},{}",
@@ -280,8 +253,8 @@ pub fn sweep_csv(r: &SweepResponse) -> String {
 /// `/speed-limits` as a step chart: the posted limit of each class across the gust bands
 /// (closed drawn at 0 and marked with a square).
 pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, String> {
-    let unit = unit_label(r.gust_unit);
-    let sign = sign_label(r.signage.unit);
+    let unit = r.gust_unit.symbol();
+    let sign = r.signage.unit.symbol();
     let mut edges: Vec<f64> = vec![r.table.first().and_then(|row| row.gust_above).unwrap_or(0.0)];
     edges.extend(r.table.iter().map(|row| row.gust_up_to));
     let n_classes = r.table.first().map_or(0, |row| row.limits.len());
@@ -333,8 +306,8 @@ pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, String> {
 
 /// `/speed-limits` as CSV: one row per band and class, the restriction table a bridge publishes.
 pub fn speed_limits_csv(r: &SpeedLimitsResponse) -> String {
-    let unit = unit_label(r.gust_unit);
-    let sign = sign_label(r.signage.unit);
+    let unit = r.gust_unit.symbol();
+    let sign = r.signage.unit.symbol();
     // Units in the column names, as everywhere: `ms`, `kmh`, `mph`, `knots`.
     let token = |u: &str| u.replace("m/s", "ms").replace("km/h", "kmh");
     let mut out = format!(
@@ -344,11 +317,6 @@ pub fn speed_limits_csv(r: &SpeedLimitsResponse) -> String {
     );
     for row in &r.table {
         for l in &row.limits {
-            let status = match l.status {
-                LimitStatus::Open => "open",
-                LimitStatus::Restricted => "restricted",
-                LimitStatus::Closed => "closed",
-            };
             let _ = writeln!(
                 out,
                 "{},{},{},{},{},{},{},{},{},{},{}",
@@ -356,7 +324,7 @@ pub fn speed_limits_csv(r: &SpeedLimitsResponse) -> String {
                 row.gust_up_to,
                 row.design_gust_ms,
                 field(&l.class),
-                status,
+                l.status.name(),
                 num(l.limit),
                 num(l.limit_kmh),
                 kind(l.binding_accident_type),

@@ -39,6 +39,27 @@ pub enum RoadClassName {
     Custom,
 }
 
+impl RoadClassName {
+    /// The name as written in requests: `none`, `very_good`, …, `custom`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RoadClassName::None => "none",
+            RoadClassName::VeryGood => "very_good",
+            RoadClassName::Good => "good",
+            RoadClassName::Average => "average",
+            RoadClassName::IsoA => "iso_a",
+            RoadClassName::IsoB => "iso_b",
+            RoadClassName::IsoC => "iso_c",
+            RoadClassName::IsoD => "iso_d",
+            RoadClassName::IsoE => "iso_e",
+            RoadClassName::IsoF => "iso_f",
+            RoadClassName::IsoG => "iso_g",
+            RoadClassName::IsoH => "iso_h",
+            RoadClassName::Custom => "custom",
+        }
+    }
+}
+
 /// The vehicle: a preset, its suspension scales, and parameter overrides by name.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]

@@ -295,10 +295,7 @@ pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) ->
         (Some(_), Some(_)) => {
             return Err(FieldError::new(
                 "road.roughness_coefficient_m3",
-                format!(
-                    "is only allowed with class `custom`, not `{}`",
-                    serde_json::to_value(class).unwrap_or_default().as_str().unwrap_or("?")
-                ),
+                format!("is only allowed with class `custom`, not `{}`", class.name()),
                 None,
             ));
         }

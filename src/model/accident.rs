@@ -34,6 +34,15 @@ pub enum AccidentType {
 }
 
 impl AccidentType {
+    /// The type as written in answers: `overturning`, `sideslip`, `rotation`.
+    pub fn name(self) -> &'static str {
+        match self {
+            AccidentType::Overturning => "overturning",
+            AccidentType::Sideslip => "sideslip",
+            AccidentType::Rotation => "rotation",
+        }
+    }
+
     /// The paper's one-letter code: `o`, `s`, `r`.
     pub fn code(self) -> char {
         match self {

@@ -53,6 +53,16 @@ impl GustUnit {
     pub fn to_ms(self, value: f64) -> f64 {
         value * self.ms_per_unit()
     }
+
+    /// The unit as written in requests and labels: `m/s`, `km/h`, `mph`, `knots`.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            GustUnit::MetresPerSecond => "m/s",
+            GustUnit::KilometresPerHour => "km/h",
+            GustUnit::MilesPerHour => "mph",
+            GustUnit::Knots => "knots",
+        }
+    }
 }
 
 /// A unit of posted vehicle speed.
@@ -71,6 +81,14 @@ impl SignUnit {
         match self {
             SignUnit::KilometresPerHour => 1.0,
             SignUnit::MilesPerHour => KM_PER_MILE,
+        }
+    }
+
+    /// The unit as written in requests and labels: `km/h`, `mph`.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            SignUnit::KilometresPerHour => "km/h",
+            SignUnit::MilesPerHour => "mph",
         }
     }
 }
@@ -99,6 +117,17 @@ impl Signage {
     /// One signage step in km/h: the lowest limit there is a sign for.
     pub fn step_kmh(&self) -> f64 {
         self.step * self.unit.kmh_per_unit()
+    }
+}
+
+impl LimitStatus {
+    /// The status as written in answers: `open`, `restricted`, `closed`.
+    pub fn name(self) -> &'static str {
+        match self {
+            LimitStatus::Open => "open",
+            LimitStatus::Restricted => "restricted",
+            LimitStatus::Closed => "closed",
+        }
     }
 }
 
