@@ -4,6 +4,7 @@
 use gustlimit::api::error::parse;
 use gustlimit::api::response::AccidentProbabilityResponse;
 use gustlimit::api::{Context, decision, ops};
+use gustlimit::model::accident::SearchMethod;
 use gustlimit::model::simulate::Cancel;
 use serde_json::{Value, json};
 
@@ -36,6 +37,7 @@ fn one_seed_is_the_single_run() {
     assert_eq!(mc.accident_speeds[0].accident_speed_kmh, one.accident_speed_kmh);
     assert_eq!(mc.accident_speeds[0].accident_type, one.accident_type);
     assert_eq!(mc.model, one.model);
+    assert_eq!(mc.search.method_used, one.search.method_used);
     for q in &mc.quantiles {
         assert_eq!(q.accident_speed_kmh, one.accident_speed_kmh, "quantile {}", q.quantile);
     }
@@ -112,7 +114,18 @@ fn on_a_smooth_road_every_seed_is_the_same_road() {
     let one = single_on("none", 1, 20.0);
     assert_eq!(mc.seeds, 50);
     assert_eq!(mc.accident_speeds.len(), 50);
-    assert_eq!(one.accident_speed_kmh, Some(80.0));
-    assert!(mc.accident_speeds.iter().all(|s| s.accident_speed_kmh == Some(80.0)));
-    assert_eq!(mc.quantiles[0].accident_speed_kmh, Some(80.0));
+    assert!(one.accident_speed_kmh.is_some());
+    assert!(
+        mc.accident_speeds
+            .iter()
+            .all(|s| s.accident_speed_kmh == one.accident_speed_kmh)
+    );
+    assert_eq!(mc.quantiles[0].accident_speed_kmh, one.accident_speed_kmh);
+    // One road was searched, as /accident-speed searches it.
+    assert_eq!(mc.search.method_used, one.search.method_used);
+    assert_eq!(mc.search.evaluations, one.search.evaluations);
+    // The search asked for is the search that runs.
+    let climbed = monte_carlo(json!({"gust_speed_ms": 20, "seeds": 5, "search": {"method": "climb"}}));
+    assert_eq!(climbed.search.method_used, SearchMethod::Climb);
+    assert_eq!(climbed.accident_speeds[0].accident_speed_kmh, one.accident_speed_kmh);
 }

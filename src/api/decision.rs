@@ -142,6 +142,7 @@ pub fn run_accident_probability(
         |s| seeded(&plan.setup, s, cancel),
         plan.gust_speed_ms,
         &grid,
+        plan.search.method,
         plan.outcomes_at_each_speed,
     )?;
     if smooth {
@@ -167,12 +168,7 @@ pub fn run_accident_probability(
         probability: mc.probability,
         search: SearchReport {
             requested: plan.search,
-            method_used: match (plan.seeds, plan.search.method) {
-                _ if plan.outcomes_at_each_speed => SearchMethod::Climb,
-                (1, SearchMethod::Auto) if smooth => SearchMethod::Bisect,
-                (_, SearchMethod::Bisect) => SearchMethod::Bisect,
-                _ => SearchMethod::Climb,
-            },
+            method_used: mc.method,
             evaluations: mc.evaluations,
         },
         model: plan.setup.clone(),

@@ -67,6 +67,8 @@ pub struct MonteCarlo {
     pub probability: Vec<ProbabilityPoint>,
     /// Simulation runs made in all.
     pub evaluations: usize,
+    /// The search that ran (`auto` resolved).
+    pub method: SearchMethod,
 }
 
 /// The lower empirical `q`-quantile of accident speeds (`None` counts as +∞): the `k`-th
@@ -87,12 +89,15 @@ pub fn quantile(accident_speeds_kmh: &[Option<f64>], q: f64) -> Option<f64> {
 ///
 /// With `outcomes_at_each_speed`, every grid speed is run on every road (to give P(v)) and
 /// each road's accident speed is read off those runs; otherwise each road's search stops at
-/// its first accident. One seed runs [`accident_speed`] with [`SearchMethod::Auto`] itself.
+/// its first accident with `method`. One seed runs [`accident_speed`] itself; several run
+/// `auto` as the plain climb, since the seeds already keep every core busy (the answer is the
+/// same).
 pub fn monte_carlo<F>(
     seeds: &[u64],
     make_model: F,
     gust_ms: f64,
     grid: &SpeedGrid,
+    method: SearchMethod,
     outcomes_at_each_speed: bool,
 ) -> Result<MonteCarlo, ModelError>
 where
@@ -101,60 +106,61 @@ where
     grid.validate()?;
     let n = seeds.len();
     let len = grid.len();
-    let (per_seed, at_speed, evaluations): (Vec<SeedAccident>, Option<Vec<usize>>, usize) = if outcomes_at_each_speed {
-        // Every grid speed on every road. Each road's model lives only while its speeds run
-        // (nested parallelism), so memory stays bounded by the threads, not the seeds.
-        let rows = seeds
-            .par_iter()
-            .map(|&s| {
-                let model = make_model(s)?;
-                (0..len)
-                    .into_par_iter()
-                    .map(|k| model.outcome(grid.speed_kmh(k), gust_ms).map(|o| o.accident_type))
-                    .collect::<Result<Vec<_>, _>>()
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut counts = vec![0usize; len];
-        let per_seed = (0..n)
-            .map(|i| {
-                let row = &rows[i];
-                for (k, t) in row.iter().enumerate() {
-                    counts[k] += usize::from(t.is_some());
-                }
-                let first = row.iter().position(Option::is_some);
-                SeedAccident {
-                    seed: seeds[i],
-                    accident_speed_kmh: first.map(|k| grid.speed_kmh(k)),
-                    accident_type: first.and_then(|k| row[k]),
-                }
-            })
-            .collect();
-        (per_seed, Some(counts), n * len)
-    } else {
-        let method = if n == 1 {
-            SearchMethod::Auto
+    let (per_seed, at_speed, evaluations, method_used): (Vec<SeedAccident>, Option<Vec<usize>>, usize, SearchMethod) =
+        if outcomes_at_each_speed {
+            // Every grid speed on every road. Each road's model lives only while its speeds run
+            // (nested parallelism), so memory stays bounded by the threads, not the seeds.
+            let rows = seeds
+                .par_iter()
+                .map(|&s| {
+                    let model = make_model(s)?;
+                    (0..len)
+                        .into_par_iter()
+                        .map(|k| model.outcome(grid.speed_kmh(k), gust_ms).map(|o| o.accident_type))
+                        .collect::<Result<Vec<_>, _>>()
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            let mut counts = vec![0usize; len];
+            let per_seed = (0..n)
+                .map(|i| {
+                    let row = &rows[i];
+                    for (k, t) in row.iter().enumerate() {
+                        counts[k] += usize::from(t.is_some());
+                    }
+                    let first = row.iter().position(Option::is_some);
+                    SeedAccident {
+                        seed: seeds[i],
+                        accident_speed_kmh: first.map(|k| grid.speed_kmh(k)),
+                        accident_type: first.and_then(|k| row[k]),
+                    }
+                })
+                .collect();
+            // Every speed run: that is the climb's grid, without stopping.
+            (per_seed, Some(counts), n * len, SearchMethod::Climb)
         } else {
-            // Parallel over seeds already; each road's own climb runs in sequence.
-            SearchMethod::Climb
+            let method = match method {
+                SearchMethod::Auto if n > 1 => SearchMethod::Climb,
+                m => m,
+            };
+            let answers: Vec<(u64, AccidentSpeed)> = seeds
+                .par_iter()
+                .map(|&s| {
+                    let model = make_model(s)?;
+                    accident_speed(&model, gust_ms, grid, method).map(|a| (s, a))
+                })
+                .collect::<Result<_, _>>()?;
+            let evaluations = answers.iter().map(|(_, a)| a.evaluations).sum();
+            let method_used = answers.first().map_or(method, |(_, a)| a.method);
+            let per_seed = answers
+                .into_iter()
+                .map(|(seed, a)| SeedAccident {
+                    seed,
+                    accident_speed_kmh: a.accident_speed_kmh,
+                    accident_type: a.accident_type,
+                })
+                .collect();
+            (per_seed, None, evaluations, method_used)
         };
-        let answers: Vec<(u64, AccidentSpeed)> = seeds
-            .par_iter()
-            .map(|&s| {
-                let model = make_model(s)?;
-                accident_speed(&model, gust_ms, grid, method).map(|a| (s, a))
-            })
-            .collect::<Result<_, _>>()?;
-        let evaluations = answers.iter().map(|(_, a)| a.evaluations).sum();
-        let per_seed = answers
-            .into_iter()
-            .map(|(seed, a)| SeedAccident {
-                seed,
-                accident_speed_kmh: a.accident_speed_kmh,
-                accident_type: a.accident_type,
-            })
-            .collect();
-        (per_seed, None, evaluations)
-    };
     let probability = (0..len)
         .map(|k| {
             let v = grid.speed_kmh(k);
@@ -173,6 +179,7 @@ where
         seeds: per_seed,
         probability,
         evaluations,
+        method: method_used,
     })
 }
 
