@@ -21,7 +21,7 @@ use super::response::{
 use super::setup::{self, Context, ModelSetup, SearchSetup, check_run_length, within};
 use crate::model::ModelError;
 use crate::model::accident::{SearchMethod, SpeedGrid, accident_speed};
-use crate::model::advisory::{GustUnit, LimitStatus, Posting, SignUnit, Signage, post_limit};
+use crate::model::advisory::{GustUnit, LimitStatus, SignUnit, Signage, post_limit};
 use crate::model::risk::{self, GustGrid, SeedAccident};
 use crate::model::road::RoadProfile;
 use crate::model::simulate::{Cancel, Model};
@@ -474,11 +474,11 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
 }
 
 /// How strict a posting is: closed < restricted (by limit) < open.
-fn strictness(p: &Posting) -> (u8, f64) {
-    match p.status {
+fn strictness(status: LimitStatus, limit_kmh: Option<f64>) -> (u8, f64) {
+    match status {
         LimitStatus::Closed => (0, 0.0),
-        LimitStatus::Restricted => (1, p.limit_kmh.unwrap_or(0.0)),
-        LimitStatus::Open => (2, p.limit_kmh.unwrap_or(f64::INFINITY)),
+        LimitStatus::Restricted => (1, limit_kmh.unwrap_or(0.0)),
+        LimitStatus::Open => (2, limit_kmh.unwrap_or(f64::INFINITY)),
     }
 }
 
@@ -608,8 +608,8 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
             let binding = assessed
                 .iter()
                 .min_by(|a, b| {
-                    strictness(&a.posting)
-                        .partial_cmp(&strictness(&b.posting))
+                    strictness(a.posting.status, a.posting.limit_kmh)
+                        .partial_cmp(&strictness(b.posting.status, b.posting.limit_kmh))
                         .unwrap_or(std::cmp::Ordering::Equal)
                 })
                 .cloned()
@@ -628,19 +628,7 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
             };
             // A limit never rises with the gust: a band takes the lower limit of the band below.
             if let Some(prev) = table.last().map(|r| &r.limits[c]) {
-                let p = Posting {
-                    status: prev.status,
-                    limit: prev.limit,
-                    limit_kmh: prev.limit_kmh,
-                    safe_speed_kmh: None,
-                };
-                let here = Posting {
-                    status: limit.status,
-                    limit: limit.limit,
-                    limit_kmh: limit.limit_kmh,
-                    safe_speed_kmh: None,
-                };
-                if strictness(&p) < strictness(&here) {
+                if strictness(prev.status, prev.limit_kmh) < strictness(limit.status, limit.limit_kmh) {
                     limit.status = prev.status;
                     limit.limit = prev.limit;
                     limit.limit_kmh = prev.limit_kmh;

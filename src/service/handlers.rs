@@ -63,10 +63,16 @@ fn json_response(body: Bytes, cache: Option<Lookup>) -> Response {
         }
         _ => body.into_response(),
     };
-    let headers = response.headers_mut();
-    headers.insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
+    response
+        .headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
+    with_cache_header(response, cache)
+}
+
+/// Adds `x-cache: hit|miss` when the answer went through the cache.
+fn with_cache_header(mut response: Response, cache: Option<Lookup>) -> Response {
     if let Some(lookup) = cache {
-        headers.insert(
+        response.headers_mut().insert(
             "x-cache",
             HeaderValue::from_static(if lookup == Lookup::Hit { "hit" } else { "miss" }),
         );
@@ -174,14 +180,7 @@ where
     if format == OutputFormat::Json {
         return Ok(json_response(json, cache));
     }
-    let mut response = format::render(json, format, renderers).await?;
-    if let Some(lookup) = cache {
-        response.headers_mut().insert(
-            "x-cache",
-            HeaderValue::from_static(if lookup == Lookup::Hit { "hit" } else { "miss" }),
-        );
-    }
-    Ok(response)
+    Ok(with_cache_header(format::render(json, format, renderers).await?, cache))
 }
 
 /// A solver endpoint: its operation name, validation, run and renderers.
