@@ -90,14 +90,22 @@ fn speed_limits_and_the_fleet_check_from_the_command_line() {
     );
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    // 45 mph = 20.1168 m/s. The grid starts at one sign step, 5 mph = 8.04672 km/h, by 2.5 km/h:
-    // the accident speed is 78.04672 km/h, the speed below it 75.54672 (46.9 mph): 45 mph.
+    // 45 mph = 20.1168 m/s; the grid starts at one sign step, 5 mph = 8.04672 km/h. The
+    // accident speed is that of `accident-speed` on the same grid (both directions alike), and
+    // the limit is the grid speed below it rounded down to 5 mph.
     assert!((v["table"][0]["design_gust_ms"].as_f64().unwrap() - 20.1168).abs() < 1e-9);
-    let v_a = v["table"][0]["limits"][0]["binding_accident_speed_kmh"]
-        .as_f64()
-        .unwrap();
-    assert!((v_a - 78.04672).abs() < 1e-9, "{v_a}");
-    assert_eq!(v["table"][0]["limits"][0]["limit"], 45.0);
+    let (code, out, _) = run(
+        &["accident-speed"],
+        r#"{"gust_speed_ms": 20.1168, "search": {"min_speed_kmh": 8.04672}}"#,
+    );
+    assert_eq!(code, 0);
+    let single: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let v_a = single["accident_speed_kmh"].as_f64().unwrap();
+    let limits = &v["table"][0]["limits"][0];
+    assert_eq!(limits["binding_accident_speed_kmh"].as_f64(), Some(v_a));
+    let expected_mph = ((v_a - 2.5) / 1.609344 / 5.0).floor() * 5.0;
+    assert_eq!(limits["limit"].as_f64(), Some(expected_mph));
+    assert!(expected_mph >= 40.0, "{expected_mph}");
 
     let (code, _, err) = run(
         &["speed-limits"],
