@@ -63,12 +63,9 @@ pub struct SpeedLimitsPlan {
 }
 impl Plan for SpeedLimitsPlan {}
 
+/// A number of road seeds: 20 by default, at most `limits.max_seeds`.
 fn seeds(field: &str, value: Option<usize>, limits: &setup::Limits) -> Result<usize, FieldError> {
-    let n = value.unwrap_or(20);
-    if n == 0 || n > limits.max_seeds {
-        return Err(FieldError::range(field, n as f64, format!("[1, {}]", limits.max_seeds)));
-    }
-    Ok(n)
+    setup::within_usize(field, value.unwrap_or(20), 1, limits.max_seeds)
 }
 
 /// Validates a Monte Carlo request.

@@ -213,7 +213,8 @@ pub fn within(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f
     }
 }
 
-fn within_usize(field: &str, value: usize, lo: usize, hi: usize) -> Result<usize, FieldError> {
+/// Checks that a count is within `[lo, hi]`.
+pub(crate) fn within_usize(field: &str, value: usize, lo: usize, hi: usize) -> Result<usize, FieldError> {
     if (lo..=hi).contains(&value) {
         Ok(value)
     } else {
