@@ -548,8 +548,9 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
     writeln!(
         md,
         "Normal suspension; mean ± standard deviation (and range) over road seeds 1–{seeds}, climb search (`auto`). \
-         `Ar/2π` rows use the same roads with a PSD 2π times smaller (a custom roughness coefficient), as if Ar were per radian \
-         (SPEC §6).\n"
+         The class rows read the paper's classes as the paper computed them, 2π weaker than printed (SPEC §6, revision 2: \
+         the service's reading); the `literal` rows use the same roads with the printed Ar in the literal form (a custom \
+         roughness coefficient), 2π rougher.\n"
     )
     .ok();
     let classes = [RoadClass::VeryGood, RoadClass::Good, RoadClass::Average];
@@ -579,23 +580,17 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             smooth.iter().map(cell).collect::<Vec<_>>().join(" | ")
         )
         .ok();
-        for per_radian in [false, true] {
+        for literal in [false, true] {
             for class in classes {
-                let ar = class.roughness_coefficient_m3();
+                let printed = class.printed_coefficient_m3();
                 let cases: Vec<(u64, f64)> = (1..=seeds)
                     .flat_map(|s| GUSTS_MS.iter().map(move |g| (s, *g)))
                     .collect();
                 let models: Vec<Model> = (1..=seeds)
                     .into_par_iter()
                     .map(|seed| {
-                        let s = if per_radian {
-                            setup(
-                                c,
-                                1.0,
-                                RoadClassName::Custom,
-                                seed,
-                                Some(ar / (2.0 * std::f64::consts::PI)),
-                            )
+                        let s = if literal {
+                            setup(c, 1.0, RoadClassName::Custom, seed, Some(printed))
                         } else {
                             setup(c, 1.0, class_name(class), seed, None)
                         };
@@ -631,7 +626,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                     cells.push(format!("{mean:.1} ± {sd:.1} ({lo:.1}–{hi:.1}; {o}/{} o)", v.len()));
                     means.push((mean, sd / (v.len() as f64).sqrt()));
                 }
-                let label = format!("{}{}", class.name(), if per_radian { ", Ar/2π" } else { "" });
+                let label = format!("{}{}", class.name(), if literal { ", literal" } else { "" });
                 writeln!(md, "| `{}` | {label} | {} |", c.name(), cells.join(" | ")).ok();
                 class_means.push((format!("{} {label}", c.name()), means));
             }
@@ -640,7 +635,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
     writeln!(md).ok();
     let mut exception_classes: Vec<&str> = Vec::new();
     for c in conventions {
-        for suffix in ["", ", Ar/2π"] {
+        for suffix in ["", ", literal"] {
             let smooth = &table3
                 .iter()
                 .find(|(cc, s, _)| *cc == c && *s == 1.0)
@@ -692,7 +687,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             .find(|(cc, s, _)| *cc == c && *s == 1.0)
             .expect("computed")
             .2;
-        for suffix in ["", ", Ar/2π"] {
+        for suffix in ["", ", literal"] {
             for class in classes {
                 let key = format!("{} {}{suffix}", c.name(), class.name());
                 let m = &class_means.iter().find(|(k, _)| *k == key).expect("computed").1;
@@ -728,13 +723,14 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
     writeln!(
         md,
         "Drop of the lowest tyre-2 contact force in the window against the smooth road, 40 km/h, 20 m/s, normal suspension, \
-         `physical`: mean and root-mean-square over road seeds 1–8 and over seeds 1–160. The paper's Fig. 6 shows 0.1, 0.7 and \
-         2.7 kN; the reference implementation of SPEC §6 reports 1.3, 3.1, 6.8 kN (Ar per cycle) and 0.4, 1.0, 2.4 kN (Ar/2π) \
-         over its 8 seeds.\n"
+         `physical`: mean and root-mean-square over road seeds 1–8 and over seeds 1–160, with the printed Ar read literally and \
+         as the paper computed it (Ar/2π, the service's reading). The paper's Fig. 6 shows 0.1, 0.7 and 2.7 kN; the reference \
+         implementation of SPEC §6 reports 1.3, 3.1, 6.8 kN (literal) and 0.4, 1.0, 2.4 kN (Ar/2π) over its 8 seeds, and \
+         over 100 seeds a mean drop of 0.53, 1.70, 4.83 kN (literal) and 0.12, 0.36, 1.17 kN (Ar/2π).\n"
     )
     .ok();
     let smooth_min = sims[0].1.summary.min_contact_force_kn[1];
-    writeln!(md, "| road | Ar: mean, 8 seeds | Ar: rms, 8 | Ar: mean, 160 | Ar: rms, 160 | Ar/2π: mean, 8 | Ar/2π: rms, 8 | Ar/2π: mean, 160 | Ar/2π: rms, 160 | paper |").ok();
+    writeln!(md, "| road | literal: mean, 8 seeds | literal: rms, 8 | literal: mean, 160 | literal: rms, 160 | Ar/2π: mean, 8 | Ar/2π: rms, 8 | Ar/2π: mean, 160 | Ar/2π: rms, 160 | paper |").ok();
     writeln!(md, "|---|---|---|---|---|---|---|---|---|---|").ok();
     let mut fig6r = Chart {
         title: "Tyre 2 contact force on rough roads, seed 1, 40 km/h, 20 m/s".into(),
@@ -771,7 +767,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                         1.0,
                         RoadClassName::Custom,
                         seed,
-                        Some(class.roughness_coefficient_m3() / divisor),
+                        Some(class.printed_coefficient_m3() / divisor),
                     );
                     smooth_min
                         - build(&s)
@@ -811,15 +807,16 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
          gust arrives), so its mean is much smaller than its typical size. The reference's figures lie close to our \
          root-mean-square drop; our mean drop is smaller. Our phases come from our own portable generator, so our seeds are not \
          the reference's roads and only the statistics can be compared. Summed over the three roads, our 8-seed figures miss \
-         the paper's by {:.1} (mean) and {:.1} kN (rms) with Ar per cycle, and by {:.1} and {:.1} kN with Ar/2π: {}. We keep \
-         the per-cycle definition, which is the literature's and matches ISO 8608; a user who wants the paper's weaker \
-         roughness passes `road: {{class: \"custom\", roughness_coefficient_m3: Ar/2π}}`.\n",
+         the paper's by {:.1} (mean) and {:.1} kN (rms) read literally, and by {:.1} and {:.1} kN read as Ar/2π: {}. This is \
+         one of the three reasons SPEC §6 (revision 2) gives for reading the paper's classes as the paper computed them; \
+         the ISO 8608 classes and custom coefficients keep the literal form, and a user who wants the literal reading of a \
+         paper class passes `road: {{class: \"custom\", roughness_coefficient_m3: Ar}}` with the printed Ar.\n",
         miss[0],
         miss[1],
         miss[2],
         miss[3],
         if miss[2] < miss[0] && miss[3] < miss[1] {
-            "the Ar/2π roads lie closer to the paper's trend by either measure, so the paper's roughness acted more weakly than the per-cycle definition gives"
+            "the Ar/2π roads lie closer to the paper's trend by either measure, so the paper's roughness acted more weakly than the literal form gives"
         } else {
             "neither definition lies closer to the paper's trend by both measures"
         }

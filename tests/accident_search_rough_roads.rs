@@ -12,8 +12,12 @@ use gustlimit::model::simulate::{DEFAULT_RUN_IN_M, Model};
 use gustlimit::model::vehicle::TruckBuilder;
 
 fn rough_model(class: RoadClass, seed: u64) -> Model {
+    custom_model(class.roughness_coefficient_m3(), seed)
+}
+
+fn custom_model(roughness_coefficient_m3: f64, seed: u64) -> Model {
     let road = generate(&RoadSpec {
-        roughness_coefficient_m3: class.roughness_coefficient_m3(),
+        roughness_coefficient_m3,
         seed,
         ..RoadSpec::default()
     })
@@ -70,27 +74,44 @@ fn auto_equals_climb_on_rough_roads_for_many_seeds() {
 fn bisect_is_refused_on_a_rough_road() {
     let m = rough_model(RoadClass::Good, 1);
     let e = accident_speed(&m, 20.0, &SpeedGrid::default(), SearchMethod::Bisect).unwrap_err();
+    // The error names the coefficient used: the good road's printed 20e-6 m³ read as the
+    // paper computed it, 2π weaker (SPEC §6).
     assert_eq!(
         e,
         ModelError::BisectOnRoughRoad {
-            roughness_coefficient_m3: 20e-6
+            roughness_coefficient_m3: 20e-6 / (2.0 * std::f64::consts::PI)
         }
     );
 }
 
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    0.5 * (v[(n - 1) / 2] + v[n / 2])
+}
+
 #[test]
-fn roughness_lowers_the_mean_accident_speed() {
-    // SPEC §9's trend, judged over seeds: the average road's mean accident speed at 20 m/s lies
-    // well below the smooth road's 80 km/h.
+fn the_average_road_lowers_the_median_accident_speed_as_spec_section_6_says() {
+    // SPEC §6 (revision 2): over seeds 1–20 the median accident speed on the average road
+    // lies 2.5–11 km/h below the smooth road under the paper's reading, and 34–51 km/h below
+    // it with the printed coefficient read literally. The smooth road gives 80 km/h at 20 m/s.
     let grid = SpeedGrid::default();
-    let speeds: Vec<f64> = (1..=10)
-        .map(|seed| {
-            accident_speed(&rough_model(RoadClass::Average, seed), 20.0, &grid, SearchMethod::Auto)
-                .unwrap()
-                .accident_speed_kmh
-                .unwrap()
-        })
-        .collect();
-    let mean = speeds.iter().sum::<f64>() / speeds.len() as f64;
-    assert!(mean < 70.0, "mean accident speed on the average road {mean} km/h");
+    let median_drop = |ar: f64| {
+        let speeds: Vec<f64> = (1..=20)
+            .map(|seed| {
+                accident_speed(&custom_model(ar, seed), 20.0, &grid, SearchMethod::Auto)
+                    .unwrap()
+                    .accident_speed_kmh
+                    .unwrap()
+            })
+            .collect();
+        80.0 - median(speeds)
+    };
+    let paper = median_drop(RoadClass::Average.roughness_coefficient_m3());
+    let literal = median_drop(RoadClass::Average.printed_coefficient_m3());
+    eprintln!("median drop: paper reading {paper} km/h, literal {literal} km/h");
+    // Our seeds are not the reference's roads (SPEC §6 draws phases from our own generator),
+    // so each range is widened by one grid step; the two stay far apart.
+    assert!((0.0..=11.0 + 2.5).contains(&paper), "paper reading: {paper} km/h");
+    assert!((34.0 - 2.5..=51.0 + 2.5).contains(&literal), "literal reading: {literal} km/h");
 }

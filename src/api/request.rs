@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use crate::model::accident::SearchMethod;
+use crate::model::accident::{OverturningRule, SearchMethod};
 use crate::model::advisory::{GustUnit, SignUnit};
 use crate::model::aero::{CoefficientTable, Convention};
 
@@ -21,11 +21,11 @@ use crate::model::aero::{CoefficientTable, Convention};
 pub enum RoadClassName {
     /// Smooth road (the default).
     None,
-    /// Xu & Guo's very good road, Ar = 5e-6 m³.
+    /// Xu & Guo's very good road, printed Ar = 5e-6 m³, read as the paper computed it (2π weaker: 0.796e-6 m³).
     VeryGood,
-    /// Xu & Guo's good road, Ar = 20e-6 m³.
+    /// Xu & Guo's good road, printed Ar = 20e-6 m³, read as the paper computed it (3.18e-6 m³).
     Good,
-    /// Xu & Guo's average road, Ar = 80e-6 m³.
+    /// Xu & Guo's average road, printed Ar = 80e-6 m³, read as the paper computed it (12.7e-6 m³).
     Average,
     IsoA,
     IsoB,
@@ -85,7 +85,7 @@ pub struct VehicleBlock {
 pub struct RoadBlock {
     /// Roughness class; `none` (smooth) by default.
     pub class: Option<RoadClassName>,
-    /// Roughness coefficient Ar (m³/cycle); only with `class: custom`.
+    /// Roughness coefficient Ar (m³/cycle) in the literal form S(n) = Ar·(n/n0)^−2; only with `class: custom`.
     #[schema(minimum = 0.0, maximum = 0.01)]
     pub roughness_coefficient_m3: Option<f64>,
     /// Seed of the random phases; 1 by default.
@@ -159,6 +159,13 @@ pub struct CriteriaBlock {
     /// Overturning when a contact force is at or below this (kN); 0 by default.
     #[schema(minimum = -1000.0, maximum = 1000.0)]
     pub overturning_kn: Option<f64>,
+    /// Which unloaded tyres make an overturning: `any_tyre` (the paper's, the default) or
+    /// `windward_side` (every tyre of one side at once: the rigid-body rollover).
+    pub overturning: Option<OverturningRule>,
+    /// How long (s) the overturning condition must hold without a break to count; 0 (the
+    /// paper's) by default, so one sample counts.
+    #[schema(minimum = 0.0, maximum = 10.0)]
+    pub min_lift_s: Option<f64>,
     /// Sideslip when |Yv| exceeds this (m); 0.5 by default.
     #[schema(exclusive_minimum = 0.0, maximum = 100.0)]
     pub sideslip_m: Option<f64>,

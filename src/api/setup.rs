@@ -19,7 +19,7 @@ use crate::model::ModelError;
 use crate::model::accident::{Criteria, SearchMethod, SpeedGrid};
 use crate::model::aero::{Aero, CoefficientModel, CoefficientTable, Convention};
 use crate::model::integrator::WilsonSettings;
-use crate::model::road::{self, RoadClass, RoadProfile, RoadSpec};
+use crate::model::road::{self, IsoClass, RoadClass, RoadProfile, RoadReading, RoadSpec};
 use crate::model::simulate::{Gust, GustShape, Model};
 use crate::model::vehicle::{TruckBuilder, TruckParameters};
 
@@ -96,8 +96,16 @@ pub struct VehicleSetup {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct RoadSetup {
     pub class: RoadClassName,
-    /// Ar (m³/cycle) of the class, or the custom value.
+    /// The Ar used (m³/cycle), in the literal form `S(n) = Ar·(n/n0)^−2` (SPEC §6): for the
+    /// paper's classes the printed value over 2π, for ISO classes `Gd·(0.2π)²`, or the custom value.
     pub roughness_coefficient_m3: f64,
+    /// How the class's printed coefficient was read: `paper` (the paper's three classes and
+    /// `none`, as the paper computed them) or `literal` (ISO 8608 classes, `custom`).
+    pub reading: RoadReading,
+    /// The coefficient as the source prints it (m³); null for `custom`.
+    pub printed_coefficient_m3: Option<f64>,
+    /// The ISO 8608 class the coefficient used falls in (A for a smooth road).
+    pub iso_8608_class: IsoClass,
     pub seed: u64,
     pub points: usize,
     pub length_m: f64,
@@ -310,9 +318,13 @@ pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) ->
             Some(format!("an even number in [16, {}]", limits.max_road_points)),
         ));
     }
+    let model_class = road_class(class);
     Ok(RoadSetup {
         class,
         roughness_coefficient_m3,
+        reading: model_class.map_or(RoadReading::Literal, RoadClass::reading),
+        printed_coefficient_m3: model_class.map(RoadClass::printed_coefficient_m3),
+        iso_8608_class: IsoClass::of_coefficient(roughness_coefficient_m3),
         seed: block.seed.unwrap_or(1),
         points,
         length_m: within("road.length_m", block.length_m.unwrap_or(2048.0), 10.0, 100_000.0, "m")?,
@@ -394,6 +406,14 @@ pub fn criteria(block: &CriteriaBlock, limits: &Limits) -> Result<Criteria, Fiel
             -1000.0,
             1000.0,
             "kN",
+        )?,
+        overturning: block.overturning.unwrap_or(d.overturning),
+        min_lift_s: within(
+            "criteria.min_lift_s",
+            block.min_lift_s.unwrap_or(d.min_lift_s),
+            0.0,
+            10.0,
+            "s",
         )?,
         sideslip_m,
         rotation_rad,

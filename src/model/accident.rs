@@ -53,13 +53,41 @@ impl AccidentType {
     }
 }
 
+/// Which unloaded tyres make an overturning (issue 10; SPEC §1 gives the paper's).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum OverturningRule {
+    /// The paper's: any one tyre's contact force at or below the threshold.
+    #[default]
+    AnyTyre,
+    /// Every tyre of one side at or below the threshold at the same sample: the whole side
+    /// lifts, the rigid-body rollover of Baker's quasi-static models. For a crosswind under the
+    /// `physical` convention that side is the windward one (tyres 1 and 2).
+    WindwardSide,
+}
+
+impl OverturningRule {
+    /// The rule as written in requests: `any_tyre`, `windward_side`.
+    pub fn name(self) -> &'static str {
+        match self {
+            OverturningRule::AnyTyre => "any_tyre",
+            OverturningRule::WindwardSide => "windward_side",
+        }
+    }
+}
+
 /// Accident thresholds and the window in which they are checked.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Criteria {
     /// The driver's reaction time T (s).
     pub window_s: f64,
-    /// Overturning when any contact force is at or below this (kN).
+    /// Overturning when a contact force is at or below this (kN), as `overturning` says.
     pub overturning_kn: f64,
+    /// Which unloaded tyres count: `any_tyre` (the paper's) or `windward_side`.
+    pub overturning: OverturningRule,
+    /// How long the overturning condition must hold, without a break, to count (s): a bump that
+    /// unloads a tyre for one sample is not a rollover. 0 (the paper's) counts a single sample.
+    pub min_lift_s: f64,
     /// Sideslip when |Yv| exceeds this (m).
     pub sideslip_m: f64,
     /// Rotation when |ψv| exceeds this (rad).
@@ -71,16 +99,31 @@ impl Default for Criteria {
         Self {
             window_s: 0.5,
             overturning_kn: 0.0,
+            overturning: OverturningRule::AnyTyre,
+            min_lift_s: 0.0,
             sideslip_m: 0.5,
             rotation_rad: 0.2,
         }
     }
 }
 
+/// `x` rounded to the nearest whole number, halves away from zero, with a guard of 1e-9 so
+/// that a ratio meant to be a half (0.5025/0.005 = 100.49999…) rounds as a half (SPEC §7).
+fn round_half_away(x: f64) -> f64 {
+    (x.abs() + 0.5 + 1e-9).floor().copysign(x)
+}
+
 impl Criteria {
-    /// Number of samples in the window, `round(T/Δt)`.
+    /// Number of samples in the window, `N = round(T/Δt)` with halves rounded away from zero
+    /// (SPEC §7, revision 2), and at least one.
     pub fn window_samples(&self, dt_s: f64) -> usize {
-        (self.window_s / dt_s).round().max(1.0) as usize
+        round_half_away(self.window_s / dt_s).max(1.0) as usize
+    }
+
+    /// Consecutive samples the overturning condition must hold: one sample spans no time, so
+    /// `min_lift_s` needs `1 + ⌈min_lift_s/Δt⌉` samples (1 when it is 0).
+    pub fn lift_samples(&self, dt_s: f64) -> usize {
+        1 + (self.min_lift_s / dt_s - 1e-9).ceil().max(0.0) as usize
     }
 
     /// Checks that every threshold is finite and the window positive.
@@ -92,6 +135,12 @@ impl Criteria {
                 self.overturning_kn,
                 true,
                 "a finite number of kN",
+            ),
+            (
+                "criteria.min_lift_s",
+                self.min_lift_s,
+                self.min_lift_s >= 0.0,
+                "[0, ∞) s",
             ),
             (
                 "criteria.sideslip_m",
@@ -337,7 +386,35 @@ mod tests {
             relative_wind_speed_ms: 0.0,
             yaw_angle_deg: 0.0,
             yaw_angle_mirrored: false,
+            dynamic_load_coefficient: Default::default(),
         }
+    }
+
+    #[test]
+    fn the_window_rounds_halves_away_from_zero() {
+        let c = |window_s| Criteria {
+            window_s,
+            ..Criteria::default()
+        };
+        assert_eq!(c(0.5).window_samples(0.005), 100);
+        // Half a step over: 100.5 → 101 even though 0.5025/0.005 is 100.49999… in binary.
+        assert!(0.5025 / 0.005 < 100.5);
+        assert_eq!(c(0.5025).window_samples(0.005), 101);
+        assert_eq!(c(0.5024).window_samples(0.005), 100);
+        assert_eq!(c(0.0025).window_samples(0.005), 1);
+        assert_eq!(c(0.001).window_samples(0.005), 1);
+    }
+
+    #[test]
+    fn lift_samples_span_the_minimum_lift_time() {
+        let c = |min_lift_s| Criteria {
+            min_lift_s,
+            ..Criteria::default()
+        };
+        assert_eq!(c(0.0).lift_samples(0.005), 1);
+        assert_eq!(c(0.005).lift_samples(0.005), 2);
+        assert_eq!(c(0.006).lift_samples(0.005), 3);
+        assert_eq!(c(0.05).lift_samples(0.005), 11);
     }
 
     #[test]

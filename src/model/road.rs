@@ -35,17 +35,95 @@ use super::error::ModelError;
 /// The reference spatial frequency `n0 = 1/(2π)` cycle/m of the PSD.
 pub const N0_CYCLES_PER_M: f64 = 1.0 / (2.0 * PI);
 
+/// How a class's printed roughness coefficient is read (SPEC §6, revision 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RoadReading {
+    /// As the paper computed its three classes: `S(n) = (Ar/2π)·(n/n0)^−2` (the paper's formula
+    /// with n read in rad/m throughout), 2π weaker than the literal form.
+    Paper,
+    /// The form of the module docs as it stands: ISO 8608 classes and custom coefficients.
+    Literal,
+}
+
+impl RoadReading {
+    /// The reading as written in answers: `paper`, `literal`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RoadReading::Paper => "paper",
+            RoadReading::Literal => "literal",
+        }
+    }
+}
+
+/// An ISO 8608 road class, A (smoothest) to H.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, utoipa::ToSchema)]
+pub enum IsoClass {
+    A,
+    B,
+    C,
+    D,
+    E,
+    F,
+    G,
+    H,
+}
+
+impl IsoClass {
+    /// Every class, smoothest first.
+    pub const ALL: [IsoClass; 8] = [
+        IsoClass::A,
+        IsoClass::B,
+        IsoClass::C,
+        IsoClass::D,
+        IsoClass::E,
+        IsoClass::F,
+        IsoClass::G,
+        IsoClass::H,
+    ];
+
+    /// The class's index k: 0 for A … 7 for H.
+    pub fn index(self) -> i32 {
+        self as i32
+    }
+
+    /// The class's geometric-mean displacement PSD at n = 0.1 cycle/m, `Gd = 16e-6 · 4^k` m³.
+    pub fn geometric_mean_gd_m3(self) -> f64 {
+        16e-6 * 4f64.powi(self.index())
+    }
+
+    /// The class's `Ar` in the form `S(n) = Ar (n/n0)^−2`: `Gd · (0.2π)²` (SPEC §6).
+    pub fn roughness_coefficient_m3(self) -> f64 {
+        self.geometric_mean_gd_m3() * GD_TO_AR
+    }
+
+    /// The class a coefficient `Ar` (in the form `S(n) = Ar (n/n0)^−2`) falls in. ISO 8608
+    /// bounds each class at half and twice its geometric mean (A from 0 to 32e-6 m³ in Gd,
+    /// H from 131072e-6 up); a smooth road (`Ar = 0`) falls in A.
+    pub fn of_coefficient(ar_m3: f64) -> IsoClass {
+        let gd = ar_m3 / GD_TO_AR;
+        IsoClass::ALL
+            .into_iter()
+            .find(|c| gd < 2.0 * c.geometric_mean_gd_m3())
+            .unwrap_or(IsoClass::H)
+    }
+}
+
+/// `Ar = Gd · (2π · 0.1)²`: from ISO 8608's PSD at n = 0.1 cycle/m to the coefficient at
+/// `n0 = 1/(2π)` of a waviness-2 PSD.
+const GD_TO_AR: f64 = (0.2 * PI) * (0.2 * PI);
+
 /// A road-roughness class.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RoadClass {
     /// A perfectly smooth road (`Ar = 0`).
     None,
-    /// The paper's very good road, `Ar = 5e-6 m³`.
+    /// The paper's very good road, printed `Ar = 5e-6 m³`.
     VeryGood,
-    /// The paper's good road, `Ar = 20e-6 m³`.
+    /// The paper's good road, printed `Ar = 20e-6 m³`.
     Good,
-    /// The paper's average road, `Ar = 80e-6 m³`.
+    /// The paper's average road, printed `Ar = 80e-6 m³`.
     Average,
     /// ISO 8608 class A (`Gd(0.1) = 16e-6 m³`).
     IsoA,
@@ -82,26 +160,45 @@ impl RoadClass {
         RoadClass::IsoH,
     ];
 
-    /// The roughness coefficient `Ar` (m³/cycle) of the class.
-    ///
-    /// ISO 8608 gives the geometric-mean PSD at n = 0.1 cycle/m, `Gd = 16e-6 · 4^k` for class
-    /// k = 0 (A) … 7 (H), with waviness 2; in the form `S(n) = Ar (n/n0)^−2` that is
-    /// `Ar = Gd · (0.2π)²` (SPEC §6).
-    pub fn roughness_coefficient_m3(self) -> f64 {
-        let iso = |k: i32| 16e-6 * 4f64.powi(k) * (0.2 * PI).powi(2);
+    /// The coefficient as the source prints it (m³): the paper's Table 2 for its classes,
+    /// `Gd · (0.2π)²` for the ISO 8608 ones.
+    pub fn printed_coefficient_m3(self) -> f64 {
         match self {
             RoadClass::None => 0.0,
             RoadClass::VeryGood => 5e-6,
             RoadClass::Good => 20e-6,
             RoadClass::Average => 80e-6,
-            RoadClass::IsoA => iso(0),
-            RoadClass::IsoB => iso(1),
-            RoadClass::IsoC => iso(2),
-            RoadClass::IsoD => iso(3),
-            RoadClass::IsoE => iso(4),
-            RoadClass::IsoF => iso(5),
-            RoadClass::IsoG => iso(6),
-            RoadClass::IsoH => iso(7),
+            RoadClass::IsoA => IsoClass::A.roughness_coefficient_m3(),
+            RoadClass::IsoB => IsoClass::B.roughness_coefficient_m3(),
+            RoadClass::IsoC => IsoClass::C.roughness_coefficient_m3(),
+            RoadClass::IsoD => IsoClass::D.roughness_coefficient_m3(),
+            RoadClass::IsoE => IsoClass::E.roughness_coefficient_m3(),
+            RoadClass::IsoF => IsoClass::F.roughness_coefficient_m3(),
+            RoadClass::IsoG => IsoClass::G.roughness_coefficient_m3(),
+            RoadClass::IsoH => IsoClass::H.roughness_coefficient_m3(),
+        }
+    }
+
+    /// How the printed coefficient is read: the paper's classes as the paper computed them,
+    /// the ISO classes literally (SPEC §6, revision 2).
+    pub fn reading(self) -> RoadReading {
+        match self {
+            RoadClass::None | RoadClass::VeryGood | RoadClass::Good | RoadClass::Average => RoadReading::Paper,
+            _ => RoadReading::Literal,
+        }
+    }
+
+    /// The roughness coefficient `Ar` (m³/cycle) used, in the form `S(n) = Ar (n/n0)^−2`.
+    ///
+    /// The paper's three classes are read as the paper computed them, 2π weaker than printed
+    /// (0.796e-6, 3.18e-6 and 12.7e-6 m³: ISO class A, A, and B by 0.8 % over the A/B bound,
+    /// which SPEC §6 rounds to "inside A"); the ISO 8608 classes give
+    /// the geometric-mean PSD at n = 0.1 cycle/m, `Gd = 16e-6 · 4^k` for class k = 0 (A) … 7
+    /// (H), with waviness 2, which is `Ar = Gd · (0.2π)²` (SPEC §6).
+    pub fn roughness_coefficient_m3(self) -> f64 {
+        match self.reading() {
+            RoadReading::Paper => self.printed_coefficient_m3() / (2.0 * PI),
+            RoadReading::Literal => self.printed_coefficient_m3(),
         }
     }
 
@@ -360,6 +457,45 @@ mod tests {
         // Slopes 1 at x = 0.5 and 2 at x = 1.5: halfway is 1.5.
         assert_eq!(p.slope(1.0), 1.5);
         assert_eq!(p.slope(0.5), 1.0);
+    }
+
+    #[test]
+    fn the_papers_classes_are_read_2pi_weaker_and_fall_in_iso_a() {
+        // SPEC §6 revision 2: 0.796e-6, 3.18e-6, 12.7e-6 m³.
+        // SPEC §6 calls all three "inside ISO class A"; by ISO 8608's bounds (half and twice the
+        // geometric mean) the average road's Gd = 12.73e-6 / 0.3948 = 32.25e-6 m³ lies 0.8 %
+        // above A's upper bound of 32e-6 m³, so it falls in B, at the boundary.
+        for (class, expected, iso) in [
+            (RoadClass::VeryGood, 0.796e-6, IsoClass::A),
+            (RoadClass::Good, 3.18e-6, IsoClass::A),
+            (RoadClass::Average, 12.7e-6, IsoClass::B),
+        ] {
+            let ar = class.roughness_coefficient_m3();
+            assert!((ar / expected - 1.0).abs() < 3e-3, "{class:?}: {ar}");
+            assert_eq!(class.reading(), RoadReading::Paper);
+            assert_eq!(IsoClass::of_coefficient(ar), iso, "{class:?}");
+        }
+        let gd_average = RoadClass::Average.roughness_coefficient_m3() / (0.2 * PI).powi(2);
+        assert!(gd_average > 32e-6 && gd_average < 32.3e-6, "{gd_average}");
+        // Read literally, the average road would be class C (80e-6 / 0.3948 = 203e-6 m³ in Gd).
+        assert_eq!(IsoClass::of_coefficient(80e-6), IsoClass::C);
+        assert_eq!(RoadClass::IsoC.reading(), RoadReading::Literal);
+    }
+
+    #[test]
+    fn each_iso_class_holds_its_geometric_mean_and_the_bounds_split_them() {
+        for (k, class) in IsoClass::ALL.into_iter().enumerate() {
+            let mean = 16e-6 * 4f64.powi(k as i32) * (0.2 * PI).powi(2);
+            assert_eq!(IsoClass::of_coefficient(mean), class);
+            // Just inside twice the mean is still this class; just above is the next.
+            let upper = 2.0 * mean;
+            assert_eq!(IsoClass::of_coefficient(upper * (1.0 - 1e-9)), class);
+            if k < 7 {
+                assert_eq!(IsoClass::of_coefficient(upper * (1.0 + 1e-9)), IsoClass::ALL[k + 1]);
+            }
+        }
+        assert_eq!(IsoClass::of_coefficient(0.0), IsoClass::A);
+        assert_eq!(IsoClass::of_coefficient(1.0), IsoClass::H);
     }
 
     #[test]

@@ -142,6 +142,9 @@ pub struct ContactPoint {
     pub tyre_body: usize,
     /// Longitudinal position of the contact relative to the body's centre of gravity (m).
     pub x_m: f64,
+    /// Lateral position of the contact (m, + to the left): which side of the vehicle it is on,
+    /// for the `windward_side` overturning rule (SPEC §1 and issue 10).
+    pub y_m: f64,
     /// Index of the element that carries the vertical contact force (the tyre's vertical
     /// spring, which ends on the road).
     pub support_element: usize,
@@ -193,6 +196,8 @@ pub struct AssembledContact {
     pub sideslip_dof: usize,
     /// Longitudinal position relative to the centre of gravity (m).
     pub x_m: f64,
+    /// Lateral position (m, + to the left).
+    pub y_m: f64,
     /// `B` row of the support element in reduced DOFs (its elongation is `b·u + ρ·z_c`).
     pub support_b: Vec<(usize, f64)>,
     /// `ρ`, the coefficient of the road height in the support element's elongation.
@@ -409,6 +414,7 @@ impl Vehicle {
             contacts.push(AssembledContact {
                 sideslip_dof: reduced[sway],
                 x_m: c.x_m,
+                y_m: c.y_m,
                 support_b: b.clone(),
                 support_road: rho,
                 support_k: e.stiffness_n_per_m,
@@ -803,6 +809,7 @@ impl TruckBuilder {
             contacts.push(ContactPoint {
                 tyre_body: tyre,
                 x_m: x,
+                y_m: y,
                 support_element: support,
             });
         }
