@@ -222,6 +222,14 @@ impl WilsonTheta {
     /// its measure changed (for the vehicle: the largest contact-force change, N). The step is
     /// accepted once that change is at most the tolerance; `coeffs` then holds the end-of-step
     /// coefficients, ready for the next step. Returns the number of iterations.
+    ///
+    /// With `accept_unmoved`, the first solve also stands when the new coefficients move the
+    /// variable damping's force `c_i·u̇_i` on its DOFs by no more than the tolerance: the
+    /// coefficients act on the state only through that force, so a further iteration would
+    /// repeat the solve to round-off. This is the case of a vehicle on a road without wind,
+    /// where the tyres do not move sideways (both tracks see one profile, SPEC §6) and the
+    /// contact forces, though they change from step to step, change nothing else.
+    #[allow(clippy::too_many_arguments)]
     pub fn step<F>(
         &mut self,
         state: &mut State,
@@ -229,6 +237,7 @@ impl WilsonTheta {
         load_t1: &[f64],
         coeffs: &mut [f64],
         time_s: f64,
+        accept_unmoved: bool,
         mut refresh: F,
     ) -> Result<usize, ModelError>
     where
@@ -289,11 +298,17 @@ impl WilsonTheta {
             if !finite {
                 return Err(ModelError::NonFinite { time_s });
             }
+            let mut before = [0.0; MAX_VARIABLE];
+            before[..m].copy_from_slice(&coeffs[..m]);
             change = refresh(&self.trial, coeffs);
             if !change.is_finite() {
                 return Err(ModelError::NonFinite { time_s });
             }
-            if change <= self.settings.tolerance {
+            let unmoved = accept_unmoved
+                && (0..m).all(|j| {
+                    ((coeffs[j] - before[j]) * self.trial.v[self.variable_dofs[j]]).abs() <= self.settings.tolerance
+                });
+            if change <= self.settings.tolerance || unmoved {
                 state.u.copy_from_slice(&self.trial.u);
                 state.v.copy_from_slice(&self.trial.v);
                 state.a.copy_from_slice(&self.trial.a);
@@ -427,7 +442,7 @@ mod tests {
         let mut worst: f64 = 0.0;
         let steps = (2.0 / dt).round() as usize;
         for n in 1..=steps {
-            w.step(&mut s, &[f], &[f], &mut [], n as f64 * dt, |_, _| 0.0).unwrap();
+            w.step(&mut s, &[f], &[f], &mut [], n as f64 * dt, false, |_, _| 0.0).unwrap();
             worst = worst.max((s.u[0] - exact(n as f64 * dt, m, c, k, f)).abs());
         }
         worst / (f / k)
@@ -480,7 +495,7 @@ mod tests {
         let mut s = State::zeros(3);
         let cvar = 7.5;
         let load = [0.0, 10.0, 5.0];
-        w.step(&mut s, &load, &load, &mut [cvar], 0.005, |_, c| {
+        w.step(&mut s, &load, &load, &mut [cvar], 0.005, false, |_, c| {
             c[0] = cvar;
             0.0
         })
@@ -504,6 +519,45 @@ mod tests {
     }
 
     #[test]
+    fn accept_unmoved_stops_only_when_the_variable_damping_force_stands_still() {
+        // Two uncoupled DOFs: a loaded one, and one with variable damping that nothing moves.
+        let mass = DMatrix::from_row_slice(2, 2, &[2.0, 0.0, 0.0, 1.0]);
+        let damp = DMatrix::from_row_slice(2, 2, &[5.0, 0.0, 0.0, 3.0]);
+        let stiff = DMatrix::from_row_slice(2, 2, &[900.0, 0.0, 0.0, 700.0]);
+        let run = |load: [f64; 2], accept_unmoved: bool| {
+            let mut w = WilsonTheta::new(&mass, &damp, &stiff, &[1], WilsonSettings::default()).unwrap();
+            let mut s = State::zeros(2);
+            let mut c = [1.0];
+            let mut last = 0.0;
+            let mut iterations = 0;
+            for n in 0..20 {
+                // The coefficient follows the loaded DOF's displacement, as the sideslip
+                // damping follows the contact forces.
+                iterations += w
+                    .step(&mut s, &load, &load, &mut c, n as f64 * 0.005, accept_unmoved, |t, c| {
+                        let f = 1.0 + 1e4 * t.u[0];
+                        c[0] = f;
+                        let change = (f - last).abs();
+                        last = f;
+                        change
+                    })
+                    .unwrap();
+            }
+            (s, iterations)
+        };
+        let (plain, n_plain) = run([10.0, 0.0], false);
+        let (early, n_early) = run([10.0, 0.0], true);
+        assert_eq!(n_early, 20, "one solve per step");
+        assert!(n_plain > 20);
+        for i in 0..2 {
+            assert!((plain.u[i] - early.u[i]).abs() <= 1e-12 * plain.u[i].abs().max(1e-12));
+        }
+        // Once the damped DOF moves, changing its coefficient moves its force: no early stop.
+        let (_, n_moving) = run([10.0, 5.0], true);
+        assert!(n_moving > 20);
+    }
+
+    #[test]
     fn a_refresh_that_never_settles_is_a_typed_error() {
         let (m, c, k) = sdof(1.0, 1.0, 1.0);
         let mut w = WilsonTheta::new(
@@ -518,7 +572,7 @@ mod tests {
         )
         .unwrap();
         let mut s = State::zeros(1);
-        let r = w.step(&mut s, &[1.0], &[1.0], &mut [1.0], 0.1, |_, c| {
+        let r = w.step(&mut s, &[1.0], &[1.0], &mut [1.0], 0.1, false, |_, c| {
             c[0] += 1.0;
             1.0
         });

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::{Deserialize, Serialize};
 
-use super::accident::{AccidentType, Criteria};
+use super::accident::{AccidentType, Criteria, OverturningRule};
 use super::aero::{Aero, WindLoads};
 use super::error::ModelError;
 use super::integrator::{MAX_VARIABLE, State, WilsonSettings, WilsonTheta};
@@ -41,6 +41,10 @@ pub struct Model {
     run_in_m: f64,
     cancel: Cancel,
     gust: Gust,
+    /// The contacts on each side (y < 0, y > 0), for the `windward_side` overturning rule.
+    sides: [Vec<usize>; 2],
+    /// Each contact's static share FG_i (N).
+    static_loads_n: Vec<f64>,
 }
 
 /// A flag that stops runs in progress, shared between the caller and the runs.
@@ -109,6 +113,20 @@ impl Default for Gust {
             shape: GustShape::Step,
         }
     }
+}
+
+/// What one pass of the time-stepping loop covers.
+#[derive(Debug, Clone, Copy)]
+struct RunSpec<'a> {
+    /// The gust's direction and shape.
+    gust: &'a Gust,
+    /// The gust-entry sample `n_e`; `None` for a wind-free trajectory.
+    entry: Option<usize>,
+    /// The last sample to reach.
+    last: usize,
+    /// Start from this trajectory state instead of from rest at sample 0.
+    start: Option<&'a Snapshot>,
+    stop_at_accident: bool,
 }
 
 /// Which samples of a run to keep.
@@ -180,6 +198,75 @@ pub struct Summary {
     /// The relative wind came from behind (|yaw angle| > 90°): the coefficients were taken at
     /// the mirrored angle 180° − |yaw angle|.
     pub yaw_angle_mirrored: bool,
+    /// Each tyre's dynamic load coefficient: the standard deviation of its vertical contact
+    /// force over its static share.
+    pub dynamic_load_coefficient: DynamicLoad,
+}
+
+/// Dynamic load coefficients per tyre (tyre 1 first): `σ(Fv_i) / FG_i` over the samples of
+/// a stretch of the run, the figure road-vehicle engineers check first (SPEC §6 quotes
+/// 0.04 / 0.075 / 0.15 for the paper's three roads at 60 km/h).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct DynamicLoad {
+    /// Over the wind-free run-in, samples 0 … n_e (null on a smooth road, which has none, and
+    /// for a window branched from a trajectory, whose run-in is the trajectory's).
+    pub run_in: Option<Vec<f64>>,
+    /// Over the accident window's samples that were run (a search run stops at the accident).
+    pub window: Vec<f64>,
+}
+
+/// Running sums of each tyre's force deviation from its static share, for
+/// [`DynamicLoad`]: deviations keep the sums small, so `E[d²] − E[d]²` loses no digits.
+#[derive(Debug, Clone)]
+struct LoadStatistics {
+    samples: usize,
+    sum: Vec<f64>,
+    sum_squares: Vec<f64>,
+}
+
+impl LoadStatistics {
+    fn new(tyres: usize) -> Self {
+        Self {
+            samples: 0,
+            sum: vec![0.0; tyres],
+            sum_squares: vec![0.0; tyres],
+        }
+    }
+
+    fn add(&mut self, forces_n: &[f64], static_n: &[f64]) {
+        self.samples += 1;
+        for (i, (f, fg)) in forces_n.iter().zip(static_n).enumerate() {
+            let d = f - fg;
+            self.sum[i] += d;
+            self.sum_squares[i] += d * d;
+        }
+    }
+
+    /// `σ / FG` per tyre (population standard deviation); `None` with no samples.
+    fn coefficients(&self, static_n: &[f64]) -> Option<Vec<f64>> {
+        (self.samples > 0).then(|| {
+            let n = self.samples as f64;
+            self.sum
+                .iter()
+                .zip(&self.sum_squares)
+                .zip(static_n)
+                .map(|((s, q), fg)| ((q / n - (s / n) * (s / n)).max(0.0)).sqrt() / fg)
+                .collect()
+        })
+    }
+}
+
+/// The state of a wind-free trajectory at one sample: where a gust window branches off
+/// (issue 10). The road inputs at that sample follow from the sample itself, and the sideslip
+/// damping from the contact forces, so this is all a run needs to go on exactly as a straight
+/// run would.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// The sample `n` the state belongs to.
+    pub sample: usize,
+    pub state: State,
+    /// The contact forces at that sample (N).
+    pub forces_n: Vec<f64>,
 }
 
 /// A full run: histories and summary.
@@ -225,7 +312,16 @@ impl Model {
         }
         let sideslip: Vec<usize> = system.contacts.iter().map(|c| c.sideslip_dof).collect();
         let integrator = WilsonTheta::new(&system.mass, &system.damping, &system.stiffness, &sideslip, solver)?;
+        let side = |right: bool| -> Vec<usize> {
+            (0..system.contacts.len())
+                .filter(|&i| (system.contacts[i].y_m > 0.0) == right && system.contacts[i].y_m != 0.0)
+                .collect()
+        };
+        let sides = [side(false), side(true)];
+        let static_loads_n = system.contacts.iter().map(|c| c.static_load_n).collect();
         Ok(Self {
+            sides,
+            static_loads_n,
             system,
             integrator,
             sideslip_coefficient: vehicle.sideslip_coefficient,
@@ -301,8 +397,52 @@ impl Model {
             .max(0.0) as usize
     }
 
+    /// The gust's direction and shape.
+    pub fn gust(&self) -> Gust {
+        self.gust
+    }
+
+    /// The integrator's settings.
+    pub fn solver(&self) -> WilsonSettings {
+        self.integrator.settings()
+    }
+
+    /// The samples in the accident window, `N = round(T/Δt)` (SPEC §7).
+    pub fn window_samples(&self) -> usize {
+        self.criteria.window_samples(self.integrator.settings().dt_s)
+    }
+
+    /// The last sample whose window the road still covers at a vehicle speed: a gust may
+    /// enter at any sample up to this one (`None` when not even the paper's entry fits).
+    /// Unbounded (`usize::MAX`) on a smooth road.
+    pub fn last_entry_sample(&self, speed_kmh: f64) -> Option<usize> {
+        let Some(road) = &self.road else {
+            return Some(usize::MAX);
+        };
+        let uv = speed_kmh / 3.6;
+        let dt = self.integrator.settings().dt_s;
+        let ahead = self.system.contacts.iter().map(|c| c.x_m).fold(f64::NEG_INFINITY, f64::max);
+        // x_cg(n) = −run_in + uv·n·Δt; the window ends N samples after the entry.
+        let last_sample = ((road.end_m() - ahead + self.run_in_m) / (uv * dt) - 1e-9).floor();
+        let entry = last_sample - self.window_samples() as f64;
+        (entry >= self.gust_entry_sample(speed_kmh) as f64).then_some(entry as usize)
+    }
+
     /// A full run with its time histories.
     pub fn simulate(&self, speed_kmh: f64, gust_ms: f64, recording: Recording) -> Result<Simulation, ModelError> {
+        self.simulate_entering_at(speed_kmh, gust_ms, self.gust_entry_sample(speed_kmh), recording)
+    }
+
+    /// A full run whose gust enters at `entry` rather than at the paper's sample: the same
+    /// road driven further before the gust strikes (a straight run of what
+    /// [`Model::branch`] computes from a trajectory).
+    pub fn simulate_entering_at(
+        &self,
+        speed_kmh: f64,
+        gust_ms: f64,
+        entry: usize,
+        recording: Recording,
+    ) -> Result<Simulation, ModelError> {
         let decimation = recording.decimation.max(1);
         let n_dofs = self.system.dofs();
         let nc = self.system.contacts.len();
@@ -312,10 +452,16 @@ impl Model {
             dofs: vec![Vec::new(); n_dofs],
             contact_forces_kn: vec![Vec::new(); nc],
         };
-        let entry = self.gust_entry_sample(speed_kmh);
-        let last = entry + self.criteria.window_samples(self.integrator.settings().dt_s);
+        let last = entry + self.window_samples();
         let first = if recording.include_run_in { 0 } else { entry };
-        let summary = self.run(speed_kmh, gust_ms, false, |n, t, s, f| {
+        let spec = RunSpec {
+            gust: &self.gust,
+            entry: Some(entry),
+            last,
+            start: None,
+            stop_at_accident: false,
+        };
+        let summary = self.run(speed_kmh, gust_ms, spec, |n, t, s, f| {
             if n >= first && ((n - first) % decimation == 0 || n == last) {
                 h.time_s.push(t);
                 for (j, series) in h.dofs.iter_mut().enumerate() {
@@ -331,17 +477,67 @@ impl Model {
 
     /// A run that stops at the first accident: what the accident-speed search needs.
     pub fn outcome(&self, speed_kmh: f64, gust_ms: f64) -> Result<Summary, ModelError> {
-        self.run(speed_kmh, gust_ms, true, |_, _, _, _| {})
+        self.outcome_entering_at(speed_kmh, gust_ms, self.gust_entry_sample(speed_kmh))
+    }
+
+    /// [`Model::outcome`] with the gust entering at sample `entry`.
+    pub fn outcome_entering_at(&self, speed_kmh: f64, gust_ms: f64, entry: usize) -> Result<Summary, ModelError> {
+        let spec = RunSpec {
+            gust: &self.gust,
+            entry: Some(entry),
+            last: entry + self.window_samples(),
+            start: None,
+            stop_at_accident: true,
+        };
+        self.run(speed_kmh, gust_ms, spec, |_, _, _, _| {})
+    }
+
+    /// The wind-free trajectory at a vehicle speed, from rest at sample 0 to the last of
+    /// `samples` (ascending), with its state at each of them: the gust windows of every entry
+    /// point, gust speed and direction branch from these (issue 10).
+    pub fn wind_free_snapshots(&self, speed_kmh: f64, samples: &[usize]) -> Result<Vec<Snapshot>, ModelError> {
+        let Some(&last) = samples.last() else {
+            return Ok(Vec::new());
+        };
+        let mut snapshots = Vec::with_capacity(samples.len());
+        let mut next = 0;
+        let spec = RunSpec {
+            gust: &self.gust,
+            entry: None,
+            last,
+            start: None,
+            stop_at_accident: false,
+        };
+        self.run(speed_kmh, 0.0, spec, |n, _, state, forces| {
+            while next < samples.len() && samples[next] == n {
+                snapshots.push(Snapshot {
+                    sample: n,
+                    state: state.clone(),
+                    forces_n: forces.to_vec(),
+                });
+                next += 1;
+            }
+        })?;
+        Ok(snapshots)
+    }
+
+    /// The accident window of a gust entering at `from.sample`, run on from that state of
+    /// the wind-free trajectory: equal, to round-off, to a straight run from rest with the gust
+    /// entering there ([`Model::outcome_entering_at`]). `gust` gives the direction and shape
+    /// (the model's own by default), so one trajectory serves every gust.
+    pub fn branch(&self, from: &Snapshot, speed_kmh: f64, gust_ms: f64, gust: &Gust) -> Result<Summary, ModelError> {
+        let spec = RunSpec {
+            gust,
+            entry: Some(from.sample),
+            last: from.sample + self.window_samples(),
+            start: Some(from),
+            stop_at_accident: true,
+        };
+        self.run(speed_kmh, gust_ms, spec, |_, _, _, _| {})
     }
 
     /// The time-stepping loop; `observe(n, t, state, contact_forces_n)` sees every sample.
-    fn run<F>(
-        &self,
-        speed_kmh: f64,
-        gust_ms: f64,
-        stop_at_accident: bool,
-        mut observe: F,
-    ) -> Result<Summary, ModelError>
+    fn run<F>(&self, speed_kmh: f64, gust_ms: f64, spec: RunSpec<'_>, mut observe: F) -> Result<Summary, ModelError>
     where
         F: FnMut(usize, f64, &State, &[f64]),
     {
@@ -364,17 +560,19 @@ impl Model {
         let nc = sys.contacts.len();
         let dt = self.integrator.settings().dt_s;
         let uv = speed_kmh / 3.6;
-        let entry = self.gust_entry_sample(speed_kmh);
-        let window = self.criteria.window_samples(dt);
-        let total = entry + window;
+        let gust = spec.gust;
+        // No entry: a wind-free trajectory, whose "entry" lies beyond its last sample.
+        let entry = spec.entry.unwrap_or(usize::MAX);
+        let total = spec.last;
+        let first_step = spec.start.map_or(0, |s| s.sample);
 
         // Wind: the generalised force vector once the gust acts (SPEC §8).
-        let (wind, relative) = self.wind_vector(uv, gust_ms)?;
+        let (wind, relative) = self.wind_vector(uv, gust_ms, gust.direction_rad)?;
         // The gust's share at a sample: the step of SPEC §7 is full from n_e on, with the state
         // at n_e the one reached before the gust, so a step n → n+1 has it at both ends when
         // n ≥ n_e; a rising gust follows its shape sample by sample.
         let share = |step: usize| -> (f64, f64) {
-            match self.gust.shape {
+            match gust.shape {
                 GustShape::Step => {
                     let on = if step >= entry { 1.0 } else { 0.0 };
                     (on, on)
@@ -425,18 +623,25 @@ impl Model {
         let sideslip = |force_n: f64| self.sideslip_coefficient * force_n.max(0.0) / uv;
 
         let mut integrator = self.integrator.clone();
-        let mut state = State::zeros(n);
         let mut zc = vec![0.0; nc];
         let mut rate = vec![0.0; nc];
         let mut zc1 = vec![0.0; nc];
         let mut rate1 = vec![0.0; nc];
-        road_inputs(0, &mut zc, &mut rate);
-        let mut forces: Vec<f64> = sys
-            .contacts
-            .iter()
-            .enumerate()
-            .map(|(i, c)| c.force_n(&state.u, &state.v, zc[i], rate[i]))
-            .collect();
+        road_inputs(first_step, &mut zc, &mut rate);
+        // From rest in static equilibrium (SPEC §7), or from a trajectory's state.
+        let (mut state, mut forces) = match spec.start {
+            Some(s) => (s.state.clone(), s.forces_n.clone()),
+            None => {
+                let state = State::zeros(n);
+                let forces = sys
+                    .contacts
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| c.force_n(&state.u, &state.v, zc[i], rate[i]))
+                    .collect();
+                (state, forces)
+            }
+        };
         let mut trial_forces = forces.clone();
         let mut coeffs: Vec<f64> = forces.iter().map(|f| sideslip(*f)).collect();
         // Road forces at both ends of the step; the one at the end becomes the next start.
@@ -460,10 +665,17 @@ impl Model {
             relative_wind_speed_ms: relative.relative.speed_ms,
             yaw_angle_deg: relative.relative.yaw_angle_rad.to_degrees(),
             yaw_angle_mirrored: relative.mirrored,
+            dynamic_load_coefficient: DynamicLoad::default(),
         };
+        let mut run_in_loads = LoadStatistics::new(nc);
+        let mut window_loads = LoadStatistics::new(nc);
+        let mut lifted_samples = 0usize;
         let time = |sample: usize| (sample as f64 - entry as f64) * dt;
-        observe(0, time(0), &state, &forces);
-        for step in 0..total {
+        if spec.start.is_none() {
+            run_in_loads.add(&forces, &self.static_loads_n);
+        }
+        observe(first_step, time(first_step), &state, &forces);
+        for step in first_step..total {
             if step % 64 == 0 && self.cancel.is_cancelled() {
                 return Err(ModelError::Cancelled);
             }
@@ -479,17 +691,23 @@ impl Model {
                 self.rising_loads(
                     uv,
                     gust_ms,
+                    gust.direction_rad,
                     (f_t, f_t1),
                     (&road_t, &road_t1),
                     (&mut load_t, &mut load_t1),
                 )?;
             }
+            // Without wind at either end of the step nothing moves sideways: the first solve
+            // stands once the sideslip damping's force is seen not to move (the integrator's
+            // `accept_unmoved`), which halves the cost of a rough road's run-in.
+            let wind_free = f_t == 0.0 && f_t1 == 0.0;
             let iterations = integrator.step(
                 &mut state,
                 &load_t,
                 &load_t1,
                 &mut coeffs,
                 time(step + 1),
+                wind_free,
                 |trial, c| {
                     let mut change: f64 = 0.0;
                     for (i, contact) in sys.contacts.iter().enumerate() {
@@ -509,21 +727,34 @@ impl Model {
             std::mem::swap(&mut road_t, &mut road_t1);
             let sample = step + 1;
             observe(sample, time(sample), &state, &forces);
-            if sample > entry && self.check(&state, &forces, time(sample), &mut summary) && stop_at_accident {
-                break;
+            if sample <= entry {
+                if spec.start.is_none() {
+                    run_in_loads.add(&forces, &self.static_loads_n);
+                }
+            } else {
+                window_loads.add(&forces, &self.static_loads_n);
+                if self.check(&state, &forces, time(sample), &mut lifted_samples, &mut summary) && spec.stop_at_accident {
+                    break;
+                }
             }
         }
+        summary.dynamic_load_coefficient = DynamicLoad {
+            run_in: (self.road.is_some() && spec.entry.is_some())
+                .then(|| run_in_loads.coefficients(&self.static_loads_n))
+                .flatten(),
+            window: window_loads.coefficients(&self.static_loads_n).unwrap_or_default(),
+        };
         Ok(summary)
     }
 
     /// The generalised force vector of a gust of `speed_ms` in the gust's direction (SPEC §8).
     /// Also returns the loads and the relative wind they come from.
-    fn wind_vector(&self, uv: f64, speed_ms: f64) -> Result<(Vec<f64>, WindLoads), ModelError> {
+    fn wind_vector(&self, uv: f64, speed_ms: f64, direction_rad: f64) -> Result<(Vec<f64>, WindLoads), ModelError> {
         let sys = &self.system;
         let w = self.aero.wind_loads(
             uv,
             speed_ms,
-            self.gust.direction_rad,
+            direction_rad,
             self.reference_area_m2,
             self.reference_height_m,
         )?;
@@ -554,12 +785,13 @@ impl Model {
         &self,
         uv: f64,
         gust_ms: f64,
+        direction_rad: f64,
         (f_t, f_t1): (f64, f64),
         (road_t, road_t1): (&[f64], &[f64]),
         (load_t, load_t1): (&mut [f64], &mut [f64]),
     ) -> Result<(), ModelError> {
-        let (w_t, _) = self.wind_vector(uv, f_t * gust_ms)?;
-        let (w_t1, _) = self.wind_vector(uv, f_t1 * gust_ms)?;
+        let (w_t, _) = self.wind_vector(uv, f_t * gust_ms, direction_rad)?;
+        let (w_t1, _) = self.wind_vector(uv, f_t1 * gust_ms, direction_rad)?;
         for r in 0..load_t.len() {
             load_t[r] = road_t[r] + w_t[r];
             load_t1[r] = road_t1[r] + w_t1[r];
@@ -568,17 +800,24 @@ impl Model {
     }
 
     /// Updates the summary with one window sample; returns whether an accident has occurred.
-    fn check(&self, state: &State, forces: &[f64], t: f64, s: &mut Summary) -> bool {
+    /// `lifted_samples` counts the consecutive window samples the overturning condition has
+    /// held (the `min_lift_s` rule).
+    fn check(&self, state: &State, forces: &[f64], t: f64, lifted_samples: &mut usize, s: &mut Summary) -> bool {
         let sys = &self.system;
         let c = &self.criteria;
         let yv = sys.body.sway.map_or(0.0, |i| state.u[i]);
         let yaw = sys.body.yaw.map_or(0.0, |i| state.u[i]);
         let zv = sys.body.heave.map_or(0.0, |i| state.u[i]);
-        let mut lifted = false;
         for (m, f) in s.min_contact_force_kn.iter_mut().zip(forces) {
             *m = m.min(f / 1000.0);
-            lifted |= *f <= c.overturning_kn * 1000.0;
         }
+        let unloaded = |i: &usize| forces[*i] <= c.overturning_kn * 1000.0;
+        let condition = match c.overturning {
+            OverturningRule::AnyTyre => (0..forces.len()).any(|i| unloaded(&i)),
+            OverturningRule::WindwardSide => self.sides.iter().any(|side| !side.is_empty() && side.iter().all(unloaded)),
+        };
+        *lifted_samples = if condition { *lifted_samples + 1 } else { 0 };
+        let lifted = *lifted_samples >= c.lift_samples(self.integrator.settings().dt_s);
         s.max_abs_yv_m = s.max_abs_yv_m.max(yv.abs());
         s.max_abs_yaw_rad = s.max_abs_yaw_rad.max(yaw.abs());
         s.peak_abs_zv_m = s.peak_abs_zv_m.max(zv.abs());
