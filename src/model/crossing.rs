@@ -1,0 +1,507 @@
+//! The accident probability per crossing, `P(v)` (issue 10), and the safe speed it gives.
+//!
+//! # The question
+//!
+//! A lorry crosses at speed `v`; the gust strikes at a random point of the deck. How likely is
+//! an accident within the driver's reaction time? On a smooth road the answer is 0 or 1 (every
+//! point is the same). On a rough road it depends on the state the road has put the vehicle in
+//! when the gust arrives, so it is a probability over road realisations and entry points.
+//!
+//! # The estimate
+//!
+//! On road realisation `r` (seed `s₀ + r`) the vehicle drives from rest at `x = −run_in` as in
+//! SPEC §7, without wind. Gust entry points are the samples
+//!
+//! ```text
+//!     n_j = n_e + j·m,   j = 0, 1, …,   m = round(spacing / Δt),
+//! ```
+//!
+//! where `n_e` is the paper's entry (so `j = 0` is exactly the `/simulate` run of that seed),
+//! as many as the road covers and at most `entries_per_road`. The spacing (2 s by default)
+//! is four windows: successive windows do not overlap, and the vehicle's memory of the road
+//! (its least damped mode, the rear axle hop and body bounce, decays in well under a second)
+//! has gone, so successive entries are independent draws (`tests/crossing_probability.rs`
+//! measures the correlation of successive windows' lowest contact forces). Roads are added
+//! until `max_entries` entries have been run. With `k` accidents in `N` entries,
+//!
+//! ```text
+//!     P̂ = k/N,   95 % Wilson score interval:  (P̂ + z²/2N ± z·sqrt(P̂(1−P̂)/N + z²/4N²)) / (1 + z²/N),
+//! ```
+//!
+//! with `z = 1.96`. Wilson's interval keeps its coverage near 95 % down to `k = 0`, where the
+//! normal approximation collapses to a point; with no accident in `N` entries its upper
+//! bound is `z²/(N + z²)`, so showing `P ≤ 1 %` needs `N ≥ 381`: hence 400 entries.
+//!
+//! **Sequential sampling.** After each road the interval is compared with the decision
+//! threshold `p₀` (the operator's acceptable probability): once it lies wholly below or wholly
+//! above, that speed is decided and sampling stops. Above the accident speed of the smooth road
+//! a few entries decide; a safe speed needs the full sample. (Stopping early widens the true
+//! coverage of the reported interval a little; the verdict, not the interval's width, is what
+//! the advisory uses.)
+//!
+//! **Branching.** The wind-free trajectory on one road at one speed does not depend on the gust:
+//! it is run once, and each window (every entry point, every gust speed and direction) is run
+//! on from its state at the entry sample ([`Model::branch`]), which gives the straight run's
+//! answer to round-off at a fraction of the cost (one wind-free pass instead of one per window).
+//!
+//! # The safe speed
+//!
+//! The rule of the advisory: the safe speed is the highest grid speed `u` such that at every
+//! grid speed up to `u` the upper bound of the interval is at most `p₀`; the next grid speed
+//! *binds*. On a smooth road `P` is exactly 0 or 1, the outcome is monotonic in speed (SPEC §1)
+//! and the rule is the accident-speed search: `u` is the last safe speed and the accident speed
+//! binds.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::accident::{AccidentType, SearchMethod, SpeedGrid, accident_speed};
+use super::error::ModelError;
+use super::simulate::{Gust, Model};
+
+/// The normal quantile of a two-sided 95 % interval.
+pub const Z_95: f64 = 1.959_963_984_540_054;
+
+/// The Wilson score interval of `accidents` in `entries` trials (`z`: the normal quantile).
+/// `(0, 1)` with no trials.
+pub fn wilson_interval(accidents: usize, entries: usize, z: f64) -> (f64, f64) {
+    if entries == 0 {
+        return (0.0, 1.0);
+    }
+    let n = entries as f64;
+    let p = accidents as f64 / n;
+    let z2 = z * z;
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = z * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt() / (1.0 + z2 / n);
+    // Clamp the round-off at the ends (k = 0 gives exactly 0 in exact arithmetic).
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// How the entries are sampled, and the threshold they are judged against.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Sampling {
+    /// Time between successive gust entry points on one road (s).
+    pub entry_spacing_s: f64,
+    /// The most entry points on one road realisation.
+    pub entries_per_road: usize,
+    /// The most entry points at one speed (over all roads).
+    pub max_entries: usize,
+    /// The decision threshold `p₀`: the acceptable accident probability per crossing.
+    pub acceptable_probability: f64,
+    /// Stop sampling a speed once its interval lies wholly on one side of `p₀`.
+    pub sequential: bool,
+}
+
+impl Default for Sampling {
+    /// 2 s apart, at most 100 entries a road and 400 a speed (enough to show `P ≤ 1 %` with no
+    /// accident), `p₀ = 1 %`, sequential.
+    fn default() -> Self {
+        Self {
+            entry_spacing_s: 2.0,
+            entries_per_road: 100,
+            max_entries: 400,
+            acceptable_probability: 0.01,
+            sequential: true,
+        }
+    }
+}
+
+impl Sampling {
+    /// The spacing in samples, at least one window plus one sample (windows never overlap).
+    pub fn spacing_samples(&self, dt_s: f64, window_samples: usize) -> usize {
+        ((self.entry_spacing_s / dt_s).round() as usize).max(window_samples + 1)
+    }
+
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let checks = [
+            (
+                "sampling.entry_spacing_s",
+                self.entry_spacing_s,
+                self.entry_spacing_s.is_finite() && self.entry_spacing_s > 0.0,
+                "(0, ∞) s",
+            ),
+            (
+                "sampling.entries_per_road",
+                self.entries_per_road as f64,
+                self.entries_per_road >= 1,
+                "1 or more",
+            ),
+            ("sampling.max_entries", self.max_entries as f64, self.max_entries >= 1, "1 or more"),
+            (
+                "sampling.acceptable_probability",
+                self.acceptable_probability,
+                self.acceptable_probability > 0.0 && self.acceptable_probability < 1.0,
+                "(0, 1)",
+            ),
+        ];
+        for (name, value, ok, allowed) in checks {
+            if !ok {
+                return Err(ModelError::OutOfRange { name, value, allowed });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How an estimate stands against the threshold `p₀`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// The upper bound of the interval is at most `p₀`.
+    Acceptable,
+    /// The lower bound is above `p₀`.
+    Unacceptable,
+    /// The interval contains `p₀` (the sample ran out before it was clear).
+    Undecided,
+}
+
+impl Verdict {
+    /// The verdict as written in answers.
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Acceptable => "acceptable",
+            Verdict::Unacceptable => "unacceptable",
+            Verdict::Undecided => "undecided",
+        }
+    }
+}
+
+/// One gust the entries are run with: a speed and a direction/shape.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GustCase {
+    pub gust_ms: f64,
+    pub gust: Gust,
+}
+
+/// The accident probability per crossing at one vehicle speed, for one gust.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct CrossingEstimate {
+    pub vehicle_speed_kmh: f64,
+    /// Gust entry points run.
+    pub entries: usize,
+    /// Road realisations they lie on.
+    pub roads: usize,
+    /// Entries with an accident in the window.
+    pub accidents: usize,
+    /// Of those, by type.
+    pub overturning: usize,
+    pub sideslip: usize,
+    pub rotation: usize,
+    /// `accidents / entries`.
+    pub probability: f64,
+    /// The 95 % Wilson score interval of the probability (both ends equal on a smooth road).
+    pub interval: [f64; 2],
+    /// Against the acceptable probability.
+    pub verdict: Verdict,
+    /// True on a smooth road: every entry point is the same, `P` is exactly 0 or 1.
+    pub deterministic: bool,
+}
+
+impl CrossingEstimate {
+    fn empty(speed_kmh: f64) -> Self {
+        Self {
+            vehicle_speed_kmh: speed_kmh,
+            entries: 0,
+            roads: 0,
+            accidents: 0,
+            overturning: 0,
+            sideslip: 0,
+            rotation: 0,
+            probability: 0.0,
+            interval: [0.0, 1.0],
+            verdict: Verdict::Undecided,
+            deterministic: false,
+        }
+    }
+
+    fn count(&mut self, accident: Option<AccidentType>) {
+        self.entries += 1;
+        if let Some(t) = accident {
+            self.accidents += 1;
+            match t {
+                AccidentType::Overturning => self.overturning += 1,
+                AccidentType::Sideslip => self.sideslip += 1,
+                AccidentType::Rotation => self.rotation += 1,
+            }
+        }
+    }
+
+    /// Recomputes the probability, interval and verdict from the counts.
+    fn settle(&mut self, p0: f64) {
+        self.probability = self.accidents as f64 / self.entries.max(1) as f64;
+        self.interval = if self.deterministic {
+            [self.probability, self.probability]
+        } else {
+            let (lo, hi) = wilson_interval(self.accidents, self.entries, Z_95);
+            [lo, hi]
+        };
+        self.verdict = if self.interval[1] <= p0 {
+            Verdict::Acceptable
+        } else if self.interval[0] > p0 {
+            Verdict::Unacceptable
+        } else {
+            Verdict::Undecided
+        };
+    }
+
+    /// The most frequent accident type (o before s before r on a tie); `None` with no accident.
+    pub fn dominant_type(&self) -> Option<AccidentType> {
+        [
+            (AccidentType::Overturning, self.overturning),
+            (AccidentType::Sideslip, self.sideslip),
+            (AccidentType::Rotation, self.rotation),
+        ]
+        .into_iter()
+        .filter(|(_, n)| *n > 0)
+        .fold(None, |best: Option<(AccidentType, usize)>, (t, n)| match best {
+            Some((_, m)) if m >= n => best,
+            _ => Some((t, n)),
+        })
+        .map(|(t, _)| t)
+    }
+}
+
+/// Estimates `P` at one vehicle speed for every gust in `cases`, which share each road's
+/// wind-free trajectory. `road(r)` builds the model on road realisation `r = 0, 1, …`
+/// (the same vehicle on the seed `s₀ + r`). Deterministic: the roads run in order and the
+/// sequential stop is checked after each, so the answer does not depend on the threads.
+pub fn estimate_at_speed<F>(
+    road: &F,
+    speed_kmh: f64,
+    cases: &[GustCase],
+    sampling: &Sampling,
+) -> Result<Vec<CrossingEstimate>, ModelError>
+where
+    F: Fn(u64) -> Result<Model, ModelError> + Sync,
+{
+    sampling.validate()?;
+    let p0 = sampling.acceptable_probability;
+    let mut estimates: Vec<CrossingEstimate> = cases.iter().map(|_| CrossingEstimate::empty(speed_kmh)).collect();
+    let mut active: Vec<usize> = (0..cases.len()).collect();
+    let mut r = 0u64;
+    while !active.is_empty() {
+        let model = road(r)?;
+        let n_e = model.gust_entry_sample(speed_kmh);
+        if !model.is_rough() {
+            // Every entry point is the same: one window per gust, P exactly 0 or 1.
+            let start = model.wind_free_snapshots(speed_kmh, &[n_e])?;
+            for &c in &active {
+                let s = model.branch(&start[0], speed_kmh, cases[c].gust_ms, &cases[c].gust)?;
+                let e = &mut estimates[c];
+                e.deterministic = true;
+                e.roads = 1;
+                e.count(s.accident_type);
+                e.settle(p0);
+            }
+            break;
+        }
+        let done = estimates[active[0]].entries;
+        let spacing = sampling.spacing_samples(model.solver().dt_s, model.window_samples());
+        let last = model.last_entry_sample(speed_kmh).ok_or_else(|| road_too_short(&model, speed_kmh))?;
+        let fit = (last - n_e) / spacing + 1;
+        let count = fit.min(sampling.entries_per_road).min(sampling.max_entries - done);
+        let samples: Vec<usize> = (0..count).map(|j| n_e + j * spacing).collect();
+        let snapshots = model.wind_free_snapshots(speed_kmh, &samples)?;
+        // Every (gust, entry) window of this road, in parallel; counted in order.
+        let outcomes: Vec<Option<AccidentType>> = active
+            .iter()
+            .flat_map(|&c| snapshots.iter().map(move |s| (c, s)))
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|(c, s)| {
+                model
+                    .branch(s, speed_kmh, cases[c].gust_ms, &cases[c].gust)
+                    .map(|o| o.accident_type)
+            })
+            .collect::<Result<_, _>>()?;
+        for (i, &c) in active.iter().enumerate() {
+            let e = &mut estimates[c];
+            e.roads += 1;
+            for o in &outcomes[i * count..(i + 1) * count] {
+                e.count(*o);
+            }
+            e.settle(p0);
+        }
+        let full = done + count >= sampling.max_entries;
+        active.retain(|&c| !full && !(sampling.sequential && estimates[c].verdict != Verdict::Undecided));
+        r += 1;
+    }
+    Ok(estimates)
+}
+
+fn road_too_short(model: &Model, speed_kmh: f64) -> ModelError {
+    ModelError::OutOfRange {
+        name: "road.length_m",
+        value: speed_kmh,
+        allowed: if model.is_rough() {
+            "a road long enough for the run-in and one window at this speed"
+        } else {
+            "any"
+        },
+    }
+}
+
+/// `P` at every speed of a grid, speeds in parallel.
+pub fn probability_over_grid<F>(
+    road: &F,
+    grid: &SpeedGrid,
+    case: GustCase,
+    sampling: &Sampling,
+) -> Result<Vec<CrossingEstimate>, ModelError>
+where
+    F: Fn(u64) -> Result<Model, ModelError> + Sync,
+{
+    grid.validate()?;
+    (0..grid.len())
+        .into_par_iter()
+        .map(|k| estimate_at_speed(road, grid.speed_kmh(k), &[case], sampling).map(|mut v| v.remove(0)))
+        .collect()
+}
+
+/// The safe speed of one gust under the rule of the module docs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SafeSpeed {
+    /// The highest grid speed at and below which every speed is acceptable; `None` when even
+    /// the lowest grid speed is not.
+    pub safe_speed_kmh: Option<f64>,
+    /// The estimate at the next grid speed, which binds; `None` when every grid speed is
+    /// acceptable (no restriction on the grid).
+    pub binding: Option<CrossingEstimate>,
+    /// Speeds estimated for this gust.
+    pub speeds_estimated: usize,
+}
+
+/// The safe speed of every gust in `cases` on the model's road (`road(r)` as in
+/// [`estimate_at_speed`]).
+///
+/// On a rough road the gusts climb the grid together, a batch of speeds at a time in
+/// parallel, each speed sharing its roads' trajectories between the gusts still climbing; a
+/// gust stops at its first speed that is not acceptable. On a smooth road each gust is the
+/// accident-speed search of SPEC §1 (bisection), which is the rule's answer there.
+pub fn safe_speeds<F>(
+    road: &F,
+    grid: &SpeedGrid,
+    cases: &[GustCase],
+    sampling: &Sampling,
+) -> Result<Vec<SafeSpeed>, ModelError>
+where
+    F: Fn(u64) -> Result<Model, ModelError> + Sync,
+{
+    grid.validate()?;
+    sampling.validate()?;
+    let first = road(0)?;
+    if !first.is_rough() {
+        return cases
+            .par_iter()
+            .map(|c| {
+                let model = first.clone().with_gust(c.gust)?;
+                let a = accident_speed(&model, c.gust_ms, grid, SearchMethod::Auto)?;
+                let binding = a.accident_speed_kmh.map(|v| {
+                    let mut e = CrossingEstimate::empty(v);
+                    e.deterministic = true;
+                    e.roads = 1;
+                    e.count(a.accident_type);
+                    e.settle(sampling.acceptable_probability);
+                    e
+                });
+                Ok(SafeSpeed {
+                    safe_speed_kmh: a.last_safe_speed_kmh,
+                    binding,
+                    speeds_estimated: a.evaluations,
+                })
+            })
+            .collect();
+    }
+    drop(first);
+    let mut answers: Vec<Option<SafeSpeed>> = vec![None; cases.len()];
+    let mut climbing: Vec<usize> = (0..cases.len()).collect();
+    let batch = rayon::current_num_threads().max(2);
+    let mut k = 0;
+    while !climbing.is_empty() && k < grid.len() {
+        let end = (k + batch).min(grid.len());
+        let sub: Vec<GustCase> = climbing.iter().map(|&c| cases[c]).collect();
+        let rows: Vec<Vec<CrossingEstimate>> = (k..end)
+            .into_par_iter()
+            .map(|j| estimate_at_speed(road, grid.speed_kmh(j), &sub, sampling))
+            .collect::<Result<_, _>>()?;
+        for (j, row) in (k..end).zip(rows) {
+            for (i, &c) in climbing.iter().enumerate() {
+                if answers[c].is_none() && row[i].verdict != Verdict::Acceptable {
+                    answers[c] = Some(SafeSpeed {
+                        safe_speed_kmh: j.checked_sub(1).map(|p| grid.speed_kmh(p)),
+                        binding: Some(row[i].clone()),
+                        speeds_estimated: j + 1,
+                    });
+                }
+            }
+        }
+        climbing.retain(|&c| answers[c].is_none());
+        k = end;
+    }
+    Ok(answers
+        .into_iter()
+        .map(|a| {
+            a.unwrap_or(SafeSpeed {
+                safe_speed_kmh: Some(grid.speed_kmh(grid.len() - 1)),
+                binding: None,
+                speeds_estimated: grid.len(),
+            })
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_matches_its_closed_form_at_the_ends_and_in_the_middle() {
+        // No accident: (0, z²/(N + z²)).
+        let (lo, hi) = wilson_interval(0, 400, Z_95);
+        assert!(lo.abs() < 1e-15);
+        assert!((hi - Z_95 * Z_95 / (400.0 + Z_95 * Z_95)).abs() < 1e-15);
+        // All accidents: the mirror image.
+        let (lo, hi) = wilson_interval(400, 400, Z_95);
+        assert!((lo - 400.0 / (400.0 + Z_95 * Z_95)).abs() < 1e-15);
+        assert!((hi - 1.0).abs() < 1e-15);
+        // 10 of 100 (a textbook value: 0.0552 to 0.1744).
+        let (lo, hi) = wilson_interval(10, 100, Z_95);
+        assert!((lo - 0.0552).abs() < 1e-4 && (hi - 0.1744).abs() < 1e-4, "{lo} {hi}");
+        // 381 accident-free entries are the fewest that show P ≤ 1 %.
+        assert!(wilson_interval(0, 381, Z_95).1 <= 0.01);
+        assert!(wilson_interval(0, 380, Z_95).1 > 0.01);
+    }
+
+    #[test]
+    fn the_verdict_follows_the_interval() {
+        let mut e = CrossingEstimate::empty(50.0);
+        for _ in 0..400 {
+            e.count(None);
+        }
+        e.settle(0.01);
+        assert_eq!(e.verdict, Verdict::Acceptable);
+        let mut e = CrossingEstimate::empty(50.0);
+        for i in 0..20 {
+            e.count((i % 2 == 0).then_some(AccidentType::Overturning));
+        }
+        e.settle(0.01);
+        assert_eq!((e.verdict, e.overturning), (Verdict::Unacceptable, 10));
+        let mut e = CrossingEstimate::empty(50.0);
+        e.count(None);
+        e.settle(0.01);
+        assert_eq!(e.verdict, Verdict::Undecided);
+    }
+
+    #[test]
+    fn the_dominant_type_is_the_most_frequent() {
+        let mut e = CrossingEstimate::empty(50.0);
+        assert_eq!(e.dominant_type(), None);
+        e.count(Some(AccidentType::Sideslip));
+        e.count(Some(AccidentType::Sideslip));
+        e.count(Some(AccidentType::Overturning));
+        assert_eq!(e.dominant_type(), Some(AccidentType::Sideslip));
+        e.count(Some(AccidentType::Overturning));
+        assert_eq!(e.dominant_type(), Some(AccidentType::Overturning));
+    }
+}
