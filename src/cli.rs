@@ -19,6 +19,7 @@ pub enum Operation {
     AccidentSpeed,
     Sweep,
     AccidentProbability,
+    CrossingProbability,
     CharacteristicWind,
     SpeedLimits,
 }
@@ -95,6 +96,14 @@ pub fn execute(op: Operation, body: &[u8], ctx: &Context, format: Format) -> Res
             Some(Renderers {
                 svg: render::accident_probability_svg,
                 csv: render::accident_probability_csv,
+            }),
+        ),
+        Operation::CrossingProbability => emit(
+            &decision::run_crossing_probability(&decision::plan_crossing_probability(&parse(body)?, ctx)?, &cancel)?,
+            format,
+            Some(Renderers {
+                svg: render::crossing_probability_svg,
+                csv: render::crossing_probability_csv,
             }),
         ),
         Operation::CharacteristicWind => emit(

@@ -53,6 +53,13 @@ enum Command {
         #[arg(long, value_enum, default_value_t)]
         format: Format,
     },
+    /// The accident probability per crossing at each grid speed, with its 95 % interval.
+    CrossingProbability {
+        file: Option<PathBuf>,
+        /// json (default), svg (a chart) or csv (a table).
+        #[arg(long, value_enum, default_value_t)]
+        format: Format,
+    },
     /// The characteristic wind curve: the lowest gust with an accident at each vehicle speed.
     CharacteristicWind {
         file: Option<PathBuf>,
@@ -158,6 +165,7 @@ fn main() -> ExitCode {
         Command::AccidentSpeed { file, format } => (Operation::AccidentSpeed, file, format),
         Command::Sweep { file, format } => (Operation::Sweep, file, format),
         Command::AccidentProbability { file, format } => (Operation::AccidentProbability, file, format),
+        Command::CrossingProbability { file, format } => (Operation::CrossingProbability, file, format),
         Command::CharacteristicWind { file, format } => (Operation::CharacteristicWind, file, format),
         Command::SpeedLimits { file, format } => (Operation::SpeedLimits, file, format),
         Command::Reproduce { out, seeds } => {

@@ -162,10 +162,13 @@ impl Chart {
             } else {
                 chart.draw_series(LineSeries::new(line.points.clone(), style))
             };
-            series
-                .map_err(|e| e.to_string())?
-                .label(line.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+            let series = series.map_err(|e| e.to_string())?;
+            // A line with no label (the second bound of an interval) stays out of the legend.
+            if !line.label.is_empty() {
+                series
+                    .label(line.label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+            }
             // One series per shape: each shape is its own element type.
             let at = |want: MarkShape| line.marks.iter().filter(move |m| m.2 == want).map(|&(x, y, _)| (x, y));
             let style = color.stroke_width(2);

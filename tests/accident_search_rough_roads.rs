@@ -113,5 +113,8 @@ fn the_average_road_lowers_the_median_accident_speed_as_spec_section_6_says() {
     // Our seeds are not the reference's roads (SPEC §6 draws phases from our own generator),
     // so each range is widened by one grid step; the two stay far apart.
     assert!((0.0..=11.0 + 2.5).contains(&paper), "paper reading: {paper} km/h");
-    assert!((34.0 - 2.5..=51.0 + 2.5).contains(&literal), "literal reading: {literal} km/h");
+    assert!(
+        (34.0 - 2.5..=51.0 + 2.5).contains(&literal),
+        "literal reading: {literal} km/h"
+    );
 }

@@ -102,7 +102,7 @@ fn speed_limits_and_the_fleet_check_from_the_command_line() {
     let single: serde_json::Value = serde_json::from_str(&out).unwrap();
     let v_a = single["accident_speed_kmh"].as_f64().unwrap();
     let limits = &v["table"][0]["limits"][0];
-    assert_eq!(limits["binding_accident_speed_kmh"].as_f64(), Some(v_a));
+    assert_eq!(limits["binding_speed_kmh"].as_f64(), Some(v_a));
     let expected_mph = ((v_a - 2.5) / 1.609344 / 5.0).floor() * 5.0;
     assert_eq!(limits["limit"].as_f64(), Some(expected_mph));
     assert!(expected_mph >= 40.0, "{expected_mph}");

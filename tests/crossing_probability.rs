@@ -68,7 +68,10 @@ fn a_branched_window_equals_a_straight_run_entering_at_that_point() {
             assert_eq!(branched.accident_type, straight.accident_type, "{direction}° at {n}");
             assert_eq!(branched.accident_time_s, straight.accident_time_s);
             for (a, b) in branched.min_contact_force_kn.iter().zip(&straight.min_contact_force_kn) {
-                assert!((a - b).abs() <= 1e-9 * a.abs().max(1.0), "{direction}° at {n}: {a} vs {b}");
+                assert!(
+                    (a - b).abs() <= 1e-9 * a.abs().max(1.0),
+                    "{direction}° at {n}: {a} vs {b}"
+                );
             }
             assert!((branched.max_abs_yv_m - straight.max_abs_yv_m).abs() <= 1e-12);
             assert!((branched.max_abs_yaw_rad - straight.max_abs_yaw_rad).abs() <= 1e-12);
@@ -118,7 +121,7 @@ fn on_a_smooth_road_p_is_zero_below_the_accident_speed_and_one_from_it() {
             assert_eq!(e.interval, [expected, expected]);
             assert!(e.deterministic && e.entries == 1);
         }
-        let safe = safe_speeds(&road, &grid, &[case], &Sampling::default()).unwrap();
+        let safe = safe_speeds(&road, &grid, &[case], &Sampling::default(), SearchMethod::Auto).unwrap();
         assert_eq!(safe[0].binding.as_ref().unwrap().vehicle_speed_kmh, v_a);
         assert_eq!(safe[0].safe_speed_kmh, Some(v_a - 2.5));
     }

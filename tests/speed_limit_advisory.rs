@@ -63,8 +63,8 @@ fn the_limit_is_never_above_the_accident_speed_minus_the_margin() {
             assert_eq!(limit.directions.len(), 2);
             for d in &limit.directions {
                 let (v_a, last_safe) = accident_speed(design, d.gust_direction_deg, scale, min_kmh);
-                assert_eq!(d.accident_speed_kmh, v_a, "{} at {} mph", limit.class, row.gust_up_to);
-                assert_eq!(d.last_safe_speed_kmh, last_safe);
+                assert_eq!(d.binding_speed_kmh, v_a, "{} at {} mph", limit.class, row.gust_up_to);
+                assert_eq!(d.safe_speed_kmh, last_safe);
                 if let (Some(v), Some(posted)) = (v_a, d.posting.limit_kmh) {
                     assert!(
                         posted <= v - 8.0 + 1e-9,
@@ -163,7 +163,10 @@ fn a_ladder_is_monotone_and_the_same_as_its_bands_asked_one_by_one() {
         let v_a = row[0].as_f64().unwrap();
         let band = table.table.iter().find(|r| r.gust_up_to == g).unwrap();
         let expected = ((v_a - 2.5) / 10.0).floor() * 10.0;
-        assert_eq!(band.limits[0].binding_accident_speed_kmh, Some(v_a), "{g} m/s");
+        assert_eq!(band.limits[0].binding_speed_kmh, Some(v_a), "{g} m/s");
+        // On a smooth road P is exactly 1 at the accident speed, from one run.
+        let c = band.limits[0].binding_crossings.as_ref().unwrap();
+        assert!(c.deterministic && c.entries == 1 && c.probability == 1.0);
         assert_eq!(
             band.limits[0]
                 .binding_accident_type
@@ -185,7 +188,7 @@ fn gust_units_directions_and_bad_input() {
     // A crosswind meets both carriageways mirrored: the same accident speed.
     let d = &ms.table[0].limits[0].directions;
     assert_eq!((d[0].gust_direction_deg, d[1].gust_direction_deg), (90.0, 270.0));
-    assert_eq!(d[0].accident_speed_kmh, d[1].accident_speed_kmh);
+    assert_eq!(d[0].binding_speed_kmh, d[1].binding_speed_kmh);
 
     let ctx = Context::default();
     for (body, field) in [
@@ -207,14 +210,25 @@ fn gust_units_directions_and_bad_input() {
         ),
         (json!({"gust_speed": 20, "gust_rise_time_s": 0.3}), "gust_rise_time_s"),
         (
-            json!({"gust_speed": 20, "road": {"class": "good"}, "margin": {"seeds": 0}}),
-            "margin.seeds",
+            json!({"gust_speed": 20, "road": {"class": "good"}, "margin": {"acceptable_probability": 0}}),
+            "margin.acceptable_probability",
+        ),
+        (
+            json!({"gust_speed": 20, "road": {"class": "good"}, "sampling": {"max_entries": 0}}),
+            "sampling.max_entries",
+        ),
+        (
+            json!({"gust_speed": 20, "road": {"class": "good"}, "sampling": {"entry_spacing_s": 0.1}}),
+            "sampling.entry_spacing_s",
         ),
         (json!({"gust_speed": 20, "signage": {"step": 0}}), "signage.step"),
-        // 9 bands × 2 directions × 30 seeds = 540 searches, over the 500 allowed.
+        // 26 bands × 2 directions × 10 classes = 520 searches, over the 500 allowed.
         (
-            json!({"gust_ladder": [10, 12, 14, 16, 18, 20, 22, 24, 26], "road": {"class": "good"}, "margin": {"seeds": 30}}),
-            "margin.seeds",
+            json!({
+                "gust_ladder": (1..=26).map(f64::from).collect::<Vec<_>>(),
+                "vehicle_classes": (0..10).map(|i| json!({"name": format!("c{i}")})).collect::<Vec<_>>(),
+            }),
+            "gust_ladder",
         ),
     ] {
         let req = parse(body.to_string().as_bytes()).unwrap();
@@ -227,26 +241,63 @@ fn gust_units_directions_and_bad_input() {
 }
 
 #[test]
-fn on_a_rough_road_the_limit_rests_on_the_quantile_over_road_seeds() {
+fn on_a_rough_road_the_limit_rests_on_the_accident_probability_per_crossing() {
     let r = advise(json!({
         "gust_speed": 20,
         "both_directions": false,
         "road": {"class": "good", "seed": 3},
-        "margin": {"quantile": 0.1, "seeds": 10},
+        "margin": {"speed_margin_kmh": 5},
     }));
-    assert_eq!((r.margin.quantile, r.margin.seeds), (Some(0.1), 10));
-    // The same seeds through the Monte Carlo: its 10 % quantile is the binding accident speed.
-    let body = json!({"gust_speed_ms": 20, "seeds": 10, "quantiles": [0.1], "road": {"class": "good", "seed": 3}});
+    assert_eq!(r.margin.acceptable_probability, 0.01);
+    assert_eq!(r.sampling.unwrap().max_entries, 400);
+    // The same road seeds and sampling through /crossing-probability on the advisory's grid
+    // (from one sign step): the rule read off that curve is the advisory's safe speed.
+    let body = json!({"gust_speed_ms": 20, "road": {"class": "good", "seed": 3},
+        "speeds": {"min_speed_kmh": 10, "max_speed_kmh": 80}});
     let req = parse(body.to_string().as_bytes()).unwrap();
-    let mc = decision::run_accident_probability(
-        &decision::plan_accident_probability(&req, &Context::default()).unwrap(),
+    let curve = decision::run_crossing_probability(
+        &decision::plan_crossing_probability(&req, &Context::default()).unwrap(),
         &Cancel::new(),
     )
     .unwrap();
     let l = &r.table[0].limits[0];
-    // The Monte Carlo's grid starts at 2.5 km/h, the advisory's at 10: compare above 10.
-    let q = mc.quantiles[0].accident_speed_kmh.unwrap();
-    assert!(q > 10.0, "{q}");
-    assert_eq!(l.binding_accident_speed_kmh, Some(q));
-    assert!(l.limit_kmh.unwrap() < q);
+    let d = &l.directions[0];
+    let binding = l.binding_speed_kmh.unwrap();
+    assert_eq!(curve.binding_speed_kmh, Some(binding));
+    assert_eq!(d.safe_speed_kmh, curve.safe_speed_kmh);
+    // Every speed up to the safe one is shown acceptable; the binding one is not.
+    for p in &curve.probability {
+        let v = p.estimate.vehicle_speed_kmh;
+        if v <= d.safe_speed_kmh.unwrap() {
+            assert!(p.estimate.interval[1] <= 0.01, "{v} km/h: {:?}", p.estimate);
+        }
+    }
+    let at = curve
+        .probability
+        .iter()
+        .find(|p| p.estimate.vehicle_speed_kmh == binding)
+        .unwrap();
+    assert_eq!(l.binding_crossings.as_ref(), Some(&at.estimate));
+    assert!(at.estimate.interval[1] > 0.01);
+    // The limit respects the margin and the sign step.
+    let posted = l.limit_kmh.unwrap();
+    assert!(posted <= binding - 5.0 && posted <= d.safe_speed_kmh.unwrap());
+    assert_eq!(posted % 10.0, 0.0);
+    // The binding entry reruns with /simulate: an accident at that speed, at that point.
+    assert!(
+        at.estimate.accidents > 0,
+        "the binding speed of this road has an accident"
+    );
+    let e = l.binding_example.unwrap();
+    assert_eq!(Some(e), at.first_accident);
+    {
+        let sim = json!({
+            "vehicle_speed_kmh": binding,
+            "gust_speed_ms": 20,
+            "road": {"class": "good", "seed": e.road_seed, "start_m": e.road_start_m, "run_in_m": e.road_run_in_m},
+        });
+        let req = parse(sim.to_string().as_bytes()).unwrap();
+        let s = ops::run_simulate(&ops::plan_simulate(&req, &Context::default()).unwrap(), &Cancel::new()).unwrap();
+        assert!(s.summary.accident_type.is_some(), "{e:?}");
+    }
 }

@@ -56,13 +56,13 @@ proptest! {
                 let p = &d.posting;
                 // Closed exactly when no grid speed below v_a lies at or below v_a − margin
                 // and at or above one sign step (the lowest grid speed).
-                let safe_exists = match (d.accident_speed_kmh, d.last_safe_speed_kmh) {
+                let safe_exists = match (d.binding_speed_kmh, d.safe_speed_kmh) {
                     (None, _) => true,
                     (Some(_), None) => false,
                     (Some(v), Some(s)) => s.min(v - margin) >= step_kmh - 1e-9,
                 };
                 prop_assert_eq!(p.status == LimitStatus::Closed, !safe_exists, "{:?}", d);
-                if let (Some(v), Some(limit_kmh)) = (d.accident_speed_kmh, p.limit_kmh) {
+                if let (Some(v), Some(limit_kmh)) = (d.binding_speed_kmh, p.limit_kmh) {
                     prop_assert!(limit_kmh <= v - margin + 1e-9, "{} posted, accident at {}", limit_kmh, v);
                     prop_assert!(limit_kmh < v);
                 }

@@ -1,10 +1,11 @@
 //! The decision-support operations: Monte Carlo over road seeds, the characteristic wind
-//! curve and the speed-limit advisory, each a validation that yields a plan and a run of it.
+//! curve, the accident probability per crossing and the speed-limit advisory, each a
+//! validation that yields a plan and a run of it.
 //!
 //! The physics and the decision rules are in [`crate::model::risk`] and
 //! [`crate::model::advisory`]; this module resolves requests into them.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -12,19 +13,21 @@ use serde::Serialize;
 use super::error::{ApiError, FieldError};
 use super::ops::{Plan, check_bisect, gust};
 use super::request::{
-    AccidentProbabilityRequest, CharacteristicWindRequest, GustBlock, ModelBlocks, SpeedLimitsRequest, VehicleBlock,
+    AccidentProbabilityRequest, CharacteristicWindRequest, CrossingProbabilityRequest, GustBlock, ModelBlocks,
+    SearchBlock, SpeedLimitsRequest, VehicleBlock,
 };
 use super::response::{
-    AccidentProbabilityResponse, CharacteristicWindResponse, ClassLimit, ClassSetup, DirectionAssessment, GustBandRow,
-    MarginSetup, QuantilePoint, SearchReport, SpeedLimitsResponse,
+    AccidentExample, AccidentProbabilityResponse, CharacteristicWindResponse, ClassLimit, ClassSetup, CrossingPoint,
+    CrossingProbabilityResponse, DirectionAssessment, GustBandRow, MarginSetup, QuantilePoint, SearchReport,
+    SpeedLimitsResponse,
 };
 use super::setup::{self, Context, ModelSetup, SearchSetup, check_run_length, within};
 use crate::model::ModelError;
-use crate::model::accident::{SearchMethod, SpeedGrid, accident_speed};
 use crate::model::advisory::{GustUnit, LimitStatus, SignUnit, Signage, post_limit};
+use crate::model::crossing::{self, CrossingEstimate, EntryPoint, GustCase, SafeSpeed, Sampling};
 use crate::model::risk::{self, GustGrid, SeedAccident};
 use crate::model::road::RoadProfile;
-use crate::model::simulate::{Cancel, Model};
+use crate::model::simulate::{Cancel, Gust, Model};
 
 /// A validated Monte Carlo request.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -58,10 +61,22 @@ pub struct SpeedLimitsPlan {
     pub gust_direction_deg: f64,
     pub both_directions: bool,
     pub margin: MarginSetup,
+    /// The sampling of gust entries on a rough road (its threshold is the margin's).
+    pub sampling: Sampling,
     pub signage: Signage,
     pub search: SearchSetup,
 }
 impl Plan for SpeedLimitsPlan {}
+
+/// A validated crossing-probability request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CrossingProbabilityPlan {
+    pub setup: ModelSetup,
+    pub gust_speed_ms: f64,
+    pub sampling: Sampling,
+    pub speeds: SearchSetup,
+}
+impl Plan for CrossingProbabilityPlan {}
 
 /// A number of road seeds: 20 by default, at most `limits.max_seeds`.
 fn seeds(field: &str, value: Option<usize>, limits: &setup::Limits) -> Result<usize, FieldError> {
@@ -420,34 +435,25 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
         }
         classes.push((name, setup));
     }
-    let rough = classes[0].1.road.roughness_coefficient_m3 > 0.0;
     check_bisect(&classes[0].1, &search, "search.method")?;
     check_run_length(&classes[0].1, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
-    let (quantile, seeds_n) = if rough {
-        let q = req.margin.quantile.unwrap_or(0.05);
-        if !(q.is_finite() && q > 0.0 && q <= 1.0) {
-            return Err(FieldError::range("margin.quantile", q, "(0, 1]".into()).into());
-        }
-        (Some(q), seeds("margin.seeds", req.margin.seeds, limits)?)
-    } else {
-        (None, 1)
-    };
+    let sampling = setup::sampling(
+        &req.sampling,
+        req.margin.acceptable_probability,
+        "margin.acceptable_probability",
+        limits,
+    )?;
+    setup::check_trajectory_length(&classes[0].1, &sampling, search.min_speed_kmh, limits)?;
     let both_directions = req.both_directions.unwrap_or(true);
-    let searches = readings.len() * classes.len() * (1 + usize::from(both_directions)) * seeds_n;
+    let searches = readings.len() * classes.len() * (1 + usize::from(both_directions));
     if searches > limits.max_sweep_combinations {
         // Name the list that makes the product large.
-        let field = if seeds_n > 1 {
-            "margin.seeds"
-        } else if ladder {
-            "gust_ladder"
-        } else {
-            "vehicle_classes"
-        };
+        let field = if ladder { "gust_ladder" } else { "vehicle_classes" };
         return Err(FieldError::range(
             field,
             searches as f64,
             format!(
-                "at most {} searches (bands × classes × directions × seeds)",
+                "at most {} searches (bands × classes × directions)",
                 limits.max_sweep_combinations
             ),
         )
@@ -462,9 +468,9 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
         margin: MarginSetup {
             gust_factor,
             speed_margin_kmh,
-            quantile,
-            seeds: seeds_n,
+            acceptable_probability: sampling.acceptable_probability,
         },
+        sampling,
         signage,
         search,
     })
@@ -479,103 +485,104 @@ fn strictness(status: LimitStatus, limit_kmh: Option<f64>) -> (u8, f64) {
     }
 }
 
-/// The accident speed one direction rests on: the search on a smooth road, the quantile over
-/// seeds on a rough one (with the grid speed below it and the type of the road it came from).
-fn assess(answers: &[SeedAccident], quantile: Option<f64>, grid: &SpeedGrid) -> Assessed {
-    let speeds: Vec<Option<f64>> = answers.iter().map(|a| a.accident_speed_kmh).collect();
-    let v_a = match quantile {
-        Some(q) => risk::quantile(&speeds, q),
-        None => speeds[0],
-    };
-    let Some(v) = v_a else {
-        return Assessed {
-            accident_speed_kmh: None,
-            accident_type: None,
-            last_safe_speed_kmh: Some(grid.speed_kmh(grid.len() - 1)),
-            road_seed: None,
-        };
-    };
-    let road = answers.iter().find(|a| a.accident_speed_kmh == Some(v));
-    let k = ((v - grid.min_speed_kmh) / grid.step_kmh).round() as usize;
-    Assessed {
-        accident_speed_kmh: Some(v),
-        accident_type: road.and_then(|a| a.accident_type),
-        last_safe_speed_kmh: k.checked_sub(1).map(|j| grid.speed_kmh(j)),
-        road_seed: quantile.and(road.map(|a| a.seed)),
+/// The road realisations `road.seed + r`, each profile generated once and shared by every
+/// speed, class and gust that runs on it.
+struct Roads<'a> {
+    setup: &'a ModelSetup,
+    profiles: Vec<OnceLock<Result<Option<Arc<RoadProfile>>, ModelError>>>,
+}
+
+impl<'a> Roads<'a> {
+    /// Keeps up to this many profiles (a few MB); further roads are generated on each use.
+    const KEPT: usize = 64;
+
+    fn new(setup: &'a ModelSetup) -> Self {
+        Self {
+            setup,
+            profiles: (0..Self::KEPT).map(|_| OnceLock::new()).collect(),
+        }
+    }
+
+    fn seed(&self, r: u64) -> u64 {
+        self.setup.road.seed.wrapping_add(r)
+    }
+
+    fn generate(&self, r: u64) -> Result<Option<Arc<RoadProfile>>, ModelError> {
+        let mut s = self.setup.clone();
+        s.road.seed = self.seed(r);
+        s.road_profile()
+    }
+
+    /// The profile of road `r`.
+    fn profile(&self, r: u64) -> Result<Option<Arc<RoadProfile>>, ModelError> {
+        match self.profiles.get(r as usize) {
+            Some(cell) => cell.get_or_init(|| self.generate(r)).clone(),
+            None => self.generate(r),
+        }
+    }
+
+    /// The model of `class` (the same road block as the first) on road `r`.
+    fn model(&self, class: &ModelSetup, r: u64, cancel: &Cancel) -> Result<Model, ModelError> {
+        let mut s = class.clone();
+        s.road.seed = self.seed(r);
+        Ok(s.build_with_road(self.profile(r)?)?.with_cancel(cancel.clone()))
+    }
+
+    /// The `/simulate` settings that rerun an entry point.
+    fn example(&self, at: Option<EntryPoint>) -> Option<AccidentExample> {
+        at.map(|e| AccidentExample {
+            road_seed: self.seed(e.road),
+            entry_distance_m: e.distance_m,
+            road_start_m: self.setup.road.start_m - e.distance_m,
+            road_run_in_m: self.setup.road.run_in_m + e.distance_m,
+        })
     }
 }
 
-/// What one direction's answer rests on.
-struct Assessed {
-    accident_speed_kmh: Option<f64>,
-    accident_type: Option<crate::model::accident::AccidentType>,
-    last_safe_speed_kmh: Option<f64>,
-    /// On a rough road, the road seed whose accident speed is the quantile.
-    road_seed: Option<u64>,
+/// The gust of a model setup, turned to `direction_deg`.
+fn gust_toward(setup: &ModelSetup, direction_deg: f64) -> Result<Gust, ModelError> {
+    let mut s = setup.clone();
+    s.gust.direction_deg = direction_deg;
+    Ok(s.build_with_road(None)?.gust())
 }
 
-/// Runs a speed-limit plan: every (band, class, direction, seed) search in parallel.
+/// Runs a speed-limit plan: per class, every (band, direction) climbs the grid together on
+/// shared road trajectories ([`crossing::safe_speeds`]), classes in parallel.
 pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<SpeedLimitsResponse, ApiError> {
     let grid = plan.search.grid();
-    let first = &plan.classes[0].1;
-    let base_seed = first.road.seed;
-    let seeds = seed_list(base_seed, plan.margin.seeds);
-    // One road profile per seed, shared by every class and direction.
-    let profiles: Vec<Option<Arc<RoadProfile>>> = seeds
-        .par_iter()
-        .map(|&s| {
-            let mut setup = first.clone();
-            setup.road.seed = s;
-            setup.road_profile()
-        })
-        .collect::<Result<_, _>>()?;
+    let roads = Roads::new(&plan.classes[0].1);
+    let rough = plan.classes[0].1.road.roughness_coefficient_m3 > 0.0;
     let mut directions = vec![plan.gust_direction_deg];
     if plan.both_directions {
         let opposite = plan.gust_direction_deg + 180.0;
         directions.push(if opposite > 360.0 { opposite - 360.0 } else { opposite });
     }
-    // Models per (class, direction, seed).
-    let (n_dirs, n_seeds) = (directions.len(), seeds.len());
-    let cells: Vec<(usize, usize, usize)> = (0..plan.classes.len())
-        .flat_map(|c| (0..n_dirs).flat_map(move |d| (0..n_seeds).map(move |s| (c, d, s))))
-        .collect();
-    let models = cells
-        .par_iter()
-        .map(|&(c, d, s)| {
-            let mut setup = plan.classes[c].1.clone();
-            setup.gust.direction_deg = directions[d];
-            setup.road.seed = seeds[s];
-            setup
-                .build_with_road(profiles[s].clone())
-                .map(|m| m.with_cancel(cancel.clone()))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
     let design: Vec<f64> = plan
         .readings
         .iter()
         .map(|r| plan.gust_unit.to_ms(*r) * plan.margin.gust_factor)
         .collect();
-    // Many searches run at once: each climbs in sequence, except a lone one.
-    let jobs: Vec<(usize, usize)> = (0..design.len())
-        .flat_map(|b| (0..cells.len()).map(move |m| (b, m)))
-        .collect();
-    let method = match plan.search.method {
-        SearchMethod::Auto if jobs.len() > 1 && models[0].is_rough() => SearchMethod::Climb,
-        m => m,
-    };
-    let answers = jobs
+    let n_dirs = directions.len();
+    // Per class: one safe speed per (band, direction), band-major.
+    let safe: Vec<Vec<SafeSpeed>> = plan
+        .classes
         .par_iter()
-        .map(|&(b, m)| {
-            accident_speed(&models[m], design[b], &grid, method).map(|a| SeedAccident {
-                seed: seeds[cells[m].2],
-                accident_speed_kmh: a.accident_speed_kmh,
-                accident_type: a.accident_type,
-            })
+        .map(|(_, class)| {
+            let cases = design
+                .iter()
+                .flat_map(|&gust_ms| directions.iter().map(move |&d| (gust_ms, d)))
+                .map(|(gust_ms, d)| gust_toward(class, d).map(|gust| GustCase { gust_ms, gust }))
+                .collect::<Result<Vec<_>, _>>()?;
+            crossing::safe_speeds(
+                &|r| roads.model(class, r, cancel),
+                &grid,
+                &cases,
+                &plan.sampling,
+                plan.search.method,
+            )
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    let per_direction = seeds.len();
-    let per_class = directions.len() * per_direction;
-    let per_band = plan.classes.len() * per_class;
+        .collect::<Result<_, _>>()?;
+    let top = grid.speed_kmh(grid.len() - 1);
     let mut table: Vec<GustBandRow> = Vec::with_capacity(design.len());
     for (b, &design_gust_ms) in design.iter().enumerate() {
         let mut limits = Vec::with_capacity(plan.classes.len());
@@ -584,18 +591,19 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
                 .iter()
                 .enumerate()
                 .map(|(d, &dir)| {
-                    let start = b * per_band + c * per_class + d * per_direction;
-                    let a = assess(&answers[start..start + per_direction], plan.margin.quantile, &grid);
+                    let a = &safe[c][b * n_dirs + d];
+                    let binding_speed_kmh = a.binding.as_ref().map(|e| e.vehicle_speed_kmh);
                     DirectionAssessment {
                         gust_direction_deg: dir,
-                        accident_speed_kmh: a.accident_speed_kmh,
-                        accident_type: a.accident_type,
-                        last_safe_speed_kmh: a.last_safe_speed_kmh,
-                        road_seed: a.road_seed,
+                        binding_speed_kmh,
+                        accident_type: a.binding.as_ref().and_then(CrossingEstimate::dominant_type),
+                        safe_speed_kmh: a.safe_speed_kmh,
+                        example: roads.example(a.binding.as_ref().and_then(|e| e.first_accident)),
+                        crossings: a.binding.clone(),
                         posting: post_limit(
-                            a.accident_speed_kmh,
-                            a.last_safe_speed_kmh,
-                            grid.speed_kmh(grid.len() - 1),
+                            binding_speed_kmh,
+                            a.safe_speed_kmh,
+                            top,
                             plan.margin.speed_margin_kmh,
                             &plan.signage,
                         ),
@@ -617,9 +625,10 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
                 limit: binding.posting.limit,
                 limit_kmh: binding.posting.limit_kmh,
                 binding_accident_type: binding.accident_type,
-                binding_accident_speed_kmh: binding.accident_speed_kmh,
+                binding_speed_kmh: binding.binding_speed_kmh,
                 binding_gust_direction_deg: binding.gust_direction_deg,
-                binding_road_seed: binding.road_seed,
+                binding_crossings: binding.crossings,
+                binding_example: binding.example,
                 tightened_by_lower_band: false,
                 directions: assessed,
             };
@@ -647,6 +656,7 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
         gust_direction_deg: plan.gust_direction_deg,
         both_directions: plan.both_directions,
         margin: plan.margin,
+        sampling: rough.then_some(plan.sampling),
         signage: plan.signage,
         table,
         classes: plan
@@ -658,5 +668,84 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
             })
             .collect(),
         search: plan.search,
+    })
+}
+
+/// Validates a crossing-probability request.
+pub fn plan_crossing_probability(
+    req: &CrossingProbabilityRequest,
+    ctx: &Context,
+) -> Result<CrossingProbabilityPlan, ApiError> {
+    let limits = &ctx.limits;
+    let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
+    let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
+    let sampling = setup::sampling(
+        &req.sampling,
+        req.acceptable_probability,
+        "acceptable_probability",
+        limits,
+    )?;
+    let block = SearchBlock {
+        min_speed_kmh: req.speeds.min_speed_kmh,
+        max_speed_kmh: req.speeds.max_speed_kmh,
+        step_kmh: req.speeds.step_kmh,
+        method: None,
+    };
+    let speeds = setup::search(&block, limits).map_err(|e| FieldError {
+        field: e.field.replace("search.", "speeds."),
+        ..e
+    })?;
+    check_run_length(&setup, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
+    setup::check_trajectory_length(&setup, &sampling, speeds.min_speed_kmh, limits)?;
+    let windows = speeds.grid().len() * sampling.max_entries;
+    if windows > limits.max_runs_per_request {
+        return Err(FieldError::range(
+            "sampling.max_entries",
+            sampling.max_entries as f64,
+            format!(
+                "at most {} gust windows (grid speeds × sampling.max_entries; this asks {windows})",
+                limits.max_runs_per_request
+            ),
+        )
+        .into());
+    }
+    Ok(CrossingProbabilityPlan {
+        setup,
+        gust_speed_ms,
+        sampling,
+        speeds,
+    })
+}
+
+/// Runs a crossing-probability plan: every grid speed in parallel.
+pub fn run_crossing_probability(
+    plan: &CrossingProbabilityPlan,
+    cancel: &Cancel,
+) -> Result<CrossingProbabilityResponse, ApiError> {
+    let roads = Roads::new(&plan.setup);
+    let grid = plan.speeds.grid();
+    let case = GustCase {
+        gust_ms: plan.gust_speed_ms,
+        gust: gust_toward(&plan.setup, plan.setup.gust.direction_deg)?,
+    };
+    let estimates =
+        crossing::probability_over_grid(&|r| roads.model(&plan.setup, r, cancel), &grid, case, &plan.sampling)?;
+    let rule = crossing::safe_speed_of_curve(&estimates);
+    Ok(CrossingProbabilityResponse {
+        cached: None,
+        gust_speed_ms: plan.gust_speed_ms,
+        sampling: plan.sampling,
+        windows: estimates.iter().map(|e| e.entries).sum(),
+        safe_speed_kmh: rule.0,
+        binding_speed_kmh: rule.1,
+        probability: estimates
+            .into_iter()
+            .map(|estimate| CrossingPoint {
+                first_accident: roads.example(estimate.first_accident),
+                estimate,
+            })
+            .collect(),
+        speeds: plan.speeds,
+        model: plan.setup.clone(),
     })
 }

@@ -9,7 +9,8 @@
 use std::fmt::Write;
 
 use super::response::{
-    AccidentProbabilityResponse, CharacteristicWindResponse, SimulateResponse, SpeedLimitsResponse, SweepResponse,
+    AccidentProbabilityResponse, CharacteristicWindResponse, CrossingPoint, CrossingProbabilityResponse,
+    SimulateResponse, SpeedLimitsResponse, SweepResponse,
 };
 use crate::model::accident::AccidentType;
 use crate::model::advisory::LimitStatus;
@@ -305,34 +306,121 @@ pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, String> {
 }
 
 /// `/speed-limits` as CSV: one row per band and class, the restriction table a bridge publishes.
+/// With km/h signs the posted limit is one column; with mph signs, a column in each unit.
 pub fn speed_limits_csv(r: &SpeedLimitsResponse) -> String {
     let unit = r.gust_unit.symbol();
     let sign = r.signage.unit.symbol();
     // Units in the column names, as everywhere: `ms`, `kmh`, `mph`, `knots`.
     let token = |u: &str| u.replace("m/s", "ms").replace("km/h", "kmh");
+    let in_kmh = r.signage.unit == crate::model::advisory::SignUnit::KilometresPerHour;
     let mut out = format!(
-        "gust_above_{u},gust_up_to_{u},design_gust_ms,class,status,limit_{s},limit_kmh,binding_accident_type,binding_accident_speed_kmh,binding_gust_direction_deg,tightened_by_lower_band\n",
+        "gust_above_{u},gust_up_to_{u},design_gust_ms,class,status,limit_{s},{k}binding_accident_type,binding_speed_kmh,binding_probability,binding_probability_upper,binding_entries,binding_gust_direction_deg,tightened_by_lower_band\n",
         u = token(unit),
         s = token(sign),
+        k = if in_kmh { "" } else { "limit_kmh," },
     );
     for row in &r.table {
         for l in &row.limits {
+            let kmh = if in_kmh {
+                String::new()
+            } else {
+                format!("{},", num(l.limit_kmh))
+            };
+            let c = l.binding_crossings.as_ref();
             let _ = writeln!(
                 out,
-                "{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{kmh}{},{},{},{},{},{},{}",
                 num(row.gust_above),
                 row.gust_up_to,
                 row.design_gust_ms,
                 field(&l.class),
                 l.status.name(),
                 num(l.limit),
-                num(l.limit_kmh),
                 kind(l.binding_accident_type),
-                num(l.binding_accident_speed_kmh),
+                num(l.binding_speed_kmh),
+                num(c.map(|c| c.probability)),
+                num(c.map(|c| c.interval[1])),
+                c.map(|c| c.entries.to_string()).unwrap_or_default(),
                 l.binding_gust_direction_deg,
                 l.tightened_by_lower_band
             );
         }
+    }
+    out
+}
+
+/// `/crossing-probability`: P(v) with its 95 % interval, the acceptable probability and the
+/// safe speed marked.
+pub fn crossing_probability_svg(r: &CrossingProbabilityResponse) -> Result<String, String> {
+    let series = |f: fn(&CrossingPoint) -> f64| -> Vec<(f64, f64)> {
+        r.probability
+            .iter()
+            .map(|p| (p.estimate.vehicle_speed_kmh, f(p)))
+            .collect()
+    };
+    let mut x_markers = Vec::new();
+    if let Some(v) = r.safe_speed_kmh {
+        x_markers.push((v, format!("safe speed {v} km/h")));
+    }
+    let p0 = r.sampling.acceptable_probability;
+    Chart {
+        title: format!("Accident probability per crossing, gust {} m/s", r.gust_speed_ms),
+        x_label: "vehicle speed v (km/h)".into(),
+        y_label: "P(accident) per crossing".into(),
+        lines: vec![
+            Line {
+                label: "P".into(),
+                points: series(|p| p.estimate.probability),
+                ..Default::default()
+            },
+            Line {
+                label: "95 % interval".into(),
+                points: series(|p| p.estimate.interval[1]),
+                dashed: true,
+                color: Some(1),
+                ..Default::default()
+            },
+            Line {
+                label: "".into(),
+                points: series(|p| p.estimate.interval[0]),
+                dashed: true,
+                color: Some(1),
+                ..Default::default()
+            },
+        ],
+        x_markers,
+        y_markers: vec![(p0, format!("acceptable {} %", p0 * 100.0))],
+        legend: Corner::UpperLeft,
+        y_range: Some((-0.02, 1.02)),
+        ..Default::default()
+    }
+    .to_svg(WIDTH, PANEL_HEIGHT)
+}
+
+/// `/crossing-probability` as CSV, one row per grid speed.
+pub fn crossing_probability_csv(r: &CrossingProbabilityResponse) -> String {
+    let mut out = String::from(
+        "vehicle_speed_kmh,entries,roads,accidents,overturning,sideslip,rotation,probability,interval_low,interval_high,verdict,first_accident_road_seed,first_accident_entry_distance_m\n",
+    );
+    for p in &r.probability {
+        let e = &p.estimate;
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            e.vehicle_speed_kmh,
+            e.entries,
+            e.roads,
+            e.accidents,
+            e.overturning,
+            e.sideslip,
+            e.rotation,
+            e.probability,
+            e.interval[0],
+            e.interval[1],
+            e.verdict.name(),
+            p.first_accident.map(|a| a.road_seed.to_string()).unwrap_or_default(),
+            num(p.first_accident.map(|a| a.entry_distance_m)),
+        );
     }
     out
 }

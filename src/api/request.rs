@@ -404,18 +404,82 @@ pub struct MarginBlock {
     /// The design gust is the measured gust times this (≥ 1); 1 by default.
     #[schema(minimum = 1.0, maximum = 3.0)]
     pub gust_factor: Option<f64>,
-    /// The limit is at most the accident speed minus this (km/h); 0 by default.
+    /// The limit is at most the binding speed minus this (km/h); 0 by default.
     #[schema(minimum = 0.0, maximum = 100.0)]
     pub speed_margin_kmh: Option<f64>,
-    /// On a rough road, the quantile of the accident speed over road seeds that the limit rests
-    /// on (e.g. 0.05: at most 5 % of roads have an accident at or below it); 0.05 by default.
-    /// Ignored on a smooth road.
-    #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
-    pub quantile: Option<f64>,
-    /// On a rough road, how many road seeds the quantile is taken over (from `road.seed`); 20 by default.
+    /// The acceptable accident probability per crossing, p₀: a speed is safe when the upper
+    /// bound of the 95 % interval of its P is at most this; 0.01 by default. On a smooth road P
+    /// is 0 or 1 and any p₀ gives the accident-speed search's answer.
+    #[schema(minimum = 0.0001, maximum = 0.5)]
+    pub acceptable_probability: Option<f64>,
+}
+
+/// How gust entry points are sampled on rough roads (`model::crossing`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SamplingBlock {
+    /// Time between successive gust entry points along one road (s); 2 by default (four
+    /// windows: successive windows are independent).
+    #[schema(minimum = 0.5, maximum = 60.0)]
+    pub entry_spacing_s: Option<f64>,
+    /// The most entry points on one road realisation; 100 by default.
     #[serde(default, deserialize_with = "whole::opt_usize")]
-    #[schema(minimum = 1, maximum = 1000)]
-    pub seeds: Option<usize>,
+    #[schema(minimum = 1, maximum = 10000)]
+    pub entries_per_road: Option<usize>,
+    /// The most entry points at one speed, over roads `road.seed`, `road.seed + 1`, …; 400 by
+    /// default (the fewest that can show P ≤ 1 % with no accident is 381).
+    #[serde(default, deserialize_with = "whole::opt_usize")]
+    #[schema(minimum = 1, maximum = 10000)]
+    pub max_entries: Option<usize>,
+    /// Stop sampling a speed once its interval lies wholly above or below the acceptable
+    /// probability; true by default.
+    pub sequential: Option<bool>,
+}
+
+/// The speed grid of a probability curve.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SpeedGridBlock {
+    /// Lowest grid speed (km/h); 2.5 by default.
+    #[schema(minimum = 0.1, maximum = 300.0)]
+    pub min_speed_kmh: Option<f64>,
+    /// Highest grid speed (km/h); 200 by default.
+    #[schema(minimum = 0.1, maximum = 300.0)]
+    pub max_speed_kmh: Option<f64>,
+    /// Grid step (km/h); 2.5 by default.
+    #[schema(minimum = 0.01, maximum = 300.0)]
+    pub step_kmh: Option<f64>,
+}
+
+/// The accident probability per crossing at each grid speed: a lorry crosses at speed v and
+/// the gust strikes at a random point of the road.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CrossingProbabilityRequest {
+    /// Gust speed Um (m/s).
+    #[schema(example = 20.0, minimum = 0.0, maximum = 80.0)]
+    pub gust_speed_ms: f64,
+    /// The decision threshold p₀ that sequential sampling stops against, and that the answer's
+    /// safe speed rests on; 0.01 by default.
+    #[schema(minimum = 0.0001, maximum = 0.5)]
+    pub acceptable_probability: Option<f64>,
+    #[serde(default)]
+    pub sampling: SamplingBlock,
+    /// The vehicle speeds; 2.5 to 200 km/h in 2.5 km/h by default.
+    #[serde(default)]
+    pub speeds: SpeedGridBlock,
+    #[serde(default)]
+    pub vehicle: VehicleBlock,
+    #[serde(default)]
+    pub road: RoadBlock,
+    #[serde(default)]
+    pub aero: AeroBlock,
+    #[serde(default)]
+    pub gust: GustBlock,
+    #[serde(default)]
+    pub criteria: CriteriaBlock,
+    #[serde(default)]
+    pub solver: SolverBlock,
 }
 
 /// How limits are posted.
@@ -462,6 +526,9 @@ pub struct SpeedLimitsRequest {
     pub vehicle_classes: Option<Vec<VehicleClassBlock>>,
     #[serde(default)]
     pub margin: MarginBlock,
+    /// How entry points are sampled on a rough road (ignored on a smooth one).
+    #[serde(default)]
+    pub sampling: SamplingBlock,
     #[serde(default)]
     pub signage: SignageBlock,
     #[serde(default)]
@@ -512,7 +579,8 @@ impl_model_blocks!(
     AccidentSpeedRequest,
     SweepRequest,
     AccidentProbabilityRequest,
-    CharacteristicWindRequest
+    CharacteristicWindRequest,
+    CrossingProbabilityRequest
 );
 
 fn bounded_number(description: &str, min: f64, max: f64) -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {

@@ -9,6 +9,7 @@ use super::request::RoadClassName;
 use super::setup::{ModelSetup, SearchSetup};
 use crate::model::accident::{AccidentType, SearchMethod};
 use crate::model::advisory::{GustUnit, LimitStatus, Posting, Signage};
+use crate::model::crossing::{CrossingEstimate, Sampling};
 use crate::model::risk::{CriticalGust, GustGrid, ProbabilityPoint, SeedAccident};
 use crate::model::simulate::Summary;
 
@@ -135,20 +136,68 @@ pub struct CharacteristicWindResponse {
     pub model: ModelSetup,
 }
 
-/// The accident speed of one class for traffic in one direction.
+/// A gust entry to rerun with `/simulate`: the road seed, and the road block's `start_m` and
+/// `run_in_m` that put the gust at this entry point (the frame shifted by the entry's distance
+/// beyond the paper's point, so the vehicle starts from the same place on the same road).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct AccidentExample {
+    pub road_seed: u64,
+    /// The entry's distance beyond the paper's entry point (m).
+    pub entry_distance_m: f64,
+    /// `road.start_m` for `/simulate`.
+    pub road_start_m: f64,
+    /// `road.run_in_m` for `/simulate`.
+    pub road_run_in_m: f64,
+}
+
+/// The accident probability per crossing at one speed, and an entry with an accident.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CrossingPoint {
+    #[serde(flatten)]
+    pub estimate: CrossingEstimate,
+    /// The first entry sampled with an accident (null with none), to rerun with `/simulate`.
+    pub first_accident: Option<AccidentExample>,
+}
+
+/// The accident probability per crossing over a speed grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CrossingProbabilityResponse {
+    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cached: Option<bool>,
+    pub gust_speed_ms: f64,
+    /// The sampling as resolved; its `acceptable_probability` is the decision threshold.
+    pub sampling: Sampling,
+    /// One point per grid speed.
+    pub probability: Vec<CrossingPoint>,
+    /// The advisory's rule on this curve: the highest grid speed at and below which every
+    /// speed's upper bound is at most the acceptable probability (null when the lowest is not).
+    pub safe_speed_kmh: Option<f64>,
+    /// The grid speed above it, which binds (null when every grid speed is acceptable).
+    pub binding_speed_kmh: Option<f64>,
+    /// Gust windows run in all.
+    pub windows: usize,
+    pub speeds: SearchSetup,
+    pub model: ModelSetup,
+}
+
+/// The safe speed of one class for traffic in one direction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct DirectionAssessment {
     /// The gust direction as this traffic meets it (from its heading toward its left, degrees).
     pub gust_direction_deg: f64,
-    /// The accident speed the limit rests on (km/h; on a rough road the quantile over seeds);
-    /// null when none occurs on the grid.
-    pub accident_speed_kmh: Option<f64>,
+    /// The lowest grid speed whose accident probability per crossing is not shown acceptable
+    /// (on a smooth road, the accident speed); null when every grid speed is acceptable.
+    pub binding_speed_kmh: Option<f64>,
+    /// The most frequent accident type at the binding speed.
     pub accident_type: Option<AccidentType>,
-    /// The grid speed just below it; null when the lowest grid speed has an accident.
-    pub last_safe_speed_kmh: Option<f64>,
-    /// On a rough road, the road seed whose accident speed is the quantile (to reproduce it
-    /// with `/simulate`); null on a smooth road or with no accident.
-    pub road_seed: Option<u64>,
+    /// The highest grid speed at and below which every speed is acceptable; null when even the
+    /// lowest is not.
+    pub safe_speed_kmh: Option<f64>,
+    /// P at the binding speed: entries, accidents by type, the 95 % interval.
+    pub crossings: Option<CrossingEstimate>,
+    /// An entry with an accident at the binding speed, to rerun with `/simulate`.
+    pub example: Option<AccidentExample>,
     pub posting: Posting,
 }
 
@@ -156,19 +205,21 @@ pub struct DirectionAssessment {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ClassLimit {
     pub class: String,
-    /// `open` (no accident on the grid), `restricted` or `closed`.
+    /// `open` (every grid speed acceptable), `restricted` or `closed`.
     pub status: LimitStatus,
     /// The posted limit in the sign's unit; null when closed, or open with no cap.
     pub limit: Option<f64>,
     pub limit_kmh: Option<f64>,
     /// The accident type that binds (of the direction that binds); null when open.
     pub binding_accident_type: Option<AccidentType>,
-    /// The accident speed that binds (km/h).
-    pub binding_accident_speed_kmh: Option<f64>,
+    /// The speed that binds (km/h): the lowest grid speed not shown acceptable.
+    pub binding_speed_kmh: Option<f64>,
     /// The gust direction, as the binding traffic meets it (degrees).
     pub binding_gust_direction_deg: f64,
-    /// On a rough road, the road seed of the binding accident speed.
-    pub binding_road_seed: Option<u64>,
+    /// P at the binding speed, its 95 % interval and the sample size.
+    pub binding_crossings: Option<CrossingEstimate>,
+    /// An entry with an accident at the binding speed, to rerun with `/simulate`.
+    pub binding_example: Option<AccidentExample>,
     /// True when a lower gust band of the ladder posted a lower limit and this band took it
     /// (a limit never rises with the gust).
     pub tightened_by_lower_band: bool,
@@ -206,6 +257,9 @@ pub struct SpeedLimitsResponse {
     pub gust_direction_deg: f64,
     pub both_directions: bool,
     pub margin: MarginSetup,
+    /// How entry points were sampled on a rough road (null on a smooth road, where one run
+    /// per speed is exact).
+    pub sampling: Option<Sampling>,
     pub signage: Signage,
     /// One row for `gust_speed`, one per band for `gust_ladder`.
     pub table: Vec<GustBandRow>,
@@ -218,8 +272,6 @@ pub struct SpeedLimitsResponse {
 pub struct MarginSetup {
     pub gust_factor: f64,
     pub speed_margin_kmh: f64,
-    /// The quantile over road seeds (rough roads only; null on a smooth road).
-    pub quantile: Option<f64>,
-    /// Road seeds the quantile is taken over (1 on a smooth road).
-    pub seeds: usize,
+    /// The acceptable accident probability per crossing, p₀.
+    pub acceptable_probability: f64,
 }

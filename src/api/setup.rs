@@ -11,13 +11,14 @@ use utoipa::ToSchema;
 
 use super::error::FieldError;
 use super::request::{
-    AeroBlock, CriteriaBlock, GustBlock, GustShapeName, ModelBlocks, RoadBlock, RoadClassName, SearchBlock,
-    SolverBlock, VehicleBlock,
+    AeroBlock, CriteriaBlock, GustBlock, GustShapeName, ModelBlocks, RoadBlock, RoadClassName, SamplingBlock,
+    SearchBlock, SolverBlock, VehicleBlock,
 };
 use super::vehicles::{self, Fleet, PRESET_XU_GUO_TRUCK};
 use crate::model::ModelError;
 use crate::model::accident::{Criteria, SearchMethod, SpeedGrid};
 use crate::model::aero::{Aero, CoefficientModel, CoefficientTable, Convention};
+use crate::model::crossing::Sampling;
 use crate::model::integrator::WilsonSettings;
 use crate::model::road::{self, IsoClass, RoadClass, RoadProfile, RoadReading, RoadSpec};
 use crate::model::simulate::{Gust, GustShape, Model};
@@ -46,8 +47,11 @@ pub struct Limits {
     pub max_table_rows: usize,
     /// Most road seeds in one Monte Carlo or rough-road advisory.
     pub max_seeds: usize,
-    /// Most runs a Monte Carlo that runs every grid speed on every road may make.
+    /// Most runs a Monte Carlo that runs every grid speed on every road may make, and most
+    /// gust windows of a `/crossing-probability` request (grid speeds × `sampling.max_entries`).
     pub max_runs_per_request: usize,
+    /// Most gust entry points at one speed (`sampling.max_entries`).
+    pub max_entries_per_speed: usize,
 }
 
 impl Default for Limits {
@@ -62,6 +66,7 @@ impl Default for Limits {
             max_table_rows: 1_000,
             max_seeds: 1_000,
             max_runs_per_request: 100_000,
+            max_entries_per_speed: 2_000,
         }
     }
 }
@@ -484,6 +489,75 @@ pub fn search(block: &SearchBlock, limits: &Limits) -> Result<SearchSetup, Field
         ));
     }
     Ok(s)
+}
+
+/// Resolves the sampling of gust entry points (`model::crossing`) with the decision
+/// threshold `acceptable_probability` (field named `threshold_field`).
+pub fn sampling(
+    block: &SamplingBlock,
+    acceptable_probability: Option<f64>,
+    threshold_field: &str,
+    limits: &Limits,
+) -> Result<Sampling, FieldError> {
+    let d = Sampling::default();
+    Ok(Sampling {
+        entry_spacing_s: within(
+            "sampling.entry_spacing_s",
+            block.entry_spacing_s.unwrap_or(d.entry_spacing_s),
+            0.5,
+            60.0,
+            "s",
+        )?,
+        entries_per_road: within_usize(
+            "sampling.entries_per_road",
+            block.entries_per_road.unwrap_or(d.entries_per_road),
+            1,
+            10_000,
+        )?,
+        max_entries: within_usize(
+            "sampling.max_entries",
+            block.max_entries.unwrap_or(d.max_entries),
+            1,
+            limits.max_entries_per_speed,
+        )?,
+        acceptable_probability: within(
+            threshold_field,
+            acceptable_probability.unwrap_or(d.acceptable_probability),
+            1e-4,
+            0.5,
+            "",
+        )?,
+        sequential: block.sequential.unwrap_or(d.sequential),
+    })
+}
+
+/// Checks that one road's wind-free trajectory at `speed_kmh` (its run-in and the entries a
+/// road may hold, `sampling.entries_per_road` spaced `sampling.entry_spacing_s`) stays within
+/// the step limit of one run.
+pub fn check_trajectory_length(
+    setup: &ModelSetup,
+    sampling: &Sampling,
+    speed_kmh: f64,
+    limits: &Limits,
+) -> Result<(), FieldError> {
+    if setup.road.roughness_coefficient_m3 == 0.0 {
+        return Ok(());
+    }
+    let window = setup.criteria.window_samples(setup.solver.dt_s);
+    let run_in = (setup.road.run_in_m / (speed_kmh / 3.6 * setup.solver.dt_s)).ceil();
+    let spacing = sampling.spacing_samples(setup.solver.dt_s, window) as f64;
+    let steps = run_in + (sampling.entries_per_road as f64 - 1.0) * spacing + window as f64;
+    if steps > limits.max_steps_per_run as f64 {
+        return Err(FieldError::range(
+            "sampling.entries_per_road",
+            sampling.entries_per_road as f64,
+            format!(
+                "a count that keeps one road's trajectory within {} steps at {speed_kmh} km/h (this needs {steps})",
+                limits.max_steps_per_run
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Checks that one run at `speed_kmh` stays within the step limit.

@@ -398,7 +398,8 @@ mod tests {
         };
         assert_eq!(c(0.5).window_samples(0.005), 100);
         // Half a step over: 100.5 → 101 even though 0.5025/0.005 is 100.49999… in binary.
-        assert!(0.5025 / 0.005 < 100.5);
+        let ratio = std::hint::black_box(0.5025) / 0.005;
+        assert!(ratio < 100.5);
         assert_eq!(c(0.5025).window_samples(0.005), 101);
         assert_eq!(c(0.5024).window_samples(0.005), 100);
         assert_eq!(c(0.0025).window_samples(0.005), 1);

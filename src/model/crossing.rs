@@ -127,7 +127,12 @@ impl Sampling {
                 self.entries_per_road >= 1,
                 "1 or more",
             ),
-            ("sampling.max_entries", self.max_entries as f64, self.max_entries >= 1, "1 or more"),
+            (
+                "sampling.max_entries",
+                self.max_entries as f64,
+                self.max_entries >= 1,
+                "1 or more",
+            ),
             (
                 "sampling.acceptable_probability",
                 self.acceptable_probability,
@@ -196,6 +201,21 @@ pub struct CrossingEstimate {
     pub verdict: Verdict,
     /// True on a smooth road: every entry point is the same, `P` is exactly 0 or 1.
     pub deterministic: bool,
+    /// The first entry (in sampling order) with an accident, to rerun it.
+    #[serde(skip)]
+    pub first_accident: Option<EntryPoint>,
+}
+
+/// Where one gust entry lies: on road realisation `road` (0, 1, …), `distance_m` beyond the
+/// paper's entry point (the `entry`-th entry of that road). A straight run of it starts from
+/// rest at the same place, 50 m before the paper's entry, and meets the gust `distance_m`
+/// further on: `road.start_m − distance_m` and `road.run_in_m + distance_m` shift the frame
+/// so that the gust stands at x = 0 again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EntryPoint {
+    pub road: u64,
+    pub entry: usize,
+    pub distance_m: f64,
 }
 
 impl CrossingEstimate {
@@ -212,12 +232,14 @@ impl CrossingEstimate {
             interval: [0.0, 1.0],
             verdict: Verdict::Undecided,
             deterministic: false,
+            first_accident: None,
         }
     }
 
-    fn count(&mut self, accident: Option<AccidentType>) {
+    fn count(&mut self, accident: Option<AccidentType>, at: EntryPoint) {
         self.entries += 1;
         if let Some(t) = accident {
+            self.first_accident.get_or_insert(at);
             self.accidents += 1;
             match t {
                 AccidentType::Overturning => self.overturning += 1,
@@ -276,12 +298,61 @@ where
     F: Fn(u64) -> Result<Model, ModelError> + Sync,
 {
     sampling.validate()?;
+    let first = road(0)?;
+    // A gust and its mirror image give the same outcomes on a symmetric vehicle: run one.
+    let (distinct, of_case) = distinct_cases(cases, first.is_mirror_symmetric());
+    let estimates = estimate_distinct(road, first, speed_kmh, &distinct, sampling)?;
+    Ok(of_case.into_iter().map(|i| estimates[i].clone()).collect())
+}
+
+/// The cases that differ, and for each case the index of its representative: equal gusts, or
+/// mirror images (directions β and −β, the same speed and shape) when `mirror_symmetric`.
+fn distinct_cases(cases: &[GustCase], mirror_symmetric: bool) -> (Vec<GustCase>, Vec<usize>) {
+    // Directions compared in degrees to 1e-9°, so 270° matches −90° and the mirror of 90°.
+    let key = |c: &GustCase| {
+        let deg = c.gust.direction_rad.to_degrees().rem_euclid(360.0);
+        let folded = if mirror_symmetric { deg.min(360.0 - deg) } else { deg };
+        (
+            (folded * 1e9).round() as i64 % 360_000_000_000,
+            c.gust_ms.to_bits(),
+            c.gust.shape,
+        )
+    };
+    let mut distinct: Vec<GustCase> = Vec::new();
+    let mut of_case = Vec::with_capacity(cases.len());
+    for c in cases {
+        match distinct.iter().position(|d| key(d) == key(c)) {
+            Some(i) => of_case.push(i),
+            None => {
+                of_case.push(distinct.len());
+                distinct.push(*c);
+            }
+        }
+    }
+    (distinct, of_case)
+}
+
+/// [`estimate_at_speed`] for cases known to differ; `first` is road 0's model.
+fn estimate_distinct<F>(
+    road: &F,
+    first: Model,
+    speed_kmh: f64,
+    cases: &[GustCase],
+    sampling: &Sampling,
+) -> Result<Vec<CrossingEstimate>, ModelError>
+where
+    F: Fn(u64) -> Result<Model, ModelError> + Sync,
+{
     let p0 = sampling.acceptable_probability;
     let mut estimates: Vec<CrossingEstimate> = cases.iter().map(|_| CrossingEstimate::empty(speed_kmh)).collect();
     let mut active: Vec<usize> = (0..cases.len()).collect();
+    let mut first = Some(first);
     let mut r = 0u64;
     while !active.is_empty() {
-        let model = road(r)?;
+        let model = match first.take() {
+            Some(m) => m,
+            None => road(r)?,
+        };
         let n_e = model.gust_entry_sample(speed_kmh);
         if !model.is_rough() {
             // Every entry point is the same: one window per gust, P exactly 0 or 1.
@@ -291,14 +362,16 @@ where
                 let e = &mut estimates[c];
                 e.deterministic = true;
                 e.roads = 1;
-                e.count(s.accident_type);
+                e.count(s.accident_type, paper_entry(r));
                 e.settle(p0);
             }
             break;
         }
         let done = estimates[active[0]].entries;
         let spacing = sampling.spacing_samples(model.solver().dt_s, model.window_samples());
-        let last = model.last_entry_sample(speed_kmh).ok_or_else(|| road_too_short(&model, speed_kmh))?;
+        let last = model
+            .last_entry_sample(speed_kmh)
+            .ok_or_else(|| road_too_short(&model, speed_kmh))?;
         let fit = (last - n_e) / spacing + 1;
         let count = fit.min(sampling.entries_per_road).min(sampling.max_entries - done);
         let samples: Vec<usize> = (0..count).map(|j| n_e + j * spacing).collect();
@@ -315,19 +388,35 @@ where
                     .map(|o| o.accident_type)
             })
             .collect::<Result<_, _>>()?;
+        let step_m = speed_kmh / 3.6 * model.solver().dt_s * spacing as f64;
         for (i, &c) in active.iter().enumerate() {
             let e = &mut estimates[c];
             e.roads += 1;
-            for o in &outcomes[i * count..(i + 1) * count] {
-                e.count(*o);
+            for (j, o) in outcomes[i * count..(i + 1) * count].iter().enumerate() {
+                let at = EntryPoint {
+                    road: r,
+                    entry: j,
+                    distance_m: j as f64 * step_m,
+                };
+                e.count(*o, at);
             }
             e.settle(p0);
         }
         let full = done + count >= sampling.max_entries;
-        active.retain(|&c| !full && !(sampling.sequential && estimates[c].verdict != Verdict::Undecided));
+        let decided = |c: usize| sampling.sequential && estimates[c].verdict != Verdict::Undecided;
+        active.retain(|&c| !(full || decided(c)));
         r += 1;
     }
     Ok(estimates)
+}
+
+/// The paper's entry point on road `r`.
+fn paper_entry(r: u64) -> EntryPoint {
+    EntryPoint {
+        road: r,
+        entry: 0,
+        distance_m: 0.0,
+    }
 }
 
 fn road_too_short(model: &Model, speed_kmh: f64) -> ModelError {
@@ -359,6 +448,18 @@ where
         .collect()
 }
 
+/// The rule of the module docs on a curve estimated at every grid speed (ascending):
+/// (the safe speed, the binding speed).
+pub fn safe_speed_of_curve(curve: &[CrossingEstimate]) -> (Option<f64>, Option<f64>) {
+    match curve.iter().position(|e| e.verdict != Verdict::Acceptable) {
+        Some(k) => (
+            k.checked_sub(1).map(|j| curve[j].vehicle_speed_kmh),
+            Some(curve[k].vehicle_speed_kmh),
+        ),
+        None => (curve.last().map(|e| e.vehicle_speed_kmh), None),
+    }
+}
+
 /// The safe speed of one gust under the rule of the module docs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SafeSpeed {
@@ -378,12 +479,14 @@ pub struct SafeSpeed {
 /// On a rough road the gusts climb the grid together, a batch of speeds at a time in
 /// parallel, each speed sharing its roads' trajectories between the gusts still climbing; a
 /// gust stops at its first speed that is not acceptable. On a smooth road each gust is the
-/// accident-speed search of SPEC §1 (bisection), which is the rule's answer there.
+/// accident-speed search of SPEC §1 with `smooth_method` (`auto` bisects), which is the rule's
+/// answer there.
 pub fn safe_speeds<F>(
     road: &F,
     grid: &SpeedGrid,
     cases: &[GustCase],
     sampling: &Sampling,
+    smooth_method: SearchMethod,
 ) -> Result<Vec<SafeSpeed>, ModelError>
 where
     F: Fn(u64) -> Result<Model, ModelError> + Sync,
@@ -396,12 +499,12 @@ where
             .par_iter()
             .map(|c| {
                 let model = first.clone().with_gust(c.gust)?;
-                let a = accident_speed(&model, c.gust_ms, grid, SearchMethod::Auto)?;
+                let a = accident_speed(&model, c.gust_ms, grid, smooth_method)?;
                 let binding = a.accident_speed_kmh.map(|v| {
                     let mut e = CrossingEstimate::empty(v);
                     e.deterministic = true;
                     e.roads = 1;
-                    e.count(a.accident_type);
+                    e.count(a.accident_type, paper_entry(0));
                     e.settle(sampling.acceptable_probability);
                     e
                 });
@@ -477,18 +580,18 @@ mod tests {
     fn the_verdict_follows_the_interval() {
         let mut e = CrossingEstimate::empty(50.0);
         for _ in 0..400 {
-            e.count(None);
+            e.count(None, paper_entry(0));
         }
         e.settle(0.01);
         assert_eq!(e.verdict, Verdict::Acceptable);
         let mut e = CrossingEstimate::empty(50.0);
         for i in 0..20 {
-            e.count((i % 2 == 0).then_some(AccidentType::Overturning));
+            e.count((i % 2 == 0).then_some(AccidentType::Overturning), paper_entry(0));
         }
         e.settle(0.01);
         assert_eq!((e.verdict, e.overturning), (Verdict::Unacceptable, 10));
         let mut e = CrossingEstimate::empty(50.0);
-        e.count(None);
+        e.count(None, paper_entry(0));
         e.settle(0.01);
         assert_eq!(e.verdict, Verdict::Undecided);
     }
@@ -497,11 +600,11 @@ mod tests {
     fn the_dominant_type_is_the_most_frequent() {
         let mut e = CrossingEstimate::empty(50.0);
         assert_eq!(e.dominant_type(), None);
-        e.count(Some(AccidentType::Sideslip));
-        e.count(Some(AccidentType::Sideslip));
-        e.count(Some(AccidentType::Overturning));
+        e.count(Some(AccidentType::Sideslip), paper_entry(0));
+        e.count(Some(AccidentType::Sideslip), paper_entry(0));
+        e.count(Some(AccidentType::Overturning), paper_entry(0));
         assert_eq!(e.dominant_type(), Some(AccidentType::Sideslip));
-        e.count(Some(AccidentType::Overturning));
+        e.count(Some(AccidentType::Overturning), paper_entry(0));
         assert_eq!(e.dominant_type(), Some(AccidentType::Overturning));
     }
 }

@@ -442,7 +442,8 @@ mod tests {
         let mut worst: f64 = 0.0;
         let steps = (2.0 / dt).round() as usize;
         for n in 1..=steps {
-            w.step(&mut s, &[f], &[f], &mut [], n as f64 * dt, false, |_, _| 0.0).unwrap();
+            w.step(&mut s, &[f], &[f], &mut [], n as f64 * dt, false, |_, _| 0.0)
+                .unwrap();
             worst = worst.max((s.u[0] - exact(n as f64 * dt, m, c, k, f)).abs());
         }
         worst / (f / k)
@@ -534,13 +535,21 @@ mod tests {
                 // The coefficient follows the loaded DOF's displacement, as the sideslip
                 // damping follows the contact forces.
                 iterations += w
-                    .step(&mut s, &load, &load, &mut c, n as f64 * 0.005, accept_unmoved, |t, c| {
-                        let f = 1.0 + 1e4 * t.u[0];
-                        c[0] = f;
-                        let change = (f - last).abs();
-                        last = f;
-                        change
-                    })
+                    .step(
+                        &mut s,
+                        &load,
+                        &load,
+                        &mut c,
+                        n as f64 * 0.005,
+                        accept_unmoved,
+                        |t, c| {
+                            let f = 1.0 + 1e4 * t.u[0];
+                            c[0] = f;
+                            let change = (f - last).abs();
+                            last = f;
+                            change
+                        },
+                    )
                     .unwrap();
             }
             (s, iterations)

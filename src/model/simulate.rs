@@ -45,6 +45,7 @@ pub struct Model {
     sides: [Vec<usize>; 2],
     /// Each contact's static share FG_i (N).
     static_loads_n: Vec<f64>,
+    mirror_symmetric: bool,
 }
 
 /// A flag that stops runs in progress, shared between the caller and the runs.
@@ -322,6 +323,7 @@ impl Model {
         Ok(Self {
             sides,
             static_loads_n,
+            mirror_symmetric: vehicle.mirror_symmetric,
             system,
             integrator,
             sideslip_coefficient: vehicle.sideslip_coefficient,
@@ -374,6 +376,14 @@ impl Model {
         &self.criteria
     }
 
+    /// Whether a gust toward direction β and one toward −β give mirrored motions and the same
+    /// accidents: the vehicle is its own mirror image ([`Vehicle::mirror_symmetric`]), both
+    /// wheel tracks see the same road (SPEC §6), and the coefficients depend on |ψ| with the
+    /// side force, rolling and yawing moments taking the sign of ψ ([`Aero::coefficients_at`]).
+    pub fn is_mirror_symmetric(&self) -> bool {
+        self.mirror_symmetric
+    }
+
     /// Whether the road is rough (a run-in is simulated).
     pub fn is_rough(&self) -> bool {
         self.road.is_some()
@@ -421,7 +431,12 @@ impl Model {
         };
         let uv = speed_kmh / 3.6;
         let dt = self.integrator.settings().dt_s;
-        let ahead = self.system.contacts.iter().map(|c| c.x_m).fold(f64::NEG_INFINITY, f64::max);
+        let ahead = self
+            .system
+            .contacts
+            .iter()
+            .map(|c| c.x_m)
+            .fold(f64::NEG_INFINITY, f64::max);
         // x_cg(n) = −run_in + uv·n·Δt; the window ends N samples after the entry.
         let last_sample = ((road.end_m() - ahead + self.run_in_m) / (uv * dt) - 1e-9).floor();
         let entry = last_sample - self.window_samples() as f64;
@@ -733,7 +748,8 @@ impl Model {
                 }
             } else {
                 window_loads.add(&forces, &self.static_loads_n);
-                if self.check(&state, &forces, time(sample), &mut lifted_samples, &mut summary) && spec.stop_at_accident {
+                if self.check(&state, &forces, time(sample), &mut lifted_samples, &mut summary) && spec.stop_at_accident
+                {
                     break;
                 }
             }
@@ -814,7 +830,10 @@ impl Model {
         let unloaded = |i: &usize| forces[*i] <= c.overturning_kn * 1000.0;
         let condition = match c.overturning {
             OverturningRule::AnyTyre => (0..forces.len()).any(|i| unloaded(&i)),
-            OverturningRule::WindwardSide => self.sides.iter().any(|side| !side.is_empty() && side.iter().all(unloaded)),
+            OverturningRule::WindwardSide => self
+                .sides
+                .iter()
+                .any(|side| !side.is_empty() && side.iter().all(unloaded)),
         };
         *lifted_samples = if condition { *lifted_samples + 1 } else { 0 };
         let lifted = *lifted_samples >= c.lift_samples(self.integrator.settings().dt_s);

@@ -177,6 +177,11 @@ pub struct Vehicle {
     pub reference_height_m: f64,
     /// Gravitational acceleration (m/s²).
     pub gravity_ms2: f64,
+    /// The vehicle is its own mirror image in its centre plane (y → −y): a gust from the
+    /// left and its mirror from the right give mirrored motions and the same accidents. The
+    /// truck builder's vehicles are, by construction (one parameter per axle, corners at ±b1);
+    /// `tests/vehicle_reflection_symmetry.rs` checks M, C and K under the reflection.
+    pub mirror_symmetric: bool,
 }
 
 /// The indices, in the reduced DOF vector, of the main body's five motions.
@@ -836,6 +841,7 @@ impl TruckBuilder {
             reference_area_m2: p.reference_area_m2,
             reference_height_m: p.reference_height_m,
             gravity_ms2: p.gravity_ms2,
+            mirror_symmetric: true,
         })
     }
 }

@@ -19,12 +19,12 @@ use super::pool::PoolError;
 use crate::api::error::parse;
 use crate::api::ops::{self, Plan};
 use crate::api::request::{
-    AccidentProbabilityRequest, AccidentSpeedRequest, CharacteristicWindRequest, SimulateRequest, SpeedLimitsRequest,
-    SweepRequest,
+    AccidentProbabilityRequest, AccidentSpeedRequest, CharacteristicWindRequest, CrossingProbabilityRequest,
+    SimulateRequest, SpeedLimitsRequest, SweepRequest,
 };
 use crate::api::response::{
-    AccidentProbabilityResponse, AccidentSpeedResponse, CharacteristicWindResponse, SimulateResponse,
-    SpeedLimitsResponse, SweepResponse,
+    AccidentProbabilityResponse, AccidentSpeedResponse, CharacteristicWindResponse, CrossingProbabilityResponse,
+    SimulateResponse, SpeedLimitsResponse, SweepResponse,
 };
 use crate::api::vehicles::{self, ParameterInfo};
 use crate::api::{ApiError, Context};
@@ -339,6 +339,40 @@ pub async fn accident_probability(
         renderers: Renderers {
             svg: render::accident_probability_svg,
             csv: render::accident_probability_csv,
+        },
+    };
+    serve_endpoint(&state, incoming, endpoint).await
+}
+
+/// The accident probability per crossing: at each grid speed, over road realisations and gust
+/// entry points along each, the share of crossings with an accident in the window.
+#[utoipa::path(
+    post,
+    path = "/crossing-probability",
+    tag = "decision",
+    params(FormatQuery),
+    request_body(content = CrossingProbabilityRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "P(v) at every grid speed with its 95 % Wilson interval, the count of each accident type, the sample size, an entry to rerun, and the safe speed under the acceptable probability.", content((CrossingProbabilityResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
+            headers(("x-cache" = String, description = "`hit` or `miss`"))),
+        SolverErrors,
+    )
+)]
+pub async fn crossing_probability(
+    State(state): State<AppState>,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let incoming = Incoming { query, headers, body };
+    let endpoint = Endpoint {
+        operation: "crossing_probability",
+        cached: true,
+        plan: decision::plan_crossing_probability,
+        run: decision::run_crossing_probability,
+        renderers: Renderers {
+            svg: render::crossing_probability_svg,
+            csv: render::crossing_probability_csv,
         },
     };
     serve_endpoint(&state, incoming, endpoint).await

@@ -53,6 +53,7 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::simulate))
         .routes(routes!(handlers::sweep))
         .routes(routes!(handlers::accident_probability))
+        .routes(routes!(handlers::crossing_probability))
         .routes(routes!(handlers::characteristic_wind))
         .routes(routes!(handlers::speed_limits))
         .routes(routes!(handlers::list_vehicles))

@@ -78,6 +78,7 @@ try {
   const shown = await page.$$eval("#limits tbody tr", (rows) => rows.map((r) => ({
     status: r.dataset.status, limit: r.dataset.limit, accident: r.dataset.accidentSpeedKmh,
     text: r.querySelector("td.limit").textContent,
+    probability: r.querySelector("td.probability").textContent,
   })));
   const answer = await api("/speed-limits", limitsRequest);
   const expected = answer.table[0].limits;
@@ -86,8 +87,15 @@ try {
     const e = expected[i];
     assert.equal(s.status, e.status);
     assert.equal(s.limit, e.limit === null ? "" : String(e.limit));
-    assert.equal(s.accident, e.binding_accident_speed_kmh === null ? "" : String(e.binding_accident_speed_kmh));
+    assert.equal(s.accident, e.binding_speed_kmh === null ? "" : String(e.binding_speed_kmh));
     if (e.status === "restricted") assert.equal(s.text, `${e.limit} km/h`);
+    // On this rough road the binding speed's P is shown with its interval and sample size.
+    const c = e.binding_crossings;
+    if (c) {
+      assert.ok(!c.deterministic, "the very good road is rough");
+      assert.ok(s.probability.includes(`${c.entries} entries`), s.probability);
+      assert.ok(s.probability.startsWith((100 * c.probability).toFixed(c.probability < 0.1 ? 2 : 1) + " %"), s.probability);
+    }
   });
   assert.ok(expected.some((e) => e.status === "restricted"), "50 mph on a very good road posts a limit");
   assert.ok(answer.table[0].design_gust_ms > 22.3 && answer.table[0].design_gust_ms < 22.4, "50 mph = 22.352 m/s");
@@ -119,7 +127,7 @@ try {
   const binding = expected[0];
   if (binding.binding_accident_type) {
     assert.ok(history.includes(`${binding.binding_accident_type} at `), "the accident is marked on the time history");
-    assert.equal(curveRequest.road.seed, binding.binding_road_seed ?? undefined);
+    assert.equal(curveRequest.road.seed, binding.binding_crossings.deterministic ? undefined : binding.binding_example.road_seed);
   }
 
   // Nothing left the service's origin, and the page raised no error.

@@ -1,5 +1,7 @@
 // The operator's page: every number and chart comes from this service's own endpoints
 // (/vehicles, /speed-limits, /sweep?format=svg, /simulate?format=svg); nothing else is loaded.
+// On a rough road a limit rests on the accident probability per crossing (the share of gust
+// entry points with an accident); the table shows it at the speed that binds.
 "use strict";
 
 const $ = (id) => document.getElementById(id);
@@ -36,6 +38,14 @@ function limitText(l, sign) {
   return l.limit + " " + sign;
 }
 
+// P per crossing at the binding speed: exact on a smooth road, else with its 95 % interval.
+function probabilityText(c) {
+  if (!c) return "–";
+  const pct = (x) => (100 * x).toFixed(x < 0.1 ? 2 : 1) + " %";
+  if (c.deterministic) return pct(c.probability) + " (smooth road: exact)";
+  return pct(c.probability) + " (" + pct(c.interval[0]) + "–" + pct(c.interval[1]) + ", " + c.entries + " entries)";
+}
+
 function cell(row, text, className) {
   const td = document.createElement("td");
   td.textContent = text;
@@ -58,7 +68,7 @@ function showLimits(answer, selected) {
     tr.dataset.class = c.model.vehicle.preset;
     tr.dataset.status = l.status;
     tr.dataset.limit = l.limit === null ? "" : String(l.limit);
-    tr.dataset.accidentSpeedKmh = l.binding_accident_speed_kmh === null ? "" : String(l.binding_accident_speed_kmh);
+    tr.dataset.accidentSpeedKmh = l.binding_speed_kmh === null ? "" : String(l.binding_speed_kmh);
     tr.classList.toggle("closed", l.status === "closed");
     tr.classList.toggle("selected", c.model.vehicle.preset === selected);
     const th = document.createElement("th");
@@ -67,7 +77,8 @@ function showLimits(answer, selected) {
     tr.appendChild(th);
     cell(tr, limitText(l, sign), "limit");
     cell(tr, l.binding_accident_type || "none on the grid");
-    cell(tr, l.binding_accident_speed_kmh === null ? "–" : l.binding_accident_speed_kmh + " km/h");
+    cell(tr, l.binding_speed_kmh === null ? "–" : l.binding_speed_kmh + " km/h");
+    cell(tr, probabilityText(l.binding_crossings), "probability");
     body.appendChild(tr);
   });
 }
@@ -102,15 +113,17 @@ async function assess(event) {
     const index = Math.max(0, answer.classes.findIndex((c) => c.model.vehicle.preset === preset));
     const mine = answer.table[0].limits[index];
     const direction = mine.binding_gust_direction_deg;
-    // On a rough road, the road realisation whose accident speed binds the limit.
-    const seeded = mine.binding_road_seed === null ? road : { ...road, seed: mine.binding_road_seed };
+    // On a rough road, the road realisation and entry point of an accident at the binding speed.
+    const e = mine.binding_example;
+    const seeded = !e || (mine.binding_crossings && mine.binding_crossings.deterministic) ? road
+      : { ...road, seed: e.road_seed, start_m: e.road_start_m, run_in_m: e.road_run_in_m };
     const curveRequest = {
       gust_speeds_ms: CURVE_GUSTS_MS,
       vehicle: { preset },
       road: seeded,
       gust: { direction_deg: direction },
     };
-    const speed = mine.binding_accident_speed_kmh ?? mine.limit_kmh ?? 100;
+    const speed = mine.binding_speed_kmh ?? mine.limit_kmh ?? 100;
     const historyRequest = {
       vehicle_speed_kmh: speed,
       gust_speed_ms: answer.table[0].design_gust_ms,
@@ -126,11 +139,12 @@ async function assess(event) {
     showSvg($("curve"), curve, curveRequest);
     showSvg($("history"), history, historyRequest);
     $("history-caption").textContent =
-      "At " + speed + " km/h" + (mine.binding_accident_speed_kmh === null ? "" : ", the accident speed,") +
+      "At " + speed + " km/h" + (mine.binding_speed_kmh === null ? "" : ", the speed that binds,") +
       " in the design gust of " + historyRequest.gust_speed_ms.toFixed(1) + " m/s" +
-      (seeded.seed === undefined ? "" : ", on road realisation " + seeded.seed) + ".";
+      (seeded.seed === undefined ? "" : ", on road realisation " + seeded.seed + " with the gust " +
+        e.entry_distance_m.toFixed(0) + " m beyond the paper's entry point: a crossing with an accident") + ".";
     $("curve-help").textContent = "The selected class on the selected road" +
-      (seeded.seed === undefined ? "" : " (realisation " + seeded.seed + ", whose accident speed is the 5 % quantile the limit rests on)") +
+      (seeded.seed === undefined ? "" : " (realisation " + seeded.seed + " at the entry point of the binding accident)") +
       ", wind at " + direction + "° to the traffic that binds; the accident type is marked at each point.";
     say("Done: " + answer.classes.length + " class" + (answer.classes.length === 1 ? "" : "es") + " assessed.");
     document.body.dataset.assessments = String(Number(document.body.dataset.assessments || 0) + 1);
