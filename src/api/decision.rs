@@ -21,7 +21,7 @@ use super::response::{
     CrossingProbabilityResponse, DirectionAssessment, GustBandRow, MarginSetup, QuantilePoint, SearchReport,
     SpeedLimitsResponse,
 };
-use super::setup::{self, Context, ModelSetup, SearchSetup, check_run_length, within};
+use super::setup::{self, Context, GustSetup, ModelSetup, SearchSetup, check_run_length, within};
 use crate::model::ModelError;
 use crate::model::advisory::{GustUnit, LimitStatus, SignUnit, Signage, post_limit};
 use crate::model::crossing::{self, CrossingEstimate, EntryPoint, GustCase, SafeSpeed, Sampling};
@@ -445,6 +445,23 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     )?;
     setup::check_trajectory_length(&classes[0].1, &sampling, search.min_speed_kmh, limits)?;
     let both_directions = req.both_directions.unwrap_or(true);
+    // Every class samples its bands × directions (mirror images once) on its own roads.
+    let directions = [gust_direction_deg, gust_direction_deg + 180.0];
+    let cases: Vec<GustCase> = readings
+        .iter()
+        .flat_map(|r| {
+            directions[..1 + usize::from(both_directions)]
+                .iter()
+                .map(move |d| (*r, *d))
+        })
+        .map(|(r, d)| GustCase {
+            gust_ms: r,
+            gust: gust_toward(&classes[0].1, d),
+        })
+        .collect();
+    // Every class of the fleet is the truck builder's, symmetric about its centre plane.
+    let distinct = crossing::distinct_case_count(&cases, true) * classes.len();
+    setup::check_sampling_cost(&classes[0].1, &sampling, &search.grid(), distinct, limits)?;
     let searches = readings.len() * classes.len() * (1 + usize::from(both_directions));
     if searches > limits.max_sweep_combinations {
         // Name the list that makes the product large.
@@ -540,10 +557,12 @@ impl<'a> Roads<'a> {
 }
 
 /// The gust of a model setup, turned to `direction_deg`.
-fn gust_toward(setup: &ModelSetup, direction_deg: f64) -> Result<Gust, ModelError> {
-    let mut s = setup.clone();
-    s.gust.direction_deg = direction_deg;
-    Ok(s.build_with_road(None)?.gust())
+fn gust_toward(setup: &ModelSetup, direction_deg: f64) -> Gust {
+    GustSetup {
+        direction_deg,
+        ..setup.gust
+    }
+    .model()
 }
 
 /// Runs a speed-limit plan: per class, every (band, direction) climbs the grid together on
@@ -568,11 +587,14 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
         .classes
         .par_iter()
         .map(|(_, class)| {
-            let cases = design
+            let cases: Vec<GustCase> = design
                 .iter()
                 .flat_map(|&gust_ms| directions.iter().map(move |&d| (gust_ms, d)))
-                .map(|(gust_ms, d)| gust_toward(class, d).map(|gust| GustCase { gust_ms, gust }))
-                .collect::<Result<Vec<_>, _>>()?;
+                .map(|(gust_ms, d)| GustCase {
+                    gust_ms,
+                    gust: gust_toward(class, d),
+                })
+                .collect();
             crossing::safe_speeds(
                 &|r| roads.model(class, r, cancel),
                 &grid,
@@ -697,6 +719,7 @@ pub fn plan_crossing_probability(
     })?;
     check_run_length(&setup, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
     setup::check_trajectory_length(&setup, &sampling, speeds.min_speed_kmh, limits)?;
+    setup::check_sampling_cost(&setup, &sampling, &speeds.grid(), 1, limits)?;
     let windows = speeds.grid().len() * sampling.max_entries;
     if windows > limits.max_runs_per_request {
         return Err(FieldError::range(
@@ -726,7 +749,7 @@ pub fn run_crossing_probability(
     let grid = plan.speeds.grid();
     let case = GustCase {
         gust_ms: plan.gust_speed_ms,
-        gust: gust_toward(&plan.setup, plan.setup.gust.direction_deg)?,
+        gust: plan.setup.gust.model(),
     };
     let estimates =
         crossing::probability_over_grid(&|r| roads.model(&plan.setup, r, cancel), &grid, case, &plan.sampling)?;

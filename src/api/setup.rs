@@ -18,7 +18,7 @@ use super::vehicles::{self, Fleet, PRESET_XU_GUO_TRUCK};
 use crate::model::ModelError;
 use crate::model::accident::{Criteria, SearchMethod, SpeedGrid};
 use crate::model::aero::{Aero, CoefficientModel, CoefficientTable, Convention};
-use crate::model::crossing::Sampling;
+use crate::model::crossing::{self, Sampling};
 use crate::model::integrator::WilsonSettings;
 use crate::model::road::{self, IsoClass, RoadClass, RoadProfile, RoadReading, RoadSpec};
 use crate::model::simulate::{Gust, GustShape, Model};
@@ -52,6 +52,9 @@ pub struct Limits {
     pub max_runs_per_request: usize,
     /// Most gust entry points at one speed (`sampling.max_entries`).
     pub max_entries_per_speed: usize,
+    /// Most integration steps a `/crossing-probability` or rough-road `/speed-limits` request
+    /// may need in the worst case (every speed sampled in full, every window run to its end).
+    pub max_steps_per_request: f64,
 }
 
 impl Default for Limits {
@@ -67,6 +70,7 @@ impl Default for Limits {
             max_seeds: 1_000,
             max_runs_per_request: 100_000,
             max_entries_per_speed: 2_000,
+            max_steps_per_request: 60e6,
         }
     }
 }
@@ -134,6 +138,22 @@ pub struct GustSetup {
     pub direction_deg: f64,
     pub shape: GustShapeName,
     pub rise_time_s: Option<f64>,
+}
+
+impl GustSetup {
+    /// The model's gust: this direction and shape.
+    pub fn model(&self) -> Gust {
+        let rise = self.rise_time_s.unwrap_or(f64::NAN);
+        let shape = match self.shape {
+            GustShapeName::Step => GustShape::Step,
+            GustShapeName::Ramp => GustShape::Ramp { rise_s: rise },
+            GustShapeName::OneMinusCos => GustShape::OneMinusCos { rise_s: rise },
+        };
+        Gust {
+            direction_rad: self.direction_deg.to_radians(),
+            shape,
+        }
+    }
 }
 
 /// Resolves the gust block.
@@ -560,6 +580,52 @@ pub fn check_trajectory_length(
     Ok(())
 }
 
+/// Checks the worst-case work of sampling gust entries at every speed of `grid` for `cases`
+/// distinct gusts ([`crossing::worst_case_steps`]) against `limits.max_steps_per_request`.
+pub fn check_sampling_cost(
+    setup: &ModelSetup,
+    sampling: &Sampling,
+    grid: &SpeedGrid,
+    cases: usize,
+    limits: &Limits,
+) -> Result<(), FieldError> {
+    if setup.road.roughness_coefficient_m3 == 0.0 {
+        return Ok(());
+    }
+    let r = &setup.road;
+    let end_m = r.start_m + (r.points as f64 - 1.0) * r.length_m / r.points as f64;
+    let usable_m = end_m - setup.vehicle.parameters.front_axle_to_cg_m;
+    let window = setup.criteria.window_samples(setup.solver.dt_s);
+    let steps: f64 = (0..grid.len())
+        .map(|k| {
+            crossing::worst_case_steps(
+                sampling,
+                grid.speed_kmh(k),
+                cases,
+                r.run_in_m,
+                usable_m,
+                window,
+                setup.solver.dt_s,
+            )
+        })
+        .sum();
+    if steps > limits.max_steps_per_request {
+        return Err(FieldError::range(
+            "sampling.max_entries",
+            sampling.max_entries as f64,
+            format!(
+                "a request of at most {:.0} integration steps in the worst case (this one: {steps:.0}, from {} grid speeds × {} gusts × {} entries, Δt = {} s)",
+                limits.max_steps_per_request,
+                grid.len(),
+                cases,
+                sampling.max_entries,
+                setup.solver.dt_s
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Checks that one run at `speed_kmh` stays within the step limit.
 pub fn check_run_length(setup: &ModelSetup, speed_kmh: f64, field: &str, limits: &Limits) -> Result<(), FieldError> {
     let window = setup.criteria.window_samples(setup.solver.dt_s);
@@ -637,17 +703,7 @@ impl ModelSetup {
             tolerance: self.solver.tolerance_n,
             max_iterations: self.solver.max_iterations,
         };
-        let rise = self.gust.rise_time_s.unwrap_or(f64::NAN);
-        let shape = match self.gust.shape {
-            GustShapeName::Step => GustShape::Step,
-            GustShapeName::Ramp => GustShape::Ramp { rise_s: rise },
-            GustShapeName::OneMinusCos => GustShape::OneMinusCos { rise_s: rise },
-        };
-        let gust = Gust {
-            direction_rad: self.gust.direction_deg.to_radians(),
-            shape,
-        };
-        Model::new(&vehicle, aero, road, self.criteria, solver, self.road.run_in_m)?.with_gust(gust)
+        Model::new(&vehicle, aero, road, self.criteria, solver, self.road.run_in_m)?.with_gust(self.gust.model())
     }
 
     /// Builds the runnable model, generating its road.

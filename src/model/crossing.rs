@@ -73,8 +73,15 @@ pub fn wilson_interval(accidents: usize, entries: usize, z: f64) -> (f64, f64) {
     let z2 = z * z;
     let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
     let half = z * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt() / (1.0 + z2 / n);
-    // Clamp the round-off at the ends (k = 0 gives exactly 0 in exact arithmetic).
-    ((centre - half).max(0.0), (centre + half).min(1.0))
+    // In exact arithmetic k = 0 gives a lower bound of 0 and k = N an upper bound of 1;
+    // in floating point both come out a few ulps off, so they are set exactly.
+    let lo = if accidents == 0 { 0.0 } else { (centre - half).max(0.0) };
+    let hi = if accidents == entries {
+        1.0
+    } else {
+        (centre + half).min(1.0)
+    };
+    (lo, hi)
 }
 
 /// How the entries are sampled, and the threshold they are judged against.
@@ -147,6 +154,40 @@ impl Sampling {
         }
         Ok(())
     }
+}
+
+/// The most integration steps a sampling can take at one speed, for `cases` gusts that
+/// differ: the run-in of every road it may need, the trajectory between its entries, and a
+/// full window per entry and gust (the sequential stop and the stop at an accident only ever
+/// make it less). `usable_m` is the length of road beyond the paper's entry point (x = 0) on
+/// which the front tyres may still be at the end of a window; `window` and `dt_s` are the
+/// model's. Used to refuse a request before it runs.
+pub fn worst_case_steps(
+    sampling: &Sampling,
+    speed_kmh: f64,
+    cases: usize,
+    run_in_m: f64,
+    usable_m: f64,
+    window: usize,
+    dt_s: f64,
+) -> f64 {
+    let metres_per_step = speed_kmh / 3.6 * dt_s;
+    let spacing = sampling.spacing_samples(dt_s, window) as f64;
+    let run_in = (run_in_m / metres_per_step).ceil();
+    let fit = ((usable_m / metres_per_step - window as f64) / spacing)
+        .floor()
+        .max(0.0)
+        + 1.0;
+    let per_road = fit.min(sampling.entries_per_road as f64);
+    let entries = sampling.max_entries as f64;
+    let roads = (entries / per_road).ceil();
+    roads * run_in + entries * spacing + cases as f64 * entries * window as f64
+}
+
+/// How many of `cases` differ (mirror images count once when `mirror_symmetric`): the gusts
+/// [`estimate_at_speed`] actually runs.
+pub fn distinct_case_count(cases: &[GustCase], mirror_symmetric: bool) -> usize {
+    distinct_cases(cases, mirror_symmetric).0.len()
 }
 
 /// How an estimate stands against the threshold `p₀`.
@@ -562,18 +603,52 @@ mod tests {
     fn wilson_matches_its_closed_form_at_the_ends_and_in_the_middle() {
         // No accident: (0, z²/(N + z²)).
         let (lo, hi) = wilson_interval(0, 400, Z_95);
-        assert!(lo.abs() < 1e-15);
+        assert_eq!(lo, 0.0);
         assert!((hi - Z_95 * Z_95 / (400.0 + Z_95 * Z_95)).abs() < 1e-15);
         // All accidents: the mirror image.
         let (lo, hi) = wilson_interval(400, 400, Z_95);
         assert!((lo - 400.0 / (400.0 + Z_95 * Z_95)).abs() < 1e-15);
-        assert!((hi - 1.0).abs() < 1e-15);
+        assert_eq!(hi, 1.0);
         // 10 of 100 (a textbook value: 0.0552 to 0.1744).
         let (lo, hi) = wilson_interval(10, 100, Z_95);
         assert!((lo - 0.0552).abs() < 1e-4 && (hi - 0.1744).abs() < 1e-4, "{lo} {hi}");
         // 381 accident-free entries are the fewest that show P ≤ 1 %.
         assert!(wilson_interval(0, 381, Z_95).1 <= 0.01);
         assert!(wilson_interval(0, 380, Z_95).1 > 0.01);
+    }
+
+    #[test]
+    fn the_worst_case_counts_run_ins_trajectory_and_windows() {
+        let s = Sampling::default();
+        // 36 km/h = 10 m/s, Δt = 5 ms: 0.05 m a step; spacing 400 steps = 20 m; run-in
+        // 50 m = 1000 steps; 1990 m of road holds (39800 − 100)/400 + 1 = 100 entries.
+        let steps = worst_case_steps(&s, 36.0, 2, 50.0, 1990.0, 100, 0.005);
+        // 4 roads × 1000 + 400 × 400 + 2 × 400 × 100.
+        assert!((steps - (4.0 * 1000.0 + 160_000.0 + 80_000.0)).abs() < 1e-6, "{steps}");
+        // At 180 km/h the same road holds 20 entries: 20 roads.
+        let fast = worst_case_steps(&s, 180.0, 1, 50.0, 1990.0, 100, 0.005);
+        assert!((fast - (20.0 * 200.0 + 160_000.0 + 40_000.0)).abs() < 1e-6, "{fast}");
+    }
+
+    #[test]
+    fn mirror_images_count_once_on_a_symmetric_vehicle() {
+        let case = |deg: f64, gust_ms: f64| GustCase {
+            gust_ms,
+            gust: Gust {
+                direction_rad: deg.to_radians(),
+                ..Gust::default()
+            },
+        };
+        let cases = [
+            case(90.0, 20.0),
+            case(270.0, 20.0),
+            case(-90.0, 20.0),
+            case(90.0, 25.0),
+            case(60.0, 20.0),
+        ];
+        assert_eq!(distinct_case_count(&cases, true), 3);
+        // Without the symmetry only the equal directions (270° and −90°) fold.
+        assert_eq!(distinct_case_count(&cases, false), 4);
     }
 
     #[test]

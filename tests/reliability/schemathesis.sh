@@ -12,8 +12,13 @@ cd "$(dirname "$0")/../.."
 PORT=${PORT:-18201}
 EXAMPLES=${EXAMPLES:-150}
 command -v schemathesis >/dev/null 2>&1 || python3 -m pip install --quiet 'schemathesis>=4,<5'
+# The worst-case work of a crossing-probability or rough-road advisory request is bounded at
+# validation (limits.max_steps_per_request); here it is set to about a second of one core, so
+# that every admitted fuzzing request finishes well inside the 5 s time limit; larger ones are
+# refused with a 422 naming sampling.max_entries, which is part of what is fuzzed.
 GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEVEL=error \
-  GUSTLIMIT_SERVER__REQUEST_TIMEOUT_S=5 target/release/gustlimit serve &
+  GUSTLIMIT_SERVER__REQUEST_TIMEOUT_S=5 GUSTLIMIT_LIMITS__MAX_STEPS_PER_REQUEST=2000000 \
+  target/release/gustlimit serve &
 pid=$!
 trap 'kill -TERM $pid 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
 for _ in $(seq 100); do curl -fs "http://127.0.0.1:$PORT/healthz" >/dev/null 2>&1 && break; sleep 0.1; done
