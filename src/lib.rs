@@ -12,9 +12,10 @@
 //! **accident vehicle speed** is the lowest speed on a grid at which one occurs.
 //!
 //! Beyond the paper, for the operator who must post a limit: any wind direction and gusts that
-//! rise over a time, Monte Carlo over road realisations, the characteristic wind curve, and a
-//! speed-limit advisory with margins and signage rounding ([`model::risk`],
-//! [`model::advisory`]).
+//! rise over a time, the accident probability per crossing on a rough road (gust entry points
+//! branched from one wind-free trajectory, with a Wilson interval), Monte Carlo over road
+//! realisations, the characteristic wind curve, and a speed-limit advisory with margins and
+//! signage rounding ([`model::crossing`], [`model::risk`], [`model::advisory`]).
 //!
 //! * [`model`]: the physics, synchronous and free of any I/O.
 //! * [`api`]: the request and response bodies shared by the command line and the service,

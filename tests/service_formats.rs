@@ -201,3 +201,63 @@ async fn formats_a_route_cannot_give_are_refused() {
     let (status, ct, _, _) = post(&s, "/sweep", Some("text/html,*/*;q=0.8"), SWEEP).await;
     assert_eq!((status, ct.as_str()), (StatusCode::OK, "application/json"));
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_crossing_probability_as_csv_and_chart_carries_the_json_numbers() {
+    let s = AppState::new(Config::default());
+    let body = r#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 55, "max_speed_kmh": 70, "step_kmh": 5}}"#;
+    let (status, _, json, _) = post(&s, "/crossing-probability", None, body).await;
+    assert_eq!(status, StatusCode::OK);
+    let v: Value = serde_json::from_str(&json).unwrap();
+    let points = v["probability"].as_array().unwrap();
+    let (status, ct, csv, cache) = post(&s, "/crossing-probability?format=csv", None, body).await;
+    assert_eq!((status, ct.as_str()), (StatusCode::OK, "text/csv; charset=utf-8"));
+    assert_eq!(cache.as_deref(), Some("hit"));
+    let lines: Vec<&str> = csv.lines().collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    assert_eq!(lines.len(), points.len() + 1);
+    for (line, p) in lines[1..].iter().zip(points) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let cell = |name: &str| cells[header.iter().position(|h| *h == name).unwrap()];
+        assert_eq!(cell("vehicle_speed_kmh").parse::<f64>().unwrap(), p["vehicle_speed_kmh"].as_f64().unwrap());
+        assert_eq!(cell("entries").parse::<u64>().unwrap(), p["entries"].as_u64().unwrap());
+        assert_eq!(cell("accidents").parse::<u64>().unwrap(), p["accidents"].as_u64().unwrap());
+        assert_eq!(cell("interval_high").parse::<f64>().unwrap(), p["interval"][1].as_f64().unwrap());
+        assert_eq!(cell("verdict"), p["verdict"].as_str().unwrap());
+    }
+    let (status, ct, svg, _) = post(&s, "/crossing-probability?format=svg", None, body).await;
+    assert_eq!((status, ct.as_str()), (StatusCode::OK, "image/svg+xml"));
+    for label in [
+        "Accident probability per crossing, gust 20 m/s",
+        "vehicle speed v (km/h)",
+        "95 % interval",
+        "acceptable 1 %",
+        &format!("safe speed {} km/h", v["safe_speed_kmh"].as_f64().unwrap()),
+    ] {
+        assert!(svg.contains(label), "{label}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn no_csv_header_repeats_a_name() {
+    // Every CSV answer, the speed-limits one with km/h and with mph signs (it once had
+    // `limit_kmh` twice).
+    let s = AppState::new(Config::default());
+    for (uri, body) in [
+        ("/sweep", SWEEP),
+        ("/simulate", r#"{"vehicle_speed_kmh": 60, "gust_speed_ms": 20, "output": {"decimation": 20}}"#),
+        ("/speed-limits", r#"{"gust_ladder": [15, 25]}"#),
+        ("/speed-limits", r#"{"gust_ladder": [15, 25], "signage": {"unit": "mph"}}"#),
+        ("/characteristic-wind", r#"{"vehicle_speeds_kmh": [60]}"#),
+        ("/accident-probability", r#"{"gust_speed_ms": 20, "seeds": 2}"#),
+        ("/crossing-probability", r#"{"gust_speed_ms": 20, "speeds": {"min_speed_kmh": 60, "max_speed_kmh": 70}}"#),
+    ] {
+        let (status, _, csv, _) = post(&s, &format!("{uri}?format=csv"), None, body).await;
+        assert_eq!(status, StatusCode::OK, "{uri} {body}");
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let mut names = header.clone();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), header.len(), "{uri}: {header:?}");
+    }
+}

@@ -1,21 +1,23 @@
-//! From an accident speed to a posted speed limit: units, margins and signage.
+//! From a binding speed to a posted speed limit: units, margins and signage.
 //!
 //! The model answers in km/h and m/s; a bridge posts signs in km/h or mph, and its anemometers
 //! report gusts in m/s, km/h, mph or knots. This module holds the conversions and the one
-//! decision rule, [`post_limit`]:
+//! posting rule, [`post_limit`]. Its input is the *binding speed* `v_b` (the lowest grid speed
+//! that is not safe) and the safe speed `u` below it: on a smooth road the accident speed and
+//! the grid speed below it; on a rough road the speed whose accident probability per crossing
+//! is not shown acceptable and the highest speed at and below which every speed is
+//! ([`super::crossing`]).
 //!
-//! 1. the *safe speed* is the highest grid speed below the accident speed `v_a` that is also
-//!    at most `v_a − margin` (the speed margin of the policy), so with any margin the limit is
-//!    never above `v_a − margin` and never at `v_a` itself;
-//! 2. the posted limit is the safe speed rounded *down* to the signage step in the sign's unit,
-//!    and capped at the sign's maximum;
+//! 1. the safe speed under the margin is `min(u, v_b − margin)` (the speed margin of the
+//!    policy), so with any margin the limit is never above `v_b − margin` and never at `v_b`;
+//! 2. the posted limit is that rounded *down* to the signage step in the sign's unit, and capped
+//!    at the sign's maximum;
 //! 3. the road is **closed** to the class when no grid speed is safe, or the safe speed is
 //!    below one signage step (there is no sign for it); it is **open** (no wind restriction)
-//!    when no speed on the search grid has an accident.
+//!    when every speed on the grid is safe.
 //!
 //! The gust-factor margin acts before the search (the design gust is the measured gust times
-//! the factor), and the quantile margin on rough roads chooses which road's accident speed is
-//! `v_a` (see [`super::risk`]).
+//! the factor).
 
 use serde::{Deserialize, Serialize};
 
@@ -155,8 +157,8 @@ pub struct Posting {
     pub safe_speed_kmh: Option<f64>,
 }
 
-/// Posts the limit for an accident speed `v_a` (None: no accident on the grid up to `top_kmh`)
-/// and the grid speed below it, `last_safe_kmh` (None: the lowest grid speed has an accident).
+/// Posts the limit for a binding speed `v_a` (None: every grid speed up to `top_kmh` is safe)
+/// and the safe grid speed below it, `last_safe_kmh` (None: the lowest grid speed is not safe).
 pub fn post_limit(
     accident_speed_kmh: Option<f64>,
     last_safe_kmh: Option<f64>,

@@ -1,0 +1,190 @@
+//! The README's examples are today's answers: every `curl … -d '…'` request whose answer the
+//! README shows as JSON is sent through the service's router and compared with it (a string
+//! holding "…" stands for what the README leaves out), and the worked example's restriction
+//! table is the advisory's answer for both roads it shows.
+
+use axum::body::{Body, to_bytes};
+use axum::http::Request;
+use gustlimit::service::config::Config;
+use gustlimit::service::{AppState, app};
+use serde_json::Value;
+use tower::ServiceExt;
+
+const README: &str = include_str!("../README.md");
+
+/// The fenced blocks of a Markdown text: (info string, body), in order.
+fn blocks(text: &str) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let mut current: Option<(String, String)> = None;
+    for line in text.lines() {
+        let fence = line.trim_start().strip_prefix("```");
+        match (&mut current, fence) {
+            (None, Some(info)) => current = Some((info.trim().to_string(), String::new())),
+            (Some(_), Some(_)) => out.push(current.take().unwrap()),
+            (Some((_, body)), None) => {
+                body.push_str(line);
+                body.push('\n');
+            }
+            (None, None) => {}
+        }
+    }
+    out
+}
+
+/// The route and JSON body of a block holding one `curl -s localhost:8080/ROUTE … -d '…'`.
+fn curl_request(block: &str) -> Option<(String, String)> {
+    let at = block.find("localhost:8080/")? + "localhost:8080".len();
+    let route: String = block[at..]
+        .chars()
+        .take_while(|c| !c.is_whitespace() && *c != '\'')
+        .collect();
+    let body_at = block.find("-d '")? + 4;
+    let end = block[body_at..].find('\'')? + body_at;
+    Some((route, block[body_at..end].to_string()))
+}
+
+async fn post(route: &str, body: &str) -> Value {
+    let state = AppState::new(Config::default());
+    let request = Request::builder()
+        .method("POST")
+        .uri(route)
+        .header("content-type", "application/json")
+        .body(Body::from(body.to_string()))
+        .unwrap();
+    let response = app(state).oneshot(request).await.unwrap();
+    assert!(response.status().is_success(), "{route} {body}: {}", response.status());
+    let bytes = to_bytes(response.into_body(), usize::MAX).await.unwrap();
+    serde_json::from_slice(&bytes).unwrap()
+}
+
+/// Whether `actual` shows what `shown` shows; `path` names the place for the message.
+fn compare(shown: &Value, actual: &Value, path: &str) {
+    match (shown, actual) {
+        (Value::String(s), _) if s.contains('…') => {}
+        (Value::Object(s), Value::Object(a)) => {
+            for (k, v) in s {
+                if k == "…" {
+                    continue;
+                }
+                let got = a.get(k).unwrap_or_else(|| panic!("{path}.{k}: not in the answer"));
+                compare(v, got, &format!("{path}.{k}"));
+            }
+        }
+        (Value::Array(s), Value::Array(a)) => {
+            // Elements up to a "…" placeholder are compared; the rest is left out.
+            let cut = s.iter().position(|v| v.as_str().is_some_and(|t| t.contains('…')));
+            let shown = &s[..cut.unwrap_or(s.len())];
+            if cut.is_none() {
+                assert_eq!(shown.len(), a.len(), "{path}: length");
+            }
+            for (i, (x, y)) in shown.iter().zip(a).enumerate() {
+                compare(x, y, &format!("{path}[{i}]"));
+            }
+        }
+        _ => assert_eq!(shown, actual, "{path}"),
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_curl_example_with_an_answer_is_todays_answer() {
+    let blocks = blocks(README);
+    let mut checked = Vec::new();
+    for pair in blocks.windows(2) {
+        let ((info, request), (answer_info, answer)) = (&pair[0], &pair[1]);
+        if info != "sh" || answer_info != "json" {
+            continue;
+        }
+        let Some((route, body)) = curl_request(request) else {
+            continue;
+        };
+        let shown: Value = serde_json::from_str(answer).unwrap_or_else(|e| panic!("{route}: the README's JSON: {e}"));
+        let actual = post(&route, &body).await;
+        compare(&shown, &actual, &route);
+        checked.push(route);
+    }
+    // The README's answered examples: a test that checks none shows nothing.
+    for route in [
+        "/accident-speed",
+        "/simulate",
+        "/sweep",
+        "/crossing-probability",
+        "/accident-probability",
+    ] {
+        assert!(
+            checked.iter().any(|r| r == route),
+            "no checked example of {route}: {checked:?}"
+        );
+    }
+}
+
+/// The rows of the first Markdown table after `marker`.
+fn table_after(text: &str, marker: &str) -> Vec<Vec<String>> {
+    let start = text
+        .find(marker)
+        .unwrap_or_else(|| panic!("no `{marker}` in the README"));
+    text[start..]
+        .lines()
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+        .skip(2)
+        .map(|l| l.trim_matches('|').split('|').map(|c| c.trim().to_string()).collect())
+        .collect()
+}
+
+fn posted(limit: &Value) -> String {
+    match limit["status"].as_str() {
+        Some("closed") => "closed".into(),
+        _ => format!("{} km/h", number(&limit["limit"])),
+    }
+}
+
+/// A number as the README writes it: no trailing `.0`.
+fn number(v: &Value) -> String {
+    let x = v.as_f64().unwrap();
+    if x.fract() == 0.0 {
+        format!("{x:.0}")
+    } else {
+        format!("{x}")
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_worked_example_table_is_the_advisory_on_both_roads() {
+    let marker = "checked by tests/readme_examples.rs: speed-limits worked example";
+    let start = README.find(marker).unwrap();
+    let (route, body) = curl_request(&README[start..]).unwrap();
+    assert_eq!(route, "/speed-limits");
+    let good = post(&route, &body).await;
+    let smooth_body = body.replace(r#""road": {"class": "good"}"#, r#""road": {"class": "none"}"#);
+    assert_ne!(smooth_body, body);
+    let smooth = post(&route, &smooth_body).await;
+    let rows = table_after(&README[start..], "| gust band |");
+    let table = good["table"].as_array().unwrap();
+    assert_eq!(rows.len(), table.len());
+    for ((row, g), s) in rows.iter().zip(table).zip(smooth["table"].as_array().unwrap()) {
+        let band = format!(
+            "{}–{} m/s",
+            g["gust_above"].as_f64().map_or("0".into(), |x| number(&Value::from(x))),
+            number(&g["gust_up_to"])
+        );
+        let l = &g["limits"][0];
+        let c = &l["binding_crossings"];
+        let upper = (c["interval"][1].as_f64().unwrap() * 1000.0).round() / 10.0;
+        let expected = [
+            band,
+            posted(&s["limits"][0]),
+            posted(l),
+            number(&l["binding_speed_kmh"]),
+            format!("{} of {}", c["accidents"], c["entries"]),
+            format!("{} %", number(&Value::from(upper))),
+            l["binding_accident_type"].as_str().unwrap().to_string(),
+        ];
+        assert_eq!(row.as_slice(), expected.as_slice());
+        // None of the good road's limits is above the smooth road's.
+        let rank = |l: &Value| match l["status"].as_str() {
+            Some("closed") => -1.0,
+            _ => l["limit_kmh"].as_f64().unwrap_or(f64::INFINITY),
+        };
+        assert!(rank(l) <= rank(&s["limits"][0]), "{row:?}");
+    }
+}
