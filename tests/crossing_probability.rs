@@ -262,3 +262,38 @@ fn the_wilson_interval_covers_a_known_probability_about_95_percent_of_the_time()
         assert!((exact - 0.95).abs() < 0.025, "p = {p}: {exact}");
     }
 }
+
+#[test]
+fn a_road_too_short_for_the_papers_window_is_a_typed_error() {
+    let road = generate(&RoadSpec {
+        roughness_coefficient_m3: RoadClass::Good.roughness_coefficient_m3(),
+        points: 512,
+        length_m: 64.0,
+        ..RoadSpec::default()
+    })
+    .unwrap();
+    let m = Model::new(
+        &TruckBuilder::new().build().unwrap(),
+        Aero::default(),
+        Some(Arc::new(road)),
+        Criteria::default(),
+        WilsonSettings::default(),
+        DEFAULT_RUN_IN_M,
+    )
+    .unwrap();
+    // 64 m from x = −60: the front tyres leave it 1 m after the paper's entry point at x = 0,
+    // before a window at 100 km/h (13.9 m) ends; at 5 km/h the window needs 0.7 m and fits.
+    assert!(matches!(
+        m.last_entry_sample(100.0),
+        Err(gustlimit::model::ModelError::RoadTooShort { .. })
+    ));
+    let case = GustCase {
+        gust_ms: 20.0,
+        gust: Gust::default(),
+    };
+    assert!(matches!(
+        estimate_at_speed(&|_| Ok(m.clone()), 100.0, &[case], &Sampling::default()),
+        Err(gustlimit::model::ModelError::RoadTooShort { .. })
+    ));
+    assert!(m.last_entry_sample(5.0).unwrap() >= m.gust_entry_sample(5.0));
+}

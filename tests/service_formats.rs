@@ -219,10 +219,19 @@ async fn the_crossing_probability_as_csv_and_chart_carries_the_json_numbers() {
     for (line, p) in lines[1..].iter().zip(points) {
         let cells: Vec<&str> = line.split(',').collect();
         let cell = |name: &str| cells[header.iter().position(|h| *h == name).unwrap()];
-        assert_eq!(cell("vehicle_speed_kmh").parse::<f64>().unwrap(), p["vehicle_speed_kmh"].as_f64().unwrap());
+        assert_eq!(
+            cell("vehicle_speed_kmh").parse::<f64>().unwrap(),
+            p["vehicle_speed_kmh"].as_f64().unwrap()
+        );
         assert_eq!(cell("entries").parse::<u64>().unwrap(), p["entries"].as_u64().unwrap());
-        assert_eq!(cell("accidents").parse::<u64>().unwrap(), p["accidents"].as_u64().unwrap());
-        assert_eq!(cell("interval_high").parse::<f64>().unwrap(), p["interval"][1].as_f64().unwrap());
+        assert_eq!(
+            cell("accidents").parse::<u64>().unwrap(),
+            p["accidents"].as_u64().unwrap()
+        );
+        assert_eq!(
+            cell("interval_high").parse::<f64>().unwrap(),
+            p["interval"][1].as_f64().unwrap()
+        );
         assert_eq!(cell("verdict"), p["verdict"].as_str().unwrap());
     }
     let (status, ct, svg, _) = post(&s, "/crossing-probability?format=svg", None, body).await;
@@ -245,12 +254,21 @@ async fn no_csv_header_repeats_a_name() {
     let s = AppState::new(Config::default());
     for (uri, body) in [
         ("/sweep", SWEEP),
-        ("/simulate", r#"{"vehicle_speed_kmh": 60, "gust_speed_ms": 20, "output": {"decimation": 20}}"#),
+        (
+            "/simulate",
+            r#"{"vehicle_speed_kmh": 60, "gust_speed_ms": 20, "output": {"decimation": 20}}"#,
+        ),
         ("/speed-limits", r#"{"gust_ladder": [15, 25]}"#),
-        ("/speed-limits", r#"{"gust_ladder": [15, 25], "signage": {"unit": "mph"}}"#),
+        (
+            "/speed-limits",
+            r#"{"gust_ladder": [15, 25], "signage": {"unit": "mph"}}"#,
+        ),
         ("/characteristic-wind", r#"{"vehicle_speeds_kmh": [60]}"#),
         ("/accident-probability", r#"{"gust_speed_ms": 20, "seeds": 2}"#),
-        ("/crossing-probability", r#"{"gust_speed_ms": 20, "speeds": {"min_speed_kmh": 60, "max_speed_kmh": 70}}"#),
+        (
+            "/crossing-probability",
+            r#"{"gust_speed_ms": 20, "speeds": {"min_speed_kmh": 60, "max_speed_kmh": 70}}"#,
+        ),
     ] {
         let (status, _, csv, _) = post(&s, &format!("{uri}?format=csv"), None, body).await;
         assert_eq!(status, StatusCode::OK, "{uri} {body}");

@@ -410,9 +410,7 @@ where
         }
         let done = estimates[active[0]].entries;
         let spacing = sampling.spacing_samples(model.solver().dt_s, model.window_samples());
-        let last = model
-            .last_entry_sample(speed_kmh)
-            .ok_or_else(|| road_too_short(&model, speed_kmh))?;
+        let last = model.last_entry_sample(speed_kmh)?;
         let fit = (last - n_e) / spacing + 1;
         let count = fit.min(sampling.entries_per_road).min(sampling.max_entries - done);
         let samples: Vec<usize> = (0..count).map(|j| n_e + j * spacing).collect();
@@ -457,18 +455,6 @@ fn paper_entry(r: u64) -> EntryPoint {
         road: r,
         entry: 0,
         distance_m: 0.0,
-    }
-}
-
-fn road_too_short(model: &Model, speed_kmh: f64) -> ModelError {
-    ModelError::OutOfRange {
-        name: "road.length_m",
-        value: speed_kmh,
-        allowed: if model.is_rough() {
-            "a road long enough for the run-in and one window at this speed"
-        } else {
-            "any"
-        },
     }
 }
 

@@ -423,24 +423,34 @@ impl Model {
     }
 
     /// The last sample whose window the road still covers at a vehicle speed: a gust may
-    /// enter at any sample up to this one (`None` when not even the paper's entry fits).
-    /// Unbounded (`usize::MAX`) on a smooth road.
-    pub fn last_entry_sample(&self, speed_kmh: f64) -> Option<usize> {
+    /// enter at any sample up to this one. Unbounded (`usize::MAX`) on a smooth road;
+    /// [`ModelError::RoadTooShort`] when not even the paper's entry fits.
+    pub fn last_entry_sample(&self, speed_kmh: f64) -> Result<usize, ModelError> {
         let Some(road) = &self.road else {
-            return Some(usize::MAX);
+            return Ok(usize::MAX);
         };
         let uv = speed_kmh / 3.6;
         let dt = self.integrator.settings().dt_s;
-        let ahead = self
+        let (behind, ahead) = self
             .system
             .contacts
             .iter()
-            .map(|c| c.x_m)
-            .fold(f64::NEG_INFINITY, f64::max);
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
+                (lo.min(c.x_m), hi.max(c.x_m))
+            });
         // x_cg(n) = −run_in + uv·n·Δt; the window ends N samples after the entry.
         let last_sample = ((road.end_m() - ahead + self.run_in_m) / (uv * dt) - 1e-9).floor();
         let entry = last_sample - self.window_samples() as f64;
-        (entry >= self.gust_entry_sample(speed_kmh) as f64).then_some(entry as usize)
+        let paper = self.gust_entry_sample(speed_kmh);
+        if entry >= paper as f64 && -self.run_in_m + behind >= road.start_m {
+            return Ok(entry as usize);
+        }
+        Err(ModelError::RoadTooShort {
+            start_m: road.start_m,
+            end_m: road.end_m(),
+            needed_from_m: -self.run_in_m + behind,
+            needed_to_m: -self.run_in_m + uv * dt * (paper + self.window_samples()) as f64 + ahead,
+        })
     }
 
     /// A full run with its time histories.
