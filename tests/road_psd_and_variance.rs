@@ -100,3 +100,67 @@ fn the_same_seed_gives_the_same_profile() {
     let other = generate(&RoadSpec { seed: 43, ..spec }).unwrap();
     assert_ne!(generate(&spec).unwrap().heights_m, other.heights_m);
 }
+
+/// The periodogram of a profile against `expected(n)` over every octave (exact for a profile
+/// made of fixed-amplitude cosines on the DFT grid).
+fn periodogram_matches(spec: &RoadSpec, expected: impl Fn(f64) -> f64) -> Result<(), String> {
+    let p = generate(spec).unwrap();
+    let n = spec.points;
+    let dn = 1.0 / spec.length_m;
+    let mut buf: Vec<Complex<f64>> = p.heights_m.iter().map(|h| Complex::new(*h, 0.0)).collect();
+    FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+    for j in [1, 10, 204, 205, 1000, n / 2 - 1] {
+        let estimate = 2.0 * buf[j].norm_sqr() / ((n * n) as f64 * dn);
+        let ratio = estimate / expected(j as f64 * dn);
+        if (ratio - 1.0).abs() > 1e-9 {
+            return Err(format!("at n = {}: estimate / S = {ratio}", j as f64 * dn));
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn each_reading_of_the_road_classes_has_its_own_psd() {
+    use gustlimit::api::request::{RoadBlock, RoadClassName};
+    use gustlimit::api::setup::{Limits, road};
+    use std::f64::consts::PI;
+    // The road classes as a request names them, resolved as the service resolves them, against
+    // the PSD each reading defines (SPEC §6 revision 2), with the printed numbers typed here.
+    let resolve = |class, coefficient| {
+        let block = RoadBlock {
+            class: Some(class),
+            roughness_coefficient_m3: coefficient,
+            ..RoadBlock::default()
+        };
+        let r = road(&block, None, &Limits::default()).unwrap();
+        RoadSpec {
+            roughness_coefficient_m3: r.roughness_coefficient_m3,
+            seed: 5,
+            ..RoadSpec::default()
+        }
+    };
+    // The paper's classes: S(n) = (Ar/2π)·(n/n0)^−2 with the printed Ar.
+    for (class, printed) in [
+        (RoadClassName::VeryGood, 5e-6),
+        (RoadClassName::Good, 20e-6),
+        (RoadClassName::Average, 80e-6),
+    ] {
+        let spec = resolve(class, None);
+        periodogram_matches(&spec, |n| printed / (2.0 * PI) * (n * 2.0 * PI).powi(-2)).unwrap();
+        // ... and not the literal one, 2π stronger.
+        assert!(periodogram_matches(&spec, |n| printed * (n * 2.0 * PI).powi(-2)).is_err());
+    }
+    // ISO 8608: the class's geometric mean Gd = 16e-6·4^k m³ at n = 0.1 cycle/m, waviness 2.
+    for (class, k) in [RoadClassName::IsoA, RoadClassName::IsoC, RoadClassName::IsoH]
+        .into_iter()
+        .zip([0, 2, 7])
+    {
+        let gd = 16e-6 * 4f64.powi(k);
+        periodogram_matches(&resolve(class, None), |n| gd * (n / 0.1).powi(-2)).unwrap();
+    }
+    // A custom coefficient is read literally.
+    periodogram_matches(&resolve(RoadClassName::Custom, Some(20e-6)), |n| {
+        20e-6 * (n * 2.0 * PI).powi(-2)
+    })
+    .unwrap();
+}
