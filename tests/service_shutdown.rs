@@ -115,3 +115,36 @@ fn sigterm_drains_in_flight_solves_and_exits_zero() {
         "new requests are refused after shutdown"
     );
 }
+
+#[test]
+fn text_logs_written_to_a_file_carry_no_terminal_colours() {
+    let port = free_port();
+    let addr: SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
+    let log = std::env::temp_dir().join(format!("gustlimit-log-{port}.txt"));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gustlimit"))
+        .arg("serve")
+        .env("GUSTLIMIT_SERVER__BIND", "127.0.0.1")
+        .env("GUSTLIMIT_SERVER__PORT", port.to_string())
+        .env("GUSTLIMIT_SERVER__READINESS_GRACE_S", "0")
+        .env("GUSTLIMIT_LOG__LEVEL", "info")
+        .env("GUSTLIMIT_LOG__FORMAT", "text")
+        .env_remove("RUST_LOG")
+        .stdout(std::fs::File::create(&log).unwrap())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while http(addr, "GET", "/healthz", "").is_err() {
+        assert!(started.elapsed() < Duration::from_secs(10), "the service did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let (status, _) = http(addr, "POST", "/accident-speed", r#"{"gust_speed_ms": 20}"#).unwrap();
+    assert_eq!(status, 200);
+    // SAFETY: kill takes no pointers; the pid is our own child's.
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) }, 0);
+    assert_eq!(child.wait().unwrap().code(), Some(0));
+    let text = std::fs::read_to_string(&log).unwrap();
+    let _ = std::fs::remove_file(&log);
+    assert!(text.contains("/accident-speed"), "the request is logged: {text}");
+    assert!(!text.contains('\u{1b}'), "an ANSI escape in a log file: {text:?}");
+}

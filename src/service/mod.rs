@@ -112,11 +112,16 @@ impl AppState {
     }
 }
 
-/// Sets up logging: text or JSON, the configured filter unless `RUST_LOG` is set.
+/// Sets up logging: text or JSON, the configured filter unless `RUST_LOG` is set. Text logs
+/// carry ANSI colours only when standard output is a terminal, so a log file or a container's
+/// log collector gets plain text.
 pub fn init_logging(config: &Config) {
+    use std::io::IsTerminal;
     use tracing_subscriber::EnvFilter;
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(&config.log.level));
-    let builder = tracing_subscriber::fmt().with_env_filter(filter);
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(std::io::stdout().is_terminal());
     let _ = if config.log.format == "json" {
         builder.json().try_init()
     } else {

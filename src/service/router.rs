@@ -31,16 +31,21 @@ use super::handlers;
             contact-force-dependent tyre sideslip damping, Coleman & Baker's wind loads and a random road profile, integrated \
             by Wilson-theta. An accident within the driver's 0.5 s reaction time is overturning (a tyre unloads), sideslip \
             (0.5 m) or rotation (0.2 rad); the accident vehicle speed is the lowest speed on a 2.5 km/h grid at which one \
-            occurs.\n\nBeyond the paper, for operators: any wind direction and gusts that rise over a time, Monte Carlo over \
-            road realisations (`/accident-probability`), the characteristic wind curve (`/characteristic-wind`) and \
-            speed-limit advisories with margins and signage rounding, for the gust now or a ladder of gust bands \
-            (`/speed-limits`).\n\nThe solver endpoints answer JSON, an SVG chart (`Accept: image/svg+xml` or `?format=svg`) \
+            occurs.\n\nBeyond the paper, for operators: any wind direction and gusts that rise over a time, the accident \
+            probability per crossing on a rough road (`/crossing-probability`: the share of gust entry points with an accident, \
+            with its 95 % Wilson interval), Monte Carlo over road realisations (`/accident-probability`), the characteristic \
+            wind curve (`/characteristic-wind`) and speed-limit advisories with margins and signage rounding, for the gust \
+            now or a ladder of gust bands (`/speed-limits`; on a rough road a speed is safe when the upper bound of its \
+            accident probability per crossing is at most the acceptable probability).\n\nThe solver endpoints answer JSON, an SVG chart (`Accept: image/svg+xml` or `?format=svg`) \
             or a CSV table (`Accept: text/csv` or `?format=csv`); the operator's page is at `/`.\n\nErrors are application/problem+json (RFC 9457) with the offending `field` and its `allowed` range.",
         license(name = "MIT OR Apache-2.0"),
     ),
+    // `#[utoipa::path]` registers the schemas of bodies and responses but not of parameters:
+    // the `format` query parameter's enum is registered here, or its `$ref` dangles.
+    components(schemas(super::format::OutputFormat)),
     tags(
         (name = "solver", description = "Simulations and accident-speed searches"),
-        (name = "decision", description = "Road uncertainty, the characteristic wind curve and speed-limit advisories"),
+        (name = "decision", description = "Road uncertainty, the accident probability per crossing, the characteristic wind curve and speed-limit advisories"),
         (name = "reference", description = "Vehicle presets"),
         (name = "operations", description = "Health, readiness and metrics"),
     )

@@ -27,7 +27,8 @@ status=0
 schemathesis run openapi/openapi.json --url "http://127.0.0.1:$PORT" --checks all \
   --exclude-checks positive_data_acceptance --max-examples "$EXAMPLES" --seed 1 \
   --request-timeout 20 --continue-on-failure >"$out" 2>&1 || status=$?
-tail -20 "$out"
+# The whole report when something failed (each failure with its curl), the summary otherwise.
+if [ "$status" -ne 0 ]; then cat "$out"; else tail -20 "$out"; fi
 cases=$(grep -oE '[0-9]+ generated' "$out" | grep -oE '[0-9]+' | tail -1)
 echo "schemathesis: ${cases:-0} cases generated, exit status $status"
 [ "${cases:-0}" -ge 1000 ] || { echo "fewer than 1,000 cases"; exit 1; }
