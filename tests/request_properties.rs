@@ -139,6 +139,7 @@ async fn the_answer_does_not_depend_on_cache_state() {
         let request = Request::builder()
             .method("POST")
             .uri("/accident-speed")
+            .header("content-type", "application/json")
             .body(Body::from(
                 r#"{"gust_speed_ms": 17.5, "road": {"class": "good", "seed": 3}}"#,
             ))

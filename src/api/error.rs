@@ -18,13 +18,30 @@ pub struct FieldError {
     pub allowed: Option<String>,
 }
 
+/// The longest field path and message an error repeats (characters): an error echoes what the
+/// client sent (a preset name, a map key, a parser's view of the body), and a stranger's
+/// 200 kB name must not come back, or go into the log, whole.
+pub const MAX_ECHO_CHARS: usize = 160;
+
+/// The longest allowed range an error states (ours, but it may list the fleet's names).
+pub const MAX_ALLOWED_CHARS: usize = 640;
+
+/// `s` cut to `max` characters, with `…` where it was cut.
+fn shorten(s: String, max: usize) -> String {
+    match s.char_indices().nth(max) {
+        Some((at, _)) => format!("{}…", &s[..at]),
+        None => s,
+    }
+}
+
 impl FieldError {
-    /// A new field error.
+    /// A new field error; the field and message are cut to [`MAX_ECHO_CHARS`] characters, the
+    /// allowed range to [`MAX_ALLOWED_CHARS`].
     pub fn new(field: impl Into<String>, message: impl Into<String>, allowed: Option<String>) -> Self {
         Self {
-            field: field.into(),
-            message: message.into(),
-            allowed,
+            field: shorten(field.into(), MAX_ECHO_CHARS),
+            message: shorten(message.into(), MAX_ECHO_CHARS),
+            allowed: allowed.map(|a| shorten(a, MAX_ALLOWED_CHARS)),
         }
     }
 

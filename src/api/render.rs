@@ -57,12 +57,20 @@ fn thin(time: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
     out
 }
 
-/// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180).
+/// A CSV text field (a class name: the client's words): quoted when it holds a comma, a quote
+/// or a line break (RFC 4180), and neutralised when a spreadsheet would run it as a formula
+/// (OWASP's rule: a cell that begins with `=`, `+`, `-`, `@`, a tab or a carriage return gets a
+/// leading `'`, which spreadsheets show as text). Numbers are written by [`num`], never here.
 fn field(s: &str) -> String {
+    let s = if s.starts_with(['=', '+', '-', '@', '\t', '\r']) {
+        format!("'{s}")
+    } else {
+        s.to_string()
+    };
     if s.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {
-        s.to_string()
+        s
     }
 }
 
@@ -539,6 +547,21 @@ mod tests {
         assert_eq!(field("No. 1"), "No. 1");
         assert_eq!(field("lorry, high-sided"), "\"lorry, high-sided\"");
         assert_eq!(field("the \"big\" one"), "\"the \"\"big\"\" one\"");
+    }
+
+    #[test]
+    fn a_csv_field_a_spreadsheet_would_run_is_neutralised() {
+        assert_eq!(field("=1+1"), "'=1+1");
+        assert_eq!(field("@SUM(A1)"), "'@SUM(A1)");
+        assert_eq!(field("-2"), "'-2");
+        assert_eq!(field("+x"), "'+x");
+        assert_eq!(field("\tx"), "'\tx");
+        // Quoted as well when it holds a quote or a comma.
+        assert_eq!(
+            field("=HYPERLINK(\"http://x\",\"y\")"),
+            "\"'=HYPERLINK(\"\"http://x\"\",\"\"y\"\")\""
+        );
+        assert_eq!(field("lorry = 1"), "lorry = 1");
     }
 
     #[test]

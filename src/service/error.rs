@@ -52,6 +52,8 @@ pub enum AppError {
     ShuttingDown,
     /// The asked-for answer format is not one this route gives.
     NotAcceptable { asked: String, allowed: String },
+    /// A solver request whose body is not declared `application/json`.
+    UnsupportedMediaType { got: String },
 }
 
 impl From<ApiError> for AppError {
@@ -153,6 +155,17 @@ impl AppError {
                 "Format not available",
                 format!("this route cannot answer as {asked}"),
                 Some(&FieldError::new("format", "not available here", Some(allowed.clone()))),
+            ),
+            AppError::UnsupportedMediaType { got } => problem(
+                S::UNSUPPORTED_MEDIA_TYPE,
+                "unsupported-media-type",
+                "Unsupported media type",
+                format!("a solver request's body is application/json, not {got}"),
+                Some(&FieldError::new(
+                    "content-type",
+                    format!("is {got}"),
+                    Some("application/json".into()),
+                )),
             ),
             AppError::ShuttingDown => problem(
                 S::SERVICE_UNAVAILABLE,

@@ -239,6 +239,9 @@ enum SolverErrors {
     /// The body is larger than the configured limit.
     #[response(status = 413, content_type = "application/problem+json")]
     TooLarge(Problem),
+    /// The body is not declared `application/json`.
+    #[response(status = 415, content_type = "application/problem+json")]
+    UnsupportedMediaType(Problem),
     /// A field is out of range, or the model cannot answer these inputs.
     #[response(status = 422, content_type = "application/problem+json")]
     Invalid(Problem),

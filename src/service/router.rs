@@ -4,9 +4,9 @@ use std::time::Instant;
 
 use axum::Router;
 use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
-use axum::http::Uri;
+use axum::http::{Method, Uri};
 use axum::middleware::{self, Next};
-use axum::response::Response;
+use axum::response::{IntoResponse, Response};
 use tower::ServiceBuilder;
 use tower_http::LatencyUnit;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
@@ -84,19 +84,86 @@ async fn method_not_allowed() -> AppError {
     AppError::MethodNotAllowed
 }
 
+/// The method as a metric label, from a fixed set: a stranger's `PROBE123` is `other`, so the
+/// label set (and `/metrics`) cannot grow with what clients send.
+fn method_label(method: &Method) -> &'static str {
+    const KNOWN: [(Method, &str); 7] = [
+        (Method::GET, "GET"),
+        (Method::POST, "POST"),
+        (Method::HEAD, "HEAD"),
+        (Method::OPTIONS, "OPTIONS"),
+        (Method::PUT, "PUT"),
+        (Method::DELETE, "DELETE"),
+        (Method::PATCH, "PATCH"),
+    ];
+    KNOWN
+        .iter()
+        .find(|(m, _)| m == method)
+        .map_or("other", |(_, name)| name)
+}
+
+/// The longest `x-request-id` a client may set; a longer one, or one with a character outside
+/// `[A-Za-z0-9._-]`, is replaced by a fresh UUID (it is echoed and logged with every line).
+pub const MAX_REQUEST_ID_LEN: usize = 64;
+
+/// Drops a client's `x-request-id` that is too long or not of the safe alphabet, so that the
+/// id layer sets a fresh one: an id is echoed in the response and written into every log line.
+async fn sanitize_request_id(mut request: Request) -> Request {
+    let safe = |v: &[u8]| {
+        !v.is_empty()
+            && v.len() <= MAX_REQUEST_ID_LEN
+            && v.iter().all(|b| b.is_ascii_alphanumeric() || b"._-".contains(b))
+    };
+    if let Some(v) = request.headers().get("x-request-id") {
+        if !safe(v.as_bytes()) {
+            request.headers_mut().remove("x-request-id");
+        }
+    }
+    request
+}
+
+/// Refuses a POST whose body is not declared `application/json` (parameters such as a
+/// charset allowed) with 415. A web page on another origin can send `text/plain` or a form
+/// without asking the browser's leave (a CORS "simple request"), but not `application/json`,
+/// which needs a preflight the service does not grant: so no page an operator opens can fire
+/// solver runs at the service.
+async fn require_json(request: Request, next: Next) -> Response {
+    if request.method() != Method::POST {
+        return next.run(request).await;
+    }
+    let declared = request
+        .headers()
+        .get(axum::http::header::CONTENT_TYPE)
+        .map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned());
+    let essence = declared
+        .as_deref()
+        .and_then(|v| v.split(';').next())
+        .map(str::trim)
+        .unwrap_or("");
+    if essence.eq_ignore_ascii_case("application/json") {
+        return next.run(request).await;
+    }
+    AppError::UnsupportedMediaType {
+        got: declared.map_or_else(|| "undeclared".to_string(), |d| d.chars().take(64).collect()),
+    }
+    .into_response()
+}
+
 /// Counts every request by matched route, method and status, and times it.
 async fn track(State(state): State<AppState>, request: Request, next: Next) -> Response {
     let started = Instant::now();
+    // Both labels come from closed sets: the router's own routes (else `unmatched`) and the
+    // known methods (else `other`).
     let route = request
         .extensions()
         .get::<MatchedPath>()
         .map(|p| p.as_str().to_string())
         .unwrap_or_else(|| "unmatched".into());
-    let method = request.method().to_string();
+    let method = method_label(request.method());
     let response = next.run(request).await;
     state
         .metrics
-        .record_request(&route, &method, response.status().as_u16(), started.elapsed());
+        .record_request(&route, method, response.status().as_u16(), started.elapsed());
     response
 }
 
@@ -104,6 +171,7 @@ async fn track(State(state): State<AppState>, request: Request, next: Next) -> R
 /// `/docs`, the OpenAPI document at `/openapi.json`, request ids, tracing, metrics and the body limit.
 pub fn app(state: AppState) -> Router {
     let (router, _) = api_router().split_for_parts();
+    let router = router.route_layer(middleware::from_fn(require_json));
     let body_limit = state.config.server.body_limit_bytes;
     router
         .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi()))
@@ -114,6 +182,7 @@ pub fn app(state: AppState) -> Router {
         .layer(middleware::from_fn_with_state(state.clone(), track))
         .layer(
             ServiceBuilder::new()
+                .layer(middleware::map_request(sanitize_request_id))
                 .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
                 .layer(
                     TraceLayer::new_for_http()

@@ -1,0 +1,166 @@
+//! What a hostile stranger can make the service keep or repeat: metric label sets stay closed
+//! whatever methods arrive, a client's request id is echoed only when short and of a safe
+//! alphabet, and echoed values in errors are cut short.
+
+use axum::body::{Body, to_bytes};
+use axum::http::{Request, StatusCode};
+use gustlimit::service::config::Config;
+use gustlimit::service::{AppState, app};
+use serde_json::Value;
+use tower::ServiceExt;
+
+async fn send(
+    state: &AppState,
+    method: &str,
+    uri: &str,
+    headers: &[(&str, &str)],
+    body: &str,
+) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {
+    let mut request = Request::builder().method(method).uri(uri);
+    for (k, v) in headers {
+        request = request.header(*k, *v);
+    }
+    let response = app(state.clone())
+        .oneshot(request.body(Body::from(body.to_string())).unwrap())
+        .await
+        .unwrap();
+    let status = response.status();
+    let headers = response.headers().clone();
+    (
+        status,
+        headers,
+        to_bytes(response.into_body(), usize::MAX).await.unwrap().to_vec(),
+    )
+}
+
+async fn metric_series(state: &AppState) -> Vec<String> {
+    let (_, _, body) = send(state, "GET", "/metrics", &[], "").await;
+    String::from_utf8(body)
+        .unwrap()
+        .lines()
+        .filter(|l| l.starts_with("http_requests_total{"))
+        // The series, without its count.
+        .map(|l| l.rsplit_once(' ').unwrap().0.to_string())
+        .collect()
+}
+
+#[tokio::test]
+async fn random_methods_add_no_metric_series() {
+    let s = AppState::new(Config::default());
+    send(&s, "PROBE0", "/healthz", &[], "").await;
+    send(&s, "GET", "/healthz", &[], "").await;
+    let before = metric_series(&s).await;
+    for i in 1..=500 {
+        let method = format!("PROBE{i}{}", "X".repeat(i % 40));
+        send(&s, &method, "/healthz", &[], "").await;
+        send(&s, &method, &format!("/no-such-route-{i}"), &[], "").await;
+    }
+    let after = metric_series(&s).await;
+    // The 500 strangers' methods and routes landed in series that existed after the first.
+    send(&s, "PROBE0", "/no-such-route-0", &[], "").await;
+    let with_unmatched = metric_series(&s).await;
+    assert!(after.len() <= with_unmatched.len());
+    assert!(
+        with_unmatched.len() <= before.len() + 2,
+        "{before:?}\n{with_unmatched:?}"
+    );
+    assert!(after.iter().any(|l| l.contains(r#"method="other""#)), "{after:?}");
+    assert!(!after.iter().any(|l| l.contains("PROBE")), "{after:?}");
+    assert!(!after.iter().any(|l| l.contains("no-such-route")), "{after:?}");
+}
+
+#[tokio::test]
+async fn a_long_or_unsafe_request_id_is_replaced_and_a_safe_one_echoed() {
+    let s = AppState::new(Config::default());
+    let echoed = |h: &axum::http::HeaderMap| h["x-request-id"].to_str().unwrap().to_string();
+    let (_, h, _) = send(&s, "GET", "/healthz", &[("x-request-id", "dashboard-42.a_b")], "").await;
+    assert_eq!(echoed(&h), "dashboard-42.a_b");
+    let long = "a".repeat(100_000);
+    for bad in [long.as_str(), "a} status=500", "a\"b", &"x".repeat(65)] {
+        let (status, h, _) = send(&s, "GET", "/healthz", &[("x-request-id", bad)], "").await;
+        assert_eq!(status, StatusCode::OK);
+        let id = echoed(&h);
+        assert_ne!(id, bad);
+        // A fresh UUID.
+        assert_eq!(id.len(), 36, "{id}");
+        assert!(id.chars().all(|c| c.is_ascii_hexdigit() || c == '-'), "{id}");
+    }
+    // 64 characters of the safe alphabet are kept.
+    let max = "b".repeat(64);
+    let (_, h, _) = send(&s, "GET", "/healthz", &[("x-request-id", max.as_str())], "").await;
+    assert_eq!(echoed(&h), max);
+}
+
+#[tokio::test]
+async fn an_echoed_value_in_an_error_is_cut_short() {
+    let s = AppState::new(Config::default());
+    let name = "p".repeat(200_000);
+    let body = format!(r#"{{"gust_speed_ms": 20, "vehicle": {{"preset": "{name}"}}}}"#);
+    let (status, _, reply) = send(
+        &s,
+        "POST",
+        "/accident-speed",
+        &[("content-type", "application/json")],
+        &body,
+    )
+    .await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert!(reply.len() < 2_000, "{} bytes of error", reply.len());
+    let v: Value = serde_json::from_slice(&reply).unwrap();
+    assert_eq!(v["field"], "vehicle.preset");
+    assert!(v["detail"].as_str().unwrap().contains("ppp…"), "{v}");
+}
+
+#[tokio::test]
+async fn a_class_name_a_spreadsheet_would_run_is_neutralised_in_csv() {
+    let s = AppState::new(Config::default());
+    let name = r#"=HYPERLINK(\"http://evil\",\"x\")"#;
+    let body = format!(r#"{{"gust_speed": 20, "vehicle_classes": [{{"name": "{name}"}}]}}"#);
+    let (status, _, csv) = send(
+        &s,
+        "POST",
+        "/speed-limits?format=csv",
+        &[("content-type", "application/json")],
+        &body,
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK);
+    let csv = String::from_utf8(csv).unwrap();
+    let row = csv.lines().nth(1).unwrap();
+    // The class cell is quoted (it holds commas and quotes) and starts with ', not =.
+    assert!(row.contains(r#","'=HYPERLINK(""http://evil"",""x"")","#), "{row}");
+    assert!(!row.contains(",=HYPERLINK") && !row.contains(",\"=HYPERLINK"), "{row}");
+}
+
+#[tokio::test]
+async fn a_solver_post_that_is_not_declared_json_is_refused_with_415() {
+    let s = AppState::new(Config::default());
+    let body = r#"{"gust_speed_ms": 20}"#;
+    for declared in [
+        Some("text/plain"),
+        Some("application/x-www-form-urlencoded"),
+        Some("multipart/form-data; boundary=x"),
+        None,
+    ] {
+        let headers: Vec<(&str, &str)> = declared.iter().map(|d| ("content-type", *d)).collect();
+        let (status, h, reply) = send(&s, "POST", "/accident-speed", &headers, body).await;
+        assert_eq!(status, StatusCode::UNSUPPORTED_MEDIA_TYPE, "{declared:?}");
+        assert_eq!(h["content-type"], "application/problem+json");
+        let v: Value = serde_json::from_slice(&reply).unwrap();
+        assert_eq!(
+            (v["field"].as_str(), v["allowed"].as_str()),
+            (Some("content-type"), Some("application/json"))
+        );
+    }
+    for declared in [
+        "application/json",
+        "application/json; charset=utf-8",
+        "Application/JSON",
+    ] {
+        let (status, _, _) = send(&s, "POST", "/accident-speed", &[("content-type", declared)], body).await;
+        assert_eq!(status, StatusCode::OK, "{declared}");
+    }
+    // Other methods and routes are not concerned.
+    let (status, _, _) = send(&s, "GET", "/healthz", &[], "").await;
+    assert_eq!(status, StatusCode::OK);
+}
