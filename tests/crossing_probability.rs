@@ -2,40 +2,19 @@
 //! smooth road's P is the step of the accident-speed search, the sample is reproducible,
 //! successive entries are independent and the Wilson interval covers as it should.
 
-use std::sync::Arc;
+mod common;
 
 use gustlimit::model::accident::{Criteria, SearchMethod, SpeedGrid, accident_speed};
-use gustlimit::model::aero::Aero;
 use gustlimit::model::crossing::{
     GustCase, Sampling, Verdict, Z_95, estimate_at_speed, probability_over_grid, safe_speeds, wilson_interval,
 };
-use gustlimit::model::integrator::WilsonSettings;
-use gustlimit::model::road::{RoadClass, RoadSpec, generate};
+use gustlimit::model::road::{RoadClass, RoadSpec};
 use gustlimit::model::simulate::{DEFAULT_RUN_IN_M, Gust, GustShape, Model, Recording};
-use gustlimit::model::vehicle::TruckBuilder;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn model(class: RoadClass, seed: u64) -> Model {
-    let road = (class != RoadClass::None).then(|| {
-        Arc::new(
-            generate(&RoadSpec {
-                roughness_coefficient_m3: class.roughness_coefficient_m3(),
-                seed,
-                ..RoadSpec::default()
-            })
-            .unwrap(),
-        )
-    });
-    Model::new(
-        &TruckBuilder::new().build().unwrap(),
-        Aero::default(),
-        road,
-        Criteria::default(),
-        WilsonSettings::default(),
-        DEFAULT_RUN_IN_M,
-    )
-    .unwrap()
+    common::truck_on(class, seed)
 }
 
 fn crosswind(direction_deg: f64) -> Gust {
@@ -182,23 +161,12 @@ fn windows_at_the_default_spacing_are_independent_and_back_to_back_ones_are_not(
     // What one window inherits from the one before is the vehicle's state at entry, which the
     // road put there. Its measure here: the lowest contact force of the windward rear tyre in
     // each window (no gust, so nothing but the road acts), on a 16 km average road at 60 km/h.
-    let road = generate(&RoadSpec {
-        roughness_coefficient_m3: RoadClass::Average.roughness_coefficient_m3(),
-        seed: 11,
+    let long = RoadSpec {
         points: 1 << 17,
         length_m: 16384.0,
-        ..RoadSpec::default()
-    })
-    .unwrap();
-    let m = Model::new(
-        &TruckBuilder::new().build().unwrap(),
-        Aero::default(),
-        Some(Arc::new(road)),
-        Criteria::default(),
-        WilsonSettings::default(),
-        DEFAULT_RUN_IN_M,
-    )
-    .unwrap();
+        ..common::road(RoadClass::Average, 11)
+    };
+    let m = common::truck(Some(long), Criteria::default(), DEFAULT_RUN_IN_M);
     let speed = 60.0;
     let n_e = m.gust_entry_sample(speed);
     let minima = |spacing: usize| -> Vec<f64> {
@@ -265,22 +233,12 @@ fn the_wilson_interval_covers_a_known_probability_about_95_percent_of_the_time()
 
 #[test]
 fn a_road_too_short_for_the_papers_window_is_a_typed_error() {
-    let road = generate(&RoadSpec {
-        roughness_coefficient_m3: RoadClass::Good.roughness_coefficient_m3(),
+    let short = RoadSpec {
         points: 512,
         length_m: 64.0,
-        ..RoadSpec::default()
-    })
-    .unwrap();
-    let m = Model::new(
-        &TruckBuilder::new().build().unwrap(),
-        Aero::default(),
-        Some(Arc::new(road)),
-        Criteria::default(),
-        WilsonSettings::default(),
-        DEFAULT_RUN_IN_M,
-    )
-    .unwrap();
+        ..common::road(RoadClass::Good, 1)
+    };
+    let m = common::truck(Some(short), Criteria::default(), DEFAULT_RUN_IN_M);
     // 64 m from x = −60: the front tyres leave it 1 m after the paper's entry point at x = 0,
     // before a window at 100 km/h (13.9 m) ends; at 5 km/h the window needs 0.7 m and fits.
     assert!(matches!(

@@ -1,14 +1,11 @@
 //! The dynamic load coefficient of each tyre (σ(Fv)/FG), against the figures SPEC §6 quotes
 //! for the paper's truck at 60 km/h over 10 s and 5 seeds, under both readings of the roads.
 
-use std::sync::Arc;
+mod common;
 
 use gustlimit::model::accident::Criteria;
-use gustlimit::model::aero::Aero;
-use gustlimit::model::integrator::WilsonSettings;
-use gustlimit::model::road::{RoadClass, RoadSpec, generate};
-use gustlimit::model::simulate::{Model, Recording};
-use gustlimit::model::vehicle::TruckBuilder;
+use gustlimit::model::road::{RoadClass, RoadSpec};
+use gustlimit::model::simulate::Recording;
 
 /// Each tyre's dynamic load coefficient over 10 s without wind at 60 km/h (the run-in of a
 /// run whose gust is 0), seeds 1–5.
@@ -17,23 +14,14 @@ fn coefficients(ar: f64) -> Vec<[f64; 4]> {
     let run_in_m = 10.0 * speed_kmh / 3.6;
     (1..=5)
         .map(|seed| {
-            let road = generate(&RoadSpec {
+            let road = RoadSpec {
                 roughness_coefficient_m3: ar,
                 seed,
                 // The profile starts before the 10 s run-in.
                 start_m: -run_in_m - 20.0,
                 ..RoadSpec::default()
-            })
-            .unwrap();
-            let m = Model::new(
-                &TruckBuilder::new().build().unwrap(),
-                Aero::default(),
-                Some(Arc::new(road)),
-                Criteria::default(),
-                WilsonSettings::default(),
-                run_in_m,
-            )
-            .unwrap();
+            };
+            let m = common::truck(Some(road), Criteria::default(), run_in_m);
             let s = m
                 .simulate(
                     speed_kmh,

@@ -3,35 +3,18 @@
 //! they never give a lower accident speed than the paper's `any_tyre`; the default is the
 //! paper's (SPEC §9's figures are checked under it in `xu_guo_2003_reproduction.rs`).
 
-use std::sync::Arc;
+mod common;
 
 use gustlimit::model::accident::{Criteria, OverturningRule, SearchMethod, SpeedGrid, accident_speed};
-use gustlimit::model::aero::Aero;
-use gustlimit::model::integrator::WilsonSettings;
-use gustlimit::model::road::{RoadClass, RoadSpec, generate};
+use gustlimit::model::road::RoadClass;
 use gustlimit::model::simulate::{DEFAULT_RUN_IN_M, Model, Recording};
-use gustlimit::model::vehicle::TruckBuilder;
 
 fn model(criteria: Criteria, road: Option<(RoadClass, u64)>) -> Model {
-    let road = road.map(|(class, seed)| {
-        Arc::new(
-            generate(&RoadSpec {
-                roughness_coefficient_m3: class.roughness_coefficient_m3(),
-                seed,
-                ..RoadSpec::default()
-            })
-            .unwrap(),
-        )
-    });
-    Model::new(
-        &TruckBuilder::new().build().unwrap(),
-        Aero::default(),
-        road,
+    common::truck(
+        road.map(|(class, seed)| common::road(class, seed)),
         criteria,
-        WilsonSettings::default(),
         DEFAULT_RUN_IN_M,
     )
-    .unwrap()
 }
 
 fn rules() -> Vec<Criteria> {

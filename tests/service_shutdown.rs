@@ -30,18 +30,16 @@ fn http(addr: SocketAddr, method: &str, path: &str, body: &str) -> std::io::Resu
     ))
 }
 
-#[test]
-fn sigterm_drains_in_flight_solves_and_exits_zero() {
-    let port = free_port();
-    let addr: SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_gustlimit"))
+/// The release binary serving on `addr` with `env` (and no `RUST_LOG`), its standard output
+/// to `stdout`, once `/healthz` answers.
+fn serve(addr: SocketAddr, env: &[(&str, &str)], stdout: Stdio) -> std::process::Child {
+    let child = Command::new(env!("CARGO_BIN_EXE_gustlimit"))
         .arg("serve")
         .env("GUSTLIMIT_SERVER__BIND", "127.0.0.1")
-        .env("GUSTLIMIT_SERVER__PORT", port.to_string())
-        .env("GUSTLIMIT_SERVER__READINESS_GRACE_S", "0.5")
-        .env("GUSTLIMIT_SERVER__SHUTDOWN_DRAIN_S", "20")
-        .env("GUSTLIMIT_LOG__LEVEL", "warn")
-        .stdout(Stdio::null())
+        .env("GUSTLIMIT_SERVER__PORT", addr.port().to_string())
+        .envs(env.iter().copied())
+        .env_remove("RUST_LOG")
+        .stdout(stdout)
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
@@ -50,6 +48,22 @@ fn sigterm_drains_in_flight_solves_and_exits_zero() {
         assert!(started.elapsed() < Duration::from_secs(10), "the service did not start");
         std::thread::sleep(Duration::from_millis(20));
     }
+    child
+}
+
+#[test]
+fn sigterm_drains_in_flight_solves_and_exits_zero() {
+    let port = free_port();
+    let addr: SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
+    let mut child = serve(
+        addr,
+        &[
+            ("GUSTLIMIT_SERVER__READINESS_GRACE_S", "0.5"),
+            ("GUSTLIMIT_SERVER__SHUTDOWN_DRAIN_S", "20"),
+            ("GUSTLIMIT_LOG__LEVEL", "warn"),
+        ],
+        Stdio::null(),
+    );
 
     // Two slow searches (a climb on a rough road with a fine time step: about a second each).
     let slow = |seed: u64| {
@@ -121,23 +135,15 @@ fn text_logs_written_to_a_file_carry_no_terminal_colours() {
     let port = free_port();
     let addr: SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
     let log = std::env::temp_dir().join(format!("gustlimit-log-{port}.txt"));
-    let mut child = Command::new(env!("CARGO_BIN_EXE_gustlimit"))
-        .arg("serve")
-        .env("GUSTLIMIT_SERVER__BIND", "127.0.0.1")
-        .env("GUSTLIMIT_SERVER__PORT", port.to_string())
-        .env("GUSTLIMIT_SERVER__READINESS_GRACE_S", "0")
-        .env("GUSTLIMIT_LOG__LEVEL", "info")
-        .env("GUSTLIMIT_LOG__FORMAT", "text")
-        .env_remove("RUST_LOG")
-        .stdout(std::fs::File::create(&log).unwrap())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    while http(addr, "GET", "/healthz", "").is_err() {
-        assert!(started.elapsed() < Duration::from_secs(10), "the service did not start");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let mut child = serve(
+        addr,
+        &[
+            ("GUSTLIMIT_SERVER__READINESS_GRACE_S", "0"),
+            ("GUSTLIMIT_LOG__LEVEL", "info"),
+            ("GUSTLIMIT_LOG__FORMAT", "text"),
+        ],
+        std::fs::File::create(&log).unwrap().into(),
+    );
     let (status, _) = http(addr, "POST", "/accident-speed", r#"{"gust_speed_ms": 20}"#).unwrap();
     assert_eq!(status, 200);
     // SAFETY: kill takes no pointers; the pid is our own child's.

@@ -1,0 +1,40 @@
+//! Helpers shared by the integration tests (each test crate uses some of them).
+#![allow(dead_code)]
+
+use std::sync::Arc;
+
+use gustlimit::model::accident::Criteria;
+use gustlimit::model::aero::Aero;
+use gustlimit::model::integrator::WilsonSettings;
+use gustlimit::model::road::{RoadClass, RoadSpec, generate};
+use gustlimit::model::simulate::{DEFAULT_RUN_IN_M, Model};
+use gustlimit::model::vehicle::TruckBuilder;
+
+/// The paper's road of `class` (its coefficient as the service reads it) and `seed`.
+pub fn road(class: RoadClass, seed: u64) -> RoadSpec {
+    RoadSpec {
+        roughness_coefficient_m3: class.roughness_coefficient_m3(),
+        seed,
+        ..RoadSpec::default()
+    }
+}
+
+/// The paper's truck on `road` (`None`: smooth) with `criteria`, the default wind and solver,
+/// and a run-in of `run_in_m`.
+pub fn truck(road: Option<RoadSpec>, criteria: Criteria, run_in_m: f64) -> Model {
+    let profile = road.filter(RoadSpec::is_rough).map(|r| Arc::new(generate(&r).unwrap()));
+    Model::new(
+        &TruckBuilder::new().build().unwrap(),
+        Aero::default(),
+        profile,
+        criteria,
+        WilsonSettings::default(),
+        run_in_m,
+    )
+    .unwrap()
+}
+
+/// The paper's truck on its road of `class` and `seed`, as SPEC §7 sets it up.
+pub fn truck_on(class: RoadClass, seed: u64) -> Model {
+    truck(Some(road(class, seed)), Criteria::default(), DEFAULT_RUN_IN_M)
+}
