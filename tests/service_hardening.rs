@@ -164,3 +164,39 @@ async fn a_solver_post_that_is_not_declared_json_is_refused_with_415() {
     let (status, _, _) = send(&s, "GET", "/healthz", &[], "").await;
     assert_eq!(status, StatusCode::OK);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_cache_stays_under_its_byte_budget_however_large_the_answers() {
+    // 40 distinct sweeps of about 8 kB each against a 50 kB budget (and 10,000 entries).
+    let mut config = Config::default();
+    config.cache.max_bytes = 50_000;
+    let s = AppState::new(config);
+    let mut answered = 0;
+    for i in 0..40 {
+        let gusts: Vec<String> = (0..20)
+            .map(|k| format!("{}", 5.0 + k as f64 + i as f64 * 0.01))
+            .collect();
+        let body = format!(
+            r#"{{"gust_speeds_ms": [{}], "suspension_scales": [1, 2]}}"#,
+            gusts.join(",")
+        );
+        let (status, _, reply) = send(&s, "POST", "/sweep", &[("content-type", "application/json")], &body).await;
+        assert_eq!(status, StatusCode::OK);
+        answered += reply.len();
+    }
+    assert!(answered > 200_000, "the answers outweigh the budget: {answered} bytes");
+    s.cache.sync().await;
+    let (_, _, metrics) = send(&s, "GET", "/metrics", &[], "").await;
+    let metrics = String::from_utf8(metrics).unwrap();
+    let gauge = |name: &str| -> u64 {
+        metrics
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("{name} ")))
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert!(gauge("gustlimit_cache_bytes") <= 50_000, "{metrics}");
+    assert!(gauge("gustlimit_cache_entries") >= 1);
+    assert!(gauge("gustlimit_cache_entries") < 40);
+}

@@ -1,4 +1,4 @@
-//! The result cache of `/accident-speed` and `/sweep`.
+//! The result cache of the solver and decision endpoints.
 //!
 //! Keyed by the canonical JSON of the validated plan (every input that changes the answer,
 //! seed and convention included), holding the serialised response. Concurrent identical misses
@@ -21,16 +21,30 @@ pub enum Lookup {
 }
 
 /// A bounded, expiring cache of serialised responses.
+///
+/// Bounded twice over with one weigher: an entry weighs its bytes (key and answer), but at
+/// least `max_bytes / max_entries`, and the total weight is at most `max_bytes`. So the cache
+/// holds at most `max_entries` answers and at most `max_bytes` bytes of them, whether they are
+/// many small ones or a few of a few hundred kB each.
 #[derive(Debug, Clone)]
 pub struct ResultCache {
     inner: Cache<String, Bytes>,
 }
 
 impl ResultCache {
-    /// At most `max_entries`, each kept for `ttl`.
-    pub fn new(max_entries: u64, ttl: Duration) -> Self {
+    /// At most `max_entries` answers and `max_bytes` bytes, each kept for `ttl`.
+    pub fn new(max_entries: u64, max_bytes: u64, ttl: Duration) -> Self {
+        let floor = (max_bytes / max_entries.max(1)).max(1);
+        let weigh = move |key: &String, value: &Bytes| -> u32 {
+            let bytes = (key.len() + value.len()) as u64;
+            u32::try_from(bytes.max(floor)).unwrap_or(u32::MAX)
+        };
         Self {
-            inner: Cache::builder().max_capacity(max_entries).time_to_live(ttl).build(),
+            inner: Cache::builder()
+                .max_capacity(max_bytes)
+                .weigher(weigh)
+                .time_to_live(ttl)
+                .build(),
         }
     }
 
@@ -50,6 +64,12 @@ impl ResultCache {
         self.inner.entry_count()
     }
 
+    /// The entries' weight now: their bytes, each counted as at least `max_bytes / max_entries`
+    /// (approximate until pending maintenance runs).
+    pub fn weight(&self) -> u64 {
+        self.inner.weighted_size()
+    }
+
     /// Runs pending maintenance (evictions), so `entries` is exact.
     pub async fn sync(&self) {
         self.inner.run_pending_tasks().await;
@@ -65,7 +85,7 @@ mod tests {
 
     #[tokio::test]
     async fn concurrent_identical_misses_compute_once() {
-        let cache = ResultCache::new(10, Duration::from_secs(60));
+        let cache = ResultCache::new(10, 1 << 20, Duration::from_secs(60));
         let runs = Arc::new(AtomicUsize::new(0));
         let calls = (0..8).map(|_| {
             let (cache, runs) = (cache.clone(), runs.clone());
@@ -95,7 +115,7 @@ mod tests {
 
     #[tokio::test]
     async fn failures_are_not_cached_and_the_cache_is_bounded() {
-        let cache = ResultCache::new(3, Duration::from_secs(60));
+        let cache = ResultCache::new(3, 1 << 20, Duration::from_secs(60));
         assert!(
             cache
                 .get_or_compute("e".into(), async { Err::<Bytes, _>("boom") })
@@ -115,5 +135,34 @@ mod tests {
         }
         cache.sync().await;
         assert!(cache.entries() <= 3, "{} entries", cache.entries());
+    }
+
+    #[tokio::test]
+    async fn large_answers_are_bounded_by_bytes_and_small_ones_by_count() {
+        // 64 kB budget, 100 entries: 40 answers of 10 kB fit six at a time; 500 of 10 bytes
+        // fit 100 at a time (each weighs at least 640 bytes).
+        let cache = ResultCache::new(100, 64_000, Duration::from_secs(60));
+        let big = Bytes::from(vec![b'x'; 10_000]);
+        for i in 0..40 {
+            let v = big.clone();
+            cache
+                .get_or_compute(format!("big{i}"), async move { Ok::<_, ()>(v) })
+                .await
+                .unwrap();
+        }
+        cache.sync().await;
+        assert!(cache.weight() <= 64_000, "{} bytes", cache.weight());
+        assert!((4..=6).contains(&cache.entries()), "{} large entries", cache.entries());
+        for i in 0..500 {
+            cache
+                .get_or_compute(format!("s{i}"), async {
+                    Ok::<_, ()>(Bytes::from_static(b"0123456789"))
+                })
+                .await
+                .unwrap();
+        }
+        cache.sync().await;
+        assert!(cache.weight() <= 64_000, "{} bytes", cache.weight());
+        assert!(cache.entries() <= 100, "{} small entries", cache.entries());
     }
 }

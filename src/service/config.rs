@@ -64,7 +64,10 @@ pub struct SolverConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CacheConfig {
+    /// Most answers held.
     pub max_entries: u64,
+    /// Most bytes of answers (and keys) held.
+    pub max_bytes: u64,
     pub ttl_s: f64,
 }
 
@@ -125,6 +128,9 @@ impl Config {
         }
         if s.body_limit_bytes < 64 {
             return Err("server.body_limit_bytes must be at least 64".into());
+        }
+        if self.cache.max_entries == 0 || self.cache.max_bytes == 0 {
+            return Err("cache.max_entries and cache.max_bytes must be above 0".into());
         }
         if !matches!(self.log.format.as_str(), "text" | "json") {
             return Err(format!(

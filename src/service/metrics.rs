@@ -63,6 +63,8 @@ pub struct PoolGauges {
     pub running: usize,
     pub queue_depth: usize,
     pub cache_entries: u64,
+    /// The cache's weight: its bytes, each entry counted as at least `max_bytes / max_entries`.
+    pub cache_bytes: u64,
 }
 
 impl Metrics {
@@ -205,6 +207,11 @@ impl Metrics {
                 "Entries in the result cache.",
                 pool.cache_entries,
             ),
+            (
+                "gustlimit_cache_bytes",
+                "Weight of the result cache: its bytes, each entry at least cache.max_bytes / cache.max_entries.",
+                pool.cache_bytes,
+            ),
         ] {
             let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} gauge\n{name} {value}");
         }
@@ -227,6 +234,7 @@ mod tests {
             running: 1,
             queue_depth: 0,
             cache_entries: 5,
+            cache_bytes: 5000,
         });
         assert!(text.contains("http_requests_total{route=\"/healthz\",method=\"GET\",status=\"200\"} 2"));
         assert!(text.contains("http_request_duration_seconds_bucket{route=\"/healthz\",le=\"0.0005\"} 1"));

@@ -69,7 +69,11 @@ impl AppState {
     /// Fresh state for a configuration.
     pub fn new(config: Config) -> Self {
         let pool = SolverPool::new(config.workers(), config.solver.queue_capacity);
-        let cache = ResultCache::new(config.cache.max_entries, Duration::from_secs_f64(config.cache.ttl_s));
+        let cache = ResultCache::new(
+            config.cache.max_entries,
+            config.cache.max_bytes,
+            Duration::from_secs_f64(config.cache.ttl_s),
+        );
         let ctx = crate::api::Context {
             limits: config.limits,
             fleet: config.vehicles.clone(),
@@ -108,6 +112,7 @@ impl AppState {
             running: self.pool.running(),
             queue_depth: self.pool.queue_depth(),
             cache_entries: self.cache.entries(),
+            cache_bytes: self.cache.weight(),
         }
     }
 }
