@@ -200,3 +200,93 @@ async fn the_cache_stays_under_its_byte_budget_however_large_the_answers() {
     assert!(gauge("gustlimit_cache_entries") >= 1);
     assert!(gauge("gustlimit_cache_entries") < 40);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_request_waiting_on_its_twin_keeps_its_own_deadline() {
+    use std::time::{Duration, Instant};
+    // Every solver job takes 1.8 s (an injected delay); the time limit is 2 s. A starts, B (the
+    // same request) waits on A's run, A's client leaves 1.5 s after B arrived, and B takes the run
+    // over. B must answer at its own deadline, 2 s after it arrived (503), not 2 s after the
+    // takeover (which would let the 1.8 s run finish and answer 200 at 3.3 s).
+    let mut config = Config::default();
+    config.server.request_timeout_s = 2.0;
+    let s = AppState::new(config).with_fault_hook(|_| std::thread::sleep(Duration::from_millis(1800)));
+    let body = r#"{"gust_speed_ms": 21.5}"#;
+    let a = {
+        let s = s.clone();
+        tokio::spawn(async move {
+            send(
+                &s,
+                "POST",
+                "/accident-speed",
+                &[("content-type", "application/json")],
+                body,
+            )
+            .await
+        })
+    };
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let b_started = Instant::now();
+    let b = {
+        let s = s.clone();
+        tokio::spawn(async move {
+            send(
+                &s,
+                "POST",
+                "/accident-speed",
+                &[("content-type", "application/json")],
+                body,
+            )
+            .await
+        })
+    };
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    a.abort();
+    let (status, _, _) = b.await.unwrap();
+    let took = b_started.elapsed();
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE, "B answered after {took:?}");
+    assert!(took < Duration::from_millis(3000), "B answered after {took:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn charts_are_drawn_in_the_bounded_pool() {
+    use std::time::Duration;
+    // One worker, no queue. A cached sweep; then a slow simulation (an injected delay) holds the
+    // worker, and the sweep drawn as SVG meanwhile is refused (503) like any other pool job:
+    // drawing does not escape the bound. Once the worker is free the chart is drawn.
+    let mut config = Config::default();
+    config.solver.workers = 1;
+    config.solver.queue_capacity = 0;
+    let s = AppState::new(config).with_fault_hook(|operation| {
+        if operation == "simulate" {
+            std::thread::sleep(Duration::from_millis(1500));
+        }
+    });
+    let json = [("content-type", "application/json")];
+    let sweep = r#"{"gust_speeds_ms": [15, 20]}"#;
+    let (status, _, _) = send(&s, "POST", "/sweep", &json, sweep).await;
+    assert_eq!(status, StatusCode::OK);
+    let slow = {
+        let s = s.clone();
+        tokio::spawn(async move {
+            send(
+                &s,
+                "POST",
+                "/simulate",
+                &[("content-type", "application/json")],
+                r#"{"vehicle_speed_kmh": 60, "gust_speed_ms": 20}"#,
+            )
+            .await
+        })
+    };
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let (status, headers, _) = send(&s, "POST", "/sweep?format=svg", &json, sweep).await;
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
+    assert!(headers.contains_key("retry-after"));
+    assert_eq!(slow.await.unwrap().0, StatusCode::OK);
+    let (status, headers, _) = send(&s, "POST", "/sweep?format=svg", &json, sweep).await;
+    assert_eq!(
+        (status, headers["content-type"].to_str().unwrap()),
+        (StatusCode::OK, "image/svg+xml")
+    );
+}

@@ -4,9 +4,8 @@
 //! media ranges in order of their q-values: `image/svg+xml`, `text/csv`, and `application/json`
 //! or a wildcard. An `Accept` that names only formats the route cannot give is answered 406;
 //! one that names nothing known (e.g. `text/html`) gets JSON. The cache holds the JSON; a
-//! picture or a table is drawn from it on a blocking thread.
+//! picture or a table is drawn from it ([`draw`]) as a job of the bounded solver pool.
 
-use axum::body::Bytes;
 use axum::http::{HeaderMap, HeaderValue, header};
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
@@ -106,39 +105,26 @@ pub fn negotiate(
     }
 }
 
-/// The answer in the chosen format, from the JSON the solver (or the cache) produced.
-pub async fn render<T>(json: Bytes, format: OutputFormat, renderers: Renderers<T>) -> Result<Response, AppError>
+/// Draws the answer (the JSON the solver or the cache produced) as SVG or CSV: the caller
+/// runs this in the solver pool, since a chart of a large answer is real work.
+pub fn draw<T>(json: &[u8], format: OutputFormat, renderers: &Renderers<T>) -> Result<String, String>
 where
-    T: DeserializeOwned + Send + 'static,
+    T: DeserializeOwned,
 {
-    if format == OutputFormat::Json {
-        return Ok(json.into_response());
+    let value: T = serde_json::from_slice(json).map_err(|e| e.to_string())?;
+    match format {
+        OutputFormat::Svg => (renderers.svg)(&value),
+        _ => Ok((renderers.csv)(&value)),
     }
-    let drawn = tokio::task::spawn_blocking(move || {
-        let value: T = serde_json::from_slice(&json).map_err(|e| e.to_string())?;
-        match format {
-            OutputFormat::Svg => (renderers.svg)(&value),
-            _ => Ok((renderers.csv)(&value)),
-        }
-    })
-    .await;
-    match drawn {
-        Ok(Ok(text)) => {
-            let mut response = text.into_response();
-            response
-                .headers_mut()
-                .insert(header::CONTENT_TYPE, HeaderValue::from_static(format.media_type()));
-            Ok(response)
-        }
-        Ok(Err(e)) => {
-            tracing::error!(error = %e, "rendering an answer failed");
-            Err(AppError::Internal)
-        }
-        Err(e) => {
-            tracing::error!(error = %e, "the rendering thread failed");
-            Err(AppError::Internal)
-        }
-    }
+}
+
+/// A drawn answer as a response of its media type.
+pub fn drawn_response(text: String, format: OutputFormat) -> Response {
+    let mut response = text.into_response();
+    response
+        .headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(format.media_type()));
+    response
 }
 
 #[cfg(test)]

@@ -3,6 +3,8 @@
 //! Each solver endpoint runs parse → validate → canonical key → cache → pool → solve →
 //! serialise, each step in one place.
 
+use std::time::Instant;
+
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
 use axum::extract::{Query, State};
@@ -80,53 +82,68 @@ fn with_cache_header(mut response: Response, cache: Option<Lookup>) -> Response 
     response
 }
 
-/// Runs a solver job in the pool and serialises its answer, counting what happened.
-async fn solve<T, F>(state: &AppState, operation: &'static str, job: F) -> Result<Bytes, AppError>
+/// The moment a request arriving now must be answered by: `server.request_timeout_s` on.
+fn deadline_of(state: &AppState) -> Instant {
+    Instant::now() + std::time::Duration::from_secs_f64(state.config.server.request_timeout_s)
+}
+
+fn timed_out(state: &AppState) -> AppError {
+    state.metrics.timed_out();
+    AppError::TimedOut {
+        limit_s: state.config.server.request_timeout_s,
+    }
+}
+
+/// Runs `job` in the bounded pool by the request's `deadline`: solver runs and the drawing of
+/// charts and tables alike, so that no request's work escapes the pool's bound.
+async fn pooled<R, F>(state: &AppState, what: &'static str, deadline: Instant, job: F) -> Result<R, AppError>
 where
-    T: Serialize,
-    F: FnOnce(&Cancel) -> Result<T, ApiError> + Send + 'static,
+    R: Send + 'static,
+    F: FnOnce(Cancel) -> R + Send + 'static,
 {
-    let timeout = std::time::Duration::from_secs_f64(state.config.server.request_timeout_s);
-    let fault = state.fault.clone();
-    let result = state
-        .pool
-        .run(timeout, move |cancel| {
-            fault.fire(operation);
-            let started = std::time::Instant::now();
-            let answer = job(&cancel);
-            let solve = started.elapsed();
-            (answer.map(|r| serde_json::to_vec(&r).unwrap_or_default()), solve)
-        })
-        .await;
-    let m = &state.metrics;
-    match result {
-        Ok((answer, solve)) => {
-            m.solver_run(operation, solve);
-            Ok(Bytes::from(answer?))
-        }
+    let timeout = deadline.saturating_duration_since(Instant::now());
+    match state.pool.run(timeout, job).await {
+        Ok(value) => Ok(value),
         Err(PoolError::Full) => {
-            m.rejected();
+            state.metrics.rejected();
             Err(AppError::Overloaded { retry_after_s: 1 })
         }
-        Err(PoolError::TimedOut) => {
-            m.timed_out();
-            Err(AppError::TimedOut {
-                limit_s: state.config.server.request_timeout_s,
-            })
-        }
+        Err(PoolError::TimedOut) => Err(timed_out(state)),
         Err(PoolError::Panicked) => {
-            m.panicked();
-            tracing::error!(operation, "a solver job panicked");
+            state.metrics.panicked();
+            tracing::error!(operation = what, "a pool job panicked");
             Err(AppError::Internal)
         }
     }
 }
 
+/// Runs a solver job in the pool by the request's `deadline` and serialises its answer,
+/// counting what happened.
+async fn solve<T, F>(state: &AppState, operation: &'static str, deadline: Instant, job: F) -> Result<Bytes, AppError>
+where
+    T: Serialize,
+    F: FnOnce(&Cancel) -> Result<T, ApiError> + Send + 'static,
+{
+    let fault = state.fault.clone();
+    let (answer, solve) = pooled(state, operation, deadline, move |cancel| {
+        fault.fire(operation);
+        let started = std::time::Instant::now();
+        let answer = job(&cancel);
+        let solve = started.elapsed();
+        (answer.map(|r| serde_json::to_vec(&r).unwrap_or_default()), solve)
+    })
+    .await?;
+    state.metrics.solver_run(operation, solve);
+    Ok(Bytes::from(answer?))
+}
+
 /// The cached path of every solver endpoint but `/simulate`: the JSON answer and whether it
-/// was a hit.
+/// was a hit. A request that waits for an identical one's run keeps its own `deadline`: if the
+/// other's client leaves and this request takes the run over, the time it already waited counts.
 async fn cached<P, T, F>(
     state: &AppState,
     operation: &'static str,
+    deadline: Instant,
     plan: P,
     run: F,
 ) -> Result<(Bytes, Lookup), AppError>
@@ -136,10 +153,12 @@ where
     F: FnOnce(&P, &Cancel) -> Result<T, ApiError> + Send + 'static,
 {
     let key = format!("{operation}:{}", plan.canonical_key());
-    let (body, lookup) = state
+    let lookup = state
         .cache
-        .get_or_compute(key, solve(state, operation, move |cancel| run(&plan, cancel)))
+        .get_or_compute(key, solve(state, operation, deadline, move |cancel| run(&plan, cancel)));
+    let (body, lookup) = tokio::time::timeout_at(deadline.into(), lookup)
         .await
+        .map_err(|_| timed_out(state))?
         .map_err(|e| (*e).clone())?;
     match lookup {
         Lookup::Hit => state.metrics.cache_hit(operation),
@@ -167,8 +186,10 @@ fn format_of(
     format::negotiate(query.format, headers, allowed)
 }
 
-/// The answer as JSON (with the `cached` flag) or drawn as SVG or CSV.
+/// The answer as JSON (with the `cached` flag) or drawn as SVG or CSV in the pool.
 async fn answer<T>(
+    state: &AppState,
+    deadline: Instant,
     json: Bytes,
     cache: Option<Lookup>,
     format: OutputFormat,
@@ -180,7 +201,15 @@ where
     if format == OutputFormat::Json {
         return Ok(json_response(json, cache));
     }
-    Ok(with_cache_header(format::render(json, format, renderers).await?, cache))
+    let drawn = pooled(state, "render", deadline, move |_| {
+        format::draw(&json, format, &renderers)
+    })
+    .await?;
+    let text = drawn.map_err(|e| {
+        tracing::error!(error = %e, "rendering an answer failed");
+        AppError::Internal
+    })?;
+    Ok(with_cache_header(format::drawn_response(text, format), cache))
 }
 
 /// A solver endpoint: its operation name, validation, run and renderers.
@@ -212,17 +241,18 @@ where
     P: Plan + Send + 'static,
     T: Serialize + serde::de::DeserializeOwned + Send + 'static,
 {
+    let deadline = deadline_of(state);
     let format = format_of(incoming.query, &incoming.headers, ALL_FORMATS)?;
     let body = incoming.body.map_err(body_error(state))?;
     let request: R = parse(&body)?;
     let plan = (e.plan)(&request, &state.ctx)?;
     let run = e.run;
     if e.cached {
-        let (json, lookup) = cached(state, e.operation, plan, run).await?;
-        answer(json, Some(lookup), format, e.renderers).await
+        let (json, lookup) = cached(state, e.operation, deadline, plan, run).await?;
+        answer(state, deadline, json, Some(lookup), format, e.renderers).await
     } else {
-        let json = solve(state, e.operation, move |cancel| run(&plan, cancel)).await?;
-        answer(json, None, format, e.renderers).await
+        let json = solve(state, e.operation, deadline, move |cancel| run(&plan, cancel)).await?;
+        answer(state, deadline, json, None, format, e.renderers).await
     }
 }
 
@@ -273,11 +303,12 @@ pub async fn accident_speed(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
+    let deadline = deadline_of(&state);
     format_of(query, &headers, &[OutputFormat::Json])?;
     let body = body.map_err(body_error(&state))?;
     let request: AccidentSpeedRequest = parse(&body)?;
     let plan = ops::plan_accident_speed(&request, &state.ctx)?;
-    let (json, lookup) = cached(&state, "accident_speed", plan, ops::run_accident_speed).await?;
+    let (json, lookup) = cached(&state, "accident_speed", deadline, plan, ops::run_accident_speed).await?;
     Ok(json_response(json, Some(lookup)))
 }
 
