@@ -290,3 +290,102 @@ async fn charts_are_drawn_in_the_bounded_pool() {
         (StatusCode::OK, "image/svg+xml")
     );
 }
+
+#[tokio::test]
+async fn a_preflight_from_an_allowed_origin_succeeds_and_from_another_fails() {
+    let preflight = |origin: &'static str| {
+        [
+            ("origin", origin),
+            ("access-control-request-method", "POST"),
+            ("access-control-request-headers", "content-type"),
+        ]
+    };
+    // By default no page on another origin may call the API.
+    let closed = AppState::new(Config::default());
+    let (_, h, _) = send(
+        &closed,
+        "OPTIONS",
+        "/speed-limits",
+        &preflight("https://dashboard.example"),
+        "",
+    )
+    .await;
+    assert!(!h.contains_key("access-control-allow-origin"), "{h:?}");
+    // A dashboard's origin on the allow list.
+    let mut config = Config::default();
+    config.server.cors_allowed_origins = vec!["https://dashboard.example".into()];
+    let open = AppState::new(config);
+    let (status, h, _) = send(
+        &open,
+        "OPTIONS",
+        "/speed-limits",
+        &preflight("https://dashboard.example"),
+        "",
+    )
+    .await;
+    assert!(status.is_success(), "{status}");
+    assert_eq!(h["access-control-allow-origin"], "https://dashboard.example");
+    assert!(h["access-control-allow-methods"].to_str().unwrap().contains("POST"));
+    assert!(
+        h["access-control-allow-headers"]
+            .to_str()
+            .unwrap()
+            .contains("content-type")
+    );
+    let (_, h, _) = send(
+        &open,
+        "OPTIONS",
+        "/speed-limits",
+        &preflight("https://evil.example"),
+        "",
+    )
+    .await;
+    assert!(!h.contains_key("access-control-allow-origin"), "{h:?}");
+    // The call itself: allowed, with the cache flag readable by the page.
+    let (status, h, _) = send(
+        &open,
+        "POST",
+        "/accident-speed",
+        &[
+            ("origin", "https://dashboard.example"),
+            ("content-type", "application/json"),
+        ],
+        r#"{"gust_speed_ms": 20}"#,
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(h["access-control-allow-origin"], "https://dashboard.example");
+    assert!(h["access-control-expose-headers"].to_str().unwrap().contains("x-cache"));
+}
+
+#[tokio::test]
+async fn every_answer_says_nosniff_and_svg_answers_and_the_api_page_carry_a_policy() {
+    let s = AppState::new(Config::default());
+    let json = [("content-type", "application/json")];
+    let sweep = r#"{"gust_speeds_ms": [20]}"#;
+    for (method, uri, body) in [
+        ("GET", "/healthz", ""),
+        ("GET", "/no-such-route", ""),
+        ("POST", "/sweep", sweep),
+        ("POST", "/sweep?format=svg", sweep),
+        ("GET", "/", ""),
+        ("GET", "/docs/", ""),
+    ] {
+        let (_, h, _) = send(&s, method, uri, &json, body).await;
+        assert_eq!(h["x-content-type-options"], "nosniff", "{uri}");
+        let csp = h
+            .get("content-security-policy")
+            .map(|v| v.to_str().unwrap().to_string());
+        match uri {
+            "/sweep?format=svg" => assert_eq!(csp.as_deref(), Some("default-src 'none'; style-src 'unsafe-inline'")),
+            "/docs/" | "/" => assert!(csp.is_some_and(|c| c.starts_with("default-src 'self'")), "{uri}"),
+            _ => {}
+        }
+    }
+    // An origin that is not one is refused at start-up.
+    for bad in ["*", "https://dashboard.example/", "dashboard.example", "https://"] {
+        let mut c = Config::default();
+        c.server.cors_allowed_origins = vec![bad.into()];
+        assert!(c.validate().is_err(), "{bad}");
+    }
+}

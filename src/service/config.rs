@@ -48,6 +48,8 @@ pub struct ServerConfig {
     pub body_limit_bytes: usize,
     pub readiness_grace_s: f64,
     pub shutdown_drain_s: f64,
+    /// Web origins whose pages may call the API from a browser (CORS); none by default.
+    pub cors_allowed_origins: Vec<String>,
 }
 
 /// The solver pool.
@@ -128,6 +130,19 @@ impl Config {
         }
         if s.body_limit_bytes < 64 {
             return Err("server.body_limit_bytes must be at least 64".into());
+        }
+        for origin in &s.cors_allowed_origins {
+            let scheme_ok = origin.starts_with("https://") || origin.starts_with("http://");
+            let bare = !origin.ends_with('/')
+                && origin
+                    .split("://")
+                    .nth(1)
+                    .is_some_and(|h| !h.is_empty() && !h.contains('/'));
+            if !(scheme_ok && bare && axum::http::HeaderValue::from_str(origin).is_ok()) {
+                return Err(format!(
+                    "server.cors_allowed_origins: {origin:?} is not an origin (scheme://host[:port], no path, no wildcard)"
+                ));
+            }
         }
         if self.cache.max_entries == 0 || self.cache.max_bytes == 0 {
             return Err("cache.max_entries and cache.max_bytes must be above 0".into());

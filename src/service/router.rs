@@ -4,11 +4,12 @@ use std::time::Instant;
 
 use axum::Router;
 use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
-use axum::http::{Method, Uri};
+use axum::http::{HeaderName, HeaderValue, Method, Uri, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use tower::ServiceBuilder;
 use tower_http::LatencyUnit;
+use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
 use tower_http::trace::{DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use tracing::Level;
@@ -149,6 +150,50 @@ async fn require_json(request: Request, next: Next) -> Response {
     .into_response()
 }
 
+/// The CORS policy: pages on `origins` may call the API (their preflights get the allow
+/// headers; any other origin's get none, so the browser refuses the call).
+fn cors(origins: &[String]) -> CorsLayer {
+    let origins: Vec<HeaderValue> = origins.iter().filter_map(|o| HeaderValue::from_str(o).ok()).collect();
+    CorsLayer::new()
+        .allow_origin(AllowOrigin::list(origins))
+        .allow_methods([Method::GET, Method::POST])
+        .allow_headers([
+            header::CONTENT_TYPE,
+            header::ACCEPT,
+            HeaderName::from_static("x-request-id"),
+        ])
+        .expose_headers([
+            HeaderName::from_static("x-cache"),
+            HeaderName::from_static("x-request-id"),
+            header::RETRY_AFTER,
+        ])
+        .max_age(std::time::Duration::from_secs(600))
+}
+
+/// The content security policy of an SVG answer: nothing may load or run in it.
+const SVG_CSP: &str = "default-src 'none'; style-src 'unsafe-inline'";
+/// The API page's (Swagger UI, served from the binary): its own files, inline styles and data
+/// images, nothing from elsewhere, no framing.
+const DOCS_CSP: &str = "default-src 'self'; script-src 'self' 'unsafe-inline'; style-src 'self' 'unsafe-inline'; img-src 'self' data:; frame-ancestors 'none'";
+
+/// `nosniff` on every answer, and a content security policy on SVG answers and the API page
+/// (the operator's page sets its own).
+async fn security_headers(request: Request, next: Next) -> Response {
+    let docs = request.uri().path().starts_with("/docs");
+    let mut response = next.run(request).await;
+    let headers = response.headers_mut();
+    headers.insert(header::X_CONTENT_TYPE_OPTIONS, HeaderValue::from_static("nosniff"));
+    let svg = headers
+        .get(header::CONTENT_TYPE)
+        .is_some_and(|v| v.as_bytes().starts_with(b"image/svg+xml"));
+    if svg || docs {
+        headers
+            .entry(header::CONTENT_SECURITY_POLICY)
+            .or_insert(HeaderValue::from_static(if svg { SVG_CSP } else { DOCS_CSP }));
+    }
+    response
+}
+
 /// Counts every request by matched route, method and status, and times it.
 async fn track(State(state): State<AppState>, request: Request, next: Next) -> Response {
     let started = Instant::now();
@@ -200,7 +245,9 @@ pub fn app(state: AppState) -> Router {
                         // carries its status, so failures are not logged again as errors.
                         .on_failure(DefaultOnFailure::new().level(Level::DEBUG)),
                 )
-                .layer(PropagateRequestIdLayer::x_request_id()),
+                .layer(PropagateRequestIdLayer::x_request_id())
+                .layer(middleware::from_fn(security_headers))
+                .layer(cors(&state.config.server.cors_allowed_origins)),
         )
         .with_state(state)
 }
