@@ -655,13 +655,13 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
                 directions: assessed,
             };
             // A limit never rises with the gust: a band takes the lower limit of the band below.
-            if let Some(prev) = table.last().map(|r| &r.limits[c]) {
-                if strictness(prev.status, prev.limit_kmh) < strictness(limit.status, limit.limit_kmh) {
-                    limit.status = prev.status;
-                    limit.limit = prev.limit;
-                    limit.limit_kmh = prev.limit_kmh;
-                    limit.tightened_by_lower_band = true;
-                }
+            if let Some(prev) = table.last().map(|r| &r.limits[c])
+                && strictness(prev.status, prev.limit_kmh) < strictness(limit.status, limit.limit_kmh)
+            {
+                limit.status = prev.status;
+                limit.limit = prev.limit;
+                limit.limit_kmh = prev.limit_kmh;
+                limit.tightened_by_lower_band = true;
             }
             limits.push(limit);
         }

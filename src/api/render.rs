@@ -6,8 +6,6 @@
 //! the gust entry and the accident criteria marked (Figs. 5–8), and, beyond the paper, the
 //! restriction table of an advisory as a step chart.
 
-use std::fmt::Write;
-
 use super::response::{
     AccidentProbabilityResponse, CharacteristicWindResponse, CrossingPoint, CrossingProbabilityResponse,
     SimulateResponse, SpeedLimitsResponse, SweepResponse,
@@ -49,28 +47,52 @@ pub fn accident_legend() -> Vec<(MarkShape, String)> {
 fn thin(time: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
     let stride = time.len().div_ceil(MAX_POINTS).max(1);
     let mut out: Vec<(f64, f64)> = time.iter().zip(values).step_by(stride).map(|(t, v)| (*t, *v)).collect();
-    if let (Some(t), Some(v)) = (time.last(), values.last()) {
-        if out.last().map(|p| p.0) != Some(*t) {
-            out.push((*t, *v));
-        }
+    if let (Some(t), Some(v)) = (time.last(), values.last())
+        && out.last().map(|p| p.0) != Some(*t)
+    {
+        out.push((*t, *v));
     }
     out
 }
 
-/// A CSV text field (a class name: the client's words): quoted when it holds a comma, a quote
-/// or a line break (RFC 4180), and neutralised when a spreadsheet would run it as a formula
-/// (OWASP's rule: a cell that begins with `=`, `+`, `-`, `@`, a tab or a carriage return gets a
-/// leading `'`, which spreadsheets show as text). Numbers are written by [`num`], never here.
-fn field(s: &str) -> String {
-    let s = if s.starts_with(['=', '+', '-', '@', '\t', '\r']) {
+/// A CSV text cell from the client's words (a class name), neutralised when a spreadsheet
+/// would run it as a formula (OWASP's rule: a cell that begins with `=`, `+`, `-`, `@`, a tab or
+/// a carriage return gets a leading `'`, which spreadsheets show as text). Numbers are written
+/// by [`num`], never through here; quoting is the [`Table`]'s.
+fn text(s: &str) -> String {
+    if s.starts_with(['=', '+', '-', '@', '\t', '\r']) {
         format!("'{s}")
     } else {
         s.to_string()
-    };
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s
+    }
+}
+
+/// A CSV table (RFC 4180, by the `csv` crate: a field holding a comma, a quote or a line break
+/// is quoted, quotes doubled), a header row and then one record at a time.
+struct Table(csv::Writer<Vec<u8>>);
+
+impl Table {
+    fn new<S: AsRef<str>>(header: impl IntoIterator<Item = S>) -> Self {
+        let mut t = Table(
+            csv::WriterBuilder::new()
+                .terminator(csv::Terminator::Any(b'\n'))
+                .from_writer(Vec::new()),
+        );
+        t.row(header);
+        t
+    }
+
+    /// Writing to memory cannot fail; a record that could not be written would be the writer's bug.
+    fn row<S: AsRef<str>>(&mut self, cells: impl IntoIterator<Item = S>) {
+        let _ = self.0.write_record(cells.into_iter().map(|c| c.as_ref().to_string()));
+    }
+
+    fn finish(self) -> String {
+        self.0
+            .into_inner()
+            .ok()
+            .and_then(|bytes| String::from_utf8(bytes).ok())
+            .unwrap_or_default()
     }
 }
 
@@ -182,20 +204,11 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, String> {
 
 /// `/simulate` as CSV: `time_s` and every series, one row per sample.
 pub fn simulate_csv(r: &SimulateResponse) -> String {
-    let mut out = String::from("time_s");
-    for name in r.series.keys() {
-        out.push(',');
-        out.push_str(name);
+    let mut t = Table::new(std::iter::once("time_s").chain(r.series.keys().map(String::as_str)));
+    for (k, time) in r.time_s.iter().enumerate() {
+        t.row(std::iter::once(time.to_string()).chain(r.series.values().map(|v| v[k].to_string())));
     }
-    out.push('\n');
-    for (k, t) in r.time_s.iter().enumerate() {
-        let _ = write!(out, "{t}");
-        for v in r.series.values() {
-            let _ = write!(out, ",{}", v[k]);
-        }
-        out.push('\n');
-    }
-    out
+    t.finish()
 }
 
 /// `/sweep` as the paper's Figs. 9–10: accident speed against gust speed, one line per road
@@ -239,24 +252,27 @@ pub fn sweep_svg(r: &SweepResponse) -> Result<String, String> {
 
 /// `/sweep` as CSV, one row per combination.
 pub fn sweep_csv(r: &SweepResponse) -> String {
-    let mut out = String::from(
-        "gust_speed_ms,road_class,suspension_scale,damping_scale,accident_speed_kmh,accident_type,last_safe_speed_kmh\n",
-    );
+    let mut t = Table::new([
+        "gust_speed_ms",
+        "road_class",
+        "suspension_scale",
+        "damping_scale",
+        "accident_speed_kmh",
+        "accident_type",
+        "last_safe_speed_kmh",
+    ]);
     for row in &r.rows {
-        let class = row.road_class.name();
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{}",
-            row.gust_speed_ms,
-            class,
-            row.suspension_scale,
-            row.damping_scale,
+        t.row([
+            row.gust_speed_ms.to_string(),
+            row.road_class.name().to_string(),
+            row.suspension_scale.to_string(),
+            row.damping_scale.to_string(),
             num(row.accident_speed_kmh),
-            kind(row.accident_type),
-            num(row.last_safe_speed_kmh)
-        );
+            kind(row.accident_type).to_string(),
+            num(row.last_safe_speed_kmh),
+        ]);
     }
-    out
+    t.finish()
 }
 
 /// `/speed-limits` as a step chart: the posted limit of each class across the gust bands
@@ -316,45 +332,61 @@ pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, String> {
 /// `/speed-limits` as CSV: one row per band and class, the restriction table a bridge publishes.
 /// With km/h signs the posted limit is one column; with mph signs, a column in each unit.
 pub fn speed_limits_csv(r: &SpeedLimitsResponse) -> String {
-    let unit = r.gust_unit.symbol();
-    let sign = r.signage.unit.symbol();
     // Units in the column names, as everywhere: `ms`, `kmh`, `mph`, `knots`.
     let token = |u: &str| u.replace("m/s", "ms").replace("km/h", "kmh");
+    let (unit, sign) = (token(r.gust_unit.symbol()), token(r.signage.unit.symbol()));
     let in_kmh = r.signage.unit == crate::model::advisory::SignUnit::KilometresPerHour;
-    let mut out = format!(
-        "gust_above_{u},gust_up_to_{u},design_gust_ms,class,status,limit_{s},{k}binding_accident_type,binding_speed_kmh,binding_probability,binding_probability_upper,binding_entries,binding_gust_direction_deg,tightened_by_lower_band\n",
-        u = token(unit),
-        s = token(sign),
-        k = if in_kmh { "" } else { "limit_kmh," },
+    let mut header = vec![
+        format!("gust_above_{unit}"),
+        format!("gust_up_to_{unit}"),
+        "design_gust_ms".into(),
+        "class".into(),
+        "status".into(),
+        format!("limit_{sign}"),
+    ];
+    if !in_kmh {
+        header.push("limit_kmh".into());
+    }
+    header.extend(
+        [
+            "binding_accident_type",
+            "binding_speed_kmh",
+            "binding_probability",
+            "binding_probability_upper",
+            "binding_entries",
+            "binding_gust_direction_deg",
+            "tightened_by_lower_band",
+        ]
+        .map(String::from),
     );
+    let mut t = Table::new(header);
     for row in &r.table {
         for l in &row.limits {
-            let kmh = if in_kmh {
-                String::new()
-            } else {
-                format!("{},", num(l.limit_kmh))
-            };
             let c = l.binding_crossings.as_ref();
-            let _ = writeln!(
-                out,
-                "{},{},{},{},{},{},{kmh}{},{},{},{},{},{},{}",
+            let mut cells = vec![
                 num(row.gust_above),
-                row.gust_up_to,
-                row.design_gust_ms,
-                field(&l.class),
-                l.status.name(),
+                row.gust_up_to.to_string(),
+                row.design_gust_ms.to_string(),
+                text(&l.class),
+                l.status.name().to_string(),
                 num(l.limit),
-                kind(l.binding_accident_type),
+            ];
+            if !in_kmh {
+                cells.push(num(l.limit_kmh));
+            }
+            cells.extend([
+                kind(l.binding_accident_type).to_string(),
                 num(l.binding_speed_kmh),
                 num(c.map(|c| c.probability)),
                 num(c.map(|c| c.interval[1])),
                 c.map(|c| c.entries.to_string()).unwrap_or_default(),
-                l.binding_gust_direction_deg,
-                l.tightened_by_lower_band
-            );
+                l.binding_gust_direction_deg.to_string(),
+                l.tightened_by_lower_band.to_string(),
+            ]);
+            t.row(cells);
         }
     }
-    out
+    t.finish()
 }
 
 /// `/crossing-probability`: P(v) with its 95 % interval, the acceptable probability and the
@@ -407,30 +439,40 @@ pub fn crossing_probability_svg(r: &CrossingProbabilityResponse) -> Result<Strin
 
 /// `/crossing-probability` as CSV, one row per grid speed.
 pub fn crossing_probability_csv(r: &CrossingProbabilityResponse) -> String {
-    let mut out = String::from(
-        "vehicle_speed_kmh,entries,roads,accidents,overturning,sideslip,rotation,probability,interval_low,interval_high,verdict,first_accident_road_seed,first_accident_entry_distance_m\n",
-    );
+    let mut t = Table::new([
+        "vehicle_speed_kmh",
+        "entries",
+        "roads",
+        "accidents",
+        "overturning",
+        "sideslip",
+        "rotation",
+        "probability",
+        "interval_low",
+        "interval_high",
+        "verdict",
+        "first_accident_road_seed",
+        "first_accident_entry_distance_m",
+    ]);
     for p in &r.probability {
         let e = &p.estimate;
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            e.vehicle_speed_kmh,
-            e.entries,
-            e.roads,
-            e.accidents,
-            e.overturning,
-            e.sideslip,
-            e.rotation,
-            e.probability,
-            e.interval[0],
-            e.interval[1],
-            e.verdict.name(),
+        t.row([
+            e.vehicle_speed_kmh.to_string(),
+            e.entries.to_string(),
+            e.roads.to_string(),
+            e.accidents.to_string(),
+            e.overturning.to_string(),
+            e.sideslip.to_string(),
+            e.rotation.to_string(),
+            e.probability.to_string(),
+            e.interval[0].to_string(),
+            e.interval[1].to_string(),
+            e.verdict.name().to_string(),
             p.first_accident.map(|a| a.road_seed.to_string()).unwrap_or_default(),
             num(p.first_accident.map(|a| a.entry_distance_m)),
-        );
+        ]);
     }
-    out
+    t.finish()
 }
 
 /// `/characteristic-wind`: the critical gust against vehicle speed, the accident type marked.
@@ -464,19 +506,23 @@ pub fn characteristic_wind_svg(r: &CharacteristicWindResponse) -> Result<String,
 
 /// `/characteristic-wind` as CSV.
 pub fn characteristic_wind_csv(r: &CharacteristicWindResponse) -> String {
-    let mut out = String::from("vehicle_speed_kmh,critical_gust_ms,accident_type,last_safe_gust_ms,evaluations\n");
+    let mut t = Table::new([
+        "vehicle_speed_kmh",
+        "critical_gust_ms",
+        "accident_type",
+        "last_safe_gust_ms",
+        "evaluations",
+    ]);
     for p in &r.curve {
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{}",
-            p.vehicle_speed_kmh,
+        t.row([
+            p.vehicle_speed_kmh.to_string(),
             num(p.critical_gust_ms),
-            kind(p.accident_type),
+            kind(p.accident_type).to_string(),
             num(p.last_safe_gust_ms),
-            p.evaluations
-        );
+            p.evaluations.to_string(),
+        ]);
     }
-    out
+    t.finish()
 }
 
 /// `/accident-probability`: the share of roads with an accident at or below each speed (and at
@@ -525,43 +571,48 @@ pub fn accident_probability_svg(r: &AccidentProbabilityResponse) -> Result<Strin
 
 /// `/accident-probability` as CSV, one row per grid speed.
 pub fn accident_probability_csv(r: &AccidentProbabilityResponse) -> String {
-    let mut out = String::from("vehicle_speed_kmh,share_accident_at_or_below,share_accident_at\n");
+    let mut t = Table::new(["vehicle_speed_kmh", "share_accident_at_or_below", "share_accident_at"]);
     for p in &r.probability {
-        let _ = writeln!(
-            out,
-            "{},{},{}",
-            p.vehicle_speed_kmh,
-            p.share_accident_at_or_below,
-            num(p.share_accident_at)
-        );
+        t.row([
+            p.vehicle_speed_kmh.to_string(),
+            p.share_accident_at_or_below.to_string(),
+            num(p.share_accident_at),
+        ]);
     }
-    out
+    t.finish()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn one_row(cells: &[&str]) -> String {
+        let mut t = Table::new(["a", "b"]);
+        t.row(cells.iter().map(|c| text(c)));
+        t.finish()
+    }
+
     #[test]
     fn csv_fields_are_quoted_only_when_needed() {
-        assert_eq!(field("No. 1"), "No. 1");
-        assert_eq!(field("lorry, high-sided"), "\"lorry, high-sided\"");
-        assert_eq!(field("the \"big\" one"), "\"the \"\"big\"\" one\"");
+        assert_eq!(one_row(&["No. 1", "x"]), "a,b\nNo. 1,x\n");
+        assert_eq!(one_row(&["lorry, high-sided", "x"]), "a,b\n\"lorry, high-sided\",x\n");
+        assert_eq!(one_row(&["the \"big\" one", "x"]), "a,b\n\"the \"\"big\"\" one\",x\n");
+        assert_eq!(one_row(&["two\nlines", "x"]), "a,b\n\"two\nlines\",x\n");
     }
 
     #[test]
     fn a_csv_field_a_spreadsheet_would_run_is_neutralised() {
-        assert_eq!(field("=1+1"), "'=1+1");
-        assert_eq!(field("@SUM(A1)"), "'@SUM(A1)");
-        assert_eq!(field("-2"), "'-2");
-        assert_eq!(field("+x"), "'+x");
-        assert_eq!(field("\tx"), "'\tx");
+        assert_eq!(text("=1+1"), "'=1+1");
+        assert_eq!(text("@SUM(A1)"), "'@SUM(A1)");
+        assert_eq!(text("-2"), "'-2");
+        assert_eq!(text("+x"), "'+x");
+        assert_eq!(text("\tx"), "'\tx");
+        assert_eq!(text("lorry = 1"), "lorry = 1");
         // Quoted as well when it holds a quote or a comma.
         assert_eq!(
-            field("=HYPERLINK(\"http://x\",\"y\")"),
-            "\"'=HYPERLINK(\"\"http://x\"\",\"\"y\"\")\""
+            one_row(&["=HYPERLINK(\"http://x\",\"y\")", "x"]),
+            "a,b\n\"'=HYPERLINK(\"\"http://x\"\",\"\"y\"\")\",x\n"
         );
-        assert_eq!(field("lorry = 1"), "lorry = 1");
     }
 
     #[test]

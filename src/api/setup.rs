@@ -336,7 +336,7 @@ pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) ->
     };
     let points = block.points.unwrap_or(16384);
     within_usize("road.points", points, 16, limits.max_road_points)?;
-    if points % 2 != 0 {
+    if !points.is_multiple_of(2) {
         return Err(FieldError::new(
             "road.points",
             format!("{points} is odd"),

@@ -257,7 +257,7 @@ impl RoadSpec {
 
     /// Checks the sizes.
     pub fn validate(&self) -> Result<(), ModelError> {
-        if !(self.points >= 16 && self.points <= 1 << 22 && self.points % 2 == 0) {
+        if !(self.points >= 16 && self.points <= 1 << 22 && self.points.is_multiple_of(2)) {
             return Err(ModelError::OutOfRange {
                 name: "road.points",
                 value: self.points as f64,

@@ -347,14 +347,14 @@ impl Model {
                 allowed: "a finite angle",
             });
         }
-        if let GustShape::Ramp { rise_s } | GustShape::OneMinusCos { rise_s } = gust.shape {
-            if !(rise_s.is_finite() && rise_s > 0.0) {
-                return Err(ModelError::OutOfRange {
-                    name: "gust.rise_time_s",
-                    value: rise_s,
-                    allowed: "(0, ∞) s",
-                });
-            }
+        if let GustShape::Ramp { rise_s } | GustShape::OneMinusCos { rise_s } = gust.shape
+            && !(rise_s.is_finite() && rise_s > 0.0)
+        {
+            return Err(ModelError::OutOfRange {
+                name: "gust.rise_time_s",
+                value: rise_s,
+                allowed: "(0, ∞) s",
+            });
         }
         self.gust = gust;
         Ok(self)

@@ -115,10 +115,10 @@ async fn sanitize_request_id(mut request: Request) -> Request {
             && v.len() <= MAX_REQUEST_ID_LEN
             && v.iter().all(|b| b.is_ascii_alphanumeric() || b"._-".contains(b))
     };
-    if let Some(v) = request.headers().get("x-request-id") {
-        if !safe(v.as_bytes()) {
-            request.headers_mut().remove("x-request-id");
-        }
+    if let Some(v) = request.headers().get("x-request-id")
+        && !safe(v.as_bytes())
+    {
+        request.headers_mut().remove("x-request-id");
     }
     request
 }
