@@ -68,6 +68,29 @@ pub enum ApiError {
     Render(String),
 }
 
+/// The request field a model error is about, in the request's dotted names: what a client
+/// must change for the model to answer (`None` for a cancelled run).
+pub fn model_error_field(e: &ModelError) -> Option<String> {
+    let field = match e {
+        ModelError::OutOfRange { name, .. } => name,
+        ModelError::InvalidVehicle(_) | ModelError::MassNotPositiveDefinite => "vehicle.parameters",
+        ModelError::SingularSystem { .. } | ModelError::InvalidTimeStep { .. } | ModelError::NonFinite { .. } => {
+            "solver.dt_s"
+        }
+        ModelError::UnstableTheta { .. } => "solver.theta",
+        ModelError::NotConverged { .. } => "solver.max_iterations",
+        // The vehicle starts before the profile does, or drives off its end.
+        ModelError::RoadTooShort {
+            start_m, needed_from_m, ..
+        } if needed_from_m < start_m => "road.start_m",
+        ModelError::RoadTooShort { .. } => "road.length_m",
+        ModelError::CoefficientTableRange { .. } => "aero.coefficients",
+        ModelError::BisectOnRoughRoad { .. } => "search.method",
+        ModelError::Cancelled => return None,
+    };
+    Some(field.to_string())
+}
+
 impl From<FieldError> for ApiError {
     fn from(e: FieldError) -> Self {
         ApiError::Invalid(e)
@@ -94,13 +117,21 @@ pub fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError>
     let mut de = serde_json::Deserializer::from_slice(body);
     let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
-        let inner = e.into_inner();
-        let field = if path == "." || path == "?" {
-            "body".to_string()
-        } else {
-            path
+        let message = e.into_inner().to_string();
+        let top = path == "." || path == "?";
+        // A missing or repeated key is named by serde's message, not by the path (which stops
+        // at the object holding it): name it in the field.
+        let key = ["missing field `", "duplicate field `"]
+            .iter()
+            .find_map(|p| message.strip_prefix(p))
+            .and_then(|rest| rest.split('`').next());
+        let field = match (key, top) {
+            (Some(k), true) => k.to_string(),
+            (Some(k), false) => format!("{path}.{k}"),
+            (None, true) => "body".to_string(),
+            (None, false) => path,
         };
-        ApiError::Malformed(FieldError::new(field, inner.to_string(), None))
+        ApiError::Malformed(FieldError::new(field, message, None))
     })?;
     de.end()
         .map_err(|e| ApiError::Malformed(FieldError::new("body", e.to_string(), None)))?;

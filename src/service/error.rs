@@ -101,7 +101,15 @@ impl AppError {
                 "model-cannot-answer",
                 "The model cannot answer these inputs",
                 m.to_string(),
-                None,
+                crate::api::error::model_error_field(m)
+                    .map(|f| {
+                        let allowed = match m {
+                            ModelError::OutOfRange { allowed, .. } => Some(allowed.to_string()),
+                            _ => None,
+                        };
+                        FieldError::new(f, m.to_string(), allowed)
+                    })
+                    .as_ref(),
             ),
             AppError::PayloadTooLarge { limit_bytes } => problem(
                 S::PAYLOAD_TOO_LARGE,
