@@ -33,6 +33,11 @@ async fn send(
     )
 }
 
+/// A JSON POST.
+async fn post_json(state: &AppState, uri: &str, body: &str) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {
+    send(state, "POST", uri, &[("content-type", "application/json")], body).await
+}
+
 async fn metric_series(state: &AppState) -> Vec<String> {
     let (_, _, body) = send(state, "GET", "/metrics", &[], "").await;
     String::from_utf8(body)
@@ -214,31 +219,13 @@ async fn a_request_waiting_on_its_twin_keeps_its_own_deadline() {
     let body = r#"{"gust_speed_ms": 21.5}"#;
     let a = {
         let s = s.clone();
-        tokio::spawn(async move {
-            send(
-                &s,
-                "POST",
-                "/accident-speed",
-                &[("content-type", "application/json")],
-                body,
-            )
-            .await
-        })
+        tokio::spawn(async move { post_json(&s, "/accident-speed", body).await })
     };
     tokio::time::sleep(Duration::from_millis(200)).await;
     let b_started = Instant::now();
     let b = {
         let s = s.clone();
-        tokio::spawn(async move {
-            send(
-                &s,
-                "POST",
-                "/accident-speed",
-                &[("content-type", "application/json")],
-                body,
-            )
-            .await
-        })
+        tokio::spawn(async move { post_json(&s, "/accident-speed", body).await })
     };
     tokio::time::sleep(Duration::from_millis(1500)).await;
     a.abort();

@@ -446,14 +446,10 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     setup::check_trajectory_length(&classes[0].1, &sampling, search.min_speed_kmh, limits)?;
     let both_directions = req.both_directions.unwrap_or(true);
     // Every class samples its bands × directions (mirror images once) on its own roads.
-    let directions = [gust_direction_deg, gust_direction_deg + 180.0];
+    let directions = traffic_directions(gust_direction_deg, both_directions);
     let cases: Vec<GustCase> = readings
         .iter()
-        .flat_map(|r| {
-            directions[..1 + usize::from(both_directions)]
-                .iter()
-                .map(move |d| (*r, *d))
-        })
+        .flat_map(|r| directions.iter().map(move |d| (*r, *d)))
         .map(|(r, d)| GustCase {
             gust_ms: r,
             gust: gust_toward(&classes[0].1, d),
@@ -462,7 +458,7 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     // Every class of the fleet is the truck builder's, symmetric about its centre plane.
     let distinct = crossing::distinct_case_count(&cases, true) * classes.len();
     setup::check_sampling_cost(&classes[0].1, &sampling, &search.grid(), distinct, limits)?;
-    let searches = readings.len() * classes.len() * (1 + usize::from(both_directions));
+    let searches = readings.len() * classes.len() * directions.len();
     if searches > limits.max_sweep_combinations {
         // Name the list that makes the product large.
         let field = if ladder { "gust_ladder" } else { "vehicle_classes" };
@@ -556,6 +552,17 @@ impl<'a> Roads<'a> {
     }
 }
 
+/// The gust direction as each carriageway's traffic meets it: the deck's, and with both
+/// directions the same + 180° (kept within (−360°, 360°]).
+fn traffic_directions(gust_direction_deg: f64, both_directions: bool) -> Vec<f64> {
+    let mut directions = vec![gust_direction_deg];
+    if both_directions {
+        let opposite = gust_direction_deg + 180.0;
+        directions.push(if opposite > 360.0 { opposite - 360.0 } else { opposite });
+    }
+    directions
+}
+
 /// The gust of a model setup, turned to `direction_deg`.
 fn gust_toward(setup: &ModelSetup, direction_deg: f64) -> Gust {
     GustSetup {
@@ -571,11 +578,7 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
     let grid = plan.search.grid();
     let roads = Roads::new(&plan.classes[0].1);
     let rough = plan.classes[0].1.road.roughness_coefficient_m3 > 0.0;
-    let mut directions = vec![plan.gust_direction_deg];
-    if plan.both_directions {
-        let opposite = plan.gust_direction_deg + 180.0;
-        directions.push(if opposite > 360.0 { opposite - 360.0 } else { opposite });
-    }
+    let directions = traffic_directions(plan.gust_direction_deg, plan.both_directions);
     let design: Vec<f64> = plan
         .readings
         .iter()

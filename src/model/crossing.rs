@@ -496,8 +496,6 @@ pub struct SafeSpeed {
     /// The estimate at the next grid speed, which binds; `None` when every grid speed is
     /// acceptable (no restriction on the grid).
     pub binding: Option<CrossingEstimate>,
-    /// Speeds estimated for this gust.
-    pub speeds_estimated: usize,
 }
 
 /// The safe speed of every gust in `cases` on the model's road (`road(r)` as in
@@ -538,7 +536,6 @@ where
                 Ok(SafeSpeed {
                     safe_speed_kmh: a.last_safe_speed_kmh,
                     binding,
-                    speeds_estimated: a.evaluations,
                 })
             })
             .collect();
@@ -561,7 +558,6 @@ where
                     answers[c] = Some(SafeSpeed {
                         safe_speed_kmh: j.checked_sub(1).map(|p| grid.speed_kmh(p)),
                         binding: Some(row[i].clone()),
-                        speeds_estimated: j + 1,
                     });
                 }
             }
@@ -575,7 +571,6 @@ where
             a.unwrap_or(SafeSpeed {
                 safe_speed_kmh: Some(grid.speed_kmh(grid.len() - 1)),
                 binding: None,
-                speeds_estimated: grid.len(),
             })
         })
         .collect())

@@ -694,9 +694,12 @@ impl Model {
         };
         let mut run_in_loads = LoadStatistics::new(nc);
         let mut window_loads = LoadStatistics::new(nc);
+        // A run-in's loads count when the run starts from rest and has a gust: a wind-free
+        // trajectory (the sampler's hot path) keeps only its states.
+        let count_run_in = spec.start.is_none() && spec.entry.is_some();
         let mut lifted_samples = 0usize;
         let time = |sample: usize| (sample as f64 - entry as f64) * dt;
-        if spec.start.is_none() {
+        if count_run_in {
             run_in_loads.add(&forces, &self.static_loads_n);
         }
         observe(first_step, time(first_step), &state, &forces);
@@ -753,7 +756,7 @@ impl Model {
             let sample = step + 1;
             observe(sample, time(sample), &state, &forces);
             if sample <= entry {
-                if spec.start.is_none() {
+                if count_run_in {
                     run_in_loads.add(&forces, &self.static_loads_n);
                 }
             } else {
@@ -765,7 +768,7 @@ impl Model {
             }
         }
         summary.dynamic_load_coefficient = DynamicLoad {
-            run_in: (self.road.is_some() && spec.entry.is_some())
+            run_in: (self.road.is_some() && count_run_in)
                 .then(|| run_in_loads.coefficients(&self.static_loads_n))
                 .flatten(),
             window: window_loads.coefficients(&self.static_loads_n).unwrap_or_default(),
