@@ -506,14 +506,22 @@ struct Roads<'a> {
 }
 
 impl<'a> Roads<'a> {
-    /// Keeps up to this many profiles (a few MB); further roads are generated on each use.
-    const KEPT: usize = 64;
+    /// Keeps at most this many bytes of profiles (heights and slopes, 16 bytes a point) and at
+    /// most [`Self::MAX_KEPT`] of them; further roads are generated on each use. At the default
+    /// 16,384 points that is 64 profiles (16 MiB); at `road.points` = 2²⁰, 4.
+    const KEPT_BYTES: usize = 64 << 20;
+    const MAX_KEPT: usize = 64;
 
     fn new(setup: &'a ModelSetup) -> Self {
         Self {
             setup,
-            profiles: (0..Self::KEPT).map(|_| OnceLock::new()).collect(),
+            profiles: (0..Self::kept(setup.road.points)).map(|_| OnceLock::new()).collect(),
         }
+    }
+
+    /// How many profiles of `points` points are kept.
+    fn kept(points: usize) -> usize {
+        (Self::KEPT_BYTES / (16 * points.max(1))).clamp(1, Self::MAX_KEPT)
     }
 
     fn seed(&self, r: u64) -> u64 {
@@ -774,4 +782,19 @@ pub fn run_crossing_probability(
         speeds: plan.speeds,
         model: plan.setup.clone(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_road_memo_is_bounded_by_bytes() {
+        assert_eq!(Roads::kept(16_384), 64);
+        assert_eq!(Roads::kept(1 << 20), 4);
+        assert_eq!(Roads::kept(1 << 22), 1);
+        for points in [16, 16_384, 100_000, 1 << 20, 1 << 22] {
+            assert!(Roads::kept(points) * 16 * points <= (64 << 20).max(16 * points));
+        }
+    }
 }
