@@ -135,6 +135,9 @@ pub fn error_json(e: &ApiError) -> String {
             serde_json::json!({"error": "invalid_request", "field": f.field, "message": f.message, "allowed": f.allowed})
         }
         ApiError::Model(m) => serde_json::json!({"error": "model_error", "message": m.to_string()}),
+        ApiError::OverBudget(o) => {
+            serde_json::json!({"error": "over_budget", "field": o.field(), "message": o.to_string(), "allowed": o.allowed()})
+        }
         ApiError::Render(m) => serde_json::json!({"error": "render_error", "message": m}),
     };
     serde_json::to_string_pretty(&v).unwrap_or_default()

@@ -292,7 +292,7 @@ async fn a_full_queue_answers_503_at_once_with_retry_after() {
     // Occupy the only worker.
     let (tx, rx) = std::sync::mpsc::channel::<()>();
     let pool = s.pool.clone();
-    let busy = tokio::spawn(async move { pool.run(Duration::from_secs(30), move |_| rx.recv().ok()).await });
+    let busy = tokio::spawn(async move { pool.run(0.0, Duration::from_secs(30), move |_| rx.recv().ok()).await });
     while s.pool.running() == 0 {
         tokio::task::yield_now().await;
     }

@@ -10,8 +10,9 @@ use std::sync::{Arc, OnceLock};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::budget::admit;
 use super::error::{ApiError, FieldError};
-use super::ops::{Plan, check_bisect, gust};
+use super::ops::{check_bisect, gust};
 use super::request::{
     AccidentProbabilityRequest, CharacteristicWindRequest, CrossingProbabilityRequest, GustBlock, ModelBlocks,
     SearchBlock, SpeedLimitsRequest, VehicleBlock,
@@ -39,7 +40,6 @@ pub struct AccidentProbabilityPlan {
     pub outcomes_at_each_speed: bool,
     pub search: SearchSetup,
 }
-impl Plan for AccidentProbabilityPlan {}
 
 /// A validated characteristic-wind request.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -48,7 +48,6 @@ pub struct CharacteristicWindPlan {
     pub vehicle_speeds_kmh: Vec<f64>,
     pub gusts: GustGrid,
 }
-impl Plan for CharacteristicWindPlan {}
 
 /// A validated speed-limit request.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -66,7 +65,6 @@ pub struct SpeedLimitsPlan {
     pub signage: Signage,
     pub search: SearchSetup,
 }
-impl Plan for SpeedLimitsPlan {}
 
 /// A validated crossing-probability request.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -76,7 +74,6 @@ pub struct CrossingProbabilityPlan {
     pub sampling: Sampling,
     pub speeds: SearchSetup,
 }
-impl Plan for CrossingProbabilityPlan {}
 
 /// A number of road seeds: 20 by default, at most `limits.max_seeds`.
 fn seeds(field: &str, value: Option<usize>, limits: &setup::Limits) -> Result<usize, FieldError> {
@@ -116,14 +113,17 @@ pub fn plan_accident_probability(
         )
         .into());
     }
-    Ok(AccidentProbabilityPlan {
-        setup,
-        gust_speed_ms,
-        seeds,
-        quantiles,
-        outcomes_at_each_speed,
-        search,
-    })
+    admit(
+        AccidentProbabilityPlan {
+            setup,
+            gust_speed_ms,
+            seeds,
+            quantiles,
+            outcomes_at_each_speed,
+            search,
+        },
+        limits,
+    )
 }
 
 /// Builds the model of one road seed.
@@ -241,11 +241,14 @@ pub fn plan_characteristic_wind(
         )
         .into());
     }
-    Ok(CharacteristicWindPlan {
-        setup,
-        vehicle_speeds_kmh: speeds,
-        gusts,
-    })
+    admit(
+        CharacteristicWindPlan {
+            setup,
+            vehicle_speeds_kmh: speeds,
+            gusts,
+        },
+        limits,
+    )
 }
 
 /// Runs a characteristic-wind plan.
@@ -445,19 +448,7 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     )?;
     setup::check_trajectory_length(&classes[0].1, &sampling, search.min_speed_kmh, limits)?;
     let both_directions = req.both_directions.unwrap_or(true);
-    // Every class samples its bands × directions (mirror images once) on its own roads.
     let directions = traffic_directions(gust_direction_deg, both_directions);
-    let cases: Vec<GustCase> = readings
-        .iter()
-        .flat_map(|r| directions.iter().map(move |d| (*r, *d)))
-        .map(|(r, d)| GustCase {
-            gust_ms: r,
-            gust: gust_toward(&classes[0].1, d),
-        })
-        .collect();
-    // Every class of the fleet is the truck builder's, symmetric about its centre plane.
-    let distinct = crossing::distinct_case_count(&cases, true) * classes.len();
-    setup::check_sampling_cost(&classes[0].1, &sampling, &search.grid(), distinct, limits)?;
     let searches = readings.len() * classes.len() * directions.len();
     if searches > limits.max_sweep_combinations {
         // Name the list that makes the product large.
@@ -472,21 +463,44 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
         )
         .into());
     }
-    Ok(SpeedLimitsPlan {
-        classes,
-        readings,
-        gust_unit,
-        gust_direction_deg,
-        both_directions,
-        margin: MarginSetup {
-            gust_factor,
-            speed_margin_kmh,
-            acceptable_probability: sampling.acceptable_probability,
+    admit(
+        SpeedLimitsPlan {
+            classes,
+            readings,
+            gust_unit,
+            gust_direction_deg,
+            both_directions,
+            margin: MarginSetup {
+                gust_factor,
+                speed_margin_kmh,
+                acceptable_probability: sampling.acceptable_probability,
+            },
+            sampling,
+            signage,
+            search,
         },
-        sampling,
-        signage,
-        search,
-    })
+        limits,
+    )
+}
+
+/// The distinct gust cases one class of an advisory samples on a rough road: bands ×
+/// directions, a mirror image once (every class of the fleet is the truck builder's,
+/// symmetric about its centre plane).
+pub(crate) fn distinct_cases(plan: &SpeedLimitsPlan) -> usize {
+    let first = &plan.classes[0].1;
+    let cases: Vec<GustCase> = plan
+        .readings
+        .iter()
+        .flat_map(|r| {
+            traffic_directions(plan.gust_direction_deg, plan.both_directions)
+                .into_iter()
+                .map(move |d| GustCase {
+                    gust_ms: *r,
+                    gust: gust_toward(first, d),
+                })
+        })
+        .collect();
+    crossing::distinct_case_count(&cases, true)
 }
 
 /// How strict a posting is: closed < restricted (by limit) < open.
@@ -730,7 +744,6 @@ pub fn plan_crossing_probability(
     })?;
     check_run_length(&setup, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
     setup::check_trajectory_length(&setup, &sampling, speeds.min_speed_kmh, limits)?;
-    setup::check_sampling_cost(&setup, &sampling, &speeds.grid(), 1, limits)?;
     let windows = speeds.grid().len() * sampling.max_entries;
     if windows > limits.max_runs_per_request {
         return Err(FieldError::range(
@@ -743,12 +756,15 @@ pub fn plan_crossing_probability(
         )
         .into());
     }
-    Ok(CrossingProbabilityPlan {
-        setup,
-        gust_speed_ms,
-        sampling,
-        speeds,
-    })
+    admit(
+        CrossingProbabilityPlan {
+            setup,
+            gust_speed_ms,
+            sampling,
+            speeds,
+        },
+        limits,
+    )
 }
 
 /// Runs a crossing-probability plan: every grid speed in parallel.

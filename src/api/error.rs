@@ -63,9 +63,84 @@ pub enum ApiError {
     /// The model refused the inputs or could not complete the run.
     #[error("the model could not answer: {0}")]
     Model(ModelError),
+    /// The request's worst-case work exceeds the configured budget: refused before it runs.
+    #[error("over budget: {0}")]
+    OverBudget(Box<OverBudget>),
     /// An answer could not be drawn as a chart (a bug).
     #[error("the answer could not be drawn: {0}")]
     Render(String),
+}
+
+/// A request refused because its worst-case work ([`crate::model::cost::Work`]) exceeds the
+/// budget of `limits.max_steps_per_request` or `limits.max_road_points_per_request`.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error(
+    "this request needs up to {needed:.0} {what} in the worst case; the budget is {limit:.0} ({limit_name}). It is large by {}",
+    dimensions_text(dimensions)
+)]
+pub struct OverBudget {
+    /// What is counted: `integration steps` or `road points`.
+    pub what: &'static str,
+    /// The configuration key of the bound.
+    pub limit_name: &'static str,
+    pub limit: f64,
+    pub needed: f64,
+    /// The request fields that make it large, with their values (a count for a list or a
+    /// grid, else the field's value), the first the most direct to change.
+    pub dimensions: Vec<(&'static str, f64)>,
+}
+
+fn dimensions_text(d: &[(&'static str, f64)]) -> String {
+    d.iter()
+        .map(|(f, v)| format!("{f} = {v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl OverBudget {
+    /// The refusal of `work` for the bound it exceeds.
+    pub fn new(
+        exceeded: crate::model::cost::Exceeded,
+        work: crate::model::cost::Work,
+        budget: crate::model::cost::Budget,
+        dimensions: Vec<(&'static str, f64)>,
+    ) -> Self {
+        use crate::model::cost::Exceeded;
+        let (what, limit_name, limit, needed) = match exceeded {
+            Exceeded::Steps => (
+                "integration steps",
+                "limits.max_steps_per_request",
+                budget.max_steps,
+                work.steps,
+            ),
+            Exceeded::RoadPoints => (
+                "road points",
+                "limits.max_road_points_per_request",
+                budget.max_road_points,
+                work.road_points,
+            ),
+        };
+        Self {
+            what,
+            limit_name,
+            limit,
+            needed,
+            dimensions,
+        }
+    }
+
+    /// The field to change first.
+    pub fn field(&self) -> &'static str {
+        self.dimensions.first().map(|d| d.0).unwrap_or("body")
+    }
+
+    /// The allowed amount, as an error states it.
+    pub fn allowed(&self) -> String {
+        format!(
+            "a request of at most {:.0} {} in the worst case ({})",
+            self.limit, self.what, self.limit_name
+        )
+    }
 }
 
 /// The request field a model error is about, in the request's dotted names: what a client

@@ -7,6 +7,7 @@
 //! ([`ops::run_simulate`], …) → response. The decision-support operations (Monte Carlo, the
 //! characteristic wind curve, the speed-limit advisory) follow the same shape in [`decision`].
 
+pub mod budget;
 pub mod decision;
 pub mod error;
 pub mod ops;

@@ -9,6 +9,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::budget::admit;
 use super::error::{ApiError, FieldError};
 use super::request::{AccidentSpeedRequest, ModelBlocks, RoadBlock, RoadClassName, SimulateRequest, SweepRequest};
 use super::response::{AccidentSpeedResponse, SearchReport, SimulateResponse, SweepResponse, SweepRow};
@@ -23,6 +24,13 @@ pub trait Plan: Serialize {
     fn canonical_key(&self) -> String {
         serde_json::to_string(self).unwrap_or_default()
     }
+
+    /// The worst-case work of running the plan ([`crate::model::cost`]; each operation's in
+    /// [`super::budget`]).
+    fn work(&self) -> crate::model::cost::Work;
+
+    /// The request fields that make the work large, with their values, the most direct first.
+    fn large_by(&self) -> Vec<super::budget::Dimension>;
 }
 
 /// A validated `simulate` request.
@@ -34,7 +42,6 @@ pub struct SimulatePlan {
     pub decimation: usize,
     pub include_run_in: bool,
 }
-impl Plan for SimulatePlan {}
 
 /// A validated `accident-speed` request.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -43,7 +50,6 @@ pub struct AccidentSpeedPlan {
     pub gust_speed_ms: f64,
     pub search: SearchSetup,
 }
-impl Plan for AccidentSpeedPlan {}
 
 /// A validated `sweep` request.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -57,7 +63,6 @@ pub struct SweepPlan {
     pub fixed_damping_scale: Option<f64>,
     pub search: SearchSetup,
 }
-impl Plan for SweepPlan {}
 
 /// Checks a gust speed (m/s).
 pub(crate) fn gust(field: &str, value: f64) -> Result<f64, FieldError> {
@@ -114,13 +119,16 @@ pub fn plan_simulate(req: &SimulateRequest, ctx: &Context) -> Result<SimulatePla
         )
         .into());
     }
-    Ok(SimulatePlan {
-        setup,
-        vehicle_speed_kmh,
-        gust_speed_ms,
-        decimation,
-        include_run_in,
-    })
+    admit(
+        SimulatePlan {
+            setup,
+            vehicle_speed_kmh,
+            gust_speed_ms,
+            decimation,
+            include_run_in,
+        },
+        limits,
+    )
 }
 
 /// Runs a `simulate` plan.
@@ -163,11 +171,14 @@ pub fn plan_accident_speed(req: &AccidentSpeedRequest, ctx: &Context) -> Result<
     let search = setup::search(&req.search, limits)?;
     check_bisect(&setup, &search, "search.method")?;
     check_run_length(&setup, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
-    Ok(AccidentSpeedPlan {
-        setup,
-        gust_speed_ms,
-        search,
-    })
+    admit(
+        AccidentSpeedPlan {
+            setup,
+            gust_speed_ms,
+            search,
+        },
+        limits,
+    )
 }
 
 /// Runs an `accident-speed` plan.
@@ -283,14 +294,17 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
         check_bisect(&row, &search, "search.method")?;
         check_run_length(&row, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
     }
-    Ok(SweepPlan {
-        fixed_damping_scale: req.vehicle.damping_scale.map(|_| setup.vehicle.damping_scale),
-        setup,
-        gust_speeds_ms,
-        roads,
-        suspension_scales,
-        search,
-    })
+    admit(
+        SweepPlan {
+            fixed_damping_scale: req.vehicle.damping_scale.map(|_| setup.vehicle.damping_scale),
+            setup,
+            gust_speeds_ms,
+            roads,
+            suspension_scales,
+            search,
+        },
+        limits,
+    )
 }
 
 /// Runs a `sweep` plan: every combination in parallel on all cores.

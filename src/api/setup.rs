@@ -18,7 +18,7 @@ use super::vehicles::{self, Fleet, PRESET_XU_GUO_TRUCK};
 use crate::model::ModelError;
 use crate::model::accident::{Criteria, SearchMethod, SpeedGrid};
 use crate::model::aero::{Aero, CoefficientModel, CoefficientTable, Convention};
-use crate::model::crossing::{self, Sampling};
+use crate::model::crossing::Sampling;
 use crate::model::integrator::WilsonSettings;
 use crate::model::road::{self, IsoClass, RoadClass, RoadProfile, RoadReading, RoadSpec};
 use crate::model::simulate::{Gust, GustShape, Model};
@@ -52,9 +52,11 @@ pub struct Limits {
     pub max_runs_per_request: usize,
     /// Most gust entry points at one speed (`sampling.max_entries`).
     pub max_entries_per_speed: usize,
-    /// Most integration steps a `/crossing-probability` or rough-road `/speed-limits` request
-    /// may need in the worst case (every speed sampled in full, every window run to its end).
+    /// Most integration steps any solver request may need in the worst case (every search
+    /// evaluating all it may, every window run to its end; [`crate::model::cost`]).
     pub max_steps_per_request: f64,
+    /// Most road-profile points any solver request may generate in the worst case.
+    pub max_road_points_per_request: f64,
 }
 
 impl Default for Limits {
@@ -70,7 +72,8 @@ impl Default for Limits {
             max_seeds: 1_000,
             max_runs_per_request: 100_000,
             max_entries_per_speed: 2_000,
-            max_steps_per_request: 60e6,
+            max_steps_per_request: 45e6,
+            max_road_points_per_request: 64e6,
         }
     }
 }
@@ -574,52 +577,6 @@ pub fn check_trajectory_length(
             format!(
                 "a count that keeps one road's trajectory within {} steps at {speed_kmh} km/h (this needs {steps})",
                 limits.max_steps_per_run
-            ),
-        ));
-    }
-    Ok(())
-}
-
-/// Checks the worst-case work of sampling gust entries at every speed of `grid` for `cases`
-/// distinct gusts ([`crossing::worst_case_steps`]) against `limits.max_steps_per_request`.
-pub fn check_sampling_cost(
-    setup: &ModelSetup,
-    sampling: &Sampling,
-    grid: &SpeedGrid,
-    cases: usize,
-    limits: &Limits,
-) -> Result<(), FieldError> {
-    if setup.road.roughness_coefficient_m3 == 0.0 {
-        return Ok(());
-    }
-    let r = &setup.road;
-    let end_m = r.start_m + (r.points as f64 - 1.0) * r.length_m / r.points as f64;
-    let usable_m = end_m - setup.vehicle.parameters.front_axle_to_cg_m;
-    let window = setup.criteria.window_samples(setup.solver.dt_s);
-    let steps: f64 = (0..grid.len())
-        .map(|k| {
-            crossing::worst_case_steps(
-                sampling,
-                grid.speed_kmh(k),
-                cases,
-                r.run_in_m,
-                usable_m,
-                window,
-                setup.solver.dt_s,
-            )
-        })
-        .sum();
-    if steps > limits.max_steps_per_request {
-        return Err(FieldError::range(
-            "sampling.max_entries",
-            sampling.max_entries as f64,
-            format!(
-                "a request of at most {:.0} integration steps in the worst case (this one: {steps:.0}, from {} grid speeds × {} gusts × {} entries, Δt = {} s)",
-                limits.max_steps_per_request,
-                grid.len(),
-                cases,
-                sampling.max_entries,
-                setup.solver.dt_s
             ),
         ));
     }

@@ -174,14 +174,22 @@ pub fn worst_case_steps(
     let metres_per_step = speed_kmh / 3.6 * dt_s;
     let spacing = sampling.spacing_samples(dt_s, window) as f64;
     let run_in = (run_in_m / metres_per_step).ceil();
+    let roads = worst_case_roads(sampling, speed_kmh, usable_m, window, dt_s);
+    let entries = sampling.max_entries as f64;
+    roads * run_in + entries * spacing + cases as f64 * entries * window as f64
+}
+
+/// The most roads (seeds) sampling at `speed_kmh` may generate: its entries, as many to a
+/// road as fit on the usable length (at most `sampling.entries_per_road`).
+pub fn worst_case_roads(sampling: &Sampling, speed_kmh: f64, usable_m: f64, window: usize, dt_s: f64) -> f64 {
+    let metres_per_step = speed_kmh / 3.6 * dt_s;
+    let spacing = sampling.spacing_samples(dt_s, window) as f64;
     let fit = ((usable_m / metres_per_step - window as f64) / spacing)
         .floor()
         .max(0.0)
         + 1.0;
     let per_road = fit.min(sampling.entries_per_road as f64);
-    let entries = sampling.max_entries as f64;
-    let roads = (entries / per_road).ceil();
-    roads * run_in + entries * spacing + cases as f64 * entries * window as f64
+    (sampling.max_entries as f64 / per_road).ceil()
 }
 
 /// How many of `cases` differ (mirror images count once when `mirror_symmetric`): the gusts

@@ -4,12 +4,14 @@
 //! data and its assembly), [`road`] (§6), [`aero`] (§5, §8), [`integrator`] (§7, Wilson-θ),
 //! [`simulate`] (§7, one run through the gust) and [`accident`] (§1, criteria and the search).
 //! Beyond the paper: [`risk`] (Monte Carlo over road seeds, the characteristic wind curve),
-//! [`crossing`] (the accident probability per crossing and the safe speed it gives) and
+//! [`crossing`] (the accident probability per crossing and the safe speed it gives),
+//! [`cost`] (the worst-case work of a computation, known before it runs) and
 //! [`advisory`] (units, margins and the posted limit).
 
 pub mod accident;
 pub mod advisory;
 pub mod aero;
+pub mod cost;
 pub mod crossing;
 pub mod error;
 pub mod integrator;

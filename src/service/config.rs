@@ -52,14 +52,22 @@ pub struct ServerConfig {
     pub cors_allowed_origins: Vec<String>,
 }
 
-/// The solver pool.
+/// The solver pool ([`super::pool`]: a small lane and a large lane).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolverConfig {
-    /// Solver runs at once; 0 means one per core.
+    /// Small solver runs at once; 0 means one per core.
     pub workers: usize,
-    /// Requests that may wait for a worker.
+    /// Small requests that may wait for a worker.
     pub queue_capacity: usize,
+    /// Requests of at most this many worst-case steps take the small lane.
+    pub small_request_steps: f64,
+    /// Worst-case steps of large requests running at once; 0 means `limits.max_steps_per_request`.
+    pub large_steps_in_flight: f64,
+    /// Large requests that may wait.
+    pub large_queue_capacity: usize,
+    /// Threads of one large request; 0 means one per core.
+    pub threads_per_large_request: usize,
 }
 
 /// The result cache.
@@ -120,6 +128,8 @@ impl Config {
             ("server.readiness_grace_s", s.readiness_grace_s),
             ("server.shutdown_drain_s", s.shutdown_drain_s),
             ("cache.ttl_s", self.cache.ttl_s),
+            ("solver.small_request_steps", self.solver.small_request_steps),
+            ("solver.large_steps_in_flight", self.solver.large_steps_in_flight),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("{name} = {v} must be a finite number of seconds, 0 or more"));
@@ -159,10 +169,34 @@ impl Config {
     /// Solver workers in force (the configured count, or one per core).
     pub fn workers(&self) -> usize {
         match self.solver.workers {
-            0 => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+            0 => cores(),
             n => n,
         }
     }
+
+    /// The solver pool's sizes in force.
+    pub fn pool_settings(&self) -> super::pool::PoolSettings {
+        let s = &self.solver;
+        super::pool::PoolSettings {
+            small_workers: self.workers(),
+            small_queue: s.queue_capacity,
+            small_request_steps: s.small_request_steps,
+            large_steps_in_flight: if s.large_steps_in_flight > 0.0 {
+                s.large_steps_in_flight
+            } else {
+                self.limits.max_steps_per_request
+            },
+            large_queue: s.large_queue_capacity,
+            threads_per_large_job: match s.threads_per_large_request {
+                0 => cores(),
+                n => n,
+            },
+        }
+    }
+}
+
+fn cores() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
 #[cfg(test)]

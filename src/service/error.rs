@@ -96,6 +96,17 @@ impl AppError {
                 AppError::TimedOut { limit_s: f64::NAN }.to_problem()
             }
             AppError::Api(ApiError::Render(_)) => AppError::Internal.to_problem(),
+            AppError::Api(ApiError::OverBudget(o)) => problem(
+                S::UNPROCESSABLE_ENTITY,
+                "over-budget",
+                "Request too large to run",
+                o.to_string(),
+                Some(&FieldError::new(
+                    o.field(),
+                    "makes the request large",
+                    Some(o.allowed()),
+                )),
+            ),
             AppError::Api(ApiError::Model(m)) => problem(
                 S::UNPROCESSABLE_ENTITY,
                 "model-cannot-answer",

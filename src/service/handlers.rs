@@ -94,15 +94,22 @@ fn timed_out(state: &AppState) -> AppError {
     }
 }
 
-/// Runs `job` in the bounded pool by the request's `deadline`: solver runs and the drawing of
-/// charts and tables alike, so that no request's work escapes the pool's bound.
-async fn pooled<R, F>(state: &AppState, what: &'static str, deadline: Instant, job: F) -> Result<R, AppError>
+/// Runs `job`, of worst-case `cost_steps`, in the bounded pool by the request's `deadline`:
+/// solver runs and the drawing of charts and tables (cost 0) alike, so that no request's work
+/// escapes the pool's bound.
+async fn pooled<R, F>(
+    state: &AppState,
+    what: &'static str,
+    deadline: Instant,
+    cost_steps: f64,
+    job: F,
+) -> Result<R, AppError>
 where
     R: Send + 'static,
     F: FnOnce(Cancel) -> R + Send + 'static,
 {
     let timeout = deadline.saturating_duration_since(Instant::now());
-    match state.pool.run(timeout, job).await {
+    match state.pool.run(cost_steps, timeout, job).await {
         Ok(value) => Ok(value),
         Err(PoolError::Full) => {
             state.metrics.rejected();
@@ -117,15 +124,21 @@ where
     }
 }
 
-/// Runs a solver job in the pool by the request's `deadline` and serialises its answer,
-/// counting what happened.
-async fn solve<T, F>(state: &AppState, operation: &'static str, deadline: Instant, job: F) -> Result<Bytes, AppError>
+/// Runs a solver job of worst-case `cost_steps` in the pool by the request's `deadline` and
+/// serialises its answer, counting what happened.
+async fn solve<T, F>(
+    state: &AppState,
+    operation: &'static str,
+    deadline: Instant,
+    cost_steps: f64,
+    job: F,
+) -> Result<Bytes, AppError>
 where
     T: Serialize,
     F: FnOnce(&Cancel) -> Result<T, ApiError> + Send + 'static,
 {
     let fault = state.fault.clone();
-    let (answer, solve) = pooled(state, operation, deadline, move |cancel| {
+    let (answer, solve) = pooled(state, operation, deadline, cost_steps, move |cancel| {
         fault.fire(operation);
         let started = std::time::Instant::now();
         let answer = job(&cancel);
@@ -153,9 +166,11 @@ where
     F: FnOnce(&P, &Cancel) -> Result<T, ApiError> + Send + 'static,
 {
     let key = format!("{operation}:{}", plan.canonical_key());
-    let lookup = state
-        .cache
-        .get_or_compute(key, solve(state, operation, deadline, move |cancel| run(&plan, cancel)));
+    let cost = plan.work().steps;
+    let lookup = state.cache.get_or_compute(
+        key,
+        solve(state, operation, deadline, cost, move |cancel| run(&plan, cancel)),
+    );
     let (body, lookup) = tokio::time::timeout_at(deadline.into(), lookup)
         .await
         .map_err(|_| timed_out(state))?
@@ -201,7 +216,7 @@ where
     if format == OutputFormat::Json {
         return Ok(json_response(json, cache));
     }
-    let drawn = pooled(state, "render", deadline, move |_| {
+    let drawn = pooled(state, "render", deadline, 0.0, move |_| {
         format::draw(&json, format, &renderers)
     })
     .await?;
@@ -251,7 +266,8 @@ where
         let (json, lookup) = cached(state, e.operation, deadline, plan, run).await?;
         answer(state, deadline, json, Some(lookup), format, e.renderers).await
     } else {
-        let json = solve(state, e.operation, deadline, move |cancel| run(&plan, cancel)).await?;
+        let cost = plan.work().steps;
+        let json = solve(state, e.operation, deadline, cost, move |cancel| run(&plan, cancel)).await?;
         answer(state, deadline, json, None, format, e.renderers).await
     }
 }

@@ -68,7 +68,7 @@ pub struct AppState {
 impl AppState {
     /// Fresh state for a configuration.
     pub fn new(config: Config) -> Self {
-        let pool = SolverPool::new(config.workers(), config.solver.queue_capacity);
+        let pool = SolverPool::with_settings(config.pool_settings());
         let cache = ResultCache::new(
             config.cache.max_entries,
             config.cache.max_bytes,

@@ -1,19 +1,34 @@
-//! The solver pool: bounded concurrency on tokio's blocking threads.
+//! The solver pool: bounded concurrency on tokio's blocking threads, admission by cost.
 //!
-//! tokio's blocking pool is unbounded, so a semaphore with one permit per worker bounds the
-//! solver runs, and a queue counter bounds the requests waiting for a permit: past it the pool
-//! refuses at once (the handler answers 503 with `Retry-After`) instead of queueing without
-//! bound. The permit moves into the blocking job and is released when the job really ends, so
-//! a request that times out cannot free a slot its run still occupies; it sets the run's
-//! cancellation flag instead, and the run stops within 64 steps.
+//! Every job states its worst-case work in integration steps ([`crate::model::cost`], computed
+//! at validation). Two lanes take them (docs/reliability.md §8):
+//!
+//! * **small** jobs (at most `solver.small_request_steps`, and every chart or table drawn) take
+//!   one of `solver.workers` permits and run on their blocking thread at [`SOLVER_NICE`]; their
+//!   parallel parts use rayon's global pool, which only small jobs use;
+//! * **large** jobs take permits weighted in steps from `solver.large_steps_in_flight` (by default
+//!   the request budget: one largest request at a time, or several smaller ones), and each runs
+//!   in a rayon pool of its own (`solver.threads_per_large_request` threads) at [`LARGE_NICE`].
+//!
+//! So a large request's parallel work never queues in front of a small request's: they share no
+//! work queue, and the kernel's scheduler shares the cores by nice value, which favours the
+//! small lane about three to one. tokio's semaphores are fair (first come, first served) within
+//! a lane; a large request waiting for steps never holds up a small one.
+//!
+//! A queue counter per lane bounds the requests waiting for permits: past it the pool refuses
+//! at once (the handler answers 503 with `Retry-After`) instead of queueing without bound. The
+//! permit moves into the blocking job and is released when the job really ends, so a request
+//! that times out cannot free a slot its run still occupies; it sets the run's cancellation
+//! flag instead, and the run stops within 64 steps.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
-use tokio::sync::Semaphore;
+use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 use tokio::time::Instant;
 
+use crate::api::Limits;
 use crate::model::simulate::Cancel;
 
 /// Why a job did not produce a result.
@@ -27,69 +42,154 @@ pub enum PoolError {
     Panicked,
 }
 
-/// Bounded solver concurrency.
+/// How the pool is sized (from `[solver]` of the configuration).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoolSettings {
+    /// Small jobs at once.
+    pub small_workers: usize,
+    /// Small jobs that may wait.
+    pub small_queue: usize,
+    /// The most worst-case steps of a small job.
+    pub small_request_steps: f64,
+    /// Worst-case steps of large jobs running at once.
+    pub large_steps_in_flight: f64,
+    /// Large jobs that may wait.
+    pub large_queue: usize,
+    /// Rayon threads of one large job.
+    pub threads_per_large_job: usize,
+}
+
+impl PoolSettings {
+    /// `workers` small workers with `queue` places and a large lane as wide as the cores,
+    /// taking one job of `budget_steps` at a time.
+    pub fn simple(workers: usize, queue: usize, budget_steps: f64) -> Self {
+        let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+        Self {
+            small_workers: workers,
+            small_queue: queue,
+            small_request_steps: 2e6,
+            large_steps_in_flight: budget_steps,
+            large_queue: queue,
+            threads_per_large_job: cores,
+        }
+    }
+}
+
+/// Permits of the large lane are counted in thousands of steps (a semaphore holds `u32`s).
+const STEPS_PER_PERMIT: f64 = 1000.0;
+
+/// One lane: its permits and its waiting count.
 #[derive(Debug)]
-pub struct SolverPool {
+struct Lane {
     permits: Arc<Semaphore>,
-    workers: usize,
+    capacity: u32,
     queue_capacity: usize,
     waiting: AtomicUsize,
+}
+
+impl Lane {
+    fn new(capacity: u32, queue_capacity: usize) -> Self {
+        let capacity = capacity.max(1);
+        Self {
+            permits: Arc::new(Semaphore::new(capacity as usize)),
+            capacity,
+            queue_capacity,
+            waiting: AtomicUsize::new(0),
+        }
+    }
+
+    /// `n` permits (at most the lane's capacity) by `deadline`, or at once if free; `Full` when
+    /// the queue is full.
+    async fn acquire(&self, n: u32, deadline: Instant) -> Result<OwnedSemaphorePermit, PoolError> {
+        let n = n.clamp(1, self.capacity);
+        if let Ok(p) = self.permits.clone().try_acquire_many_owned(n) {
+            return Ok(p);
+        }
+        if self.waiting.fetch_add(1, Ordering::SeqCst) >= self.queue_capacity {
+            self.waiting.fetch_sub(1, Ordering::SeqCst);
+            return Err(PoolError::Full);
+        }
+        let acquired = tokio::time::timeout_at(deadline, self.permits.clone().acquire_many_owned(n)).await;
+        self.waiting.fetch_sub(1, Ordering::SeqCst);
+        match acquired {
+            Ok(Ok(p)) => Ok(p),
+            _ => Err(PoolError::TimedOut),
+        }
+    }
+}
+
+/// Bounded solver concurrency in two lanes.
+#[derive(Debug)]
+pub struct SolverPool {
+    small: Lane,
+    large: Lane,
+    settings: PoolSettings,
     running: Arc<AtomicUsize>,
 }
 
 impl SolverPool {
-    /// A pool of `workers` concurrent jobs with `queue_capacity` waiting places.
+    /// A pool of `workers` concurrent small jobs with `queue_capacity` waiting places, and a
+    /// large lane of one `budget_steps` job at a time ([`PoolSettings::simple`]).
     pub fn new(workers: usize, queue_capacity: usize) -> Self {
-        let workers = workers.max(1);
-        Self {
-            permits: Arc::new(Semaphore::new(workers)),
+        Self::with_settings(PoolSettings::simple(
             workers,
             queue_capacity,
-            waiting: AtomicUsize::new(0),
+            Limits::default().max_steps_per_request,
+        ))
+    }
+
+    /// A pool sized by `settings`.
+    pub fn with_settings(settings: PoolSettings) -> Self {
+        let large_permits = (settings.large_steps_in_flight / STEPS_PER_PERMIT)
+            .ceil()
+            .clamp(1.0, u32::MAX as f64) as u32;
+        Self {
+            small: Lane::new(settings.small_workers.max(1) as u32, settings.small_queue),
+            large: Lane::new(large_permits, settings.large_queue),
+            settings,
             running: Arc::new(AtomicUsize::new(0)),
         }
     }
 
-    /// Configured worker count.
+    /// Configured small-lane worker count.
     pub fn workers(&self) -> usize {
-        self.workers
+        self.small.capacity as usize
     }
 
-    /// Requests waiting for a worker now.
+    /// Requests waiting for a worker now (both lanes).
     pub fn queue_depth(&self) -> usize {
-        self.waiting.load(Ordering::Relaxed)
+        self.small.waiting.load(Ordering::Relaxed) + self.large.waiting.load(Ordering::Relaxed)
     }
 
-    /// Jobs running now.
+    /// Jobs running now (both lanes).
     pub fn running(&self) -> usize {
         self.running.load(Ordering::Relaxed)
     }
 
-    /// Runs `job` on a blocking thread once a worker is free, within `timeout` of now.
+    /// Whether a job of `cost_steps` takes the large lane.
+    pub fn is_large(&self, cost_steps: f64) -> bool {
+        cost_steps > self.settings.small_request_steps
+    }
+
+    /// Runs `job`, whose worst case is `cost_steps` integration steps, on a blocking thread
+    /// once its lane admits it, within `timeout` of now.
     ///
     /// The job receives the cancellation flag that a timeout sets. The current tracing span
     /// goes with the job, so its log lines keep the request id.
-    pub async fn run<T, F>(&self, timeout: Duration, job: F) -> Result<T, PoolError>
+    pub async fn run<T, F>(&self, cost_steps: f64, timeout: Duration, job: F) -> Result<T, PoolError>
     where
         F: FnOnce(Cancel) -> T + Send + 'static,
         T: Send + 'static,
     {
         let deadline = Instant::now() + timeout;
-        let permit = match self.permits.clone().try_acquire_owned() {
-            Ok(p) => p,
-            Err(_) => {
-                if self.waiting.fetch_add(1, Ordering::SeqCst) >= self.queue_capacity {
-                    self.waiting.fetch_sub(1, Ordering::SeqCst);
-                    return Err(PoolError::Full);
-                }
-                let acquired = tokio::time::timeout_at(deadline, self.permits.clone().acquire_owned()).await;
-                self.waiting.fetch_sub(1, Ordering::SeqCst);
-                match acquired {
-                    Ok(Ok(p)) => p,
-                    _ => return Err(PoolError::TimedOut),
-                }
-            }
+        let large = self.is_large(cost_steps);
+        let permit = if large {
+            let n = (cost_steps / STEPS_PER_PERMIT).ceil().min(u32::MAX as f64) as u32;
+            self.large.acquire(n, deadline).await?
+        } else {
+            self.small.acquire(1, deadline).await?
         };
+        let threads = self.settings.threads_per_large_job.max(1);
         let cancel = Cancel::new();
         let job_cancel = cancel.clone();
         let span = tracing::Span::current();
@@ -100,7 +200,25 @@ impl SolverPool {
             let _entered = span.enter();
             // Released when the job ends, whatever happens to the request that started it.
             let _slot = SlotGuard(permit, running);
-            job(job_cancel)
+            if large {
+                // A rayon pool of the job's own: its parallel work queues behind nobody's and
+                // nobody's behind it. (Failing to start threads, it runs on this one.)
+                let span = tracing::Span::current();
+                match rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|i| format!("gustlimit-large-{i}"))
+                    .start_handler(|_| set_thread_nice(LARGE_NICE))
+                    .build()
+                {
+                    Ok(pool) => pool.install(move || {
+                        let _entered = span.enter();
+                        job(job_cancel)
+                    }),
+                    Err(_) => job(job_cancel),
+                }
+            } else {
+                job(job_cancel)
+            }
         });
         // If the request goes away (the client disconnects and the handler is dropped), the
         // run is cancelled too rather than finishing for nobody.
@@ -122,15 +240,27 @@ impl SolverPool {
 /// `/metrics` and cache hits keep their latency while every core is solving.
 pub const SOLVER_NICE: i32 = 10;
 
-/// Lowers the calling thread's scheduling priority to [`SOLVER_NICE`] (Linux: nice values are
-/// per thread). Used for the blocking threads that run solver jobs and for rayon's workers.
+/// Nice value of a large job's threads: below the small jobs', so that the kernel gives a
+/// small job about three times a large thread's share of a core (weights 110 and 36).
+pub const LARGE_NICE: i32 = 15;
+
+/// Lowers the calling thread's scheduling priority to [`SOLVER_NICE`]. Used for the blocking
+/// threads that run solver jobs and for rayon's global workers.
 pub fn lower_thread_priority() {
+    set_thread_nice(SOLVER_NICE);
+}
+
+/// Sets the calling thread's nice value (Linux: nice values are per thread). Raising it needs
+/// no privilege; a failure leaves the priority as it was.
+pub fn set_thread_nice(nice: i32) {
     #[cfg(target_os = "linux")]
-    // SAFETY: gettid and setpriority take no pointers; a failure leaves the priority as it was.
+    // SAFETY: gettid and setpriority take no pointers.
     unsafe {
         let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
-        let _ = libc::setpriority(libc::PRIO_PROCESS, tid, SOLVER_NICE);
+        let _ = libc::setpriority(libc::PRIO_PROCESS, tid, nice);
     }
+    #[cfg(not(target_os = "linux"))]
+    let _ = nice;
 }
 
 /// Cancels a run when dropped while still armed.
@@ -145,7 +275,7 @@ impl Drop for CancelOnDrop {
 }
 
 /// Holds a worker's permit and its place in the running count until the job ends.
-struct SlotGuard(#[allow(dead_code)] tokio::sync::OwnedSemaphorePermit, Arc<AtomicUsize>);
+struct SlotGuard(#[allow(dead_code)] OwnedSemaphorePermit, Arc<AtomicUsize>);
 
 impl Drop for SlotGuard {
     fn drop(&mut self) {
@@ -162,29 +292,32 @@ mod tests {
         let pool = Arc::new(SolverPool::new(1, 1));
         let (tx, rx) = std::sync::mpsc::channel::<()>();
         let p = pool.clone();
-        let first = tokio::spawn(async move { p.run(Duration::from_secs(10), move |_| rx.recv().ok()).await });
+        let first = tokio::spawn(async move { p.run(0.0, Duration::from_secs(10), move |_| rx.recv().ok()).await });
         while pool.running() == 0 {
             tokio::task::yield_now().await;
         }
         let p = pool.clone();
-        let second = tokio::spawn(async move { p.run(Duration::from_secs(10), |_| 2).await });
+        let second = tokio::spawn(async move { p.run(0.0, Duration::from_secs(10), |_| 2).await });
         while pool.queue_depth() == 0 {
             tokio::task::yield_now().await;
         }
         let started = std::time::Instant::now();
-        assert_eq!(pool.run(Duration::from_secs(10), |_| 3).await, Err(PoolError::Full));
+        assert_eq!(
+            pool.run(0.0, Duration::from_secs(10), |_| 3).await,
+            Err(PoolError::Full)
+        );
         assert!(started.elapsed() < Duration::from_millis(50), "refused at once");
         tx.send(()).unwrap();
         assert_eq!(first.await.unwrap(), Ok(Some(())));
         assert_eq!(second.await.unwrap(), Ok(2));
-        assert_eq!(pool.run(Duration::from_secs(1), |_| 4).await, Ok(4));
+        assert_eq!(pool.run(0.0, Duration::from_secs(1), |_| 4).await, Ok(4));
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn a_timeout_cancels_the_job_and_frees_its_slot() {
         let pool = SolverPool::new(1, 0);
         let r = pool
-            .run(Duration::from_millis(50), |cancel: Cancel| {
+            .run(0.0, Duration::from_millis(50), |cancel: Cancel| {
                 while !cancel.is_cancelled() {
                     std::thread::sleep(Duration::from_millis(1));
                 }
@@ -200,7 +333,7 @@ mod tests {
             );
             tokio::time::sleep(Duration::from_millis(1)).await;
         }
-        assert_eq!(pool.run(Duration::from_secs(1), |_| 7).await, Ok(7));
+        assert_eq!(pool.run(0.0, Duration::from_secs(1), |_| 7).await, Ok(7));
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -209,7 +342,7 @@ mod tests {
         let (seen_tx, seen_rx) = std::sync::mpsc::channel::<bool>();
         let p = pool.clone();
         let request = tokio::spawn(async move {
-            p.run(Duration::from_secs(30), move |cancel: Cancel| {
+            p.run(0.0, Duration::from_secs(30), move |cancel: Cancel| {
                 while !cancel.is_cancelled() {
                     std::thread::sleep(Duration::from_millis(1));
                 }
@@ -227,11 +360,77 @@ mod tests {
         assert_eq!(seen, Ok(true), "the run saw the cancellation");
     }
 
+    fn two_lanes() -> SolverPool {
+        SolverPool::with_settings(PoolSettings {
+            small_workers: 1,
+            small_queue: 4,
+            small_request_steps: 1000.0,
+            large_steps_in_flight: 100_000.0,
+            large_queue: 4,
+            threads_per_large_job: 2,
+        })
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_running_large_job_does_not_hold_up_a_small_one() {
+        let pool = Arc::new(two_lanes());
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let p = pool.clone();
+        // The largest job there can be, holding its lane until told.
+        let large =
+            tokio::spawn(async move { p.run(100_000.0, Duration::from_secs(10), move |_| rx.recv().ok()).await });
+        while pool.running() == 0 {
+            tokio::task::yield_now().await;
+        }
+        // A second large job waits (the lane's steps are taken) ...
+        let p = pool.clone();
+        let waiting = tokio::spawn(async move { p.run(50_000.0, Duration::from_secs(10), |_| 5).await });
+        while pool.queue_depth() == 0 {
+            tokio::task::yield_now().await;
+        }
+        // ... and a small one runs at once, its parallel part included.
+        let small = pool
+            .run(10.0, Duration::from_secs(2), |_| {
+                use rayon::prelude::*;
+                (0..1000u64).into_par_iter().sum::<u64>()
+            })
+            .await;
+        assert_eq!(small, Ok(499_500));
+        tx.send(()).unwrap();
+        assert_eq!(large.await.unwrap(), Ok(Some(())));
+        assert_eq!(waiting.await.unwrap(), Ok(5));
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn large_jobs_are_admitted_by_their_steps_and_run_in_a_pool_of_their_own() {
+        let pool = Arc::new(two_lanes());
+        // Two jobs of half the lane's steps run together: each waits for the other to start.
+        let barrier = Arc::new(std::sync::Barrier::new(2));
+        let job = |b: Arc<std::sync::Barrier>| {
+            move |_| {
+                b.wait();
+                (rayon::current_thread_index().is_some(), rayon::current_num_threads())
+            }
+        };
+        let (a, b) = tokio::join!(
+            pool.run(50_000.0, Duration::from_secs(5), job(barrier.clone())),
+            pool.run(50_000.0, Duration::from_secs(5), job(barrier.clone())),
+        );
+        assert_eq!(a, Ok((true, 2)), "inside a rayon pool of the configured two threads");
+        assert_eq!(b, Ok((true, 2)));
+        // A small job is not in a pool of its own.
+        assert_eq!(
+            pool.run(10.0, Duration::from_secs(5), |_| rayon::current_thread_index())
+                .await,
+            Ok(None)
+        );
+    }
+
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn a_panicking_job_is_reported_and_the_pool_goes_on() {
         let pool = SolverPool::new(1, 0);
-        let r: Result<(), _> = pool.run(Duration::from_secs(1), |_| panic!("injected")).await;
+        let r: Result<(), _> = pool.run(0.0, Duration::from_secs(1), |_| panic!("injected")).await;
         assert_eq!(r, Err(PoolError::Panicked));
-        assert_eq!(pool.run(Duration::from_secs(1), |_| 1).await, Ok(1));
+        assert_eq!(pool.run(0.0, Duration::from_secs(1), |_| 1).await, Ok(1));
     }
 }

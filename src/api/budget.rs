@@ -1,0 +1,313 @@
+//! The cost budget: every plan's worst-case work ([`crate::model::cost`]), and the refusal of a
+//! request whose work exceeds `limits.max_steps_per_request` or
+//! `limits.max_road_points_per_request` before it runs (issue 11).
+//!
+//! Each operation's work is composed here from the model's procedure costs, next to the
+//! request fields that make it large, so that a refusal names what to change.
+
+use super::decision::{AccidentProbabilityPlan, CharacteristicWindPlan, CrossingProbabilityPlan, SpeedLimitsPlan};
+use super::error::{ApiError, OverBudget};
+use super::ops::{AccidentSpeedPlan, Plan, SimulatePlan, SweepPlan};
+use super::setup::{Limits, ModelSetup, SearchSetup};
+use crate::model::cost::{self, Budget, Work};
+use crate::model::crossing::{self, Sampling};
+
+/// The budget of the configured limits.
+pub fn budget(limits: &Limits) -> Budget {
+    Budget {
+        max_steps: limits.max_steps_per_request,
+        max_road_points: limits.max_road_points_per_request,
+    }
+}
+
+/// `plan` if its worst-case work is within the budget, else the refusal naming the fields
+/// that make it large.
+pub fn admit<P: Plan>(plan: P, limits: &Limits) -> Result<P, ApiError> {
+    let work = plan.work();
+    match budget(limits).exceeded_by(&work) {
+        None => Ok(plan),
+        Some(exceeded) => Err(ApiError::OverBudget(Box::new(OverBudget::new(
+            exceeded,
+            work,
+            budget(limits),
+            plan.large_by(),
+        )))),
+    }
+}
+
+/// A request field and its value, as a dimension of a request's size.
+pub type Dimension = (&'static str, f64);
+
+fn window(setup: &ModelSetup) -> usize {
+    setup.criteria.window_samples(setup.solver.dt_s)
+}
+
+/// The run-in of the model's runs (0 on a smooth road, where a run starts at the gust).
+fn run_in_m(setup: &ModelSetup) -> f64 {
+    if setup.road.roughness_coefficient_m3 > 0.0 {
+        setup.road.run_in_m
+    } else {
+        0.0
+    }
+}
+
+/// One road profile, or none on a smooth road.
+fn road(setup: &ModelSetup) -> Work {
+    if setup.road.roughness_coefficient_m3 > 0.0 {
+        Work::road(setup.road.points as f64)
+    } else {
+        Work::default()
+    }
+}
+
+/// One accident-speed search on the setup's road (its profile generated once).
+fn search(setup: &ModelSetup, search: &SearchSetup) -> Work {
+    Work::steps(cost::search_steps(
+        &search.grid(),
+        search.method,
+        run_in_m(setup),
+        setup.solver.dt_s,
+        window(setup),
+    ))
+}
+
+/// Sampling gust entries at every grid speed for `cases` distinct gusts, its roads included
+/// (roads are shared between speeds: the most any speed needs).
+fn sampling(setup: &ModelSetup, sampling: &Sampling, speeds: &SearchSetup, cases: usize) -> Work {
+    let r = &setup.road;
+    let end_m = r.start_m + (r.points as f64 - 1.0) * r.length_m / r.points as f64;
+    let usable_m = end_m - setup.vehicle.parameters.front_axle_to_cg_m;
+    let (dt_s, window) = (setup.solver.dt_s, window(setup));
+    let grid = speeds.grid();
+    let speeds = (0..grid.len()).map(|k| grid.speed_kmh(k));
+    let steps = speeds
+        .clone()
+        .map(|v| crossing::worst_case_steps(sampling, v, cases, r.run_in_m, usable_m, window, dt_s))
+        .sum();
+    let roads = speeds
+        .map(|v| crossing::worst_case_roads(sampling, v, usable_m, window, dt_s))
+        .fold(0.0, f64::max);
+    Work::steps(steps) + Work::road(roads * r.points as f64)
+}
+
+/// The dimensions every run shares: the time step and the window.
+fn run_dimensions(setup: &ModelSetup) -> [Dimension; 2] {
+    [
+        ("solver.dt_s", setup.solver.dt_s),
+        ("criteria.window_s", setup.criteria.window_s),
+    ]
+}
+
+fn grid_speeds(search: &SearchSetup) -> f64 {
+    search.grid().len() as f64
+}
+
+impl Plan for SimulatePlan {
+    fn work(&self) -> Work {
+        let s = &self.setup;
+        road(s)
+            + Work::steps(cost::run_steps(
+                run_in_m(s),
+                self.vehicle_speed_kmh,
+                s.solver.dt_s,
+                window(s),
+            ))
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = run_dimensions(&self.setup).to_vec();
+        d.extend([
+            ("vehicle_speed_kmh", self.vehicle_speed_kmh),
+            ("road.points", self.setup.road.points as f64),
+        ]);
+        d
+    }
+}
+
+impl Plan for AccidentSpeedPlan {
+    fn work(&self) -> Work {
+        road(&self.setup) + search(&self.setup, &self.search)
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![("search.step_kmh", grid_speeds(&self.search))];
+        d.extend(run_dimensions(&self.setup));
+        d.push(("road.points", self.setup.road.points as f64));
+        d
+    }
+}
+
+impl Plan for SweepPlan {
+    fn work(&self) -> Work {
+        let rows_per_road = (self.gust_speeds_ms.len() * self.suspension_scales.len()) as f64;
+        self.roads
+            .iter()
+            .map(|r| {
+                let s = ModelSetup {
+                    road: r.clone(),
+                    ..self.setup.clone()
+                };
+                road(&s) + search(&s, &self.search).times(rows_per_road)
+            })
+            .sum()
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![
+            ("gust_speeds_ms", self.gust_speeds_ms.len() as f64),
+            ("road_classes", self.roads.len() as f64),
+            ("suspension_scales", self.suspension_scales.len() as f64),
+            ("search.step_kmh", grid_speeds(&self.search)),
+        ];
+        d.extend(run_dimensions(&self.setup));
+        d
+    }
+}
+
+impl Plan for CharacteristicWindPlan {
+    fn work(&self) -> Work {
+        let s = &self.setup;
+        let evaluations = cost::critical_gust_evaluations(&self.gusts) as f64;
+        let steps = self
+            .vehicle_speeds_kmh
+            .iter()
+            .map(|&v| evaluations * cost::run_steps(run_in_m(s), v, s.solver.dt_s, window(s)))
+            .sum();
+        road(s) + Work::steps(steps)
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![
+            ("vehicle_speeds_kmh", self.vehicle_speeds_kmh.len() as f64),
+            ("gusts.resolution_ms", self.gusts.resolution_ms),
+        ];
+        d.extend(run_dimensions(&self.setup));
+        d
+    }
+}
+
+impl Plan for AccidentProbabilityPlan {
+    fn work(&self) -> Work {
+        let s = &self.setup;
+        // A smooth road is one road whatever the seeds (the run is made once).
+        let roads = if s.road.roughness_coefficient_m3 > 0.0 {
+            self.seeds as f64
+        } else {
+            1.0
+        };
+        let mut per_road = search(s, &self.search);
+        if self.outcomes_at_each_speed {
+            let every = SearchSetup {
+                method: crate::model::accident::SearchMethod::Climb,
+                ..self.search
+            };
+            per_road += search(s, &every);
+        }
+        (road(s) + per_road).times(roads)
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![
+            ("seeds", self.seeds as f64),
+            ("search.step_kmh", grid_speeds(&self.search)),
+        ];
+        d.extend(run_dimensions(&self.setup));
+        d.push(("road.points", self.setup.road.points as f64));
+        d
+    }
+}
+
+impl Plan for CrossingProbabilityPlan {
+    fn work(&self) -> Work {
+        let s = &self.setup;
+        if s.road.roughness_coefficient_m3 > 0.0 {
+            sampling(s, &self.sampling, &self.speeds, 1)
+        } else {
+            // A smooth road: one run per grid speed.
+            let every = SearchSetup {
+                method: crate::model::accident::SearchMethod::Climb,
+                ..self.speeds
+            };
+            search(s, &every)
+        }
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![
+            ("sampling.max_entries", self.sampling.max_entries as f64),
+            ("speeds.step_kmh", grid_speeds(&self.speeds)),
+        ];
+        d.extend(run_dimensions(&self.setup));
+        d.push(("road.points", self.setup.road.points as f64));
+        d
+    }
+}
+
+impl Plan for SpeedLimitsPlan {
+    fn work(&self) -> Work {
+        let first = &self.classes[0].1;
+        let directions = if self.both_directions { 2 } else { 1 };
+        // Every class runs every band in every direction; mirror images once on a rough road,
+        // where the roads of one seed serve every class.
+        let cases = self.readings.len() * directions;
+        if first.road.roughness_coefficient_m3 > 0.0 {
+            let distinct = crossing_cases(self) * self.classes.len();
+            sampling(first, &self.sampling, &self.search, distinct)
+        } else {
+            search(first, &self.search).times((cases * self.classes.len()) as f64)
+        }
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![
+            ("gust_ladder", self.readings.len() as f64),
+            ("vehicle_classes", self.classes.len() as f64),
+            ("sampling.max_entries", self.sampling.max_entries as f64),
+            ("search.step_kmh", grid_speeds(&self.search)),
+        ];
+        d.extend(run_dimensions(&self.classes[0].1));
+        d
+    }
+}
+
+/// The distinct gust cases of one class of an advisory (bands × directions, a mirror image
+/// counted once).
+fn crossing_cases(plan: &SpeedLimitsPlan) -> usize {
+    super::decision::distinct_cases(plan)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::api::Context;
+    use crate::api::request::AccidentSpeedRequest;
+
+    fn plan(json: &str) -> AccidentSpeedPlan {
+        let req: AccidentSpeedRequest = serde_json::from_str(json).unwrap();
+        crate::api::ops::plan_accident_speed(&req, &Context::default()).unwrap()
+    }
+
+    #[test]
+    fn a_smooth_bisection_costs_its_evaluations_times_one_window() {
+        // 10–150 km/h by 1: 141 speeds, ⌈log₂ 141⌉ + 2 = 10 evaluations of a 3 s window at 5 ms.
+        let p = plan(
+            r#"{"gust_speed_ms": 20, "criteria": {"window_s": 3}, "solver": {"dt_s": 0.005},
+                "search": {"min_speed_kmh": 10, "max_speed_kmh": 150, "step_kmh": 1, "method": "bisect"}}"#,
+        );
+        assert_eq!(p.work(), Work::steps(10.0 * 600.0));
+    }
+
+    #[test]
+    fn a_request_over_budget_is_refused_naming_its_dimensions() {
+        let p = plan(r#"{"gust_speed_ms": 20, "search": {"method": "climb", "step_kmh": 0.1}}"#);
+        let limits = Limits {
+            max_steps_per_request: p.work().steps - 1.0,
+            ..Limits::default()
+        };
+        match admit(p.clone(), &limits) {
+            Err(ApiError::OverBudget(o)) => {
+                assert_eq!(o.field(), "search.step_kmh");
+                assert_eq!(o.needed, p.work().steps);
+            }
+            other => panic!("{other:?}"),
+        }
+        let limits = Limits {
+            max_steps_per_request: p.work().steps,
+            ..Limits::default()
+        };
+        assert!(admit(p, &limits).is_ok(), "at the budget exactly it is admitted");
+    }
+}
