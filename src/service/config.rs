@@ -50,6 +50,18 @@ pub struct ServerConfig {
     pub shutdown_drain_s: f64,
     /// Web origins whose pages may call the API from a browser (CORS); none by default.
     pub cors_allowed_origins: Vec<String>,
+    /// Most client connections open at once (kept below the file-descriptor limit).
+    pub max_connections: usize,
+    /// From a connection being ready for a request until its head is in (s).
+    pub header_read_timeout_s: f64,
+    /// No byte in for this long, no request in flight: the connection closes (s).
+    pub keep_alive_idle_s: f64,
+    /// From the head until the whole body is in (s).
+    pub body_read_timeout_s: f64,
+    /// A write that makes no progress for this long closes the connection (s).
+    pub write_timeout_s: f64,
+    /// Most bytes of answers held for clients still reading them.
+    pub max_answer_bytes_in_flight: u64,
 }
 
 /// The solver pool ([`super::pool`]: a small lane and a large lane).
@@ -127,6 +139,10 @@ impl Config {
             ("server.request_timeout_s", s.request_timeout_s),
             ("server.readiness_grace_s", s.readiness_grace_s),
             ("server.shutdown_drain_s", s.shutdown_drain_s),
+            ("server.header_read_timeout_s", s.header_read_timeout_s),
+            ("server.keep_alive_idle_s", s.keep_alive_idle_s),
+            ("server.body_read_timeout_s", s.body_read_timeout_s),
+            ("server.write_timeout_s", s.write_timeout_s),
             ("cache.ttl_s", self.cache.ttl_s),
             ("solver.small_request_steps", self.solver.small_request_steps),
             ("solver.large_steps_in_flight", self.solver.large_steps_in_flight),
@@ -135,8 +151,21 @@ impl Config {
                 return Err(format!("{name} = {v} must be a finite number of seconds, 0 or more"));
             }
         }
-        if s.request_timeout_s == 0.0 {
-            return Err("server.request_timeout_s must be above 0".into());
+        for (name, v) in [
+            ("server.request_timeout_s", s.request_timeout_s),
+            ("server.header_read_timeout_s", s.header_read_timeout_s),
+            ("server.keep_alive_idle_s", s.keep_alive_idle_s),
+            ("server.body_read_timeout_s", s.body_read_timeout_s),
+            ("server.write_timeout_s", s.write_timeout_s),
+        ] {
+            if v == 0.0 {
+                return Err(format!("{name} must be above 0"));
+            }
+        }
+        if s.max_connections == 0 || s.max_answer_bytes_in_flight < 1024 {
+            return Err(
+                "server.max_connections must be above 0 and server.max_answer_bytes_in_flight at least 1024".into(),
+            );
         }
         if s.body_limit_bytes < 64 {
             return Err("server.body_limit_bytes must be at least 64".into());
@@ -171,6 +200,17 @@ impl Config {
         match self.solver.workers {
             0 => cores(),
             n => n,
+        }
+    }
+
+    /// The connection limits in force.
+    pub fn connection_limits(&self) -> super::connections::ConnectionLimits {
+        let s = &self.server;
+        super::connections::ConnectionLimits {
+            max_connections: s.max_connections,
+            header_read_timeout: std::time::Duration::from_secs_f64(s.header_read_timeout_s),
+            keep_alive_idle: std::time::Duration::from_secs_f64(s.keep_alive_idle_s),
+            write_timeout: std::time::Duration::from_secs_f64(s.write_timeout_s),
         }
     }
 

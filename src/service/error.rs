@@ -38,6 +38,8 @@ pub enum AppError {
     Api(ApiError),
     /// The body exceeds the configured limit.
     PayloadTooLarge { limit_bytes: usize },
+    /// The body did not arrive whole within `server.body_read_timeout_s`.
+    BodyTimedOut { limit_s: f64 },
     /// Every worker is busy and the queue is full.
     Overloaded { retry_after_s: u64 },
     /// The request ran past its time limit; its run was cancelled.
@@ -131,6 +133,17 @@ impl AppError {
                     "body",
                     "too large",
                     Some(format!("at most {limit_bytes} bytes")),
+                )),
+            ),
+            AppError::BodyTimedOut { limit_s } => problem(
+                S::REQUEST_TIMEOUT,
+                "body-timed-out",
+                "Request body too slow",
+                format!("the body did not arrive whole within {limit_s} s"),
+                Some(&FieldError::new(
+                    "body",
+                    "too slow",
+                    Some(format!("the whole body within {limit_s} s")),
                 )),
             ),
             AppError::Overloaded { .. } => problem(

@@ -33,9 +33,25 @@ use crate::api::{ApiError, Context};
 use crate::api::{decision, render};
 use crate::model::simulate::Cancel;
 
+/// Whether reading the body failed on `server.body_read_timeout_s`.
+fn is_body_timeout(rejection: &BytesRejection) -> bool {
+    let mut source: Option<&(dyn std::error::Error + 'static)> = Some(rejection);
+    while let Some(e) = source {
+        if e.is::<tower_http::timeout::TimeoutError>() {
+            return true;
+        }
+        source = e.source();
+    }
+    false
+}
+
 fn body_error(state: &AppState) -> impl Fn(BytesRejection) -> AppError + '_ {
     move |rejection| {
-        if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
+        if is_body_timeout(&rejection) {
+            AppError::BodyTimedOut {
+                limit_s: state.config.server.body_read_timeout_s,
+            }
+        } else if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
             AppError::PayloadTooLarge {
                 limit_bytes: state.config.server.body_limit_bytes,
             }
@@ -596,9 +612,5 @@ pub async fn readyz(State(state): State<AppState>) -> Result<axum::Json<Status>,
 #[utoipa::path(get, path = "/metrics", tag = "operations", responses((status = 200, description = "Prometheus text exposition format.", body = String, content_type = "text/plain")))]
 pub async fn metrics(State(state): State<AppState>) -> Response {
     let text = state.metrics.render(state.gauges());
-    (
-        [(header::CONTENT_TYPE, "text/plain; version=0.0.4; charset=utf-8")],
-        text,
-    )
-        .into_response()
+    ([(header::CONTENT_TYPE, super::metrics::CONTENT_TYPE)], text).into_response()
 }

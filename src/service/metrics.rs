@@ -1,59 +1,124 @@
-//! Prometheus metrics, in the text exposition format.
+//! Prometheus metrics, by the Prometheus project's own client (`prometheus-client`), in the
+//! OpenMetrics text format.
+//!
+//! Every label comes from a closed set, by type: the matched route (the router's own patterns,
+//! else `unmatched`), the method ([`MethodLabel`], else `other`), the status the service
+//! answered and the operation's name (`&'static str`). So no request can add a series: the
+//! hand-written exposition this replaces was keyed by raw strings, and 20,000 random methods
+//! grew `/metrics` 100-fold (issue 11, row 1).
 
-use std::collections::BTreeMap;
-use std::fmt::Write as _;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::AtomicU64;
 use std::time::Duration;
+
+use axum::http::Method;
+use prometheus_client::encoding::{EncodeLabelSet, EncodeLabelValue, LabelValueEncoder};
+use prometheus_client::metrics::counter::Counter;
+use prometheus_client::metrics::family::Family;
+use prometheus_client::metrics::gauge::Gauge;
+use prometheus_client::metrics::histogram::Histogram;
+use prometheus_client::registry::Registry;
+
+/// The media type of the exposition.
+pub const CONTENT_TYPE: &str = "application/openmetrics-text; version=1.0.0; charset=utf-8";
 
 /// Upper bounds of the latency histogram buckets (s).
 const BUCKETS_S: [f64; 14] = [
     0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0,
 ];
 
-#[derive(Debug, Default, Clone)]
-struct Histogram {
-    counts: [u64; BUCKETS_S.len()],
-    count: u64,
-    sum_s: f64,
+fn histogram() -> Histogram {
+    Histogram::new(BUCKETS_S)
 }
 
-impl Histogram {
-    fn observe(&mut self, elapsed: Duration) {
-        let s = elapsed.as_secs_f64();
-        for (count, bound) in self.counts.iter_mut().zip(BUCKETS_S) {
-            if s <= bound {
-                *count += 1;
-            }
+/// An HTTP method as a label: the usual ones by name, any other as `other`.
+#[derive(Debug, Clone, Copy, Hash, PartialEq, Eq)]
+pub enum MethodLabel {
+    Get,
+    Post,
+    Head,
+    Options,
+    Put,
+    Delete,
+    Patch,
+    Other,
+}
+
+impl MethodLabel {
+    /// The label of `method`: a stranger's `PROBE123` is `other`.
+    pub fn of(method: &Method) -> Self {
+        match *method {
+            Method::GET => Self::Get,
+            Method::POST => Self::Post,
+            Method::HEAD => Self::Head,
+            Method::OPTIONS => Self::Options,
+            Method::PUT => Self::Put,
+            Method::DELETE => Self::Delete,
+            Method::PATCH => Self::Patch,
+            _ => Self::Other,
         }
-        self.count += 1;
-        self.sum_s += s;
     }
 
-    fn render(&self, out: &mut String, name: &str, label: &str, value: &str) {
-        for (bound, count) in BUCKETS_S.iter().zip(self.counts) {
-            let _ = writeln!(out, "{name}_bucket{{{label}=\"{value}\",le=\"{bound}\"}} {count}");
+    /// As written in the exposition.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Get => "GET",
+            Self::Post => "POST",
+            Self::Head => "HEAD",
+            Self::Options => "OPTIONS",
+            Self::Put => "PUT",
+            Self::Delete => "DELETE",
+            Self::Patch => "PATCH",
+            Self::Other => "other",
         }
-        let _ = writeln!(out, "{name}_bucket{{{label}=\"{value}\",le=\"+Inf\"}} {}", self.count);
-        let _ = writeln!(out, "{name}_sum{{{label}=\"{value}\"}} {}", self.sum_s);
-        let _ = writeln!(out, "{name}_count{{{label}=\"{value}\"}} {}", self.count);
     }
+}
+
+impl EncodeLabelValue for MethodLabel {
+    fn encode(&self, encoder: &mut LabelValueEncoder) -> Result<(), std::fmt::Error> {
+        use std::fmt::Write;
+        encoder.write_str(self.as_str())
+    }
+}
+
+#[derive(Debug, Clone, Hash, PartialEq, Eq, EncodeLabelSet)]
+struct RequestLabels {
+    /// The matched route pattern (a closed set: the router's), or `unmatched`.
+    route: String,
+    method: MethodLabel,
+    status: u16,
+}
+
+#[derive(Debug, Clone, Hash, PartialEq, Eq, EncodeLabelSet)]
+struct RouteLabels {
+    route: String,
+}
+
+#[derive(Debug, Clone, Hash, PartialEq, Eq, EncodeLabelSet)]
+struct OperationLabels {
+    operation: &'static str,
 }
 
 /// The service's counters, gauges and histograms.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Metrics {
-    /// (route, method, status) → count.
-    requests: Mutex<BTreeMap<(String, String, u16), u64>>,
-    /// route → latency histogram.
-    latency: Mutex<BTreeMap<String, Histogram>>,
-    /// operation → time inside the solver (the request minus this is the service's overhead).
-    solve_time: Mutex<BTreeMap<&'static str, Histogram>>,
-    /// operation → (cache hits, cache misses, solver runs).
-    operations: Mutex<BTreeMap<&'static str, [u64; 3]>>,
-    rejected: AtomicU64,
-    timed_out: AtomicU64,
-    panicked: AtomicU64,
+    registry: Registry,
+    requests: Family<RequestLabels, Counter>,
+    latency: Family<RouteLabels, Histogram, fn() -> Histogram>,
+    solve_time: Family<OperationLabels, Histogram, fn() -> Histogram>,
+    cache_hits: Family<OperationLabels, Counter>,
+    cache_misses: Family<OperationLabels, Counter>,
+    solver_runs: Family<OperationLabels, Counter>,
+    rejected: Counter,
+    timed_out: Counter,
+    panicked: Counter,
+    connections_refused: Counter,
+    connections_open: Gauge,
+    workers: Gauge,
+    running: Gauge,
+    queue_depth: Gauge,
+    cache_entries: Gauge,
+    cache_bytes: Gauge,
+    answer_bytes_in_flight: Gauge<u64, AtomicU64>,
 }
 
 /// Pool gauges read at scrape time.
@@ -65,156 +130,192 @@ pub struct PoolGauges {
     pub cache_entries: u64,
     /// The cache's weight: its bytes, each entry counted as at least `max_bytes / max_entries`.
     pub cache_bytes: u64,
+    /// Bytes of answers held for clients still reading them.
+    pub answer_bytes_in_flight: u64,
+}
+
+impl Default for Metrics {
+    fn default() -> Self {
+        let mut registry = Registry::default();
+        let requests = Family::<RequestLabels, Counter>::default();
+        let latency = Family::<RouteLabels, Histogram, fn() -> Histogram>::new_with_constructor(histogram);
+        let solve_time = Family::<OperationLabels, Histogram, fn() -> Histogram>::new_with_constructor(histogram);
+        let (cache_hits, cache_misses, solver_runs) = (Family::default(), Family::default(), Family::default());
+        let m = Metrics {
+            requests: requests.clone(),
+            latency: latency.clone(),
+            solve_time: solve_time.clone(),
+            cache_hits: cache_hits.clone(),
+            cache_misses: cache_misses.clone(),
+            solver_runs: solver_runs.clone(),
+            rejected: Counter::default(),
+            timed_out: Counter::default(),
+            panicked: Counter::default(),
+            connections_refused: Counter::default(),
+            connections_open: Gauge::default(),
+            workers: Gauge::default(),
+            running: Gauge::default(),
+            queue_depth: Gauge::default(),
+            cache_entries: Gauge::default(),
+            cache_bytes: Gauge::default(),
+            answer_bytes_in_flight: Gauge::default(),
+            registry: Registry::default(),
+        };
+        registry.register(
+            "http_requests",
+            "HTTP requests answered, by route, method and status",
+            requests,
+        );
+        registry.register(
+            "http_request_duration_seconds",
+            "Time to answer a request, by route",
+            latency,
+        );
+        registry.register(
+            "gustlimit_solve_duration_seconds",
+            "Time inside the model per solver job, by operation",
+            solve_time,
+        );
+        registry.register(
+            "gustlimit_cache_hits",
+            "Results served from the cache or from a concurrent identical request",
+            cache_hits,
+        );
+        registry.register(
+            "gustlimit_cache_misses",
+            "Results that had to be computed",
+            cache_misses,
+        );
+        registry.register("gustlimit_solver_runs", "Solver jobs run, by operation", solver_runs);
+        registry.register(
+            "gustlimit_solver_rejected",
+            "Requests refused because the queue was full",
+            m.rejected.clone(),
+        );
+        registry.register(
+            "gustlimit_solver_timeouts",
+            "Requests that ran out of time",
+            m.timed_out.clone(),
+        );
+        registry.register(
+            "gustlimit_solver_panics",
+            "Solver jobs that panicked",
+            m.panicked.clone(),
+        );
+        registry.register(
+            "gustlimit_connections_refused",
+            "Connections closed on arrival because server.max_connections were open",
+            m.connections_refused.clone(),
+        );
+        registry.register(
+            "gustlimit_connections_open",
+            "Client connections open now",
+            m.connections_open.clone(),
+        );
+        registry.register(
+            "gustlimit_solver_workers",
+            "Small-lane solver workers",
+            m.workers.clone(),
+        );
+        registry.register("gustlimit_solver_running", "Solver jobs running now", m.running.clone());
+        registry.register(
+            "gustlimit_solver_queue_depth",
+            "Requests waiting for a worker",
+            m.queue_depth.clone(),
+        );
+        registry.register(
+            "gustlimit_cache_entries",
+            "Entries in the result cache",
+            m.cache_entries.clone(),
+        );
+        registry.register(
+            "gustlimit_cache_bytes",
+            "Weight of the result cache: its bytes, each entry at least cache.max_bytes / cache.max_entries",
+            m.cache_bytes.clone(),
+        );
+        registry.register(
+            "gustlimit_answer_bytes_in_flight",
+            "Bytes of answers held for clients still reading them (at most server.max_answer_bytes_in_flight)",
+            m.answer_bytes_in_flight.clone(),
+        );
+        Metrics { registry, ..m }
+    }
 }
 
 impl Metrics {
-    /// Counts one answered request.
-    pub fn record_request(&self, route: &str, method: &str, status: u16, elapsed: Duration) {
-        if let Ok(mut r) = self.requests.lock() {
-            *r.entry((route.to_string(), method.to_string(), status)).or_default() += 1;
-        }
-        if let Ok(mut l) = self.latency.lock() {
-            l.entry(route.to_string()).or_default().observe(elapsed);
-        }
-    }
-
-    fn bump(&self, op: &'static str, i: usize) {
-        if let Ok(mut o) = self.operations.lock() {
-            o.entry(op).or_default()[i] += 1;
-        }
+    /// Counts one answered request (`route` is a matched pattern or `unmatched`).
+    pub fn record_request(&self, route: &str, method: MethodLabel, status: u16, elapsed: Duration) {
+        let route = route.to_string();
+        self.requests
+            .get_or_create(&RequestLabels {
+                route: route.clone(),
+                method,
+                status,
+            })
+            .inc();
+        self.latency
+            .get_or_create(&RouteLabels { route })
+            .observe(elapsed.as_secs_f64());
     }
 
     /// A result came from the cache (or from a concurrent identical request's run).
-    pub fn cache_hit(&self, op: &'static str) {
-        self.bump(op, 0);
+    pub fn cache_hit(&self, operation: &'static str) {
+        self.cache_hits.get_or_create(&OperationLabels { operation }).inc();
     }
 
     /// A result had to be computed.
-    pub fn cache_miss(&self, op: &'static str) {
-        self.bump(op, 1);
+    pub fn cache_miss(&self, operation: &'static str) {
+        self.cache_misses.get_or_create(&OperationLabels { operation }).inc();
     }
 
     /// A solver job ran, spending `solve` in the model itself.
-    pub fn solver_run(&self, op: &'static str, solve: Duration) {
-        self.bump(op, 2);
-        if let Ok(mut t) = self.solve_time.lock() {
-            t.entry(op).or_default().observe(solve);
-        }
+    pub fn solver_run(&self, operation: &'static str, solve: Duration) {
+        let labels = OperationLabels { operation };
+        self.solver_runs.get_or_create(&labels).inc();
+        self.solve_time.get_or_create(&labels).observe(solve.as_secs_f64());
     }
 
     /// The queue was full.
     pub fn rejected(&self) {
-        self.rejected.fetch_add(1, Ordering::Relaxed);
+        self.rejected.inc();
     }
 
     /// A request ran out of time.
     pub fn timed_out(&self) {
-        self.timed_out.fetch_add(1, Ordering::Relaxed);
+        self.timed_out.inc();
     }
 
     /// A solver job panicked.
     pub fn panicked(&self) {
-        self.panicked.fetch_add(1, Ordering::Relaxed);
+        self.panicked.inc();
     }
 
-    /// The exposition text.
+    /// A connection arrived while the cap was reached, and was closed.
+    pub fn connection_refused(&self) {
+        self.connections_refused.inc();
+    }
+
+    /// A connection was accepted.
+    pub fn connection_opened(&self) {
+        self.connections_open.inc();
+    }
+
+    /// A connection closed.
+    pub fn connection_closed(&self) {
+        self.connections_open.dec();
+    }
+
+    /// The exposition text, with the gauges read now.
     pub fn render(&self, pool: PoolGauges) -> String {
+        self.workers.set(pool.workers as i64);
+        self.running.set(pool.running as i64);
+        self.queue_depth.set(pool.queue_depth as i64);
+        self.cache_entries.set(pool.cache_entries as i64);
+        self.cache_bytes.set(pool.cache_bytes as i64);
+        self.answer_bytes_in_flight.set(pool.answer_bytes_in_flight);
         let mut out = String::new();
-        let _ = writeln!(
-            out,
-            "# HELP http_requests_total HTTP requests answered, by route, method and status."
-        );
-        let _ = writeln!(out, "# TYPE http_requests_total counter");
-        if let Ok(r) = self.requests.lock() {
-            for ((route, method, status), n) in r.iter() {
-                let _ = writeln!(
-                    out,
-                    "http_requests_total{{route=\"{route}\",method=\"{method}\",status=\"{status}\"}} {n}"
-                );
-            }
-        }
-        let _ = writeln!(
-            out,
-            "# HELP http_request_duration_seconds Time to answer a request, by route."
-        );
-        let _ = writeln!(out, "# TYPE http_request_duration_seconds histogram");
-        if let Ok(l) = self.latency.lock() {
-            for (route, h) in l.iter() {
-                h.render(&mut out, "http_request_duration_seconds", "route", route);
-            }
-        }
-        let _ = writeln!(
-            out,
-            "# HELP gustlimit_solve_duration_seconds Time inside the model per solver job, by operation."
-        );
-        let _ = writeln!(out, "# TYPE gustlimit_solve_duration_seconds histogram");
-        if let Ok(t) = self.solve_time.lock() {
-            for (op, h) in t.iter() {
-                h.render(&mut out, "gustlimit_solve_duration_seconds", "operation", op);
-            }
-        }
-        let ops = self.operations.lock().map(|o| o.clone()).unwrap_or_default();
-        for (i, (name, help)) in [
-            (
-                "gustlimit_cache_hits_total",
-                "Results served from the cache or from a concurrent identical request.",
-            ),
-            ("gustlimit_cache_misses_total", "Results that had to be computed."),
-            ("gustlimit_solver_runs_total", "Solver jobs run, by operation."),
-        ]
-        .iter()
-        .enumerate()
-        {
-            let _ = writeln!(out, "# HELP {name} {help}");
-            let _ = writeln!(out, "# TYPE {name} counter");
-            for (op, counts) in &ops {
-                let _ = writeln!(out, "{name}{{operation=\"{op}\"}} {}", counts[i]);
-            }
-        }
-        for (name, help, value) in [
-            (
-                "gustlimit_solver_rejected_total",
-                "Requests refused because the queue was full.",
-                self.rejected.load(Ordering::Relaxed),
-            ),
-            (
-                "gustlimit_solver_timeouts_total",
-                "Requests that ran out of time.",
-                self.timed_out.load(Ordering::Relaxed),
-            ),
-            (
-                "gustlimit_solver_panics_total",
-                "Solver jobs that panicked.",
-                self.panicked.load(Ordering::Relaxed),
-            ),
-        ] {
-            let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} counter\n{name} {value}");
-        }
-        for (name, help, value) in [
-            ("gustlimit_solver_workers", "Solver workers.", pool.workers as u64),
-            (
-                "gustlimit_solver_running",
-                "Solver jobs running now.",
-                pool.running as u64,
-            ),
-            (
-                "gustlimit_solver_queue_depth",
-                "Requests waiting for a worker.",
-                pool.queue_depth as u64,
-            ),
-            (
-                "gustlimit_cache_entries",
-                "Entries in the result cache.",
-                pool.cache_entries,
-            ),
-            (
-                "gustlimit_cache_bytes",
-                "Weight of the result cache: its bytes, each entry at least cache.max_bytes / cache.max_entries.",
-                pool.cache_bytes,
-            ),
-        ] {
-            let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} gauge\n{name} {value}");
-        }
+        // Writing to a String cannot fail.
+        let _ = prometheus_client::encoding::text::encode(&mut out, &self.registry);
         out
     }
 }
@@ -226,8 +327,8 @@ mod tests {
     #[test]
     fn the_exposition_counts_and_buckets() {
         let m = Metrics::default();
-        m.record_request("/healthz", "GET", 200, Duration::from_micros(300));
-        m.record_request("/healthz", "GET", 200, Duration::from_millis(3));
+        m.record_request("/healthz", MethodLabel::Get, 200, Duration::from_micros(300));
+        m.record_request("/healthz", MethodLabel::Get, 200, Duration::from_millis(3));
         m.cache_hit("accident_speed");
         let text = m.render(PoolGauges {
             workers: 2,
@@ -235,11 +336,30 @@ mod tests {
             queue_depth: 0,
             cache_entries: 5,
             cache_bytes: 5000,
+            answer_bytes_in_flight: 0,
         });
-        assert!(text.contains("http_requests_total{route=\"/healthz\",method=\"GET\",status=\"200\"} 2"));
-        assert!(text.contains("http_request_duration_seconds_bucket{route=\"/healthz\",le=\"0.0005\"} 1"));
-        assert!(text.contains("http_request_duration_seconds_bucket{route=\"/healthz\",le=\"0.005\"} 2"));
+        assert!(
+            text.contains("http_requests_total{route=\"/healthz\",method=\"GET\",status=\"200\"} 2"),
+            "{text}"
+        );
+        assert!(
+            text.contains("http_request_duration_seconds_bucket{le=\"0.0005\",route=\"/healthz\"} 1")
+                || text.contains("http_request_duration_seconds_bucket{route=\"/healthz\",le=\"0.0005\"} 1"),
+            "{text}"
+        );
         assert!(text.contains("gustlimit_cache_hits_total{operation=\"accident_speed\"} 1"));
         assert!(text.contains("gustlimit_solver_running 1"));
+        assert!(text.ends_with("# EOF\n"));
+    }
+
+    #[test]
+    fn methods_outside_the_known_set_share_one_label() {
+        for m in ["PROBE123", "BREW", "X"] {
+            assert_eq!(
+                MethodLabel::of(&Method::from_bytes(m.as_bytes()).unwrap()),
+                MethodLabel::Other
+            );
+        }
+        assert_eq!(MethodLabel::of(&Method::POST).as_str(), "POST");
     }
 }

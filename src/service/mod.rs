@@ -4,8 +4,10 @@
 //! [`serve`] binds the listener, logs, and shuts down gracefully on SIGTERM or Ctrl-C:
 //! `/readyz` turns 503 first, then the listener closes and in-flight requests drain.
 
+pub mod answers;
 pub mod cache;
 pub mod config;
+pub mod connections;
 pub mod error;
 pub mod format;
 pub mod handlers;
@@ -18,7 +20,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use axum::serve::ListenerExt;
 use config::Config;
 
 use self::cache::ResultCache;
@@ -60,6 +61,8 @@ pub struct AppState {
     pub pool: Arc<SolverPool>,
     pub cache: ResultCache,
     pub metrics: Arc<Metrics>,
+    /// Bytes of answers held for clients still reading them.
+    pub answers: Arc<answers::AnswerBudget>,
     /// Fault injection for tests.
     pub fault: FaultHook,
     ready: Arc<AtomicBool>,
@@ -74,6 +77,7 @@ impl AppState {
             config.cache.max_bytes,
             Duration::from_secs_f64(config.cache.ttl_s),
         );
+        let answers = Arc::new(answers::AnswerBudget::new(config.server.max_answer_bytes_in_flight));
         let ctx = crate::api::Context {
             limits: config.limits,
             fleet: config.vehicles.clone(),
@@ -84,6 +88,7 @@ impl AppState {
             pool: Arc::new(pool),
             cache,
             metrics: Arc::new(Metrics::default()),
+            answers,
             fault: FaultHook::default(),
             ready: Arc::new(AtomicBool::new(true)),
         }
@@ -113,6 +118,7 @@ impl AppState {
             queue_depth: self.pool.queue_depth(),
             cache_entries: self.cache.entries(),
             cache_bytes: self.cache.weight(),
+            answer_bytes_in_flight: self.answers.held_bytes(),
         }
     }
 }
@@ -177,14 +183,9 @@ where
         tracing::info!("closing the listener and draining in-flight requests");
         signal_draining.notify_one();
     };
-    // Without TCP_NODELAY a response that leaves in two segments waits for the client's delayed
-    // ACK (~40 ms): it showed as a 50 ms p99 under load.
-    let listener = listener.tap_io(|tcp| {
-        if let Err(e) = tcp.set_nodelay(true) {
-            tracing::debug!("TCP_NODELAY not set: {e}");
-        }
-    });
-    let server = axum::serve(listener, app(state)).with_graceful_shutdown(stop);
+    let limits = state.config.connection_limits();
+    let metrics = state.metrics.clone();
+    let server = connections::serve(listener, app(state), limits, metrics, stop);
     tokio::select! {
         result = server => {
             tracing::info!("drained; exiting");

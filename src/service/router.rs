@@ -11,6 +11,7 @@ use tower::ServiceBuilder;
 use tower_http::LatencyUnit;
 use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
+use tower_http::timeout::RequestBodyDeadlineLayer;
 use tower_http::trace::{DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use tracing::Level;
 use utoipa::OpenApi;
@@ -19,8 +20,10 @@ use utoipa_axum::routes;
 use utoipa_swagger_ui::SwaggerUi;
 
 use super::AppState;
+use super::answers;
 use super::error::AppError;
 use super::handlers;
+use super::metrics::MethodLabel;
 
 #[derive(OpenApi)]
 #[openapi(
@@ -83,24 +86,6 @@ async fn not_found(uri: Uri) -> AppError {
 
 async fn method_not_allowed() -> AppError {
     AppError::MethodNotAllowed
-}
-
-/// The method as a metric label, from a fixed set: a stranger's `PROBE123` is `other`, so the
-/// label set (and `/metrics`) cannot grow with what clients send.
-fn method_label(method: &Method) -> &'static str {
-    const KNOWN: [(Method, &str); 7] = [
-        (Method::GET, "GET"),
-        (Method::POST, "POST"),
-        (Method::HEAD, "HEAD"),
-        (Method::OPTIONS, "OPTIONS"),
-        (Method::PUT, "PUT"),
-        (Method::DELETE, "DELETE"),
-        (Method::PATCH, "PATCH"),
-    ];
-    KNOWN
-        .iter()
-        .find(|(m, _)| m == method)
-        .map_or("other", |(_, name)| name)
 }
 
 /// The longest `x-request-id` a client may set; a longer one, or one with a character outside
@@ -204,7 +189,7 @@ async fn track(State(state): State<AppState>, request: Request, next: Next) -> R
         .get::<MatchedPath>()
         .map(|p| p.as_str().to_string())
         .unwrap_or_else(|| "unmatched".into());
-    let method = method_label(request.method());
+    let method = MethodLabel::of(request.method());
     let response = next.run(request).await;
     state
         .metrics
@@ -218,12 +203,17 @@ pub fn app(state: AppState) -> Router {
     let (router, _) = api_router().split_for_parts();
     let router = router.route_layer(middleware::from_fn(require_json));
     let body_limit = state.config.server.body_limit_bytes;
+    let body_deadline = std::time::Duration::from_secs_f64(state.config.server.body_read_timeout_s);
     router
         .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi()))
         .merge(super::ui::routes())
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(body_limit))
+        // A body that has not arrived whole by then answers 408 (a half-sent body holds a
+        // connection and a task otherwise).
+        .layer(RequestBodyDeadlineLayer::new(body_deadline))
+        .layer(middleware::from_fn_with_state(state.clone(), answers::hold))
         .layer(middleware::from_fn_with_state(state.clone(), track))
         .layer(
             ServiceBuilder::new()
@@ -237,7 +227,7 @@ pub fn app(state: AppState) -> Router {
                                 .get::<RequestId>()
                                 .and_then(|id| id.header_value().to_str().ok())
                                 .unwrap_or("-");
-                            tracing::info_span!("request", method = %request.method(), uri = %request.uri(), request_id = %id)
+                            tracing::info_span!("request", method = MethodLabel::of(request.method()).as_str(), uri = %request.uri(), request_id = %id)
                         })
                         // One line per answered request, with status and latency, at info.
                         .on_response(DefaultOnResponse::new().level(Level::INFO).latency_unit(LatencyUnit::Micros))

@@ -1,0 +1,251 @@
+//! The listener's limits against real sockets on loopback (issue 11, rows 2 and 5): idle,
+//! slowloris and half-sent connections are closed by their timeouts while `/healthz` keeps
+//! answering, the connection cap closes the excess on arrival, and an answer nobody reads is
+//! freed by the write timeout, its bytes held against a budget meanwhile.
+//!
+//! Every loop is bounded in count and time; only 127.0.0.1 is used.
+
+use std::net::SocketAddr;
+use std::time::{Duration, Instant};
+
+use gustlimit::service::config::Config;
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::TcpStream;
+use tokio::sync::oneshot;
+
+/// Serves `config` on an ephemeral loopback port until the returned sender is dropped.
+async fn start(config: Config) -> (SocketAddr, oneshot::Sender<()>) {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (tx, rx) = oneshot::channel::<()>();
+    tokio::spawn(gustlimit::service::serve_with(config, listener, async move {
+        let _ = rx.await;
+    }));
+    (addr, tx)
+}
+
+/// A config with short connection timeouts.
+fn config(edit: impl FnOnce(&mut Config)) -> Config {
+    let mut c = Config::default();
+    c.server.readiness_grace_s = 0.0;
+    c.server.shutdown_drain_s = 1.0;
+    c.log.level = "warn".into();
+    edit(&mut c);
+    c
+}
+
+/// One `GET path` on a new connection: the status line's code and the time it took, or `None`
+/// when no answer came within 5 s.
+async fn get(addr: SocketAddr, path: &str) -> Option<(u16, Duration)> {
+    let started = Instant::now();
+    let exchange = async {
+        let mut s = TcpStream::connect(addr).await.ok()?;
+        s.write_all(format!("GET {path} HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n").as_bytes())
+            .await
+            .ok()?;
+        let mut out = Vec::new();
+        s.read_to_end(&mut out).await.ok()?;
+        std::str::from_utf8(out.get(9..12)?).ok()?.parse::<u16>().ok()
+    };
+    let code = tokio::time::timeout(Duration::from_secs(5), exchange).await.ok()??;
+    Some((code, started.elapsed()))
+}
+
+/// A gauge or counter of `/metrics`.
+async fn metric(addr: SocketAddr, name: &str) -> f64 {
+    let mut s = TcpStream::connect(addr).await.unwrap();
+    s.write_all(b"GET /metrics HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n")
+        .await
+        .unwrap();
+    let mut out = String::new();
+    s.read_to_string(&mut out).await.unwrap();
+    out.lines()
+        .find_map(|l| l.strip_prefix(name)?.strip_prefix(' ')?.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{name} not in /metrics"))
+}
+
+/// Whether the server has closed `s` (a read sees the end, or an error), waiting up to `within`.
+async fn closed_within(s: &mut TcpStream, within: Duration) -> bool {
+    let mut buf = [0u8; 4096];
+    let deadline = Instant::now() + within;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match tokio::time::timeout(left, s.read(&mut buf)).await {
+            Ok(Ok(0)) | Ok(Err(_)) => return true,
+            Ok(Ok(_)) => continue, // an answer (a 408) before the close
+            Err(_) => return false,
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn idle_slow_and_half_sent_connections_are_closed_while_healthz_answers() {
+    let (addr, _stop) = start(config(|c| {
+        c.server.keep_alive_idle_s = 1.0;
+        c.server.header_read_timeout_s = 2.0;
+        c.server.body_read_timeout_s = 2.0;
+    }))
+    .await;
+    // 2,000 connections that send nothing ...
+    let mut idle = Vec::new();
+    for _ in 0..2000 {
+        idle.push(TcpStream::connect(addr).await.unwrap());
+    }
+    // ... 50 that send a head one byte at a time (slowloris) ...
+    let mut slow = Vec::new();
+    for _ in 0..50 {
+        let mut s = TcpStream::connect(addr).await.unwrap();
+        s.write_all(b"GET /healthz HTTP/1.1\r\n").await.unwrap();
+        slow.push(s);
+    }
+    // ... and 50 that send a head and half a body.
+    let mut half = Vec::new();
+    for _ in 0..50 {
+        let mut s = TcpStream::connect(addr).await.unwrap();
+        s.write_all(b"POST /accident-speed HTTP/1.1\r\nHost: t\r\ncontent-type: application/json\r\ncontent-length: 100\r\n\r\n{\"gust_")
+            .await
+            .unwrap();
+        half.push(s);
+    }
+    // The accept loop takes them from the kernel's backlog on its own time.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let opened = metric(addr, "gustlimit_connections_open").await;
+        if opened >= 2100.0 {
+            break;
+        }
+        assert!(Instant::now() < deadline, "only {opened} of 2,100 connections taken");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    // /healthz answers throughout, on a new connection each time, while the slow ones trickle.
+    let mut latencies = Vec::new();
+    let until = Instant::now() + Duration::from_secs(4);
+    while Instant::now() < until {
+        for s in &mut slow {
+            let _ = s.write_all(b"X").await;
+        }
+        let (code, took) = get(addr, "/healthz").await.expect("/healthz answered");
+        assert_eq!(code, 200);
+        latencies.push(took);
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    latencies.sort();
+    let p99 = latencies[latencies.len() * 99 / 100];
+    assert!(p99 < Duration::from_millis(500), "/healthz p99 {p99:?}");
+    // By now every one of them has been closed by its timeout (the idle ones at 1 s, the slow
+    // heads at 2 s however often they send, the half bodies at 2 s with a 408).
+    let mut still_open = 0;
+    for s in idle.iter_mut().chain(slow.iter_mut()).chain(half.iter_mut()) {
+        if !closed_within(s, Duration::from_secs(3)).await {
+            still_open += 1;
+        }
+    }
+    assert_eq!(still_open, 0, "connections left open past their timeouts");
+    let open = metric(addr, "gustlimit_connections_open").await;
+    assert!(open <= 2.0, "the server holds {open} connections");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_half_sent_body_is_answered_408_naming_the_body() {
+    let (addr, _stop) = start(config(|c| c.server.body_read_timeout_s = 0.5)).await;
+    let mut s = TcpStream::connect(addr).await.unwrap();
+    s.write_all(b"POST /accident-speed HTTP/1.1\r\nHost: t\r\ncontent-type: application/json\r\ncontent-length: 100\r\n\r\n{\"gust_")
+        .await
+        .unwrap();
+    let mut out = vec![0u8; 2048];
+    let n = tokio::time::timeout(Duration::from_secs(5), s.read(&mut out))
+        .await
+        .expect("answered")
+        .unwrap();
+    let text = String::from_utf8_lossy(&out[..n]);
+    assert!(text.starts_with("HTTP/1.1 408"), "{text}");
+    assert!(text.contains("urn:gustlimit:problem:body-timed-out"), "{text}");
+    assert!(text.contains("\"field\":\"body\""), "{text}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn connections_beyond_the_cap_are_closed_on_arrival() {
+    let (addr, _stop) = start(config(|c| c.server.max_connections = 40)).await;
+    let mut held = Vec::new();
+    for _ in 0..40 {
+        held.push(TcpStream::connect(addr).await.unwrap());
+    }
+    // Wait until the server has taken all 40 (the accept loop runs on its own task).
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let mut extra = Vec::new();
+    let mut refused = 0;
+    for _ in 0..30 {
+        let mut s = TcpStream::connect(addr).await.unwrap();
+        if closed_within(&mut s, Duration::from_millis(500)).await {
+            refused += 1;
+        } else {
+            extra.push(s);
+        }
+        assert!(Instant::now() < deadline + Duration::from_secs(15));
+    }
+    assert!(
+        refused >= 25,
+        "only {refused} of 30 connections past the cap were closed"
+    );
+    drop(held);
+    drop(extra);
+    // Once they are gone the service answers again.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Some((200, _)) = get(addr, "/healthz").await {
+            break;
+        }
+        assert!(Instant::now() < deadline, "/healthz never answered after the cap freed");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert!(metric(addr, "gustlimit_connections_refused_total").await >= 25.0);
+}
+
+/// A `/simulate` asking for 24,750 samples of every series (about 15 MB of JSON).
+const LARGE_SIMULATE: &str =
+    r#"{"vehicle_speed_kmh": 60, "gust_speed_ms": 20, "criteria": {"window_s": 9.9}, "solver": {"dt_s": 0.0004}}"#;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn answers_nobody_reads_are_held_against_a_budget_and_freed_by_the_write_timeout() {
+    let (addr, _stop) = start(config(|c| {
+        c.server.write_timeout_s = 1.0;
+        c.server.keep_alive_idle_s = 1.0;
+        c.server.max_answer_bytes_in_flight = 20 * 1024 * 1024;
+        c.server.request_timeout_s = 60.0;
+    }))
+    .await;
+    let request = format!(
+        "POST /simulate HTTP/1.1\r\nHost: t\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{LARGE_SIMULATE}",
+        LARGE_SIMULATE.len()
+    );
+    // Four clients ask and never read.
+    let mut silent = Vec::new();
+    for _ in 0..4 {
+        let mut s = TcpStream::connect(addr).await.unwrap();
+        s.write_all(request.as_bytes()).await.unwrap();
+        silent.push(s);
+    }
+    // While they are held, the budget is in use and never above its bound.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut seen = 0.0f64;
+    while Instant::now() < deadline {
+        let held = metric(addr, "gustlimit_answer_bytes_in_flight").await;
+        assert!(held <= 20.0 * 1024.0 * 1024.0, "{held} bytes held");
+        seen = seen.max(held);
+        if seen > 0.0 && held == 0.0 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(seen > 5e6, "large answers were held ({seen} bytes at most)");
+    // The write timeout closed every silent connection and freed what it held.
+    assert_eq!(metric(addr, "gustlimit_answer_bytes_in_flight").await, 0.0);
+    for s in &mut silent {
+        assert!(
+            closed_within(s, Duration::from_secs(5)).await,
+            "a silent client kept its connection"
+        );
+    }
+    // One of them fits the 20 MiB budget at a time; the others were answered 503 at once.
+    assert!(metric(addr, "gustlimit_solver_rejected_total").await >= 1.0);
+}
