@@ -81,6 +81,7 @@ async fn closed_within(s: &mut TcpStream, within: Duration) -> bool {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn idle_slow_and_half_sent_connections_are_closed_while_healthz_answers() {
     let (addr, _stop) = start(config(|c| {
+        c.server.max_connections = 2200;
         c.server.keep_alive_idle_s = 1.0;
         c.server.header_read_timeout_s = 2.0;
         c.server.body_read_timeout_s = 2.0;

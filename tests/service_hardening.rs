@@ -415,3 +415,67 @@ async fn model_errors_and_missing_or_repeated_keys_name_their_field() {
         assert_eq!((got, v["field"].as_str()), (status, Some(field)), "{body}: {v}");
     }
 }
+
+#[tokio::test]
+async fn every_solver_request_over_the_budget_is_refused_before_it_runs() {
+    let mut config = Config::default();
+    config.limits.max_steps_per_request = 5_000.0;
+    config.limits.max_road_points_per_request = 100_000.0;
+    let state = AppState::new(config);
+    // Each request's worst case, counted by hand, is above 5,000 steps (or 100,000 road points);
+    // the field named is the one that makes it large.
+    let cases = [
+        // One run of a 10 s window at 1 ms: 10,000 steps.
+        (
+            "/simulate",
+            r#"{"vehicle_speed_kmh": 60, "gust_speed_ms": 20, "criteria": {"window_s": 10}, "solver": {"dt_s": 0.001}}"#,
+            "solver.dt_s",
+        ),
+        // A climb over 10–150 km/h by 2.5 (57 speeds) of 100-step windows: 5,700 steps.
+        (
+            "/accident-speed",
+            r#"{"gust_speed_ms": 20, "search": {"method": "climb"}}"#,
+            "search.step_kmh",
+        ),
+        // 3 gusts × 3 scales × a bisection of 57 speeds (8 runs) of 100 steps: 7,200.
+        (
+            "/sweep",
+            r#"{"gust_speeds_ms": [10, 20, 30], "suspension_scales": [1, 2, 3]}"#,
+            "gust_speeds_ms",
+        ),
+        // 15 speeds × at least 27 gust evaluations × 100 steps.
+        ("/characteristic-wind", r#"{}"#, "vehicle_speeds_kmh"),
+        // 20 road seeds of 65,536 points each: 1.3 million points.
+        (
+            "/accident-probability",
+            r#"{"gust_speed_ms": 20, "road": {"class": "good"}}"#,
+            "seeds",
+        ),
+        (
+            "/crossing-probability",
+            r#"{"gust_speed_ms": 20, "road": {"class": "good"}}"#,
+            "sampling.max_entries",
+        ),
+        // 9 bands × 2 directions × 57 speeds × 100 steps.
+        (
+            "/speed-limits",
+            r#"{"gust_ladder": [10, 12.5, 15, 17.5, 20, 22.5, 25, 27.5, 30], "search": {"method": "climb"}}"#,
+            "gust_ladder",
+        ),
+    ];
+    for (path, body, field) in cases {
+        let (status, _, bytes) = post_json(&state, path, body).await;
+        let p: Value = serde_json::from_slice(&bytes).unwrap();
+        assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{path}: {p}");
+        assert_eq!(p["type"], "urn:gustlimit:problem:over-budget", "{path}: {p}");
+        assert_eq!(p["field"], field, "{path}: {p}");
+        let allowed = p["allowed"].as_str().unwrap();
+        assert!(
+            allowed.contains("limits.max_steps_per_request") || allowed.contains("limits.max_road_points_per_request"),
+            "{path}: {allowed}"
+        );
+    }
+    // Nothing ran.
+    let metrics = String::from_utf8(send(&state, "GET", "/metrics", &[], "").await.2).unwrap();
+    assert!(!metrics.contains("gustlimit_solver_runs_total{"), "{metrics}");
+}

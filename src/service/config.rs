@@ -78,6 +78,8 @@ pub struct SolverConfig {
     pub large_steps_in_flight: f64,
     /// Large requests that may wait.
     pub large_queue_capacity: usize,
+    /// Most large requests running at once.
+    pub large_workers: usize,
     /// Threads of one large request; 0 means one per core.
     pub threads_per_large_request: usize,
 }
@@ -227,6 +229,7 @@ impl Config {
                 self.limits.max_steps_per_request
             },
             large_queue: s.large_queue_capacity,
+            large_workers: s.large_workers,
             threads_per_large_job: match s.threads_per_large_request {
                 0 => cores(),
                 n => n,

@@ -47,6 +47,9 @@ pub struct ConnectionLimits {
     pub write_timeout: Duration,
 }
 
+/// The most a connection buffers of what the client sends (hyper's read buffer).
+pub const READ_BUFFER_BYTES: usize = 64 * 1024;
+
 /// File descriptors kept for everything but client connections (the listener, logs, the
 /// configuration and fleet files, tokio's own).
 pub const FD_RESERVE: usize = 64;
@@ -109,6 +112,9 @@ where
     let mut http = hyper::server::conn::http1::Builder::new();
     http.timer(TokioTimer::new())
         .header_read_timeout(limits.header_read_timeout)
+        // A connection's read buffer, and so the largest request head, is 64 KiB (hyper's
+        // default, ~400 kB, times the connection cap was most of the worst-case memory).
+        .max_buf_size(READ_BUFFER_BYTES)
         .keep_alive(true);
     tokio::pin!(shutdown);
     loop {

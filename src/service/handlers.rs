@@ -298,16 +298,22 @@ enum SolverErrors {
     /// The `format` (or the `Accept` header) asks for a format this route does not give.
     #[response(status = 406, content_type = "application/problem+json")]
     NotAcceptable(Problem),
+    /// The body did not arrive whole within `server.body_read_timeout_s`.
+    #[response(status = 408, content_type = "application/problem+json")]
+    BodyTimedOut(Problem),
     /// The body is larger than the configured limit.
     #[response(status = 413, content_type = "application/problem+json")]
     TooLarge(Problem),
     /// The body is not declared `application/json`.
     #[response(status = 415, content_type = "application/problem+json")]
     UnsupportedMediaType(Problem),
-    /// A field is out of range, or the model cannot answer these inputs.
+    /// A field is out of range, the model cannot answer these inputs, or the request's
+    /// worst-case work is over the configured budget (`urn:gustlimit:problem:over-budget`,
+    /// naming the field that makes it large; `limits.max_steps_per_request`,
+    /// `limits.max_road_points_per_request`).
     #[response(status = 422, content_type = "application/problem+json")]
     Invalid(Problem),
-    /// The solver queue is full or the request ran out of time.
+    /// The solver queue is full, the answer budget is taken, or the request ran out of time.
     #[response(status = 503, content_type = "application/problem+json",
         headers(("retry-after" = u64, description = "Seconds to wait before retrying")))]
     Unavailable(Problem),
@@ -609,7 +615,7 @@ pub async fn readyz(State(state): State<AppState>) -> Result<axum::Json<Status>,
 
 /// Prometheus metrics: requests and latencies by route and status, solver runs, cache hits
 /// and misses, queue depth.
-#[utoipa::path(get, path = "/metrics", tag = "operations", responses((status = 200, description = "Prometheus text exposition format.", body = String, content_type = "text/plain")))]
+#[utoipa::path(get, path = "/metrics", tag = "operations", responses((status = 200, description = "The metrics in the OpenMetrics text format (prometheus-client), which Prometheus scrapes.", body = String, content_type = "application/openmetrics-text")))]
 pub async fn metrics(State(state): State<AppState>) -> Response {
     let text = state.metrics.render(state.gauges());
     ([(header::CONTENT_TYPE, super::metrics::CONTENT_TYPE)], text).into_response()

@@ -7,8 +7,9 @@
 //!   one of `solver.workers` permits and run on their blocking thread at [`SOLVER_NICE`]; their
 //!   parallel parts use rayon's global pool, which only small jobs use;
 //! * **large** jobs take permits weighted in steps from `solver.large_steps_in_flight` (by default
-//!   the request budget: one largest request at a time, or several smaller ones), and each runs
-//!   in a rayon pool of its own (`solver.threads_per_large_request` threads) at [`LARGE_NICE`].
+//!   the request budget: one largest request at a time, or several smaller ones, at most
+//!   `solver.large_workers`), and each runs in a rayon pool of its own
+//!   (`solver.threads_per_large_request` threads) at [`LARGE_NICE`].
 //!
 //! So a large request's parallel work never queues in front of a small request's: they share no
 //! work queue, and the kernel's scheduler shares the cores by nice value, which favours the
@@ -55,6 +56,8 @@ pub struct PoolSettings {
     pub large_steps_in_flight: f64,
     /// Large jobs that may wait.
     pub large_queue: usize,
+    /// Most large jobs at once: each takes at least this share of the lane's steps.
+    pub large_workers: usize,
     /// Rayon threads of one large job.
     pub threads_per_large_job: usize,
 }
@@ -70,6 +73,7 @@ impl PoolSettings {
             small_request_steps: 2e6,
             large_steps_in_flight: budget_steps,
             large_queue: queue,
+            large_workers: 2,
             threads_per_large_job: cores,
         }
     }
@@ -184,7 +188,10 @@ impl SolverPool {
         let deadline = Instant::now() + timeout;
         let large = self.is_large(cost_steps);
         let permit = if large {
+            // At least 1/large_workers of the lane, so that at most that many run at once.
+            let floor = self.large.capacity / self.settings.large_workers.max(1) as u32;
             let n = (cost_steps / STEPS_PER_PERMIT).ceil().min(u32::MAX as f64) as u32;
+            let n = n.max(floor);
             self.large.acquire(n, deadline).await?
         } else {
             self.small.acquire(1, deadline).await?
@@ -367,6 +374,7 @@ mod tests {
             small_request_steps: 1000.0,
             large_steps_in_flight: 100_000.0,
             large_queue: 4,
+            large_workers: 2,
             threads_per_large_job: 2,
         })
     }
@@ -374,12 +382,27 @@ mod tests {
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn a_running_large_job_does_not_hold_up_a_small_one() {
         let pool = Arc::new(two_lanes());
-        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let release = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let busy_threads = Arc::new(AtomicUsize::new(0));
         let p = pool.clone();
-        // The largest job there can be, holding its lane until told.
-        let large =
-            tokio::spawn(async move { p.run(100_000.0, Duration::from_secs(10), move |_| rx.recv().ok()).await });
-        while pool.running() == 0 {
+        let (r, b) = (release.clone(), busy_threads.clone());
+        // The largest job there can be, every thread of its parallel part busy until told.
+        let large = tokio::spawn(async move {
+            p.run(100_000.0, Duration::from_secs(10), move |_| {
+                rayon::scope(|s| {
+                    for _ in 0..rayon::current_num_threads() {
+                        s.spawn(|_| {
+                            b.fetch_add(1, Ordering::SeqCst);
+                            while !r.load(Ordering::SeqCst) {
+                                std::thread::sleep(Duration::from_millis(1));
+                            }
+                        });
+                    }
+                });
+            })
+            .await
+        });
+        while busy_threads.load(Ordering::SeqCst) < 2 {
             tokio::task::yield_now().await;
         }
         // A second large job waits (the lane's steps are taken) ...
@@ -388,7 +411,8 @@ mod tests {
         while pool.queue_depth() == 0 {
             tokio::task::yield_now().await;
         }
-        // ... and a small one runs at once, its parallel part included.
+        // ... and a small one runs at once, its parallel part included (with one shared rayon
+        // pool it would wait for the large job's tasks).
         let small = pool
             .run(10.0, Duration::from_secs(2), |_| {
                 use rayon::prelude::*;
@@ -396,8 +420,8 @@ mod tests {
             })
             .await;
         assert_eq!(small, Ok(499_500));
-        tx.send(()).unwrap();
-        assert_eq!(large.await.unwrap(), Ok(Some(())));
+        release.store(true, Ordering::SeqCst);
+        assert_eq!(large.await.unwrap(), Ok(()));
         assert_eq!(waiting.await.unwrap(), Ok(5));
     }
 

@@ -11,16 +11,26 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 PORT=${PORT:-18201}
 EXAMPLES=${EXAMPLES:-150}
+# HOGS=N runs N busy loops at normal priority beside the service for the whole run (CI: one
+# per core), so that the run shows that an admitted request finishes on a busy machine.
+HOGS=${HOGS:-0}
 command -v schemathesis >/dev/null 2>&1 || python3 -m pip install --quiet 'schemathesis>=4,<5'
-# The worst-case work of a crossing-probability or rough-road advisory request is bounded at
-# validation (limits.max_steps_per_request); here it is set to about a second of one core, so
-# that every admitted fuzzing request finishes well inside the 5 s time limit; larger ones are
-# refused with a 422 naming sampling.max_entries, which is part of what is fuzzed.
+# Every solver request's worst-case work is bounded at validation (limits.max_steps_per_request);
+# here the budget is half a million steps, about 0.2 s of one idle core: the solver's threads run
+# at nice 10, so beside a busy loop at nice 0 they get about a tenth of a core, and an admitted
+# request still finishes within about 2 s, inside the script's 5 s time limit. Larger requests
+# are refused with the documented 422 over-budget problem, which is part of what is fuzzed.
 GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEVEL=error \
-  GUSTLIMIT_SERVER__REQUEST_TIMEOUT_S=5 GUSTLIMIT_LIMITS__MAX_STEPS_PER_REQUEST=2000000 \
+  GUSTLIMIT_SERVER__REQUEST_TIMEOUT_S=5 GUSTLIMIT_LIMITS__MAX_STEPS_PER_REQUEST=500000.0 \
   target/release/gustlimit serve &
 pid=$!
-trap 'kill -TERM $pid 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
+hogs=()
+for _ in $(seq "$HOGS"); do
+  timeout 1800 python3 -c 'while True: pass' &
+  hogs+=($!)
+done
+[ "$HOGS" -gt 0 ] && echo "schemathesis: $HOGS busy loops beside the service"
+trap 'kill -TERM $pid ${hogs[*]:-} 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
 for _ in $(seq 100); do curl -fs "http://127.0.0.1:$PORT/healthz" >/dev/null 2>&1 && break; sleep 0.1; done
 out=$(mktemp)
 status=0
