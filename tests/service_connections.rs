@@ -108,16 +108,18 @@ async fn idle_slow_and_half_sent_connections_are_closed_while_healthz_answers() 
             .unwrap();
         half.push(s);
     }
-    // The accept loop takes them from the kernel's backlog on its own time.
+    // The accept loop takes them from the kernel's backlog on its own time (and may already
+    // have closed the first idle ones).
     let deadline = Instant::now() + Duration::from_secs(10);
     loop {
-        let opened = metric(addr, "gustlimit_connections_open").await;
-        if opened >= 2100.0 {
+        let accepted = metric(addr, "gustlimit_connections_accepted_total").await;
+        if accepted >= 2100.0 {
             break;
         }
-        assert!(Instant::now() < deadline, "only {opened} of 2,100 connections taken");
+        assert!(Instant::now() < deadline, "only {accepted} of 2,100 connections taken");
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
+    assert_eq!(metric(addr, "gustlimit_connections_refused_total").await, 0.0);
     // /healthz answers throughout, on a new connection each time, while the slow ones trickle.
     let mut latencies = Vec::new();
     let until = Instant::now() + Duration::from_secs(4);

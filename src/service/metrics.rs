@@ -112,6 +112,7 @@ pub struct Metrics {
     timed_out: Counter,
     panicked: Counter,
     connections_refused: Counter,
+    connections_accepted: Counter,
     connections_open: Gauge,
     workers: Gauge,
     running: Gauge,
@@ -152,6 +153,7 @@ impl Default for Metrics {
             timed_out: Counter::default(),
             panicked: Counter::default(),
             connections_refused: Counter::default(),
+            connections_accepted: Counter::default(),
             connections_open: Gauge::default(),
             workers: Gauge::default(),
             running: Gauge::default(),
@@ -206,6 +208,11 @@ impl Default for Metrics {
             "gustlimit_connections_refused",
             "Connections closed on arrival because server.max_connections were open",
             m.connections_refused.clone(),
+        );
+        registry.register(
+            "gustlimit_connections_accepted",
+            "Client connections accepted",
+            m.connections_accepted.clone(),
         );
         registry.register(
             "gustlimit_connections_open",
@@ -297,6 +304,7 @@ impl Metrics {
 
     /// A connection was accepted.
     pub fn connection_opened(&self) {
+        self.connections_accepted.inc();
         self.connections_open.inc();
     }
 
