@@ -1,10 +1,17 @@
 #!/usr/bin/env bash
 # Builds the container image with podman from local base images (made here by debootstrap, so
-# no registry image is needed), runs it, and smoke-tests its endpoints. Needs root, podman and
-# debootstrap (Debian packages) and the host's Rust toolchain, which the build stage mounts.
-# Slow the first time (two debootstraps); it stays out of CI.
+# no registry image is needed), runs it, and smoke-tests every endpoint of the service. Needs
+# root (run it with sudo), podman and debootstrap (Debian packages) and the Rust toolchain of
+# the user who called sudo, which the build stage mounts. Slow the first time (two
+# debootstraps); it stays out of CI.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+# Under sudo, $HOME is root's: the toolchain is the calling user's (rustup's defaults there).
+caller_home=$(getent passwd "${SUDO_USER:-$(id -un)}" | cut -d: -f6)
+RUSTUP_HOME=${RUSTUP_HOME:-$caller_home/.rustup}
+CARGO_HOME=${CARGO_HOME:-$caller_home/.cargo}
+[ -d "$RUSTUP_HOME/toolchains" ] || { echo "no Rust toolchain in $RUSTUP_HOME (set RUSTUP_HOME and CARGO_HOME)"; exit 1; }
 
 BUILD_BASE=localhost/gustlimit-build-base:bookworm
 RUNTIME_BASE=localhost/gustlimit-runtime-base:bookworm
@@ -24,8 +31,8 @@ base_image "$BUILD_BASE" gcc,libc6-dev,ca-certificates
 base_image "$RUNTIME_BASE" ""
 
 podman build --format docker --isolation chroot --network host \
-  --volume "${RUSTUP_HOME:-$HOME/.rustup}:/usr/local/rustup:ro" \
-  --volume "${CARGO_HOME:-$HOME/.cargo}:/usr/local/cargo" \
+  --volume "$RUSTUP_HOME:/usr/local/rustup:ro" \
+  --volume "$CARGO_HOME:/usr/local/cargo" \
   --build-arg RUST_IMAGE="$BUILD_BASE" --build-arg RUNTIME_IMAGE="$RUNTIME_BASE" \
   --tag "$IMAGE" .
 
@@ -76,6 +83,9 @@ check POST /sweep '{"gust_speeds_ms": [15, 25]}' 200
 check POST '/sweep?format=svg' '{"gust_speeds_ms": [15, 25]}' 200
 check POST /speed-limits '{"gust_ladder": [10, 20, 30]}' 200
 grep -q '"status":"closed"' /tmp/gustlimit-smoke.out
+check POST /accident-probability '{"gust_speed_ms": 25, "seeds": 4, "road": {"class": "good"}}' 200
+check POST /crossing-probability '{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 60, "max_speed_kmh": 80}}' 200
+check POST /characteristic-wind '{"vehicle_speeds_kmh": [40, 80]}' 200
 check POST /accident-speed '{"gust_speed_ms": -1}' 422
 check GET /metrics "" 200
 in_image /usr/local/bin/gustlimit healthcheck --config /etc/gustlimit/config.toml && echo "ok   healthcheck through the binary"
@@ -91,5 +101,13 @@ else
   echo "exit code after SIGTERM: $status"
   [ "$status" = 0 ]
 fi
+# The binary is stripped: no symbol table left.
+cid=$(podman create "$IMAGE")
+podman cp "$cid:/usr/local/bin/gustlimit" /tmp/gustlimit-image-bin
+podman rm "$cid" >/dev/null
+if readelf -S /tmp/gustlimit-image-bin | grep -q '\.symtab'; then echo "FAIL the image's binary is not stripped"; exit 1; fi
+echo "ok   the binary is stripped ($(stat -c %s /tmp/gustlimit-image-bin) bytes)"
+podman image inspect "$IMAGE" --format '{{.Config.Healthcheck.Test}}' | grep -q healthcheck \
+  && echo "ok   the image keeps its HEALTHCHECK (built with --format docker)"
 echo "image size: $(podman image inspect "$IMAGE" --format '{{.Size}}') bytes"
 echo "container smoke test passed ($mode)"

@@ -144,7 +144,10 @@ fn main() -> ExitCode {
             };
         }
         Command::Openapi => {
-            println!("{}", service::openapi().to_pretty_json().unwrap_or_default());
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&service::openapi()).unwrap_or_default()
+            );
             return ExitCode::SUCCESS;
         }
         Command::Healthcheck { url } => {

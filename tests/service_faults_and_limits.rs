@@ -240,7 +240,7 @@ async fn schemathesis_findings_stay_fixed() {
         (StatusCode::BAD_REQUEST, Some("road.seed"))
     );
     // 2. Ranges the validation enforces are in the schema, so generated "valid" data is valid.
-    let doc: Value = serde_json::to_value(gustlimit::service::openapi()).unwrap();
+    let doc: Value = gustlimit::service::openapi();
     let schemas = &doc["components"]["schemas"];
     assert_eq!(schemas["RoadBlock"]["properties"]["points"]["minimum"], 16);
     assert_eq!(schemas["RoadBlock"]["properties"]["points"]["multipleOf"], 2);

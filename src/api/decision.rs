@@ -22,6 +22,7 @@ use super::response::{
     CrossingProbabilityResponse, DirectionAssessment, GustBandRow, MarginSetup, QuantilePoint, SearchReport,
     SpeedLimitsResponse,
 };
+use super::rules;
 use super::setup::{self, Context, GustSetup, ModelSetup, SearchSetup, check_run_length, within};
 use crate::model::ModelError;
 use crate::model::advisory::{GustUnit, LimitStatus, SignUnit, Signage, post_limit};
@@ -76,8 +77,8 @@ pub struct CrossingProbabilityPlan {
 }
 
 /// A number of road seeds: 20 by default, at most `limits.max_seeds`.
-fn seeds(field: &str, value: Option<usize>, limits: &setup::Limits) -> Result<usize, FieldError> {
-    setup::within_usize(field, value.unwrap_or(20), 1, limits.max_seeds)
+fn seeds(value: Option<usize>, limits: &setup::Limits) -> Result<usize, FieldError> {
+    rules::SEEDS.resolve_count(value, limits)
 }
 
 /// Validates a Monte Carlo request.
@@ -88,15 +89,11 @@ pub fn plan_accident_probability(
     let limits = &ctx.limits;
     let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
-    let seeds = seeds("seeds", req.seeds, limits)?;
+    let seeds = seeds(req.seeds, limits)?;
     let quantiles = req.quantiles.clone().unwrap_or_else(|| vec![0.05, 0.5, 0.95]);
-    if quantiles.is_empty() || quantiles.len() > 100 {
-        return Err(FieldError::range("quantiles", quantiles.len() as f64, "1 to 100 quantiles".into()).into());
-    }
+    rules::QUANTILES.check(quantiles.len(), limits)?;
     for (i, q) in quantiles.iter().enumerate() {
-        if !(q.is_finite() && *q > 0.0 && *q <= 1.0) {
-            return Err(FieldError::range(&format!("quantiles[{i}]"), *q, "(0, 1]".into()).into());
-        }
+        rules::QUANTILE.check_as(&format!("quantiles[{i}]"), *q, limits)?;
     }
     let search = setup::search(&req.search, limits)?;
     check_bisect(&setup, &search, "search.method")?;
@@ -198,40 +195,27 @@ pub fn plan_characteristic_wind(
         .vehicle_speeds_kmh
         .clone()
         .unwrap_or_else(|| (1..=15).map(|k| 10.0 * k as f64).collect());
-    if speeds.is_empty() || speeds.len() > limits.max_grid_points {
-        return Err(FieldError::range(
-            "vehicle_speeds_kmh",
-            speeds.len() as f64,
-            format!("1 to {} speeds", limits.max_grid_points),
-        )
-        .into());
-    }
+    rules::VEHICLE_SPEEDS.check(speeds.len(), limits)?;
     for (i, v) in speeds.iter().enumerate() {
         let field = format!("vehicle_speeds_kmh[{i}]");
-        within(&field, *v, 0.1, 300.0, "km/h")?;
+        rules::VEHICLE_SPEED_KMH.check_as(&field, *v, limits)?;
         check_run_length(&setup, *v, &field, limits)?;
     }
-    let d = GustGrid::default();
     let b = &req.gusts;
-    let min_ms = within("gusts.min_ms", b.min_ms.unwrap_or(d.min_ms), 0.0, 80.0, "m/s")?;
-    let max_ms = within("gusts.max_ms", b.max_ms.unwrap_or(d.max_ms), min_ms, 80.0, "m/s")?;
+    let min_ms = rules::GUSTS_MIN_MS.resolve(b.min_ms, limits)?;
+    // The top at or above the bottom: a rule of two fields.
+    let max_ms = within(
+        "gusts.max_ms",
+        rules::GUSTS_MAX_MS.resolve(b.max_ms, limits)?,
+        min_ms,
+        rules::GUSTS_MAX_MS.max_value(limits),
+        "m/s",
+    )?;
     let gusts = GustGrid {
         min_ms,
         max_ms,
-        resolution_ms: within(
-            "gusts.resolution_ms",
-            b.resolution_ms.unwrap_or(d.resolution_ms),
-            0.01,
-            80.0,
-            "m/s",
-        )?,
-        coarse_step_ms: within(
-            "gusts.coarse_step_ms",
-            b.coarse_step_ms.unwrap_or(d.coarse_step_ms),
-            0.01,
-            80.0,
-            "m/s",
-        )?,
+        resolution_ms: rules::GUSTS_RESOLUTION_MS.resolve(b.resolution_ms, limits)?,
+        coarse_step_ms: rules::GUSTS_COARSE_STEP_MS.resolve(b.coarse_step_ms, limits)?,
     };
     if gusts.len() > 100_000 {
         return Err(FieldError::range(
@@ -293,9 +277,7 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
             .into());
         }
     };
-    if readings.is_empty() || readings.len() > 50 {
-        return Err(FieldError::range("gust_ladder", readings.len() as f64, "1 to 50 bands".into()).into());
-    }
+    rules::GUST_LADDER.check(readings.len(), limits)?;
     for (i, g) in readings.iter().enumerate() {
         let field = if ladder {
             format!("gust_ladder[{i}]")
@@ -312,13 +294,7 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
             .into());
         }
     }
-    let gust_factor = within(
-        "margin.gust_factor",
-        req.margin.gust_factor.unwrap_or(1.0),
-        1.0,
-        3.0,
-        "",
-    )?;
+    let gust_factor = rules::GUST_FACTOR.resolve(req.margin.gust_factor, limits)?;
     let design_top = gust_unit.to_ms(readings[readings.len() - 1]) * gust_factor;
     if design_top > 80.0 {
         return Err(FieldError::range(
@@ -328,27 +304,14 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
         )
         .into());
     }
-    let speed_margin_kmh = within(
-        "margin.speed_margin_kmh",
-        req.margin.speed_margin_kmh.unwrap_or(0.0),
-        0.0,
-        100.0,
-        "km/h",
-    )?;
+    let speed_margin_kmh = rules::SPEED_MARGIN_KMH.resolve(req.margin.speed_margin_kmh, limits)?;
     let unit = req.signage.unit.unwrap_or_default();
     let step_default = match unit {
         SignUnit::KilometresPerHour => 10.0,
         SignUnit::MilesPerHour => 5.0,
     };
-    let step = req.signage.step.unwrap_or(step_default);
-    if !(step.is_finite() && step > 0.0 && step <= 50.0) {
-        return Err(FieldError::range("signage.step", step, "(0, 50]".into()).into());
-    }
-    let max = match req.signage.max {
-        Some(m) if m.is_finite() && m > 0.0 && m <= 200.0 => Some(m),
-        Some(m) => return Err(FieldError::range("signage.max", m, "(0, 200]".into()).into()),
-        None => None,
-    };
+    let step = rules::SIGN_STEP.check(req.signage.step.unwrap_or(step_default), limits)?;
+    let max = req.signage.max.map(|m| rules::SIGN_MAX.check(m, limits)).transpose()?;
     let signage = Signage { step, unit, max };
     let gust_direction_deg = req.gust_direction_deg.unwrap_or(90.0);
     let gust_block = GustBlock {
@@ -357,15 +320,7 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
         rise_time_s: req.gust_rise_time_s,
     };
     let vehicle_classes = match &req.vehicle_classes {
-        Some(c) if c.is_empty() => {
-            return Err(FieldError::new(
-                "vehicle_classes",
-                "is empty",
-                Some("at least one class, or leave it out".into()),
-            )
-            .into());
-        }
-        Some(c) => c.clone(),
+        Some(c) => rules::VEHICLE_CLASSES.check(c.len(), limits).map(|_| c.clone())?,
         None => ctx
             .fleet
             .names()
@@ -376,14 +331,7 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
             })
             .collect(),
     };
-    if vehicle_classes.len() > 20 {
-        return Err(FieldError::range(
-            "vehicle_classes",
-            vehicle_classes.len() as f64,
-            "1 to 20 classes".into(),
-        )
-        .into());
-    }
+    rules::VEHICLE_CLASSES.check(vehicle_classes.len(), limits)?;
     // The search starts at one sign step unless asked otherwise: the lowest grid speed is the
     // lowest limit there is a sign for.
     let mut search_block = req.search.clone();

@@ -14,6 +14,7 @@ pub mod ops;
 pub mod render;
 pub mod request;
 pub mod response;
+pub mod rules;
 pub mod setup;
 pub mod vehicles;
 

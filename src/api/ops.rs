@@ -13,7 +13,8 @@ use super::budget::admit;
 use super::error::{ApiError, FieldError};
 use super::request::{AccidentSpeedRequest, ModelBlocks, RoadBlock, RoadClassName, SimulateRequest, SweepRequest};
 use super::response::{AccidentSpeedResponse, SearchReport, SimulateResponse, SweepResponse, SweepRow};
-use super::setup::{self, Context, ModelSetup, RoadSetup, SearchSetup, check_run_length, within};
+use super::rules;
+use super::setup::{self, Context, ModelSetup, RoadSetup, SearchSetup, check_run_length};
 use crate::model::accident::{SearchMethod, accident_speed};
 use crate::model::road::RoadProfile;
 use crate::model::simulate::{Cancel, Recording};
@@ -64,9 +65,9 @@ pub struct SweepPlan {
     pub search: SearchSetup,
 }
 
-/// Checks a gust speed (m/s).
+/// Checks a gust speed (m/s) named `field`.
 pub(crate) fn gust(field: &str, value: f64) -> Result<f64, FieldError> {
-    within(field, value, 0.0, 80.0, "m/s")
+    rules::GUST_SPEED_MS.check_as(field, value, &super::Limits::default())
 }
 
 /// Refuses a bisection on a rough road.
@@ -93,13 +94,10 @@ pub fn mirrored_yaw_below_kmh(gust_ms: f64, direction_deg: f64) -> Option<f64> {
 pub fn plan_simulate(req: &SimulateRequest, ctx: &Context) -> Result<SimulatePlan, ApiError> {
     let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
     let limits = &ctx.limits;
-    let vehicle_speed_kmh = within("vehicle_speed_kmh", req.vehicle_speed_kmh, 0.1, 300.0, "km/h")?;
+    let vehicle_speed_kmh = rules::VEHICLE_SPEED_KMH.check(req.vehicle_speed_kmh, limits)?;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
     check_run_length(&setup, vehicle_speed_kmh, "vehicle_speed_kmh", limits)?;
-    let decimation = req.output.decimation.unwrap_or(1);
-    if decimation == 0 || decimation > 100_000 {
-        return Err(FieldError::range("output.decimation", decimation as f64, "[1, 100000]".into()).into());
-    }
+    let decimation = rules::DECIMATION.resolve_count(req.output.decimation, limits)?;
     let include_run_in = req.output.include_run_in.unwrap_or(false);
     let window = setup.criteria.window_samples(setup.solver.dt_s);
     let run_in = if include_run_in && setup.road.roughness_coefficient_m3 > 0.0 {
@@ -209,14 +207,7 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
         .road_classes
         .clone()
         .unwrap_or_else(|| vec![req.road.class.unwrap_or(RoadClassName::None)]);
-    if classes.is_empty() {
-        return Err(FieldError::new(
-            "road_classes",
-            "is empty",
-            Some("at least one class, or leave it out".into()),
-        )
-        .into());
-    }
+    rules::ROAD_CLASSES.check(classes.len(), limits)?;
     // Each class resolves on its own; the custom roughness applies to `custom` only.
     let roads = classes
         .iter()
@@ -249,9 +240,7 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
         )?
     };
     let search = setup::search(&req.search, limits)?;
-    if req.gust_speeds_ms.is_empty() {
-        return Err(FieldError::new("gust_speeds_ms", "is empty", Some("at least one gust speed".into())).into());
-    }
+    rules::GUST_SPEEDS.check(req.gust_speeds_ms.len(), limits)?;
     let gust_speeds_ms = req
         .gust_speeds_ms
         .iter()
@@ -259,18 +248,12 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
         .map(|(i, g)| gust(&format!("gust_speeds_ms[{i}]"), *g))
         .collect::<Result<Vec<_>, _>>()?;
     let suspension_scales = match &req.suspension_scales {
-        Some(s) if s.is_empty() => {
-            return Err(FieldError::new(
-                "suspension_scales",
-                "is empty",
-                Some("at least one scale, or leave it out".into()),
-            )
-            .into());
-        }
-        Some(s) => s
+        Some(s) => rules::SUSPENSION_SCALES
+            .check(s.len(), limits)
+            .map(|_| s)?
             .iter()
             .enumerate()
-            .map(|(i, v)| within(&format!("suspension_scales[{i}]"), *v, 0.01, 1000.0, ""))
+            .map(|(i, v)| rules::SUSPENSION_SCALE.check_as(&format!("suspension_scales[{i}]"), *v, limits))
             .collect::<Result<Vec<_>, _>>()?,
         None => vec![setup.vehicle.suspension_scale],
     };

@@ -3,9 +3,6 @@
 //! Field names are snake_case with the unit in the name. Every block is optional and every
 //! field in it has the specification's default; unknown fields are refused.
 
-// The criteria schema states the rotation limit π as the literal its attribute needs.
-#![allow(clippy::approx_constant)]
-
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
@@ -69,10 +66,8 @@ pub struct VehicleBlock {
     pub preset: Option<String>,
     /// Multiplies every spring stiffness (the paper's systems No. 1–5: 100, 10, 2, 1, 0.5). Default 1.
     #[schema(example = 1.0)]
-    #[schema(minimum = 0.01, maximum = 1000.0)]
     pub suspension_scale: Option<f64>,
     /// Multiplies every damping coefficient; defaults to the suspension scale.
-    #[schema(minimum = 0.0, maximum = 1000.0)]
     pub damping_scale: Option<f64>,
     /// Overrides of the preset's parameters by name (see `GET /vehicles` for names, units and ranges).
     #[schema(value_type = Option<ParameterOverrides>)]
@@ -86,24 +81,19 @@ pub struct RoadBlock {
     /// Roughness class; `none` (smooth) by default.
     pub class: Option<RoadClassName>,
     /// Roughness coefficient Ar (m³/cycle) in the literal form S(n) = Ar·(n/n0)^−2; only with `class: custom`.
-    #[schema(minimum = 0.0, maximum = 0.01)]
     pub roughness_coefficient_m3: Option<f64>,
     /// Seed of the random phases; 1 by default.
     #[serde(default, deserialize_with = "whole::opt_u64")]
-    #[schema(minimum = 0)]
     pub seed: Option<u64>,
     /// Number of profile points N (even); 16384 by default.
     #[serde(default, deserialize_with = "whole::opt_usize")]
-    #[schema(minimum = 16, maximum = 1048576, multiple_of = 2)]
+    #[schema(multiple_of = 2)]
     pub points: Option<usize>,
     /// Profile length (m); 2048 by default.
-    #[schema(minimum = 10.0, maximum = 100000.0)]
     pub length_m: Option<f64>,
     /// Position of the first profile point x0 (m); −60 by default.
-    #[schema(minimum = -100000.0, maximum = 100000.0)]
     pub start_m: Option<f64>,
     /// Distance driven on the rough road before the gust (m); 50 by default.
-    #[schema(minimum = 1.0, maximum = 10000.0)]
     pub run_in_m: Option<f64>,
 }
 
@@ -114,7 +104,6 @@ pub struct AeroBlock {
     /// Sign convention of the wind loads; `physical` by default.
     pub convention: Option<Convention>,
     /// Air density ρ (kg/m³); 1.225 by default.
-    #[schema(minimum = 0.5, maximum = 1.5)]
     pub air_density_kgm3: Option<f64>,
     /// Coefficient curves in place of Coleman & Baker's formulas: a table over yaw angle.
     pub coefficients: Option<CoefficientTable>,
@@ -140,12 +129,10 @@ pub struct GustBlock {
     /// The direction the gust blows toward, from the vehicle's heading toward its left: 90 (the
     /// default) is the paper's crosswind, 270 the same from the other side, 0 a tailwind, 180 a
     /// headwind (degrees).
-    #[schema(minimum = -360.0, maximum = 360.0)]
     pub direction_deg: Option<f64>,
     /// `step` (default), `ramp` or `one_minus_cos`.
     pub shape: Option<GustShapeName>,
     /// Rise time of a `ramp` or `one_minus_cos` gust (s); only with those shapes.
-    #[schema(exclusive_minimum = 0.0, maximum = 10.0)]
     pub rise_time_s: Option<f64>,
 }
 
@@ -154,23 +141,18 @@ pub struct GustBlock {
 #[serde(deny_unknown_fields)]
 pub struct CriteriaBlock {
     /// The window after gust entry in which the driver does not react (s); 0.5 by default.
-    #[schema(exclusive_minimum = 0.0, maximum = 10.0)]
     pub window_s: Option<f64>,
     /// Overturning when a contact force is at or below this (kN); 0 by default.
-    #[schema(minimum = -1000.0, maximum = 1000.0)]
     pub overturning_kn: Option<f64>,
     /// Which unloaded tyres make an overturning: `any_tyre` (the paper's, the default) or
     /// `windward_side` (every tyre of one side at once: the rigid-body rollover).
     pub overturning: Option<OverturningRule>,
     /// How long (s) the overturning condition must hold without a break to count; 0 (the
     /// paper's) by default, so one sample counts.
-    #[schema(minimum = 0.0, maximum = 10.0)]
     pub min_lift_s: Option<f64>,
     /// Sideslip when |Yv| exceeds this (m); 0.5 by default.
-    #[schema(exclusive_minimum = 0.0, maximum = 100.0)]
     pub sideslip_m: Option<f64>,
     /// Rotation when |ψv| exceeds this (rad); 0.2 by default.
-    #[schema(exclusive_minimum = 0.0, maximum = 3.141592653589793)]
     pub rotation_rad: Option<f64>,
 }
 
@@ -179,13 +161,10 @@ pub struct CriteriaBlock {
 #[serde(deny_unknown_fields)]
 pub struct SearchBlock {
     /// Lowest grid speed (km/h); 2.5 by default.
-    #[schema(minimum = 0.1, maximum = 300.0)]
     pub min_speed_kmh: Option<f64>,
     /// Highest grid speed (km/h); 200 by default.
-    #[schema(minimum = 0.1, maximum = 300.0)]
     pub max_speed_kmh: Option<f64>,
     /// Grid step (km/h); 2.5 by default.
-    #[schema(minimum = 0.01, maximum = 300.0)]
     pub step_kmh: Option<f64>,
     /// `climb` (the paper's), `bisect` (smooth roads only) or `auto` (default; returns the climb's answer).
     pub method: Option<SearchMethod>,
@@ -196,17 +175,13 @@ pub struct SearchBlock {
 #[serde(deny_unknown_fields)]
 pub struct SolverBlock {
     /// Time step (s); 0.005 by default.
-    #[schema(minimum = 0.00001, maximum = 0.05)]
     pub dt_s: Option<f64>,
     /// Wilson θ (≥ 1.37); 1.4 by default.
-    #[schema(minimum = 1.37, maximum = 3.0)]
     pub theta: Option<f64>,
     /// The per-step iteration stops when no contact force changes by more than this (N); 1e-3 by default.
-    #[schema(minimum = 1e-9, maximum = 1000.0)]
     pub tolerance_n: Option<f64>,
     /// Iteration cap per step; 50 by default.
     #[serde(default, deserialize_with = "whole::opt_usize")]
-    #[schema(minimum = 1, maximum = 1000)]
     pub max_iterations: Option<usize>,
 }
 
@@ -216,7 +191,6 @@ pub struct SolverBlock {
 pub struct OutputBlock {
     /// Keep every n-th sample (the last is always kept); 1 by default.
     #[serde(default, deserialize_with = "whole::opt_usize")]
-    #[schema(minimum = 1, maximum = 100000)]
     pub decimation: Option<usize>,
     /// Also return the run-in before the gust (negative times); false by default.
     pub include_run_in: Option<bool>,
@@ -227,10 +201,10 @@ pub struct OutputBlock {
 #[serde(deny_unknown_fields)]
 pub struct SimulateRequest {
     /// Vehicle speed Uv (km/h).
-    #[schema(example = 40.0, minimum = 0.1, maximum = 300.0)]
+    #[schema(example = 40.0)]
     pub vehicle_speed_kmh: f64,
     /// Gust speed Um (m/s), perpendicular to the road.
-    #[schema(example = 20.0, minimum = 0.0, maximum = 80.0)]
+    #[schema(example = 20.0)]
     pub gust_speed_ms: f64,
     #[serde(default)]
     pub vehicle: VehicleBlock,
@@ -253,7 +227,7 @@ pub struct SimulateRequest {
 #[serde(deny_unknown_fields)]
 pub struct AccidentSpeedRequest {
     /// Gust speed Um (m/s).
-    #[schema(example = 20.0, minimum = 0.0, maximum = 80.0)]
+    #[schema(example = 20.0)]
     pub gust_speed_ms: f64,
     #[serde(default)]
     pub vehicle: VehicleBlock,
@@ -276,14 +250,13 @@ pub struct AccidentSpeedRequest {
 #[serde(deny_unknown_fields)]
 pub struct SweepRequest {
     /// Gust speeds (m/s).
-    #[schema(example = json!([10.0, 15.0, 20.0, 25.0]), min_items = 1, value_type = Vec<GustSpeed>)]
+    #[schema(example = json!([10.0, 15.0, 20.0, 25.0]), value_type = Vec<GustSpeed>)]
     pub gust_speeds_ms: Vec<f64>,
     /// Road classes; defaults to `[road.class]`.
-    #[schema(min_items = 1)]
     pub road_classes: Option<Vec<RoadClassName>>,
     /// Suspension scales; defaults to `[vehicle.suspension_scale]`. The damping follows each
     /// scale unless `vehicle.damping_scale` fixes it.
-    #[schema(min_items = 1, value_type = Option<Vec<SuspensionScale>>)]
+    #[schema(value_type = Option<Vec<SuspensionScale>>)]
     pub suspension_scales: Option<Vec<f64>>,
     #[serde(default)]
     pub vehicle: VehicleBlock,
@@ -306,12 +279,12 @@ pub struct SweepRequest {
 #[serde(deny_unknown_fields)]
 pub struct AccidentProbabilityRequest {
     /// Gust speed Um (m/s).
-    #[schema(example = 20.0, minimum = 0.0, maximum = 80.0)]
+    #[schema(example = 20.0)]
     pub gust_speed_ms: f64,
     /// Road realisations: seeds `road.seed`, `road.seed + 1`, …; 20 by default. One seed gives
     /// exactly the `/accident-speed` answer for `road.seed`.
     #[serde(default, deserialize_with = "whole::opt_usize")]
-    #[schema(example = 100, minimum = 1, maximum = 1000)]
+    #[schema(example = 100)]
     pub seeds: Option<usize>,
     /// Quantiles of the accident speed to report, each in (0, 1]; `[0.05, 0.5, 0.95]` by default.
     #[schema(value_type = Option<Vec<Share>>)]
@@ -340,16 +313,12 @@ pub struct AccidentProbabilityRequest {
 #[serde(deny_unknown_fields)]
 pub struct GustGridBlock {
     /// Lowest gust (m/s); 0 by default.
-    #[schema(minimum = 0.0, maximum = 80.0)]
     pub min_ms: Option<f64>,
     /// Highest gust (m/s); 60 by default.
-    #[schema(minimum = 0.0, maximum = 80.0)]
     pub max_ms: Option<f64>,
     /// Resolution of the answer (m/s); 0.1 by default.
-    #[schema(minimum = 0.01, maximum = 80.0)]
     pub resolution_ms: Option<f64>,
     /// Step of the first, coarse climb (m/s), refined by bisection; 2 by default.
-    #[schema(minimum = 0.01, maximum = 80.0)]
     pub coarse_step_ms: Option<f64>,
 }
 
@@ -358,7 +327,7 @@ pub struct GustGridBlock {
 #[serde(deny_unknown_fields)]
 pub struct CharacteristicWindRequest {
     /// Vehicle speeds (km/h); 10, 20, …, 150 by default.
-    #[schema(example = json!([20.0, 40.0, 60.0, 80.0, 100.0]), min_items = 1, value_type = Option<Vec<VehicleSpeed>>)]
+    #[schema(example = json!([20.0, 40.0, 60.0, 80.0, 100.0]), value_type = Option<Vec<VehicleSpeed>>)]
     pub vehicle_speeds_kmh: Option<Vec<f64>>,
     #[serde(default)]
     pub gusts: GustGridBlock,
@@ -387,10 +356,8 @@ pub struct VehicleClassBlock {
     #[schema(example = "xu-guo-truck")]
     pub preset: Option<String>,
     /// Multiplies every spring stiffness; the class's own by default.
-    #[schema(minimum = 0.01, maximum = 1000.0)]
     pub suspension_scale: Option<f64>,
     /// Multiplies every damping coefficient; follows the suspension scale by default.
-    #[schema(minimum = 0.0, maximum = 1000.0)]
     pub damping_scale: Option<f64>,
     /// Parameter overrides by name: a full parameter set can be given here.
     #[schema(value_type = Option<ParameterOverrides>)]
@@ -402,15 +369,12 @@ pub struct VehicleClassBlock {
 #[serde(deny_unknown_fields)]
 pub struct MarginBlock {
     /// The design gust is the measured gust times this (≥ 1); 1 by default.
-    #[schema(minimum = 1.0, maximum = 3.0)]
     pub gust_factor: Option<f64>,
     /// The limit is at most the binding speed minus this (km/h); 0 by default.
-    #[schema(minimum = 0.0, maximum = 100.0)]
     pub speed_margin_kmh: Option<f64>,
     /// The acceptable accident probability per crossing, p₀: a speed is safe when the upper
     /// bound of the 95 % interval of its P is at most this; 0.01 by default. On a smooth road P
     /// is 0 or 1 and any p₀ gives the accident-speed search's answer.
-    #[schema(minimum = 0.0001, maximum = 0.5)]
     pub acceptable_probability: Option<f64>,
 }
 
@@ -420,16 +384,13 @@ pub struct MarginBlock {
 pub struct SamplingBlock {
     /// Time between successive gust entry points along one road (s); 2 by default (four
     /// windows: successive windows are independent).
-    #[schema(minimum = 0.5, maximum = 60.0)]
     pub entry_spacing_s: Option<f64>,
     /// The most entry points on one road realisation; 100 by default.
     #[serde(default, deserialize_with = "whole::opt_usize")]
-    #[schema(minimum = 1, maximum = 10000)]
     pub entries_per_road: Option<usize>,
     /// The most entry points at one speed, over roads `road.seed`, `road.seed + 1`, …; 400 by
     /// default (the fewest that can show P ≤ 1 % with no accident is 381).
     #[serde(default, deserialize_with = "whole::opt_usize")]
-    #[schema(minimum = 1, maximum = 10000)]
     pub max_entries: Option<usize>,
     /// Stop sampling a speed once its interval lies wholly above or below the acceptable
     /// probability; true by default.
@@ -441,13 +402,10 @@ pub struct SamplingBlock {
 #[serde(deny_unknown_fields)]
 pub struct SpeedGridBlock {
     /// Lowest grid speed (km/h); 2.5 by default.
-    #[schema(minimum = 0.1, maximum = 300.0)]
     pub min_speed_kmh: Option<f64>,
     /// Highest grid speed (km/h); 200 by default.
-    #[schema(minimum = 0.1, maximum = 300.0)]
     pub max_speed_kmh: Option<f64>,
     /// Grid step (km/h); 2.5 by default.
-    #[schema(minimum = 0.01, maximum = 300.0)]
     pub step_kmh: Option<f64>,
 }
 
@@ -457,11 +415,10 @@ pub struct SpeedGridBlock {
 #[serde(deny_unknown_fields)]
 pub struct CrossingProbabilityRequest {
     /// Gust speed Um (m/s).
-    #[schema(example = 20.0, minimum = 0.0, maximum = 80.0)]
+    #[schema(example = 20.0)]
     pub gust_speed_ms: f64,
     /// The decision threshold p₀ that sequential sampling stops against, and that the answer's
     /// safe speed rests on; 0.01 by default.
-    #[schema(minimum = 0.0001, maximum = 0.5)]
     pub acceptable_probability: Option<f64>,
     #[serde(default)]
     pub sampling: SamplingBlock,
@@ -487,12 +444,10 @@ pub struct CrossingProbabilityRequest {
 #[serde(deny_unknown_fields)]
 pub struct SignageBlock {
     /// Limits are multiples of this, in `unit`; 10 (km/h) or 5 (mph) by default.
-    #[schema(exclusive_minimum = 0.0, maximum = 50.0)]
     pub step: Option<f64>,
     /// `km/h` (default) or `mph`.
     pub unit: Option<SignUnit>,
     /// The highest limit ever posted, in `unit` (e.g. the road's normal limit); none by default.
-    #[schema(exclusive_minimum = 0.0, maximum = 200.0)]
     pub max: Option<f64>,
 }
 
@@ -502,27 +457,24 @@ pub struct SignageBlock {
 #[serde(deny_unknown_fields)]
 pub struct SpeedLimitsRequest {
     /// The gust speed now, in `gust_unit`. Give this or `gust_ladder`.
-    #[schema(example = 20.0, minimum = 0.0, maximum = 300.0)]
+    #[schema(example = 20.0)]
     pub gust_speed: Option<f64>,
     /// The tops of the gust bands, ascending, in `gust_unit`: the table has one row per band
     /// (previous top, top], each assessed at its top. Give this or `gust_speed`.
-    #[schema(example = json!([10.0, 15.0, 20.0, 25.0, 30.0]), min_items = 1, value_type = Option<Vec<GustReading>>)]
+    #[schema(example = json!([10.0, 15.0, 20.0, 25.0, 30.0]), value_type = Option<Vec<GustReading>>)]
     pub gust_ladder: Option<Vec<f64>>,
     /// `m/s` (default), `km/h`, `mph` or `knots`.
     pub gust_unit: Option<GustUnit>,
     /// The direction the gust blows toward, from the deck's axis (degrees): 90 (default) is
     /// straight across. Traffic in the other direction meets it at this + 180°.
-    #[schema(minimum = -360.0, maximum = 360.0)]
     pub gust_direction_deg: Option<f64>,
     /// Assess traffic in both directions and post the lower limit; true by default.
     pub both_directions: Option<bool>,
     /// The gust's shape: `step` (default, the paper's), `ramp` or `one_minus_cos`.
     pub gust_shape: Option<GustShapeName>,
     /// Rise time of a `ramp` or `one_minus_cos` gust (s).
-    #[schema(exclusive_minimum = 0.0, maximum = 10.0)]
     pub gust_rise_time_s: Option<f64>,
     /// The classes; every class of the fleet by default.
-    #[schema(min_items = 1)]
     pub vehicle_classes: Option<Vec<VehicleClassBlock>>,
     #[serde(default)]
     pub margin: MarginBlock,
@@ -583,26 +535,19 @@ impl_model_blocks!(
     CrossingProbabilityRequest
 );
 
-fn bounded_number(description: &str, min: f64, max: f64) -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
-    use utoipa::openapi::schema::{ObjectBuilder, Schema, Type};
-    let number = ObjectBuilder::new()
-        .schema_type(Type::Number)
-        .description(Some(description))
-        .minimum(Some(min))
-        .maximum(Some(max));
-    utoipa::openapi::RefOr::T(Schema::Object(number.build()))
-}
-
-/// A schema-only type for a bounded number (the items of a list field).
-macro_rules! bounded_number_schema {
-    ($(#[$doc:meta])* $name:ident, $description:literal, $min:expr, $max:expr) => {
+/// A schema-only type for a number (the items of a list field); its bounds are stamped from
+/// [`super::rules`].
+macro_rules! number_schema {
+    ($(#[$doc:meta])* $name:ident, $description:literal) => {
         $(#[$doc])*
         #[allow(dead_code)] // a schema for the OpenAPI document only
         pub struct $name;
 
         impl utoipa::PartialSchema for $name {
             fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
-                bounded_number($description, $min, $max)
+                use utoipa::openapi::schema::{ObjectBuilder, Schema, Type};
+                let number = ObjectBuilder::new().schema_type(Type::Number).description(Some($description));
+                utoipa::openapi::RefOr::T(Schema::Object(number.build()))
             }
         }
 
@@ -610,25 +555,25 @@ macro_rules! bounded_number_schema {
     };
 }
 
-bounded_number_schema!(
+number_schema!(
     /// A gust speed (m/s), for the schema of `gust_speeds_ms`.
-    GustSpeed, "Gust speed (m/s)", 0.0, 80.0
+    GustSpeed, "Gust speed (m/s)"
 );
-bounded_number_schema!(
+number_schema!(
     /// A vehicle speed (km/h), for the schema of `vehicle_speeds_kmh`.
-    VehicleSpeed, "Vehicle speed (km/h)", 0.1, 300.0
+    VehicleSpeed, "Vehicle speed (km/h)"
 );
-bounded_number_schema!(
-    /// A share in [0, 1], for the schema of `quantiles`.
-    Share, "A quantile, in (0, 1]", 0.0, 1.0
+number_schema!(
+    /// A share in (0, 1], for the schema of `quantiles`.
+    Share, "A quantile, in (0, 1]"
 );
-bounded_number_schema!(
+number_schema!(
     /// A gust reading in the request's unit, for the schema of `gust_ladder`.
-    GustReading, "Gust speed in gust_unit", 0.0, 300.0
+    GustReading, "Gust speed in gust_unit"
 );
-bounded_number_schema!(
+number_schema!(
     /// A suspension scale, for the schema of `suspension_scales`.
-    SuspensionScale, "Suspension scale (multiplies every spring)", 0.01, 1000.0
+    SuspensionScale, "Suspension scale (multiplies every spring)"
 );
 
 /// Parameter overrides by name, for the schema of `vehicle.parameters`: every name with its

@@ -14,6 +14,7 @@ use super::request::{
     AeroBlock, CriteriaBlock, GustBlock, GustShapeName, ModelBlocks, RoadBlock, RoadClassName, SamplingBlock,
     SearchBlock, SolverBlock, VehicleBlock,
 };
+use super::rules;
 use super::vehicles::{self, Fleet, PRESET_XU_GUO_TRUCK};
 use crate::model::ModelError;
 use crate::model::accident::{Criteria, SearchMethod, SpeedGrid};
@@ -175,20 +176,13 @@ pub fn gust(block: &GustBlock) -> Result<GustSetup, FieldError> {
             return Err(FieldError::new(
                 "gust.rise_time_s",
                 "is required with a rising gust",
-                Some("(0, 10] s".into()),
+                Some(rules::RISE_TIME_S.allowed(&Limits::default())),
             ));
         }
-        (_, Some(t)) if t.is_finite() && t > 0.0 && t <= 10.0 => Some(t),
-        (_, Some(t)) => return Err(FieldError::range("gust.rise_time_s", t, "(0, 10] s".into())),
+        (_, Some(t)) => Some(rules::RISE_TIME_S.check(t, &Limits::default())?),
     };
     Ok(GustSetup {
-        direction_deg: within(
-            "gust.direction_deg",
-            block.direction_deg.unwrap_or(90.0),
-            -360.0,
-            360.0,
-            "°",
-        )?,
+        direction_deg: rules::GUST_DIRECTION_DEG.resolve(block.direction_deg, &Limits::default())?,
         shape,
         rise_time_s,
     })
@@ -249,15 +243,6 @@ pub fn within(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f
     }
 }
 
-/// Checks that a count is within `[lo, hi]`.
-pub(crate) fn within_usize(field: &str, value: usize, lo: usize, hi: usize) -> Result<usize, FieldError> {
-    if (lo..=hi).contains(&value) {
-        Ok(value)
-    } else {
-        Err(FieldError::range(field, value as f64, format!("[{lo}, {hi}]")))
-    }
-}
-
 /// The model class of a road-class name (`custom` has none).
 pub fn road_class(name: RoadClassName) -> Option<RoadClass> {
     Some(match name {
@@ -288,24 +273,17 @@ pub fn vehicle(block: &VehicleBlock, fleet: &Fleet) -> Result<VehicleSetup, Fiel
         )
     })?;
     let base = class.parameters;
-    let suspension_scale = within(
-        "vehicle.suspension_scale",
-        block.suspension_scale.unwrap_or(class.suspension_scale),
-        0.01,
-        1000.0,
-        "",
-    )?;
+    let limits = Limits::default();
+    let suspension_scale =
+        rules::SUSPENSION_SCALE.check(block.suspension_scale.unwrap_or(class.suspension_scale), &limits)?;
     // A class's own damping scale holds only while the request keeps its suspension scale.
     let class_damping = match block.suspension_scale {
         None => class.damping_scale,
         Some(_) => None,
     };
-    let damping_scale = within(
-        "vehicle.damping_scale",
+    let damping_scale = rules::DAMPING_SCALE.check(
         block.damping_scale.or(class_damping).unwrap_or(suspension_scale),
-        0.0,
-        1000.0,
-        "",
+        &limits,
     )?;
     let parameters = vehicles::apply_overrides(base, block.parameters.as_ref())?;
     Ok(VehicleSetup {
@@ -320,12 +298,12 @@ pub fn vehicle(block: &VehicleBlock, fleet: &Fleet) -> Result<VehicleSetup, Fiel
 pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) -> Result<RoadSetup, FieldError> {
     let class = class.or(block.class).unwrap_or(RoadClassName::None);
     let roughness_coefficient_m3 = match (road_class(class), block.roughness_coefficient_m3) {
-        (None, Some(ar)) => within("road.roughness_coefficient_m3", ar, 0.0, 1e-2, "m³")?,
+        (None, Some(ar)) => rules::ROUGHNESS_COEFFICIENT.check(ar, limits)?,
         (None, None) => {
             return Err(FieldError::new(
                 "road.roughness_coefficient_m3",
                 "is required with class `custom`",
-                Some("[0, 0.01] m³".into()),
+                Some(rules::ROUGHNESS_COEFFICIENT.allowed(limits)),
             ));
         }
         (Some(c), None) => c.roughness_coefficient_m3(),
@@ -337,8 +315,7 @@ pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) ->
             ));
         }
     };
-    let points = block.points.unwrap_or(16384);
-    within_usize("road.points", points, 16, limits.max_road_points)?;
+    let points = rules::ROAD_POINTS.resolve_count(block.points, limits)?;
     if !points.is_multiple_of(2) {
         return Err(FieldError::new(
             "road.points",
@@ -355,15 +332,9 @@ pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) ->
         iso_8608_class: IsoClass::of_coefficient(roughness_coefficient_m3),
         seed: block.seed.unwrap_or(1),
         points,
-        length_m: within("road.length_m", block.length_m.unwrap_or(2048.0), 10.0, 100_000.0, "m")?,
-        start_m: within(
-            "road.start_m",
-            block.start_m.unwrap_or(-60.0),
-            -100_000.0,
-            100_000.0,
-            "m",
-        )?,
-        run_in_m: within("road.run_in_m", block.run_in_m.unwrap_or(50.0), 1.0, 10_000.0, "m")?,
+        length_m: rules::ROAD_LENGTH_M.resolve(block.length_m, limits)?,
+        start_m: rules::ROAD_START_M.resolve(block.start_m, limits)?,
+        run_in_m: rules::RUN_IN_M.resolve(block.run_in_m, limits)?,
     })
 }
 
@@ -382,13 +353,7 @@ pub fn aero(block: &AeroBlock, limits: &Limits) -> Result<AeroSetup, FieldError>
     }
     Ok(AeroSetup {
         convention: block.convention.unwrap_or_default(),
-        air_density_kgm3: within(
-            "aero.air_density_kgm3",
-            block.air_density_kgm3.unwrap_or(1.225),
-            0.5,
-            1.5,
-            "kg/m³",
-        )?,
+        air_density_kgm3: rules::AIR_DENSITY.resolve(block.air_density_kgm3, limits)?,
         coefficient_source: if block.coefficients.is_some() {
             "table"
         } else {
@@ -401,99 +366,40 @@ pub fn aero(block: &AeroBlock, limits: &Limits) -> Result<AeroSetup, FieldError>
 
 /// Resolves the criteria block.
 pub fn criteria(block: &CriteriaBlock, limits: &Limits) -> Result<Criteria, FieldError> {
-    let d = Criteria::default();
-    let window_s = block.window_s.unwrap_or(d.window_s);
-    if !(window_s.is_finite() && window_s > 0.0 && window_s <= limits.max_window_s) {
-        return Err(FieldError::range(
-            "criteria.window_s",
-            window_s,
-            format!("(0, {}] s", limits.max_window_s),
-        ));
-    }
-    let sideslip_m = block.sideslip_m.unwrap_or(d.sideslip_m);
-    if !(sideslip_m.is_finite() && sideslip_m > 0.0 && sideslip_m <= 100.0) {
-        return Err(FieldError::range(
-            "criteria.sideslip_m",
-            sideslip_m,
-            "(0, 100] m".into(),
-        ));
-    }
-    let rotation_rad = block.rotation_rad.unwrap_or(d.rotation_rad);
-    if !(rotation_rad.is_finite() && rotation_rad > 0.0 && rotation_rad <= std::f64::consts::PI) {
-        return Err(FieldError::range(
-            "criteria.rotation_rad",
-            rotation_rad,
-            "(0, π] rad".into(),
-        ));
-    }
     Ok(Criteria {
-        window_s,
-        overturning_kn: within(
-            "criteria.overturning_kn",
-            block.overturning_kn.unwrap_or(d.overturning_kn),
-            -1000.0,
-            1000.0,
-            "kN",
-        )?,
-        overturning: block.overturning.unwrap_or(d.overturning),
-        min_lift_s: within(
-            "criteria.min_lift_s",
-            block.min_lift_s.unwrap_or(d.min_lift_s),
-            0.0,
-            10.0,
-            "s",
-        )?,
-        sideslip_m,
-        rotation_rad,
+        window_s: rules::WINDOW_S.resolve(block.window_s, limits)?,
+        overturning_kn: rules::OVERTURNING_KN.resolve(block.overturning_kn, limits)?,
+        overturning: block.overturning.unwrap_or(Criteria::default().overturning),
+        min_lift_s: rules::MIN_LIFT_S.resolve(block.min_lift_s, limits)?,
+        sideslip_m: rules::SIDESLIP_M.resolve(block.sideslip_m, limits)?,
+        rotation_rad: rules::ROTATION_RAD.resolve(block.rotation_rad, limits)?,
     })
 }
 
 /// Resolves the solver block.
 pub fn solver(block: &SolverBlock) -> Result<SolverSetup, FieldError> {
-    let d = WilsonSettings::default();
+    let limits = Limits::default();
     Ok(SolverSetup {
-        dt_s: within("solver.dt_s", block.dt_s.unwrap_or(d.dt_s), 1e-5, 0.05, "s")?,
-        theta: within("solver.theta", block.theta.unwrap_or(d.theta), 1.37, 3.0, "")?,
-        tolerance_n: within(
-            "solver.tolerance_n",
-            block.tolerance_n.unwrap_or(d.tolerance),
-            1e-9,
-            1e3,
-            "N",
-        )?,
-        max_iterations: within_usize(
-            "solver.max_iterations",
-            block.max_iterations.unwrap_or(d.max_iterations),
-            1,
-            1000,
-        )?,
+        dt_s: rules::DT_S.resolve(block.dt_s, &limits)?,
+        theta: rules::THETA.resolve(block.theta, &limits)?,
+        tolerance_n: rules::TOLERANCE_N.resolve(block.tolerance_n, &limits)?,
+        max_iterations: rules::MAX_ITERATIONS.resolve_count(block.max_iterations, &limits)?,
     })
 }
 
 /// Resolves the search block.
 pub fn search(block: &SearchBlock, limits: &Limits) -> Result<SearchSetup, FieldError> {
-    let d = SpeedGrid::default();
-    let min_speed_kmh = within(
-        "search.min_speed_kmh",
-        block.min_speed_kmh.unwrap_or(d.min_speed_kmh),
-        0.1,
-        300.0,
-        "km/h",
-    )?;
+    let min_speed_kmh = rules::MIN_SPEED_KMH.resolve(block.min_speed_kmh, limits)?;
+    let max_speed_kmh = rules::MAX_SPEED_KMH.resolve(block.max_speed_kmh, limits)?;
+    // A grid's top at or above its bottom: a rule of two fields.
     let max_speed_kmh = within(
         "search.max_speed_kmh",
-        block.max_speed_kmh.unwrap_or(d.max_speed_kmh),
+        max_speed_kmh,
         min_speed_kmh,
-        300.0,
+        rules::MAX_SPEED_KMH.max_value(limits),
         "km/h",
     )?;
-    let step_kmh = within(
-        "search.step_kmh",
-        block.step_kmh.unwrap_or(d.step_kmh),
-        0.01,
-        300.0,
-        "km/h",
-    )?;
+    let step_kmh = rules::STEP_KMH.resolve(block.step_kmh, limits)?;
     let s = SearchSetup {
         min_speed_kmh,
         max_speed_kmh,
@@ -522,35 +428,17 @@ pub fn sampling(
     threshold_field: &str,
     limits: &Limits,
 ) -> Result<Sampling, FieldError> {
-    let d = Sampling::default();
+    let p = &rules::ACCEPTABLE_PROBABILITY;
     Ok(Sampling {
-        entry_spacing_s: within(
-            "sampling.entry_spacing_s",
-            block.entry_spacing_s.unwrap_or(d.entry_spacing_s),
-            0.5,
-            60.0,
-            "s",
-        )?,
-        entries_per_road: within_usize(
-            "sampling.entries_per_road",
-            block.entries_per_road.unwrap_or(d.entries_per_road),
-            1,
-            10_000,
-        )?,
-        max_entries: within_usize(
-            "sampling.max_entries",
-            block.max_entries.unwrap_or(d.max_entries),
-            1,
-            limits.max_entries_per_speed,
-        )?,
-        acceptable_probability: within(
+        entry_spacing_s: rules::ENTRY_SPACING_S.resolve(block.entry_spacing_s, limits)?,
+        entries_per_road: rules::ENTRIES_PER_ROAD.resolve_count(block.entries_per_road, limits)?,
+        max_entries: rules::MAX_ENTRIES.resolve_count(block.max_entries, limits)?,
+        acceptable_probability: p.check_as(
             threshold_field,
-            acceptable_probability.unwrap_or(d.acceptable_probability),
-            1e-4,
-            0.5,
-            "",
+            acceptable_probability.unwrap_or(Sampling::default().acceptable_probability),
+            limits,
         )?,
-        sequential: block.sequential.unwrap_or(d.sequential),
+        sequential: block.sequential.unwrap_or(Sampling::default().sequential),
     })
 }
 

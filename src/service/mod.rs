@@ -26,7 +26,7 @@ use self::cache::ResultCache;
 use self::metrics::{Metrics, PoolGauges};
 use self::pool::SolverPool;
 
-pub use router::{app, openapi};
+pub use router::{app, openapi, openapi_for};
 
 /// A function every solver job calls before it runs, given the operation's name: a way for
 /// tests to inject faults (a panic) inside a job. Never set by the service itself.

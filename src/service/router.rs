@@ -72,10 +72,23 @@ fn api_router() -> OpenApiRouter<AppState> {
 }
 
 /// The OpenAPI document, as served at `/openapi.json` and committed as `openapi/openapi.json`.
-pub fn openapi() -> utoipa::openapi::OpenApi {
+pub fn openapi() -> serde_json::Value {
+    openapi_for(&crate::api::Limits::default())
+}
+
+/// The OpenAPI document of a service with `limits`, as JSON: the generated one, stamped with the
+/// request rules ([`crate::api::rules`]), whose configurable bounds follow `limits`. (JSON rather
+/// than utoipa's types, which cannot hold a schema that is an object and an `allOf` at once.)
+pub fn openapi_for(limits: &crate::api::Limits) -> serde_json::Value {
     let mut doc = api_router().split_for_parts().1;
     doc.info.version = env!("CARGO_PKG_VERSION").to_string();
-    doc
+    let mut value = serde_json::to_value(&doc).expect("the generated document is JSON");
+    let missing = crate::api::rules::stamp(&mut value, limits);
+    assert!(
+        missing.is_empty(),
+        "rules for fields the document does not have: {missing:?}"
+    );
+    value
 }
 
 async fn not_found(uri: Uri) -> AppError {
@@ -205,7 +218,7 @@ pub fn app(state: AppState) -> Router {
     let body_limit = state.config.server.body_limit_bytes;
     let body_deadline = std::time::Duration::from_secs_f64(state.config.server.body_read_timeout_s);
     router
-        .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi()))
+        .merge(SwaggerUi::new("/docs").external_url_unchecked("/openapi.json", openapi_for(&state.ctx.limits)))
         .merge(super::ui::routes())
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
