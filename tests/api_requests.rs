@@ -233,7 +233,7 @@ fn simulate_returns_every_series_and_respects_decimation() {
 fn a_sweep_answers_one_row_per_combination() {
     let req: SweepRequest = parse(
         br#"{"gust_speeds_ms": [15, 20], "road_classes": ["none", "custom"], "suspension_scales": [100, 1],
-            "road": {"roughness_coefficient_m3": 0}}"#,
+            "road": {"class": "custom", "roughness_coefficient_m3": 0}}"#,
     )
     .unwrap();
     let plan = ops::plan_sweep(&req, &Context::default()).unwrap();

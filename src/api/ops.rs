@@ -208,6 +208,17 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
         .clone()
         .unwrap_or_else(|| vec![req.road.class.unwrap_or(RoadClassName::None)]);
     rules::ROAD_CLASSES.check(classes.len(), limits)?;
+    // The road block holds by its own rules (a coefficient exactly with class `custom`), and a
+    // coefficient is for the `custom` rows: refused when none is asked.
+    setup::road(&req.road, None, limits)?;
+    if req.road.roughness_coefficient_m3.is_some() && !classes.contains(&RoadClassName::Custom) {
+        return Err(FieldError::new(
+            "road.roughness_coefficient_m3",
+            "is only used by a `custom` road class, and none is asked",
+            Some("a `custom` class in road_classes, or no coefficient".into()),
+        )
+        .into());
+    }
     // Each class resolves on its own; the custom roughness applies to `custom` only.
     let roads = classes
         .iter()

@@ -206,19 +206,19 @@ pub struct SimulateRequest {
     /// Gust speed Um (m/s), perpendicular to the road.
     #[schema(example = 20.0)]
     pub gust_speed_ms: f64,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub vehicle: VehicleBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub road: RoadBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub aero: AeroBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub gust: GustBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub criteria: CriteriaBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub solver: SolverBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub output: OutputBlock,
 }
 
@@ -229,19 +229,19 @@ pub struct AccidentSpeedRequest {
     /// Gust speed Um (m/s).
     #[schema(example = 20.0)]
     pub gust_speed_ms: f64,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub vehicle: VehicleBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub road: RoadBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub aero: AeroBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub gust: GustBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub criteria: CriteriaBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub search: SearchBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub solver: SolverBlock,
 }
 
@@ -258,19 +258,19 @@ pub struct SweepRequest {
     /// scale unless `vehicle.damping_scale` fixes it.
     #[schema(value_type = Option<Vec<SuspensionScale>>)]
     pub suspension_scales: Option<Vec<f64>>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub vehicle: VehicleBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub road: RoadBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub aero: AeroBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub gust: GustBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub criteria: CriteriaBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub search: SearchBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub solver: SolverBlock,
 }
 
@@ -292,19 +292,19 @@ pub struct AccidentProbabilityRequest {
     /// Also run every grid speed on every road, to give the probability of an accident *at*
     /// each speed (costly: seeds × grid runs); false by default.
     pub outcomes_at_each_speed: Option<bool>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub vehicle: VehicleBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub road: RoadBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub aero: AeroBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub gust: GustBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub criteria: CriteriaBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub search: SearchBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub solver: SolverBlock,
 }
 
@@ -329,19 +329,19 @@ pub struct CharacteristicWindRequest {
     /// Vehicle speeds (km/h); 10, 20, …, 150 by default.
     #[schema(example = json!([20.0, 40.0, 60.0, 80.0, 100.0]), value_type = Option<Vec<VehicleSpeed>>)]
     pub vehicle_speeds_kmh: Option<Vec<f64>>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub gusts: GustGridBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub vehicle: VehicleBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub road: RoadBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub aero: AeroBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub gust: GustBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub criteria: CriteriaBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub solver: SolverBlock,
 }
 
@@ -420,22 +420,22 @@ pub struct CrossingProbabilityRequest {
     /// The decision threshold p₀ that sequential sampling stops against, and that the answer's
     /// safe speed rests on; 0.01 by default.
     pub acceptable_probability: Option<f64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub sampling: SamplingBlock,
     /// The vehicle speeds; 2.5 to 200 km/h in 2.5 km/h by default.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub speeds: SpeedGridBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub vehicle: VehicleBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub road: RoadBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub aero: AeroBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub gust: GustBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub criteria: CriteriaBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub solver: SolverBlock,
 }
 
@@ -476,23 +476,23 @@ pub struct SpeedLimitsRequest {
     pub gust_rise_time_s: Option<f64>,
     /// The classes; every class of the fleet by default.
     pub vehicle_classes: Option<Vec<VehicleClassBlock>>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub margin: MarginBlock,
     /// How entry points are sampled on a rough road (ignored on a smooth one).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub sampling: SamplingBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub signage: SignageBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub road: RoadBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub aero: AeroBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub criteria: CriteriaBlock,
     /// The accident-speed search; by default from one signage step to 200 km/h in 2.5 km/h.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub search: SearchBlock,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::block")]
     pub solver: SolverBlock,
 }
 
@@ -602,6 +602,29 @@ impl utoipa::PartialSchema for ParameterOverrides {
 }
 
 impl ToSchema for ParameterOverrides {}
+
+/// Blocks arrive as JSON objects only: serde's derive would also read a struct from an array
+/// of its fields in order (`"output": [null, null]`), which the schema does not allow.
+mod object {
+    use std::marker::PhantomData;
+
+    use serde::de::value::MapAccessDeserializer;
+    use serde::de::{Deserialize, Deserializer, MapAccess, Visitor};
+
+    pub fn block<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<T, D::Error> {
+        struct Object<T>(PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> Visitor<'de> for Object<T> {
+            type Value = T;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an object")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+                T::deserialize(MapAccessDeserializer::new(map))
+            }
+        }
+        d.deserialize_map(Object(PhantomData))
+    }
+}
 
 /// Whole numbers that also arrive as floats with no fractional part (JSON Schema counts `1.0`
 /// as an integer, and so do JavaScript clients).

@@ -225,6 +225,18 @@ rule!(
     fixed(0.01),
     "m³"
 );
+// Seeds up to 2^53 − 1, the largest whole number every JSON client (JavaScript's included)
+// holds exactly.
+rule!(
+    ROAD_SEED,
+    "road.seed",
+    [("RoadBlock", "seed")],
+    0.0,
+    fixed(9_007_199_254_740_991.0),
+    "",
+    default = || RoadSpec::default().seed as f64,
+    [integer]
+);
 rule!(
     ROAD_POINTS,
     "road.points",
@@ -561,6 +573,7 @@ pub const RULES: &[Rule] = &[
     SUSPENSION_SCALE,
     DAMPING_SCALE,
     ROUGHNESS_COEFFICIENT,
+    ROAD_SEED,
     ROAD_POINTS,
     ROAD_LENGTH_M,
     ROAD_START_M,
@@ -647,8 +660,24 @@ pub const VEHICLE_CLASSES: Count = Count {
     max: Some(Max::Fixed(20.0)),
 };
 
+/// The rows of a coefficient table: each of its six columns.
+pub const TABLE_ROWS: Count = Count {
+    field: "aero.coefficients.yaw_angle_deg",
+    at: &[
+        ("CoefficientTable", "yaw_angle_deg"),
+        ("CoefficientTable", "side"),
+        ("CoefficientTable", "lift"),
+        ("CoefficientTable", "roll"),
+        ("CoefficientTable", "pitch"),
+        ("CoefficientTable", "yaw"),
+    ],
+    min: 2,
+    max: Some(Max::Limit(|l| l.max_table_rows as f64)),
+};
+
 /// Every list rule, for the document.
 pub const COUNTS: &[Count] = &[
+    TABLE_ROWS,
     GUST_SPEEDS,
     ROAD_CLASSES,
     SUSPENSION_SCALES,
@@ -718,19 +747,20 @@ pub fn stamp(doc: &mut Value, limits: &Limits) -> Vec<String> {
 /// request schemas: a road's coefficient exactly with class `custom`, a gust's rise time
 /// exactly with a rising shape, an advisory's gust now or its ladder (one of the two).
 fn cross_field(doc: &mut Value) {
-    // `required` with a const: the field is present and has that value.
+    // A field is given when it is present and not null (serde reads a null as left out).
+    let given = |field: &str| json!({"required": [field], "properties": {field: {"not": {"type": "null"}}}});
     let is = |field: &str, values: &[&str]| json!({"required": [field], "properties": {field: {"enum": values}}});
-    let road = json!({"oneOf": [
-        {"allOf": [is("class", &["custom"]), {"required": ["roughness_coefficient_m3"]}]},
-        {"not": {"anyOf": [is("class", &["custom"]), {"required": ["roughness_coefficient_m3"]}]}}
-    ]});
-    let gust = |shape: &str, rise: &str| {
+    // Exactly both or neither: `when` holds and `then` is given, or neither holds.
+    let together = |when: Value, then: Value| {
         json!({"oneOf": [
-            {"allOf": [is(shape, &["ramp", "one_minus_cos"]), {"required": [rise]}]},
-            {"not": {"anyOf": [is(shape, &["ramp", "one_minus_cos"]), {"required": [rise]}]}}
+            {"allOf": [when.clone(), then.clone()]},
+            {"not": {"anyOf": [when, then]}}
         ]})
     };
-    let reading = json!({"oneOf": [{"required": ["gust_speed"]}, {"required": ["gust_ladder"]}]});
+    let road = together(is("class", &["custom"]), given("roughness_coefficient_m3"));
+    let gust = together(is("shape", &["ramp", "one_minus_cos"]), given("rise_time_s"));
+    let advisory_gust = together(is("gust_shape", &["ramp", "one_minus_cos"]), given("gust_rise_time_s"));
+    let reading = json!({"oneOf": [given("gust_speed"), given("gust_ladder")]});
     let mut add = |schema: &str, rule: Value| {
         if let Some(t) = target(doc, schema, "") {
             let all = t.entry("allOf").or_insert_with(|| json!([]));
@@ -739,10 +769,54 @@ fn cross_field(doc: &mut Value) {
             }
         }
     };
+    // A road's coefficient exactly with class `custom` (the rule inside the block: code
+    // generators cannot merge a rule on a property with the property's own schema) ...
     add("RoadBlock", road);
-    add("GustBlock", gust("shape", "rise_time_s"));
-    add("SpeedLimitsRequest", gust("gust_shape", "gust_rise_time_s"));
+    // ... and in a sweep whose `road_classes` are given, a coefficient exactly when one of them
+    // is `custom`.
+    let custom_row = json!({"required": ["road_classes"], "properties": {"road_classes": {"type": "array", "contains": {"const": "custom"}}}});
+    let coefficient = json!({"required": ["road"], "properties": {"road": given("roughness_coefficient_m3")}});
+    add(
+        "SweepRequest",
+        json!({"oneOf": [
+            {"allOf": [given("road_classes"), together(custom_row, coefficient)]},
+            {"not": given("road_classes")}
+        ]}),
+    );
+    add("GustBlock", gust);
+    add("SpeedLimitsRequest", gust_in_its_unit());
+    add("SpeedLimitsRequest", advisory_gust);
     add("SpeedLimitsRequest", reading);
+}
+
+/// An advisory's gust readings within [`GUST_SPEED_MS`]'s top in the request's unit (m/s when
+/// `gust_unit` is left out).
+fn gust_in_its_unit() -> Value {
+    use crate::model::advisory::GustUnit;
+    let top_ms = GUST_SPEED_MS.max_value(&Limits::default());
+    let within = |unit: GustUnit| {
+        let top = top_ms / unit.ms_per_unit();
+        json!({"properties": {
+            "gust_speed": {"maximum": top},
+            "gust_ladder": {"items": {"maximum": top}}
+        }})
+    };
+    let mut branches = vec![json!({"allOf": [
+        {"not": {"required": ["gust_unit"], "properties": {"gust_unit": {"not": {"type": "null"}}}}},
+        within(GustUnit::MetresPerSecond)
+    ]})];
+    for unit in [
+        GustUnit::MetresPerSecond,
+        GustUnit::KilometresPerHour,
+        GustUnit::MilesPerHour,
+        GustUnit::Knots,
+    ] {
+        branches.push(json!({"allOf": [
+            {"required": ["gust_unit"], "properties": {"gust_unit": {"enum": [unit.symbol()]}}},
+            within(unit)
+        ]}));
+    }
+    json!({"anyOf": branches})
 }
 
 fn number(v: f64, integer: bool) -> Value {

@@ -330,7 +330,7 @@ pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) ->
         reading: model_class.map_or(RoadReading::Literal, RoadClass::reading),
         printed_coefficient_m3: model_class.map(RoadClass::printed_coefficient_m3),
         iso_8608_class: IsoClass::of_coefficient(roughness_coefficient_m3),
-        seed: block.seed.unwrap_or(1),
+        seed: rules::ROAD_SEED.resolve(block.seed.map(|s| s as f64), limits)? as u64,
         points,
         length_m: rules::ROAD_LENGTH_M.resolve(block.length_m, limits)?,
         start_m: rules::ROAD_START_M.resolve(block.start_m, limits)?,
@@ -341,13 +341,7 @@ pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) ->
 /// Resolves the aero block.
 pub fn aero(block: &AeroBlock, limits: &Limits) -> Result<AeroSetup, FieldError> {
     if let Some(t) = &block.coefficients {
-        if t.yaw_angle_deg.len() > limits.max_table_rows {
-            return Err(FieldError::range(
-                "aero.coefficients.yaw_angle_deg",
-                t.yaw_angle_deg.len() as f64,
-                format!("at most {} rows", limits.max_table_rows),
-            ));
-        }
+        rules::TABLE_ROWS.check(t.yaw_angle_deg.len(), limits)?;
         t.validate()
             .map_err(|m| FieldError::new("aero.coefficients", m, None))?;
     }

@@ -36,7 +36,8 @@ impl OutputFormat {
         }
     }
 
-    fn name(self) -> &'static str {
+    /// The name as the `format` parameter takes it.
+    pub fn name(self) -> &'static str {
         match self {
             OutputFormat::Json => "json",
             OutputFormat::Svg => "svg",

@@ -201,6 +201,12 @@ where
 /// Every format: JSON, SVG and CSV.
 const ALL_FORMATS: &[OutputFormat] = &[OutputFormat::Json, OutputFormat::Svg, OutputFormat::Csv];
 
+/// `/accident-speed` answers JSON only (one number has no chart; `/sweep` draws them).
+pub const ACCIDENT_SPEED_FORMATS: &[OutputFormat] = &[OutputFormat::Json];
+
+/// The routes whose `format` parameter takes fewer than every format, for the document.
+pub const NARROW_FORMATS: &[(&str, &[OutputFormat])] = &[("/accident-speed", ACCIDENT_SPEED_FORMATS)];
+
 /// The answer format of a request (the query parameter, then `Accept`).
 fn format_of(
     query: Result<Query<FormatQuery>, QueryRejection>,
@@ -342,7 +348,7 @@ pub async fn accident_speed(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
     let deadline = deadline_of(&state);
-    format_of(query, &headers, &[OutputFormat::Json])?;
+    format_of(query, &headers, ACCIDENT_SPEED_FORMATS)?;
     let body = body.map_err(body_error(&state))?;
     let request: AccidentSpeedRequest = parse(&body)?;
     let plan = ops::plan_accident_speed(&request, &state.ctx)?;

@@ -88,6 +88,21 @@ pub fn openapi_for(limits: &crate::api::Limits) -> serde_json::Value {
         missing.is_empty(),
         "rules for fields the document does not have: {missing:?}"
     );
+    // `FormatQuery` is one type for every solver route; a route that gives fewer formats says so.
+    for (path, formats) in handlers::NARROW_FORMATS {
+        let names: Vec<&str> = formats.iter().map(|f| f.name()).collect();
+        let pointer = format!("/paths/{}/post/parameters", path.replace('/', "~1"));
+        if let Some(list) = value.pointer_mut(&pointer).and_then(|p| p.as_array_mut()) {
+            for p in list.iter_mut().filter(|p| p["name"] == "format") {
+                p["schema"] = serde_json::json!({"type": "string", "enum": names});
+                p["description"] = format!(
+                    "`{}` only here; takes precedence over the `Accept` header.",
+                    names.join("`, `")
+                )
+                .into();
+            }
+        }
+    }
     value
 }
 
