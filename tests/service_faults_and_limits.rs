@@ -275,4 +275,45 @@ async fn schemathesis_findings_stay_fixed() {
         (status, body["field"].as_str()),
         (StatusCode::UNPROCESSABLE_ENTITY, Some("road_classes"))
     );
+    // 3. Found once the schema stated the cross-field rules (issue 12), all answered 200 before:
+    // a block sent as an array of its fields (serde reads a struct from a sequence) ...
+    let (status, _, body) = send(
+        &state,
+        "/simulate",
+        r#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": [null, null]}"#.into(),
+    )
+    .await;
+    assert_eq!(
+        (status, body["field"].as_str()),
+        (StatusCode::BAD_REQUEST, Some("output")),
+        "{body}"
+    );
+    // ... a sweep's coefficient out of range, or with no `custom` row to use it ...
+    for road in [
+        r#"{"class": "custom", "roughness_coefficient_m3": -1.0}"#,
+        r#"{"class": "custom", "roughness_coefficient_m3": 1e-5}"#,
+        r#"{"roughness_coefficient_m3": 0}"#,
+    ] {
+        let body = format!(r#"{{"gust_speeds_ms": [20], "road_classes": ["good"], "road": {road}}}"#);
+        let (status, _, body) = send(&state, "/sweep", body).await;
+        assert_eq!(
+            (status, body["field"].as_str()),
+            (StatusCode::UNPROCESSABLE_ENTITY, Some("road.roughness_coefficient_m3")),
+            "{road}: {body}"
+        );
+    }
+    // ... a seed beyond 2^53 − 1, which JavaScript clients cannot hold exactly ...
+    let (status, _, body) = send(
+        &state,
+        "/accident-speed",
+        r#"{"gust_speed_ms": 20, "road": {"seed": 9223372036854775808}}"#.into(),
+    )
+    .await;
+    assert_eq!(
+        (status, body["field"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("road.seed"))
+    );
+    // ... and /accident-speed's format said json, svg or csv where it gives json only.
+    let params = &doc["paths"]["/accident-speed"]["post"]["parameters"][0];
+    assert_eq!(params["schema"]["enum"], serde_json::json!(["json"]));
 }

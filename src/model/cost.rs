@@ -158,6 +158,21 @@ pub fn critical_gust_evaluations(gusts: &GustGrid) -> usize {
 mod tests {
     use super::*;
 
+    /// Evaluations of a plain bisection of (lo, hi] whose first accident is at `answer`.
+    fn halvings(mut lo: usize, mut hi: usize, answer: usize) -> usize {
+        let mut evals = 0;
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            evals += 1;
+            if mid >= answer {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        evals
+    }
+
     #[test]
     fn a_bisection_evaluates_at_most_log2_plus_two_and_a_climb_everything() {
         // Counted by a plain bisection of every possible answer position.
@@ -165,21 +180,11 @@ mod tests {
             let mut most = 0;
             for answer in 0..=n {
                 // lo = -1 safe, hi = n accident; evaluate the ends first as the search does.
-                let mut evals = 2;
-                let (mut lo, mut hi) = (0usize, n - 1);
-                if answer == 0 || answer == n {
-                    most = most.max(evals);
-                    continue;
-                }
-                while hi - lo > 1 {
-                    let mid = lo + (hi - lo) / 2;
-                    evals += 1;
-                    if mid >= answer {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
+                let evals = if answer == 0 || answer == n {
+                    2
+                } else {
+                    2 + halvings(0, n - 1, answer)
+                };
                 most = most.max(evals);
             }
             assert!(most <= search_evaluations(n, SearchMethod::Bisect, false), "n = {n}");
@@ -224,16 +229,8 @@ mod tests {
                 }
                 j = (j + stride).min(n - 1);
             }
-            if let (Some(mut lo), Some(mut hi)) = (below, hit) {
-                while hi - lo > 1 {
-                    let mid = lo + (hi - lo) / 2;
-                    evals += 1;
-                    if mid >= answer {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
+            if let (Some(lo), Some(hi)) = (below, hit) {
+                evals += halvings(lo, hi, answer);
             }
             assert!(evals <= bound, "answer {answer}: {evals} > {bound}");
         }
