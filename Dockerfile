@@ -15,7 +15,8 @@ COPY Cargo.toml Cargo.lock rustfmt.toml ./
 COPY src src
 COPY config config
 COPY benches benches
-# Stripped of its symbols (about a third of the unstripped size); panics still name their place.
+# Stripped of its symbols (21.0 MB against 22.6 MB: code and the embedded Swagger UI are most
+# of it); panics still name their place.
 RUN CARGO_PROFILE_RELEASE_STRIP=symbols cargo build --release --locked --bin gustlimit \
     && cp target/release/gustlimit /gustlimit
 
