@@ -15,7 +15,7 @@ COPY Cargo.toml Cargo.lock rustfmt.toml ./
 COPY src src
 COPY config config
 COPY benches benches
-# Stripped of its symbols (21.0 MB against 22.6 MB: code and the embedded Swagger UI are most
+# Stripped of its symbols (21.0 MB against 25.2 MB: code and the embedded Swagger UI are most
 # of it); panics still name their place.
 RUN CARGO_PROFILE_RELEASE_STRIP=symbols cargo build --release --locked --bin gustlimit \
     && cp target/release/gustlimit /gustlimit
