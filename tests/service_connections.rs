@@ -53,6 +53,13 @@ async fn get(addr: SocketAddr, path: &str) -> Option<(u16, Duration)> {
 
 /// A gauge or counter of `/metrics`.
 async fn metric(addr: SocketAddr, name: &str) -> f64 {
+    series(addr, name)
+        .await
+        .unwrap_or_else(|| panic!("{name} not in /metrics"))
+}
+
+/// A series of `/metrics`, if it exists yet (a labelled one appears at its first count).
+async fn series(addr: SocketAddr, name: &str) -> Option<f64> {
     let mut s = TcpStream::connect(addr).await.unwrap();
     s.write_all(b"GET /metrics HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n")
         .await
@@ -61,7 +68,6 @@ async fn metric(addr: SocketAddr, name: &str) -> f64 {
     s.read_to_string(&mut out).await.unwrap();
     out.lines()
         .find_map(|l| l.strip_prefix(name)?.strip_prefix(' ')?.trim().parse().ok())
-        .unwrap_or_else(|| panic!("{name} not in /metrics"))
 }
 
 /// Whether the server has closed `s` (a read sees the end, or an error), waiting up to `within`.
@@ -228,16 +234,21 @@ async fn answers_nobody_reads_are_held_against_a_budget_and_freed_by_the_write_t
         s.write_all(request.as_bytes()).await.unwrap();
         silent.push(s);
     }
-    // While they are held, the budget is in use and never above its bound.
+    // While they are held, the budget is in use and never above its bound; wait until all four
+    // have run and nothing is held any more.
     let deadline = Instant::now() + Duration::from_secs(60);
     let mut seen = 0.0f64;
-    while Instant::now() < deadline {
+    loop {
         let held = metric(addr, "gustlimit_answer_bytes_in_flight").await;
         assert!(held <= 20.0 * 1024.0 * 1024.0, "{held} bytes held");
         seen = seen.max(held);
-        if seen > 0.0 && held == 0.0 {
+        let runs = series(addr, "gustlimit_solver_runs_total{operation=\"simulate\"}")
+            .await
+            .unwrap_or(0.0);
+        if runs >= 4.0 && held == 0.0 {
             break;
         }
+        assert!(Instant::now() < deadline, "{runs} runs, {held} bytes still held");
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
     assert!(seen > 5e6, "large answers were held ({seen} bytes at most)");
@@ -251,4 +262,53 @@ async fn answers_nobody_reads_are_held_against_a_budget_and_freed_by_the_write_t
     }
     // One of them fits the 20 MiB budget at a time; the others were answered 503 at once.
     assert!(metric(addr, "gustlimit_solver_rejected_total").await >= 1.0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_slow_but_reading_client_gets_a_large_answer_whole_past_the_idle_timeout() {
+    // Idle after 1 s and write-stalled after 2 s, but the client reads steadily for several
+    // seconds: the answer's writing is activity, so neither closes the connection.
+    let (addr, _stop) = start(config(|c| {
+        c.server.keep_alive_idle_s = 1.0;
+        c.server.write_timeout_s = 2.0;
+    }))
+    .await;
+    let mut s = TcpStream::connect(addr).await.unwrap();
+    let request = format!(
+        "POST /simulate HTTP/1.1\r\nHost: t\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{LARGE_SIMULATE}",
+        LARGE_SIMULATE.len()
+    );
+    s.write_all(request.as_bytes()).await.unwrap();
+    let started = Instant::now();
+    let mut got = Vec::new();
+    let mut buf = vec![0u8; 128 * 1024];
+    loop {
+        let n = tokio::time::timeout(Duration::from_secs(10), s.read(&mut buf))
+            .await
+            .expect("the server kept sending")
+            .unwrap();
+        if n == 0 {
+            break;
+        }
+        got.extend_from_slice(&buf[..n]);
+        // About 1.3 MB/s: a 15 MB answer takes over ten seconds to read.
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        assert!(started.elapsed() < Duration::from_secs(60));
+    }
+    let text = String::from_utf8_lossy(&got);
+    let head_end = text.find("\r\n\r\n").expect("a head");
+    let length: usize = text[..head_end]
+        .lines()
+        .find_map(|l| {
+            l.to_ascii_lowercase()
+                .strip_prefix("content-length: ")
+                .map(|v| v.trim().parse().unwrap())
+        })
+        .expect("content-length");
+    assert!(text.starts_with("HTTP/1.1 200"), "{}", &text[..head_end]);
+    assert_eq!(got.len() - head_end - 4, length, "the whole answer arrived");
+    assert!(
+        started.elapsed() > Duration::from_secs(2),
+        "the reading outlasted the idle timeout"
+    );
 }

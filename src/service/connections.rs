@@ -9,7 +9,7 @@
 //! * a **header-read timeout** (`server.header_read_timeout_s`, hyper's): from the moment the
 //!   connection is ready for a request (it opened, or the previous answer went out) until the
 //!   request's head is in, however slowly it trickles (slowloris);
-//! * an **idle timeout** (`server.keep_alive_idle_s`): no byte in for that long while no
+//! * an **idle timeout** (`server.keep_alive_idle_s`): no byte in or out for that long while no
 //!   request is in flight closes the connection;
 //! * a **write timeout** (`server.write_timeout_s`): a write that makes no progress for that long
 //!   (the client stopped reading) closes the connection, freeing the answer it pinned — as
@@ -225,11 +225,25 @@ impl GuardedIo {
         }
     }
 
-    /// Passes on a write's result, disarming the timer when it made progress.
-    fn written<T>(&mut self, cx: &mut Context<'_>, result: Poll<io::Result<T>>) -> Poll<io::Result<T>> {
+    /// Passes on a write's result, disarming the write timer when it is done. Bytes written are
+    /// activity too: an answer still going out to a slow but reading client (after its handler
+    /// returned, so with no request counted in flight) restarts the idle timer. (A flush or a
+    /// shutdown moves no bytes of its own: it must not, or hyper's flush on every wake-up would
+    /// keep an idle connection open for ever.)
+    fn written<T>(
+        &mut self,
+        cx: &mut Context<'_>,
+        result: Poll<io::Result<T>>,
+        moved: impl Fn(&T) -> bool,
+    ) -> Poll<io::Result<T>> {
         match result {
             Poll::Ready(r) => {
                 self.write_armed = false;
+                if let Ok(v) = &r
+                    && moved(v)
+                {
+                    self.idle_armed = false;
+                }
                 Poll::Ready(r)
             }
             Poll::Pending => self.write_pending(cx),
@@ -271,7 +285,7 @@ impl AsyncWrite for GuardedIo {
     fn poll_write(self: Pin<&mut Self>, cx: &mut Context<'_>, buf: &[u8]) -> Poll<io::Result<usize>> {
         let this = self.get_mut();
         let r = Pin::new(&mut this.inner).poll_write(cx, buf);
-        this.written(cx, r)
+        this.written(cx, r, |n| *n > 0)
     }
 
     fn poll_write_vectored(
@@ -281,7 +295,7 @@ impl AsyncWrite for GuardedIo {
     ) -> Poll<io::Result<usize>> {
         let this = self.get_mut();
         let r = Pin::new(&mut this.inner).poll_write_vectored(cx, bufs);
-        this.written(cx, r)
+        this.written(cx, r, |n| *n > 0)
     }
 
     fn is_write_vectored(&self) -> bool {
@@ -291,12 +305,12 @@ impl AsyncWrite for GuardedIo {
     fn poll_flush(self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
         let this = self.get_mut();
         let r = Pin::new(&mut this.inner).poll_flush(cx);
-        this.written(cx, r)
+        this.written(cx, r, |_| false)
     }
 
     fn poll_shutdown(self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
         let this = self.get_mut();
         let r = Pin::new(&mut this.inner).poll_shutdown(cx);
-        this.written(cx, r)
+        this.written(cx, r, |_| false)
     }
 }
