@@ -240,15 +240,16 @@ impl Plan for CrossingProbabilityPlan {
 impl Plan for SpeedLimitsPlan {
     fn work(&self) -> Work {
         let first = &self.classes[0].1;
-        let directions = if self.both_directions { 2 } else { 1 };
-        // Every class runs every band in every direction; mirror images once on a rough road,
-        // where the roads of one seed serve every class.
-        let cases = self.readings.len() * directions;
+        let classes = self.classes.len();
         if first.road.roughness_coefficient_m3 > 0.0 {
-            let distinct = crossing_cases(self) * self.classes.len();
-            sampling(first, &self.sampling, &self.search, distinct)
+            // Sampling runs each band in each direction, a mirror image once, on roads one seed
+            // makes for every class (`crossing::safe_speeds`).
+            let cases = super::decision::distinct_cases(self) * classes;
+            sampling(first, &self.sampling, &self.search, cases)
         } else {
-            search(first, &self.search).times((cases * self.classes.len()) as f64)
+            // On a smooth road every band and direction is one search.
+            let directions = if self.both_directions { 2 } else { 1 };
+            search(first, &self.search).times((self.readings.len() * directions * classes) as f64)
         }
     }
     fn large_by(&self) -> Vec<Dimension> {
@@ -261,12 +262,6 @@ impl Plan for SpeedLimitsPlan {
         d.extend(run_dimensions(&self.classes[0].1));
         d
     }
-}
-
-/// The distinct gust cases of one class of an advisory (bands × directions, a mirror image
-/// counted once).
-fn crossing_cases(plan: &SpeedLimitsPlan) -> usize {
-    super::decision::distinct_cases(plan)
 }
 
 #[cfg(test)]

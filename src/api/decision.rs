@@ -431,24 +431,24 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     )
 }
 
-/// The distinct gust cases one class of an advisory samples on a rough road: bands ×
-/// directions, a mirror image once (every class of the fleet is the truck builder's,
-/// symmetric about its centre plane).
-pub(crate) fn distinct_cases(plan: &SpeedLimitsPlan) -> usize {
-    let first = &plan.classes[0].1;
-    let cases: Vec<GustCase> = plan
-        .readings
+/// The gust cases of one class of an advisory, band-major: each gust toward each direction.
+fn gust_cases(class: &ModelSetup, gusts_ms: &[f64], directions: &[f64]) -> Vec<GustCase> {
+    gusts_ms
         .iter()
-        .flat_map(|r| {
-            traffic_directions(plan.gust_direction_deg, plan.both_directions)
-                .into_iter()
-                .map(move |d| GustCase {
-                    gust_ms: *r,
-                    gust: gust_toward(first, d),
-                })
+        .flat_map(|&gust_ms| {
+            directions.iter().map(move |&d| GustCase {
+                gust_ms,
+                gust: gust_toward(class, d),
+            })
         })
-        .collect();
-    crossing::distinct_case_count(&cases, true)
+        .collect()
+}
+
+/// How many gust cases one class of an advisory runs: bands × directions, a mirror image once
+/// (every class of the fleet is the truck builder's, symmetric about its centre plane).
+pub(crate) fn distinct_cases(plan: &SpeedLimitsPlan) -> usize {
+    let directions = traffic_directions(plan.gust_direction_deg, plan.both_directions);
+    crossing::distinct_case_count(&gust_cases(&plan.classes[0].1, &plan.readings, &directions), true)
 }
 
 /// How strict a posting is: closed < restricted (by limit) < open.
@@ -560,14 +560,7 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
         .classes
         .par_iter()
         .map(|(_, class)| {
-            let cases: Vec<GustCase> = design
-                .iter()
-                .flat_map(|&gust_ms| directions.iter().map(move |&d| (gust_ms, d)))
-                .map(|(gust_ms, d)| GustCase {
-                    gust_ms,
-                    gust: gust_toward(class, d),
-                })
-                .collect();
+            let cases = gust_cases(class, &design, &directions);
             crossing::safe_speeds(
                 &|r| roads.model(class, r, cancel),
                 &grid,

@@ -91,16 +91,17 @@ impl Rule {
     }
 
     /// The value given, or the default, checked.
+    /// A field without a default must be given.
     pub fn resolve(&self, value: Option<f64>, limits: &Limits) -> Result<f64, FieldError> {
-        let default = self.default.map(|d| d()).unwrap_or(self.min);
-        self.check(value.unwrap_or(default), limits)
+        match value.or_else(|| self.default.map(|d| d())) {
+            Some(v) => self.check(v, limits),
+            None => Err(FieldError::new(self.field, "is required", Some(self.allowed(limits)))),
+        }
     }
 
     /// A count given, or the default, checked.
     pub fn resolve_count(&self, value: Option<usize>, limits: &Limits) -> Result<usize, FieldError> {
-        let default = self.default.map(|d| d()).unwrap_or(self.min);
-        self.check(value.map_or(default, |v| v as f64), limits)
-            .map(|v| v as usize)
+        self.resolve(value.map(|v| v as f64), limits).map(|v| v as usize)
     }
 }
 
