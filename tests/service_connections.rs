@@ -261,7 +261,7 @@ async fn answers_nobody_reads_are_held_against_a_budget_and_freed_by_the_write_t
         );
     }
     // One of them fits the 20 MiB budget at a time; the others were answered 503 at once.
-    assert!(metric(addr, "gustlimit_solver_rejected_total").await >= 1.0);
+    assert!(metric(addr, "gustlimit_answers_refused_total").await >= 1.0);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -67,8 +67,8 @@ pub async fn hold(State(state): State<AppState>, request: Request, next: Next) -
         return response;
     }
     let Some(permit) = state.answers.try_hold(len) else {
-        state.metrics.rejected();
-        tracing::warn!(bytes = len, "answer budget taken: 503");
+        state.metrics.answer_refused();
+        tracing::debug!(bytes = len, "answer budget taken: 503");
         return AppError::Overloaded { retry_after_s: 1 }.into_response();
     };
     let (parts, body) = response.into_parts();

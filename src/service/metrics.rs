@@ -111,6 +111,7 @@ pub struct Metrics {
     rejected: Counter,
     timed_out: Counter,
     panicked: Counter,
+    answers_refused: Counter,
     connections_refused: Counter,
     connections_accepted: Counter,
     connections_open: Gauge,
@@ -152,6 +153,7 @@ impl Default for Metrics {
             rejected: Counter::default(),
             timed_out: Counter::default(),
             panicked: Counter::default(),
+            answers_refused: Counter::default(),
             connections_refused: Counter::default(),
             connections_accepted: Counter::default(),
             connections_open: Gauge::default(),
@@ -203,6 +205,11 @@ impl Default for Metrics {
             "gustlimit_solver_panics",
             "Solver jobs that panicked",
             m.panicked.clone(),
+        );
+        registry.register(
+            "gustlimit_answers_refused",
+            "Answers replaced by a 503 because server.max_answer_bytes_in_flight were held",
+            m.answers_refused.clone(),
         );
         registry.register(
             "gustlimit_connections_refused",
@@ -295,6 +302,11 @@ impl Metrics {
     /// A solver job panicked.
     pub fn panicked(&self) {
         self.panicked.inc();
+    }
+
+    /// An answer could not be held within the answer budget.
+    pub fn answer_refused(&self) {
+        self.answers_refused.inc();
     }
 
     /// A connection arrived while the cap was reached, and was closed.
