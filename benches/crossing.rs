@@ -96,7 +96,7 @@ fn bench(c: &mut Criterion) {
     let speed = 60.0;
     let n_e = model.gust_entry_sample(speed);
     let entries: Vec<usize> = (0..50).map(|j| n_e + j * 400).collect();
-    assert!(*entries.last().unwrap() <= model.last_entry_sample(speed).unwrap());
+    assert!(*entries.last().unwrap() <= model.last_entry_sample(speed));
     group.bench_function("m_50_windows_branched_from_one_trajectory", |b| {
         b.iter(|| {
             let snapshots = model.wind_free_snapshots(speed, &entries).unwrap();

@@ -170,7 +170,7 @@ fn windows_at_the_default_spacing_are_independent_and_back_to_back_ones_are_not(
     let speed = 60.0;
     let n_e = m.gust_entry_sample(speed);
     let minima = |spacing: usize| -> Vec<f64> {
-        let count = ((m.last_entry_sample(speed).unwrap() - n_e) / spacing + 1).min(400);
+        let count = ((m.last_entry_sample(speed) - n_e) / spacing + 1).min(400);
         let samples: Vec<usize> = (0..count).map(|j| n_e + j * spacing).collect();
         m.wind_free_snapshots(speed, &samples)
             .unwrap()
@@ -232,26 +232,36 @@ fn the_wilson_interval_covers_a_known_probability_about_95_percent_of_the_time()
 }
 
 #[test]
-fn a_road_too_short_for_the_papers_window_is_a_typed_error() {
+fn a_road_shorter_than_a_run_is_driven_again_with_one_entry_per_road() {
     let short = RoadSpec {
         points: 512,
         length_m: 64.0,
         ..common::road(RoadClass::Good, 1)
     };
     let m = common::truck(Some(short), Criteria::default(), DEFAULT_RUN_IN_M);
-    // 64 m from x = −60: the front tyres leave it 1 m after the paper's entry point at x = 0,
-    // before a window at 100 km/h (13.9 m) ends; at 5 km/h the window needs 0.7 m and fits.
-    assert!(matches!(
-        m.last_entry_sample(100.0),
-        Err(gustlimit::model::ModelError::RoadTooShort { .. })
-    ));
+    // 64 m of profile: at 100 km/h (27.8 m/s) the run-in (50 m) and a window (13.9 m) with the
+    // truck's wheelbase need more than one period, so only the paper's entry is sampled and
+    // the run drives the start of the (periodic) profile again; at 5 km/h a run from the start
+    // to a window's end needs 50 + 0.7 m plus the wheelbase, and entries fit until the rear
+    // tyres' starting stretch would come round again.
+    assert_eq!(m.last_entry_sample(100.0), m.gust_entry_sample(100.0));
     let case = GustCase {
         gust_ms: 20.0,
         gust: Gust::default(),
     };
-    assert!(matches!(
-        estimate_at_speed(&|_| Ok(m.clone()), 100.0, &[case], &Sampling::default()),
-        Err(gustlimit::model::ModelError::RoadTooShort { .. })
-    ));
-    assert!(m.last_entry_sample(5.0).unwrap() >= m.gust_entry_sample(5.0));
+    let sampling = Sampling {
+        max_entries: 3,
+        sequential: false,
+        ..Sampling::default()
+    };
+    let estimates = estimate_at_speed(&|_| Ok(m.clone()), 100.0, &[case], &sampling).unwrap();
+    assert_eq!(estimates[0].entries, 3);
+    assert_eq!(estimates[0].roads, 3, "one entry on each of three roads");
+    let at_5 = m.last_entry_sample(5.0);
+    let (uv, dt) = (5.0 / 3.6, 0.005);
+    let params = gustlimit::model::vehicle::TruckParameters::default();
+    let span = params.front_axle_to_cg_m + params.rear_axle_to_cg_m;
+    // The window's end (front tyres) within one period (64 m) of the rear tyres' start.
+    let end_of_window = |entry: usize| uv * dt * (entry + 100) as f64 + span;
+    assert!(end_of_window(at_5) <= 64.0 + 1e-9 && end_of_window(at_5 + 1) > 64.0 - 1e-9);
 }

@@ -378,22 +378,10 @@ async fn every_answer_says_nosniff_and_svg_answers_and_the_api_page_carry_a_poli
 }
 
 #[tokio::test]
-async fn model_errors_and_missing_or_repeated_keys_name_their_field() {
+async fn missing_or_repeated_keys_name_their_field_and_any_road_extent_is_answered() {
     let s = AppState::new(Config::default());
     let json = [("content-type", "application/json")];
     for (body, status, field) in [
-        // The vehicle starts 50 m before the gust, before a profile that starts at x = 0.
-        (
-            r#"{"gust_speed_ms": 20, "road": {"class": "good", "start_m": 0}}"#,
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "road.start_m",
-        ),
-        // A 20 m profile ends before the window does.
-        (
-            r#"{"gust_speed_ms": 20, "road": {"class": "good", "length_m": 70}}"#,
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "road.length_m",
-        ),
         (
             r#"{"road": {"class": "good"}}"#,
             StatusCode::BAD_REQUEST,
@@ -413,6 +401,15 @@ async fn model_errors_and_missing_or_repeated_keys_name_their_field() {
         let (got, _, reply) = send(&s, "POST", "/accident-speed", &json, body).await;
         let v: Value = serde_json::from_slice(&reply).unwrap();
         assert_eq!((got, v["field"].as_str()), (status, Some(field)), "{body}: {v}");
+    }
+    // A profile that starts after the vehicle does, or ends before the window does, is driven
+    // as the periodic road it is (SPEC §6: n_k = k/L): answered, not refused.
+    for body in [
+        r#"{"gust_speed_ms": 20, "road": {"class": "good", "start_m": 0}}"#,
+        r#"{"gust_speed_ms": 20, "road": {"class": "good", "length_m": 70}}"#,
+    ] {
+        let (got, _, reply) = send(&s, "POST", "/accident-speed", &json, body).await;
+        assert_eq!(got, StatusCode::OK, "{body}: {}", String::from_utf8_lossy(&reply));
     }
 }
 

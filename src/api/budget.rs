@@ -75,8 +75,10 @@ fn search(setup: &ModelSetup, search: &SearchSetup) -> Work {
 /// (roads are shared between speeds: the most any speed needs).
 fn sampling(setup: &ModelSetup, sampling: &Sampling, speeds: &SearchSetup, cases: usize) -> Work {
     let r = &setup.road;
-    let end_m = r.start_m + (r.points as f64 - 1.0) * r.length_m / r.points as f64;
-    let usable_m = end_m - setup.vehicle.parameters.front_axle_to_cg_m;
+    // Entries stop where the road would repeat (`Model::last_entry_sample`): the front tyres
+    // at a window's end within one period of the rear ones at the start.
+    let p = &setup.vehicle.parameters;
+    let usable_m = r.length_m - r.run_in_m - (p.front_axle_to_cg_m + p.rear_axle_to_cg_m);
     let (dt_s, window) = (setup.solver.dt_s, window(setup));
     let grid = speeds.grid();
     let speeds = (0..grid.len()).map(|k| grid.speed_kmh(k));

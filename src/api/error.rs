@@ -154,11 +154,6 @@ pub fn model_error_field(e: &ModelError) -> Option<String> {
         }
         ModelError::UnstableTheta { .. } => "solver.theta",
         ModelError::NotConverged { .. } => "solver.max_iterations",
-        // The vehicle starts before the profile does, or drives off its end.
-        ModelError::RoadTooShort {
-            start_m, needed_from_m, ..
-        } if needed_from_m < start_m => "road.start_m",
-        ModelError::RoadTooShort { .. } => "road.length_m",
         ModelError::CoefficientTableRange { .. } => "aero.coefficients",
         ModelError::BisectOnRoughRoad { .. } => "search.method",
         ModelError::Cancelled => return None,

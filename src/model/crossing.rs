@@ -159,9 +159,10 @@ impl Sampling {
 /// The most integration steps a sampling can take at one speed, for `cases` gusts that
 /// differ: the run-in of every road it may need, the trajectory between its entries, and a
 /// full window per entry and gust (the sequential stop and the stop at an accident only ever
-/// make it less). `usable_m` is the length of road beyond the paper's entry point (x = 0) on
-/// which the front tyres may still be at the end of a window; `window` and `dt_s` are the
-/// model's. Used to refuse a request before it runs.
+/// make it less). `usable_m` is how far the centre of gravity may drive beyond the paper's
+/// entry point (x = 0) before a window's end sees road it drove at the start (the profile's
+/// period less the run-in and the wheelbase); `window` and `dt_s` are the model's. Used to
+/// refuse a request before it runs.
 pub fn worst_case_steps(
     sampling: &Sampling,
     speed_kmh: f64,
@@ -184,7 +185,9 @@ pub fn worst_case_steps(
 pub fn worst_case_roads(sampling: &Sampling, speed_kmh: f64, usable_m: f64, window: usize, dt_s: f64) -> f64 {
     let metres_per_step = speed_kmh / 3.6 * dt_s;
     let spacing = sampling.spacing_samples(dt_s, window) as f64;
-    let fit = ((usable_m / metres_per_step - window as f64) / spacing)
+    // Two samples fewer than the length allows: the entry and the last sample are rounded
+    // to whole samples, so the real count is never larger.
+    let fit = ((usable_m / metres_per_step - window as f64 - 2.0) / spacing)
         .floor()
         .max(0.0)
         + 1.0;
@@ -418,7 +421,7 @@ where
         }
         let done = estimates[active[0]].entries;
         let spacing = sampling.spacing_samples(model.solver().dt_s, model.window_samples());
-        let last = model.last_entry_sample(speed_kmh)?;
+        let last = model.last_entry_sample(speed_kmh);
         let fit = (last - n_e) / spacing + 1;
         let count = fit.min(sampling.entries_per_road).min(sampling.max_entries - done);
         let samples: Vec<usize> = (0..count).map(|j| n_e + j * spacing).collect();

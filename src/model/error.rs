@@ -46,15 +46,6 @@ pub enum ModelError {
     #[error("the state became non-finite at t = {time_s} s")]
     NonFinite { time_s: f64 },
 
-    /// The vehicle would leave the generated road profile.
-    #[error("the road profile covers x = {start_m} … {end_m} m, but the run needs {needed_from_m} … {needed_to_m} m")]
-    RoadTooShort {
-        start_m: f64,
-        end_m: f64,
-        needed_from_m: f64,
-        needed_to_m: f64,
-    },
-
     /// A user coefficient table does not cover the yaw angle the run needs.
     #[error("the aerodynamic coefficient table covers {min_deg}° … {max_deg}°, but the run needs {needed_deg}°")]
     CoefficientTableRange {

@@ -283,15 +283,23 @@ impl RoadSpec {
 }
 
 /// A generated road profile: heights at equally spaced points, and slopes at the midpoints.
+///
+/// The profile is periodic with period `N·Δx` = `length_m`: SPEC §6's sum of harmonics
+/// `n_k = k·Δn`, `Δn = 1/length`, repeats exactly after one length, and its points (one
+/// inverse FFT) are one period of it. So a run longer than the profile, or one that starts
+/// before `x0`, drives the same road again rather than leaving it: no run is refused for the
+/// road's extent. Sampling gust entries along one road ([`super::crossing`]) stops where the
+/// road would repeat.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RoadProfile {
     /// Position of the first point (m).
     pub start_m: f64,
     /// Point spacing Δx (m).
     pub spacing_m: f64,
-    /// Heights r(x_j) (m).
+    /// Heights r(x_j) (m), one period.
     pub heights_m: Vec<f64>,
-    /// Slopes `(r_{j+1} − r_j)/Δx` at the midpoints `x_j + Δx/2`.
+    /// Slopes `(r_{j+1} − r_j)/Δx` at the midpoints `x_j + Δx/2`, the last one across the
+    /// period's end (`r_N = r_0`).
     slopes: Vec<f64>,
     /// The roughness coefficient it was generated with (m³/cycle), if known.
     pub roughness_coefficient_m3: Option<f64>,
@@ -329,9 +337,12 @@ pub fn generate(spec: &RoadSpec) -> Result<RoadProfile, ModelError> {
 }
 
 impl RoadProfile {
-    /// A profile from given heights (useful for tests and user-supplied profiles).
+    /// A profile from one period of heights (useful for tests and user-supplied profiles).
     pub fn from_heights(start_m: f64, spacing_m: f64, heights_m: Vec<f64>) -> Self {
-        let slopes = heights_m.windows(2).map(|w| (w[1] - w[0]) / spacing_m).collect();
+        let n = heights_m.len();
+        let slopes = (0..n)
+            .map(|j| (heights_m[(j + 1) % n] - heights_m[j]) / spacing_m)
+            .collect();
         Self {
             start_m,
             spacing_m,
@@ -341,12 +352,12 @@ impl RoadProfile {
         }
     }
 
-    /// The last position covered (m).
-    pub fn end_m(&self) -> f64 {
-        self.start_m + (self.heights_m.len() - 1) as f64 * self.spacing_m
+    /// The length after which the profile repeats, `N·Δx` (m).
+    pub fn period_m(&self) -> f64 {
+        self.heights_m.len() as f64 * self.spacing_m
     }
 
-    /// Height at x, linearly interpolated between points (clamped at the ends).
+    /// Height at x, linearly interpolated between points, the profile repeating every period.
     #[inline]
     pub fn height_m(&self, x_m: f64) -> f64 {
         interpolate(&self.heights_m, (x_m - self.start_m) / self.spacing_m)
@@ -358,33 +369,17 @@ impl RoadProfile {
     pub fn slope(&self, x_m: f64) -> f64 {
         interpolate(&self.slopes, (x_m - self.start_m) / self.spacing_m - 0.5)
     }
-
-    /// Fails when the interval `[from, to]` is not inside the profile.
-    pub fn check_covers(&self, from_m: f64, to_m: f64) -> Result<(), ModelError> {
-        if from_m < self.start_m || to_m > self.end_m() {
-            return Err(ModelError::RoadTooShort {
-                start_m: self.start_m,
-                end_m: self.end_m(),
-                needed_from_m: from_m,
-                needed_to_m: to_m,
-            });
-        }
-        Ok(())
-    }
 }
 
+/// Linear interpolation in one period of `values` at `position` (in points), wrapping.
 #[inline]
 fn interpolate(values: &[f64], position: f64) -> f64 {
-    let last = values.len() - 1;
-    if position <= 0.0 {
-        return values[0];
-    }
-    let j = position.floor() as usize;
-    if j >= last {
-        return values[last];
-    }
-    let f = position - j as f64;
-    values[j] + f * (values[j + 1] - values[j])
+    let n = values.len();
+    let p = position.rem_euclid(n as f64);
+    // rem_euclid can round up to n itself for a tiny negative position.
+    let j = (p.floor() as usize).min(n - 1);
+    let f = p - j as f64;
+    values[j] + f * (values[(j + 1) % n] - values[j])
 }
 
 #[cfg(test)]
@@ -457,6 +452,10 @@ mod tests {
         // Slopes 1 at x = 0.5 and 2 at x = 1.5: halfway is 1.5.
         assert_eq!(p.slope(1.0), 1.5);
         assert_eq!(p.slope(0.5), 1.0);
+        // One period is three points: from the last point back to the first, and behind x0.
+        assert_eq!(p.height_m(2.5), 1.5);
+        assert_eq!(p.height_m(-0.5), 1.5);
+        assert_eq!(p.height_m(3.0), 0.0);
     }
 
     #[test]
@@ -508,12 +507,34 @@ mod tests {
     }
 
     #[test]
-    fn a_short_road_is_refused() {
-        let p = RoadProfile::from_heights(0.0, 1.0, vec![0.0; 10]);
-        assert!(p.check_covers(0.0, 9.0).is_ok());
-        assert!(matches!(
-            p.check_covers(-1.0, 9.0),
-            Err(ModelError::RoadTooShort { .. })
-        ));
+    fn the_profile_repeats_after_its_length_as_the_cosine_sum_does() {
+        // SPEC §6's sum evaluated directly beyond the generated stretch (behind x0 and after
+        // its end) against the profile: n_k = k/L makes the sum L-periodic.
+        let s = RoadSpec {
+            points: 256,
+            length_m: 32.0,
+            ..spec(20e-6, 7)
+        };
+        let p = generate(&s).unwrap();
+        let th = phases(7, 128);
+        let dn = 1.0 / s.length_m;
+        let direct = |x: f64| -> f64 {
+            (1..=128)
+                .map(|k| {
+                    let nk = k as f64 * dn;
+                    let a = (2.0 * 20e-6 * (nk / N0_CYCLES_PER_M).powi(-2) * dn).sqrt();
+                    a * (2.0 * PI * nk * (x - s.start_m) + th[k - 1]).cos()
+                })
+                .sum()
+        };
+        for j in [-300i64, -1, 256, 257, 700] {
+            let x = s.start_m + j as f64 * s.length_m / 256.0;
+            assert!((direct(x) - p.height_m(x)).abs() < 1e-12, "j = {j}");
+        }
+        // Across the seam the slope is the finite difference of the last and first points.
+        let seam = s.start_m + s.length_m - 0.5 * p.spacing_m;
+        let expected = (p.heights_m[0] - p.heights_m[255]) / p.spacing_m;
+        assert!((p.slope(seam) - expected).abs() < 1e-12);
+        assert!((p.period_m() - 32.0).abs() < 1e-12);
     }
 }

@@ -422,12 +422,14 @@ impl Model {
         self.criteria.window_samples(self.integrator.settings().dt_s)
     }
 
-    /// The last sample whose window the road still covers at a vehicle speed: a gust may
-    /// enter at any sample up to this one. Unbounded (`usize::MAX`) on a smooth road;
-    /// [`ModelError::RoadTooShort`] when not even the paper's entry fits.
-    pub fn last_entry_sample(&self, speed_kmh: f64) -> Result<usize, ModelError> {
+    /// The last sample at which a gust may enter at a vehicle speed so that the run, from the
+    /// start to the end of its window, drives no stretch of the road twice (the profile is
+    /// periodic, [`RoadProfile`]): entries sampled up to it see different road. Unbounded
+    /// (`usize::MAX`) on a smooth road; at least the paper's entry, so a road shorter than one
+    /// run still gives that entry (driving the profile again).
+    pub fn last_entry_sample(&self, speed_kmh: f64) -> usize {
         let Some(road) = &self.road else {
-            return Ok(usize::MAX);
+            return usize::MAX;
         };
         let uv = speed_kmh / 3.6;
         let dt = self.integrator.settings().dt_s;
@@ -438,19 +440,12 @@ impl Model {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
                 (lo.min(c.x_m), hi.max(c.x_m))
             });
-        // x_cg(n) = −run_in + uv·n·Δt; the window ends N samples after the entry.
-        let last_sample = ((road.end_m() - ahead + self.run_in_m) / (uv * dt) - 1e-9).floor();
+        // The front tyres at the window's end at most one period ahead of the rear ones at
+        // the start.
+        let last_sample = ((road.period_m() - (ahead - behind)) / (uv * dt) - 1e-9).floor();
         let entry = last_sample - self.window_samples() as f64;
         let paper = self.gust_entry_sample(speed_kmh);
-        if entry >= paper as f64 && -self.run_in_m + behind >= road.start_m {
-            return Ok(entry as usize);
-        }
-        Err(ModelError::RoadTooShort {
-            start_m: road.start_m,
-            end_m: road.end_m(),
-            needed_from_m: -self.run_in_m + behind,
-            needed_to_m: -self.run_in_m + uv * dt * (paper + self.window_samples()) as f64 + ahead,
-        })
+        if entry > paper as f64 { entry as usize } else { paper }
     }
 
     /// A full run with its time histories.
@@ -624,15 +619,6 @@ impl Model {
                 }
             }
         };
-        if let Some(road) = &self.road {
-            let (lo, hi) = sys
-                .contacts
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
-                    (lo.min(c.x_m), hi.max(c.x_m))
-                });
-            road.check_covers(x_start + lo, x_start + uv * total as f64 * dt + hi)?;
-        }
         // The road coupling's non-zero entries: (DOF, contact, per metre, per m/s).
         let coupling: Vec<(usize, usize, f64, f64)> = (0..n)
             .flat_map(|r| (0..nc).map(move |i| (r, i)))
