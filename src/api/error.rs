@@ -153,7 +153,6 @@ pub fn model_error_field(e: &ModelError) -> Option<String> {
             "solver.dt_s"
         }
         ModelError::UnstableTheta { .. } => "solver.theta",
-        ModelError::NotConverged { .. } => "solver.max_iterations",
         ModelError::CoefficientTableRange { .. } => "aero.coefficients",
         ModelError::BisectOnRoughRoad { .. } => "search.method",
         ModelError::Cancelled => return None,

@@ -383,6 +383,7 @@ mod tests {
             gust_entry_sample: 0,
             steps: 0,
             max_iterations_per_step: 0,
+            unconverged_steps: 0,
             relative_wind_speed_ms: 0.0,
             yaw_angle_deg: 0.0,
             yaw_angle_mirrored: false,

@@ -30,18 +30,6 @@ pub enum ModelError {
     #[error("time step Δt = {dt_s} s must be positive and finite")]
     InvalidTimeStep { dt_s: f64 },
 
-    /// The per-step iteration on the contact-force-dependent sideslip damping (SPEC §4) did not
-    /// settle within the iteration cap.
-    #[error(
-        "contact forces did not converge at t = {time_s} s: change {change_n} N after {iterations} iterations (tolerance {tolerance_n} N)"
-    )]
-    NotConverged {
-        time_s: f64,
-        iterations: usize,
-        change_n: f64,
-        tolerance_n: f64,
-    },
-
     /// The state became NaN or infinite.
     #[error("the state became non-finite at t = {time_s} s")]
     NonFinite { time_s: f64 },

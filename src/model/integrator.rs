@@ -38,7 +38,8 @@ pub struct WilsonSettings {
     /// The iteration stops when the change measure returned by the refresh function (for the
     /// vehicle, the largest change of any contact force, N) is at most this.
     pub tolerance: f64,
-    /// The most iterations a step may take before [`ModelError::NotConverged`].
+    /// The most iterations a step takes: a step that reaches it is accepted with its last
+    /// iterate and reported as not converged ([`Iterations::converged`]).
     pub max_iterations: usize,
 }
 
@@ -221,7 +222,11 @@ impl WilsonTheta {
     /// state; it writes the coefficients that state implies into `coeffs` and returns how much
     /// its measure changed (for the vehicle: the largest contact-force change, N). The step is
     /// accepted once that change is at most the tolerance; `coeffs` then holds the end-of-step
-    /// coefficients, ready for the next step. Returns the number of iterations.
+    /// coefficients, ready for the next step. When `max_iterations` solves leave a larger
+    /// change, the last solve is accepted all the same (its state, and in `coeffs` the
+    /// coefficients it implies) and the step is reported as not converged: the caller counts
+    /// such steps rather than losing the run (a cap of 1 is the semi-implicit scheme that
+    /// lags the coefficients by one step).
     ///
     /// With `accept_unmoved`, the first solve also stands when the new coefficients move the
     /// variable damping's force `c_i·u̇_i` on its DOFs by no more than the tolerance: the
@@ -239,7 +244,7 @@ impl WilsonTheta {
         time_s: f64,
         accept_unmoved: bool,
         mut refresh: F,
-    ) -> Result<usize, ModelError>
+    ) -> Result<Iterations, ModelError>
     where
         F: FnMut(&State, &mut [f64]) -> f64,
     {
@@ -265,8 +270,11 @@ impl WilsonTheta {
         }
         let mut g = [0.0; MAX_VARIABLE];
         let mut dz = [0.0; MAX_VARIABLE];
-        let mut change = f64::INFINITY;
-        for iteration in 1..=self.settings.max_iterations {
+        // At least one solve, whatever the settings say.
+        let max_iterations = self.settings.max_iterations.max(1);
+        let mut iteration = 0;
+        loop {
+            iteration += 1;
             // y = P F̂(c): the variable damping also enters F̂ through C (a1 u + 2 u̇ + a3 ü).
             self.y.copy_from_slice(&self.y0);
             for j in 0..m {
@@ -300,7 +308,7 @@ impl WilsonTheta {
             }
             let mut before = [0.0; MAX_VARIABLE];
             before[..m].copy_from_slice(&coeffs[..m]);
-            change = refresh(&self.trial, coeffs);
+            let change = refresh(&self.trial, coeffs);
             if !change.is_finite() {
                 return Err(ModelError::NonFinite { time_s });
             }
@@ -308,20 +316,30 @@ impl WilsonTheta {
                 && (0..m).all(|j| {
                     ((coeffs[j] - before[j]) * self.trial.v[self.variable_dofs[j]]).abs() <= self.settings.tolerance
                 });
-            if change <= self.settings.tolerance || unmoved {
+            let converged = change <= self.settings.tolerance || unmoved;
+            if converged || iteration >= max_iterations {
                 state.u.copy_from_slice(&self.trial.u);
                 state.v.copy_from_slice(&self.trial.v);
                 state.a.copy_from_slice(&self.trial.a);
-                return Ok(iteration);
+                return Ok(Iterations {
+                    count: iteration,
+                    converged,
+                    change,
+                });
             }
         }
-        Err(ModelError::NotConverged {
-            time_s,
-            iterations: self.settings.max_iterations,
-            change_n: change,
-            tolerance_n: self.settings.tolerance,
-        })
     }
+}
+
+/// How one step's iteration ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iterations {
+    /// Solves made.
+    pub count: usize,
+    /// Whether the last change was within the tolerance.
+    pub converged: bool,
+    /// The last change measure (N for the vehicle's contact forces).
+    pub change: f64,
 }
 
 /// A mass matrix, diagonal for lumped masses.
@@ -550,7 +568,8 @@ mod tests {
                             change
                         },
                     )
-                    .unwrap();
+                    .unwrap()
+                    .count;
             }
             (s, iterations)
         };
@@ -567,7 +586,7 @@ mod tests {
     }
 
     #[test]
-    fn a_refresh_that_never_settles_is_a_typed_error() {
+    fn a_refresh_that_never_settles_is_accepted_at_the_cap_and_reported() {
         let (m, c, k) = sdof(1.0, 1.0, 1.0);
         let mut w = WilsonTheta::new(
             &m,
@@ -585,6 +604,16 @@ mod tests {
             c[0] += 1.0;
             1.0
         });
-        assert!(matches!(r, Err(ModelError::NotConverged { iterations: 3, .. })));
+        let r = r.unwrap();
+        assert_eq!((r.count, r.converged, r.change), (3, false, 1.0));
+        // The coefficient the refresh wrote last is kept for the next step.
+        let mut c = [1.0];
+        let mut s = State::zeros(1);
+        w.step(&mut s, &[1.0], &[1.0], &mut c, 0.1, false, |_, c| {
+            c[0] += 1.0;
+            1.0
+        })
+        .unwrap();
+        assert_eq!(c[0], 4.0);
     }
 }

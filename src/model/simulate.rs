@@ -192,6 +192,10 @@ pub struct Summary {
     pub steps: usize,
     /// The most iterations any step needed for the contact forces to converge.
     pub max_iterations_per_step: usize,
+    /// Steps that reached `solver.max_iterations` with a contact force still changing by more
+    /// than `solver.tolerance_n`, accepted with their last iterate (0 at the defaults on every
+    /// reference run).
+    pub unconverged_steps: usize,
     /// The relative wind of the full gust at this vehicle speed (m/s).
     pub relative_wind_speed_ms: f64,
     /// Its yaw angle from the vehicle's nose (degrees, signed: positive from the windward side).
@@ -673,6 +677,7 @@ impl Model {
             gust_entry_sample: entry,
             steps: 0,
             max_iterations_per_step: 0,
+            unconverged_steps: 0,
             relative_wind_speed_ms: relative.relative.speed_ms,
             yaw_angle_deg: relative.relative.yaw_angle_rad.to_degrees(),
             yaw_angle_mirrored: relative.mirrored,
@@ -734,7 +739,8 @@ impl Model {
                 },
             )?;
             summary.steps += 1;
-            summary.max_iterations_per_step = summary.max_iterations_per_step.max(iterations);
+            summary.max_iterations_per_step = summary.max_iterations_per_step.max(iterations.count);
+            summary.unconverged_steps += usize::from(!iterations.converged);
             forces.copy_from_slice(&trial_forces);
             std::mem::swap(&mut zc, &mut zc1);
             std::mem::swap(&mut rate, &mut rate1);
