@@ -84,7 +84,7 @@ check POST '/sweep?format=svg' '{"gust_speeds_ms": [15, 25]}' 200
 check POST /speed-limits '{"gust_ladder": [10, 20, 30]}' 200
 grep -q '"status":"closed"' /tmp/gustlimit-smoke.out
 check POST /accident-probability '{"gust_speed_ms": 25, "seeds": 4, "road": {"class": "good"}}' 200
-check POST /crossing-probability '{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 60, "max_speed_kmh": 80}}' 200
+check POST /crossing-probability '{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 60, "count": 9}}' 200
 check POST /characteristic-wind '{"vehicle_speeds_kmh": [40, 80]}' 200
 check POST /accident-speed '{"gust_speed_ms": -1}' 422
 check GET /metrics "" 200

@@ -7,6 +7,7 @@ use gustlimit::api::request::{AccidentSpeedRequest, RoadClassName, SimulateReque
 use gustlimit::api::{ApiError, Context, FieldError, Limits};
 use gustlimit::model::accident::{AccidentType, SearchMethod};
 use gustlimit::model::simulate::Cancel;
+use serde_json::Value;
 
 fn accident(body: &str) -> Result<ops::AccidentSpeedPlan, ApiError> {
     let req: AccidentSpeedRequest = parse(body.as_bytes())?;
@@ -16,6 +17,8 @@ fn accident(body: &str) -> Result<ops::AccidentSpeedPlan, ApiError> {
 fn field_of(e: ApiError) -> FieldError {
     match e {
         ApiError::Malformed(f) | ApiError::Invalid(f) => f,
+        // A size over a cost bound: its first dimension is the field to change.
+        ApiError::OverBudget(o) => FieldError::new(o.field(), o.to_string(), Some(o.allowed())),
         other => panic!("expected a field error, got {other}"),
     }
 }
@@ -115,14 +118,14 @@ fn bad_input_names_the_field_and_the_allowed_range() {
             None,
         ),
         (
-            r#"{"gust_speed_ms": 20, "search": {"min_speed_kmh": 50, "max_speed_kmh": 40}}"#,
-            "search.max_speed_kmh",
-            Some("[50, 300] km/h"),
+            r#"{"gust_speed_ms": 20, "search": {"count": 0}}"#,
+            "search.count",
+            Some("[1, 2000]"),
         ),
         (
-            r#"{"gust_speed_ms": 20, "search": {"step_kmh": 0.01}}"#,
+            r#"{"gust_speed_ms": 20, "search": {"step_kmh": 0.001}}"#,
             "search.step_kmh",
-            None,
+            Some("[0.01, 300] km/h"),
         ),
         (
             r#"{"gust_speed_ms": 20, "vehicle": {"parameters": {"body_mass_kg": -5}}}"#,
@@ -175,34 +178,38 @@ fn the_canonical_key_ignores_field_order_and_spelled_out_defaults() {
 }
 
 #[test]
-fn a_coefficient_table_replaces_the_formulas_and_must_cover_the_yaw_angle() {
-    // A table that reproduces Coleman & Baker at its rows gives nearly the formula's answer.
-    let rows: Vec<f64> = (0..=18).map(|i| i as f64 * 5.0).collect();
-    let c = |f: fn(f64) -> f64| rows.iter().map(|d| f(d.to_radians())).collect::<Vec<_>>();
-    let table = serde_json::json!({
-        "yaw_angle_deg": rows,
-        "side": c(|p| 5.2 * p.powf(0.382)),
-        "lift": c(|p| 0.93 * (1.0 + (3.0 * p).sin())),
-        "roll": c(|p| 7.3 * p.powf(0.294)),
-        "pitch": c(|p| -2.0 * p.powf(1.32)),
-        "yaw": c(|p| -2.0 * p.powf(1.77)),
-    });
-    let body = serde_json::json!({"gust_speed_ms": 20, "aero": {"coefficients": table}}).to_string();
+fn a_coefficient_table_replaces_the_formulas_over_0_to_90_degrees() {
+    // A table that reproduces Coleman & Baker at its rows (every 5°, 19 rows from 0° to 90°)
+    // gives nearly the formula's answer.
+    let angles: Vec<f64> = (0..=18).map(|i| (i as f64 * 5.0).to_radians()).collect();
+    let rows: Vec<Value> = angles
+        .iter()
+        .map(|&p| {
+            serde_json::json!({
+                "side": 5.2 * p.powf(0.382),
+                "lift": 0.93 * (1.0 + (3.0 * p).sin()),
+                "roll": 7.3 * p.powf(0.294),
+                "pitch": -2.0 * p.powf(1.32),
+                "yaw": -2.0 * p.powf(1.77),
+            })
+        })
+        .collect();
+    let body = serde_json::json!({"gust_speed_ms": 20, "aero": {"coefficients": {"rows": rows}}}).to_string();
     let r = ops::run_accident_speed(&accident(&body).unwrap(), &Cancel::new()).unwrap();
     assert!((r.accident_speed_kmh.unwrap() - 80.0).abs() <= 2.5);
     assert_eq!(r.model.aero.coefficient_source, "table");
-    // A table that stops at 30° cannot answer at low speed (yaw angle near 90°).
-    let short = serde_json::json!({"gust_speed_ms": 20, "aero": {"coefficients": {
-        "yaw_angle_deg": [0, 30], "side": [0, 3], "lift": [1, 1], "roll": [0, 3], "pitch": [0, 0], "yaw": [0, 0]}}})
-    .to_string();
-    let e = ops::run_accident_speed(&accident(&short).unwrap(), &Cancel::new()).unwrap_err();
-    assert!(
-        matches!(
-            e,
-            ApiError::Model(gustlimit::model::ModelError::CoefficientTableRange { .. })
-        ),
-        "{e}"
-    );
+    let used = r.model.aero.coefficients.as_ref().unwrap();
+    assert_eq!(used.yaw_angle_deg.len(), 19);
+    assert!((used.yaw_angle_deg[1] - 5.0).abs() < 1e-12 && used.yaw_angle_deg[18] == 90.0);
+    // Two rows are a table from 0° to 90°, linear between: it answers at any speed (the yaw
+    // angle is read within 0°–90°, mirrored for a wind from behind).
+    let two =
+        serde_json::json!({"gust_speed_ms": 20, "gust": {"direction_deg": 150}, "aero": {"coefficients": {"rows": [
+        {"side": 0, "lift": 1, "roll": 0, "pitch": 0, "yaw": 0},
+        {"side": 6, "lift": 1, "roll": 8, "pitch": 0, "yaw": 0}]}}})
+        .to_string();
+    let r = ops::run_accident_speed(&accident(&two).unwrap(), &Cancel::new()).unwrap();
+    assert_eq!(r.model.aero.coefficients.unwrap().yaw_angle_deg, vec![0.0, 90.0]);
 }
 
 #[test]
@@ -223,10 +230,12 @@ fn simulate_returns_every_series_and_respects_decimation() {
         ..Limits::default()
     });
     let req: SimulateRequest = parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20}"#).unwrap();
-    assert_eq!(
-        field_of(ops::plan_simulate(&req, &limits).unwrap_err()).field,
-        "output.decimation"
+    let e = ops::plan_simulate(&req, &limits).unwrap_err();
+    assert!(
+        matches!(e, ApiError::OverBudget(_)),
+        "a size bound is the budget's refusal: {e}"
     );
+    assert_eq!(field_of(e).field, "output.decimation");
 }
 
 #[test]
@@ -268,10 +277,12 @@ fn a_sweep_answers_one_row_per_combination() {
         gust_speeds_ms: vec![10.0; 600],
         ..req
     };
-    assert_eq!(
-        field_of(ops::plan_sweep(&too_many, &Context::default()).unwrap_err()).field,
-        "gust_speeds_ms"
+    let e = ops::plan_sweep(&too_many, &Context::default()).unwrap_err();
+    assert!(
+        matches!(e, ApiError::OverBudget(_)),
+        "a size bound is the budget's refusal: {e}"
     );
+    assert_eq!(field_of(e).field, "gust_speeds_ms");
 }
 
 #[test]

@@ -25,7 +25,7 @@ fn the_curve_and_the_accident_speed_search_agree_at_their_crossings() {
             let v_s = v_s.unwrap();
             let body = json!({
                 "vehicle_speeds_kmh": [v_a, v_s],
-                "gusts": {"min_ms": 0, "max_ms": 40, "resolution_ms": 0.5, "coarse_step_ms": 2.5},
+                "gusts": {"min_ms": 0, "span_ms": 40, "resolution_ms": 0.5, "coarse_step_ms": 2.5},
                 "vehicle": {"suspension_scale": scale},
             });
             let req = parse(body.to_string().as_bytes()).unwrap();

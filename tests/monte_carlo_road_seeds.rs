@@ -83,10 +83,10 @@ fn every_seed_is_its_own_search_and_the_base_seed_reproduces_the_answer() {
 #[test]
 fn the_probability_at_each_speed_counts_every_roads_outcome() {
     let body = json!({"gust_speed_ms": 20, "seeds": 4, "road": {"class": "average", "seed": 1},
-        "search": {"min_speed_kmh": 40, "max_speed_kmh": 100}, "outcomes_at_each_speed": true});
+        "search": {"min_speed_kmh": 40, "count": 25}, "outcomes_at_each_speed": true});
     let full = monte_carlo(body);
     let mut body = json!({"gust_speed_ms": 20, "seeds": 4, "road": {"class": "average", "seed": 1},
-        "search": {"min_speed_kmh": 40, "max_speed_kmh": 100}});
+        "search": {"min_speed_kmh": 40, "count": 25}});
     let quick = monte_carlo(body.take());
     // The accident speeds read off the full grid are the climbs' answers.
     assert_eq!(full.accident_speeds, quick.accident_speeds);

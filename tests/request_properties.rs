@@ -40,7 +40,7 @@ fn accident_fields() -> impl Strategy<Value = Vec<(String, String)>> {
                 ),
                 (
                     "search".into(),
-                    format!(r#"{{"method": "{method}", "min_speed_kmh": {min}, "max_speed_kmh": 150}}"#),
+                    format!(r#"{{"method": "{method}", "min_speed_kmh": {min}, "count": 20}}"#),
                 ),
                 ("solver".into(), format!(r#"{{"dt_s": {dt}, "theta": {theta}}}"#)),
             ]

@@ -205,7 +205,7 @@ async fn formats_a_route_cannot_give_are_refused() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_crossing_probability_as_csv_and_chart_carries_the_json_numbers() {
     let s = AppState::new(Config::default());
-    let body = r#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 55, "max_speed_kmh": 70, "step_kmh": 5}}"#;
+    let body = r#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 55, "step_kmh": 5, "count": 4}}"#;
     let (status, _, json, _) = post(&s, "/crossing-probability", None, body).await;
     assert_eq!(status, StatusCode::OK);
     let v: Value = serde_json::from_str(&json).unwrap();
@@ -267,7 +267,7 @@ async fn no_csv_header_repeats_a_name() {
         ("/accident-probability", r#"{"gust_speed_ms": 20, "seeds": 2}"#),
         (
             "/crossing-probability",
-            r#"{"gust_speed_ms": 20, "speeds": {"min_speed_kmh": 60, "max_speed_kmh": 70}}"#,
+            r#"{"gust_speed_ms": 20, "speeds": {"min_speed_kmh": 60, "count": 5}}"#,
         ),
     ] {
         let (status, _, csv, _) = post(&s, &format!("{uri}?format=csv"), None, body).await;

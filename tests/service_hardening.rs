@@ -378,7 +378,7 @@ async fn every_answer_says_nosniff_and_svg_answers_and_the_api_page_carry_a_poli
 }
 
 #[tokio::test]
-async fn missing_or_repeated_keys_name_their_field_and_any_road_extent_is_answered() {
+async fn missing_or_repeated_keys_name_their_field() {
     let s = AppState::new(Config::default());
     let json = [("content-type", "application/json")];
     for (body, status, field) in [
@@ -402,15 +402,6 @@ async fn missing_or_repeated_keys_name_their_field_and_any_road_extent_is_answer
         let v: Value = serde_json::from_slice(&reply).unwrap();
         assert_eq!((got, v["field"].as_str()), (status, Some(field)), "{body}: {v}");
     }
-    // A profile that starts after the vehicle does, or ends before the window does, is driven
-    // as the periodic road it is (SPEC §6: n_k = k/L): answered, not refused.
-    for body in [
-        r#"{"gust_speed_ms": 20, "road": {"class": "good", "start_m": 0}}"#,
-        r#"{"gust_speed_ms": 20, "road": {"class": "good", "length_m": 70}}"#,
-    ] {
-        let (got, _, reply) = send(&s, "POST", "/accident-speed", &json, body).await;
-        assert_eq!(got, StatusCode::OK, "{body}: {}", String::from_utf8_lossy(&reply));
-    }
 }
 
 #[tokio::test]
@@ -432,7 +423,7 @@ async fn every_solver_request_over_the_budget_is_refused_before_it_runs() {
         (
             "/accident-speed",
             r#"{"gust_speed_ms": 20, "search": {"method": "climb"}}"#,
-            "search.step_kmh",
+            "search.count",
         ),
         // 3 gusts × 3 scales × a bisection of 57 speeds (8 runs) of 100 steps: 7,200.
         (

@@ -419,10 +419,15 @@ async fn the_decision_endpoints_answer_and_cache() {
     )
     .await;
     assert_eq!(bad.status, StatusCode::BAD_REQUEST);
-    let bad = send(&s, "POST", "/speed-limits", r#"{"gust_ladder": [30, 20]}"#).await;
+    let bad = send(&s, "POST", "/speed-limits", r#"{"gust_ladder": [30, 20, 30]}"#).await;
     assert_eq!(bad.status, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(bad.content_type(), "application/problem+json");
-    assert_eq!(bad.json()["field"], "gust_ladder[1]");
+    assert_eq!(bad.json()["field"], "gust_ladder");
+    // A ladder in any order is the same set of bands: the same table.
+    let shuffled = send(&s, "POST", "/speed-limits", r#"{"gust_ladder": [30, 20]}"#).await;
+    let sorted = send(&s, "POST", "/speed-limits", r#"{"gust_ladder": [20, 30]}"#).await;
+    assert_eq!(shuffled.status, StatusCode::OK);
+    assert_eq!(shuffled.json()["table"], sorted.json()["table"]);
 }
 
 #[tokio::test]

@@ -194,19 +194,15 @@ fn gust_units_directions_and_bad_input() {
     for (body, field) in [
         (json!({}), "gust_speed"),
         (json!({"gust_speed": 20, "gust_ladder": [20]}), "gust_speed"),
-        (json!({"gust_ladder": [20, 15]}), "gust_ladder[1]"),
+        (json!({"gust_ladder": [20, 15, 20]}), "gust_ladder"),
         (json!({"gust_speed": 200, "gust_unit": "mph"}), "gust_speed"),
-        (
-            json!({"gust_speed": 70, "margin": {"gust_factor": 1.5}}),
-            "margin.gust_factor",
-        ),
         (
             json!({"gust_speed": 20, "vehicle_classes": [{"preset": "bus"}]}),
             "vehicle_classes[0].preset",
         ),
         (
-            json!({"gust_speed": 20, "vehicle_classes": [{}, {}]}),
-            "vehicle_classes[1].name",
+            json!({"gust_speed": 20, "vehicle_classes": [{"name": ""}]}),
+            "vehicle_classes[0].name",
         ),
         (json!({"gust_speed": 20, "gust_rise_time_s": 0.3}), "gust_rise_time_s"),
         (
@@ -222,14 +218,6 @@ fn gust_units_directions_and_bad_input() {
             "sampling.entry_spacing_s",
         ),
         (json!({"gust_speed": 20, "signage": {"step": 0}}), "signage.step"),
-        // 26 bands × 2 directions × 10 classes = 520 searches, over the 500 allowed.
-        (
-            json!({
-                "gust_ladder": (1..=26).map(f64::from).collect::<Vec<_>>(),
-                "vehicle_classes": (0..10).map(|i| json!({"name": format!("c{i}")})).collect::<Vec<_>>(),
-            }),
-            "gust_ladder",
-        ),
     ] {
         let req = parse(body.to_string().as_bytes()).unwrap();
         let e = decision::plan_speed_limits(&req, &ctx).unwrap_err();
@@ -238,6 +226,30 @@ fn gust_units_directions_and_bad_input() {
         };
         assert_eq!(f.field, field, "{body}: {f:?}");
     }
+    // 26 bands × 2 directions × 10 classes = 520 searches, over the 500 allowed: a cost bound,
+    // refused as over budget naming the ladder first.
+    let body = json!({
+        "gust_ladder": (1..=26).map(f64::from).collect::<Vec<_>>(),
+        "vehicle_classes": (0..10).map(|i| json!({"name": format!("c{i}")})).collect::<Vec<_>>(),
+    });
+    let req = parse(body.to_string().as_bytes()).unwrap();
+    match decision::plan_speed_limits(&req, &ctx) {
+        Err(gustlimit::api::ApiError::OverBudget(o)) => {
+            assert_eq!((o.field(), o.needed, o.limit), ("gust_ladder", 520.0, 500.0));
+        }
+        other => panic!("{other:?}"),
+    }
+    // A design gust over 80 m/s (70 m/s × 1.5) is assessed: nothing is safe in it.
+    let storm = advise(json!({"gust_speed": 70, "margin": {"gust_factor": 1.5}}));
+    assert!((storm.table[0].design_gust_ms - 105.0).abs() < 1e-9);
+    assert!(storm.table[0].limits.iter().all(|l| l.status == LimitStatus::Closed));
+    // Two classes may share a label: two columns, in the order given (the stiff one second:
+    // a stiffer suspension never lowers the paper's smooth-road accident speed, Table 3).
+    let twins = advise(json!({"gust_speed": 20, "vehicle_classes": [
+        {"name": "lorry"}, {"name": "lorry", "suspension_scale": 100}]}));
+    let limits = &twins.table[0].limits;
+    assert_eq!((limits[0].class.as_str(), limits[1].class.as_str()), ("lorry", "lorry"));
+    assert!(limits[1].binding_speed_kmh >= limits[0].binding_speed_kmh, "{limits:?}");
 }
 
 #[test]
@@ -253,7 +265,7 @@ fn on_a_rough_road_the_limit_rests_on_the_accident_probability_per_crossing() {
     // The same road seeds and sampling through /crossing-probability on the advisory's grid
     // (from one sign step): the rule read off that curve is the advisory's safe speed.
     let body = json!({"gust_speed_ms": 20, "road": {"class": "good", "seed": 3},
-        "speeds": {"min_speed_kmh": 10, "max_speed_kmh": 80}});
+        "speeds": {"min_speed_kmh": 10, "count": 29}});
     let req = parse(body.to_string().as_bytes()).unwrap();
     let curve = decision::run_crossing_probability(
         &decision::plan_crossing_probability(&req, &Context::default()).unwrap(),

@@ -130,7 +130,7 @@ impl Plan for AccidentSpeedPlan {
         road(&self.setup) + search(&self.setup, &self.search)
     }
     fn large_by(&self) -> Vec<Dimension> {
-        let mut d = vec![("search.step_kmh", grid_speeds(&self.search))];
+        let mut d = vec![("search.count", grid_speeds(&self.search))];
         d.extend(run_dimensions(&self.setup));
         d.push(("road.points", self.setup.road.points as f64));
         d
@@ -156,7 +156,7 @@ impl Plan for SweepPlan {
             ("gust_speeds_ms", self.gust_speeds_ms.len() as f64),
             ("road_classes", self.roads.len() as f64),
             ("suspension_scales", self.suspension_scales.len() as f64),
-            ("search.step_kmh", grid_speeds(&self.search)),
+            ("search.count", grid_speeds(&self.search)),
         ];
         d.extend(run_dimensions(&self.setup));
         d
@@ -206,7 +206,7 @@ impl Plan for AccidentProbabilityPlan {
     fn large_by(&self) -> Vec<Dimension> {
         let mut d = vec![
             ("seeds", self.seeds as f64),
-            ("search.step_kmh", grid_speeds(&self.search)),
+            ("search.count", grid_speeds(&self.search)),
         ];
         d.extend(run_dimensions(&self.setup));
         d.push(("road.points", self.setup.road.points as f64));
@@ -231,7 +231,7 @@ impl Plan for CrossingProbabilityPlan {
     fn large_by(&self) -> Vec<Dimension> {
         let mut d = vec![
             ("sampling.max_entries", self.sampling.max_entries as f64),
-            ("speeds.step_kmh", grid_speeds(&self.speeds)),
+            ("speeds.count", grid_speeds(&self.speeds)),
         ];
         d.extend(run_dimensions(&self.setup));
         d.push(("road.points", self.setup.road.points as f64));
@@ -259,7 +259,7 @@ impl Plan for SpeedLimitsPlan {
             ("gust_ladder", self.readings.len() as f64),
             ("vehicle_classes", self.classes.len() as f64),
             ("sampling.max_entries", self.sampling.max_entries as f64),
-            ("search.step_kmh", grid_speeds(&self.search)),
+            ("search.count", grid_speeds(&self.search)),
         ];
         d.extend(run_dimensions(&self.classes[0].1));
         d
@@ -282,7 +282,7 @@ mod tests {
         // 10–150 km/h by 1: 141 speeds, ⌈log₂ 141⌉ + 2 = 10 evaluations of a 3 s window at 5 ms.
         let p = plan(
             r#"{"gust_speed_ms": 20, "criteria": {"window_s": 3}, "solver": {"dt_s": 0.005},
-                "search": {"min_speed_kmh": 10, "max_speed_kmh": 150, "step_kmh": 1, "method": "bisect"}}"#,
+                "search": {"min_speed_kmh": 10, "step_kmh": 1, "count": 141, "method": "bisect"}}"#,
         );
         assert_eq!(p.work(), Work::steps(10.0 * 600.0));
     }
@@ -296,7 +296,7 @@ mod tests {
         };
         match admit(p.clone(), &limits) {
             Err(ApiError::OverBudget(o)) => {
-                assert_eq!(o.field(), "search.step_kmh");
+                assert_eq!(o.field(), "search.count");
                 assert_eq!(o.needed, p.work().steps);
             }
             other => panic!("{other:?}"),

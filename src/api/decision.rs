@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::budget::admit;
-use super::error::{ApiError, FieldError};
+use super::error::{ApiError, FieldError, OverBudget};
 use super::ops::{check_bisect, gust};
 use super::request::{
     AccidentProbabilityRequest, CharacteristicWindRequest, CrossingProbabilityRequest, GustBlock, ModelBlocks,
@@ -23,7 +23,7 @@ use super::response::{
     SpeedLimitsResponse,
 };
 use super::rules;
-use super::setup::{self, Context, GustSetup, ModelSetup, SearchSetup, check_run_length, within};
+use super::setup::{self, Context, GridBlock, GustSetup, Limits, ModelSetup, SearchSetup, check_run_length, within};
 use crate::model::ModelError;
 use crate::model::advisory::{GustUnit, LimitStatus, SignUnit, Signage, post_limit};
 use crate::model::crossing::{self, CrossingEstimate, EntryPoint, GustCase, SafeSpeed, Sampling};
@@ -95,20 +95,16 @@ pub fn plan_accident_probability(
     for (i, q) in quantiles.iter().enumerate() {
         rules::QUANTILE.check_as(&format!("quantiles[{i}]"), *q, limits)?;
     }
-    let search = setup::search(&req.search, limits)?;
+    let search = setup::search(&req.search, GridBlock::Search, limits)?;
     check_bisect(&setup, &search, "search.method")?;
     check_run_length(&setup, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
     let outcomes_at_each_speed = req.outcomes_at_each_speed.unwrap_or(false);
-    if outcomes_at_each_speed && seeds * search.grid().len() > limits.max_runs_per_request {
-        return Err(FieldError::range(
-            "outcomes_at_each_speed",
-            (seeds * search.grid().len()) as f64,
-            format!(
-                "at most {} runs (seeds × grid speeds) when every speed is run",
-                limits.max_runs_per_request
-            ),
-        )
-        .into());
+    if outcomes_at_each_speed {
+        runs_per_request(
+            seeds * search.grid().len(),
+            limits,
+            vec![("seeds", seeds as f64), ("search.count", search.count as f64)],
+        )?;
     }
     admit(
         AccidentProbabilityPlan {
@@ -199,32 +195,16 @@ pub fn plan_characteristic_wind(
     for (i, v) in speeds.iter().enumerate() {
         let field = format!("vehicle_speeds_kmh[{i}]");
         rules::VEHICLE_SPEED_KMH.check_as(&field, *v, limits)?;
-        check_run_length(&setup, *v, &field, limits)?;
+        check_run_length(&setup, *v, "vehicle_speeds_kmh", limits)?;
     }
     let b = &req.gusts;
     let min_ms = rules::GUSTS_MIN_MS.resolve(b.min_ms, limits)?;
-    // The top at or above the bottom: a rule of two fields.
-    let max_ms = within(
-        "gusts.max_ms",
-        rules::GUSTS_MAX_MS.resolve(b.max_ms, limits)?,
-        min_ms,
-        rules::GUSTS_MAX_MS.max_value(limits),
-        "m/s",
-    )?;
     let gusts = GustGrid {
         min_ms,
-        max_ms,
+        max_ms: min_ms + rules::GUSTS_SPAN_MS.resolve(b.span_ms, limits)?,
         resolution_ms: rules::GUSTS_RESOLUTION_MS.resolve(b.resolution_ms, limits)?,
         coarse_step_ms: rules::GUSTS_COARSE_STEP_MS.resolve(b.coarse_step_ms, limits)?,
     };
-    if gusts.len() > 100_000 {
-        return Err(FieldError::range(
-            "gusts.resolution_ms",
-            gusts.resolution_ms,
-            "a resolution that gives at most 100000 grid gusts".into(),
-        )
-        .into());
-    }
     admit(
         CharacteristicWindPlan {
             setup,
@@ -285,25 +265,22 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
             "gust_speed".into()
         };
         within(&field, *g, 0.0, top_allowed, gust_unit.symbol())?;
-        if i > 0 && *g <= readings[i - 1] {
-            return Err(FieldError::new(
-                field,
-                format!("{g} is not above the band before it"),
-                Some("ascending band tops".into()),
-            )
-            .into());
-        }
     }
-    let gust_factor = rules::GUST_FACTOR.resolve(req.margin.gust_factor, limits)?;
-    let design_top = gust_unit.to_ms(readings[readings.len() - 1]) * gust_factor;
-    if design_top > 80.0 {
-        return Err(FieldError::range(
-            "margin.gust_factor",
-            gust_factor,
-            format!("a factor that keeps the design gust at most 80 m/s (this gives {design_top:.1} m/s)"),
+    // The ladder is a set of band tops (the schema says `uniqueItems`): the table lists them
+    // ascending, whatever order they came in.
+    let mut readings = readings;
+    readings.sort_by(f64::total_cmp);
+    if let Some(w) = readings.windows(2).find(|w| w[0] == w[1]) {
+        return Err(FieldError::new(
+            "gust_ladder",
+            format!("{} appears twice", w[0]),
+            Some("distinct band tops".into()),
         )
         .into());
     }
+    // The design gust (factor × reading) is assessed as it is, above 80 m/s too: the readings
+    // are bounded in their unit, the factor by its rule.
+    let gust_factor = rules::GUST_FACTOR.resolve(req.margin.gust_factor, limits)?;
     let speed_margin_kmh = rules::SPEED_MARGIN_KMH.resolve(req.margin.speed_margin_kmh, limits)?;
     let unit = req.signage.unit.unwrap_or_default();
     let step_default = match unit {
@@ -336,7 +313,7 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     // lowest limit there is a sign for.
     let mut search_block = req.search.clone();
     search_block.min_speed_kmh = search_block.min_speed_kmh.or(Some(signage.step_kmh().max(0.1)));
-    let search = setup::search(&search_block, limits)?;
+    let search = setup::search(&search_block, GridBlock::Search, limits)?;
     let mut classes: Vec<(String, ModelSetup)> = Vec::new();
     for (i, c) in vehicle_classes.iter().enumerate() {
         let block = VehicleBlock {
@@ -368,19 +345,13 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
             Some(s) => format!("{} ×{s}", setup.vehicle.preset),
             None => setup.vehicle.preset.clone(),
         });
-        if name.is_empty() || name.len() > 100 {
+        // Characters, as the schema's minLength and maxLength count them. A name is a label:
+        // two classes may share one (the table keeps their order).
+        if !(1..=rules::CLASS_NAME_MAX_CHARS).contains(&name.chars().count()) {
             return Err(FieldError::new(
                 format!("vehicle_classes[{i}].name"),
-                "must be 1 to 100 characters",
+                format!("must be 1 to {} characters", rules::CLASS_NAME_MAX_CHARS),
                 None,
-            )
-            .into());
-        }
-        if classes.iter().any(|(n, _)| *n == name) {
-            return Err(FieldError::new(
-                format!("vehicle_classes[{i}].name"),
-                format!("`{name}` is used twice"),
-                Some("distinct names".into()),
             )
             .into());
         }
@@ -394,22 +365,28 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
         "margin.acceptable_probability",
         limits,
     )?;
-    setup::check_trajectory_length(&classes[0].1, &sampling, search.min_speed_kmh, limits)?;
+    setup::check_trajectory_length(
+        &classes[0].1,
+        &sampling,
+        search.min_speed_kmh,
+        "search.min_speed_kmh",
+        limits,
+    )?;
     let both_directions = req.both_directions.unwrap_or(true);
     let directions = traffic_directions(gust_direction_deg, both_directions);
     let searches = readings.len() * classes.len() * directions.len();
     if searches > limits.max_sweep_combinations {
-        // Name the list that makes the product large.
-        let field = if ladder { "gust_ladder" } else { "vehicle_classes" };
-        return Err(FieldError::range(
-            field,
+        return Err(ApiError::OverBudget(Box::new(OverBudget::size(
+            "searches (bands × classes × directions)",
+            "limits.max_sweep_combinations",
+            limits.max_sweep_combinations as f64,
             searches as f64,
-            format!(
-                "at most {} searches (bands × classes × directions)",
-                limits.max_sweep_combinations
-            ),
-        )
-        .into());
+            vec![
+                (if ladder { "gust_ladder" } else { "gust_speed" }, readings.len() as f64),
+                ("vehicle_classes", classes.len() as f64),
+                ("both_directions", directions.len() as f64),
+            ],
+        ))));
     }
     admit(
         SpeedLimitsPlan {
@@ -675,28 +652,22 @@ pub fn plan_crossing_probability(
     )?;
     let block = SearchBlock {
         min_speed_kmh: req.speeds.min_speed_kmh,
-        max_speed_kmh: req.speeds.max_speed_kmh,
         step_kmh: req.speeds.step_kmh,
+        count: req.speeds.count,
         method: None,
     };
-    let speeds = setup::search(&block, limits).map_err(|e| FieldError {
-        field: e.field.replace("search.", "speeds."),
-        ..e
-    })?;
+    let speeds = setup::search(&block, GridBlock::Speeds, limits)?;
     check_run_length(&setup, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
-    setup::check_trajectory_length(&setup, &sampling, speeds.min_speed_kmh, limits)?;
+    setup::check_trajectory_length(&setup, &sampling, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
     let windows = speeds.grid().len() * sampling.max_entries;
-    if windows > limits.max_runs_per_request {
-        return Err(FieldError::range(
-            "sampling.max_entries",
-            sampling.max_entries as f64,
-            format!(
-                "at most {} gust windows (grid speeds × sampling.max_entries; this asks {windows})",
-                limits.max_runs_per_request
-            ),
-        )
-        .into());
-    }
+    runs_per_request(
+        windows,
+        limits,
+        vec![
+            ("sampling.max_entries", sampling.max_entries as f64),
+            ("speeds.count", speeds.count as f64),
+        ],
+    )?;
     admit(
         CrossingProbabilityPlan {
             setup,
@@ -739,6 +710,20 @@ pub fn run_crossing_probability(
         speeds: plan.speeds,
         model: plan.setup.clone(),
     })
+}
+
+/// Refuses more than `limits.max_runs_per_request` runs (a cost bound: the budget's refusal).
+fn runs_per_request(runs: usize, limits: &Limits, dimensions: Vec<(&'static str, f64)>) -> Result<(), ApiError> {
+    if runs > limits.max_runs_per_request {
+        return Err(ApiError::OverBudget(Box::new(OverBudget::size(
+            "runs",
+            "limits.max_runs_per_request",
+            limits.max_runs_per_request as f64,
+            runs as f64,
+            dimensions,
+        ))));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

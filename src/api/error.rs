@@ -72,14 +72,15 @@ pub enum ApiError {
 }
 
 /// A request refused because its worst-case work ([`crate::model::cost::Work`]) exceeds the
-/// budget of `limits.max_steps_per_request` or `limits.max_road_points_per_request`.
+/// budget of `limits.max_steps_per_request` or `limits.max_road_points_per_request`, or its
+/// size another cost limit ([`OverBudget::size`]): the one refusal a schema-valid body can get.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error(
-    "this request needs up to {needed:.0} {what} in the worst case; the budget is {limit:.0} ({limit_name}). It is large by {}",
+    "this request needs up to {needed:.0} {what}; the bound is {limit:.0} ({limit_name}). It is large by {}",
     dimensions_text(dimensions)
 )]
 pub struct OverBudget {
-    /// What is counted: `integration steps` or `road points`.
+    /// What is counted: `integration steps in the worst case`, `samples in the answer`, …
     pub what: &'static str,
     /// The configuration key of the bound.
     pub limit_name: &'static str,
@@ -108,18 +109,38 @@ impl OverBudget {
         use crate::model::cost::Exceeded;
         let (what, limit_name, limit, needed) = match exceeded {
             Exceeded::Steps => (
-                "integration steps",
+                "integration steps in the worst case",
                 "limits.max_steps_per_request",
                 budget.max_steps,
                 work.steps,
             ),
             Exceeded::RoadPoints => (
-                "road points",
+                "road points in the worst case",
                 "limits.max_road_points_per_request",
                 budget.max_road_points,
                 work.road_points,
             ),
         };
+        Self {
+            what,
+            limit_name,
+            limit,
+            needed,
+            dimensions,
+        }
+    }
+
+    /// The refusal of a request whose size exceeds a limit other than the step and road-point
+    /// budget (the steps of one run, the samples of an answer, the runs or combinations of
+    /// one request): `needed` of `what` where `limit_name` allows `limit`. Every such size is
+    /// a cost bound, refused with the same problem type as the budget.
+    pub fn size(
+        what: &'static str,
+        limit_name: &'static str,
+        limit: f64,
+        needed: f64,
+        dimensions: Vec<(&'static str, f64)>,
+    ) -> Self {
         Self {
             what,
             limit_name,
@@ -137,7 +158,7 @@ impl OverBudget {
     /// The allowed amount, as an error states it.
     pub fn allowed(&self) -> String {
         format!(
-            "a request of at most {:.0} {} in the worst case ({})",
+            "a request of at most {:.0} {} ({})",
             self.limit, self.what, self.limit_name
         )
     }

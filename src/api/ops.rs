@@ -10,11 +10,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::budget::admit;
-use super::error::{ApiError, FieldError};
+use super::error::{ApiError, FieldError, OverBudget};
 use super::request::{AccidentSpeedRequest, ModelBlocks, RoadBlock, RoadClassName, SimulateRequest, SweepRequest};
 use super::response::{AccidentSpeedResponse, SearchReport, SimulateResponse, SweepResponse, SweepRow};
 use super::rules;
-use super::setup::{self, Context, ModelSetup, RoadSetup, SearchSetup, check_run_length};
+use super::setup::{self, Context, GridBlock, ModelSetup, RoadSetup, SearchSetup, check_run_length};
 use crate::model::accident::{SearchMethod, accident_speed};
 use crate::model::road::RoadProfile;
 use crate::model::simulate::{Cancel, Recording};
@@ -107,15 +107,18 @@ pub fn plan_simulate(req: &SimulateRequest, ctx: &Context) -> Result<SimulatePla
     };
     let samples = (run_in + window) / decimation + 2;
     if samples > limits.max_output_samples {
-        return Err(FieldError::range(
-            "output.decimation",
-            decimation as f64,
-            format!(
-                "a decimation that returns at most {} samples (this returns {samples})",
-                limits.max_output_samples
-            ),
-        )
-        .into());
+        return Err(ApiError::OverBudget(Box::new(OverBudget::size(
+            "samples in the answer",
+            "limits.max_output_samples",
+            limits.max_output_samples as f64,
+            samples as f64,
+            vec![
+                ("output.decimation", decimation as f64),
+                ("criteria.window_s", setup.criteria.window_s),
+                ("solver.dt_s", setup.solver.dt_s),
+                ("output.include_run_in", f64::from(u8::from(include_run_in))),
+            ],
+        ))));
     }
     admit(
         SimulatePlan {
@@ -166,7 +169,7 @@ pub fn plan_accident_speed(req: &AccidentSpeedRequest, ctx: &Context) -> Result<
     let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
     let limits = &ctx.limits;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
-    let search = setup::search(&req.search, limits)?;
+    let search = setup::search(&req.search, GridBlock::Search, limits)?;
     check_bisect(&setup, &search, "search.method")?;
     check_run_length(&setup, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
     admit(
@@ -250,7 +253,7 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
             ctx,
         )?
     };
-    let search = setup::search(&req.search, limits)?;
+    let search = setup::search(&req.search, GridBlock::Search, limits)?;
     rules::GUST_SPEEDS.check(req.gust_speeds_ms.len(), limits)?;
     let gust_speeds_ms = req
         .gust_speeds_ms
@@ -270,15 +273,17 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
     };
     let combinations = gust_speeds_ms.len() * roads.len() * suspension_scales.len();
     if combinations > limits.max_sweep_combinations {
-        return Err(FieldError::range(
-            "gust_speeds_ms",
+        return Err(ApiError::OverBudget(Box::new(OverBudget::size(
+            "combinations (gust speeds × road classes × suspension scales)",
+            "limits.max_sweep_combinations",
+            limits.max_sweep_combinations as f64,
             combinations as f64,
-            format!(
-                "at most {} combinations of gust speeds × road classes × suspension scales",
-                limits.max_sweep_combinations
-            ),
-        )
-        .into());
+            vec![
+                ("gust_speeds_ms", gust_speeds_ms.len() as f64),
+                ("road_classes", roads.len() as f64),
+                ("suspension_scales", suspension_scales.len() as f64),
+            ],
+        ))));
     }
     for road in &roads {
         let row = ModelSetup {

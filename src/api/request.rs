@@ -61,7 +61,8 @@ impl RoadClassName {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleBlock {
-    /// Vehicle preset; `xu-guo-truck` (the paper's truck, Table 1) is the default.
+    /// Vehicle preset, a fleet class (`GET /vehicles`; the document lists the fleet's names);
+    /// `xu-guo-truck` (the paper's truck, Table 1) is the default.
     #[schema(example = "xu-guo-truck")]
     pub preset: Option<String>,
     /// Multiplies every spring stiffness (the paper's systems No. 1–5: 100, 10, 2, 1, 0.5). Default 1.
@@ -106,7 +107,51 @@ pub struct AeroBlock {
     /// Air density ρ (kg/m³); 1.225 by default.
     pub air_density_kgm3: Option<f64>,
     /// Coefficient curves in place of Coleman & Baker's formulas: a table over yaw angle.
-    pub coefficients: Option<CoefficientTable>,
+    pub coefficients: Option<CoefficientRows>,
+}
+
+/// Coefficient curves as a table over the yaw angle of the relative wind, interpolated
+/// linearly: `n` rows at equally spaced angles from 0° to 90° (row `i` at `90·i/(n − 1)`°), the
+/// range the model reads (a wind from behind is read at the mirrored angle, SPEC §5), so that
+/// any table the schema allows covers every run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CoefficientRows {
+    /// The rows, from 0° to 90°.
+    pub rows: Vec<CoefficientRow>,
+}
+
+/// The coefficients at one yaw angle (signs as Coleman & Baker's: CS, CR and CY for a positive
+/// yaw angle; the model takes them odd in the angle, CL and CP even).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CoefficientRow {
+    /// Side-force coefficient CS.
+    pub side: f64,
+    /// Lift coefficient CL.
+    pub lift: f64,
+    /// Rolling-moment coefficient CR.
+    pub roll: f64,
+    /// Pitching-moment coefficient CP.
+    pub pitch: f64,
+    /// Yawing-moment coefficient CY.
+    pub yaw: f64,
+}
+
+impl CoefficientRows {
+    /// The model's table: the rows at their angles.
+    pub fn table(&self) -> CoefficientTable {
+        let n = self.rows.len();
+        let column = |f: fn(&CoefficientRow) -> f64| self.rows.iter().map(f).collect();
+        CoefficientTable {
+            yaw_angle_deg: (0..n).map(|i| 90.0 * i as f64 / (n - 1).max(1) as f64).collect(),
+            side: column(|r| r.side),
+            lift: column(|r| r.lift),
+            roll: column(|r| r.roll),
+            pitch: column(|r| r.pitch),
+            yaw: column(|r| r.yaw),
+        }
+    }
 }
 
 /// How the gust arrives: the paper's sharp-edged step across the road by default.
@@ -156,16 +201,19 @@ pub struct CriteriaBlock {
     pub rotation_rad: Option<f64>,
 }
 
-/// The accident-speed search grid and method (SPEC §1).
+/// The accident-speed search grid and method (SPEC §1): the speeds `min_speed_kmh + k·step_kmh`,
+/// `k = 0 … count − 1`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SearchBlock {
     /// Lowest grid speed (km/h); 2.5 by default.
     pub min_speed_kmh: Option<f64>,
-    /// Highest grid speed (km/h); 200 by default.
-    pub max_speed_kmh: Option<f64>,
     /// Grid step (km/h); 2.5 by default.
     pub step_kmh: Option<f64>,
+    /// Number of grid speeds; by default as many as reach 200 km/h (80 from 2.5 km/h), at most
+    /// `limits.max_grid_points`.
+    #[serde(default, deserialize_with = "whole::opt_usize")]
+    pub count: Option<usize>,
     /// `climb` (the paper's), `bisect` (smooth roads only) or `auto` (default; returns the climb's answer).
     pub method: Option<SearchMethod>,
 }
@@ -308,14 +356,14 @@ pub struct AccidentProbabilityRequest {
     pub solver: SolverBlock,
 }
 
-/// The gust grid of the characteristic wind curve.
+/// The gust grid of the characteristic wind curve: `min_ms` to `min_ms + span_ms`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GustGridBlock {
     /// Lowest gust (m/s); 0 by default.
     pub min_ms: Option<f64>,
-    /// Highest gust (m/s); 60 by default.
-    pub max_ms: Option<f64>,
+    /// How far above `min_ms` the grid reaches (m/s); 60 by default (0 to 60 m/s).
+    pub span_ms: Option<f64>,
     /// Resolution of the answer (m/s); 0.1 by default.
     pub resolution_ms: Option<f64>,
     /// Step of the first, coarse climb (m/s), refined by bisection; 2 by default.
@@ -349,7 +397,8 @@ pub struct CharacteristicWindRequest {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleClassBlock {
-    /// The label in the table; the preset's name by default (with the suspension scale when set).
+    /// The label in the table (1 to 100 characters; two classes may share one); the preset's
+    /// name by default (with the suspension scale when set).
     #[schema(example = "high-sided lorry")]
     pub name: Option<String>,
     /// A fleet class (`GET /vehicles`); `xu-guo-truck` by default.
@@ -368,7 +417,8 @@ pub struct VehicleClassBlock {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MarginBlock {
-    /// The design gust is the measured gust times this (≥ 1); 1 by default.
+    /// The design gust is the measured gust times this (≥ 1); 1 by default. The design gust
+    /// is assessed as it comes out, above 80 m/s too.
     pub gust_factor: Option<f64>,
     /// The limit is at most the binding speed minus this (km/h); 0 by default.
     pub speed_margin_kmh: Option<f64>,
@@ -397,16 +447,18 @@ pub struct SamplingBlock {
     pub sequential: Option<bool>,
 }
 
-/// The speed grid of a probability curve.
+/// The speed grid of a probability curve: `min_speed_kmh + k·step_kmh`, `k = 0 … count − 1`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SpeedGridBlock {
     /// Lowest grid speed (km/h); 2.5 by default.
     pub min_speed_kmh: Option<f64>,
-    /// Highest grid speed (km/h); 200 by default.
-    pub max_speed_kmh: Option<f64>,
     /// Grid step (km/h); 2.5 by default.
     pub step_kmh: Option<f64>,
+    /// Number of grid speeds; by default as many as reach 200 km/h, at most
+    /// `limits.max_grid_points`.
+    #[serde(default, deserialize_with = "whole::opt_usize")]
+    pub count: Option<usize>,
 }
 
 /// The accident probability per crossing at each grid speed: a lorry crosses at speed v and
@@ -459,8 +511,9 @@ pub struct SpeedLimitsRequest {
     /// The gust speed now, in `gust_unit`. Give this or `gust_ladder`.
     #[schema(example = 20.0)]
     pub gust_speed: Option<f64>,
-    /// The tops of the gust bands, ascending, in `gust_unit`: the table has one row per band
-    /// (previous top, top], each assessed at its top. Give this or `gust_speed`.
+    /// The tops of the gust bands in `gust_unit`, each once, in any order: the table has one
+    /// row per band (previous top, top], ascending, each assessed at its top. Give this or
+    /// `gust_speed`.
     #[schema(example = json!([10.0, 15.0, 20.0, 25.0, 30.0]), value_type = Option<Vec<GustReading>>)]
     pub gust_ladder: Option<Vec<f64>>,
     /// `m/s` (default), `km/h`, `mph` or `knots`.

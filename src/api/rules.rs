@@ -5,8 +5,11 @@
 //! `/openapi.json` serves says what this service accepts; the committed `openapi/openapi.json`
 //! is the same stamped with the default limits. Defaults are the model's own `Default`s.
 //!
-//! A rule that spans fields (a grid's top at least its bottom, a gust reading within 80 m/s in
-//! its unit) is checked where the fields meet, after each field's own rule.
+//! A rule that spans fields is stated in the schema where JSON Schema can say it
+//! ([`cross_field`]: a coefficient exactly with class `custom`, a rise time exactly with a rising
+//! gust, bisection only on a smooth road, a gust reading within 80 m/s in its unit); the
+//! request is shaped so that no other is needed (a grid is a bottom, a step and a count, or a
+//! bottom and a span). What remains is the cost budget, one documented refusal.
 
 use serde_json::{Map, Value, json};
 
@@ -369,13 +372,13 @@ rule!(
     default = || SpeedGrid::default().min_speed_kmh
 );
 rule!(
-    MAX_SPEED_KMH,
-    "search.max_speed_kmh",
-    [("SearchBlock", "max_speed_kmh"), ("SpeedGridBlock", "max_speed_kmh")],
-    0.1,
-    fixed(300.0),
-    "km/h",
-    default = || SpeedGrid::default().max_speed_kmh
+    GRID_SPEEDS,
+    "search.count",
+    [("SearchBlock", "count"), ("SpeedGridBlock", "count")],
+    1.0,
+    Max::Limit(|l| l.max_grid_points as f64),
+    "",
+    [integer]
 );
 rule!(
     STEP_KMH,
@@ -385,6 +388,23 @@ rule!(
     fixed(300.0),
     "km/h",
     default = || SpeedGrid::default().step_kmh
+);
+
+// A coefficient table's values: about ten times the largest of Coleman & Baker's (CR reaches 8.3 at
+// 90°), so that any real vehicle's curves fit and no load is absurd.
+rule!(
+    TABLE_COEFFICIENT,
+    "aero.coefficients.rows",
+    [
+        ("CoefficientRow", "side"),
+        ("CoefficientRow", "lift"),
+        ("CoefficientRow", "roll"),
+        ("CoefficientRow", "pitch"),
+        ("CoefficientRow", "yaw")
+    ],
+    -100.0,
+    fixed(100.0),
+    ""
 );
 
 // The integrator (SPEC §7).
@@ -460,13 +480,13 @@ rule!(
     default = || GustGrid::default().min_ms
 );
 rule!(
-    GUSTS_MAX_MS,
-    "gusts.max_ms",
-    [("GustGridBlock", "max_ms")],
+    GUSTS_SPAN_MS,
+    "gusts.span_ms",
+    [("GustGridBlock", "span_ms")],
     0.0,
     fixed(80.0),
     "m/s",
-    default = || GustGrid::default().max_ms
+    default = || GustGrid::default().max_ms - GustGrid::default().min_ms
 );
 rule!(
     GUSTS_RESOLUTION_MS,
@@ -580,6 +600,7 @@ pub const RULES: &[Rule] = &[
     ROAD_START_M,
     RUN_IN_M,
     AIR_DENSITY,
+    TABLE_COEFFICIENT,
     GUST_DIRECTION_DEG,
     RISE_TIME_S,
     WINDOW_S,
@@ -588,8 +609,8 @@ pub const RULES: &[Rule] = &[
     SIDESLIP_M,
     ROTATION_RAD,
     MIN_SPEED_KMH,
-    MAX_SPEED_KMH,
     STEP_KMH,
+    GRID_SPEEDS,
     DT_S,
     THETA,
     TOLERANCE_N,
@@ -598,7 +619,7 @@ pub const RULES: &[Rule] = &[
     SEEDS,
     QUANTILE,
     GUSTS_MIN_MS,
-    GUSTS_MAX_MS,
+    GUSTS_SPAN_MS,
     GUSTS_RESOLUTION_MS,
     GUSTS_COARSE_STEP_MS,
     GUST_FACTOR,
@@ -661,17 +682,10 @@ pub const VEHICLE_CLASSES: Count = Count {
     max: Some(Max::Fixed(20.0)),
 };
 
-/// The rows of a coefficient table: each of its six columns.
+/// The rows of a coefficient table.
 pub const TABLE_ROWS: Count = Count {
-    field: "aero.coefficients.yaw_angle_deg",
-    at: &[
-        ("CoefficientTable", "yaw_angle_deg"),
-        ("CoefficientTable", "side"),
-        ("CoefficientTable", "lift"),
-        ("CoefficientTable", "roll"),
-        ("CoefficientTable", "pitch"),
-        ("CoefficientTable", "yaw"),
-    ],
+    field: "aero.coefficients.rows",
+    at: &[("CoefficientRows", "rows")],
     min: 2,
     max: Some(Max::Limit(|l| l.max_table_rows as f64)),
 };
@@ -700,10 +714,37 @@ fn target<'a>(doc: &'a mut Value, schema: &str, property: &str) -> Option<&'a mu
     s.as_object_mut()
 }
 
+/// The longest vehicle class name of an advisory (characters).
+pub const CLASS_NAME_MAX_CHARS: usize = 100;
+
 /// Writes every rule's bounds, and every field's default, into `doc` (an OpenAPI document as
-/// JSON) for `limits`. Returns the places that were not found (none, for this crate's document).
-pub fn stamp(doc: &mut Value, limits: &Limits) -> Vec<String> {
+/// JSON) for `limits`, and the fleet's class names (`presets`) as the values a preset may take.
+/// Returns the places that were not found (none, for this crate's document).
+pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> {
     let mut missing = Vec::new();
+    let mut names: Vec<Value> = presets.iter().map(|p| json!(p)).collect();
+    names.push(Value::Null);
+    for schema in ["VehicleBlock", "VehicleClassBlock"] {
+        match target(doc, schema, "preset") {
+            Some(t) => {
+                t.insert("enum".into(), Value::Array(names.clone()));
+            }
+            None => missing.push(format!("{schema}.preset")),
+        }
+    }
+    match target(doc, "VehicleClassBlock", "name") {
+        Some(t) => {
+            t.insert("minLength".into(), json!(1));
+            t.insert("maxLength".into(), json!(CLASS_NAME_MAX_CHARS));
+        }
+        None => missing.push("VehicleClassBlock.name".into()),
+    }
+    match target(doc, "SpeedLimitsRequest", "gust_ladder") {
+        Some(t) => {
+            t.insert("uniqueItems".into(), json!(true));
+        }
+        None => missing.push("SpeedLimitsRequest.gust_ladder".into()),
+    }
     for r in RULES {
         for (schema, property) in r.at {
             let Some(t) = target(doc, schema, property) else {
@@ -780,10 +821,36 @@ fn cross_field(doc: &mut Value) {
     add(
         "SweepRequest",
         json!({"oneOf": [
-            {"allOf": [given("road_classes"), together(custom_row, coefficient)]},
+            {"allOf": [given("road_classes"), together(custom_row.clone(), coefficient)]},
             {"not": given("road_classes")}
         ]}),
     );
+    // Bisection only on a smooth road (`ops::check_bisect`): the road's class left out or
+    // `none`, or `custom` with a zero coefficient; in a sweep, every row's class.
+    let bisect = json!({"required": ["search"], "properties": {"search": is("method", &["bisect"])}});
+    let zero = json!({"properties": {"roughness_coefficient_m3": {"const": 0}}});
+    let smooth_block = json!({"anyOf": [
+        {"not": given("class")},
+        is("class", &["none"]),
+        {"allOf": [is("class", &["custom"]), zero.clone()]}
+    ]});
+    let smooth = json!({"properties": {"road": smooth_block}});
+    let smooth_rows = json!({"anyOf": [
+        {"allOf": [{"not": given("road_classes")}, smooth.clone()]},
+        {"allOf": [
+            given("road_classes"),
+            {"properties": {"road_classes": {"items": {"enum": ["none", "custom"]}}}},
+            {"anyOf": [{"not": custom_row.clone()}, {"properties": {"road": zero}}]}
+        ]}
+    ]});
+    for schema in [
+        "AccidentSpeedRequest",
+        "AccidentProbabilityRequest",
+        "SpeedLimitsRequest",
+    ] {
+        add(schema, json!({"anyOf": [{"not": bisect.clone()}, smooth.clone()]}));
+    }
+    add("SweepRequest", json!({"anyOf": [{"not": bisect}, smooth_rows]}));
     add("GustBlock", gust);
     add("SpeedLimitsRequest", gust_in_its_unit());
     add("SpeedLimitsRequest", advisory_gust);

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::error::FieldError;
+use super::error::{ApiError, FieldError, OverBudget};
 use super::request::{
     AeroBlock, CriteriaBlock, GustBlock, GustShapeName, ModelBlocks, RoadBlock, RoadClassName, SamplingBlock,
     SearchBlock, SolverBlock, VehicleBlock,
@@ -214,8 +214,11 @@ pub struct ModelSetup {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SearchSetup {
     pub min_speed_kmh: f64,
+    /// The grid's top, `min_speed_kmh + (count − 1)·step_kmh`.
     pub max_speed_kmh: f64,
     pub step_kmh: f64,
+    /// The number of grid speeds.
+    pub count: usize,
     pub method: SearchMethod,
 }
 
@@ -340,11 +343,29 @@ pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) ->
 
 /// Resolves the aero block.
 pub fn aero(block: &AeroBlock, limits: &Limits) -> Result<AeroSetup, FieldError> {
-    if let Some(t) = &block.coefficients {
-        rules::TABLE_ROWS.check(t.yaw_angle_deg.len(), limits)?;
-        t.validate()
-            .map_err(|m| FieldError::new("aero.coefficients", m, None))?;
-    }
+    let table = match &block.coefficients {
+        Some(rows) => {
+            rules::TABLE_ROWS.check(rows.rows.len(), limits)?;
+            for (i, r) in rows.rows.iter().enumerate() {
+                for (name, v) in [
+                    ("side", r.side),
+                    ("lift", r.lift),
+                    ("roll", r.roll),
+                    ("pitch", r.pitch),
+                    ("yaw", r.yaw),
+                ] {
+                    rules::TABLE_COEFFICIENT.check_as(&format!("aero.coefficients.rows[{i}].{name}"), v, limits)?;
+                }
+            }
+            let t = rows.table();
+            // Always holds for rows the schema allows (two or more, finite); kept as the
+            // model's own check of the table it is given.
+            t.validate()
+                .map_err(|m| FieldError::new("aero.coefficients", m, None))?;
+            Some(t)
+        }
+        None => None,
+    };
     Ok(AeroSetup {
         convention: block.convention.unwrap_or_default(),
         air_density_kgm3: rules::AIR_DENSITY.resolve(block.air_density_kgm3, limits)?,
@@ -354,7 +375,7 @@ pub fn aero(block: &AeroBlock, limits: &Limits) -> Result<AeroSetup, FieldError>
             "coleman_baker"
         }
         .into(),
-        coefficients: block.coefficients.clone(),
+        coefficients: table,
     })
 }
 
@@ -381,37 +402,76 @@ pub fn solver(block: &SolverBlock) -> Result<SolverSetup, FieldError> {
     })
 }
 
-/// Resolves the search block.
-pub fn search(block: &SearchBlock, limits: &Limits) -> Result<SearchSetup, FieldError> {
-    let min_speed_kmh = rules::MIN_SPEED_KMH.resolve(block.min_speed_kmh, limits)?;
-    let max_speed_kmh = rules::MAX_SPEED_KMH.resolve(block.max_speed_kmh, limits)?;
-    // A grid's top at or above its bottom: a rule of two fields.
-    let max_speed_kmh = within(
-        "search.max_speed_kmh",
-        max_speed_kmh,
-        min_speed_kmh,
-        rules::MAX_SPEED_KMH.max_value(limits),
-        "km/h",
-    )?;
-    let step_kmh = rules::STEP_KMH.resolve(block.step_kmh, limits)?;
-    let s = SearchSetup {
-        min_speed_kmh,
-        max_speed_kmh,
-        step_kmh,
-        method: block.method.unwrap_or_default(),
-    };
-    let points = s.grid().len();
-    if points > limits.max_grid_points {
-        return Err(FieldError::range(
-            "search.step_kmh",
-            step_kmh,
-            format!(
-                "a step that gives at most {} grid speeds (this gives {points})",
-                limits.max_grid_points
-            ),
-        ));
+/// Which block a speed grid comes from: its fields are named after it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GridBlock {
+    /// `search` of an accident-speed search.
+    Search,
+    /// `speeds` of a crossing-probability curve.
+    Speeds,
+}
+
+impl GridBlock {
+    /// The request's names of (bottom, step, count).
+    fn fields(self) -> [&'static str; 3] {
+        match self {
+            GridBlock::Search => ["search.min_speed_kmh", "search.step_kmh", "search.count"],
+            GridBlock::Speeds => ["speeds.min_speed_kmh", "speeds.step_kmh", "speeds.count"],
+        }
     }
-    Ok(s)
+}
+
+/// Resolves a speed grid with its method: the speeds `min_speed_kmh + k·step_kmh`,
+/// `k = 0 … count − 1` (a bottom, a step and a count, so that any values the schema allows
+/// make a grid). A count left out reaches 200 km/h; when that is more than
+/// `limits.max_grid_points` speeds, the request is refused as over budget (a cost bound),
+/// naming the step that makes it so.
+pub fn search(block: &SearchBlock, grid: GridBlock, limits: &Limits) -> Result<SearchSetup, ApiError> {
+    let [min_field, step_field, count_field] = grid.fields();
+    let min_speed_kmh = rules::MIN_SPEED_KMH.check_as(
+        min_field,
+        block.min_speed_kmh.unwrap_or(SpeedGrid::default().min_speed_kmh),
+        limits,
+    )?;
+    let step_kmh = rules::STEP_KMH.check_as(
+        step_field,
+        block.step_kmh.unwrap_or(SpeedGrid::default().step_kmh),
+        limits,
+    )?;
+    let count = match block.count {
+        Some(n) => rules::GRID_SPEEDS.check_as(count_field, n as f64, limits)? as usize,
+        None => {
+            let n = default_count(min_speed_kmh, step_kmh);
+            if n > limits.max_grid_points {
+                return Err(ApiError::OverBudget(Box::new(OverBudget::size(
+                    "grid speeds",
+                    "limits.max_grid_points",
+                    limits.max_grid_points as f64,
+                    n as f64,
+                    vec![
+                        (step_field, step_kmh),
+                        (min_field, min_speed_kmh),
+                        (count_field, n as f64),
+                    ],
+                ))));
+            }
+            n
+        }
+    };
+    Ok(SearchSetup {
+        min_speed_kmh,
+        max_speed_kmh: min_speed_kmh + (count - 1) as f64 * step_kmh,
+        step_kmh,
+        count,
+        method: block.method.unwrap_or_default(),
+    })
+}
+
+/// The default count of a speed grid: as many speeds as reach the top of the paper's grid
+/// (200 km/h, SPEC §1), at least one.
+pub fn default_count(min_speed_kmh: f64, step_kmh: f64) -> usize {
+    let top = SpeedGrid::default().max_speed_kmh;
+    ((top - min_speed_kmh) / step_kmh + 1e-9).floor().max(0.0) as usize + 1
 }
 
 /// Resolves the sampling of gust entry points (`model::crossing`) with the decision
@@ -438,13 +498,15 @@ pub fn sampling(
 
 /// Checks that one road's wind-free trajectory at `speed_kmh` (its run-in and the entries a
 /// road may hold, `sampling.entries_per_road` spaced `sampling.entry_spacing_s`) stays within
-/// the step limit of one run.
+/// the step limit of one run (`limits.max_steps_per_run`, a cost bound: over it, the budget's
+/// refusal).
 pub fn check_trajectory_length(
     setup: &ModelSetup,
     sampling: &Sampling,
     speed_kmh: f64,
+    field: &'static str,
     limits: &Limits,
-) -> Result<(), FieldError> {
+) -> Result<(), ApiError> {
     if setup.road.roughness_coefficient_m3 == 0.0 {
         return Ok(());
     }
@@ -452,37 +514,54 @@ pub fn check_trajectory_length(
     let run_in = (setup.road.run_in_m / (speed_kmh / 3.6 * setup.solver.dt_s)).ceil();
     let spacing = sampling.spacing_samples(setup.solver.dt_s, window) as f64;
     let steps = run_in + (sampling.entries_per_road as f64 - 1.0) * spacing + window as f64;
-    if steps > limits.max_steps_per_run as f64 {
-        return Err(FieldError::range(
-            "sampling.entries_per_road",
-            sampling.entries_per_road as f64,
-            format!(
-                "a count that keeps one road's trajectory within {} steps at {speed_kmh} km/h (this needs {steps})",
-                limits.max_steps_per_run
-            ),
-        ));
-    }
-    Ok(())
+    steps_per_run(
+        steps,
+        limits,
+        vec![
+            ("sampling.entries_per_road", sampling.entries_per_road as f64),
+            ("sampling.entry_spacing_s", sampling.entry_spacing_s),
+            (field, speed_kmh),
+            ("road.run_in_m", setup.road.run_in_m),
+            ("solver.dt_s", setup.solver.dt_s),
+        ],
+    )
 }
 
-/// Checks that one run at `speed_kmh` stays within the step limit.
-pub fn check_run_length(setup: &ModelSetup, speed_kmh: f64, field: &str, limits: &Limits) -> Result<(), FieldError> {
+/// Checks that one run at `speed_kmh` (the request's `field`) stays within the step limit of
+/// one run (`limits.max_steps_per_run`, a cost bound: over it, the budget's refusal).
+pub fn check_run_length(
+    setup: &ModelSetup,
+    speed_kmh: f64,
+    field: &'static str,
+    limits: &Limits,
+) -> Result<(), ApiError> {
     let window = setup.criteria.window_samples(setup.solver.dt_s);
     let run_in = if setup.road.roughness_coefficient_m3 > 0.0 {
         (setup.road.run_in_m / (speed_kmh / 3.6 * setup.solver.dt_s)).ceil()
     } else {
         0.0
     };
-    let steps = run_in + window as f64;
+    steps_per_run(
+        run_in + window as f64,
+        limits,
+        vec![
+            (field, speed_kmh),
+            ("solver.dt_s", setup.solver.dt_s),
+            ("criteria.window_s", setup.criteria.window_s),
+            ("road.run_in_m", setup.road.run_in_m),
+        ],
+    )
+}
+
+fn steps_per_run(steps: f64, limits: &Limits, dimensions: Vec<(&'static str, f64)>) -> Result<(), ApiError> {
     if steps > limits.max_steps_per_run as f64 {
-        return Err(FieldError::range(
-            field,
-            speed_kmh,
-            format!(
-                "a speed, time step and window that need at most {} steps per run (this needs {steps})",
-                limits.max_steps_per_run
-            ),
-        ));
+        return Err(ApiError::OverBudget(Box::new(OverBudget::size(
+            "integration steps in one run",
+            "limits.max_steps_per_run",
+            limits.max_steps_per_run as f64,
+            steps,
+            dimensions,
+        ))));
     }
     Ok(())
 }

@@ -73,17 +73,18 @@ fn api_router() -> OpenApiRouter<AppState> {
 
 /// The OpenAPI document, as served at `/openapi.json` and committed as `openapi/openapi.json`.
 pub fn openapi() -> serde_json::Value {
-    openapi_for(&crate::api::Limits::default())
+    openapi_for(&crate::api::Context::default())
 }
 
-/// The OpenAPI document of a service with `limits`, as JSON: the generated one, stamped with the
-/// request rules ([`crate::api::rules`]), whose configurable bounds follow `limits`. (JSON rather
+/// The OpenAPI document of a service with `ctx`, as JSON: the generated one, stamped with the
+/// request rules ([`crate::api::rules`]), whose configurable bounds follow `ctx.limits` and
+/// whose presets are `ctx.fleet`'s classes. (JSON rather
 /// than utoipa's types, which cannot hold a schema that is an object and an `allOf` at once.)
-pub fn openapi_for(limits: &crate::api::Limits) -> serde_json::Value {
+pub fn openapi_for(ctx: &crate::api::Context) -> serde_json::Value {
     let mut doc = api_router().split_for_parts().1;
     doc.info.version = env!("CARGO_PKG_VERSION").to_string();
     let mut value = serde_json::to_value(&doc).expect("the generated document is JSON");
-    let missing = crate::api::rules::stamp(&mut value, limits);
+    let missing = crate::api::rules::stamp(&mut value, &ctx.limits, &ctx.fleet.names());
     assert!(
         missing.is_empty(),
         "rules for fields the document does not have: {missing:?}"
@@ -233,7 +234,7 @@ pub fn app(state: AppState) -> Router {
     let body_limit = state.config.server.body_limit_bytes;
     let body_deadline = std::time::Duration::from_secs_f64(state.config.server.body_read_timeout_s);
     router
-        .merge(SwaggerUi::new("/docs").external_url_unchecked("/openapi.json", openapi_for(&state.ctx.limits)))
+        .merge(SwaggerUi::new("/docs").external_url_unchecked("/openapi.json", openapi_for(&state.ctx)))
         .merge(super::ui::routes())
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
