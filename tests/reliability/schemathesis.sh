@@ -1,12 +1,10 @@
 #!/usr/bin/env bash
 # Schema fuzzing: schemathesis (PyPI, v4) against the running release service and its own
-# committed openapi/openapi.json, every endpoint, every check but one, at least 1,000 cases.
+# committed openapi/openapi.json, every endpoint, every check, at least 1,000 cases.
 #
-# positive_data_acceptance is left out: it expects every schema-valid body to be accepted, and
-# a few documented constraints span several fields (a roughness coefficient only with class
-# `custom`, at most `limits.max_steps_per_run` steps for the lowest search speed, bisect only
-# on a smooth road, max_speed_kmh ≥ min_speed_kmh), which JSON Schema cannot state. Those
-# answer 422 naming the field; every other check must pass.
+# positive_data_acceptance included: every body the schema allows is answered, or refused by
+# the cost budget alone (422 urn:gustlimit:problem:over-budget; schemathesis.toml accepts 422 for
+# that check and schemathesis_hooks.py fails any other 422 to a schema-valid body).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PORT=${PORT:-18201}
@@ -34,8 +32,10 @@ trap 'kill -TERM $pid ${hogs[*]:-} 2>/dev/null; wait $pid 2>/dev/null || true' E
 for _ in $(seq 100); do curl -fs "http://127.0.0.1:$PORT/healthz" >/dev/null 2>&1 && break; sleep 0.1; done
 out=$(mktemp)
 status=0
-schemathesis run openapi/openapi.json --url "http://127.0.0.1:$PORT" --checks all \
-  --exclude-checks positive_data_acceptance --max-examples "$EXAMPLES" --seed 1 \
+SCHEMATHESIS_HOOKS=tests/reliability/schemathesis_hooks.py \
+  schemathesis --config-file tests/reliability/schemathesis.toml \
+  run openapi/openapi.json --url "http://127.0.0.1:$PORT" --checks all \
+  --max-examples "$EXAMPLES" --seed 1 \
   --request-timeout 20 --continue-on-failure >"$out" 2>&1 || status=$?
 # The whole report when something failed (each failure with its curl), the summary otherwise.
 if [ "$status" -ne 0 ]; then cat "$out"; else tail -20 "$out"; fi
