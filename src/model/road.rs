@@ -394,27 +394,36 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_fft_equals_the_cosine_sum() {
-        // The direct sum of SPEC §6 at a few points, against the FFT.
-        let s = RoadSpec {
+    /// SPEC §6's sum of harmonics evaluated directly at `x`, for a road `s` of 256 points with
+    /// coefficient 20e-6 m³ and seed 7.
+    fn cosine_sum(s: &RoadSpec, x: f64) -> f64 {
+        let th = phases(7, 128);
+        let dn = 1.0 / s.length_m;
+        (1..=128)
+            .map(|k| {
+                let nk = k as f64 * dn;
+                let a = (2.0 * 20e-6 * (nk / N0_CYCLES_PER_M).powi(-2) * dn).sqrt();
+                a * (2.0 * PI * nk * (x - s.start_m) + th[k - 1]).cos()
+            })
+            .sum()
+    }
+
+    fn short_road() -> RoadSpec {
+        RoadSpec {
             points: 256,
             length_m: 32.0,
             ..spec(20e-6, 7)
-        };
+        }
+    }
+
+    #[test]
+    fn the_fft_equals_the_cosine_sum() {
+        // The direct sum of SPEC §6 at a few points, against the FFT.
+        let s = short_road();
         let p = generate(&s).unwrap();
-        let th = phases(7, 128);
-        let dn = 1.0 / s.length_m;
         for j in [0usize, 1, 17, 100, 255] {
             let x = s.start_m + j as f64 * s.length_m / 256.0;
-            let direct: f64 = (1..=128)
-                .map(|k| {
-                    let nk = k as f64 * dn;
-                    let a = (2.0 * 20e-6 * (nk / N0_CYCLES_PER_M).powi(-2) * dn).sqrt();
-                    a * (2.0 * PI * nk * (x - s.start_m) + th[k - 1]).cos()
-                })
-                .sum();
-            assert!((direct - p.heights_m[j]).abs() < 1e-12, "j = {j}");
+            assert!((cosine_sum(&s, x) - p.heights_m[j]).abs() < 1e-12, "j = {j}");
         }
     }
 
@@ -510,26 +519,11 @@ mod tests {
     fn the_profile_repeats_after_its_length_as_the_cosine_sum_does() {
         // SPEC §6's sum evaluated directly beyond the generated stretch (behind x0 and after
         // its end) against the profile: n_k = k/L makes the sum L-periodic.
-        let s = RoadSpec {
-            points: 256,
-            length_m: 32.0,
-            ..spec(20e-6, 7)
-        };
+        let s = short_road();
         let p = generate(&s).unwrap();
-        let th = phases(7, 128);
-        let dn = 1.0 / s.length_m;
-        let direct = |x: f64| -> f64 {
-            (1..=128)
-                .map(|k| {
-                    let nk = k as f64 * dn;
-                    let a = (2.0 * 20e-6 * (nk / N0_CYCLES_PER_M).powi(-2) * dn).sqrt();
-                    a * (2.0 * PI * nk * (x - s.start_m) + th[k - 1]).cos()
-                })
-                .sum()
-        };
         for j in [-300i64, -1, 256, 257, 700] {
             let x = s.start_m + j as f64 * s.length_m / 256.0;
-            assert!((direct(x) - p.height_m(x)).abs() < 1e-12, "j = {j}");
+            assert!((cosine_sum(&s, x) - p.height_m(x)).abs() < 1e-12, "j = {j}");
         }
         // Across the seam the slope is the finite difference of the last and first points.
         let seam = s.start_m + s.length_m - 0.5 * p.spacing_m;
