@@ -56,10 +56,13 @@ fn the_limit_is_never_above_the_accident_speed_minus_the_margin() {
     assert_eq!(r.table.len(), ladder.len());
     let min_kmh = 5.0 * 1.609344;
     let mut checked = 0;
+    // Each class's shown rank in the band below: a band shows the stricter of its own binding
+    // direction and that (the limit never rises with the gust).
+    let mut below = [f64::INFINITY; 2];
     for row in &r.table {
         let design = row.gust_up_to * 1.609344 / 3.6 * 1.1;
         assert!((row.design_gust_ms - design).abs() < 1e-12);
-        for (limit, scale) in row.limits.iter().zip([100.0, 1.0]) {
+        for (c, (limit, scale)) in row.limits.iter().zip([100.0, 1.0]).enumerate() {
             assert_eq!(limit.directions.len(), 2);
             for d in &limit.directions {
                 let (v_a, last_safe) = accident_speed(design, d.gust_direction_deg, scale, min_kmh);
@@ -90,9 +93,9 @@ fn the_limit_is_never_above_the_accident_speed_minus_the_margin() {
                         })
                 })
                 .fold(f64::INFINITY, f64::min);
-            if !limit.tightened_by_lower_band {
-                assert_eq!(rank(limit), strictest, "{limit:?}");
-            }
+            assert_eq!(rank(limit), strictest.min(below[c]), "{limit:?}");
+            assert_eq!(limit.tightened_by_lower_band, below[c] < strictest, "{limit:?}");
+            below[c] = rank(limit);
         }
     }
     assert_eq!(checked, ladder.len() * 2 * 2);
@@ -144,12 +147,11 @@ fn a_ladder_is_monotone_and_the_same_as_its_bands_asked_one_by_one() {
     for (row, &g) in table.table.iter().zip(&ladder) {
         let alone = advise(json!({"gust_speed": g}));
         let l = &row.limits[0];
-        assert!(rank(l) <= previous);
+        // The band's own limit is the single gust's; the band below's binds when stricter.
+        let own = rank(&alone.table[0].limits[0]);
+        assert_eq!(rank(l), own.min(previous), "{g} m/s");
+        assert_eq!(l.tightened_by_lower_band, previous < own, "{g} m/s");
         previous = rank(l);
-        if !l.tightened_by_lower_band {
-            assert_eq!(l.limit, alone.table[0].limits[0].limit, "{g} m/s");
-            assert_eq!(l.status, alone.table[0].limits[0].status);
-        }
     }
     // The paper's truck, smooth road, crosswind: the posted limits are Table 3's reference
     // accident speeds for system No. 4 (the copy in tests/data), less one 2.5 km/h grid step,

@@ -35,6 +35,29 @@ pub fn admit<P: Plan>(plan: P, limits: &Limits) -> Result<P, ApiError> {
     }
 }
 
+/// Refuses a size over a cost bound other than the step and road-point budget, with the
+/// budget's problem type ([`OverBudget::size`]): `needed` of `what` where the configuration's
+/// `limit_name` allows `limit`; `dimensions` name the fields that make it large, the most
+/// direct first.
+pub fn within_bound(
+    what: &'static str,
+    limit_name: &'static str,
+    limit: usize,
+    needed: f64,
+    dimensions: Vec<Dimension>,
+) -> Result<(), ApiError> {
+    if needed <= limit as f64 {
+        return Ok(());
+    }
+    Err(ApiError::OverBudget(Box::new(OverBudget::size(
+        what,
+        limit_name,
+        limit as f64,
+        needed,
+        dimensions,
+    ))))
+}
+
 /// A request field and its value, as a dimension of a request's size.
 pub type Dimension = (&'static str, f64);
 

@@ -10,8 +10,8 @@ use std::sync::{Arc, OnceLock};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::budget::admit;
-use super::error::{ApiError, FieldError, OverBudget};
+use super::budget::{admit, within_bound};
+use super::error::{ApiError, FieldError};
 use super::ops::{check_bisect, gust};
 use super::request::{
     AccidentProbabilityRequest, CharacteristicWindRequest, CrossingProbabilityRequest, GustBlock, ModelBlocks,
@@ -25,7 +25,9 @@ use super::response::{
 use super::rules;
 use super::setup::{self, Context, GridBlock, GustSetup, Limits, ModelSetup, SearchSetup, check_run_length, within};
 use crate::model::ModelError;
-use crate::model::advisory::{GustUnit, LimitStatus, SignUnit, Signage, post_limit};
+use crate::model::advisory::{
+    GustUnit, Posting, SignUnit, Signage, binding_direction, never_above_the_band_below, post_limit, traffic_directions,
+};
 use crate::model::crossing::{self, CrossingEstimate, EntryPoint, GustCase, SafeSpeed, Sampling};
 use crate::model::risk::{self, GustGrid, SeedAccident};
 use crate::model::road::RoadProfile;
@@ -156,7 +158,6 @@ pub fn run_accident_probability(
     }
     let speeds: Vec<Option<f64>> = mc.seeds.iter().map(|s| s.accident_speed_kmh).collect();
     Ok(AccidentProbabilityResponse {
-        cached: None,
         gust_speed_ms: plan.gust_speed_ms,
         seeds: plan.seeds,
         base_seed: base,
@@ -223,7 +224,6 @@ pub fn run_characteristic_wind(
     let model = plan.setup.build()?.with_cancel(cancel.clone());
     let curve = risk::characteristic_wind(&model, &plan.vehicle_speeds_kmh, &plan.gusts)?;
     Ok(CharacteristicWindResponse {
-        cached: None,
         gusts: plan.gusts,
         curve,
         model: plan.setup.clone(),
@@ -375,19 +375,17 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     let both_directions = req.both_directions.unwrap_or(true);
     let directions = traffic_directions(gust_direction_deg, both_directions);
     let searches = readings.len() * classes.len() * directions.len();
-    if searches > limits.max_sweep_combinations {
-        return Err(ApiError::OverBudget(Box::new(OverBudget::size(
-            "searches (bands × classes × directions)",
-            "limits.max_sweep_combinations",
-            limits.max_sweep_combinations as f64,
-            searches as f64,
-            vec![
-                (if ladder { "gust_ladder" } else { "gust_speed" }, readings.len() as f64),
-                ("vehicle_classes", classes.len() as f64),
-                ("both_directions", directions.len() as f64),
-            ],
-        ))));
-    }
+    within_bound(
+        "searches (bands × classes × directions)",
+        "limits.max_sweep_combinations",
+        limits.max_sweep_combinations,
+        searches as f64,
+        vec![
+            (if ladder { "gust_ladder" } else { "gust_speed" }, readings.len() as f64),
+            ("vehicle_classes", classes.len() as f64),
+            ("both_directions", directions.len() as f64),
+        ],
+    )?;
     admit(
         SpeedLimitsPlan {
             classes,
@@ -426,15 +424,6 @@ fn gust_cases(class: &ModelSetup, gusts_ms: &[f64], directions: &[f64]) -> Vec<G
 pub(crate) fn distinct_cases(plan: &SpeedLimitsPlan) -> usize {
     let directions = traffic_directions(plan.gust_direction_deg, plan.both_directions);
     crossing::distinct_case_count(&gust_cases(&plan.classes[0].1, &plan.readings, &directions), true)
-}
-
-/// How strict a posting is: closed < restricted (by limit) < open.
-fn strictness(status: LimitStatus, limit_kmh: Option<f64>) -> (u8, f64) {
-    match status {
-        LimitStatus::Closed => (0, 0.0),
-        LimitStatus::Restricted => (1, limit_kmh.unwrap_or(0.0)),
-        LimitStatus::Open => (2, limit_kmh.unwrap_or(f64::INFINITY)),
-    }
 }
 
 /// The road realisations `road.seed + r`, each profile generated once and shared by every
@@ -499,17 +488,6 @@ impl<'a> Roads<'a> {
     }
 }
 
-/// The gust direction as each carriageway's traffic meets it: the deck's, and with both
-/// directions the same + 180° (kept within (−360°, 360°]).
-fn traffic_directions(gust_direction_deg: f64, both_directions: bool) -> Vec<f64> {
-    let mut directions = vec![gust_direction_deg];
-    if both_directions {
-        let opposite = gust_direction_deg + 180.0;
-        directions.push(if opposite > 360.0 { opposite - 360.0 } else { opposite });
-    }
-    directions
-}
-
 /// The gust of a model setup, turned to `direction_deg`.
 fn gust_toward(setup: &ModelSetup, direction_deg: f64) -> Gust {
     GustSetup {
@@ -549,6 +527,9 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
         .collect::<Result<_, _>>()?;
     let top = grid.speed_kmh(grid.len() - 1);
     let mut table: Vec<GustBandRow> = Vec::with_capacity(design.len());
+    // Each class's posting in the band below, as shown: a limit never rises with the gust
+    // (`model::advisory::never_above_the_band_below`).
+    let mut shown: Vec<Option<Posting>> = vec![None; plan.classes.len()];
     for (b, &design_gust_ms) in design.iter().enumerate() {
         let mut limits = Vec::with_capacity(plan.classes.len());
         for (c, (name, _)) in plan.classes.iter().enumerate() {
@@ -575,38 +556,24 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
                     }
                 })
                 .collect();
-            let binding = assessed
-                .iter()
-                .min_by(|a, b| {
-                    strictness(a.posting.status, a.posting.limit_kmh)
-                        .partial_cmp(&strictness(b.posting.status, b.posting.limit_kmh))
-                        .unwrap_or(std::cmp::Ordering::Equal)
-                })
-                .cloned()
-                .unwrap_or_else(|| assessed[0].clone());
-            let mut limit = ClassLimit {
+            let postings: Vec<Posting> = assessed.iter().map(|a| a.posting).collect();
+            let binding = assessed[binding_direction(&postings).unwrap_or(0)].clone();
+            let below = shown[c];
+            let (posting, tightened_by_lower_band) = never_above_the_band_below(binding.posting, below.as_ref());
+            shown[c] = Some(posting);
+            limits.push(ClassLimit {
                 class: name.clone(),
-                status: binding.posting.status,
-                limit: binding.posting.limit,
-                limit_kmh: binding.posting.limit_kmh,
+                status: posting.status,
+                limit: posting.limit,
+                limit_kmh: posting.limit_kmh,
                 binding_accident_type: binding.accident_type,
                 binding_speed_kmh: binding.binding_speed_kmh,
                 binding_gust_direction_deg: binding.gust_direction_deg,
                 binding_crossings: binding.crossings,
                 binding_example: binding.example,
-                tightened_by_lower_band: false,
+                tightened_by_lower_band,
                 directions: assessed,
-            };
-            // A limit never rises with the gust: a band takes the lower limit of the band below.
-            if let Some(prev) = table.last().map(|r| &r.limits[c])
-                && strictness(prev.status, prev.limit_kmh) < strictness(limit.status, limit.limit_kmh)
-            {
-                limit.status = prev.status;
-                limit.limit = prev.limit;
-                limit.limit_kmh = prev.limit_kmh;
-                limit.tightened_by_lower_band = true;
-            }
-            limits.push(limit);
+            });
         }
         table.push(GustBandRow {
             gust_above: (b > 0).then(|| plan.readings[b - 1]),
@@ -616,7 +583,6 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
         });
     }
     Ok(SpeedLimitsResponse {
-        cached: None,
         gust_unit: plan.gust_unit,
         gust_direction_deg: plan.gust_direction_deg,
         both_directions: plan.both_directions,
@@ -694,7 +660,6 @@ pub fn run_crossing_probability(
         crossing::probability_over_grid(&|r| roads.model(&plan.setup, r, cancel), &grid, case, &plan.sampling)?;
     let rule = crossing::safe_speed_of_curve(&estimates);
     Ok(CrossingProbabilityResponse {
-        cached: None,
         gust_speed_ms: plan.gust_speed_ms,
         sampling: plan.sampling,
         windows: estimates.iter().map(|e| e.entries).sum(),
@@ -714,16 +679,13 @@ pub fn run_crossing_probability(
 
 /// Refuses more than `limits.max_runs_per_request` runs (a cost bound: the budget's refusal).
 fn runs_per_request(runs: usize, limits: &Limits, dimensions: Vec<(&'static str, f64)>) -> Result<(), ApiError> {
-    if runs > limits.max_runs_per_request {
-        return Err(ApiError::OverBudget(Box::new(OverBudget::size(
-            "runs",
-            "limits.max_runs_per_request",
-            limits.max_runs_per_request as f64,
-            runs as f64,
-            dimensions,
-        ))));
-    }
-    Ok(())
+    within_bound(
+        "runs",
+        "limits.max_runs_per_request",
+        limits.max_runs_per_request,
+        runs as f64,
+        dimensions,
+    )
 }
 
 #[cfg(test)]

@@ -9,13 +9,14 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::budget::admit;
-use super::error::{ApiError, FieldError, OverBudget};
+use super::budget::{admit, within_bound};
+use super::error::{ApiError, FieldError};
 use super::request::{AccidentSpeedRequest, ModelBlocks, RoadBlock, RoadClassName, SimulateRequest, SweepRequest};
 use super::response::{AccidentSpeedResponse, SearchReport, SimulateResponse, SweepResponse, SweepRow};
 use super::rules;
 use super::setup::{self, Context, GridBlock, ModelSetup, RoadSetup, SearchSetup, check_run_length};
 use crate::model::accident::{SearchMethod, accident_speed};
+use crate::model::aero;
 use crate::model::road::RoadProfile;
 use crate::model::simulate::{Cancel, Recording};
 
@@ -82,14 +83,6 @@ pub(crate) fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str
     Ok(())
 }
 
-/// Below this vehicle speed a gust with a tailwind component overtakes the vehicle, so the
-/// relative wind comes from behind and the coefficients are taken at the mirrored yaw angle
-/// (SPEC §5 extended to any direction); `None` without a tailwind component.
-pub fn mirrored_yaw_below_kmh(gust_ms: f64, direction_deg: f64) -> Option<f64> {
-    let tail_ms = gust_ms * direction_deg.to_radians().cos();
-    (tail_ms > 1e-9).then_some(tail_ms * 3.6)
-}
-
 /// Validates a `simulate` request.
 pub fn plan_simulate(req: &SimulateRequest, ctx: &Context) -> Result<SimulatePlan, ApiError> {
     let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
@@ -106,20 +99,18 @@ pub fn plan_simulate(req: &SimulateRequest, ctx: &Context) -> Result<SimulatePla
         0
     };
     let samples = (run_in + window) / decimation + 2;
-    if samples > limits.max_output_samples {
-        return Err(ApiError::OverBudget(Box::new(OverBudget::size(
-            "samples in the answer",
-            "limits.max_output_samples",
-            limits.max_output_samples as f64,
-            samples as f64,
-            vec![
-                ("output.decimation", decimation as f64),
-                ("criteria.window_s", setup.criteria.window_s),
-                ("solver.dt_s", setup.solver.dt_s),
-                ("output.include_run_in", f64::from(u8::from(include_run_in))),
-            ],
-        ))));
-    }
+    within_bound(
+        "samples in the answer",
+        "limits.max_output_samples",
+        limits.max_output_samples,
+        samples as f64,
+        vec![
+            ("output.decimation", decimation as f64),
+            ("criteria.window_s", setup.criteria.window_s),
+            ("solver.dt_s", setup.solver.dt_s),
+            ("output.include_run_in", f64::from(u8::from(include_run_in))),
+        ],
+    )?;
     admit(
         SimulatePlan {
             setup,
@@ -187,13 +178,12 @@ pub fn run_accident_speed(plan: &AccidentSpeedPlan, cancel: &Cancel) -> Result<A
     let model = plan.setup.build()?.with_cancel(cancel.clone());
     let a = accident_speed(&model, plan.gust_speed_ms, &plan.search.grid(), plan.search.method)?;
     Ok(AccidentSpeedResponse {
-        cached: None,
         gust_speed_ms: plan.gust_speed_ms,
         accident_speed_kmh: a.accident_speed_kmh,
         accident_type: a.accident_type,
         accident_time_s: a.accident_time_s,
         last_safe_speed_kmh: a.last_safe_speed_kmh,
-        mirrored_yaw_below_kmh: mirrored_yaw_below_kmh(plan.gust_speed_ms, plan.setup.gust.direction_deg),
+        mirrored_yaw_below_kmh: aero::mirrored_yaw_below_kmh(plan.gust_speed_ms, plan.setup.gust.direction_deg),
         search: SearchReport {
             requested: plan.search,
             method_used: a.method,
@@ -272,19 +262,17 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
         None => vec![setup.vehicle.suspension_scale],
     };
     let combinations = gust_speeds_ms.len() * roads.len() * suspension_scales.len();
-    if combinations > limits.max_sweep_combinations {
-        return Err(ApiError::OverBudget(Box::new(OverBudget::size(
-            "combinations (gust speeds × road classes × suspension scales)",
-            "limits.max_sweep_combinations",
-            limits.max_sweep_combinations as f64,
-            combinations as f64,
-            vec![
-                ("gust_speeds_ms", gust_speeds_ms.len() as f64),
-                ("road_classes", roads.len() as f64),
-                ("suspension_scales", suspension_scales.len() as f64),
-            ],
-        ))));
-    }
+    within_bound(
+        "combinations (gust speeds × road classes × suspension scales)",
+        "limits.max_sweep_combinations",
+        limits.max_sweep_combinations,
+        combinations as f64,
+        vec![
+            ("gust_speeds_ms", gust_speeds_ms.len() as f64),
+            ("road_classes", roads.len() as f64),
+            ("suspension_scales", suspension_scales.len() as f64),
+        ],
+    )?;
     for road in &roads {
         let row = ModelSetup {
             road: road.clone(),
@@ -354,12 +342,11 @@ pub fn run_sweep(plan: &SweepPlan, cancel: &Cancel) -> Result<SweepResponse, Api
                 accident_speed_kmh: a.accident_speed_kmh,
                 accident_type: a.accident_type,
                 last_safe_speed_kmh: a.last_safe_speed_kmh,
-                mirrored_yaw_below_kmh: mirrored_yaw_below_kmh(g, s.gust.direction_deg),
+                mirrored_yaw_below_kmh: aero::mirrored_yaw_below_kmh(g, s.gust.direction_deg),
             })
         })
         .collect::<Result<Vec<_>, ApiError>>()?;
     Ok(SweepResponse {
-        cached: None,
         rows,
         search: plan.search,
         model: plan.setup.clone(),

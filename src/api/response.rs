@@ -33,9 +33,6 @@ pub struct SimulateResponse {
 /// The accident vehicle speed of one gust.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct AccidentSpeedResponse {
-    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cached: Option<bool>,
     pub gust_speed_ms: f64,
     /// The lowest grid speed with an accident (km/h); null when none occurs up to the maximum.
     pub accident_speed_kmh: Option<f64>,
@@ -83,9 +80,6 @@ pub struct SweepRow {
 /// A sweep's table: one row per combination (road class, then suspension scale, then gust).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SweepResponse {
-    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cached: Option<bool>,
     pub rows: Vec<SweepRow>,
     pub search: SearchSetup,
     /// The setup common to all rows (its road class and suspension scale are the request's
@@ -105,9 +99,6 @@ pub struct QuantilePoint {
 /// The accident speed over road seeds: its quantiles and distribution.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct AccidentProbabilityResponse {
-    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cached: Option<bool>,
     pub gust_speed_ms: f64,
     /// How many road realisations, seeds `base_seed` … `base_seed + seeds − 1`.
     pub seeds: usize,
@@ -127,9 +118,6 @@ pub struct AccidentProbabilityResponse {
 /// The characteristic wind curve.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct CharacteristicWindResponse {
-    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cached: Option<bool>,
     pub gusts: GustGrid,
     /// One point per vehicle speed, in the request's order.
     pub curve: Vec<CriticalGust>,
@@ -162,9 +150,6 @@ pub struct CrossingPoint {
 /// The accident probability per crossing over a speed grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct CrossingProbabilityResponse {
-    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cached: Option<bool>,
     pub gust_speed_ms: f64,
     /// The sampling as resolved; its `acceptable_probability` is the decision threshold.
     pub sampling: Sampling,
@@ -249,9 +234,6 @@ pub struct ClassSetup {
 /// The speed-limit advisory or restriction table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SpeedLimitsResponse {
-    /// Whether the answer came from the service's cache (the service only; absent from the CLI).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cached: Option<bool>,
     pub gust_unit: GustUnit,
     /// The gust direction from the deck's axis (degrees).
     pub gust_direction_deg: f64,

@@ -9,7 +9,8 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::error::{ApiError, FieldError, OverBudget};
+use super::budget::within_bound;
+use super::error::{ApiError, FieldError};
 use super::request::{
     AeroBlock, CriteriaBlock, GustBlock, GustShapeName, ModelBlocks, RoadBlock, RoadClassName, SamplingBlock,
     SearchBlock, SolverBlock, VehicleBlock,
@@ -442,19 +443,17 @@ pub fn search(block: &SearchBlock, grid: GridBlock, limits: &Limits) -> Result<S
         Some(n) => rules::GRID_SPEEDS.check_as(count_field, n as f64, limits)? as usize,
         None => {
             let n = default_count(min_speed_kmh, step_kmh);
-            if n > limits.max_grid_points {
-                return Err(ApiError::OverBudget(Box::new(OverBudget::size(
-                    "grid speeds",
-                    "limits.max_grid_points",
-                    limits.max_grid_points as f64,
-                    n as f64,
-                    vec![
-                        (step_field, step_kmh),
-                        (min_field, min_speed_kmh),
-                        (count_field, n as f64),
-                    ],
-                ))));
-            }
+            within_bound(
+                "grid speeds",
+                "limits.max_grid_points",
+                limits.max_grid_points,
+                n as f64,
+                vec![
+                    (step_field, step_kmh),
+                    (min_field, min_speed_kmh),
+                    (count_field, n as f64),
+                ],
+            )?;
             n
         }
     };
@@ -554,16 +553,13 @@ pub fn check_run_length(
 }
 
 fn steps_per_run(steps: f64, limits: &Limits, dimensions: Vec<(&'static str, f64)>) -> Result<(), ApiError> {
-    if steps > limits.max_steps_per_run as f64 {
-        return Err(ApiError::OverBudget(Box::new(OverBudget::size(
-            "integration steps in one run",
-            "limits.max_steps_per_run",
-            limits.max_steps_per_run as f64,
-            steps,
-            dimensions,
-        ))));
-    }
-    Ok(())
+    within_bound(
+        "integration steps in one run",
+        "limits.max_steps_per_run",
+        limits.max_steps_per_run,
+        steps,
+        dimensions,
+    )
 }
 
 impl ModelSetup {

@@ -204,9 +204,118 @@ pub fn post_limit(
     }
 }
 
+impl Posting {
+    /// How strict the posting is, as a key to order by (smaller is stricter): closed, then
+    /// restricted by its limit, then open (a cap, then none).
+    pub fn strictness(&self) -> (u8, f64) {
+        match self.status {
+            LimitStatus::Closed => (0, 0.0),
+            LimitStatus::Restricted => (1, self.limit_kmh.unwrap_or(0.0)),
+            LimitStatus::Open => (2, self.limit_kmh.unwrap_or(f64::INFINITY)),
+        }
+    }
+
+    /// Whether this posting is stricter than `other`.
+    pub fn is_stricter_than(&self, other: &Posting) -> bool {
+        self.strictness() < other.strictness()
+    }
+}
+
+/// Which of the postings of one class for the traffic directions binds: the strictest, the
+/// first of equals (traffic both ways shares one sign). `None` for no postings.
+pub fn binding_direction(postings: &[Posting]) -> Option<usize> {
+    (0..postings.len()).reduce(|best, i| {
+        if postings[i].is_stricter_than(&postings[best]) {
+            i
+        } else {
+            best
+        }
+    })
+}
+
+/// A limit never rises with the gust: a band's posting is at most as lenient as the band
+/// below's (`below`; none for the first band). Returns the posting to show and whether the band
+/// below made it stricter. The safe speed stays the band's own.
+pub fn never_above_the_band_below(posting: Posting, below: Option<&Posting>) -> (Posting, bool) {
+    match below {
+        Some(b) if b.is_stricter_than(&posting) => (
+            Posting {
+                status: b.status,
+                limit: b.limit,
+                limit_kmh: b.limit_kmh,
+                ..posting
+            },
+            true,
+        ),
+        _ => (posting, false),
+    }
+}
+
+/// The gust direction as each carriageway's traffic meets it (degrees from the direction of
+/// travel): the deck's, and with both directions the same + 180°, kept within (−360°, 360°].
+pub fn traffic_directions(gust_direction_deg: f64, both_directions: bool) -> Vec<f64> {
+    let mut directions = vec![gust_direction_deg];
+    if both_directions {
+        let opposite = gust_direction_deg + 180.0;
+        directions.push(if opposite > 360.0 { opposite - 360.0 } else { opposite });
+    }
+    directions
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn posting(status: LimitStatus, limit_kmh: Option<f64>) -> Posting {
+        Posting {
+            status,
+            limit: limit_kmh,
+            limit_kmh,
+            safe_speed_kmh: limit_kmh,
+        }
+    }
+
+    #[test]
+    fn closed_binds_before_a_low_limit_before_a_high_one_before_open() {
+        let closed = posting(LimitStatus::Closed, None);
+        let low = posting(LimitStatus::Restricted, Some(40.0));
+        let high = posting(LimitStatus::Restricted, Some(80.0));
+        let capped = posting(LimitStatus::Open, Some(110.0));
+        let open = posting(LimitStatus::Open, None);
+        let order = [closed, low, high, capped, open];
+        for (i, a) in order.iter().enumerate() {
+            for b in &order[i + 1..] {
+                assert!(a.is_stricter_than(b) && !b.is_stricter_than(a), "{a:?} {b:?}");
+            }
+        }
+        assert_eq!(binding_direction(&[high, low]), Some(1));
+        assert_eq!(binding_direction(&[low, low]), Some(0), "the first of equals");
+        assert_eq!(binding_direction(&[open, closed, low]), Some(1));
+        assert_eq!(binding_direction(&[]), None);
+    }
+
+    #[test]
+    fn a_band_never_posts_more_than_the_band_below() {
+        let below = posting(LimitStatus::Restricted, Some(60.0));
+        let lenient = posting(LimitStatus::Restricted, Some(70.0));
+        let (shown, tightened) = never_above_the_band_below(lenient, Some(&below));
+        assert!(tightened);
+        assert_eq!(
+            (shown.status, shown.limit_kmh, shown.safe_speed_kmh),
+            (LimitStatus::Restricted, Some(60.0), Some(70.0))
+        );
+        let strict = posting(LimitStatus::Closed, None);
+        assert_eq!(never_above_the_band_below(strict, Some(&below)), (strict, false));
+        assert_eq!(never_above_the_band_below(lenient, None), (lenient, false));
+    }
+
+    #[test]
+    fn the_other_carriageway_meets_the_gust_turned_half_a_turn() {
+        assert_eq!(traffic_directions(90.0, true), [90.0, 270.0]);
+        assert_eq!(traffic_directions(270.0, true), [270.0, 90.0]);
+        assert_eq!(traffic_directions(-90.0, true), [-90.0, 90.0]);
+        assert_eq!(traffic_directions(90.0, false), [90.0]);
+    }
 
     #[test]
     fn gust_units_convert_exactly() {

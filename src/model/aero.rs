@@ -137,6 +137,16 @@ impl CoefficientTable {
     }
 }
 
+/// Below this vehicle speed (km/h) a gust of `gust_ms` blowing toward `direction_deg` (from the
+/// vehicle's heading toward its left) has a tailwind component that overtakes the vehicle, so
+/// the relative wind comes from behind and the coefficients are read at the mirrored yaw angle
+/// (SPEC §5 extended to any direction, [`Aero::coefficients_at`]); `None` without a tailwind
+/// component.
+pub fn mirrored_yaw_below_kmh(gust_ms: f64, direction_deg: f64) -> Option<f64> {
+    let tail_ms = gust_ms * direction_deg.to_radians().cos();
+    (tail_ms > 1e-9).then_some(tail_ms * 3.6)
+}
+
 /// Which coefficient curves to use.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub enum CoefficientModel {

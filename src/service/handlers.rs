@@ -207,6 +207,17 @@ pub const ACCIDENT_SPEED_FORMATS: &[OutputFormat] = &[OutputFormat::Json];
 /// The routes whose `format` parameter takes fewer than every format, for the document.
 pub const NARROW_FORMATS: &[(&str, &[OutputFormat])] = &[("/accident-speed", ACCIDENT_SPEED_FORMATS)];
 
+/// The answers that go through the cache, by schema: their JSON carries the service's
+/// `cached` flag ([`json_response`] writes it; the document states it, `router::openapi_for`).
+pub const CACHED_ANSWERS: &[&str] = &[
+    "AccidentSpeedResponse",
+    "SweepResponse",
+    "AccidentProbabilityResponse",
+    "CharacteristicWindResponse",
+    "CrossingProbabilityResponse",
+    "SpeedLimitsResponse",
+];
+
 /// The answer format of a request (the query parameter, then `Accept`).
 fn format_of(
     query: Result<Query<FormatQuery>, QueryRejection>,

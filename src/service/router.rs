@@ -89,6 +89,21 @@ pub fn openapi_for(ctx: &crate::api::Context) -> serde_json::Value {
         missing.is_empty(),
         "rules for fields the document does not have: {missing:?}"
     );
+    // The cache flag is the service's, not the answer's: stated on the answers it is added to.
+    for schema in handlers::CACHED_ANSWERS {
+        if let Some(properties) = value
+            .pointer_mut(&format!("/components/schemas/{schema}/properties"))
+            .and_then(|p| p.as_object_mut())
+        {
+            properties.insert(
+                "cached".into(),
+                serde_json::json!({
+                    "description": "Whether the answer came from the service's cache (the service only; absent from the CLI).",
+                    "type": ["boolean", "null"]
+                }),
+            );
+        }
+    }
     // `FormatQuery` is one type for every solver route; a route that gives fewer formats says so.
     for (path, formats) in handlers::NARROW_FORMATS {
         let names: Vec<&str> = formats.iter().map(|f| f.name()).collect();
