@@ -125,21 +125,16 @@ pub fn execute(op: Operation, body: &[u8], ctx: &Context, format: Format) -> Res
     }
 }
 
-/// The error as a JSON object for standard error: `{error, field, message, allowed}`.
+/// The error as a JSON object for standard error: `{error, field, message, allowed}`, `error`
+/// the same name as the HTTP problem type's ([`ApiError::kind`]).
 pub fn error_json(e: &ApiError) -> String {
-    let v = match e {
-        ApiError::Malformed(f) => {
-            serde_json::json!({"error": "malformed_request", "field": f.field, "message": f.message, "allowed": f.allowed})
-        }
-        ApiError::Invalid(f) => {
-            serde_json::json!({"error": "invalid_request", "field": f.field, "message": f.message, "allowed": f.allowed})
-        }
-        ApiError::Model(m) => serde_json::json!({"error": "model_error", "message": m.to_string()}),
-        ApiError::OverBudget(o) => {
-            serde_json::json!({"error": "over_budget", "field": o.field(), "message": o.to_string(), "allowed": o.allowed()})
-        }
-        ApiError::Render(m) => serde_json::json!({"error": "render_error", "message": m}),
-    };
+    let field = e.field();
+    let v = serde_json::json!({
+        "error": e.kind().slug(),
+        "field": field.as_ref().map(|f| &f.field),
+        "message": e.to_string(),
+        "allowed": field.as_ref().and_then(|f| f.allowed.as_ref()),
+    });
     serde_json::to_string_pretty(&v).unwrap_or_default()
 }
 

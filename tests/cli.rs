@@ -68,17 +68,31 @@ fn sweep_rows() {
 
 #[test]
 fn bad_input_is_a_json_error_and_exit_code_2() {
-    for (body, field) in [
-        (r#"{"gust_speed_ms": 20, "road": {"class": "bumpy"}}"#, "road.class"),
-        (r#"{"gust_speed_ms": -3}"#, "gust_speed_ms"),
-        (r#"{"gust_speed_ms": 20, "extra": true}"#, "extra"),
-        ("not json", "body"),
+    // `error` names the kind as the HTTP problem type does (`urn:gustlimit:problem:` + it).
+    for (body, field, kind) in [
+        (
+            r#"{"gust_speed_ms": 20, "road": {"class": "bumpy"}}"#,
+            "road.class",
+            "malformed-request",
+        ),
+        (r#"{"gust_speed_ms": -3}"#, "gust_speed_ms", "invalid-field"),
+        (r#"{"gust_speed_ms": 20, "extra": true}"#, "extra", "malformed-request"),
+        ("not json", "body", "malformed-request"),
+        (
+            r#"{"gust_speed_ms": 20, "search": {"step_kmh": 0.01}}"#,
+            "search.step_kmh",
+            "over-budget",
+        ),
     ] {
         let (code, out, err) = run(&["accident-speed"], body);
         assert_eq!(code, 2, "{body}");
         assert!(out.is_empty());
         let v: serde_json::Value = serde_json::from_str(&err).unwrap_or_else(|_| panic!("stderr is JSON: {err}"));
-        assert_eq!(v["field"], field, "{body}");
+        assert_eq!(
+            (v["field"].as_str(), v["error"].as_str()),
+            (Some(field), Some(kind)),
+            "{body}"
+        );
     }
 }
 
@@ -121,10 +135,17 @@ fn speed_limits_and_the_fleet_check_from_the_command_line() {
     let (code, _, err) = run(&["check-fleet", "/no/such/folder"], "");
     assert_eq!(code, 2);
     assert!(err.contains("/no/such/folder"), "{err}");
-    // A service configured with a bad fleet folder refuses to start, naming it.
+    // A missing configuration file, and a configuration naming a missing fleet folder, are
+    // refused before anything runs, naming the file or the folder.
     let (code, _, err) = run(&["--config", "/no/such/file.toml", "accident-speed"], "{}");
     assert_eq!(code, 2);
     assert!(err.contains("/no/such/file.toml"), "{err}");
+    let config = std::env::temp_dir().join(format!("gustlimit-cli-fleet-{}.toml", std::process::id()));
+    std::fs::write(&config, "[fleet]\ndir = \"/no/such/fleet\"\n").unwrap();
+    let (code, _, err) = run(&["--config", config.to_str().unwrap(), "accident-speed"], "{}");
+    std::fs::remove_file(&config).unwrap();
+    assert_eq!(code, 2);
+    assert!(err.contains("/no/such/fleet"), "{err}");
 }
 
 #[test]

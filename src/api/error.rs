@@ -71,6 +71,77 @@ pub enum ApiError {
     Render(String),
 }
 
+/// What kind of failure an [`ApiError`] is, named once for every transport: the HTTP problem
+/// type is `urn:gustlimit:problem:` + [`ErrorKind::slug`], and the command line writes the same
+/// slug as its `error`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// Not JSON, or not the request's shape.
+    MalformedRequest,
+    /// A field outside what the schema allows.
+    InvalidField,
+    /// Over a cost bound.
+    OverBudget,
+    /// The model refused the inputs.
+    ModelCannotAnswer,
+    /// A bug (an answer that could not be drawn).
+    Internal,
+}
+
+impl ErrorKind {
+    /// The name: `malformed-request`, `invalid-field`, `over-budget`, `model-cannot-answer`,
+    /// `internal`.
+    pub fn slug(self) -> &'static str {
+        match self {
+            ErrorKind::MalformedRequest => "malformed-request",
+            ErrorKind::InvalidField => "invalid-field",
+            ErrorKind::OverBudget => "over-budget",
+            ErrorKind::ModelCannotAnswer => "model-cannot-answer",
+            ErrorKind::Internal => "internal",
+        }
+    }
+
+    /// A short human title.
+    pub fn title(self) -> &'static str {
+        match self {
+            ErrorKind::MalformedRequest => "Malformed request",
+            ErrorKind::InvalidField => "Invalid field",
+            ErrorKind::OverBudget => "Request too large to run",
+            ErrorKind::ModelCannotAnswer => "The model cannot answer these inputs",
+            ErrorKind::Internal => "Internal error",
+        }
+    }
+}
+
+impl ApiError {
+    /// The kind of failure.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            ApiError::Malformed(_) => ErrorKind::MalformedRequest,
+            ApiError::Invalid(_) => ErrorKind::InvalidField,
+            ApiError::OverBudget(_) => ErrorKind::OverBudget,
+            ApiError::Model(_) => ErrorKind::ModelCannotAnswer,
+            ApiError::Render(_) => ErrorKind::Internal,
+        }
+    }
+
+    /// The request field to change and what is allowed, as both transports report them.
+    pub fn field(&self) -> Option<FieldError> {
+        match self {
+            ApiError::Malformed(f) | ApiError::Invalid(f) => Some(f.clone()),
+            ApiError::OverBudget(o) => Some(FieldError::new(o.field(), "makes the request large", Some(o.allowed()))),
+            ApiError::Model(m) => model_error_field(m).map(|f| {
+                let allowed = match m {
+                    ModelError::OutOfRange { allowed, .. } => Some(allowed.to_string()),
+                    _ => None,
+                };
+                FieldError::new(f, m.to_string(), allowed)
+            }),
+            ApiError::Render(_) => None,
+        }
+    }
+}
+
 /// A request refused because its worst-case work ([`crate::model::cost::Work`]) exceeds the
 /// budget of `limits.max_steps_per_request` or `limits.max_road_points_per_request`, or its
 /// size another cost limit ([`OverBudget::size`]): the one refusal a schema-valid body can get.
@@ -121,13 +192,7 @@ impl OverBudget {
                 work.road_points,
             ),
         };
-        Self {
-            what,
-            limit_name,
-            limit,
-            needed,
-            dimensions,
-        }
+        Self::size(what, limit_name, limit, needed, dimensions)
     }
 
     /// The refusal of a request whose size exceeds a limit other than the step and road-point

@@ -5,6 +5,7 @@ use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use utoipa::ToSchema;
 
+use crate::api::error::ErrorKind;
 use crate::api::{ApiError, FieldError};
 use crate::model::ModelError;
 
@@ -80,50 +81,25 @@ impl AppError {
     pub fn to_problem(&self) -> Problem {
         use StatusCode as S;
         match self {
-            AppError::Api(ApiError::Malformed(f)) => problem(
-                S::BAD_REQUEST,
-                "malformed-request",
-                "Malformed request",
-                format!("{}: {}", f.field, f.message),
-                Some(f),
-            ),
-            AppError::Api(ApiError::Invalid(f)) => problem(
-                S::UNPROCESSABLE_ENTITY,
-                "invalid-field",
-                "Invalid field",
-                format!("{}: {}", f.field, f.message),
-                Some(f),
-            ),
             AppError::Api(ApiError::Model(ModelError::Cancelled)) => {
                 AppError::TimedOut { limit_s: f64::NAN }.to_problem()
             }
             AppError::Api(ApiError::Render(_)) => AppError::Internal.to_problem(),
-            AppError::Api(ApiError::OverBudget(o)) => problem(
-                S::UNPROCESSABLE_ENTITY,
-                "over-budget",
-                "Request too large to run",
-                o.to_string(),
-                Some(&FieldError::new(
-                    o.field(),
-                    "makes the request large",
-                    Some(o.allowed()),
-                )),
-            ),
-            AppError::Api(ApiError::Model(m)) => problem(
-                S::UNPROCESSABLE_ENTITY,
-                "model-cannot-answer",
-                "The model cannot answer these inputs",
-                m.to_string(),
-                crate::api::error::model_error_field(m)
-                    .map(|f| {
-                        let allowed = match m {
-                            ModelError::OutOfRange { allowed, .. } => Some(allowed.to_string()),
-                            _ => None,
-                        };
-                        FieldError::new(f, m.to_string(), allowed)
-                    })
-                    .as_ref(),
-            ),
+            AppError::Api(e) => {
+                let kind = e.kind();
+                let status = match kind {
+                    ErrorKind::MalformedRequest => S::BAD_REQUEST,
+                    _ => S::UNPROCESSABLE_ENTITY,
+                };
+                // The detail repeats the field for a field error, the whole message otherwise.
+                let detail = match e {
+                    ApiError::Malformed(f) | ApiError::Invalid(f) => format!("{}: {}", f.field, f.message),
+                    ApiError::OverBudget(o) => o.to_string(),
+                    ApiError::Model(m) => m.to_string(),
+                    ApiError::Render(m) => m.clone(),
+                };
+                problem(status, kind.slug(), kind.title(), detail, e.field().as_ref())
+            }
             AppError::PayloadTooLarge { limit_bytes } => problem(
                 S::PAYLOAD_TOO_LARGE,
                 "payload-too-large",
