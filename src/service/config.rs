@@ -100,8 +100,18 @@ pub struct CacheConfig {
 #[serde(deny_unknown_fields)]
 pub struct LogConfig {
     /// `text` or `json`.
-    pub format: String,
+    pub format: LogFormat,
     pub level: String,
+}
+
+/// How log lines are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LogFormat {
+    /// One human-readable line an event (coloured on a terminal only).
+    Text,
+    /// One JSON object a line, for a log collector.
+    Json,
 }
 
 impl Default for Config {
@@ -188,12 +198,6 @@ impl Config {
         if self.cache.max_entries == 0 || self.cache.max_bytes == 0 {
             return Err("cache.max_entries and cache.max_bytes must be above 0".into());
         }
-        if !matches!(self.log.format.as_str(), "text" | "json") {
-            return Err(format!(
-                "log.format = {:?} must be \"text\" or \"json\"",
-                self.log.format
-            ));
-        }
         Ok(())
     }
 
@@ -271,7 +275,9 @@ mod tests {
         });
         figment::Jail::expect_with(|jail| {
             jail.set_env("GUSTLIMIT_LOG__FORMAT", "xml");
-            assert!(Config::load(None).unwrap_err().contains("log.format"));
+            // The key is named (as the environment spells it) and the allowed values.
+            let e = Config::load(None).unwrap_err().to_lowercase();
+            assert!(e.contains("log.format") && e.contains("text") && e.contains("json"), "{e}");
             jail.set_env("GUSTLIMIT_LOG__FORMAT", "json");
             jail.set_env("GUSTLIMIT_SERVER__COLOUR", "red");
             assert!(Config::load(None).is_err(), "unknown keys are refused");
