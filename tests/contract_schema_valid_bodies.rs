@@ -4,12 +4,12 @@
 //! outside validator (the `jsonschema` crate, JSON Schema 2020-12) says whether the document
 //! allows it, and the router gives the answer.
 
-use axum::body::{Body, to_bytes};
-use axum::http::{Request, StatusCode};
+mod common;
+
+use axum::http::StatusCode;
+use gustlimit::service::AppState;
 use gustlimit::service::config::Config;
-use gustlimit::service::{AppState, app};
 use serde_json::{Value, json};
-use tower::ServiceExt;
 
 /// Whether the served document's schema `name` allows `body`.
 fn allowed(doc: &Value, name: &str, body: &Value) -> bool {
@@ -28,16 +28,8 @@ fn allowed(doc: &Value, name: &str, body: &Value) -> bool {
 type Case = (&'static str, &'static str, Value, fn(&Value));
 
 async fn post(state: &AppState, route: &str, body: &Value) -> (StatusCode, Value) {
-    let request = Request::builder()
-        .method("POST")
-        .uri(route)
-        .header("content-type", "application/json")
-        .body(Body::from(body.to_string()))
-        .unwrap();
-    let response = app(state.clone()).oneshot(request).await.unwrap();
-    let status = response.status();
-    let bytes = to_bytes(response.into_body(), usize::MAX).await.unwrap();
-    (status, serde_json::from_slice(&bytes).unwrap_or(Value::Null))
+    let reply = common::router::post_json(state, route, &body.to_string()).await;
+    (reply.status, serde_json::from_slice(&reply.body).unwrap_or(Value::Null))
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -3,12 +3,11 @@
 //! holding "…" stands for what the README leaves out), and the worked example's restriction
 //! table is the advisory's answer for both roads it shows.
 
-use axum::body::{Body, to_bytes};
-use axum::http::Request;
+mod common;
+
+use gustlimit::service::AppState;
 use gustlimit::service::config::Config;
-use gustlimit::service::{AppState, app};
 use serde_json::Value;
-use tower::ServiceExt;
 
 const README: &str = include_str!("../README.md");
 
@@ -44,17 +43,9 @@ fn curl_request(block: &str) -> Option<(String, String)> {
 }
 
 async fn post(route: &str, body: &str) -> Value {
-    let state = AppState::new(Config::default());
-    let request = Request::builder()
-        .method("POST")
-        .uri(route)
-        .header("content-type", "application/json")
-        .body(Body::from(body.to_string()))
-        .unwrap();
-    let response = app(state).oneshot(request).await.unwrap();
-    assert!(response.status().is_success(), "{route} {body}: {}", response.status());
-    let bytes = to_bytes(response.into_body(), usize::MAX).await.unwrap();
-    serde_json::from_slice(&bytes).unwrap()
+    let reply = common::router::post_json(&AppState::new(Config::default()), route, body).await;
+    assert!(reply.status.is_success(), "{route} {body}: {}", reply.status);
+    reply.json()
 }
 
 /// Whether `actual` shows what `shown` shows; `path` names the place for the message.

@@ -111,10 +111,13 @@ proptest! {
 
     #[test]
     fn any_bytes_are_parsed_or_refused_without_a_panic(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
-        if let Ok(req) = parse::<AccidentSpeedRequest>(&bytes) {
-            let _ = ops::plan_accident_speed(&req, &Context::default());
+        match parse::<AccidentSpeedRequest>(&bytes) {
+            Ok(req) => prop_assert!(planned_or_named(ops::plan_accident_speed(&req, &Context::default()))),
+            Err(e) => prop_assert!(malformed_and_named(&e), "{e}"),
         }
-        let _ = parse::<SimulateRequest>(&bytes);
+        if let Err(e) = parse::<SimulateRequest>(&bytes) {
+            prop_assert!(malformed_and_named(&e), "{e}");
+        }
     }
 
     #[test]
@@ -124,8 +127,25 @@ proptest! {
             "{\"seed\": -1}", "{\"points\": 0}", "{\"dt_s\": 1e-300}", "{\"method\": \"bisect\"}", "{\"parameters\": {\"body_mass_kg\": 0}}"])),
         0..8)) {
         let pairs: Vec<(String, String)> = fields.into_iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
-        if let Ok(req) = parse::<AccidentSpeedRequest>(object(&pairs).as_bytes()) {
-            let _ = ops::plan_accident_speed(&req, &Context::default());
+        match parse::<AccidentSpeedRequest>(object(&pairs).as_bytes()) {
+            Ok(req) => prop_assert!(planned_or_named(ops::plan_accident_speed(&req, &Context::default()))),
+            Err(e) => prop_assert!(malformed_and_named(&e), "{e}"),
+        }
+    }
+}
+
+/// A refusal to parse is a malformed request naming a field (or `body`).
+fn malformed_and_named(e: &ApiError) -> bool {
+    matches!(e, ApiError::Malformed(f) if !f.field.is_empty())
+}
+
+/// A parsed request is planned, or refused naming the field to change and what is allowed.
+fn planned_or_named<P>(plan: Result<P, ApiError>) -> bool {
+    match plan {
+        Ok(_) => true,
+        Err(e) => {
+            matches!(e, ApiError::Invalid(_) | ApiError::OverBudget(_))
+                && e.field().is_some_and(|f| !f.field.is_empty())
         }
     }
 }

@@ -1,33 +1,18 @@
 //! Faults and limits through the router: a panicking solver job, and every kind of oversized or
 //! absurd input, each answered 4xx problem+json naming the problem.
 
-use axum::body::{Body, to_bytes};
-use axum::http::{Request, StatusCode};
-use gustlimit::service::config::Config;
-use gustlimit::service::{AppState, app};
-use serde_json::Value;
-use tower::ServiceExt;
+mod common;
 
+use axum::http::StatusCode;
+use gustlimit::service::AppState;
+use gustlimit::service::config::Config;
+use serde_json::Value;
+
+/// POSTs `body` to `uri`: the status, the content type and the body as JSON (null if not).
 async fn send(state: &AppState, uri: &str, body: String) -> (StatusCode, String, Value) {
-    let request = Request::builder()
-        .method("POST")
-        .uri(uri)
-        .header("content-type", "application/json")
-        .body(Body::from(body))
-        .unwrap();
-    let response = app(state.clone()).oneshot(request).await.unwrap();
-    let status = response.status();
-    let content_type = response
-        .headers()
-        .get("content-type")
-        .map(|v| v.to_str().unwrap().to_string())
-        .unwrap_or_default();
-    let bytes = to_bytes(response.into_body(), usize::MAX).await.unwrap();
-    (
-        status,
-        content_type,
-        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
-    )
+    let reply = common::router::post_json(state, uri, &body).await;
+    let json = serde_json::from_slice(&reply.body).unwrap_or(Value::Null);
+    (reply.status, reply.content_type().to_string(), json)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

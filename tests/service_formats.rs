@@ -1,38 +1,26 @@
 //! Answers as SVG charts and CSV tables: content negotiation, units in the axes and headers,
 //! and the numbers equal to the JSON answer's.
 
-use axum::body::{Body, to_bytes};
-use axum::http::{Request, StatusCode};
-use gustlimit::service::config::Config;
-use gustlimit::service::{AppState, app};
-use serde_json::Value;
-use tower::ServiceExt;
+mod common;
 
+use axum::http::StatusCode;
+use gustlimit::service::AppState;
+use gustlimit::service::config::Config;
+use serde_json::Value;
+
+/// POSTs a JSON `body` to `uri`, with `accept` if given: the status, the content type, the body
+/// as text and the `x-cache` header.
 async fn post(
     state: &AppState,
     uri: &str,
     accept: Option<&str>,
     body: &str,
 ) -> (StatusCode, String, String, Option<String>) {
-    let mut request = Request::builder()
-        .method("POST")
-        .uri(uri)
-        .header("content-type", "application/json");
-    if let Some(a) = accept {
-        request = request.header("accept", a);
-    }
-    let response = app(state.clone())
-        .oneshot(request.body(Body::from(body.to_string())).unwrap())
-        .await
-        .unwrap();
-    let status = response.status();
-    let content_type = response.headers()["content-type"].to_str().unwrap().to_string();
-    let cache = response
-        .headers()
-        .get("x-cache")
-        .map(|v| v.to_str().unwrap().to_string());
-    let body = to_bytes(response.into_body(), usize::MAX).await.unwrap();
-    (status, content_type, String::from_utf8(body.to_vec()).unwrap(), cache)
+    let mut headers = vec![("content-type", "application/json")];
+    headers.extend(accept.map(|a| ("accept", a)));
+    let reply = common::router::send(state, "POST", uri, &headers, body).await;
+    let cache = reply.header("x-cache").map(str::to_string);
+    (reply.status, reply.content_type().to_string(), reply.text(), cache)
 }
 
 const SWEEP: &str = r#"{"gust_speeds_ms": [10, 15, 20, 25], "suspension_scales": [100, 1]}"#;

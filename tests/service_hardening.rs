@@ -2,12 +2,12 @@
 //! whatever methods arrive, a client's request id is echoed only when short and of a safe
 //! alphabet, and echoed values in errors are cut short.
 
-use axum::body::{Body, to_bytes};
-use axum::http::{Request, StatusCode};
+mod common;
+
+use axum::http::StatusCode;
+use gustlimit::service::AppState;
 use gustlimit::service::config::Config;
-use gustlimit::service::{AppState, app};
 use serde_json::Value;
-use tower::ServiceExt;
 
 async fn send(
     state: &AppState,
@@ -16,21 +16,8 @@ async fn send(
     headers: &[(&str, &str)],
     body: &str,
 ) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {
-    let mut request = Request::builder().method(method).uri(uri);
-    for (k, v) in headers {
-        request = request.header(*k, *v);
-    }
-    let response = app(state.clone())
-        .oneshot(request.body(Body::from(body.to_string())).unwrap())
-        .await
-        .unwrap();
-    let status = response.status();
-    let headers = response.headers().clone();
-    (
-        status,
-        headers,
-        to_bytes(response.into_body(), usize::MAX).await.unwrap().to_vec(),
-    )
+    let reply = common::router::send(state, method, uri, headers, body).await;
+    (reply.status, reply.headers, reply.body)
 }
 
 /// A JSON POST.

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests (each test crate uses some of them).
 #![allow(dead_code)]
 
+pub mod router;
+
 use std::sync::Arc;
 
 use gustlimit::model::accident::Criteria;
