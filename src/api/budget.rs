@@ -58,6 +58,17 @@ pub fn within_bound(
     ))))
 }
 
+/// Refuses more than `limits.max_runs_per_request` runs (a cost bound: the budget's refusal).
+pub fn runs_per_request(runs: usize, limits: &Limits, dimensions: Vec<(&'static str, f64)>) -> Result<(), ApiError> {
+    within_bound(
+        "runs",
+        "limits.max_runs_per_request",
+        limits.max_runs_per_request,
+        runs as f64,
+        dimensions,
+    )
+}
+
 /// A request field and its value, as a dimension of a request's size.
 pub type Dimension = (&'static str, f64);
 

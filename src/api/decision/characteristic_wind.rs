@@ -1,0 +1,70 @@
+//! `/characteristic-wind`: the lowest gust with an accident at each vehicle speed
+//! ([`crate::model::risk`]).
+
+use serde::Serialize;
+
+use crate::api::budget::admit;
+use crate::api::error::ApiError;
+use crate::api::request::CharacteristicWindRequest;
+use crate::api::response::CharacteristicWindResponse;
+use crate::api::rules;
+use crate::api::setup::{Context, ModelSetup, check_run_length};
+use crate::model::risk::{self, GustGrid};
+use crate::model::simulate::Cancel;
+
+/// A validated characteristic-wind request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CharacteristicWindPlan {
+    pub setup: ModelSetup,
+    pub vehicle_speeds_kmh: Vec<f64>,
+    pub gusts: GustGrid,
+}
+
+/// Validates a characteristic-wind request.
+pub fn plan_characteristic_wind(
+    req: &CharacteristicWindRequest,
+    ctx: &Context,
+) -> Result<CharacteristicWindPlan, ApiError> {
+    let limits = &ctx.limits;
+    let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
+    let speeds = req
+        .vehicle_speeds_kmh
+        .clone()
+        .unwrap_or_else(|| (1..=15).map(|k| 10.0 * k as f64).collect());
+    rules::VEHICLE_SPEEDS.check(speeds.len(), limits)?;
+    for (i, v) in speeds.iter().enumerate() {
+        let field = format!("vehicle_speeds_kmh[{i}]");
+        rules::VEHICLE_SPEED_KMH.check_as(&field, *v, limits)?;
+        check_run_length(&setup, *v, "vehicle_speeds_kmh", limits)?;
+    }
+    let b = &req.gusts;
+    let min_ms = rules::GUSTS_MIN_MS.resolve(b.min_ms, limits)?;
+    let gusts = GustGrid {
+        min_ms,
+        max_ms: min_ms + rules::GUSTS_SPAN_MS.resolve(b.span_ms, limits)?,
+        resolution_ms: rules::GUSTS_RESOLUTION_MS.resolve(b.resolution_ms, limits)?,
+        coarse_step_ms: rules::GUSTS_COARSE_STEP_MS.resolve(b.coarse_step_ms, limits)?,
+    };
+    admit(
+        CharacteristicWindPlan {
+            setup,
+            vehicle_speeds_kmh: speeds,
+            gusts,
+        },
+        limits,
+    )
+}
+
+/// Runs a characteristic-wind plan.
+pub fn run_characteristic_wind(
+    plan: &CharacteristicWindPlan,
+    cancel: &Cancel,
+) -> Result<CharacteristicWindResponse, ApiError> {
+    let model = plan.setup.build()?.with_cancel(cancel.clone());
+    let curve = risk::characteristic_wind(&model, &plan.vehicle_speeds_kmh, &plan.gusts)?;
+    Ok(CharacteristicWindResponse {
+        gusts: plan.gusts,
+        curve,
+        model: plan.setup.clone(),
+    })
+}

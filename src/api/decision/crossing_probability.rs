@@ -1,0 +1,98 @@
+//! `/crossing-probability`: the accident probability per crossing at each grid speed
+//! ([`crate::model::crossing`]).
+
+use serde::Serialize;
+
+use super::roads::Roads;
+use crate::api::budget::{admit, runs_per_request};
+use crate::api::error::ApiError;
+use crate::api::ops::gust;
+use crate::api::request::{CrossingProbabilityRequest, SearchBlock};
+use crate::api::response::{CrossingPoint, CrossingProbabilityResponse};
+use crate::api::setup::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
+use crate::model::crossing::{self, GustCase, Sampling};
+use crate::model::simulate::Cancel;
+
+/// A validated crossing-probability request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CrossingProbabilityPlan {
+    pub setup: ModelSetup,
+    pub gust_speed_ms: f64,
+    pub sampling: Sampling,
+    pub speeds: SearchSetup,
+}
+
+/// Validates a crossing-probability request.
+pub fn plan_crossing_probability(
+    req: &CrossingProbabilityRequest,
+    ctx: &Context,
+) -> Result<CrossingProbabilityPlan, ApiError> {
+    let limits = &ctx.limits;
+    let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
+    let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
+    let sampling = setup::sampling(
+        &req.sampling,
+        req.acceptable_probability,
+        "acceptable_probability",
+        limits,
+    )?;
+    let block = SearchBlock {
+        min_speed_kmh: req.speeds.min_speed_kmh,
+        step_kmh: req.speeds.step_kmh,
+        count: req.speeds.count,
+        method: None,
+    };
+    let speeds = setup::search(&block, GridBlock::Speeds, limits)?;
+    check_run_length(&setup, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
+    setup::check_trajectory_length(&setup, &sampling, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
+    let windows = speeds.grid().len() * sampling.max_entries;
+    runs_per_request(
+        windows,
+        limits,
+        vec![
+            ("sampling.max_entries", sampling.max_entries as f64),
+            ("speeds.count", speeds.count as f64),
+        ],
+    )?;
+    admit(
+        CrossingProbabilityPlan {
+            setup,
+            gust_speed_ms,
+            sampling,
+            speeds,
+        },
+        limits,
+    )
+}
+
+/// Runs a crossing-probability plan: every grid speed in parallel.
+pub fn run_crossing_probability(
+    plan: &CrossingProbabilityPlan,
+    cancel: &Cancel,
+) -> Result<CrossingProbabilityResponse, ApiError> {
+    let roads = Roads::new(&plan.setup);
+    let grid = plan.speeds.grid();
+    let case = GustCase {
+        gust_ms: plan.gust_speed_ms,
+        gust: plan.setup.gust.model(),
+    };
+    let estimates =
+        crossing::probability_over_grid(&|r| roads.model(&plan.setup, r, cancel), &grid, case, &plan.sampling)?;
+    let rule = crossing::safe_speed_of_curve(&estimates);
+    Ok(CrossingProbabilityResponse {
+        gust_speed_ms: plan.gust_speed_ms,
+        sampling: plan.sampling,
+        windows: estimates.iter().map(|e| e.entries).sum(),
+        safe_speed_kmh: rule.0,
+        binding_speed_kmh: rule.1,
+        probability: estimates
+            .into_iter()
+            .map(|estimate| CrossingPoint {
+                first_accident: roads.example(estimate.first_accident),
+                estimate,
+            })
+            .collect(),
+        speeds: plan.speeds,
+        model: plan.setup.clone(),
+    })
+}

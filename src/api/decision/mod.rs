@@ -1,0 +1,20 @@
+//! The decision-support operations: Monte Carlo over road seeds, the characteristic wind
+//! curve, the accident probability per crossing and the speed-limit advisory, each a
+//! validation that yields a plan and a run of it.
+//!
+//! The physics and the decision rules are in [`crate::model::risk`] and
+//! [`crate::model::advisory`]; this module resolves requests into them.
+//!
+//! One file per operation; [`roads`] holds the road realisations two of them share.
+
+mod accident_probability;
+mod characteristic_wind;
+mod crossing_probability;
+mod roads;
+mod speed_limits;
+
+pub use accident_probability::{AccidentProbabilityPlan, plan_accident_probability, run_accident_probability};
+pub use characteristic_wind::{CharacteristicWindPlan, plan_characteristic_wind, run_characteristic_wind};
+pub use crossing_probability::{CrossingProbabilityPlan, plan_crossing_probability, run_crossing_probability};
+pub(crate) use speed_limits::distinct_cases;
+pub use speed_limits::{SpeedLimitsPlan, plan_speed_limits, run_speed_limits};

@@ -1,0 +1,374 @@
+//! `/speed-limits`: the advisory, a limit per vehicle class for the gust now or for each band
+//! of a gust ladder (the posting rules are [`crate::model::advisory`]'s).
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::roads::Roads;
+use crate::api::budget::{admit, within_bound};
+use crate::api::error::{ApiError, FieldError};
+use crate::api::ops::check_bisect;
+use crate::api::request::{GustBlock, ModelBlocks, SpeedLimitsRequest, VehicleBlock, VehicleClassBlock};
+use crate::api::response::{
+    ClassLimit, ClassSetup, DirectionAssessment, GustBandRow, MarginSetup, SpeedLimitsResponse,
+};
+use crate::api::rules;
+use crate::api::setup::{
+    self, Context, GridBlock, GustSetup, Limits, ModelSetup, SearchSetup, check_run_length, within,
+};
+use crate::model::advisory::{
+    GustUnit, Posting, SignUnit, Signage, binding_direction, never_above_the_band_below, post_limit, traffic_directions,
+};
+use crate::model::crossing::{self, CrossingEstimate, GustCase, SafeSpeed, Sampling};
+use crate::model::simulate::{Cancel, Gust};
+
+/// A validated speed-limit request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpeedLimitsPlan {
+    /// One model per class; their gust direction is the deck's.
+    pub classes: Vec<(String, ModelSetup)>,
+    /// The gust readings (one, or the band tops), in `gust_unit`.
+    pub readings: Vec<f64>,
+    pub gust_unit: GustUnit,
+    pub gust_direction_deg: f64,
+    pub both_directions: bool,
+    pub margin: MarginSetup,
+    /// The sampling of gust entries on a rough road (its threshold is the margin's).
+    pub sampling: Sampling,
+    pub signage: Signage,
+    pub search: SearchSetup,
+}
+
+/// Renames the gust block's fields to the advisory's own.
+fn advisory_field(e: FieldError) -> FieldError {
+    let field = match e.field.as_str() {
+        "gust.direction_deg" => "gust_direction_deg".to_string(),
+        "gust.rise_time_s" => "gust_rise_time_s".to_string(),
+        f => f.to_string(),
+    };
+    FieldError { field, ..e }
+}
+
+/// Validates a speed-limit request.
+pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
+    let limits = &ctx.limits;
+    let gust_unit = req.gust_unit.unwrap_or_default();
+    let (readings, ladder) = readings(req, gust_unit, limits)?;
+    // The design gust (factor × reading) is assessed as it is, above 80 m/s too: the readings
+    // are bounded in their unit, the factor by its rule.
+    let gust_factor = rules::GUST_FACTOR.resolve(req.margin.gust_factor, limits)?;
+    let speed_margin_kmh = rules::SPEED_MARGIN_KMH.resolve(req.margin.speed_margin_kmh, limits)?;
+    let signage = signage(req, limits)?;
+    let gust_direction_deg = req.gust_direction_deg.unwrap_or(90.0);
+    // The search starts at one sign step unless asked otherwise: the lowest grid speed is the
+    // lowest limit there is a sign for.
+    let mut search_block = req.search.clone();
+    search_block.min_speed_kmh = search_block.min_speed_kmh.or(Some(signage.step_kmh().max(0.1)));
+    let search = setup::search(&search_block, GridBlock::Search, limits)?;
+    let classes = classes(req, gust_direction_deg, ctx)?;
+    check_bisect(&classes[0].1, &search, "search.method")?;
+    check_run_length(&classes[0].1, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
+    let sampling = setup::sampling(
+        &req.sampling,
+        req.margin.acceptable_probability,
+        "margin.acceptable_probability",
+        limits,
+    )?;
+    setup::check_trajectory_length(
+        &classes[0].1,
+        &sampling,
+        search.min_speed_kmh,
+        "search.min_speed_kmh",
+        limits,
+    )?;
+    let both_directions = req.both_directions.unwrap_or(true);
+    let directions = traffic_directions(gust_direction_deg, both_directions);
+    let searches = readings.len() * classes.len() * directions.len();
+    within_bound(
+        "searches (bands × classes × directions)",
+        "limits.max_sweep_combinations",
+        limits.max_sweep_combinations,
+        searches as f64,
+        vec![
+            (if ladder { "gust_ladder" } else { "gust_speed" }, readings.len() as f64),
+            ("vehicle_classes", classes.len() as f64),
+            ("both_directions", directions.len() as f64),
+        ],
+    )?;
+    admit(
+        SpeedLimitsPlan {
+            classes,
+            readings,
+            gust_unit,
+            gust_direction_deg,
+            both_directions,
+            margin: MarginSetup {
+                gust_factor,
+                speed_margin_kmh,
+                acceptable_probability: sampling.acceptable_probability,
+            },
+            sampling,
+            signage,
+            search,
+        },
+        limits,
+    )
+}
+
+/// The gust readings of an advisory in `gust_unit`, ascending, and whether they are a ladder:
+/// the gust now or the band tops, one of the two, each within the model's gust range in its
+/// unit.
+fn readings(req: &SpeedLimitsRequest, gust_unit: GustUnit, limits: &Limits) -> Result<(Vec<f64>, bool), ApiError> {
+    let top_allowed = rules::GUST_SPEED_MS.max_value(limits) / gust_unit.ms_per_unit();
+    let (mut readings, ladder) = match (&req.gust_speed, &req.gust_ladder) {
+        (Some(g), None) => (vec![*g], false),
+        (None, Some(l)) => (l.clone(), true),
+        _ => {
+            return Err(FieldError::new(
+                "gust_speed",
+                "give exactly one of gust_speed (the gust now) and gust_ladder (band tops)",
+                None,
+            )
+            .into());
+        }
+    };
+    rules::GUST_LADDER.check(readings.len(), limits)?;
+    for (i, g) in readings.iter().enumerate() {
+        let field = if ladder {
+            format!("gust_ladder[{i}]")
+        } else {
+            "gust_speed".into()
+        };
+        within(&field, *g, 0.0, top_allowed, gust_unit.symbol())?;
+    }
+    // The ladder is a set of band tops (the schema says `uniqueItems`): the table lists them
+    // ascending, whatever order they came in.
+    readings.sort_by(f64::total_cmp);
+    if let Some(w) = readings.windows(2).find(|w| w[0] == w[1]) {
+        return Err(FieldError::new(
+            "gust_ladder",
+            format!("{} appears twice", w[0]),
+            Some("distinct band tops".into()),
+        )
+        .into());
+    }
+    Ok((readings, ladder))
+}
+
+/// How limits are posted: a step (10 km/h or 5 mph by default), the unit and a cap.
+fn signage(req: &SpeedLimitsRequest, limits: &Limits) -> Result<Signage, FieldError> {
+    let unit = req.signage.unit.unwrap_or_default();
+    let step_default = match unit {
+        SignUnit::KilometresPerHour => 10.0,
+        SignUnit::MilesPerHour => 5.0,
+    };
+    let step = rules::SIGN_STEP.check(req.signage.step.unwrap_or(step_default), limits)?;
+    let max = req.signage.max.map(|m| rules::SIGN_MAX.check(m, limits)).transpose()?;
+    Ok(Signage { step, unit, max })
+}
+
+/// The vehicle classes of an advisory (every fleet class by default), each resolved with the
+/// advisory's road, wind and solver blocks and its gust toward the deck's direction, under its
+/// label.
+fn classes(
+    req: &SpeedLimitsRequest,
+    gust_direction_deg: f64,
+    ctx: &Context,
+) -> Result<Vec<(String, ModelSetup)>, ApiError> {
+    let gust_block = GustBlock {
+        direction_deg: Some(gust_direction_deg),
+        shape: req.gust_shape,
+        rise_time_s: req.gust_rise_time_s,
+    };
+    let vehicle_classes = match &req.vehicle_classes {
+        Some(c) => c.clone(),
+        None => ctx
+            .fleet
+            .names()
+            .into_iter()
+            .map(|n| VehicleClassBlock {
+                preset: Some(n.to_string()),
+                ..Default::default()
+            })
+            .collect(),
+    };
+    rules::VEHICLE_CLASSES.check(vehicle_classes.len(), &ctx.limits)?;
+    let mut classes = Vec::with_capacity(vehicle_classes.len());
+    for (i, c) in vehicle_classes.iter().enumerate() {
+        let block = VehicleBlock {
+            preset: c.preset.clone(),
+            suspension_scale: c.suspension_scale,
+            damping_scale: c.damping_scale,
+            parameters: c.parameters.clone(),
+        };
+        let prefix = |e: FieldError| FieldError {
+            field: format!("vehicle_classes[{i}].{}", e.field.trim_start_matches("vehicle.")),
+            ..e
+        };
+        let blocks = ModelBlocks {
+            vehicle: &block,
+            road: &req.road,
+            aero: &req.aero,
+            gust: &gust_block,
+            criteria: &req.criteria,
+            solver: &req.solver,
+        };
+        let setup = ModelSetup::resolve(blocks, ctx).map_err(|e| {
+            if e.field.starts_with("vehicle.") {
+                prefix(e)
+            } else {
+                advisory_field(e)
+            }
+        })?;
+        let name = c.name.clone().unwrap_or_else(|| match c.suspension_scale {
+            Some(s) => format!("{} ×{s}", setup.vehicle.preset),
+            None => setup.vehicle.preset.clone(),
+        });
+        // Characters, as the schema's minLength and maxLength count them. A name is a label:
+        // two classes may share one (the table keeps their order).
+        if !(1..=rules::CLASS_NAME_MAX_CHARS).contains(&name.chars().count()) {
+            return Err(FieldError::new(
+                format!("vehicle_classes[{i}].name"),
+                format!("must be 1 to {} characters", rules::CLASS_NAME_MAX_CHARS),
+                None,
+            )
+            .into());
+        }
+        classes.push((name, setup));
+    }
+    Ok(classes)
+}
+
+/// The gust cases of one class of an advisory, band-major: each gust toward each direction.
+fn gust_cases(class: &ModelSetup, gusts_ms: &[f64], directions: &[f64]) -> Vec<GustCase> {
+    gusts_ms
+        .iter()
+        .flat_map(|&gust_ms| {
+            directions.iter().map(move |&d| GustCase {
+                gust_ms,
+                gust: gust_toward(class, d),
+            })
+        })
+        .collect()
+}
+
+/// How many gust cases one class of an advisory runs: bands × directions, a mirror image once
+/// (every class of the fleet is the truck builder's, symmetric about its centre plane).
+pub(crate) fn distinct_cases(plan: &SpeedLimitsPlan) -> usize {
+    let directions = traffic_directions(plan.gust_direction_deg, plan.both_directions);
+    crossing::distinct_case_count(&gust_cases(&plan.classes[0].1, &plan.readings, &directions), true)
+}
+
+/// The gust of a model setup, turned to `direction_deg`.
+fn gust_toward(setup: &ModelSetup, direction_deg: f64) -> Gust {
+    GustSetup {
+        direction_deg,
+        ..setup.gust
+    }
+    .model()
+}
+
+/// Runs a speed-limit plan: per class, every (band, direction) climbs the grid together on
+/// shared road trajectories ([`crossing::safe_speeds`]), classes in parallel.
+pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<SpeedLimitsResponse, ApiError> {
+    let grid = plan.search.grid();
+    let roads = Roads::new(&plan.classes[0].1);
+    let rough = plan.classes[0].1.road.roughness_coefficient_m3 > 0.0;
+    let directions = traffic_directions(plan.gust_direction_deg, plan.both_directions);
+    let design: Vec<f64> = plan
+        .readings
+        .iter()
+        .map(|r| plan.gust_unit.to_ms(*r) * plan.margin.gust_factor)
+        .collect();
+    let n_dirs = directions.len();
+    // Per class: one safe speed per (band, direction), band-major.
+    let safe: Vec<Vec<SafeSpeed>> = plan
+        .classes
+        .par_iter()
+        .map(|(_, class)| {
+            let cases = gust_cases(class, &design, &directions);
+            crossing::safe_speeds(
+                &|r| roads.model(class, r, cancel),
+                &grid,
+                &cases,
+                &plan.sampling,
+                plan.search.method,
+            )
+        })
+        .collect::<Result<_, _>>()?;
+    let top = grid.speed_kmh(grid.len() - 1);
+    let mut table: Vec<GustBandRow> = Vec::with_capacity(design.len());
+    // Each class's posting in the band below, as shown: a limit never rises with the gust
+    // (`model::advisory::never_above_the_band_below`).
+    let mut shown: Vec<Option<Posting>> = vec![None; plan.classes.len()];
+    for (b, &design_gust_ms) in design.iter().enumerate() {
+        let mut limits = Vec::with_capacity(plan.classes.len());
+        for (c, (name, _)) in plan.classes.iter().enumerate() {
+            let assessed: Vec<DirectionAssessment> = directions
+                .iter()
+                .enumerate()
+                .map(|(d, &dir)| {
+                    let a = &safe[c][b * n_dirs + d];
+                    let binding_speed_kmh = a.binding.as_ref().map(|e| e.vehicle_speed_kmh);
+                    DirectionAssessment {
+                        gust_direction_deg: dir,
+                        binding_speed_kmh,
+                        accident_type: a.binding.as_ref().and_then(CrossingEstimate::dominant_type),
+                        safe_speed_kmh: a.safe_speed_kmh,
+                        example: roads.example(a.binding.as_ref().and_then(|e| e.first_accident)),
+                        crossings: a.binding.clone(),
+                        posting: post_limit(
+                            binding_speed_kmh,
+                            a.safe_speed_kmh,
+                            top,
+                            plan.margin.speed_margin_kmh,
+                            &plan.signage,
+                        ),
+                    }
+                })
+                .collect();
+            let postings: Vec<Posting> = assessed.iter().map(|a| a.posting).collect();
+            let binding = assessed[binding_direction(&postings).unwrap_or(0)].clone();
+            let below = shown[c];
+            let (posting, tightened_by_lower_band) = never_above_the_band_below(binding.posting, below.as_ref());
+            shown[c] = Some(posting);
+            limits.push(ClassLimit {
+                class: name.clone(),
+                status: posting.status,
+                limit: posting.limit,
+                limit_kmh: posting.limit_kmh,
+                binding_accident_type: binding.accident_type,
+                binding_speed_kmh: binding.binding_speed_kmh,
+                binding_gust_direction_deg: binding.gust_direction_deg,
+                binding_crossings: binding.crossings,
+                binding_example: binding.example,
+                tightened_by_lower_band,
+                directions: assessed,
+            });
+        }
+        table.push(GustBandRow {
+            gust_above: (b > 0).then(|| plan.readings[b - 1]),
+            gust_up_to: plan.readings[b],
+            design_gust_ms,
+            limits,
+        });
+    }
+    Ok(SpeedLimitsResponse {
+        gust_unit: plan.gust_unit,
+        gust_direction_deg: plan.gust_direction_deg,
+        both_directions: plan.both_directions,
+        margin: plan.margin,
+        sampling: rough.then_some(plan.sampling),
+        signage: plan.signage,
+        table,
+        classes: plan
+            .classes
+            .iter()
+            .map(|(name, model)| ClassSetup {
+                name: name.clone(),
+                model: model.clone(),
+            })
+            .collect(),
+        search: plan.search,
+    })
+}

@@ -1,0 +1,53 @@
+//! The three operations, each split into a validation that yields a plan and a run of the plan.
+//!
+//! A plan is fully resolved (every default filled in), so its canonical JSON
+//! ([`Plan::canonical_key`]) identifies the answer: the service caches on it.
+//!
+//! One file per operation; this module holds what they share.
+
+mod accident_speed;
+mod simulate;
+mod sweep;
+
+pub use accident_speed::{AccidentSpeedPlan, plan_accident_speed, run_accident_speed};
+pub use simulate::{SimulatePlan, plan_simulate, run_simulate};
+pub use sweep::{SweepPlan, plan_sweep, run_sweep};
+
+use serde::Serialize;
+
+use super::error::FieldError;
+use super::rules;
+use super::setup::{ModelSetup, SearchSetup};
+use crate::model::accident::SearchMethod;
+
+/// A validated request: what runs and what identifies its answer.
+pub trait Plan: Serialize {
+    /// The canonical form of every input that changes the answer.
+    fn canonical_key(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// The worst-case work of running the plan ([`crate::model::cost`]; each operation's in
+    /// [`super::budget`]).
+    fn work(&self) -> crate::model::cost::Work;
+
+    /// The request fields that make the work large, with their values, the most direct first.
+    fn large_by(&self) -> Vec<super::budget::Dimension>;
+}
+
+/// Checks a gust speed (m/s) named `field`.
+pub(crate) fn gust(field: &str, value: f64) -> Result<f64, FieldError> {
+    rules::GUST_SPEED_MS.check_as(field, value, &super::Limits::default())
+}
+
+/// Refuses a bisection on a rough road.
+pub(crate) fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str) -> Result<(), FieldError> {
+    if search.method == SearchMethod::Bisect && setup.road.roughness_coefficient_m3 > 0.0 {
+        return Err(FieldError::new(
+            field,
+            "bisect is valid only on a smooth road: on a rough road the outcome is not monotonic in speed and a bisection can skip the lowest accident speed",
+            Some("climb or auto on a rough road".into()),
+        ));
+    }
+    Ok(())
+}
