@@ -1,0 +1,328 @@
+//! Assembly of a [`Vehicle`] into mass, damping and stiffness matrices and the road coupling,
+//! by the element method of SPEC §3.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::*;
+use crate::model::error::ModelError;
+
+/// The indices, in the reduced DOF vector, of the main body's five motions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BodyDofs {
+    pub heave: Option<usize>,
+    pub sway: Option<usize>,
+    pub roll: Option<usize>,
+    pub pitch: Option<usize>,
+    pub yaw: Option<usize>,
+}
+
+/// A contact point after assembly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AssembledContact {
+    /// Reduced DOF index of the tyre's lateral motion (where the sideslip damping acts).
+    pub sideslip_dof: usize,
+    /// Longitudinal position relative to the centre of gravity (m).
+    pub x_m: f64,
+    /// Lateral position (m, + to the left).
+    pub y_m: f64,
+    /// `B` row of the support element in reduced DOFs (its elongation is `b·u + ρ·z_c`).
+    pub support_b: Vec<(usize, f64)>,
+    /// `ρ`, the coefficient of the road height in the support element's elongation.
+    pub support_road: f64,
+    pub support_k: f64,
+    pub support_c: f64,
+    /// Static share of the weight carried by this tyre, `FG_i` (N), from static equilibrium.
+    pub static_load_n: f64,
+}
+
+impl AssembledContact {
+    /// Vertical contact force (N), SPEC §4: the static share minus the force in the tyre's
+    /// vertical spring–damper, all displacements measured from static equilibrium.
+    #[inline]
+    pub fn force_n(&self, u: &[f64], v: &[f64], zc_m: f64, zc_rate_ms: f64) -> f64 {
+        let mut d = self.support_road * zc_m;
+        let mut dd = self.support_road * zc_rate_ms;
+        for &(i, b) in &self.support_b {
+            d += b * u[i];
+            dd += b * v[i];
+        }
+        self.static_load_n - self.support_k * d - self.support_c * dd
+    }
+}
+
+/// The assembled equations of motion `M ü + C u̇ + K u = F_wind + R_K z_c + R_C ż_c`.
+#[derive(Debug, Clone)]
+pub struct AssembledSystem {
+    /// DOF names with units, e.g. `y_v_m`, `phi_v_rad`, `y_s_front_m`.
+    pub dof_names: Vec<String>,
+    /// Whether each DOF is of the vertical family (for mode classification).
+    pub dof_vertical: Vec<bool>,
+    pub mass: DMatrix<f64>,
+    pub damping: DMatrix<f64>,
+    pub stiffness: DMatrix<f64>,
+    /// Road coupling: column `i` gives the generalised force per metre of road height at
+    /// contact `i`.
+    pub road_stiffness: DMatrix<f64>,
+    /// Road coupling: column `i` gives the generalised force per m/s of road-height rate.
+    pub road_damping: DMatrix<f64>,
+    pub contacts: Vec<AssembledContact>,
+    pub body: BodyDofs,
+}
+
+impl AssembledSystem {
+    /// Number of DOFs after the constraints are applied.
+    pub fn dofs(&self) -> usize {
+        self.mass.nrows()
+    }
+}
+
+impl Vehicle {
+    /// Assembles the matrices from the elements (SPEC §3).
+    pub fn assemble(&self) -> Result<AssembledSystem, ModelError> {
+        // 1. Full DOF list: one per (body, motion).
+        let mut full: Vec<(usize, Motion)> = Vec::new();
+        for (b, body) in self.bodies.iter().enumerate() {
+            for &m in &body.motions {
+                if full.contains(&(b, m)) {
+                    return Err(ModelError::InvalidVehicle(format!(
+                        "body {} lists motion {:?} twice",
+                        body.symbol, m
+                    )));
+                }
+                full.push((b, m));
+            }
+        }
+        let find = |b: usize, m: Motion| full.iter().position(|&x| x == (b, m));
+
+        // 2. Constraints: every member of a group maps to one reduced DOF.
+        let mut reduced_of: Vec<Option<usize>> = vec![None; full.len()];
+        let mut names: Vec<String> = Vec::new();
+        let mut vertical: Vec<bool> = Vec::new();
+        let mut constraint_of: Vec<Option<usize>> = vec![None; full.len()];
+        for (ci, c) in self.constraints.iter().enumerate() {
+            if c.members.len() < 2 {
+                return Err(ModelError::InvalidVehicle(format!(
+                    "constraint {} needs at least two members",
+                    c.name
+                )));
+            }
+            for &(b, m) in &c.members {
+                let i = find(b, m).ok_or_else(|| {
+                    ModelError::InvalidVehicle(format!(
+                        "constraint {} names a motion {:?} of body {} that is not a DOF",
+                        c.name, m, b
+                    ))
+                })?;
+                if constraint_of[i].is_some() {
+                    return Err(ModelError::InvalidVehicle(format!(
+                        "a DOF is in two constraints ({})",
+                        c.name
+                    )));
+                }
+                constraint_of[i] = Some(ci);
+            }
+        }
+        let mut constraint_dof: Vec<Option<usize>> = vec![None; self.constraints.len()];
+        for (i, &(b, m)) in full.iter().enumerate() {
+            match constraint_of[i] {
+                Some(ci) => {
+                    if let Some(r) = constraint_dof[ci] {
+                        reduced_of[i] = Some(r);
+                    } else {
+                        let r = names.len();
+                        constraint_dof[ci] = Some(r);
+                        reduced_of[i] = Some(r);
+                        names.push(format!("{}_{}", self.constraints[ci].name, m.unit()));
+                        vertical.push(m.is_vertical());
+                    }
+                }
+                None => {
+                    reduced_of[i] = Some(names.len());
+                    names.push(format!("{}_{}_{}", m.symbol(), self.bodies[b].symbol, m.unit()));
+                    vertical.push(m.is_vertical());
+                }
+            }
+        }
+        let reduced: Vec<usize> = reduced_of.into_iter().map(|r| r.unwrap_or(0)).collect();
+        let n = names.len();
+        let nc = self.contacts.len();
+
+        // 3. Mass matrix: a merged DOF carries the inertia of all its members (SPEC §3).
+        let mut mass = DMatrix::zeros(n, n);
+        for (i, &(b, m)) in full.iter().enumerate() {
+            mass[(reduced[i], reduced[i])] += self.bodies[b].inertia(m);
+        }
+
+        // 4. Elements.
+        let mut stiffness = DMatrix::zeros(n, n);
+        let mut damping = DMatrix::zeros(n, n);
+        let mut road_stiffness = DMatrix::zeros(n, nc);
+        let mut road_damping = DMatrix::zeros(n, nc);
+        // Each element's sparse B row and its road term (contact, ρ).
+        type ElementRow = (Vec<(usize, f64)>, Option<(usize, f64)>);
+        let mut rows: Vec<ElementRow> = Vec::new();
+        for e in &self.elements {
+            let mut b = vec![0.0; n];
+            let mut road: Option<(usize, f64)> = None;
+            for (anchor, sign) in [(&e.from, 1.0), (&e.to, -1.0)] {
+                match *anchor {
+                    Anchor::Body { body, point_m } => {
+                        if body >= self.bodies.len() {
+                            return Err(ModelError::InvalidVehicle(format!(
+                                "element {} names body {body}, which does not exist",
+                                e.name
+                            )));
+                        }
+                        let [x, y, z] = point_m;
+                        // Point displacement along the axis, SPEC §2.
+                        let terms: &[(Motion, f64)] = match e.axis {
+                            Axis::Vertical => &[(Motion::Heave, 1.0), (Motion::Roll, y), (Motion::Pitch, -x)],
+                            Axis::Lateral => &[(Motion::Sway, 1.0), (Motion::Roll, -z), (Motion::Yaw, x)],
+                        };
+                        for &(m, coef) in terms {
+                            if let Some(i) = find(body, m) {
+                                b[reduced[i]] += sign * coef;
+                            }
+                        }
+                    }
+                    Anchor::Road { contact } => {
+                        if e.axis != Axis::Vertical || contact >= nc {
+                            return Err(ModelError::InvalidVehicle(format!(
+                                "element {} must be vertical to end on the road under an existing contact",
+                                e.name
+                            )));
+                        }
+                        road = Some((contact, sign));
+                    }
+                }
+            }
+            let (k, c) = (e.stiffness_n_per_m, e.damping_ns_per_m);
+            for i in 0..n {
+                if b[i] == 0.0 {
+                    continue;
+                }
+                for j in 0..n {
+                    stiffness[(i, j)] += k * b[i] * b[j];
+                    damping[(i, j)] += c * b[i] * b[j];
+                }
+                if let Some((ci, rho)) = road {
+                    road_stiffness[(i, ci)] -= k * b[i] * rho;
+                    road_damping[(i, ci)] -= c * b[i] * rho;
+                }
+            }
+            let sparse: Vec<(usize, f64)> = b
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| **v != 0.0)
+                .map(|(i, v)| (i, *v))
+                .collect();
+            rows.push((sparse, road));
+        }
+
+        // 5. Contacts.
+        let mut contacts = Vec::with_capacity(nc);
+        for (ci, c) in self.contacts.iter().enumerate() {
+            let sway = find(c.tyre_body, Motion::Sway)
+                .ok_or_else(|| ModelError::InvalidVehicle(format!("contact {ci}: its tyre body has no sway DOF")))?;
+            let e = self
+                .elements
+                .get(c.support_element)
+                .ok_or_else(|| ModelError::InvalidVehicle(format!("contact {ci}: support element does not exist")))?;
+            let (b, road) = &rows[c.support_element];
+            let rho = match road {
+                Some((rc, rho)) if *rc == ci => *rho,
+                _ => {
+                    return Err(ModelError::InvalidVehicle(format!(
+                        "contact {ci}: its support element {} does not end on the road under it",
+                        e.name
+                    )));
+                }
+            };
+            contacts.push(AssembledContact {
+                sideslip_dof: reduced[sway],
+                x_m: c.x_m,
+                y_m: c.y_m,
+                support_b: b.clone(),
+                support_road: rho,
+                support_k: e.stiffness_n_per_m,
+                support_c: e.damping_ns_per_m,
+                static_load_n: 0.0,
+            });
+        }
+
+        let body = |m| find(self.main_body, m).map(|i| reduced[i]);
+        let mut system = AssembledSystem {
+            dof_names: names,
+            dof_vertical: vertical,
+            mass,
+            damping,
+            stiffness,
+            road_stiffness,
+            road_damping,
+            contacts,
+            body: BodyDofs {
+                heave: body(Motion::Heave),
+                sway: body(Motion::Sway),
+                roll: body(Motion::Roll),
+                pitch: body(Motion::Pitch),
+                yaw: body(Motion::Yaw),
+            },
+        };
+        self.static_loads(&mut system, &full, &reduced)?;
+        Ok(system)
+    }
+
+    /// Static contact loads `FG_i` from equilibrium under gravity, with the tyres held
+    /// laterally (SPEC §4 gives the closed form for the paper's truck: 21.58 and 15.21 kN).
+    fn static_loads(
+        &self,
+        system: &mut AssembledSystem,
+        full: &[(usize, Motion)],
+        reduced: &[usize],
+    ) -> Result<(), ModelError> {
+        let n = system.dofs();
+        let mut gravity = DVector::zeros(n);
+        for (i, &(b, m)) in full.iter().enumerate() {
+            if m == Motion::Heave {
+                gravity[reduced[i]] -= self.bodies[b].mass_kg * self.gravity_ms2;
+            }
+        }
+        let keep = system.free_dofs_with_tyres_held();
+        let k = system.stiffness.select_rows(&keep).select_columns(&keep);
+        let g = gravity.select_rows(&keep);
+        let lu = k.lu();
+        let us = lu.solve(&g).ok_or_else(|| {
+            ModelError::InvalidVehicle(
+                "the vehicle has no static equilibrium (its stiffness matrix is singular)".into(),
+            )
+        })?;
+        let mut u = vec![0.0; n];
+        for (r, &i) in keep.iter().enumerate() {
+            u[i] = us[r];
+        }
+        let zero = vec![0.0; n];
+        for (ci, c) in system.contacts.iter_mut().enumerate() {
+            // A tyre without a heave DOF puts its own weight straight onto the road.
+            let tyre = &self.bodies[self.contacts[ci].tyre_body];
+            let own = if tyre.motions.contains(&Motion::Heave) {
+                0.0
+            } else {
+                tyre.mass_kg * self.gravity_ms2
+            };
+            // With no static share yet, `force_n` is minus the support spring's force at the
+            // static deflection: the load the tyre carries.
+            c.static_load_n = 0.0;
+            c.static_load_n = c.force_n(&u, &zero, 0.0, 0.0) + own;
+        }
+        Ok(())
+    }
+}
+
+impl AssembledSystem {
+    /// The DOFs that stay free when every tyre is held laterally (`Yci = 0`).
+    pub fn free_dofs_with_tyres_held(&self) -> Vec<usize> {
+        (0..self.dofs())
+            .filter(|i| !self.contacts.iter().any(|c| c.sideslip_dof == *i))
+            .collect()
+    }
+}

@@ -1,0 +1,280 @@
+//! The paper's two-axle truck (Xu & Guo 2003, Table 1; SPEC §2): its parameters and the
+//! builder that makes a [`Vehicle`] of them.
+
+use serde::{Deserialize, Serialize};
+
+use super::*;
+use crate::model::error::ModelError;
+
+/// The paper's truck parameters (Xu & Guo 2003, Table 1; SPEC §2), in SI units.
+///
+/// Every field can be overridden by name in a request (`vehicle.parameters`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TruckParameters {
+    /// Full length L (m); reported only (drag is not a DOF).
+    pub full_length_m: f64,
+    /// Body mass Mv (kg).
+    pub body_mass_kg: f64,
+    /// Body pitch inertia Jyv (kg·m²).
+    pub body_pitch_inertia_kgm2: f64,
+    /// Body roll inertia Jxv (kg·m²).
+    pub body_roll_inertia_kgm2: f64,
+    /// Body yaw inertia Jzv (kg·m²).
+    pub body_yaw_inertia_kgm2: f64,
+    /// Front axle-body mass Ms1 = Ms3 (kg, each side).
+    pub front_axle_body_mass_kg: f64,
+    /// Rear axle-body mass Ms2 = Ms4 (kg, each side).
+    pub rear_axle_body_mass_kg: f64,
+    /// Tyre mass Mc (kg); the paper's tyres are massless.
+    pub tyre_mass_kg: f64,
+    /// Upper vertical spring Kuz (N/m, each corner).
+    pub upper_vertical_stiffness_n_per_m: f64,
+    /// Upper lateral spring Kuy (N/m, each corner).
+    pub upper_lateral_stiffness_n_per_m: f64,
+    /// Upper vertical and lateral damper, front (N·s/m).
+    pub upper_damping_front_ns_per_m: f64,
+    /// Upper vertical and lateral damper, rear (N·s/m).
+    pub upper_damping_rear_ns_per_m: f64,
+    /// Tyre vertical spring Klz (N/m).
+    pub tyre_vertical_stiffness_n_per_m: f64,
+    /// Tyre lateral spring Kly (N/m).
+    pub tyre_lateral_stiffness_n_per_m: f64,
+    /// Tyre vertical and lateral damper Clz = Cly (N·s/m).
+    pub tyre_damping_ns_per_m: f64,
+    /// Aerodynamic reference area Af (m²).
+    pub reference_area_m2: f64,
+    /// Aerodynamic reference height hv (m).
+    pub reference_height_m: f64,
+    /// L1, front axle ahead of the centre of gravity (m).
+    pub front_axle_to_cg_m: f64,
+    /// L2, rear axle behind the centre of gravity (m).
+    pub rear_axle_to_cg_m: f64,
+    /// b1, half the track (m).
+    pub half_track_m: f64,
+    /// h1, lateral suspension below the centre of gravity (m).
+    pub lateral_suspension_below_cg_m: f64,
+    /// Sideslip coefficient m of the tyre–road contact (SPEC §4, §7; the paper does not print it).
+    pub sideslip_coefficient: f64,
+    /// Gravitational acceleration g (m/s²).
+    pub gravity_ms2: f64,
+}
+
+impl Default for TruckParameters {
+    fn default() -> Self {
+        Self {
+            full_length_m: 13.45,
+            body_mass_kg: 4480.0,
+            body_pitch_inertia_kgm2: 5516.0,
+            body_roll_inertia_kgm2: 1349.0,
+            body_yaw_inertia_kgm2: 100_000.0,
+            front_axle_body_mass_kg: 800.0,
+            rear_axle_body_mass_kg: 710.0,
+            tyre_mass_kg: 0.0,
+            upper_vertical_stiffness_n_per_m: 399e3,
+            upper_lateral_stiffness_n_per_m: 299e3,
+            upper_damping_front_ns_per_m: 23.21e3,
+            upper_damping_rear_ns_per_m: 5.18e3,
+            tyre_vertical_stiffness_n_per_m: 351e3,
+            tyre_lateral_stiffness_n_per_m: 121e3,
+            tyre_damping_ns_per_m: 0.80e3,
+            reference_area_m2: 10.5,
+            reference_height_m: 1.5,
+            front_axle_to_cg_m: 3.0,
+            rear_axle_to_cg_m: 5.0,
+            half_track_m: 1.1,
+            lateral_suspension_below_cg_m: 0.8,
+            sideslip_coefficient: 1.0,
+            gravity_ms2: 9.81,
+        }
+    }
+}
+
+/// Builds the paper's two-axle truck as data (SPEC §2–§3).
+///
+/// ```
+/// use gustlimit::model::vehicle::TruckBuilder;
+/// let truck = TruckBuilder::new().suspension_scale(100.0).build().unwrap();
+/// assert_eq!(truck.assemble().unwrap().dofs(), 15);
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct TruckBuilder {
+    parameters: TruckParameters,
+    suspension_scale: Option<f64>,
+    damping_scale: Option<f64>,
+}
+
+impl TruckBuilder {
+    /// The paper's truck with Table 1 parameters and normal suspension (system No. 4).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Replaces all parameters.
+    pub fn parameters(mut self, parameters: TruckParameters) -> Self {
+        self.parameters = parameters;
+        self
+    }
+
+    /// Multiplies every spring stiffness, upper and lower (the paper's systems No. 1–5 use 100,
+    /// 10, 2, 1, 0.5).
+    pub fn suspension_scale(mut self, scale: f64) -> Self {
+        self.suspension_scale = Some(scale);
+        self
+    }
+
+    /// Multiplies every damping coefficient, upper and lower; defaults to the suspension scale.
+    /// The tyre sideslip term is never scaled (SPEC §4).
+    pub fn damping_scale(mut self, scale: f64) -> Self {
+        self.damping_scale = Some(scale);
+        self
+    }
+
+    /// The stiffness scale in force.
+    pub fn stiffness_scale_value(&self) -> f64 {
+        self.suspension_scale.unwrap_or(1.0)
+    }
+
+    /// The damping scale in force (the suspension scale unless set).
+    pub fn damping_scale_value(&self) -> f64 {
+        self.damping_scale.unwrap_or(self.stiffness_scale_value())
+    }
+
+    /// Lays out the bodies, elements, contacts and constraints.
+    pub fn build(&self) -> Result<Vehicle, ModelError> {
+        let p = &self.parameters;
+        let ks = self.stiffness_scale_value();
+        let cs = self.damping_scale_value();
+        let mut bodies = vec![Body {
+            symbol: "v".into(),
+            mass_kg: p.body_mass_kg,
+            roll_inertia_kgm2: p.body_roll_inertia_kgm2,
+            pitch_inertia_kgm2: p.body_pitch_inertia_kgm2,
+            yaw_inertia_kgm2: p.body_yaw_inertia_kgm2,
+            motions: vec![Motion::Heave, Motion::Sway, Motion::Pitch, Motion::Roll, Motion::Yaw],
+        }];
+        let mut elements = Vec::new();
+        let mut contacts = Vec::new();
+        // Corners 1..4: 1 front windward, 2 rear windward, 3 front leeward, 4 rear leeward.
+        for corner in 1..=4usize {
+            let front = corner == 1 || corner == 3;
+            let side = if corner <= 2 { -1.0 } else { 1.0 };
+            let x = if front {
+                p.front_axle_to_cg_m
+            } else {
+                -p.rear_axle_to_cg_m
+            };
+            let y = side * p.half_track_m;
+            let axle = bodies.len();
+            bodies.push(Body {
+                symbol: format!("s{corner}"),
+                mass_kg: if front {
+                    p.front_axle_body_mass_kg
+                } else {
+                    p.rear_axle_body_mass_kg
+                },
+                roll_inertia_kgm2: 0.0,
+                pitch_inertia_kgm2: 0.0,
+                yaw_inertia_kgm2: 0.0,
+                motions: vec![Motion::Heave, Motion::Sway],
+            });
+            let tyre = bodies.len();
+            bodies.push(Body {
+                symbol: format!("c{corner}"),
+                mass_kg: p.tyre_mass_kg,
+                roll_inertia_kgm2: 0.0,
+                pitch_inertia_kgm2: 0.0,
+                yaw_inertia_kgm2: 0.0,
+                motions: vec![Motion::Sway],
+            });
+            let upper_c = if front {
+                p.upper_damping_front_ns_per_m
+            } else {
+                p.upper_damping_rear_ns_per_m
+            };
+            let on_axle = Anchor::Body {
+                body: axle,
+                point_m: [0.0, 0.0, 0.0],
+            };
+            elements.push(Element {
+                name: format!("upper_vertical_{corner}"),
+                group: ElementGroup::Upper,
+                axis: Axis::Vertical,
+                from: Anchor::Body {
+                    body: 0,
+                    point_m: [x, y, 0.0],
+                },
+                to: on_axle.clone(),
+                stiffness_n_per_m: ks * p.upper_vertical_stiffness_n_per_m,
+                damping_ns_per_m: cs * upper_c,
+            });
+            elements.push(Element {
+                name: format!("upper_lateral_{corner}"),
+                group: ElementGroup::Upper,
+                axis: Axis::Lateral,
+                from: Anchor::Body {
+                    body: 0,
+                    point_m: [x, y, -p.lateral_suspension_below_cg_m],
+                },
+                to: on_axle.clone(),
+                stiffness_n_per_m: ks * p.upper_lateral_stiffness_n_per_m,
+                damping_ns_per_m: cs * upper_c,
+            });
+            let support = elements.len();
+            elements.push(Element {
+                name: format!("tyre_vertical_{corner}"),
+                group: ElementGroup::Lower,
+                axis: Axis::Vertical,
+                from: on_axle.clone(),
+                to: Anchor::Road {
+                    contact: contacts.len(),
+                },
+                stiffness_n_per_m: ks * p.tyre_vertical_stiffness_n_per_m,
+                damping_ns_per_m: cs * p.tyre_damping_ns_per_m,
+            });
+            elements.push(Element {
+                name: format!("tyre_lateral_{corner}"),
+                group: ElementGroup::Lower,
+                axis: Axis::Lateral,
+                from: on_axle,
+                to: Anchor::Body {
+                    body: tyre,
+                    point_m: [0.0, 0.0, 0.0],
+                },
+                stiffness_n_per_m: ks * p.tyre_lateral_stiffness_n_per_m,
+                damping_ns_per_m: cs * p.tyre_damping_ns_per_m,
+            });
+            contacts.push(ContactPoint {
+                tyre_body: tyre,
+                x_m: x,
+                y_m: y,
+                support_element: support,
+            });
+        }
+        // The rigid rod of each axle: the two axle bodies sway as one (SPEC §3). Axle bodies
+        // of corner i sit at body index 2i − 1.
+        let axle_body = |corner: usize| 2 * corner - 1;
+        let constraints = vec![
+            Constraint {
+                name: "y_s_front".into(),
+                members: vec![(axle_body(1), Motion::Sway), (axle_body(3), Motion::Sway)],
+            },
+            Constraint {
+                name: "y_s_rear".into(),
+                members: vec![(axle_body(2), Motion::Sway), (axle_body(4), Motion::Sway)],
+            },
+        ];
+        Ok(Vehicle {
+            bodies,
+            elements,
+            contacts,
+            constraints,
+            main_body: 0,
+            sideslip_coefficient: p.sideslip_coefficient,
+            reference_area_m2: p.reference_area_m2,
+            reference_height_m: p.reference_height_m,
+            gravity_ms2: p.gravity_ms2,
+            mirror_symmetric: true,
+        })
+    }
+}
