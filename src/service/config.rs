@@ -277,7 +277,10 @@ mod tests {
             jail.set_env("GUSTLIMIT_LOG__FORMAT", "xml");
             // The key is named (as the environment spells it) and the allowed values.
             let e = Config::load(None).unwrap_err().to_lowercase();
-            assert!(e.contains("log.format") && e.contains("text") && e.contains("json"), "{e}");
+            assert!(
+                e.contains("log.format") && e.contains("text") && e.contains("json"),
+                "{e}"
+            );
             jail.set_env("GUSTLIMIT_LOG__FORMAT", "json");
             jail.set_env("GUSTLIMIT_SERVER__COLOUR", "red");
             assert!(Config::load(None).is_err(), "unknown keys are refused");
