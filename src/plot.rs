@@ -93,13 +93,25 @@ fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// A chart that plotters could not draw. Its errors are generic over the backend's, so the
+/// message is what is kept.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the chart could not be drawn: {0}")]
+pub struct DrawError(pub String);
+
+impl DrawError {
+    fn of(e: impl std::fmt::Display) -> Self {
+        DrawError(e.to_string())
+    }
+}
+
 impl Chart {
     /// Renders the chart as an SVG document.
-    pub fn to_svg(&self, width: u32, height: u32) -> Result<String, String> {
+    pub fn to_svg(&self, width: u32, height: u32) -> Result<String, DrawError> {
         stack_svg(std::slice::from_ref(self), width, height)
     }
 
-    fn draw(&self, area: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String> {
+    fn draw(&self, area: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), DrawError> {
         let (x0, x1) = bounds(
             self.lines
                 .iter()
@@ -120,7 +132,7 @@ impl Chart {
             .x_label_area_size(42)
             .y_label_area_size(64)
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?;
+            .map_err(DrawError::of)?;
         chart
             .configure_mesh()
             .x_desc(&self.x_label)
@@ -129,7 +141,7 @@ impl Chart {
             .y_label_formatter(&tick)
             .light_line_style(WHITE.mix(0.0))
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(DrawError::of)?;
         for (k, (x, label)) in self.x_markers.iter().enumerate() {
             let style = if self.highlight_x_marker == Some(k) {
                 RGBColor(200, 0, 0).stroke_width(2)
@@ -138,7 +150,7 @@ impl Chart {
             };
             chart
                 .draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 4, 4, style))
-                .map_err(|e| e.to_string())?
+                .map_err(DrawError::of)?
                 .label(label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
         }
@@ -146,7 +158,7 @@ impl Chart {
             let style = RGBColor(120, 120, 120).stroke_width(1);
             let series = chart
                 .draw_series(DashedLineSeries::new(vec![(x0, *y), (x1, *y)], 8, 4, style))
-                .map_err(|e| e.to_string())?;
+                .map_err(DrawError::of)?;
             // A marker with no label (the second of a ± pair) stays out of the legend.
             if !label.is_empty() {
                 series
@@ -162,7 +174,7 @@ impl Chart {
             } else {
                 chart.draw_series(LineSeries::new(line.points.clone(), style))
             };
-            let series = series.map_err(|e| e.to_string())?;
+            let series = series.map_err(DrawError::of)?;
             // A line with no label (the second bound of an interval) stays out of the legend.
             if !line.label.is_empty() {
                 series
@@ -174,24 +186,24 @@ impl Chart {
             let style = color.stroke_width(2);
             chart
                 .draw_series(at(MarkShape::Circle).map(|p| Circle::new(p, 5, style)))
-                .map_err(|e| e.to_string())?;
+                .map_err(DrawError::of)?;
             chart
                 .draw_series(at(MarkShape::Triangle).map(|p| TriangleMarker::new(p, 6, style)))
-                .map_err(|e| e.to_string())?;
+                .map_err(DrawError::of)?;
             chart
                 .draw_series(at(MarkShape::Cross).map(|p| Cross::new(p, 5, style)))
-                .map_err(|e| e.to_string())?;
+                .map_err(DrawError::of)?;
             chart
                 .draw_series(
                     at(MarkShape::Square).map(|p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style)),
                 )
-                .map_err(|e| e.to_string())?;
+                .map_err(DrawError::of)?;
         }
         for (shape, label) in &self.mark_legend {
             // An empty series that only carries the legend entry.
             let entry = chart
                 .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-                .map_err(|e| e.to_string())?
+                .map_err(DrawError::of)?
                 .label(label.clone());
             let style = BLACK.stroke_width(2);
             match shape {
@@ -214,23 +226,23 @@ impl Chart {
                 Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
             })
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(DrawError::of)?;
         Ok(())
     }
 }
 
 /// Renders charts stacked top to bottom in one SVG document, each `panel_height` high.
-pub fn stack_svg(charts: &[Chart], width: u32, panel_height: u32) -> Result<String, String> {
+pub fn stack_svg(charts: &[Chart], width: u32, panel_height: u32) -> Result<String, DrawError> {
     let mut svg = String::new();
     {
         let height = panel_height * charts.len().max(1) as u32;
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE).map_err(DrawError::of)?;
         let panels = root.split_evenly((charts.len().max(1), 1));
         for (chart, panel) in charts.iter().zip(&panels) {
             chart.draw(panel)?;
         }
-        root.present().map_err(|e| e.to_string())?;
+        root.present().map_err(DrawError::of)?;
     }
     Ok(svg)
 }

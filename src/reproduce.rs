@@ -4,7 +4,6 @@
 //! Everything in them is computed here; the paper's figures quoted beside ours are those that
 //! SPEC §9 gives (Xu & Guo 2003, Tables 1–3 and Figs. 5–8).
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
@@ -13,12 +12,57 @@ use crate::api::request::{
     AeroBlock, CriteriaBlock, GustBlock, ModelBlocks, RoadBlock, RoadClassName, SolverBlock, VehicleBlock,
 };
 use crate::api::setup::{Context, ModelSetup};
+use crate::model::ModelError;
 use crate::model::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use crate::model::aero::Convention;
 use crate::model::road::RoadClass;
-use crate::model::simulate::{Model, Recording, Simulation};
+use crate::model::simulate::{Histories, Model, Recording, Simulation};
 use crate::model::vehicle::natural_frequencies;
-use crate::plot::{Chart, Line};
+use crate::plot::{Chart, DrawError, Line};
+
+/// Appends one line to the document. (`writeln!` into a `String` cannot fail, but its result
+/// would have to be ignored at every call.)
+macro_rules! put {
+    ($md:expr, $($arg:tt)*) => {{
+        $md.push_str(&format!($($arg)*));
+        $md.push('\n');
+    }};
+}
+
+/// Why the reproduction document could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReproduceError {
+    #[error("writing {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    Draw(#[from] DrawError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A figure asks for a series the model's histories do not have.
+    #[error("the model's histories have no series `{0}`")]
+    NoSeries(String),
+}
+
+/// Writes `contents` to `path`, naming the path on failure.
+fn write_file(path: PathBuf, contents: impl AsRef<[u8]>) -> Result<(), ReproduceError> {
+    std::fs::write(&path, contents).map_err(|source| ReproduceError::Io { path, source })
+}
+
+/// A DOF's history by its name (`y_v_m`, …) or a tyre's vertical contact force (`fv1` … `fv4`),
+/// refused rather than replaced when the model has no such series.
+fn series<'a>(h: &'a Histories, name: &str) -> Result<&'a [f64], ReproduceError> {
+    let missing = || ReproduceError::NoSeries(name.to_string());
+    if let Some(tyre) = name.strip_prefix("fv") {
+        let i = tyre
+            .parse::<usize>()
+            .ok()
+            .and_then(|t| t.checked_sub(1))
+            .ok_or_else(missing)?;
+        return h.contact_forces_kn.get(i).map(Vec::as_slice).ok_or_else(missing);
+    }
+    let j = h.dof_names.iter().position(|n| n == name).ok_or_else(missing)?;
+    Ok(&h.dofs[j])
+}
 
 /// The paper's suspension systems No. 1–5.
 pub const SUSPENSION_SCALES: [f64; 5] = [100.0, 10.0, 2.0, 1.0, 0.5];
@@ -101,18 +145,17 @@ fn mean_sd(values: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-fn history_chart(title: &str, y_label: &str, sims: &[(&str, &Simulation)], series: &[(&str, &str, f64)]) -> Chart {
+fn history_chart(
+    title: &str,
+    y_label: &str,
+    sims: &[(&str, &Simulation)],
+    wanted: &[(&str, &str, f64)],
+) -> Result<Chart, ReproduceError> {
     let mut lines = Vec::new();
     for (tag, sim) in sims {
         let h = &sim.histories;
-        for (k, (name, label, scale)) in series.iter().enumerate() {
-            let values: Vec<f64> = if let Some(tyre) = name.strip_prefix("fv") {
-                let i: usize = tyre.parse::<usize>().unwrap_or(1) - 1;
-                h.contact_forces_kn[i].clone()
-            } else {
-                let j = h.dof_names.iter().position(|n| n == name).unwrap_or(0);
-                h.dofs[j].clone()
-            };
+        for (k, (name, label, scale)) in wanted.iter().enumerate() {
+            let values = series(h, name)?;
             lines.push(Line {
                 label: format!("{label} ({tag})"),
                 points: h.time_s.iter().zip(values).map(|(t, v)| (*t, v * scale)).collect(),
@@ -122,7 +165,7 @@ fn history_chart(title: &str, y_label: &str, sims: &[(&str, &Simulation)], serie
             });
         }
     }
-    Chart {
+    Ok(Chart {
         title: title.into(),
         x_label: "time after gust entry (s)".into(),
         y_label: y_label.into(),
@@ -130,41 +173,42 @@ fn history_chart(title: &str, y_label: &str, sims: &[(&str, &Simulation)], serie
         x_markers: vec![(0.0, "gust entry".into())],
         y_markers: vec![],
         ..Default::default()
-    }
+    })
 }
 
 /// Computes everything and writes the document; returns its path.
-pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
+pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
     let figures = out.join("figures");
-    std::fs::create_dir_all(&figures).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&figures).map_err(|source| ReproduceError::Io {
+        path: figures.clone(),
+        source,
+    })?;
     let mut md = String::new();
     let conventions = [Convention::Physical, Convention::XuGuo2003];
     let grid = SpeedGrid::default();
     let build = |s: &ModelSetup| -> Model { s.build().expect("valid model") };
 
-    writeln!(md, "# Reproduction of Xu & Guo (2003)\n").ok();
-    writeln!(
+    put!(md, "# Reproduction of Xu & Guo (2003)\n");
+    put!(
         md,
         "Generated by `cargo run --release -- reproduce --out docs --seeds {seeds}`; every number below is computed by this crate \
          at that command. The paper is Y.L. Xu and W.H. Guo, \"Dynamic behaviour of high-sided road vehicles subject to a sudden \
          crosswind gust\", *Wind and Structures* 6(5), 325–346 (2003). Its figures quoted here are those our specification \
          (SPEC §9) gives; \"reference\" rows come from an independent implementation of the same specification.\n"
-    )
-    .ok();
+    );
 
     // Natural frequencies and static loads.
-    writeln!(md, "## Natural frequencies and static loads (SPEC §3, §4)\n").ok();
-    writeln!(
+    put!(md, "## Natural frequencies and static loads (SPEC §3, §4)\n");
+    put!(
         md,
         "| system | scale | lateral, ours (Hz) | lateral, paper | vertical, ours (Hz) | vertical, paper |"
-    )
-    .ok();
-    writeln!(md, "|---|---|---|---|---|---|").ok();
+    );
+    put!(md, "|---|---|---|---|---|---|");
     for (i, scale) in SUSPENSION_SCALES.iter().enumerate() {
         let s = setup(Convention::Physical, *scale, RoadClassName::None, 1, None);
         let model = build(&s);
-        let f = natural_frequencies(model.system()).map_err(|e| e.to_string())?;
-        writeln!(
+        let f = natural_frequencies(model.system())?;
+        put!(
             md,
             "| No. {} | {scale}× | {:.2} | {:.2} | {:.2} | {:.2} |",
             i + 1,
@@ -172,8 +216,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             PAPER_FREQUENCIES[i].0,
             f.first_vertical_hz,
             PAPER_FREQUENCIES[i].1
-        )
-        .ok();
+        );
     }
     let model = build(&setup(Convention::Physical, 1.0, RoadClassName::None, 1, None));
     let loads: Vec<String> = model
@@ -182,22 +225,20 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         .iter()
         .map(|c| format!("{:.3}", c.static_load_n / 1000.0))
         .collect();
-    writeln!(
+    put!(
         md,
         "\nThe paper prints 18.60 Hz for No. 1's vertical mode; the matrices give 18.06 (ten times No. 4's 1.806 Hz, as a \
          100× scale of every spring must), so we read 18.60 as a transposition. Static tyre loads from equilibrium under \
          gravity (tyres 1–4): {} kN (paper: 21.58 front, 15.21 rear).\n",
         loads.join(", ")
-    )
-    .ok();
+    );
 
     // Time histories.
-    writeln!(md, "## Time histories at 40 km/h in a 20 m/s gust (Figs. 5–8)\n").ok();
-    writeln!(
+    put!(md, "## Time histories at 40 km/h in a 20 m/s gust (Figs. 5–8)\n");
+    put!(
         md,
         "Normal suspension, smooth road, at the end of the 0.5 s window (the paper's t = 5.0 s).\n"
-    )
-    .ok();
+    );
     let sims: Vec<(Convention, Simulation)> = conventions
         .iter()
         .map(|c| {
@@ -205,52 +246,50 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             (*c, m.simulate(40.0, 20.0, Recording::default()).expect("runs"))
         })
         .collect();
-    let at_end = |sim: &Simulation, name: &str| {
-        let j = sim.histories.dof_names.iter().position(|n| n == name).unwrap_or(0);
-        *sim.histories.dofs[j].last().unwrap_or(&f64::NAN)
+    let at_end = |sim: &Simulation, name: &str| -> Result<f64, ReproduceError> {
+        Ok(*series(&sim.histories, name)?.last().unwrap_or(&f64::NAN))
     };
-    writeln!(
+    put!(
         md,
         "| quantity | paper | reference `physical` | ours `physical` | reference `xu-guo-2003` | ours `xu-guo-2003` |"
-    )
-    .ok();
-    writeln!(md, "|---|---|---|---|---|---|").ok();
+    );
+    put!(md, "|---|---|---|---|---|---|");
     let (p, x) = (&sims[0].1, &sims[1].1);
     let rows: [(&str, &str, [f64; 2], f64, f64); 6] = [
         (
             "Yv (m)",
             "0.256",
             [0.2755, 0.2534],
-            at_end(p, "y_v_m"),
-            at_end(x, "y_v_m"),
+            at_end(p, "y_v_m")?,
+            at_end(x, "y_v_m")?,
         ),
         (
             "Ys front axle (m)",
             "0.274",
             [0.2906, 0.2983],
-            at_end(p, "y_s_front_m"),
-            at_end(x, "y_s_front_m"),
+            at_end(p, "y_s_front_m")?,
+            at_end(x, "y_s_front_m")?,
         ),
         (
             "Yc1 (m)",
             "0.246",
             [0.2753, 0.2770],
-            at_end(p, "y_c1_m"),
-            at_end(x, "y_c1_m"),
+            at_end(p, "y_c1_m")?,
+            at_end(x, "y_c1_m")?,
         ),
         (
             "yaw ψv (rad)",
             "0.0172",
             [0.01260, 0.01306],
-            at_end(p, "psi_v_rad"),
-            at_end(x, "psi_v_rad"),
+            at_end(p, "psi_v_rad")?,
+            at_end(x, "psi_v_rad")?,
         ),
         (
             "roll φv (rad)",
             "–",
             [-0.01654, 0.02549],
-            at_end(p, "phi_v_rad"),
-            at_end(x, "phi_v_rad"),
+            at_end(p, "phi_v_rad")?,
+            at_end(x, "phi_v_rad")?,
         ),
         (
             "peak \\|Zv\\| (mm)",
@@ -261,12 +300,12 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         ),
     ];
     for (name, paper, reference, ours_p, ours_x) in rows {
-        writeln!(
+        put!(
             md,
             "| {name} | {paper} | {} | {ours_p:.4} | {} | {ours_x:.4} |",
-            reference[0], reference[1]
-        )
-        .ok();
+            reference[0],
+            reference[1]
+        );
     }
     let fmt_forces = |s: &Simulation| {
         s.summary
@@ -276,13 +315,12 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             .collect::<Vec<_>>()
             .join(", ")
     };
-    writeln!(
+    put!(
         md,
         "| min Fv tyres 1–4 (kN) | 5.22 (tyre 2) | 13.100, 5.927, 21.585, 15.205 | {} | 21.587, 15.208, 8.507, 4.581 | {} |\n",
         fmt_forces(p),
         fmt_forces(x)
-    )
-    .ok();
+    );
     // Relative differences from the paper's printed values, computed rather than typed.
     let paper_values = [
         ("Yv", "y_v_m", 0.256),
@@ -290,24 +328,23 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         ("Yc1", "y_c1_m", 0.246),
         ("yaw", "psi_v_rad", 0.0172),
     ];
-    let differences: Vec<String> = [("physical", p), ("xu-guo-2003", x)]
+    let differences = [("physical", p), ("xu-guo-2003", x)]
         .iter()
         .map(|(tag, sim)| {
-            let parts: Vec<String> = paper_values
+            let parts = paper_values
                 .iter()
-                .map(|(label, name, paper)| format!("{label} {:+.0} %", (at_end(sim, name) / paper - 1.0) * 100.0))
-                .collect();
-            format!("`{tag}`: {}", parts.join(", "))
+                .map(|(label, name, paper)| Ok(format!("{label} {:+.0} %", (at_end(sim, name)? / paper - 1.0) * 100.0)))
+                .collect::<Result<Vec<String>, ReproduceError>>()?;
+            Ok(format!("`{tag}`: {}", parts.join(", ")))
         })
-        .collect();
-    writeln!(
+        .collect::<Result<Vec<String>, ReproduceError>>()?;
+    put!(
         md,
         "Under `xu-guo-2003` the unloading tyres are 3 and 4, so the paper's \"tyre 2\" is our tyre 4. Against the paper's printed \
          values: {}. These are the differences the specification's reference implementation shows too: they come from the model \
          as specified (the paper prints neither its sideslip coefficient nor a legible sign figure; SPEC §7–§8).\n",
         differences.join("; ")
-    )
-    .ok();
+    );
     let pairs: Vec<(&str, &Simulation)> = vec![("physical", p), ("xu-guo-2003", x)];
     let charts = [
         (
@@ -321,7 +358,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                     ("y_s_front_m", "Ys front axle", 1.0),
                     ("y_c1_m", "Yc1 tyre", 1.0),
                 ],
-            ),
+            )?,
         ),
         (
             "fig6_contact_forces.svg",
@@ -335,7 +372,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                     ("fv3", "tyre 3", 1.0),
                     ("fv4", "tyre 4", 1.0),
                 ],
-            ),
+            )?,
         ),
         (
             "fig7_vertical_displacement.svg",
@@ -344,7 +381,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                 "Zv (mm)",
                 &pairs,
                 &[("z_v_m", "Zv", 1000.0)],
-            ),
+            )?,
         ),
         (
             "fig8_yaw_and_roll.svg",
@@ -353,21 +390,20 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                 "angle (rad)",
                 &pairs,
                 &[("psi_v_rad", "yaw ψv", 1.0), ("phi_v_rad", "roll φv", 1.0)],
-            ),
+            )?,
         ),
     ];
     for (file, chart) in &charts {
-        std::fs::write(figures.join(file), chart.to_svg(860, 480)?).map_err(|e| e.to_string())?;
-        writeln!(md, "![{}](figures/{file})\n", chart.title).ok();
+        write_file(figures.join(file), chart.to_svg(860, 480)?)?;
+        put!(md, "![{}](figures/{file})\n", chart.title);
     }
 
     // Table 3.
-    writeln!(md, "## Table 3: accident vehicle speed on a smooth road\n").ok();
-    writeln!(
+    put!(md, "## Table 3: accident vehicle speed on a smooth road\n");
+    put!(
         md,
         "Accident speed (km/h) and type (o overturning, s sideslip, r rotation) on the 2.5 km/h grid, climb search.\n"
-    )
-    .ok();
+    );
     let mut table3: Vec<(Convention, f64, Vec<AccidentSpeed>)> = Vec::new();
     for c in conventions {
         for scale in SUSPENSION_SCALES {
@@ -379,32 +415,29 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             table3.push((c, scale, row));
         }
     }
-    writeln!(
+    put!(
         md,
         "| source | suspension | {} |",
         GUSTS_MS.map(|g| format!("{g} m/s")).join(" | ")
-    )
-    .ok();
-    writeln!(md, "|---|---|{}", "---|".repeat(GUSTS_MS.len())).ok();
+    );
+    put!(md, "|---|---|{}", "---|".repeat(GUSTS_MS.len()));
     for (scale, row) in PAPER_TABLE3 {
-        writeln!(
+        put!(
             md,
             "| paper | {scale}× | {} |",
             row.map(|(v, t)| format!("{v:.1} {t}")).join(" | ")
-        )
-        .ok();
+        );
     }
     for (c, scale, row) in &table3 {
-        writeln!(
+        put!(
             md,
             "| ours, `{}` | {scale}× | {} |",
             c.name(),
             row.iter().map(cell).collect::<Vec<_>>().join(" | ")
-        )
-        .ok();
+        );
     }
     // Differences from the paper.
-    writeln!(md).ok();
+    md.push('\n');
     for c in conventions {
         let mut miss = Vec::new();
         let mut types = 0;
@@ -420,27 +453,24 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             }
         }
         let (mean, _) = mean_sd(&miss);
-        writeln!(
+        put!(
             md,
             "* `{}` against the paper's 14 points: mean |difference| {mean:.1} km/h, largest {:.1} km/h, {types} accident types differ.",
             c.name(),
             miss.iter().cloned().fold(0.0, f64::max)
-        )
-        .ok();
+        );
     }
     // Ours minus the paper, point by point, with a mark where the accident type differs.
-    writeln!(
+    put!(
         md,
         "\nOurs minus the paper (km/h; `*` where the accident type differs):\n"
-    )
-    .ok();
-    writeln!(
+    );
+    put!(
         md,
         "| convention | suspension | {} |",
         GUSTS_MS.map(|g| format!("{g} m/s")).join(" | ")
-    )
-    .ok();
-    writeln!(md, "|---|---|{}", "---|".repeat(GUSTS_MS.len())).ok();
+    );
+    put!(md, "|---|---|{}", "---|".repeat(GUSTS_MS.len()));
     for c in conventions {
         for (scale, paper) in PAPER_TABLE3 {
             let ours = &table3
@@ -461,17 +491,16 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                     format!("{d:+.1}{mark}")
                 })
                 .collect();
-            writeln!(md, "| `{}` | {scale}× | {} |", c.name(), cells.join(" | ")).ok();
+            put!(md, "| `{}` | {scale}× | {} |", c.name(), cells.join(" | "));
         }
     }
-    writeln!(
+    put!(
         md,
         "\nWhy they differ: the paper's sign figure did not survive, and no single sign convention reproduces all of its \
          Table 3 (SPEC §8); `xu-guo-2003` is the convention closest to it. Doubling every damper roughly halves the miss \
          (SPEC §8), which hints that the paper's damping differed from its printed Table 1; we keep Table 1 as printed. \
          `physical` applies every load in its physical sense and is the one for decisions.\n"
-    )
-    .ok();
+    );
     // Trend: softer suspension → accident speed non-increasing.
     for c in conventions {
         let mut violations = Vec::new();
@@ -494,7 +523,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                 }
             }
         }
-        writeln!(
+        put!(
             md,
             "* Softer suspension → accident speed non-increasing, `{}`: {}.",
             c.name(),
@@ -503,8 +532,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             } else {
                 format!("violated at {}", violations.join(", "))
             }
-        )
-        .ok();
+        );
     }
     let mut fig9 = Chart {
         title: "Accident vehicle speed against gust speed, smooth road (cf. Figs. 9-10)".into(),
@@ -536,36 +564,33 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
     // Six lines are legible; keep the rigid and normal systems of both conventions plus 0.5×.
     fig9.lines
         .retain(|l| ["100×", "1×", "0.5×"].iter().any(|p| l.label.starts_with(p)));
-    std::fs::write(figures.join("accident_speed_smooth.svg"), fig9.to_svg(860, 480)?).map_err(|e| e.to_string())?;
-    writeln!(
+    write_file(figures.join("accident_speed_smooth.svg"), fig9.to_svg(860, 480)?)?;
+    put!(
         md,
         "\n![accident speed against gust speed](figures/accident_speed_smooth.svg)\n"
-    )
-    .ok();
+    );
 
     // Table 2: roughness.
-    writeln!(md, "## Table 2: accident vehicle speed on rough roads\n").ok();
-    writeln!(
+    put!(md, "## Table 2: accident vehicle speed on rough roads\n");
+    put!(
         md,
         "Normal suspension; mean ± standard deviation (and range) over road seeds 1–{seeds}, climb search (`auto`). \
          The class rows read the paper's classes as the paper computed them, 2π weaker than printed (SPEC §6, revision 2: \
          the service's reading); the `literal` rows use the same roads with the printed Ar in the literal form (a custom \
          roughness coefficient), 2π rougher.\n"
-    )
-    .ok();
+    );
     let classes = [RoadClass::VeryGood, RoadClass::Good, RoadClass::Average];
     let class_name = |c: RoadClass| match c {
         RoadClass::VeryGood => RoadClassName::VeryGood,
         RoadClass::Good => RoadClassName::Good,
         _ => RoadClassName::Average,
     };
-    writeln!(
+    put!(
         md,
         "| convention | road | {} |",
         GUSTS_MS.map(|g| format!("{g} m/s")).join(" | ")
-    )
-    .ok();
-    writeln!(md, "|---|---|{}", "---|".repeat(GUSTS_MS.len())).ok();
+    );
+    put!(md, "|---|---|{}", "---|".repeat(GUSTS_MS.len()));
     let mut class_means: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in conventions {
         let smooth = &table3
@@ -573,13 +598,12 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             .find(|(cc, s, _)| *cc == c && *s == 1.0)
             .expect("computed")
             .2;
-        writeln!(
+        put!(
             md,
             "| `{}` | none | {} |",
             c.name(),
             smooth.iter().map(cell).collect::<Vec<_>>().join(" | ")
-        )
-        .ok();
+        );
         for literal in [false, true] {
             for class in classes {
                 let printed = class.printed_coefficient_m3();
@@ -627,12 +651,12 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                     means.push((mean, sd / (v.len() as f64).sqrt()));
                 }
                 let label = format!("{}{}", class.name(), if literal { ", literal" } else { "" });
-                writeln!(md, "| `{}` | {label} | {} |", c.name(), cells.join(" | ")).ok();
+                put!(md, "| `{}` | {label} | {} |", c.name(), cells.join(" | "));
                 class_means.push((format!("{} {label}", c.name()), means));
             }
         }
     }
-    writeln!(md).ok();
+    md.push('\n');
     let mut exception_classes: Vec<&str> = Vec::new();
     for c in conventions {
         for suffix in ["", ", literal"] {
@@ -666,7 +690,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                 previous = m.clone();
                 previous_name = class.name();
             }
-            writeln!(
+            put!(
                 md,
                 "* Rougher road → lower mean accident speed, `{}`{suffix}: {}.",
                 c.name(),
@@ -675,8 +699,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                 } else {
                     format!("holds except {}", exceptions.join("; "))
                 }
-            )
-            .ok();
+            );
         }
     }
     // How far each class moves the mean accident speed from the smooth road, over the gusts.
@@ -703,7 +726,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             }
         }
     }
-    writeln!(
+    put!(
         md,
         "\nMean accident speed minus the smooth road's, least to most over the seven gusts (km/h): {}.\n\n\
          On a rough road the accident speed depends on where the road's excitation stands at the moment of gust entry, so a \
@@ -714,24 +737,24 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         } else {
             ""
         }
-
-    )
-    .ok();
+    );
 
     // Fig. 6 on rough roads: the drop of the lowest tyre-2 force.
-    writeln!(md, "\n## Roughness and the lowest contact force (Fig. 6)\n").ok();
-    writeln!(
+    put!(md, "\n## Roughness and the lowest contact force (Fig. 6)\n");
+    put!(
         md,
         "Drop of the lowest tyre-2 contact force in the window against the smooth road, 40 km/h, 20 m/s, normal suspension, \
          `physical`: mean and root-mean-square over road seeds 1–8 and over seeds 1–160, with the printed Ar read literally and \
          as the paper computed it (Ar/2π, the service's reading). The paper's Fig. 6 shows 0.1, 0.7 and 2.7 kN; the reference \
          implementation of SPEC §6 reports 1.3, 3.1, 6.8 kN (literal) and 0.4, 1.0, 2.4 kN (Ar/2π) over its 8 seeds, and \
          over 100 seeds a mean drop of 0.53, 1.70, 4.83 kN (literal) and 0.12, 0.36, 1.17 kN (Ar/2π).\n"
-    )
-    .ok();
+    );
     let smooth_min = sims[0].1.summary.min_contact_force_kn[1];
-    writeln!(md, "| road | literal: mean, 8 seeds | literal: rms, 8 | literal: mean, 160 | literal: rms, 160 | Ar/2π: mean, 8 | Ar/2π: rms, 8 | Ar/2π: mean, 160 | Ar/2π: rms, 160 | paper |").ok();
-    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|").ok();
+    put!(
+        md,
+        "| road | literal: mean, 8 seeds | literal: rms, 8 | literal: mean, 160 | literal: rms, 160 | Ar/2π: mean, 8 | Ar/2π: rms, 8 | Ar/2π: mean, 160 | Ar/2π: rms, 160 | paper |"
+    );
+    put!(md, "|---|---|---|---|---|---|---|---|---|---|");
     let mut fig6r = Chart {
         title: "Tyre 2 contact force on rough roads, seed 1, 40 km/h, 20 m/s".into(),
         x_label: "time after gust entry (s)".into(),
@@ -789,7 +812,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
                 }
             }
         }
-        writeln!(md, "| {} | {} | {paper} |", class.name(), cells.join(" | ")).ok();
+        put!(md, "| {} | {} | {paper} |", class.name(), cells.join(" | "));
         let sim = build(&setup(Convention::Physical, 1.0, class_name(*class), 1, None))
             .simulate(40.0, 20.0, Recording::default())
             .expect("runs");
@@ -801,7 +824,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
             ..Default::default()
         });
     }
-    writeln!(
+    put!(
         md,
         "\nThe change of the lowest force has both signs from seed to seed (the road may be lifting or pressing the tyre when the \
          gust arrives), so its mean is much smaller than its typical size. The reference's figures lie close to our \
@@ -820,12 +843,11 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, String> {
         } else {
             "neither definition lies closer to the paper's trend by both measures"
         }
-    )
-    .ok();
-    std::fs::write(figures.join("fig6_rough_roads.svg"), fig6r.to_svg(860, 480)?).map_err(|e| e.to_string())?;
-    writeln!(md, "![tyre 2 on rough roads](figures/fig6_rough_roads.svg)").ok();
+    );
+    write_file(figures.join("fig6_rough_roads.svg"), fig6r.to_svg(860, 480)?)?;
+    put!(md, "![tyre 2 on rough roads](figures/fig6_rough_roads.svg)");
 
     let path = out.join("reproduction.md");
-    std::fs::write(&path, md).map_err(|e| e.to_string())?;
+    write_file(path.clone(), md)?;
     Ok(path)
 }

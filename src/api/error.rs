@@ -68,7 +68,7 @@ pub enum ApiError {
     OverBudget(Box<OverBudget>),
     /// An answer could not be drawn as a chart (a bug).
     #[error("the answer could not be drawn: {0}")]
-    Render(String),
+    Render(super::render::RenderError),
 }
 
 /// What kind of failure an [`ApiError`] is, named once for every transport: the HTTP problem

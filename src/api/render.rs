@@ -12,12 +12,22 @@ use super::response::{
 };
 use crate::model::accident::AccidentType;
 use crate::model::advisory::LimitStatus;
-use crate::plot::{Chart, Corner, Line, MarkShape, stack_svg};
+use crate::plot::{Chart, Corner, DrawError, Line, MarkShape, stack_svg};
 
 /// How one response type is drawn and tabulated.
 pub struct Renderers<T> {
-    pub svg: fn(&T) -> Result<String, String>,
+    pub svg: fn(&T) -> Result<String, DrawError>,
     pub csv: fn(&T) -> String,
+}
+
+/// An answer that could not be drawn or tabulated (a bug: every answer can be).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RenderError {
+    /// The stored JSON is not the answer type it should be.
+    #[error("the answer to draw is not its type's JSON: {0}")]
+    NotTheAnswer(String),
+    #[error(transparent)]
+    Draw(#[from] DrawError),
 }
 
 /// The width of every chart (px); panels are `PANEL_HEIGHT` high.
@@ -105,7 +115,7 @@ fn kind(t: Option<AccidentType>) -> &'static str {
 }
 
 /// `/simulate` as three panels: lateral displacements, body rotations, contact forces.
-pub fn simulate_svg(r: &SimulateResponse) -> Result<String, String> {
+pub fn simulate_svg(r: &SimulateResponse) -> Result<String, DrawError> {
     let t = &r.time_s;
     let c = &r.model.criteria;
     let lines = |names: &[(&str, &str)]| -> Vec<Line> {
@@ -213,7 +223,7 @@ pub fn simulate_csv(r: &SimulateResponse) -> String {
 
 /// `/sweep` as the paper's Figs. 9–10: accident speed against gust speed, one line per road
 /// class and suspension, the accident type marked at each point.
-pub fn sweep_svg(r: &SweepResponse) -> Result<String, String> {
+pub fn sweep_svg(r: &SweepResponse) -> Result<String, DrawError> {
     let mut lines: Vec<Line> = Vec::new();
     let mut keys: Vec<(&str, f64)> = Vec::new();
     for row in &r.rows {
@@ -277,7 +287,7 @@ pub fn sweep_csv(r: &SweepResponse) -> String {
 
 /// `/speed-limits` as a step chart: the posted limit of each class across the gust bands
 /// (closed drawn at 0 and marked with a square).
-pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, String> {
+pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, DrawError> {
     let unit = r.gust_unit.symbol();
     let sign = r.signage.unit.symbol();
     let mut edges: Vec<f64> = vec![r.table.first().and_then(|row| row.gust_above).unwrap_or(0.0)];
@@ -391,7 +401,7 @@ pub fn speed_limits_csv(r: &SpeedLimitsResponse) -> String {
 
 /// `/crossing-probability`: P(v) with its 95 % interval, the acceptable probability and the
 /// safe speed marked.
-pub fn crossing_probability_svg(r: &CrossingProbabilityResponse) -> Result<String, String> {
+pub fn crossing_probability_svg(r: &CrossingProbabilityResponse) -> Result<String, DrawError> {
     let series = |f: fn(&CrossingPoint) -> f64| -> Vec<(f64, f64)> {
         r.probability
             .iter()
@@ -476,7 +486,7 @@ pub fn crossing_probability_csv(r: &CrossingProbabilityResponse) -> String {
 }
 
 /// `/characteristic-wind`: the critical gust against vehicle speed, the accident type marked.
-pub fn characteristic_wind_svg(r: &CharacteristicWindResponse) -> Result<String, String> {
+pub fn characteristic_wind_svg(r: &CharacteristicWindResponse) -> Result<String, DrawError> {
     let points: Vec<(f64, f64)> = r
         .curve
         .iter()
@@ -527,7 +537,7 @@ pub fn characteristic_wind_csv(r: &CharacteristicWindResponse) -> String {
 
 /// `/accident-probability`: the share of roads with an accident at or below each speed (and at
 /// each speed, when computed).
-pub fn accident_probability_svg(r: &AccidentProbabilityResponse) -> Result<String, String> {
+pub fn accident_probability_svg(r: &AccidentProbabilityResponse) -> Result<String, DrawError> {
     let mut lines = vec![Line {
         label: "accident speed at or below v".into(),
         points: r

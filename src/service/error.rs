@@ -96,7 +96,7 @@ impl AppError {
                     ApiError::Malformed(f) | ApiError::Invalid(f) => format!("{}: {}", f.field, f.message),
                     ApiError::OverBudget(o) => o.to_string(),
                     ApiError::Model(m) => m.to_string(),
-                    ApiError::Render(m) => m.clone(),
+                    ApiError::Render(m) => m.to_string(),
                 };
                 problem(status, kind.slug(), kind.title(), detail, e.field().as_ref())
             }

@@ -13,7 +13,7 @@ use serde::de::DeserializeOwned;
 use utoipa::{IntoParams, ToSchema};
 
 use super::error::AppError;
-pub use crate::api::render::Renderers;
+pub use crate::api::render::{RenderError, Renderers};
 
 /// An answer format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
@@ -108,13 +108,13 @@ pub fn negotiate(
 
 /// Draws the answer (the JSON the solver or the cache produced) as SVG or CSV: the caller
 /// runs this in the solver pool, since a chart of a large answer is real work.
-pub fn draw<T>(json: &[u8], format: OutputFormat, renderers: &Renderers<T>) -> Result<String, String>
+pub fn draw<T>(json: &[u8], format: OutputFormat, renderers: &Renderers<T>) -> Result<String, RenderError>
 where
     T: DeserializeOwned,
 {
-    let value: T = serde_json::from_slice(json).map_err(|e| e.to_string())?;
+    let value: T = serde_json::from_slice(json).map_err(|e| RenderError::NotTheAnswer(e.to_string()))?;
     match format {
-        OutputFormat::Svg => (renderers.svg)(&value),
+        OutputFormat::Svg => Ok((renderers.svg)(&value)?),
         _ => Ok((renderers.csv)(&value)),
     }
 }
