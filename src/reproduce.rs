@@ -48,6 +48,11 @@ fn write_file(path: PathBuf, contents: impl AsRef<[u8]>) -> Result<(), Reproduce
     std::fs::write(&path, contents).map_err(|source| ReproduceError::Io { path, source })
 }
 
+/// The last value of a series of a run (the window's end).
+fn at_end(sim: &Simulation, name: &str) -> Result<f64, ReproduceError> {
+    Ok(*series(&sim.histories, name)?.last().unwrap_or(&f64::NAN))
+}
+
 /// A DOF's history by its name (`y_v_m`, …) or a tyre's vertical contact force (`fv1` … `fv4`),
 /// refused rather than replaced when the model has no such series.
 fn series<'a>(h: &'a Histories, name: &str) -> Result<&'a [f64], ReproduceError> {
@@ -176,6 +181,29 @@ fn history_chart(
     })
 }
 
+/// The paper's three rough roads (Table 2).
+const PAPER_CLASSES: [RoadClass; 3] = [RoadClass::VeryGood, RoadClass::Good, RoadClass::Average];
+
+/// The request's name of one of [`PAPER_CLASSES`].
+fn class_name(c: RoadClass) -> RoadClassName {
+    match c {
+        RoadClass::VeryGood => RoadClassName::VeryGood,
+        RoadClass::Good => RoadClassName::Good,
+        _ => RoadClassName::Average,
+    }
+}
+
+/// Both sign conventions of SPEC §8, the service's first.
+const CONVENTIONS: [Convention; 2] = [Convention::Physical, Convention::XuGuo2003];
+
+/// The model of a reproduction case (every case is a valid model).
+fn build(s: &ModelSetup) -> Model {
+    s.build().expect("valid model")
+}
+
+/// Table 3's rows: convention, suspension scale and the accident speed at each gust.
+type Table3 = Vec<(Convention, f64, Vec<AccidentSpeed>)>;
+
 /// Computes everything and writes the document; returns its path.
 pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
     let figures = out.join("figures");
@@ -184,10 +212,6 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
         source,
     })?;
     let mut md = String::new();
-    let conventions = [Convention::Physical, Convention::XuGuo2003];
-    let grid = SpeedGrid::default();
-    let build = |s: &ModelSetup| -> Model { s.build().expect("valid model") };
-
     put!(md, "# Reproduction of Xu & Guo (2003)\n");
     put!(
         md,
@@ -196,7 +220,18 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
          crosswind gust\", *Wind and Structures* 6(5), 325–346 (2003). Its figures quoted here are those our specification \
          (SPEC §9) gives; \"reference\" rows come from an independent implementation of the same specification.\n"
     );
+    frequencies_and_static_loads(&mut md)?;
+    let sims = time_histories(&mut md, &figures)?;
+    let table3 = table_3_smooth_road(&mut md, &figures)?;
+    table_2_rough_roads(&mut md, seeds, &table3)?;
+    fig_6_rough_roads(&mut md, &figures, &sims)?;
+    let path = out.join("reproduction.md");
+    write_file(path.clone(), md)?;
+    Ok(path)
+}
 
+/// The natural frequencies of systems No. 1–5 and the static tyre loads (SPEC §3, §4).
+fn frequencies_and_static_loads(md: &mut String) -> Result<(), ReproduceError> {
     // Natural frequencies and static loads.
     put!(md, "## Natural frequencies and static loads (SPEC §3, §4)\n");
     put!(
@@ -232,23 +267,24 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
          gravity (tyres 1–4): {} kN (paper: 21.58 front, 15.21 rear).\n",
         loads.join(", ")
     );
+    Ok(())
+}
 
+/// The time histories at 40 km/h in a 20 m/s gust, against the paper and the reference (Figs. 5–8).
+fn time_histories(md: &mut String, figures: &Path) -> Result<Vec<(Convention, Simulation)>, ReproduceError> {
     // Time histories.
     put!(md, "## Time histories at 40 km/h in a 20 m/s gust (Figs. 5–8)\n");
     put!(
         md,
         "Normal suspension, smooth road, at the end of the 0.5 s window (the paper's t = 5.0 s).\n"
     );
-    let sims: Vec<(Convention, Simulation)> = conventions
+    let sims: Vec<(Convention, Simulation)> = CONVENTIONS
         .iter()
         .map(|c| {
             let m = build(&setup(*c, 1.0, RoadClassName::None, 1, None));
             (*c, m.simulate(40.0, 20.0, Recording::default()).expect("runs"))
         })
         .collect();
-    let at_end = |sim: &Simulation, name: &str| -> Result<f64, ReproduceError> {
-        Ok(*series(&sim.histories, name)?.last().unwrap_or(&f64::NAN))
-    };
     put!(
         md,
         "| quantity | paper | reference `physical` | ours `physical` | reference `xu-guo-2003` | ours `xu-guo-2003` |"
@@ -321,6 +357,13 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
         fmt_forces(p),
         fmt_forces(x)
     );
+    figs_5_to_8(md, figures, &sims)?;
+    Ok(sims)
+}
+
+/// Figs. 5–8: the time histories drawn, and how far the peaks are from the paper's printed values.
+fn figs_5_to_8(md: &mut String, figures: &Path, sims: &[(Convention, Simulation)]) -> Result<(), ReproduceError> {
+    let (p, x) = (&sims[0].1, &sims[1].1);
     // Relative differences from the paper's printed values, computed rather than typed.
     let paper_values = [
         ("Yv", "y_v_m", 0.256),
@@ -397,15 +440,20 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
         write_file(figures.join(file), chart.to_svg(860, 480)?)?;
         put!(md, "![{}](figures/{file})\n", chart.title);
     }
+    Ok(())
+}
 
+/// Table 3: the accident speed on a smooth road for every system and gust, and Figs. 9–10.
+fn table_3_smooth_road(md: &mut String, figures: &Path) -> Result<Table3, ReproduceError> {
+    let grid = SpeedGrid::default();
     // Table 3.
     put!(md, "## Table 3: accident vehicle speed on a smooth road\n");
     put!(
         md,
         "Accident speed (km/h) and type (o overturning, s sideslip, r rotation) on the 2.5 km/h grid, climb search.\n"
     );
-    let mut table3: Vec<(Convention, f64, Vec<AccidentSpeed>)> = Vec::new();
-    for c in conventions {
+    let mut table3: Table3 = Vec::new();
+    for c in CONVENTIONS {
         for scale in SUSPENSION_SCALES {
             let m = build(&setup(c, scale, RoadClassName::None, 1, None));
             let row: Vec<AccidentSpeed> = GUSTS_MS
@@ -438,7 +486,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
     }
     // Differences from the paper.
     md.push('\n');
-    for c in conventions {
+    for c in CONVENTIONS {
         let mut miss = Vec::new();
         let mut types = 0;
         for (scale, paper) in PAPER_TABLE3 {
@@ -471,7 +519,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
         GUSTS_MS.map(|g| format!("{g} m/s")).join(" | ")
     );
     put!(md, "|---|---|{}", "---|".repeat(GUSTS_MS.len()));
-    for c in conventions {
+    for c in CONVENTIONS {
         for (scale, paper) in PAPER_TABLE3 {
             let ours = &table3
                 .iter()
@@ -501,8 +549,14 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
          (SPEC §8), which hints that the paper's damping differed from its printed Table 1; we keep Table 1 as printed. \
          `physical` applies every load in its physical sense and is the one for decisions.\n"
     );
+    trend_and_figs_9_10(md, figures, &table3)?;
+    Ok(table3)
+}
+
+/// Table 3's trend (a softer suspension never raises the accident speed) and Figs. 9–10.
+fn trend_and_figs_9_10(md: &mut String, figures: &Path, table3: &Table3) -> Result<(), ReproduceError> {
     // Trend: softer suspension → accident speed non-increasing.
-    for c in conventions {
+    for c in CONVENTIONS {
         let mut violations = Vec::new();
         for (g, gust) in GUSTS_MS.iter().enumerate() {
             let speeds: Vec<f64> = SUSPENSION_SCALES
@@ -540,7 +594,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
         y_label: "accident vehicle speed (km/h)".into(),
         ..Default::default()
     };
-    for (c, scale, row) in &table3 {
+    for (c, scale, row) in table3 {
         fig9.lines.push(Line {
             label: format!("{scale}× {}", c.name()),
             points: GUSTS_MS
@@ -569,7 +623,12 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
         md,
         "\n![accident speed against gust speed](figures/accident_speed_smooth.svg)\n"
     );
+    Ok(())
+}
 
+/// Table 2: the accident speed on rough roads over road seeds, under both readings of the classes.
+fn table_2_rough_roads(md: &mut String, seeds: u64, table3: &Table3) -> Result<(), ReproduceError> {
+    let grid = SpeedGrid::default();
     // Table 2: roughness.
     put!(md, "## Table 2: accident vehicle speed on rough roads\n");
     put!(
@@ -579,12 +638,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
          the service's reading); the `literal` rows use the same roads with the printed Ar in the literal form (a custom \
          roughness coefficient), 2π rougher.\n"
     );
-    let classes = [RoadClass::VeryGood, RoadClass::Good, RoadClass::Average];
-    let class_name = |c: RoadClass| match c {
-        RoadClass::VeryGood => RoadClassName::VeryGood,
-        RoadClass::Good => RoadClassName::Good,
-        _ => RoadClassName::Average,
-    };
+    let classes = PAPER_CLASSES;
     put!(
         md,
         "| convention | road | {} |",
@@ -592,7 +646,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
     );
     put!(md, "|---|---|{}", "---|".repeat(GUSTS_MS.len()));
     let mut class_means: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for c in conventions {
+    for c in CONVENTIONS {
         let smooth = &table3
             .iter()
             .find(|(cc, s, _)| *cc == c && *s == 1.0)
@@ -658,7 +712,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
     }
     md.push('\n');
     let mut exception_classes: Vec<&str> = Vec::new();
-    for c in conventions {
+    for c in CONVENTIONS {
         for suffix in ["", ", literal"] {
             let smooth = &table3
                 .iter()
@@ -702,16 +756,28 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
             );
         }
     }
+    shifts_from_the_smooth_road(md, table3, &class_means, &exception_classes);
+    Ok(())
+}
+
+/// How far each rough-road class moves the mean accident speed from the smooth road (Table 3),
+/// against the paper's shifts.
+fn shifts_from_the_smooth_road(
+    md: &mut String,
+    table3: &Table3,
+    class_means: &[(String, Vec<(f64, f64)>)],
+    exception_classes: &[&str],
+) {
     // How far each class moves the mean accident speed from the smooth road, over the gusts.
     let mut shifts = Vec::new();
-    for c in conventions {
+    for c in CONVENTIONS {
         let smooth = &table3
             .iter()
             .find(|(cc, s, _)| *cc == c && *s == 1.0)
             .expect("computed")
             .2;
         for suffix in ["", ", literal"] {
-            for class in classes {
+            for class in PAPER_CLASSES {
                 let key = format!("{} {}{suffix}", c.name(), class.name());
                 let m = &class_means.iter().find(|(k, _)| *k == key).expect("computed").1;
                 let d: Vec<f64> = m
@@ -738,7 +804,10 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
             ""
         }
     );
+}
 
+/// Fig. 6 on rough roads: the drop of the lowest tyre-2 contact force.
+fn fig_6_rough_roads(md: &mut String, figures: &Path, sims: &[(Convention, Simulation)]) -> Result<(), ReproduceError> {
     // Fig. 6 on rough roads: the drop of the lowest tyre-2 force.
     put!(md, "\n## Roughness and the lowest contact force (Fig. 6)\n");
     put!(
@@ -779,7 +848,7 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
     });
     // Summed |ours − paper| over the three roads: [Ar mean, Ar rms, Ar/2π mean, Ar/2π rms] over 8 seeds.
     let mut miss = [0.0f64; 4];
-    for (class, paper) in classes.iter().zip([0.1, 0.7, 2.7]) {
+    for (class, paper) in PAPER_CLASSES.iter().zip([0.1, 0.7, 2.7]) {
         let mut cells = Vec::new();
         for divisor in [1.0, 2.0 * std::f64::consts::PI] {
             let drops: Vec<f64> = (1..=160u64)
@@ -846,8 +915,5 @@ pub fn write(out: &Path, seeds: u64) -> Result<PathBuf, ReproduceError> {
     );
     write_file(figures.join("fig6_rough_roads.svg"), fig6r.to_svg(860, 480)?)?;
     put!(md, "![tyre 2 on rough roads](figures/fig6_rough_roads.svg)");
-
-    let path = out.join("reproduction.md");
-    write_file(path.clone(), md)?;
-    Ok(path)
+    Ok(())
 }
