@@ -59,7 +59,7 @@ fn emit<T: Serialize>(value: &T, format: Format, renderers: Option<Renderers<T>>
     };
     match (format, renderers) {
         (Format::Json, _) => Ok(serde_json::to_string_pretty(value).unwrap_or_default()),
-        (Format::Svg, Some(r)) => (r.svg)(value).map_err(|e| ApiError::Render(e.into())),
+        (Format::Svg, Some(r)) => (r.svg)(value).map_err(ApiError::Render),
         (Format::Csv, Some(r)) => Ok((r.csv)(value)),
         (_, None) => Err(unavailable()),
     }

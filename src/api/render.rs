@@ -16,7 +16,7 @@ use crate::plot::{Chart, Corner, DrawError, Line, MarkShape, stack_svg};
 
 /// How one response type is drawn and tabulated.
 pub struct Renderers<T> {
-    pub svg: fn(&T) -> Result<String, DrawError>,
+    pub svg: fn(&T) -> Result<String, RenderError>,
     pub csv: fn(&T) -> String,
 }
 
@@ -26,6 +26,9 @@ pub enum RenderError {
     /// The stored JSON is not the answer type it should be.
     #[error("the answer to draw is not its type's JSON: {0}")]
     NotTheAnswer(String),
+    /// A chart names a series the answer does not have.
+    #[error("the answer has no series `{0}` to draw")]
+    NoSeries(String),
     #[error(transparent)]
     Draw(#[from] DrawError),
 }
@@ -115,14 +118,19 @@ fn kind(t: Option<AccidentType>) -> &'static str {
 }
 
 /// `/simulate` as three panels: lateral displacements, body rotations, contact forces.
-pub fn simulate_svg(r: &SimulateResponse) -> Result<String, DrawError> {
+pub fn simulate_svg(r: &SimulateResponse) -> Result<String, RenderError> {
     let t = &r.time_s;
     let c = &r.model.criteria;
-    let lines = |names: &[(&str, &str)]| -> Vec<Line> {
+    // A series the chart names and the answer lacks is an error, not a line left out.
+    let lines = |names: &[(&str, &str)]| -> Result<Vec<Line>, RenderError> {
         names
             .iter()
-            .filter_map(|(key, label)| {
-                r.series.get(*key).map(|v| Line {
+            .map(|(key, label)| {
+                let v = r
+                    .series
+                    .get(*key)
+                    .ok_or_else(|| RenderError::NoSeries((*key).to_string()))?;
+                Ok(Line {
                     label: (*label).into(),
                     points: thin(t, v),
                     ..Default::default()
@@ -155,7 +163,7 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, DrawError> {
                 ("y_v_m", "body Yv"),
                 ("y_s_front_m", "front axle Ys"),
                 ("y_c1_m", "tyre 1 Yc1"),
-            ]),
+            ])?,
             x_markers: x_markers.clone(),
             y_markers: vec![
                 (c.sideslip_m, format!("sideslip limit ±{} m", c.sideslip_m)),
@@ -173,7 +181,7 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, DrawError> {
                 ("phi_v_rad", "roll φv"),
                 ("psi_v_rad", "yaw ψv"),
                 ("theta_v_rad", "pitch θv"),
-            ]),
+            ])?,
             x_markers: x_markers.clone(),
             y_markers: vec![
                 (c.rotation_rad, format!("rotation limit ±{} rad", c.rotation_rad)),
@@ -201,7 +209,7 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, DrawError> {
                     ("fv3_kn", "Fv3 windward front"),
                     ("fv4_kn", "Fv4 windward rear"),
                 ]
-            }),
+            })?,
             x_markers,
             y_markers: vec![(c.overturning_kn, format!("overturning at {} kN", c.overturning_kn))],
             legend: Corner::LowerRight,
@@ -209,7 +217,7 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, DrawError> {
             ..Default::default()
         },
     ];
-    stack_svg(&panels, WIDTH, PANEL_HEIGHT)
+    Ok(stack_svg(&panels, WIDTH, PANEL_HEIGHT)?)
 }
 
 /// `/simulate` as CSV: `time_s` and every series, one row per sample.
@@ -223,7 +231,7 @@ pub fn simulate_csv(r: &SimulateResponse) -> String {
 
 /// `/sweep` as the paper's Figs. 9–10: accident speed against gust speed, one line per road
 /// class and suspension, the accident type marked at each point.
-pub fn sweep_svg(r: &SweepResponse) -> Result<String, DrawError> {
+pub fn sweep_svg(r: &SweepResponse) -> Result<String, RenderError> {
     let mut lines: Vec<Line> = Vec::new();
     let mut keys: Vec<(&str, f64)> = Vec::new();
     for row in &r.rows {
@@ -258,6 +266,7 @@ pub fn sweep_svg(r: &SweepResponse) -> Result<String, DrawError> {
         ..Default::default()
     }
     .to_svg(WIDTH, PANEL_HEIGHT)
+    .map_err(RenderError::from)
 }
 
 /// `/sweep` as CSV, one row per combination.
@@ -287,7 +296,7 @@ pub fn sweep_csv(r: &SweepResponse) -> String {
 
 /// `/speed-limits` as a step chart: the posted limit of each class across the gust bands
 /// (closed drawn at 0 and marked with a square).
-pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, DrawError> {
+pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, RenderError> {
     let unit = r.gust_unit.symbol();
     let sign = r.signage.unit.symbol();
     let mut edges: Vec<f64> = vec![r.table.first().and_then(|row| row.gust_above).unwrap_or(0.0)];
@@ -337,6 +346,7 @@ pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, DrawError> {
         ..Default::default()
     }
     .to_svg(WIDTH, PANEL_HEIGHT)
+    .map_err(RenderError::from)
 }
 
 /// `/speed-limits` as CSV: one row per band and class, the restriction table a bridge publishes.
@@ -401,7 +411,7 @@ pub fn speed_limits_csv(r: &SpeedLimitsResponse) -> String {
 
 /// `/crossing-probability`: P(v) with its 95 % interval, the acceptable probability and the
 /// safe speed marked.
-pub fn crossing_probability_svg(r: &CrossingProbabilityResponse) -> Result<String, DrawError> {
+pub fn crossing_probability_svg(r: &CrossingProbabilityResponse) -> Result<String, RenderError> {
     let series = |f: fn(&CrossingPoint) -> f64| -> Vec<(f64, f64)> {
         r.probability
             .iter()
@@ -445,6 +455,7 @@ pub fn crossing_probability_svg(r: &CrossingProbabilityResponse) -> Result<Strin
         ..Default::default()
     }
     .to_svg(WIDTH, PANEL_HEIGHT)
+    .map_err(RenderError::from)
 }
 
 /// `/crossing-probability` as CSV, one row per grid speed.
@@ -486,7 +497,7 @@ pub fn crossing_probability_csv(r: &CrossingProbabilityResponse) -> String {
 }
 
 /// `/characteristic-wind`: the critical gust against vehicle speed, the accident type marked.
-pub fn characteristic_wind_svg(r: &CharacteristicWindResponse) -> Result<String, DrawError> {
+pub fn characteristic_wind_svg(r: &CharacteristicWindResponse) -> Result<String, RenderError> {
     let points: Vec<(f64, f64)> = r
         .curve
         .iter()
@@ -512,6 +523,7 @@ pub fn characteristic_wind_svg(r: &CharacteristicWindResponse) -> Result<String,
         ..Default::default()
     }
     .to_svg(WIDTH, PANEL_HEIGHT)
+    .map_err(RenderError::from)
 }
 
 /// `/characteristic-wind` as CSV.
@@ -537,7 +549,7 @@ pub fn characteristic_wind_csv(r: &CharacteristicWindResponse) -> String {
 
 /// `/accident-probability`: the share of roads with an accident at or below each speed (and at
 /// each speed, when computed).
-pub fn accident_probability_svg(r: &AccidentProbabilityResponse) -> Result<String, DrawError> {
+pub fn accident_probability_svg(r: &AccidentProbabilityResponse) -> Result<String, RenderError> {
     let mut lines = vec![Line {
         label: "accident speed at or below v".into(),
         points: r
@@ -577,6 +589,7 @@ pub fn accident_probability_svg(r: &AccidentProbabilityResponse) -> Result<Strin
         ..Default::default()
     }
     .to_svg(WIDTH, PANEL_HEIGHT)
+    .map_err(RenderError::from)
 }
 
 /// `/accident-probability` as CSV, one row per grid speed.
@@ -623,6 +636,17 @@ mod tests {
             one_row(&["=HYPERLINK(\"http://x\",\"y\")", "x"]),
             "a,b\n\"'=HYPERLINK(\"\"http://x\"\",\"\"y\"\")\",x\n"
         );
+    }
+
+    #[test]
+    fn a_series_the_chart_names_and_the_answer_lacks_is_an_error() {
+        use crate::api::{Context, error::parse, ops};
+        use crate::model::simulate::Cancel;
+        let req = parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 10}}"#).unwrap();
+        let mut r = ops::run_simulate(&ops::plan_simulate(&req, &Context::default()).unwrap(), &Cancel::new()).unwrap();
+        assert!(simulate_svg(&r).is_ok());
+        r.series.remove("y_c1_m");
+        assert_eq!(simulate_svg(&r), Err(RenderError::NoSeries("y_c1_m".into())));
     }
 
     #[test]

@@ -114,7 +114,7 @@ where
 {
     let value: T = serde_json::from_slice(json).map_err(|e| RenderError::NotTheAnswer(e.to_string()))?;
     match format {
-        OutputFormat::Svg => Ok((renderers.svg)(&value)?),
+        OutputFormat::Svg => (renderers.svg)(&value),
         _ => Ok((renderers.csv)(&value)),
     }
 }
