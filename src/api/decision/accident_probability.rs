@@ -11,7 +11,7 @@ use crate::api::response::{AccidentProbabilityResponse, QuantilePoint, SearchRep
 use crate::api::rules;
 use crate::api::setup::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::model::ModelError;
-use crate::model::risk::{self, SeedAccident};
+use crate::model::risk;
 use crate::model::simulate::{Cancel, Model};
 
 /// A validated Monte Carlo request.
@@ -86,23 +86,15 @@ pub fn run_accident_probability(
     cancel: &Cancel,
 ) -> Result<AccidentProbabilityResponse, ApiError> {
     let base = plan.setup.road.seed;
-    let all = seed_list(base, plan.seeds);
     let grid = plan.search.grid();
-    // On a smooth road every seed is the same road: run it once.
-    let smooth = plan.setup.road.roughness_coefficient_m3 == 0.0;
-    let run_seeds = if smooth { &all[..1] } else { &all[..] };
-    let mut mc = risk::monte_carlo(
-        run_seeds,
+    let mc = risk::monte_carlo(
+        &seed_list(base, plan.seeds),
         |s| seeded(&plan.setup, s, cancel),
         plan.gust_speed_ms,
         &grid,
         plan.search.method,
         plan.outcomes_at_each_speed,
     )?;
-    if smooth {
-        let one = mc.seeds[0].clone();
-        mc.seeds = all.iter().map(|&seed| SeedAccident { seed, ..one.clone() }).collect();
-    }
     let speeds: Vec<Option<f64>> = mc.seeds.iter().map(|s| s.accident_speed_kmh).collect();
     Ok(AccidentProbabilityResponse {
         gust_speed_ms: plan.gust_speed_ms,

@@ -280,7 +280,6 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
         .iter()
         .map(|r| plan.gust_unit.to_ms(*r) * plan.margin.gust_factor)
         .collect();
-    let n_dirs = directions.len();
     // Per class: one safe speed per (band, direction), band-major.
     let safe: Vec<Vec<SafeSpeed>> = plan
         .classes
@@ -304,11 +303,12 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
     for (b, &design_gust_ms) in design.iter().enumerate() {
         let mut limits = Vec::with_capacity(plan.classes.len());
         for (c, (name, _)) in plan.classes.iter().enumerate() {
+            // This band's cases of the class, one per direction (the cases are band-major).
+            let band = safe[c].chunks(directions.len()).nth(b).unwrap_or_default();
             let assessed: Vec<DirectionAssessment> = directions
                 .iter()
-                .enumerate()
-                .map(|(d, &dir)| {
-                    let a = &safe[c][b * n_dirs + d];
+                .zip(band)
+                .map(|(&dir, a)| {
                     let binding_speed_kmh = a.binding.as_ref().map(|e| e.vehicle_speed_kmh);
                     DirectionAssessment {
                         gust_direction_deg: dir,
