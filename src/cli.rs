@@ -7,22 +7,10 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::api::error::parse;
-use crate::api::render::{self, Renderers};
-use crate::api::{ApiError, Context, decision, ops};
+use crate::api::operation::{self, Operation};
+use crate::api::render::Renderers;
+use crate::api::{ApiError, Context};
 use crate::model::simulate::Cancel;
-
-/// Which operation a command runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Operation {
-    Simulate,
-    AccidentSpeed,
-    Sweep,
-    AccidentProbability,
-    CrossingProbability,
-    CharacteristicWind,
-    SpeedLimits,
-}
 
 /// Reads a request from a file, or from standard input when `path` is `None` or `-`.
 pub fn read_input(path: Option<&Path>) -> std::io::Result<Vec<u8>> {
@@ -65,64 +53,13 @@ fn emit<T: Serialize>(value: &T, format: Format, renderers: Option<Renderers<T>>
     }
 }
 
-/// Runs one operation on a request body and returns the response in `format`.
-pub fn execute(op: Operation, body: &[u8], ctx: &Context, format: Format) -> Result<String, ApiError> {
-    let cancel = Cancel::new();
-    match op {
-        Operation::Simulate => emit(
-            &ops::run_simulate(&ops::plan_simulate(&parse(body)?, ctx)?, &cancel)?,
-            format,
-            Some(Renderers {
-                svg: render::simulate_svg,
-                csv: render::simulate_csv,
-            }),
-        ),
-        Operation::AccidentSpeed => emit(
-            &ops::run_accident_speed(&ops::plan_accident_speed(&parse(body)?, ctx)?, &cancel)?,
-            format,
-            None,
-        ),
-        Operation::Sweep => emit(
-            &ops::run_sweep(&ops::plan_sweep(&parse(body)?, ctx)?, &cancel)?,
-            format,
-            Some(Renderers {
-                svg: render::sweep_svg,
-                csv: render::sweep_csv,
-            }),
-        ),
-        Operation::AccidentProbability => emit(
-            &decision::run_accident_probability(&decision::plan_accident_probability(&parse(body)?, ctx)?, &cancel)?,
-            format,
-            Some(Renderers {
-                svg: render::accident_probability_svg,
-                csv: render::accident_probability_csv,
-            }),
-        ),
-        Operation::CrossingProbability => emit(
-            &decision::run_crossing_probability(&decision::plan_crossing_probability(&parse(body)?, ctx)?, &cancel)?,
-            format,
-            Some(Renderers {
-                svg: render::crossing_probability_svg,
-                csv: render::crossing_probability_csv,
-            }),
-        ),
-        Operation::CharacteristicWind => emit(
-            &decision::run_characteristic_wind(&decision::plan_characteristic_wind(&parse(body)?, ctx)?, &cancel)?,
-            format,
-            Some(Renderers {
-                svg: render::characteristic_wind_svg,
-                csv: render::characteristic_wind_csv,
-            }),
-        ),
-        Operation::SpeedLimits => emit(
-            &decision::run_speed_limits(&decision::plan_speed_limits(&parse(body)?, ctx)?, &cancel)?,
-            format,
-            Some(Renderers {
-                svg: render::speed_limits_svg,
-                csv: render::speed_limits_csv,
-            }),
-        ),
-    }
+/// Runs operation `O` on a request body and returns the answer in `format`.
+pub fn execute<O: Operation>(body: &[u8], ctx: &Context, format: Format) -> Result<String, ApiError> {
+    emit(
+        &operation::answer::<O>(body, ctx, &Cancel::new())?,
+        format,
+        O::renderers(),
+    )
 }
 
 /// The error as a JSON object for standard error: `{error, field, message, allowed}`, `error`

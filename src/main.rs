@@ -6,8 +6,12 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use gustlimit::api::vehicles::Fleet;
 use gustlimit::api::{ApiError, Context};
-use gustlimit::cli::{self, Format, Operation};
+use gustlimit::api::{decision, ops};
+use gustlimit::cli::{self, Format};
 use gustlimit::service::{self, config::Config};
+
+/// A solver subcommand: an operation's [`cli::execute`].
+type Execute = fn(&[u8], &Context, Format) -> Result<String, ApiError>;
 
 /// Accident vehicle speeds of high-sided lorries in a sudden crosswind gust (Xu & Guo 2003).
 #[derive(Parser)]
@@ -127,7 +131,7 @@ fn serve(config: Option<PathBuf>) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let config = cli.config;
-    let (op, file, format) = match cli.command.unwrap_or(Command::Serve) {
+    let (execute, file, format) = match cli.command.unwrap_or(Command::Serve) {
         Command::Serve => return serve(config),
         Command::CheckFleet { dir } => {
             return match Fleet::load_dir(&dir) {
@@ -164,13 +168,19 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             };
         }
-        Command::Simulate { file, format } => (Operation::Simulate, file, format),
-        Command::AccidentSpeed { file, format } => (Operation::AccidentSpeed, file, format),
-        Command::Sweep { file, format } => (Operation::Sweep, file, format),
-        Command::AccidentProbability { file, format } => (Operation::AccidentProbability, file, format),
-        Command::CrossingProbability { file, format } => (Operation::CrossingProbability, file, format),
-        Command::CharacteristicWind { file, format } => (Operation::CharacteristicWind, file, format),
-        Command::SpeedLimits { file, format } => (Operation::SpeedLimits, file, format),
+        Command::Simulate { file, format } => (cli::execute::<ops::Simulate> as Execute, file, format),
+        Command::AccidentSpeed { file, format } => (cli::execute::<ops::AccidentSpeed> as Execute, file, format),
+        Command::Sweep { file, format } => (cli::execute::<ops::Sweep> as Execute, file, format),
+        Command::AccidentProbability { file, format } => {
+            (cli::execute::<decision::AccidentProbability> as Execute, file, format)
+        }
+        Command::CrossingProbability { file, format } => {
+            (cli::execute::<decision::CrossingProbability> as Execute, file, format)
+        }
+        Command::CharacteristicWind { file, format } => {
+            (cli::execute::<decision::CharacteristicWind> as Execute, file, format)
+        }
+        Command::SpeedLimits { file, format } => (cli::execute::<decision::SpeedLimits> as Execute, file, format),
         Command::Reproduce { out, seeds } => {
             return match gustlimit::reproduce::write(&out, seeds) {
                 Ok(path) => {
@@ -198,7 +208,7 @@ fn main() -> ExitCode {
         },
         Err(code) => return code,
     };
-    match cli::execute(op, &body, &ctx, format) {
+    match execute(&body, &ctx, format) {
         Ok(json) => {
             println!("{json}");
             ExitCode::SUCCESS

@@ -6,10 +6,13 @@
 //! [`ops::plan_accident_speed`], [`ops::plan_sweep`]) → canonical key ([`ops::Plan`]) → run
 //! ([`ops::run_simulate`], …) → response. The decision-support operations (Monte Carlo, the
 //! characteristic wind curve, the speed-limit advisory) follow the same shape in [`decision`].
+//! Each is an [`operation::Operation`], defined once in its own file, which the command line
+//! and the service run alike.
 
 pub mod budget;
 pub mod decision;
 pub mod error;
+pub mod operation;
 pub mod ops;
 pub mod render;
 pub mod request;

@@ -18,7 +18,10 @@ use super::cache::Lookup;
 use super::error::{AppError, Problem};
 use super::format::{self, FormatQuery, OutputFormat, Renderers};
 use super::pool::PoolError;
+use crate::api::ApiError;
+use crate::api::decision;
 use crate::api::error::parse;
+use crate::api::operation::Operation;
 use crate::api::ops::{self, Plan};
 use crate::api::request::{
     AccidentProbabilityRequest, AccidentSpeedRequest, CharacteristicWindRequest, CrossingProbabilityRequest,
@@ -29,8 +32,6 @@ use crate::api::response::{
     SimulateResponse, SpeedLimitsResponse, SweepResponse,
 };
 use crate::api::vehicles::{self, ParameterInfo};
-use crate::api::{ApiError, Context};
-use crate::api::{decision, render};
 use crate::model::simulate::Cancel;
 
 /// Whether reading the body failed on `server.body_read_timeout_s`.
@@ -201,11 +202,13 @@ where
 /// Every format: JSON, SVG and CSV.
 const ALL_FORMATS: &[OutputFormat] = &[OutputFormat::Json, OutputFormat::Svg, OutputFormat::Csv];
 
-/// `/accident-speed` answers JSON only (one number has no chart; `/sweep` draws them).
-pub const ACCIDENT_SPEED_FORMATS: &[OutputFormat] = &[OutputFormat::Json];
+/// The formats of an operation with no renderers: JSON (e.g. `/accident-speed`: one number has
+/// no chart; `/sweep` draws them).
+pub const JSON_ONLY: &[OutputFormat] = &[OutputFormat::Json];
 
-/// The routes whose `format` parameter takes fewer than every format, for the document.
-pub const NARROW_FORMATS: &[(&str, &[OutputFormat])] = &[("/accident-speed", ACCIDENT_SPEED_FORMATS)];
+/// The routes whose `format` parameter takes fewer than every format, for the document: those
+/// whose operation has no renderers.
+pub const NARROW_FORMATS: &[(&str, &[OutputFormat])] = &[("/accident-speed", JSON_ONLY)];
 
 /// The answers that go through the cache, by schema: their JSON carries the service's
 /// `cached` flag ([`json_response`] writes it; the document states it, `router::openapi_for`).
@@ -241,14 +244,15 @@ async fn answer<T>(
     json: Bytes,
     cache: Option<Lookup>,
     format: OutputFormat,
-    renderers: Renderers<T>,
+    renderers: Option<Renderers<T>>,
 ) -> Result<Response, AppError>
 where
     T: serde::de::DeserializeOwned + Send + 'static,
 {
-    if format == OutputFormat::Json {
+    // Formats other than JSON were negotiated only for an operation that draws its answers.
+    let (OutputFormat::Svg | OutputFormat::Csv, Some(renderers)) = (format, renderers) else {
         return Ok(json_response(json, cache));
-    }
+    };
     let drawn = pooled(state, "render", deadline, 0.0, move |_| {
         format::draw(&json, format, &renderers)
     })
@@ -260,48 +264,33 @@ where
     Ok(with_cache_header(format::drawn_response(text, format), cache))
 }
 
-/// A solver endpoint: its operation name, validation, run and renderers.
-struct Endpoint<R, P, T> {
-    operation: &'static str,
-    /// Whether answers go through the cache (all but `/simulate`).
-    cached: bool,
-    plan: fn(&R, &Context) -> Result<P, ApiError>,
-    run: fn(&P, &Cancel) -> Result<T, ApiError>,
-    renderers: Renderers<T>,
-}
-
 /// A request as it arrived.
-struct Incoming {
+pub struct Incoming {
     query: Result<Query<FormatQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 }
 
-/// negotiate → parse → validate → (cache →) pool → solve → render, for every solver endpoint
-/// that gives all three formats.
-async fn serve_endpoint<R, P, T>(
-    state: &AppState,
-    incoming: Incoming,
-    e: Endpoint<R, P, T>,
-) -> Result<Response, AppError>
+/// negotiate → parse → validate → (cache →) pool → solve → render, for every operation
+/// ([`Operation`]): the one path a request takes.
+async fn serve<O: Operation>(state: &AppState, incoming: Incoming) -> Result<Response, AppError>
 where
-    R: serde::de::DeserializeOwned,
-    P: Plan + Send + 'static,
-    T: Serialize + serde::de::DeserializeOwned + Send + 'static,
+    O::Answer: Serialize,
 {
     let deadline = deadline_of(state);
-    let format = format_of(incoming.query, &incoming.headers, ALL_FORMATS)?;
+    let renderers = O::renderers();
+    let allowed = if renderers.is_some() { ALL_FORMATS } else { JSON_ONLY };
+    let format = format_of(incoming.query, &incoming.headers, allowed)?;
     let body = incoming.body.map_err(body_error(state))?;
-    let request: R = parse(&body)?;
-    let plan = (e.plan)(&request, &state.ctx)?;
-    let run = e.run;
-    if e.cached {
-        let (json, lookup) = cached(state, e.operation, deadline, plan, run).await?;
-        answer(state, deadline, json, Some(lookup), format, e.renderers).await
+    let request: O::Request = parse(&body)?;
+    let plan = O::plan(&request, &state.ctx)?;
+    if O::CACHED {
+        let (json, lookup) = cached(state, O::LABEL, deadline, plan, O::run).await?;
+        answer(state, deadline, json, Some(lookup), format, renderers).await
     } else {
         let cost = plan.work().steps;
-        let json = solve(state, e.operation, deadline, cost, move |cancel| run(&plan, cancel)).await?;
-        answer(state, deadline, json, None, format, e.renderers).await
+        let json = solve(state, O::LABEL, deadline, cost, move |cancel| O::run(&plan, cancel)).await?;
+        answer(state, deadline, json, None, format, renderers).await
     }
 }
 
@@ -358,13 +347,7 @@ pub async fn accident_speed(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let deadline = deadline_of(&state);
-    format_of(query, &headers, ACCIDENT_SPEED_FORMATS)?;
-    let body = body.map_err(body_error(&state))?;
-    let request: AccidentSpeedRequest = parse(&body)?;
-    let plan = ops::plan_accident_speed(&request, &state.ctx)?;
-    let (json, lookup) = cached(&state, "accident_speed", deadline, plan, ops::run_accident_speed).await?;
-    Ok(json_response(json, Some(lookup)))
+    serve::<ops::AccidentSpeed>(&state, Incoming { query, headers, body }).await
 }
 
 /// Accident speeds over gust speeds × road classes × suspension scales (like the paper's Figs. 9–10).
@@ -386,18 +369,7 @@ pub async fn sweep(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let incoming = Incoming { query, headers, body };
-    let endpoint = Endpoint {
-        operation: "sweep",
-        cached: true,
-        plan: ops::plan_sweep,
-        run: ops::run_sweep,
-        renderers: Renderers {
-            svg: render::sweep_svg,
-            csv: render::sweep_csv,
-        },
-    };
-    serve_endpoint(&state, incoming, endpoint).await
+    serve::<ops::Sweep>(&state, Incoming { query, headers, body }).await
 }
 
 /// Monte Carlo over road seeds: quantiles and distribution of the accident speed of one gust.
@@ -419,18 +391,7 @@ pub async fn accident_probability(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let incoming = Incoming { query, headers, body };
-    let endpoint = Endpoint {
-        operation: "accident_probability",
-        cached: true,
-        plan: decision::plan_accident_probability,
-        run: decision::run_accident_probability,
-        renderers: Renderers {
-            svg: render::accident_probability_svg,
-            csv: render::accident_probability_csv,
-        },
-    };
-    serve_endpoint(&state, incoming, endpoint).await
+    serve::<decision::AccidentProbability>(&state, Incoming { query, headers, body }).await
 }
 
 /// The accident probability per crossing: at each grid speed, over road realisations and gust
@@ -453,18 +414,7 @@ pub async fn crossing_probability(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let incoming = Incoming { query, headers, body };
-    let endpoint = Endpoint {
-        operation: "crossing_probability",
-        cached: true,
-        plan: decision::plan_crossing_probability,
-        run: decision::run_crossing_probability,
-        renderers: Renderers {
-            svg: render::crossing_probability_svg,
-            csv: render::crossing_probability_csv,
-        },
-    };
-    serve_endpoint(&state, incoming, endpoint).await
+    serve::<decision::CrossingProbability>(&state, Incoming { query, headers, body }).await
 }
 
 /// The characteristic wind curve: the lowest gust speed with an accident at each vehicle speed.
@@ -486,18 +436,7 @@ pub async fn characteristic_wind(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let incoming = Incoming { query, headers, body };
-    let endpoint = Endpoint {
-        operation: "characteristic_wind",
-        cached: true,
-        plan: decision::plan_characteristic_wind,
-        run: decision::run_characteristic_wind,
-        renderers: Renderers {
-            svg: render::characteristic_wind_svg,
-            csv: render::characteristic_wind_csv,
-        },
-    };
-    serve_endpoint(&state, incoming, endpoint).await
+    serve::<decision::CharacteristicWind>(&state, Incoming { query, headers, body }).await
 }
 
 /// The speed limit per vehicle class for the gust now, or a bridge's restriction table for a
@@ -520,18 +459,7 @@ pub async fn speed_limits(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let incoming = Incoming { query, headers, body };
-    let endpoint = Endpoint {
-        operation: "speed_limits",
-        cached: true,
-        plan: decision::plan_speed_limits,
-        run: decision::run_speed_limits,
-        renderers: Renderers {
-            svg: render::speed_limits_svg,
-            csv: render::speed_limits_csv,
-        },
-    };
-    serve_endpoint(&state, incoming, endpoint).await
+    serve::<decision::SpeedLimits>(&state, Incoming { query, headers, body }).await
 }
 
 /// Time histories of every DOF and contact force at one vehicle speed, with a summary.
@@ -552,18 +480,7 @@ pub async fn simulate(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let incoming = Incoming { query, headers, body };
-    let endpoint = Endpoint {
-        operation: "simulate",
-        cached: false,
-        plan: ops::plan_simulate,
-        run: ops::run_simulate,
-        renderers: Renderers {
-            svg: render::simulate_svg,
-            csv: render::simulate_csv,
-        },
-    };
-    serve_endpoint(&state, incoming, endpoint).await
+    serve::<ops::Simulate>(&state, Incoming { query, headers, body }).await
 }
 
 /// A vehicle class of the fleet and its parameters.
