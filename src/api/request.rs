@@ -642,13 +642,13 @@ impl utoipa::PartialSchema for ParameterOverrides {
                 "Overrides of the preset's parameters by name (SI units); see GET /vehicles.",
             ))
             .additional_properties(Some(AdditionalProperties::FreeForm(false)));
-        for (name, unit, description, min, max) in super::vehicles::parameter_ranges() {
+        for p in super::vehicles::PARAMETERS {
             let number = ObjectBuilder::new()
                 .schema_type(Type::Number)
-                .description(Some(format!("{description} ({unit})")))
-                .minimum(Some(*min))
-                .maximum(Some(*max));
-            object = object.property(*name, number);
+                .description(Some(format!("{} ({})", p.description, p.unit)))
+                .minimum(Some(p.min))
+                .maximum(Some(p.max));
+            object = object.property(p.name, number);
         }
         utoipa::openapi::RefOr::T(Schema::Object(object.build()))
     }

@@ -168,11 +168,13 @@ fn parse_class(file: &str, text: &str) -> Result<VehicleClass, FleetError> {
     if class.source.trim().is_empty() {
         return Err(err("source must name where the parameters come from".into()));
     }
-    let values = serde_json::to_value(class.parameters).map_err(|e| err(e.to_string()))?;
-    for &(name, unit, _, min, max) in RANGES {
-        let v = values[name].as_f64().unwrap_or(f64::NAN);
-        if !(v.is_finite() && (min..=max).contains(&v)) {
-            return Err(err(format!("parameters.{name} = {v} is outside [{min}, {max}] {unit}")));
+    for p in PARAMETERS {
+        let v = (p.get)(&class.parameters);
+        if !(v.is_finite() && (p.min..=p.max).contains(&v)) {
+            return Err(err(format!(
+                "parameters.{} = {v} is outside [{}, {}] {}",
+                p.name, p.min, p.max, p.unit
+            )));
         }
     }
     for (key, v, lo, hi) in [
@@ -211,135 +213,161 @@ pub struct ParameterInfo {
     pub max: f64,
 }
 
-/// (name, unit, description, min, max) of every truck parameter; the names are the fields of
-/// [`TruckParameters`].
-const RANGES: &[(&str, &str, &str, f64, f64)] = &[
-    ("full_length_m", "m", "full length L (reported only)", 1.0, 50.0),
-    ("body_mass_kg", "kg", "body mass Mv", 100.0, 100_000.0),
-    ("body_pitch_inertia_kgm2", "kg·m²", "body pitch inertia Jyv", 10.0, 1e7),
-    ("body_roll_inertia_kgm2", "kg·m²", "body roll inertia Jxv", 10.0, 1e7),
-    ("body_yaw_inertia_kgm2", "kg·m²", "body yaw inertia Jzv", 10.0, 1e8),
+/// One truck parameter: its name (the field of [`TruckParameters`]), unit, meaning, allowed
+/// range, and how to read and write it.
+#[derive(Debug, Clone, Copy)]
+pub struct Parameter {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub description: &'static str,
+    pub min: f64,
+    pub max: f64,
+    pub get: fn(&TruckParameters) -> f64,
+    pub set: fn(&mut TruckParameters, f64),
+}
+
+/// The table of [`PARAMETERS`], from one line per field.
+macro_rules! parameters {
+    ($(($field:ident, $unit:expr, $description:expr, $min:expr, $max:expr $(,)?)),* $(,)?) => {
+        &[$(Parameter {
+            name: stringify!($field),
+            unit: $unit,
+            description: $description,
+            min: $min,
+            max: $max,
+            get: |p| p.$field,
+            set: |p, v| p.$field = v,
+        }),*]
+    };
+}
+
+/// Every truck parameter, in Table 1 order.
+pub const PARAMETERS: &[Parameter] = parameters![
+    (full_length_m, "m", "full length L (reported only)", 1.0, 50.0),
+    (body_mass_kg, "kg", "body mass Mv", 100.0, 100_000.0),
+    (body_pitch_inertia_kgm2, "kg·m²", "body pitch inertia Jyv", 10.0, 1e7),
+    (body_roll_inertia_kgm2, "kg·m²", "body roll inertia Jxv", 10.0, 1e7),
+    (body_yaw_inertia_kgm2, "kg·m²", "body yaw inertia Jzv", 10.0, 1e8),
     (
-        "front_axle_body_mass_kg",
+        front_axle_body_mass_kg,
         "kg",
         "front axle-body mass Ms1 = Ms3 (each side)",
         1.0,
         10_000.0,
     ),
     (
-        "rear_axle_body_mass_kg",
+        rear_axle_body_mass_kg,
         "kg",
         "rear axle-body mass Ms2 = Ms4 (each side)",
         1.0,
         10_000.0,
     ),
     (
-        "tyre_mass_kg",
+        tyre_mass_kg,
         "kg",
         "tyre mass Mc (the paper's are massless)",
         0.0,
         1_000.0,
     ),
     (
-        "upper_vertical_stiffness_n_per_m",
+        upper_vertical_stiffness_n_per_m,
         "N/m",
         "upper vertical spring Kuz",
         1e2,
         1e9,
     ),
     (
-        "upper_lateral_stiffness_n_per_m",
+        upper_lateral_stiffness_n_per_m,
         "N/m",
         "upper lateral spring Kuy",
         1e2,
         1e9,
     ),
     (
-        "upper_damping_front_ns_per_m",
+        upper_damping_front_ns_per_m,
         "N·s/m",
         "upper vertical and lateral damper, front",
         0.0,
         1e8,
     ),
     (
-        "upper_damping_rear_ns_per_m",
+        upper_damping_rear_ns_per_m,
         "N·s/m",
         "upper vertical and lateral damper, rear",
         0.0,
         1e8,
     ),
     (
-        "tyre_vertical_stiffness_n_per_m",
+        tyre_vertical_stiffness_n_per_m,
         "N/m",
         "tyre vertical spring Klz",
         1e2,
         1e9,
     ),
     (
-        "tyre_lateral_stiffness_n_per_m",
+        tyre_lateral_stiffness_n_per_m,
         "N/m",
         "tyre lateral spring Kly",
         1e2,
         1e9,
     ),
     (
-        "tyre_damping_ns_per_m",
+        tyre_damping_ns_per_m,
         "N·s/m",
         "tyre vertical and lateral damper Clz = Cly",
         1.0,
         1e8,
     ),
-    ("reference_area_m2", "m²", "aerodynamic reference area Af", 0.1, 200.0),
-    ("reference_height_m", "m", "aerodynamic reference height hv", 0.1, 10.0),
+    (reference_area_m2, "m²", "aerodynamic reference area Af", 0.1, 200.0),
+    (reference_height_m, "m", "aerodynamic reference height hv", 0.1, 10.0),
     (
-        "front_axle_to_cg_m",
+        front_axle_to_cg_m,
         "m",
         "L1, front axle ahead of the centre of gravity",
         0.1,
         30.0,
     ),
     (
-        "rear_axle_to_cg_m",
+        rear_axle_to_cg_m,
         "m",
         "L2, rear axle behind the centre of gravity",
         0.1,
         30.0,
     ),
-    ("half_track_m", "m", "b1, half the track", 0.1, 5.0),
+    (half_track_m, "m", "b1, half the track", 0.1, 5.0),
     (
-        "lateral_suspension_below_cg_m",
+        lateral_suspension_below_cg_m,
         "m",
         "h1, lateral suspension below the centre of gravity",
         -5.0,
         5.0,
     ),
     (
-        "sideslip_coefficient",
+        sideslip_coefficient,
         "1",
         "tyre sideslip coefficient m (SPEC §4)",
         0.01,
         10.0,
     ),
-    ("gravity_ms2", "m/s²", "gravitational acceleration g", 1.0, 30.0),
+    (gravity_ms2, "m/s²", "gravitational acceleration g", 1.0, 30.0),
 ];
 
-/// (name, unit, description, min, max) of every truck parameter.
-pub fn parameter_ranges() -> &'static [(&'static str, &'static str, &'static str, f64, f64)] {
-    RANGES
+/// The parameter named `name`.
+pub fn parameter(name: &str) -> Option<&'static Parameter> {
+    PARAMETERS.iter().find(|p| p.name == name)
 }
 
 /// The parameters of a preset with units and ranges, in Table 1 order.
 pub fn parameter_info(p: &TruckParameters) -> Vec<ParameterInfo> {
-    let values = serde_json::to_value(p).unwrap_or_default();
-    RANGES
+    PARAMETERS
         .iter()
-        .map(|&(name, unit, description, min, max)| ParameterInfo {
-            name: name.into(),
-            value: values[name].as_f64().unwrap_or(f64::NAN),
-            unit: unit.into(),
-            description: description.into(),
-            min,
-            max,
+        .map(|q| ParameterInfo {
+            name: q.name.into(),
+            value: (q.get)(p),
+            unit: q.unit.into(),
+            description: q.description.into(),
+            min: q.min,
+            max: q.max,
         })
         .collect()
 }
@@ -352,21 +380,22 @@ pub fn apply_overrides(
     let Some(overrides) = overrides else {
         return Ok(base);
     };
-    let mut values =
-        serde_json::to_value(base).map_err(|e| FieldError::new("vehicle.parameters", e.to_string(), None))?;
+    let mut parameters = base;
     for (name, &value) in overrides {
         let field = format!("vehicle.parameters.{name}");
-        let Some(&(_, unit, _, min, max)) = RANGES.iter().find(|r| r.0 == name) else {
+        let Some(p) = parameter(name) else {
             return Err(FieldError::new(
                 field,
                 "unknown parameter",
-                Some(RANGES.iter().map(|r| r.0).collect::<Vec<_>>().join(", ")),
+                Some(PARAMETERS.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")),
             ));
         };
-        super::setup::within(&field, value, min, max, unit)?;
-        values[name.as_str()] = serde_json::json!(value);
+        (p.set)(
+            &mut parameters,
+            super::setup::within(&field, value, p.min, p.max, p.unit)?,
+        );
     }
-    serde_json::from_value(values).map_err(|e| FieldError::new("vehicle.parameters", e.to_string(), None))
+    Ok(parameters)
 }
 
 #[cfg(test)]
