@@ -79,71 +79,13 @@ impl AssembledSystem {
 impl Vehicle {
     /// Assembles the matrices from the elements (SPEC §3).
     pub fn assemble(&self) -> Result<AssembledSystem, ModelError> {
-        // 1. Full DOF list: one per (body, motion).
-        let mut full: Vec<(usize, Motion)> = Vec::new();
-        for (b, body) in self.bodies.iter().enumerate() {
-            for &m in &body.motions {
-                if full.contains(&(b, m)) {
-                    return Err(ModelError::InvalidVehicle(format!(
-                        "body {} lists motion {:?} twice",
-                        body.symbol, m
-                    )));
-                }
-                full.push((b, m));
-            }
-        }
+        let DofMap {
+            full,
+            reduced,
+            names,
+            vertical,
+        } = self.dof_map()?;
         let find = |b: usize, m: Motion| full.iter().position(|&x| x == (b, m));
-
-        // 2. Constraints: every member of a group maps to one reduced DOF.
-        let mut reduced_of: Vec<Option<usize>> = vec![None; full.len()];
-        let mut names: Vec<String> = Vec::new();
-        let mut vertical: Vec<bool> = Vec::new();
-        let mut constraint_of: Vec<Option<usize>> = vec![None; full.len()];
-        for (ci, c) in self.constraints.iter().enumerate() {
-            if c.members.len() < 2 {
-                return Err(ModelError::InvalidVehicle(format!(
-                    "constraint {} needs at least two members",
-                    c.name
-                )));
-            }
-            for &(b, m) in &c.members {
-                let i = find(b, m).ok_or_else(|| {
-                    ModelError::InvalidVehicle(format!(
-                        "constraint {} names a motion {:?} of body {} that is not a DOF",
-                        c.name, m, b
-                    ))
-                })?;
-                if constraint_of[i].is_some() {
-                    return Err(ModelError::InvalidVehicle(format!(
-                        "a DOF is in two constraints ({})",
-                        c.name
-                    )));
-                }
-                constraint_of[i] = Some(ci);
-            }
-        }
-        let mut constraint_dof: Vec<Option<usize>> = vec![None; self.constraints.len()];
-        for (i, &(b, m)) in full.iter().enumerate() {
-            match constraint_of[i] {
-                Some(ci) => {
-                    if let Some(r) = constraint_dof[ci] {
-                        reduced_of[i] = Some(r);
-                    } else {
-                        let r = names.len();
-                        constraint_dof[ci] = Some(r);
-                        reduced_of[i] = Some(r);
-                        names.push(format!("{}_{}", self.constraints[ci].name, m.unit()));
-                        vertical.push(m.is_vertical());
-                    }
-                }
-                None => {
-                    reduced_of[i] = Some(names.len());
-                    names.push(format!("{}_{}_{}", m.symbol(), self.bodies[b].symbol, m.unit()));
-                    vertical.push(m.is_vertical());
-                }
-            }
-        }
-        let reduced: Vec<usize> = reduced_of.into_iter().map(|r| r.unwrap_or(0)).collect();
         let n = names.len();
         let nc = self.contacts.len();
 
@@ -324,5 +266,91 @@ impl AssembledSystem {
         (0..self.dofs())
             .filter(|i| !self.contacts.iter().any(|c| c.sideslip_dof == *i))
             .collect()
+    }
+}
+
+/// How a vehicle's motions become the DOFs of its matrices: every (body, motion), the reduced
+/// DOF each maps to (the members of a constraint share one), and each reduced DOF's name and
+/// whether it is vertical.
+struct DofMap {
+    full: Vec<(usize, Motion)>,
+    reduced: Vec<usize>,
+    names: Vec<String>,
+    vertical: Vec<bool>,
+}
+
+impl Vehicle {
+    /// Steps 1 and 2 of the assembly: the full DOF list, and the constraints merging members.
+    fn dof_map(&self) -> Result<DofMap, ModelError> {
+        // 1. Full DOF list: one per (body, motion).
+        let mut full: Vec<(usize, Motion)> = Vec::new();
+        for (b, body) in self.bodies.iter().enumerate() {
+            for &m in &body.motions {
+                if full.contains(&(b, m)) {
+                    return Err(ModelError::InvalidVehicle(format!(
+                        "body {} lists motion {:?} twice",
+                        body.symbol, m
+                    )));
+                }
+                full.push((b, m));
+            }
+        }
+        let find = |b: usize, m: Motion| full.iter().position(|&x| x == (b, m));
+
+        // 2. Constraints: every member of a group maps to one reduced DOF.
+        let mut reduced: Vec<usize> = Vec::with_capacity(full.len());
+        let mut names: Vec<String> = Vec::new();
+        let mut vertical: Vec<bool> = Vec::new();
+        let mut constraint_of: Vec<Option<usize>> = vec![None; full.len()];
+        for (ci, c) in self.constraints.iter().enumerate() {
+            if c.members.len() < 2 {
+                return Err(ModelError::InvalidVehicle(format!(
+                    "constraint {} needs at least two members",
+                    c.name
+                )));
+            }
+            for &(b, m) in &c.members {
+                let i = find(b, m).ok_or_else(|| {
+                    ModelError::InvalidVehicle(format!(
+                        "constraint {} names a motion {:?} of body {} that is not a DOF",
+                        c.name, m, b
+                    ))
+                })?;
+                if constraint_of[i].is_some() {
+                    return Err(ModelError::InvalidVehicle(format!(
+                        "a DOF is in two constraints ({})",
+                        c.name
+                    )));
+                }
+                constraint_of[i] = Some(ci);
+            }
+        }
+        let mut constraint_dof: Vec<Option<usize>> = vec![None; self.constraints.len()];
+        for (i, &(b, m)) in full.iter().enumerate() {
+            match constraint_of[i] {
+                Some(ci) => {
+                    if let Some(r) = constraint_dof[ci] {
+                        reduced.push(r);
+                    } else {
+                        let r = names.len();
+                        constraint_dof[ci] = Some(r);
+                        reduced.push(r);
+                        names.push(format!("{}_{}", self.constraints[ci].name, m.unit()));
+                        vertical.push(m.is_vertical());
+                    }
+                }
+                None => {
+                    reduced.push(names.len());
+                    names.push(format!("{}_{}_{}", m.symbol(), self.bodies[b].symbol, m.unit()));
+                    vertical.push(m.is_vertical());
+                }
+            }
+        }
+        Ok(DofMap {
+            full,
+            reduced,
+            names,
+            vertical,
+        })
     }
 }
