@@ -105,30 +105,9 @@ where
 {
     grid.validate()?;
     // On a smooth road every seed is the same road: run the first and give each seed its answer.
-    if seeds.len() > 1 && !make_model(seeds[0])?.is_rough() {
-        let mut one = sample(&seeds[..1], &make_model, gust_ms, grid, method, outcomes_at_each_speed)?;
-        let answer = one.seeds[0].clone();
-        one.seeds = seeds
-            .iter()
-            .map(|&seed| SeedAccident { seed, ..answer.clone() })
-            .collect();
-        return Ok(one);
-    }
-    sample(seeds, &make_model, gust_ms, grid, method, outcomes_at_each_speed)
-}
-
-/// [`monte_carlo`] over every seed given.
-fn sample<F>(
-    seeds: &[u64],
-    make_model: &F,
-    gust_ms: f64,
-    grid: &SpeedGrid,
-    method: SearchMethod,
-    outcomes_at_each_speed: bool,
-) -> Result<MonteCarlo, ModelError>
-where
-    F: Fn(u64) -> Result<Model, ModelError> + Sync,
-{
+    let all = seeds;
+    let smooth = all.len() > 1 && !make_model(all[0])?.is_rough();
+    let seeds = if smooth { &all[..1] } else { all };
     let n = seeds.len();
     let len = grid.len();
     let (per_seed, at_speed, evaluations, method_used): (Vec<SeedAccident>, Option<Vec<usize>>, usize, SearchMethod) =
@@ -200,6 +179,16 @@ where
             }
         })
         .collect();
+    let per_seed = if smooth {
+        all.iter()
+            .map(|&seed| SeedAccident {
+                seed,
+                ..per_seed[0].clone()
+            })
+            .collect()
+    } else {
+        per_seed
+    };
     Ok(MonteCarlo {
         seeds: per_seed,
         probability,
