@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use gustlimit::api::vehicles::Fleet;
+use gustlimit::api::fleet::Fleet;
 use gustlimit::api::{ApiError, Context};
 use gustlimit::api::{decision, ops};
 use gustlimit::cli::{self, Format};

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use crate::api::request::{
     AeroBlock, CriteriaBlock, GustBlock, ModelBlocks, RoadBlock, RoadClassName, SolverBlock, VehicleBlock,
 };
-use crate::api::setup::{Context, ModelSetup};
+use crate::api::resolve::{Context, ModelSetup};
 use crate::model::ModelError;
 use crate::model::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use crate::model::aero::Convention;

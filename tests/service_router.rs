@@ -414,7 +414,7 @@ async fn the_fleet_comes_from_the_configured_folder() {
     std::fs::write(dir.join("b.toml"), stiff).unwrap();
     // As the service loads `fleet.dir` at start-up (Config::load; its own test covers that path).
     let c = Config {
-        vehicles: std::sync::Arc::new(gustlimit::api::vehicles::Fleet::load_dir(&dir).unwrap()),
+        vehicles: std::sync::Arc::new(gustlimit::api::fleet::Fleet::load_dir(&dir).unwrap()),
         ..Config::default()
     };
     let s = AppState::new(c);

@@ -8,7 +8,7 @@
 use super::decision::{AccidentProbabilityPlan, CharacteristicWindPlan, CrossingProbabilityPlan, SpeedLimitsPlan};
 use super::error::{ApiError, OverBudget};
 use super::ops::{AccidentSpeedPlan, Plan, SimulatePlan, SweepPlan};
-use super::setup::{Limits, ModelSetup, SearchSetup};
+use super::resolve::{Limits, ModelSetup, SearchSetup};
 use crate::model::cost::{self, Budget, Work};
 use crate::model::crossing::{self, Sampling};
 

@@ -12,14 +12,14 @@
 pub mod budget;
 pub mod decision;
 pub mod error;
+pub mod fleet;
 pub mod operation;
 pub mod ops;
 pub mod render;
 pub mod request;
+pub mod resolve;
 pub mod response;
 pub mod rules;
-pub mod setup;
-pub mod vehicles;
 
 pub use error::{ApiError, FieldError};
-pub use setup::{Context, Limits};
+pub use resolve::{Context, Limits};

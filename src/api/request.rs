@@ -550,7 +550,7 @@ pub struct SpeedLimitsRequest {
 }
 
 /// The blocks every model needs, borrowed from a request, resolved together by
-/// [`super::setup::ModelSetup::resolve`].
+/// [`super::resolve::ModelSetup::resolve`].
 #[derive(Debug, Clone, Copy)]
 pub struct ModelBlocks<'a> {
     pub vehicle: &'a VehicleBlock,
@@ -642,7 +642,7 @@ impl utoipa::PartialSchema for ParameterOverrides {
                 "Overrides of the preset's parameters by name (SI units); see GET /vehicles.",
             ))
             .additional_properties(Some(AdditionalProperties::FreeForm(false)));
-        for p in super::vehicles::PARAMETERS {
+        for p in super::fleet::PARAMETERS {
             let number = ObjectBuilder::new()
                 .schema_type(Type::Number)
                 .description(Some(format!("{} ({})", p.description, p.unit)))

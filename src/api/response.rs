@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::request::RoadClassName;
-use super::setup::{ModelSetup, SearchSetup};
+use super::resolve::{ModelSetup, SearchSetup};
 use crate::model::accident::{AccidentType, SearchMethod};
 use crate::model::advisory::{GustUnit, LimitStatus, Posting, Signage};
 use crate::model::crossing::{CrossingEstimate, Sampling};

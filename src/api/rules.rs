@@ -14,7 +14,7 @@
 use serde_json::{Map, Value, json};
 
 use super::FieldError;
-use super::setup::Limits;
+use super::resolve::Limits;
 use crate::model::accident::{Criteria, SpeedGrid};
 use crate::model::aero::Aero;
 use crate::model::crossing::Sampling;

@@ -9,7 +9,7 @@ use figment::providers::{Env, Format, Toml};
 use serde::{Deserialize, Serialize};
 
 use crate::api::Limits;
-use crate::api::vehicles::Fleet;
+use crate::api::fleet::Fleet;
 
 /// The default configuration file, embedded so the binary runs without it.
 pub const DEFAULT_TOML: &str = include_str!("../../config/default.toml");

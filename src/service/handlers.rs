@@ -21,6 +21,7 @@ use super::pool::PoolError;
 use crate::api::ApiError;
 use crate::api::decision;
 use crate::api::error::parse;
+use crate::api::fleet::{self, ParameterInfo};
 use crate::api::operation::Operation;
 use crate::api::ops::{self, Plan};
 use crate::api::request::{
@@ -31,7 +32,6 @@ use crate::api::response::{
     AccidentProbabilityResponse, AccidentSpeedResponse, CharacteristicWindResponse, CrossingProbabilityResponse,
     SimulateResponse, SpeedLimitsResponse, SweepResponse,
 };
-use crate::api::vehicles::{self, ParameterInfo};
 use crate::model::simulate::Cancel;
 
 /// Whether reading the body failed on `server.body_read_timeout_s`.
@@ -515,7 +515,7 @@ pub async fn list_vehicles(State(state): State<AppState>) -> axum::Json<Vehicles
             description: c.description.clone(),
             source: c.source.clone(),
             suspension_scale: c.suspension_scale,
-            parameters: vehicles::parameter_info(&c.parameters),
+            parameters: fleet::parameter_info(&c.parameters),
         })
         .collect();
     axum::Json(VehiclesResponse { presets })

@@ -7,9 +7,9 @@ use crate::api::budget::{admit, runs_per_request};
 use crate::api::error::{ApiError, FieldError};
 use crate::api::ops::{check_bisect, gust};
 use crate::api::request::AccidentProbabilityRequest;
+use crate::api::resolve::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{AccidentProbabilityResponse, QuantilePoint, SearchReport};
 use crate::api::rules;
-use crate::api::setup::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::model::ModelError;
 use crate::model::risk;
 use crate::model::simulate::{Cancel, Model};
@@ -26,7 +26,7 @@ pub struct AccidentProbabilityPlan {
 }
 
 /// A number of road seeds: 20 by default, at most `limits.max_seeds`.
-fn seeds(value: Option<usize>, limits: &setup::Limits) -> Result<usize, FieldError> {
+fn seeds(value: Option<usize>, limits: &resolve::Limits) -> Result<usize, FieldError> {
     rules::SEEDS.resolve_count(value, limits)
 }
 
@@ -44,7 +44,7 @@ pub fn plan_accident_probability(
     for (i, q) in quantiles.iter().enumerate() {
         rules::QUANTILE.check_as(&format!("quantiles[{i}]"), *q, limits)?;
     }
-    let search = setup::search(&req.search, GridBlock::Search, limits)?;
+    let search = resolve::search(&req.search, GridBlock::Search, limits)?;
     check_bisect(&setup, &search, "search.method")?;
     check_run_length(&setup, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
     let outcomes_at_each_speed = req.outcomes_at_each_speed.unwrap_or(false);

@@ -6,9 +6,9 @@ use serde::Serialize;
 use crate::api::budget::admit;
 use crate::api::error::ApiError;
 use crate::api::request::CharacteristicWindRequest;
+use crate::api::resolve::{Context, ModelSetup, check_run_length};
 use crate::api::response::CharacteristicWindResponse;
 use crate::api::rules;
-use crate::api::setup::{Context, ModelSetup, check_run_length};
 use crate::model::risk::{self, GustGrid};
 use crate::model::simulate::Cancel;
 

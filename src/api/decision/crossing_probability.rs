@@ -8,8 +8,8 @@ use crate::api::budget::{admit, runs_per_request};
 use crate::api::error::ApiError;
 use crate::api::ops::gust;
 use crate::api::request::{CrossingProbabilityRequest, SearchBlock};
+use crate::api::resolve::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{CrossingPoint, CrossingProbabilityResponse};
-use crate::api::setup::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::model::crossing::{self, GustCase, Sampling};
 use crate::model::simulate::Cancel;
 
@@ -30,7 +30,7 @@ pub fn plan_crossing_probability(
     let limits = &ctx.limits;
     let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
-    let sampling = setup::sampling(
+    let sampling = resolve::sampling(
         &req.sampling,
         req.acceptable_probability,
         "acceptable_probability",
@@ -42,9 +42,9 @@ pub fn plan_crossing_probability(
         count: req.speeds.count,
         method: None,
     };
-    let speeds = setup::search(&block, GridBlock::Speeds, limits)?;
+    let speeds = resolve::search(&block, GridBlock::Speeds, limits)?;
     check_run_length(&setup, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
-    setup::check_trajectory_length(&setup, &sampling, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
+    resolve::check_trajectory_length(&setup, &sampling, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
     let windows = speeds.grid().len() * sampling.max_entries;
     runs_per_request(
         windows,

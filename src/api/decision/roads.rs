@@ -2,8 +2,8 @@
 
 use std::sync::{Arc, OnceLock};
 
+use crate::api::resolve::ModelSetup;
 use crate::api::response::AccidentExample;
-use crate::api::setup::ModelSetup;
 use crate::model::ModelError;
 use crate::model::crossing::EntryPoint;
 use crate::model::road::RoadProfile;

@@ -9,13 +9,13 @@ use crate::api::budget::{admit, within_bound};
 use crate::api::error::{ApiError, FieldError};
 use crate::api::ops::check_bisect;
 use crate::api::request::{GustBlock, ModelBlocks, SpeedLimitsRequest, VehicleBlock, VehicleClassBlock};
+use crate::api::resolve::{
+    self, Context, GridBlock, GustSetup, Limits, ModelSetup, SearchSetup, check_run_length, within,
+};
 use crate::api::response::{
     ClassLimit, ClassSetup, DirectionAssessment, GustBandRow, MarginSetup, SpeedLimitsResponse,
 };
 use crate::api::rules;
-use crate::api::setup::{
-    self, Context, GridBlock, GustSetup, Limits, ModelSetup, SearchSetup, check_run_length, within,
-};
 use crate::model::advisory::{
     GustUnit, Posting, SignUnit, Signage, binding_direction, never_above_the_band_below, post_limit, traffic_directions,
 };
@@ -64,17 +64,17 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
     // lowest limit there is a sign for.
     let mut search_block = req.search.clone();
     search_block.min_speed_kmh = search_block.min_speed_kmh.or(Some(signage.step_kmh().max(0.1)));
-    let search = setup::search(&search_block, GridBlock::Search, limits)?;
+    let search = resolve::search(&search_block, GridBlock::Search, limits)?;
     let classes = classes(req, gust_direction_deg, ctx)?;
     check_bisect(&classes[0].1, &search, "search.method")?;
     check_run_length(&classes[0].1, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
-    let sampling = setup::sampling(
+    let sampling = resolve::sampling(
         &req.sampling,
         req.margin.acceptable_probability,
         "margin.acceptable_probability",
         limits,
     )?;
-    setup::check_trajectory_length(
+    resolve::check_trajectory_length(
         &classes[0].1,
         &sampling,
         search.min_speed_kmh,

@@ -6,8 +6,8 @@ use super::{check_bisect, gust};
 use crate::api::budget::admit;
 use crate::api::error::ApiError;
 use crate::api::request::AccidentSpeedRequest;
+use crate::api::resolve::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{AccidentSpeedResponse, SearchReport};
-use crate::api::setup::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::model::accident::accident_speed;
 use crate::model::aero;
 use crate::model::simulate::Cancel;
@@ -25,7 +25,7 @@ pub fn plan_accident_speed(req: &AccidentSpeedRequest, ctx: &Context) -> Result<
     let setup = ModelSetup::resolve(req.model_blocks(), ctx)?;
     let limits = &ctx.limits;
     let gust_speed_ms = gust("gust_speed_ms", req.gust_speed_ms)?;
-    let search = setup::search(&req.search, GridBlock::Search, limits)?;
+    let search = resolve::search(&req.search, GridBlock::Search, limits)?;
     check_bisect(&setup, &search, "search.method")?;
     check_run_length(&setup, search.min_speed_kmh, "search.min_speed_kmh", limits)?;
     admit(

@@ -16,8 +16,8 @@ pub use sweep::{Sweep, SweepPlan, plan_sweep, run_sweep};
 use serde::Serialize;
 
 use super::error::FieldError;
+use super::resolve::{ModelSetup, SearchSetup};
 use super::rules;
-use super::setup::{ModelSetup, SearchSetup};
 use crate::model::accident::SearchMethod;
 
 /// A validated request: what runs and what identifies its answer.

@@ -8,9 +8,9 @@ use super::gust;
 use crate::api::budget::{admit, within_bound};
 use crate::api::error::ApiError;
 use crate::api::request::SimulateRequest;
+use crate::api::resolve::{Context, ModelSetup, check_run_length};
 use crate::api::response::SimulateResponse;
 use crate::api::rules;
-use crate::api::setup::{Context, ModelSetup, check_run_length};
 use crate::model::simulate::{Cancel, Recording};
 
 /// A validated `simulate` request.

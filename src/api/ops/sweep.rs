@@ -9,9 +9,9 @@ use super::{check_bisect, gust};
 use crate::api::budget::{admit, within_bound};
 use crate::api::error::{ApiError, FieldError};
 use crate::api::request::{ModelBlocks, RoadBlock, RoadClassName, SweepRequest};
+use crate::api::resolve::{self, Context, GridBlock, ModelSetup, RoadSetup, SearchSetup, check_run_length};
 use crate::api::response::{SweepResponse, SweepRow};
 use crate::api::rules;
-use crate::api::setup::{self, Context, GridBlock, ModelSetup, RoadSetup, SearchSetup, check_run_length};
 use crate::model::accident::accident_speed;
 use crate::model::aero;
 use crate::model::road::RoadProfile;
@@ -40,7 +40,7 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
     rules::ROAD_CLASSES.check(classes.len(), limits)?;
     // The road block holds by its own rules (a coefficient exactly with class `custom`), and a
     // coefficient is for the `custom` rows: refused when none is asked.
-    setup::road(&req.road, None, limits)?;
+    resolve::road(&req.road, None, limits)?;
     if req.road.roughness_coefficient_m3.is_some() && !classes.contains(&RoadClassName::Custom) {
         return Err(FieldError::new(
             "road.roughness_coefficient_m3",
@@ -58,7 +58,7 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
             if *class != RoadClassName::Custom {
                 block.roughness_coefficient_m3 = None;
             }
-            setup::road(&block, Some(*class), limits).map_err(|e| FieldError {
+            resolve::road(&block, Some(*class), limits).map_err(|e| FieldError {
                 field: format!("{} (road_classes[{i}])", e.field),
                 ..e
             })
@@ -80,7 +80,7 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
             ctx,
         )?
     };
-    let search = setup::search(&req.search, GridBlock::Search, limits)?;
+    let search = resolve::search(&req.search, GridBlock::Search, limits)?;
     rules::GUST_SPEEDS.check(req.gust_speeds_ms.len(), limits)?;
     let gust_speeds_ms = req
         .gust_speeds_ms

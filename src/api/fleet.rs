@@ -392,7 +392,7 @@ pub fn apply_overrides(
         };
         (p.set)(
             &mut parameters,
-            super::setup::within(&field, value, p.min, p.max, p.unit)?,
+            super::resolve::within(&field, value, p.min, p.max, p.unit)?,
         );
     }
     Ok(parameters)

@@ -11,12 +11,12 @@ use utoipa::ToSchema;
 
 use super::budget::within_bound;
 use super::error::{ApiError, FieldError};
+use super::fleet::{self, Fleet, PRESET_XU_GUO_TRUCK};
 use super::request::{
     AeroBlock, CriteriaBlock, GustBlock, GustShapeName, ModelBlocks, RoadBlock, RoadClassName, SamplingBlock,
     SearchBlock, SolverBlock, VehicleBlock,
 };
 use super::rules;
-use super::vehicles::{self, Fleet, PRESET_XU_GUO_TRUCK};
 use crate::model::ModelError;
 use crate::model::accident::{Criteria, SearchMethod, SpeedGrid};
 use crate::model::aero::{Aero, CoefficientModel, CoefficientTable, Convention};
@@ -289,7 +289,7 @@ pub fn vehicle(block: &VehicleBlock, fleet: &Fleet) -> Result<VehicleSetup, Fiel
         block.damping_scale.or(class_damping).unwrap_or(suspension_scale),
         &limits,
     )?;
-    let parameters = vehicles::apply_overrides(base, block.parameters.as_ref())?;
+    let parameters = fleet::apply_overrides(base, block.parameters.as_ref())?;
     Ok(VehicleSetup {
         preset,
         suspension_scale,
