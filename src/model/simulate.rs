@@ -565,20 +565,7 @@ impl Model {
     where
         F: FnMut(usize, f64, &State, &[f64]),
     {
-        if !(speed_kmh.is_finite() && speed_kmh > 0.0) {
-            return Err(ModelError::OutOfRange {
-                name: "vehicle_speed_kmh",
-                value: speed_kmh,
-                allowed: "(0, ∞) km/h",
-            });
-        }
-        if !(gust_ms.is_finite() && gust_ms >= 0.0) {
-            return Err(ModelError::OutOfRange {
-                name: "gust_speed_ms",
-                value: gust_ms,
-                allowed: "[0, ∞) m/s",
-            });
-        }
+        check_run_inputs(speed_kmh, gust_ms)?;
         let sys = &self.system;
         let n = sys.dofs();
         let nc = sys.contacts.len();
@@ -595,18 +582,7 @@ impl Model {
         // The gust's share at a sample: the step of SPEC §7 is full from n_e on, with the state
         // at n_e the one reached before the gust, so a step n → n+1 has it at both ends when
         // n ≥ n_e; a rising gust follows its shape sample by sample.
-        let share = |step: usize| -> (f64, f64) {
-            match gust.shape {
-                GustShape::Step => {
-                    let on = if step >= entry { 1.0 } else { 0.0 };
-                    (on, on)
-                }
-                shape => {
-                    let t = |k: usize| (k as f64 - entry as f64) * dt;
-                    (shape.factor(t(step)), shape.factor(t(step + 1)))
-                }
-            }
-        };
+        let share = |step: usize| gust_share(gust.shape, entry, dt, step);
 
         // Road: each tyre's height relative to its height at the start (SPEC §6).
         let x_start = -self.run_in_m;
@@ -623,12 +599,7 @@ impl Model {
                 }
             }
         };
-        // The road coupling's non-zero entries: (DOF, contact, per metre, per m/s).
-        let coupling: Vec<(usize, usize, f64, f64)> = (0..n)
-            .flat_map(|r| (0..nc).map(move |i| (r, i)))
-            .map(|(r, i)| (r, i, sys.road_stiffness[(r, i)], sys.road_damping[(r, i)]))
-            .filter(|&(_, _, k, c)| k != 0.0 || c != 0.0)
-            .collect();
+        let coupling = road_coupling(sys);
         let road_force = |zc: &[f64], rate: &[f64], out: &mut [f64]| {
             out.fill(0.0);
             for &(r, i, k, c) in &coupling {
@@ -646,16 +617,7 @@ impl Model {
         // From rest in static equilibrium (SPEC §7), or from a trajectory's state.
         let (mut state, mut forces) = match spec.start {
             Some(s) => (s.state.clone(), s.forces_n.clone()),
-            None => {
-                let state = State::zeros(n);
-                let forces = sys
-                    .contacts
-                    .iter()
-                    .enumerate()
-                    .map(|(i, c)| c.force_n(&state.u, &state.v, zc[i], rate[i]))
-                    .collect();
-                (state, forces)
-            }
+            None => at_rest(sys, &zc, &rate),
         };
         let mut trial_forces = forces.clone();
         let mut coeffs: Vec<f64> = forces.iter().map(|f| sideslip(*f)).collect();
@@ -666,23 +628,7 @@ impl Model {
         let mut load_t = vec![0.0; n];
         let mut load_t1 = vec![0.0; n];
 
-        let mut summary = Summary {
-            min_contact_force_kn: vec![f64::INFINITY; nc],
-            max_abs_yv_m: 0.0,
-            max_abs_yaw_rad: 0.0,
-            peak_abs_zv_m: 0.0,
-            first_crossing: Crossings::default(),
-            accident_type: None,
-            accident_time_s: None,
-            gust_entry_sample: entry,
-            steps: 0,
-            max_iterations_per_step: 0,
-            unconverged_steps: 0,
-            relative_wind_speed_ms: relative.relative.speed_ms,
-            yaw_angle_deg: relative.relative.yaw_angle_rad.to_degrees(),
-            yaw_angle_mirrored: relative.mirrored,
-            dynamic_load_coefficient: DynamicLoad::default(),
-        };
+        let mut summary = Summary::before_the_run(nc, entry, &relative);
         let mut run_in_loads = LoadStatistics::new(nc);
         let mut window_loads = LoadStatistics::new(nc);
         // A run-in's loads count when the run starts from rest and has a gust: a wind-free
@@ -759,13 +705,19 @@ impl Model {
                 }
             }
         }
-        summary.dynamic_load_coefficient = DynamicLoad {
-            run_in: (self.road.is_some() && count_run_in)
-                .then(|| run_in_loads.coefficients(&self.static_loads_n))
-                .flatten(),
-            window: window_loads.coefficients(&self.static_loads_n).unwrap_or_default(),
-        };
+        summary.dynamic_load_coefficient = self.dynamic_load(&run_in_loads, &window_loads, count_run_in);
         Ok(summary)
+    }
+
+    /// The dynamic load coefficients of a run: of its run-in on a rough road when counted, and
+    /// of its window.
+    fn dynamic_load(&self, run_in: &LoadStatistics, window: &LoadStatistics, run_in_counted: bool) -> DynamicLoad {
+        DynamicLoad {
+            run_in: (self.road.is_some() && run_in_counted)
+                .then(|| run_in.coefficients(&self.static_loads_n))
+                .flatten(),
+            window: window.coefficients(&self.static_loads_n).unwrap_or_default(),
+        }
     }
 
     /// The generalised force vector of a gust of `speed_ms` in the gust's direction (SPEC §8).
@@ -869,6 +821,88 @@ impl Model {
             }
         }
         s.accident_type.is_some()
+    }
+}
+
+/// Refuses a vehicle speed that is not positive or a gust speed that is negative.
+fn check_run_inputs(speed_kmh: f64, gust_ms: f64) -> Result<(), ModelError> {
+    if !(speed_kmh.is_finite() && speed_kmh > 0.0) {
+        return Err(ModelError::OutOfRange {
+            name: "vehicle_speed_kmh",
+            value: speed_kmh,
+            allowed: "(0, ∞) km/h",
+        });
+    }
+    if !(gust_ms.is_finite() && gust_ms >= 0.0) {
+        return Err(ModelError::OutOfRange {
+            name: "gust_speed_ms",
+            value: gust_ms,
+            allowed: "[0, ∞) m/s",
+        });
+    }
+    Ok(())
+}
+
+/// The gust's share of its full load at both ends of the step `step → step + 1`. The step of
+/// SPEC §7 is full from `entry` on, with the state at `entry` the one reached before the gust,
+/// so a step n → n+1 has it at both ends when n ≥ n_e; a rising gust follows its shape sample
+/// by sample.
+fn gust_share(shape: GustShape, entry: usize, dt: f64, step: usize) -> (f64, f64) {
+    match shape {
+        GustShape::Step => {
+            let on = if step >= entry { 1.0 } else { 0.0 };
+            (on, on)
+        }
+        shape => {
+            let t = |k: usize| (k as f64 - entry as f64) * dt;
+            (shape.factor(t(step)), shape.factor(t(step + 1)))
+        }
+    }
+}
+
+/// The road coupling's non-zero entries: (DOF, contact, per metre, per m/s).
+fn road_coupling(sys: &AssembledSystem) -> Vec<(usize, usize, f64, f64)> {
+    let (n, nc) = (sys.dofs(), sys.contacts.len());
+    (0..n)
+        .flat_map(|r| (0..nc).map(move |i| (r, i)))
+        .map(|(r, i)| (r, i, sys.road_stiffness[(r, i)], sys.road_damping[(r, i)]))
+        .filter(|&(_, _, k, c)| k != 0.0 || c != 0.0)
+        .collect()
+}
+
+/// The state at rest in static equilibrium (SPEC §7: every displacement zero) and its contact
+/// forces on the road inputs `zc`, `rate`.
+fn at_rest(sys: &AssembledSystem, zc: &[f64], rate: &[f64]) -> (State, Vec<f64>) {
+    let state = State::zeros(sys.dofs());
+    let forces = sys
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(i, c)| c.force_n(&state.u, &state.v, zc[i], rate[i]))
+        .collect();
+    (state, forces)
+}
+
+impl Summary {
+    /// The summary before a run's first step: nothing seen yet.
+    fn before_the_run(contacts: usize, entry: usize, wind: &WindLoads) -> Self {
+        Summary {
+            min_contact_force_kn: vec![f64::INFINITY; contacts],
+            max_abs_yv_m: 0.0,
+            max_abs_yaw_rad: 0.0,
+            peak_abs_zv_m: 0.0,
+            first_crossing: Crossings::default(),
+            accident_type: None,
+            accident_time_s: None,
+            gust_entry_sample: entry,
+            steps: 0,
+            max_iterations_per_step: 0,
+            unconverged_steps: 0,
+            relative_wind_speed_ms: wind.relative.speed_ms,
+            yaw_angle_deg: wind.relative.yaw_angle_rad.to_degrees(),
+            yaw_angle_mirrored: wind.mirrored,
+            dynamic_load_coefficient: DynamicLoad::default(),
+        }
     }
 }
 
