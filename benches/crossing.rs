@@ -69,7 +69,7 @@ fn bench(c: &mut Criterion) {
     });
 
     let curve = decision::plan_crossing_probability(
-        &parse(br#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 2.5, "max_speed_kmh": 100, "step_kmh": 2.5}}"#)
+        &parse(br#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 2.5, "step_kmh": 2.5, "count": 40}}"#)
             .unwrap(),
         &ctx,
     )
