@@ -429,16 +429,8 @@ impl GridBlock {
 /// naming the step that makes it so.
 pub fn search(block: &SearchBlock, grid: GridBlock, limits: &Limits) -> Result<SearchSetup, ApiError> {
     let [min_field, step_field, count_field] = grid.fields();
-    let min_speed_kmh = rules::MIN_SPEED_KMH.check_as(
-        min_field,
-        block.min_speed_kmh.unwrap_or(SpeedGrid::default().min_speed_kmh),
-        limits,
-    )?;
-    let step_kmh = rules::STEP_KMH.check_as(
-        step_field,
-        block.step_kmh.unwrap_or(SpeedGrid::default().step_kmh),
-        limits,
-    )?;
+    let min_speed_kmh = rules::MIN_SPEED_KMH.resolve_as(min_field, block.min_speed_kmh, limits)?;
+    let step_kmh = rules::STEP_KMH.resolve_as(step_field, block.step_kmh, limits)?;
     let count = match block.count {
         Some(n) => rules::GRID_SPEEDS.check_as(count_field, n as f64, limits)? as usize,
         None => {

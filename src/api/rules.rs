@@ -96,9 +96,14 @@ impl Rule {
     /// The value given, or the default, checked.
     /// A field without a default must be given.
     pub fn resolve(&self, value: Option<f64>, limits: &Limits) -> Result<f64, FieldError> {
+        self.resolve_as(self.field, value, limits)
+    }
+
+    /// As [`Rule::resolve`], naming `field` (the field under another block's name).
+    pub fn resolve_as(&self, field: &str, value: Option<f64>, limits: &Limits) -> Result<f64, FieldError> {
         match value.or_else(|| self.default.map(|d| d())) {
-            Some(v) => self.check(v, limits),
-            None => Err(FieldError::new(self.field, "is required", Some(self.allowed(limits)))),
+            Some(v) => self.check_as(field, v, limits),
+            None => Err(FieldError::new(field, "is required", Some(self.allowed(limits)))),
         }
     }
 
