@@ -17,7 +17,7 @@ use crate::model::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGri
 use crate::model::aero::Convention;
 use crate::model::road::RoadClass;
 use crate::model::simulate::{Histories, Model, Recording, Simulation};
-use crate::model::vehicle::natural_frequencies;
+use crate::model::vehicle::{Axle, Corner, Motion, TruckDof, contact_force_label, natural_frequencies};
 use crate::plot::{Chart, DrawError, Line};
 
 /// Appends one line to the document. (`writeln!` into a `String` cannot fail, but its result
@@ -49,24 +49,37 @@ fn write_file(path: PathBuf, contents: impl AsRef<[u8]>) -> Result<(), Reproduce
 }
 
 /// The last value of a series of a run (the window's end).
-fn at_end(sim: &Simulation, name: &str) -> Result<f64, ReproduceError> {
-    Ok(*series(&sim.histories, name)?.last().unwrap_or(&f64::NAN))
+fn at_end(sim: &Simulation, which: Series) -> Result<f64, ReproduceError> {
+    Ok(*series(&sim.histories, which)?.last().unwrap_or(&f64::NAN))
 }
 
-/// A DOF's history by its name (`y_v_m`, …) or a tyre's vertical contact force (`fv1` … `fv4`),
-/// refused rather than replaced when the model has no such series.
-fn series<'a>(h: &'a Histories, name: &str) -> Result<&'a [f64], ReproduceError> {
-    let missing = || ReproduceError::NoSeries(name.to_string());
-    if let Some(tyre) = name.strip_prefix("fv") {
-        let i = tyre
-            .parse::<usize>()
-            .ok()
-            .and_then(|t| t.checked_sub(1))
-            .ok_or_else(missing)?;
-        return h.contact_forces_kn.get(i).map(Vec::as_slice).ok_or_else(missing);
-    }
-    let j = h.dof_names.iter().position(|n| n == name).ok_or_else(missing)?;
-    Ok(&h.dofs[j])
+/// A history the reproduction draws or tabulates: a DOF of the paper's truck, or a tyre's
+/// vertical contact force.
+#[derive(Debug, Clone, Copy)]
+enum Series {
+    Dof(TruckDof),
+    ContactForce(Corner),
+}
+
+const YV: Series = Series::Dof(TruckDof::Body(Motion::Sway));
+const YS_FRONT: Series = Series::Dof(TruckDof::AxleSway(Axle::Front));
+const YC1: Series = Series::Dof(TruckDof::TyreSway(Corner::One));
+const ZV: Series = Series::Dof(TruckDof::Body(Motion::Heave));
+const YAW: Series = Series::Dof(TruckDof::Body(Motion::Yaw));
+const ROLL: Series = Series::Dof(TruckDof::Body(Motion::Roll));
+
+/// A series of a run, refused rather than replaced when the model has no such series.
+fn series(h: &Histories, which: Series) -> Result<&[f64], ReproduceError> {
+    let found = match which {
+        Series::Dof(dof) => h.dof(dof.dof()),
+        Series::ContactForce(c) => h.contact_forces_kn.get(c.contact()).map(Vec::as_slice),
+    };
+    found.ok_or_else(|| {
+        ReproduceError::NoSeries(match which {
+            Series::Dof(dof) => dof.label(),
+            Series::ContactForce(c) => contact_force_label(c.contact()),
+        })
+    })
 }
 
 /// The paper's suspension systems No. 1–5.
@@ -154,13 +167,13 @@ fn history_chart(
     title: &str,
     y_label: &str,
     sims: &[(&str, &Simulation)],
-    wanted: &[(&str, &str, f64)],
+    wanted: &[(Series, &str, f64)],
 ) -> Result<Chart, ReproduceError> {
     let mut lines = Vec::new();
     for (tag, sim) in sims {
         let h = &sim.histories;
-        for (k, (name, label, scale)) in wanted.iter().enumerate() {
-            let values = series(h, name)?;
+        for (k, (which, label, scale)) in wanted.iter().enumerate() {
+            let values = series(h, *which)?;
             lines.push(Line {
                 label: format!("{label} ({tag})"),
                 points: h.time_s.iter().zip(values).map(|(t, v)| (*t, v * scale)).collect(),
@@ -292,40 +305,28 @@ fn time_histories(md: &mut String, figures: &Path) -> Result<Vec<(Convention, Si
     put!(md, "|---|---|---|---|---|---|");
     let (p, x) = (&sims[0].1, &sims[1].1);
     let rows: [(&str, &str, [f64; 2], f64, f64); 6] = [
-        (
-            "Yv (m)",
-            "0.256",
-            [0.2755, 0.2534],
-            at_end(p, "y_v_m")?,
-            at_end(x, "y_v_m")?,
-        ),
+        ("Yv (m)", "0.256", [0.2755, 0.2534], at_end(p, YV)?, at_end(x, YV)?),
         (
             "Ys front axle (m)",
             "0.274",
             [0.2906, 0.2983],
-            at_end(p, "y_s_front_m")?,
-            at_end(x, "y_s_front_m")?,
+            at_end(p, YS_FRONT)?,
+            at_end(x, YS_FRONT)?,
         ),
-        (
-            "Yc1 (m)",
-            "0.246",
-            [0.2753, 0.2770],
-            at_end(p, "y_c1_m")?,
-            at_end(x, "y_c1_m")?,
-        ),
+        ("Yc1 (m)", "0.246", [0.2753, 0.2770], at_end(p, YC1)?, at_end(x, YC1)?),
         (
             "yaw ψv (rad)",
             "0.0172",
             [0.01260, 0.01306],
-            at_end(p, "psi_v_rad")?,
-            at_end(x, "psi_v_rad")?,
+            at_end(p, YAW)?,
+            at_end(x, YAW)?,
         ),
         (
             "roll φv (rad)",
             "–",
             [-0.01654, 0.02549],
-            at_end(p, "phi_v_rad")?,
-            at_end(x, "phi_v_rad")?,
+            at_end(p, ROLL)?,
+            at_end(x, ROLL)?,
         ),
         (
             "peak \\|Zv\\| (mm)",
@@ -366,17 +367,22 @@ fn figs_5_to_8(md: &mut String, figures: &Path, sims: &[(Convention, Simulation)
     let (p, x) = (&sims[0].1, &sims[1].1);
     // Relative differences from the paper's printed values, computed rather than typed.
     let paper_values = [
-        ("Yv", "y_v_m", 0.256),
-        ("Ys front", "y_s_front_m", 0.274),
-        ("Yc1", "y_c1_m", 0.246),
-        ("yaw", "psi_v_rad", 0.0172),
+        ("Yv", YV, 0.256),
+        ("Ys front", YS_FRONT, 0.274),
+        ("Yc1", YC1, 0.246),
+        ("yaw", YAW, 0.0172),
     ];
     let differences = [("physical", p), ("xu-guo-2003", x)]
         .iter()
         .map(|(tag, sim)| {
             let parts = paper_values
                 .iter()
-                .map(|(label, name, paper)| Ok(format!("{label} {:+.0} %", (at_end(sim, name)? / paper - 1.0) * 100.0)))
+                .map(|(label, which, paper)| {
+                    Ok(format!(
+                        "{label} {:+.0} %",
+                        (at_end(sim, *which)? / paper - 1.0) * 100.0
+                    ))
+                })
                 .collect::<Result<Vec<String>, ReproduceError>>()?;
             Ok(format!("`{tag}`: {}", parts.join(", ")))
         })
@@ -397,9 +403,9 @@ fn figs_5_to_8(md: &mut String, figures: &Path, sims: &[(Convention, Simulation)
                 "displacement (m)",
                 &pairs,
                 &[
-                    ("y_v_m", "Yv body", 1.0),
-                    ("y_s_front_m", "Ys front axle", 1.0),
-                    ("y_c1_m", "Yc1 tyre", 1.0),
+                    (YV, "Yv body", 1.0),
+                    (YS_FRONT, "Ys front axle", 1.0),
+                    (YC1, "Yc1 tyre", 1.0),
                 ],
             )?,
         ),
@@ -410,10 +416,10 @@ fn figs_5_to_8(md: &mut String, figures: &Path, sims: &[(Convention, Simulation)
                 "contact force (kN)",
                 &pairs,
                 &[
-                    ("fv1", "tyre 1", 1.0),
-                    ("fv2", "tyre 2", 1.0),
-                    ("fv3", "tyre 3", 1.0),
-                    ("fv4", "tyre 4", 1.0),
+                    (Series::ContactForce(Corner::One), "tyre 1", 1.0),
+                    (Series::ContactForce(Corner::Two), "tyre 2", 1.0),
+                    (Series::ContactForce(Corner::Three), "tyre 3", 1.0),
+                    (Series::ContactForce(Corner::Four), "tyre 4", 1.0),
                 ],
             )?,
         ),
@@ -423,7 +429,7 @@ fn figs_5_to_8(md: &mut String, figures: &Path, sims: &[(Convention, Simulation)
                 "Fig. 7: body vertical displacement, 40 km/h, 20 m/s gust",
                 "Zv (mm)",
                 &pairs,
-                &[("z_v_m", "Zv", 1000.0)],
+                &[(ZV, "Zv", 1000.0)],
             )?,
         ),
         (
@@ -432,7 +438,7 @@ fn figs_5_to_8(md: &mut String, figures: &Path, sims: &[(Convention, Simulation)
                 "Fig. 8: body yaw and roll, 40 km/h, 20 m/s gust",
                 "angle (rad)",
                 &pairs,
-                &[("psi_v_rad", "yaw ψv", 1.0), ("phi_v_rad", "roll φv", 1.0)],
+                &[(YAW, "yaw ψv", 1.0), (ROLL, "roll φv", 1.0)],
             )?,
         ),
     ];

@@ -1,35 +1,17 @@
 //! The truck is symmetric left–right: reflecting the DOFs (tyres 1↔3 and 2↔4 swapped, every
 //! lateral displacement, roll and yaw negated) leaves the assembled matrices unchanged.
 
-use gustlimit::model::vehicle::{AssembledSystem, TruckBuilder};
+use gustlimit::model::vehicle::{AssembledSystem, TruckBuilder, TruckDof};
 use nalgebra::DMatrix;
 
-/// The reflection as a signed permutation matrix over the named DOFs.
+/// The reflection as a signed permutation matrix over the truck's DOFs.
 fn reflection(system: &AssembledSystem) -> DMatrix<f64> {
-    let names = &system.dof_names;
-    let index = |n: &str| {
-        names
-            .iter()
-            .position(|x| x == n)
-            .unwrap_or_else(|| panic!("no DOF {n}"))
-    };
-    let mirror = |n: &str| -> (String, f64) {
-        let swap = |s: &str| {
-            s.replace('1', "#")
-                .replace('3', "1")
-                .replace('#', "3")
-                .replace('2', "#")
-                .replace('4', "2")
-                .replace('#', "4")
-        };
-        let lateral = n.starts_with("y_") || n.starts_with("phi_") || n.starts_with("psi_");
-        (swap(n), if lateral { -1.0 } else { 1.0 })
-    };
+    let row = |d: TruckDof| system.index_of(d.dof()).unwrap_or_else(|| panic!("no DOF {d:?}"));
     let n = system.dofs();
     let mut r = DMatrix::zeros(n, n);
-    for (i, name) in names.iter().enumerate() {
-        let (other, sign) = mirror(name);
-        r[(index(&other), i)] = sign;
+    for dof in TruckDof::all() {
+        let (other, sign) = dof.mirror();
+        r[(row(other), row(dof))] = sign;
     }
     r
 }

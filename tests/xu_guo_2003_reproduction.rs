@@ -6,7 +6,7 @@ use gustlimit::model::accident::{AccidentType, Criteria, SearchMethod, SpeedGrid
 use gustlimit::model::aero::{Aero, Convention};
 use gustlimit::model::integrator::WilsonSettings;
 use gustlimit::model::simulate::{DEFAULT_RUN_IN_M, Model, Recording, Simulation};
-use gustlimit::model::vehicle::{TruckBuilder, natural_frequencies};
+use gustlimit::model::vehicle::{Axle, Corner, Motion, TruckBuilder, TruckDof, natural_frequencies};
 use serde_json::Value;
 
 fn reference() -> Value {
@@ -79,14 +79,9 @@ fn natural_frequencies_of_systems_1_to_5_within_a_hundredth_of_a_hertz() {
     }
 }
 
-fn end_value(sim: &Simulation, name: &str) -> f64 {
-    let j = sim
-        .histories
-        .dof_names
-        .iter()
-        .position(|n| n == name)
-        .unwrap_or_else(|| panic!("no DOF {name}"));
-    *sim.histories.dofs[j].last().unwrap()
+fn end_value(sim: &Simulation, dof: TruckDof) -> f64 {
+    let h = sim.histories.dof(dof.dof()).unwrap_or_else(|| panic!("no DOF {dof:?}"));
+    *h.last().unwrap()
 }
 
 fn check_time_history(convention: Convention, key: &str) {
@@ -108,16 +103,36 @@ fn check_time_history(convention: Convention, key: &str) {
             tol * 100.0
         );
     };
-    close(end_value(&sim, "y_v_m"), f(&want["yv_m"]), tol_disp, "Yv");
     close(
-        end_value(&sim, "y_s_front_m"),
+        end_value(&sim, TruckDof::Body(Motion::Sway)),
+        f(&want["yv_m"]),
+        tol_disp,
+        "Yv",
+    );
+    close(
+        end_value(&sim, TruckDof::AxleSway(Axle::Front)),
         f(&want["ys_front_m"]),
         tol_disp,
         "Ys front",
     );
-    close(end_value(&sim, "y_c1_m"), f(&want["yc1_m"]), tol_disp, "Yc1");
-    close(end_value(&sim, "psi_v_rad"), f(&want["yaw_rad"]), tol_disp, "yaw");
-    close(end_value(&sim, "phi_v_rad"), f(&want["roll_rad"]), tol_disp, "roll");
+    close(
+        end_value(&sim, TruckDof::TyreSway(Corner::One)),
+        f(&want["yc1_m"]),
+        tol_disp,
+        "Yc1",
+    );
+    close(
+        end_value(&sim, TruckDof::Body(Motion::Yaw)),
+        f(&want["yaw_rad"]),
+        tol_disp,
+        "yaw",
+    );
+    close(
+        end_value(&sim, TruckDof::Body(Motion::Roll)),
+        f(&want["roll_rad"]),
+        tol_disp,
+        "roll",
+    );
     close(
         sim.summary.peak_abs_zv_m,
         f(&want["peak_abs_zv_m"]),

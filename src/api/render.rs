@@ -12,6 +12,7 @@ use super::response::{
 };
 use crate::model::accident::AccidentType;
 use crate::model::advisory::LimitStatus;
+use crate::model::vehicle::{self, Axle, Motion, TruckDof, contact_force_label};
 use crate::plot::{Chart, Corner, DrawError, Line, MarkShape, stack_svg};
 
 /// How one response type is drawn and tabulated.
@@ -122,16 +123,13 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, RenderError> {
     let t = &r.time_s;
     let c = &r.model.criteria;
     // A series the chart names and the answer lacks is an error, not a line left out.
-    let lines = |names: &[(&str, &str)]| -> Result<Vec<Line>, RenderError> {
+    let lines = |names: &[(String, String)]| -> Result<Vec<Line>, RenderError> {
         names
             .iter()
             .map(|(key, label)| {
-                let v = r
-                    .series
-                    .get(*key)
-                    .ok_or_else(|| RenderError::NoSeries((*key).to_string()))?;
+                let v = r.series.get(key).ok_or_else(|| RenderError::NoSeries(key.clone()))?;
                 Ok(Line {
-                    label: (*label).into(),
+                    label: label.clone(),
                     points: thin(t, v),
                     ..Default::default()
                 })
@@ -160,9 +158,9 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, RenderError> {
             x_label: "time after gust entry (s)".into(),
             y_label: "lateral displacement (m)".into(),
             lines: lines(&[
-                ("y_v_m", "body Yv"),
-                ("y_s_front_m", "front axle Ys"),
-                ("y_c1_m", "tyre 1 Yc1"),
+                (TruckDof::Body(Motion::Sway).label(), "body Yv".into()),
+                (TruckDof::AxleSway(Axle::Front).label(), "front axle Ys".into()),
+                (TruckDof::TyreSway(vehicle::Corner::One).label(), "tyre 1 Yc1".into()),
             ])?,
             x_markers: x_markers.clone(),
             y_markers: vec![
@@ -178,9 +176,9 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, RenderError> {
             x_label: "time after gust entry (s)".into(),
             y_label: "rotation (rad)".into(),
             lines: lines(&[
-                ("phi_v_rad", "roll φv"),
-                ("psi_v_rad", "yaw ψv"),
-                ("theta_v_rad", "pitch θv"),
+                (TruckDof::Body(Motion::Roll).label(), "roll φv".into()),
+                (TruckDof::Body(Motion::Yaw).label(), "yaw ψv".into()),
+                (TruckDof::Body(Motion::Pitch).label(), "pitch θv".into()),
             ])?,
             x_markers: x_markers.clone(),
             y_markers: vec![
@@ -195,21 +193,15 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, RenderError> {
             title: format!("{title}vertical contact forces"),
             x_label: "time after gust entry (s)".into(),
             y_label: "contact force (kN)".into(),
-            lines: lines(&if left_windward {
-                [
-                    ("fv1_kn", "Fv1 windward front"),
-                    ("fv2_kn", "Fv2 windward rear"),
-                    ("fv3_kn", "Fv3 leeward front"),
-                    ("fv4_kn", "Fv4 leeward rear"),
-                ]
-            } else {
-                [
-                    ("fv1_kn", "Fv1 leeward front"),
-                    ("fv2_kn", "Fv2 leeward rear"),
-                    ("fv3_kn", "Fv3 windward front"),
-                    ("fv4_kn", "Fv4 windward rear"),
-                ]
-            })?,
+            lines: lines(&vehicle::Corner::ALL.map(|c| {
+                let near = matches!(c, vehicle::Corner::One | vehicle::Corner::Two) == left_windward;
+                let side = if near { "windward" } else { "leeward" };
+                let axle = if c.is_front() { "front" } else { "rear" };
+                (
+                    contact_force_label(c.contact()),
+                    format!("Fv{} {side} {axle}", c.number()),
+                )
+            }))?,
             x_markers,
             y_markers: vec![(c.overturning_kn, format!("overturning at {} kN", c.overturning_kn))],
             legend: Corner::LowerRight,

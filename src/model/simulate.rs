@@ -19,7 +19,7 @@ use super::aero::{Aero, WindLoads};
 use super::error::ModelError;
 use super::integrator::{MAX_VARIABLE, State, WilsonSettings, WilsonTheta};
 use super::road::RoadProfile;
-use super::vehicle::{AssembledSystem, Vehicle};
+use super::vehicle::{AssembledSystem, Dof, Vehicle};
 
 /// Distance of the centre of gravity from the gust at the start of a run on a rough road (m).
 pub const DEFAULT_RUN_IN_M: f64 = 50.0;
@@ -149,16 +149,26 @@ impl Default for Recording {
 }
 
 /// Time histories of a run: every DOF and every contact force.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Histories {
     /// Times from the gust entry (s).
     pub time_s: Vec<f64>,
-    /// DOF names with units (`y_v_m`, `phi_v_rad`, …).
+    /// Each history's DOF, in the order of `dofs`.
+    pub dof_ids: Vec<Dof>,
+    /// Each history's output label (`y_v_m`, `phi_v_rad`, …; [`AssembledSystem::dof_names`]).
     pub dof_names: Vec<String>,
     /// `dofs[j][k]` is DOF `j` at `time_s[k]`.
     pub dofs: Vec<Vec<f64>>,
     /// `contact_forces_kn[i][k]` is the vertical contact force of tyre `i + 1` (kN).
     pub contact_forces_kn: Vec<Vec<f64>>,
+}
+
+impl Histories {
+    /// The history of one DOF, if the run's system has it.
+    pub fn dof(&self, id: Dof) -> Option<&[f64]> {
+        let j = self.dof_ids.iter().position(|d| *d == id)?;
+        self.dofs.get(j).map(Vec::as_slice)
+    }
 }
 
 /// The time of first crossing of each accident criterion in the window (s from gust entry).
@@ -275,7 +285,7 @@ pub struct Snapshot {
 }
 
 /// A full run: histories and summary.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Simulation {
     pub histories: Histories,
     pub summary: Summary,
@@ -472,6 +482,7 @@ impl Model {
         let nc = self.system.contacts.len();
         let mut h = Histories {
             time_s: Vec::new(),
+            dof_ids: self.system.dof_ids.clone(),
             dof_names: self.system.dof_names.clone(),
             dofs: vec![Vec::new(); n_dofs],
             contact_forces_kn: vec![Vec::new(); nc],
@@ -910,7 +921,7 @@ impl Summary {
 mod tests {
     use super::*;
     use crate::model::road::{RoadSpec, generate};
-    use crate::model::vehicle::TruckBuilder;
+    use crate::model::vehicle::{TruckBuilder, TruckDof};
 
     fn model(road: Option<Arc<RoadProfile>>) -> Model {
         let v = TruckBuilder::new().build().unwrap();
@@ -1008,20 +1019,12 @@ mod tests {
         let h = &left.histories;
         let (l, r) = (h.dofs.len(), right.histories.dofs.len());
         assert_eq!(l, r);
-        for (j, name) in h.dof_names.iter().enumerate() {
+        for dof in TruckDof::all() {
             // Lateral motions, roll and yaw change sign; tyres 1↔3 and 2↔4 swap.
-            let lateral = name.starts_with("y_") || name.starts_with("phi_") || name.starts_with("psi_");
-            let mirror = name
-                .replace('1', "#")
-                .replace('3', "1")
-                .replace('#', "3")
-                .replace('2', "#")
-                .replace('4', "2")
-                .replace('#', "4");
-            let k = h.dof_names.iter().position(|n| *n == mirror).unwrap();
-            let sign = if lateral { -1.0 } else { 1.0 };
-            for (a, b) in h.dofs[j].iter().zip(&right.histories.dofs[k]) {
-                assert!((a - sign * b).abs() <= 1e-9 * a.abs().max(1e-6), "{name}: {a} vs {b}");
+            let (mirror, sign) = dof.mirror();
+            let (a, b) = (h.dof(dof.dof()).unwrap(), right.histories.dof(mirror.dof()).unwrap());
+            for (a, b) in a.iter().zip(b) {
+                assert!((a - sign * b).abs() <= 1e-9 * a.abs().max(1e-6), "{dof:?}: {a} vs {b}");
             }
         }
         let (fl, fr) = (&left.summary.min_contact_force_kn, &right.summary.min_contact_force_kn);

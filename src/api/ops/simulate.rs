@@ -12,6 +12,7 @@ use crate::api::resolve::{Context, ModelSetup, check_run_length};
 use crate::api::response::SimulateResponse;
 use crate::api::rules;
 use crate::model::simulate::{Cancel, Recording};
+use crate::model::vehicle::contact_force_label;
 
 /// A validated `simulate` request.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -77,7 +78,7 @@ pub fn run_simulate(plan: &SimulatePlan, cancel: &Cancel) -> Result<SimulateResp
     let h = sim.histories;
     let mut series: BTreeMap<String, Vec<f64>> = h.dof_names.into_iter().zip(h.dofs).collect();
     for (i, f) in h.contact_forces_kn.into_iter().enumerate() {
-        series.insert(format!("fv{}_kn", i + 1), f);
+        series.insert(contact_force_label(i), f);
     }
     Ok(SimulateResponse {
         vehicle_speed_kmh: plan.vehicle_speed_kmh,

@@ -50,10 +50,31 @@ impl AssembledContact {
     }
 }
 
+/// What one DOF of an assembled system moves: one body, or every member of a constraint (the
+/// two axle bodies joined by a rod sway as one, SPEC §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DofOwner {
+    /// A body, by its index in [`Vehicle::bodies`].
+    Body(usize),
+    /// A constraint group, by its index in [`Vehicle::constraints`].
+    Constraint(usize),
+}
+
+/// A degree of freedom after assembly: which motion of what. [`AssembledSystem::dof_ids`] lists
+/// one per row of the matrices; [`AssembledSystem::index_of`] finds a DOF's row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Dof {
+    pub owner: DofOwner,
+    pub motion: Motion,
+}
+
 /// The assembled equations of motion `M ü + C u̇ + K u = F_wind + R_K z_c + R_C ż_c`.
 #[derive(Debug, Clone)]
 pub struct AssembledSystem {
-    /// DOF names with units, e.g. `y_v_m`, `phi_v_rad`, `y_s_front_m`.
+    /// Each row's DOF.
+    pub dof_ids: Vec<Dof>,
+    /// Each row's label with units, e.g. `y_v_m`, `phi_v_rad`, `y_s_front_m` (for output only:
+    /// look a DOF up by its [`Dof`]).
     pub dof_names: Vec<String>,
     /// Whether each DOF is of the vertical family (for mode classification).
     pub dof_vertical: Vec<bool>,
@@ -74,6 +95,11 @@ impl AssembledSystem {
     pub fn dofs(&self) -> usize {
         self.mass.nrows()
     }
+
+    /// The row of a DOF, if the system has it.
+    pub fn index_of(&self, dof: Dof) -> Option<usize> {
+        self.dof_ids.iter().position(|d| *d == dof)
+    }
 }
 
 impl Vehicle {
@@ -82,6 +108,7 @@ impl Vehicle {
         let DofMap {
             full,
             reduced,
+            ids,
             names,
             vertical,
         } = self.dof_map()?;
@@ -194,6 +221,7 @@ impl Vehicle {
 
         let body = |m| find(self.main_body, m).map(|i| reduced[i]);
         let mut system = AssembledSystem {
+            dof_ids: ids,
             dof_names: names,
             dof_vertical: vertical,
             mass,
@@ -270,11 +298,12 @@ impl AssembledSystem {
 }
 
 /// How a vehicle's motions become the DOFs of its matrices: every (body, motion), the reduced
-/// DOF each maps to (the members of a constraint share one), and each reduced DOF's name and
-/// whether it is vertical.
+/// DOF each maps to (the members of a constraint share one), and each reduced DOF's id, label
+/// and whether it is vertical.
 struct DofMap {
     full: Vec<(usize, Motion)>,
     reduced: Vec<usize>,
+    ids: Vec<Dof>,
     names: Vec<String>,
     vertical: Vec<bool>,
 }
@@ -299,6 +328,7 @@ impl Vehicle {
 
         // 2. Constraints: every member of a group maps to one reduced DOF.
         let mut reduced: Vec<usize> = Vec::with_capacity(full.len());
+        let mut ids: Vec<Dof> = Vec::new();
         let mut names: Vec<String> = Vec::new();
         let mut vertical: Vec<bool> = Vec::new();
         let mut constraint_of: Vec<Option<usize>> = vec![None; full.len()];
@@ -335,13 +365,21 @@ impl Vehicle {
                         let r = names.len();
                         constraint_dof[ci] = Some(r);
                         reduced.push(r);
-                        names.push(format!("{}_{}", self.constraints[ci].name, m.unit()));
+                        ids.push(Dof {
+                            owner: DofOwner::Constraint(ci),
+                            motion: m,
+                        });
+                        names.push(m.label(&self.constraints[ci].name));
                         vertical.push(m.is_vertical());
                     }
                 }
                 None => {
                     reduced.push(names.len());
-                    names.push(format!("{}_{}_{}", m.symbol(), self.bodies[b].symbol, m.unit()));
+                    ids.push(Dof {
+                        owner: DofOwner::Body(b),
+                        motion: m,
+                    });
+                    names.push(m.label(&self.bodies[b].symbol));
                     vertical.push(m.is_vertical());
                 }
             }
@@ -349,6 +387,7 @@ impl Vehicle {
         Ok(DofMap {
             full,
             reduced,
+            ids,
             names,
             vertical,
         })

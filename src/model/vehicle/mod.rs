@@ -27,9 +27,9 @@ mod assembly;
 mod modes;
 mod truck;
 
-pub use assembly::{AssembledContact, AssembledSystem, BodyDofs};
+pub use assembly::{AssembledContact, AssembledSystem, BodyDofs, Dof, DofOwner};
 pub use modes::{Mode, NaturalFrequencies, modes, natural_frequencies};
-pub use truck::{TruckBuilder, TruckParameters};
+pub use truck::{Axle, Corner, TruckBuilder, TruckDof, TruckParameters};
 
 /// A motion of a rigid body about its centre of gravity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -53,6 +53,12 @@ impl Motion {
         matches!(self, Motion::Heave | Motion::Pitch)
     }
 
+    /// The label of this motion of a body or constraint with the given symbol, with its unit:
+    /// `y_v_m`, `phi_v_rad`, `y_s_front_m`. The one naming rule of every DOF's output label.
+    pub fn label(self, owner_symbol: &str) -> String {
+        format!("{}_{owner_symbol}_{}", self.symbol(), self.unit())
+    }
+
     fn symbol(self) -> &'static str {
         match self {
             Motion::Heave => "z",
@@ -69,6 +75,11 @@ impl Motion {
             _ => "rad",
         }
     }
+}
+
+/// The output label of the vertical force at contact `contact` (0-based): `fv1_kn`, `fv2_kn`, ….
+pub fn contact_force_label(contact: usize) -> String {
+    format!("fv{}_kn", contact + 1)
 }
 
 /// A rigid body: its inertia about its centre of gravity and the motions it may make.
@@ -160,7 +171,7 @@ pub struct ContactPoint {
 /// rigid rod, move laterally as one: SPEC §3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Constraint {
-    /// Name of the merged DOF, e.g. `y_s_front`.
+    /// Symbol of the merged DOF's owner, e.g. `s_front` (its sway is labelled `y_s_front_m`).
     pub name: String,
     /// The `(body, motion)` pairs held equal.
     pub members: Vec<(usize, Motion)>,
@@ -208,10 +219,18 @@ mod tests {
     fn truck_has_fifteen_dofs_after_the_axle_rods() {
         let s = truck(1.0);
         assert_eq!(s.dofs(), 15);
-        assert_eq!(s.dof_names.iter().filter(|n| n.starts_with("y_s_")).count(), 2);
+        let all = TruckDof::all();
+        assert_eq!(all.len(), 15);
+        // Every row is one of the truck's DOFs, each once, labelled by the one naming rule.
+        for (j, dof) in all.iter().enumerate() {
+            let row = s.index_of(dof.dof()).unwrap();
+            assert_eq!(s.dof_names[row], dof.label(), "{dof:?}");
+            assert!(all[..j].iter().all(|d| d.dof() != dof.dof()));
+        }
         // The lateral DOF of a whole axle carries both its bodies' mass.
-        let front = s.dof_names.iter().position(|n| n == "y_s_front_m").unwrap();
+        let front = s.index_of(TruckDof::AxleSway(Axle::Front).dof()).unwrap();
         assert_eq!(s.mass[(front, front)], 1600.0);
+        assert_eq!(s.dof_names[front], "y_s_front_m");
     }
 
     #[test]

@@ -6,6 +6,169 @@ use serde::{Deserialize, Serialize};
 use super::*;
 use crate::model::error::ModelError;
 
+/// A corner of the paper's truck (SPEC §2): tyres 1 and 2 on the side the paper's 90° gust
+/// comes from, 3 and 4 opposite; 1 and 3 on the front axle. Each corner has an axle body
+/// (`s1`…`s4`), a tyre body (`c1`…`c4`) and contact `number − 1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Corner {
+    One = 1,
+    Two = 2,
+    Three = 3,
+    Four = 4,
+}
+
+impl Corner {
+    /// The four corners in the order of their numbers (and of the vehicle's contacts).
+    pub const ALL: [Corner; 4] = [Corner::One, Corner::Two, Corner::Three, Corner::Four];
+
+    /// The tyre's number, 1–4.
+    pub fn number(self) -> usize {
+        self as usize
+    }
+
+    /// The index of its contact (and contact force) in the vehicle.
+    pub fn contact(self) -> usize {
+        self.number() - 1
+    }
+
+    /// Whether the corner is on the front axle.
+    pub fn is_front(self) -> bool {
+        matches!(self, Corner::One | Corner::Three)
+    }
+
+    /// The sign of the corner's lateral position: tyres 1 and 2 at `y = −b1`, 3 and 4 at `+b1`.
+    fn side(self) -> f64 {
+        if matches!(self, Corner::One | Corner::Two) {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+
+    /// The axle the corner is on.
+    pub fn axle(self) -> Axle {
+        if self.is_front() { Axle::Front } else { Axle::Rear }
+    }
+
+    /// The corner in the mirror image across the centre plane: 1↔3, 2↔4.
+    pub fn mirror(self) -> Corner {
+        match self {
+            Corner::One => Corner::Three,
+            Corner::Two => Corner::Four,
+            Corner::Three => Corner::One,
+            Corner::Four => Corner::Two,
+        }
+    }
+
+    /// Index of its axle body: the builder lays out the body, then per corner its axle body and
+    /// its tyre body.
+    fn axle_body(self) -> usize {
+        2 * self.number() - 1
+    }
+
+    fn tyre_body(self) -> usize {
+        2 * self.number()
+    }
+}
+
+/// An axle of the truck: its two axle bodies are joined by a rigid rod and sway as one
+/// (SPEC §3): the vehicle's constraint number `axle as usize`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Axle {
+    Front = 0,
+    Rear = 1,
+}
+
+impl Axle {
+    fn constraint(self) -> usize {
+        self as usize
+    }
+
+    fn corners(self) -> [Corner; 2] {
+        match self {
+            Axle::Front => [Corner::One, Corner::Three],
+            Axle::Rear => [Corner::Two, Corner::Four],
+        }
+    }
+
+    fn symbol(self) -> &'static str {
+        match self {
+            Axle::Front => "s_front",
+            Axle::Rear => "s_rear",
+        }
+    }
+}
+
+/// The fifteen DOFs of the paper's truck (SPEC §3), as a closed set: the body's five motions,
+/// each axle body's heave, each axle's sway and each tyre's sway.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TruckDof {
+    /// A motion of the vehicle body.
+    Body(Motion),
+    /// The heave of a corner's axle body.
+    AxleHeave(Corner),
+    /// The sway of an axle (both its axle bodies).
+    AxleSway(Axle),
+    /// The sway of a corner's tyre (where sideslip acts).
+    TyreSway(Corner),
+}
+
+impl TruckDof {
+    /// Every DOF of the truck.
+    pub fn all() -> Vec<TruckDof> {
+        let body = [Motion::Heave, Motion::Sway, Motion::Pitch, Motion::Roll, Motion::Yaw].map(TruckDof::Body);
+        let corners = Corner::ALL.into_iter();
+        body.into_iter()
+            .chain(corners.clone().map(TruckDof::AxleHeave))
+            .chain([Axle::Front, Axle::Rear].map(TruckDof::AxleSway))
+            .chain(corners.map(TruckDof::TyreSway))
+            .collect()
+    }
+
+    /// The DOF in a vehicle the [`TruckBuilder`] made.
+    pub fn dof(self) -> Dof {
+        let (owner, motion) = match self {
+            TruckDof::Body(m) => (DofOwner::Body(0), m),
+            TruckDof::AxleHeave(c) => (DofOwner::Body(c.axle_body()), Motion::Heave),
+            TruckDof::AxleSway(a) => (DofOwner::Constraint(a.constraint()), Motion::Sway),
+            TruckDof::TyreSway(c) => (DofOwner::Body(c.tyre_body()), Motion::Sway),
+        };
+        Dof { owner, motion }
+    }
+
+    /// The DOF's output label (`y_v_m`, `y_s_front_m`, `y_c1_m`, …), by [`Motion::label`].
+    pub fn label(self) -> String {
+        match self {
+            TruckDof::Body(m) => m.label(BODY_SYMBOL),
+            TruckDof::AxleHeave(c) => Motion::Heave.label(&axle_symbol(c)),
+            TruckDof::AxleSway(a) => Motion::Sway.label(a.symbol()),
+            TruckDof::TyreSway(c) => Motion::Sway.label(&tyre_symbol(c)),
+        }
+    }
+
+    /// The DOF in the mirror image across the centre plane, and the sign it takes there:
+    /// corners 1↔3 and 2↔4 swap, and the lateral family (sway, roll, yaw) changes sign.
+    pub fn mirror(self) -> (TruckDof, f64) {
+        let sign = |m: Motion| if m.is_vertical() { 1.0 } else { -1.0 };
+        match self {
+            TruckDof::Body(m) => (self, sign(m)),
+            TruckDof::AxleHeave(c) => (TruckDof::AxleHeave(c.mirror()), 1.0),
+            TruckDof::AxleSway(_) => (self, -1.0),
+            TruckDof::TyreSway(c) => (TruckDof::TyreSway(c.mirror()), -1.0),
+        }
+    }
+}
+
+const BODY_SYMBOL: &str = "v";
+
+fn axle_symbol(c: Corner) -> String {
+    format!("s{}", c.number())
+}
+
+fn tyre_symbol(c: Corner) -> String {
+    format!("c{}", c.number())
+}
+
 /// The paper's truck parameters (Xu & Guo 2003, Table 1; SPEC §2), in SI units.
 ///
 /// Every field can be overridden by name in a request (`vehicle.parameters`).
@@ -146,7 +309,7 @@ impl TruckBuilder {
         let ks = self.stiffness_scale_value();
         let cs = self.damping_scale_value();
         let mut bodies = vec![Body {
-            symbol: "v".into(),
+            symbol: BODY_SYMBOL.into(),
             mass_kg: p.body_mass_kg,
             roll_inertia_kgm2: p.body_roll_inertia_kgm2,
             pitch_inertia_kgm2: p.body_pitch_inertia_kgm2,
@@ -156,18 +319,19 @@ impl TruckBuilder {
         let mut elements = Vec::new();
         let mut contacts = Vec::new();
         // Corners 1..4: 1 front windward, 2 rear windward, 3 front leeward, 4 rear leeward.
-        for corner in 1..=4usize {
-            let front = corner == 1 || corner == 3;
-            let side = if corner <= 2 { -1.0 } else { 1.0 };
+        for corner in Corner::ALL {
+            let front = corner.is_front();
+            let side = corner.side();
             let x = if front {
                 p.front_axle_to_cg_m
             } else {
                 -p.rear_axle_to_cg_m
             };
             let y = side * p.half_track_m;
-            let axle = bodies.len();
+            let axle = corner.axle_body();
+            debug_assert_eq!(axle, bodies.len());
             bodies.push(Body {
-                symbol: format!("s{corner}"),
+                symbol: axle_symbol(corner),
                 mass_kg: if front {
                     p.front_axle_body_mass_kg
                 } else {
@@ -178,9 +342,10 @@ impl TruckBuilder {
                 yaw_inertia_kgm2: 0.0,
                 motions: vec![Motion::Heave, Motion::Sway],
             });
-            let tyre = bodies.len();
+            let tyre = corner.tyre_body();
+            debug_assert_eq!(tyre, bodies.len());
             bodies.push(Body {
-                symbol: format!("c{corner}"),
+                symbol: tyre_symbol(corner),
                 mass_kg: p.tyre_mass_kg,
                 roll_inertia_kgm2: 0.0,
                 pitch_inertia_kgm2: 0.0,
@@ -197,7 +362,7 @@ impl TruckBuilder {
                 point_m: [0.0, 0.0, 0.0],
             };
             elements.push(Element {
-                name: format!("upper_vertical_{corner}"),
+                name: format!("upper_vertical_{}", corner.number()),
                 group: ElementGroup::Upper,
                 axis: Axis::Vertical,
                 from: Anchor::Body {
@@ -209,7 +374,7 @@ impl TruckBuilder {
                 damping_ns_per_m: cs * upper_c,
             });
             elements.push(Element {
-                name: format!("upper_lateral_{corner}"),
+                name: format!("upper_lateral_{}", corner.number()),
                 group: ElementGroup::Upper,
                 axis: Axis::Lateral,
                 from: Anchor::Body {
@@ -222,7 +387,7 @@ impl TruckBuilder {
             });
             let support = elements.len();
             elements.push(Element {
-                name: format!("tyre_vertical_{corner}"),
+                name: format!("tyre_vertical_{}", corner.number()),
                 group: ElementGroup::Lower,
                 axis: Axis::Vertical,
                 from: on_axle.clone(),
@@ -233,7 +398,7 @@ impl TruckBuilder {
                 damping_ns_per_m: cs * p.tyre_damping_ns_per_m,
             });
             elements.push(Element {
-                name: format!("tyre_lateral_{corner}"),
+                name: format!("tyre_lateral_{}", corner.number()),
                 group: ElementGroup::Lower,
                 axis: Axis::Lateral,
                 from: on_axle,
@@ -251,19 +416,13 @@ impl TruckBuilder {
                 support_element: support,
             });
         }
-        // The rigid rod of each axle: the two axle bodies sway as one (SPEC §3). Axle bodies
-        // of corner i sit at body index 2i − 1.
-        let axle_body = |corner: usize| 2 * corner - 1;
-        let constraints = vec![
-            Constraint {
-                name: "y_s_front".into(),
-                members: vec![(axle_body(1), Motion::Sway), (axle_body(3), Motion::Sway)],
-            },
-            Constraint {
-                name: "y_s_rear".into(),
-                members: vec![(axle_body(2), Motion::Sway), (axle_body(4), Motion::Sway)],
-            },
-        ];
+        // The rigid rod of each axle: the two axle bodies sway as one (SPEC §3).
+        let constraints = [Axle::Front, Axle::Rear]
+            .map(|axle| Constraint {
+                name: axle.symbol().into(),
+                members: axle.corners().map(|c| (c.axle_body(), Motion::Sway)).to_vec(),
+            })
+            .to_vec();
         Ok(Vehicle {
             bodies,
             elements,
