@@ -1,14 +1,14 @@
 //! One definition per operation (issue 13): its names, its request, plan and answer, how it
 //! validates and runs, and how its answer is drawn. The command line ([`crate::cli`]) and the
-//! service's handlers run any [`Operation`] the same way; each operation's file implements it
-//! beside its plan and run.
+//! service's handlers run any [`Operation`] the same way. Each operation's file (under `ops/` or
+//! `decision/`) holds its plan and run; the list at the end of this file registers them all.
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use super::ops::Plan;
-use super::render::Renderers;
-use super::{ApiError, Context};
+use super::render::{self, Renderers};
+use super::{ApiError, Context, decision, ops, request, response};
 use crate::model::simulate::Cancel;
 
 /// An operation of the service and the command line.
@@ -40,19 +40,20 @@ pub fn answer<O: Operation>(body: &[u8], ctx: &Context, cancel: &Cancel) -> Resu
     O::run(&O::plan(&request, ctx)?, cancel)
 }
 
-/// Implements [`Operation`] for a unit struct from its plan and run functions.
-macro_rules! operation {
-    (
-        $(#[$doc:meta])*
-        $name:ident, $route:literal, $label:literal, cached = $cached:literal,
-        $request:ty => $plan:ty => $answer:ty,
-        plan = $plan_fn:path, run = $run_fn:path,
-        renderers = $renderers:expr
-    ) => {
-        $(#[$doc])*
+/// Defines each operation as a unit struct implementing [`Operation`] from its plan and run
+/// functions: the route (also the CLI subcommand), the label, whether the service caches it, its
+/// request, plan and answer types, and its SVG and CSV renderers (`[]`: JSON only).
+macro_rules! operations {
+    (@renderers) => { None };
+    (@renderers $svg:path, $csv:path) => { Some(Renderers { svg: $svg, csv: $csv }) };
+    ($(
+        $name:ident $route:literal $label:literal, cached $cached:literal,
+        $request:ty => $plan:ty => $answer:ty, $plan_fn:path, $run_fn:path, [$($render:path),*];
+    )*) => {$(
+        #[doc = concat!("`/", $route, "` as an [`Operation`].")]
         pub struct $name;
 
-        impl $crate::api::operation::Operation for $name {
+        impl Operation for $name {
             const NAME: &'static str = $route;
             const LABEL: &'static str = $label;
             const CACHED: bool = $cached;
@@ -60,18 +61,29 @@ macro_rules! operation {
             type Plan = $plan;
             type Answer = $answer;
 
-            fn plan(request: &$request, ctx: &$crate::api::Context) -> Result<$plan, $crate::api::ApiError> {
+            fn plan(request: &$request, ctx: &Context) -> Result<$plan, ApiError> {
                 $plan_fn(request, ctx)
             }
 
-            fn run(plan: &$plan, cancel: &$crate::model::simulate::Cancel) -> Result<$answer, $crate::api::ApiError> {
+            fn run(plan: &$plan, cancel: &Cancel) -> Result<$answer, ApiError> {
                 $run_fn(plan, cancel)
             }
 
-            fn renderers() -> Option<$crate::api::render::Renderers<$answer>> {
-                $renderers
+            fn renderers() -> Option<Renderers<$answer>> {
+                operations!(@renderers $($render),*)
             }
         }
-    };
+    )*};
 }
-pub(crate) use operation;
+
+// Every operation, registered once. Adding one: its file under `ops/` or `decision/` (plan and
+// run), a line here, its handler and route in the service, its CLI subcommand.
+operations! {
+    Simulate "simulate" "simulate", cached false, request::SimulateRequest => ops::SimulatePlan => response::SimulateResponse, ops::plan_simulate, ops::run_simulate, [render::simulate_svg, render::simulate_csv];
+    AccidentSpeed "accident-speed" "accident_speed", cached true, request::AccidentSpeedRequest => ops::AccidentSpeedPlan => response::AccidentSpeedResponse, ops::plan_accident_speed, ops::run_accident_speed, [];
+    Sweep "sweep" "sweep", cached true, request::SweepRequest => ops::SweepPlan => response::SweepResponse, ops::plan_sweep, ops::run_sweep, [render::sweep_svg, render::sweep_csv];
+    AccidentProbability "accident-probability" "accident_probability", cached true, request::AccidentProbabilityRequest => decision::AccidentProbabilityPlan => response::AccidentProbabilityResponse, decision::plan_accident_probability, decision::run_accident_probability, [render::accident_probability_svg, render::accident_probability_csv];
+    CrossingProbability "crossing-probability" "crossing_probability", cached true, request::CrossingProbabilityRequest => decision::CrossingProbabilityPlan => response::CrossingProbabilityResponse, decision::plan_crossing_probability, decision::run_crossing_probability, [render::crossing_probability_svg, render::crossing_probability_csv];
+    CharacteristicWind "characteristic-wind" "characteristic_wind", cached true, request::CharacteristicWindRequest => decision::CharacteristicWindPlan => response::CharacteristicWindResponse, decision::plan_characteristic_wind, decision::run_characteristic_wind, [render::characteristic_wind_svg, render::characteristic_wind_csv];
+    SpeedLimits "speed-limits" "speed_limits", cached true, request::SpeedLimitsRequest => decision::SpeedLimitsPlan => response::SpeedLimitsResponse, decision::plan_speed_limits, decision::run_speed_limits, [render::speed_limits_svg, render::speed_limits_csv];
+}

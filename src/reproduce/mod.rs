@@ -103,9 +103,19 @@ fn printed(x: f64) -> String {
     format!("{}", (x * 1e9).round() / 1e9)
 }
 
-/// The header cells of a table with one column per gust.
-fn gust_header(gusts: &[f64]) -> String {
-    gusts.iter().map(|g| format!("{g} m/s")).collect::<Vec<_>>().join(" | ")
+/// The header of a table with two leading columns and one column per gust.
+fn gust_table_header(md: &mut String, first: [&str; 2], gusts: &[f64]) {
+    let cells: Vec<String> = gusts.iter().map(|g| format!("{g} m/s")).collect();
+    put!(md, "| {} | {} | {} |", first[0], first[1], cells.join(" | "));
+    put!(md, "|---|---|{}", "---|".repeat(gusts.len()));
+}
+
+/// Table 3's row for one convention and suspension scale (every pair is computed).
+fn table3_row(table3: &Table3, convention: Convention, scale: f64) -> &[AccidentSpeed] {
+    table3
+        .iter()
+        .find(|(c, s, _)| *c == convention && *s == scale)
+        .map_or(&[], |row| row.2.as_slice())
 }
 
 /// A model setup for the reproduction's cases.

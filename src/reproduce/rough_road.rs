@@ -21,23 +21,14 @@ pub(super) fn table_2_rough_roads(
          roughness coefficient), 2π rougher.\n"
     );
     let classes = PAPER_CLASSES;
-    put!(
+    gust_table_header(
         md,
-        "| convention | road | {} |",
-        gust_header(&refs.accident_speed_smooth_road.gust_speeds_ms)
-    );
-    put!(
-        md,
-        "|---|---|{}",
-        "---|".repeat(refs.accident_speed_smooth_road.gust_speeds_ms.len())
+        ["convention", "road"],
+        &refs.accident_speed_smooth_road.gust_speeds_ms,
     );
     let mut class_means: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in CONVENTIONS {
-        let smooth = &table3
-            .iter()
-            .find(|(cc, s, _)| *cc == c && *s == 1.0)
-            .expect("computed")
-            .2;
+        let smooth = table3_row(table3, c, 1.0);
         put!(
             md,
             "| `{}` | none | {} |",
@@ -105,11 +96,7 @@ pub(super) fn table_2_rough_roads(
     let mut exception_classes: Vec<&str> = Vec::new();
     for c in CONVENTIONS {
         for suffix in ["", ", literal"] {
-            let smooth = &table3
-                .iter()
-                .find(|(cc, s, _)| *cc == c && *s == 1.0)
-                .expect("computed")
-                .2;
+            let smooth = table3_row(table3, c, 1.0);
             // (mean, standard error) of the next-smoother road; the smooth road has no spread.
             let mut previous: Vec<(f64, f64)> = smooth
                 .iter()
@@ -162,11 +149,7 @@ fn shifts_from_the_smooth_road(
     // How far each class moves the mean accident speed from the smooth road, over the gusts.
     let mut shifts = Vec::new();
     for c in CONVENTIONS {
-        let smooth = &table3
-            .iter()
-            .find(|(cc, s, _)| *cc == c && *s == 1.0)
-            .expect("computed")
-            .2;
+        let smooth = table3_row(table3, c, 1.0);
         for suffix in ["", ", literal"] {
             for class in PAPER_CLASSES {
                 let key = format!("{} {}{suffix}", c.name(), class.name());

@@ -74,60 +74,39 @@ pub(super) fn time_histories(
     let paper = &refs.paper_printed.time_history_40kmh_20ms_normal_smooth_end_of_window;
     let th = &refs.time_history_40kmh_20ms_normal_smooth_end_of_window;
     let (rp, rx) = (&th.physical, &th.xu_guo_2003);
-    // Quantity, the paper's printed value, the reference's two conventions, ours in both.
-    type Row<'a> = (&'a str, Option<f64>, [f64; 2], f64, f64);
-    let rows: [Row; 6] = [
-        (
-            "Yv (m)",
-            Some(paper.yv_m),
-            [rp.yv_m, rx.yv_m],
-            at_end(p, YV)?,
-            at_end(x, YV)?,
-        ),
+    // Quantity, the paper's printed value (it prints no roll), the reference's two conventions,
+    // and the series of ours.
+    let at_the_end = [
+        ("Yv (m)", Some(paper.yv_m), [rp.yv_m, rx.yv_m], YV),
         (
             "Ys front axle (m)",
             Some(paper.ys_front_m),
             [rp.ys_front_m, rx.ys_front_m],
-            at_end(p, YS_FRONT)?,
-            at_end(x, YS_FRONT)?,
+            YS_FRONT,
         ),
-        (
-            "Yc1 (m)",
-            Some(paper.yc1_m),
-            [rp.yc1_m, rx.yc1_m],
-            at_end(p, YC1)?,
-            at_end(x, YC1)?,
-        ),
-        (
-            "yaw ψv (rad)",
-            Some(paper.yaw_rad),
-            [rp.yaw_rad, rx.yaw_rad],
-            at_end(p, YAW)?,
-            at_end(x, YAW)?,
-        ),
-        // The paper prints no roll.
-        (
-            "roll φv (rad)",
-            None,
-            [rp.roll_rad, rx.roll_rad],
-            at_end(p, ROLL)?,
-            at_end(x, ROLL)?,
-        ),
-        (
-            "peak \\|Zv\\| (mm)",
-            Some(paper.peak_abs_zv_mm),
-            [rp.peak_abs_zv_m * 1000.0, rx.peak_abs_zv_m * 1000.0],
-            p.summary.peak_abs_zv_m * 1000.0,
-            x.summary.peak_abs_zv_m * 1000.0,
-        ),
+        ("Yc1 (m)", Some(paper.yc1_m), [rp.yc1_m, rx.yc1_m], YC1),
+        ("yaw ψv (rad)", Some(paper.yaw_rad), [rp.yaw_rad, rx.yaw_rad], YAW),
+        ("roll φv (rad)", None, [rp.roll_rad, rx.roll_rad], ROLL),
     ];
-    for (name, paper, reference, ours_p, ours_x) in rows {
+    let mut rows = Vec::new();
+    for (name, paper, reference, which) in at_the_end {
+        rows.push((name, paper, reference, [at_end(p, which)?, at_end(x, which)?]));
+    }
+    rows.push((
+        "peak \\|Zv\\| (mm)",
+        Some(paper.peak_abs_zv_mm),
+        [rp.peak_abs_zv_m * 1000.0, rx.peak_abs_zv_m * 1000.0],
+        [p.summary.peak_abs_zv_m * 1000.0, x.summary.peak_abs_zv_m * 1000.0],
+    ));
+    for (name, paper, reference, ours) in rows {
         put!(
             md,
-            "| {name} | {} | {} | {ours_p:.4} | {} | {ours_x:.4} |",
+            "| {name} | {} | {} | {:.4} | {} | {:.4} |",
             paper.map_or("–".to_string(), printed),
             printed(reference[0]),
-            printed(reference[1])
+            ours[0],
+            printed(reference[1]),
+            ours[1]
         );
     }
     let forces = |f: &[f64]| f.iter().map(|f| format!("{f:.3}")).collect::<Vec<_>>().join(", ");
@@ -260,15 +239,10 @@ pub(super) fn table_3_smooth_road(md: &mut String, figures: &Path, refs: &Refere
             table3.push((c, scale, row));
         }
     }
-    put!(
+    gust_table_header(
         md,
-        "| source | suspension | {} |",
-        gust_header(&refs.accident_speed_smooth_road.gust_speeds_ms)
-    );
-    put!(
-        md,
-        "|---|---|{}",
-        "---|".repeat(refs.accident_speed_smooth_road.gust_speeds_ms.len())
+        ["source", "suspension"],
+        &refs.accident_speed_smooth_road.gust_speeds_ms,
     );
     for (scale, row) in refs.accident_speed_smooth_road.paper_table3() {
         put!(
@@ -294,11 +268,7 @@ pub(super) fn table_3_smooth_road(md: &mut String, figures: &Path, refs: &Refere
         let mut miss = Vec::new();
         let mut types = 0;
         for (scale, paper) in refs.accident_speed_smooth_road.paper_table3() {
-            let ours = &table3
-                .iter()
-                .find(|(cc, s, _)| *cc == c && *s == scale)
-                .expect("computed")
-                .2;
+            let ours = table3_row(&table3, c, scale);
             for (o, (v, t)) in ours.iter().zip(paper) {
                 miss.push((o.accident_speed_kmh.unwrap_or(f64::NAN) - v).abs());
                 types += usize::from(o.accident_type != Some(*t));
@@ -317,23 +287,14 @@ pub(super) fn table_3_smooth_road(md: &mut String, figures: &Path, refs: &Refere
         md,
         "\nOurs minus the paper (km/h; `*` where the accident type differs):\n"
     );
-    put!(
+    gust_table_header(
         md,
-        "| convention | suspension | {} |",
-        gust_header(&refs.accident_speed_smooth_road.gust_speeds_ms)
-    );
-    put!(
-        md,
-        "|---|---|{}",
-        "---|".repeat(refs.accident_speed_smooth_road.gust_speeds_ms.len())
+        ["convention", "suspension"],
+        &refs.accident_speed_smooth_road.gust_speeds_ms,
     );
     for c in CONVENTIONS {
         for (scale, paper) in refs.accident_speed_smooth_road.paper_table3() {
-            let ours = &table3
-                .iter()
-                .find(|(cc, s, _)| *cc == c && *s == scale)
-                .expect("computed")
-                .2;
+            let ours = table3_row(&table3, c, scale);
             let cells: Vec<String> = ours
                 .iter()
                 .zip(paper)

@@ -328,159 +328,100 @@ enum SolverErrors {
     Internal(Problem),
 }
 
-/// The accident vehicle speed of one gust speed (SPEC §1; Xu & Guo 2003).
-#[utoipa::path(
-    post,
-    path = "/accident-speed",
-    tag = "solver",
-    params(FormatQuery),
-    request_body(content = AccidentSpeedRequest, content_type = "application/json"),
-    responses(
-        (status = 200, description = "The lowest grid speed with an accident, its type, and every constant used. `cached` and the `x-cache` header say whether it came from the cache.", body = AccidentSpeedResponse,
-            headers(("x-cache" = String, description = "`hit` or `miss`"))),
-        SolverErrors,
-    )
-)]
-pub async fn accident_speed(
-    State(state): State<AppState>,
-    query: Result<Query<FormatQuery>, QueryRejection>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Response, AppError> {
-    serve::<ops::AccidentSpeed>(&state, Incoming { query, headers, body }).await
+/// An operation's handler: its OpenAPI description (a `#[utoipa::path]` attribute, which must
+/// sit on a function) and a body that hands the request to [`serve`]. What varies is written
+/// once per operation: route, tag, request and answer, the formats it gives, whether answers are
+/// cached (the `x-cache` header), and the description of its 200 answer.
+macro_rules! operation_handler {
+    (@handler $(#[$attr:meta])* $name:ident => $op:ty) => {
+        $(#[$attr])*
+        pub async fn $name(
+            State(state): State<AppState>,
+            query: Result<Query<FormatQuery>, QueryRejection>,
+            headers: HeaderMap,
+            body: Result<Bytes, BytesRejection>,
+        ) -> Result<Response, AppError> {
+            serve::<$op>(&state, Incoming { query, headers, body }).await
+        }
+    };
+    ($(#[$doc:meta])* $name:ident => $op:ty: POST $path:literal, tag $tag:literal, $request:ident => $answer:ident [json] cached, $description:literal) => {
+        operation_handler!(@handler $(#[$doc])*
+            #[utoipa::path(post, path = $path, tag = $tag, params(FormatQuery),
+                request_body(content = $request, content_type = "application/json"),
+                responses(
+                    (status = 200, description = $description, body = $answer,
+                        headers(("x-cache" = String, description = "`hit` or `miss`"))),
+                    SolverErrors,
+                ))]
+            $name => $op);
+    };
+    ($(#[$doc:meta])* $name:ident => $op:ty: POST $path:literal, tag $tag:literal, $request:ident => $answer:ident [json svg csv] cached, $description:literal) => {
+        operation_handler!(@handler $(#[$doc])*
+            #[utoipa::path(post, path = $path, tag = $tag, params(FormatQuery),
+                request_body(content = $request, content_type = "application/json"),
+                responses(
+                    (status = 200, description = $description,
+                        content(($answer = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
+                        headers(("x-cache" = String, description = "`hit` or `miss`"))),
+                    SolverErrors,
+                ))]
+            $name => $op);
+    };
+    ($(#[$doc:meta])* $name:ident => $op:ty: POST $path:literal, tag $tag:literal, $request:ident => $answer:ident [json svg csv], $description:literal) => {
+        operation_handler!(@handler $(#[$doc])*
+            #[utoipa::path(post, path = $path, tag = $tag, params(FormatQuery),
+                request_body(content = $request, content_type = "application/json"),
+                responses(
+                    (status = 200, description = $description,
+                        content(($answer = "application/json"), (String = "image/svg+xml"), (String = "text/csv"))),
+                    SolverErrors,
+                ))]
+            $name => $op);
+    };
 }
 
-/// Accident speeds over gust speeds × road classes × suspension scales (like the paper's Figs. 9–10).
-#[utoipa::path(
-    post,
-    path = "/sweep",
-    tag = "solver",
-    params(FormatQuery),
-    request_body(content = SweepRequest, content_type = "application/json"),
-    responses(
-        (status = 200, description = "One row per combination: road class, then suspension scale, then gust speed.", content((SweepResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
-            headers(("x-cache" = String, description = "`hit` or `miss`"))),
-        SolverErrors,
-    )
-)]
-pub async fn sweep(
-    State(state): State<AppState>,
-    query: Result<Query<FormatQuery>, QueryRejection>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Response, AppError> {
-    serve::<ops::Sweep>(&state, Incoming { query, headers, body }).await
+operation_handler! {
+    /// The accident vehicle speed of one gust speed (SPEC §1; Xu & Guo 2003).
+    accident_speed => ops::AccidentSpeed: POST "/accident-speed", tag "solver", AccidentSpeedRequest => AccidentSpeedResponse [json] cached,
+    "The lowest grid speed with an accident, its type, and every constant used. `cached` and the `x-cache` header say whether it came from the cache."
 }
 
-/// Monte Carlo over road seeds: quantiles and distribution of the accident speed of one gust.
-#[utoipa::path(
-    post,
-    path = "/accident-probability",
-    tag = "decision",
-    params(FormatQuery),
-    request_body(content = AccidentProbabilityRequest, content_type = "application/json"),
-    responses(
-        (status = 200, description = "The accident speed of every road seed, its quantiles, and the share of roads with an accident at or below each grid speed.", content((AccidentProbabilityResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
-            headers(("x-cache" = String, description = "`hit` or `miss`"))),
-        SolverErrors,
-    )
-)]
-pub async fn accident_probability(
-    State(state): State<AppState>,
-    query: Result<Query<FormatQuery>, QueryRejection>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Response, AppError> {
-    serve::<decision::AccidentProbability>(&state, Incoming { query, headers, body }).await
+operation_handler! {
+    /// Accident speeds over gust speeds × road classes × suspension scales (like the paper's Figs. 9–10).
+    sweep => ops::Sweep: POST "/sweep", tag "solver", SweepRequest => SweepResponse [json svg csv] cached,
+    "One row per combination: road class, then suspension scale, then gust speed."
 }
 
-/// The accident probability per crossing: at each grid speed, over road realisations and gust
-/// entry points along each, the share of crossings with an accident in the window.
-#[utoipa::path(
-    post,
-    path = "/crossing-probability",
-    tag = "decision",
-    params(FormatQuery),
-    request_body(content = CrossingProbabilityRequest, content_type = "application/json"),
-    responses(
-        (status = 200, description = "P(v) at every grid speed with its 95 % Wilson interval, the count of each accident type, the sample size, an entry to rerun, and the safe speed under the acceptable probability.", content((CrossingProbabilityResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
-            headers(("x-cache" = String, description = "`hit` or `miss`"))),
-        SolverErrors,
-    )
-)]
-pub async fn crossing_probability(
-    State(state): State<AppState>,
-    query: Result<Query<FormatQuery>, QueryRejection>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Response, AppError> {
-    serve::<decision::CrossingProbability>(&state, Incoming { query, headers, body }).await
+operation_handler! {
+    /// Monte Carlo over road seeds: quantiles and distribution of the accident speed of one gust.
+    accident_probability => decision::AccidentProbability: POST "/accident-probability", tag "decision", AccidentProbabilityRequest => AccidentProbabilityResponse [json svg csv] cached,
+    "The accident speed of every road seed, its quantiles, and the share of roads with an accident at or below each grid speed."
 }
 
-/// The characteristic wind curve: the lowest gust speed with an accident at each vehicle speed.
-#[utoipa::path(
-    post,
-    path = "/characteristic-wind",
-    tag = "decision",
-    params(FormatQuery),
-    request_body(content = CharacteristicWindRequest, content_type = "application/json"),
-    responses(
-        (status = 200, description = "One critical gust per vehicle speed, with its accident type.", content((CharacteristicWindResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
-            headers(("x-cache" = String, description = "`hit` or `miss`"))),
-        SolverErrors,
-    )
-)]
-pub async fn characteristic_wind(
-    State(state): State<AppState>,
-    query: Result<Query<FormatQuery>, QueryRejection>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Response, AppError> {
-    serve::<decision::CharacteristicWind>(&state, Incoming { query, headers, body }).await
+operation_handler! {
+    /// The accident probability per crossing: at each grid speed, over road realisations and gust
+    /// entry points along each, the share of crossings with an accident in the window.
+    crossing_probability => decision::CrossingProbability: POST "/crossing-probability", tag "decision", CrossingProbabilityRequest => CrossingProbabilityResponse [json svg csv] cached,
+    "P(v) at every grid speed with its 95 % Wilson interval, the count of each accident type, the sample size, an entry to rerun, and the safe speed under the acceptable probability."
 }
 
-/// The speed limit per vehicle class for the gust now, or a bridge's restriction table for a
-/// ladder of gust bands.
-#[utoipa::path(
-    post,
-    path = "/speed-limits",
-    tag = "decision",
-    params(FormatQuery),
-    request_body(content = SpeedLimitsRequest, content_type = "application/json"),
-    responses(
-        (status = 200, description = "Per gust band and class: the posted limit (rounded down to the signage step) or `closed`, the accident that binds, and each traffic direction's answer.", content((SpeedLimitsResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv")),
-            headers(("x-cache" = String, description = "`hit` or `miss`"))),
-        SolverErrors,
-    )
-)]
-pub async fn speed_limits(
-    State(state): State<AppState>,
-    query: Result<Query<FormatQuery>, QueryRejection>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Response, AppError> {
-    serve::<decision::SpeedLimits>(&state, Incoming { query, headers, body }).await
+operation_handler! {
+    /// The characteristic wind curve: the lowest gust speed with an accident at each vehicle speed.
+    characteristic_wind => decision::CharacteristicWind: POST "/characteristic-wind", tag "decision", CharacteristicWindRequest => CharacteristicWindResponse [json svg csv] cached,
+    "One critical gust per vehicle speed, with its accident type."
 }
 
-/// Time histories of every DOF and contact force at one vehicle speed, with a summary.
-#[utoipa::path(
-    post,
-    path = "/simulate",
-    tag = "solver",
-    params(FormatQuery),
-    request_body(content = SimulateRequest, content_type = "application/json"),
-    responses(
-        (status = 200, description = "Time histories (from gust entry) and summary; `output.decimation` keeps it small.", content((SimulateResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv"))),
-        SolverErrors,
-    )
-)]
-pub async fn simulate(
-    State(state): State<AppState>,
-    query: Result<Query<FormatQuery>, QueryRejection>,
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Response, AppError> {
-    serve::<ops::Simulate>(&state, Incoming { query, headers, body }).await
+operation_handler! {
+    /// The speed limit per vehicle class for the gust now, or a bridge's restriction table for a
+    /// ladder of gust bands.
+    speed_limits => decision::SpeedLimits: POST "/speed-limits", tag "decision", SpeedLimitsRequest => SpeedLimitsResponse [json svg csv] cached,
+    "Per gust band and class: the posted limit (rounded down to the signage step) or `closed`, the accident that binds, and each traffic direction's answer."
+}
+
+operation_handler! {
+    /// Time histories of every DOF and contact force at one vehicle speed, with a summary.
+    simulate => ops::Simulate: POST "/simulate", tag "solver", SimulateRequest => SimulateResponse [json svg csv],
+    "Time histories (from gust entry) and summary; `output.decimation` keeps it small."
 }
 
 /// A vehicle class of the fleet and its parameters.

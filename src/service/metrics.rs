@@ -191,62 +191,64 @@ impl Default for Metrics {
             cache_misses,
         );
         registry.register("gustlimit_solver_runs", "Solver jobs run, by operation", solver_runs);
-        registry.register(
-            "gustlimit_solver_rejected",
-            "Requests refused because the queue was full",
-            m.rejected.clone(),
-        );
-        registry.register(
-            "gustlimit_solver_timeouts",
-            "Requests that ran out of time",
-            m.timed_out.clone(),
-        );
-        registry.register(
-            "gustlimit_solver_panics",
-            "Solver jobs that panicked",
-            m.panicked.clone(),
-        );
-        registry.register(
-            "gustlimit_answers_refused",
-            "Answers replaced by a 503 because server.max_answer_bytes_in_flight were held",
-            m.answers_refused.clone(),
-        );
-        registry.register(
-            "gustlimit_connections_refused",
-            "Connections closed on arrival because server.max_connections were open",
-            m.connections_refused.clone(),
-        );
-        registry.register(
-            "gustlimit_connections_accepted",
-            "Client connections accepted",
-            m.connections_accepted.clone(),
-        );
-        registry.register(
-            "gustlimit_connections_open",
-            "Client connections open now",
-            m.connections_open.clone(),
-        );
-        registry.register(
-            "gustlimit_solver_workers",
-            "Small-lane solver workers",
-            m.workers.clone(),
-        );
-        registry.register("gustlimit_solver_running", "Solver jobs running now", m.running.clone());
-        registry.register(
-            "gustlimit_solver_queue_depth",
-            "Requests waiting for a worker",
-            m.queue_depth.clone(),
-        );
-        registry.register(
-            "gustlimit_cache_entries",
-            "Entries in the result cache",
-            m.cache_entries.clone(),
-        );
-        registry.register(
-            "gustlimit_cache_bytes",
-            "Weight of the result cache: its bytes, each entry at least cache.max_bytes / cache.max_entries",
-            m.cache_bytes.clone(),
-        );
+        let counters = [
+            (
+                "gustlimit_solver_rejected",
+                "Requests refused because the queue was full",
+                &m.rejected,
+            ),
+            (
+                "gustlimit_solver_timeouts",
+                "Requests that ran out of time",
+                &m.timed_out,
+            ),
+            ("gustlimit_solver_panics", "Solver jobs that panicked", &m.panicked),
+            (
+                "gustlimit_answers_refused",
+                "Answers replaced by a 503 because server.max_answer_bytes_in_flight were held",
+                &m.answers_refused,
+            ),
+            (
+                "gustlimit_connections_refused",
+                "Connections closed on arrival because server.max_connections were open",
+                &m.connections_refused,
+            ),
+            (
+                "gustlimit_connections_accepted",
+                "Client connections accepted",
+                &m.connections_accepted,
+            ),
+        ];
+        for (name, help, counter) in counters {
+            registry.register(name, help, counter.clone());
+        }
+        let gauges = [
+            (
+                "gustlimit_connections_open",
+                "Client connections open now",
+                &m.connections_open,
+            ),
+            ("gustlimit_solver_workers", "Small-lane solver workers", &m.workers),
+            ("gustlimit_solver_running", "Solver jobs running now", &m.running),
+            (
+                "gustlimit_solver_queue_depth",
+                "Requests waiting for a worker",
+                &m.queue_depth,
+            ),
+            (
+                "gustlimit_cache_entries",
+                "Entries in the result cache",
+                &m.cache_entries,
+            ),
+            (
+                "gustlimit_cache_bytes",
+                "Weight of the result cache: its bytes, each entry at least cache.max_bytes / cache.max_entries",
+                &m.cache_bytes,
+            ),
+        ];
+        for (name, help, gauge) in gauges {
+            registry.register(name, help, gauge.clone());
+        }
         registry.register(
             "gustlimit_answer_bytes_in_flight",
             "Bytes of answers held for clients still reading them (at most server.max_answer_bytes_in_flight)",

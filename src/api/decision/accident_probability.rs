@@ -119,11 +119,3 @@ pub fn run_accident_probability(
         model: plan.setup.clone(),
     })
 }
-
-crate::api::operation::operation! {
-    /// `/accident-probability` as an [`crate::api::operation::Operation`].
-    AccidentProbability, "accident-probability", "accident_probability", cached = true,
-    crate::api::request::AccidentProbabilityRequest => AccidentProbabilityPlan => crate::api::response::AccidentProbabilityResponse,
-    plan = plan_accident_probability, run = run_accident_probability,
-    renderers = Some(crate::api::render::Renderers { svg: crate::api::render::accident_probability_svg, csv: crate::api::render::accident_probability_csv })
-}

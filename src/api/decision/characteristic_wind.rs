@@ -68,11 +68,3 @@ pub fn run_characteristic_wind(
         model: plan.setup.clone(),
     })
 }
-
-crate::api::operation::operation! {
-    /// `/characteristic-wind` as an [`crate::api::operation::Operation`].
-    CharacteristicWind, "characteristic-wind", "characteristic_wind", cached = true,
-    crate::api::request::CharacteristicWindRequest => CharacteristicWindPlan => crate::api::response::CharacteristicWindResponse,
-    plan = plan_characteristic_wind, run = run_characteristic_wind,
-    renderers = Some(crate::api::render::Renderers { svg: crate::api::render::characteristic_wind_svg, csv: crate::api::render::characteristic_wind_csv })
-}

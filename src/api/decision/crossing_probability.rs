@@ -96,11 +96,3 @@ pub fn run_crossing_probability(
         model: plan.setup.clone(),
     })
 }
-
-crate::api::operation::operation! {
-    /// `/crossing-probability` as an [`crate::api::operation::Operation`].
-    CrossingProbability, "crossing-probability", "crossing_probability", cached = true,
-    crate::api::request::CrossingProbabilityRequest => CrossingProbabilityPlan => crate::api::response::CrossingProbabilityResponse,
-    plan = plan_crossing_probability, run = run_crossing_probability,
-    renderers = Some(crate::api::render::Renderers { svg: crate::api::render::crossing_probability_svg, csv: crate::api::render::crossing_probability_csv })
-}

@@ -372,11 +372,3 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
         search: plan.search,
     })
 }
-
-crate::api::operation::operation! {
-    /// `/speed-limits` as an [`crate::api::operation::Operation`].
-    SpeedLimits, "speed-limits", "speed_limits", cached = true,
-    crate::api::request::SpeedLimitsRequest => SpeedLimitsPlan => crate::api::response::SpeedLimitsResponse,
-    plan = plan_speed_limits, run = run_speed_limits,
-    renderers = Some(crate::api::render::Renderers { svg: crate::api::render::speed_limits_svg, csv: crate::api::render::speed_limits_csv })
-}

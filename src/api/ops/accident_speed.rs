@@ -57,11 +57,3 @@ pub fn run_accident_speed(plan: &AccidentSpeedPlan, cancel: &Cancel) -> Result<A
         model: plan.setup.clone(),
     })
 }
-
-crate::api::operation::operation! {
-    /// `/accident-speed` as an [`crate::api::operation::Operation`] (its answer is JSON only).
-    AccidentSpeed, "accident-speed", "accident_speed", cached = true,
-    crate::api::request::AccidentSpeedRequest => AccidentSpeedPlan => crate::api::response::AccidentSpeedResponse,
-    plan = plan_accident_speed, run = run_accident_speed,
-    renderers = None
-}

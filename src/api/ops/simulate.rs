@@ -95,11 +95,3 @@ pub fn run_simulate(plan: &SimulatePlan, cancel: &Cancel) -> Result<SimulateResp
         model: plan.setup.clone(),
     })
 }
-
-crate::api::operation::operation! {
-    /// `/simulate` as an [`crate::api::operation::Operation`].
-    Simulate, "simulate", "simulate", cached = false,
-    crate::api::request::SimulateRequest => SimulatePlan => crate::api::response::SimulateResponse,
-    plan = plan_simulate, run = run_simulate,
-    renderers = Some(crate::api::render::Renderers { svg: crate::api::render::simulate_svg, csv: crate::api::render::simulate_csv })
-}

@@ -189,11 +189,3 @@ pub fn run_sweep(plan: &SweepPlan, cancel: &Cancel) -> Result<SweepResponse, Api
         model: plan.setup.clone(),
     })
 }
-
-crate::api::operation::operation! {
-    /// `/sweep` as an [`crate::api::operation::Operation`].
-    Sweep, "sweep", "sweep", cached = true,
-    crate::api::request::SweepRequest => SweepPlan => crate::api::response::SweepResponse,
-    plan = plan_sweep, run = run_sweep,
-    renderers = Some(crate::api::render::Renderers { svg: crate::api::render::sweep_svg, csv: crate::api::render::sweep_csv })
-}
