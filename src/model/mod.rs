@@ -6,7 +6,8 @@
 //! Beyond the paper: [`risk`] (Monte Carlo over road seeds, the characteristic wind curve),
 //! [`crossing`] (the accident probability per crossing and the safe speed it gives),
 //! [`cost`] (the worst-case work of a computation, known before it runs) and
-//! [`advisory`] (units, margins and the posted limit).
+//! [`advisory`] (units, margins and the posted limit), [`operating`] (a bridge's postings over
+//! time: the hysteresis of tightening and relaxing as readings arrive).
 
 pub mod accident;
 pub mod advisory;
@@ -15,6 +16,7 @@ pub mod cost;
 pub mod crossing;
 pub mod error;
 pub mod integrator;
+pub mod operating;
 pub mod risk;
 pub mod road;
 pub mod simulate;
