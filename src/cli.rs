@@ -64,6 +64,23 @@ pub fn execute<O: Operation>(body: &[u8], ctx: &Context, format: Format) -> Resu
 
 /// The error as a JSON object for standard error: `{error, field, message, allowed}`, `error`
 /// the same name as the HTTP problem type's ([`ApiError::kind`]).
+/// A replay of `body` (a CSV record, or JSON: a `ReplayRequest`) for `site`, as pretty JSON.
+pub fn replay(site: &gustlimit_site::Site, body: &[u8], ctx: &Context) -> Result<String, ApiError> {
+    let text = String::from_utf8_lossy(body);
+    let request = if text.trim_start().starts_with('{') {
+        crate::api::error::parse(body)?
+    } else {
+        gustlimit_site::ReplayRequest {
+            readings: None,
+            csv: Some(text.into_owned()),
+        }
+    };
+    let answer = gustlimit_site::replay(site, &request, ctx)?;
+    Ok(serde_json::to_string_pretty(&answer).unwrap_or_default())
+}
+
+use crate::api::sites as gustlimit_site;
+
 pub fn error_json(e: &ApiError) -> String {
     let field = e.field();
     let v = serde_json::json!({

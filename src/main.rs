@@ -80,6 +80,18 @@ enum Command {
     },
     /// Checks a folder of vehicle class files (as `fleet.dir` would load them) and lists them.
     CheckFleet { dir: PathBuf },
+    /// Replays a wind record (CSV, or JSON `{"readings": [...]}`) for a site: every change of
+    /// posting and the hours at each posting, as JSON.
+    Replay {
+        /// The site's name (`GET /sites`).
+        #[arg(long)]
+        site: String,
+        /// A folder of site files; the embedded `config/sites/` by default.
+        #[arg(long)]
+        sites: Option<PathBuf>,
+        /// The record; standard input by default.
+        file: Option<PathBuf>,
+    },
     /// Prints the OpenAPI document (the one committed as openapi/openapi.json).
     Openapi,
     /// Asks a running service's /healthz (for container health checks; exit 0 when healthy).
@@ -128,6 +140,54 @@ fn serve(config: Option<PathBuf>) -> ExitCode {
     }
 }
 
+/// `gustlimit replay`: reads the record, loads the sites and prints the replay's answer.
+fn replay(
+    config: Option<&std::path::Path>,
+    name: &str,
+    dir: Option<&std::path::Path>,
+    file: Option<&std::path::Path>,
+) -> ExitCode {
+    let ctx = match load(config) {
+        Ok(c) => Context {
+            limits: c.limits,
+            fleet: c.vehicles.clone(),
+        },
+        Err(code) => return code,
+    };
+    let sites = match dir {
+        Some(d) => gustlimit::api::sites::Sites::load_dir(d, &ctx),
+        None => gustlimit::api::sites::Sites::embedded(&ctx),
+    };
+    let sites = match sites {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("invalid site: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let Some(site) = sites.get(name) else {
+        eprintln!("no site `{name}`");
+        return ExitCode::from(2);
+    };
+    let body = match cli::read_input(file) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("cannot read the record: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match cli::replay(site, &body, &ctx) {
+        Ok(json) => {
+            println!("{json}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("{}", cli::error_json(&e));
+            ExitCode::from(1)
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let config = cli.config;
@@ -146,6 +206,9 @@ fn main() -> ExitCode {
                     ExitCode::from(2)
                 }
             };
+        }
+        Command::Replay { site, sites, file } => {
+            return replay(config.as_deref(), &site, sites.as_deref(), file.as_deref());
         }
         Command::Openapi => {
             println!(

@@ -20,6 +20,7 @@ pub mod request;
 pub mod resolve;
 pub mod response;
 pub mod rules;
+pub mod sites;
 
 pub use error::{ApiError, FieldError};
 pub use resolve::{Context, Limits};

@@ -59,6 +59,8 @@ pub struct Limits {
     pub max_steps_per_request: f64,
     /// Most road-profile points any solver request may generate in the worst case.
     pub max_road_points_per_request: f64,
+    /// Most wind readings in one site request (`/sites/{name}/postings`, `/sites/{name}/replay`).
+    pub max_readings_per_request: usize,
 }
 
 impl Default for Limits {
@@ -76,6 +78,7 @@ impl Default for Limits {
             max_entries_per_speed: 2_000,
             max_steps_per_request: 45e6,
             max_road_points_per_request: 64e6,
+            max_readings_per_request: 100_000,
         }
     }
 }

@@ -104,7 +104,11 @@ impl SiteTable {
     pub fn steps(&self, class: usize) -> Vec<Posting> {
         let mut steps: Vec<Posting> = self.classes[class].iter().flatten().copied().collect();
         steps.push(CLOSED);
-        steps.sort_by(|a, b| b.strictness().partial_cmp(&a.strictness()).unwrap_or(std::cmp::Ordering::Equal));
+        steps.sort_by(|a, b| {
+            b.strictness()
+                .partial_cmp(&a.strictness())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
         steps.dedup_by(|a, b| a.strictness() == b.strictness());
         steps
     }
@@ -310,7 +314,16 @@ mod tests {
         assert_eq!(t.demanded(0, 25.0, 90.0), CLOSED);
         t.sector_deg = 30.0;
         assert_eq!(t.sectors(), 3);
-        for (angle, sector) in [(0.0, 0), (30.0, 0), (31.0, 1), (90.0, 2), (100.0, 2), (179.0, 0), (-45.0, 1), (250.0, 2)] {
+        for (angle, sector) in [
+            (0.0, 0),
+            (30.0, 0),
+            (31.0, 1),
+            (90.0, 2),
+            (100.0, 2),
+            (179.0, 0),
+            (-45.0, 1),
+            (250.0, 2),
+        ] {
             assert_eq!(t.sector(angle), sector, "{angle}°");
         }
     }
@@ -340,7 +353,9 @@ mod tests {
     fn a_gust_within_the_margin_of_the_band_is_not_clear() {
         let t = table();
         // 14 m/s + 2 = 16 m/s: still the 40 band; no relaxation however long.
-        let readings: Vec<Reading> = (0..40).map(|i| at(i as f64 * 60.0, if i == 0 { 19.0 } else { 14.0 })).collect();
+        let readings: Vec<Reading> = (0..40)
+            .map(|i| at(i as f64 * 60.0, if i == 0 { 19.0 } else { 14.0 }))
+            .collect();
         let a = advance(&t, &RULE, &State::default(), &readings).unwrap();
         assert_eq!(a.changes.len(), 1);
         assert_eq!(in_force(&t, &a.state, 0), limit(40.0));
@@ -350,7 +365,13 @@ mod tests {
     fn a_stale_gap_restarts_the_hold() {
         let t = table();
         // Clear from 60 s, then nothing for 1000 s (> 600 s stale): the hold restarts at 1060 s.
-        let readings = [at(0.0, 18.0), at(60.0, 5.0), at(1060.0, 5.0), at(2200.0, 5.0), at(2260.0, 5.0)];
+        let readings = [
+            at(0.0, 18.0),
+            at(60.0, 5.0),
+            at(1060.0, 5.0),
+            at(2200.0, 5.0),
+            at(2260.0, 5.0),
+        ];
         let a = advance(&t, &RULE, &State::default(), &readings).unwrap();
         assert_eq!(a.stale, vec![false, false, true, true, false]);
         // 1060 s stale → hold starts at 1060; 2200 also follows a stale gap (1140 s) → restarts;

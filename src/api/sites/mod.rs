@@ -1,0 +1,247 @@
+//! Bridges as configuration (issue 14): a site is a file under `config/sites/` (or `sites.dir`)
+//! naming a deck bearing, a road class, the classes it posts for, a gust ladder, signage and the
+//! hysteresis of [`crate::model::operating`]. Loaded and validated at start-up like the fleet.
+//!
+//! A site's restriction table is the advisory's (`/speed-limits` with the site's ladder) at each
+//! edge of its direction sectors, computed once on first use and kept; [`postings`] and
+//! [`replay`] apply the rule of time to readings.
+
+mod postings;
+mod readings;
+mod replay;
+mod table;
+
+pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, SiteState, postings};
+pub use readings::{ReadingBlock, WindRecord, parse_csv, parse_time};
+pub use replay::{ChangeRow, HoursRow, MonthRow, ReplayRequest, ReplayResponse, replay};
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::{Arc, OnceLock};
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::request::{RoadClassName, SignageBlock, VehicleClassBlock};
+use super::{ApiError, Context};
+use crate::model::operating::{Hysteresis, SiteTable};
+
+/// The sites shipped in the binary: a copy of `config/sites/`.
+pub const EMBEDDED_FILES: &[(&str, &str)] = &[(
+    "config/sites/example-bridge.toml",
+    include_str!("../../../config/sites/example-bridge.toml"),
+)];
+
+/// A site file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SiteFile {
+    /// Lower case letters, digits and `-`, 1 to 64 characters: the `{name}` of the routes.
+    pub name: String,
+    /// True for a site that only shows the form (the shipped one).
+    #[serde(default)]
+    pub example: bool,
+    pub description: String,
+    /// One carriageway's direction of travel, degrees clockwise from true north, [0, 360).
+    pub deck_bearing_deg: f64,
+    /// The deck's road class, as in requests' `road.class`.
+    pub road_class: RoadClassName,
+    /// The tops of the gust bands (m/s), ascending, 1 to 20 of them, each in (0, 80].
+    pub gust_ladder_ms: Vec<f64>,
+    /// Multiplies a reading of a mean speed into a gust, [1, 3].
+    pub mean_to_gust_factor: f64,
+    /// The width of a direction sector (degrees), dividing 90 into 1 to 9 sectors.
+    pub direction_sector_deg: f64,
+    #[serde(default)]
+    pub signage: SignageBlock,
+    pub hysteresis: Hysteresis,
+    /// The classes posted for, 1 to 10.
+    pub vehicle_classes: Vec<VehicleClassBlock>,
+}
+
+/// Why a site file was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {message}")]
+pub struct SiteError {
+    pub file: String,
+    pub message: String,
+}
+
+/// A site and, once computed, its restriction table.
+#[derive(Debug)]
+pub struct Site {
+    pub file: SiteFile,
+    table: OnceLock<Arc<SiteTable>>,
+}
+
+impl Site {
+    /// The site's restriction table, computed on first use (the advisory at each sector edge).
+    pub fn table(&self, ctx: &Context) -> Result<Arc<SiteTable>, ApiError> {
+        if let Some(t) = self.table.get() {
+            return Ok(t.clone());
+        }
+        let t = Arc::new(table::compute(&self.file, ctx)?);
+        Ok(self.table.get_or_init(|| t).clone())
+    }
+
+    /// Whether the table has been computed.
+    pub fn is_warm(&self) -> bool {
+        self.table.get().is_some()
+    }
+}
+
+/// The sites, by name.
+#[derive(Debug, Clone, Default)]
+pub struct Sites {
+    sites: BTreeMap<String, Arc<Site>>,
+}
+
+impl Sites {
+    /// The embedded copy of `config/sites/`, validated against `ctx`'s fleet and limits.
+    pub fn embedded(ctx: &Context) -> Result<Self, SiteError> {
+        Self::from_files(EMBEDDED_FILES.iter().map(|(f, t)| (f.to_string(), t.to_string())), ctx)
+    }
+
+    /// Parses and validates site files given as (file name, TOML text).
+    pub fn from_files(files: impl IntoIterator<Item = (String, String)>, ctx: &Context) -> Result<Self, SiteError> {
+        let mut sites = BTreeMap::new();
+        for (file, text) in files {
+            let err = |message: String| SiteError {
+                file: file.clone(),
+                message,
+            };
+            let site: SiteFile =
+                figment::Figment::from(<figment::providers::Toml as figment::providers::Format>::string(&text))
+                    .extract()
+                    .map_err(|e| err(e.to_string()))?;
+            validate(&site, ctx).map_err(err)?;
+            if sites.contains_key(&site.name) {
+                return Err(err(format!("the name `{}` is already used by another file", site.name)));
+            }
+            sites.insert(
+                site.name.clone(),
+                Arc::new(Site {
+                    file: site,
+                    table: OnceLock::new(),
+                }),
+            );
+        }
+        Ok(Self { sites })
+    }
+
+    /// Loads every `*.toml` file of a folder.
+    pub fn load_dir(dir: &Path, ctx: &Context) -> Result<Self, SiteError> {
+        let err = |file: &Path, e: std::io::Error| SiteError {
+            file: file.display().to_string(),
+            message: e.to_string(),
+        };
+        let mut paths: Vec<_> = std::fs::read_dir(dir)
+            .map_err(|e| err(dir, e))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        paths.sort();
+        let files = paths
+            .iter()
+            .map(|p| {
+                std::fs::read_to_string(p)
+                    .map(|t| (p.display().to_string(), t))
+                    .map_err(|e| err(p, e))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Self::from_files(files, ctx)
+    }
+
+    /// A site by name.
+    pub fn get(&self, name: &str) -> Option<&Arc<Site>> {
+        self.sites.get(name)
+    }
+
+    /// Every site, by name.
+    pub fn iter(&self) -> impl Iterator<Item = &Arc<Site>> {
+        self.sites.values()
+    }
+}
+
+/// The checks of a site file that its types do not make, naming the key.
+fn validate(site: &SiteFile, ctx: &Context) -> Result<(), String> {
+    let name_ok = !site.name.is_empty()
+        && site.name.len() <= 64
+        && site
+            .name
+            .bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-');
+    if !name_ok {
+        return Err(format!(
+            "name `{}`: lower case letters, digits and '-', 1 to 64 characters",
+            site.name
+        ));
+    }
+    let within = |key: &str, v: f64, lo: f64, hi: f64, hi_open: bool| {
+        let ok = v.is_finite() && v >= lo && if hi_open { v < hi } else { v <= hi };
+        if ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "{key} = {v}: must be in [{lo}, {hi}{}",
+                if hi_open { ")" } else { "]" }
+            ))
+        }
+    };
+    within("deck_bearing_deg", site.deck_bearing_deg, 0.0, 360.0, true)?;
+    within("mean_to_gust_factor", site.mean_to_gust_factor, 1.0, 3.0, false)?;
+    within("hysteresis.hold_s", site.hysteresis.hold_s, 0.0, 86_400.0, false)?;
+    within("hysteresis.margin_ms", site.hysteresis.margin_ms, 0.0, 20.0, false)?;
+    within(
+        "hysteresis.stale_after_s",
+        site.hysteresis.stale_after_s,
+        1.0,
+        86_400.0,
+        false,
+    )?;
+    let sectors = 90.0 / site.direction_sector_deg;
+    if !(sectors.is_finite() && (sectors - sectors.round()).abs() < 1e-9 && (1.0..=9.0).contains(&sectors.round())) {
+        return Err(format!(
+            "direction_sector_deg = {}: must divide 90° into 1 to 9 sectors (90, 45, 30, 22.5, 18, 15, …, 10)",
+            site.direction_sector_deg
+        ));
+    }
+    let ladder = &site.gust_ladder_ms;
+    if ladder.is_empty() || ladder.len() > 20 {
+        return Err(format!("gust_ladder_ms: 1 to 20 band tops, not {}", ladder.len()));
+    }
+    for (i, top) in ladder.iter().enumerate() {
+        within(&format!("gust_ladder_ms[{i}]"), *top, 0.1, 80.0, false)?;
+        if i > 0 && *top <= ladder[i - 1] {
+            return Err(format!("gust_ladder_ms[{i}] = {top}: the tops must ascend"));
+        }
+    }
+    if site.vehicle_classes.is_empty() || site.vehicle_classes.len() > 10 {
+        return Err(format!(
+            "vehicle_classes: 1 to 10 classes, not {}",
+            site.vehicle_classes.len()
+        ));
+    }
+    // The rest (classes, signage, road) as the advisory checks it.
+    table::plan(site, 90.0, ctx).map(|_| ()).map_err(|e| format!("{e}"))
+}
+
+/// A site as `GET /sites` lists it.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct SiteInfo {
+    #[serde(flatten)]
+    pub file: SiteFile,
+    /// Whether its restriction table is computed (the first call computes it).
+    pub table_ready: bool,
+}
+
+/// `GET /sites`.
+pub fn list(sites: &Sites) -> Vec<SiteInfo> {
+    sites
+        .iter()
+        .map(|s| SiteInfo {
+            file: s.file.clone(),
+            table_ready: s.is_warm(),
+        })
+        .collect()
+}

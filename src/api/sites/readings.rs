@@ -1,0 +1,302 @@
+//! Wind readings as clients send them: a time (RFC 3339), a gust or a mean speed, and the
+//! direction the wind blows from (meteorological: degrees clockwise from true north), and their
+//! reduction to the model's [`Reading`] for a site.
+//!
+//! A record may come as CSV with the header `time,gust_ms,direction_from_deg` (or `mean_ms` for
+//! a mean speed), or in the layout of NREL's TMY3 files as pvlib ships them
+//! (`date_mm_dd_yyyy,hour_ending_lst,wind_speed_ms,wind_direction_deg`: hourly means, local
+//! standard time). A TMY stitches months of different years into one typical year, so its year
+//! is ignored: its hours are placed in one common year (2001, not a leap year) at the station's
+//! offset, taken here as UTC−9 (Alaska standard time, the test record's); each hourly mean is
+//! placed at the start of the hour it was measured over.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::SiteFile;
+use crate::api::FieldError;
+use crate::model::operating::Reading;
+
+/// One reading as a client sends it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReadingBlock {
+    /// RFC 3339, e.g. `2026-12-15T16:40:00Z` or `2026-12-15T07:40:00-09:00`.
+    #[schema(example = "2026-12-15T16:40:00Z")]
+    pub time: String,
+    /// The gust (m/s), [0, 100]. Give this or `mean_ms`.
+    pub gust_ms: Option<f64>,
+    /// A mean speed (m/s), [0, 100], made a gust by the site's `mean_to_gust_factor`.
+    pub mean_ms: Option<f64>,
+    /// Where the wind blows from, degrees clockwise from true north, [0, 360].
+    pub direction_from_deg: f64,
+}
+
+/// A record reduced for one site: the readings and the month (1–12) each falls in.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct WindRecord {
+    pub readings: Vec<Reading>,
+    pub months: Vec<u8>,
+    /// The time of each reading as given (for the answer).
+    pub times: Vec<String>,
+    /// Each reading's direction as given (degrees from north).
+    pub directions_from_deg: Vec<f64>,
+}
+
+/// Days from 1970-01-01 to a civil date (Howard Hinnant's `days_from_civil`).
+fn days_from_civil(y: i64, m: i64, d: i64) -> i64 {
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let mp = (m + 9) % 12;
+    let doy = (153 * mp + 2) / 5 + d - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    era * 146_097 + doe - 719_468
+}
+
+/// Parses an RFC 3339 time into (seconds since the Unix epoch, month 1–12 in its own offset).
+pub fn parse_time(s: &str) -> Option<(f64, u8)> {
+    let b = s.as_bytes();
+    if b.len() < 20
+        || b[4] != b'-'
+        || b[7] != b'-'
+        || !matches!(b[10], b'T' | b't' | b' ')
+        || b[13] != b':'
+        || b[16] != b':'
+    {
+        return None;
+    }
+    let num = |r: std::ops::Range<usize>| s.get(r)?.parse::<i64>().ok();
+    let (y, mo, d, h, mi, sec) = (
+        num(0..4)?,
+        num(5..7)?,
+        num(8..10)?,
+        num(11..13)?,
+        num(14..16)?,
+        num(17..19)?,
+    );
+    let days_in_month = [
+        31,
+        if (y % 4 == 0 && y % 100 != 0) || y % 400 == 0 {
+            29
+        } else {
+            28
+        },
+        31,
+        30,
+        31,
+        30,
+        31,
+        31,
+        30,
+        31,
+        30,
+        31,
+    ];
+    if !(1..=12).contains(&mo) || d < 1 || d > days_in_month[(mo - 1) as usize] || h > 23 || mi > 59 || sec > 60 {
+        return None;
+    }
+    let mut rest = &s[19..];
+    let mut fraction = 0.0;
+    if let Some(f) = rest.strip_prefix('.') {
+        let digits = f.bytes().take_while(u8::is_ascii_digit).count();
+        if digits == 0 {
+            return None;
+        }
+        fraction = format!("0.{}", &f[..digits]).parse().ok()?;
+        rest = &f[digits..];
+    }
+    let offset_s = match rest {
+        "Z" | "z" => 0,
+        _ if rest.len() == 6 && matches!(&rest[0..1], "+" | "-") && &rest[3..4] == ":" => {
+            let oh: i64 = rest[1..3].parse().ok()?;
+            let om: i64 = rest[4..6].parse().ok()?;
+            if oh > 23 || om > 59 {
+                return None;
+            }
+            let sign = if &rest[0..1] == "-" { -1 } else { 1 };
+            sign * (oh * 3600 + om * 60)
+        }
+        _ => return None,
+    };
+    let local = days_from_civil(y, mo, d) * 86_400 + h * 3600 + mi * 60 + sec;
+    Some(((local - offset_s) as f64 + fraction, mo as u8))
+}
+
+/// The wind's angle to the deck, as the advisory reads it (the direction it blows toward,
+/// from the deck's axis): a wind from `from_deg` blows toward `from_deg + 180`.
+fn deck_angle_deg(site: &SiteFile, from_deg: f64) -> f64 {
+    (from_deg + 180.0 - site.deck_bearing_deg).rem_euclid(360.0)
+}
+
+impl WindRecord {
+    /// Reduces readings for `site`, refusing the first bad one by its field.
+    pub fn from_blocks(site: &SiteFile, blocks: &[ReadingBlock], field: &str) -> Result<Self, FieldError> {
+        let mut record = WindRecord::default();
+        for (i, b) in blocks.iter().enumerate() {
+            let at = |name: &str| format!("{field}[{i}].{name}");
+            let (time_s, month) = parse_time(&b.time).ok_or_else(|| {
+                FieldError::new(
+                    at("time"),
+                    "is not an RFC 3339 time",
+                    Some("e.g. 2026-12-15T16:40:00Z".into()),
+                )
+            })?;
+            let speed = |name: &str, v: f64| {
+                if v.is_finite() && (0.0..=100.0).contains(&v) {
+                    Ok(v)
+                } else {
+                    Err(FieldError::range(&at(name), v, "[0, 100] m/s".into()))
+                }
+            };
+            let gust_ms = match (b.gust_ms, b.mean_ms) {
+                (Some(g), None) => speed("gust_ms", g)?,
+                (None, Some(m)) => speed("mean_ms", m)? * site.mean_to_gust_factor,
+                _ => {
+                    return Err(FieldError::new(
+                        at("gust_ms"),
+                        "give exactly one of gust_ms and mean_ms",
+                        None,
+                    ));
+                }
+            };
+            let d = b.direction_from_deg;
+            if !(d.is_finite() && (0.0..=360.0).contains(&d)) {
+                return Err(FieldError::range(
+                    &at("direction_from_deg"),
+                    d,
+                    "[0, 360] degrees from north".into(),
+                ));
+            }
+            record.readings.push(Reading {
+                time_s,
+                gust_ms,
+                deck_angle_deg: deck_angle_deg(site, d),
+            });
+            record.months.push(month);
+            record.times.push(b.time.clone());
+            record.directions_from_deg.push(d);
+        }
+        Ok(record)
+    }
+}
+
+/// The TMY3 layout's header.
+const TMY3_HEADER: [&str; 4] = [
+    "date_mm_dd_yyyy",
+    "hour_ending_lst",
+    "wind_speed_ms",
+    "wind_direction_deg",
+];
+/// The offset of the TMY3 record's local standard time (UTC−9).
+const TMY3_OFFSET: &str = "-09:00";
+
+/// Parses a CSV record into reading blocks (see the module docs for the layouts), at most `max`.
+pub fn parse_csv(text: &str, max: usize) -> Result<Vec<ReadingBlock>, FieldError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| FieldError::new("csv", format!("no header: {e}"), None))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let tmy = header.iter().map(String::as_str).eq(TMY3_HEADER);
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let (time, gust, mean, dir) = (col("time"), col("gust_ms"), col("mean_ms"), col("direction_from_deg"));
+    if !tmy && (time.is_none() || dir.is_none() || gust.is_some() == mean.is_some()) {
+        return Err(FieldError::new(
+            "csv",
+            "unknown header",
+            Some(format!(
+                "time,gust_ms,direction_from_deg (or mean_ms), or the TMY3 columns {}",
+                TMY3_HEADER.join(",")
+            )),
+        ));
+    }
+    let mut blocks = Vec::new();
+    for (i, row) in reader.records().enumerate() {
+        let line = i + 2;
+        let row = row.map_err(|e| FieldError::new(format!("csv line {line}"), e.to_string(), None))?;
+        if blocks.len() == max {
+            return Err(FieldError::new(
+                "csv",
+                format!("more than {max} readings"),
+                Some(format!("at most {max} (limits.max_readings_per_request)")),
+            ));
+        }
+        let cell = |j: usize| row.get(j).unwrap_or("");
+        let number = |j: usize| {
+            cell(j).parse::<f64>().map_err(|_| {
+                FieldError::new(
+                    format!("csv line {line}"),
+                    format!("`{}` is not a number", cell(j)),
+                    None,
+                )
+            })
+        };
+        blocks.push(if tmy {
+            let date = cell(0);
+            let hour = cell(1);
+            let (m, d, h) = (
+                date.get(0..2),
+                date.get(3..5),
+                hour.get(0..2).and_then(|h| h.parse::<u32>().ok()),
+            );
+            let (Some(m), Some(d), Some(h)) = (m, d, h) else {
+                return Err(FieldError::new(
+                    format!("csv line {line}"),
+                    "not a TMY3 date and hour",
+                    None,
+                ));
+            };
+            // An hourly mean stands for the hour it was measured over: the hour ending 01:00 is
+            // placed at 00:00, so 24:00 never appears and each hour keeps its day and month.
+            if !(1..=24).contains(&h) {
+                return Err(FieldError::new(
+                    format!("csv line {line}"),
+                    "hour_ending_lst must be 01:00 to 24:00",
+                    None,
+                ));
+            }
+            let time = format!("2001-{m}-{d}T{:02}:00:00{TMY3_OFFSET}", h - 1);
+            ReadingBlock {
+                time,
+                gust_ms: None,
+                mean_ms: Some(number(2)?),
+                direction_from_deg: number(3)?,
+            }
+        } else {
+            ReadingBlock {
+                time: cell(time.unwrap_or(0)).to_string(),
+                gust_ms: gust.map(&number).transpose()?,
+                mean_ms: mean.map(&number).transpose()?,
+                direction_from_deg: number(dir.unwrap_or(0))?,
+            }
+        });
+    }
+    Ok(blocks)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rfc3339_times_are_read_with_their_offset() {
+        assert_eq!(parse_time("1970-01-01T00:00:00Z"), Some((0.0, 1)));
+        // `date -u -d @1765816800` prints Mon Dec 15 16:40:00 UTC 2025.
+        assert_eq!(parse_time("2025-12-15T16:40:00Z"), Some((1_765_816_800.0, 12)));
+        assert_eq!(parse_time("2025-12-15T07:40:00-09:00"), Some((1_765_816_800.0, 12)));
+        assert_eq!(parse_time("2024-02-29T00:00:00.5Z").map(|t| t.1), Some(2));
+        for bad in [
+            "2025-02-29T00:00:00Z",
+            "2025-13-01T00:00:00Z",
+            "2025-12-15 16:40",
+            "2025-12-15T16:40:00+9",
+        ] {
+            assert_eq!(parse_time(bad), None, "{bad}");
+        }
+    }
+}

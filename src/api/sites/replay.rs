@@ -1,0 +1,227 @@
+//! `POST /sites/{name}/replay`: a wind record replayed through the rule of time, every change of
+//! posting per class, and the hours spent at each posting, in all and per month.
+//!
+//! Each reading's posting (after it is taken in) stands until the next reading; the last stands
+//! for the record's median spacing. A gap is stale only when longer than the site's
+//! `stale_after_s` and than 1.5 × that spacing (an hourly record is not stale between its hours). Hours per year divide by the record's length in years
+//! (its hours / 8,760). What the figure leaves out: the traffic (an hour at a posting costs as
+//! much at 3 a.m. as at rush hour), gusts between readings of an hourly record (its mean is
+//! made a gust by one factor), and any change of the wind climate from the record's years.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::{ReadingBlock, Site, WindRecord, parse_csv};
+use crate::api::{ApiError, Context, FieldError};
+use crate::model::advisory::Posting;
+use crate::model::operating::{Change, Hysteresis, OperatingError, State, advance, in_force};
+
+/// A record to replay: readings as JSON, or the text of a CSV file (`csv`; see
+/// [`super::readings`] for its layouts). Give exactly one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReplayRequest {
+    pub readings: Option<Vec<ReadingBlock>>,
+    pub csv: Option<String>,
+}
+
+/// One change of posting.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ChangeRow {
+    pub class: String,
+    /// The time of the reading that caused it, as given.
+    pub time: String,
+    pub from: Posting,
+    pub to: Posting,
+    /// That reading's gust (m/s, after the gust factor for a mean) and direction (from north).
+    pub gust_ms: f64,
+    pub direction_from_deg: f64,
+}
+
+/// Hours at one posting of one class.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct HoursRow {
+    pub class: String,
+    pub posting: Posting,
+    pub hours: f64,
+    pub hours_per_year: f64,
+}
+
+/// Hours at one posting of one class in one calendar month (1–12) of the record.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct MonthRow {
+    pub class: String,
+    pub month: u8,
+    pub posting: Posting,
+    pub hours: f64,
+}
+
+/// The answer of a replay.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ReplayResponse {
+    pub site: String,
+    pub readings: usize,
+    /// The hours the record stands for, and the same in years of 8,760 hours.
+    pub record_hours: f64,
+    pub years: f64,
+    /// The factor that made mean speeds gusts.
+    pub mean_to_gust_factor: f64,
+    /// Readings that followed a gap longer than `hysteresis.stale_after_s`.
+    pub stale_gaps: usize,
+    pub changes: Vec<ChangeRow>,
+    /// Per class, the hours at each posting, least strict first.
+    pub hours: Vec<HoursRow>,
+    pub monthly: Vec<MonthRow>,
+}
+
+/// The label of class `c` of a site (its `name`, else its preset).
+pub(super) fn class_name(site: &Site, c: usize) -> String {
+    let block = &site.file.vehicle_classes[c];
+    block
+        .name
+        .clone()
+        .or_else(|| block.preset.clone())
+        .unwrap_or_else(|| format!("class {}", c + 1))
+}
+
+/// A refusal of the rule, naming the reading.
+pub(super) fn operating_error(e: OperatingError, field: &str) -> ApiError {
+    match e {
+        OperatingError::OutOfOrder { index, .. } => ApiError::Invalid(FieldError::new(
+            format!("{field}[{index}].time"),
+            e.to_string(),
+            Some("readings in time order, none older than the state's last".into()),
+        )),
+        OperatingError::StateMismatch { .. } => ApiError::Invalid(FieldError::new("state", e.to_string(), None)),
+    }
+}
+
+/// The answer's rows of the rule's changes.
+pub(super) fn change_rows(site: &Site, record: &WindRecord, changes: &[Change]) -> Vec<ChangeRow> {
+    changes
+        .iter()
+        .map(|c| ChangeRow {
+            class: class_name(site, c.class),
+            time: record.times[c.reading].clone(),
+            from: c.from,
+            to: c.to,
+            gust_ms: record.readings[c.reading].gust_ms,
+            direction_from_deg: record.directions_from_deg[c.reading],
+        })
+        .collect()
+}
+
+/// Adds `hours` at `posting` to a list kept least strict first.
+fn add(list: &mut Vec<(Posting, f64)>, posting: Posting, hours: f64) {
+    match list.iter_mut().find(|(p, _)| p.strictness() == posting.strictness()) {
+        Some((_, h)) => *h += hours,
+        None => {
+            list.push((posting, hours));
+            list.sort_by(|a, b| {
+                b.0.strictness()
+                    .partial_cmp(&a.0.strictness())
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
+        }
+    }
+}
+
+/// The replay.
+pub fn replay(site: &Site, req: &ReplayRequest, ctx: &Context) -> Result<ReplayResponse, ApiError> {
+    let max = ctx.limits.max_readings_per_request;
+    let blocks = match (&req.readings, &req.csv) {
+        (Some(r), None) => r.clone(),
+        (None, Some(text)) => parse_csv(text, max).map_err(ApiError::Invalid)?,
+        _ => {
+            return Err(ApiError::Invalid(FieldError::new(
+                "readings",
+                "give exactly one of readings and csv",
+                None,
+            )));
+        }
+    };
+    if blocks.len() > max || blocks.is_empty() {
+        return Err(ApiError::Invalid(FieldError::new(
+            "readings",
+            format!("{} readings", blocks.len()),
+            Some(format!("1 to {max} (limits.max_readings_per_request)")),
+        )));
+    }
+    let record = WindRecord::from_blocks(&site.file, &blocks, "readings").map_err(ApiError::Invalid)?;
+    let table = site.table(ctx)?;
+    let rule = site.file.hysteresis;
+    let classes = site.file.vehicle_classes.len();
+    let r = &record.readings;
+    let mut gaps: Vec<f64> = r.windows(2).map(|w| w[1].time_s - w[0].time_s).collect();
+    let last_spacing_s = if gaps.is_empty() {
+        0.0
+    } else {
+        let mut sorted = gaps.clone();
+        sorted.sort_by(f64::total_cmp);
+        sorted[sorted.len() / 2]
+    };
+    gaps.push(last_spacing_s);
+    // A record's own spacing is not a stale feed: an hourly record is not stale between its
+    // hours. In a replay a gap is stale when longer than the site's `stale_after_s` and longer
+    // than 1.5 × the record's median spacing.
+    let rule = Hysteresis {
+        stale_after_s: rule.stale_after_s.max(1.5 * last_spacing_s),
+        ..rule
+    };
+    let mut state = State::default();
+    let mut changes = Vec::new();
+    let mut stale_gaps = 0;
+    let mut hours = vec![Vec::new(); classes];
+    let mut monthly = vec![vec![Vec::new(); 12]; classes];
+    for (i, reading) in r.iter().enumerate() {
+        let a = advance(&table, &rule, &state, std::slice::from_ref(reading))
+            .map_err(|e| operating_error(e, "readings"))?;
+        changes.extend(a.changes.iter().map(|c| Change { reading: i, ..*c }));
+        stale_gaps += usize::from(a.stale[0]);
+        state = a.state;
+        let h = gaps[i] / 3600.0;
+        let month = usize::from(record.months[i].clamp(1, 12)) - 1;
+        for c in 0..classes {
+            let p = in_force(&table, &state, c);
+            add(&mut hours[c], p, h);
+            add(&mut monthly[c][month], p, h);
+        }
+    }
+    let record_hours: f64 = gaps.iter().sum::<f64>() / 3600.0;
+    let years = record_hours / 8760.0;
+    Ok(ReplayResponse {
+        site: site.file.name.clone(),
+        readings: r.len(),
+        record_hours,
+        years,
+        mean_to_gust_factor: site.file.mean_to_gust_factor,
+        stale_gaps,
+        changes: change_rows(site, &record, &changes),
+        hours: hours
+            .iter()
+            .enumerate()
+            .flat_map(|(c, list)| {
+                list.iter().map(move |(p, h)| HoursRow {
+                    class: class_name(site, c),
+                    posting: *p,
+                    hours: *h,
+                    hours_per_year: if years > 0.0 { h / years } else { 0.0 },
+                })
+            })
+            .collect(),
+        monthly: monthly
+            .iter()
+            .enumerate()
+            .flat_map(|(c, months)| {
+                months.iter().enumerate().flat_map(move |(m, list)| {
+                    list.iter().map(move |(p, h)| MonthRow {
+                        class: class_name(site, c),
+                        month: m as u8 + 1,
+                        posting: *p,
+                        hours: *h,
+                    })
+                })
+            })
+            .collect(),
+    })
+}

@@ -1,0 +1,275 @@
+//! A bridge's postings over time (issue 14): the shipped example site replayed over a real
+//! record, a synthetic storm, and the live call agreeing with the replay.
+//!
+//! The real record is `tests/data/tmy3-703165-sand-point-ak-wind.csv` (NREL TMY3, Sand Point,
+//! Alaska; its note beside it). The test reads the raw CSV itself, finds each hour's band and
+//! direction sector, and applies the hysteresis by a plain implementation of its own; only the
+//! site's restriction table (the advisory's postings per band and sector) comes from the code.
+
+use gustlimit::api::sites::{PostingsRequest, ReadingBlock, ReplayRequest, Sites, postings, replay};
+use gustlimit::api::{ApiError, Context};
+use gustlimit::model::advisory::{LimitStatus, Posting};
+
+const TMY3: &str = include_str!("data/tmy3-703165-sand-point-ak-wind.csv");
+
+fn site_and_ctx() -> (Sites, Context) {
+    let ctx = Context::default();
+    (Sites::embedded(&ctx).expect("the example site is valid"), ctx)
+}
+
+/// Strictness rank: larger is stricter (closed > lower limit > higher limit > open).
+fn rank(p: &Posting) -> (u8, i64) {
+    match p.status {
+        LimitStatus::Open => (0, -(p.limit_kmh.unwrap_or(1e6) as i64)),
+        LimitStatus::Restricted => (1, -(p.limit_kmh.unwrap() as i64)),
+        LimitStatus::Closed => (2, 0),
+    }
+}
+
+#[test]
+fn a_year_at_sand_point_spends_the_hours_a_plain_count_gives() {
+    let (sites, ctx) = site_and_ctx();
+    let site = sites.get("example-bridge").unwrap();
+    let f = &site.file;
+    let table = site.table(&ctx).unwrap();
+    // The plain reading of the raw record: gust = mean × factor; the wind blows toward
+    // from + 180°, so its angle to the deck is from + 180 − bearing; fold to [0°, 90°].
+    let mut hours: Vec<(f64, f64)> = Vec::new(); // (gust, acute angle)
+    for line in TMY3.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let speed: f64 = cells[2].parse().unwrap();
+        let from: f64 = cells[3].parse().unwrap();
+        let mut a = (from + 180.0 - f.deck_bearing_deg) % 360.0;
+        if a < 0.0 {
+            a += 360.0;
+        }
+        if a > 180.0 {
+            a -= 180.0;
+        }
+        let acute = if a > 90.0 { 180.0 - a } else { a };
+        hours.push((speed * f.mean_to_gust_factor, acute));
+    }
+    assert_eq!(hours.len(), 8760);
+    let band = |g: f64| f.gust_ladder_ms.iter().filter(|top| g > **top).count();
+    let sector = |acute: f64| {
+        let mut s = 0;
+        while acute > (s + 1) as f64 * f.direction_sector_deg + 1e-9 {
+            s += 1;
+        }
+        s
+    };
+    let closed = Posting {
+        status: LimitStatus::Closed,
+        limit: None,
+        limit_kmh: None,
+        safe_speed_kmh: None,
+    };
+    let demanded = |c: usize, g: f64, acute: f64| *table.classes[c][sector(acute)].get(band(g)).unwrap_or(&closed);
+    let answer = replay(
+        site,
+        &ReplayRequest {
+            readings: None,
+            csv: Some(TMY3.to_string()),
+        },
+        &ctx,
+    )
+    .unwrap();
+    assert_eq!(answer.readings, 8760);
+    let hold_h = (f.hysteresis.hold_s / 3600.0).ceil().max(1.0) as usize;
+    for (c, class) in f.vehicle_classes.iter().enumerate() {
+        let name = class.name.clone().unwrap();
+        // The class's postings, least strict first.
+        let mut steps: Vec<Posting> = table.classes[c].iter().flatten().copied().collect();
+        steps.push(closed);
+        steps.sort_by_key(rank);
+        steps.dedup_by_key(|p| rank(p));
+        let step_of = |p: &Posting| steps.iter().position(|s| rank(s) == rank(p)).unwrap();
+        // Plain hysteresis, hour by hour: tighten at once; relax one step when the last
+        // `hold_h` hours (each an hour apart, the hold being within them) all demanded, with
+        // the margin, at most the step below.
+        let mut step = 0usize;
+        let mut clear_run = 0usize; // hours in a row clear of the step below
+        let mut counted: Vec<(Posting, f64)> = Vec::new();
+        for &(g, acute) in &hours {
+            let d = step_of(&demanded(c, g, acute));
+            if d > step {
+                step = d;
+                clear_run = 0;
+            } else if step > 0 {
+                let m = step_of(&demanded(c, g + f.hysteresis.margin_ms, acute));
+                if m < step {
+                    clear_run += 1;
+                    // The first clear hour starts the hold; `hold_h` hours later it has passed.
+                    if clear_run > hold_h {
+                        step -= 1;
+                        clear_run = usize::from(step > 0 && m < step);
+                    }
+                } else {
+                    clear_run = 0;
+                }
+            }
+            let p = steps[step];
+            match counted.iter_mut().find(|(q, _)| rank(q) == rank(&p)) {
+                Some((_, h)) => *h += 1.0,
+                None => counted.push((p, 1.0)),
+            }
+        }
+        let service: Vec<(Posting, f64)> = answer
+            .hours
+            .iter()
+            .filter(|h| h.class == name)
+            .map(|h| (h.posting, h.hours))
+            .collect();
+        assert_eq!(service.len(), counted.len(), "{name}: {service:?} vs {counted:?}");
+        for (p, h) in &counted {
+            let got = service.iter().find(|(q, _)| rank(q) == rank(p)).map(|x| x.1);
+            assert_eq!(got, Some(*h), "{name}: hours at {p:?}");
+        }
+        let total: f64 = service.iter().map(|x| x.1).sum();
+        assert_eq!(total, 8760.0);
+        // The monthly hours add up to the yearly ones.
+        let monthly: f64 = answer.monthly.iter().filter(|m| m.class == name).map(|m| m.hours).sum();
+        assert_eq!(monthly, 8760.0);
+    }
+}
+
+fn reading(time: &str, gust_ms: f64) -> ReadingBlock {
+    ReadingBlock {
+        time: time.into(),
+        gust_ms: Some(gust_ms),
+        mean_ms: None,
+        // From 330°: toward 150°, straight across a deck bearing 60°.
+        direction_from_deg: 330.0,
+    }
+}
+
+/// A storm over one hour, a reading every 5 minutes.
+fn storm(gusts: &[f64]) -> Vec<ReadingBlock> {
+    gusts
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            reading(
+                &format!("2026-01-10T{:02}:{:02}:00Z", 10 + i * 5 / 60, (i * 5) % 60),
+                *g,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_synthetic_storm_follows_the_timeline_written_out() {
+    let (sites, ctx) = site_and_ctx();
+    let site = sites.get("example-bridge").unwrap();
+    let table = site.table(&ctx).unwrap();
+    let lorry = |g: f64| table.classes[0][2][table.band(g)];
+    // 10:00 8 m/s, 10:05 17 (band 20: tighten), 10:10–10:30 12 m/s (+2 = 14, band 15: clear of
+    // band 20 from 10:10; the 20-minute hold passes at 10:30), 10:35 26 (band 30: tighten),
+    // 10:40 5.
+    let gusts = [8.0, 17.0, 12.0, 12.0, 12.0, 12.0, 12.0, 26.0, 5.0];
+    let answer = postings(
+        site,
+        &PostingsRequest {
+            state: None,
+            readings: storm(&gusts),
+        },
+        &ctx,
+    )
+    .unwrap();
+    let lorry_changes: Vec<(&str, Posting, Posting)> = answer
+        .changes
+        .iter()
+        .filter(|c| c.class == "lorry")
+        .map(|c| (c.time.as_str(), c.from, c.to))
+        .collect();
+    let mut expected = vec![];
+    if lorry(17.0) != lorry(8.0) {
+        expected.push(("2026-01-10T10:05:00Z", lorry(8.0), lorry(17.0)));
+    }
+    if lorry(12.0) != lorry(17.0) {
+        expected.push(("2026-01-10T10:30:00Z", lorry(17.0), lorry(12.0)));
+    }
+    expected.push(("2026-01-10T10:35:00Z", lorry(12.0), lorry(26.0)));
+    assert_eq!(lorry_changes, expected);
+    assert_eq!(answer.postings[0].posting, lorry(26.0));
+}
+
+#[test]
+fn a_storm_that_only_rises_only_tightens_and_live_calls_equal_the_replay() {
+    let (sites, ctx) = site_and_ctx();
+    let site = sites.get("example-bridge").unwrap();
+    let rising: Vec<f64> = (0..12).map(|i| 6.0 + 2.2 * i as f64).collect();
+    let readings = storm(&rising);
+    let whole = replay(
+        site,
+        &ReplayRequest {
+            readings: Some(readings.clone()),
+            csv: None,
+        },
+        &ctx,
+    )
+    .unwrap();
+    for c in &whole.changes {
+        assert!(rank(&c.to) > rank(&c.from), "a rise relaxed: {c:?}");
+    }
+    assert!(!whole.changes.is_empty());
+    // The same readings one live call at a time, the state passed along.
+    let mut state = None;
+    let mut changes = Vec::new();
+    for r in &readings {
+        let a = postings(
+            site,
+            &PostingsRequest {
+                state: state.take(),
+                readings: vec![r.clone()],
+            },
+            &ctx,
+        )
+        .unwrap();
+        changes.extend(a.changes);
+        state = Some(a.state);
+    }
+    assert_eq!(changes, whole.changes);
+}
+
+#[test]
+fn a_stale_feed_holds_and_an_old_reading_is_refused() {
+    let (sites, ctx) = site_and_ctx();
+    let site = sites.get("example-bridge").unwrap();
+    let first = postings(
+        site,
+        &PostingsRequest {
+            state: None,
+            readings: vec![reading("2026-01-10T10:00:00Z", 27.0)],
+        },
+        &ctx,
+    )
+    .unwrap();
+    let held = first.postings.clone();
+    // Two hours of silence, then a calm reading: stale, so the posting is held.
+    let later = postings(
+        site,
+        &PostingsRequest {
+            state: Some(first.state.clone()),
+            readings: vec![reading("2026-01-10T12:00:00Z", 3.0)],
+        },
+        &ctx,
+    )
+    .unwrap();
+    assert!(later.stale);
+    assert_eq!(later.postings, held);
+    // A reading older than the state's last is refused naming it.
+    let e = postings(
+        site,
+        &PostingsRequest {
+            state: Some(later.state),
+            readings: vec![reading("2026-01-10T11:00:00Z", 3.0)],
+        },
+        &ctx,
+    )
+    .unwrap_err();
+    match e {
+        ApiError::Invalid(f) => assert_eq!(f.field, "readings[0].time"),
+        other => panic!("{other:?}"),
+    }
+}
