@@ -67,15 +67,13 @@ pub fn execute<O: Operation>(body: &[u8], ctx: &Context, format: Format) -> Resu
 /// A replay of `body` (a CSV record, or JSON: a `ReplayRequest`) for `site`, as pretty JSON.
 pub fn replay(site: &gustlimit_site::Site, body: &[u8], ctx: &Context) -> Result<String, ApiError> {
     let text = String::from_utf8_lossy(body);
-    let request = if text.trim_start().starts_with('{') {
-        crate::api::error::parse(body)?
+    let record = if text.trim_start().starts_with('{') {
+        let request: gustlimit_site::ReplayRequest = crate::api::error::parse(body)?;
+        gustlimit_site::Record::Readings(request.readings)
     } else {
-        gustlimit_site::ReplayRequest {
-            readings: None,
-            csv: Some(text.into_owned()),
-        }
+        gustlimit_site::Record::Csv(text.into_owned())
     };
-    let answer = gustlimit_site::replay(site, &request, ctx)?;
+    let answer = gustlimit_site::replay(site, &record, ctx)?;
     Ok(serde_json::to_string_pretty(&answer).unwrap_or_default())
 }
 

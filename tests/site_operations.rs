@@ -6,7 +6,7 @@
 //! direction sector, and applies the hysteresis by a plain implementation of its own; only the
 //! site's restriction table (the advisory's postings per band and sector) comes from the code.
 
-use gustlimit::api::sites::{PostingsRequest, ReadingBlock, ReplayRequest, Sites, postings, replay};
+use gustlimit::api::sites::{PostingsRequest, ReadingBlock, Record, Sites, postings, replay};
 use gustlimit::api::{ApiError, Context};
 use gustlimit::model::advisory::{LimitStatus, Posting};
 
@@ -65,15 +65,7 @@ fn a_year_at_sand_point_spends_the_hours_a_plain_count_gives() {
         safe_speed_kmh: None,
     };
     let demanded = |c: usize, g: f64, acute: f64| *table.classes[c][sector(acute)].get(band(g)).unwrap_or(&closed);
-    let answer = replay(
-        site,
-        &ReplayRequest {
-            readings: None,
-            csv: Some(TMY3.to_string()),
-        },
-        &ctx,
-    )
-    .unwrap();
+    let answer = replay(site, &Record::Csv(TMY3.to_string()), &ctx).unwrap();
     assert_eq!(answer.readings, 8760);
     let hold_h = (f.hysteresis.hold_s / 3600.0).ceil().max(1.0) as usize;
     for (c, class) in f.vehicle_classes.iter().enumerate() {
@@ -200,15 +192,7 @@ fn a_storm_that_only_rises_only_tightens_and_live_calls_equal_the_replay() {
     let site = sites.get("example-bridge").unwrap();
     let rising: Vec<f64> = (0..12).map(|i| 6.0 + 2.2 * i as f64).collect();
     let readings = storm(&rising);
-    let whole = replay(
-        site,
-        &ReplayRequest {
-            readings: Some(readings.clone()),
-            csv: None,
-        },
-        &ctx,
-    )
-    .unwrap();
+    let whole = replay(site, &Record::Readings(readings.clone()), &ctx).unwrap();
     for c in &whole.changes {
         assert!(rank(&c.to) > rank(&c.from), "a rise relaxed: {c:?}");
     }
@@ -269,7 +253,7 @@ fn a_stale_feed_holds_and_an_old_reading_is_refused() {
     )
     .unwrap_err();
     match e {
-        ApiError::Invalid(f) => assert_eq!(f.field, "readings[0].time"),
+        ApiError::Conflict(f) => assert_eq!(f.field, "readings[0].time"),
         other => panic!("{other:?}"),
     }
 }

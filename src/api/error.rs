@@ -60,6 +60,10 @@ pub enum ApiError {
     /// A field is out of its allowed range.
     #[error("invalid request: {0}")]
     Invalid(FieldError),
+    /// The request conflicts with the state it carries: a reading older than the state's last,
+    /// or a state of another site, version or set of classes (`/sites/{name}/postings`).
+    #[error("conflicts with the state: {0}")]
+    Conflict(FieldError),
     /// The model refused the inputs or could not complete the run.
     #[error("the model could not answer: {0}")]
     Model(ModelError),
@@ -82,6 +86,8 @@ pub enum ErrorKind {
     InvalidField,
     /// Over a cost bound.
     OverBudget,
+    /// In conflict with the state the request carries (a site's postings).
+    StateConflict,
     /// The model refused the inputs.
     ModelCannotAnswer,
     /// A bug (an answer that could not be drawn).
@@ -89,13 +95,14 @@ pub enum ErrorKind {
 }
 
 impl ErrorKind {
-    /// The name: `malformed-request`, `invalid-field`, `over-budget`, `model-cannot-answer`,
-    /// `internal`.
+    /// The name: `malformed-request`, `invalid-field`, `over-budget`, `state-conflict`,
+    /// `model-cannot-answer`, `internal`.
     pub fn slug(self) -> &'static str {
         match self {
             ErrorKind::MalformedRequest => "malformed-request",
             ErrorKind::InvalidField => "invalid-field",
             ErrorKind::OverBudget => "over-budget",
+            ErrorKind::StateConflict => "state-conflict",
             ErrorKind::ModelCannotAnswer => "model-cannot-answer",
             ErrorKind::Internal => "internal",
         }
@@ -107,6 +114,7 @@ impl ErrorKind {
             ErrorKind::MalformedRequest => "Malformed request",
             ErrorKind::InvalidField => "Invalid field",
             ErrorKind::OverBudget => "Request too large to run",
+            ErrorKind::StateConflict => "Conflicts with the state passed",
             ErrorKind::ModelCannotAnswer => "The model cannot answer these inputs",
             ErrorKind::Internal => "Internal error",
         }
@@ -119,6 +127,7 @@ impl ApiError {
         match self {
             ApiError::Malformed(_) => ErrorKind::MalformedRequest,
             ApiError::Invalid(_) => ErrorKind::InvalidField,
+            ApiError::Conflict(_) => ErrorKind::StateConflict,
             ApiError::OverBudget(_) => ErrorKind::OverBudget,
             ApiError::Model(_) => ErrorKind::ModelCannotAnswer,
             ApiError::Render(_) => ErrorKind::Internal,
@@ -128,7 +137,7 @@ impl ApiError {
     /// The request field to change and what is allowed, as both transports report them.
     pub fn field(&self) -> Option<FieldError> {
         match self {
-            ApiError::Malformed(f) | ApiError::Invalid(f) => Some(f.clone()),
+            ApiError::Malformed(f) | ApiError::Invalid(f) | ApiError::Conflict(f) => Some(f.clone()),
             ApiError::OverBudget(o) => Some(FieldError::new(o.field(), "makes the request large", Some(o.allowed()))),
             ApiError::Model(m) => model_error_field(m).map(|f| {
                 let allowed = match m {

@@ -189,6 +189,23 @@ rule!(
     fixed(300.0),
     "km/h"
 );
+// A site's wind readings (issue 14): a gust or a mean speed, and where the wind blows from.
+rule!(
+    READING_SPEED_MS,
+    "readings[].gust_ms",
+    [("ReadingBlock", "gust_ms"), ("ReadingBlock", "mean_ms")],
+    0.0,
+    fixed(100.0),
+    "m/s"
+);
+rule!(
+    DIRECTION_FROM_DEG,
+    "readings[].direction_from_deg",
+    [("ReadingBlock", "direction_from_deg")],
+    0.0,
+    fixed(360.0),
+    "degrees from north"
+);
 // The most a gust reading of an advisory can be in any unit (80 m/s is 288 km/h); the reading
 // is checked against 80 m/s in its own unit where the unit is known.
 rule!(
@@ -594,6 +611,8 @@ rule!(
 /// Every numeric rule, for the document.
 pub const RULES: &[Rule] = &[
     GUST_SPEED_MS,
+    READING_SPEED_MS,
+    DIRECTION_FROM_DEG,
     VEHICLE_SPEED_KMH,
     GUST_READING,
     SUSPENSION_SCALE,
@@ -695,6 +714,21 @@ pub const TABLE_ROWS: Count = Count {
     max: Some(Max::Limit(|l| l.max_table_rows as f64)),
 };
 
+/// The readings of a site request (a replay needs at least one).
+pub const READINGS: Count = Count {
+    field: "readings",
+    at: &[("PostingsRequest", "readings")],
+    min: 0,
+    max: Some(Max::Limit(|l| l.max_readings_per_request as f64)),
+};
+/// The readings of a replay given as JSON.
+pub const REPLAY_READINGS: Count = Count {
+    field: "readings",
+    at: &[("ReplayRequest", "readings")],
+    min: 1,
+    max: Some(Max::Limit(|l| l.max_readings_per_request as f64)),
+};
+
 /// Every list rule, for the document.
 pub const COUNTS: &[Count] = &[
     TABLE_ROWS,
@@ -705,6 +739,8 @@ pub const COUNTS: &[Count] = &[
     VEHICLE_SPEEDS,
     GUST_LADDER,
     VEHICLE_CLASSES,
+    READINGS,
+    REPLAY_READINGS,
 ];
 
 /// The schema object of `(schema, property)` in an OpenAPI document (`property` empty: the
@@ -736,6 +772,20 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
             }
             None => missing.push(format!("{schema}.preset")),
         }
+    }
+    match target(doc, "ReadingBlock", "time") {
+        Some(t) => {
+            t.insert("pattern".into(), json!(READING_TIME_PATTERN));
+        }
+        None => missing.push("ReadingBlock.time".into()),
+    }
+    match target(doc, "PostingsRequest", "state") {
+        Some(t) => {
+            let prefix = crate::api::sites::STATE_PREFIX.replace('.', "\\.");
+            t.insert("pattern".into(), json!(format!("^{prefix}(?:[0-9a-f]{{2}})*$")));
+            t.insert("maxLength".into(), json!(crate::api::sites::STATE_MAX_CHARS));
+        }
+        None => missing.push("PostingsRequest.state".into()),
     }
     match target(doc, "VehicleClassBlock", "name") {
         Some(t) => {
@@ -860,7 +910,20 @@ fn cross_field(doc: &mut Value) {
     add("SpeedLimitsRequest", gust_in_its_unit());
     add("SpeedLimitsRequest", advisory_gust);
     add("SpeedLimitsRequest", reading);
+    add("ReadingBlock", json!({"oneOf": [given("gust_ms"), given("mean_ms")]}));
 }
+
+/// The times a reading may carry: RFC 3339 with a date that exists (February 29 only in leap
+/// years), ASCII digits only, as `api::sites::parse_time` reads them.
+pub const READING_TIME_PATTERN: &str = concat!(
+    "^(?:",
+    "[0-9]{4}-(?:0[1-9]|1[0-2])-(?:0[1-9]|1[0-9]|2[0-8])",
+    "|[0-9]{4}-(?:0[13-9]|1[0-2])-(?:29|30)",
+    "|[0-9]{4}-(?:0[13578]|1[02])-31",
+    "|(?:[0-9]{2}(?:0[48]|[2468][048]|[13579][26])|(?:[02468][048]|[13579][26])00)-02-29",
+    ")[Tt ](?:[01][0-9]|2[0-3]):[0-5][0-9]:(?:[0-5][0-9]|60)(?:\\.[0-9]{1,9})?",
+    "(?:[Zz]|[+-](?:[01][0-9]|2[0-3]):[0-5][0-9])$"
+);
 
 /// An advisory's gust readings within [`GUST_SPEED_MS`]'s top in the request's unit (m/s when
 /// `gust_unit` is left out).

@@ -160,6 +160,9 @@ pub enum OperatingError {
     /// The state does not belong to this table (its class count differs).
     #[error("the state holds {got} classes; the site posts for {expected}")]
     StateMismatch { got: usize, expected: usize },
+    /// The state names a step the class does not have.
+    #[error("the state puts class {class} at step {step}; it has {steps}")]
+    UnknownStep { class: usize, step: usize, steps: usize },
 }
 
 /// The outcome of [`advance`]: the new state, the changes in order, and whether each reading
@@ -191,6 +194,15 @@ pub fn advance(
         });
     }
     let steps: Vec<Vec<Posting>> = (0..n).map(|c| table.steps(c)).collect();
+    for (class, cs) in state.classes.iter().enumerate() {
+        if cs.step >= steps[class].len() {
+            return Err(OperatingError::UnknownStep {
+                class,
+                step: cs.step,
+                steps: steps[class].len(),
+            });
+        }
+    }
     let mut changes = Vec::new();
     let mut stale = Vec::with_capacity(readings.len());
     for (index, r) in readings.iter().enumerate() {
@@ -208,7 +220,7 @@ pub fn advance(
         for (c, cs) in state.classes.iter_mut().enumerate() {
             let steps = &steps[c];
             let demanded = SiteTable::step_of(steps, &table.demanded(c, r.gust_ms, r.deck_angle_deg));
-            let from = steps[cs.step.min(steps.len() - 1)];
+            let from = steps[cs.step];
             if demanded > cs.step {
                 // Tighten at once.
                 cs.step = demanded;

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::api::Limits;
 use crate::api::fleet::Fleet;
+use crate::api::sites::Sites;
 
 /// The default configuration file, embedded so the binary runs without it.
 pub const DEFAULT_TOML: &str = include_str!("../../config/default.toml");
@@ -23,10 +24,23 @@ pub struct Config {
     pub cache: CacheConfig,
     pub limits: Limits,
     pub fleet: FleetConfig,
+    pub sites: SitesConfig,
     pub log: LogConfig,
     /// The vehicle classes, loaded from `fleet.dir` (or the embedded `config/vehicles/`).
     #[serde(skip)]
     pub vehicles: Arc<Fleet>,
+    /// The sites, loaded from `sites.dir` (or the embedded `config/sites/`).
+    #[serde(skip)]
+    pub site_list: Arc<Sites>,
+}
+
+/// Where the sites come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SitesConfig {
+    /// A folder of `*.toml` site files; empty for the copy of `config/sites/` embedded in the
+    /// binary.
+    pub dir: String,
 }
 
 /// Where the vehicle classes come from.
@@ -141,6 +155,16 @@ impl Config {
             let fleet = Fleet::load_dir(Path::new(&config.fleet.dir)).map_err(|e| format!("fleet: {e}"))?;
             config.vehicles = Arc::new(fleet);
         }
+        let ctx = crate::api::Context {
+            limits: config.limits,
+            fleet: config.vehicles.clone(),
+        };
+        let sites = if config.sites.dir.is_empty() {
+            Sites::embedded(&ctx)
+        } else {
+            Sites::load_dir(Path::new(&config.sites.dir), &ctx)
+        };
+        config.site_list = Arc::new(sites.map_err(|e| format!("sites: {e}"))?);
         Ok(config)
     }
 

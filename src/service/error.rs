@@ -49,6 +49,8 @@ pub enum AppError {
     Internal,
     /// No such route.
     NotFound { path: String },
+    /// A site route names no site of the service.
+    NoSuchSite { name: String, allowed: String },
     /// The route exists but not with this method.
     MethodNotAllowed,
     /// The service is shutting down.
@@ -89,11 +91,14 @@ impl AppError {
                 let kind = e.kind();
                 let status = match kind {
                     ErrorKind::MalformedRequest => S::BAD_REQUEST,
+                    ErrorKind::StateConflict => S::CONFLICT,
                     _ => S::UNPROCESSABLE_ENTITY,
                 };
                 // The detail repeats the field for a field error, the whole message otherwise.
                 let detail = match e {
-                    ApiError::Malformed(f) | ApiError::Invalid(f) => format!("{}: {}", f.field, f.message),
+                    ApiError::Malformed(f) | ApiError::Invalid(f) | ApiError::Conflict(f) => {
+                        format!("{}: {}", f.field, f.message)
+                    }
                     ApiError::OverBudget(o) => o.to_string(),
                     ApiError::Model(m) => m.to_string(),
                     ApiError::Render(m) => m.to_string(),
@@ -150,6 +155,17 @@ impl AppError {
             AppError::NotFound { path } => {
                 problem(S::NOT_FOUND, "not-found", "Not found", format!("no route {path}"), None)
             }
+            AppError::NoSuchSite { name, allowed } => problem(
+                S::NOT_FOUND,
+                "no-such-site",
+                "No such site",
+                format!("no site `{name}`"),
+                Some(&FieldError::new(
+                    "name",
+                    "is not a site of this service",
+                    Some(allowed.clone()),
+                )),
+            ),
             AppError::MethodNotAllowed => problem(
                 S::METHOD_NOT_ALLOWED,
                 "method-not-allowed",

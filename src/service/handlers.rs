@@ -495,3 +495,147 @@ pub async fn metrics(State(state): State<AppState>) -> Response {
     let text = state.metrics.render(state.gauges());
     ([(header::CONTENT_TYPE, super::metrics::CONTENT_TYPE)], text).into_response()
 }
+
+/// The sites (`GET /sites`).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct SitesResponse {
+    pub sites: Vec<crate::api::sites::SiteInfo>,
+}
+
+/// The bridges of the service (files under `config/sites/`, or the folder `sites.dir`).
+#[utoipa::path(get, path = "/sites", tag = "sites", responses((status = 200, description = "Every site: its file as loaded, and whether its restriction table is computed yet.", body = SitesResponse)))]
+pub async fn list_sites(State(state): State<AppState>) -> axum::Json<SitesResponse> {
+    axum::Json(SitesResponse {
+        sites: crate::api::sites::list(&state.sites),
+    })
+}
+
+/// The error answers the site routes add to the solver routes'.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)] // a description for the OpenAPI document, never constructed
+enum SiteErrors {
+    /// No site of that name.
+    #[response(status = 404, content_type = "application/problem+json")]
+    NoSuchSite(Problem),
+    /// The request conflicts with the state it carries (`urn:gustlimit:problem:state-conflict`):
+    /// a reading older than the one before it, or a state this service did not issue for this
+    /// site.
+    #[response(status = 409, content_type = "application/problem+json")]
+    Conflict(Problem),
+}
+
+/// The site a path names, or 404.
+fn site_of(
+    state: &AppState,
+    name: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
+) -> Result<std::sync::Arc<crate::api::sites::Site>, AppError> {
+    let name = name.map(|p| p.0).unwrap_or_default();
+    state.sites.get(&name).cloned().ok_or_else(|| AppError::NoSuchSite {
+        name: name.chars().take(64).collect(),
+        allowed: state
+            .sites
+            .iter()
+            .map(|s| s.file.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+    })
+}
+
+/// The worst-case work of a site request: its readings for every class, and, while the site's
+/// table is not computed yet, the advisory runs that compute it.
+fn site_cost(site: &crate::api::sites::Site, readings: usize, state: &AppState) -> f64 {
+    let classes = site.file.vehicle_classes.len() as f64;
+    let table = if site.is_warm() {
+        0.0
+    } else {
+        crate::api::sites::table_work(&site.file, &state.ctx)
+    };
+    readings as f64 * classes + table
+}
+
+/// The postings in force after new readings: the live call of a bridge's control room. Stateless:
+/// pass back the `state` of the last answer with the readings since.
+#[utoipa::path(
+    post,
+    path = "/sites/{name}/postings",
+    tag = "sites",
+    params(("name" = String, Path, description = "The site (`GET /sites`).")),
+    request_body(content = crate::api::sites::PostingsRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "The posting in force per class, every change the readings caused, whether the feed was stale, and the state to pass back.", body = crate::api::sites::PostingsResponse),
+        SiteErrors,
+        SolverErrors,
+    )
+)]
+pub async fn site_postings(
+    State(state): State<AppState>,
+    name: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let deadline = deadline_of(&state);
+    let site = site_of(&state, name)?;
+    let format = format_of(query, &headers, JSON_ONLY)?;
+    let body = body.map_err(body_error(&state))?;
+    let request: crate::api::sites::PostingsRequest = parse(&body)?;
+    let cost = site_cost(&site, request.readings.len(), &state);
+    let ctx = state.ctx.clone();
+    let json = solve(&state, "site_postings", deadline, cost, move |_| {
+        crate::api::sites::postings(&site, &request, &ctx)
+    })
+    .await?;
+    answer::<crate::api::sites::PostingsResponse>(&state, deadline, json, None, format, None).await
+}
+
+/// A wind record replayed for a site: every change of posting per class, the hours at each
+/// posting in all, per month and per year, and the gust trace; as JSON, an SVG chart or a CSV of
+/// the changes. The record is JSON readings or a CSV file (`text/csv`: `time,gust_ms,
+/// direction_from_deg`, `mean_ms` for a mean speed, or NREL's TMY3 columns).
+#[utoipa::path(
+    post,
+    path = "/sites/{name}/replay",
+    tag = "sites",
+    params(("name" = String, Path, description = "The site (`GET /sites`)."), FormatQuery),
+    request_body(content((crate::api::sites::ReplayRequest = "application/json"), (String = "text/csv"))),
+    responses(
+        (status = 200, description = "Every change of posting per class, the hours at each posting (in all, per month, per year), the band tops and the gust trace.", content((crate::api::sites::ReplayResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv"))),
+        SiteErrors,
+        SolverErrors,
+    )
+)]
+pub async fn site_replay(
+    State(state): State<AppState>,
+    name: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    use crate::api::sites::Record;
+    let deadline = deadline_of(&state);
+    let site = site_of(&state, name)?;
+    let format = format_of(query, &headers, ALL_FORMATS)?;
+    let body = body.map_err(body_error(&state))?;
+    let record = if super::router::declares_csv(&headers) {
+        Record::Csv(String::from_utf8_lossy(&body).into_owned())
+    } else {
+        let request: crate::api::sites::ReplayRequest = parse(&body)?;
+        Record::Readings(request.readings)
+    };
+    let readings = match &record {
+        Record::Readings(r) => r.len(),
+        // A CSV row is at least `t,g,d\n`: its bytes bound its readings.
+        Record::Csv(text) => text.lines().count(),
+    };
+    let cost = site_cost(&site, readings, &state);
+    let ctx = state.ctx.clone();
+    let json = solve(&state, "site_replay", deadline, cost, move |_| {
+        crate::api::sites::replay(&site, &record, &ctx)
+    })
+    .await?;
+    let renderers = Renderers {
+        svg: crate::api::render::replay_svg,
+        csv: crate::api::render::replay_csv,
+    };
+    answer(&state, deadline, json, None, format, Some(renderers)).await
+}

@@ -58,6 +58,8 @@ pub struct AppState {
     pub config: Arc<Config>,
     /// What validation needs: the limits and the fleet of the configuration.
     pub ctx: Arc<crate::api::Context>,
+    /// The sites (`GET /sites`), their tables computed on first use.
+    pub sites: Arc<crate::api::sites::Sites>,
     pub pool: Arc<SolverPool>,
     pub cache: ResultCache,
     pub metrics: Arc<Metrics>,
@@ -84,6 +86,7 @@ impl AppState {
         };
         Self {
             ctx: Arc::new(ctx),
+            sites: config.site_list.clone(),
             config: Arc::new(config),
             pool: Arc::new(pool),
             cache,

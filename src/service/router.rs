@@ -51,6 +51,7 @@ use super::metrics::MethodLabel;
         (name = "solver", description = "Simulations and accident-speed searches"),
         (name = "decision", description = "Road uncertainty, the accident probability per crossing, the characteristic wind curve and speed-limit advisories"),
         (name = "reference", description = "Vehicle presets"),
+        (name = "sites", description = "Bridges over time: postings with hysteresis from wind readings, and the replay of a wind record"),
         (name = "operations", description = "Health, readiness and metrics"),
     )
 )]
@@ -66,6 +67,9 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::characteristic_wind))
         .routes(routes!(handlers::speed_limits))
         .routes(routes!(handlers::list_vehicles))
+        .routes(routes!(handlers::list_sites))
+        .routes(routes!(handlers::site_postings))
+        .routes(routes!(handlers::site_replay))
         .routes(routes!(handlers::healthz))
         .routes(routes!(handlers::readyz))
         .routes(routes!(handlers::metrics))
@@ -73,14 +77,16 @@ fn api_router() -> OpenApiRouter<AppState> {
 
 /// The OpenAPI document, as served at `/openapi.json` and committed as `openapi/openapi.json`.
 pub fn openapi() -> serde_json::Value {
-    openapi_for(&crate::api::Context::default())
+    let ctx = crate::api::Context::default();
+    let sites = crate::api::sites::Sites::embedded(&ctx).expect("the embedded sites are valid");
+    openapi_for(&ctx, &sites)
 }
 
-/// The OpenAPI document of a service with `ctx`, as JSON: the generated one, stamped with the
-/// request rules ([`crate::api::rules`]), whose configurable bounds follow `ctx.limits` and
-/// whose presets are `ctx.fleet`'s classes. (JSON rather
+/// The OpenAPI document of a service with `ctx` and `sites`, as JSON: the generated one, stamped
+/// with the request rules ([`crate::api::rules`]), whose configurable bounds follow `ctx.limits`,
+/// whose presets are `ctx.fleet`'s classes and whose site names are `sites`'. (JSON rather
 /// than utoipa's types, which cannot hold a schema that is an object and an `allOf` at once.)
-pub fn openapi_for(ctx: &crate::api::Context) -> serde_json::Value {
+pub fn openapi_for(ctx: &crate::api::Context, sites: &crate::api::sites::Sites) -> serde_json::Value {
     let mut doc = api_router().split_for_parts().1;
     doc.info.version = env!("CARGO_PKG_VERSION").to_string();
     let mut value = serde_json::to_value(&doc).expect("the generated document is JSON");
@@ -102,6 +108,16 @@ pub fn openapi_for(ctx: &crate::api::Context) -> serde_json::Value {
                     "type": ["boolean", "null"]
                 }),
             );
+        }
+    }
+    // A site route's `{name}` takes the service's sites.
+    let names: Vec<&str> = sites.iter().map(|s| s.file.name.as_str()).collect();
+    for path in ["/sites/{name}/postings", "/sites/{name}/replay"] {
+        let pointer = format!("/paths/{}/post/parameters", path.replace('/', "~1"));
+        if let Some(list) = value.pointer_mut(&pointer).and_then(|p| p.as_array_mut()) {
+            for p in list.iter_mut().filter(|p| p["name"] == "name") {
+                p["schema"] = serde_json::json!({"type": "string", "enum": names});
+            }
         }
     }
     // `FormatQuery` is one type for every solver route; a route that gives fewer formats says so.
@@ -173,10 +189,23 @@ async fn require_json(request: Request, next: Next) -> Response {
     if essence.eq_ignore_ascii_case("application/json") {
         return next.run(request).await;
     }
+    // A replay also takes a CSV file: `text/csv` is not a CORS "simple" type either.
+    if essence.eq_ignore_ascii_case("text/csv") && request.uri().path().ends_with("/replay") {
+        return next.run(request).await;
+    }
     AppError::UnsupportedMediaType {
         got: declared.map_or_else(|| "undeclared".to_string(), |d| d.chars().take(64).collect()),
     }
     .into_response()
+}
+
+/// Whether a request's body is declared `text/csv`.
+pub(super) fn declares_csv(headers: &axum::http::HeaderMap) -> bool {
+    headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.split(';').next())
+        .is_some_and(|e| e.trim().eq_ignore_ascii_case("text/csv"))
 }
 
 /// The CORS policy: pages on `origins` may call the API (their preflights get the allow
@@ -249,7 +278,7 @@ pub fn app(state: AppState) -> Router {
     let body_limit = state.config.server.body_limit_bytes;
     let body_deadline = std::time::Duration::from_secs_f64(state.config.server.body_read_timeout_s);
     router
-        .merge(SwaggerUi::new("/docs").external_url_unchecked("/openapi.json", openapi_for(&state.ctx)))
+        .merge(SwaggerUi::new("/docs").external_url_unchecked("/openapi.json", openapi_for(&state.ctx, &state.sites)))
         .merge(super::ui::routes())
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)

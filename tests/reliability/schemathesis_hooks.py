@@ -1,9 +1,11 @@
 """Schemathesis hooks for gustlimit (loaded through SCHEMATHESIS_HOOKS by schemathesis.sh).
 
-`positive_data_acceptance` is configured (schemathesis.toml) to accept 2xx and 422, and this
-check narrows the 422: a schema-valid body may be refused only with the one documented refusal,
-the cost budget (`urn:gustlimit:problem:over-budget`). Any other 422 to a body the schema
-allows means the schema promises what the service does not do.
+`positive_data_acceptance` is configured (schemathesis.toml) to accept 2xx, 409 and 422, and
+this check narrows them: a schema-valid body may be refused only with the documented refusals,
+the cost budget (422 `urn:gustlimit:problem:over-budget`) and, on a site's routes, a conflict
+with the state or the order of the readings (409 `urn:gustlimit:problem:state-conflict`: a
+schema cannot say that times ascend or that a token was issued by this service). Any other
+refusal of a body the schema allows means the schema promises what the service does not do.
 """
 
 import json
@@ -11,20 +13,27 @@ import json
 import schemathesis
 
 BUDGET = "urn:gustlimit:problem:over-budget"
+CONFLICT = "urn:gustlimit:problem:state-conflict"
+ALLOWED = {422: BUDGET, 409: CONFLICT}
 
 
 @schemathesis.check
-def schema_valid_refused_only_by_the_budget(ctx, response, case):
+def schema_valid_refused_only_as_documented(ctx, response, case):
     meta = case.meta
-    if meta is None or not meta.generation.mode.is_positive or response.status_code != 422:
+    if meta is None or not meta.generation.mode.is_positive or response.status_code not in ALLOWED:
+        return None
+    allowed = ALLOWED[response.status_code]
+    # A CSV record is a string to the schema; its rows are the service's to check (a replay's
+    # `text/csv` body: its header and each row's cells), so any refusal of one names the row.
+    if getattr(case, "media_type", None) == "text/csv":
         return None
     try:
         kind = json.loads(response.content).get("type")
     except (ValueError, AttributeError):
         kind = None
-    if kind != BUDGET:
+    if kind != allowed:
         raise AssertionError(
-            f"a schema-valid body was refused with {kind!r}; only {BUDGET} may refuse one"
+            f"a schema-valid body was refused with {kind!r}; only {allowed} may refuse one with {response.status_code}"
             f"\n{response.content[:600]!r}"
         )
     return None

@@ -11,9 +11,11 @@ mod readings;
 mod replay;
 mod table;
 
-pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, SiteState, postings};
+pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, STATE_MAX_CHARS, STATE_PREFIX, postings};
 pub use readings::{ReadingBlock, WindRecord, parse_csv, parse_time};
-pub use replay::{ChangeRow, HoursRow, MonthRow, ReplayRequest, ReplayResponse, replay};
+pub use replay::{
+    ChangeRow, HoursRow, MAX_TRACE_POINTS, MonthRow, Record, ReplayRequest, ReplayResponse, TracePoint, replay,
+};
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -94,6 +96,18 @@ impl Site {
 #[derive(Debug, Clone, Default)]
 pub struct Sites {
     sites: BTreeMap<String, Arc<Site>>,
+}
+
+/// Two site lists are equal when their files are (a computed table is a cache of the file).
+impl PartialEq for Sites {
+    fn eq(&self, other: &Self) -> bool {
+        self.sites.len() == other.sites.len()
+            && self
+                .sites
+                .values()
+                .zip(other.sites.values())
+                .all(|(a, b)| a.file == b.file)
+    }
 }
 
 impl Sites {
@@ -226,11 +240,19 @@ fn validate(site: &SiteFile, ctx: &Context) -> Result<(), String> {
     table::plan(site, 90.0, ctx).map(|_| ()).map_err(|e| format!("{e}"))
 }
 
+/// The worst-case work (integration steps) of computing a site's table: one advisory per
+/// sector edge.
+pub fn table_work(site: &SiteFile, ctx: &Context) -> f64 {
+    use crate::api::ops::Plan;
+    let edges = (90.0 / site.direction_sector_deg).round() + 1.0;
+    table::plan(site, 90.0, ctx).map_or(0.0, |p| p.work().steps * edges)
+}
+
 /// A site as `GET /sites` lists it.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct SiteInfo {
-    #[serde(flatten)]
-    pub file: SiteFile,
+    /// The site's file, as loaded.
+    pub site: SiteFile,
     /// Whether its restriction table is computed (the first call computes it).
     pub table_ready: bool,
 }
@@ -240,7 +262,7 @@ pub fn list(sites: &Sites) -> Vec<SiteInfo> {
     sites
         .iter()
         .map(|s| SiteInfo {
-            file: s.file.clone(),
+            site: s.file.clone(),
             table_ready: s.is_warm(),
         })
         .collect()

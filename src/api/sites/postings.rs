@@ -10,27 +10,53 @@ use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
 use crate::model::operating::{State, advance, in_force};
 
-/// The version of [`SiteState`] this build writes and reads.
-pub const STATE_VERSION: u32 = 1;
+/// The version of the state this build writes and reads: the token's prefix.
+pub const STATE_PREFIX: &str = "v1.";
 
-/// The state between live calls: opaque to clients, who pass it back unchanged.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+/// The longest state token (characters): a state holds a few numbers per class.
+pub const STATE_MAX_CHARS: usize = 8192;
+
+/// The state between live calls as the rule keeps it, with the site it belongs to. Clients see
+/// it as an opaque token (`v1.` and the hex of its JSON) and pass it back unchanged.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SiteState {
-    /// The state's format; a state of another version is refused.
-    pub version: u32,
-    /// The site it belongs to.
-    pub site: String,
-    /// The rule's memory (its form may change with `version`).
-    #[schema(value_type = Object)]
-    pub memory: State,
+struct SiteState {
+    site: String,
+    memory: State,
+}
+
+fn encode(state: &SiteState) -> String {
+    let json = serde_json::to_vec(state).unwrap_or_default();
+    let mut token = String::with_capacity(STATE_PREFIX.len() + 2 * json.len());
+    token.push_str(STATE_PREFIX);
+    for b in json {
+        token.push_str(&format!("{b:02x}"));
+    }
+    token
+}
+
+fn decode(token: &str) -> Option<SiteState> {
+    let hex = token
+        .strip_prefix(STATE_PREFIX)
+        .filter(|_| token.len() <= STATE_MAX_CHARS)?;
+    if hex.len() % 2 != 0 {
+        return None;
+    }
+    let bytes = (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(hex.get(i..i + 2)?, 16).ok())
+        .collect::<Option<Vec<u8>>>()?;
+    serde_json::from_slice(&bytes).ok()
 }
 
 /// A live call: the previous state (none for the first call) and the readings since.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PostingsRequest {
-    pub state: Option<SiteState>,
+    /// The `state` of the last answer, unchanged; none for the first call. A state this
+    /// service did not issue for this site is refused (409, `state-conflict`).
+    #[schema(example = json!(null))]
+    pub state: Option<String>,
     /// New readings, oldest first, none older than the state's last.
     pub readings: Vec<ReadingBlock>,
 }
@@ -46,8 +72,8 @@ pub struct ClassPosting {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct PostingsResponse {
     pub site: String,
-    /// Pass this back with the next readings.
-    pub state: SiteState,
+    /// Pass this back with the next readings (an opaque, versioned token).
+    pub state: String,
     /// The posting in force per class after the readings.
     pub postings: Vec<ClassPosting>,
     /// Every change the readings caused, in order.
@@ -69,21 +95,20 @@ pub fn postings(site: &Site, req: &PostingsRequest, ctx: &Context) -> Result<Pos
     }
     let memory = match &req.state {
         None => State::default(),
-        Some(s) if s.version != STATE_VERSION => {
-            return Err(ApiError::Invalid(FieldError::new(
-                "state.version",
-                format!("{} is not this service's state version", s.version),
-                Some(format!("{STATE_VERSION}")),
-            )));
+        Some(token) => {
+            let conflict = |message: &str| {
+                ApiError::Conflict(FieldError::new(
+                    "state",
+                    message,
+                    Some("the `state` of this site's last answer, unchanged".into()),
+                ))
+            };
+            let s = decode(token).ok_or_else(|| conflict("not a state this service issued (or of another version)"))?;
+            if s.site != site.file.name {
+                return Err(conflict("the state belongs to another site"));
+            }
+            s.memory
         }
-        Some(s) if s.site != site.file.name => {
-            return Err(ApiError::Invalid(FieldError::new(
-                "state.site",
-                "the state belongs to another site",
-                Some(site.file.name.clone()),
-            )));
-        }
-        Some(s) => s.memory.clone(),
     };
     let record = WindRecord::from_blocks(&site.file, &req.readings, "readings").map_err(ApiError::Invalid)?;
     let table = site.table(ctx)?;
@@ -100,10 +125,9 @@ pub fn postings(site: &Site, req: &PostingsRequest, ctx: &Context) -> Result<Pos
             .collect(),
         changes: change_rows(site, &record, &a.changes),
         stale: a.stale.iter().any(|s| *s),
-        state: SiteState {
-            version: STATE_VERSION,
+        state: encode(&SiteState {
             site: site.file.name.clone(),
             memory: a.state,
-        },
+        }),
     })
 }

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::SiteFile;
-use crate::api::FieldError;
+use crate::api::{FieldError, rules};
 use crate::model::operating::Reading;
 
 /// One reading as a client sends it.
@@ -24,11 +24,11 @@ pub struct ReadingBlock {
     /// RFC 3339, e.g. `2026-12-15T16:40:00Z` or `2026-12-15T07:40:00-09:00`.
     #[schema(example = "2026-12-15T16:40:00Z")]
     pub time: String,
-    /// The gust (m/s), [0, 100]. Give this or `mean_ms`.
+    /// The gust (m/s). Give this or `mean_ms`.
     pub gust_ms: Option<f64>,
-    /// A mean speed (m/s), [0, 100], made a gust by the site's `mean_to_gust_factor`.
+    /// A mean speed (m/s), made a gust by the site's `mean_to_gust_factor`.
     pub mean_ms: Option<f64>,
-    /// Where the wind blows from, degrees clockwise from true north, [0, 360].
+    /// Where the wind blows from, degrees clockwise from true north.
     pub direction_from_deg: f64,
 }
 
@@ -142,16 +142,12 @@ impl WindRecord {
                     Some("e.g. 2026-12-15T16:40:00Z".into()),
                 )
             })?;
-            let speed = |name: &str, v: f64| {
-                if v.is_finite() && (0.0..=100.0).contains(&v) {
-                    Ok(v)
-                } else {
-                    Err(FieldError::range(&at(name), v, "[0, 100] m/s".into()))
-                }
-            };
+            let limits = &crate::api::Limits::default();
             let gust_ms = match (b.gust_ms, b.mean_ms) {
-                (Some(g), None) => speed("gust_ms", g)?,
-                (None, Some(m)) => speed("mean_ms", m)? * site.mean_to_gust_factor,
+                (Some(g), None) => rules::READING_SPEED_MS.check_as(&at("gust_ms"), g, limits)?,
+                (None, Some(m)) => {
+                    rules::READING_SPEED_MS.check_as(&at("mean_ms"), m, limits)? * site.mean_to_gust_factor
+                }
                 _ => {
                     return Err(FieldError::new(
                         at("gust_ms"),
@@ -160,14 +156,7 @@ impl WindRecord {
                     ));
                 }
             };
-            let d = b.direction_from_deg;
-            if !(d.is_finite() && (0.0..=360.0).contains(&d)) {
-                return Err(FieldError::range(
-                    &at("direction_from_deg"),
-                    d,
-                    "[0, 360] degrees from north".into(),
-                ));
-            }
+            let d = rules::DIRECTION_FROM_DEG.check_as(&at("direction_from_deg"), b.direction_from_deg, limits)?;
             record.readings.push(Reading {
                 time_s,
                 gust_ms,

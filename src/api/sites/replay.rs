@@ -16,13 +16,20 @@ use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
 use crate::model::operating::{Change, Hysteresis, OperatingError, State, advance, in_force};
 
-/// A record to replay: readings as JSON, or the text of a CSV file (`csv`; see
-/// [`super::readings`] for its layouts). Give exactly one.
+/// A record to replay, as JSON (the service also takes the text of a CSV file as `text/csv`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ReplayRequest {
-    pub readings: Option<Vec<ReadingBlock>>,
-    pub csv: Option<String>,
+    /// The readings, oldest first.
+    pub readings: Vec<ReadingBlock>,
+}
+
+/// A record as it arrives: readings, or the text of a CSV file (see the layouts of
+/// `api::sites::readings`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Record {
+    Readings(Vec<ReadingBlock>),
+    Csv(String),
 }
 
 /// One change of posting.
@@ -33,10 +40,23 @@ pub struct ChangeRow {
     pub time: String,
     pub from: Posting,
     pub to: Posting,
+    /// The same as seconds since the Unix epoch.
+    pub time_s: f64,
     /// That reading's gust (m/s, after the gust factor for a mean) and direction (from north).
     pub gust_ms: f64,
     pub direction_from_deg: f64,
 }
+
+/// A point of the gust trace the chart draws.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TracePoint {
+    /// Hours after the first reading.
+    pub at_hours: f64,
+    pub gust_ms: f64,
+}
+
+/// The most points of [`ReplayResponse::trace`]: a longer record keeps each stretch's highest gust.
+pub const MAX_TRACE_POINTS: usize = 2000;
 
 /// Hours at one posting of one class.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -61,6 +81,8 @@ pub struct MonthRow {
 pub struct ReplayResponse {
     pub site: String,
     pub readings: usize,
+    /// The first reading's time (seconds since the Unix epoch).
+    pub start_time_s: f64,
     /// The hours the record stands for, and the same in years of 8,760 hours.
     pub record_hours: f64,
     pub years: f64,
@@ -69,6 +91,11 @@ pub struct ReplayResponse {
     /// Readings that followed a gap longer than `hysteresis.stale_after_s`.
     pub stale_gaps: usize,
     pub changes: Vec<ChangeRow>,
+    /// The site's gust bands (their tops, m/s).
+    pub band_tops_ms: Vec<f64>,
+    /// The gust over the record, at most [`MAX_TRACE_POINTS`] points (each the highest gust of
+    /// its stretch of readings).
+    pub trace: Vec<TracePoint>,
     /// Per class, the hours at each posting, least strict first.
     pub hours: Vec<HoursRow>,
     pub monthly: Vec<MonthRow>,
@@ -87,12 +114,14 @@ pub(super) fn class_name(site: &Site, c: usize) -> String {
 /// A refusal of the rule, naming the reading.
 pub(super) fn operating_error(e: OperatingError, field: &str) -> ApiError {
     match e {
-        OperatingError::OutOfOrder { index, .. } => ApiError::Invalid(FieldError::new(
+        OperatingError::OutOfOrder { index, .. } => ApiError::Conflict(FieldError::new(
             format!("{field}[{index}].time"),
             e.to_string(),
             Some("readings in time order, none older than the state's last".into()),
         )),
-        OperatingError::StateMismatch { .. } => ApiError::Invalid(FieldError::new("state", e.to_string(), None)),
+        OperatingError::StateMismatch { .. } | OperatingError::UnknownStep { .. } => {
+            ApiError::Conflict(FieldError::new("state", e.to_string(), None))
+        }
     }
 }
 
@@ -103,10 +132,27 @@ pub(super) fn change_rows(site: &Site, record: &WindRecord, changes: &[Change]) 
         .map(|c| ChangeRow {
             class: class_name(site, c.class),
             time: record.times[c.reading].clone(),
+            time_s: record.readings[c.reading].time_s,
             from: c.from,
             to: c.to,
             gust_ms: record.readings[c.reading].gust_ms,
             direction_from_deg: record.directions_from_deg[c.reading],
+        })
+        .collect()
+}
+
+/// The gust trace, thinned to [`MAX_TRACE_POINTS`] by keeping each stretch's highest gust.
+fn trace(readings: &[crate::model::operating::Reading]) -> Vec<TracePoint> {
+    let Some(first) = readings.first() else {
+        return Vec::new();
+    };
+    let stride = readings.len().div_ceil(MAX_TRACE_POINTS).max(1);
+    readings
+        .chunks(stride)
+        .filter_map(|chunk| chunk.iter().max_by(|a, b| a.gust_ms.total_cmp(&b.gust_ms)))
+        .map(|r| TracePoint {
+            at_hours: (r.time_s - first.time_s) / 3600.0,
+            gust_ms: r.gust_ms,
         })
         .collect()
 }
@@ -127,18 +173,11 @@ fn add(list: &mut Vec<(Posting, f64)>, posting: Posting, hours: f64) {
 }
 
 /// The replay.
-pub fn replay(site: &Site, req: &ReplayRequest, ctx: &Context) -> Result<ReplayResponse, ApiError> {
+pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayResponse, ApiError> {
     let max = ctx.limits.max_readings_per_request;
-    let blocks = match (&req.readings, &req.csv) {
-        (Some(r), None) => r.clone(),
-        (None, Some(text)) => parse_csv(text, max).map_err(ApiError::Invalid)?,
-        _ => {
-            return Err(ApiError::Invalid(FieldError::new(
-                "readings",
-                "give exactly one of readings and csv",
-                None,
-            )));
-        }
+    let blocks = match record {
+        Record::Readings(r) => r.clone(),
+        Record::Csv(text) => parse_csv(text, max).map_err(ApiError::Invalid)?,
     };
     if blocks.len() > max || blocks.is_empty() {
         return Err(ApiError::Invalid(FieldError::new(
@@ -192,11 +231,14 @@ pub fn replay(site: &Site, req: &ReplayRequest, ctx: &Context) -> Result<ReplayR
     Ok(ReplayResponse {
         site: site.file.name.clone(),
         readings: r.len(),
+        start_time_s: r[0].time_s,
         record_hours,
         years,
         mean_to_gust_factor: site.file.mean_to_gust_factor,
         stale_gaps,
         changes: change_rows(site, &record, &changes),
+        band_tops_ms: table.band_tops_ms.clone(),
+        trace: trace(r),
         hours: hours
             .iter()
             .enumerate()
