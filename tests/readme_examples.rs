@@ -100,6 +100,7 @@ async fn every_curl_example_with_an_answer_is_todays_answer() {
         "/sweep",
         "/crossing-probability",
         "/accident-probability",
+        "/sites/example-bridge/postings",
     ] {
         assert!(
             checked.iter().any(|r| r == route),
@@ -178,4 +179,62 @@ async fn the_worked_example_table_is_the_advisory_on_both_roads() {
         };
         assert!(rank(l) <= rank(&s["limits"][0]), "{row:?}");
     }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_yearly_hours_table_is_the_replay_of_the_record() {
+    let marker = "checked by tests/readme_examples.rs: yearly hours worked example";
+    let at = README.find(marker).unwrap();
+    // The curl above the marker names the route and the record.
+    let before = &README[..at];
+    let curl = &before[before.rfind("curl -s localhost:8080/").unwrap()..];
+    let route: String = curl["curl -s localhost:8080".len()..]
+        .chars()
+        .take_while(|c| !c.is_whitespace())
+        .collect();
+    assert_eq!(route, "/sites/example-bridge/replay");
+    assert!(curl.contains("--data-binary @tests/data/tmy3-703165-sand-point-ak-wind.csv"));
+    let record = include_str!("data/tmy3-703165-sand-point-ak-wind.csv");
+    let reply = common::router::send(
+        &AppState::new(Config::default()),
+        "POST",
+        &route,
+        &[("content-type", "text/csv")],
+        record,
+    )
+    .await;
+    assert!(reply.status.is_success(), "{}", reply.status);
+    let answer = reply.json();
+    assert_eq!(answer["years"], 1.0);
+    let rows = table_after(&README[at..], "| posting |");
+    let header: Vec<String> = README[at..]
+        .lines()
+        .find(|l| l.starts_with("| posting |"))
+        .unwrap()
+        .trim_matches('|')
+        .split('|')
+        .map(|c| c.trim().replace(" (h/year)", ""))
+        .collect();
+    let hours = answer["hours"].as_array().unwrap();
+    let mut shown_total = 0.0;
+    for row in &rows {
+        for (column, cell) in header.iter().zip(row).skip(1) {
+            let got: f64 = hours
+                .iter()
+                .filter(|h| h["class"] == column.as_str())
+                .filter(|h| {
+                    let p = &h["posting"];
+                    match row[0].as_str() {
+                        "closed" => p["status"] == "closed",
+                        label => p["limit_kmh"].as_f64().map(|l| format!("{l} km/h")).as_deref() == Some(label),
+                    }
+                })
+                .map(|h| h["hours_per_year"].as_f64().unwrap())
+                .fold(0.0, |a, b| a + b);
+            assert_eq!(cell, &number(&Value::from(got)), "{} for {column}", row[0]);
+            shown_total += got;
+        }
+    }
+    // Every hour of every class is in the table.
+    assert_eq!(shown_total, 8760.0 * (header.len() - 1) as f64);
 }

@@ -1,0 +1,179 @@
+//! The site routes through the router: what a control room's client sees, and every refusal
+//! with its status, problem type and field.
+
+mod common;
+
+use common::router::{Reply, post_json, send};
+use gustlimit::service::AppState;
+use gustlimit::service::config::Config;
+use serde_json::{Value, json};
+
+const POSTINGS: &str = "/sites/example-bridge/postings";
+const REPLAY: &str = "/sites/example-bridge/replay";
+
+fn state() -> AppState {
+    AppState::new(Config::default())
+}
+
+fn problem(reply: &Reply, status: u16, kind: &str, field: &str) {
+    assert_eq!(reply.status.as_u16(), status, "{}", reply.text());
+    let p = reply.json();
+    assert_eq!(p["type"], format!("urn:gustlimit:problem:{kind}"), "{p}");
+    assert_eq!(p["field"], field, "{p}");
+}
+
+fn reading(time: &str, gust: f64) -> Value {
+    json!({"time": time, "gust_ms": gust, "direction_from_deg": 330})
+}
+
+#[tokio::test]
+async fn sites_are_listed_with_the_example_marked() {
+    let reply = send(&state(), "GET", "/sites", &[], "").await;
+    assert!(reply.status.is_success());
+    let sites = reply.json()["sites"].as_array().unwrap().clone();
+    assert_eq!(sites.len(), 1);
+    assert_eq!(sites[0]["site"]["name"], "example-bridge");
+    assert_eq!(sites[0]["site"]["example"], true);
+}
+
+#[tokio::test]
+async fn an_unknown_site_is_a_404_naming_the_sites() {
+    let reply = post_json(&state(), "/sites/nowhere/postings", r#"{"readings": []}"#).await;
+    problem(&reply, 404, "no-such-site", "name");
+    assert_eq!(reply.json()["allowed"], "example-bridge");
+}
+
+#[tokio::test]
+async fn live_calls_pass_the_state_along_and_conflicts_are_409() {
+    let s = state();
+    let first = post_json(
+        &s,
+        POSTINGS,
+        &json!({"readings": [reading("2026-01-10T10:00:00Z", 18.0)]}).to_string(),
+    )
+    .await;
+    assert!(first.status.is_success(), "{}", first.text());
+    let token = first.json()["state"].as_str().unwrap().to_string();
+    assert!(token.starts_with("v1."));
+    // The next call with the state: a clear reading five minutes later holds (the hold is 20 min).
+    let next = post_json(
+        &s,
+        POSTINGS,
+        &json!({"state": token, "readings": [reading("2026-01-10T10:05:00Z", 3.0)]}).to_string(),
+    )
+    .await;
+    assert!(next.status.is_success());
+    assert_eq!(next.json()["postings"], first.json()["postings"]);
+    assert_eq!(next.json()["changes"], json!([]));
+    // A reading older than the state's last.
+    let old = post_json(
+        &s,
+        POSTINGS,
+        &json!({"state": token, "readings": [reading("2026-01-10T09:59:00Z", 3.0)]}).to_string(),
+    )
+    .await;
+    problem(&old, 409, "state-conflict", "readings[0].time");
+    // A state this service did not issue.
+    for forged in ["v1.7b7d", "v1.", "v1.00ff"] {
+        let reply = post_json(&s, POSTINGS, &json!({"state": forged, "readings": []}).to_string()).await;
+        problem(&reply, 409, "state-conflict", "state");
+    }
+    // A state of another version is refused by the schema's pattern and by the service.
+    let other = post_json(&s, POSTINGS, &json!({"state": "v2.7b7d", "readings": []}).to_string()).await;
+    problem(&other, 409, "state-conflict", "state");
+}
+
+#[tokio::test]
+async fn bad_readings_are_refused_naming_the_field() {
+    let s = state();
+    for (body, field) in [
+        (
+            json!({"readings": [{"time": "2025-02-29T00:00:00Z", "gust_ms": 5, "direction_from_deg": 0}]}),
+            "readings[0].time",
+        ),
+        (
+            json!({"readings": [{"time": "yesterday", "gust_ms": 5, "direction_from_deg": 0}]}),
+            "readings[0].time",
+        ),
+        (
+            json!({"readings": [{"time": "2026-01-01T00:00:00Z", "gust_ms": 101, "direction_from_deg": 0}]}),
+            "readings[0].gust_ms",
+        ),
+        (
+            json!({"readings": [{"time": "2026-01-01T00:00:00Z", "mean_ms": 5, "direction_from_deg": 361}]}),
+            "readings[0].direction_from_deg",
+        ),
+        (
+            json!({"readings": [{"time": "2026-01-01T00:00:00Z", "gust_ms": 5, "mean_ms": 5, "direction_from_deg": 0}]}),
+            "readings[0].gust_ms",
+        ),
+    ] {
+        let reply = post_json(&s, POSTINGS, &body.to_string()).await;
+        problem(&reply, 422, "invalid-field", field);
+    }
+    // Not JSON's media type.
+    let reply = send(&s, "POST", POSTINGS, &[("content-type", "text/csv")], "time,gust_ms\n").await;
+    assert_eq!(reply.status.as_u16(), 415);
+}
+
+#[tokio::test]
+async fn the_readings_of_a_request_are_bounded_by_the_configured_limit() {
+    let mut config = Config::default();
+    config.limits.max_readings_per_request = 3;
+    let s = AppState::new(config);
+    let readings: Vec<Value> = (0..4)
+        .map(|i| reading(&format!("2026-01-10T10:0{i}:00Z"), 5.0))
+        .collect();
+    let reply = post_json(&s, POSTINGS, &json!({"readings": readings}).to_string()).await;
+    problem(&reply, 422, "invalid-field", "readings");
+    assert!(
+        reply.json()["allowed"]
+            .as_str()
+            .unwrap()
+            .contains("limits.max_readings_per_request")
+    );
+    let csv: String = std::iter::once("time,gust_ms,direction_from_deg\n".to_string())
+        .chain((0..4).map(|i| format!("2026-01-10T10:0{i}:00Z,5,330\n")))
+        .collect();
+    let reply = send(&s, "POST", REPLAY, &[("content-type", "text/csv")], &csv).await;
+    problem(&reply, 422, "invalid-field", "csv");
+    assert!(
+        reply.json()["allowed"]
+            .as_str()
+            .unwrap()
+            .contains("limits.max_readings_per_request")
+    );
+}
+
+#[tokio::test]
+async fn a_replay_answers_json_svg_and_csv() {
+    let s = state();
+    let csv = "time,gust_ms,direction_from_deg\n2026-01-10T10:00:00Z,5,330\n2026-01-10T10:05:00Z,18,330\n2026-01-10T10:10:00Z,27,330\n";
+    let headers = [("content-type", "text/csv")];
+    let json_reply = send(&s, "POST", REPLAY, &headers, csv).await;
+    assert!(json_reply.status.is_success(), "{}", json_reply.text());
+    let answer = json_reply.json();
+    assert_eq!(answer["readings"], 3);
+    let changes = answer["changes"].as_array().unwrap();
+    // Three classes tighten at 10:05 and again at 10:10 (27 m/s is the 30 m/s band).
+    assert_eq!(changes.len(), 6);
+    let svg = send(&s, "POST", &format!("{REPLAY}?format=svg"), &headers, csv).await;
+    assert!(svg.content_type().starts_with("image/svg+xml"));
+    assert!(svg.text().contains("<svg"));
+    let table = send(&s, "POST", &format!("{REPLAY}?format=csv"), &headers, csv).await;
+    assert!(table.content_type().starts_with("text/csv"));
+    let lines: Vec<String> = table.text().lines().map(String::from).collect();
+    assert_eq!(lines[0], "class,time,time_s,from_kmh,to_kmh,gust_ms,direction_from_deg");
+    assert_eq!(lines.len(), 1 + changes.len());
+    // The same record as JSON readings gives the same answer.
+    let readings: Vec<Value> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            json!({"time": c[0], "gust_ms": c[1].parse::<f64>().unwrap(), "direction_from_deg": 330})
+        })
+        .collect();
+    let as_json = post_json(&s, REPLAY, &json!({"readings": readings}).to_string()).await;
+    assert_eq!(as_json.json(), answer);
+}
