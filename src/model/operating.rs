@@ -182,6 +182,18 @@ pub fn advance(
     state: &State,
     readings: &[Reading],
 ) -> Result<Advance, OperatingError> {
+    advance_with(table, rule, state, readings, |_, _| {})
+}
+
+/// [`advance`], calling `after(index, state)` once each reading is taken in (a replay counts
+/// the time at each posting from it).
+pub fn advance_with(
+    table: &SiteTable,
+    rule: &Hysteresis,
+    state: &State,
+    readings: &[Reading],
+    mut after: impl FnMut(usize, &State),
+) -> Result<Advance, OperatingError> {
     let n = table.classes.len();
     let mut state = state.clone();
     if state.last_time_s.is_none() && state.classes.is_empty() {
@@ -263,6 +275,7 @@ pub fn advance(
             }
         }
         state.last_time_s = Some(r.time_s);
+        after(index, &state);
     }
     Ok(Advance { state, changes, stale })
 }

@@ -14,7 +14,7 @@ use utoipa::ToSchema;
 use super::{ReadingBlock, Site, WindRecord, parse_csv};
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
-use crate::model::operating::{Change, Hysteresis, OperatingError, State, advance, in_force};
+use crate::model::operating::{Change, Hysteresis, OperatingError, State, advance_with};
 
 /// A record to replay, as JSON (the service also takes the text of a CSV file as `text/csv`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -207,25 +207,20 @@ pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayRespo
         stale_after_s: rule.stale_after_s.max(1.5 * last_spacing_s),
         ..rule
     };
-    let mut state = State::default();
-    let mut changes = Vec::new();
-    let mut stale_gaps = 0;
+    let steps: Vec<Vec<Posting>> = (0..classes).map(|c| table.steps(c)).collect();
     let mut hours = vec![Vec::new(); classes];
     let mut monthly = vec![vec![Vec::new(); 12]; classes];
-    for (i, reading) in r.iter().enumerate() {
-        let a = advance(&table, &rule, &state, std::slice::from_ref(reading))
-            .map_err(|e| operating_error(e, "readings"))?;
-        changes.extend(a.changes.iter().map(|c| Change { reading: i, ..*c }));
-        stale_gaps += usize::from(a.stale[0]);
-        state = a.state;
+    let a = advance_with(&table, &rule, &State::default(), r, |i, state| {
         let h = gaps[i] / 3600.0;
         let month = usize::from(record.months[i].clamp(1, 12)) - 1;
-        for c in 0..classes {
-            let p = in_force(&table, &state, c);
+        for (c, cs) in state.classes.iter().enumerate() {
+            let p = steps[c][cs.step];
             add(&mut hours[c], p, h);
             add(&mut monthly[c][month], p, h);
         }
-    }
+    })
+    .map_err(|e| operating_error(e, "readings"))?;
+    let (changes, stale_gaps) = (a.changes, a.stale.iter().filter(|s| **s).count());
     let record_hours: f64 = gaps.iter().sum::<f64>() / 3600.0;
     let years = record_hours / 8760.0;
     Ok(ReplayResponse {

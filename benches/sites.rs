@@ -1,0 +1,93 @@
+//! The bridge-operation targets (issue 14), measured with criterion.
+//!
+//! (n) a year of hourly readings (NREL's TMY3 at Sand Point, 8,760 rows of CSV) replayed for a
+//!     site posting 5 classes (the paper's truck with suspension systems No. 1–5), from a cold
+//!     cache: the site loaded afresh, so its table (the advisory at the 4 sector edges) is
+//!     computed inside the iteration;
+//! (o) the same replay with the site's table computed (warm);
+//! (p) one live call with 10 readings, warm, from the state of a previous call.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use gustlimit::api::Context;
+use gustlimit::api::sites::{PostingsRequest, ReadingBlock, Record, Sites, postings, replay};
+
+const RECORD: &str = include_str!("../tests/data/tmy3-703165-sand-point-ak-wind.csv");
+
+/// The example site with the five suspension systems as its classes.
+fn five_class_site() -> String {
+    let example = include_str!("../config/sites/example-bridge.toml");
+    let head = &example[..example.find("[[vehicle_classes]]").unwrap()];
+    let classes: String = [100.0, 10.0, 2.0, 1.0, 0.5]
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            format!(
+                "[[vehicle_classes]]\nname = \"No. {}\"\npreset = \"xu-guo-truck\"\nsuspension_scale = {s}\n\n",
+                i + 1
+            )
+        })
+        .collect();
+    format!("{head}{classes}")
+}
+
+fn load(ctx: &Context) -> Sites {
+    Sites::from_files([("five-classes.toml".to_string(), five_class_site())], ctx).unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let ctx = Context::default();
+    let record = Record::Csv(RECORD.to_string());
+    let mut group = c.benchmark_group("sites");
+    group.sample_size(20);
+    group.bench_function("n_replay_year_5_classes_cold", |b| {
+        b.iter(|| {
+            let sites = load(&ctx);
+            let site = sites.get("example-bridge").unwrap();
+            black_box(replay(site, &record, &ctx).unwrap())
+        })
+    });
+    let sites = load(&ctx);
+    let site = sites.get("example-bridge").unwrap();
+    let answer = replay(site, &record, &ctx).unwrap();
+    assert_eq!(answer.readings, 8760);
+    assert_eq!(
+        answer
+            .hours
+            .iter()
+            .map(|h| h.class.as_str())
+            .collect::<std::collections::BTreeSet<_>>()
+            .len(),
+        5
+    );
+    group.bench_function("o_replay_year_5_classes_warm", |b| {
+        b.iter(|| black_box(replay(site, &record, &ctx).unwrap()))
+    });
+    let reading = |i: usize, gust_ms: f64| ReadingBlock {
+        time: format!("2026-01-10T10:{:02}:{:02}Z", i / 6, (i % 6) * 10),
+        gust_ms: Some(gust_ms),
+        mean_ms: None,
+        direction_from_deg: 330.0,
+    };
+    let first = postings(
+        site,
+        &PostingsRequest {
+            state: None,
+            readings: vec![reading(0, 12.0)],
+        },
+        &ctx,
+    )
+    .unwrap();
+    let request = PostingsRequest {
+        state: Some(first.state),
+        readings: (1..=10).map(|i| reading(i, 8.0 + i as f64)).collect(),
+    };
+    group.bench_function("p_live_call_10_readings_warm", |b| {
+        b.iter(|| black_box(postings(site, &request, &ctx).unwrap()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
