@@ -15,6 +15,8 @@ COPY Cargo.toml Cargo.lock rustfmt.toml ./
 COPY src src
 COPY config config
 COPY benches benches
+# The reproduction document compiles in the paper's figures from the tests' reference file.
+COPY tests/data/xu_guo_2003_reference.json tests/data/xu_guo_2003_reference.json
 # Stripped of its symbols (21.0 MB against 25.2 MB: code and the embedded Swagger UI are most
 # of it); panics still name their place.
 RUN CARGO_PROFILE_RELEASE_STRIP=symbols cargo build --release --locked --bin gustlimit \
@@ -25,11 +27,14 @@ COPY --from=build /gustlimit /usr/local/bin/gustlimit
 COPY config/default.toml /etc/gustlimit/config.toml
 # The fleet: mount a folder of vehicle class files over this one to add classes.
 COPY config/vehicles /etc/gustlimit/vehicles
+# The sites: mount a folder of site files over this one (a Kubernetes ConfigMap, deploy/).
+COPY config/sites /etc/gustlimit/sites
 # No shell tools needed at run time: the health check is the binary itself.
 USER 10001:10001
 EXPOSE 8080
 ENV GUSTLIMIT_LOG__FORMAT=json \
-    GUSTLIMIT_FLEET__DIR=/etc/gustlimit/vehicles
+    GUSTLIMIT_FLEET__DIR=/etc/gustlimit/vehicles \
+    GUSTLIMIT_SITES__DIR=/etc/gustlimit/sites
 HEALTHCHECK --interval=10s --timeout=3s --start-period=5s --retries=3 \
     CMD ["/usr/local/bin/gustlimit", "healthcheck", "--config", "/etc/gustlimit/config.toml"]
 ENTRYPOINT ["/usr/local/bin/gustlimit"]

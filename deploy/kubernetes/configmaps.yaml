@@ -1,0 +1,111 @@
+# The fleet: a copy of config/vehicles/ (tests/deploy_manifests.rs checks that it is one).
+apiVersion: v1
+kind: ConfigMap
+metadata:
+  name: gustlimit-vehicles
+data:
+  xu-guo-truck.toml: |
+    # A vehicle class of the gustlimit fleet: one file per class, loaded at start-up.
+    #
+    # This is the paper's truck: Y.L. Xu and W.H. Guo, "Dynamic behaviour of high-sided road
+    # vehicles subject to a sudden crosswind gust", Wind and Structures 6(5), 325-346 (2003),
+    # Table 1, in SI units. Every parameter is required; `gustlimit check-fleet DIR` and the
+    # service's start-up refuse a file with a missing, unknown or out-of-range value.
+    #
+    # To add a class, copy this file, give it a new `name` (lower case, digits and '-'), set every
+    # parameter from a source you can cite, name that source in `source`, and point the service's
+    # `fleet.dir` setting (GUSTLIMIT_FLEET__DIR) at the folder holding the files.
+
+    name = "xu-guo-truck"
+    description = "The paper's two-axle high-sided truck, 7,500 kg (Table 1), with Coleman & Baker's coefficients"
+    source = "Xu & Guo (2003), Wind and Structures 6(5), Table 1"
+    # Multiplies every spring (the paper's suspension systems No. 1-5 are 100, 10, 2, 1, 0.5).
+    suspension_scale = 1.0
+
+    [parameters]
+    full_length_m = 13.45
+    body_mass_kg = 4480.0
+    body_pitch_inertia_kgm2 = 5516.0
+    body_roll_inertia_kgm2 = 1349.0
+    body_yaw_inertia_kgm2 = 100000.0
+    front_axle_body_mass_kg = 800.0
+    rear_axle_body_mass_kg = 710.0
+    # The paper's tyres are massless.
+    tyre_mass_kg = 0.0
+    upper_vertical_stiffness_n_per_m = 399e3
+    upper_lateral_stiffness_n_per_m = 299e3
+    upper_damping_front_ns_per_m = 23.21e3
+    upper_damping_rear_ns_per_m = 5.18e3
+    tyre_vertical_stiffness_n_per_m = 351e3
+    tyre_lateral_stiffness_n_per_m = 121e3
+    tyre_damping_ns_per_m = 0.80e3
+    reference_area_m2 = 10.5
+    reference_height_m = 1.5
+    front_axle_to_cg_m = 3.0
+    rear_axle_to_cg_m = 5.0
+    half_track_m = 1.1
+    lateral_suspension_below_cg_m = 0.8
+    # The tyre sideslip coefficient m (SPEC section 4); the paper does not print it.
+    sideslip_coefficient = 1.0
+    gravity_ms2 = 9.81
+---
+# The sites: a copy of config/sites/ (tests/deploy_manifests.rs checks that it is one).
+apiVersion: v1
+kind: ConfigMap
+metadata:
+  name: gustlimit-sites
+data:
+  example-bridge.toml: |
+    # AN EXAMPLE SITE, NOT A REAL BRIDGE. It shows the form of a site file; its bearing, ladder and
+    # hysteresis are plausible values chosen for the example, not any authority's policy.
+    #
+    # A site of the gustlimit service: one file per bridge, loaded and validated at start-up (the
+    # folder is `sites.dir`, GUSTLIMIT_SITES__DIR; empty for the copy of config/sites/ embedded in
+    # the binary). `GET /sites` lists them; `POST /sites/{name}/postings` and
+    # `POST /sites/{name}/replay` post limits for them from wind readings.
+
+    name = "example-bridge"
+    example = true
+    description = "Example only: a bridge deck bearing 60 degrees, posting for the paper's truck and two variants"
+    # The direction of travel of one carriageway, degrees clockwise from true north (the other
+    # carriageway runs at this + 180).
+    deck_bearing_deg = 60.0
+    # The deck's road class (as in requests' `road.class`).
+    road_class = "none"
+    # The tops of the gust bands (m/s), ascending: bands (0, 10], (10, 15], ... A gust above the
+    # last top closes the bridge to every class.
+    gust_ladder_ms = [10.0, 15.0, 20.0, 25.0, 30.0]
+    # Readings of a mean speed (not a gust) are multiplied by this. 1.5 is about the ratio of a
+    # 3-second gust to an hourly mean over open, flat terrain at 10 m (Durst's curve, as ESDU and
+    # ASCE 7 tabulate it); a site with its own anemometer statistics should use its own.
+    mean_to_gust_factor = 1.5
+    # The wind's acute angle to the deck is cut into sectors this wide (90 / width of them); each is
+    # posted at the stricter of its two edges.
+    direction_sector_deg = 30.0
+
+    [signage]
+    step = 10.0
+    unit = "km/h"
+    max = 80.0
+
+    [hysteresis]
+    # Every reading must stay clear for this long before a posting relaxes one step (s).
+    hold_s = 1200.0
+    # ... and clear means below the lower band's top by this much (m/s).
+    margin_ms = 2.0
+    # No reading for this long makes the feed stale: the posting in force is held (s).
+    stale_after_s = 900.0
+
+    [[vehicle_classes]]
+    name = "lorry"
+    preset = "xu-guo-truck"
+
+    [[vehicle_classes]]
+    name = "lorry, stiff suspension"
+    preset = "xu-guo-truck"
+    suspension_scale = 2.0
+
+    [[vehicle_classes]]
+    name = "lorry, soft suspension"
+    preset = "xu-guo-truck"
+    suspension_scale = 0.5

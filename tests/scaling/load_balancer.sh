@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# Scaling out, shown: two instances of the release binary behind a real load balancer (Debian's
+# nginx, round robin, on loopback), a live posting sequence driven through it with the state
+# passed from answer to call, and the same sequence sent to one instance alone. Every call must
+# alternate instances through the balancer, and both runs must give the same answers, byte for
+# byte but for nothing: the state travels with the calls, so any replica can answer any call.
+# Installs nginx-light when missing.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+A=${PORT_A:-18221}; B=${PORT_B:-18222}; LB=${PORT_LB:-18220}
+if ! command -v nginx >/dev/null 2>&1; then
+  export DEBIAN_FRONTEND=noninteractive
+  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends nginx-light >/dev/null
+fi
+NGINX=$(command -v nginx || echo /usr/sbin/nginx)
+work=$(mktemp -d)
+pids=()
+cleanup() {
+  [ -f "$work/nginx.pid" ] && kill -TERM "$(cat "$work/nginx.pid")" 2>/dev/null || true
+  kill -TERM "${pids[@]}" 2>/dev/null || true
+  wait "${pids[@]}" 2>/dev/null || true
+  rm -rf "$work"
+}
+trap cleanup EXIT
+for port in $A $B; do
+  GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$port GUSTLIMIT_LOG__LEVEL=warn \
+    target/release/gustlimit serve &
+  pids+=($!)
+done
+cat >"$work/nginx.conf" <<CONF
+worker_processes 1;
+pid $work/nginx.pid;
+error_log $work/error.log warn;
+events { worker_connections 64; }
+http {
+  access_log off;
+  client_body_temp_path $work/body;
+  proxy_temp_path $work/proxy;
+  fastcgi_temp_path $work/fastcgi;
+  uwsgi_temp_path $work/uwsgi;
+  scgi_temp_path $work/scgi;
+  upstream gustlimit { server 127.0.0.1:$A; server 127.0.0.1:$B; }
+  server {
+    listen 127.0.0.1:$LB;
+    location / {
+      proxy_pass http://gustlimit;
+      proxy_http_version 1.1;
+      proxy_set_header Connection "";
+      add_header X-Upstream \$upstream_addr always;
+    }
+  }
+}
+CONF
+"$NGINX" -p "$work" -c "$work/nginx.conf"
+for port in $A $B $LB; do
+  for _ in $(seq 100); do curl -fs "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break; sleep 0.1; done
+done
+python3 tests/scaling/live_sequence.py "http://127.0.0.1:$LB" "http://127.0.0.1:$A" "127.0.0.1:$A" "127.0.0.1:$B"
