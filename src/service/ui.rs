@@ -60,6 +60,8 @@ mod tests {
             "\"/speed-limits\"",
             "\"/sweep?format=svg\"",
             "\"/simulate?format=svg\"",
+            "\"/sites\"",
+            "\"/replay\"",
         ] {
             assert!(APP_JS.contains(path), "{path}");
         }

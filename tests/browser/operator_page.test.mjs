@@ -3,7 +3,8 @@
 // It loads the page from a running service (BASE_URL), changes the inputs with the keyboard,
 // waits for the limit and the charts, checks that the numbers shown are the API's own, that the
 // drawn accident-speed curve follows the API's numbers, that every request stayed on the
-// service's origin, that the page fits a phone screen, and saves a screenshot (SCREENSHOT).
+// service's origin, that a wind record replayed at a site shows the API's hours, that the page
+// fits a phone screen, and saves a screenshot (SCREENSHOT).
 // (playwright gives the browser a new, empty profile of its own.)
 import assert from "node:assert/strict";
 import { chromium } from "playwright-core";
@@ -129,6 +130,32 @@ try {
     assert.ok(history.includes(`${binding.binding_accident_type} at `), "the accident is marked on the time history");
     assert.equal(curveRequest.road.seed, binding.binding_crossings.deterministic ? undefined : binding.binding_example.road_seed);
   }
+
+  // The replay view: upload the Sand Point record for the example site; the hours shown are
+  // the API's, and the timeline is drawn.
+  const recordPath = new URL("../data/tmy3-703165-sand-point-ak-wind.csv", import.meta.url).pathname;
+  await page.selectOption("#site", "example-bridge");
+  await page.setInputFiles("#record", recordPath);
+  await page.click("#replay-run");
+  await page.waitForFunction(() => document.body.dataset.replays === "1", null, { timeout: 60_000 });
+  await page.waitForSelector("#timeline svg polyline", { state: "attached" });
+  const record = await (await import("node:fs/promises")).readFile(recordPath, "utf8");
+  const replayed = await (await fetch(BASE + "/sites/example-bridge/replay", {
+    method: "POST", headers: { "content-type": "text/csv" }, body: record,
+  })).json();
+  const cells = await page.$$eval("#hours tbody td", (tds) => tds.map((td) => ({
+    posting: td.parentElement.dataset.posting, klass: td.dataset.class, hours: Number(td.textContent),
+  })));
+  const label = (p) => p.status === "closed" ? "closed" : p.limit_kmh === null ? "open" : `${p.limit_kmh} km/h`;
+  let total = 0;
+  for (const c of cells) {
+    const want = replayed.hours.filter((h) => h.class === c.klass && label(h.posting) === c.posting)
+      .reduce((sum, h) => sum + h.hours_per_year, 0);
+    assert.equal(c.hours, Math.round(want), `${c.klass} at ${c.posting}`);
+    total += c.hours;
+  }
+  const classes = new Set(replayed.hours.map((h) => h.class)).size;
+  assert.equal(total, 8760 * classes, "every hour of every class is in the table");
 
   // Nothing left the service's origin, and the page raised no error.
   assert.ok(requests.length >= 6, requests.join("\n"));

@@ -1,5 +1,6 @@
 // The operator's page: every number and chart comes from this service's own endpoints
-// (/vehicles, /speed-limits, /sweep?format=svg, /simulate?format=svg); nothing else is loaded.
+// (/vehicles, /speed-limits, /sweep?format=svg, /simulate?format=svg, /sites and a site's
+// replay); nothing else is loaded.
 // On a rough road a limit rests on the accident probability per crossing (the share of gust
 // entry points with an accident); the table shows it at the speed that binds.
 "use strict";
@@ -155,6 +156,102 @@ async function assess(event) {
   }
 }
 
+// A posting as the hours table labels it.
+function postingText(p) {
+  if (p.status === "closed") return "closed";
+  if (p.limit_kmh === null) return "open";
+  return p.limit_kmh + " km/h";
+}
+
+async function postCsv(path, text) {
+  const response = await fetch(path, { method: "POST", headers: { "content-type": "text/csv" }, body: text });
+  const body = await response.text();
+  if (!response.ok) {
+    let detail = body;
+    try { const p = JSON.parse(body); detail = p.detail + (p.allowed ? " (allowed: " + p.allowed + ")" : ""); } catch (_) { /* not JSON */ }
+    throw new Error(path + ": " + detail);
+  }
+  return body;
+}
+
+// The hours table: one row per posting (least strict first), one column per class.
+function showHours(answer) {
+  const classes = [...new Set(answer.hours.map((h) => h.class))];
+  const postings = [];
+  for (const h of answer.hours) if (!postings.includes(postingText(h.posting))) postings.push(postingText(h.posting));
+  const order = (t) => t === "open" ? Infinity : t === "closed" ? -1 : parseFloat(t);
+  postings.sort((a, b) => order(b) - order(a));
+  const head = document.createElement("tr");
+  for (const text of ["Posting", ...classes.map((c) => c + " (h/year)")]) {
+    const th = document.createElement("th");
+    th.scope = "col";
+    th.textContent = text;
+    head.appendChild(th);
+  }
+  $("hours").querySelector("thead").replaceChildren(head);
+  const body = $("hours").querySelector("tbody");
+  body.replaceChildren();
+  for (const posting of postings) {
+    const tr = document.createElement("tr");
+    tr.dataset.posting = posting;
+    const th = document.createElement("th");
+    th.scope = "row";
+    th.textContent = posting;
+    tr.appendChild(th);
+    for (const c of classes) {
+      const hours = answer.hours.filter((h) => h.class === c && postingText(h.posting) === posting)
+        .reduce((sum, h) => sum + h.hours_per_year, 0);
+      const td = cell(tr, hours.toFixed(0));
+      td.dataset.class = c;
+    }
+    body.appendChild(tr);
+  }
+  $("hours-caption").textContent = answer.readings + " readings (" + answer.record_hours.toFixed(0) + " h, " +
+    answer.years.toFixed(2) + " years), " + answer.changes.length + " changes of posting; mean speeds × " +
+    answer.mean_to_gust_factor + " as gusts.";
+}
+
+async function replay(event) {
+  event.preventDefault();
+  const form = $("replay-inputs");
+  if (!form.reportValidity()) return;
+  const file = $("record").files[0];
+  const path = "/sites/" + encodeURIComponent($("site").value) + "/replay";
+  $("replay-status").textContent = "Replaying…";
+  $("replay-status").classList.remove("error");
+  $("replay-run").disabled = true;
+  try {
+    const text = await file.text();
+    const [json, svg] = await Promise.all([postCsv(path, text), postCsv(path + "?format=svg", text)]);
+    showHours(JSON.parse(json));
+    $("timeline").innerHTML = svg;
+    $("hours").dataset.site = $("site").value;
+    $("replay-status").textContent = "Done: " + file.name + " replayed at " + $("site").value + ".";
+    document.body.dataset.replays = String(Number(document.body.dataset.replays || 0) + 1);
+  } catch (e) {
+    $("replay-status").textContent = e.message;
+    $("replay-status").classList.add("error");
+  } finally {
+    $("replay-run").disabled = false;
+  }
+}
+
+async function startReplay() {
+  try {
+    const sites = JSON.parse(await (await fetch("/sites")).text());
+    for (const s of sites.sites) {
+      const o = document.createElement("option");
+      o.value = s.site.name;
+      o.textContent = s.site.name + (s.site.example ? " (example)" : "") + " — " + s.site.description;
+      $("site").appendChild(o);
+    }
+  } catch (e) {
+    $("replay-status").textContent = "Cannot load the sites: " + e.message;
+    return;
+  }
+  $("replay-inputs").addEventListener("submit", replay);
+}
+
 async function start() {
   try {
     const fleet = JSON.parse(await (await fetch("/vehicles")).text());
@@ -178,3 +275,4 @@ async function start() {
 }
 
 start();
+startReplay();
