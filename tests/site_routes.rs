@@ -177,3 +177,60 @@ async fn a_replay_answers_json_svg_and_csv() {
     let as_json = post_json(&s, REPLAY, &json!({"readings": readings}).to_string()).await;
     assert_eq!(as_json.json(), answer);
 }
+
+#[tokio::test]
+async fn a_weibull_climate_gives_the_hours_its_distribution_puts_in_each_band() {
+    // One sector straight across the deck (from 330°; the deck bears 60°), k = 2, c = 8 m/s:
+    // the lorry is closed from the first band the table closes it in straight across (the last
+    // sector) upward, 8,760 × exp(−(a/(G c))²) hours with `a` that band's bottom gust and G = 1.5;
+    // and every hour is somewhere.
+    let ctx = gustlimit::api::Context::default();
+    let sites = gustlimit::api::sites::Sites::embedded(&ctx).unwrap();
+    let table = sites.get("example-bridge").unwrap().table(&ctx).unwrap();
+    let across = table.classes[0].last().unwrap();
+    let first_closed = across
+        .iter()
+        .position(|p| p.status == gustlimit::model::advisory::LimitStatus::Closed)
+        .unwrap_or(across.len());
+    let a = if first_closed == 0 {
+        0.0
+    } else {
+        table.band_tops_ms[first_closed - 1]
+    };
+    let body = json!({"sectors": [{"direction_from_deg": 330, "share": 1, "weibull_k": 2, "weibull_c_ms": 8}]});
+    let reply = post_json(&state(), "/sites/example-bridge/climate", &body.to_string()).await;
+    assert!(reply.status.is_success(), "{}", reply.text());
+    let answer = reply.json();
+    assert_eq!(answer["hysteresis_applied"], false);
+    let hours = answer["hours"].as_array().unwrap();
+    let lorry: Vec<&Value> = hours.iter().filter(|h| h["class"] == "lorry").collect();
+    let total: f64 = lorry.iter().map(|h| h["hours_per_year"].as_f64().unwrap()).sum();
+    assert!((total - 8760.0).abs() < 1e-6, "{total}");
+    let closed = lorry.iter().find(|h| h["posting"]["status"] == "closed").unwrap()["hours_per_year"]
+        .as_f64()
+        .unwrap();
+    let expected = 8760.0 * (-(a / 1.5 / 8.0f64).powi(2)).exp();
+    assert!(
+        (closed - expected).abs() < 1e-9 * expected.max(1.0),
+        "{closed} vs {expected}"
+    );
+    // Shares are weights: two equal halves of the same sector give the same hours.
+    let halves = json!({"sectors": [
+        {"direction_from_deg": 330, "share": 0.3, "weibull_k": 2, "weibull_c_ms": 8},
+        {"direction_from_deg": 150, "share": 0.3, "weibull_k": 2, "weibull_c_ms": 8}
+    ]});
+    let reply = post_json(&state(), "/sites/example-bridge/climate", &halves.to_string()).await;
+    let closed_halves = reply.json()["hours"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|h| h["class"] == "lorry" && h["posting"]["status"] == "closed")
+        .unwrap()["hours_per_year"]
+        .as_f64()
+        .unwrap();
+    assert!((closed_halves - expected).abs() < 1e-9 * expected.max(1.0));
+    // A shape out of its range is refused naming it.
+    let bad = json!({"sectors": [{"direction_from_deg": 330, "share": 1, "weibull_k": 0.1, "weibull_c_ms": 8}]});
+    let reply = post_json(&state(), "/sites/example-bridge/climate", &bad.to_string()).await;
+    problem(&reply, 422, "invalid-field", "sectors[0].weibull_k");
+}

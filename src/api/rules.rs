@@ -201,10 +201,41 @@ rule!(
 rule!(
     DIRECTION_FROM_DEG,
     "readings[].direction_from_deg",
-    [("ReadingBlock", "direction_from_deg")],
+    [
+        ("ReadingBlock", "direction_from_deg"),
+        ("ClimateSector", "direction_from_deg")
+    ],
     0.0,
     fixed(360.0),
     "degrees from north"
+);
+// A site's wind climate (issue 14): per direction sector, its share of the hours and the Weibull
+// distribution of its hourly mean.
+rule!(
+    CLIMATE_SHARE,
+    "sectors[].share",
+    [("ClimateSector", "share")],
+    0.0,
+    fixed(1.0),
+    "",
+    [exclusive]
+);
+rule!(
+    WEIBULL_K,
+    "sectors[].weibull_k",
+    [("ClimateSector", "weibull_k")],
+    0.5,
+    fixed(10.0),
+    ""
+);
+rule!(
+    WEIBULL_C_MS,
+    "sectors[].weibull_c_ms",
+    [("ClimateSector", "weibull_c_ms")],
+    0.0,
+    fixed(50.0),
+    "m/s",
+    [exclusive]
 );
 // The most a gust reading of an advisory can be in any unit (80 m/s is 288 km/h); the reading
 // is checked against 80 m/s in its own unit where the unit is known.
@@ -613,6 +644,9 @@ pub const RULES: &[Rule] = &[
     GUST_SPEED_MS,
     READING_SPEED_MS,
     DIRECTION_FROM_DEG,
+    CLIMATE_SHARE,
+    WEIBULL_K,
+    WEIBULL_C_MS,
     VEHICLE_SPEED_KMH,
     GUST_READING,
     SUSPENSION_SCALE,
@@ -729,6 +763,14 @@ pub const REPLAY_READINGS: Count = Count {
     max: Some(Max::Limit(|l| l.max_readings_per_request as f64)),
 };
 
+/// The direction sectors of a wind climate.
+pub const CLIMATE_SECTORS: Count = Count {
+    field: "sectors",
+    at: &[("ClimateRequest", "sectors")],
+    min: 1,
+    max: Some(Max::Fixed(36.0)),
+};
+
 /// Every list rule, for the document.
 pub const COUNTS: &[Count] = &[
     TABLE_ROWS,
@@ -741,6 +783,7 @@ pub const COUNTS: &[Count] = &[
     VEHICLE_CLASSES,
     READINGS,
     REPLAY_READINGS,
+    CLIMATE_SECTORS,
 ];
 
 /// The schema object of `(schema, property)` in an OpenAPI document (`property` empty: the

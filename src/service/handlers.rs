@@ -639,3 +639,40 @@ pub async fn site_replay(
     };
     answer(&state, deadline, json, None, format, Some(renderers)).await
 }
+
+/// The expected hours per year at each posting per class from a wind climate: per direction
+/// sector, its share of the hours and the Weibull distribution of its hourly mean. No
+/// hysteresis (a statistical climate has no persistence): the stricter postings' hours are a
+/// lower bound.
+#[utoipa::path(
+    post,
+    path = "/sites/{name}/climate",
+    tag = "sites",
+    params(("name" = String, Path, description = "The site (`GET /sites`).")),
+    request_body(content = crate::api::sites::ClimateRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "Per class, the expected hours per year at each posting, least strict first, with the gust factor used.", body = crate::api::sites::ClimateResponse),
+        SiteErrors,
+        SolverErrors,
+    )
+)]
+pub async fn site_climate(
+    State(state): State<AppState>,
+    name: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let deadline = deadline_of(&state);
+    let site = site_of(&state, name)?;
+    let format = format_of(query, &headers, JSON_ONLY)?;
+    let body = body.map_err(body_error(&state))?;
+    let request: crate::api::sites::ClimateRequest = parse(&body)?;
+    let cost = site_cost(&site, request.sectors.len(), &state);
+    let ctx = state.ctx.clone();
+    let json = solve(&state, "site_climate", deadline, cost, move |_| {
+        crate::api::sites::climate(&site, &request, &ctx)
+    })
+    .await?;
+    answer::<crate::api::sites::ClimateResponse>(&state, deadline, json, None, format, None).await
+}

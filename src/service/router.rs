@@ -70,6 +70,7 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::list_sites))
         .routes(routes!(handlers::site_postings))
         .routes(routes!(handlers::site_replay))
+        .routes(routes!(handlers::site_climate))
         .routes(routes!(handlers::healthz))
         .routes(routes!(handlers::readyz))
         .routes(routes!(handlers::metrics))
@@ -112,7 +113,11 @@ pub fn openapi_for(ctx: &crate::api::Context, sites: &crate::api::sites::Sites) 
     }
     // A site route's `{name}` takes the service's sites.
     let names: Vec<&str> = sites.iter().map(|s| s.file.name.as_str()).collect();
-    for path in ["/sites/{name}/postings", "/sites/{name}/replay"] {
+    for path in [
+        "/sites/{name}/postings",
+        "/sites/{name}/replay",
+        "/sites/{name}/climate",
+    ] {
         let pointer = format!("/paths/{}/post/parameters", path.replace('/', "~1"));
         if let Some(list) = value.pointer_mut(&pointer).and_then(|p| p.as_array_mut()) {
             for p in list.iter_mut().filter(|p| p["name"] == "name") {

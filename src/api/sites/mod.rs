@@ -6,11 +6,13 @@
 //! edge of its direction sectors, computed once on first use and kept; [`postings`] and
 //! [`replay`] apply the rule of time to readings.
 
+mod climate;
 mod postings;
 mod readings;
 mod replay;
 mod table;
 
+pub use climate::{ClimateHours, ClimateRequest, ClimateResponse, ClimateSector, climate};
 pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, STATE_MAX_CHARS, STATE_PREFIX, postings};
 pub use readings::{ReadingBlock, WindRecord, parse_csv, parse_time};
 pub use replay::{
