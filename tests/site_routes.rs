@@ -234,3 +234,31 @@ async fn a_weibull_climate_gives_the_hours_its_distribution_puts_in_each_band() 
     let reply = post_json(&state(), "/sites/example-bridge/climate", &bad.to_string()).await;
     problem(&reply, 422, "invalid-field", "sectors[0].weibull_k");
 }
+
+/// The `http_requests_total` series of a service, without their counts.
+async fn request_series(s: &AppState) -> Vec<String> {
+    send(s, "GET", "/metrics", &[], "")
+        .await
+        .text()
+        .lines()
+        .filter(|l| l.starts_with("http_requests_total{"))
+        .map(|l| l.rsplit_once(' ').unwrap().0.to_string())
+        .collect()
+}
+
+#[tokio::test]
+async fn random_site_names_add_no_metric_series() {
+    let s = state();
+    let first = post_json(&s, "/sites/stranger-0/postings", r#"{"readings": []}"#).await;
+    assert_eq!(first.status.as_u16(), 404);
+    let before = request_series(&s).await;
+    for i in 1..=300 {
+        post_json(&s, &format!("/sites/stranger-{i}/postings"), r#"{"readings": []}"#).await;
+        post_json(&s, &format!("/sites/stranger-{i}/replay"), r#"{"readings": []}"#).await;
+    }
+    let after = request_series(&s).await;
+    // The replay route's first 404 adds its one series; the names add none.
+    assert!(after.len() <= before.len() + 2, "{before:?}\n{after:?}");
+    assert!(!after.iter().any(|l| l.contains("stranger")), "{after:?}");
+    assert!(after.iter().any(|l| l.contains("/sites/{name}/postings")), "{after:?}");
+}

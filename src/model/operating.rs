@@ -59,6 +59,142 @@ pub struct SiteTable {
     pub classes: Vec<Vec<Vec<Posting>>>,
 }
 
+/// The wind's angle to the deck as the advisory reads it (the direction it blows toward, from
+/// the deck's axis, degrees in [0, 360)): a wind from `from_deg` (meteorological) blows toward
+/// `from_deg + 180°`, and the deck's carriageway runs at `deck_bearing_deg`.
+pub fn deck_angle_deg(from_deg: f64, deck_bearing_deg: f64) -> f64 {
+    (from_deg + 180.0 - deck_bearing_deg).rem_euclid(360.0)
+}
+
+/// A site's table from the advisory at the sector edges `0, w, 2w, …, 90°`
+/// (`edges[e][class][band]`): each sector posts, band by band, the stricter of its two edges.
+pub fn table_from_edges(band_tops_ms: Vec<f64>, sector_deg: f64, edges: &[Vec<Vec<Posting>>]) -> SiteTable {
+    let stricter = |a: Posting, b: Posting| if b.is_stricter_than(&a) { b } else { a };
+    let classes = edges.first().map_or(0, Vec::len);
+    let sectors = edges.len().saturating_sub(1);
+    let classes = (0..classes)
+        .map(|c| {
+            (0..sectors)
+                .map(|s| {
+                    edges[s][c]
+                        .iter()
+                        .zip(&edges[s + 1][c])
+                        .map(|(a, b)| stricter(*a, *b))
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    SiteTable {
+        band_tops_ms,
+        sector_deg,
+        classes,
+    }
+}
+
+/// How long each reading of a record stands (s): until the next one; the last for the record's
+/// median spacing, which is returned too.
+pub fn durations_s(times_s: &[f64]) -> (Vec<f64>, f64) {
+    let mut gaps: Vec<f64> = times_s.windows(2).map(|w| w[1] - w[0]).collect();
+    let median = if gaps.is_empty() {
+        0.0
+    } else {
+        let mut sorted = gaps.clone();
+        sorted.sort_by(f64::total_cmp);
+        sorted[sorted.len() / 2]
+    };
+    gaps.push(median);
+    (gaps, median)
+}
+
+/// The rule for replaying a record of spacing `median_spacing_s`: its own spacing is not a
+/// stale feed (an hourly record is not stale between its hours), so a gap is stale only when
+/// longer than the site's `stale_after_s` and than 1.5 × the spacing.
+pub fn for_a_record(rule: Hysteresis, median_spacing_s: f64) -> Hysteresis {
+    Hysteresis {
+        stale_after_s: rule.stale_after_s.max(1.5 * median_spacing_s),
+        ..rule
+    }
+}
+
+/// One direction sector of a wind climate: its centre (degrees from north, where the wind blows
+/// from), its share of the hours (a weight), and the Weibull shape `k` and scale `c` (m/s) of its
+/// hourly mean, `P(U > u) = exp(−(u/c)^k)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WeibullSector {
+    pub direction_from_deg: f64,
+    pub share: f64,
+    pub k: f64,
+    pub c_ms: f64,
+}
+
+/// The expected hours per year at each posting of each class (least strict first) for a climate
+/// of equal sectors: a sector's hours in gust band `(a, b]` are
+/// `8,760 × share × (exp(−(a/(G c))^k) − exp(−(b/(G c))^k))` with `G` the mean-to-gust factor, at
+/// the stricter posting of the sector's two edges and centre. No hysteresis: a statistical
+/// climate has no persistence, so the stricter postings' hours are a lower bound.
+pub fn climate_hours(
+    table: &SiteTable,
+    deck_bearing_deg: f64,
+    gust_factor: f64,
+    sectors: &[WeibullSector],
+) -> Vec<Vec<(Posting, f64)>> {
+    let exceed = |u: f64, s: &WeibullSector| {
+        if u.is_infinite() {
+            0.0
+        } else {
+            (-(u / s.c_ms).powf(s.k)).exp()
+        }
+    };
+    let total: f64 = sectors.iter().map(|s| s.share).sum();
+    let width = 360.0 / sectors.len().max(1) as f64;
+    let stricter = |a: Posting, b: Posting| if b.is_stricter_than(&a) { b } else { a };
+    let mut hours: Vec<Vec<(Posting, f64)>> = vec![Vec::new(); table.classes.len()];
+    for s in sectors {
+        let share = if total > 0.0 { s.share / total } else { 0.0 };
+        let directions = [
+            s.direction_from_deg - width / 2.0,
+            s.direction_from_deg,
+            s.direction_from_deg + width / 2.0,
+        ];
+        let mut lower = 0.0;
+        for band in 0..=table.band_tops_ms.len() {
+            let upper = table.band_tops_ms.get(band).copied().unwrap_or(f64::INFINITY);
+            let h = 8760.0 * share * (exceed(lower / gust_factor, s) - exceed(upper / gust_factor, s));
+            lower = upper;
+            for (c, list) in hours.iter_mut().enumerate() {
+                let posting = directions
+                    .iter()
+                    .map(|d| {
+                        table.classes[c][table.sector(deck_angle_deg(*d, deck_bearing_deg))]
+                            .get(band)
+                            .copied()
+                            .unwrap_or(CLOSED)
+                    })
+                    .reduce(stricter)
+                    .unwrap_or(CLOSED);
+                add_hours(list, posting, h);
+            }
+        }
+    }
+    hours
+}
+
+/// Adds `hours` at `posting` to a list kept least strict first.
+pub fn add_hours(list: &mut Vec<(Posting, f64)>, posting: Posting, hours: f64) {
+    match list.iter_mut().find(|(p, _)| p.strictness() == posting.strictness()) {
+        Some((_, h)) => *h += hours,
+        None => {
+            list.push((posting, hours));
+            list.sort_by(|a, b| {
+                b.0.strictness()
+                    .partial_cmp(&a.0.strictness())
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
+        }
+    }
+}
+
 /// The posting for a gust above the ladder's top: the road is closed to the class.
 pub const CLOSED: Posting = Posting {
     status: LimitStatus::Closed,
@@ -403,6 +539,42 @@ mod tests {
         // 2260 − 2200 < 1200: still 40.
         assert_eq!(a.changes.len(), 1);
         assert_eq!(in_force(&t, &a.state, 0), limit(40.0));
+    }
+
+    #[test]
+    fn a_record_s_readings_stand_until_the_next_and_its_spacing_is_not_stale() {
+        let (d, median) = durations_s(&[0.0, 3600.0, 7200.0, 18000.0]);
+        assert_eq!(median, 3600.0);
+        assert_eq!(d, vec![3600.0, 3600.0, 10800.0, 3600.0]);
+        assert_eq!(for_a_record(RULE, 3600.0).stale_after_s, 5400.0);
+        assert_eq!(for_a_record(RULE, 60.0).stale_after_s, RULE.stale_after_s);
+        assert_eq!(deck_angle_deg(330.0, 60.0), 90.0);
+        assert_eq!(deck_angle_deg(150.0, 60.0), 270.0);
+    }
+
+    #[test]
+    fn a_weibull_climate_puts_its_closed_form_hours_in_each_band() {
+        // One sector, k = 1 (exponential), c = 10 m/s, G = 1: P(U in (a, b]) = e^(−a/10) − e^(−b/10).
+        let t = table();
+        let sector = WeibullSector {
+            direction_from_deg: 330.0,
+            share: 3.0,
+            k: 1.0,
+            c_ms: 10.0,
+        };
+        let hours = climate_hours(&t, 60.0, 1.0, &[sector]);
+        let e = |u: f64| (-u / 10.0f64).exp();
+        let expected = [
+            (OPEN, 8760.0 * (1.0 - e(10.0))),
+            (limit(60.0), 8760.0 * (e(10.0) - e(15.0))),
+            (limit(40.0), 8760.0 * (e(15.0) - e(20.0))),
+            (CLOSED, 8760.0 * e(20.0)),
+        ];
+        assert_eq!(hours[0].len(), 4);
+        for ((p, h), (q, g)) in hours[0].iter().zip(expected) {
+            assert_eq!(*p, q);
+            assert!((h - g).abs() < 1e-9, "{p:?}: {h} vs {g}");
+        }
     }
 
     #[test]

@@ -23,10 +23,6 @@ def schema_valid_refused_only_as_documented(ctx, response, case):
     if meta is None or not meta.generation.mode.is_positive or response.status_code not in ALLOWED:
         return None
     allowed = ALLOWED[response.status_code]
-    # A CSV record is a string to the schema; its rows are the service's to check (a replay's
-    # `text/csv` body: its header and each row's cells), so any refusal of one names the row.
-    if getattr(case, "media_type", None) == "text/csv":
-        return None
     try:
         kind = json.loads(response.content).get("type")
     except (ValueError, AttributeError):

@@ -15,7 +15,7 @@ use utoipa::ToSchema;
 
 use super::SiteFile;
 use crate::api::{FieldError, rules};
-use crate::model::operating::Reading;
+use crate::model::operating::{Reading, deck_angle_deg};
 
 /// One reading as a client sends it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -123,12 +123,6 @@ pub fn parse_time(s: &str) -> Option<(f64, u8)> {
     Some(((local - offset_s) as f64 + fraction, mo as u8))
 }
 
-/// The wind's angle to the deck, as the advisory reads it (the direction it blows toward,
-/// from the deck's axis): a wind from `from_deg` blows toward `from_deg + 180`.
-fn deck_angle_deg(site: &SiteFile, from_deg: f64) -> f64 {
-    (from_deg + 180.0 - site.deck_bearing_deg).rem_euclid(360.0)
-}
-
 impl WindRecord {
     /// Reduces readings for `site`, refusing the first bad one by its field.
     pub fn from_blocks(site: &SiteFile, blocks: &[ReadingBlock], field: &str) -> Result<Self, FieldError> {
@@ -160,7 +154,7 @@ impl WindRecord {
             record.readings.push(Reading {
                 time_s,
                 gust_ms,
-                deck_angle_deg: deck_angle_deg(site, d),
+                deck_angle_deg: deck_angle_deg(d, site.deck_bearing_deg),
             });
             record.months.push(month);
             record.times.push(b.time.clone());

@@ -2,8 +2,9 @@
 //! posting per class, and the hours spent at each posting, in all and per month.
 //!
 //! Each reading's posting (after it is taken in) stands until the next reading; the last stands
-//! for the record's median spacing. A gap is stale only when longer than the site's
-//! `stale_after_s` and than 1.5 × that spacing (an hourly record is not stale between its hours). Hours per year divide by the record's length in years
+//! for the record's median spacing (`model::operating::durations_s`). A gap is stale only when
+//! longer than the site's `stale_after_s` and than 1.5 × that spacing
+//! (`model::operating::for_a_record`: an hourly record is not stale between its hours). Hours per year divide by the record's length in years
 //! (its hours / 8,760). What the figure leaves out: the traffic (an hour at a posting costs as
 //! much at 3 a.m. as at rush hour), gusts between readings of an hourly record (its mean is
 //! made a gust by one factor), and any change of the wind climate from the record's years.
@@ -14,7 +15,9 @@ use utoipa::ToSchema;
 use super::{ReadingBlock, Site, WindRecord, parse_csv};
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
-use crate::model::operating::{Change, Hysteresis, OperatingError, State, advance_with};
+use crate::model::operating::{
+    Change, OperatingError, State, add_hours as add, advance_with, durations_s, for_a_record,
+};
 
 /// A record to replay, as JSON (the service also takes the text of a CSV file as `text/csv`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -157,21 +160,6 @@ fn trace(readings: &[crate::model::operating::Reading]) -> Vec<TracePoint> {
         .collect()
 }
 
-/// Adds `hours` at `posting` to a list kept least strict first.
-fn add(list: &mut Vec<(Posting, f64)>, posting: Posting, hours: f64) {
-    match list.iter_mut().find(|(p, _)| p.strictness() == posting.strictness()) {
-        Some((_, h)) => *h += hours,
-        None => {
-            list.push((posting, hours));
-            list.sort_by(|a, b| {
-                b.0.strictness()
-                    .partial_cmp(&a.0.strictness())
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            });
-        }
-    }
-}
-
 /// The replay.
 pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayResponse, ApiError> {
     let max = ctx.limits.max_readings_per_request;
@@ -191,22 +179,9 @@ pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayRespo
     let rule = site.file.hysteresis;
     let classes = site.file.vehicle_classes.len();
     let r = &record.readings;
-    let mut gaps: Vec<f64> = r.windows(2).map(|w| w[1].time_s - w[0].time_s).collect();
-    let last_spacing_s = if gaps.is_empty() {
-        0.0
-    } else {
-        let mut sorted = gaps.clone();
-        sorted.sort_by(f64::total_cmp);
-        sorted[sorted.len() / 2]
-    };
-    gaps.push(last_spacing_s);
-    // A record's own spacing is not a stale feed: an hourly record is not stale between its
-    // hours. In a replay a gap is stale when longer than the site's `stale_after_s` and longer
-    // than 1.5 × the record's median spacing.
-    let rule = Hysteresis {
-        stale_after_s: rule.stale_after_s.max(1.5 * last_spacing_s),
-        ..rule
-    };
+    let times: Vec<f64> = r.iter().map(|x| x.time_s).collect();
+    let (gaps, spacing_s) = durations_s(&times);
+    let rule = for_a_record(rule, spacing_s);
     let steps: Vec<Vec<Posting>> = (0..classes).map(|c| table.steps(c)).collect();
     let mut hours = vec![Vec::new(); classes];
     let mut monthly = vec![vec![Vec::new(); 12]; classes];

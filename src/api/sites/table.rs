@@ -7,7 +7,7 @@ use crate::api::decision::{SpeedLimitsPlan, plan_speed_limits, run_speed_limits}
 use crate::api::request::SpeedLimitsRequest;
 use crate::api::{ApiError, Context};
 use crate::model::advisory::Posting;
-use crate::model::operating::SiteTable;
+use crate::model::operating::{SiteTable, table_from_edges};
 use crate::model::simulate::Cancel;
 
 /// The advisory's plan for the site with the wind at `angle_deg` to the deck.
@@ -48,23 +48,9 @@ pub(super) fn compute(site: &SiteFile, ctx: &Context) -> Result<SiteTable, ApiEr
         }
         edges.push(by_class);
     }
-    let stricter = |a: Posting, b: Posting| if b.is_stricter_than(&a) { b } else { a };
-    let classes = (0..site.vehicle_classes.len())
-        .map(|c| {
-            (0..sectors)
-                .map(|s| {
-                    edges[s][c]
-                        .iter()
-                        .zip(&edges[s + 1][c])
-                        .map(|(a, b)| stricter(*a, *b))
-                        .collect()
-                })
-                .collect()
-        })
-        .collect();
-    Ok(SiteTable {
-        band_tops_ms: site.gust_ladder_ms.clone(),
-        sector_deg: site.direction_sector_deg,
-        classes,
-    })
+    Ok(table_from_edges(
+        site.gust_ladder_ms.clone(),
+        site.direction_sector_deg,
+        &edges,
+    ))
 }
