@@ -525,10 +525,7 @@ enum SiteErrors {
 }
 
 /// The site a path names, or 404.
-fn site_of(
-    state: &AppState,
-    name: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
-) -> Result<std::sync::Arc<crate::api::sites::Site>, AppError> {
+fn site_of(state: &AppState, name: SiteName) -> Result<std::sync::Arc<crate::api::sites::Site>, AppError> {
     let name = name.map(|p| p.0).unwrap_or_default();
     state.sites.get(&name).cloned().ok_or_else(|| AppError::NoSuchSite {
         name: name.chars().take(64).collect(),
@@ -553,6 +550,45 @@ fn site_cost(site: &crate::api::sites::Site, readings: usize, state: &AppState) 
     readings as f64 * classes + table
 }
 
+/// A site route's `{name}` as it arrived.
+type SiteName = Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>;
+
+/// What a site route does with a request: how it reads the body, how many readings (or sectors)
+/// it holds for the cost, the operation it runs, and the formats it answers in.
+struct SiteRoute<R, A> {
+    operation: &'static str,
+    formats: &'static [OutputFormat],
+    renderers: Option<Renderers<A>>,
+    read: fn(&Bytes, &HeaderMap) -> Result<R, ApiError>,
+    readings: fn(&R) -> usize,
+    run: fn(&crate::api::sites::Site, &R, &crate::api::Context) -> Result<A, ApiError>,
+}
+
+/// site → negotiate → read → pool → run → answer, for every site route.
+async fn serve_site<R, A>(
+    state: &AppState,
+    name: SiteName,
+    incoming: Incoming,
+    route: SiteRoute<R, A>,
+) -> Result<Response, AppError>
+where
+    R: Send + 'static,
+    A: Serialize + serde::de::DeserializeOwned + Send + 'static,
+{
+    let deadline = deadline_of(state);
+    let site = site_of(state, name)?;
+    let format = format_of(incoming.query, &incoming.headers, route.formats)?;
+    let body = incoming.body.map_err(body_error(state))?;
+    let request = (route.read)(&body, &incoming.headers)?;
+    let cost = site_cost(&site, (route.readings)(&request), state);
+    let (ctx, run) = (state.ctx.clone(), route.run);
+    let json = solve(state, route.operation, deadline, cost, move |_| {
+        run(&site, &request, &ctx)
+    })
+    .await?;
+    answer(state, deadline, json, None, format, route.renderers).await
+}
+
 /// The postings in force after new readings: the live call of a bridge's control room. Stateless:
 /// pass back the `state` of the last answer with the readings since.
 #[utoipa::path(
@@ -569,23 +605,20 @@ fn site_cost(site: &crate::api::sites::Site, readings: usize, state: &AppState) 
 )]
 pub async fn site_postings(
     State(state): State<AppState>,
-    name: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
+    name: SiteName,
     query: Result<Query<FormatQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let deadline = deadline_of(&state);
-    let site = site_of(&state, name)?;
-    let format = format_of(query, &headers, JSON_ONLY)?;
-    let body = body.map_err(body_error(&state))?;
-    let request: crate::api::sites::PostingsRequest = parse(&body)?;
-    let cost = site_cost(&site, request.readings.len(), &state);
-    let ctx = state.ctx.clone();
-    let json = solve(&state, "site_postings", deadline, cost, move |_| {
-        crate::api::sites::postings(&site, &request, &ctx)
-    })
-    .await?;
-    answer::<crate::api::sites::PostingsResponse>(&state, deadline, json, None, format, None).await
+    let route = SiteRoute {
+        operation: "site_postings",
+        formats: JSON_ONLY,
+        renderers: None,
+        read: |body, _| parse(body),
+        readings: |r: &crate::api::sites::PostingsRequest| r.readings.len(),
+        run: crate::api::sites::postings,
+    };
+    serve_site(&state, name, Incoming { query, headers, body }, route).await
 }
 
 /// A wind record replayed for a site: every change of posting per class, the hours at each
@@ -612,38 +645,34 @@ pub async fn site_postings(
 )]
 pub async fn site_replay(
     State(state): State<AppState>,
-    name: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
+    name: SiteName,
     query: Result<Query<FormatQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
     use crate::api::sites::Record;
-    let deadline = deadline_of(&state);
-    let site = site_of(&state, name)?;
-    let format = format_of(query, &headers, ALL_FORMATS)?;
-    let body = body.map_err(body_error(&state))?;
-    let record = if super::router::declares_csv(&headers) {
-        Record::Csv(String::from_utf8_lossy(&body).into_owned())
-    } else {
-        let request: crate::api::sites::ReplayRequest = parse(&body)?;
-        Record::Readings(request.readings)
+    let route = SiteRoute {
+        operation: "site_replay",
+        formats: ALL_FORMATS,
+        renderers: Some(Renderers {
+            svg: crate::api::render::replay_svg,
+            csv: crate::api::render::replay_csv,
+        }),
+        read: |body, headers| {
+            Ok(if super::router::declares_csv(headers) {
+                Record::Csv(String::from_utf8_lossy(body).into_owned())
+            } else {
+                Record::Readings(parse::<crate::api::sites::ReplayRequest>(body)?.readings)
+            })
+        },
+        // A CSV row is at least `t,g,d\n`: its lines bound its readings.
+        readings: |record| match record {
+            Record::Readings(r) => r.len(),
+            Record::Csv(text) => text.lines().count(),
+        },
+        run: crate::api::sites::replay,
     };
-    let readings = match &record {
-        Record::Readings(r) => r.len(),
-        // A CSV row is at least `t,g,d\n`: its bytes bound its readings.
-        Record::Csv(text) => text.lines().count(),
-    };
-    let cost = site_cost(&site, readings, &state);
-    let ctx = state.ctx.clone();
-    let json = solve(&state, "site_replay", deadline, cost, move |_| {
-        crate::api::sites::replay(&site, &record, &ctx)
-    })
-    .await?;
-    let renderers = Renderers {
-        svg: crate::api::render::replay_svg,
-        csv: crate::api::render::replay_csv,
-    };
-    answer(&state, deadline, json, None, format, Some(renderers)).await
+    serve_site(&state, name, Incoming { query, headers, body }, route).await
 }
 
 /// The expected hours per year at each posting per class from a wind climate: per direction
@@ -664,21 +693,18 @@ pub async fn site_replay(
 )]
 pub async fn site_climate(
     State(state): State<AppState>,
-    name: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
+    name: SiteName,
     query: Result<Query<FormatQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let deadline = deadline_of(&state);
-    let site = site_of(&state, name)?;
-    let format = format_of(query, &headers, JSON_ONLY)?;
-    let body = body.map_err(body_error(&state))?;
-    let request: crate::api::sites::ClimateRequest = parse(&body)?;
-    let cost = site_cost(&site, request.sectors.len(), &state);
-    let ctx = state.ctx.clone();
-    let json = solve(&state, "site_climate", deadline, cost, move |_| {
-        crate::api::sites::climate(&site, &request, &ctx)
-    })
-    .await?;
-    answer::<crate::api::sites::ClimateResponse>(&state, deadline, json, None, format, None).await
+    let route = SiteRoute {
+        operation: "site_climate",
+        formats: JSON_ONLY,
+        renderers: None,
+        read: |body, _| parse(body),
+        readings: |r: &crate::api::sites::ClimateRequest| r.sectors.len(),
+        run: crate::api::sites::climate,
+    };
+    serve_site(&state, name, Incoming { query, headers, body }, route).await
 }

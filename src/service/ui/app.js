@@ -18,6 +18,12 @@ async function post(path, body, signal) {
     body: JSON.stringify(body),
     signal,
   });
+  return answerText(path, response);
+}
+
+// The body of an answer, or an error naming the problem the service gave (its detail and the
+// allowed range).
+async function answerText(path, response) {
   const text = await response.text();
   if (!response.ok) {
     let detail = text;
@@ -165,13 +171,7 @@ function postingText(p) {
 
 async function postCsv(path, text) {
   const response = await fetch(path, { method: "POST", headers: { "content-type": "text/csv" }, body: text });
-  const body = await response.text();
-  if (!response.ok) {
-    let detail = body;
-    try { const p = JSON.parse(body); detail = p.detail + (p.allowed ? " (allowed: " + p.allowed + ")" : ""); } catch (_) { /* not JSON */ }
-    throw new Error(path + ": " + detail);
-  }
-  return body;
+  return answerText(path, response);
 }
 
 // The hours table: one row per posting (least strict first), one column per class.
