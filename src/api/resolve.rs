@@ -365,7 +365,7 @@ pub fn aero(block: &AeroBlock, limits: &Limits) -> Result<AeroSetup, FieldError>
             // Always holds for rows the schema allows (two or more, finite); kept as the
             // model's own check of the table it is given.
             t.validate()
-                .map_err(|m| FieldError::new("aero.coefficients", m, None))?;
+                .map_err(|m| FieldError::new("aero.coefficients", m.to_string(), None))?;
             Some(t)
         }
         None => None,

@@ -76,14 +76,33 @@ pub struct CoefficientTable {
     pub yaw: Vec<f64>,
 }
 
+/// Why a coefficient table was refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum TableError {
+    #[error("needs at least two yaw angles, has {got}")]
+    TooFewAngles { got: usize },
+    #[error("column {column} has {got} values for {angles} yaw angles")]
+    ColumnLength {
+        column: &'static str,
+        got: usize,
+        angles: usize,
+    },
+    #[error("column {column} has a value that is not finite")]
+    NotFinite { column: &'static str },
+    #[error("yaw angles must be finite and within [0, 180] degrees")]
+    AngleOutOfRange,
+    #[error("yaw angles must be strictly increasing")]
+    NotIncreasing,
+}
+
 impl CoefficientTable {
     /// Checks the table's shape: at least two rows, equal lengths, increasing finite angles.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), TableError> {
         let n = self.yaw_angle_deg.len();
         if n < 2 {
-            return Err("needs at least two yaw angles".into());
+            return Err(TableError::TooFewAngles { got: n });
         }
-        for (name, col) in [
+        for (column, col) in [
             ("side", &self.side),
             ("lift", &self.lift),
             ("roll", &self.roll),
@@ -91,10 +110,14 @@ impl CoefficientTable {
             ("yaw", &self.yaw),
         ] {
             if col.len() != n {
-                return Err(format!("column {name} has {} values for {n} yaw angles", col.len()));
+                return Err(TableError::ColumnLength {
+                    column,
+                    got: col.len(),
+                    angles: n,
+                });
             }
             if col.iter().any(|v| !v.is_finite()) {
-                return Err(format!("column {name} has a value that is not finite"));
+                return Err(TableError::NotFinite { column });
             }
         }
         if self
@@ -102,10 +125,10 @@ impl CoefficientTable {
             .iter()
             .any(|a| !a.is_finite() || !(0.0..=180.0).contains(a))
         {
-            return Err("yaw angles must be finite and within [0, 180] degrees".into());
+            return Err(TableError::AngleOutOfRange);
         }
         if self.yaw_angle_deg.windows(2).any(|w| w[1] <= w[0]) {
-            return Err("yaw angles must be strictly increasing".into());
+            return Err(TableError::NotIncreasing);
         }
         Ok(())
     }

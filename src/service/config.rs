@@ -9,7 +9,7 @@ use figment::providers::{Env, Format, Toml};
 use serde::{Deserialize, Serialize};
 
 use crate::api::Limits;
-use crate::api::fleet::Fleet;
+use crate::api::fleet::{Fleet, FleetError};
 use crate::api::sites::Sites;
 
 /// The default configuration file, embedded so the binary runs without it.
@@ -128,6 +128,38 @@ pub enum LogFormat {
     Json,
 }
 
+/// Why a configuration was refused, naming the key (or the file) at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// `--config FILE` names no file.
+    #[error("configuration file {} does not exist", .0.display())]
+    MissingFile(std::path::PathBuf),
+    /// A value does not parse, or a key is unknown (figment's message names it).
+    #[error(transparent)]
+    Parse(#[from] Box<figment::Error>),
+    /// A value parses but is out of what makes sense.
+    #[error("{key} = {value}: {allowed}")]
+    Invalid {
+        key: &'static str,
+        value: String,
+        allowed: &'static str,
+    },
+    /// A fleet file (`fleet.dir`) is refused.
+    #[error("fleet: {0}")]
+    Fleet(#[from] FleetError),
+    /// A site file (`sites.dir`) is refused.
+    #[error("sites: {0}")]
+    Sites(#[from] crate::api::sites::SiteError),
+}
+
+fn invalid(key: &'static str, value: impl std::fmt::Display, allowed: &'static str) -> ConfigError {
+    ConfigError::Invalid {
+        key,
+        value: value.to_string(),
+        allowed,
+    }
+}
+
 impl Default for Config {
     fn default() -> Self {
         Self::from_figment(Figment::from(Toml::string(DEFAULT_TOML)))
@@ -137,22 +169,22 @@ impl Default for Config {
 
 impl Config {
     /// Defaults, then `file` if given, then the environment.
-    pub fn load(file: Option<&Path>) -> Result<Self, String> {
+    pub fn load(file: Option<&Path>) -> Result<Self, ConfigError> {
         let mut figment = Figment::from(Toml::string(DEFAULT_TOML));
         if let Some(path) = file {
             if !path.exists() {
-                return Err(format!("configuration file {} does not exist", path.display()));
+                return Err(ConfigError::MissingFile(path.to_path_buf()));
             }
             figment = figment.merge(Toml::file(path));
         }
         Self::from_figment(figment.merge(Env::prefixed("GUSTLIMIT_").split("__")))
     }
 
-    fn from_figment(figment: Figment) -> Result<Self, String> {
-        let mut config: Config = figment.extract().map_err(|e| e.to_string())?;
+    fn from_figment(figment: Figment) -> Result<Self, ConfigError> {
+        let mut config: Config = figment.extract().map_err(Box::new)?;
         config.validate()?;
         if !config.fleet.dir.is_empty() {
-            let fleet = Fleet::load_dir(Path::new(&config.fleet.dir)).map_err(|e| format!("fleet: {e}"))?;
+            let fleet = Fleet::load_dir(Path::new(&config.fleet.dir))?;
             config.vehicles = Arc::new(fleet);
         }
         let ctx = crate::api::Context {
@@ -164,12 +196,12 @@ impl Config {
         } else {
             Sites::load_dir(Path::new(&config.sites.dir), &ctx)
         };
-        config.site_list = Arc::new(sites.map_err(|e| format!("sites: {e}"))?);
+        config.site_list = Arc::new(sites?);
         Ok(config)
     }
 
     /// Checks values that parse but make no sense.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let s = &self.server;
         for (name, v) in [
             ("server.request_timeout_s", s.request_timeout_s),
@@ -184,7 +216,7 @@ impl Config {
             ("solver.large_steps_in_flight", self.solver.large_steps_in_flight),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{name} = {v} must be a finite number of seconds, 0 or more"));
+                return Err(invalid(name, v, "a finite number, 0 or more"));
             }
         }
         for (name, v) in [
@@ -195,16 +227,21 @@ impl Config {
             ("server.write_timeout_s", s.write_timeout_s),
         ] {
             if v == 0.0 {
-                return Err(format!("{name} must be above 0"));
+                return Err(invalid(name, v, "above 0"));
             }
         }
-        if s.max_connections == 0 || s.max_answer_bytes_in_flight < 1024 {
-            return Err(
-                "server.max_connections must be above 0 and server.max_answer_bytes_in_flight at least 1024".into(),
-            );
+        if s.max_connections == 0 {
+            return Err(invalid("server.max_connections", s.max_connections, "above 0"));
+        }
+        if s.max_answer_bytes_in_flight < 1024 {
+            return Err(invalid(
+                "server.max_answer_bytes_in_flight",
+                s.max_answer_bytes_in_flight,
+                "at least 1024",
+            ));
         }
         if s.body_limit_bytes < 64 {
-            return Err("server.body_limit_bytes must be at least 64".into());
+            return Err(invalid("server.body_limit_bytes", s.body_limit_bytes, "at least 64"));
         }
         for origin in &s.cors_allowed_origins {
             let scheme_ok = origin.starts_with("https://") || origin.starts_with("http://");
@@ -214,13 +251,18 @@ impl Config {
                     .nth(1)
                     .is_some_and(|h| !h.is_empty() && !h.contains('/'));
             if !(scheme_ok && bare && axum::http::HeaderValue::from_str(origin).is_ok()) {
-                return Err(format!(
-                    "server.cors_allowed_origins: {origin:?} is not an origin (scheme://host[:port], no path, no wildcard)"
+                return Err(invalid(
+                    "server.cors_allowed_origins",
+                    format!("{origin:?}"),
+                    "origins: scheme://host[:port], no path, no wildcard",
                 ));
             }
         }
-        if self.cache.max_entries == 0 || self.cache.max_bytes == 0 {
-            return Err("cache.max_entries and cache.max_bytes must be above 0".into());
+        if self.cache.max_entries == 0 {
+            return Err(invalid("cache.max_entries", 0, "above 0"));
+        }
+        if self.cache.max_bytes == 0 {
+            return Err(invalid("cache.max_bytes", 0, "above 0"));
         }
         Ok(())
     }
@@ -300,7 +342,7 @@ mod tests {
         figment::Jail::expect_with(|jail| {
             jail.set_env("GUSTLIMIT_LOG__FORMAT", "xml");
             // The key is named (as the environment spells it) and the allowed values.
-            let e = Config::load(None).unwrap_err().to_lowercase();
+            let e = Config::load(None).unwrap_err().to_string().to_lowercase();
             assert!(
                 e.contains("log.format") && e.contains("text") && e.contains("json"),
                 "{e}"
@@ -312,7 +354,7 @@ mod tests {
         });
         figment::Jail::expect_with(|jail| {
             jail.set_env("GUSTLIMIT_FLEET__DIR", "no/such/folder");
-            assert!(Config::load(None).unwrap_err().contains("no/such/folder"));
+            assert!(Config::load(None).unwrap_err().to_string().contains("no/such/folder"));
             // The jail runs in a folder of its own: the shipped fleet by its full path.
             jail.set_env(
                 "GUSTLIMIT_FLEET__DIR",
