@@ -75,6 +75,7 @@ fn bench(c: &mut Criterion) {
         &PostingsRequest {
             state: None,
             readings: vec![reading(0, 12.0)],
+            as_of: None,
         },
         &ctx,
     )
@@ -82,6 +83,7 @@ fn bench(c: &mut Criterion) {
     let request = PostingsRequest {
         state: Some(first.state),
         readings: (1..=10).map(|i| reading(i, 8.0 + i as f64)).collect(),
+        as_of: None,
     };
     group.bench_function("p_live_call_10_readings_warm", |b| {
         b.iter(|| black_box(postings(site, &request, &ctx).unwrap()))

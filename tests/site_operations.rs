@@ -164,6 +164,7 @@ fn a_synthetic_storm_follows_the_timeline_written_out() {
         &PostingsRequest {
             state: None,
             readings: storm(&gusts),
+            as_of: None,
         },
         &ctx,
     )
@@ -206,6 +207,7 @@ fn a_storm_that_only_rises_only_tightens_and_live_calls_equal_the_replay() {
             &PostingsRequest {
                 state: state.take(),
                 readings: vec![r.clone()],
+                as_of: None,
             },
             &ctx,
         )
@@ -225,6 +227,7 @@ fn a_stale_feed_holds_and_an_old_reading_is_refused() {
         &PostingsRequest {
             state: None,
             readings: vec![reading("2026-01-10T10:00:00Z", 27.0)],
+            as_of: None,
         },
         &ctx,
     )
@@ -236,6 +239,7 @@ fn a_stale_feed_holds_and_an_old_reading_is_refused() {
         &PostingsRequest {
             state: Some(first.state.clone()),
             readings: vec![reading("2026-01-10T12:00:00Z", 3.0)],
+            as_of: None,
         },
         &ctx,
     )
@@ -248,6 +252,7 @@ fn a_stale_feed_holds_and_an_old_reading_is_refused() {
         &PostingsRequest {
             state: Some(later.state),
             readings: vec![reading("2026-01-10T11:00:00Z", 3.0)],
+            as_of: None,
         },
         &ctx,
     )

@@ -262,3 +262,26 @@ async fn random_site_names_add_no_metric_series() {
     assert!(!after.iter().any(|l| l.contains("stranger")), "{after:?}");
     assert!(after.iter().any(|l| l.contains("/sites/{name}/postings")), "{after:?}");
 }
+
+#[tokio::test]
+async fn a_feed_gone_quiet_says_stale_and_holds() {
+    let s = state();
+    let first = post_json(
+        &s,
+        POSTINGS,
+        &json!({"readings": [reading("2026-01-10T10:00:00Z", 27.0)]}).to_string(),
+    )
+    .await;
+    let token = first.json()["state"].as_str().unwrap().to_string();
+    let call = |as_of: &str| json!({"state": token, "readings": [], "as_of": as_of}).to_string();
+    // 10 minutes without a reading: within the 15-minute stale time.
+    let fresh = post_json(&s, POSTINGS, &call("2026-01-10T10:10:00Z")).await;
+    assert_eq!(fresh.json()["stale"], false);
+    // 20 minutes: stale, and the posting in force is held.
+    let quiet = post_json(&s, POSTINGS, &call("2026-01-10T10:20:00Z")).await;
+    assert_eq!(quiet.json()["stale"], true);
+    assert_eq!(quiet.json()["postings"], first.json()["postings"]);
+    // A call time before the last reading conflicts with the state.
+    let before = post_json(&s, POSTINGS, &call("2026-01-10T09:00:00Z")).await;
+    problem(&before, 409, "state-conflict", "as_of");
+}

@@ -822,6 +822,12 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
         }
         None => missing.push("ReadingBlock.time".into()),
     }
+    match target(doc, "PostingsRequest", "as_of") {
+        Some(t) => {
+            t.insert("pattern".into(), json!(READING_TIME_PATTERN));
+        }
+        None => missing.push("PostingsRequest.as_of".into()),
+    }
     match target(doc, "PostingsRequest", "state") {
         Some(t) => {
             let prefix = crate::api::sites::STATE_PREFIX.replace('.', "\\.");

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::replay::{ChangeRow, change_rows, operating_error};
-use super::{ReadingBlock, Site, WindRecord};
+use super::{ReadingBlock, Site, WindRecord, parse_time};
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
 use crate::model::operating::{State, advance, in_force};
@@ -59,6 +59,11 @@ pub struct PostingsRequest {
     pub state: Option<String>,
     /// New readings, oldest first, none older than the state's last.
     pub readings: Vec<ReadingBlock>,
+    /// The time of the call (RFC 3339), for a feed that has gone quiet: when it is more than
+    /// `hysteresis.stale_after_s` after the last reading, the answer says `stale` (the posting
+    /// in force is held). Not older than the last reading.
+    #[schema(example = "2026-12-15T16:50:00Z")]
+    pub as_of: Option<String>,
 }
 
 /// One class's posting in force.
@@ -78,8 +83,8 @@ pub struct PostingsResponse {
     pub postings: Vec<ClassPosting>,
     /// Every change the readings caused, in order.
     pub changes: Vec<ChangeRow>,
-    /// Whether a gap longer than `hysteresis.stale_after_s` preceded any of the readings (the
-    /// posting in force was held across it).
+    /// Whether a gap longer than `hysteresis.stale_after_s` preceded any of the readings, or
+    /// followed the last one up to `as_of` (the posting in force is held across it).
     pub stale: bool,
 }
 
@@ -114,6 +119,30 @@ pub fn postings(site: &Site, req: &PostingsRequest, ctx: &Context) -> Result<Pos
     let table = site.table(ctx)?;
     let rule = site.file.hysteresis;
     let a = advance(&table, &rule, &memory, &record.readings).map_err(|e| operating_error(e, "readings"))?;
+    // A feed that has gone quiet: no reading for longer than the hold of staleness up to now.
+    let quiet = match &req.as_of {
+        None => false,
+        Some(t) => {
+            let (as_of_s, _) = parse_time(t).ok_or_else(|| {
+                ApiError::Invalid(FieldError::new(
+                    "as_of",
+                    "is not an RFC 3339 time",
+                    Some("e.g. 2026-12-15T16:50:00Z".into()),
+                ))
+            })?;
+            match a.state.last_time_s {
+                Some(last) if as_of_s < last => {
+                    return Err(ApiError::Conflict(FieldError::new(
+                        "as_of",
+                        "is older than the last reading",
+                        Some("a time at or after the last reading".into()),
+                    )));
+                }
+                Some(last) => as_of_s - last > rule.stale_after_s,
+                None => false,
+            }
+        }
+    };
     let classes = &site.file.vehicle_classes;
     Ok(PostingsResponse {
         site: site.file.name.clone(),
@@ -124,7 +153,7 @@ pub fn postings(site: &Site, req: &PostingsRequest, ctx: &Context) -> Result<Pos
             })
             .collect(),
         changes: change_rows(site, &record, &a.changes),
-        stale: a.stale.iter().any(|s| *s),
+        stale: quiet || a.stale.iter().any(|s| *s),
         state: encode(&SiteState {
             site: site.file.name.clone(),
             memory: a.state,
