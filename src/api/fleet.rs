@@ -97,27 +97,10 @@ impl Fleet {
 
     /// Loads every `*.toml` file of a folder.
     pub fn load_dir(dir: &Path) -> Result<Self, FleetError> {
-        let folder_error = |e: std::io::Error| FleetError {
-            file: dir.display().to_string(),
+        let files = super::files::toml_files(dir).map_err(|(file, e)| FleetError {
+            file,
             message: e.to_string(),
-        };
-        let mut paths: Vec<_> = std::fs::read_dir(dir)
-            .map_err(folder_error)?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        paths.sort();
-        let files = paths
-            .into_iter()
-            .map(|p| {
-                std::fs::read_to_string(&p)
-                    .map(|t| (p.display().to_string(), t))
-                    .map_err(|e| FleetError {
-                        file: p.display().to_string(),
-                        message: e.to_string(),
-                    })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        })?;
         if files.is_empty() {
             return Err(FleetError {
                 file: dir.display().to_string(),

@@ -7,11 +7,13 @@
 //! ([`ops::run_simulate`], …) → response. The decision-support operations (Monte Carlo, the
 //! characteristic wind curve, the speed-limit advisory) follow the same shape in [`decision`].
 //! Each is an [`operation::Operation`], defined once in its own file, which the command line
-//! and the service run alike.
+//! and the service run alike. The bridges of [`sites`] (postings over time, replays, yearly
+//! hours) are read from their files like the fleet ([`files`]).
 
 pub mod budget;
 pub mod decision;
 pub mod error;
+pub mod files;
 pub mod fleet;
 pub mod operation;
 pub mod ops;

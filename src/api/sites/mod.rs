@@ -147,24 +147,10 @@ impl Sites {
 
     /// Loads every `*.toml` file of a folder.
     pub fn load_dir(dir: &Path, ctx: &Context) -> Result<Self, SiteError> {
-        let err = |file: &Path, e: std::io::Error| SiteError {
-            file: file.display().to_string(),
+        let files = super::files::toml_files(dir).map_err(|(file, e)| SiteError {
+            file,
             message: e.to_string(),
-        };
-        let mut paths: Vec<_> = std::fs::read_dir(dir)
-            .map_err(|e| err(dir, e))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        paths.sort();
-        let files = paths
-            .iter()
-            .map(|p| {
-                std::fs::read_to_string(p)
-                    .map(|t| (p.display().to_string(), t))
-                    .map_err(|e| err(p, e))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        })?;
         Self::from_files(files, ctx)
     }
 
