@@ -111,6 +111,13 @@ enum Command {
     },
 }
 
+/// Writes a line of output; a reader that closed the pipe (`| head`) ends the output quietly
+/// rather than in a panic.
+fn print_out(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout().lock(), "{line}");
+}
+
 fn load(config: Option<&std::path::Path>) -> Result<Config, ExitCode> {
     Config::load(config).map_err(|e| {
         eprintln!("invalid configuration: {e}");
@@ -178,7 +185,7 @@ fn replay(
     };
     match cli::replay(site, &body, &ctx) {
         Ok(json) => {
-            println!("{json}");
+            print_out(&json);
             ExitCode::SUCCESS
         }
         Err(e) => {
@@ -197,7 +204,7 @@ fn main() -> ExitCode {
             return match Fleet::load_dir(&dir) {
                 Ok(fleet) => {
                     for c in fleet.classes() {
-                        println!("{}\t{}\t{}", c.name, c.description, c.source);
+                        print_out(&format!("{}\t{}\t{}", c.name, c.description, c.source));
                     }
                     ExitCode::SUCCESS
                 }
@@ -211,10 +218,7 @@ fn main() -> ExitCode {
             return replay(config.as_deref(), &site, sites.as_deref(), file.as_deref());
         }
         Command::Openapi => {
-            println!(
-                "{}",
-                serde_json::to_string_pretty(&service::openapi()).unwrap_or_default()
-            );
+            print_out(&serde_json::to_string_pretty(&service::openapi()).unwrap_or_default());
             return ExitCode::SUCCESS;
         }
         Command::Healthcheck { url } => {
@@ -273,7 +277,7 @@ fn main() -> ExitCode {
     };
     match execute(&body, &ctx, format) {
         Ok(json) => {
-            println!("{json}");
+            print_out(&json);
             ExitCode::SUCCESS
         }
         Err(e) => {

@@ -168,3 +168,21 @@ fn charts_and_tables_from_the_command_line() {
     assert_eq!(code, 2);
     assert!(err.contains("\"field\": \"format\""), "{err}");
 }
+
+#[test]
+fn a_reader_that_closes_the_pipe_ends_the_output_quietly() {
+    // `gustlimit openapi | head -c 100`: the document is far longer than what is read.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gustlimit"))
+        .arg("openapi")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 100];
+    std::io::Read::read_exact(child.stdout.as_mut().unwrap(), &mut first).unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(out.status.success(), "{:?}: {stderr}", out.status);
+}
