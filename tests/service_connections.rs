@@ -267,7 +267,10 @@ async fn answers_nobody_reads_are_held_against_a_budget_and_freed_by_the_write_t
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_slow_but_reading_client_gets_a_large_answer_whole_past_the_idle_timeout() {
     // Idle after 1 s and write-stalled after 2 s, but the client reads steadily for several
-    // seconds: the answer's writing is activity, so neither closes the connection.
+    // seconds: the answer's writing is activity, so neither closes the connection. The pace is
+    // slow enough that the kernel holds the server's writes back for longer than either timeout
+    // while the client drains its buffers (at 150 ms per read the idle timer cut the answer at
+    // 7.2 MB; at 250 ms a write timer that counted only returned writes cut it at 5.7 MB).
     let (addr, _stop) = start(config(|c| {
         c.server.keep_alive_idle_s = 1.0;
         c.server.write_timeout_s = 2.0;
@@ -291,8 +294,8 @@ async fn a_slow_but_reading_client_gets_a_large_answer_whole_past_the_idle_timeo
             break;
         }
         got.extend_from_slice(&buf[..n]);
-        // About 1.3 MB/s: a 15 MB answer takes over ten seconds to read.
-        tokio::time::sleep(Duration::from_millis(100)).await;
+        // About 0.5 MB/s: the 9.5 MB answer takes some twenty seconds to read.
+        tokio::time::sleep(Duration::from_millis(250)).await;
         assert!(started.elapsed() < Duration::from_secs(60));
     }
     let text = String::from_utf8_lossy(&got);

@@ -68,11 +68,13 @@ pub struct ServerConfig {
     pub max_connections: usize,
     /// From a connection being ready for a request until its head is in (s).
     pub header_read_timeout_s: f64,
-    /// No byte in for this long, no request in flight: the connection closes (s).
+    /// No byte in for this long, no request in flight, no answer waiting on the client: the
+    /// connection closes (s).
     pub keep_alive_idle_s: f64,
     /// From the head until the whole body is in (s).
     pub body_read_timeout_s: f64,
-    /// A write that makes no progress for this long closes the connection (s).
+    /// A write that waits this long with nothing of the answer read by the client closes the
+    /// connection (s).
     pub write_timeout_s: f64,
     /// Most bytes of answers held for clients still reading them.
     pub max_answer_bytes_in_flight: u64,

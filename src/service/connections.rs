@@ -10,10 +10,10 @@
 //!   connection is ready for a request (it opened, or the previous answer went out) until the
 //!   request's head is in, however slowly it trickles (slowloris);
 //! * an **idle timeout** (`server.keep_alive_idle_s`): no byte in or out for that long while no
-//!   request is in flight closes the connection;
-//! * a **write timeout** (`server.write_timeout_s`): a write that makes no progress for that long
-//!   (the client stopped reading) closes the connection, freeing the answer it pinned — as
-//!   nginx's `send_timeout`.
+//!   request is in flight and no answer waits on the client closes the connection;
+//! * a **write timeout** (`server.write_timeout_s`): a write that waits that long with nothing
+//!   of the answer read by the client meanwhile (the kernel's send queue for it did not fall)
+//!   closes the connection, freeing the answer it pinned — as nginx's `send_timeout`.
 //!
 //! (The body-read deadline, `server.body_read_timeout_s`, is a layer of the router, so that a
 //! half-sent body answers 408.) Shutdown is graceful: the listener closes, each connection
@@ -194,6 +194,8 @@ struct GuardedIo {
     idle_armed: bool,
     write_timer: Pin<Box<Sleep>>,
     write_armed: bool,
+    /// What the kernel still held for the client when the write timer was last armed.
+    queued_at_arm: Option<usize>,
 }
 
 impl GuardedIo {
@@ -207,22 +209,46 @@ impl GuardedIo {
             idle_armed: false,
             write_timer: Box::pin(tokio::time::sleep(Duration::ZERO)),
             write_armed: false,
+            queued_at_arm: None,
         }
     }
 
-    /// Called when a write is pending: arms the write timer on the first, fails once it fires.
+    /// Called when a write is pending: arms the write timer on the first, fails once it fires
+    /// with nothing read by the client since it was armed.
+    ///
+    /// A pending write is not by itself a stalled client: the kernel wakes a writer only once a
+    /// good part of the send buffer (megabytes on a fast link) has drained, which a client
+    /// reading steadily but slowly can take longer than the timeout to do. So where the kernel
+    /// says how much it still holds for the client ([`queued_bytes`]), a fall since the timer
+    /// was armed is progress and re-arms it; only a queue that did not move times out.
     fn write_pending<T>(&mut self, cx: &mut Context<'_>) -> Poll<io::Result<T>> {
         if !self.write_armed {
-            self.write_timer.as_mut().reset(Instant::now() + self.write);
-            self.write_armed = true;
+            self.arm_write_timer();
         }
-        match self.write_timer.as_mut().poll(cx) {
-            Poll::Ready(()) => Poll::Ready(Err(io::Error::new(
-                io::ErrorKind::TimedOut,
-                "the client read nothing within server.write_timeout_s",
-            ))),
-            Poll::Pending => Poll::Pending,
+        loop {
+            match self.write_timer.as_mut().poll(cx) {
+                Poll::Pending => return Poll::Pending,
+                Poll::Ready(()) => {
+                    let before = self.queued_at_arm;
+                    self.arm_write_timer();
+                    match (before, self.queued_at_arm) {
+                        (Some(before), Some(now)) if now < before => continue,
+                        _ => {
+                            return Poll::Ready(Err(io::Error::new(
+                                io::ErrorKind::TimedOut,
+                                "the client read nothing within server.write_timeout_s",
+                            )));
+                        }
+                    }
+                }
+            }
         }
+    }
+
+    fn arm_write_timer(&mut self) {
+        self.write_timer.as_mut().reset(Instant::now() + self.write);
+        self.write_armed = true;
+        self.queued_at_arm = queued_bytes(&self.inner);
     }
 
     /// Passes on a write's result, disarming the write timer when it is done. Bytes written are
@@ -251,6 +277,24 @@ impl GuardedIo {
     }
 }
 
+/// The bytes the kernel still holds for the peer, unsent or unacknowledged (Linux's
+/// `SIOCOUTQ`); `None` where it cannot say, and then a write timer that fires always times out.
+fn queued_bytes(stream: &TcpStream) -> Option<usize> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        let mut queued: libc::c_int = 0;
+        // SAFETY: TIOCOUTQ on a socket writes one int, into the one we pass.
+        let r = unsafe { libc::ioctl(stream.as_raw_fd(), libc::TIOCOUTQ, &mut queued) };
+        (r == 0).then_some(queued as usize)
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = stream;
+        None
+    }
+}
+
 impl AsyncRead for GuardedIo {
     fn poll_read(self: Pin<&mut Self>, cx: &mut Context<'_>, buf: &mut ReadBuf<'_>) -> Poll<io::Result<()>> {
         let this = self.get_mut();
@@ -259,8 +303,11 @@ impl AsyncRead for GuardedIo {
                 this.idle_armed = false;
                 Poll::Ready(r)
             }
-            // A request in flight may wait on the solver as long as its own time limit allows.
-            Poll::Pending if this.busy.load(Ordering::SeqCst) > 0 => {
+            // A request in flight may wait on the solver as long as its own time limit allows,
+            // and an answer waiting on the client's reading is the write timer's to judge: the
+            // kernel may hold a writer back for longer than the idle time while a slow client
+            // drains its buffer (an answer of 9.5 MB lost its last 2.3 MB to this).
+            Poll::Pending if this.busy.load(Ordering::SeqCst) > 0 || this.write_armed => {
                 this.idle_armed = false;
                 Poll::Pending
             }
