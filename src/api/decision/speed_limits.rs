@@ -304,7 +304,7 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
         let mut limits = Vec::with_capacity(plan.classes.len());
         for (c, (name, _)) in plan.classes.iter().enumerate() {
             // This band's cases of the class, one per direction (the cases are band-major).
-            let band = safe[c].chunks(directions.len()).nth(b).unwrap_or_default();
+            let band = &safe[c][b * directions.len()..(b + 1) * directions.len()];
             let assessed: Vec<DirectionAssessment> = directions
                 .iter()
                 .zip(band)
@@ -328,7 +328,9 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
                 })
                 .collect();
             let postings: Vec<Posting> = assessed.iter().map(|a| a.posting).collect();
-            let binding = assessed[binding_direction(&postings).unwrap_or(0)].clone();
+            let binding = binding_direction(&postings)
+                .map(|d| assessed[d].clone())
+                .expect("one or two traffic directions are assessed, never none");
             let below = shown[c];
             let (posting, tightened_by_lower_band) = never_above_the_band_below(binding.posting, below.as_ref());
             shown[c] = Some(posting);

@@ -174,6 +174,41 @@ const TMY3_HEADER: [&str; 4] = [
 /// The offset of the TMY3 record's local standard time (UTC−9).
 const TMY3_OFFSET: &str = "-09:00";
 
+/// Which columns of a CSV record hold what (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Layout {
+    /// NREL's TMY3 columns, in [`TMY3_HEADER`]'s order.
+    Tmy3,
+    /// `time`, `gust_ms` or `mean_ms` (`is_mean`), and `direction_from_deg`, in any order.
+    Named {
+        time: usize,
+        speed: usize,
+        is_mean: bool,
+        direction: usize,
+    },
+}
+
+impl Layout {
+    /// The layout a header names, if any: exactly one of `gust_ms` and `mean_ms`.
+    fn of(header: &[String]) -> Option<Layout> {
+        if header.iter().map(String::as_str).eq(TMY3_HEADER) {
+            return Some(Layout::Tmy3);
+        }
+        let column = |name: &str| header.iter().position(|h| h == name);
+        let (speed, is_mean) = match (column("gust_ms"), column("mean_ms")) {
+            (Some(gust), None) => (gust, false),
+            (None, Some(mean)) => (mean, true),
+            _ => return None,
+        };
+        Some(Layout::Named {
+            time: column("time")?,
+            speed,
+            is_mean,
+            direction: column("direction_from_deg")?,
+        })
+    }
+}
+
 /// Parses a CSV record into reading blocks (see the module docs for the layouts), at most `max`.
 pub fn parse_csv(text: &str, max: usize) -> Result<Vec<ReadingBlock>, FieldError> {
     let mut reader = csv::ReaderBuilder::new()
@@ -185,10 +220,7 @@ pub fn parse_csv(text: &str, max: usize) -> Result<Vec<ReadingBlock>, FieldError
         .iter()
         .map(str::to_string)
         .collect();
-    let tmy = header.iter().map(String::as_str).eq(TMY3_HEADER);
-    let col = |name: &str| header.iter().position(|h| h == name);
-    let (time, gust, mean, dir) = (col("time"), col("gust_ms"), col("mean_ms"), col("direction_from_deg"));
-    if !tmy && (time.is_none() || dir.is_none() || gust.is_some() == mean.is_some()) {
+    let Some(layout) = Layout::of(&header) else {
         return Err(FieldError::new(
             "csv",
             "unknown header",
@@ -197,7 +229,7 @@ pub fn parse_csv(text: &str, max: usize) -> Result<Vec<ReadingBlock>, FieldError
                 TMY3_HEADER.join(",")
             )),
         ));
-    }
+    };
     let mut blocks = Vec::new();
     for (i, row) in reader.records().enumerate() {
         let line = i + 2;
@@ -219,43 +251,52 @@ pub fn parse_csv(text: &str, max: usize) -> Result<Vec<ReadingBlock>, FieldError
                 )
             })
         };
-        blocks.push(if tmy {
-            let date = cell(0);
-            let hour = cell(1);
-            let (m, d, h) = (
-                date.get(0..2),
-                date.get(3..5),
-                hour.get(0..2).and_then(|h| h.parse::<u32>().ok()),
-            );
-            let (Some(m), Some(d), Some(h)) = (m, d, h) else {
-                return Err(FieldError::new(
-                    format!("csv line {line}"),
-                    "not a TMY3 date and hour",
-                    None,
-                ));
-            };
-            // An hourly mean stands for the hour it was measured over: the hour ending 01:00 is
-            // placed at 00:00, so 24:00 never appears and each hour keeps its day and month.
-            if !(1..=24).contains(&h) {
-                return Err(FieldError::new(
-                    format!("csv line {line}"),
-                    "hour_ending_lst must be 01:00 to 24:00",
-                    None,
-                ));
+        blocks.push(match layout {
+            Layout::Tmy3 => {
+                let date = cell(0);
+                let hour = cell(1);
+                let (m, d, h) = (
+                    date.get(0..2),
+                    date.get(3..5),
+                    hour.get(0..2).and_then(|h| h.parse::<u32>().ok()),
+                );
+                let (Some(m), Some(d), Some(h)) = (m, d, h) else {
+                    return Err(FieldError::new(
+                        format!("csv line {line}"),
+                        "not a TMY3 date and hour",
+                        None,
+                    ));
+                };
+                // An hourly mean stands for the hour it was measured over: the hour ending 01:00 is
+                // placed at 00:00, so 24:00 never appears and each hour keeps its day and month.
+                if !(1..=24).contains(&h) {
+                    return Err(FieldError::new(
+                        format!("csv line {line}"),
+                        "hour_ending_lst must be 01:00 to 24:00",
+                        None,
+                    ));
+                }
+                let time = format!("2001-{m}-{d}T{:02}:00:00{TMY3_OFFSET}", h - 1);
+                ReadingBlock {
+                    time,
+                    gust_ms: None,
+                    mean_ms: Some(number(2)?),
+                    direction_from_deg: number(3)?,
+                }
             }
-            let time = format!("2001-{m}-{d}T{:02}:00:00{TMY3_OFFSET}", h - 1);
-            ReadingBlock {
+            Layout::Named {
                 time,
-                gust_ms: None,
-                mean_ms: Some(number(2)?),
-                direction_from_deg: number(3)?,
-            }
-        } else {
-            ReadingBlock {
-                time: cell(time.unwrap_or(0)).to_string(),
-                gust_ms: gust.map(&number).transpose()?,
-                mean_ms: mean.map(&number).transpose()?,
-                direction_from_deg: number(dir.unwrap_or(0))?,
+                speed,
+                is_mean,
+                direction,
+            } => {
+                let speed_ms = Some(number(speed)?);
+                ReadingBlock {
+                    time: cell(time).to_string(),
+                    gust_ms: if is_mean { None } else { speed_ms },
+                    mean_ms: if is_mean { speed_ms } else { None },
+                    direction_from_deg: number(direction)?,
+                }
             }
         });
     }
@@ -280,6 +321,50 @@ mod tests {
             "2025-12-15T16:40:00+9",
         ] {
             assert_eq!(parse_time(bad), None, "{bad}");
+        }
+    }
+
+    fn block(time: &str, gust_ms: Option<f64>, mean_ms: Option<f64>, direction_from_deg: f64) -> ReadingBlock {
+        ReadingBlock {
+            time: time.into(),
+            gust_ms,
+            mean_ms,
+            direction_from_deg,
+        }
+    }
+
+    #[test]
+    fn each_csv_layout_reads_its_columns_in_any_order() {
+        let t = "2025-12-15T16:40:00Z";
+        assert_eq!(
+            parse_csv(&format!("direction_from_deg,time,gust_ms\n240,{t},21.5\n"), 10).unwrap(),
+            [block(t, Some(21.5), None, 240.0)]
+        );
+        assert_eq!(
+            parse_csv(&format!("mean_ms,direction_from_deg,time\n14,90,{t}\n"), 10).unwrap(),
+            [block(t, None, Some(14.0), 90.0)]
+        );
+        // TMY3: the hour ending 01:00 local standard time is the hour from 00:00.
+        assert_eq!(
+            parse_csv(&format!("{}\n01/02/1988,01:00,7.2,350\n", TMY3_HEADER.join(",")), 10).unwrap(),
+            [block("2001-01-02T00:00:00-09:00", None, Some(7.2), 350.0)]
+        );
+    }
+
+    #[test]
+    fn a_csv_header_naming_both_or_neither_speed_or_no_time_is_refused() {
+        for header in [
+            "time,gust_ms,mean_ms,direction_from_deg",
+            "time,direction_from_deg",
+            "gust_ms,direction_from_deg",
+            "time,gust_ms",
+        ] {
+            let e = parse_csv(&format!("{header}\n"), 10).unwrap_err();
+            assert_eq!(
+                (e.field.as_str(), e.message.as_str()),
+                ("csv", "unknown header"),
+                "{header}"
+            );
         }
     }
 }
