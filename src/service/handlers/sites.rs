@@ -1,0 +1,210 @@
+//! The bridge sites' handlers: the list, and the three routes that run a site's restriction
+//! table ([`serve_site`]).
+
+use axum::body::Bytes;
+use axum::extract::rejection::{BytesRejection, QueryRejection};
+use axum::extract::{Query, State};
+use axum::http::HeaderMap;
+use axum::response::Response;
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use super::{
+    ALL_FORMATS, ApiError, AppError, AppState, FormatQuery, Incoming, JSON_ONLY, OutputFormat, Problem, Renderers,
+    SolverErrors, answer, body_error, deadline_of, format_of, solve,
+};
+use crate::api::error::parse;
+use crate::api::sites::{self, Record};
+
+/// The sites (`GET /sites`).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct SitesResponse {
+    pub sites: Vec<sites::SiteInfo>,
+}
+
+/// The bridges of the service (files under `config/sites/`, or the folder `sites.dir`).
+#[utoipa::path(get, path = "/sites", tag = "sites", responses((status = 200, description = "Every site: its file as loaded, and whether its restriction table is computed yet.", body = SitesResponse)))]
+pub async fn list_sites(State(state): State<AppState>) -> axum::Json<SitesResponse> {
+    axum::Json(SitesResponse {
+        sites: sites::list(&state.sites),
+    })
+}
+
+/// The error answers the site routes add to the solver routes'.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)] // a description for the OpenAPI document, never constructed
+enum SiteErrors {
+    /// No site of that name.
+    #[response(status = 404, content_type = "application/problem+json")]
+    NoSuchSite(Problem),
+    /// The request conflicts with the state it carries (`urn:gustlimit:problem:state-conflict`):
+    /// a reading older than the one before it, or a state this service did not issue for this
+    /// site.
+    #[response(status = 409, content_type = "application/problem+json")]
+    Conflict(Problem),
+}
+
+/// The site a path names, or 404.
+fn site_of(state: &AppState, name: SiteName) -> Result<std::sync::Arc<sites::Site>, AppError> {
+    let name = name.map(|p| p.0).unwrap_or_default();
+    state.sites.get(&name).cloned().ok_or_else(|| AppError::NoSuchSite {
+        name: name.chars().take(64).collect(),
+        allowed: state
+            .sites
+            .iter()
+            .map(|s| s.file.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+    })
+}
+
+/// The worst-case work of a site request: its readings for every class, and, while the site's
+/// table is not computed yet, the advisory runs that compute it.
+fn site_cost(site: &sites::Site, readings: usize, state: &AppState) -> f64 {
+    let classes = site.file.vehicle_classes.len() as f64;
+    let table = if site.is_warm() {
+        0.0
+    } else {
+        sites::table_work(&site.file, &state.ctx)
+    };
+    readings as f64 * classes + table
+}
+
+/// A site route's `{name}` as it arrived.
+type SiteName = Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>;
+
+/// What a site route does with a request: how it reads the body, how many readings (or sectors)
+/// it holds for the cost, the operation it runs, and the formats it answers in.
+struct SiteRoute<R, A> {
+    operation: &'static str,
+    formats: &'static [OutputFormat],
+    renderers: Option<Renderers<A>>,
+    read: fn(&Bytes, &HeaderMap) -> Result<R, ApiError>,
+    readings: fn(&R) -> usize,
+    run: fn(&sites::Site, &R, &crate::api::Context) -> Result<A, ApiError>,
+}
+
+/// A route that reads a JSON body and answers JSON only.
+fn json_route<R: serde::de::DeserializeOwned, A>(
+    operation: &'static str,
+    readings: fn(&R) -> usize,
+    run: fn(&sites::Site, &R, &crate::api::Context) -> Result<A, ApiError>,
+) -> SiteRoute<R, A> {
+    SiteRoute {
+        operation,
+        formats: JSON_ONLY,
+        renderers: None,
+        read: |body, _| parse(body),
+        readings,
+        run,
+    }
+}
+
+/// site → negotiate → read → pool → run → answer, for every site route.
+async fn serve_site<R, A>(
+    state: &AppState,
+    name: SiteName,
+    incoming: Incoming,
+    route: SiteRoute<R, A>,
+) -> Result<Response, AppError>
+where
+    R: Send + 'static,
+    A: Serialize + serde::de::DeserializeOwned + Send + 'static,
+{
+    let deadline = deadline_of(state);
+    let site = site_of(state, name)?;
+    let format = format_of(incoming.query, &incoming.headers, route.formats)?;
+    let body = incoming.body.map_err(body_error(state))?;
+    let request = (route.read)(&body, &incoming.headers)?;
+    let cost = site_cost(&site, (route.readings)(&request), state);
+    let (ctx, run) = (state.ctx.clone(), route.run);
+    let json = solve(state, route.operation, deadline, cost, move |_| {
+        run(&site, &request, &ctx)
+    })
+    .await?;
+    answer(state, deadline, json, None, format, route.renderers).await
+}
+
+/// A site route's handler: its OpenAPI description (a `#[utoipa::path]` attribute, which must
+/// sit on a function) and a body that hands the request to [`serve_site`] with its
+/// [`SiteRoute`]. What varies is written once per route: the path, the query parameters past
+/// `{name}`, the request body, the 200 answer, and the route.
+macro_rules! site_handler {
+    (
+        $(#[$doc:meta])*
+        $name:ident: POST $path:literal, params($($param:tt)*),
+        request_body($($request:tt)*), ok($($ok:tt)*), $route:expr
+    ) => {
+        $(#[$doc])*
+        #[utoipa::path(post, path = $path, tag = "sites",
+            params(("name" = String, Path, description = "The site (`GET /sites`)."), $($param)*),
+            request_body($($request)*),
+            responses((status = 200, $($ok)*), SiteErrors, SolverErrors))]
+        pub async fn $name(
+            State(state): State<AppState>,
+            name: SiteName,
+            query: Result<Query<FormatQuery>, QueryRejection>,
+            headers: HeaderMap,
+            body: Result<Bytes, BytesRejection>,
+        ) -> Result<Response, AppError> {
+            serve_site(&state, name, Incoming { query, headers, body }, $route).await
+        }
+    };
+}
+
+site_handler! {
+    /// The postings in force after new readings: the live call of a bridge's control room. Stateless:
+    /// pass back the `state` of the last answer with the readings since.
+    site_postings: POST "/sites/{name}/postings", params(),
+    request_body(content = sites::PostingsRequest, content_type = "application/json"),
+    ok(description = "The posting in force per class, every change the readings caused, whether the feed was stale, and the state to pass back.", body = sites::PostingsResponse),
+    json_route("site_postings", |r: &sites::PostingsRequest| r.readings.len(), sites::postings)
+}
+
+site_handler! {
+    /// A wind record replayed for a site: every change of posting per class, the hours at each
+    /// posting in all, per month and per year, and the gust trace; as JSON, an SVG chart or a CSV of
+    /// the changes. The record is JSON readings or a CSV file (`text/csv`: `time,gust_ms,
+    /// direction_from_deg`, `mean_ms` for a mean speed, or NREL's TMY3 columns).
+    site_replay: POST "/sites/{name}/replay", params(FormatQuery),
+    // The CSV form is stated in words: client generators (openapi-python-client) take no
+    // `text/csv` body, and a CSV is a string to a schema anyway.
+    request_body(
+        content = sites::ReplayRequest,
+        content_type = "application/json",
+        description = "The readings as JSON; or the CSV file itself, sent as `text/csv`: a header `time,gust_ms,direction_from_deg` (or `mean_ms` for mean speeds), or NREL's TMY3 columns `date_mm_dd_yyyy,hour_ending_lst,wind_speed_ms,wind_direction_deg` (hourly means, local standard time). A bad header or row is a 422 naming the line."
+    ),
+    ok(description = "Every change of posting per class, the hours at each posting (in all, per month, per year), the band tops and the gust trace.", content((sites::ReplayResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv"))),
+    SiteRoute {
+        operation: "site_replay",
+        formats: ALL_FORMATS,
+        renderers: Some(Renderers {
+            svg: crate::api::render::replay_svg,
+            csv: crate::api::render::replay_csv,
+        }),
+        read: |body, headers| {
+            Ok(if crate::service::router::declares_csv(headers) {
+                Record::Csv(String::from_utf8_lossy(body).into_owned())
+            } else {
+                Record::Readings(parse::<sites::ReplayRequest>(body)?.readings)
+            })
+        },
+        // A CSV row is at least `t,g,d\n`: its lines bound its readings.
+        readings: |record| match record {
+            Record::Readings(r) => r.len(),
+            Record::Csv(text) => text.lines().count(),
+        },
+        run: sites::replay,
+    }
+}
+
+site_handler! {
+    /// The expected hours per year at each posting per class from a wind climate: per direction
+    /// sector, its share of the hours and the Weibull distribution of its hourly mean. No
+    /// hysteresis (a statistical climate has no persistence): the stricter postings' hours are a
+    /// lower bound.
+    site_climate: POST "/sites/{name}/climate", params(),
+    request_body(content = sites::ClimateRequest, content_type = "application/json"),
+    ok(description = "Per class, the expected hours per year at each posting, least strict first, with the gust factor used.", body = sites::ClimateResponse),
+    json_route("site_climate", |r: &sites::ClimateRequest| r.sectors.len(), sites::climate)
+}
