@@ -205,31 +205,25 @@ impl Config {
     /// Checks values that parse but make no sense.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let s = &self.server;
-        for (name, v) in [
-            ("server.request_timeout_s", s.request_timeout_s),
-            ("server.readiness_grace_s", s.readiness_grace_s),
-            ("server.shutdown_drain_s", s.shutdown_drain_s),
-            ("server.header_read_timeout_s", s.header_read_timeout_s),
-            ("server.keep_alive_idle_s", s.keep_alive_idle_s),
-            ("server.body_read_timeout_s", s.body_read_timeout_s),
-            ("server.write_timeout_s", s.write_timeout_s),
-            ("cache.ttl_s", self.cache.ttl_s),
-            ("solver.small_request_steps", self.solver.small_request_steps),
-            ("solver.large_steps_in_flight", self.solver.large_steps_in_flight),
+        // Times and step counts, each finite and not negative; a timeout of 0 would refuse
+        // every request (`true`: must be above 0).
+        for (name, v, above_zero) in [
+            ("server.request_timeout_s", s.request_timeout_s, true),
+            ("server.readiness_grace_s", s.readiness_grace_s, false),
+            ("server.shutdown_drain_s", s.shutdown_drain_s, false),
+            ("server.header_read_timeout_s", s.header_read_timeout_s, true),
+            ("server.keep_alive_idle_s", s.keep_alive_idle_s, true),
+            ("server.body_read_timeout_s", s.body_read_timeout_s, true),
+            ("server.write_timeout_s", s.write_timeout_s, true),
+            ("cache.ttl_s", self.cache.ttl_s, false),
+            ("solver.small_request_steps", self.solver.small_request_steps, false),
+            ("solver.large_steps_in_flight", self.solver.large_steps_in_flight, false),
         ] {
+            if above_zero && !(v.is_finite() && v > 0.0) {
+                return Err(invalid(name, v, "a finite number above 0"));
+            }
             if !(v.is_finite() && v >= 0.0) {
                 return Err(invalid(name, v, "a finite number, 0 or more"));
-            }
-        }
-        for (name, v) in [
-            ("server.request_timeout_s", s.request_timeout_s),
-            ("server.header_read_timeout_s", s.header_read_timeout_s),
-            ("server.keep_alive_idle_s", s.keep_alive_idle_s),
-            ("server.body_read_timeout_s", s.body_read_timeout_s),
-            ("server.write_timeout_s", s.write_timeout_s),
-        ] {
-            if v == 0.0 {
-                return Err(invalid(name, v, "above 0"));
             }
         }
         if s.max_connections == 0 {
@@ -324,6 +318,23 @@ mod tests {
         assert_eq!(c.server.port, 8080);
         assert_eq!(c.limits, Limits::default());
         assert!(c.workers() >= 1);
+    }
+
+    #[test]
+    fn a_timeout_must_be_above_zero_and_a_grace_may_be_zero() {
+        let refused = |edit: fn(&mut Config)| {
+            let mut c = Config::default();
+            edit(&mut c);
+            c.validate().err().map(|e| e.to_string())
+        };
+        let e = refused(|c| c.server.write_timeout_s = 0.0).expect("a zero write timeout is refused");
+        assert!(e.contains("server.write_timeout_s") && e.contains("above 0"), "{e}");
+        let e = refused(|c| c.server.keep_alive_idle_s = f64::NAN).expect("NaN is refused");
+        assert!(e.contains("server.keep_alive_idle_s"), "{e}");
+        let e = refused(|c| c.server.readiness_grace_s = -1.0).expect("a negative grace is refused");
+        assert!(e.contains("server.readiness_grace_s") && e.contains("0 or more"), "{e}");
+        assert_eq!(refused(|c| c.server.readiness_grace_s = 0.0), None);
+        assert_eq!(refused(|c| c.cache.ttl_s = 0.0), None);
     }
 
     #[test]
