@@ -57,7 +57,7 @@ use serde::{Deserialize, Serialize};
 
 use super::accident::{AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use super::error::ModelError;
-use super::simulate::{Gust, Model};
+use super::simulate::{Gust, Model, RoadModels};
 
 /// The normal quantile of a two-sided 95 % interval.
 pub const Z_95: f64 = 1.959_963_984_540_054;
@@ -340,15 +340,12 @@ impl CrossingEstimate {
 /// wind-free trajectory. `road(r)` builds the model on road realisation `r = 0, 1, …`
 /// (the same vehicle on the seed `s₀ + r`). Deterministic: the roads run in order and the
 /// sequential stop is checked after each, so the answer does not depend on the threads.
-pub fn estimate_at_speed<F>(
+pub fn estimate_at_speed<F: RoadModels>(
     road: &F,
     speed_kmh: f64,
     cases: &[GustCase],
     sampling: &Sampling,
-) -> Result<Vec<CrossingEstimate>, ModelError>
-where
-    F: Fn(u64) -> Result<Model, ModelError> + Sync,
-{
+) -> Result<Vec<CrossingEstimate>, ModelError> {
     sampling.validate()?;
     let first = road(0)?;
     // A gust and its mirror image give the same outcomes on a symmetric vehicle: run one.
@@ -385,16 +382,13 @@ fn distinct_cases(cases: &[GustCase], mirror_symmetric: bool) -> (Vec<GustCase>,
 }
 
 /// [`estimate_at_speed`] for cases known to differ; `first` is road 0's model.
-fn estimate_distinct<F>(
+fn estimate_distinct<F: RoadModels>(
     road: &F,
     first: Model,
     speed_kmh: f64,
     cases: &[GustCase],
     sampling: &Sampling,
-) -> Result<Vec<CrossingEstimate>, ModelError>
-where
-    F: Fn(u64) -> Result<Model, ModelError> + Sync,
-{
+) -> Result<Vec<CrossingEstimate>, ModelError> {
     let p0 = sampling.acceptable_probability;
     let mut estimates: Vec<CrossingEstimate> = cases.iter().map(|_| CrossingEstimate::empty(speed_kmh)).collect();
     let mut active: Vec<usize> = (0..cases.len()).collect();
@@ -470,15 +464,12 @@ fn paper_entry(r: u64) -> EntryPoint {
 }
 
 /// `P` at every speed of a grid, speeds in parallel.
-pub fn probability_over_grid<F>(
+pub fn probability_over_grid<F: RoadModels>(
     road: &F,
     grid: &SpeedGrid,
     case: GustCase,
     sampling: &Sampling,
-) -> Result<Vec<CrossingEstimate>, ModelError>
-where
-    F: Fn(u64) -> Result<Model, ModelError> + Sync,
-{
+) -> Result<Vec<CrossingEstimate>, ModelError> {
     grid.validate()?;
     (0..grid.len())
         .into_par_iter()
@@ -517,16 +508,13 @@ pub struct SafeSpeed {
 /// gust stops at its first speed that is not acceptable. On a smooth road each gust is the
 /// accident-speed search of SPEC §1 with `smooth_method` (`auto` bisects), which is the rule's
 /// answer there.
-pub fn safe_speeds<F>(
+pub fn safe_speeds<F: RoadModels>(
     road: &F,
     grid: &SpeedGrid,
     cases: &[GustCase],
     sampling: &Sampling,
     smooth_method: SearchMethod,
-) -> Result<Vec<SafeSpeed>, ModelError>
-where
-    F: Fn(u64) -> Result<Model, ModelError> + Sync,
-{
+) -> Result<Vec<SafeSpeed>, ModelError> {
     grid.validate()?;
     sampling.validate()?;
     let first = road(0)?;

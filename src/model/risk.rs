@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 
 use super::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use super::error::ModelError;
-use super::simulate::Model;
+use super::simulate::{Model, RoadModels};
 
 /// The accident speed of one road realisation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -92,17 +92,14 @@ pub fn quantile(accident_speeds_kmh: &[Option<f64>], q: f64) -> Option<f64> {
 /// its first accident with `method`. One seed runs [`accident_speed`] itself; several run
 /// `auto` as the plain climb, since the seeds already keep every core busy (the answer is the
 /// same).
-pub fn monte_carlo<F>(
+pub fn monte_carlo<F: RoadModels>(
     seeds: &[u64],
     make_model: F,
     gust_ms: f64,
     grid: &SpeedGrid,
     method: SearchMethod,
     outcomes_at_each_speed: bool,
-) -> Result<MonteCarlo, ModelError>
-where
-    F: Fn(u64) -> Result<Model, ModelError> + Sync,
-{
+) -> Result<MonteCarlo, ModelError> {
     grid.validate()?;
     // On a smooth road every seed is the same road: run the first and give each seed its answer.
     let all = seeds;

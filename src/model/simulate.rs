@@ -24,6 +24,12 @@ use super::vehicle::{AssembledSystem, Dof, Vehicle};
 /// Distance of the centre of gravity from the gust at the start of a run on a rough road (m).
 pub const DEFAULT_RUN_IN_M: f64 = 50.0;
 
+/// The vehicle on road realisation `r = 0, 1, …` (the same vehicle on the seed `s₀ + r`): what
+/// the Monte Carlo and crossing samplers run on, from any thread.
+pub trait RoadModels: Fn(u64) -> Result<Model, ModelError> + Sync {}
+
+impl<F: Fn(u64) -> Result<Model, ModelError> + Sync> RoadModels for F {}
+
 /// A vehicle on a road in a wind, ready to be run at any speed.
 ///
 /// Building one assembles the matrices and inverts the Wilson-θ effective stiffness once; every
@@ -980,16 +986,19 @@ mod tests {
         assert_eq!(s.summary.steps, 1000);
     }
 
+    /// The smooth-road truck under the paper's step gust blowing toward `direction_deg`.
+    fn step_gust_toward_deg(direction_deg: f64) -> Model {
+        let gust = Gust {
+            direction_rad: direction_deg.to_radians(),
+            shape: GustShape::Step,
+        };
+        model(None).with_gust(gust).unwrap()
+    }
+
     #[test]
     fn the_papers_gust_given_explicitly_changes_nothing() {
         let default = model(None).simulate(40.0, 20.0, Recording::default()).unwrap();
-        let gust = Gust {
-            direction_rad: 90f64.to_radians(),
-            shape: GustShape::Step,
-        };
-        let explicit = model(None)
-            .with_gust(gust)
-            .unwrap()
+        let explicit = step_gust_toward_deg(90.0)
             .simulate(40.0, 20.0, Recording::default())
             .unwrap();
         for (a, b) in default
@@ -1007,13 +1016,7 @@ mod tests {
     #[test]
     fn a_gust_from_the_other_side_mirrors_the_response() {
         let left = model(None).simulate(60.0, 20.0, Recording::default()).unwrap();
-        let gust = Gust {
-            direction_rad: 270f64.to_radians(),
-            shape: GustShape::Step,
-        };
-        let right = model(None)
-            .with_gust(gust)
-            .unwrap()
+        let right = step_gust_toward_deg(270.0)
             .simulate(60.0, 20.0, Recording::default())
             .unwrap();
         let h = &left.histories;
