@@ -78,6 +78,15 @@ fn problem(status: StatusCode, slug: &str, title: &str, detail: String, field: O
     }
 }
 
+/// A problem with the request's body as it arrived (too large, too slow): the field is `body`.
+fn body_problem(status: StatusCode, (slug, title): (&str, &str), detail: String, allowed: String) -> Problem {
+    Problem {
+        field: Some("body".into()),
+        allowed: Some(allowed),
+        ..problem(status, slug, title, detail, None)
+    }
+}
+
 impl AppError {
     /// The status and problem document of this error.
     pub fn to_problem(&self) -> Problem {
@@ -105,27 +114,17 @@ impl AppError {
                 };
                 problem(status, kind.slug(), kind.title(), detail, e.field().as_ref())
             }
-            AppError::PayloadTooLarge { limit_bytes } => problem(
+            AppError::PayloadTooLarge { limit_bytes } => body_problem(
                 S::PAYLOAD_TOO_LARGE,
-                "payload-too-large",
-                "Request body too large",
+                ("payload-too-large", "Request body too large"),
                 format!("the body exceeds {limit_bytes} bytes"),
-                Some(&FieldError::new(
-                    "body",
-                    "too large",
-                    Some(format!("at most {limit_bytes} bytes")),
-                )),
+                format!("at most {limit_bytes} bytes"),
             ),
-            AppError::BodyTimedOut { limit_s } => problem(
+            AppError::BodyTimedOut { limit_s } => body_problem(
                 S::REQUEST_TIMEOUT,
-                "body-timed-out",
-                "Request body too slow",
+                ("body-timed-out", "Request body too slow"),
                 format!("the body did not arrive whole within {limit_s} s"),
-                Some(&FieldError::new(
-                    "body",
-                    "too slow",
-                    Some(format!("the whole body within {limit_s} s")),
-                )),
+                format!("the whole body within {limit_s} s"),
             ),
             AppError::Overloaded { .. } => problem(
                 S::SERVICE_UNAVAILABLE,

@@ -258,6 +258,30 @@ impl Default for Metrics {
     }
 }
 
+/// The events that only count up: one method each, named for what happened.
+macro_rules! counted {
+    ($($(#[$doc:meta])* $event:ident => $counter:ident;)*) => {
+        impl Metrics {
+            $($(#[$doc])* pub fn $event(&self) {
+                self.$counter.inc();
+            })*
+        }
+    };
+}
+
+counted! {
+    /// The queue was full.
+    rejected => rejected;
+    /// A request ran out of time.
+    timed_out => timed_out;
+    /// A solver job panicked.
+    panicked => panicked;
+    /// An answer could not be held within the answer budget.
+    answer_refused => answers_refused;
+    /// A connection arrived while the cap was reached, and was closed.
+    connection_refused => connections_refused;
+}
+
 impl Metrics {
     /// Counts one answered request (`route` is a matched pattern or `unmatched`).
     pub fn record_request(&self, route: &str, method: MethodLabel, status: u16, elapsed: Duration) {
@@ -289,31 +313,6 @@ impl Metrics {
         let labels = OperationLabels { operation };
         self.solver_runs.get_or_create(&labels).inc();
         self.solve_time.get_or_create(&labels).observe(solve.as_secs_f64());
-    }
-
-    /// The queue was full.
-    pub fn rejected(&self) {
-        self.rejected.inc();
-    }
-
-    /// A request ran out of time.
-    pub fn timed_out(&self) {
-        self.timed_out.inc();
-    }
-
-    /// A solver job panicked.
-    pub fn panicked(&self) {
-        self.panicked.inc();
-    }
-
-    /// An answer could not be held within the answer budget.
-    pub fn answer_refused(&self) {
-        self.answers_refused.inc();
-    }
-
-    /// A connection arrived while the cap was reached, and was closed.
-    pub fn connection_refused(&self) {
-        self.connections_refused.inc();
     }
 
     /// A connection was accepted.
