@@ -6,6 +6,7 @@ use gustlimit::api::ops::{self, Plan};
 use gustlimit::api::request::{AccidentSpeedRequest, RoadClassName, SimulateRequest, SweepRequest};
 use gustlimit::api::{ApiError, Context, FieldError, Limits};
 use gustlimit::model::accident::{AccidentType, SearchMethod};
+use gustlimit::model::road::RoadClass;
 use gustlimit::model::simulate::Cancel;
 use serde_json::Value;
 
@@ -345,23 +346,44 @@ fn a_simulation_says_when_the_relative_wind_comes_from_behind() {
 fn names_in_labels_and_tables_are_the_wire_names() {
     use gustlimit::model::advisory::{GustUnit, LimitStatus, SignUnit};
     let wire = |v: serde_json::Value| v.as_str().unwrap().to_string();
-    for c in [
-        RoadClassName::None,
-        RoadClassName::VeryGood,
-        RoadClassName::Good,
-        RoadClassName::Average,
-        RoadClassName::IsoA,
-        RoadClassName::IsoB,
-        RoadClassName::IsoC,
-        RoadClassName::IsoD,
-        RoadClassName::IsoE,
-        RoadClassName::IsoF,
-        RoadClassName::IsoG,
-        RoadClassName::IsoH,
-        RoadClassName::Custom,
-    ] {
-        assert_eq!(c.name(), wire(serde_json::to_value(c).unwrap()));
+    // The names as the SPEC and the README spell them, read and written back.
+    let names = [
+        "none",
+        "very_good",
+        "good",
+        "average",
+        "iso_a",
+        "iso_b",
+        "iso_c",
+        "iso_d",
+        "iso_e",
+        "iso_f",
+        "iso_g",
+        "iso_h",
+        "custom",
+    ];
+    assert_eq!(RoadClassName::NAMES, names);
+    for name in names {
+        let c: RoadClassName = serde_json::from_value(serde_json::json!(name)).unwrap();
+        assert_eq!(
+            (c.name(), wire(serde_json::to_value(c).unwrap())),
+            (name, name.to_string())
+        );
+        assert_eq!(c == RoadClassName::Custom, c.class().is_none());
     }
+    for class in RoadClass::ALL {
+        assert_eq!(
+            wire(serde_json::to_value(class).unwrap()),
+            RoadClassName::Class(class).name()
+        );
+    }
+    let e = serde_json::from_value::<RoadClassName>(serde_json::json!("bumpy"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bumpy") && e.contains("`iso_h`") && e.contains("`custom`"),
+        "{e}"
+    );
     for t in [
         AccidentType::Overturning,
         AccidentType::Sideslip,

@@ -141,9 +141,9 @@ fn each_reading_of_the_road_classes_has_its_own_psd() {
     };
     // The paper's classes: S(n) = (Ar/2π)·(n/n0)^−2 with the printed Ar.
     for (class, printed) in [
-        (RoadClassName::VeryGood, 5e-6),
-        (RoadClassName::Good, 20e-6),
-        (RoadClassName::Average, 80e-6),
+        (RoadClassName::Class(RoadClass::VeryGood), 5e-6),
+        (RoadClassName::Class(RoadClass::Good), 20e-6),
+        (RoadClassName::Class(RoadClass::Average), 80e-6),
     ] {
         let spec = resolve(class, None);
         periodogram_matches(&spec, |n| printed / (2.0 * PI) * (n * 2.0 * PI).powi(-2)).unwrap();
@@ -151,9 +151,13 @@ fn each_reading_of_the_road_classes_has_its_own_psd() {
         assert!(periodogram_matches(&spec, |n| printed * (n * 2.0 * PI).powi(-2)).is_err());
     }
     // ISO 8608: the class's geometric mean Gd = 16e-6·4^k m³ at n = 0.1 cycle/m, waviness 2.
-    for (class, k) in [RoadClassName::IsoA, RoadClassName::IsoC, RoadClassName::IsoH]
-        .into_iter()
-        .zip([0, 2, 7])
+    for (class, k) in [
+        RoadClassName::Class(RoadClass::IsoA),
+        RoadClassName::Class(RoadClass::IsoC),
+        RoadClassName::Class(RoadClass::IsoH),
+    ]
+    .into_iter()
+    .zip([0, 2, 7])
     {
         let gd = 16e-6 * 4f64.powi(k);
         periodogram_matches(&resolve(class, None), |n| gd * (n / 0.1).powi(-2)).unwrap();

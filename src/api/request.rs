@@ -11,51 +11,83 @@ use utoipa::ToSchema;
 use crate::model::accident::{OverturningRule, SearchMethod};
 use crate::model::advisory::{GustUnit, SignUnit};
 use crate::model::aero::{CoefficientTable, Convention};
+use crate::model::road::RoadClass;
 
-/// Road-roughness class names accepted in requests.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
+/// A road-roughness class as requests name it: one of the model's classes ([`RoadClass`], by
+/// [`RoadClass::name`]: `none`, `very_good`, …, `iso_h`), or `custom`, whose Ar
+/// `road.roughness_coefficient_m3` gives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum RoadClassName {
-    /// Smooth road (the default).
-    None,
-    /// Xu & Guo's very good road, printed Ar = 5e-6 m³, read as the paper computed it (2π weaker: 0.796e-6 m³).
-    VeryGood,
-    /// Xu & Guo's good road, printed Ar = 20e-6 m³, read as the paper computed it (3.18e-6 m³).
-    Good,
-    /// Xu & Guo's average road, printed Ar = 80e-6 m³, read as the paper computed it (12.7e-6 m³).
-    Average,
-    IsoA,
-    IsoB,
-    IsoC,
-    IsoD,
-    IsoE,
-    IsoF,
-    IsoG,
-    IsoH,
+    /// A class of the model (`none`, the smooth road, by default).
+    Class(RoadClass),
     /// `road.roughness_coefficient_m3` gives Ar.
     Custom,
 }
 
 impl RoadClassName {
-    /// The name as written in requests: `none`, `very_good`, …, `custom`.
+    /// Every name a request may give, the model's classes first.
+    pub const NAMES: [&'static str; RoadClass::ALL.len() + 1] = {
+        let mut names = ["custom"; RoadClass::ALL.len() + 1];
+        let mut i = 0;
+        while i < RoadClass::ALL.len() {
+            names[i] = RoadClass::ALL[i].name();
+            i += 1;
+        }
+        names
+    };
+
+    /// The smooth road, the default class.
+    pub const NONE: RoadClassName = RoadClassName::Class(RoadClass::None);
+
+    /// The name as written in requests.
     pub fn name(self) -> &'static str {
         match self {
-            RoadClassName::None => "none",
-            RoadClassName::VeryGood => "very_good",
-            RoadClassName::Good => "good",
-            RoadClassName::Average => "average",
-            RoadClassName::IsoA => "iso_a",
-            RoadClassName::IsoB => "iso_b",
-            RoadClassName::IsoC => "iso_c",
-            RoadClassName::IsoD => "iso_d",
-            RoadClassName::IsoE => "iso_e",
-            RoadClassName::IsoF => "iso_f",
-            RoadClassName::IsoG => "iso_g",
-            RoadClassName::IsoH => "iso_h",
+            RoadClassName::Class(class) => class.name(),
             RoadClassName::Custom => "custom",
         }
     }
+
+    /// The model's class; `None` for `custom`.
+    pub fn class(self) -> Option<RoadClass> {
+        match self {
+            RoadClassName::Class(class) => Some(class),
+            RoadClassName::Custom => None,
+        }
+    }
 }
+
+impl Serialize for RoadClassName {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for RoadClassName {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        if name == "custom" {
+            return Ok(RoadClassName::Custom);
+        }
+        RoadClass::ALL
+            .into_iter()
+            .find(|c| c.name() == name)
+            .map(RoadClassName::Class)
+            .ok_or_else(|| serde::de::Error::unknown_variant(&name, &Self::NAMES))
+    }
+}
+
+impl utoipa::PartialSchema for RoadClassName {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{ObjectBuilder, Type};
+        ObjectBuilder::new()
+            .schema_type(Type::String)
+            .enum_values(Some(Self::NAMES))
+            .description(Some("Road-roughness class names accepted in requests."))
+            .into()
+    }
+}
+
+impl ToSchema for RoadClassName {}
 
 /// The vehicle: a preset, its suspension scales, and parameter overrides by name.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]

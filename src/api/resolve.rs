@@ -250,25 +250,6 @@ pub fn within(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f
     }
 }
 
-/// The model class of a road-class name (`custom` has none).
-pub fn road_class(name: RoadClassName) -> Option<RoadClass> {
-    Some(match name {
-        RoadClassName::None => RoadClass::None,
-        RoadClassName::VeryGood => RoadClass::VeryGood,
-        RoadClassName::Good => RoadClass::Good,
-        RoadClassName::Average => RoadClass::Average,
-        RoadClassName::IsoA => RoadClass::IsoA,
-        RoadClassName::IsoB => RoadClass::IsoB,
-        RoadClassName::IsoC => RoadClass::IsoC,
-        RoadClassName::IsoD => RoadClass::IsoD,
-        RoadClassName::IsoE => RoadClass::IsoE,
-        RoadClassName::IsoF => RoadClass::IsoF,
-        RoadClassName::IsoG => RoadClass::IsoG,
-        RoadClassName::IsoH => RoadClass::IsoH,
-        RoadClassName::Custom => return None,
-    })
-}
-
 /// Resolves the vehicle block against the fleet.
 pub fn vehicle(block: &VehicleBlock, fleet: &Fleet) -> Result<VehicleSetup, FieldError> {
     let preset = block.preset.clone().unwrap_or_else(|| PRESET_XU_GUO_TRUCK.to_string());
@@ -303,8 +284,8 @@ pub fn vehicle(block: &VehicleBlock, fleet: &Fleet) -> Result<VehicleSetup, Fiel
 
 /// Resolves the road block; `class` overrides the block's class (for sweeps).
 pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) -> Result<RoadSetup, FieldError> {
-    let class = class.or(block.class).unwrap_or(RoadClassName::None);
-    let roughness_coefficient_m3 = match (road_class(class), block.roughness_coefficient_m3) {
+    let class = class.or(block.class).unwrap_or(RoadClassName::NONE);
+    let roughness_coefficient_m3 = match (class.class(), block.roughness_coefficient_m3) {
         (None, Some(ar)) => rules::ROUGHNESS_COEFFICIENT.check(ar, limits)?,
         (None, None) => {
             return Err(FieldError::new(
@@ -330,7 +311,7 @@ pub fn road(block: &RoadBlock, class: Option<RoadClassName>, limits: &Limits) ->
             Some(format!("an even number in [16, {}]", limits.max_road_points)),
         ));
     }
-    let model_class = road_class(class);
+    let model_class = class.class();
     Ok(RoadSetup {
         class,
         roughness_coefficient_m3,

@@ -114,7 +114,7 @@ impl IsoClass {
 const GD_TO_AR: f64 = (0.2 * PI) * (0.2 * PI);
 
 /// A road-roughness class.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RoadClass {
     /// A perfectly smooth road (`Ar = 0`).
@@ -203,7 +203,7 @@ impl RoadClass {
     }
 
     /// The class's name as used in requests.
-    pub fn name(self) -> &'static str {
+    pub const fn name(self) -> &'static str {
         match self {
             RoadClass::None => "none",
             RoadClass::VeryGood => "very_good",

@@ -199,15 +199,6 @@ fn history_chart(
 /// The paper's three rough roads (Table 2).
 const PAPER_CLASSES: [RoadClass; 3] = [RoadClass::VeryGood, RoadClass::Good, RoadClass::Average];
 
-/// The request's name of one of [`PAPER_CLASSES`].
-fn class_name(c: RoadClass) -> RoadClassName {
-    match c {
-        RoadClass::VeryGood => RoadClassName::VeryGood,
-        RoadClass::Good => RoadClassName::Good,
-        _ => RoadClassName::Average,
-    }
-}
-
 /// Both sign conventions of SPEC §8, the service's first.
 const CONVENTIONS: [Convention; 2] = [Convention::Physical, Convention::XuGuo2003];
 

@@ -52,7 +52,7 @@ pub(super) fn table_2_rough_roads(
                         let s = if literal {
                             setup(c, 1.0, RoadClassName::Custom, seed, Some(printed))
                         } else {
-                            setup(c, 1.0, class_name(class), seed, None)
+                            setup(c, 1.0, RoadClassName::Class(class), seed, None)
                         };
                         build(&s)
                     })
@@ -262,7 +262,7 @@ pub(super) fn fig_6_rough_roads(
             }
         }
         put!(md, "| {} | {} | {paper} |", class.name(), cells.join(" | "));
-        let sim = build(&setup(Convention::Physical, 1.0, class_name(*class), 1, None))
+        let sim = build(&setup(Convention::Physical, 1.0, RoadClassName::Class(*class), 1, None))
             .simulate(40.0, 20.0, Recording::default())
             .expect("runs");
         fig6r.lines.push(Line {

@@ -14,7 +14,7 @@ pub(super) fn frequencies_and_static_loads(md: &mut String, refs: &Reference) ->
     put!(md, "|---|---|---|---|---|---|");
     let paper = &refs.paper_printed.natural_frequencies_hz;
     for (i, scale) in refs.natural_frequencies_hz.suspension_scales.iter().enumerate() {
-        let s = setup(Convention::Physical, *scale, RoadClassName::None, 1, None);
+        let s = setup(Convention::Physical, *scale, RoadClassName::NONE, 1, None);
         let model = build(&s);
         let f = natural_frequencies(model.system())?;
         put!(
@@ -27,7 +27,7 @@ pub(super) fn frequencies_and_static_loads(md: &mut String, refs: &Reference) ->
             paper.vertical[i]
         );
     }
-    let model = build(&setup(Convention::Physical, 1.0, RoadClassName::None, 1, None));
+    let model = build(&setup(Convention::Physical, 1.0, RoadClassName::NONE, 1, None));
     let loads: Vec<String> = model
         .system()
         .contacts
@@ -61,7 +61,7 @@ pub(super) fn time_histories(
     let sims: Vec<(Convention, Simulation)> = CONVENTIONS
         .iter()
         .map(|c| {
-            let m = build(&setup(*c, 1.0, RoadClassName::None, 1, None));
+            let m = build(&setup(*c, 1.0, RoadClassName::NONE, 1, None));
             (*c, m.simulate(40.0, 20.0, Recording::default()).expect("runs"))
         })
         .collect();
@@ -229,7 +229,7 @@ pub(super) fn table_3_smooth_road(md: &mut String, figures: &Path, refs: &Refere
     let mut table3: Table3 = Vec::new();
     for c in CONVENTIONS {
         for &scale in &refs.natural_frequencies_hz.suspension_scales {
-            let m = build(&setup(c, scale, RoadClassName::None, 1, None));
+            let m = build(&setup(c, scale, RoadClassName::NONE, 1, None));
             let row: Vec<AccidentSpeed> = refs
                 .accident_speed_smooth_road
                 .gust_speeds_ms

@@ -36,7 +36,7 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
     let classes = req
         .road_classes
         .clone()
-        .unwrap_or_else(|| vec![req.road.class.unwrap_or(RoadClassName::None)]);
+        .unwrap_or_else(|| vec![req.road.class.unwrap_or(RoadClassName::NONE)]);
     rules::ROAD_CLASSES.check(classes.len(), limits)?;
     // The road block holds by its own rules (a coefficient exactly with class `custom`), and a
     // coefficient is for the `custom` rows: refused when none is asked.
