@@ -34,6 +34,34 @@ pub trait Operation: 'static {
     fn renderers() -> Option<Renderers<Self::Answer>>;
 }
 
+/// What the service's document says of an operation beyond its handler: whether its answers
+/// carry the cache flag and the `x-cache` header, and the formats its `format` parameter takes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OperationInfo {
+    /// [`Operation::NAME`].
+    pub name: &'static str,
+    /// [`Operation::CACHED`].
+    pub cached: bool,
+    /// Whether it draws SVG and tabulates CSV ([`Operation::renderers`] is `Some`).
+    pub renders: bool,
+    /// The schema name of its answer in the document.
+    pub answer_schema: String,
+}
+
+impl OperationInfo {
+    fn of<O: Operation>() -> Self
+    where
+        O::Answer: utoipa::ToSchema,
+    {
+        OperationInfo {
+            name: O::NAME,
+            cached: O::CACHED,
+            renders: O::renderers().is_some(),
+            answer_schema: <O::Answer as utoipa::ToSchema>::name().into_owned(),
+        }
+    }
+}
+
 /// Parses, validates and runs `body` as operation `O`.
 pub fn answer<O: Operation>(body: &[u8], ctx: &Context, cancel: &Cancel) -> Result<O::Answer, ApiError> {
     let request: O::Request = super::error::parse(body)?;
@@ -73,7 +101,13 @@ macro_rules! operations {
                 operations!(@renderers $($render),*)
             }
         }
-    )*};
+    )*
+
+        /// Every operation, in the order of the list.
+        pub fn all() -> Vec<OperationInfo> {
+            vec![$(OperationInfo::of::<$name>()),*]
+        }
+    };
 }
 
 // Every operation, registered once. Adding one: its file under `ops/` or `decision/` (plan and

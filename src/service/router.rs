@@ -58,14 +58,7 @@ use super::metrics::MethodLabel;
 struct ApiDoc;
 
 fn api_router() -> OpenApiRouter<AppState> {
-    OpenApiRouter::with_openapi(ApiDoc::openapi())
-        .routes(routes!(handlers::accident_speed))
-        .routes(routes!(handlers::simulate))
-        .routes(routes!(handlers::sweep))
-        .routes(routes!(handlers::accident_probability))
-        .routes(routes!(handlers::crossing_probability))
-        .routes(routes!(handlers::characteristic_wind))
-        .routes(routes!(handlers::speed_limits))
+    handlers::operation_routes(OpenApiRouter::with_openapi(ApiDoc::openapi()))
         .routes(routes!(handlers::list_vehicles))
         .routes(routes!(handlers::list_sites))
         .routes(routes!(handlers::site_postings))
@@ -74,6 +67,20 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::healthz))
         .routes(routes!(handlers::readyz))
         .routes(routes!(handlers::metrics))
+}
+
+/// The object at `part` of an operation's `POST` in the generated document. Every operation of
+/// [`crate::api::operation::all`] has its handler and route (`/` + its name), so a miss is a
+/// handler written for another path: the document is not built.
+fn operation_part<'a>(
+    doc: &'a mut serde_json::Value,
+    op: &crate::api::operation::OperationInfo,
+    part: &str,
+) -> &'a mut serde_json::Map<String, serde_json::Value> {
+    let pointer = format!("/paths/~1{}/post{part}", op.name);
+    doc.pointer_mut(&pointer)
+        .and_then(|v| v.as_object_mut())
+        .unwrap_or_else(|| panic!("operation {} has no {pointer} in the document", op.name))
 }
 
 /// The OpenAPI document, as served at `/openapi.json` and committed as `openapi/openapi.json`.
@@ -96,10 +103,23 @@ pub fn openapi_for(ctx: &crate::api::Context, sites: &crate::api::sites::Sites) 
         missing.is_empty(),
         "rules for fields the document does not have: {missing:?}"
     );
-    // The cache flag is the service's, not the answer's: stated on the answers it is added to.
-    for schema in handlers::CACHED_ANSWERS {
+    let operations = crate::api::operation::all();
+    // An operation that draws its answers gives them as SVG and CSV too.
+    for op in operations.iter().filter(|op| op.renders) {
+        let content = operation_part(&mut value, op, "/responses/200/content");
+        for media in ["image/svg+xml", "text/csv"] {
+            content.insert(media.into(), serde_json::json!({"schema": {"type": "string"}}));
+        }
+    }
+    // The cache flag and the `x-cache` header are the service's, not the answer's: stated on the
+    // operations whose answers go through the cache.
+    for op in operations.iter().filter(|op| op.cached) {
+        operation_part(&mut value, op, "/responses/200").insert(
+            "headers".into(),
+            serde_json::json!({"x-cache": {"description": "`hit` or `miss`", "schema": {"type": "string"}}}),
+        );
         if let Some(properties) = value
-            .pointer_mut(&format!("/components/schemas/{schema}/properties"))
+            .pointer_mut(&format!("/components/schemas/{}/properties", op.answer_schema))
             .and_then(|p| p.as_object_mut())
         {
             properties.insert(
@@ -126,9 +146,9 @@ pub fn openapi_for(ctx: &crate::api::Context, sites: &crate::api::sites::Sites) 
         }
     }
     // `FormatQuery` is one type for every solver route; a route that gives fewer formats says so.
-    for (path, formats) in handlers::NARROW_FORMATS {
-        let names: Vec<&str> = formats.iter().map(|f| f.name()).collect();
-        let pointer = format!("/paths/{}/post/parameters", path.replace('/', "~1"));
+    for op in operations.iter().filter(|op| !op.renders) {
+        let names: Vec<&str> = handlers::JSON_ONLY.iter().map(|f| f.name()).collect();
+        let pointer = format!("/paths/~1{}/post/parameters", op.name);
         if let Some(list) = value.pointer_mut(&pointer).and_then(|p| p.as_array_mut()) {
             for p in list.iter_mut().filter(|p| p["name"] == "format") {
                 p["schema"] = serde_json::json!({"type": "string", "enum": names});

@@ -203,23 +203,9 @@ where
 const ALL_FORMATS: &[OutputFormat] = &[OutputFormat::Json, OutputFormat::Svg, OutputFormat::Csv];
 
 /// The formats of an operation with no renderers: JSON (e.g. `/accident-speed`: one number has
-/// no chart; `/sweep` draws them).
+/// no chart; `/sweep` draws them). The document narrows such a route's `format` parameter to
+/// these (`router::openapi_for`).
 pub const JSON_ONLY: &[OutputFormat] = &[OutputFormat::Json];
-
-/// The routes whose `format` parameter takes fewer than every format, for the document: those
-/// whose operation has no renderers.
-pub const NARROW_FORMATS: &[(&str, &[OutputFormat])] = &[("/accident-speed", JSON_ONLY)];
-
-/// The answers that go through the cache, by schema: their JSON carries the service's
-/// `cached` flag ([`json_response`] writes it; the document states it, `router::openapi_for`).
-pub const CACHED_ANSWERS: &[&str] = &[
-    "AccidentSpeedResponse",
-    "SweepResponse",
-    "AccidentProbabilityResponse",
-    "CharacteristicWindResponse",
-    "CrossingProbabilityResponse",
-    "SpeedLimitsResponse",
-];
 
 /// The answer format of a request (the query parameter, then `Accept`).
 fn format_of(
