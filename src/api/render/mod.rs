@@ -1,0 +1,185 @@
+//! Responses as pictures and tables: SVG charts (through [`crate::plot`], the module the
+//! reproduction document draws with) and CSV with a header row whose names carry their units.
+//!
+//! Charts follow the paper's figures: accident speed against gust speed with the accident type
+//! marked at each point (Figs. 9–10), time histories of displacements and contact forces with
+//! the gust entry and the accident criteria marked (Figs. 5–8), and, beyond the paper, the
+//! restriction table of an advisory as a step chart.
+//!
+//! This file holds what every answer's drawing shares (the chart size, thinning, CSV cells and
+//! the accident marks); the drawings are by subject: `solver` (`/simulate`, `/sweep`),
+//! `decision` (the probability, wind-curve and speed-limit answers) and `sites` (a replay).
+
+mod decision;
+mod sites;
+mod solver;
+
+pub use decision::*;
+pub use sites::*;
+pub use solver::*;
+
+use super::response::{
+    AccidentProbabilityResponse, CharacteristicWindResponse, CrossingPoint, CrossingProbabilityResponse,
+    SimulateResponse, SpeedLimitsResponse, SweepResponse,
+};
+use crate::model::accident::AccidentType;
+use crate::model::advisory::LimitStatus;
+use crate::model::vehicle::{self, Axle, Motion, TruckDof, contact_force_label};
+use crate::plot::{Chart, Corner, DrawError, Line, MarkShape, stack_svg};
+
+/// How one response type is drawn and tabulated.
+pub struct Renderers<T> {
+    pub svg: fn(&T) -> Result<String, RenderError>,
+    pub csv: fn(&T) -> String,
+}
+
+/// An answer that could not be drawn or tabulated (a bug: every answer can be).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RenderError {
+    /// The stored JSON is not the answer type it should be.
+    #[error("the answer to draw is not its type's JSON: {0}")]
+    NotTheAnswer(String),
+    /// A chart names a series the answer does not have.
+    #[error("the answer has no series `{0}` to draw")]
+    NoSeries(String),
+    #[error(transparent)]
+    Draw(#[from] DrawError),
+}
+
+/// The width of every chart (px); panels are `PANEL_HEIGHT` high.
+const WIDTH: u32 = 860;
+const PANEL_HEIGHT: u32 = 420;
+/// Points per line drawn: longer histories are thinned (every n-th sample, the last kept).
+const MAX_POINTS: usize = 2_000;
+
+/// The mark of an accident type: ○ overturning, △ sideslip, × rotation.
+pub fn mark_of(t: AccidentType) -> MarkShape {
+    match t {
+        AccidentType::Overturning => MarkShape::Circle,
+        AccidentType::Sideslip => MarkShape::Triangle,
+        AccidentType::Rotation => MarkShape::Cross,
+    }
+}
+
+/// The legend of the accident-type marks.
+pub fn accident_legend() -> Vec<(MarkShape, String)> {
+    vec![
+        (MarkShape::Circle, "overturning".into()),
+        (MarkShape::Triangle, "sideslip".into()),
+        (MarkShape::Cross, "rotation".into()),
+    ]
+}
+
+fn thin(time: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
+    let stride = time.len().div_ceil(MAX_POINTS).max(1);
+    let mut out: Vec<(f64, f64)> = time.iter().zip(values).step_by(stride).map(|(t, v)| (*t, *v)).collect();
+    if let (Some(t), Some(v)) = (time.last(), values.last())
+        && out.last().map(|p| p.0) != Some(*t)
+    {
+        out.push((*t, *v));
+    }
+    out
+}
+
+/// A CSV text cell from the client's words (a class name), neutralised when a spreadsheet
+/// would run it as a formula (OWASP's rule: a cell that begins with `=`, `+`, `-`, `@`, a tab or
+/// a carriage return gets a leading `'`, which spreadsheets show as text). Numbers are written
+/// by [`num`], never through here; quoting is the [`Table`]'s.
+fn text(s: &str) -> String {
+    if s.starts_with(['=', '+', '-', '@', '\t', '\r']) {
+        format!("'{s}")
+    } else {
+        s.to_string()
+    }
+}
+
+/// A CSV table (RFC 4180, by the `csv` crate: a field holding a comma, a quote or a line break
+/// is quoted, quotes doubled), a header row and then one record at a time.
+struct Table(csv::Writer<Vec<u8>>);
+
+impl Table {
+    fn new<S: AsRef<str>>(header: impl IntoIterator<Item = S>) -> Self {
+        let mut t = Table(
+            csv::WriterBuilder::new()
+                .terminator(csv::Terminator::Any(b'\n'))
+                .from_writer(Vec::new()),
+        );
+        t.row(header);
+        t
+    }
+
+    /// Writing to memory cannot fail; a record that could not be written would be the writer's bug.
+    fn row<S: AsRef<str>>(&mut self, cells: impl IntoIterator<Item = S>) {
+        let _ = self.0.write_record(cells.into_iter().map(|c| c.as_ref().to_string()));
+    }
+
+    fn finish(self) -> String {
+        self.0
+            .into_inner()
+            .ok()
+            .and_then(|bytes| String::from_utf8(bytes).ok())
+            .unwrap_or_default()
+    }
+}
+
+fn num(v: Option<f64>) -> String {
+    v.map(|x| x.to_string()).unwrap_or_default()
+}
+
+fn kind(t: Option<AccidentType>) -> &'static str {
+    t.map_or("", AccidentType::name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_row(cells: &[&str]) -> String {
+        let mut t = Table::new(["a", "b"]);
+        t.row(cells.iter().map(|c| text(c)));
+        t.finish()
+    }
+
+    #[test]
+    fn csv_fields_are_quoted_only_when_needed() {
+        assert_eq!(one_row(&["No. 1", "x"]), "a,b\nNo. 1,x\n");
+        assert_eq!(one_row(&["lorry, high-sided", "x"]), "a,b\n\"lorry, high-sided\",x\n");
+        assert_eq!(one_row(&["the \"big\" one", "x"]), "a,b\n\"the \"\"big\"\" one\",x\n");
+        assert_eq!(one_row(&["two\nlines", "x"]), "a,b\n\"two\nlines\",x\n");
+    }
+
+    #[test]
+    fn a_csv_field_a_spreadsheet_would_run_is_neutralised() {
+        assert_eq!(text("=1+1"), "'=1+1");
+        assert_eq!(text("@SUM(A1)"), "'@SUM(A1)");
+        assert_eq!(text("-2"), "'-2");
+        assert_eq!(text("+x"), "'+x");
+        assert_eq!(text("\tx"), "'\tx");
+        assert_eq!(text("lorry = 1"), "lorry = 1");
+        // Quoted as well when it holds a quote or a comma.
+        assert_eq!(
+            one_row(&["=HYPERLINK(\"http://x\",\"y\")", "x"]),
+            "a,b\n\"'=HYPERLINK(\"\"http://x\"\",\"\"y\"\")\",x\n"
+        );
+    }
+
+    #[test]
+    fn a_series_the_chart_names_and_the_answer_lacks_is_an_error() {
+        use crate::api::{Context, error::parse, ops};
+        use crate::model::simulate::Cancel;
+        let req = parse(br#"{"vehicle_speed_kmh": 40, "gust_speed_ms": 20, "output": {"decimation": 10}}"#).unwrap();
+        let mut r = ops::run_simulate(&ops::plan_simulate(&req, &Context::default()).unwrap(), &Cancel::new()).unwrap();
+        assert!(simulate_svg(&r).is_ok());
+        r.series.remove("y_c1_m");
+        assert_eq!(simulate_svg(&r), Err(RenderError::NoSeries("y_c1_m".into())));
+    }
+
+    #[test]
+    fn long_histories_are_thinned_keeping_the_last_sample() {
+        let t: Vec<f64> = (0..5001).map(f64::from).collect();
+        let p = thin(&t, &t);
+        assert!(p.len() <= MAX_POINTS + 1);
+        assert_eq!(p.last(), Some(&(5000.0, 5000.0)));
+        assert_eq!(thin(&t[..10], &t[..10]).len(), 10);
+    }
+}

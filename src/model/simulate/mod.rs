@@ -1,0 +1,533 @@
+//! One run of the vehicle through the gust (SPEC §7).
+//!
+//! The centre of gravity starts `run_in_m` (50 m) before the gust at rest in static equilibrium
+//! and drives at constant speed over the road without wind; at sample
+//! `n_e = ⌈run_in/(Uv Δt) − 10⁻⁹⌉` it enters the gust. On a smooth road nothing moves before
+//! the gust, so the run-in is skipped (`n_e = 0`). The wind load is zero for samples `n < n_e`
+//! and full from `n_e` on, and the state at `n_e` is the one reached before the gust, so the
+//! step `n → n+1` carries the full load at both ends exactly when `n ≥ n_e`. The accident
+//! window is the samples `n_e + 1 … n_e + N`, `N = round(T/Δt)`, reported at times
+//! `(n − n_e) Δt` from the gust entry.
+//!
+//! This file holds the [`Model`] (a vehicle on a road in a wind, built once) and the runs it
+//! offers; `gust` the gust's direction and shape, `run` the time-stepping loop itself, and
+//! `outcome` what a run gives back (histories, the window's summary, dynamic load coefficients).
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use super::accident::{AccidentType, Criteria, OverturningRule};
+use super::aero::{Aero, WindLoads};
+use super::error::ModelError;
+use super::integrator::{MAX_VARIABLE, State, WilsonSettings, WilsonTheta};
+use super::road::RoadProfile;
+use super::vehicle::{AssembledSystem, Vehicle};
+
+mod gust;
+mod outcome;
+mod run;
+
+pub use gust::{Gust, GustShape};
+pub use outcome::{Crossings, DynamicLoad, Histories, Recording, Simulation, Snapshot, Summary};
+use run::RunSpec;
+
+/// Distance of the centre of gravity from the gust at the start of a run on a rough road (m).
+pub const DEFAULT_RUN_IN_M: f64 = 50.0;
+
+/// The vehicle on road realisation `r = 0, 1, …` (the same vehicle on the seed `s₀ + r`): what
+/// the Monte Carlo and crossing samplers run on, from any thread.
+pub trait RoadModels: Fn(u64) -> Result<Model, ModelError> + Sync {}
+
+impl<F: Fn(u64) -> Result<Model, ModelError> + Sync> RoadModels for F {}
+
+/// A vehicle on a road in a wind, ready to be run at any speed.
+///
+/// Building one assembles the matrices and inverts the Wilson-θ effective stiffness once; every
+/// run, at any vehicle or gust speed, reuses them.
+#[derive(Debug, Clone)]
+pub struct Model {
+    system: AssembledSystem,
+    integrator: WilsonTheta,
+    sideslip_coefficient: f64,
+    reference_area_m2: f64,
+    reference_height_m: f64,
+    aero: Aero,
+    criteria: Criteria,
+    road: Option<Arc<RoadProfile>>,
+    run_in_m: f64,
+    cancel: Cancel,
+    gust: Gust,
+    /// The contacts on each side (y < 0, y > 0), for the `windward_side` overturning rule.
+    sides: [Vec<usize>; 2],
+    /// Each contact's static share FG_i (N).
+    static_loads_n: Vec<f64>,
+    mirror_symmetric: bool,
+}
+
+/// A flag that stops runs in progress, shared between the caller and the runs.
+///
+/// A run checks it every 64 steps and ends with [`ModelError::Cancelled`]: this is how a
+/// service frees a worker whose request has run out of time.
+#[derive(Debug, Clone, Default)]
+pub struct Cancel(Arc<AtomicBool>);
+
+impl Cancel {
+    /// A flag that is not set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Asks every run that shares this flag to stop.
+    pub fn cancel(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether the flag is set.
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+impl Model {
+    /// Assembles the vehicle and prepares the integrator.
+    ///
+    /// `road` is `None` for a smooth road; the run-in then is skipped.
+    pub fn new(
+        vehicle: &Vehicle,
+        aero: Aero,
+        road: Option<Arc<RoadProfile>>,
+        criteria: Criteria,
+        solver: WilsonSettings,
+        run_in_m: f64,
+    ) -> Result<Self, ModelError> {
+        criteria.validate()?;
+        if !(aero.air_density_kgm3.is_finite() && aero.air_density_kgm3 > 0.0) {
+            return Err(ModelError::OutOfRange {
+                name: "aero.air_density_kgm3",
+                value: aero.air_density_kgm3,
+                allowed: "(0, ∞)",
+            });
+        }
+        if !(run_in_m.is_finite() && run_in_m > 0.0) {
+            return Err(ModelError::OutOfRange {
+                name: "road.run_in_m",
+                value: run_in_m,
+                allowed: "(0, ∞) m",
+            });
+        }
+        let system = vehicle.assemble()?;
+        if system.contacts.len() > MAX_VARIABLE {
+            return Err(ModelError::InvalidVehicle(format!(
+                "{} contact points; at most {MAX_VARIABLE}",
+                system.contacts.len()
+            )));
+        }
+        let sideslip: Vec<usize> = system.contacts.iter().map(|c| c.sideslip_dof).collect();
+        let integrator = WilsonTheta::new(&system.mass, &system.damping, &system.stiffness, &sideslip, solver)?;
+        let side = |right: bool| -> Vec<usize> {
+            (0..system.contacts.len())
+                .filter(|&i| (system.contacts[i].y_m > 0.0) == right && system.contacts[i].y_m != 0.0)
+                .collect()
+        };
+        let sides = [side(false), side(true)];
+        let static_loads_n = system.contacts.iter().map(|c| c.static_load_n).collect();
+        Ok(Self {
+            sides,
+            static_loads_n,
+            mirror_symmetric: vehicle.mirror_symmetric,
+            system,
+            integrator,
+            sideslip_coefficient: vehicle.sideslip_coefficient,
+            reference_area_m2: vehicle.reference_area_m2,
+            reference_height_m: vehicle.reference_height_m,
+            aero,
+            criteria,
+            road: road.filter(|r| r.heights_m.iter().any(|h| *h != 0.0)),
+            run_in_m,
+            cancel: Cancel::new(),
+            gust: Gust::default(),
+        })
+    }
+
+    /// The gust's direction and shape (the paper's crosswind step by default).
+    pub fn with_gust(mut self, gust: Gust) -> Result<Self, ModelError> {
+        if !gust.direction_rad.is_finite() {
+            return Err(ModelError::OutOfRange {
+                name: "gust.direction",
+                value: gust.direction_rad,
+                allowed: "a finite angle",
+            });
+        }
+        if let GustShape::Ramp { rise_s } | GustShape::OneMinusCos { rise_s } = gust.shape
+            && !(rise_s.is_finite() && rise_s > 0.0)
+        {
+            return Err(ModelError::OutOfRange {
+                name: "gust.rise_time_s",
+                value: rise_s,
+                allowed: "(0, ∞) s",
+            });
+        }
+        self.gust = gust;
+        Ok(self)
+    }
+
+    /// Shares a cancellation flag with this model's runs.
+    pub fn with_cancel(mut self, cancel: Cancel) -> Self {
+        self.cancel = cancel;
+        self
+    }
+
+    /// The assembled system.
+    pub fn system(&self) -> &AssembledSystem {
+        &self.system
+    }
+
+    /// The accident criteria.
+    pub fn criteria(&self) -> &Criteria {
+        &self.criteria
+    }
+
+    /// Whether a gust toward direction β and one toward −β give mirrored motions and the same
+    /// accidents: the vehicle is its own mirror image ([`Vehicle::mirror_symmetric`]), both
+    /// wheel tracks see the same road (SPEC §6), and the coefficients depend on |ψ| with the
+    /// side force, rolling and yawing moments taking the sign of ψ ([`Aero::coefficients_at`]).
+    pub fn is_mirror_symmetric(&self) -> bool {
+        self.mirror_symmetric
+    }
+
+    /// Whether the road is rough (a run-in is simulated).
+    pub fn is_rough(&self) -> bool {
+        self.road.is_some()
+    }
+
+    /// The road's roughness coefficient (m³/cycle; 0 for a smooth road, NaN if unknown).
+    pub fn roughness_coefficient_m3(&self) -> f64 {
+        self.road
+            .as_ref()
+            .map_or(0.0, |r| r.roughness_coefficient_m3.unwrap_or(f64::NAN))
+    }
+
+    /// The gust-entry sample at a vehicle speed (SPEC §7).
+    pub fn gust_entry_sample(&self, speed_kmh: f64) -> usize {
+        if self.road.is_none() {
+            return 0;
+        }
+        let uv = speed_kmh / 3.6;
+        (self.run_in_m / (uv * self.integrator.settings().dt_s) - 1e-9)
+            .ceil()
+            .max(0.0) as usize
+    }
+
+    /// The gust's direction and shape.
+    pub fn gust(&self) -> Gust {
+        self.gust
+    }
+
+    /// The integrator's settings.
+    pub fn solver(&self) -> WilsonSettings {
+        self.integrator.settings()
+    }
+
+    /// The samples in the accident window, `N = round(T/Δt)` (SPEC §7).
+    pub fn window_samples(&self) -> usize {
+        self.criteria.window_samples(self.integrator.settings().dt_s)
+    }
+
+    /// The last sample at which a gust may enter at a vehicle speed so that the run, from the
+    /// start to the end of its window, drives no stretch of the road twice (the profile is
+    /// periodic, [`RoadProfile`]): entries sampled up to it see different road. Unbounded
+    /// (`usize::MAX`) on a smooth road; at least the paper's entry, so a road shorter than one
+    /// run still gives that entry (driving the profile again).
+    pub fn last_entry_sample(&self, speed_kmh: f64) -> usize {
+        let Some(road) = &self.road else {
+            return usize::MAX;
+        };
+        let uv = speed_kmh / 3.6;
+        let dt = self.integrator.settings().dt_s;
+        let (behind, ahead) = self
+            .system
+            .contacts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
+                (lo.min(c.x_m), hi.max(c.x_m))
+            });
+        // The front tyres at the window's end at most one period ahead of the rear ones at
+        // the start.
+        let last_sample = ((road.period_m() - (ahead - behind)) / (uv * dt) - 1e-9).floor();
+        let entry = last_sample - self.window_samples() as f64;
+        let paper = self.gust_entry_sample(speed_kmh);
+        if entry > paper as f64 { entry as usize } else { paper }
+    }
+
+    /// A full run with its time histories.
+    pub fn simulate(&self, speed_kmh: f64, gust_ms: f64, recording: Recording) -> Result<Simulation, ModelError> {
+        self.simulate_entering_at(speed_kmh, gust_ms, self.gust_entry_sample(speed_kmh), recording)
+    }
+
+    /// A full run whose gust enters at `entry` rather than at the paper's sample: the same
+    /// road driven further before the gust strikes (a straight run of what
+    /// [`Model::branch`] computes from a trajectory).
+    pub fn simulate_entering_at(
+        &self,
+        speed_kmh: f64,
+        gust_ms: f64,
+        entry: usize,
+        recording: Recording,
+    ) -> Result<Simulation, ModelError> {
+        let decimation = recording.decimation.max(1);
+        let n_dofs = self.system.dofs();
+        let nc = self.system.contacts.len();
+        let mut h = Histories {
+            time_s: Vec::new(),
+            dof_ids: self.system.dof_ids.clone(),
+            dof_names: self.system.dof_names.clone(),
+            dofs: vec![Vec::new(); n_dofs],
+            contact_forces_kn: vec![Vec::new(); nc],
+        };
+        let last = entry + self.window_samples();
+        let first = if recording.include_run_in { 0 } else { entry };
+        let spec = RunSpec {
+            gust: &self.gust,
+            entry: Some(entry),
+            last,
+            start: None,
+            stop_at_accident: false,
+        };
+        let summary = self.run(speed_kmh, gust_ms, spec, |n, t, s, f| {
+            if n >= first && ((n - first) % decimation == 0 || n == last) {
+                h.time_s.push(t);
+                for (j, series) in h.dofs.iter_mut().enumerate() {
+                    series.push(s.u[j]);
+                }
+                for (i, series) in h.contact_forces_kn.iter_mut().enumerate() {
+                    series.push(f[i] / 1000.0);
+                }
+            }
+        })?;
+        Ok(Simulation { histories: h, summary })
+    }
+
+    /// A run that stops at the first accident: what the accident-speed search needs.
+    pub fn outcome(&self, speed_kmh: f64, gust_ms: f64) -> Result<Summary, ModelError> {
+        self.outcome_entering_at(speed_kmh, gust_ms, self.gust_entry_sample(speed_kmh))
+    }
+
+    /// [`Model::outcome`] with the gust entering at sample `entry`.
+    pub fn outcome_entering_at(&self, speed_kmh: f64, gust_ms: f64, entry: usize) -> Result<Summary, ModelError> {
+        let spec = RunSpec {
+            gust: &self.gust,
+            entry: Some(entry),
+            last: entry + self.window_samples(),
+            start: None,
+            stop_at_accident: true,
+        };
+        self.run(speed_kmh, gust_ms, spec, |_, _, _, _| {})
+    }
+
+    /// The wind-free trajectory at a vehicle speed, from rest at sample 0 to the last of
+    /// `samples` (ascending), with its state at each of them: the gust windows of every entry
+    /// point, gust speed and direction branch from these (issue 10).
+    pub fn wind_free_snapshots(&self, speed_kmh: f64, samples: &[usize]) -> Result<Vec<Snapshot>, ModelError> {
+        let Some(&last) = samples.last() else {
+            return Ok(Vec::new());
+        };
+        let mut snapshots = Vec::with_capacity(samples.len());
+        let mut next = 0;
+        let spec = RunSpec {
+            gust: &self.gust,
+            entry: None,
+            last,
+            start: None,
+            stop_at_accident: false,
+        };
+        self.run(speed_kmh, 0.0, spec, |n, _, state, forces| {
+            while next < samples.len() && samples[next] == n {
+                snapshots.push(Snapshot {
+                    sample: n,
+                    state: state.clone(),
+                    forces_n: forces.to_vec(),
+                });
+                next += 1;
+            }
+        })?;
+        Ok(snapshots)
+    }
+
+    /// The accident window of a gust entering at `from.sample`, run on from that state of
+    /// the wind-free trajectory: equal, to round-off, to a straight run from rest with the gust
+    /// entering there ([`Model::outcome_entering_at`]). `gust` gives the direction and shape
+    /// (the model's own by default), so one trajectory serves every gust.
+    pub fn branch(&self, from: &Snapshot, speed_kmh: f64, gust_ms: f64, gust: &Gust) -> Result<Summary, ModelError> {
+        let spec = RunSpec {
+            gust,
+            entry: Some(from.sample),
+            last: from.sample + self.window_samples(),
+            start: Some(from),
+            stop_at_accident: true,
+        };
+        self.run(speed_kmh, gust_ms, spec, |_, _, _, _| {})
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::road::{RoadSpec, generate};
+    use crate::model::vehicle::{TruckBuilder, TruckDof};
+
+    fn model(road: Option<Arc<RoadProfile>>) -> Model {
+        let v = TruckBuilder::new().build().unwrap();
+        Model::new(
+            &v,
+            Aero::default(),
+            road,
+            Criteria::default(),
+            WilsonSettings::default(),
+            DEFAULT_RUN_IN_M,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn no_wind_and_no_roughness_leaves_the_vehicle_at_rest() {
+        let s = model(None).simulate(60.0, 0.0, Recording::default()).unwrap();
+        for series in &s.histories.dofs {
+            assert!(series.iter().all(|x| *x == 0.0));
+        }
+        let m = model(None);
+        for (i, c) in m.system().contacts.iter().enumerate() {
+            assert!(
+                s.histories.contact_forces_kn[i]
+                    .iter()
+                    .all(|f| (f - c.static_load_n / 1000.0).abs() < 1e-12)
+            );
+        }
+        assert_eq!(s.summary.accident_type, None);
+    }
+
+    #[test]
+    fn gust_entry_follows_the_run_in() {
+        let road = generate(&RoadSpec {
+            roughness_coefficient_m3: 20e-6,
+            ..RoadSpec::default()
+        })
+        .unwrap();
+        let m = model(Some(Arc::new(road)));
+        // 50 m at 40 km/h and Δt = 5 ms: 50 / (11.11 · 0.005) = 900 exactly.
+        assert_eq!(m.gust_entry_sample(40.0), 900);
+        assert_eq!(m.gust_entry_sample(45.0), 800);
+        assert_eq!(model(None).gust_entry_sample(40.0), 0);
+        let s = m
+            .simulate(
+                40.0,
+                20.0,
+                Recording {
+                    decimation: 10,
+                    include_run_in: false,
+                },
+            )
+            .unwrap();
+        assert_eq!(s.histories.time_s.first(), Some(&0.0));
+        assert!((s.histories.time_s.last().unwrap() - 0.5).abs() < 1e-12);
+        assert_eq!(s.summary.steps, 1000);
+    }
+
+    /// The smooth-road truck under the paper's step gust blowing toward `direction_deg`.
+    fn step_gust_toward_deg(direction_deg: f64) -> Model {
+        let gust = Gust {
+            direction_rad: direction_deg.to_radians(),
+            shape: GustShape::Step,
+        };
+        model(None).with_gust(gust).unwrap()
+    }
+
+    #[test]
+    fn the_papers_gust_given_explicitly_changes_nothing() {
+        let default = model(None).simulate(40.0, 20.0, Recording::default()).unwrap();
+        let explicit = step_gust_toward_deg(90.0)
+            .simulate(40.0, 20.0, Recording::default())
+            .unwrap();
+        for (a, b) in default
+            .histories
+            .dofs
+            .iter()
+            .flatten()
+            .zip(explicit.histories.dofs.iter().flatten())
+        {
+            assert!((a - b).abs() <= 1e-12 * a.abs().max(1e-3), "{a} vs {b}");
+        }
+        assert_eq!(default.summary.accident_type, explicit.summary.accident_type);
+    }
+
+    #[test]
+    fn a_gust_from_the_other_side_mirrors_the_response() {
+        let left = model(None).simulate(60.0, 20.0, Recording::default()).unwrap();
+        let right = step_gust_toward_deg(270.0)
+            .simulate(60.0, 20.0, Recording::default())
+            .unwrap();
+        let h = &left.histories;
+        let (l, r) = (h.dofs.len(), right.histories.dofs.len());
+        assert_eq!(l, r);
+        for dof in TruckDof::all() {
+            // Lateral motions, roll and yaw change sign; tyres 1↔3 and 2↔4 swap.
+            let (mirror, sign) = dof.mirror();
+            let (a, b) = (h.dof(dof.dof()).unwrap(), right.histories.dof(mirror.dof()).unwrap());
+            for (a, b) in a.iter().zip(b) {
+                assert!((a - sign * b).abs() <= 1e-9 * a.abs().max(1e-6), "{dof:?}: {a} vs {b}");
+            }
+        }
+        let (fl, fr) = (&left.summary.min_contact_force_kn, &right.summary.min_contact_force_kn);
+        for (i, k) in [(0, 2), (1, 3), (2, 0), (3, 1)] {
+            assert!((fl[i] - fr[k]).abs() < 1e-9, "tyre {} vs {}", i + 1, k + 1);
+        }
+    }
+
+    #[test]
+    fn a_rising_gust_is_gentler_than_the_step() {
+        assert!((GustShape::OneMinusCos { rise_s: 0.4 }.factor(0.2) - 0.5).abs() < 1e-15);
+        assert_eq!(GustShape::Ramp { rise_s: 0.4 }.factor(0.1), 0.25);
+        assert_eq!(GustShape::Ramp { rise_s: 0.4 }.factor(-0.1), 0.0);
+        assert_eq!(GustShape::OneMinusCos { rise_s: 0.4 }.factor(1.0), 1.0);
+        let step = model(None).simulate(40.0, 20.0, Recording::default()).unwrap().summary;
+        for shape in [GustShape::Ramp { rise_s: 0.3 }, GustShape::OneMinusCos { rise_s: 0.3 }] {
+            let gust = Gust {
+                shape,
+                ..Gust::default()
+            };
+            let rising = model(None)
+                .with_gust(gust)
+                .unwrap()
+                .simulate(40.0, 20.0, Recording::default())
+                .unwrap()
+                .summary;
+            assert!(
+                rising.min_contact_force_kn[1] > step.min_contact_force_kn[1] + 0.5,
+                "{shape:?}"
+            );
+            assert!(rising.max_abs_yv_m < step.max_abs_yv_m);
+        }
+        let bad = Gust {
+            shape: GustShape::Ramp { rise_s: 0.0 },
+            ..Gust::default()
+        };
+        assert!(matches!(model(None).with_gust(bad), Err(ModelError::OutOfRange { .. })));
+    }
+
+    #[test]
+    fn a_cancelled_model_stops_with_a_typed_error() {
+        let cancel = Cancel::new();
+        let m = model(None).with_cancel(cancel.clone());
+        assert!(m.outcome(100.0, 20.0).is_ok());
+        cancel.cancel();
+        assert_eq!(m.outcome(100.0, 20.0).unwrap_err(), ModelError::Cancelled);
+    }
+
+    #[test]
+    fn the_first_crossing_decides_the_accident_type() {
+        // 20 m/s at 120 km/h overturns the paper's truck well inside the window.
+        let s = model(None).outcome(120.0, 20.0).unwrap();
+        assert_eq!(s.accident_type, Some(AccidentType::Overturning));
+        assert_eq!(s.accident_time_s, s.first_crossing.overturning_s);
+        assert!(s.steps < 100, "the search run stops at the accident");
+    }
+}
