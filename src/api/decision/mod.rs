@@ -5,7 +5,7 @@
 //! The physics and the decision rules are in [`crate::model::risk`] and
 //! [`crate::model::advisory`]; this module resolves requests into them.
 //!
-//! One file per operation; [`roads`] holds the road realisations two of them share.
+//! One file per operation; `roads` holds the road realisations two of them share.
 
 mod accident_probability;
 mod characteristic_wind;

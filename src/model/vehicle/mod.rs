@@ -20,8 +20,8 @@
 //! [`TruckBuilder`] makes the paper's two-axle truck (Xu & Guo 2003, Table 1) from
 //! [`TruckParameters`].
 //!
-//! The data model is here; [`assembly`] builds the matrices, [`modes`] the natural modes of the
-//! assembled system, [`truck`] the paper's truck.
+//! The data model is here; `assembly` builds the matrices, [`modes`] the natural modes of the
+//! assembled system, `truck` the paper's truck.
 
 mod assembly;
 mod modes;

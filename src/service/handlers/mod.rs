@@ -1,10 +1,9 @@
 //! The HTTP handlers: thin shells over [`crate::api::operation`].
 //!
 //! Each solver endpoint runs parse → validate → canonical key → cache → pool → solve →
-//! serialise, each step in one place (this file: [`serve`] and the steps it calls). The
-//! handlers themselves are grouped by what they serve: the seven operations
-//! ([`operations`]), the bridge sites ([`sites`]), and the fleet, health and metrics
-//! ([`reference`]).
+//! serialise, each step in one place (this file: `serve` and the steps it calls). The
+//! handlers themselves are grouped by what they serve: the seven operations (`operations`),
+//! the bridge sites (`sites`), and the fleet, health and metrics (`reference`).
 
 mod operations;
 mod reference;

@@ -1,0 +1,215 @@
+//! The rules of the request fields, stated once (issue 12): each numeric field's range, unit
+//! and default, and each list's length. Validation checks values against them
+//! ([`Rule::check`], [`Count::check`]); the OpenAPI document is stamped with them ([`stamp`]),
+//! from the running configuration where a bound is a configurable limit, so that the document
+//! `/openapi.json` serves says what this service accepts; the committed `openapi/openapi.json`
+//! is the same stamped with the default limits. Defaults are the model's own `Default`s.
+//!
+//! A rule that spans fields is stated in the schema where JSON Schema can say it
+//! (`document::cross_field`: a coefficient exactly with class `custom`, a rise time exactly with a rising
+//! gust, bisection only on a smooth road, a gust reading within 80 m/s in its unit); the
+//! request is shaped so that no other is needed (a grid is a bottom, a step and a count, or a
+//! bottom and a span). What remains is the cost budget, one documented refusal.
+//!
+//! This file holds what a rule is ([`Rule`], [`Count`]); `fields` states every field's rule,
+//! and `document` writes them into the OpenAPI document.
+
+use serde_json::{Map, Value, json};
+
+use super::FieldError;
+use super::resolve::Limits;
+use crate::model::accident::{Criteria, SpeedGrid};
+use crate::model::aero::Aero;
+use crate::model::crossing::Sampling;
+use crate::model::integrator::WilsonSettings;
+use crate::model::risk::GustGrid;
+use crate::model::road::RoadSpec;
+use crate::model::simulate::DEFAULT_RUN_IN_M;
+
+/// An upper bound: a number, or a configurable limit.
+#[derive(Debug, Clone, Copy)]
+pub enum Max {
+    Fixed(f64),
+    Limit(fn(&Limits) -> f64),
+}
+
+impl Max {
+    fn value(self, limits: &Limits) -> f64 {
+        match self {
+            Max::Fixed(v) => v,
+            Max::Limit(f) => f(limits),
+        }
+    }
+}
+
+/// A numeric field's rule.
+#[derive(Debug, Clone, Copy)]
+pub struct Rule {
+    /// The field as errors name it (dotted from the request's root).
+    pub field: &'static str,
+    /// Where the document states it: (schema, property), or (schema, "") for a schema of its own.
+    pub at: &'static [(&'static str, &'static str)],
+    pub min: f64,
+    /// Whether `min` itself is refused.
+    pub min_exclusive: bool,
+    pub max: Max,
+    pub unit: &'static str,
+    /// A count: whole numbers only.
+    pub integer: bool,
+    /// The default when the field is left out (the model's own), if it has one.
+    pub default: Option<fn() -> f64>,
+}
+
+impl Rule {
+    /// The allowed range as errors state it, e.g. `(0, 10] s`.
+    pub fn allowed(&self, limits: &Limits) -> String {
+        let open = if self.min_exclusive { "(" } else { "[" };
+        let unit = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        format!("{open}{}, {}]{unit}", self.min, self.max.value(limits))
+    }
+
+    /// `value` if it is finite and within the rule, else the error naming `self.field`.
+    pub fn check(&self, value: f64, limits: &Limits) -> Result<f64, FieldError> {
+        self.check_as(self.field, value, limits)
+    }
+
+    /// As [`Rule::check`], naming `field` (an item of a list, or the field under another name).
+    pub fn check_as(&self, field: &str, value: f64, limits: &Limits) -> Result<f64, FieldError> {
+        let above = if self.min_exclusive {
+            value > self.min
+        } else {
+            value >= self.min
+        };
+        if value.is_finite() && above && value <= self.max.value(limits) {
+            Ok(value)
+        } else {
+            Err(FieldError::range(field, value, self.allowed(limits)))
+        }
+    }
+
+    /// The upper bound in force.
+    pub fn max_value(&self, limits: &Limits) -> f64 {
+        self.max.value(limits)
+    }
+
+    /// The value given, or the default, checked.
+    /// A field without a default must be given.
+    pub fn resolve(&self, value: Option<f64>, limits: &Limits) -> Result<f64, FieldError> {
+        self.resolve_as(self.field, value, limits)
+    }
+
+    /// As [`Rule::resolve`], naming `field` (the field under another block's name).
+    pub fn resolve_as(&self, field: &str, value: Option<f64>, limits: &Limits) -> Result<f64, FieldError> {
+        match value.or_else(|| self.default.map(|d| d())) {
+            Some(v) => self.check_as(field, v, limits),
+            None => Err(FieldError::new(field, "is required", Some(self.allowed(limits)))),
+        }
+    }
+
+    /// A count given, or the default, checked.
+    pub fn resolve_count(&self, value: Option<usize>, limits: &Limits) -> Result<usize, FieldError> {
+        self.resolve(value.map(|v| v as f64), limits).map(|v| v as usize)
+    }
+}
+
+/// A list's length rule.
+#[derive(Debug, Clone, Copy)]
+pub struct Count {
+    pub field: &'static str,
+    pub at: &'static [(&'static str, &'static str)],
+    pub min: usize,
+    /// `None`: no bound of its own (a product of lists is bounded by the cost budget).
+    pub max: Option<Max>,
+}
+
+impl Count {
+    /// `n` if within the rule, else the error naming the list.
+    pub fn check(&self, n: usize, limits: &Limits) -> Result<usize, FieldError> {
+        let max = self.max.map(|m| m.value(limits));
+        if n >= self.min && max.is_none_or(|m| n as f64 <= m) {
+            return Ok(n);
+        }
+        let allowed = match max {
+            Some(m) => format!("{} to {m} items", self.min),
+            None => format!("at least {} item", self.min),
+        };
+        Err(FieldError::range(self.field, n as f64, allowed))
+    }
+}
+
+macro_rules! rule {
+    ($name:ident, $field:literal, [$(($s:literal, $p:literal)),+], $min:expr, $max:expr, $unit:literal $(, default = $default:expr)? $(, [$($flag:ident)*])?) => {
+        #[doc = concat!("The rule of `", $field, "`.")]
+        pub const $name: Rule = Rule {
+            field: $field,
+            at: &[$(($s, $p)),+],
+            min: $min,
+            min_exclusive: rule!(@excl $($($flag)*)?),
+            max: $max,
+            unit: $unit,
+            integer: rule!(@int $($($flag)*)?),
+            default: rule!(@default $($default)?),
+        };
+    };
+    (@excl exclusive $($rest:ident)*) => { true };
+    (@excl $first:ident $($rest:ident)*) => { rule!(@excl $($rest)*) };
+    (@excl) => { false };
+    (@int integer $($rest:ident)*) => { true };
+    (@int $first:ident $($rest:ident)*) => { rule!(@int $($rest)*) };
+    (@int) => { false };
+    (@default $d:expr) => { Some($d) };
+    (@default) => { None };
+}
+
+const fn fixed(v: f64) -> Max {
+    Max::Fixed(v)
+}
+
+mod document;
+mod fields;
+
+pub use document::stamp;
+pub use fields::*;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounds_are_inclusive_or_exclusive_as_stated() {
+        let l = Limits::default();
+        assert_eq!(GUST_SPEED_MS.check(80.0, &l), Ok(80.0));
+        assert!(GUST_SPEED_MS.check(80.000001, &l).is_err());
+        assert!(GUST_SPEED_MS.check(f64::NAN, &l).is_err());
+        assert!(RISE_TIME_S.check(0.0, &l).is_err(), "(0, 10]");
+        assert_eq!(RISE_TIME_S.allowed(&l), "(0, 10] s");
+        let e = WINDOW_S.check(11.0, &l).unwrap_err();
+        assert_eq!(
+            (e.field.as_str(), e.allowed.as_deref()),
+            ("criteria.window_s", Some("(0, 10] s"))
+        );
+    }
+
+    #[test]
+    fn a_configured_limit_moves_the_bound() {
+        let l = Limits {
+            max_seeds: 7,
+            ..Limits::default()
+        };
+        assert_eq!(SEEDS.check(7.0, &l), Ok(7.0));
+        assert!(SEEDS.check(8.0, &l).is_err());
+        assert_eq!(SEEDS.allowed(&l), "[1, 7]");
+    }
+
+    #[test]
+    fn defaults_are_the_models_own() {
+        let l = Limits::default();
+        assert_eq!(DT_S.resolve(None, &l), Ok(WilsonSettings::default().dt_s));
+        assert_eq!(WINDOW_S.resolve(None, &l), Ok(Criteria::default().window_s));
+        assert_eq!(MIN_SPEED_KMH.resolve(None, &l), Ok(SpeedGrid::default().min_speed_kmh));
+    }
+}
