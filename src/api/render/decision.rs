@@ -44,7 +44,7 @@ pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, RenderError> 
         .iter()
         .flat_map(|row| row.limits.iter().filter_map(|l| l.limit))
         .fold(0.0, f64::max);
-    Chart {
+    one_panel(&Chart {
         title: "Speed limit per vehicle class by gust band".into(),
         x_label: format!("gust speed ({unit})"),
         y_label: format!("posted limit ({sign}); 0 = closed"),
@@ -53,9 +53,7 @@ pub fn speed_limits_svg(r: &SpeedLimitsResponse) -> Result<String, RenderError> 
         legend: Corner::LowerLeft,
         y_range: Some((-0.05 * top.max(10.0), 1.12 * top.max(10.0))),
         ..Default::default()
-    }
-    .to_svg(WIDTH, PANEL_HEIGHT)
-    .map_err(RenderError::from)
+    })
 }
 
 /// `/speed-limits` as CSV: one row per band and class, the restriction table a bridge publishes.
@@ -132,7 +130,7 @@ pub fn crossing_probability_svg(r: &CrossingProbabilityResponse) -> Result<Strin
         x_markers.push((v, format!("safe speed {v} km/h")));
     }
     let p0 = r.sampling.acceptable_probability;
-    Chart {
+    one_panel(&Chart {
         title: format!("Accident probability per crossing, gust {} m/s", r.gust_speed_ms),
         x_label: "vehicle speed v (km/h)".into(),
         y_label: "P(accident) per crossing".into(),
@@ -162,28 +160,14 @@ pub fn crossing_probability_svg(r: &CrossingProbabilityResponse) -> Result<Strin
         legend: Corner::UpperLeft,
         y_range: Some((-0.02, 1.02)),
         ..Default::default()
-    }
-    .to_svg(WIDTH, PANEL_HEIGHT)
-    .map_err(RenderError::from)
+    })
 }
 
 /// `/crossing-probability` as CSV, one row per grid speed.
 pub fn crossing_probability_csv(r: &CrossingProbabilityResponse) -> String {
-    let mut t = Table::new([
-        "vehicle_speed_kmh",
-        "entries",
-        "roads",
-        "accidents",
-        "overturning",
-        "sideslip",
-        "rotation",
-        "probability",
-        "interval_low",
-        "interval_high",
-        "verdict",
-        "first_accident_road_seed",
-        "first_accident_entry_distance_m",
-    ]);
+    let mut t = Table::with_header(
+        "vehicle_speed_kmh,entries,roads,accidents,overturning,sideslip,rotation,probability,interval_low,interval_high,verdict,first_accident_road_seed,first_accident_entry_distance_m",
+    );
     for p in &r.probability {
         let e = &p.estimate;
         t.row([
@@ -217,7 +201,7 @@ pub fn characteristic_wind_svg(r: &CharacteristicWindResponse) -> Result<String,
         .iter()
         .filter_map(|p| Some((p.vehicle_speed_kmh, p.critical_gust_ms?, mark_of(p.accident_type?))))
         .collect();
-    Chart {
+    one_panel(&Chart {
         title: "Characteristic wind curve".into(),
         x_label: "vehicle speed (km/h)".into(),
         y_label: "lowest gust speed with an accident (m/s)".into(),
@@ -230,20 +214,12 @@ pub fn characteristic_wind_svg(r: &CharacteristicWindResponse) -> Result<String,
         mark_legend: accident_legend(),
         legend: Corner::LowerLeft,
         ..Default::default()
-    }
-    .to_svg(WIDTH, PANEL_HEIGHT)
-    .map_err(RenderError::from)
+    })
 }
 
 /// `/characteristic-wind` as CSV.
 pub fn characteristic_wind_csv(r: &CharacteristicWindResponse) -> String {
-    let mut t = Table::new([
-        "vehicle_speed_kmh",
-        "critical_gust_ms",
-        "accident_type",
-        "last_safe_gust_ms",
-        "evaluations",
-    ]);
+    let mut t = Table::with_header("vehicle_speed_kmh,critical_gust_ms,accident_type,last_safe_gust_ms,evaluations");
     for p in &r.curve {
         t.row([
             p.vehicle_speed_kmh.to_string(),
@@ -288,7 +264,7 @@ pub fn accident_probability_svg(r: &AccidentProbabilityResponse) -> Result<Strin
                 .map(|v| (v, format!("{} % quantile {v} km/h", q.quantile * 100.0)))
         })
         .collect();
-    Chart {
+    one_panel(&Chart {
         title: format!("{} road realisations, gust {} m/s", r.seeds, r.gust_speed_ms),
         x_label: "vehicle speed v (km/h)".into(),
         y_label: "share of roads".into(),
@@ -296,14 +272,12 @@ pub fn accident_probability_svg(r: &AccidentProbabilityResponse) -> Result<Strin
         x_markers,
         y_range: Some((-0.02, 1.02)),
         ..Default::default()
-    }
-    .to_svg(WIDTH, PANEL_HEIGHT)
-    .map_err(RenderError::from)
+    })
 }
 
 /// `/accident-probability` as CSV, one row per grid speed.
 pub fn accident_probability_csv(r: &AccidentProbabilityResponse) -> String {
-    let mut t = Table::new(["vehicle_speed_kmh", "share_accident_at_or_below", "share_accident_at"]);
+    let mut t = Table::with_header("vehicle_speed_kmh,share_accident_at_or_below,share_accident_at");
     for p in &r.probability {
         t.row([
             p.vehicle_speed_kmh.to_string(),

@@ -81,6 +81,11 @@ fn thin(time: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
     out
 }
 
+/// A chart drawn alone, as every answer but `/simulate` (which stacks three panels) is drawn.
+fn one_panel(chart: &Chart) -> Result<String, RenderError> {
+    chart.to_svg(WIDTH, PANEL_HEIGHT).map_err(RenderError::from)
+}
+
 /// A CSV text cell from the client's words (a class name), neutralised when a spreadsheet
 /// would run it as a formula (OWASP's rule: a cell that begins with `=`, `+`, `-`, `@`, a tab or
 /// a carriage return gets a leading `'`, which spreadsheets show as text). Numbers are written
@@ -106,6 +111,11 @@ impl Table {
         );
         t.row(header);
         t
+    }
+
+    /// A table whose header row is `header`, its names comma-separated as they will be written.
+    fn with_header(header: &str) -> Self {
+        Self::new(header.split(','))
     }
 
     /// Writing to memory cannot fail; a record that could not be written would be the writer's bug.

@@ -83,15 +83,7 @@ fn posting_cell(p: &crate::model::advisory::Posting) -> String {
 
 /// `/sites/{name}/replay` as CSV: every change of posting, in order (the hours are in the JSON).
 pub fn replay_csv(r: &crate::api::sites::ReplayResponse) -> String {
-    let mut t = Table::new([
-        "class",
-        "time",
-        "time_s",
-        "from_kmh",
-        "to_kmh",
-        "gust_ms",
-        "direction_from_deg",
-    ]);
+    let mut t = Table::with_header("class,time,time_s,from_kmh,to_kmh,gust_ms,direction_from_deg");
     for c in &r.changes {
         t.row([
             text(&c.class),

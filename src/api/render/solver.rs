@@ -36,48 +36,47 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, RenderError> {
         "{} km/h, gust {} m/s at {}°: ",
         r.vehicle_speed_kmh, r.gust_speed_ms, r.model.gust.direction_deg
     );
+    // Every panel shares the time axis, the gust entry, the driver's reaction and the accident.
+    let panel = |subject: &str, y_label: &str, lines, y_markers, legend| Chart {
+        title: format!("{title}{subject}"),
+        x_label: "time after gust entry (s)".into(),
+        y_label: y_label.into(),
+        lines,
+        x_markers: x_markers.clone(),
+        y_markers,
+        legend,
+        highlight_x_marker: highlight,
+        ..Default::default()
+    };
+    // A limit on a magnitude is drawn at ± its value, labelled once.
+    let both_signs = |limit: f64, label: String| vec![(limit, label), (-limit, String::new())];
     let panels = [
-        Chart {
-            title: format!("{title}lateral displacements"),
-            x_label: "time after gust entry (s)".into(),
-            y_label: "lateral displacement (m)".into(),
-            lines: lines(&[
+        panel(
+            "lateral displacements",
+            "lateral displacement (m)",
+            lines(&[
                 (TruckDof::Body(Motion::Sway).label(), "body Yv".into()),
                 (TruckDof::AxleSway(Axle::Front).label(), "front axle Ys".into()),
                 (TruckDof::TyreSway(vehicle::Corner::One).label(), "tyre 1 Yc1".into()),
             ])?,
-            x_markers: x_markers.clone(),
-            y_markers: vec![
-                (c.sideslip_m, format!("sideslip limit ±{} m", c.sideslip_m)),
-                (-c.sideslip_m, String::new()),
-            ],
-            legend: Corner::UpperLeft,
-            highlight_x_marker: highlight,
-            ..Default::default()
-        },
-        Chart {
-            title: format!("{title}body rotations"),
-            x_label: "time after gust entry (s)".into(),
-            y_label: "rotation (rad)".into(),
-            lines: lines(&[
+            both_signs(c.sideslip_m, format!("sideslip limit ±{} m", c.sideslip_m)),
+            Corner::UpperLeft,
+        ),
+        panel(
+            "body rotations",
+            "rotation (rad)",
+            lines(&[
                 (TruckDof::Body(Motion::Roll).label(), "roll φv".into()),
                 (TruckDof::Body(Motion::Yaw).label(), "yaw ψv".into()),
                 (TruckDof::Body(Motion::Pitch).label(), "pitch θv".into()),
             ])?,
-            x_markers: x_markers.clone(),
-            y_markers: vec![
-                (c.rotation_rad, format!("rotation limit ±{} rad", c.rotation_rad)),
-                (-c.rotation_rad, String::new()),
-            ],
-            legend: Corner::UpperRight,
-            highlight_x_marker: highlight,
-            ..Default::default()
-        },
-        Chart {
-            title: format!("{title}vertical contact forces"),
-            x_label: "time after gust entry (s)".into(),
-            y_label: "contact force (kN)".into(),
-            lines: lines(&vehicle::Corner::ALL.map(|c| {
+            both_signs(c.rotation_rad, format!("rotation limit ±{} rad", c.rotation_rad)),
+            Corner::UpperRight,
+        ),
+        panel(
+            "vertical contact forces",
+            "contact force (kN)",
+            lines(&vehicle::Corner::ALL.map(|c| {
                 let near = matches!(c, vehicle::Corner::One | vehicle::Corner::Two) == left_windward;
                 let side = if near { "windward" } else { "leeward" };
                 let axle = if c.is_front() { "front" } else { "rear" };
@@ -86,12 +85,9 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, RenderError> {
                     format!("Fv{} {side} {axle}", c.number()),
                 )
             }))?,
-            x_markers,
-            y_markers: vec![(c.overturning_kn, format!("overturning at {} kN", c.overturning_kn))],
-            legend: Corner::LowerRight,
-            highlight_x_marker: highlight,
-            ..Default::default()
-        },
+            vec![(c.overturning_kn, format!("overturning at {} kN", c.overturning_kn))],
+            Corner::LowerRight,
+        ),
     ];
     Ok(stack_svg(&panels, WIDTH, PANEL_HEIGHT)?)
 }
@@ -132,7 +128,7 @@ pub fn sweep_svg(r: &SweepResponse) -> Result<String, RenderError> {
             }
         }
     }
-    Chart {
+    one_panel(&Chart {
         title: "Accident vehicle speed against gust speed".into(),
         x_label: "gust speed Um (m/s)".into(),
         y_label: "accident vehicle speed (km/h)".into(),
@@ -140,22 +136,14 @@ pub fn sweep_svg(r: &SweepResponse) -> Result<String, RenderError> {
         mark_legend: accident_legend(),
         legend: Corner::LowerLeft,
         ..Default::default()
-    }
-    .to_svg(WIDTH, PANEL_HEIGHT)
-    .map_err(RenderError::from)
+    })
 }
 
 /// `/sweep` as CSV, one row per combination.
 pub fn sweep_csv(r: &SweepResponse) -> String {
-    let mut t = Table::new([
-        "gust_speed_ms",
-        "road_class",
-        "suspension_scale",
-        "damping_scale",
-        "accident_speed_kmh",
-        "accident_type",
-        "last_safe_speed_kmh",
-    ]);
+    let mut t = Table::with_header(
+        "gust_speed_ms,road_class,suspension_scale,damping_scale,accident_speed_kmh,accident_type,last_safe_speed_kmh",
+    );
     for row in &r.rows {
         t.row([
             row.gust_speed_ms.to_string(),
