@@ -393,30 +393,27 @@ mod tests {
 
     #[test]
     fn the_window_rounds_halves_away_from_zero() {
-        let c = |window_s| Criteria {
-            window_s,
-            ..Criteria::default()
-        };
-        assert_eq!(c(0.5).window_samples(0.005), 100);
         // Half a step over: 100.5 → 101 even though 0.5025/0.005 is 100.49999… in binary.
         let ratio = std::hint::black_box(0.5025) / 0.005;
         assert!(ratio < 100.5);
-        assert_eq!(c(0.5025).window_samples(0.005), 101);
-        assert_eq!(c(0.5024).window_samples(0.005), 100);
-        assert_eq!(c(0.0025).window_samples(0.005), 1);
-        assert_eq!(c(0.001).window_samples(0.005), 1);
+        for (window_s, samples) in [(0.5, 100), (0.5025, 101), (0.5024, 100), (0.0025, 1), (0.001, 1)] {
+            let c = Criteria {
+                window_s,
+                ..Criteria::default()
+            };
+            assert_eq!(c.window_samples(0.005), samples, "window {window_s} s");
+        }
     }
 
     #[test]
     fn lift_samples_span_the_minimum_lift_time() {
-        let c = |min_lift_s| Criteria {
-            min_lift_s,
-            ..Criteria::default()
-        };
-        assert_eq!(c(0.0).lift_samples(0.005), 1);
-        assert_eq!(c(0.005).lift_samples(0.005), 2);
-        assert_eq!(c(0.006).lift_samples(0.005), 3);
-        assert_eq!(c(0.05).lift_samples(0.005), 11);
+        for (min_lift_s, samples) in [(0.0, 1), (0.005, 2), (0.006, 3), (0.05, 11)] {
+            let c = Criteria {
+                min_lift_s,
+                ..Criteria::default()
+            };
+            assert_eq!(c.lift_samples(0.005), samples, "minimum lift {min_lift_s} s");
+        }
     }
 
     #[test]

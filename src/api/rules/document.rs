@@ -22,46 +22,33 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
     let mut missing = Vec::new();
     let mut names: Vec<Value> = presets.iter().map(|p| json!(p)).collect();
     names.push(Value::Null);
-    for schema in ["VehicleBlock", "VehicleClassBlock"] {
-        match target(doc, schema, "preset") {
-            Some(t) => {
-                t.insert("enum".into(), Value::Array(names.clone()));
-            }
-            None => missing.push(format!("{schema}.preset")),
+    let state_prefix = crate::api::sites::STATE_PREFIX.replace('.', "\\.");
+    // Keywords of string and list fields that no numeric rule states.
+    let keywords = [
+        ("VehicleBlock", "preset", json!({"enum": names})),
+        ("VehicleClassBlock", "preset", json!({"enum": names})),
+        ("ReadingBlock", "time", json!({"pattern": READING_TIME_PATTERN})),
+        ("PostingsRequest", "as_of", json!({"pattern": READING_TIME_PATTERN})),
+        (
+            "PostingsRequest",
+            "state",
+            json!({
+                "pattern": format!("^{state_prefix}(?:[0-9a-f]{{2}})*$"),
+                "maxLength": crate::api::sites::STATE_MAX_CHARS,
+            }),
+        ),
+        (
+            "VehicleClassBlock",
+            "name",
+            json!({"minLength": 1, "maxLength": CLASS_NAME_MAX_CHARS}),
+        ),
+        ("SpeedLimitsRequest", "gust_ladder", json!({"uniqueItems": true})),
+    ];
+    for (schema, property, words) in keywords {
+        match (target(doc, schema, property), words) {
+            (Some(t), Value::Object(words)) => t.extend(words),
+            _ => missing.push(format!("{schema}.{property}")),
         }
-    }
-    match target(doc, "ReadingBlock", "time") {
-        Some(t) => {
-            t.insert("pattern".into(), json!(READING_TIME_PATTERN));
-        }
-        None => missing.push("ReadingBlock.time".into()),
-    }
-    match target(doc, "PostingsRequest", "as_of") {
-        Some(t) => {
-            t.insert("pattern".into(), json!(READING_TIME_PATTERN));
-        }
-        None => missing.push("PostingsRequest.as_of".into()),
-    }
-    match target(doc, "PostingsRequest", "state") {
-        Some(t) => {
-            let prefix = crate::api::sites::STATE_PREFIX.replace('.', "\\.");
-            t.insert("pattern".into(), json!(format!("^{prefix}(?:[0-9a-f]{{2}})*$")));
-            t.insert("maxLength".into(), json!(crate::api::sites::STATE_MAX_CHARS));
-        }
-        None => missing.push("PostingsRequest.state".into()),
-    }
-    match target(doc, "VehicleClassBlock", "name") {
-        Some(t) => {
-            t.insert("minLength".into(), json!(1));
-            t.insert("maxLength".into(), json!(CLASS_NAME_MAX_CHARS));
-        }
-        None => missing.push("VehicleClassBlock.name".into()),
-    }
-    match target(doc, "SpeedLimitsRequest", "gust_ladder") {
-        Some(t) => {
-            t.insert("uniqueItems".into(), json!(true));
-        }
-        None => missing.push("SpeedLimitsRequest.gust_ladder".into()),
     }
     for r in RULES {
         for (schema, property) in r.at {

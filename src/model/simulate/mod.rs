@@ -441,12 +441,15 @@ mod tests {
         model(None).with_gust(gust).unwrap()
     }
 
+    /// A whole run of `model` at `speed_kmh` in a 20 m/s gust, every sample kept.
+    fn at_20_ms(model: &Model, speed_kmh: f64) -> Simulation {
+        model.simulate(speed_kmh, 20.0, Recording::default()).unwrap()
+    }
+
     #[test]
     fn the_papers_gust_given_explicitly_changes_nothing() {
-        let default = model(None).simulate(40.0, 20.0, Recording::default()).unwrap();
-        let explicit = step_gust_toward_deg(90.0)
-            .simulate(40.0, 20.0, Recording::default())
-            .unwrap();
+        let default = at_20_ms(&model(None), 40.0);
+        let explicit = at_20_ms(&step_gust_toward_deg(90.0), 40.0);
         for (a, b) in default
             .histories
             .dofs
@@ -461,10 +464,8 @@ mod tests {
 
     #[test]
     fn a_gust_from_the_other_side_mirrors_the_response() {
-        let left = model(None).simulate(60.0, 20.0, Recording::default()).unwrap();
-        let right = step_gust_toward_deg(270.0)
-            .simulate(60.0, 20.0, Recording::default())
-            .unwrap();
+        let left = at_20_ms(&model(None), 60.0);
+        let right = at_20_ms(&step_gust_toward_deg(270.0), 60.0);
         let h = &left.histories;
         let (l, r) = (h.dofs.len(), right.histories.dofs.len());
         assert_eq!(l, r);
