@@ -3,12 +3,13 @@
 //! The bodies are exactly those of the HTTP API ([`crate::api`]), so the two cannot disagree.
 
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
 use crate::api::operation::{self, Operation};
 use crate::api::render::Renderers;
+use crate::api::sites;
 use crate::api::{ApiError, Context};
 use crate::model::simulate::Cancel;
 
@@ -53,6 +54,89 @@ fn emit<T: Serialize>(value: &T, format: Format, renderers: Option<Renderers<T>>
     }
 }
 
+/// An operation's subcommand as given: which operation, its request file (standard input when
+/// absent or `-`) and the answer's format. The subcommands are made from
+/// [`operation::all`], one per operation, so that an operation added to that list is a
+/// subcommand too.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OperationArgs {
+    /// [`Operation::NAME`], which is the subcommand.
+    pub name: &'static str,
+    pub file: Option<PathBuf>,
+    pub format: Format,
+}
+
+impl OperationArgs {
+    /// Runs the operation on `body` and returns its answer in the chosen format.
+    pub fn execute(&self, body: &[u8], ctx: &Context) -> Result<String, ApiError> {
+        struct Execute<'a>(&'a [u8], &'a Context, Format);
+        impl operation::Visitor for Execute<'_> {
+            type Output = Result<String, ApiError>;
+            fn visit<O: Operation>(self) -> Self::Output {
+                execute::<O>(self.0, self.1, self.2)
+            }
+        }
+        operation::visit(self.name, Execute(body, ctx, self.format)).expect("parsed from the operations' names")
+    }
+}
+
+impl clap::FromArgMatches for OperationArgs {
+    fn from_arg_matches(matches: &clap::ArgMatches) -> Result<Self, clap::Error> {
+        let (sub, args) = matches
+            .subcommand()
+            .ok_or_else(|| clap::Error::new(clap::error::ErrorKind::MissingSubcommand))?;
+        let name = operation::all()
+            .into_iter()
+            .map(|op| op.name)
+            .find(|name| *name == sub)
+            .ok_or_else(|| clap::Error::new(clap::error::ErrorKind::InvalidSubcommand))?;
+        Ok(OperationArgs {
+            name,
+            file: args.get_one::<PathBuf>("file").cloned(),
+            format: args.get_one::<Format>("format").copied().unwrap_or_default(),
+        })
+    }
+
+    fn update_from_arg_matches(&mut self, matches: &clap::ArgMatches) -> Result<(), clap::Error> {
+        *self = Self::from_arg_matches(matches)?;
+        Ok(())
+    }
+}
+
+impl clap::Subcommand for OperationArgs {
+    fn augment_subcommands(cmd: clap::Command) -> clap::Command {
+        operation::all().into_iter().fold(cmd, |cmd, op| {
+            // As clap's derive reads a doc comment: trimmed, without its final full stop.
+            let about = op.about.trim();
+            cmd.subcommand(
+                clap::Command::new(op.name)
+                    .about(about.strip_suffix('.').unwrap_or(about))
+                    .arg(
+                        clap::Arg::new("file")
+                            .value_name("FILE")
+                            .value_parser(clap::value_parser!(PathBuf)),
+                    )
+                    .arg(
+                        clap::Arg::new("format")
+                            .long("format")
+                            .value_name("FORMAT")
+                            .help("json (default), svg (a chart) or csv (a table)")
+                            .value_parser(clap::value_parser!(Format))
+                            .default_value("json"),
+                    ),
+            )
+        })
+    }
+
+    fn augment_subcommands_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_subcommands(cmd)
+    }
+
+    fn has_subcommand(name: &str) -> bool {
+        operation::all().iter().any(|op| op.name == name)
+    }
+}
+
 /// Runs operation `O` on a request body and returns the answer in `format`.
 pub fn execute<O: Operation>(body: &[u8], ctx: &Context, format: Format) -> Result<String, ApiError> {
     emit(
@@ -62,23 +146,21 @@ pub fn execute<O: Operation>(body: &[u8], ctx: &Context, format: Format) -> Resu
     )
 }
 
-/// The error as a JSON object for standard error: `{error, field, message, allowed}`, `error`
-/// the same name as the HTTP problem type's ([`ApiError::kind`]).
 /// A replay of `body` (a CSV record, or JSON: a `ReplayRequest`) for `site`, as pretty JSON.
-pub fn replay(site: &gustlimit_site::Site, body: &[u8], ctx: &Context) -> Result<String, ApiError> {
+pub fn replay(site: &sites::Site, body: &[u8], ctx: &Context) -> Result<String, ApiError> {
     let text = String::from_utf8_lossy(body);
     let record = if text.trim_start().starts_with('{') {
-        let request: gustlimit_site::ReplayRequest = crate::api::error::parse(body)?;
-        gustlimit_site::Record::Readings(request.readings)
+        let request: sites::ReplayRequest = crate::api::error::parse(body)?;
+        sites::Record::Readings(request.readings)
     } else {
-        gustlimit_site::Record::Csv(text.into_owned())
+        sites::Record::Csv(text.into_owned())
     };
-    let answer = gustlimit_site::replay(site, &record, ctx)?;
+    let answer = sites::replay(site, &record, ctx)?;
     Ok(serde_json::to_string_pretty(&answer).unwrap_or_default())
 }
 
-use crate::api::sites as gustlimit_site;
-
+/// The error as a JSON object for standard error: `{error, field, message, allowed}`, `error`
+/// the same name as the HTTP problem type's ([`ApiError::kind`]).
 pub fn error_json(e: &ApiError) -> String {
     let field = e.field();
     let v = serde_json::json!({

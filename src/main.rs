@@ -6,12 +6,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use gustlimit::api::fleet::Fleet;
 use gustlimit::api::{ApiError, Context};
-use gustlimit::api::{decision, ops};
-use gustlimit::cli::{self, Format};
+use gustlimit::cli;
 use gustlimit::service::{self, config::Config};
-
-/// A solver subcommand: an operation's [`cli::execute`].
-type Execute = fn(&[u8], &Context, Format) -> Result<String, ApiError>;
 
 /// Accident vehicle speeds of high-sided lorries in a sudden crosswind gust (Xu & Guo 2003).
 #[derive(Parser)]
@@ -29,55 +25,9 @@ struct Cli {
 enum Command {
     /// Runs the HTTP service (the default with no subcommand).
     Serve,
-    /// One run: time histories and summary (JSON request from FILE or standard input).
-    Simulate {
-        file: Option<PathBuf>,
-        /// json (default), svg (a chart) or csv (a table).
-        #[arg(long, value_enum, default_value_t)]
-        format: Format,
-    },
-    /// The accident vehicle speed of one gust speed.
-    AccidentSpeed {
-        file: Option<PathBuf>,
-        /// json (default), svg (a chart) or csv (a table).
-        #[arg(long, value_enum, default_value_t)]
-        format: Format,
-    },
-    /// Accident speeds over gust speeds × road classes × suspension scales.
-    Sweep {
-        file: Option<PathBuf>,
-        /// json (default), svg (a chart) or csv (a table).
-        #[arg(long, value_enum, default_value_t)]
-        format: Format,
-    },
-    /// Monte Carlo over road seeds: quantiles and distribution of the accident speed.
-    AccidentProbability {
-        file: Option<PathBuf>,
-        /// json (default), svg (a chart) or csv (a table).
-        #[arg(long, value_enum, default_value_t)]
-        format: Format,
-    },
-    /// The accident probability per crossing at each grid speed, with its 95 % interval.
-    CrossingProbability {
-        file: Option<PathBuf>,
-        /// json (default), svg (a chart) or csv (a table).
-        #[arg(long, value_enum, default_value_t)]
-        format: Format,
-    },
-    /// The characteristic wind curve: the lowest gust with an accident at each vehicle speed.
-    CharacteristicWind {
-        file: Option<PathBuf>,
-        /// json (default), svg (a chart) or csv (a table).
-        #[arg(long, value_enum, default_value_t)]
-        format: Format,
-    },
-    /// The speed limit per vehicle class for a gust, or the restriction table of a gust ladder.
-    SpeedLimits {
-        file: Option<PathBuf>,
-        /// json (default), svg (a chart) or csv (a table).
-        #[arg(long, value_enum, default_value_t)]
-        format: Format,
-    },
+    /// The operations, one subcommand each (from `api::operation`'s list).
+    #[command(flatten)]
+    Operation(cli::OperationArgs),
     /// Checks a folder of vehicle class files (as `fleet.dir` would load them) and lists them.
     CheckFleet { dir: PathBuf },
     /// Replays a wind record (CSV, or JSON `{"readings": [...]}`) for a site: every change of
@@ -198,7 +148,7 @@ fn replay(
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let config = cli.config;
-    let (execute, file, format) = match cli.command.unwrap_or(Command::Serve) {
+    let op = match cli.command.unwrap_or(Command::Serve) {
         Command::Serve => return serve(config),
         Command::CheckFleet { dir } => {
             return match Fleet::load_dir(&dir) {
@@ -235,19 +185,7 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             };
         }
-        Command::Simulate { file, format } => (cli::execute::<ops::Simulate> as Execute, file, format),
-        Command::AccidentSpeed { file, format } => (cli::execute::<ops::AccidentSpeed> as Execute, file, format),
-        Command::Sweep { file, format } => (cli::execute::<ops::Sweep> as Execute, file, format),
-        Command::AccidentProbability { file, format } => {
-            (cli::execute::<decision::AccidentProbability> as Execute, file, format)
-        }
-        Command::CrossingProbability { file, format } => {
-            (cli::execute::<decision::CrossingProbability> as Execute, file, format)
-        }
-        Command::CharacteristicWind { file, format } => {
-            (cli::execute::<decision::CharacteristicWind> as Execute, file, format)
-        }
-        Command::SpeedLimits { file, format } => (cli::execute::<decision::SpeedLimits> as Execute, file, format),
+        Command::Operation(op) => op,
         Command::Reproduce { out, seeds } => {
             return match gustlimit::reproduce::write(&out, seeds) {
                 Ok(path) => {
@@ -261,7 +199,7 @@ fn main() -> ExitCode {
             };
         }
     };
-    let body = match cli::read_input(file.as_deref()) {
+    let body = match cli::read_input(op.file.as_deref()) {
         Ok(b) => b,
         Err(e) => {
             eprintln!("cannot read the request: {e}");
@@ -275,7 +213,7 @@ fn main() -> ExitCode {
         },
         Err(code) => return code,
     };
-    match execute(&body, &ctx, format) {
+    match op.execute(&body, &ctx) {
         Ok(json) => {
             print_out(&json);
             ExitCode::SUCCESS

@@ -186,3 +186,42 @@ fn a_reader_that_closes_the_pipe_ends_the_output_quietly() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(out.status.success(), "{:?}: {stderr}", out.status);
 }
+
+#[test]
+fn every_route_of_the_service_is_a_subcommand_with_its_help() {
+    // The service's operation routes as the README lists them; the subcommands are made from
+    // the operations' list, so a route missing here or there is caught.
+    let routes = [
+        "simulate",
+        "accident-speed",
+        "sweep",
+        "accident-probability",
+        "crossing-probability",
+        "characteristic-wind",
+        "speed-limits",
+    ];
+    let (code, help, _) = run(&["--help"], "");
+    assert_eq!(code, 0);
+    let listed: Vec<&str> = help
+        .lines()
+        .filter_map(|l| l.strip_prefix("  ")?.split_whitespace().next())
+        .filter(|name| routes.contains(name))
+        .collect();
+    assert_eq!(listed, routes, "{help}");
+    for route in routes {
+        let (code, help, _) = run(&[route, "--help"], "");
+        assert_eq!(code, 0, "{route}");
+        assert!(
+            help.contains(&format!("Usage: gustlimit {route} [OPTIONS] [FILE]")),
+            "{help}"
+        );
+        assert!(
+            help.contains("--format <FORMAT>") && help.contains("[default: json]"),
+            "{help}"
+        );
+    }
+    // A subcommand that is no operation's is refused by the parser, naming it.
+    let (code, _, err) = run(&["accident-speeds"], "");
+    assert_eq!(code, 2);
+    assert!(err.contains("accident-speeds"), "{err}");
+}

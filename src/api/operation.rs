@@ -15,6 +15,8 @@ use crate::model::simulate::Cancel;
 pub trait Operation: 'static {
     /// The route without its slash (`accident-speed`), which is also the CLI subcommand.
     const NAME: &'static str;
+    /// One line on what it answers: the command line's help.
+    const ABOUT: &'static str;
     /// The label of its metrics, logs and cache keys (`accident_speed`).
     const LABEL: &'static str;
     /// Whether the service caches its answers (by the plan's canonical key).
@@ -34,12 +36,24 @@ pub trait Operation: 'static {
     fn renderers() -> Option<Renderers<Self::Answer>>;
 }
 
+/// Something done with an operation's type once its name is known only at run time: the
+/// command line runs the subcommand the user named through one ([`visit`]), so that the list
+/// below is the only place the operations are named.
+pub trait Visitor {
+    /// What the visit gives back.
+    type Output;
+    /// Does it for operation `O`.
+    fn visit<O: Operation>(self) -> Self::Output;
+}
+
 /// What the service's document says of an operation beyond its handler: whether its answers
 /// carry the cache flag and the `x-cache` header, and the formats its `format` parameter takes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OperationInfo {
     /// [`Operation::NAME`].
     pub name: &'static str,
+    /// [`Operation::ABOUT`].
+    pub about: &'static str,
     /// [`Operation::CACHED`].
     pub cached: bool,
     /// Whether it draws SVG and tabulates CSV ([`Operation::renderers`] is `Some`).
@@ -55,6 +69,7 @@ impl OperationInfo {
     {
         OperationInfo {
             name: O::NAME,
+            about: O::ABOUT,
             cached: O::CACHED,
             renders: O::renderers().is_some(),
             answer_schema: <O::Answer as utoipa::ToSchema>::name().into_owned(),
@@ -75,6 +90,7 @@ macro_rules! operations {
     (@renderers) => { None };
     (@renderers $svg:path, $csv:path) => { Some(Renderers { svg: $svg, csv: $csv }) };
     ($(
+        $(#[doc = $about:literal])*
         $name:ident $route:literal $label:literal, cached $cached:literal,
         $request:ty => $plan:ty => $answer:ty, $plan_fn:path, $run_fn:path, [$($render:path),*];
     )*) => {$(
@@ -83,6 +99,7 @@ macro_rules! operations {
 
         impl Operation for $name {
             const NAME: &'static str = $route;
+            const ABOUT: &'static str = concat!($($about),*);
             const LABEL: &'static str = $label;
             const CACHED: bool = $cached;
             type Request = $request;
@@ -107,17 +124,33 @@ macro_rules! operations {
         pub fn all() -> Vec<OperationInfo> {
             vec![$(OperationInfo::of::<$name>()),*]
         }
+
+        /// What `visitor` does with the operation named `name` ([`Operation::NAME`]); `None`
+        /// for a name that is no operation's.
+        pub fn visit<V: Visitor>(name: &str, visitor: V) -> Option<V::Output> {
+            match name {
+                $($route => Some(visitor.visit::<$name>()),)*
+                _ => None,
+            }
+        }
     };
 }
 
 // Every operation, registered once. Adding one: its file under `ops/` or `decision/` (plan and
 // run), a line here, its handler and route in the service, its CLI subcommand.
 operations! {
+    /// One run: time histories and summary (JSON request from FILE or standard input).
     Simulate "simulate" "simulate", cached false, request::SimulateRequest => ops::SimulatePlan => response::SimulateResponse, ops::plan_simulate, ops::run_simulate, [render::simulate_svg, render::simulate_csv];
+    /// The accident vehicle speed of one gust speed.
     AccidentSpeed "accident-speed" "accident_speed", cached true, request::AccidentSpeedRequest => ops::AccidentSpeedPlan => response::AccidentSpeedResponse, ops::plan_accident_speed, ops::run_accident_speed, [];
+    /// Accident speeds over gust speeds × road classes × suspension scales.
     Sweep "sweep" "sweep", cached true, request::SweepRequest => ops::SweepPlan => response::SweepResponse, ops::plan_sweep, ops::run_sweep, [render::sweep_svg, render::sweep_csv];
+    /// Monte Carlo over road seeds: quantiles and distribution of the accident speed.
     AccidentProbability "accident-probability" "accident_probability", cached true, request::AccidentProbabilityRequest => decision::AccidentProbabilityPlan => response::AccidentProbabilityResponse, decision::plan_accident_probability, decision::run_accident_probability, [render::accident_probability_svg, render::accident_probability_csv];
+    /// The accident probability per crossing at each grid speed, with its 95 % interval.
     CrossingProbability "crossing-probability" "crossing_probability", cached true, request::CrossingProbabilityRequest => decision::CrossingProbabilityPlan => response::CrossingProbabilityResponse, decision::plan_crossing_probability, decision::run_crossing_probability, [render::crossing_probability_svg, render::crossing_probability_csv];
+    /// The characteristic wind curve: the lowest gust with an accident at each vehicle speed.
     CharacteristicWind "characteristic-wind" "characteristic_wind", cached true, request::CharacteristicWindRequest => decision::CharacteristicWindPlan => response::CharacteristicWindResponse, decision::plan_characteristic_wind, decision::run_characteristic_wind, [render::characteristic_wind_svg, render::characteristic_wind_csv];
+    /// The speed limit per vehicle class for a gust, or the restriction table of a gust ladder.
     SpeedLimits "speed-limits" "speed_limits", cached true, request::SpeedLimitsRequest => decision::SpeedLimitsPlan => response::SpeedLimitsResponse, decision::plan_speed_limits, decision::run_speed_limits, [render::speed_limits_svg, render::speed_limits_csv];
 }
