@@ -21,7 +21,7 @@ pub use replay::{
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -76,15 +76,38 @@ pub struct SiteError {
 pub struct Site {
     pub file: SiteFile,
     table: OnceLock<Arc<SiteTable>>,
+    /// Held while the table is computed: calls that find it cold meanwhile wait for that one
+    /// computation rather than each running the advisory again.
+    computing: Mutex<()>,
+    /// How many times the table was computed (once, however many calls arrive cold together).
+    #[cfg(test)]
+    computed: std::sync::atomic::AtomicUsize,
 }
 
 impl Site {
+    fn new(file: SiteFile) -> Self {
+        Site {
+            file,
+            table: OnceLock::new(),
+            computing: Mutex::new(()),
+            #[cfg(test)]
+            computed: Default::default(),
+        }
+    }
+
     /// The site's restriction table, computed on first use (the advisory at each sector edge).
     pub fn table(&self, ctx: &Context) -> Result<Arc<SiteTable>, ApiError> {
         if let Some(t) = self.table.get() {
             return Ok(t.clone());
         }
+        // A computation that failed (or panicked) leaves the table cold for the next to try.
+        let _computing = self.computing.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some(t) = self.table.get() {
+            return Ok(t.clone());
+        }
         let t = Arc::new(table::compute(&self.file, ctx)?);
+        #[cfg(test)]
+        self.computed.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         Ok(self.table.get_or_init(|| t).clone())
     }
 
@@ -134,13 +157,7 @@ impl Sites {
             if sites.contains_key(&site.name) {
                 return Err(err(format!("the name `{}` is already used by another file", site.name)));
             }
-            sites.insert(
-                site.name.clone(),
-                Arc::new(Site {
-                    file: site,
-                    table: OnceLock::new(),
-                }),
-            );
+            sites.insert(site.name.clone(), Arc::new(Site::new(site)));
         }
         Ok(Self { sites })
     }
@@ -254,4 +271,31 @@ pub fn list(sites: &Sites) -> Vec<SiteInfo> {
             table_ready: s.is_warm(),
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn calls_that_find_the_table_cold_together_compute_it_once() {
+        let ctx = Context::default();
+        let sites = Sites::embedded(&ctx).unwrap();
+        let site = sites.iter().next().unwrap().clone();
+        let start = std::sync::Barrier::new(4);
+        let tables: Vec<Arc<SiteTable>> = std::thread::scope(|s| {
+            let calls: Vec<_> = (0..4)
+                .map(|_| {
+                    s.spawn(|| {
+                        start.wait();
+                        site.table(&ctx).unwrap()
+                    })
+                })
+                .collect();
+            calls.into_iter().map(|c| c.join().unwrap()).collect()
+        });
+        assert_eq!(site.computed.load(std::sync::atomic::Ordering::SeqCst), 1);
+        assert!(tables.iter().all(|t| Arc::ptr_eq(t, &tables[0])));
+        assert!(site.is_warm());
+    }
 }
