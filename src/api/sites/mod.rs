@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::request::{RoadClassName, SignageBlock, VehicleClassBlock};
-use super::{ApiError, Context};
+use super::{ApiError, Context, FieldError};
 use crate::model::operating::{Hysteresis, SiteTable};
 
 /// The sites shipped in the binary: a copy of `config/sites/`.
@@ -153,7 +153,7 @@ impl Sites {
                 figment::Figment::from(<figment::providers::Toml as figment::providers::Format>::string(&text))
                     .extract()
                     .map_err(|e| err(e.to_string()))?;
-            validate(&site, ctx).map_err(err)?;
+            validate(&site, ctx).map_err(|e| err(e.to_string()))?;
             if sites.contains_key(&site.name) {
                 return Err(err(format!("the name `{}` is already used by another file", site.name)));
             }
@@ -182,8 +182,18 @@ impl Sites {
     }
 }
 
+/// Why a site file's values were refused: a key out of its range, or a class, signage or road
+/// the advisory refuses (as it would a request's).
+#[derive(Debug, thiserror::Error)]
+enum Invalid {
+    #[error(transparent)]
+    Key(#[from] FieldError),
+    #[error(transparent)]
+    Advisory(#[from] ApiError),
+}
+
 /// The checks of a site file that its types do not make, naming the key.
-fn validate(site: &SiteFile, ctx: &Context) -> Result<(), String> {
+fn validate(site: &SiteFile, ctx: &Context) -> Result<(), Invalid> {
     let name_ok = !site.name.is_empty()
         && site.name.len() <= 64
         && site
@@ -191,19 +201,22 @@ fn validate(site: &SiteFile, ctx: &Context) -> Result<(), String> {
             .bytes()
             .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-');
     if !name_ok {
-        return Err(format!(
-            "name `{}`: lower case letters, digits and '-', 1 to 64 characters",
-            site.name
-        ));
+        return Err(FieldError::new(
+            "name",
+            format!("`{}` is not a site name", site.name),
+            Some("lower case letters, digits and '-', 1 to 64 characters".into()),
+        )
+        .into());
     }
     let within = |key: &str, v: f64, lo: f64, hi: f64, hi_open: bool| {
         let ok = v.is_finite() && v >= lo && if hi_open { v < hi } else { v <= hi };
         if ok {
             Ok(())
         } else {
-            Err(format!(
-                "{key} = {v}: must be in [{lo}, {hi}{}",
-                if hi_open { ")" } else { "]" }
+            Err(FieldError::range(
+                key,
+                v,
+                format!("[{lo}, {hi}{}", if hi_open { ")" } else { "]" }),
             ))
         }
     };
@@ -220,29 +233,40 @@ fn validate(site: &SiteFile, ctx: &Context) -> Result<(), String> {
     )?;
     let sectors = 90.0 / site.direction_sector_deg;
     if !(sectors.is_finite() && (sectors - sectors.round()).abs() < 1e-9 && (1.0..=9.0).contains(&sectors.round())) {
-        return Err(format!(
-            "direction_sector_deg = {}: must divide 90° into 1 to 9 sectors (90, 45, 30, 22.5, 18, 15, …, 10)",
-            site.direction_sector_deg
-        ));
+        return Err(FieldError::range(
+            "direction_sector_deg",
+            site.direction_sector_deg,
+            "a divisor of 90° into 1 to 9 sectors (90, 45, 30, 22.5, 18, 15, …, 10)".into(),
+        )
+        .into());
     }
     let ladder = &site.gust_ladder_ms;
     if ladder.is_empty() || ladder.len() > 20 {
-        return Err(format!("gust_ladder_ms: 1 to 20 band tops, not {}", ladder.len()));
+        return Err(FieldError::range("gust_ladder_ms", ladder.len() as f64, "1 to 20 band tops".into()).into());
     }
     for (i, top) in ladder.iter().enumerate() {
-        within(&format!("gust_ladder_ms[{i}]"), *top, 0.1, 80.0, false)?;
+        let key = format!("gust_ladder_ms[{i}]");
+        within(&key, *top, 0.1, 80.0, false)?;
         if i > 0 && *top <= ladder[i - 1] {
-            return Err(format!("gust_ladder_ms[{i}] = {top}: the tops must ascend"));
+            return Err(FieldError::new(
+                key,
+                format!("{top} is not above the band below"),
+                Some("ascending tops".into()),
+            )
+            .into());
         }
     }
     if site.vehicle_classes.is_empty() || site.vehicle_classes.len() > 10 {
-        return Err(format!(
-            "vehicle_classes: 1 to 10 classes, not {}",
-            site.vehicle_classes.len()
-        ));
+        return Err(FieldError::range(
+            "vehicle_classes",
+            site.vehicle_classes.len() as f64,
+            "1 to 10 classes".into(),
+        )
+        .into());
     }
     // The rest (classes, signage, road) as the advisory checks it.
-    table::plan(site, 90.0, ctx).map(|_| ()).map_err(|e| format!("{e}"))
+    table::plan(site, 90.0, ctx)?;
+    Ok(())
 }
 
 /// The worst-case work (integration steps) of computing a site's table: one advisory per
@@ -276,6 +300,53 @@ pub fn list(sites: &Sites) -> Vec<SiteInfo> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The example site's file with one line replaced.
+    fn example_with(line: &str, replacement: &str) -> Result<Sites, SiteError> {
+        let text = EMBEDDED_FILES[0].1;
+        assert!(text.contains(line), "{line}");
+        let edited = text.replacen(line, replacement, 1);
+        Sites::from_files([("edited.toml".to_string(), edited)], &Context::default())
+    }
+
+    #[test]
+    fn a_site_file_out_of_range_is_refused_naming_its_file_and_key() {
+        for (line, replacement, names) in [
+            (
+                "deck_bearing_deg = 60.0",
+                "deck_bearing_deg = 400.0",
+                &["deck_bearing_deg", "[0, 360)"][..],
+            ),
+            (
+                "direction_sector_deg = 30.0",
+                "direction_sector_deg = 7.0",
+                &["direction_sector_deg"],
+            ),
+            (
+                "gust_ladder_ms = [10.0, 15.0, 20.0, 25.0, 30.0]",
+                "gust_ladder_ms = [10.0, 25.0, 20.0]",
+                &["gust_ladder_ms[2]", "ascending"],
+            ),
+            (
+                "name = \"example-bridge\"",
+                "name = \"Example Bridge\"",
+                &["name", "lower case"],
+            ),
+            ("hold_s = 1200.0", "hold_s = -1.0", &["hysteresis.hold_s"]),
+            (
+                "preset = \"xu-guo-truck\"",
+                "preset = \"no-such-lorry\"",
+                &["preset", "no-such-lorry"],
+            ),
+        ] {
+            let e = example_with(line, replacement).unwrap_err().to_string();
+            assert!(e.starts_with("edited.toml: "), "{e}");
+            for name in names {
+                assert!(e.contains(name), "{replacement}: {e}");
+            }
+        }
+        assert!(example_with("deck_bearing_deg = 60.0", "deck_bearing_deg = 359.0").is_ok());
+    }
 
     #[test]
     fn calls_that_find_the_table_cold_together_compute_it_once() {
