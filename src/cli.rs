@@ -146,8 +146,9 @@ pub fn execute<O: Operation>(body: &[u8], ctx: &Context, format: Format) -> Resu
     )
 }
 
-/// A replay of `body` (a CSV record, or JSON: a `ReplayRequest`) for `site`, as pretty JSON.
-pub fn replay(site: &sites::Site, body: &[u8], ctx: &Context) -> Result<String, ApiError> {
+/// A replay of `body` (a CSV record, or JSON: a `ReplayRequest`) for `site`, in `format` (as
+/// the service's `?format=`).
+pub fn replay(site: &sites::Site, body: &[u8], ctx: &Context, format: Format) -> Result<String, ApiError> {
     let text = String::from_utf8_lossy(body);
     let record = if text.trim_start().starts_with('{') {
         let request: sites::ReplayRequest = crate::api::error::parse(body)?;
@@ -156,7 +157,7 @@ pub fn replay(site: &sites::Site, body: &[u8], ctx: &Context) -> Result<String, 
         sites::Record::Csv(text.into_owned())
     };
     let answer = sites::replay(site, &record, ctx)?;
-    Ok(serde_json::to_string_pretty(&answer).unwrap_or_default())
+    emit(&answer, format, Some(sites::replay_renderers()))
 }
 
 /// The error as a JSON object for standard error: `{error, field, message, allowed}`, `error`

@@ -31,7 +31,7 @@ enum Command {
     /// Checks a folder of vehicle class files (as `fleet.dir` would load them) and lists them.
     CheckFleet { dir: PathBuf },
     /// Replays a wind record (CSV, or JSON `{"readings": [...]}`) for a site: every change of
-    /// posting and the hours at each posting, as JSON.
+    /// posting and the hours at each posting.
     Replay {
         /// The site's name (`GET /sites`).
         #[arg(long)]
@@ -41,6 +41,9 @@ enum Command {
         sites: Option<PathBuf>,
         /// The record; standard input by default.
         file: Option<PathBuf>,
+        /// json (default), svg (the gust trace and the postings) or csv (the changes).
+        #[arg(long, value_enum, default_value_t)]
+        format: cli::Format,
     },
     /// Prints the OpenAPI document (the one committed as openapi/openapi.json).
     Openapi,
@@ -103,6 +106,7 @@ fn replay(
     name: &str,
     dir: Option<&std::path::Path>,
     file: Option<&std::path::Path>,
+    format: cli::Format,
 ) -> ExitCode {
     let ctx = match load(config) {
         Ok(c) => Context {
@@ -133,14 +137,20 @@ fn replay(
             return ExitCode::from(2);
         }
     };
-    match cli::replay(site, &body, &ctx) {
-        Ok(json) => {
-            print_out(&json);
+    answered(cli::replay(site, &body, &ctx, format))
+}
+
+/// Prints an answer, or its error as JSON on standard error with the exit status: 2, the
+/// request is at fault; 3, the model could not answer it.
+fn answered(answer: Result<String, ApiError>) -> ExitCode {
+    match answer {
+        Ok(text) => {
+            print_out(&text);
             ExitCode::SUCCESS
         }
         Err(e) => {
             eprintln!("{}", cli::error_json(&e));
-            ExitCode::from(1)
+            ExitCode::from(if matches!(e, ApiError::Model(_)) { 3 } else { 2 })
         }
     }
 }
@@ -164,8 +174,13 @@ fn main() -> ExitCode {
                 }
             };
         }
-        Command::Replay { site, sites, file } => {
-            return replay(config.as_deref(), &site, sites.as_deref(), file.as_deref());
+        Command::Replay {
+            site,
+            sites,
+            file,
+            format,
+        } => {
+            return replay(config.as_deref(), &site, sites.as_deref(), file.as_deref(), format);
         }
         Command::Openapi => {
             print_out(&serde_json::to_string_pretty(&service::openapi()).unwrap_or_default());
@@ -213,15 +228,5 @@ fn main() -> ExitCode {
         },
         Err(code) => return code,
     };
-    match op.execute(&body, &ctx) {
-        Ok(json) => {
-            print_out(&json);
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("{}", cli::error_json(&e));
-            // 2: the request is at fault; 3: the model could not answer it.
-            ExitCode::from(if matches!(e, ApiError::Model(_)) { 3 } else { 2 })
-        }
-    }
+    answered(op.execute(&body, &ctx))
 }

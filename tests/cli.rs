@@ -225,3 +225,33 @@ fn every_route_of_the_service_is_a_subcommand_with_its_help() {
     assert_eq!(code, 2);
     assert!(err.contains("accident-speeds"), "{err}");
 }
+
+#[test]
+fn a_replay_from_the_command_line_in_each_format_and_a_bad_record_exits_2() {
+    let record = concat!(
+        "time,gust_ms,direction_from_deg\n",
+        "2025-12-15T10:00:00Z,8,330\n",
+        "2025-12-15T10:10:00Z,22,330\n",
+        "2025-12-15T10:20:00Z,31,330\n",
+        "2025-12-15T12:00:00Z,5,330\n",
+    );
+    let replay = |format: &str| run(&["replay", "--site", "example-bridge", "--format", format], record);
+    let (code, json, err) = replay("json");
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let changes = v["changes"].as_array().unwrap();
+    assert!(!changes.is_empty());
+    let (code, csv, _) = replay("csv");
+    assert_eq!(code, 0);
+    let mut lines = csv.lines().filter(|l| !l.is_empty());
+    assert_eq!(lines.next(), Some("class,time,time_s,from_kmh,to_kmh,gust_ms,direction_from_deg"));
+    assert_eq!(lines.count(), changes.len(), "{csv}");
+    let (code, svg, _) = replay("svg");
+    assert_eq!(code, 0);
+    assert!(svg.contains("<svg") && svg.contains("example-bridge"), "{svg:.200}");
+    // A record the replay cannot read is the request's fault: status 2, the field named.
+    let (code, _, err) = run(&["replay", "--site", "example-bridge"], "when,speed\n1,2\n");
+    assert_eq!(code, 2);
+    let e: serde_json::Value = serde_json::from_str(&err).unwrap();
+    assert_eq!((e["error"].as_str(), e["field"].as_str()), (Some("invalid-field"), Some("csv")), "{err}");
+}

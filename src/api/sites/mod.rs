@@ -17,6 +17,7 @@ pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, STATE_MAX_CH
 pub use readings::{ReadingBlock, WindRecord, parse_csv, parse_time};
 pub use replay::{
     ChangeRow, HoursRow, MAX_TRACE_POINTS, MonthRow, Record, ReplayRequest, ReplayResponse, TracePoint, replay,
+    replay_renderers,
 };
 
 use std::collections::BTreeMap;

@@ -160,6 +160,15 @@ fn trace(readings: &[crate::model::operating::Reading]) -> Vec<TracePoint> {
         .collect()
 }
 
+/// How a replay is drawn (the gust trace with the band tops, each class's posted limit as steps)
+/// and tabulated (its changes), for the service's `?format=` and the command line's `--format`.
+pub fn replay_renderers() -> crate::api::render::Renderers<ReplayResponse> {
+    crate::api::render::Renderers {
+        svg: crate::api::render::replay_svg,
+        csv: crate::api::render::replay_csv,
+    }
+}
+
 /// The replay.
 pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayResponse, ApiError> {
     let max = ctx.limits.max_readings_per_request;

@@ -178,10 +178,7 @@ site_handler! {
     SiteRoute {
         operation: "site_replay",
         formats: ALL_FORMATS,
-        renderers: Some(Renderers {
-            svg: crate::api::render::replay_svg,
-            csv: crate::api::render::replay_csv,
-        }),
+        renderers: Some(sites::replay_renderers()),
         read: |body, headers| {
             Ok(if crate::service::router::declares_csv(headers) {
                 Record::Csv(String::from_utf8_lossy(body).into_owned())
