@@ -244,7 +244,10 @@ fn a_replay_from_the_command_line_in_each_format_and_a_bad_record_exits_2() {
     let (code, csv, _) = replay("csv");
     assert_eq!(code, 0);
     let mut lines = csv.lines().filter(|l| !l.is_empty());
-    assert_eq!(lines.next(), Some("class,time,time_s,from_kmh,to_kmh,gust_ms,direction_from_deg"));
+    assert_eq!(
+        lines.next(),
+        Some("class,time,time_s,from_kmh,to_kmh,gust_ms,direction_from_deg")
+    );
     assert_eq!(lines.count(), changes.len(), "{csv}");
     let (code, svg, _) = replay("svg");
     assert_eq!(code, 0);
@@ -253,5 +256,9 @@ fn a_replay_from_the_command_line_in_each_format_and_a_bad_record_exits_2() {
     let (code, _, err) = run(&["replay", "--site", "example-bridge"], "when,speed\n1,2\n");
     assert_eq!(code, 2);
     let e: serde_json::Value = serde_json::from_str(&err).unwrap();
-    assert_eq!((e["error"].as_str(), e["field"].as_str()), (Some("invalid-field"), Some("csv")), "{err}");
+    assert_eq!(
+        (e["error"].as_str(), e["field"].as_str()),
+        (Some("invalid-field"), Some("csv")),
+        "{err}"
+    );
 }

@@ -277,8 +277,43 @@ pub struct OutputBlock {
 }
 
 /// A request body: its own fields, then its blocks, each optional, defaulted and read from a
-/// JSON object only (see [`object::block`]); unknown fields are refused.
+/// JSON object only (see [`object::block`]); unknown fields are refused. `+ model` adds the
+/// blocks every model needs (vehicle, road, aero, gust, criteria, solver) and their
+/// [`ModelBlocks`] accessor.
 macro_rules! request {
+    (
+        $(#[$meta:meta])*
+        pub struct $name:ident { $($fields:tt)* }
+        blocks { $($(#[$block_meta:meta])* $block:ident: $block_type:ident,)* } + model
+    ) => {
+        request! {
+            $(#[$meta])*
+            pub struct $name { $($fields)* }
+            blocks {
+                $($(#[$block_meta])* $block: $block_type,)*
+                vehicle: VehicleBlock,
+                road: RoadBlock,
+                aero: AeroBlock,
+                gust: GustBlock,
+                criteria: CriteriaBlock,
+                solver: SolverBlock,
+            }
+        }
+
+        impl $name {
+            /// The request's model blocks.
+            pub fn model_blocks(&self) -> ModelBlocks<'_> {
+                ModelBlocks {
+                    vehicle: &self.vehicle,
+                    road: &self.road,
+                    aero: &self.aero,
+                    gust: &self.gust,
+                    criteria: &self.criteria,
+                    solver: &self.solver,
+                }
+            }
+        }
+    };
     (
         $(#[$meta:meta])*
         pub struct $name:ident { $($fields:tt)* }
@@ -309,14 +344,8 @@ request! {
         pub gust_speed_ms: f64,
     }
     blocks {
-        vehicle: VehicleBlock,
-        road: RoadBlock,
-        aero: AeroBlock,
-        gust: GustBlock,
-        criteria: CriteriaBlock,
-        solver: SolverBlock,
         output: OutputBlock,
-    }
+    } + model
 }
 
 request! {
@@ -327,14 +356,8 @@ request! {
         pub gust_speed_ms: f64,
     }
     blocks {
-        vehicle: VehicleBlock,
-        road: RoadBlock,
-        aero: AeroBlock,
-        gust: GustBlock,
-        criteria: CriteriaBlock,
         search: SearchBlock,
-        solver: SolverBlock,
-    }
+    } + model
 }
 
 request! {
@@ -351,14 +374,8 @@ request! {
         pub suspension_scales: Option<Vec<f64>>,
     }
     blocks {
-        vehicle: VehicleBlock,
-        road: RoadBlock,
-        aero: AeroBlock,
-        gust: GustBlock,
-        criteria: CriteriaBlock,
         search: SearchBlock,
-        solver: SolverBlock,
-    }
+    } + model
 }
 
 request! {
@@ -380,14 +397,8 @@ request! {
         pub outcomes_at_each_speed: Option<bool>,
     }
     blocks {
-        vehicle: VehicleBlock,
-        road: RoadBlock,
-        aero: AeroBlock,
-        gust: GustBlock,
-        criteria: CriteriaBlock,
         search: SearchBlock,
-        solver: SolverBlock,
-    }
+    } + model
 }
 
 /// The gust grid of the characteristic wind curve: `min_ms` to `min_ms + span_ms`.
@@ -413,13 +424,7 @@ request! {
     }
     blocks {
         gusts: GustGridBlock,
-        vehicle: VehicleBlock,
-        road: RoadBlock,
-        aero: AeroBlock,
-        gust: GustBlock,
-        criteria: CriteriaBlock,
-        solver: SolverBlock,
-    }
+    } + model
 }
 
 /// A vehicle class of an advisory: a fleet class, optionally modified, under a label.
@@ -505,13 +510,7 @@ request! {
         sampling: SamplingBlock,
         /// The vehicle speeds; 2.5 to 200 km/h in 2.5 km/h by default.
         speeds: SpeedGridBlock,
-        vehicle: VehicleBlock,
-        road: RoadBlock,
-        aero: AeroBlock,
-        gust: GustBlock,
-        criteria: CriteriaBlock,
-        solver: SolverBlock,
-    }
+    } + model
 }
 
 /// How limits are posted.
@@ -577,33 +576,6 @@ pub struct ModelBlocks<'a> {
     pub criteria: &'a CriteriaBlock,
     pub solver: &'a SolverBlock,
 }
-
-macro_rules! impl_model_blocks {
-    ($($request:ty),*) => {
-        $(impl $request {
-            /// The request's model blocks.
-            pub fn model_blocks(&self) -> ModelBlocks<'_> {
-                ModelBlocks {
-                    vehicle: &self.vehicle,
-                    road: &self.road,
-                    aero: &self.aero,
-                    gust: &self.gust,
-                    criteria: &self.criteria,
-                    solver: &self.solver,
-                }
-            }
-        })*
-    };
-}
-
-impl_model_blocks!(
-    SimulateRequest,
-    AccidentSpeedRequest,
-    SweepRequest,
-    AccidentProbabilityRequest,
-    CharacteristicWindRequest,
-    CrossingProbabilityRequest
-);
 
 /// A schema-only type for a number (the items of a list field); its bounds are stamped from
 /// [`super::rules`].
