@@ -165,6 +165,26 @@ macro_rules! rule {
     (@default) => { None };
 }
 
+/// Defines every rule (each as [`rule!`] would) and [`RULES`], the list of them all.
+macro_rules! rules {
+    ($( ($name:ident, $($rest:tt)*) )*) => {
+        $( rule!($name, $($rest)*); )*
+
+        /// Every numeric rule, for the document.
+        pub const RULES: &[Rule] = &[$($name),*];
+    };
+}
+
+/// Defines every list rule and [`COUNTS`], the list of them all.
+macro_rules! counts {
+    ($( $(#[$doc:meta])* $name:ident { $($count:tt)* } )*) => {
+        $( $(#[$doc])* pub const $name: Count = Count { $($count)* }; )*
+
+        /// Every list rule, for the document.
+        pub const COUNTS: &[Count] = &[$($name),*];
+    };
+}
+
 const fn fixed(v: f64) -> Max {
     Max::Fixed(v)
 }
