@@ -303,13 +303,17 @@ impl AsyncRead for GuardedIo {
                 this.idle_armed = false;
                 Poll::Ready(r)
             }
-            // A request in flight may wait on the solver as long as its own time limit allows,
-            // and an answer waiting on the client's reading is the write timer's to judge: the
-            // kernel may hold a writer back for longer than the idle time while a slow client
-            // drains its buffer (an answer of 9.5 MB lost its last 2.3 MB to this).
-            Poll::Pending if this.busy.load(Ordering::SeqCst) > 0 || this.write_armed => {
+            // A request in flight may wait on the solver as long as its own time limit allows.
+            Poll::Pending if this.busy.load(Ordering::SeqCst) > 0 => {
                 this.idle_armed = false;
                 Poll::Pending
+            }
+            // An answer waiting on the client's reading is the write timer's to judge, here too:
+            // the kernel may hold a writer back for longer than the idle time while a slow client
+            // drains its buffer (an answer of 9.5 MB lost its last 2.3 MB to the idle timer).
+            Poll::Pending if this.write_armed => {
+                this.idle_armed = false;
+                this.write_pending(cx)
             }
             Poll::Pending => {
                 if !this.idle_armed {
