@@ -18,3 +18,30 @@ pub fn toml_files(dir: &Path) -> Result<Vec<(String, String)>, (String, std::io:
         .map(|p| std::fs::read_to_string(p).map(|t| (at(p), t)).map_err(|e| (at(p), e)))
         .collect()
 }
+
+/// What a name in a configuration file may be (a vehicle class's, a site's): 1 to 64 lower-case
+/// ASCII letters, digits and '-', so that it is a path segment and a metric label as it stands.
+pub const NAME_ALLOWED: &str = "lower case letters, digits and '-', 1 to 64 characters";
+
+/// Whether `name` is a configuration name ([`NAME_ALLOWED`]).
+pub fn is_config_name(name: &str) -> bool {
+    (1..=64).contains(&name.len())
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-')
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_config_name_is_lower_case_ascii_digits_and_dashes_up_to_64() {
+        for good in ["xu-guo-truck", "a", "bridge-2", &"x".repeat(64)] {
+            assert!(is_config_name(good), "{good}");
+        }
+        for bad in ["", "Bridge", "my bridge", "brücke", "a_b", "a/b", &"x".repeat(65)] {
+            assert!(!is_config_name(bad), "{bad}");
+        }
+    }
+}

@@ -136,17 +136,8 @@ fn parse_class(file: &str, text: &str) -> Result<VehicleClass, FleetError> {
     let class: VehicleClass = Figment::from(Toml::string(text))
         .extract()
         .map_err(|e| err(e.to_string()))?;
-    let name_ok = !class.name.is_empty()
-        && class.name.len() <= 64
-        && class
-            .name
-            .bytes()
-            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-');
-    if !name_ok {
-        return Err(err(format!(
-            "name = {:?} must be 1-64 lower-case letters, digits or '-'",
-            class.name
-        )));
+    if !super::files::is_config_name(&class.name) {
+        return Err(err(format!("name = {:?}: {}", class.name, super::files::NAME_ALLOWED)));
     }
     if class.source.trim().is_empty() {
         return Err(err("source must name where the parameters come from".into()));

@@ -195,17 +195,11 @@ enum Invalid {
 
 /// The checks of a site file that its types do not make, naming the key.
 fn validate(site: &SiteFile, ctx: &Context) -> Result<(), Invalid> {
-    let name_ok = !site.name.is_empty()
-        && site.name.len() <= 64
-        && site
-            .name
-            .bytes()
-            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-');
-    if !name_ok {
+    if !super::files::is_config_name(&site.name) {
         return Err(FieldError::new(
             "name",
             format!("`{}` is not a site name", site.name),
-            Some("lower case letters, digits and '-', 1 to 64 characters".into()),
+            Some(super::files::NAME_ALLOWED.into()),
         )
         .into());
     }
