@@ -136,21 +136,25 @@ pub struct PoolGauges {
     pub answer_bytes_in_flight: u64,
 }
 
+/// Registers each `(name, help, metric)` with `registry` (a metric is a handle: the registry
+/// keeps a clone and reads what `Metrics` counts).
+macro_rules! register {
+    ($registry:ident, $(($name:literal, $help:literal, $metric:expr),)*) => {
+        $($registry.register($name, $help, $metric.clone());)*
+    };
+}
+
 impl Default for Metrics {
     #[rustfmt::skip] // the tables below read one metric a row
     fn default() -> Self {
         let mut registry = Registry::default();
-        let requests = Family::<RequestLabels, Counter>::default();
-        let latency = Family::<RouteLabels, Histogram, fn() -> Histogram>::new_with_constructor(histogram);
-        let solve_time = Family::<OperationLabels, Histogram, fn() -> Histogram>::new_with_constructor(histogram);
-        let (cache_hits, cache_misses, solver_runs) = (Family::default(), Family::default(), Family::default());
         let m = Metrics {
-            requests: requests.clone(),
-            latency: latency.clone(),
-            solve_time: solve_time.clone(),
-            cache_hits: cache_hits.clone(),
-            cache_misses: cache_misses.clone(),
-            solver_runs: solver_runs.clone(),
+            requests: Family::<RequestLabels, Counter>::default(),
+            latency: Family::<RouteLabels, Histogram, fn() -> Histogram>::new_with_constructor(histogram),
+            solve_time: Family::<OperationLabels, Histogram, fn() -> Histogram>::new_with_constructor(histogram),
+            cache_hits: Family::default(),
+            cache_misses: Family::default(),
+            solver_runs: Family::default(),
             rejected: Counter::default(),
             timed_out: Counter::default(),
             panicked: Counter::default(),
@@ -166,35 +170,29 @@ impl Default for Metrics {
             answer_bytes_in_flight: Gauge::default(),
             registry: Registry::default(),
         };
-        registry.register("http_requests", "HTTP requests answered, by route, method and status", requests);
-        registry.register("http_request_duration_seconds", "Time to answer a request, by route", latency);
-        registry.register("gustlimit_solve_duration_seconds", "Time inside the model per solver job, by operation", solve_time);
-        registry.register("gustlimit_cache_hits", "Results served from the cache or from a concurrent identical request", cache_hits);
-        registry.register("gustlimit_cache_misses", "Results that had to be computed", cache_misses);
-        registry.register("gustlimit_solver_runs", "Solver jobs run, by operation", solver_runs);
-        let counters = [
-            ("gustlimit_solver_rejected", "Requests refused because the queue was full", &m.rejected),
-            ("gustlimit_solver_timeouts", "Requests that ran out of time", &m.timed_out),
-            ("gustlimit_solver_panics", "Solver jobs that panicked", &m.panicked),
-            ("gustlimit_answers_refused", "Answers replaced by a 503 because server.max_answer_bytes_in_flight were held", &m.answers_refused),
-            ("gustlimit_connections_refused", "Connections closed on arrival because server.max_connections were open", &m.connections_refused),
-            ("gustlimit_connections_accepted", "Client connections accepted", &m.connections_accepted),
-        ];
-        for (name, help, counter) in counters {
-            registry.register(name, help, counter.clone());
-        }
-        let gauges = [
-            ("gustlimit_connections_open", "Client connections open now", &m.connections_open),
-            ("gustlimit_solver_workers", "Small-lane solver workers", &m.workers),
-            ("gustlimit_solver_running", "Solver jobs running now", &m.running),
-            ("gustlimit_solver_queue_depth", "Requests waiting for a worker", &m.queue_depth),
-            ("gustlimit_cache_entries", "Entries in the result cache", &m.cache_entries),
-            ("gustlimit_cache_bytes", "Weight of the result cache: its bytes, each entry at least cache.max_bytes / cache.max_entries", &m.cache_bytes),
-        ];
-        for (name, help, gauge) in gauges {
-            registry.register(name, help, gauge.clone());
-        }
-        registry.register("gustlimit_answer_bytes_in_flight", "Bytes of answers held for clients still reading them (at most server.max_answer_bytes_in_flight)", m.answer_bytes_in_flight.clone());
+        // Every series, one row each: its name, its help and the metric it reads.
+        register!(
+            registry,
+            ("http_requests", "HTTP requests answered, by route, method and status", m.requests),
+            ("http_request_duration_seconds", "Time to answer a request, by route", m.latency),
+            ("gustlimit_solve_duration_seconds", "Time inside the model per solver job, by operation", m.solve_time),
+            ("gustlimit_cache_hits", "Results served from the cache or from a concurrent identical request", m.cache_hits),
+            ("gustlimit_cache_misses", "Results that had to be computed", m.cache_misses),
+            ("gustlimit_solver_runs", "Solver jobs run, by operation", m.solver_runs),
+            ("gustlimit_solver_rejected", "Requests refused because the queue was full", m.rejected),
+            ("gustlimit_solver_timeouts", "Requests that ran out of time", m.timed_out),
+            ("gustlimit_solver_panics", "Solver jobs that panicked", m.panicked),
+            ("gustlimit_answers_refused", "Answers replaced by a 503 because server.max_answer_bytes_in_flight were held", m.answers_refused),
+            ("gustlimit_connections_refused", "Connections closed on arrival because server.max_connections were open", m.connections_refused),
+            ("gustlimit_connections_accepted", "Client connections accepted", m.connections_accepted),
+            ("gustlimit_connections_open", "Client connections open now", m.connections_open),
+            ("gustlimit_solver_workers", "Small-lane solver workers", m.workers),
+            ("gustlimit_solver_running", "Solver jobs running now", m.running),
+            ("gustlimit_solver_queue_depth", "Requests waiting for a worker", m.queue_depth),
+            ("gustlimit_cache_entries", "Entries in the result cache", m.cache_entries),
+            ("gustlimit_cache_bytes", "Weight of the result cache: its bytes, each entry at least cache.max_bytes / cache.max_entries", m.cache_bytes),
+            ("gustlimit_answer_bytes_in_flight", "Bytes of answers held for clients still reading them (at most server.max_answer_bytes_in_flight)", m.answer_bytes_in_flight),
+        );
         Metrics { registry, ..m }
     }
 }
