@@ -158,6 +158,15 @@ fn cell(a: &AccidentSpeed) -> String {
     }
 }
 
+/// A trend's verdict: `holds` when nothing broke it, else `broken` followed by where it broke.
+fn verdict(holds: &str, broken: &str, exceptions: &[String], separator: &str) -> String {
+    if exceptions.is_empty() {
+        holds.to_string()
+    } else {
+        format!("{broken} {}", exceptions.join(separator))
+    }
+}
+
 fn mean_sd(values: &[f64]) -> (f64, f64) {
     let n = values.len() as f64;
     let mean = values.iter().sum::<f64>() / n;

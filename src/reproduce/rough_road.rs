@@ -126,11 +126,12 @@ pub(super) fn table_2_rough_roads(
                 md,
                 "* Rougher road → lower mean accident speed, `{}`{suffix}: {}.",
                 c.name(),
-                if exceptions.is_empty() {
-                    "holds at every gust speed (none > very good > good > average)".to_string()
-                } else {
-                    format!("holds except {}", exceptions.join("; "))
-                }
+                verdict(
+                    "holds at every gust speed (none > very good > good > average)",
+                    "holds except",
+                    &exceptions,
+                    "; "
+                )
             );
         }
     }

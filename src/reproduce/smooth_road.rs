@@ -353,11 +353,7 @@ fn trend_and_figs_9_10(
             md,
             "* Softer suspension → accident speed non-increasing, `{}`: {}.",
             c.name(),
-            if violations.is_empty() {
-                "holds at every gust speed".to_string()
-            } else {
-                format!("violated at {}", violations.join(", "))
-            }
+            verdict("holds at every gust speed", "violated at", &violations, ", ")
         );
     }
     let mut fig9 = Chart {
