@@ -29,9 +29,7 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, RenderError> {
         x_markers.push((at, format!("{} at {at:.3} s", self::kind(Some(kind)))));
     }
     let highlight = accident.map(|_| 2);
-    // Tyres 1, 2 are on the side the paper's crosswind (90°) comes from; a gust blowing toward
-    // the vehicle's right (sin β < 0) comes from the side of tyres 3, 4.
-    let left_windward = r.model.gust.direction_deg.to_radians().sin() >= 0.0;
+    let gust_direction_rad = r.model.gust.direction_deg.to_radians();
     let title = format!(
         "{} km/h, gust {} m/s at {}°: ",
         r.vehicle_speed_kmh, r.gust_speed_ms, r.model.gust.direction_deg
@@ -77,8 +75,11 @@ pub fn simulate_svg(r: &SimulateResponse) -> Result<String, RenderError> {
             "vertical contact forces",
             "contact force (kN)",
             lines(&vehicle::Corner::ALL.map(|c| {
-                let near = matches!(c, vehicle::Corner::One | vehicle::Corner::Two) == left_windward;
-                let side = if near { "windward" } else { "leeward" };
+                let side = if c.is_windward(gust_direction_rad) {
+                    "windward"
+                } else {
+                    "leeward"
+                };
                 let axle = if c.is_front() { "front" } else { "rear" };
                 (
                     contact_force_label(c.contact()),

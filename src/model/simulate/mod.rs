@@ -447,6 +447,24 @@ mod tests {
     }
 
     #[test]
+    fn the_windward_tyres_are_the_ones_the_gust_unloads_from_either_side() {
+        use crate::model::vehicle::Corner;
+        for direction_deg in [90.0, 270.0] {
+            let run = at_20_ms(&step_gust_toward_deg(direction_deg), 60.0);
+            let min_kn = &run.summary.min_contact_force_kn;
+            let lowest = |windward: bool| {
+                Corner::ALL
+                    .into_iter()
+                    .filter(|c| c.is_windward(f64::to_radians(direction_deg)) == windward)
+                    .map(|c| min_kn[c.contact()])
+                    .fold(f64::INFINITY, f64::min)
+            };
+            assert!(lowest(true) < lowest(false), "{direction_deg}°: {min_kn:?}");
+        }
+        assert!(Corner::One.is_windward(90f64.to_radians()) && !Corner::Three.is_windward(90f64.to_radians()));
+    }
+
+    #[test]
     fn the_papers_gust_given_explicitly_changes_nothing() {
         let default = at_20_ms(&model(None), 40.0);
         let explicit = at_20_ms(&step_gust_toward_deg(90.0), 40.0);

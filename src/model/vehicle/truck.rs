@@ -45,6 +45,15 @@ impl Corner {
         }
     }
 
+    /// Whether the tyre is on the windward side of a gust blowing at `gust_direction_rad` (from
+    /// the heading toward +y, as [`crate::model::aero::relative_wind_at`] takes it): a gust
+    /// blowing toward +y (sin β ≥ 0, the paper's crosswind included) comes from the side of
+    /// tyres 1 and 2 at −y; one blowing toward −y from the side of tyres 3 and 4.
+    pub fn is_windward(self, gust_direction_rad: f64) -> bool {
+        let toward_plus_y = gust_direction_rad.sin() >= 0.0;
+        (self.side() < 0.0) == toward_plus_y
+    }
+
     /// The axle the corner is on.
     pub fn axle(self) -> Axle {
         if self.is_front() { Axle::Front } else { Axle::Rear }
