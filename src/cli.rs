@@ -106,11 +106,10 @@ impl clap::FromArgMatches for OperationArgs {
 impl clap::Subcommand for OperationArgs {
     fn augment_subcommands(cmd: clap::Command) -> clap::Command {
         operation::all().into_iter().fold(cmd, |cmd, op| {
-            // As clap's derive reads a doc comment: trimmed, without its final full stop.
-            let about = op.about.trim();
+            // As clap's derive reads a doc comment: without its final full stop.
             cmd.subcommand(
                 clap::Command::new(op.name)
-                    .about(about.strip_suffix('.').unwrap_or(about))
+                    .about(op.about.strip_suffix('.').unwrap_or(op.about))
                     .arg(
                         clap::Arg::new("file")
                             .value_name("FILE")

@@ -15,7 +15,8 @@ use crate::model::simulate::Cancel;
 pub trait Operation: 'static {
     /// The route without its slash (`accident-speed`), which is also the CLI subcommand.
     const NAME: &'static str;
-    /// One line on what it answers: the command line's help.
+    /// One line on what it answers, the command line's help (the list's doc comment for it, as
+    /// written: [`OperationInfo::about`] is it trimmed).
     const ABOUT: &'static str;
     /// The label of its metrics, logs and cache keys (`accident_speed`).
     const LABEL: &'static str;
@@ -46,13 +47,14 @@ pub trait Visitor {
     fn visit<O: Operation>(self) -> Self::Output;
 }
 
-/// What the service's document says of an operation beyond its handler: whether its answers
-/// carry the cache flag and the `x-cache` header, and the formats its `format` parameter takes.
+/// What the service's document and the command line say of an operation beyond its handler:
+/// its help, whether its answers carry the cache flag and the `x-cache` header, and the formats
+/// it gives.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OperationInfo {
     /// [`Operation::NAME`].
     pub name: &'static str,
-    /// [`Operation::ABOUT`].
+    /// [`Operation::ABOUT`], trimmed.
     pub about: &'static str,
     /// [`Operation::CACHED`].
     pub cached: bool,
@@ -69,7 +71,7 @@ impl OperationInfo {
     {
         OperationInfo {
             name: O::NAME,
-            about: O::ABOUT,
+            about: O::ABOUT.trim(),
             cached: O::CACHED,
             renders: O::renderers().is_some(),
             answer_schema: <O::Answer as utoipa::ToSchema>::name().into_owned(),
