@@ -64,11 +64,13 @@ enum Command {
     },
 }
 
-/// Writes a line of output; a reader that closed the pipe (`| head`) ends the output quietly
-/// rather than in a panic.
-fn print_out(line: &str) {
+/// Writes an answer ending in one line break (a CSV table already ends in its last record's;
+/// another would be an empty record); a reader that closed the pipe (`| head`) ends the output
+/// quietly rather than in a panic.
+fn print_out(text: &str) {
     use std::io::Write;
-    let _ = writeln!(std::io::stdout().lock(), "{line}");
+    let end = if text.ends_with('\n') { "" } else { "\n" };
+    let _ = write!(std::io::stdout().lock(), "{text}{end}");
 }
 
 fn load(config: Option<&std::path::Path>) -> Result<Config, ExitCode> {

@@ -243,7 +243,9 @@ fn a_replay_from_the_command_line_in_each_format_and_a_bad_record_exits_2() {
     assert!(!changes.is_empty());
     let (code, csv, _) = replay("csv");
     assert_eq!(code, 0);
-    let mut lines = csv.lines().filter(|l| !l.is_empty());
+    // A table ends with its last record's line break, and no empty record after it.
+    assert!(csv.ends_with('\n') && !csv.ends_with("\n\n"), "{csv:?}");
+    let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
         Some("class,time,time_s,from_kmh,to_kmh,gust_ms,direction_from_deg")
