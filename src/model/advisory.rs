@@ -219,6 +219,19 @@ impl Posting {
     pub fn is_stricter_than(&self, other: &Posting) -> bool {
         self.strictness() < other.strictness()
     }
+
+    /// The stricter of this posting and `other` (this one when they are as strict).
+    pub fn stricter(self, other: Posting) -> Posting {
+        if other.is_stricter_than(&self) { other } else { self }
+    }
+
+    /// The order of postings least strict first (open, then restricted from the highest limit
+    /// down, then closed), for lists of postings and of hours at each.
+    pub fn least_strict_first(a: &Posting, b: &Posting) -> std::cmp::Ordering {
+        b.strictness()
+            .partial_cmp(&a.strictness())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    }
 }
 
 /// Which of the postings of one class for the traffic directions binds: the strictest, the

@@ -69,7 +69,6 @@ pub fn deck_angle_deg(from_deg: f64, deck_bearing_deg: f64) -> f64 {
 /// A site's table from the advisory at the sector edges `0, w, 2w, …, 90°`
 /// (`edges[e][class][band]`): each sector posts, band by band, the stricter of its two edges.
 pub fn table_from_edges(band_tops_ms: Vec<f64>, sector_deg: f64, edges: &[Vec<Vec<Posting>>]) -> SiteTable {
-    let stricter = |a: Posting, b: Posting| if b.is_stricter_than(&a) { b } else { a };
     let classes = edges.first().map_or(0, Vec::len);
     let sectors = edges.len().saturating_sub(1);
     let classes = (0..classes)
@@ -79,7 +78,7 @@ pub fn table_from_edges(band_tops_ms: Vec<f64>, sector_deg: f64, edges: &[Vec<Ve
                     edges[s][c]
                         .iter()
                         .zip(&edges[s + 1][c])
-                        .map(|(a, b)| stricter(*a, *b))
+                        .map(|(a, b)| a.stricter(*b))
                         .collect()
                 })
                 .collect()
@@ -148,7 +147,6 @@ pub fn climate_hours(
     };
     let total: f64 = sectors.iter().map(|s| s.share).sum();
     let width = 360.0 / sectors.len().max(1) as f64;
-    let stricter = |a: Posting, b: Posting| if b.is_stricter_than(&a) { b } else { a };
     let mut hours: Vec<Vec<(Posting, f64)>> = vec![Vec::new(); table.classes.len()];
     for s in sectors {
         let share = if total > 0.0 { s.share / total } else { 0.0 };
@@ -163,16 +161,9 @@ pub fn climate_hours(
             let h = 8760.0 * share * (exceed(lower / gust_factor, s) - exceed(upper / gust_factor, s));
             lower = upper;
             for (c, list) in hours.iter_mut().enumerate() {
-                let posting = directions
-                    .iter()
-                    .map(|d| {
-                        table.classes[c][table.sector(deck_angle_deg(*d, deck_bearing_deg))]
-                            .get(band)
-                            .copied()
-                            .unwrap_or(CLOSED)
-                    })
-                    .reduce(stricter)
-                    .unwrap_or(CLOSED);
+                let [low, centre, high] =
+                    directions.map(|d| table.posting(c, band, deck_angle_deg(d, deck_bearing_deg)));
+                let posting = low.stricter(centre).stricter(high);
                 add_hours(list, posting, h);
             }
         }
@@ -186,11 +177,7 @@ pub fn add_hours(list: &mut Vec<(Posting, f64)>, posting: Posting, hours: f64) {
         Some((_, h)) => *h += hours,
         None => {
             list.push((posting, hours));
-            list.sort_by(|a, b| {
-                b.0.strictness()
-                    .partial_cmp(&a.0.strictness())
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            });
+            list.sort_by(|a, b| Posting::least_strict_first(&a.0, &b.0));
         }
     }
 }
@@ -229,7 +216,12 @@ impl SiteTable {
 
     /// The posting a gust at an angle demands of class `class`.
     pub fn demanded(&self, class: usize, gust_ms: f64, angle_deg: f64) -> Posting {
-        let band = self.band(gust_ms);
+        self.posting(class, self.band(gust_ms), angle_deg)
+    }
+
+    /// Class `class`'s posting in gust band `band` for a wind at `angle_deg` to the deck; above
+    /// the ladder (`band == band_tops_ms.len()`) the road is closed to it.
+    pub fn posting(&self, class: usize, band: usize, angle_deg: f64) -> Posting {
         self.classes[class][self.sector(angle_deg)]
             .get(band)
             .copied()
@@ -240,11 +232,7 @@ impl SiteTable {
     pub fn steps(&self, class: usize) -> Vec<Posting> {
         let mut steps: Vec<Posting> = self.classes[class].iter().flatten().copied().collect();
         steps.push(CLOSED);
-        steps.sort_by(|a, b| {
-            b.strictness()
-                .partial_cmp(&a.strictness())
-                .unwrap_or(std::cmp::Ordering::Equal)
-        });
+        steps.sort_by(Posting::least_strict_first);
         steps.dedup_by(|a, b| a.strictness() == b.strictness());
         steps
     }
@@ -301,11 +289,13 @@ pub enum OperatingError {
     UnknownStep { class: usize, step: usize, steps: usize },
 }
 
-/// The outcome of [`advance`]: the new state, the changes in order, and whether each reading
-/// followed a stale gap.
+/// The outcome of [`advance`]: the new state, the posting it puts in force per class, the
+/// changes in order, and whether each reading followed a stale gap.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Advance {
     pub state: State,
+    /// Per class, the posting in force in `state`.
+    pub in_force: Vec<Posting>,
     pub changes: Vec<Change>,
     /// For each reading, whether the gap before it was longer than `stale_after_s`.
     pub stale: Vec<bool>,
@@ -321,14 +311,14 @@ pub fn advance(
     advance_with(table, rule, state, readings, |_, _| {})
 }
 
-/// [`advance`], calling `after(index, state)` once each reading is taken in (a replay counts
-/// the time at each posting from it).
+/// [`advance`], calling `after(index, in_force)` once each reading is taken in, with the posting
+/// then in force per class (a replay counts the time at each posting from it).
 pub fn advance_with(
     table: &SiteTable,
     rule: &Hysteresis,
     state: &State,
     readings: &[Reading],
-    mut after: impl FnMut(usize, &State),
+    mut after: impl FnMut(usize, &[Posting]),
 ) -> Result<Advance, OperatingError> {
     let n = table.classes.len();
     let mut state = state.clone();
@@ -351,6 +341,7 @@ pub fn advance_with(
             });
         }
     }
+    let mut in_force: Vec<Posting> = state.classes.iter().zip(&steps).map(|(cs, s)| s[cs.step]).collect();
     let mut changes = Vec::new();
     let mut stale = Vec::with_capacity(readings.len());
     for (index, r) in readings.iter().enumerate() {
@@ -410,17 +401,18 @@ pub fn advance_with(
                 cs.clear_since_s = Some(since);
             }
         }
+        for ((p, cs), s) in in_force.iter_mut().zip(&state.classes).zip(&steps) {
+            *p = s[cs.step];
+        }
         state.last_time_s = Some(r.time_s);
-        after(index, &state);
+        after(index, &in_force);
     }
-    Ok(Advance { state, changes, stale })
-}
-
-/// The posting in force for class `class` in `state`.
-pub fn in_force(table: &SiteTable, state: &State, class: usize) -> Posting {
-    let steps = table.steps(class);
-    let step = state.classes.get(class).map_or(0, |c| c.step);
-    steps[step.min(steps.len() - 1)]
+    Ok(Advance {
+        state,
+        in_force,
+        changes,
+        stale,
+    })
 }
 
 #[cfg(test)]
@@ -506,7 +498,7 @@ mod tests {
         // 120 s; after 1200 s (at 1320 s) it relaxes to 60. 7 m/s (+2 = 9, open) starts the next hold.
         let got: Vec<(usize, Posting, Posting)> = a.changes.iter().map(|c| (c.reading, c.from, c.to)).collect();
         assert_eq!(got, vec![(1, OPEN, limit(40.0)), (6, limit(40.0), limit(60.0))]);
-        assert_eq!(in_force(&t, &a.state, 0), limit(60.0));
+        assert_eq!(a.in_force[0], limit(60.0));
         assert_eq!(a.state.classes[0].clear_since_s, Some(1380.0));
     }
 
@@ -519,7 +511,7 @@ mod tests {
             .collect();
         let a = advance(&t, &RULE, &State::default(), &readings).unwrap();
         assert_eq!(a.changes.len(), 1);
-        assert_eq!(in_force(&t, &a.state, 0), limit(40.0));
+        assert_eq!(a.in_force[0], limit(40.0));
     }
 
     #[test]
@@ -538,7 +530,7 @@ mod tests {
         // 1060 s stale → hold starts at 1060; 2200 also follows a stale gap (1140 s) → restarts;
         // 2260 − 2200 < 1200: still 40.
         assert_eq!(a.changes.len(), 1);
-        assert_eq!(in_force(&t, &a.state, 0), limit(40.0));
+        assert_eq!(a.in_force[0], limit(40.0));
     }
 
     #[test]

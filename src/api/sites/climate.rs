@@ -84,12 +84,8 @@ pub fn climate(site: &Site, req: &ClimateRequest, ctx: &Context) -> Result<Clima
         hours: hours
             .into_iter()
             .enumerate()
-            .flat_map(|(c, mut list)| {
-                list.sort_by(|a, b| {
-                    b.0.strictness()
-                        .partial_cmp(&a.0.strictness())
-                        .unwrap_or(std::cmp::Ordering::Equal)
-                });
+            // Each class's list comes least strict first (`climate_hours`).
+            .flat_map(|(c, list)| {
                 list.into_iter().map(move |(posting, h)| ClimateHours {
                     class: class_name(site, c),
                     posting,

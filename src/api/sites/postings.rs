@@ -8,7 +8,7 @@ use super::replay::{ChangeRow, change_rows, operating_error};
 use super::{ReadingBlock, Site, WindRecord, parse_time};
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
-use crate::model::operating::{State, advance, in_force};
+use crate::model::operating::{State, advance};
 
 /// The version of the state this build writes and reads: the token's prefix.
 pub const STATE_PREFIX: &str = "v1.";
@@ -149,7 +149,7 @@ pub fn postings(site: &Site, req: &PostingsRequest, ctx: &Context) -> Result<Pos
         postings: (0..classes.len())
             .map(|c| ClassPosting {
                 class: super::replay::class_name(site, c),
-                posting: in_force(&table, &a.state, c),
+                posting: a.in_force[c],
             })
             .collect(),
         changes: change_rows(site, &record, &a.changes),

@@ -191,16 +191,14 @@ pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayRespo
     let times: Vec<f64> = r.iter().map(|x| x.time_s).collect();
     let (gaps, spacing_s) = durations_s(&times);
     let rule = for_a_record(rule, spacing_s);
-    let steps: Vec<Vec<Posting>> = (0..classes).map(|c| table.steps(c)).collect();
     let mut hours = vec![Vec::new(); classes];
     let mut monthly = vec![vec![Vec::new(); 12]; classes];
-    let a = advance_with(&table, &rule, &State::default(), r, |i, state| {
+    let a = advance_with(&table, &rule, &State::default(), r, |i, in_force| {
         let h = gaps[i] / 3600.0;
         let month = usize::from(record.months[i].clamp(1, 12)) - 1;
-        for (c, cs) in state.classes.iter().enumerate() {
-            let p = steps[c][cs.step];
-            add(&mut hours[c], p, h);
-            add(&mut monthly[c][month], p, h);
+        for (c, p) in in_force.iter().enumerate() {
+            add(&mut hours[c], *p, h);
+            add(&mut monthly[c][month], *p, h);
         }
     })
     .map_err(|e| operating_error(e, "readings"))?;
