@@ -118,46 +118,42 @@ pub fn openapi_for(ctx: &crate::api::Context, sites: &crate::api::sites::Sites) 
             "headers".into(),
             serde_json::json!({"x-cache": {"description": "`hit` or `miss`", "schema": {"type": "string"}}}),
         );
-        if let Some(properties) = value
-            .pointer_mut(&format!("/components/schemas/{}/properties", op.answer_schema))
+        let answer = format!("/components/schemas/{}/properties", op.answer_schema);
+        value
+            .pointer_mut(&answer)
             .and_then(|p| p.as_object_mut())
-        {
-            properties.insert(
+            .unwrap_or_else(|| panic!("operation {} has no answer schema {answer}", op.name))
+            .insert(
                 "cached".into(),
                 serde_json::json!({
                     "description": "Whether the answer came from the service's cache (the service only; absent from the CLI).",
                     "type": ["boolean", "null"]
                 }),
             );
-        }
     }
-    // A site route's `{name}` takes the service's sites.
+    // Every route with a `{name}` in its path is a site's: the parameter takes the service's sites.
     let names: Vec<&str> = sites.iter().map(|s| s.file.name.as_str()).collect();
-    for path in [
-        "/sites/{name}/postings",
-        "/sites/{name}/replay",
-        "/sites/{name}/climate",
-    ] {
-        let pointer = format!("/paths/{}/post/parameters", path.replace('/', "~1"));
-        if let Some(list) = value.pointer_mut(&pointer).and_then(|p| p.as_array_mut()) {
-            for p in list.iter_mut().filter(|p| p["name"] == "name") {
+    if let Some(paths) = value.get_mut("paths").and_then(|p| p.as_object_mut()) {
+        for (_, item) in paths.iter_mut().filter(|(path, _)| path.contains("{name}")) {
+            let parameters = item.pointer_mut("/post/parameters").and_then(|p| p.as_array_mut());
+            for p in parameters.into_iter().flatten().filter(|p| p["name"] == "name") {
                 p["schema"] = serde_json::json!({"type": "string", "enum": names});
             }
         }
     }
     // `FormatQuery` is one type for every solver route; a route that gives fewer formats says so.
+    let json_only: Vec<&str> = handlers::JSON_ONLY.iter().map(|f| f.name()).collect();
     for op in operations.iter().filter(|op| !op.renders) {
-        let names: Vec<&str> = handlers::JSON_ONLY.iter().map(|f| f.name()).collect();
-        let pointer = format!("/paths/~1{}/post/parameters", op.name);
-        if let Some(list) = value.pointer_mut(&pointer).and_then(|p| p.as_array_mut()) {
-            for p in list.iter_mut().filter(|p| p["name"] == "format") {
-                p["schema"] = serde_json::json!({"type": "string", "enum": names});
-                p["description"] = format!(
-                    "`{}` only here; takes precedence over the `Accept` header.",
-                    names.join("`, `")
-                )
-                .into();
-            }
+        let parameters = operation_part(&mut value, op, "")
+            .get_mut("parameters")
+            .and_then(|p| p.as_array_mut());
+        for p in parameters.into_iter().flatten().filter(|p| p["name"] == "format") {
+            p["schema"] = serde_json::json!({"type": "string", "enum": json_only});
+            p["description"] = format!(
+                "`{}` only here; takes precedence over the `Accept` header.",
+                json_only.join("`, `")
+            )
+            .into();
         }
     }
     value
