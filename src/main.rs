@@ -4,8 +4,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use gustlimit::api::ApiError;
 use gustlimit::api::fleet::Fleet;
-use gustlimit::api::{ApiError, Context};
 use gustlimit::cli;
 use gustlimit::service::{self, config::Config};
 
@@ -111,10 +111,7 @@ fn replay(
     format: cli::Format,
 ) -> ExitCode {
     let ctx = match load(config) {
-        Ok(c) => Context {
-            limits: c.limits,
-            fleet: c.vehicles.clone(),
-        },
+        Ok(c) => c.context(),
         Err(code) => return code,
     };
     let sites = match dir {
@@ -224,10 +221,7 @@ fn main() -> ExitCode {
         }
     };
     let ctx = match load(config.as_deref()) {
-        Ok(c) => Context {
-            limits: c.limits,
-            fleet: c.vehicles.clone(),
-        },
+        Ok(c) => c.context(),
         Err(code) => return code,
     };
     answered(op.execute(&body, &ctx))

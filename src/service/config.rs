@@ -170,6 +170,14 @@ impl Default for Config {
 }
 
 impl Config {
+    /// What the operations need of the configuration: its limits and its fleet.
+    pub fn context(&self) -> crate::api::Context {
+        crate::api::Context {
+            limits: self.limits,
+            fleet: self.vehicles.clone(),
+        }
+    }
+
     /// Defaults, then `file` if given, then the environment.
     pub fn load(file: Option<&Path>) -> Result<Self, ConfigError> {
         let mut figment = Figment::from(Toml::string(DEFAULT_TOML));
@@ -189,10 +197,7 @@ impl Config {
             let fleet = Fleet::load_dir(Path::new(&config.fleet.dir))?;
             config.vehicles = Arc::new(fleet);
         }
-        let ctx = crate::api::Context {
-            limits: config.limits,
-            fleet: config.vehicles.clone(),
-        };
+        let ctx = config.context();
         let sites = if config.sites.dir.is_empty() {
             Sites::embedded(&ctx)
         } else {
@@ -219,11 +224,13 @@ impl Config {
             ("solver.small_request_steps", self.solver.small_request_steps, false),
             ("solver.large_steps_in_flight", self.solver.large_steps_in_flight, false),
         ] {
-            if above_zero && !(v.is_finite() && v > 0.0) {
-                return Err(invalid(name, v, "a finite number above 0"));
-            }
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(invalid(name, v, "a finite number, 0 or more"));
+            let (ok, allowed) = if above_zero {
+                (v > 0.0, "a finite number above 0")
+            } else {
+                (v >= 0.0, "a finite number, 0 or more")
+            };
+            if !(v.is_finite() && ok) {
+                return Err(invalid(name, v, allowed));
             }
         }
         if s.max_connections == 0 {

@@ -80,12 +80,8 @@ impl AppState {
             Duration::from_secs_f64(config.cache.ttl_s),
         );
         let answers = Arc::new(answers::AnswerBudget::new(config.server.max_answer_bytes_in_flight));
-        let ctx = crate::api::Context {
-            limits: config.limits,
-            fleet: config.vehicles.clone(),
-        };
         Self {
-            ctx: Arc::new(ctx),
+            ctx: Arc::new(config.context()),
             sites: config.site_list.clone(),
             config: Arc::new(config),
             pool: Arc::new(pool),
