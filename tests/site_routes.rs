@@ -257,8 +257,11 @@ async fn random_site_names_add_no_metric_series() {
         post_json(&s, &format!("/sites/stranger-{i}/replay"), r#"{"readings": []}"#).await;
     }
     let after = request_series(&s).await;
-    // The replay route's first 404 adds its one series; the names add none.
-    assert!(after.len() <= before.len() + 2, "{before:?}\n{after:?}");
+    // Two series are new: the replay route's 404 and the first scrape of /metrics itself (a
+    // request is counted once answered); the 600 names add none.
+    assert_eq!(after.len(), before.len() + 2, "{before:?}\n{after:?}");
+    assert!(after.iter().any(|l| l.contains("/sites/{name}/replay")), "{after:?}");
+    assert!(after.iter().any(|l| l.contains("/metrics")), "{after:?}");
     assert!(!after.iter().any(|l| l.contains("stranger")), "{after:?}");
     assert!(after.iter().any(|l| l.contains("/sites/{name}/postings")), "{after:?}");
 }
