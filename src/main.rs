@@ -115,7 +115,7 @@ fn replay(
         Err(code) => return code,
     };
     let sites = match dir {
-        Some(d) => gustlimit::api::sites::Sites::load_dir(d, &ctx),
+        Some(d) => gustlimit::api::sites::Sites::load_dir(d, &ctx, Default::default()),
         None => gustlimit::api::sites::Sites::embedded(&ctx),
     };
     let sites = match sites {
@@ -136,6 +136,10 @@ fn replay(
             return ExitCode::from(2);
         }
     };
+    // The table first (the service computes it in the background at start-up).
+    if let Err(e) = site.compute(&ctx) {
+        return answered(Err(e));
+    }
     answered(cli::replay(site, &body, &ctx, format))
 }
 

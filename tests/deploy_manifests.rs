@@ -52,6 +52,8 @@ fn the_configmaps_hold_the_shipped_fleet_and_sites() {
 #[tokio::test]
 async fn the_probes_ask_routes_the_service_answers_on_its_port() {
     let state = AppState::new(Config::default());
+    // Ready once the sites' tables are computed (the service does it in the background).
+    state.sites.compute_all(&state.ctx).unwrap();
     for path in ["/healthz", "/readyz"] {
         assert!(DEPLOYMENT.contains(&format!("path: {path}")), "no probe of {path}");
         let reply = common::router::send(&state, "GET", path, &[], "").await;

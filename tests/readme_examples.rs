@@ -6,7 +6,6 @@
 mod common;
 
 use gustlimit::service::AppState;
-use gustlimit::service::config::Config;
 use serde_json::Value;
 
 const README: &str = include_str!("../README.md");
@@ -42,8 +41,12 @@ fn curl_request(block: &str) -> Option<(String, String)> {
     Some((route, block[body_at..end].to_string()))
 }
 
+fn state() -> AppState {
+    common::router::ready_state()
+}
+
 async fn post(route: &str, body: &str) -> Value {
-    let reply = common::router::post_json(&AppState::new(Config::default()), route, body).await;
+    let reply = common::router::post_json(&state(), route, body).await;
     assert!(reply.status.is_success(), "{route} {body}: {}", reply.status);
     reply.json()
 }
@@ -195,14 +198,7 @@ async fn the_yearly_hours_table_is_the_replay_of_the_record() {
     assert_eq!(route, "/sites/example-bridge/replay");
     assert!(curl.contains("--data-binary @tests/data/tmy3-703165-sand-point-ak-wind.csv"));
     let record = include_str!("data/tmy3-703165-sand-point-ak-wind.csv");
-    let reply = common::router::send(
-        &AppState::new(Config::default()),
-        "POST",
-        &route,
-        &[("content-type", "text/csv")],
-        record,
-    )
-    .await;
+    let reply = common::router::send(&state(), "POST", &route, &[("content-type", "text/csv")], record).await;
     assert!(reply.status.is_success(), "{}", reply.status);
     let answer = reply.json();
     assert_eq!(answer["years"], 1.0);

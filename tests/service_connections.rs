@@ -1,9 +1,12 @@
 //! The listener's limits against real sockets on loopback (issue 11, rows 2 and 5): idle,
 //! slowloris and half-sent connections are closed by their timeouts while `/healthz` keeps
 //! answering, the connection cap closes the excess on arrival, and an answer nobody reads is
-//! freed by the write timeout, its bytes held against a budget meanwhile.
+//! freed by the write timeout, its bytes held against a budget meanwhile; one client at its own
+//! bound leaves the slots to the others, and a reader slower than the minimum rate loses its
+//! connection and the bytes it held.
 //!
-//! Every loop is bounded in count and time; only 127.0.0.1 is used.
+//! Every loop is bounded in count and time; only loopback addresses are used (127.0.0.1, and
+//! 127.0.0.2 as a second client).
 
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
@@ -30,6 +33,8 @@ fn config(edit: impl FnOnce(&mut Config)) -> Config {
     c.server.readiness_grace_s = 0.0;
     c.server.shutdown_drain_s = 1.0;
     c.log.level = "warn".into();
+    // No sites: these tests need no site table computed beside them.
+    c.site_list = Default::default();
     edit(&mut c);
     c
 }
@@ -86,8 +91,11 @@ async fn closed_within(s: &mut TcpStream, within: Duration) -> bool {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn idle_slow_and_half_sent_connections_are_closed_while_healthz_answers() {
+    // Every connection here is from 127.0.0.1: the per-client bound is off, to show the
+    // timeouts alone (`one_client_at_its_bound_leaves_the_others_served` shows the bound).
     let (addr, _stop) = start(config(|c| {
         c.server.max_connections = 2200;
+        c.server.max_connections_per_client = 0;
         c.server.keep_alive_idle_s = 1.0;
         c.server.header_read_timeout_s = 2.0;
         c.server.body_read_timeout_s = 2.0;
@@ -314,4 +322,116 @@ async fn a_slow_but_reading_client_gets_a_large_answer_whole_past_the_idle_timeo
         started.elapsed() > Duration::from_secs(2),
         "the reading outlasted the idle timeout"
     );
+}
+
+/// A connection from the loopback address `from` (a second client of the same machine).
+async fn connect_from(from: &str, addr: SocketAddr) -> std::io::Result<TcpStream> {
+    let socket = tokio::net::TcpSocket::new_v4()?;
+    socket.bind(format!("{from}:0").parse().unwrap())?;
+    socket.connect(addr).await
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_client_at_its_bound_leaves_the_others_served() {
+    // The default settings: 1,024 connections, 64 a client.
+    let defaults = Config::default();
+    let per_client = defaults.server.max_connections_per_client;
+    assert!(per_client > 0 && per_client < defaults.server.max_connections);
+    let (addr, _stop) = start(config(|_| {})).await;
+    // A stranger at 127.0.0.2 opens three times its bound at once, each starting a request head.
+    let mut all = Vec::new();
+    for _ in 0..3 * per_client {
+        let mut s = connect_from("127.0.0.2", addr).await.unwrap();
+        let _ = s.write_all(b"GET /healthz HTTP/1.1\r\n").await;
+        all.push(s);
+    }
+    // Once the accept loop has taken them all, those past the bound were closed on arrival.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let taken = async || {
+        metric(addr, "gustlimit_connections_accepted_total").await
+            + metric(addr, "gustlimit_connections_refused_total").await
+    };
+    while taken().await < (3 * per_client) as f64 {
+        assert!(Instant::now() < deadline, "the server did not take the connections");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let mut held = Vec::new();
+    let mut refused = 0;
+    let mut buf = [0u8; 64];
+    for s in all {
+        match s.try_read(&mut buf) {
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => held.push(s),
+            _ => refused += 1,
+        }
+    }
+    assert_eq!(held.len(), per_client, "the stranger holds exactly its bound");
+    assert_eq!(refused, 2 * per_client, "the rest were closed on arrival");
+    // While it holds them (and keeps trickling), everyone else's fresh connections are served.
+    for _ in 0..20 {
+        for s in &mut held {
+            let _ = s.write_all(b"X").await;
+        }
+        let (code, _) = get(addr, "/healthz")
+            .await
+            .expect("/healthz answered a fresh connection");
+        assert_eq!(code, 200);
+    }
+    assert!(metric(addr, "gustlimit_connections_refused_total").await >= (2 * per_client) as f64);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reader_slower_than_the_minimum_rate_loses_its_connection_and_its_bytes() {
+    let (addr, _stop) = start(config(|c| {
+        c.server.write_timeout_s = 2.0;
+        c.server.request_timeout_s = 60.0;
+    }))
+    .await;
+    let min_rate = Config::default().server.min_send_rate_bytes_per_s;
+    assert!(
+        min_rate > 8.0 * 1024.0,
+        "the default minimum is above what this client reads"
+    );
+    // A small receive buffer, and 8 KB read a second: it always shows some progress, so the write
+    // timeout alone would keep it (and the ~15 MB it pins) for as long as it likes.
+    let socket = tokio::net::TcpSocket::new_v4().unwrap();
+    socket.set_recv_buffer_size(4096).unwrap();
+    let mut s = socket.connect(addr).await.unwrap();
+    let request = format!(
+        "POST /simulate HTTP/1.1\r\nHost: t\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{LARGE_SIMULATE}",
+        LARGE_SIMULATE.len()
+    );
+    s.write_all(request.as_bytes()).await.unwrap();
+    let started = Instant::now();
+    let mut buf = vec![0u8; 8 * 1024];
+    let mut got = 0usize;
+    let mut held_seen = 0.0f64;
+    let closed = loop {
+        match tokio::time::timeout(Duration::from_secs(10), s.read(&mut buf)).await {
+            Ok(Ok(0)) | Ok(Err(_)) => break true,
+            Ok(Ok(n)) => got += n,
+            Err(_) => break false,
+        }
+        held_seen = held_seen.max(metric(addr, "gustlimit_answer_bytes_in_flight").await);
+        if started.elapsed() > Duration::from_secs(60) {
+            break false;
+        }
+        tokio::time::sleep(Duration::from_secs(1)).await;
+    };
+    assert!(
+        closed,
+        "a reader at 8 KB/s kept its connection for {:?}",
+        started.elapsed()
+    );
+    assert!(
+        held_seen > 5e6,
+        "the answer was held while it was sent ({held_seen} bytes)"
+    );
+    assert!(got < 5_000_000, "closed long before the end ({got} bytes read)");
+    // Its bytes are freed.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while metric(addr, "gustlimit_answer_bytes_in_flight").await > 0.0 {
+        assert!(Instant::now() < deadline, "the slow reader's bytes stay held");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
 }

@@ -26,6 +26,11 @@ async fn health_and_readiness() {
     let s = state();
     let r = send(&s, "GET", "/healthz", "").await;
     assert_eq!((r.status, r.json()["status"].as_str()), (StatusCode::OK, Some("ok")));
+    // Not ready until the sites' tables are computed (the service does it at start-up).
+    let r = send(&s, "GET", "/readyz", "").await;
+    assert_eq!(r.status, StatusCode::SERVICE_UNAVAILABLE);
+    assert_eq!(r.json()["type"], "urn:gustlimit:problem:table-not-ready");
+    s.sites.compute_all(&s.ctx).unwrap();
     assert_eq!(send(&s, "GET", "/readyz", "").await.status, StatusCode::OK);
     s.begin_shutdown();
     let r = send(&s, "GET", "/readyz", "").await;

@@ -12,9 +12,16 @@ use gustlimit::model::advisory::{LimitStatus, Posting};
 
 const TMY3: &str = include_str!("data/tmy3-703165-sand-point-ak-wind.csv");
 
+/// The example site with its table computed (once for the whole test binary).
 fn site_and_ctx() -> (Sites, Context) {
+    static SITES: std::sync::OnceLock<Sites> = std::sync::OnceLock::new();
     let ctx = Context::default();
-    (Sites::embedded(&ctx).expect("the example site is valid"), ctx)
+    let sites = SITES.get_or_init(|| {
+        let sites = Sites::embedded(&ctx).expect("the example site is valid");
+        sites.compute_all(&ctx).unwrap();
+        sites
+    });
+    (sites.clone(), ctx)
 }
 
 /// Strictness rank: larger is stricter (closed > lower limit > higher limit > open).
@@ -31,7 +38,7 @@ fn a_year_at_sand_point_spends_the_hours_a_plain_count_gives() {
     let (sites, ctx) = site_and_ctx();
     let site = sites.get("example-bridge").unwrap();
     let f = &site.file;
-    let table = site.table(&ctx).unwrap();
+    let table = site.compute(&ctx).unwrap();
     // The plain reading of the raw record: gust = mean × factor; the wind blows toward
     // from + 180°, so its angle to the deck is from + 180 − bearing; fold to [0°, 90°].
     let mut hours: Vec<(f64, f64)> = Vec::new(); // (gust, acute angle)
@@ -153,7 +160,7 @@ fn storm(gusts: &[f64]) -> Vec<ReadingBlock> {
 fn a_synthetic_storm_follows_the_timeline_written_out() {
     let (sites, ctx) = site_and_ctx();
     let site = sites.get("example-bridge").unwrap();
-    let table = site.table(&ctx).unwrap();
+    let table = site.compute(&ctx).unwrap();
     let lorry = |g: f64| table.classes[0][2][table.band(g)];
     // 10:00 8 m/s, 10:05 17 (band 20: tighten), 10:10–10:30 12 m/s (+2 = 14, band 15: clear of
     // band 20 from 10:10; the 20-minute hold passes at 10:30), 10:35 26 (band 30: tighten),
@@ -175,14 +182,27 @@ fn a_synthetic_storm_follows_the_timeline_written_out() {
         .filter(|c| c.class == "lorry")
         .map(|c| (c.time.as_str(), c.from, c.to))
         .collect();
+    // A relaxation goes one step: to the class's next less strict posting anywhere in its table
+    // (the module's rule), which is lorry(12) itself or stricter.
+    let steps = table.steps(0);
+    let one_step_down = |p: Posting| {
+        let i = steps.iter().position(|s| rank(s) == rank(&p)).unwrap();
+        steps[i.saturating_sub(1)]
+    };
+    let relaxed = if rank(&lorry(12.0)) < rank(&lorry(17.0)) {
+        one_step_down(lorry(17.0))
+    } else {
+        lorry(17.0)
+    };
+    assert!(rank(&relaxed) >= rank(&lorry(12.0)));
     let mut expected = vec![];
     if lorry(17.0) != lorry(8.0) {
         expected.push(("2026-01-10T10:05:00Z", lorry(8.0), lorry(17.0)));
     }
-    if lorry(12.0) != lorry(17.0) {
-        expected.push(("2026-01-10T10:30:00Z", lorry(17.0), lorry(12.0)));
+    if relaxed != lorry(17.0) {
+        expected.push(("2026-01-10T10:30:00Z", lorry(17.0), relaxed));
     }
-    expected.push(("2026-01-10T10:35:00Z", lorry(12.0), lorry(26.0)));
+    expected.push(("2026-01-10T10:35:00Z", relaxed, lorry(26.0)));
     assert_eq!(lorry_changes, expected);
     assert_eq!(answer.postings[0].posting, lorry(26.0));
 }

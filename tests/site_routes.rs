@@ -12,7 +12,7 @@ const POSTINGS: &str = "/sites/example-bridge/postings";
 const REPLAY: &str = "/sites/example-bridge/replay";
 
 fn state() -> AppState {
-    AppState::new(Config::default())
+    common::router::ready_state()
 }
 
 fn problem(reply: &Reply, status: u16, kind: &str, field: &str) {
@@ -54,7 +54,7 @@ async fn live_calls_pass_the_state_along_and_conflicts_are_409() {
     .await;
     assert!(first.status.is_success(), "{}", first.text());
     let token = first.json()["state"].as_str().unwrap().to_string();
-    assert!(token.starts_with("v1."));
+    assert!(token.starts_with("v2."));
     // The next call with the state: a clear reading five minutes later holds (the hold is 20 min).
     let next = post_json(
         &s,
@@ -73,13 +73,15 @@ async fn live_calls_pass_the_state_along_and_conflicts_are_409() {
     )
     .await;
     problem(&old, 409, "state-conflict", "readings[0].time");
-    // A state this service did not issue.
-    for forged in ["v1.7b7d", "v1.", "v1.00ff"] {
+    // A state this service did not issue (tests/site_state_tokens.rs alters genuine ones).
+    let tag = "00".repeat(32);
+    for forged in ["v2.7b7d", "v2.", &format!("v2.7b7d.{tag}"), &format!("v2..{tag}")] {
         let reply = post_json(&s, POSTINGS, &json!({"state": forged, "readings": []}).to_string()).await;
         problem(&reply, 409, "state-conflict", "state");
     }
-    // A state of another version is refused by the schema's pattern and by the service.
-    let other = post_json(&s, POSTINGS, &json!({"state": "v2.7b7d", "readings": []}).to_string()).await;
+    // A state of the previous version (plain JSON, no tag) is refused by the schema's pattern and
+    // by the service.
+    let other = post_json(&s, POSTINGS, &json!({"state": "v1.7b7d", "readings": []}).to_string()).await;
     problem(&other, 409, "state-conflict", "state");
 }
 
@@ -184,9 +186,7 @@ async fn a_weibull_climate_gives_the_hours_its_distribution_puts_in_each_band() 
     // the lorry is closed from the first band the table closes it in straight across (the last
     // sector) upward, 8,760 × exp(−(a/(G c))²) hours with `a` that band's bottom gust and G = 1.5;
     // and every hour is somewhere.
-    let ctx = gustlimit::api::Context::default();
-    let sites = gustlimit::api::sites::Sites::embedded(&ctx).unwrap();
-    let table = sites.get("example-bridge").unwrap().table(&ctx).unwrap();
+    let table = state().sites.get("example-bridge").unwrap().table().unwrap();
     let across = table.classes[0].last().unwrap();
     let first_closed = across
         .iter()
@@ -287,4 +287,84 @@ async fn a_feed_gone_quiet_says_stale_and_holds() {
     // A call time before the last reading conflicts with the state.
     let before = post_json(&s, POSTINGS, &call("2026-01-10T09:00:00Z")).await;
     problem(&before, 409, "state-conflict", "as_of");
+}
+
+#[tokio::test]
+async fn a_time_with_a_multi_byte_character_is_refused_naming_it_not_a_panic() {
+    let s = state();
+    let bad = "2026-12-15T16:40:00é1:00";
+    let live = post_json(&s, POSTINGS, &json!({"readings": [reading(bad, 10.0)]}).to_string()).await;
+    problem(&live, 422, "invalid-field", "readings[0].time");
+    let as_of = post_json(&s, POSTINGS, &json!({"readings": [], "as_of": bad}).to_string()).await;
+    problem(&as_of, 422, "invalid-field", "as_of");
+    let json_replay = post_json(&s, REPLAY, &json!({"readings": [reading(bad, 10.0)]}).to_string()).await;
+    problem(&json_replay, 422, "invalid-field", "readings[0].time");
+    let csv = format!("time,gust_ms,direction_from_deg\n{bad},10,330\n");
+    let csv_replay = send(&s, "POST", REPLAY, &[("content-type", "text/csv")], &csv).await;
+    assert_eq!(csv_replay.status.as_u16(), 422, "{}", csv_replay.text());
+    let metrics = s.metrics.render(s.gauges());
+    assert!(
+        metrics.contains("gustlimit_solver_panics_total 0"),
+        "no solver panic counted"
+    );
+}
+
+#[tokio::test]
+async fn a_live_reading_dated_far_ahead_is_refused_and_later_real_ones_still_taken() {
+    let s = state();
+    let far = post_json(
+        &s,
+        POSTINGS,
+        &json!({"readings": [reading("9999-12-31T23:59:59Z", 10.0)]}).to_string(),
+    )
+    .await;
+    problem(&far, 422, "time-ahead", "readings[0].time");
+    assert!(
+        far.json()["allowed"]
+            .as_str()
+            .unwrap()
+            .contains("limits.max_reading_ahead_s")
+    );
+    let as_of = post_json(
+        &s,
+        POSTINGS,
+        &json!({"readings": [], "as_of": "9999-01-01T00:00:00Z"}).to_string(),
+    )
+    .await;
+    problem(&as_of, 422, "time-ahead", "as_of");
+    // A real reading of now is taken, and a replay of a record dated next year is not refused.
+    let now = time::OffsetDateTime::now_utc()
+        .format(&time::format_description::well_known::Rfc3339)
+        .unwrap();
+    let live = post_json(&s, POSTINGS, &json!({"readings": [reading(&now, 10.0)]}).to_string()).await;
+    assert!(live.status.is_success(), "{}", live.text());
+    let planned = post_json(
+        &s,
+        REPLAY,
+        &json!({"readings": [reading("2031-01-10T10:00:00Z", 18.0)]}).to_string(),
+    )
+    .await;
+    assert!(planned.status.is_success(), "{}", planned.text());
+}
+
+#[tokio::test]
+async fn a_site_route_before_its_table_is_computed_answers_503_with_retry_after() {
+    // A fresh configuration: nothing has computed its table.
+    let s = AppState::new(Config::default());
+    let reply = post_json(
+        &s,
+        POSTINGS,
+        &json!({"readings": [reading("2026-01-10T10:00:00Z", 18.0)]}).to_string(),
+    )
+    .await;
+    assert_eq!(reply.status.as_u16(), 503, "{}", reply.text());
+    assert_eq!(reply.json()["type"], "urn:gustlimit:problem:table-not-ready");
+    assert!(reply.header("retry-after").is_some());
+    let listed = send(&s, "GET", "/sites", &[], "").await.json();
+    assert_eq!(listed["sites"][0]["table_ready"], false);
+    assert_eq!(listed["sites"][0]["table_status"], "computing");
+    let ready = send(&s, "GET", "/readyz", &[], "").await;
+    assert_eq!(ready.status.as_u16(), 503);
+    // No solver work was done for the call.
+    assert!(!s.sites.get("example-bridge").unwrap().is_warm());
 }

@@ -79,9 +79,20 @@ data:
     # 3-second gust to an hourly mean over open, flat terrain at 10 m (Durst's curve, as ESDU and
     # ASCE 7 tabulate it); a site with its own anemometer statistics should use its own.
     mean_to_gust_factor = 1.5
-    # The wind's acute angle to the deck is cut into sectors this wide (90 / width of them); each is
-    # posted at the stricter of its two edges.
+    # The wind's acute angle to the deck is cut into sectors this wide (90 / width of them). Each
+    # sector posts the strictest limit of any wind in it: every angle of the sector and every gust of
+    # the band are searched, not the sector's edges (the worst wind often lies inside).
     direction_sector_deg = 30.0
+
+    [margin]
+    # A limit is at most the accident speed less this (km/h). 5 km/h, two steps of the search's
+    # 2.5 km/h grid, is chosen for the example because drivers hold a posted limit only roughly (a
+    # lorry at an indicated 60 km/h may well be doing 63 to 65), and because the model, calibrated on
+    # one truck, is not exact: a limit that ends one grid step below the accident speed leaves
+    # neither any room. An operator should set its own, from its enforcement and its fleet.
+    speed_margin_kmh = 5.0
+    # gust_factor = 1.0 (the default): the site's readings are gusts, or means made gusts by
+    # mean_to_gust_factor below; acceptable_probability only matters on a rough deck.
 
     [signage]
     step = 10.0

@@ -43,6 +43,19 @@ spec:
               value: /etc/gustlimit/vehicles
             - name: GUSTLIMIT_SITES__DIR
               value: /etc/gustlimit/sites
+            # Every replica shares the key of the live state tokens (a token issued by one is
+            # taken by the others): a Secret made once, never committed, e.g.
+            #   kubectl create secret generic gustlimit-state-key \
+            #     --from-literal=state_key="$(openssl rand -hex 32)"
+            - name: GUSTLIMIT_SITES__STATE_KEY
+              valueFrom:
+                secretKeyRef:
+                  name: gustlimit-state-key
+                  key: state_key
+            # Behind the Service and an ingress every connection comes from a proxy: the bound
+            # per client is the ingress's (e.g. ingress-nginx's limit-connections annotation).
+            - name: GUSTLIMIT_SERVER__MAX_CONNECTIONS_PER_CLIENT
+              value: "0"
           # The solver pool sizes itself to the CPUs it sees; the request keeps one core for it
           # and the limit allows a burst to two. The cache is bounded by cache.max_bytes (64 MiB)
           # and answers in flight by server.max_answer_bytes_in_flight (128 MiB).

@@ -11,6 +11,7 @@ use super::ops::{AccidentSpeedPlan, Plan, SimulatePlan, SweepPlan};
 use super::resolve::{Limits, ModelSetup, SearchSetup};
 use crate::model::cost::{self, Budget, Work};
 use crate::model::crossing::{self, Sampling};
+use crate::model::worst_case;
 
 /// The budget of the configured limits.
 pub fn budget(limits: &Limits) -> Budget {
@@ -273,20 +274,49 @@ impl Plan for CrossingProbabilityPlan {
     }
 }
 
+impl SpeedLimitsPlan {
+    /// The worst-case work of the advisory with its traffic directions the ranges `directions`
+    /// (as [`super::decision::run_over_directions`] takes them): every band and range a cell
+    /// searched on the smooth road ([`worst_case::worst_case_runs`] runs of one window each);
+    /// on a rough road, also the probability at each cell's [`worst_case::rough_cases`], on
+    /// roads one seed makes for every class.
+    pub fn work_over(&self, directions: &[[f64; 2]]) -> Work {
+        let first = &self.classes[0].1;
+        let classes = self.classes.len() as f64;
+        let grid = self.search.grid();
+        let search_runs = cost::search_evaluations(grid.len(), self.search.method, false);
+        let cells = self.cells(directions, first.gust.model());
+        let runs: usize = cells
+            .iter()
+            .map(|c| worst_case::worst_case_runs(c, &self.resolution, grid.len(), search_runs))
+            .sum();
+        let scan =
+            Work::steps(runs as f64 * cost::run_steps(0.0, grid.min_speed_kmh, first.solver.dt_s, window(first)));
+        if first.road.roughness_coefficient_m3 > 0.0 {
+            // A gust toward −β is the mirror image of one toward β (every class of the fleet is
+            // symmetric), and the sampler runs mirror images once: count such cells once.
+            let fold = |d: f64| ((d + 180.0).rem_euclid(360.0) - 180.0).abs();
+            let mut distinct: Vec<&worst_case::Cell> = Vec::new();
+            let key = |c: &worst_case::Cell| {
+                let dirs: Vec<[f64; 2]> = c.directions_deg.iter().map(|[lo, hi]| [fold(*lo), fold(*hi)]).collect();
+                (dirs, c.gust_ms)
+            };
+            for cell in &cells {
+                if !distinct.iter().any(|d| key(d) == key(cell)) {
+                    distinct.push(cell);
+                }
+            }
+            let cases: usize = distinct.iter().map(|c| worst_case::rough_case_count(c)).sum();
+            (scan + sampling(first, &self.sampling, &self.search, cases)).times(classes)
+        } else {
+            scan.times(classes)
+        }
+    }
+}
+
 impl Plan for SpeedLimitsPlan {
     fn work(&self) -> Work {
-        let first = &self.classes[0].1;
-        let classes = self.classes.len();
-        if first.road.roughness_coefficient_m3 > 0.0 {
-            // Sampling runs each band in each direction, a mirror image once, on roads one seed
-            // makes for every class (`crossing::safe_speeds`).
-            let cases = super::decision::distinct_cases(self) * classes;
-            sampling(first, &self.sampling, &self.search, cases)
-        } else {
-            // On a smooth road every band and direction is one search.
-            let directions = if self.both_directions { 2 } else { 1 };
-            search(first, &self.search).times((self.readings.len() * directions * classes) as f64)
-        }
+        self.work_over(&self.traffic_directions())
     }
     fn large_by(&self) -> Vec<Dimension> {
         let mut d = vec![

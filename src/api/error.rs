@@ -73,6 +73,18 @@ pub enum ApiError {
     /// An answer could not be drawn as a chart (a bug).
     #[error("the answer could not be drawn: {0}")]
     Render(super::render::RenderError),
+    /// A reading of a live call is dated further ahead of the service's clock than
+    /// `limits.max_reading_ahead_s` allows (a schema cannot say what the time is now).
+    #[error("ahead of the clock: {0}")]
+    Ahead(FieldError),
+    /// A site's table is not computed (yet): the call can be made again after `retry_after_s`.
+    #[error("the table of site `{site}` is {status}")]
+    NotReady {
+        site: String,
+        /// `computing`, `failed` or `cancelled`.
+        status: &'static str,
+        retry_after_s: u64,
+    },
 }
 
 /// What kind of failure an [`ApiError`] is, named once for every transport: the HTTP problem
@@ -92,11 +104,15 @@ pub enum ErrorKind {
     ModelCannotAnswer,
     /// A bug (an answer that could not be drawn).
     Internal,
+    /// A live reading dated ahead of the service's clock.
+    TimeAhead,
+    /// A site's table is not computed yet.
+    TableNotReady,
 }
 
 impl ErrorKind {
     /// The name: `malformed-request`, `invalid-field`, `over-budget`, `state-conflict`,
-    /// `model-cannot-answer`, `internal`.
+    /// `model-cannot-answer`, `internal`, `time-ahead`, `table-not-ready`.
     pub fn slug(self) -> &'static str {
         match self {
             ErrorKind::MalformedRequest => "malformed-request",
@@ -105,6 +121,8 @@ impl ErrorKind {
             ErrorKind::StateConflict => "state-conflict",
             ErrorKind::ModelCannotAnswer => "model-cannot-answer",
             ErrorKind::Internal => "internal",
+            ErrorKind::TimeAhead => "time-ahead",
+            ErrorKind::TableNotReady => "table-not-ready",
         }
     }
 
@@ -117,6 +135,8 @@ impl ErrorKind {
             ErrorKind::StateConflict => "Conflicts with the state passed",
             ErrorKind::ModelCannotAnswer => "The model cannot answer these inputs",
             ErrorKind::Internal => "Internal error",
+            ErrorKind::TimeAhead => "A reading is dated ahead of the clock",
+            ErrorKind::TableNotReady => "The site's table is not ready",
         }
     }
 }
@@ -131,13 +151,17 @@ impl ApiError {
             ApiError::OverBudget(_) => ErrorKind::OverBudget,
             ApiError::Model(_) => ErrorKind::ModelCannotAnswer,
             ApiError::Render(_) => ErrorKind::Internal,
+            ApiError::Ahead(_) => ErrorKind::TimeAhead,
+            ApiError::NotReady { .. } => ErrorKind::TableNotReady,
         }
     }
 
     /// The request field to change and what is allowed, as both transports report them.
     pub fn field(&self) -> Option<FieldError> {
         match self {
-            ApiError::Malformed(f) | ApiError::Invalid(f) | ApiError::Conflict(f) => Some(f.clone()),
+            ApiError::Malformed(f) | ApiError::Invalid(f) | ApiError::Conflict(f) | ApiError::Ahead(f) => {
+                Some(f.clone())
+            }
             ApiError::OverBudget(o) => Some(FieldError::new(o.field(), "makes the request large", Some(o.allowed()))),
             ApiError::Model(m) => model_error_field(m).map(|f| {
                 let allowed = match m {
@@ -146,7 +170,7 @@ impl ApiError {
                 };
                 FieldError::new(f, m.to_string(), allowed)
             }),
-            ApiError::Render(_) => None,
+            ApiError::Render(_) | ApiError::NotReady { .. } => None,
         }
     }
 }

@@ -533,7 +533,7 @@ request! {
         #[schema(example = 20.0)]
         pub gust_speed: Option<f64>,
         /// The tops of the gust bands in `gust_unit`, each once, in any order: the table has one
-        /// row per band (previous top, top], ascending, each assessed at its top. Give this or
+        /// row per band (previous top, top], ascending, each assessed over every gust in it. Give this or
         /// `gust_speed`.
         #[schema(example = json!([10.0, 15.0, 20.0, 25.0, 30.0]), value_type = Option<Vec<GustReading>>)]
         pub gust_ladder: Option<Vec<f64>>,

@@ -61,6 +61,11 @@ pub struct Limits {
     pub max_road_points_per_request: f64,
     /// Most wind readings in one site request (`/sites/{name}/postings`, `/sites/{name}/replay`).
     pub max_readings_per_request: usize,
+    /// Most integration steps a site's whole restriction table may need in the worst case
+    /// (every sector, band and class): a site over it is refused at start-up.
+    pub max_steps_per_site_table: f64,
+    /// How far ahead of the service's clock a live call's reading (or `as_of`) may be dated (s).
+    pub max_reading_ahead_s: f64,
 }
 
 impl Default for Limits {
@@ -79,6 +84,8 @@ impl Default for Limits {
             max_steps_per_request: 45e6,
             max_road_points_per_request: 64e6,
             max_readings_per_request: 100_000,
+            max_steps_per_site_table: 450e6,
+            max_reading_ahead_s: 300.0,
         }
     }
 }

@@ -169,8 +169,12 @@ pub struct CrossingProbabilityResponse {
 /// The safe speed of one class for traffic in one direction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct DirectionAssessment {
-    /// The gust direction as this traffic meets it (from its heading toward its left, degrees).
+    /// The gust direction as this traffic meets it (from its heading toward its left, degrees);
+    /// for a site's direction sector, the direction within it that binds.
     pub gust_direction_deg: f64,
+    /// The design gust within the band that binds (m/s): every gust of the band is searched, and
+    /// the limit holds for all of them; null when every grid speed is acceptable.
+    pub binding_design_gust_ms: Option<f64>,
     /// The lowest grid speed whose accident probability per crossing is not shown acceptable
     /// (on a smooth road, the accident speed); null when every grid speed is acceptable.
     pub binding_speed_kmh: Option<f64>,
@@ -218,7 +222,8 @@ pub struct GustBandRow {
     /// The band is (above, up_to] in the request's gust unit; `above` is null for the first band.
     pub gust_above: Option<f64>,
     pub gust_up_to: f64,
-    /// The gust the band is assessed at: its top times the gust factor (m/s).
+    /// The band's top times the gust factor (m/s). Every gust of the band, from the top below
+    /// (0 for the first band) to this, is assessed, not the top alone.
     pub design_gust_ms: f64,
     pub limits: Vec<ClassLimit>,
 }

@@ -280,23 +280,41 @@ pub fn accident_speed(
 }
 
 fn answer(grid: &SpeedGrid, method: SearchMethod, evaluations: usize, hit: Option<(usize, Summary)>) -> AccidentSpeed {
-    match hit {
-        Some((k, s)) => AccidentSpeed {
-            accident_speed_kmh: Some(grid.speed_kmh(k)),
-            accident_type: s.accident_type,
-            accident_time_s: s.accident_time_s,
-            last_safe_speed_kmh: k.checked_sub(1).map(|j| grid.speed_kmh(j)),
-            method,
-            evaluations,
-        },
-        None => AccidentSpeed {
-            accident_speed_kmh: None,
-            accident_type: None,
-            accident_time_s: None,
-            last_safe_speed_kmh: Some(grid.speed_kmh(grid.len() - 1)),
-            method,
-            evaluations,
-        },
+    AccidentSpeed::on_grid(
+        grid,
+        method,
+        evaluations,
+        hit.map(|(k, s)| (k, s.accident_type, s.accident_time_s)),
+    )
+}
+
+impl AccidentSpeed {
+    /// The answer of a search of `grid` whose lowest accident is at grid speed `k` (its type and
+    /// time), or that found none up to the top.
+    pub fn on_grid(
+        grid: &SpeedGrid,
+        method: SearchMethod,
+        evaluations: usize,
+        hit: Option<(usize, Option<AccidentType>, Option<f64>)>,
+    ) -> Self {
+        match hit {
+            Some((k, accident_type, accident_time_s)) => AccidentSpeed {
+                accident_speed_kmh: Some(grid.speed_kmh(k)),
+                accident_type,
+                accident_time_s,
+                last_safe_speed_kmh: k.checked_sub(1).map(|j| grid.speed_kmh(j)),
+                method,
+                evaluations,
+            },
+            None => AccidentSpeed {
+                accident_speed_kmh: None,
+                accident_type: None,
+                accident_time_s: None,
+                last_safe_speed_kmh: Some(grid.speed_kmh(grid.len() - 1)),
+                method,
+                evaluations,
+            },
+        }
     }
 }
 

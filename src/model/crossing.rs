@@ -55,7 +55,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::accident::{AccidentType, SearchMethod, SpeedGrid, accident_speed};
+use super::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use super::error::ModelError;
 use super::simulate::{Gust, Model, RoadModels};
 
@@ -500,6 +500,34 @@ pub struct SafeSpeed {
     pub binding: Option<CrossingEstimate>,
 }
 
+impl SafeSpeed {
+    /// The rule's answer on a smooth road, where it is the accident-speed search's: the last
+    /// safe speed, and the accident speed binding with `P` = 1 (`p0`: the threshold).
+    pub fn of_smooth_road(a: &AccidentSpeed, p0: f64) -> Self {
+        let binding = a.accident_speed_kmh.map(|v| {
+            let mut e = CrossingEstimate::empty(v);
+            e.deterministic = true;
+            e.roads = 1;
+            e.count(a.accident_type, paper_entry(0));
+            e.settle(p0);
+            e
+        });
+        SafeSpeed {
+            safe_speed_kmh: a.last_safe_speed_kmh,
+            binding,
+        }
+    }
+
+    /// Whether this safe speed is lower than `other`'s (none is the lowest of all).
+    pub fn is_below(&self, other: &SafeSpeed) -> bool {
+        match (self.safe_speed_kmh, other.safe_speed_kmh) {
+            (None, Some(_)) => true,
+            (Some(a), Some(b)) => a < b,
+            _ => false,
+        }
+    }
+}
+
 /// The safe speed of every gust in `cases` on the model's road (`road(r)` as in
 /// [`estimate_at_speed`]).
 ///
@@ -524,18 +552,7 @@ pub fn safe_speeds<F: RoadModels>(
             .map(|c| {
                 let model = first.clone().with_gust(c.gust)?;
                 let a = accident_speed(&model, c.gust_ms, grid, smooth_method)?;
-                let binding = a.accident_speed_kmh.map(|v| {
-                    let mut e = CrossingEstimate::empty(v);
-                    e.deterministic = true;
-                    e.roads = 1;
-                    e.count(a.accident_type, paper_entry(0));
-                    e.settle(sampling.acceptable_probability);
-                    e
-                });
-                Ok(SafeSpeed {
-                    safe_speed_kmh: a.last_safe_speed_kmh,
-                    binding,
-                })
+                Ok(SafeSpeed::of_smooth_road(&a, sampling.acceptable_probability))
             })
             .collect();
     }

@@ -21,5 +21,6 @@ pub mod risk;
 pub mod road;
 pub mod simulate;
 pub mod vehicle;
+pub mod worst_case;
 
 pub use error::ModelError;

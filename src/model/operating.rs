@@ -6,7 +6,8 @@
 //! the road) and each *direction sector*: the acute angle between the wind and the deck, folded
 //! into [0°, 90°] (the truck is its own mirror image and both carriageways are posted, so a
 //! wind at α, −α, 180° − α and 180° + α to the deck are one case) and cut into sectors of equal
-//! width. The table is computed elsewhere (by the advisory, [`super::advisory`]); this module
+//! width. The table is computed elsewhere (by the advisory over every wind of each sector and
+//! band, [`super::worst_case`]); this module
 //! only applies the rule of time:
 //!
 //! * **tighten at once**: a reading that demands a stricter posting than the one in force puts
@@ -66,31 +67,6 @@ pub fn deck_angle_deg(from_deg: f64, deck_bearing_deg: f64) -> f64 {
     (from_deg + 180.0 - deck_bearing_deg).rem_euclid(360.0)
 }
 
-/// A site's table from the advisory at the sector edges `0, w, 2w, …, 90°`
-/// (`edges[e][class][band]`): each sector posts, band by band, the stricter of its two edges.
-pub fn table_from_edges(band_tops_ms: Vec<f64>, sector_deg: f64, edges: &[Vec<Vec<Posting>>]) -> SiteTable {
-    let classes = edges.first().map_or(0, Vec::len);
-    let sectors = edges.len().saturating_sub(1);
-    let classes = (0..classes)
-        .map(|c| {
-            (0..sectors)
-                .map(|s| {
-                    edges[s][c]
-                        .iter()
-                        .zip(&edges[s + 1][c])
-                        .map(|(a, b)| a.stricter(*b))
-                        .collect()
-                })
-                .collect()
-        })
-        .collect();
-    SiteTable {
-        band_tops_ms,
-        sector_deg,
-        classes,
-    }
-}
-
 /// How long each reading of a record stands (s): until the next one; the last for the record's
 /// median spacing, which is returned too.
 pub fn durations_s(times_s: &[f64]) -> (Vec<f64>, f64) {
@@ -130,7 +106,8 @@ pub struct WeibullSector {
 /// The expected hours per year at each posting of each class (least strict first) for a climate
 /// of equal sectors: a sector's hours in gust band `(a, b]` are
 /// `8,760 × share × (exp(−(a/(G c))^k) − exp(−(b/(G c))^k))` with `G` the mean-to-gust factor, at
-/// the stricter posting of the sector's two edges and centre. No hysteresis: a statistical
+/// the strictest posting of every table sector the climate sector's directions touch. No
+/// hysteresis: a statistical
 /// climate has no persistence, so the stricter postings' hours are a lower bound.
 pub fn climate_hours(
     table: &SiteTable,
@@ -150,20 +127,24 @@ pub fn climate_hours(
     let mut hours: Vec<Vec<(Posting, f64)>> = vec![Vec::new(); table.classes.len()];
     for s in sectors {
         let share = if total > 0.0 { s.share / total } else { 0.0 };
-        let directions = [
+        // Every degree and both ends: a table sector is at least 10° wide, so each one the
+        // climate sector touches is met.
+        let directions = super::worst_case::lattice(
             s.direction_from_deg - width / 2.0,
-            s.direction_from_deg,
             s.direction_from_deg + width / 2.0,
-        ];
+            1.0,
+        );
         let mut lower = 0.0;
         for band in 0..=table.band_tops_ms.len() {
             let upper = table.band_tops_ms.get(band).copied().unwrap_or(f64::INFINITY);
             let h = 8760.0 * share * (exceed(lower / gust_factor, s) - exceed(upper / gust_factor, s));
             lower = upper;
             for (c, list) in hours.iter_mut().enumerate() {
-                let [low, centre, high] =
-                    directions.map(|d| table.posting(c, band, deck_angle_deg(d, deck_bearing_deg)));
-                let posting = low.stricter(centre).stricter(high);
+                let posting = directions
+                    .iter()
+                    .map(|d| table.posting(c, band, deck_angle_deg(*d, deck_bearing_deg)))
+                    .reduce(Posting::stricter)
+                    .unwrap_or(CLOSED);
                 add_hours(list, posting, h);
             }
         }

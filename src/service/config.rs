@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::api::Limits;
 use crate::api::fleet::{Fleet, FleetError};
-use crate::api::sites::Sites;
+use crate::api::sites::{Sites, StateKey};
 
 /// The default configuration file, embedded so the binary runs without it.
 pub const DEFAULT_TOML: &str = include_str!("../../config/default.toml");
@@ -34,13 +34,27 @@ pub struct Config {
     pub site_list: Arc<Sites>,
 }
 
-/// Where the sites come from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Where the sites come from, and the key of their live states.
+#[derive(Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SitesConfig {
     /// A folder of `*.toml` site files; empty for the copy of `config/sites/` embedded in the
     /// binary.
     pub dir: String,
+    /// The secret that authenticates the live state tokens (at least 32 bytes), shared by every
+    /// replica; empty: a random key made at start-up, and then no other instance accepts this
+    /// one's states. Best set from the environment (`GUSTLIMIT_SITES__STATE_KEY`).
+    pub state_key: String,
+}
+
+/// Shows whether a state key is set, never the key.
+impl std::fmt::Debug for SitesConfig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SitesConfig")
+            .field("dir", &self.dir)
+            .field("state_key", &if self.state_key.is_empty() { "(none)" } else { "(set)" })
+            .finish()
+    }
 }
 
 /// Where the vehicle classes come from.
@@ -66,6 +80,9 @@ pub struct ServerConfig {
     pub cors_allowed_origins: Vec<String>,
     /// Most client connections open at once (kept below the file-descriptor limit).
     pub max_connections: usize,
+    /// Most connections open at once from one client address (an IPv6 client by its /64);
+    /// 0: no bound of its own (behind a proxy that bounds its clients itself).
+    pub max_connections_per_client: usize,
     /// From a connection being ready for a request until its head is in (s).
     pub header_read_timeout_s: f64,
     /// No byte in for this long, no request in flight, no answer waiting on the client: the
@@ -78,6 +95,9 @@ pub struct ServerConfig {
     pub write_timeout_s: f64,
     /// Most bytes of answers held for clients still reading them.
     pub max_answer_bytes_in_flight: u64,
+    /// A client that keeps an answer waiting for `write_timeout_s` must take it at this rate
+    /// on average from then on, or the connection closes (bytes/s; 0: no bound).
+    pub min_send_rate_bytes_per_s: f64,
 }
 
 /// The solver pool ([`super::pool`]: a small lane and a large lane).
@@ -152,6 +172,9 @@ pub enum ConfigError {
     /// A site file (`sites.dir`) is refused.
     #[error("sites: {0}")]
     Sites(#[from] crate::api::sites::SiteError),
+    /// `sites.state_key` is too short.
+    #[error(transparent)]
+    StateKey(#[from] crate::api::sites::ShortKey),
 }
 
 fn invalid(key: &'static str, value: impl std::fmt::Display, allowed: &'static str) -> ConfigError {
@@ -198,10 +221,15 @@ impl Config {
             config.vehicles = Arc::new(fleet);
         }
         let ctx = config.context();
-        let sites = if config.sites.dir.is_empty() {
-            Sites::embedded(&ctx)
+        let key = if config.sites.state_key.is_empty() {
+            StateKey::default()
         } else {
-            Sites::load_dir(Path::new(&config.sites.dir), &ctx)
+            StateKey::from_secret(&config.sites.state_key)?
+        };
+        let sites = if config.sites.dir.is_empty() {
+            Sites::embedded_keyed(&ctx, key)
+        } else {
+            Sites::load_dir(Path::new(&config.sites.dir), &ctx, key)
         };
         config.site_list = Arc::new(sites?);
         Ok(config)
@@ -220,6 +248,7 @@ impl Config {
             ("server.keep_alive_idle_s", s.keep_alive_idle_s, true),
             ("server.body_read_timeout_s", s.body_read_timeout_s, true),
             ("server.write_timeout_s", s.write_timeout_s, true),
+            ("server.min_send_rate_bytes_per_s", s.min_send_rate_bytes_per_s, false),
             ("cache.ttl_s", self.cache.ttl_s, false),
             ("solver.small_request_steps", self.solver.small_request_steps, false),
             ("solver.large_steps_in_flight", self.solver.large_steps_in_flight, false),
@@ -283,9 +312,11 @@ impl Config {
         let s = &self.server;
         super::connections::ConnectionLimits {
             max_connections: s.max_connections,
+            max_connections_per_client: s.max_connections_per_client,
             header_read_timeout: std::time::Duration::from_secs_f64(s.header_read_timeout_s),
             keep_alive_idle: std::time::Duration::from_secs_f64(s.keep_alive_idle_s),
             write_timeout: std::time::Duration::from_secs_f64(s.write_timeout_s),
+            min_send_rate_bytes_per_s: s.min_send_rate_bytes_per_s,
         }
     }
 

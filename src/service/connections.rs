@@ -6,6 +6,10 @@
 //!
 //! * a **connection cap** (`server.max_connections`): past it a new connection is closed at
 //!   once, and the cap is kept below the process's file-descriptor limit ([`fd_headroom`]);
+//! * a **cap per client** (`server.max_connections_per_client`): one address (an IPv6 client
+//!   by its /64, the block one host is usually given) holds at most this many, so that one
+//!   client cannot take every slot ([`ClientSlots`]); behind a proxy every connection is the
+//!   proxy's, and the proxy's own per-client limit takes its place (docs/reliability.md);
 //! * a **header-read timeout** (`server.header_read_timeout_s`, hyper's): from the moment the
 //!   connection is ready for a request (it opened, or the previous answer went out) until the
 //!   request's head is in, however slowly it trickles (slowloris);
@@ -13,17 +17,23 @@
 //!   request is in flight and no answer waits on the client closes the connection;
 //! * a **write timeout** (`server.write_timeout_s`): a write that waits that long with nothing
 //!   of the answer read by the client meanwhile (the kernel's send queue for it did not fall)
-//!   closes the connection, freeing the answer it pinned — as nginx's `send_timeout`.
+//!   closes the connection, freeing the answer it pinned — as nginx's `send_timeout`;
+//! * a **minimum send rate** (`server.min_send_rate_bytes_per_s`): once the client has kept an
+//!   answer waiting for `server.write_timeout_s`, it must have taken it at this rate on average
+//!   since it first fell behind, or the connection closes — a reader that drains a few bytes
+//!   now and then counts as progress for the write timeout, but not here.
 //!
 //! (The body-read deadline, `server.body_read_timeout_s`, is a layer of the router, so that a
 //! half-sent body answers 408.) Shutdown is graceful: the listener closes, each connection
 //! finishes its request in flight and closes.
 
+use std::collections::HashMap;
 use std::future::Future;
 use std::io;
+use std::net::IpAddr;
 use std::pin::Pin;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::task::{Context, Poll};
 use std::time::Duration;
 
@@ -42,9 +52,85 @@ use super::metrics::Metrics;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConnectionLimits {
     pub max_connections: usize,
+    /// Most connections of one client (0: no bound of its own).
+    pub max_connections_per_client: usize,
     pub header_read_timeout: Duration,
     pub keep_alive_idle: Duration,
     pub write_timeout: Duration,
+    /// The slowest a client may take an answer that waits on it (bytes/s; 0: no bound).
+    pub min_send_rate_bytes_per_s: f64,
+}
+
+/// Whom a connection counts against: its IPv4 address, or its IPv6 address's /64 (an
+/// IPv4-mapped IPv6 address as the IPv4 one).
+pub fn client_of(ip: IpAddr) -> IpAddr {
+    match ip {
+        IpAddr::V4(v4) => IpAddr::V4(v4),
+        IpAddr::V6(v6) => match v6.to_ipv4_mapped() {
+            Some(v4) => IpAddr::V4(v4),
+            None => {
+                let s = v6.segments();
+                IpAddr::V6(std::net::Ipv6Addr::new(s[0], s[1], s[2], s[3], 0, 0, 0, 0))
+            }
+        },
+    }
+}
+
+/// How many connections each client holds, bounded per client; a client's entry goes when its
+/// last connection does, so the map is never larger than the connections open.
+#[derive(Debug)]
+pub struct ClientSlots {
+    per_client: usize,
+    open: Mutex<HashMap<IpAddr, usize>>,
+}
+
+/// One connection's place in [`ClientSlots`], given back when dropped.
+#[derive(Debug)]
+pub struct ClientSlot {
+    slots: Arc<ClientSlots>,
+    client: IpAddr,
+}
+
+impl ClientSlots {
+    /// At most `per_client` connections a client (0: no bound).
+    pub fn new(per_client: usize) -> Arc<Self> {
+        Arc::new(Self {
+            per_client,
+            open: Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// A place for a connection from `ip`, or `None` when its client holds its bound.
+    pub fn acquire(self: &Arc<Self>, ip: IpAddr) -> Option<ClientSlot> {
+        let client = client_of(ip);
+        let mut open = self.open.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let n = open.entry(client).or_insert(0);
+        if self.per_client > 0 && *n >= self.per_client {
+            return None;
+        }
+        *n += 1;
+        Some(ClientSlot {
+            slots: self.clone(),
+            client,
+        })
+    }
+
+    /// The clients holding a connection.
+    pub fn clients(&self) -> usize {
+        self.open.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).len()
+    }
+}
+
+impl Drop for ClientSlot {
+    fn drop(&mut self) {
+        let mut open = self.slots.open.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some(n) = open.get_mut(&self.client) {
+            *n -= 1;
+            if *n == 0 {
+                open.remove(&self.client);
+            }
+        }
+    }
 }
 
 /// The most a connection buffers of what the client sends (hyper's read buffer).
@@ -108,6 +194,7 @@ where
         _ => limits.max_connections,
     };
     let slots = Arc::new(Semaphore::new(cap));
+    let clients = ClientSlots::new(limits.max_connections_per_client);
     let graceful = hyper_util::server::graceful::GracefulShutdown::new();
     let mut http = hyper::server::conn::http1::Builder::new();
     http.timer(TokioTimer::new())
@@ -118,7 +205,7 @@ where
         .keep_alive(true);
     tokio::pin!(shutdown);
     loop {
-        let (tcp, _peer) = tokio::select! {
+        let (tcp, peer) = tokio::select! {
             accepted = listener.accept() => match accepted {
                 Ok(a) => a,
                 Err(e) => {
@@ -130,6 +217,12 @@ where
                 }
             },
             _ = &mut shutdown => break,
+        };
+        // The client's own bound first, so that a client at its bound takes no slot at all.
+        let Some(client) = clients.acquire(peer.ip()) else {
+            metrics.connection_refused();
+            drop(tcp);
+            continue;
         };
         let Ok(slot) = slots.clone().try_acquire_owned() else {
             metrics.connection_refused();
@@ -160,6 +253,7 @@ where
             }
             metrics.connection_closed();
             drop(slot);
+            drop(client);
         });
     }
     drop(listener);
@@ -196,6 +290,12 @@ struct GuardedIo {
     write_armed: bool,
     /// What the kernel still held for the client when the write timer was last armed.
     queued_at_arm: Option<usize>,
+    /// Bytes handed to the kernel so far.
+    sent: u64,
+    /// Since the client first kept an answer waiting: when, and how much it had taken by then
+    /// (bytes sent less those the kernel still held); none while it keeps up.
+    behind_since: Option<(Instant, u64)>,
+    min_rate: f64,
 }
 
 impl GuardedIo {
@@ -210,7 +310,38 @@ impl GuardedIo {
             write_timer: Box::pin(tokio::time::sleep(Duration::ZERO)),
             write_armed: false,
             queued_at_arm: None,
+            sent: 0,
+            behind_since: None,
+            min_rate: limits.min_send_rate_bytes_per_s,
         }
+    }
+
+    /// The error that closes a connection whose client does not take its answer. The socket is
+    /// reset rather than closed (`SO_LINGER` 0): a close would leave the kernel sending what it
+    /// holds, megabytes at the client's pace, and the memory held with it.
+    fn abort(&self, why: &'static str) -> io::Error {
+        let _ = self.inner.set_zero_linger();
+        io::Error::new(io::ErrorKind::TimedOut, why)
+    }
+
+    /// The bytes the client has taken: sent, less what the kernel still holds for it.
+    fn taken(&self) -> Option<u64> {
+        queued_bytes(&self.inner).map(|q| self.sent.saturating_sub(q as u64))
+    }
+
+    /// Whether a client that has kept an answer waiting for at least the write timeout took it
+    /// slower than the minimum rate on average since it fell behind.
+    fn too_slow(&mut self) -> bool {
+        if self.min_rate <= 0.0 {
+            return false;
+        }
+        let now = Instant::now();
+        let Some(taken) = self.taken() else {
+            return false;
+        };
+        let (since, taken_then) = *self.behind_since.get_or_insert((now, taken));
+        let waited = now.duration_since(since);
+        waited >= self.write && (taken.saturating_sub(taken_then) as f64) < self.min_rate * waited.as_secs_f64()
     }
 
     /// Called when a write is pending: arms the write timer on the first, fails once it fires
@@ -226,6 +357,11 @@ impl GuardedIo {
             self.arm_write_timer();
         }
         loop {
+            if self.too_slow() {
+                return Poll::Ready(Err(
+                    self.abort("the client took the answer slower than server.min_send_rate_bytes_per_s")
+                ));
+            }
             match self.write_timer.as_mut().poll(cx) {
                 Poll::Pending => return Poll::Pending,
                 Poll::Ready(()) => {
@@ -234,10 +370,9 @@ impl GuardedIo {
                     match (before, self.queued_at_arm) {
                         (Some(before), Some(now)) if now < before => continue,
                         _ => {
-                            return Poll::Ready(Err(io::Error::new(
-                                io::ErrorKind::TimedOut,
-                                "the client read nothing within server.write_timeout_s",
-                            )));
+                            return Poll::Ready(Err(
+                                self.abort("the client read nothing within server.write_timeout_s")
+                            ));
                         }
                     }
                 }
@@ -270,6 +405,10 @@ impl GuardedIo {
                 {
                     self.idle_armed = false;
                 }
+                // A client that has taken everything sent has caught up.
+                if self.behind_since.is_some() && queued_bytes(&self.inner) == Some(0) {
+                    self.behind_since = None;
+                }
                 Poll::Ready(r)
             }
             Poll::Pending => self.write_pending(cx),
@@ -298,9 +437,14 @@ fn queued_bytes(stream: &TcpStream) -> Option<usize> {
 impl AsyncRead for GuardedIo {
     fn poll_read(self: Pin<&mut Self>, cx: &mut Context<'_>, buf: &mut ReadBuf<'_>) -> Poll<io::Result<()>> {
         let this = self.get_mut();
+        let before = buf.filled().len();
         match Pin::new(&mut this.inner).poll_read(cx, buf) {
             Poll::Ready(r) => {
                 this.idle_armed = false;
+                // A new request: the answer before it is done with.
+                if buf.filled().len() > before {
+                    this.behind_since = None;
+                }
                 Poll::Ready(r)
             }
             // A request in flight may wait on the solver as long as its own time limit allows.
@@ -336,6 +480,9 @@ impl AsyncWrite for GuardedIo {
     fn poll_write(self: Pin<&mut Self>, cx: &mut Context<'_>, buf: &[u8]) -> Poll<io::Result<usize>> {
         let this = self.get_mut();
         let r = Pin::new(&mut this.inner).poll_write(cx, buf);
+        if let Poll::Ready(Ok(n)) = &r {
+            this.sent += *n as u64;
+        }
         this.written(cx, r, |n| *n > 0)
     }
 
@@ -346,6 +493,9 @@ impl AsyncWrite for GuardedIo {
     ) -> Poll<io::Result<usize>> {
         let this = self.get_mut();
         let r = Pin::new(&mut this.inner).poll_write_vectored(cx, bufs);
+        if let Poll::Ready(Ok(n)) = &r {
+            this.sent += *n as u64;
+        }
         this.written(cx, r, |n| *n > 0)
     }
 

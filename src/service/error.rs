@@ -101,12 +101,16 @@ impl AppError {
                 let status = match kind {
                     ErrorKind::MalformedRequest => S::BAD_REQUEST,
                     ErrorKind::StateConflict => S::CONFLICT,
+                    ErrorKind::TableNotReady => S::SERVICE_UNAVAILABLE,
                     _ => S::UNPROCESSABLE_ENTITY,
                 };
                 // The detail repeats the field for a field error, the whole message otherwise.
                 let detail = match e {
-                    ApiError::Malformed(f) | ApiError::Invalid(f) | ApiError::Conflict(f) => {
+                    ApiError::Malformed(f) | ApiError::Invalid(f) | ApiError::Conflict(f) | ApiError::Ahead(f) => {
                         format!("{}: {}", f.field, f.message)
+                    }
+                    ApiError::NotReady { retry_after_s, .. } => {
+                        format!("{e}; retry after {retry_after_s} s (GET /sites says when it is ready)")
                     }
                     ApiError::OverBudget(o) => o.to_string(),
                     ApiError::Model(m) => m.to_string(),
@@ -211,6 +215,7 @@ impl IntoResponse for AppError {
         headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
         let retry = match &self {
             AppError::Overloaded { retry_after_s } => Some(*retry_after_s),
+            AppError::Api(ApiError::NotReady { retry_after_s, .. }) => Some(*retry_after_s),
             AppError::TimedOut { .. }
             | AppError::ShuttingDown
             | AppError::Api(ApiError::Model(ModelError::Cancelled)) => Some(1),

@@ -58,7 +58,8 @@ pub struct AppState {
     pub config: Arc<Config>,
     /// What validation needs: the limits and the fleet of the configuration.
     pub ctx: Arc<crate::api::Context>,
-    /// The sites (`GET /sites`), their tables computed on first use.
+    /// The sites (`GET /sites`), their tables computed in the background when the service
+    /// starts ([`spawn_site_tables`]).
     pub sites: Arc<crate::api::sites::Sites>,
     pub pool: Arc<SolverPool>,
     pub cache: ResultCache,
@@ -160,6 +161,47 @@ pub async fn shutdown_signal() {
     }
 }
 
+/// Computes every site's table on a thread of its own, with a rayon pool of its own at
+/// [`pool::LARGE_NICE`] (`threads` threads): off the request lanes, so a table takes no
+/// worker and no permit of the solver pool, and the scheduler favours requests over it. Each
+/// site's table is logged when ready (or why not); [`crate::api::sites::Sites::cancel_all`]
+/// stops the work within 64 steps of each run.
+pub fn spawn_site_tables(
+    sites: Arc<crate::api::sites::Sites>,
+    ctx: Arc<crate::api::Context>,
+    threads: usize,
+) -> std::thread::JoinHandle<()> {
+    std::thread::Builder::new()
+        .name("site-tables".into())
+        .spawn(move || {
+            pool::set_thread_nice(pool::LARGE_NICE);
+            let workers = match rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.max(1))
+                .thread_name(|i| format!("site-tables-{i}"))
+                .start_handler(|_| pool::set_thread_nice(pool::LARGE_NICE))
+                .build()
+            {
+                Ok(p) => p,
+                Err(e) => {
+                    tracing::error!("no thread pool for the site tables: {e}");
+                    return;
+                }
+            };
+            for site in sites.iter() {
+                let started = std::time::Instant::now();
+                match workers.install(|| site.compute(&ctx)) {
+                    Ok(_) => tracing::info!(
+                        site = %site.file.name,
+                        seconds = started.elapsed().as_secs_f64(),
+                        "site table ready"
+                    ),
+                    Err(e) => tracing::error!(site = %site.file.name, "site table not computed: {e}"),
+                }
+            }
+        })
+        .expect("the operating system starts a thread")
+}
+
 /// Serves until `shutdown` resolves, then drains (SPEC of the service issue: `/readyz` turns
 /// 503 first, for `readiness_grace_s`; then the listener closes and in-flight requests have
 /// `shutdown_drain_s` to finish).
@@ -168,6 +210,13 @@ where
     S: std::future::Future<Output = ()> + Send + 'static,
 {
     let state = AppState::new(config);
+    if state.config.sites.state_key.is_empty() && state.sites.iter().next().is_some() {
+        tracing::warn!(
+            "sites.state_key is not set: a random key was made, so live states issued here are refused by every other instance (set GUSTLIMIT_SITES__STATE_KEY, the same on every replica)"
+        );
+    }
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let _tables = spawn_site_tables(state.sites.clone(), state.ctx.clone(), threads);
     let grace = Duration::from_secs_f64(state.config.server.readiness_grace_s);
     let drain = Duration::from_secs_f64(state.config.server.shutdown_drain_s);
     let draining = Arc::new(tokio::sync::Notify::new());
@@ -177,6 +226,7 @@ where
         shutdown.await;
         tracing::info!("shutdown requested: readiness off");
         signal_state.begin_shutdown();
+        signal_state.sites.cancel_all();
         tokio::time::sleep(grace).await;
         tracing::info!("closing the listener and draining in-flight requests");
         signal_draining.notify_one();

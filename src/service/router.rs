@@ -159,10 +159,32 @@ pub fn openapi_for(ctx: &crate::api::Context, sites: &crate::api::sites::Sites) 
     value
 }
 
-async fn not_found(uri: Uri) -> AppError {
-    AppError::NotFound {
-        path: uri.path().to_string(),
+/// The most characters of a request's URI (or path) a log line or an error repeats: a
+/// stranger's 60 kB query string is cut, with `…` where it was.
+pub const MAX_URI_ECHO_CHARS: usize = 256;
+
+/// `text` as it may be echoed to a log or a client: every character outside printable ASCII
+/// escaped (`\u{202e}`, `\x1b`, …) so that it cannot reorder or colour a terminal, then cut to
+/// [`MAX_URI_ECHO_CHARS`] characters.
+pub fn echo(text: &str) -> String {
+    let mut out = String::new();
+    for c in text.chars() {
+        let piece: String = if c.is_ascii_graphic() || c == ' ' {
+            c.to_string()
+        } else {
+            c.escape_default().collect()
+        };
+        if out.chars().count() + piece.chars().count() > MAX_URI_ECHO_CHARS {
+            out.push('…');
+            break;
+        }
+        out.push_str(&piece);
     }
+    out
+}
+
+async fn not_found(uri: Uri) -> AppError {
+    AppError::NotFound { path: echo(uri.path()) }
 }
 
 async fn method_not_allowed() -> AppError {
@@ -321,7 +343,7 @@ pub fn app(state: AppState) -> Router {
                                 .get::<RequestId>()
                                 .and_then(|id| id.header_value().to_str().ok())
                                 .unwrap_or("-");
-                            tracing::info_span!("request", method = MethodLabel::of(request.method()).as_str(), uri = %request.uri(), request_id = %id)
+                            tracing::info_span!("request", method = MethodLabel::of(request.method()).as_str(), uri = %echo(&request.uri().to_string()), request_id = %id)
                         })
                         // One line per answered request, with status and latency, at info.
                         .on_response(DefaultOnResponse::new().level(Level::INFO).latency_unit(LatencyUnit::Micros))

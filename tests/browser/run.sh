@@ -20,5 +20,6 @@ GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEV
   target/release/gustlimit serve &
 pid=$!
 trap 'kill -TERM $pid 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
-for _ in $(seq 100); do curl -fs "http://127.0.0.1:$PORT/healthz" >/dev/null 2>&1 && break; sleep 0.1; done
+# Ready once its sites' tables are computed (a few seconds after start-up).
+for _ in $(seq 600); do curl -fs "http://127.0.0.1:$PORT/readyz" >/dev/null 2>&1 && break; sleep 0.1; done
 BASE_URL="http://127.0.0.1:$PORT" SCREENSHOT="$(pwd)/$SCREENSHOT" node tests/browser/operator_page.test.mjs

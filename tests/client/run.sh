@@ -21,6 +21,7 @@ echo "operations: $ops in the document, $made generated"
 GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEVEL=error target/release/gustlimit serve &
 pid=$!
 trap 'kill -TERM $pid 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
-for _ in $(seq 100); do curl -fs "http://127.0.0.1:$PORT/healthz" >/dev/null 2>&1 && break; sleep 0.1; done
+# Ready once its sites' tables are computed (a few seconds after start-up).
+for _ in $(seq 600); do curl -fs "http://127.0.0.1:$PORT/readyz" >/dev/null 2>&1 && break; sleep 0.1; done
 PYTHONPATH="$out" python3 tests/client/call.py "http://127.0.0.1:$PORT"
 echo "generated client passed"

@@ -37,6 +37,21 @@ impl Reply {
     }
 }
 
+/// A service on the default configuration with its sites' tables computed, as a started
+/// service has them once `/readyz` answers: computed once per test binary, shared by every
+/// state it returns.
+pub fn ready_state() -> AppState {
+    static CONFIG: std::sync::OnceLock<gustlimit::service::config::Config> = std::sync::OnceLock::new();
+    let config = CONFIG.get_or_init(|| {
+        let c = gustlimit::service::config::Config::default();
+        c.site_list
+            .compute_all(&c.context())
+            .expect("the sites' tables compute");
+        c
+    });
+    AppState::new(config.clone())
+}
+
 /// Sends `method uri` with `headers` and `body` to a router of `state`.
 pub async fn send(state: &AppState, method: &str, uri: &str, headers: &[(&str, &str)], body: &str) -> Reply {
     let mut request = Request::builder().method(method).uri(uri);

@@ -14,7 +14,10 @@ OVERLOAD_S=${OVERLOAD_S:-15}
 run_phase() { # name port seconds connections env...
   local name=$1 port=$2 seconds=$3 connections=$4
   shift 4
-  env GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT="$port" GUSTLIMIT_LOG__LEVEL=error "$@" \
+  # Every connection of the load comes from 127.0.0.1, standing for many clients: the bound per
+  # client is off (tests/service_connections.rs shows it).
+  env GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT="$port" GUSTLIMIT_LOG__LEVEL=error \
+    GUSTLIMIT_SERVER__MAX_CONNECTIONS_PER_CLIENT=0 "$@" \
     target/release/gustlimit serve &
   local pid=$!
   for _ in $(seq 100); do curl -fs "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break; sleep 0.1; done

@@ -29,7 +29,8 @@ for _ in $(seq "$HOGS"); do
 done
 [ "$HOGS" -gt 0 ] && echo "schemathesis: $HOGS busy loops beside the service"
 trap 'kill -TERM $pid ${hogs[*]:-} 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
-for _ in $(seq 100); do curl -fs "http://127.0.0.1:$PORT/healthz" >/dev/null 2>&1 && break; sleep 0.1; done
+# Ready once its sites' tables are computed (a few seconds after start-up).
+for _ in $(seq 600); do curl -fs "http://127.0.0.1:$PORT/readyz" >/dev/null 2>&1 && break; sleep 0.1; done
 out=$(mktemp)
 status=0
 SCHEMATHESIS_HOOKS=tests/reliability/schemathesis_hooks.py \

@@ -2,10 +2,12 @@
 
 `positive_data_acceptance` is configured (schemathesis.toml) to accept 2xx, 409 and 422, and
 this check narrows them: a schema-valid body may be refused only with the documented refusals,
-the cost budget (422 `urn:gustlimit:problem:over-budget`) and, on a site's routes, a conflict
-with the state or the order of the readings (409 `urn:gustlimit:problem:state-conflict`: a
-schema cannot say that times ascend or that a token was issued by this service). Any other
-refusal of a body the schema allows means the schema promises what the service does not do.
+the cost budget (422 `urn:gustlimit:problem:over-budget`), a live reading dated ahead of the
+service's clock (422 `urn:gustlimit:problem:time-ahead`: a schema cannot say what time it is)
+and, on a site's routes, a conflict with the state or the order of the readings (409
+`urn:gustlimit:problem:state-conflict`: a schema cannot say that times ascend or that a token
+was issued by this service). Any other refusal of a body the schema allows means the schema
+promises what the service does not do.
 """
 
 import json
@@ -13,8 +15,9 @@ import json
 import schemathesis
 
 BUDGET = "urn:gustlimit:problem:over-budget"
+AHEAD = "urn:gustlimit:problem:time-ahead"
 CONFLICT = "urn:gustlimit:problem:state-conflict"
-ALLOWED = {422: BUDGET, 409: CONFLICT}
+ALLOWED = {422: {BUDGET, AHEAD}, 409: {CONFLICT}}
 
 
 @schemathesis.check
@@ -27,9 +30,9 @@ def schema_valid_refused_only_as_documented(ctx, response, case):
         kind = json.loads(response.content).get("type")
     except (ValueError, AttributeError):
         kind = None
-    if kind != allowed:
+    if kind not in allowed:
         raise AssertionError(
-            f"a schema-valid body was refused with {kind!r}; only {allowed} may refuse one with {response.status_code}"
+            f"a schema-valid body was refused with {kind!r}; only {sorted(allowed)} may refuse one with {response.status_code}"
             f"\n{response.content[:600]!r}"
         )
     return None

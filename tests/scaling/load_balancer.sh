@@ -24,8 +24,13 @@ cleanup() {
   rm -rf "$work"
 }
 trap cleanup EXIT
+# The replicas share the key of the live states (a token issued by one is taken by the other);
+# behind the balancer every connection is nginx's, so the per-client bound is nginx's own
+# (limit_conn below) and the service's is off.
+key=$(python3 -c 'import secrets; print(secrets.token_hex(32))')
 for port in $A $B; do
   GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$port GUSTLIMIT_LOG__LEVEL=warn \
+    GUSTLIMIT_SITES__STATE_KEY=$key GUSTLIMIT_SERVER__MAX_CONNECTIONS_PER_CLIENT=0 \
     target/release/gustlimit serve &
   pids+=($!)
 done
@@ -42,8 +47,12 @@ http {
   uwsgi_temp_path $work/uwsgi;
   scgi_temp_path $work/scgi;
   upstream gustlimit { server 127.0.0.1:$A; server 127.0.0.1:$B; }
+  # One client address holds at most 64 connections through the balancer, as the service's own
+  # server.max_connections_per_client would without it.
+  limit_conn_zone \$binary_remote_addr zone=perclient:1m;
   server {
     listen 127.0.0.1:$LB;
+    limit_conn perclient 64;
     location / {
       proxy_pass http://gustlimit;
       proxy_http_version 1.1;
@@ -54,7 +63,8 @@ http {
 }
 CONF
 "$NGINX" -p "$work" -c "$work/nginx.conf"
+# Ready once the sites' tables are computed (a few seconds after start-up).
 for port in $A $B $LB; do
-  for _ in $(seq 100); do curl -fs "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break; sleep 0.1; done
+  for _ in $(seq 600); do curl -fs "http://127.0.0.1:$port/readyz" >/dev/null 2>&1 && break; sleep 0.1; done
 done
 python3 tests/scaling/live_sequence.py "http://127.0.0.1:$LB" "http://127.0.0.1:$A" "127.0.0.1:$A" "127.0.0.1:$B"

@@ -17,5 +17,6 @@ pub use super::operation::{AccidentProbability, CharacteristicWind, CrossingProb
 pub use accident_probability::{AccidentProbabilityPlan, plan_accident_probability, run_accident_probability};
 pub use characteristic_wind::{CharacteristicWindPlan, plan_characteristic_wind, run_characteristic_wind};
 pub use crossing_probability::{CrossingProbabilityPlan, plan_crossing_probability, run_crossing_probability};
-pub(crate) use speed_limits::distinct_cases;
-pub use speed_limits::{SpeedLimitsPlan, plan_speed_limits, run_speed_limits};
+pub use speed_limits::{
+    SpeedLimitsPlan, plan_speed_limits, run_over_directions, run_speed_limits, validate_speed_limits,
+};

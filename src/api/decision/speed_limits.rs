@@ -9,9 +9,7 @@ use crate::api::budget::{admit, within_bound};
 use crate::api::error::{ApiError, FieldError};
 use crate::api::ops::check_bisect;
 use crate::api::request::{GustBlock, ModelBlocks, SpeedLimitsRequest, VehicleBlock, VehicleClassBlock};
-use crate::api::resolve::{
-    self, Context, GridBlock, GustSetup, Limits, ModelSetup, SearchSetup, check_run_length, within,
-};
+use crate::api::resolve::{self, Context, GridBlock, Limits, ModelSetup, SearchSetup, check_run_length, within};
 use crate::api::response::{
     ClassLimit, ClassSetup, DirectionAssessment, GustBandRow, MarginSetup, SpeedLimitsResponse,
 };
@@ -19,8 +17,9 @@ use crate::api::rules;
 use crate::model::advisory::{
     GustUnit, Posting, SignUnit, Signage, binding_direction, never_above_the_band_below, post_limit, traffic_directions,
 };
-use crate::model::crossing::{self, CrossingEstimate, GustCase, SafeSpeed, Sampling};
-use crate::model::simulate::{Cancel, Gust};
+use crate::model::crossing::{CrossingEstimate, Sampling};
+use crate::model::simulate::Cancel;
+use crate::model::worst_case::{self, Cell, CellSafeSpeed, RESOLUTION, Resolution};
 
 /// A validated speed-limit request.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -29,6 +28,11 @@ pub struct SpeedLimitsPlan {
     pub classes: Vec<(String, ModelSetup)>,
     /// The gust readings (one, or the band tops), in `gust_unit`.
     pub readings: Vec<f64>,
+    /// Whether the readings are a ladder's band tops: each band is then searched over every
+    /// gust from the top below it (0 for the first) to its own ([`crate::model::worst_case`]).
+    pub ladder: bool,
+    /// How finely each band (and a site's direction sector) is searched.
+    pub resolution: Resolution,
     pub gust_unit: GustUnit,
     pub gust_direction_deg: f64,
     pub both_directions: bool,
@@ -49,8 +53,14 @@ fn advisory_field(e: FieldError) -> FieldError {
     FieldError { field, ..e }
 }
 
-/// Validates a speed-limit request.
+/// Validates a speed-limit request and admits it by its worst-case work.
 pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
+    admit(validate_speed_limits(req, ctx)?, &ctx.limits)
+}
+
+/// Validates a speed-limit request without admitting it by its cost: for a site's table, whose
+/// whole work (every sector) is bounded by `limits.max_steps_per_site_table` instead.
+pub fn validate_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
     let limits = &ctx.limits;
     let gust_unit = req.gust_unit.unwrap_or_default();
     let (readings, ladder) = readings(req, gust_unit, limits)?;
@@ -95,24 +105,23 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
             ("both_directions", directions.len() as f64),
         ],
     )?;
-    admit(
-        SpeedLimitsPlan {
-            classes,
-            readings,
-            gust_unit,
-            gust_direction_deg,
-            both_directions,
-            margin: MarginSetup {
-                gust_factor,
-                speed_margin_kmh,
-                acceptable_probability: sampling.acceptable_probability,
-            },
-            sampling,
-            signage,
-            search,
+    Ok(SpeedLimitsPlan {
+        classes,
+        readings,
+        ladder,
+        resolution: RESOLUTION,
+        gust_unit,
+        gust_direction_deg,
+        both_directions,
+        margin: MarginSetup {
+            gust_factor,
+            speed_margin_kmh,
+            acceptable_probability: sampling.acceptable_probability,
         },
-        limits,
-    )
+        sampling,
+        signage,
+        search,
+    })
 }
 
 /// The gust readings of an advisory in `gust_unit`, ascending, and whether they are a ladder:
@@ -239,59 +248,80 @@ fn classes(
     Ok(classes)
 }
 
-/// The gust cases of one class of an advisory, band-major: each gust toward each direction.
-fn gust_cases(class: &ModelSetup, gusts_ms: &[f64], directions: &[f64]) -> Vec<GustCase> {
-    gusts_ms
-        .iter()
-        .flat_map(|&gust_ms| {
-            directions.iter().map(move |&d| GustCase {
-                gust_ms,
-                gust: gust_toward(class, d),
+impl SpeedLimitsPlan {
+    /// The design gusts of each band (m/s, ascending): `[0, top]` for the first band of a
+    /// ladder and `[top below, top]` for the others, times the gust factor; `[g, g]` for the one
+    /// gust of a plan without a ladder.
+    pub fn band_gusts_ms(&self) -> Vec<[f64; 2]> {
+        let design = |r: f64| self.gust_unit.to_ms(r) * self.margin.gust_factor;
+        self.readings
+            .iter()
+            .enumerate()
+            .map(|(b, &top)| {
+                let below = match (self.ladder, b) {
+                    (false, _) => top,
+                    (true, 0) => 0.0,
+                    (true, _) => self.readings[b - 1],
+                };
+                [design(below), design(top)]
             })
-        })
-        .collect()
-}
-
-/// How many gust cases one class of an advisory runs: bands × directions, a mirror image once
-/// (every class of the fleet is the truck builder's, symmetric about its centre plane).
-pub(crate) fn distinct_cases(plan: &SpeedLimitsPlan) -> usize {
-    let directions = traffic_directions(plan.gust_direction_deg, plan.both_directions);
-    crossing::distinct_case_count(&gust_cases(&plan.classes[0].1, &plan.readings, &directions), true)
-}
-
-/// The gust of a model setup, turned to `direction_deg`.
-fn gust_toward(setup: &ModelSetup, direction_deg: f64) -> Gust {
-    GustSetup {
-        direction_deg,
-        ..setup.gust
+            .collect()
     }
-    .model()
+
+    /// The traffic directions the advisory assesses, each a single gust direction (degrees).
+    pub fn traffic_directions(&self) -> Vec<[f64; 2]> {
+        traffic_directions(self.gust_direction_deg, self.both_directions)
+            .into_iter()
+            .map(|d| [d, d])
+            .collect()
+    }
+
+    /// The cells of one class, band-major: every band toward every range of directions
+    /// (`gust`: the class's gust, whose shape they keep).
+    pub fn cells(&self, directions: &[[f64; 2]], gust: crate::model::simulate::Gust) -> Vec<Cell> {
+        self.band_gusts_ms()
+            .into_iter()
+            .flat_map(|gust_ms| {
+                directions.iter().map(move |d| Cell {
+                    directions_deg: vec![*d],
+                    gust_ms,
+                    gust,
+                })
+            })
+            .collect()
+    }
 }
 
-/// Runs a speed-limit plan: per class, every (band, direction) climbs the grid together on
-/// shared road trajectories ([`crossing::safe_speeds`]), classes in parallel.
+/// Runs a speed-limit plan: per class, every band in each traffic direction, each band over
+/// every gust in it ([`worst_case::safe_speeds_over`]), classes in parallel.
 pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<SpeedLimitsResponse, ApiError> {
+    run_over_directions(plan, &plan.traffic_directions(), cancel)
+}
+
+/// [`run_speed_limits`] with each traffic direction a closed range of gust directions
+/// (degrees), every direction of which is searched: a site's direction sector is two of them,
+/// one per carriageway. A direction's answer names the direction in its range that binds.
+pub fn run_over_directions(
+    plan: &SpeedLimitsPlan,
+    directions: &[[f64; 2]],
+    cancel: &Cancel,
+) -> Result<SpeedLimitsResponse, ApiError> {
     let grid = plan.search.grid();
     let roads = Roads::new(&plan.classes[0].1);
     let rough = plan.classes[0].1.road.roughness_coefficient_m3 > 0.0;
-    let directions = traffic_directions(plan.gust_direction_deg, plan.both_directions);
-    let design: Vec<f64> = plan
-        .readings
-        .iter()
-        .map(|r| plan.gust_unit.to_ms(*r) * plan.margin.gust_factor)
-        .collect();
+    let design: Vec<f64> = plan.band_gusts_ms().iter().map(|[_, top]| *top).collect();
     // Per class: one safe speed per (band, direction), band-major.
-    let safe: Vec<Vec<SafeSpeed>> = plan
+    let safe: Vec<Vec<CellSafeSpeed>> = plan
         .classes
         .par_iter()
         .map(|(_, class)| {
-            let cases = gust_cases(class, &design, &directions);
-            crossing::safe_speeds(
+            worst_case::safe_speeds_over(
                 &|r| roads.model(class, r, cancel),
                 &grid,
-                &cases,
+                &plan.cells(directions, class.gust.model()),
                 &plan.sampling,
                 plan.search.method,
+                &plan.resolution,
             )
         })
         .collect::<Result<_, _>>()?;
@@ -305,13 +335,14 @@ pub fn run_speed_limits(plan: &SpeedLimitsPlan, cancel: &Cancel) -> Result<Speed
         for (c, (name, _)) in plan.classes.iter().enumerate() {
             // This band's cases of the class, one per direction (the cases are band-major).
             let band = &safe[c][b * directions.len()..(b + 1) * directions.len()];
-            let assessed: Vec<DirectionAssessment> = directions
+            let assessed: Vec<DirectionAssessment> = band
                 .iter()
-                .zip(band)
-                .map(|(&dir, a)| {
+                .map(|cell| {
+                    let a = &cell.safe;
                     let binding_speed_kmh = a.binding.as_ref().map(|e| e.vehicle_speed_kmh);
                     DirectionAssessment {
-                        gust_direction_deg: dir,
+                        gust_direction_deg: cell.direction_deg,
+                        binding_design_gust_ms: binding_speed_kmh.map(|_| cell.gust_ms),
                         binding_speed_kmh,
                         accident_type: a.binding.as_ref().and_then(CrossingEstimate::dominant_type),
                         safe_speed_kmh: a.safe_speed_kmh,

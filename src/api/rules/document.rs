@@ -33,7 +33,7 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
             "PostingsRequest",
             "state",
             json!({
-                "pattern": format!("^{state_prefix}(?:[0-9a-f]{{2}})*$"),
+                "pattern": format!("^{state_prefix}(?:[0-9a-f]{{2}})*\\.[0-9a-f]{{64}}$"),
                 "maxLength": crate::api::sites::STATE_MAX_CHARS,
             }),
         ),

@@ -74,7 +74,7 @@ pub fn climate(site: &Site, req: &ClimateRequest, ctx: &Context) -> Result<Clima
             c_ms: rules::WEIBULL_C_MS.check_as(&at("weibull_c_ms"), s.weibull_c_ms, limits)?,
         });
     }
-    let table = site.table(ctx)?;
+    let table = site.table()?;
     let g = site.file.mean_to_gust_factor;
     let hours = climate_hours(&table, site.file.deck_bearing_deg, g, &sectors);
     Ok(ClimateResponse {

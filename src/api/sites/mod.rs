@@ -2,34 +2,39 @@
 //! naming a deck bearing, a road class, the classes it posts for, a gust ladder, signage and the
 //! hysteresis of [`crate::model::operating`]. Loaded and validated at start-up like the fleet.
 //!
-//! A site's restriction table is the advisory's (`/speed-limits` with the site's ladder) at each
-//! edge of its direction sectors, computed once on first use and kept; [`postings`] and
-//! [`replay`] apply the rule of time to readings.
+//! A site's restriction table is the advisory's (`/speed-limits` with the site's ladder) over
+//! every wind of each direction sector, computed once ([`Site::compute`]: by the service in the
+//! background at start-up, by the command line before it replays) and kept; [`postings`] and
+//! [`replay`] apply the rule of time to readings, and refuse while the table is not ready.
 
 mod climate;
 mod postings;
 mod readings;
 mod replay;
+mod state;
 mod table;
 
 pub use climate::{ClimateHours, ClimateRequest, ClimateResponse, ClimateSector, climate};
-pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, STATE_MAX_CHARS, STATE_PREFIX, postings};
+pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, postings, postings_at};
 pub use readings::{ReadingBlock, WindRecord, parse_csv, parse_time};
 pub use replay::{
     ChangeRow, HoursRow, MAX_TRACE_POINTS, MonthRow, Record, ReplayRequest, ReplayResponse, TracePoint, replay,
     replay_renderers,
 };
+pub use state::{STATE_KEY_MIN_BYTES, STATE_MAX_CHARS, STATE_PREFIX, ShortKey, SiteState, StateKey};
 
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use serde::{Deserialize, Serialize};
+use sha2::Digest;
 use utoipa::ToSchema;
 
-use super::request::{RoadClassName, SignageBlock, VehicleClassBlock};
+use super::request::{MarginBlock, RoadClassName, SamplingBlock, SignageBlock, VehicleClassBlock};
 use super::{ApiError, Context, FieldError};
 use crate::model::operating::{Hysteresis, SiteTable};
+use crate::model::simulate::Cancel;
 
 /// The sites shipped in the binary: a copy of `config/sites/`.
 pub const EMBEDDED_FILES: &[(&str, &str)] = &[(
@@ -59,6 +64,13 @@ pub struct SiteFile {
     pub direction_sector_deg: f64,
     #[serde(default)]
     pub signage: SignageBlock,
+    /// The advisory's margins (gust factor, speed margin, acceptable probability), as in
+    /// `/speed-limits`' `margin`; the advisory's defaults where absent.
+    #[serde(default)]
+    pub margin: MarginBlock,
+    /// How entry points are sampled on a rough deck, as in `/speed-limits`' `sampling`.
+    #[serde(default)]
+    pub sampling: SamplingBlock,
     pub hysteresis: Hysteresis,
     /// The classes posted for, 1 to 10.
     pub vehicle_classes: Vec<VehicleClassBlock>,
@@ -72,44 +84,132 @@ pub struct SiteError {
     pub message: String,
 }
 
+/// Where a site's table stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TableStatus {
+    /// Not computed yet (the service computes it in the background at start-up).
+    Computing,
+    Ready,
+    /// The computation failed (the log says why); the site's live calls answer 503.
+    Failed,
+    /// The computation was cancelled (the service is shutting down).
+    Cancelled,
+}
+
+impl TableStatus {
+    /// The status as written in answers.
+    pub fn name(self) -> &'static str {
+        match self {
+            TableStatus::Computing => "computing",
+            TableStatus::Ready => "ready",
+            TableStatus::Failed => "failed",
+            TableStatus::Cancelled => "cancelled",
+        }
+    }
+}
+
+/// How long a client is told to wait for a table still computing (s).
+pub const TABLE_RETRY_AFTER_S: u64 = 5;
+
+/// The version of how a table is computed from a site file: part of every table's identity, so
+/// that a state issued for a table computed another way is refused.
+const TABLE_METHOD: &str = "worst-case-over-sector-and-band/1";
+
 /// A site and, once computed, its restriction table.
 #[derive(Debug)]
 pub struct Site {
     pub file: SiteFile,
+    /// The table's identity: a digest of the file, the search's resolution, the way the table
+    /// is computed and this build's version. Every state token names it.
+    pub table_id: String,
     table: OnceLock<Arc<SiteTable>>,
-    /// Held while the table is computed: calls that find it cold meanwhile wait for that one
-    /// computation rather than each running the advisory again.
+    status: Mutex<TableStatus>,
+    /// Held while the table is computed: a second caller waits for that one computation.
     computing: Mutex<()>,
-    /// How many times the table was computed (once, however many calls arrive cold together).
+    /// Stops the computation (shutdown): every run checks it every 64 steps.
+    cancel: Cancel,
+    /// The key of this site's state tokens.
+    pub(crate) key: StateKey,
+    /// How many times the table was computed (once, however many calls arrive together).
     #[cfg(test)]
     computed: std::sync::atomic::AtomicUsize,
 }
 
 impl Site {
-    fn new(file: SiteFile) -> Self {
+    fn new(file: SiteFile, key: StateKey) -> Self {
+        let mut digest = sha2::Sha256::new();
+        digest.update(TABLE_METHOD.as_bytes());
+        digest.update(env!("CARGO_PKG_VERSION").as_bytes());
+        digest.update(serde_json::to_vec(&file).expect("a site file serialises"));
+        digest.update(serde_json::to_vec(&crate::model::worst_case::RESOLUTION).expect("serialises"));
+        let table_id = digest.finalize()[..16].iter().map(|b| format!("{b:02x}")).collect();
         Site {
             file,
+            table_id,
             table: OnceLock::new(),
+            status: Mutex::new(TableStatus::Computing),
             computing: Mutex::new(()),
+            cancel: Cancel::new(),
+            key,
             #[cfg(test)]
             computed: Default::default(),
         }
     }
 
-    /// The site's restriction table, computed on first use (the advisory at each sector edge).
-    pub fn table(&self, ctx: &Context) -> Result<Arc<SiteTable>, ApiError> {
+    /// The site's restriction table, if it is computed; a live call, replay or climate before
+    /// then is refused with [`ApiError::NotReady`].
+    pub fn table(&self) -> Result<Arc<SiteTable>, ApiError> {
+        self.table.get().cloned().ok_or_else(|| ApiError::NotReady {
+            site: self.file.name.clone(),
+            status: self.status().name(),
+            retry_after_s: TABLE_RETRY_AFTER_S,
+        })
+    }
+
+    /// Computes the table once (a second caller waits for the first), then keeps it: the
+    /// advisory over every wind of each direction sector. A computation that failed leaves the
+    /// table for the next call to try; one cancelled stays cancelled.
+    pub fn compute(&self, ctx: &Context) -> Result<Arc<SiteTable>, ApiError> {
         if let Some(t) = self.table.get() {
             return Ok(t.clone());
         }
-        // A computation that failed (or panicked) leaves the table cold for the next to try.
         let _computing = self.computing.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         if let Some(t) = self.table.get() {
             return Ok(t.clone());
         }
-        let t = Arc::new(table::compute(&self.file, ctx)?);
+        self.set_status(TableStatus::Computing);
+        let t = match table::compute(&self.file, ctx, &self.cancel) {
+            Ok(t) => Arc::new(t),
+            Err(e) => {
+                let cancelled = matches!(e, ApiError::Model(crate::model::ModelError::Cancelled));
+                self.set_status(if cancelled {
+                    TableStatus::Cancelled
+                } else {
+                    TableStatus::Failed
+                });
+                return Err(e);
+            }
+        };
         #[cfg(test)]
         self.computed.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        Ok(self.table.get_or_init(|| t).clone())
+        let t = self.table.get_or_init(|| t).clone();
+        self.set_status(TableStatus::Ready);
+        Ok(t)
+    }
+
+    /// Stops a computation in progress (and any later one) within 64 steps of each run.
+    pub fn cancel(&self) {
+        self.cancel.cancel();
+    }
+
+    /// Where the table stands.
+    pub fn status(&self) -> TableStatus {
+        *self.status.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    fn set_status(&self, status: TableStatus) {
+        *self.status.lock().unwrap_or_else(|poisoned| poisoned.into_inner()) = status;
     }
 
     /// Whether the table has been computed.
@@ -139,11 +239,31 @@ impl PartialEq for Sites {
 impl Sites {
     /// The embedded copy of `config/sites/`, validated against `ctx`'s fleet and limits.
     pub fn embedded(ctx: &Context) -> Result<Self, SiteError> {
-        Self::from_files(EMBEDDED_FILES.iter().map(|(f, t)| (f.to_string(), t.to_string())), ctx)
+        Self::embedded_keyed(ctx, StateKey::default())
     }
 
-    /// Parses and validates site files given as (file name, TOML text).
+    /// [`Sites::embedded`], the states keyed by `key`.
+    pub fn embedded_keyed(ctx: &Context, key: StateKey) -> Result<Self, SiteError> {
+        Self::from_files_keyed(
+            EMBEDDED_FILES.iter().map(|(f, t)| (f.to_string(), t.to_string())),
+            ctx,
+            key,
+        )
+    }
+
+    /// Parses and validates site files given as (file name, TOML text), their states keyed by
+    /// the process's random key ([`StateKey::default`]).
     pub fn from_files(files: impl IntoIterator<Item = (String, String)>, ctx: &Context) -> Result<Self, SiteError> {
+        Self::from_files_keyed(files, ctx, StateKey::default())
+    }
+
+    /// [`Sites::from_files`] with the states keyed by `key` (replicas that share a key accept
+    /// each other's states).
+    pub fn from_files_keyed(
+        files: impl IntoIterator<Item = (String, String)>,
+        ctx: &Context,
+        key: StateKey,
+    ) -> Result<Self, SiteError> {
         let mut sites = BTreeMap::new();
         for (file, text) in files {
             let err = |message: String| SiteError {
@@ -158,18 +278,18 @@ impl Sites {
             if sites.contains_key(&site.name) {
                 return Err(err(format!("the name `{}` is already used by another file", site.name)));
             }
-            sites.insert(site.name.clone(), Arc::new(Site::new(site)));
+            sites.insert(site.name.clone(), Arc::new(Site::new(site, key.clone())));
         }
         Ok(Self { sites })
     }
 
-    /// Loads every `*.toml` file of a folder.
-    pub fn load_dir(dir: &Path, ctx: &Context) -> Result<Self, SiteError> {
+    /// Loads every `*.toml` file of a folder, the states keyed by `key`.
+    pub fn load_dir(dir: &Path, ctx: &Context, key: StateKey) -> Result<Self, SiteError> {
         let files = super::files::toml_files(dir).map_err(|(file, e)| SiteError {
             file,
             message: e.to_string(),
         })?;
-        Self::from_files(files, ctx)
+        Self::from_files_keyed(files, ctx, key)
     }
 
     /// A site by name.
@@ -180,6 +300,22 @@ impl Sites {
     /// Every site, by name.
     pub fn iter(&self) -> impl Iterator<Item = &Arc<Site>> {
         self.sites.values()
+    }
+
+    /// Computes every site's table, one after another (the command line, tests and benches;
+    /// the service does this in the background at start-up).
+    pub fn compute_all(&self, ctx: &Context) -> Result<(), ApiError> {
+        for site in self.iter() {
+            site.compute(ctx)?;
+        }
+        Ok(())
+    }
+
+    /// Stops every table computation in progress.
+    pub fn cancel_all(&self) {
+        for site in self.iter() {
+            site.cancel();
+        }
     }
 }
 
@@ -259,17 +395,35 @@ fn validate(site: &SiteFile, ctx: &Context) -> Result<(), Invalid> {
         )
         .into());
     }
-    // The rest (classes, signage, road) as the advisory checks it.
-    table::plan(site, 90.0, ctx)?;
+    // The rest (classes, signage, margins, sampling, road) as the advisory checks it, and the
+    // whole table's worst-case work against its own budget.
+    let plan = table::plan(site, ctx)?;
+    let work = table::work(site, &plan);
+    let limits = &ctx.limits;
+    if work.steps > limits.max_steps_per_site_table {
+        return Err(FieldError::new(
+            "direction_sector_deg",
+            format!(
+                "the table needs up to {:.3e} integration steps over its {} sectors, {} bands and {} classes",
+                work.steps,
+                table::sectors(site),
+                site.gust_ladder_ms.len(),
+                site.vehicle_classes.len()
+            ),
+            Some(format!(
+                "at most {:.3e} (limits.max_steps_per_site_table): wider sectors, fewer bands or classes, or a smaller sampling.max_entries",
+                limits.max_steps_per_site_table
+            )),
+        )
+        .into());
+    }
     Ok(())
 }
 
-/// The worst-case work (integration steps) of computing a site's table: one advisory per
-/// sector edge.
+/// The worst-case work (integration steps) of computing a site's table: the advisory over
+/// every sector.
 pub fn table_work(site: &SiteFile, ctx: &Context) -> f64 {
-    use crate::api::ops::Plan;
-    let edges = (90.0 / site.direction_sector_deg).round() + 1.0;
-    table::plan(site, 90.0, ctx).map_or(0.0, |p| p.work().steps * edges)
+    table::plan(site, ctx).map_or(0.0, |p| table::work(site, &p).steps)
 }
 
 /// A site as `GET /sites` lists it.
@@ -277,17 +431,25 @@ pub fn table_work(site: &SiteFile, ctx: &Context) -> f64 {
 pub struct SiteInfo {
     /// The site's file, as loaded.
     pub site: SiteFile,
-    /// Whether its restriction table is computed (the first call computes it).
+    /// Whether its restriction table is computed: the site's routes answer 503
+    /// (`table-not-ready`, with `Retry-After`) until it is.
     pub table_ready: bool,
+    /// `computing`, `ready`, `failed` or `cancelled`.
+    pub table_status: TableStatus,
+    /// The worst-case work of computing the table (integration steps), within
+    /// `limits.max_steps_per_site_table`.
+    pub table_work_steps: f64,
 }
 
 /// `GET /sites`.
-pub fn list(sites: &Sites) -> Vec<SiteInfo> {
+pub fn list(sites: &Sites, ctx: &Context) -> Vec<SiteInfo> {
     sites
         .iter()
         .map(|s| SiteInfo {
             site: s.file.clone(),
             table_ready: s.is_warm(),
+            table_status: s.status(),
+            table_work_steps: table_work(&s.file, ctx),
         })
         .collect()
 }
@@ -344,6 +506,28 @@ mod tests {
     }
 
     #[test]
+    fn a_rough_deck_with_narrow_sectors_is_refused_at_start_up_for_its_whole_table() {
+        let text = EMBEDDED_FILES[0]
+            .1
+            .replacen("road_class = \"none\"", "road_class = \"average\"", 1)
+            .replacen("direction_sector_deg = 30.0", "direction_sector_deg = 10.0", 1);
+        let ctx = Context::default();
+        let e = Sites::from_files([("rough.toml".to_string(), text.clone())], &ctx)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("direction_sector_deg") && e.contains("limits.max_steps_per_site_table"),
+            "{e}"
+        );
+        // The same rough deck with one 90° sector and one class is within the budget.
+        let one_class = text.replacen("direction_sector_deg = 10.0", "direction_sector_deg = 90.0", 1);
+        let one_class = &one_class[..one_class.find("[[vehicle_classes]]\nname = \"lorry, stiff").unwrap()];
+        let sites = Sites::from_files([("rough.toml".to_string(), one_class.to_string())], &ctx).unwrap();
+        let work = table_work(&sites.iter().next().unwrap().file, &ctx);
+        assert!(work > 0.0 && work <= ctx.limits.max_steps_per_site_table, "{work}");
+    }
+
+    #[test]
     fn calls_that_find_the_table_cold_together_compute_it_once() {
         let ctx = Context::default();
         let sites = Sites::embedded(&ctx).unwrap();
@@ -354,7 +538,7 @@ mod tests {
                 .map(|_| {
                     s.spawn(|| {
                         start.wait();
-                        site.table(&ctx).unwrap()
+                        site.compute(&ctx).unwrap()
                     })
                 })
                 .collect();
@@ -363,5 +547,26 @@ mod tests {
         assert_eq!(site.computed.load(std::sync::atomic::Ordering::SeqCst), 1);
         assert!(tables.iter().all(|t| Arc::ptr_eq(t, &tables[0])));
         assert!(site.is_warm());
+        assert_eq!(site.status(), TableStatus::Ready);
+    }
+
+    #[test]
+    fn a_table_not_computed_is_refused_without_work_and_a_cancelled_one_stops() {
+        let ctx = Context::default();
+        let sites = Sites::embedded(&ctx).unwrap();
+        let site = sites.iter().next().unwrap().clone();
+        match site.table() {
+            Err(ApiError::NotReady { status, .. }) => assert_eq!(status, "computing"),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(site.computed.load(std::sync::atomic::Ordering::SeqCst), 0);
+        site.cancel();
+        let e = site.compute(&ctx).unwrap_err();
+        assert!(
+            matches!(e, ApiError::Model(crate::model::ModelError::Cancelled)),
+            "{e:?}"
+        );
+        assert_eq!(site.status(), TableStatus::Cancelled);
+        assert!(!site.is_warm());
     }
 }

@@ -43,84 +43,22 @@ pub struct WindRecord {
     pub directions_from_deg: Vec<f64>,
 }
 
-/// Days from 1970-01-01 to a civil date (Howard Hinnant's `days_from_civil`).
-fn days_from_civil(y: i64, m: i64, d: i64) -> i64 {
-    let y = if m <= 2 { y - 1 } else { y };
-    let era = y.div_euclid(400);
-    let yoe = y - era * 400;
-    let mp = (m + 9) % 12;
-    let doy = (153 * mp + 2) / 5 + d - 1;
-    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-    era * 146_097 + doe - 719_468
-}
-
-/// Parses an RFC 3339 time into (seconds since the Unix epoch, month 1–12 in its own offset).
+/// Parses an RFC 3339 time into (seconds since the Unix epoch, month 1–12 in its own offset),
+/// with the `time` crate: a date that does not exist, a bad offset or any other character is
+/// refused. A space for the `T` (which RFC 3339 allows by agreement) is read as one.
 pub fn parse_time(s: &str) -> Option<(f64, u8)> {
-    let b = s.as_bytes();
-    if b.len() < 20
-        || b[4] != b'-'
-        || b[7] != b'-'
-        || !matches!(b[10], b'T' | b't' | b' ')
-        || b[13] != b':'
-        || b[16] != b':'
-    {
-        return None;
-    }
-    let num = |r: std::ops::Range<usize>| s.get(r)?.parse::<i64>().ok();
-    let (y, mo, d, h, mi, sec) = (
-        num(0..4)?,
-        num(5..7)?,
-        num(8..10)?,
-        num(11..13)?,
-        num(14..16)?,
-        num(17..19)?,
-    );
-    let days_in_month = [
-        31,
-        if (y % 4 == 0 && y % 100 != 0) || y % 400 == 0 {
-            29
-        } else {
-            28
-        },
-        31,
-        30,
-        31,
-        30,
-        31,
-        31,
-        30,
-        31,
-        30,
-        31,
-    ];
-    if !(1..=12).contains(&mo) || d < 1 || d > days_in_month[(mo - 1) as usize] || h > 23 || mi > 59 || sec > 60 {
-        return None;
-    }
-    let mut rest = &s[19..];
-    let mut fraction = 0.0;
-    if let Some(f) = rest.strip_prefix('.') {
-        let digits = f.bytes().take_while(u8::is_ascii_digit).count();
-        if digits == 0 {
-            return None;
-        }
-        fraction = format!("0.{}", &f[..digits]).parse().ok()?;
-        rest = &f[digits..];
-    }
-    let offset_s = match rest {
-        "Z" | "z" => 0,
-        _ if rest.len() == 6 && matches!(&rest[0..1], "+" | "-") && &rest[3..4] == ":" => {
-            let oh: i64 = rest[1..3].parse().ok()?;
-            let om: i64 = rest[4..6].parse().ok()?;
-            if oh > 23 || om > 59 {
-                return None;
-            }
-            let sign = if &rest[0..1] == "-" { -1 } else { 1 };
-            sign * (oh * 3600 + om * 60)
-        }
-        _ => return None,
+    use time::format_description::well_known::Rfc3339;
+    let spaced;
+    let s = if s.as_bytes().get(10) == Some(&b' ') {
+        // Byte 10 is an ASCII space, so both sides are whole characters.
+        spaced = format!("{}T{}", &s[..10], &s[11..]);
+        spaced.as_str()
+    } else {
+        s
     };
-    let local = days_from_civil(y, mo, d) * 86_400 + h * 3600 + mi * 60 + sec;
-    Some(((local - offset_s) as f64 + fraction, mo as u8))
+    let t = time::OffsetDateTime::parse(s, &Rfc3339).ok()?;
+    let seconds = t.unix_timestamp() as f64 + f64::from(t.nanosecond()) * 1e-9;
+    Some((seconds, u8::from(t.month())))
 }
 
 impl WindRecord {
@@ -314,11 +252,18 @@ mod tests {
         assert_eq!(parse_time("2025-12-15T16:40:00Z"), Some((1_765_816_800.0, 12)));
         assert_eq!(parse_time("2025-12-15T07:40:00-09:00"), Some((1_765_816_800.0, 12)));
         assert_eq!(parse_time("2024-02-29T00:00:00.5Z").map(|t| t.1), Some(2));
+        assert_eq!(parse_time("2025-12-15 07:40:00-09:00"), Some((1_765_816_800.0, 12)));
         for bad in [
             "2025-02-29T00:00:00Z",
             "2025-13-01T00:00:00Z",
             "2025-12-15 16:40",
             "2025-12-15T16:40:00+9",
+            // A multi-byte character where the offset's sign should be: refused, not a panic.
+            "2026-12-15T16:40:00é1:00",
+            "2026-12-15T16:40:00+0é:00",
+            "2026-12-15T16:40:0é",
+            "2026-12-15T16:40:00.é",
+            "２026-12-15T16:40:00Z",
         ] {
             assert_eq!(parse_time(bad), None, "{bad}");
         }

@@ -184,7 +184,7 @@ pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayRespo
         )));
     }
     let record = WindRecord::from_blocks(&site.file, &blocks, "readings").map_err(ApiError::Invalid)?;
-    let table = site.table(ctx)?;
+    let table = site.table()?;
     let rule = site.file.hysteresis;
     let classes = site.file.vehicle_classes.len();
     let r = &record.readings;

@@ -1,56 +1,95 @@
 //! A site's restriction table: the advisory (`/speed-limits` with the site's ladder, road,
-//! signage and classes, both traffic directions) at each edge of the direction sectors; a
-//! sector posts the stricter of its two edges.
+//! margins, sampling, signage and classes, both traffic directions) over each direction sector
+//! whole. A sector of acute angles `[θ₀, θ₁]` to the deck is met by one carriageway at gust
+//! directions `[θ₀, θ₁]` and by the other at `[180° − θ₁, 180° − θ₀]` (the truck is its own
+//! mirror image, so `−θ` is `θ`); every direction of both ranges and every gust of each band is
+//! searched ([`crate::model::worst_case`]), so a sector posts the strictest limit any wind in
+//! it demands.
 
 use super::SiteFile;
-use crate::api::decision::{SpeedLimitsPlan, plan_speed_limits, run_speed_limits};
-use crate::api::request::SpeedLimitsRequest;
+use crate::api::decision::{SpeedLimitsPlan, run_over_directions, validate_speed_limits};
+use crate::api::request::{AeroBlock, CriteriaBlock, RoadBlock, SearchBlock, SolverBlock, SpeedLimitsRequest};
 use crate::api::{ApiError, Context};
 use crate::model::advisory::Posting;
-use crate::model::operating::{SiteTable, table_from_edges};
+use crate::model::cost::Work;
+use crate::model::operating::SiteTable;
 use crate::model::simulate::Cancel;
 
-/// The advisory's plan for the site with the wind at `angle_deg` to the deck.
-pub(super) fn plan(site: &SiteFile, angle_deg: f64, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
-    let request = serde_json::json!({
-        "gust_ladder": site.gust_ladder_ms,
-        "gust_unit": "m/s",
-        "gust_direction_deg": angle_deg,
-        "both_directions": true,
-        "vehicle_classes": site.vehicle_classes,
-        "signage": site.signage,
-        "road": { "class": site.road_class },
-    });
-    let request: SpeedLimitsRequest = serde_json::from_value(request)
-        .map_err(|e| ApiError::Malformed(crate::api::FieldError::new("site", e.to_string(), None)))?;
-    plan_speed_limits(&request, ctx)
+/// The advisory's plan for the site (its own gust direction is not used: each sector gives the
+/// directions). Not admitted by a request's budget: the whole table's work is bounded by its own
+/// (`limits.max_steps_per_site_table`, at start-up).
+pub(super) fn plan(site: &SiteFile, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
+    let request = SpeedLimitsRequest {
+        gust_speed: None,
+        gust_ladder: Some(site.gust_ladder_ms.clone()),
+        gust_unit: None,
+        gust_direction_deg: None,
+        both_directions: Some(true),
+        gust_shape: None,
+        gust_rise_time_s: None,
+        vehicle_classes: Some(site.vehicle_classes.clone()),
+        margin: site.margin.clone(),
+        sampling: site.sampling.clone(),
+        signage: site.signage.clone(),
+        road: RoadBlock {
+            class: Some(site.road_class),
+            ..RoadBlock::default()
+        },
+        aero: AeroBlock::default(),
+        criteria: CriteriaBlock::default(),
+        search: SearchBlock::default(),
+        solver: SolverBlock::default(),
+    };
+    validate_speed_limits(&request, ctx)
 }
 
-/// Computes the table: one advisory run per sector edge (0°, w, 2w, …, 90°).
-pub(super) fn compute(site: &SiteFile, ctx: &Context) -> Result<SiteTable, ApiError> {
-    let sectors = (90.0 / site.direction_sector_deg).round() as usize;
-    let cancel = Cancel::new();
-    // edges[e][class][band]
-    let mut edges: Vec<Vec<Vec<Posting>>> = Vec::with_capacity(sectors + 1);
-    for e in 0..=sectors {
-        let answer = run_speed_limits(&plan(site, e as f64 * site.direction_sector_deg, ctx)?, &cancel)?;
-        let classes = site.vehicle_classes.len();
-        let mut by_class = vec![Vec::with_capacity(answer.table.len()); classes];
-        for row in &answer.table {
-            for (c, limit) in row.limits.iter().enumerate().take(classes) {
-                by_class[c].push(Posting {
-                    status: limit.status,
-                    limit: limit.limit,
-                    limit_kmh: limit.limit_kmh,
-                    safe_speed_kmh: None,
-                });
-            }
+/// The gust-direction ranges of sector `s` of width `sector_deg`, one per carriageway.
+pub(super) fn sector_directions(s: usize, sector_deg: f64) -> [[f64; 2]; 2] {
+    let (lo, hi) = (s as f64 * sector_deg, (s + 1) as f64 * sector_deg);
+    [[lo, hi], [180.0 - hi, 180.0 - lo]]
+}
+
+/// The number of direction sectors of a site.
+pub(super) fn sectors(site: &SiteFile) -> usize {
+    (90.0 / site.direction_sector_deg).round() as usize
+}
+
+/// The worst-case work of the whole table: every sector's advisory.
+pub(super) fn work(site: &SiteFile, plan: &SpeedLimitsPlan) -> Work {
+    (0..sectors(site))
+        .map(|s| plan.work_over(&sector_directions(s, site.direction_sector_deg)))
+        .sum()
+}
+
+/// Computes the table: one advisory run per sector, each over the sector's whole range.
+pub(super) fn compute(site: &SiteFile, ctx: &Context, cancel: &Cancel) -> Result<SiteTable, ApiError> {
+    let plan = plan(site, ctx)?;
+    let classes = site.vehicle_classes.len();
+    // classes[c][s][b]
+    let mut table: Vec<Vec<Vec<Posting>>> = vec![Vec::with_capacity(sectors(site)); classes];
+    for s in 0..sectors(site) {
+        let answer = run_over_directions(&plan, &sector_directions(s, site.direction_sector_deg), cancel)?;
+        for (c, by_sector) in table.iter_mut().enumerate() {
+            by_sector.push(
+                answer
+                    .table
+                    .iter()
+                    .map(|row| {
+                        let limit = &row.limits[c];
+                        Posting {
+                            status: limit.status,
+                            limit: limit.limit,
+                            limit_kmh: limit.limit_kmh,
+                            safe_speed_kmh: None,
+                        }
+                    })
+                    .collect(),
+            );
         }
-        edges.push(by_class);
     }
-    Ok(table_from_edges(
-        site.gust_ladder_ms.clone(),
-        site.direction_sector_deg,
-        &edges,
-    ))
+    Ok(SiteTable {
+        band_tops_ms: site.gust_ladder_ms.clone(),
+        sector_deg: site.direction_sector_deg,
+        classes: table,
+    })
 }

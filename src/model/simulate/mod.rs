@@ -195,6 +195,12 @@ impl Model {
         self.mirror_symmetric
     }
 
+    /// The same vehicle, wind and criteria on a smooth road (no run-in is simulated).
+    pub fn without_road(mut self) -> Self {
+        self.road = None;
+        self
+    }
+
     /// Whether the road is rough (a run-in is simulated).
     pub fn is_rough(&self) -> bool {
         self.road.is_some()

@@ -60,17 +60,24 @@ pub async fn healthz() -> axum::Json<Status> {
     axum::Json(Status { status: "ok".into() })
 }
 
-/// Readiness: 503 once shutdown has begun.
+/// Readiness: 503 until every site's table is computed, and once shutdown has begun.
 #[utoipa::path(get, path = "/readyz", tag = "operations", responses(
     (status = 200, description = "Ready for traffic.", body = Status),
-    (status = 503, description = "Shutting down.", body = Problem, content_type = "application/problem+json"),
+    (status = 503, description = "A site's table is still computing (`table-not-ready`, with Retry-After), or shutting down.", body = Problem, content_type = "application/problem+json"),
 ))]
 pub async fn readyz(State(state): State<AppState>) -> Result<axum::Json<Status>, AppError> {
-    if state.is_ready() {
-        Ok(axum::Json(Status { status: "ready".into() }))
-    } else {
-        Err(AppError::ShuttingDown)
+    if !state.is_ready() {
+        return Err(AppError::ShuttingDown);
     }
+    // A replica takes traffic once it can answer every route: its sites' tables computed.
+    if let Some(site) = state.sites.iter().find(|s| !s.is_warm()) {
+        return Err(AppError::Api(crate::api::ApiError::NotReady {
+            site: site.file.name.clone(),
+            status: site.status().name(),
+            retry_after_s: crate::api::sites::TABLE_RETRY_AFTER_S,
+        }));
+    }
+    Ok(axum::Json(Status { status: "ready".into() }))
 }
 
 /// Prometheus metrics: requests and latencies by route and status, solver runs, cache hits

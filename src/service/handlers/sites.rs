@@ -26,7 +26,7 @@ pub struct SitesResponse {
 #[utoipa::path(get, path = "/sites", tag = "sites", responses((status = 200, description = "Every site: its file as loaded, and whether its restriction table is computed yet.", body = SitesResponse)))]
 pub async fn list_sites(State(state): State<AppState>) -> axum::Json<SitesResponse> {
     axum::Json(SitesResponse {
-        sites: sites::list(&state.sites),
+        sites: sites::list(&state.sites, &state.ctx),
     })
 }
 
@@ -48,7 +48,7 @@ enum SiteErrors {
 fn site_of(state: &AppState, name: SiteName) -> Result<std::sync::Arc<sites::Site>, AppError> {
     let name = name.map(|p| p.0).unwrap_or_default();
     state.sites.get(&name).cloned().ok_or_else(|| AppError::NoSuchSite {
-        name: name.chars().take(64).collect(),
+        name: crate::service::router::echo(&name.chars().take(64).collect::<String>()),
         allowed: state
             .sites
             .iter()
@@ -58,16 +58,11 @@ fn site_of(state: &AppState, name: SiteName) -> Result<std::sync::Arc<sites::Sit
     })
 }
 
-/// The worst-case work of a site request: its readings for every class, and, while the site's
-/// table is not computed yet, the advisory runs that compute it.
-fn site_cost(site: &sites::Site, readings: usize, state: &AppState) -> f64 {
-    let classes = site.file.vehicle_classes.len() as f64;
-    let table = if site.is_warm() {
-        0.0
-    } else {
-        sites::table_work(&site.file, &state.ctx)
-    };
-    readings as f64 * classes + table
+/// The worst-case work of a site request: its readings for every class. (The table is never
+/// computed in a request: the service computes it in the background at start-up, and a call
+/// before then is refused.)
+fn site_cost(site: &sites::Site, readings: usize) -> f64 {
+    readings as f64 * site.file.vehicle_classes.len() as f64
 }
 
 /// A site route's `{name}` as it arrived.
@@ -116,7 +111,7 @@ where
     let format = format_of(incoming.query, &incoming.headers, route.formats)?;
     let body = incoming.body.map_err(body_error(state))?;
     let request = (route.read)(&body, &incoming.headers)?;
-    let cost = site_cost(&site, (route.readings)(&request), state);
+    let cost = site_cost(&site, (route.readings)(&request));
     let (ctx, run) = (state.ctx.clone(), route.run);
     let json = solve(state, route.operation, deadline, cost, move |_| {
         run(&site, &request, &ctx)

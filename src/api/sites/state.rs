@@ -1,0 +1,216 @@
+//! The state a live call hands its client and takes back: an authenticated token.
+//!
+//! `POST /sites/{name}/postings` is stateless (any replica answers any call): the rule's memory
+//! between calls travels with the client as a token, `v2.<payload>.<tag>`, both hex. The
+//! payload is the JSON of the site's name, its table's identity ([`super::Site::table_id`]) and
+//! the rule's [`State`]; the tag is HMAC-SHA256 of the payload under the service's state key
+//! (`sites.state_key`, which replicas must share). A token whose tag does not verify (any byte
+//! changed, or a payload re-encoded with other numbers) is refused, and so is a genuine token of
+//! another site or of a table of another version.
+//!
+//! What a token cannot prevent: a client replaying an older genuine token of its own (the
+//! service keeps no memory between calls to tell). docs/reliability.md says what a deployment
+//! should do about that.
+
+use std::sync::{Arc, OnceLock};
+
+use hmac::{KeyInit, Mac};
+use serde::{Deserialize, Serialize};
+use sha2::Sha256;
+
+use crate::model::operating::State;
+
+/// The version of the state this build writes and reads: the token's prefix.
+pub const STATE_PREFIX: &str = "v2.";
+
+/// The longest state token (characters): a state holds a few numbers per class.
+pub const STATE_MAX_CHARS: usize = 8192;
+
+/// The fewest bytes of a configured state key.
+pub const STATE_KEY_MIN_BYTES: usize = 32;
+
+/// The secret a token's tag is made with. Its `Debug` shows no byte of it.
+#[derive(Clone)]
+pub struct StateKey {
+    bytes: Arc<[u8]>,
+    /// Whether the key was made at random at start-up (replicas then cannot share states).
+    pub random: bool,
+}
+
+impl std::fmt::Debug for StateKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StateKey")
+            .field("random", &self.random)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The process's random key: one for every [`StateKey::default`], made on first use.
+static RANDOM_KEY: OnceLock<Arc<[u8]>> = OnceLock::new();
+
+impl Default for StateKey {
+    /// A random key, the same for the whole process.
+    fn default() -> Self {
+        let bytes = RANDOM_KEY
+            .get_or_init(|| {
+                let mut key = [0u8; 32];
+                getrandom::fill(&mut key).expect("the operating system gives random bytes");
+                Arc::from(&key[..])
+            })
+            .clone();
+        Self { bytes, random: true }
+    }
+}
+
+/// Why a configured key was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("sites.state_key has {0} bytes; at least {STATE_KEY_MIN_BYTES} (e.g. `openssl rand -hex 32`)")]
+pub struct ShortKey(pub usize);
+
+impl StateKey {
+    /// A configured secret (its bytes as written), at least [`STATE_KEY_MIN_BYTES`] long.
+    pub fn from_secret(secret: &str) -> Result<Self, ShortKey> {
+        if secret.len() < STATE_KEY_MIN_BYTES {
+            return Err(ShortKey(secret.len()));
+        }
+        Ok(Self {
+            bytes: Arc::from(secret.as_bytes()),
+            random: false,
+        })
+    }
+
+    fn mac(&self) -> hmac::Hmac<Sha256> {
+        <hmac::Hmac<Sha256> as KeyInit>::new_from_slice(&self.bytes).expect("HMAC takes a key of any length")
+    }
+}
+
+/// What a token carries.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiteState {
+    pub site: String,
+    /// The identity of the table the state's steps index ([`super::Site::table_id`]).
+    pub table: String,
+    pub memory: State,
+}
+
+/// Why a token was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum TokenError {
+    #[error("not a state this service issued (altered, of another key, or of another version)")]
+    NotIssued,
+    #[error("the state belongs to another site")]
+    OtherSite,
+    #[error("the state was issued for another version of this site's table")]
+    OtherTable,
+}
+
+fn hex(bytes: &[u8]) -> String {
+    let mut s = String::with_capacity(2 * bytes.len());
+    for b in bytes {
+        s.push_str(&format!("{b:02x}"));
+    }
+    s
+}
+
+fn unhex(s: &str) -> Option<Vec<u8>> {
+    if !s.len().is_multiple_of(2) || !s.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return None;
+    }
+    (0..s.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&s[i..i + 2], 16).ok())
+        .collect()
+}
+
+/// The token of a state.
+pub fn encode(state: &SiteState, key: &StateKey) -> String {
+    let payload = serde_json::to_vec(state).expect("a state serialises");
+    let mut mac = key.mac();
+    mac.update(&payload);
+    let tag = mac.finalize().into_bytes();
+    format!("{STATE_PREFIX}{}.{}", hex(&payload), hex(&tag))
+}
+
+/// The state of a token issued under `key` for the site `site` with table `table`.
+pub fn decode(token: &str, key: &StateKey, site: &str, table: &str) -> Result<SiteState, TokenError> {
+    if token.len() > STATE_MAX_CHARS {
+        return Err(TokenError::NotIssued);
+    }
+    let (payload, tag) = token
+        .strip_prefix(STATE_PREFIX)
+        .and_then(|rest| rest.split_once('.'))
+        .ok_or(TokenError::NotIssued)?;
+    let (payload, tag) = (
+        unhex(payload).ok_or(TokenError::NotIssued)?,
+        unhex(tag).ok_or(TokenError::NotIssued)?,
+    );
+    let mut mac = key.mac();
+    mac.update(&payload);
+    // Constant time: how far a guess matched says nothing.
+    mac.verify_slice(&tag).map_err(|_| TokenError::NotIssued)?;
+    let state: SiteState = serde_json::from_slice(&payload).map_err(|_| TokenError::NotIssued)?;
+    if state.site != site {
+        return Err(TokenError::OtherSite);
+    }
+    if state.table != table {
+        return Err(TokenError::OtherTable);
+    }
+    Ok(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::operating::ClassState;
+
+    fn state() -> SiteState {
+        SiteState {
+            site: "a".into(),
+            table: "t1".into(),
+            memory: State {
+                last_time_s: Some(100.0),
+                classes: vec![ClassState {
+                    step: 3,
+                    clear_since_s: None,
+                }],
+            },
+        }
+    }
+
+    #[test]
+    fn a_token_round_trips_and_any_change_is_refused() {
+        let key = StateKey::from_secret(&"k".repeat(32)).unwrap();
+        let token = encode(&state(), &key);
+        assert_eq!(decode(&token, &key, "a", "t1"), Ok(state()));
+        // Every single character changed (to another hex digit) is refused.
+        for i in STATE_PREFIX.len()..token.len() {
+            let mut bytes = token.clone().into_bytes();
+            if bytes[i] == b'.' {
+                continue;
+            }
+            bytes[i] = if bytes[i] == b'0' { b'1' } else { b'0' };
+            let altered = String::from_utf8(bytes).unwrap();
+            assert_eq!(decode(&altered, &key, "a", "t1"), Err(TokenError::NotIssued), "at {i}");
+        }
+        // A payload re-encoded with another step, with the old tag, is refused.
+        let (_, tag) = token.rsplit_once('.').unwrap();
+        let mut edited = state();
+        edited.memory.classes[0].step = 0;
+        let forged = format!("{STATE_PREFIX}{}.{tag}", hex(&serde_json::to_vec(&edited).unwrap()));
+        assert_eq!(decode(&forged, &key, "a", "t1"), Err(TokenError::NotIssued));
+        // Another key, another site, another table.
+        let other = StateKey::from_secret(&"j".repeat(32)).unwrap();
+        assert_eq!(decode(&token, &other, "a", "t1"), Err(TokenError::NotIssued));
+        assert_eq!(decode(&token, &key, "b", "t1"), Err(TokenError::OtherSite));
+        assert_eq!(decode(&token, &key, "a", "t2"), Err(TokenError::OtherTable));
+    }
+
+    #[test]
+    fn a_short_secret_is_refused_and_a_key_is_never_printed() {
+        assert_eq!(StateKey::from_secret("short").unwrap_err(), ShortKey(5));
+        let key = StateKey::from_secret("a-secret-of-at-least-thirty-two-bytes").unwrap();
+        assert!(!format!("{key:?}").contains("secret"));
+        assert!(StateKey::default().random && !key.random);
+    }
+}
