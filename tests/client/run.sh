@@ -5,7 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PORT=${PORT:-18211}
-command -v openapi-python-client >/dev/null 2>&1 || python3 -m pip install --quiet 'openapi-python-client>=0.29,<0.30'
+source .ci/venv.sh
+ci_tool openapi-python-client 'openapi-python-client>=0.29,<0.30'
 out=target/client
 rm -rf "$out"
 mkdir -p "$out"

@@ -12,7 +12,8 @@ EXAMPLES=${EXAMPLES:-150}
 # HOGS=N runs N busy loops at normal priority beside the service for the whole run (CI: one
 # per core), so that the run shows that an admitted request finishes on a busy machine.
 HOGS=${HOGS:-0}
-command -v schemathesis >/dev/null 2>&1 || python3 -m pip install --quiet 'schemathesis>=4,<5'
+source .ci/venv.sh
+ci_tool schemathesis 'schemathesis>=4,<5'
 # Every solver request's worst-case work is bounded at validation (limits.max_steps_per_request);
 # here the budget is half a million steps, about 0.2 s of one idle core: the solver's threads run
 # at nice 10, so beside a busy loop at nice 0 they get about a tenth of a core, and an admitted
