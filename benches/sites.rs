@@ -1,10 +1,10 @@
 //! The bridge-operation targets (issue 14), measured with criterion.
 //!
-//! (n) a year of hourly readings (NREL's TMY3 at Sand Point, 8,760 rows of CSV) replayed for a
-//!     site posting 5 classes (the paper's truck with suspension systems No. 1–5), from a cold
-//!     cache: the site loaded afresh, so its table (the advisory at the 4 sector edges) is
-//!     computed inside the iteration;
-//! (o) the same replay with the site's table computed (warm);
+//! (n) the restriction table of a site posting 5 classes (the paper's truck with suspension
+//!     systems No. 1–5): the advisory over every wind of its 3 sectors and 5 bands, as the
+//!     service computes it in the background at start-up (the site loaded afresh each time);
+//! (o) a year of hourly readings (NREL's TMY3 at Sand Point, 8,760 rows of CSV) replayed for it,
+//!     the table computed (a request never computes it);
 //! (p) one live call with 10 readings, warm, from the state of a previous call.
 
 use std::hint::black_box;
@@ -39,17 +39,21 @@ fn load(ctx: &Context) -> Sites {
 fn bench(c: &mut Criterion) {
     let ctx = Context::default();
     let record = Record::Csv(RECORD.to_string());
-    let mut group = c.benchmark_group("sites");
-    group.sample_size(20);
-    group.bench_function("n_replay_year_5_classes_cold", |b| {
+    let mut tables = c.benchmark_group("site_tables");
+    tables.sample_size(10);
+    tables.bench_function("n_table_5_classes", |b| {
         b.iter(|| {
             let sites = load(&ctx);
             let site = sites.get("example-bridge").unwrap();
-            black_box(replay(site, &record, &ctx).unwrap())
+            black_box(site.compute(&ctx).unwrap())
         })
     });
+    tables.finish();
+    let mut group = c.benchmark_group("sites");
+    group.sample_size(20);
     let sites = load(&ctx);
     let site = sites.get("example-bridge").unwrap();
+    site.compute(&ctx).unwrap();
     let answer = replay(site, &record, &ctx).unwrap();
     assert_eq!(answer.readings, 8760);
     assert_eq!(
