@@ -568,13 +568,13 @@ counts! {
 pub const CLASS_NAME_MAX_CHARS: usize = 100;
 
 /// The times a reading may carry: RFC 3339 with a date that exists (February 29 only in leap
-/// years), ASCII digits only, as `api::sites::parse_time` reads them.
+/// years), ASCII digits only, no leap second (second 60), as `api::sites::parse_time` reads them.
 pub const READING_TIME_PATTERN: &str = concat!(
     "^(?:",
     "[0-9]{4}-(?:0[1-9]|1[0-2])-(?:0[1-9]|1[0-9]|2[0-8])",
     "|[0-9]{4}-(?:0[13-9]|1[0-2])-(?:29|30)",
     "|[0-9]{4}-(?:0[13578]|1[02])-31",
     "|(?:[0-9]{2}(?:0[48]|[2468][048]|[13579][26])|(?:[02468][048]|[13579][26])00)-02-29",
-    ")[Tt ](?:[01][0-9]|2[0-3]):[0-5][0-9]:(?:[0-5][0-9]|60)(?:\\.[0-9]{1,9})?",
+    ")[Tt ](?:[01][0-9]|2[0-3]):[0-5][0-9]:[0-5][0-9](?:\\.[0-9]{1,9})?",
     "(?:[Zz]|[+-](?:[01][0-9]|2[0-3]):[0-5][0-9])$"
 );

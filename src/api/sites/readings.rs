@@ -45,7 +45,8 @@ pub struct WindRecord {
 
 /// Parses an RFC 3339 time into (seconds since the Unix epoch, month 1–12 in its own offset),
 /// with the `time` crate: a date that does not exist, a bad offset or any other character is
-/// refused. A space for the `T` (which RFC 3339 allows by agreement) is read as one.
+/// refused, and so is a leap second. A space for the `T` (which RFC 3339 allows by agreement)
+/// is read as one.
 pub fn parse_time(s: &str) -> Option<(f64, u8)> {
     use time::format_description::well_known::Rfc3339;
     let spaced;
@@ -56,6 +57,11 @@ pub fn parse_time(s: &str) -> Option<(f64, u8)> {
     } else {
         s
     };
+    // A leap second (`:60`) is refused whatever its minute: one reading a second late is
+    // nothing to a posting, and the schema's pattern says the same.
+    if s.as_bytes().get(17..19) == Some(b"60") {
+        return None;
+    }
     let t = time::OffsetDateTime::parse(s, &Rfc3339).ok()?;
     let seconds = t.unix_timestamp() as f64 + f64::from(t.nanosecond()) * 1e-9;
     Some((seconds, u8::from(t.month())))
@@ -253,6 +259,12 @@ mod tests {
         assert_eq!(parse_time("2025-12-15T07:40:00-09:00"), Some((1_765_816_800.0, 12)));
         assert_eq!(parse_time("2024-02-29T00:00:00.5Z").map(|t| t.1), Some(2));
         assert_eq!(parse_time("2025-12-15 07:40:00-09:00"), Some((1_765_816_800.0, 12)));
+        // Everything the schema's pattern allows: lower-case t and z, nine digits of fraction,
+        // year 0000, an offset of ±23:59.
+        assert_eq!(parse_time("2025-12-15t16:40:00z"), Some((1_765_816_800.0, 12)));
+        assert!(parse_time("2025-12-15T16:40:00.123456789Z").is_some());
+        assert!(parse_time("0000-02-29T00:00:00+23:59").is_some());
+        assert!(parse_time("9999-12-31T23:59:59-23:59").is_some());
         for bad in [
             "2025-02-29T00:00:00Z",
             "2025-13-01T00:00:00Z",
@@ -264,6 +276,8 @@ mod tests {
             "2026-12-15T16:40:0é",
             "2026-12-15T16:40:00.é",
             "２026-12-15T16:40:00Z",
+            "1376-02-29T07:44:60z",
+            "2016-12-31T23:59:60Z",
         ] {
             assert_eq!(parse_time(bad), None, "{bad}");
         }
