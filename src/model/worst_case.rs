@@ -313,6 +313,31 @@ pub fn smooth_worst_case(
     })
 }
 
+/// The cell itself, or (on a mirror-symmetric vehicle) its mirror image when every direction of
+/// it lies in (180°, 360°): gusts toward `360° − β` instead of `β`, and whether it was turned.
+fn mirrored(cell: &Cell, mirror_symmetric: bool) -> (Cell, bool) {
+    let turnable = mirror_symmetric
+        && cell.directions_deg.iter().all(|[lo, hi]| {
+            let (lo, hi) = (lo.rem_euclid(360.0), hi.rem_euclid(360.0));
+            lo > 180.0 && hi > 180.0 && lo <= hi
+        });
+    if !turnable {
+        return (cell.clone(), false);
+    }
+    let directions_deg = cell
+        .directions_deg
+        .iter()
+        .map(|[lo, hi]| [360.0 - hi.rem_euclid(360.0), 360.0 - lo.rem_euclid(360.0)])
+        .collect();
+    (
+        Cell {
+            directions_deg,
+            ..cell.clone()
+        },
+        true,
+    )
+}
+
 /// The widest of some spans (0 for none).
 fn span(spans: impl Iterator<Item = f64>) -> f64 {
     spans.fold(0.0, f64::max)
@@ -389,12 +414,37 @@ pub fn safe_speeds_over<F: RoadModels>(
 ) -> Result<Vec<CellSafeSpeed>, ModelError> {
     sampling.validate()?;
     let first = road(0)?;
-    let rough = first.is_rough();
+    let (rough, mirror_symmetric) = (first.is_rough(), first.is_mirror_symmetric());
     let smooth = first.without_road();
-    let worst: Vec<WorstCase> = cells
+    // On a mirror-symmetric vehicle a cell and its mirror image (gusts toward −β) are searched
+    // once: the default advisory's two traffic directions of a crosswind, 90° and 270°, are one.
+    let folded: Vec<(Cell, bool)> = cells.iter().map(|c| mirrored(c, mirror_symmetric)).collect();
+    let mut distinct: Vec<&Cell> = Vec::new();
+    let of_cell: Vec<usize> = folded
+        .iter()
+        .map(|(c, _)| match distinct.iter().position(|d| *d == c) {
+            Some(i) => i,
+            None => {
+                distinct.push(c);
+                distinct.len() - 1
+            }
+        })
+        .collect();
+    let searched: Vec<WorstCase> = distinct
         .par_iter()
         .map(|cell| smooth_worst_case(&smooth, grid, cell, smooth_method, resolution))
         .collect::<Result<_, _>>()?;
+    let worst: Vec<WorstCase> = folded
+        .iter()
+        .zip(&of_cell)
+        .map(|((_, flipped), &i)| {
+            let mut w = searched[i].clone();
+            if *flipped {
+                w.direction_deg = 360.0 - w.direction_deg;
+            }
+            w
+        })
+        .collect();
     if !rough {
         return Ok(worst
             .into_iter()
@@ -546,6 +596,32 @@ mod tests {
                 found.accident.evaluations
             );
         }
+    }
+
+    #[test]
+    fn a_mirror_image_cell_is_searched_once_and_answers_in_its_own_directions() {
+        let model = truck();
+        let cell = |d: f64| Cell {
+            directions_deg: vec![[d, d]],
+            gust_ms: [17.5, 20.0],
+            gust: Gust::default(),
+        };
+        let road = |_r: u64| Ok(model.clone());
+        let sampling = Sampling::default();
+        let both = safe_speeds_over(
+            &road,
+            &GRID,
+            &[cell(90.0), cell(270.0)],
+            &sampling,
+            SearchMethod::Bisect,
+            &RESOLUTION,
+        )
+        .unwrap();
+        let alone = smooth_worst_case(&model, &GRID, &cell(270.0), SearchMethod::Bisect, &RESOLUTION).unwrap();
+        assert_eq!(both[0].safe, both[1].safe);
+        assert_eq!(both[1].safe.safe_speed_kmh, alone.accident.last_safe_speed_kmh);
+        assert_eq!((both[0].direction_deg, both[1].direction_deg), (90.0, 270.0));
+        assert_eq!(both[1].gust_ms, alone.gust_ms);
     }
 
     #[test]

@@ -120,8 +120,10 @@ const TABLE_METHOD: &str = "worst-case-over-sector-and-band/1";
 #[derive(Debug)]
 pub struct Site {
     pub file: SiteFile,
-    /// The table's identity: a digest of the file, the search's resolution, the way the table
-    /// is computed and this build's version. Every state token names it.
+    /// The table's identity: a digest of the file, the advisory's plan it is computed from (the
+    /// classes as resolved from the fleet, margins, sampling, signage, road, the search and its
+    /// resolution), the way the table is computed and this build's version. Every state token
+    /// names it, so a table changed by any of them refuses the states issued for the old one.
     pub table_id: String,
     table: OnceLock<Arc<SiteTable>>,
     status: Mutex<TableStatus>,
@@ -137,12 +139,12 @@ pub struct Site {
 }
 
 impl Site {
-    fn new(file: SiteFile, key: StateKey) -> Self {
+    fn new(file: SiteFile, plan: &crate::api::decision::SpeedLimitsPlan, key: StateKey) -> Self {
         let mut digest = sha2::Sha256::new();
         digest.update(TABLE_METHOD.as_bytes());
         digest.update(env!("CARGO_PKG_VERSION").as_bytes());
         digest.update(serde_json::to_vec(&file).expect("a site file serialises"));
-        digest.update(serde_json::to_vec(&crate::model::worst_case::RESOLUTION).expect("serialises"));
+        digest.update(serde_json::to_vec(plan).expect("a plan serialises"));
         let table_id = digest.finalize()[..16].iter().map(|b| format!("{b:02x}")).collect();
         Site {
             file,
@@ -274,11 +276,11 @@ impl Sites {
                 figment::Figment::from(<figment::providers::Toml as figment::providers::Format>::string(&text))
                     .extract()
                     .map_err(|e| err(e.to_string()))?;
-            validate(&site, ctx).map_err(|e| err(e.to_string()))?;
+            let plan = validate(&site, ctx).map_err(|e| err(e.to_string()))?;
             if sites.contains_key(&site.name) {
                 return Err(err(format!("the name `{}` is already used by another file", site.name)));
             }
-            sites.insert(site.name.clone(), Arc::new(Site::new(site, key.clone())));
+            sites.insert(site.name.clone(), Arc::new(Site::new(site, &plan, key.clone())));
         }
         Ok(Self { sites })
     }
@@ -329,8 +331,9 @@ enum Invalid {
     Advisory(#[from] ApiError),
 }
 
-/// The checks of a site file that its types do not make, naming the key.
-fn validate(site: &SiteFile, ctx: &Context) -> Result<(), Invalid> {
+/// The checks of a site file that its types do not make, naming the key; the advisory's plan
+/// of its table.
+fn validate(site: &SiteFile, ctx: &Context) -> Result<crate::api::decision::SpeedLimitsPlan, Invalid> {
     if !super::files::is_config_name(&site.name) {
         return Err(FieldError::new(
             "name",
@@ -417,7 +420,7 @@ fn validate(site: &SiteFile, ctx: &Context) -> Result<(), Invalid> {
         )
         .into());
     }
-    Ok(())
+    Ok(plan)
 }
 
 /// The worst-case work (integration steps) of computing a site's table: the advisory over
