@@ -294,19 +294,15 @@ impl SpeedLimitsPlan {
             Work::steps(runs as f64 * cost::run_steps(0.0, grid.min_speed_kmh, first.solver.dt_s, window(first)));
         if first.road.roughness_coefficient_m3 > 0.0 {
             // A gust toward −β is the mirror image of one toward β (every class of the fleet is
-            // symmetric), and the sampler runs mirror images once: count such cells once.
-            let fold = |d: f64| ((d + 180.0).rem_euclid(360.0) - 180.0).abs();
-            let mut distinct: Vec<&worst_case::Cell> = Vec::new();
-            let key = |c: &worst_case::Cell| {
-                let dirs: Vec<[f64; 2]> = c.directions_deg.iter().map(|[lo, hi]| [fold(*lo), fold(*hi)]).collect();
-                (dirs, c.gust_ms)
-            };
+            // symmetric): the search and the sampler run a cell and its mirror image once.
+            let mut distinct: Vec<worst_case::Cell> = Vec::new();
             for cell in &cells {
-                if !distinct.iter().any(|d| key(d) == key(cell)) {
-                    distinct.push(cell);
+                let (folded, _) = worst_case::mirrored(cell, true);
+                if !distinct.contains(&folded) {
+                    distinct.push(folded);
                 }
             }
-            let cases: usize = distinct.iter().map(|c| worst_case::rough_case_count(c)).sum();
+            let cases: usize = distinct.iter().map(worst_case::rough_case_count).sum();
             (scan + sampling(first, &self.sampling, &self.search, cases)).times(classes)
         } else {
             scan.times(classes)

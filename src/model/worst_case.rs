@@ -315,7 +315,7 @@ pub fn smooth_worst_case(
 
 /// The cell itself, or (on a mirror-symmetric vehicle) its mirror image when every direction of
 /// it lies in (180°, 360°): gusts toward `360° − β` instead of `β`, and whether it was turned.
-fn mirrored(cell: &Cell, mirror_symmetric: bool) -> (Cell, bool) {
+pub fn mirrored(cell: &Cell, mirror_symmetric: bool) -> (Cell, bool) {
     let turnable = mirror_symmetric
         && cell.directions_deg.iter().all(|[lo, hi]| {
             let (lo, hi) = (lo.rem_euclid(360.0), hi.rem_euclid(360.0));

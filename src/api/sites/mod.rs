@@ -133,13 +133,15 @@ pub struct Site {
     cancel: Cancel,
     /// The key of this site's state tokens.
     pub(crate) key: StateKey,
+    /// The worst-case work of computing the table (integration steps), counted at load.
+    pub table_work_steps: f64,
     /// How many times the table was computed (once, however many calls arrive together).
     #[cfg(test)]
     computed: std::sync::atomic::AtomicUsize,
 }
 
 impl Site {
-    fn new(file: SiteFile, plan: &crate::api::decision::SpeedLimitsPlan, key: StateKey) -> Self {
+    fn new(file: SiteFile, plan: &crate::api::decision::SpeedLimitsPlan, table_work_steps: f64, key: StateKey) -> Self {
         let mut digest = sha2::Sha256::new();
         digest.update(TABLE_METHOD.as_bytes());
         digest.update(env!("CARGO_PKG_VERSION").as_bytes());
@@ -154,6 +156,7 @@ impl Site {
             computing: Mutex::new(()),
             cancel: Cancel::new(),
             key,
+            table_work_steps,
             #[cfg(test)]
             computed: Default::default(),
         }
@@ -276,11 +279,14 @@ impl Sites {
                 figment::Figment::from(<figment::providers::Toml as figment::providers::Format>::string(&text))
                     .extract()
                     .map_err(|e| err(e.to_string()))?;
-            let plan = validate(&site, ctx).map_err(|e| err(e.to_string()))?;
+            let (plan, work) = validate(&site, ctx).map_err(|e| err(e.to_string()))?;
             if sites.contains_key(&site.name) {
                 return Err(err(format!("the name `{}` is already used by another file", site.name)));
             }
-            sites.insert(site.name.clone(), Arc::new(Site::new(site, &plan, key.clone())));
+            sites.insert(
+                site.name.clone(),
+                Arc::new(Site::new(site, &plan, work.steps, key.clone())),
+            );
         }
         Ok(Self { sites })
     }
@@ -332,8 +338,11 @@ enum Invalid {
 }
 
 /// The checks of a site file that its types do not make, naming the key; the advisory's plan
-/// of its table.
-fn validate(site: &SiteFile, ctx: &Context) -> Result<crate::api::decision::SpeedLimitsPlan, Invalid> {
+/// of its table and the table's worst-case work.
+fn validate(
+    site: &SiteFile,
+    ctx: &Context,
+) -> Result<(crate::api::decision::SpeedLimitsPlan, crate::model::cost::Work), Invalid> {
     if !super::files::is_config_name(&site.name) {
         return Err(FieldError::new(
             "name",
@@ -420,7 +429,7 @@ fn validate(site: &SiteFile, ctx: &Context) -> Result<crate::api::decision::Spee
         )
         .into());
     }
-    Ok(plan)
+    Ok((plan, work))
 }
 
 /// The worst-case work (integration steps) of computing a site's table: the advisory over
@@ -445,14 +454,14 @@ pub struct SiteInfo {
 }
 
 /// `GET /sites`.
-pub fn list(sites: &Sites, ctx: &Context) -> Vec<SiteInfo> {
+pub fn list(sites: &Sites) -> Vec<SiteInfo> {
     sites
         .iter()
         .map(|s| SiteInfo {
             site: s.file.clone(),
             table_ready: s.is_warm(),
             table_status: s.status(),
-            table_work_steps: table_work(&s.file, ctx),
+            table_work_steps: s.table_work_steps,
         })
         .collect()
 }

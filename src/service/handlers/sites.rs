@@ -26,7 +26,7 @@ pub struct SitesResponse {
 #[utoipa::path(get, path = "/sites", tag = "sites", responses((status = 200, description = "Every site: its file as loaded, and whether its restriction table is computed yet.", body = SitesResponse)))]
 pub async fn list_sites(State(state): State<AppState>) -> axum::Json<SitesResponse> {
     axum::Json(SitesResponse {
-        sites: sites::list(&state.sites, &state.ctx),
+        sites: sites::list(&state.sites),
     })
 }
 
