@@ -453,8 +453,10 @@ mod tests {
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn a_panicking_job_is_reported_and_the_pool_goes_on() {
         let pool = SolverPool::new(1, 0);
-        let r: Result<(), _> = pool.run(0.0, Duration::from_secs(1), |_| panic!("injected")).await;
+        // Generous deadlines: the answers come at once, and a busy machine must not turn them
+        // into time-outs.
+        let r: Result<(), _> = pool.run(0.0, Duration::from_secs(60), |_| panic!("injected")).await;
         assert_eq!(r, Err(PoolError::Panicked));
-        assert_eq!(pool.run(0.0, Duration::from_secs(1), |_| 1).await, Ok(1));
+        assert_eq!(pool.run(0.0, Duration::from_secs(60), |_| 1).await, Ok(1));
     }
 }
