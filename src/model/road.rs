@@ -375,9 +375,16 @@ impl RoadProfile {
 #[inline]
 fn interpolate(values: &[f64], position: f64) -> f64 {
     let n = values.len();
-    let p = position.rem_euclid(n as f64);
+    // Within the first period (a run's usual case) the remainder is the position itself and
+    // truncation is the floor: the same answer without fmod and floor, which x86-64's baseline
+    // makes library calls.
+    let p = if position >= 0.0 && position < n as f64 {
+        position
+    } else {
+        position.rem_euclid(n as f64)
+    };
     // rem_euclid can round up to n itself for a tiny negative position.
-    let j = (p.floor() as usize).min(n - 1);
+    let j = (p as usize).min(n - 1);
     let f = p - j as f64;
     values[j] + f * (values[(j + 1) % n] - values[j])
 }
