@@ -4,6 +4,13 @@
 //! seed and convention included), holding the serialised response. Concurrent identical misses
 //! are computed once: moka runs one initialiser per key and the other callers wait for it.
 //! Failures are not cached.
+//!
+//! In front of it, an index by the request's own bytes: a request whose body is byte for byte
+//! one already answered gets that answer without being parsed, validated or keyed again (the
+//! canonical key is a function of the body and of the configuration, which an instance does
+//! not change). A body that differs only in spacing or field order misses the index and finds
+//! the answer by its canonical key. The index is bounded as the cache is (entries and bytes,
+//! each entry weighing its body and its answer) and expires with it.
 
 use std::future::Future;
 use std::time::Duration;
@@ -29,6 +36,8 @@ pub enum Lookup {
 #[derive(Debug, Clone)]
 pub struct ResultCache {
     inner: Cache<String, Bytes>,
+    /// The answers by operation and request body.
+    by_request: Cache<(&'static str, Bytes), Bytes>,
 }
 
 impl ResultCache {
@@ -39,13 +48,32 @@ impl ResultCache {
             let bytes = (key.len() + value.len()) as u64;
             u32::try_from(bytes.max(floor)).unwrap_or(u32::MAX)
         };
+        let weigh_request = move |key: &(&'static str, Bytes), value: &Bytes| -> u32 {
+            let bytes = (key.1.len() + value.len()) as u64;
+            u32::try_from(bytes.max(floor)).unwrap_or(u32::MAX)
+        };
         Self {
             inner: Cache::builder()
                 .max_capacity(max_bytes)
                 .weigher(weigh)
                 .time_to_live(ttl)
                 .build(),
+            by_request: Cache::builder()
+                .max_capacity(max_bytes)
+                .weigher(weigh_request)
+                .time_to_live(ttl)
+                .build(),
         }
+    }
+
+    /// The answer already given to a request of `operation` with exactly this body.
+    pub async fn answer_of_request(&self, operation: &'static str, body: &Bytes) -> Option<Bytes> {
+        self.by_request.get(&(operation, body.clone())).await
+    }
+
+    /// Remembers the answer to a request of `operation` with this body.
+    pub async fn remember_request(&self, operation: &'static str, body: Bytes, answer: Bytes) {
+        self.by_request.insert((operation, body), answer).await;
     }
 
     /// The cached value for `key`, or `compute`'s, computed once however many ask at once.
@@ -73,6 +101,12 @@ impl ResultCache {
     /// Runs pending maintenance (evictions), so `entries` is exact.
     pub async fn sync(&self) {
         self.inner.run_pending_tasks().await;
+        self.by_request.run_pending_tasks().await;
+    }
+
+    /// Entries of the index by request bytes (approximate until pending maintenance runs).
+    pub fn request_entries(&self) -> u64 {
+        self.by_request.entry_count()
     }
 }
 

@@ -52,9 +52,15 @@ impl std::fmt::Debug for FaultHook {
     }
 }
 
-/// What every handler shares.
+/// What every handler shares: one allocation behind an [`Arc`], so that handing it to a
+/// handler (axum clones the state for every request) is one reference count, not one per
+/// field.
 #[derive(Debug, Clone)]
-pub struct AppState {
+pub struct AppState(Arc<Shared>);
+
+/// The shared state itself ([`AppState`] dereferences to it).
+#[derive(Debug)]
+pub struct Shared {
     pub config: Arc<Config>,
     /// What validation needs: the limits and the fleet of the configuration.
     pub ctx: Arc<crate::api::Context>,
@@ -68,7 +74,15 @@ pub struct AppState {
     pub answers: Arc<answers::AnswerBudget>,
     /// Fault injection for tests.
     pub fault: FaultHook,
-    ready: Arc<AtomicBool>,
+    ready: AtomicBool,
+}
+
+impl std::ops::Deref for AppState {
+    type Target = Shared;
+
+    fn deref(&self) -> &Shared {
+        &self.0
+    }
 }
 
 impl AppState {
@@ -81,7 +95,7 @@ impl AppState {
             Duration::from_secs_f64(config.cache.ttl_s),
         );
         let answers = Arc::new(answers::AnswerBudget::new(config.server.max_answer_bytes_in_flight));
-        Self {
+        Self(Arc::new(Shared {
             ctx: Arc::new(config.context()),
             sites: config.site_list.clone(),
             config: Arc::new(config),
@@ -90,13 +104,18 @@ impl AppState {
             metrics: Arc::new(Metrics::default()),
             answers,
             fault: FaultHook::default(),
-            ready: Arc::new(AtomicBool::new(true)),
-        }
+            ready: AtomicBool::new(true),
+        }))
     }
 
     /// The same state with a fault hook (tests only).
+    ///
+    /// # Panics
+    /// When the state has already been shared (cloned).
     pub fn with_fault_hook(mut self, hook: impl Fn(&'static str) + Send + Sync + 'static) -> Self {
-        self.fault = FaultHook(Some(Arc::new(hook)));
+        Arc::get_mut(&mut self.0)
+            .expect("a fault hook is set before the state is shared")
+            .fault = FaultHook(Some(Arc::new(hook)));
         self
     }
 

@@ -1,5 +1,7 @@
 //! The router and the OpenAPI document.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use axum::Router;
@@ -10,7 +12,7 @@ use axum::response::{IntoResponse, Response};
 use tower::ServiceBuilder;
 use tower_http::LatencyUnit;
 use tower_http::cors::{AllowOrigin, CorsLayer};
-use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
+use tower_http::request_id::{MakeRequestId, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
 use tower_http::timeout::RequestBodyDeadlineLayer;
 use tower_http::trace::{DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use tracing::Level;
@@ -191,6 +193,43 @@ async fn method_not_allowed() -> AppError {
     AppError::MethodNotAllowed
 }
 
+/// Fresh request ids in the shape of a UUID: a random 64-bit prefix drawn once per process
+/// (replicas differ) and a 64-bit counter, so that an id costs an atomic add instead of a
+/// `getrandom` system call per request. Unique within an instance for 2⁶⁴ requests.
+#[derive(Debug, Clone)]
+struct SequentialRequestId {
+    prefix: u64,
+    next: Arc<AtomicU64>,
+}
+
+impl SequentialRequestId {
+    fn new() -> Self {
+        let mut bytes = [0u8; 8];
+        // Without a random source the ids are still unique within the instance.
+        let _ = getrandom::fill(&mut bytes);
+        Self {
+            prefix: u64::from_le_bytes(bytes),
+            next: Arc::new(AtomicU64::new(0)),
+        }
+    }
+}
+
+impl MakeRequestId for SequentialRequestId {
+    fn make_request_id<B>(&mut self, _: &Request<B>) -> Option<RequestId> {
+        let n = self.next.fetch_add(1, Ordering::Relaxed);
+        let (p, n) = (self.prefix, n);
+        let id = format!(
+            "{:08x}-{:04x}-{:04x}-{:04x}-{:012x}",
+            p >> 32,
+            (p >> 16) & 0xffff,
+            p & 0xffff,
+            n >> 48,
+            n & 0xffff_ffff_ffff
+        );
+        HeaderValue::from_str(&id).ok().map(RequestId::new)
+    }
+}
+
 /// The longest `x-request-id` a client may set; a longer one, or one with a character outside
 /// `[A-Za-z0-9._-]`, is replaced by a fresh UUID (it is echoed and logged with every line).
 pub const MAX_REQUEST_ID_LEN: usize = 64;
@@ -334,7 +373,7 @@ pub fn app(state: AppState) -> Router {
         .layer(
             ServiceBuilder::new()
                 .layer(middleware::map_request(sanitize_request_id))
-                .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
+                .layer(SetRequestIdLayer::x_request_id(SequentialRequestId::new()))
                 .layer(
                     TraceLayer::new_for_http()
                         .make_span_with(|request: &Request| {

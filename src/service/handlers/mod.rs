@@ -256,7 +256,8 @@ pub struct Incoming {
     body: Result<Bytes, BytesRejection>,
 }
 
-/// negotiate → parse → validate → (cache →) pool → solve → render, for every operation
+/// negotiate → (the answer of these very bytes →) parse → validate → (cache →) pool → solve →
+/// render, for every operation
 /// ([`Operation`]): the one path a request takes.
 async fn serve<O: Operation>(state: &AppState, incoming: Incoming) -> Result<Response, AppError>
 where
@@ -267,10 +268,18 @@ where
     let allowed = if renderers.is_some() { ALL_FORMATS } else { JSON_ONLY };
     let format = format_of(incoming.query, &incoming.headers, allowed)?;
     let body = incoming.body.map_err(body_error(state))?;
+    if O::CACHED
+        && let Some(json) = state.cache.answer_of_request(O::LABEL, &body).await
+    {
+        // A body answered before, byte for byte: its answer, without parsing it again.
+        state.metrics.cache_hit(O::LABEL);
+        return answer(state, deadline, json, Some(Lookup::Hit), format, renderers).await;
+    }
     let request: O::Request = parse(&body)?;
     let plan = O::plan(&request, &state.ctx)?;
     if O::CACHED {
         let (json, lookup) = cached(state, O::LABEL, deadline, plan, O::run).await?;
+        state.cache.remember_request(O::LABEL, body, json.clone()).await;
         answer(state, deadline, json, Some(lookup), format, renderers).await
     } else {
         let cost = plan.work().steps;
