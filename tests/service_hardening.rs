@@ -68,11 +68,14 @@ async fn a_long_or_unsafe_request_id_is_replaced_and_a_safe_one_echoed() {
     let (_, h, _) = send(&s, "GET", "/healthz", &[("x-request-id", "dashboard-42.a_b")], "").await;
     assert_eq!(echoed(&h), "dashboard-42.a_b");
     let long = "a".repeat(100_000);
+    let mut fresh = Vec::new();
     for bad in [long.as_str(), "a} status=500", "a\"b", &"x".repeat(65)] {
         let (status, h, _) = send(&s, "GET", "/healthz", &[("x-request-id", bad)], "").await;
         assert_eq!(status, StatusCode::OK);
         let id = echoed(&h);
         assert_ne!(id, bad);
+        assert!(!fresh.contains(&id), "a fresh id is never given twice: {id}");
+        fresh.push(id.clone());
         // A fresh UUID.
         assert_eq!(id.len(), 36, "{id}");
         assert!(id.chars().all(|c| c.is_ascii_hexdigit() || c == '-'), "{id}");

@@ -455,6 +455,25 @@ mod tests {
     }
 
     #[test]
+    fn interpolation_wraps_as_the_plain_remainder_does() {
+        // The plain definition, with rem_euclid and floor everywhere, against the fast path
+        // inside the first period and the remainder outside it.
+        let plain = |values: &[f64], position: f64| {
+            let n = values.len();
+            let p = position.rem_euclid(n as f64);
+            let j = (p.floor() as usize).min(n - 1);
+            values[j] + (p - j as f64) * (values[(j + 1) % n] - values[j])
+        };
+        let values: Vec<f64> = (0..7).map(|i| ((i * 37 % 11) as f64 - 5.0) * 1e-3).collect();
+        let n = values.len() as f64;
+        let mut positions = vec![0.0, -0.0, n, -n, n - 1e-12, -1e-300, 1e300, -3.25 * n];
+        positions.extend((-300..300).map(|k| k as f64 * 0.0371));
+        for x in positions {
+            assert_eq!(interpolate(&values, x).to_bits(), plain(&values, x).to_bits(), "at {x}");
+        }
+    }
+
+    #[test]
     fn ar_zero_is_flat() {
         let p = generate(&spec(0.0, 1)).unwrap();
         assert!(p.heights_m.iter().all(|h| *h == 0.0));

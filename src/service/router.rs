@@ -216,8 +216,7 @@ impl SequentialRequestId {
 
 impl MakeRequestId for SequentialRequestId {
     fn make_request_id<B>(&mut self, _: &Request<B>) -> Option<RequestId> {
-        let n = self.next.fetch_add(1, Ordering::Relaxed);
-        let (p, n) = (self.prefix, n);
+        let (p, n) = (self.prefix, self.next.fetch_add(1, Ordering::Relaxed));
         let id = format!(
             "{:08x}-{:04x}-{:04x}-{:04x}-{:012x}",
             p >> 32,
