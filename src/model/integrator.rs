@@ -24,6 +24,10 @@
 //! (Woodbury's identity in the form that admits `c_i = 0`, a lifted tyre). An iteration then
 //! costs a 4×4 solve and two n×4 products instead of a factorisation.
 
+// A step's loops run over the lanes of a group, `for q in 0..W`, indexing several arrays by
+// the same lane: iterator chains would hide the one pattern the compiler is meant to vectorise.
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::DMatrix;
 
 use super::error::ModelError;
@@ -111,19 +115,14 @@ pub struct WilsonTheta {
     damping: SparseRows,
     /// `K̂₀⁻¹`, row-major n×n.
     p: Vec<f64>,
+    /// The same, column-major (column k at `p_columns[k*n..]`).
+    p_columns: Vec<f64>,
     /// `W = P E`, column j at `w[j*n..]`.
     w: Vec<f64>,
     /// `S = Eᵀ P E`, row-major m×m.
     s: Vec<f64>,
     variable_dofs: Vec<usize>,
     c: [f64; 9],
-    // Work space, kept to avoid allocating on every step.
-    tm: Vec<f64>,
-    tc: Vec<f64>,
-    fhat: Vec<f64>,
-    y0: Vec<f64>,
-    y: Vec<f64>,
-    trial: State,
 }
 
 impl WilsonTheta {
@@ -197,16 +196,11 @@ impl WilsonTheta {
             mass,
             damping: SparseRows::new(damping),
             p: row_major(&p),
+            p_columns: p.iter().copied().collect(),
             w,
             s,
             variable_dofs: variable_dofs.to_vec(),
             c,
-            tm: vec![0.0; n],
-            tc: vec![0.0; n],
-            fhat: vec![0.0; n],
-            y0: vec![0.0; n],
-            y: vec![0.0; n],
-            trial: State::zeros(n),
         })
     }
 
@@ -215,119 +209,594 @@ impl WilsonTheta {
         self.settings
     }
 
-    /// Advances `state` by one step from the loads at both ends of the step.
+    /// Whether `other` integrates the same system with the same settings: runs of the two
+    /// may share a batch.
+    pub fn same_system(&self, other: &WilsonTheta) -> bool {
+        self.settings == other.settings
+            && self.p == other.p
+            && self.w == other.w
+            && self.s == other.s
+            && self.variable_dofs == other.variable_dofs
+            && self.mass == other.mass
+            && self.damping == other.damping
+    }
+
+    /// The DOFs of the system.
+    pub fn dofs(&self) -> usize {
+        self.n
+    }
+
+    /// The DOFs with variable damping, in the order of the coefficients.
+    pub fn variable_dofs(&self) -> &[usize] {
+        &self.variable_dofs
+    }
+
+    /// Advances every lane of `batch` by one step from the loads at both ends of the step
+    /// ([`Lanes::set_loads`]).
     ///
-    /// `coeffs` holds the variable damping coefficients to try first (on entry, those of the
-    /// end of the previous step). After each solve, `refresh` is shown the trial end-of-step
-    /// state; it writes the coefficients that state implies into `coeffs` and returns how much
-    /// its measure changed (for the vehicle: the largest contact-force change, N). The step is
-    /// accepted once that change is at most the tolerance; `coeffs` then holds the end-of-step
-    /// coefficients, ready for the next step. When `max_iterations` solves leave a larger
-    /// change, the last solve is accepted all the same (its state, and in `coeffs` the
-    /// coefficients it implies) and the step is reported as not converged: the caller counts
-    /// such steps rather than losing the run (a cap of 1 is the semi-implicit scheme that
-    /// lags the coefficients by one step).
+    /// Lanes are advanced in groups of `W`, each quantity of a group held as one
+    /// `[f64; W]` per DOF, so that every product of the step is a loop over the group's
+    /// lanes of fixed length that the compiler unrolls and vectorises: `F̂` and `y₀ = P F̂`
+    /// are a 15×15 by 15×4 product, the low-rank correction two 15×4 by 4×4 ones, and the
+    /// correction's 4×4 system is eliminated for the group's lanes together.
     ///
-    /// With `accept_unmoved`, the first solve also stands when the new coefficients move the
-    /// variable damping's force `c_i·u̇_i` on its DOFs by no more than the tolerance: the
-    /// coefficients act on the state only through that force, so a further iteration would
-    /// repeat the solve to round-off. This is the case of a vehicle on a road without wind,
-    /// where the tyres do not move sideways (both tracks see one profile, SPEC §6) and the
-    /// contact forces, though they change from step to step, change nothing else.
-    #[allow(clippy::too_many_arguments)]
-    pub fn step<F>(
-        &mut self,
-        state: &mut State,
-        load_t: &[f64],
-        load_t1: &[f64],
-        coeffs: &mut [f64],
-        time_s: f64,
-        accept_unmoved: bool,
-        mut refresh: F,
-    ) -> Result<Iterations, ModelError>
+    /// Each lane keeps its own iteration: on entry its coefficients are those of the end of
+    /// its previous step; after each solve, `refresh(group, trial, coeffs, change)` is shown
+    /// the group's trial end-of-step states and writes, for every lane, the coefficients a
+    /// trial implies into `coeffs` (which hold the lane's present ones on entry) and how much
+    /// its measure changed into `change` (for the vehicle: the largest contact-force change,
+    /// N), updating its own per-lane state only for the lanes still [`GroupTrial::pending`].
+    /// A lane is accepted once its change is at most the tolerance, and from then on the
+    /// further solves other lanes of its group need leave it untouched; its coefficients are
+    /// then those of the end of the step. When `max_iterations` solves leave a larger change,
+    /// the last solve is accepted all the same (its state, and the coefficients it implies)
+    /// and the lane's step is reported as not converged ([`Lanes::iterations`]): the caller
+    /// counts such steps rather than losing the run (a cap of 1 is the semi-implicit scheme
+    /// that lags the coefficients by one step).
+    ///
+    /// With a lane's `accept_unmoved` ([`Lanes::set_accept_unmoved`]), its first solve also
+    /// stands when the new coefficients move the variable damping's force `c_i·u̇_i` on its
+    /// DOFs by no more than the tolerance: the coefficients act on the state only through
+    /// that force, so a further iteration would repeat the solve to round-off. This is the
+    /// case of a vehicle on a road without wind, where the tyres do not move sideways (both
+    /// tracks see one profile, SPEC §6) and the contact forces, though they change from step
+    /// to step, change nothing else.
+    ///
+    /// Every operation on a lane is the same whatever the other lanes hold, so a lane's
+    /// answer does not depend on the batch it runs in: a batch of one is a single run.
+    /// On a singular or non-finite solve the step stops with the first such lane.
+    #[inline(always)]
+    pub fn step<const W: usize, F>(&self, batch: &mut Lanes<W>, mut refresh: F) -> Result<(), StepFailure>
     where
-        F: FnMut(&State, &mut [f64]) -> f64,
+        F: FnMut(usize, &GroupTrial<'_, W>, &mut [Lane<W>], &mut Lane<W>),
     {
-        let n = self.n;
-        let m = self.variable_dofs.len();
+        let groups = batch.len.div_ceil(W);
+        for group in 0..groups {
+            let in_use = (batch.len - group * W).min(W);
+            self.step_group(batch, group, in_use, &mut refresh)?;
+        }
+        Ok(())
+    }
+
+    /// [`WilsonTheta::step`] for one group, whose first `in_use` lanes are runs.
+    #[inline(always)]
+    fn step_group<const W: usize, F>(
+        &self,
+        b: &mut Lanes<W>,
+        group: usize,
+        in_use: usize,
+        refresh: &mut F,
+    ) -> Result<(), StepFailure>
+    where
+        F: FnMut(usize, &GroupTrial<'_, W>, &mut [Lane<W>], &mut Lane<W>),
+    {
+        let (n, m) = (self.n, self.variable_dofs.len());
         let [a0, a1, a2, a3, a4, a5, a6, a7, a8] = self.c;
         let theta = self.settings.theta;
         let dt = self.settings.dt_s;
+        let tolerance = self.settings.tolerance;
+        let (u, v, a) = (b.u.group(group), b.v.group(group), b.a.group(group));
+        let (load_t, load_t1) = (b.load_t.group(group), b.load_t1.group(group));
+        // The work space as local slices of their exact lengths: their bounds live in
+        // registers, and the loops below index them without checks.
+        let Work {
+            tm,
+            tc,
+            fhat,
+            y0,
+            y,
+            tu,
+            tv,
+            ta,
+            su,
+            sv,
+            sa,
+            g,
+            new_coeffs,
+            system,
+        } = &mut b.work;
+        let (tm, tc, fhat, y0, y) = (&mut tm[..n], &mut tc[..n], &mut fhat[..n], &mut y0[..n], &mut y[..n]);
+        let (tu, tv, ta, su, sv, sa) = (
+            &mut tu[..n],
+            &mut tv[..n],
+            &mut ta[..n],
+            &mut su[..n],
+            &mut sv[..n],
+            &mut sa[..n],
+        );
+        let (g, new_coeffs) = (&mut g[..m], &mut new_coeffs[..m]);
+        let (u, v, a) = (&u[..n], &v[..n], &a[..n]);
+        // The inertia and damping terms of F̂.
         for i in 0..n {
-            let (u, v, a) = (state.u[i], state.v[i], state.a[i]);
-            self.tm[i] = a0 * u + a2 * v + 2.0 * a;
-            self.tc[i] = a1 * u + 2.0 * v + a3 * a;
+            for q in 0..W {
+                tm[i][q] = a0 * u[i][q] + a2 * v[i][q] + 2.0 * a[i][q];
+                tc[i][q] = a1 * u[i][q] + 2.0 * v[i][q] + a3 * a[i][q];
+            }
         }
         for i in 0..n {
-            let inertia = match &self.mass {
-                MassMatrix::Diagonal(d) => d[i] * self.tm[i],
-                MassMatrix::Dense(m) => dot(&m[i * n..(i + 1) * n], &self.tm),
-            };
-            self.fhat[i] = load_t[i] + theta * (load_t1[i] - load_t[i]) + inertia + self.damping.row_dot(i, &self.tc);
+            let mut f = [0.0; W];
+            for q in 0..W {
+                f[q] = load_t[i][q] + theta * (load_t1[i][q] - load_t[i][q]);
+            }
+            match &self.mass {
+                MassMatrix::Diagonal(d) => {
+                    for q in 0..W {
+                        f[q] += d[i] * tm[i][q];
+                    }
+                }
+                MassMatrix::Dense(mm) => {
+                    for k in 0..n {
+                        let mik = mm[i * n + k];
+                        for q in 0..W {
+                            f[q] += mik * tm[k][q];
+                        }
+                    }
+                }
+            }
+            for &(k, cik) in self.damping.row(i) {
+                for q in 0..W {
+                    f[q] += cik * tc[k][q];
+                }
+            }
+            fhat[i] = f;
         }
-        for i in 0..n {
-            self.y0[i] = dot(&self.p[i * n..(i + 1) * n], &self.fhat);
+        // y₀ = P F̂, column by column: each y₀_i still sums its terms in the order k = 0, 1, …,
+        // but the n sums advance side by side instead of one after another, so the adds do
+        // not wait on each other (a row-by-row dot product is bound by the add's latency).
+        y0.fill([0.0; W]);
+        for (column, f) in self.p_columns.chunks_exact(n).zip(fhat.iter()) {
+            for (y, pik) in y0.iter_mut().zip(column) {
+                for q in 0..W {
+                    y[q] += pik * f[q];
+                }
+            }
         }
-        let mut g = [0.0; MAX_VARIABLE];
-        let mut dz = [0.0; MAX_VARIABLE];
+        let mut pending = [false; W];
+        pending[..in_use].fill(true);
+        let accept_unmoved = b.accept_unmoved[group];
+        let coeffs = b.coeffs.group_mut(group);
         // At least one solve, whatever the settings say.
         let max_iterations = self.settings.max_iterations.max(1);
         let mut iteration = 0;
-        loop {
+        while pending.iter().any(|p| *p) {
             iteration += 1;
             // y = P F̂(c): the variable damping also enters F̂ through C (a1 u + 2 u̇ + a3 ü).
-            self.y.copy_from_slice(&self.y0);
+            y[..n].copy_from_slice(&y0[..n]);
+            for (j, &dj) in self.variable_dofs.iter().enumerate() {
+                for q in 0..W {
+                    g[j][q] = coeffs[j][q] * tc[dj][q];
+                }
+            }
             for j in 0..m {
-                g[j] = coeffs[j] * self.tc[self.variable_dofs[j]];
-                axpy(g[j], &self.w[j * n..(j + 1) * n], &mut self.y);
+                let wj = &self.w[j * n..(j + 1) * n];
+                for (y, wij) in y[..n].iter_mut().zip(wj) {
+                    for q in 0..W {
+                        y[q] += g[j][q] * wij;
+                    }
+                }
             }
             // z = (I + S D)⁻¹ y_d, then u(t+τ) = y − W D z.
-            let mut a = [[0.0; MAX_VARIABLE + 1]; MAX_VARIABLE];
-            for (l, row) in a.iter_mut().take(m).enumerate() {
-                for j in 0..m {
-                    row[j] = self.s[l * m + j] * a1 * coeffs[j] + if l == j { 1.0 } else { 0.0 };
-                }
-                row[m] = self.y[self.variable_dofs[l]];
-            }
-            let z = solve_small(&mut a, m).ok_or(ModelError::SingularSystem { dt_s: dt, theta })?;
+            let dz = self
+                .solve_correction(coeffs, y, system)
+                .map_err(|q| StepFailure::Singular { lane: group * W + q })?;
             for j in 0..m {
-                dz[j] = a1 * coeffs[j] * z[j];
-                axpy(-dz[j], &self.w[j * n..(j + 1) * n], &mut self.y);
+                let wj = &self.w[j * n..(j + 1) * n];
+                for (y, wij) in y[..n].iter_mut().zip(wj) {
+                    for q in 0..W {
+                        y[q] -= dz[j][q] * wij;
+                    }
+                }
             }
-            let mut finite = true;
             for i in 0..n {
-                let (u, v, a) = (state.u[i], state.v[i], state.a[i]);
-                let acc = a4 * (self.y[i] - u) + a5 * v + a6 * a;
-                self.trial.a[i] = acc;
-                self.trial.v[i] = v + a7 * (acc + a);
-                self.trial.u[i] = u + dt * v + a8 * (acc + 2.0 * a);
-                finite &= acc.is_finite();
+                for q in 0..W {
+                    let acc = a4 * (y[i][q] - u[i][q]) + a5 * v[i][q] + a6 * a[i][q];
+                    ta[i][q] = acc;
+                    tv[i][q] = v[i][q] + a7 * (acc + a[i][q]);
+                    tu[i][q] = u[i][q] + dt * v[i][q] + a8 * (acc + 2.0 * a[i][q]);
+                }
             }
-            if !finite {
-                return Err(ModelError::NonFinite { time_s });
-            }
-            let mut before = [0.0; MAX_VARIABLE];
-            before[..m].copy_from_slice(&coeffs[..m]);
-            let change = refresh(&self.trial, coeffs);
-            if !change.is_finite() {
-                return Err(ModelError::NonFinite { time_s });
-            }
-            let unmoved = accept_unmoved
-                && (0..m).all(|j| {
-                    ((coeffs[j] - before[j]) * self.trial.v[self.variable_dofs[j]]).abs() <= self.settings.tolerance
-                });
-            let converged = change <= self.settings.tolerance || unmoved;
-            if converged || iteration >= max_iterations {
-                state.u.copy_from_slice(&self.trial.u);
-                state.v.copy_from_slice(&self.trial.v);
-                state.a.copy_from_slice(&self.trial.a);
-                return Ok(Iterations {
-                    count: iteration,
-                    converged,
-                    change,
-                });
+            new_coeffs[..m].copy_from_slice(&coeffs[..m]);
+            let mut change = [0.0; W];
+            let trial = GroupTrial {
+                u: &tu[..n],
+                v: &tv[..n],
+                pending,
+            };
+            refresh(group, &trial, &mut new_coeffs[..m], &mut change);
+            for q in 0..in_use {
+                if !pending[q] {
+                    continue;
+                }
+                if !(change[q].is_finite() && ta[..n].iter().all(|x| x[q].is_finite())) {
+                    return Err(StepFailure::NonFinite { lane: group * W + q });
+                }
+                let unmoved = accept_unmoved[q]
+                    && self
+                        .variable_dofs
+                        .iter()
+                        .enumerate()
+                        .all(|(j, &dj)| ((new_coeffs[j][q] - coeffs[j][q]) * tv[dj][q]).abs() <= tolerance);
+                for j in 0..m {
+                    coeffs[j][q] = new_coeffs[j][q];
+                }
+                let converged = change[q] <= tolerance || unmoved;
+                if converged || iteration >= max_iterations {
+                    pending[q] = false;
+                    b.iterations[group * W + q] = Iterations {
+                        count: iteration,
+                        converged,
+                        change: change[q],
+                    };
+                    // Accepted: the trial is the lane's new state, kept aside until every
+                    // lane of the group is done with the old one.
+                    for i in 0..n {
+                        su[i][q] = tu[i][q];
+                        sv[i][q] = tv[i][q];
+                        sa[i][q] = ta[i][q];
+                    }
+                }
             }
         }
+        let (u, v, a) = (b.u.group_mut(group), b.v.group_mut(group), b.a.group_mut(group));
+        for i in 0..n {
+            u[i][..in_use].copy_from_slice(&su[i][..in_use]);
+            v[i][..in_use].copy_from_slice(&sv[i][..in_use]);
+            a[i][..in_use].copy_from_slice(&sa[i][..in_use]);
+        }
+        Ok(())
+    }
+
+    /// Solves `(I + S D) z = y_d`, `D = a1 diag(c)`, for a group's lanes and returns `D z`.
+    /// The matrix is `I + S D` with `S` symmetric positive definite and `D ≥ 0`, so every
+    /// leading principal minor is at least 1 (they are those of `I + D½ S D½`) and
+    /// elimination needs no pivoting: the same operations for every lane, which is what lets
+    /// it run across them. Err(lane) if a pivot vanishes all the same.
+    #[inline(always)]
+    fn solve_correction<const W: usize>(
+        &self,
+        coeffs: &[Lane<W>],
+        y: &[Lane<W>],
+        a: &mut [Lane<W>],
+    ) -> Result<[Lane<W>; MAX_VARIABLE], usize> {
+        let m = self.variable_dofs.len();
+        let a1 = self.c[1];
+        let cols = m + 1;
+        // The augmented m×(m+1) system, entry (r, c) at r·(m+1) + c.
+        for r in 0..m {
+            for c in 0..m {
+                let s_rc = self.s[r * m + c] * a1;
+                let identity = if r == c { 1.0 } else { 0.0 };
+                for q in 0..W {
+                    a[r * cols + c][q] = s_rc * coeffs[c][q] + identity;
+                }
+            }
+            a[r * cols + m] = y[self.variable_dofs[r]];
+        }
+        for col in 0..m {
+            let pivot = a[col * cols + col];
+            if let Some(q) = pivot.iter().position(|p| p.is_nan() || p.abs() < 1e-300) {
+                return Err(q);
+            }
+            for row in col + 1..m {
+                let mut f = [0.0; W];
+                for q in 0..W {
+                    f[q] = a[row * cols + col][q] / pivot[q];
+                }
+                for k in col..cols {
+                    let p = a[col * cols + k];
+                    for q in 0..W {
+                        a[row * cols + k][q] -= f[q] * p[q];
+                    }
+                }
+            }
+        }
+        // Back substitution, then D z, where the correction's products want it.
+        let mut z = [[0.0; W]; MAX_VARIABLE];
+        for row in (0..m).rev() {
+            let mut s = a[row * cols + m];
+            for k in row + 1..m {
+                for q in 0..W {
+                    s[q] -= a[row * cols + k][q] * z[k][q];
+                }
+            }
+            for q in 0..W {
+                z[row][q] = s[q] / a[row * cols + row][q];
+            }
+        }
+        let mut dz = [[0.0; W]; MAX_VARIABLE];
+        for j in 0..m {
+            for q in 0..W {
+                dz[j][q] = a1 * coeffs[j][q] * z[j][q];
+            }
+        }
+        Ok(dz)
+    }
+}
+
+/// Lanes in a group of a batch of many runs: the width of the loops its step is made of. Four
+/// `f64` are one AVX register or two SSE2 ones (the baseline of x86-64). A single run is a
+/// batch of groups of one ([`Lanes`] with `W = 1`): the same code, compiled for one lane, so
+/// that it does not pay for lanes it does not use.
+pub const GROUP: usize = 4;
+
+/// One quantity of a group's `W` lanes.
+pub type Lane<const W: usize> = [f64; W];
+
+/// Why a step could not be taken, and in which lane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepFailure {
+    /// The low-rank correction's system was singular.
+    Singular { lane: usize },
+    /// A lane's trial state or its refreshed measure was not finite.
+    NonFinite { lane: usize },
+}
+
+/// The trial end-of-step states of a group, shown to the refresh function.
+#[derive(Debug)]
+pub struct GroupTrial<'a, const W: usize> {
+    /// Displacements and velocities, one [`Lane`] per DOF.
+    pub u: &'a [Lane<W>],
+    pub v: &'a [Lane<W>],
+    /// Whether each lane is still iterating: a refresh updates its own per-lane state (the
+    /// vehicle's trial contact forces) only for these.
+    pub pending: [bool; W],
+}
+
+/// A quantity with `rows` values per lane (a DOF, a contact, …) for up to a capacity of
+/// lanes, held in groups of `W`: row `r` of lane `l` is element `l % W` of
+/// entry `(l / W)·rows + r`, so that a group's rows are contiguous.
+#[derive(Debug, Clone)]
+pub struct LaneArray<const W: usize> {
+    rows: usize,
+    data: Vec<Lane<W>>,
+}
+
+impl<const W: usize> LaneArray<W> {
+    /// Zeros for `capacity` lanes.
+    pub fn new(rows: usize, capacity: usize) -> Self {
+        Self {
+            rows,
+            data: vec![[0.0; W]; rows * capacity.div_ceil(W).max(1)],
+        }
+    }
+
+    /// Row `row` of lane `slot`.
+    #[inline]
+    pub fn get(&self, slot: usize, row: usize) -> f64 {
+        self.data[(slot / W) * self.rows + row][slot % W]
+    }
+
+    /// Sets row `row` of lane `slot`.
+    #[inline]
+    pub fn set(&mut self, slot: usize, row: usize, value: f64) {
+        self.data[(slot / W) * self.rows + row][slot % W] = value;
+    }
+
+    /// Every row of group `group`.
+    #[inline]
+    pub fn group(&self, group: usize) -> &[Lane<W>] {
+        &self.data[group * self.rows..(group + 1) * self.rows]
+    }
+
+    /// Every row of group `group`, to write.
+    #[inline]
+    pub fn group_mut(&mut self, group: usize) -> &mut [Lane<W>] {
+        &mut self.data[group * self.rows..(group + 1) * self.rows]
+    }
+
+    /// Moves lane `from` into slot `to` and leaves zeros behind.
+    pub fn move_lane(&mut self, from: usize, to: usize) {
+        for row in 0..self.rows {
+            let x = self.get(from, row);
+            self.set(to, row, x);
+            self.set(from, row, 0.0);
+        }
+    }
+}
+
+/// The states of up to a capacity of runs of one system, advanced together by
+/// [`WilsonTheta::step`], in groups of `W` lanes ([`LaneArray`]). Lanes occupy slots
+/// `0..len`; [`Lanes::swap_remove`] ends one by moving the last into its slot. The slots of
+/// the last group beyond `len` hold zeros, which a step carries along harmlessly.
+#[derive(Debug, Clone)]
+pub struct Lanes<const W: usize> {
+    n: usize,
+    m: usize,
+    capacity: usize,
+    len: usize,
+    u: LaneArray<W>,
+    v: LaneArray<W>,
+    a: LaneArray<W>,
+    /// The variable damping coefficients.
+    coeffs: LaneArray<W>,
+    /// The loads at both ends of the step, written by the caller.
+    load_t: LaneArray<W>,
+    load_t1: LaneArray<W>,
+    /// Per group and lane: accept a first solve that leaves the variable damping's force
+    /// unmoved.
+    accept_unmoved: Vec<[bool; W]>,
+    /// Per lane: how its last step's iteration ended.
+    iterations: Vec<Iterations>,
+    work: Work<W>,
+}
+
+/// A step's work space for one group, shared by the groups in turn.
+#[derive(Debug, Clone)]
+struct Work<const W: usize> {
+    tm: Vec<Lane<W>>,
+    tc: Vec<Lane<W>>,
+    fhat: Vec<Lane<W>>,
+    y0: Vec<Lane<W>>,
+    y: Vec<Lane<W>>,
+    tu: Vec<Lane<W>>,
+    tv: Vec<Lane<W>>,
+    ta: Vec<Lane<W>>,
+    /// The accepted trials.
+    su: Vec<Lane<W>>,
+    sv: Vec<Lane<W>>,
+    sa: Vec<Lane<W>>,
+    g: Vec<Lane<W>>,
+    new_coeffs: Vec<Lane<W>>,
+    system: Vec<Lane<W>>,
+}
+
+impl<const W: usize> Lanes<W> {
+    /// Room for `capacity` lanes of `integrator`'s system, none in use.
+    pub fn new(integrator: &WilsonTheta, capacity: usize) -> Self {
+        let (n, m) = (integrator.n, integrator.variable_dofs.len());
+        let capacity = capacity.max(1);
+        let groups = capacity.div_ceil(W);
+        let rows = |r: usize| vec![[0.0; W]; r];
+        let unconverged = Iterations {
+            count: 0,
+            converged: false,
+            change: f64::NAN,
+        };
+        Self {
+            n,
+            m,
+            capacity,
+            len: 0,
+            u: LaneArray::new(n, capacity),
+            v: LaneArray::new(n, capacity),
+            a: LaneArray::new(n, capacity),
+            coeffs: LaneArray::new(m, capacity),
+            load_t: LaneArray::new(n, capacity),
+            load_t1: LaneArray::new(n, capacity),
+            accept_unmoved: vec![[false; W]; groups],
+            iterations: vec![unconverged; groups * W],
+            work: Work {
+                tm: rows(n),
+                tc: rows(n),
+                fhat: rows(n),
+                y0: rows(n),
+                y: rows(n),
+                tu: rows(n),
+                tv: rows(n),
+                ta: rows(n),
+                su: rows(n),
+                sv: rows(n),
+                sa: rows(n),
+                g: rows(m),
+                new_coeffs: rows(m),
+                system: rows(m * (m + 1)),
+            },
+        }
+    }
+
+    /// Lanes in use.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether no lane is in use.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Adds a lane with this state and these variable damping coefficients; returns its slot.
+    ///
+    /// # Panics
+    /// When the batch is full, or the state or coefficients are of another size.
+    pub fn push(&mut self, state: &State, coeffs: &[f64]) -> usize {
+        assert!(self.len < self.capacity, "a batch of {} lanes is full", self.capacity);
+        assert_eq!((state.u.len(), coeffs.len()), (self.n, self.m));
+        let l = self.len;
+        for i in 0..self.n {
+            self.u.set(l, i, state.u[i]);
+            self.v.set(l, i, state.v[i]);
+            self.a.set(l, i, state.a[i]);
+        }
+        for (j, c) in coeffs.iter().enumerate() {
+            self.coeffs.set(l, j, *c);
+        }
+        self.len += 1;
+        l
+    }
+
+    /// Ends the lane in `slot`: the last lane moves into it (its slot becomes `slot`).
+    pub fn swap_remove(&mut self, slot: usize) {
+        assert!(slot < self.len);
+        let last = self.len - 1;
+        for array in [
+            &mut self.u,
+            &mut self.v,
+            &mut self.a,
+            &mut self.coeffs,
+            &mut self.load_t,
+            &mut self.load_t1,
+        ] {
+            if slot != last {
+                array.move_lane(last, slot);
+            } else {
+                for row in 0..array.rows {
+                    array.set(last, row, 0.0);
+                }
+            }
+        }
+        self.accept_unmoved[slot / W][slot % W] = self.accept_unmoved[last / W][last % W];
+        self.iterations[slot] = self.iterations[last];
+        self.len = last;
+    }
+
+    /// DOF `i`'s displacement in the lane in `slot`.
+    #[inline]
+    pub fn u(&self, slot: usize, i: usize) -> f64 {
+        self.u.get(slot, i)
+    }
+
+    /// The variable damping coefficients of the lane in `slot`.
+    pub fn coeffs(&self, slot: usize) -> Vec<f64> {
+        (0..self.m).map(|j| self.coeffs.get(slot, j)).collect()
+    }
+
+    /// The state of the lane in `slot`.
+    pub fn state(&self, slot: usize) -> State {
+        State {
+            u: (0..self.n).map(|i| self.u.get(slot, i)).collect(),
+            v: (0..self.n).map(|i| self.v.get(slot, i)).collect(),
+            a: (0..self.n).map(|i| self.a.get(slot, i)).collect(),
+        }
+    }
+
+    /// Sets DOF `i`'s loads at both ends of the coming step for the lane in `slot`.
+    #[inline]
+    pub fn set_loads(&mut self, slot: usize, i: usize, load_t: f64, load_t1: f64) {
+        self.load_t.set(slot, i, load_t);
+        self.load_t1.set(slot, i, load_t1);
+    }
+
+    /// Whether the lane in `slot` may accept a first solve that leaves the variable damping's
+    /// force unmoved ([`WilsonTheta::step`]).
+    #[inline]
+    pub fn set_accept_unmoved(&mut self, slot: usize, accept: bool) {
+        self.accept_unmoved[slot / W][slot % W] = accept;
+    }
+
+    /// How the last step's iteration of the lane in `slot` ended.
+    #[inline]
+    pub fn iterations(&self, slot: usize) -> Iterations {
+        self.iterations[slot]
     }
 }
 
@@ -343,7 +812,7 @@ pub struct Iterations {
 }
 
 /// A mass matrix, diagonal for lumped masses.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 enum MassMatrix {
     Diagonal(Vec<f64>),
     /// Row-major n×n.
@@ -351,7 +820,7 @@ enum MassMatrix {
 }
 
 /// A matrix stored as its non-zero entries row by row.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 struct SparseRows {
     /// Row `i` holds `entries[starts[i]..starts[i + 1]]`.
     starts: Vec<usize>,
@@ -369,61 +838,56 @@ impl SparseRows {
         Self { starts, entries }
     }
 
+    /// Row `i`'s non-zero entries, (column, value).
     #[inline]
-    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
-        self.entries[self.starts[i]..self.starts[i + 1]]
-            .iter()
-            .map(|&(j, a)| a * x[j])
-            .sum()
+    fn row(&self, i: usize) -> &[(usize, f64)] {
+        &self.entries[self.starts[i]..self.starts[i + 1]]
     }
 }
 
 /// The most DOFs with variable damping (one per tyre; eight covers a four-axle vehicle).
 pub const MAX_VARIABLE: usize = 8;
 
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-#[inline]
-fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
-    }
-}
-
-/// Gaussian elimination with partial pivoting on an augmented m×(m+1) system.
-fn solve_small(a: &mut [[f64; MAX_VARIABLE + 1]; MAX_VARIABLE], m: usize) -> Option<[f64; MAX_VARIABLE]> {
-    for col in 0..m {
-        let pivot = (col..m).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[pivot][col].abs() < 1e-300 {
-            return None;
-        }
-        a.swap(col, pivot);
-        let (top, bottom) = a.split_at_mut(col + 1);
-        let pivot_row = &top[col];
-        for row in bottom.iter_mut().take(m - col - 1) {
-            let f = row[col] / pivot_row[col];
-            for (x, p) in row[col..=m].iter_mut().zip(&pivot_row[col..=m]) {
-                *x -= f * p;
-            }
-        }
-    }
-    let mut x = [0.0; MAX_VARIABLE];
-    for row in (0..m).rev() {
-        let mut s = a[row][m];
-        for k in row + 1..m {
-            s -= a[row][k] * x[k];
-        }
-        x[row] = s / a[row][row];
-    }
-    Some(x)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One step of a single lane, with a refresh that sees the lane's trial state and
+    /// updates its coefficients in place (a batch of one).
+    fn step<F>(
+        w: &WilsonTheta,
+        state: &mut State,
+        (load_t, load_t1): (&[f64], &[f64]),
+        coeffs: &mut [f64],
+        accept_unmoved: bool,
+        mut refresh: F,
+    ) -> Result<Iterations, StepFailure>
+    where
+        F: FnMut(&State, &mut [f64]) -> f64,
+    {
+        let n = w.dofs();
+        let mut lanes = Lanes::<1>::new(w, 1);
+        lanes.push(state, coeffs);
+        for i in 0..n {
+            lanes.set_loads(0, i, load_t[i], load_t1[i]);
+        }
+        lanes.set_accept_unmoved(0, accept_unmoved);
+        w.step(&mut lanes, |_, trial, new_coeffs, change| {
+            let trial_state = State {
+                u: trial.u.iter().map(|x| x[0]).collect(),
+                v: trial.v.iter().map(|x| x[0]).collect(),
+                a: vec![0.0; n],
+            };
+            let mut c: Vec<f64> = new_coeffs.iter().map(|x| x[0]).collect();
+            change[0] = refresh(&trial_state, &mut c);
+            for (x, c) in new_coeffs.iter_mut().zip(c) {
+                x[0] = c;
+            }
+        })?;
+        *state = lanes.state(0);
+        coeffs.copy_from_slice(&lanes.coeffs(0));
+        Ok(lanes.iterations(0))
+    }
 
     fn sdof(mass: f64, c: f64, k: f64) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
         (
@@ -444,7 +908,7 @@ mod tests {
     fn max_error(dt: f64) -> f64 {
         let (m, c, k, f) = (2.0, 3.0, 800.0, 100.0); // 3.18 Hz, ζ = 0.038
         let (mm, cc, kk) = sdof(m, c, k);
-        let mut w = WilsonTheta::new(
+        let w = WilsonTheta::new(
             &mm,
             &cc,
             &kk,
@@ -460,8 +924,7 @@ mod tests {
         let mut worst: f64 = 0.0;
         let steps = (2.0 / dt).round() as usize;
         for n in 1..=steps {
-            w.step(&mut s, &[f], &[f], &mut [], n as f64 * dt, false, |_, _| 0.0)
-                .unwrap();
+            step(&w, &mut s, (&[f], &[f]), &mut [], false, |_, _| 0.0).unwrap();
             worst = worst.max((s.u[0] - exact(n as f64 * dt, m, c, k, f)).abs());
         }
         worst / (f / k)
@@ -510,11 +973,11 @@ mod tests {
         let damp = DMatrix::from_row_slice(3, 3, &[5.0, -1.0, 0.0, -1.0, 3.0, -2.0, 0.0, -2.0, 2.0]);
         let stiff = DMatrix::from_row_slice(3, 3, &[900.0, -300.0, 0.0, -300.0, 700.0, -400.0, 0.0, -400.0, 400.0]);
         let settings = WilsonSettings::default();
-        let mut w = WilsonTheta::new(&mass, &damp, &stiff, &[2], settings).unwrap();
+        let w = WilsonTheta::new(&mass, &damp, &stiff, &[2], settings).unwrap();
         let mut s = State::zeros(3);
         let cvar = 7.5;
         let load = [0.0, 10.0, 5.0];
-        w.step(&mut s, &load, &load, &mut [cvar], 0.005, false, |_, c| {
+        step(&w, &mut s, (&load, &load), &mut [cvar], false, |_, c| {
             c[0] = cvar;
             0.0
         })
@@ -544,32 +1007,23 @@ mod tests {
         let damp = DMatrix::from_row_slice(2, 2, &[5.0, 0.0, 0.0, 3.0]);
         let stiff = DMatrix::from_row_slice(2, 2, &[900.0, 0.0, 0.0, 700.0]);
         let run = |load: [f64; 2], accept_unmoved: bool| {
-            let mut w = WilsonTheta::new(&mass, &damp, &stiff, &[1], WilsonSettings::default()).unwrap();
+            let w = WilsonTheta::new(&mass, &damp, &stiff, &[1], WilsonSettings::default()).unwrap();
             let mut s = State::zeros(2);
             let mut c = [1.0];
             let mut last = 0.0;
             let mut iterations = 0;
-            for n in 0..20 {
+            for _ in 0..20 {
                 // The coefficient follows the loaded DOF's displacement, as the sideslip
                 // damping follows the contact forces.
-                iterations += w
-                    .step(
-                        &mut s,
-                        &load,
-                        &load,
-                        &mut c,
-                        n as f64 * 0.005,
-                        accept_unmoved,
-                        |t, c| {
-                            let f = 1.0 + 1e4 * t.u[0];
-                            c[0] = f;
-                            let change = (f - last).abs();
-                            last = f;
-                            change
-                        },
-                    )
-                    .unwrap()
-                    .count;
+                iterations += step(&w, &mut s, (&load, &load), &mut c, accept_unmoved, |t, c| {
+                    let f = 1.0 + 1e4 * t.u[0];
+                    c[0] = f;
+                    let change = (f - last).abs();
+                    last = f;
+                    change
+                })
+                .unwrap()
+                .count;
             }
             (s, iterations)
         };
@@ -588,7 +1042,7 @@ mod tests {
     #[test]
     fn a_refresh_that_never_settles_is_accepted_at_the_cap_and_reported() {
         let (m, c, k) = sdof(1.0, 1.0, 1.0);
-        let mut w = WilsonTheta::new(
+        let w = WilsonTheta::new(
             &m,
             &c,
             &k,
@@ -600,7 +1054,7 @@ mod tests {
         )
         .unwrap();
         let mut s = State::zeros(1);
-        let r = w.step(&mut s, &[1.0], &[1.0], &mut [1.0], 0.1, false, |_, c| {
+        let r = step(&w, &mut s, (&[1.0], &[1.0]), &mut [1.0], false, |_, c| {
             c[0] += 1.0;
             1.0
         });
@@ -609,7 +1063,7 @@ mod tests {
         // The coefficient the refresh wrote last is kept for the next step.
         let mut c = [1.0];
         let mut s = State::zeros(1);
-        w.step(&mut s, &[1.0], &[1.0], &mut c, 0.1, false, |_, c| {
+        step(&w, &mut s, (&[1.0], &[1.0]), &mut c, false, |_, c| {
             c[0] += 1.0;
             1.0
         })

@@ -29,7 +29,7 @@ mod run;
 
 pub use gust::{Gust, GustShape};
 pub use outcome::{Crossings, DynamicLoad, Histories, Recording, Simulation, Snapshot, Summary};
-use run::RunSpec;
+use run::{LaneSpec, Observer, RunSpec, Sample, Unobserved, run_all, run_lanes};
 
 /// Distance of the centre of gravity from the gust at the start of a run on a rough road (m).
 pub const DEFAULT_RUN_IN_M: f64 = 50.0;
@@ -292,25 +292,33 @@ impl Model {
         };
         let last = entry + self.window_samples();
         let first = if recording.include_run_in { 0 } else { entry };
-        let spec = RunSpec {
-            gust: &self.gust,
-            entry: Some(entry),
-            last,
-            start: None,
-            stop_at_accident: false,
+        let spec = LaneSpec {
+            model: self,
+            speed_kmh,
+            gust_ms,
+            run: RunSpec {
+                gust: &self.gust,
+                entry: Some(entry),
+                last,
+                start: None,
+                stop_at_accident: false,
+            },
         };
-        let summary = self.run(speed_kmh, gust_ms, spec, |n, t, s, f| {
+        let mut summaries = run_lanes::<1, _>(&[spec], |_, n, t, s| {
             if n >= first && ((n - first) % decimation == 0 || n == last) {
                 h.time_s.push(t);
                 for (j, series) in h.dofs.iter_mut().enumerate() {
-                    series.push(s.u[j]);
+                    series.push(s.u(j));
                 }
                 for (i, series) in h.contact_forces_kn.iter_mut().enumerate() {
-                    series.push(f[i] / 1000.0);
+                    series.push(s.force_n(i) / 1000.0);
                 }
             }
         })?;
-        Ok(Simulation { histories: h, summary })
+        Ok(Simulation {
+            histories: h,
+            summary: summaries.remove(0),
+        })
     }
 
     /// A run that stops at the first accident: what the accident-speed search needs.
@@ -320,43 +328,25 @@ impl Model {
 
     /// [`Model::outcome`] with the gust entering at sample `entry`.
     pub fn outcome_entering_at(&self, speed_kmh: f64, gust_ms: f64, entry: usize) -> Result<Summary, ModelError> {
-        let spec = RunSpec {
-            gust: &self.gust,
-            entry: Some(entry),
-            last: entry + self.window_samples(),
-            start: None,
-            stop_at_accident: true,
+        let run = StraightRun {
+            model: self,
+            speed_kmh,
+            gust_ms,
+            entry,
         };
-        self.run(speed_kmh, gust_ms, spec, |_, _, _, _| {})
+        Ok(run_lanes::<1, _>(&[run.spec()], |_, _, _, _| {})?.remove(0))
     }
 
     /// The wind-free trajectory at a vehicle speed, from rest at sample 0 to the last of
     /// `samples` (ascending), with its state at each of them: the gust windows of every entry
     /// point, gust speed and direction branch from these (issue 10).
     pub fn wind_free_snapshots(&self, speed_kmh: f64, samples: &[usize]) -> Result<Vec<Snapshot>, ModelError> {
-        let Some(&last) = samples.last() else {
-            return Ok(Vec::new());
+        let trajectory = Trajectory {
+            model: self,
+            speed_kmh,
+            samples,
         };
-        let mut snapshots = Vec::with_capacity(samples.len());
-        let mut next = 0;
-        let spec = RunSpec {
-            gust: &self.gust,
-            entry: None,
-            last,
-            start: None,
-            stop_at_accident: false,
-        };
-        self.run(speed_kmh, 0.0, spec, |n, _, state, forces| {
-            while next < samples.len() && samples[next] == n {
-                snapshots.push(Snapshot {
-                    sample: n,
-                    state: state.clone(),
-                    forces_n: forces.to_vec(),
-                });
-                next += 1;
-            }
-        })?;
-        Ok(snapshots)
+        Ok(run_trajectories(&[trajectory])?.remove(0))
     }
 
     /// The accident window of a gust entering at `from.sample`, run on from that state of
@@ -364,14 +354,141 @@ impl Model {
     /// entering there ([`Model::outcome_entering_at`]). `gust` gives the direction and shape
     /// (the model's own by default), so one trajectory serves every gust.
     pub fn branch(&self, from: &Snapshot, speed_kmh: f64, gust_ms: f64, gust: &Gust) -> Result<Summary, ModelError> {
-        let spec = RunSpec {
+        let window = Window {
+            model: self,
+            from,
+            speed_kmh,
+            gust_ms,
             gust,
-            entry: Some(from.sample),
-            last: from.sample + self.window_samples(),
-            start: Some(from),
-            stop_at_accident: true,
         };
-        self.run(speed_kmh, gust_ms, spec, |_, _, _, _| {})
+        Ok(run_lanes::<1, _>(&[window.spec()], |_, _, _, _| {})?.remove(0))
+    }
+}
+
+/// A straight run from rest with the model's gust entering at sample `entry`, stopping at the
+/// first accident ([`Model::outcome_entering_at`]), for [`run_outcomes`].
+#[derive(Debug, Clone, Copy)]
+pub struct StraightRun<'a> {
+    pub model: &'a Model,
+    pub speed_kmh: f64,
+    pub gust_ms: f64,
+    pub entry: usize,
+}
+
+impl<'a> StraightRun<'a> {
+    fn spec(&self) -> LaneSpec<'a> {
+        LaneSpec {
+            model: self.model,
+            speed_kmh: self.speed_kmh,
+            gust_ms: self.gust_ms,
+            run: RunSpec {
+                gust: &self.model.gust,
+                entry: Some(self.entry),
+                last: self.entry + self.model.window_samples(),
+                start: None,
+                stop_at_accident: true,
+            },
+        }
+    }
+}
+
+/// A gust window run on from a trajectory's state ([`Model::branch`]), for [`run_windows`].
+#[derive(Debug, Clone, Copy)]
+pub struct Window<'a> {
+    pub model: &'a Model,
+    pub from: &'a Snapshot,
+    pub speed_kmh: f64,
+    pub gust_ms: f64,
+    pub gust: &'a Gust,
+}
+
+impl<'a> Window<'a> {
+    fn spec(&self) -> LaneSpec<'a> {
+        LaneSpec {
+            model: self.model,
+            speed_kmh: self.speed_kmh,
+            gust_ms: self.gust_ms,
+            run: RunSpec {
+                gust: self.gust,
+                entry: Some(self.from.sample),
+                last: self.from.sample + self.model.window_samples(),
+                start: Some(self.from),
+                stop_at_accident: true,
+            },
+        }
+    }
+}
+
+/// A wind-free trajectory and the samples whose states to keep
+/// ([`Model::wind_free_snapshots`]), for [`run_trajectories`].
+#[derive(Debug, Clone, Copy)]
+pub struct Trajectory<'a> {
+    pub model: &'a Model,
+    pub speed_kmh: f64,
+    /// Ascending.
+    pub samples: &'a [usize],
+}
+
+/// Straight runs of one vehicle (each on its model's road), advanced together in batches
+/// (`integrator::Lanes`) on all threads: each summary equals [`Model::outcome_entering_at`]'s.
+pub fn run_outcomes(runs: &[StraightRun<'_>]) -> Result<Vec<Summary>, ModelError> {
+    let specs: Vec<LaneSpec<'_>> = runs.iter().map(StraightRun::spec).collect();
+    Ok(run_all(&specs, |_| Unobserved)?.into_iter().map(|(s, ())| s).collect())
+}
+
+/// Gust windows of one vehicle, branched from trajectories' states, advanced together in
+/// batches on all threads: each summary equals [`Model::branch`]'s.
+pub fn run_windows(windows: &[Window<'_>]) -> Result<Vec<Summary>, ModelError> {
+    let specs: Vec<LaneSpec<'_>> = windows.iter().map(Window::spec).collect();
+    Ok(run_all(&specs, |_| Unobserved)?.into_iter().map(|(s, ())| s).collect())
+}
+
+/// Wind-free trajectories of one vehicle (on several roads, at several speeds), advanced
+/// together in batches on all threads: each equals [`Model::wind_free_snapshots`]'s.
+pub fn run_trajectories(trajectories: &[Trajectory<'_>]) -> Result<Vec<Vec<Snapshot>>, ModelError> {
+    let specs: Vec<LaneSpec<'_>> = trajectories
+        .iter()
+        .map(|t| LaneSpec {
+            model: t.model,
+            speed_kmh: t.speed_kmh,
+            gust_ms: 0.0,
+            run: RunSpec {
+                gust: &t.model.gust,
+                entry: None,
+                last: t.samples.last().copied().unwrap_or(0),
+                start: None,
+                stop_at_accident: false,
+            },
+        })
+        .collect();
+    let kept = run_all(&specs, |i| Snapshots {
+        samples: trajectories[i].samples,
+        kept: Vec::with_capacity(trajectories[i].samples.len()),
+    })?;
+    Ok(kept.into_iter().map(|(_, snapshots)| snapshots).collect())
+}
+
+/// Keeps a trajectory's state at each of its samples.
+struct Snapshots<'a> {
+    samples: &'a [usize],
+    kept: Vec<Snapshot>,
+}
+
+impl Observer for Snapshots<'_> {
+    type Output = Vec<Snapshot>;
+
+    fn observe<const W: usize>(&mut self, sample: usize, _: f64, s: &Sample<'_, W>) {
+        while self.kept.len() < self.samples.len() && self.samples[self.kept.len()] == sample {
+            self.kept.push(Snapshot {
+                sample,
+                state: s.state(),
+                forces_n: s.forces_n(),
+            });
+        }
+    }
+
+    fn finish(self) -> Vec<Snapshot> {
+        self.kept
     }
 }
 
@@ -545,6 +662,146 @@ mod tests {
         assert!(m.outcome(100.0, 20.0).is_ok());
         cancel.cancel();
         assert_eq!(m.outcome(100.0, 20.0).unwrap_err(), ModelError::Cancelled);
+    }
+
+    /// Every DOF and contact force at every sample of a run, as an observer keeps them.
+    struct EverySample(Vec<(usize, Vec<f64>, Vec<f64>)>);
+
+    impl Observer for EverySample {
+        type Output = Vec<(usize, Vec<f64>, Vec<f64>)>;
+
+        fn observe<const W: usize>(&mut self, sample: usize, _: f64, s: &Sample<'_, W>) {
+            self.0.push((sample, s.state().u, s.forces_n()));
+        }
+
+        fn finish(self) -> Self::Output {
+            self.0
+        }
+    }
+
+    #[test]
+    fn a_run_in_a_batch_is_the_run_alone() {
+        use crate::model::aero::Convention;
+        use rand::{Rng, SeedableRng};
+        let uniform = |lo: f64, hi: f64, rng: &mut rand_chacha::ChaCha8Rng| {
+            lo + (hi - lo) * (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // Random cases over all five suspension systems, smooth and rough roads, both
+        // conventions, step and rising gusts from several directions, straight runs and
+        // windows branched from trajectories at several speeds: every case run alone (a batch
+        // of one) and all of them together in batches of several lanes.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(22);
+        let road = Arc::new(
+            generate(&RoadSpec {
+                roughness_coefficient_m3: 20e-6,
+                ..RoadSpec::default()
+            })
+            .unwrap(),
+        );
+        let mut models = Vec::new();
+        for (k, scale) in [100.0, 10.0, 2.0, 1.0, 0.5].into_iter().enumerate() {
+            let vehicle = TruckBuilder::new().suspension_scale(scale).build().unwrap();
+            for (rough, convention) in [(false, Convention::Physical), (true, Convention::XuGuo2003)] {
+                let aero = Aero {
+                    convention: if k % 2 == 0 { convention } else { Convention::Physical },
+                    ..Aero::default()
+                };
+                let model = Model::new(
+                    &vehicle,
+                    aero,
+                    rough.then(|| road.clone()),
+                    Criteria::default(),
+                    WilsonSettings::default(),
+                    DEFAULT_RUN_IN_M,
+                )
+                .unwrap();
+                models.push(model);
+            }
+        }
+        let shapes = [
+            GustShape::Step,
+            GustShape::Ramp { rise_s: 0.2 },
+            GustShape::OneMinusCos { rise_s: 0.3 },
+        ];
+        let mut checked = 0;
+        for model in &models {
+            let gusts: Vec<Gust> = (0..6)
+                .map(|i| Gust {
+                    direction_rad: uniform(20.0, 160.0, &mut rng).to_radians() * if i % 2 == 0 { 1.0 } else { -1.0 },
+                    shape: shapes[i % 3],
+                })
+                .collect();
+            let speeds: Vec<f64> = (0..6).map(|_| uniform(30.0, 110.0, &mut rng)).collect();
+            let gust_ms: Vec<f64> = (0..6).map(|_| uniform(12.0, 30.0, &mut rng)).collect();
+            // Straight runs with histories kept, 6 lanes in one batch.
+            let specs: Vec<LaneSpec<'_>> = (0..6)
+                .map(|i| {
+                    let entry = model.gust_entry_sample(speeds[i]) + 37 * i;
+                    LaneSpec {
+                        model,
+                        speed_kmh: speeds[i],
+                        gust_ms: gust_ms[i],
+                        run: RunSpec {
+                            gust: &gusts[i],
+                            entry: Some(entry),
+                            last: entry + model.window_samples(),
+                            start: None,
+                            stop_at_accident: i % 2 == 0,
+                        },
+                    }
+                })
+                .collect();
+            let mut together: Vec<EverySample> = (0..6).map(|_| EverySample(Vec::new())).collect();
+            let summaries = run_lanes::<4, _>(&specs, |lane, n, t, s| together[lane].observe(n, t, s)).unwrap();
+            for (i, spec) in specs.iter().enumerate() {
+                let mut alone = EverySample(Vec::new());
+                let single =
+                    run_lanes::<1, _>(std::slice::from_ref(spec), |_, n, t, s| alone.observe(n, t, s)).unwrap();
+                assert_eq!(summaries[i], single[0], "case {i}: the summary");
+                let (a, b) = (&together[i].0, &alone.0);
+                assert_eq!(a.len(), b.len());
+                for ((na, ua, fa), (nb, ub, fb)) in a.iter().zip(b) {
+                    assert_eq!(na, nb);
+                    for (x, y) in ua.iter().chain(fa).zip(ub.iter().chain(fb)) {
+                        assert!(
+                            (x - y).abs() <= 1e-12 * x.abs().max(1e-9),
+                            "case {i}, sample {na}: {x} vs {y}"
+                        );
+                    }
+                }
+                checked += 1;
+            }
+            // Windows branched from one trajectory, as the samplers run them (batches over
+            // threads), against each branched alone.
+            let speed = speeds[0];
+            let n_e = model.gust_entry_sample(speed);
+            let entries: Vec<usize> = (0..5).map(|j| n_e + 150 * j).collect();
+            let snapshots = model.wind_free_snapshots(speed, &entries).unwrap();
+            let windows: Vec<Window<'_>> = snapshots
+                .iter()
+                .flat_map(|from| {
+                    gusts.iter().zip(&gust_ms).map(move |(gust, &g)| Window {
+                        model,
+                        from,
+                        speed_kmh: speed,
+                        gust_ms: g,
+                        gust,
+                    })
+                })
+                .collect();
+            let batched = run_windows(&windows).unwrap();
+            for (w, summary) in windows.iter().zip(&batched) {
+                assert_eq!(*summary, model.branch(w.from, speed, w.gust_ms, w.gust).unwrap());
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 10 * (6 + 30));
+        // The test sees both outcomes.
+        assert!(
+            models
+                .iter()
+                .any(|m| m.outcome(110.0, 30.0).unwrap().accident_type.is_some())
+        );
     }
 
     #[test]

@@ -3,9 +3,14 @@
 //! load from its entry sample on, and the accident criteria checked at each window sample
 //! (SPEC §1).
 
+// The lane loops `for q in 0..W` index several arrays by the same lane (see the integrator).
+#![allow(clippy::needless_range_loop)]
+
 use super::gust::gust_share;
 use super::outcome::LoadStatistics;
 use super::*;
+use crate::model::integrator::{GROUP, GroupTrial, Lane, LaneArray, Lanes, StepFailure};
+use crate::model::vehicle::AssembledContact;
 
 /// What one pass of the time-stepping loop covers.
 #[derive(Debug, Clone, Copy)]
@@ -22,162 +27,456 @@ pub(super) struct RunSpec<'a> {
     pub stop_at_accident: bool,
 }
 
-impl Model {
-    /// The time-stepping loop; `observe(n, t, state, contact_forces_n)` sees every sample.
-    pub(super) fn run<F>(
-        &self,
-        speed_kmh: f64,
-        gust_ms: f64,
-        spec: RunSpec<'_>,
-        mut observe: F,
-    ) -> Result<Summary, ModelError>
-    where
-        F: FnMut(usize, f64, &State, &[f64]),
-    {
-        check_run_inputs(speed_kmh, gust_ms)?;
-        let sys = &self.system;
-        let n = sys.dofs();
-        let nc = sys.contacts.len();
-        let dt = self.integrator.settings().dt_s;
-        let uv = speed_kmh / 3.6;
-        let gust = spec.gust;
-        // No entry: a wind-free trajectory, whose "entry" lies beyond its last sample.
-        let entry = spec.entry.unwrap_or(usize::MAX);
-        let total = spec.last;
-        let first_step = spec.start.map_or(0, |s| s.sample);
+/// One run of a batch: the model it runs on (its road, wind and criteria: every run of a
+/// batch shares the vehicle and the integrator), its speeds and what it covers.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct LaneSpec<'a> {
+    pub model: &'a Model,
+    pub speed_kmh: f64,
+    pub gust_ms: f64,
+    pub run: RunSpec<'a>,
+}
 
-        // Wind: the generalised force vector once the gust acts (SPEC §8).
-        let (wind, relative) = self.wind_vector(uv, gust_ms, gust.direction_rad)?;
-        // The gust's share at a sample: the step of SPEC §7 is full from n_e on, with the state
-        // at n_e the one reached before the gust, so a step n → n+1 has it at both ends when
-        // n ≥ n_e; a rising gust follows its shape sample by sample.
-        let share = |step: usize| gust_share(gust.shape, entry, dt, step);
+/// What an observer sees of one run at one sample.
+pub(super) struct Sample<'a, const W: usize> {
+    lanes: &'a Lanes<W>,
+    slot: usize,
+    /// The contact forces of every lane.
+    forces: &'a LaneArray<W>,
+    contacts: usize,
+}
 
-        // Road: each tyre's height relative to its height at the start (SPEC §6).
-        let x_start = -self.run_in_m;
-        let start_heights: Vec<f64> = match &self.road {
-            Some(road) => sys.contacts.iter().map(|c| road.height_m(x_start + c.x_m)).collect(),
-            None => vec![0.0; nc],
-        };
-        let road_inputs = |sample: usize, zc: &mut [f64], rate: &mut [f64]| {
-            if let Some(road) = &self.road {
-                let x_cg = x_start + uv * sample as f64 * dt;
-                for (i, c) in sys.contacts.iter().enumerate() {
-                    zc[i] = road.height_m(x_cg + c.x_m) - start_heights[i];
-                    rate[i] = road.slope(x_cg + c.x_m) * uv;
-                }
+impl<const W: usize> Sample<'_, W> {
+    /// DOF `i`'s displacement.
+    pub fn u(&self, i: usize) -> f64 {
+        self.lanes.u(self.slot, i)
+    }
+
+    /// The whole state.
+    pub fn state(&self) -> State {
+        self.lanes.state(self.slot)
+    }
+
+    /// Contact `c`'s vertical force (N).
+    pub fn force_n(&self, c: usize) -> f64 {
+        self.forces.get(self.slot, c)
+    }
+
+    /// Every contact force (N).
+    pub fn forces_n(&self) -> Vec<f64> {
+        (0..self.contacts).map(|c| self.force_n(c)).collect()
+    }
+}
+
+/// The state of one run in a batch beside the integrator's lanes: where it is, its loads
+/// and what its window has shown so far.
+struct LaneRun<'a> {
+    /// Its index among the batch's specs.
+    index: usize,
+    model: &'a Model,
+    uv: f64,
+    gust_ms: f64,
+    gust: &'a Gust,
+    entry: usize,
+    last: usize,
+    /// The sample its state belongs to.
+    sample: usize,
+    stop_at_accident: bool,
+    /// The generalised force of the full gust.
+    wind: Vec<f64>,
+    /// Each tyre's road height at the start, which heights are measured from.
+    start_heights: [f64; MAX_VARIABLE],
+    /// The road's force at the start and at the end of the coming step.
+    road_t: Vec<f64>,
+    road_t1: Vec<f64>,
+    summary: Summary,
+    run_in_loads: LoadStatistics,
+    window_loads: LoadStatistics,
+    /// A run-in's loads count when the run starts from rest and has a gust: a wind-free
+    /// trajectory (the sampler's hot path) keeps only its states.
+    count_run_in: bool,
+    lifted_samples: usize,
+    done: bool,
+}
+
+impl LaneRun<'_> {
+    /// Time of a sample from the gust entry (s).
+    fn time_s(&self, sample: usize, dt: f64) -> f64 {
+        (sample as f64 - self.entry as f64) * dt
+    }
+
+    /// Each tyre's road height relative to the start and its rate at `sample`, docs/model.md
+    /// (the road): into `zc` and `rate`, one entry per contact.
+    fn road_inputs(&self, sample: usize, dt: f64, zc: &mut [f64], rate: &mut [f64]) {
+        if let Some(road) = &self.model.road {
+            let x_cg = -self.model.run_in_m + self.uv * sample as f64 * dt;
+            for (i, c) in self.model.system.contacts.iter().enumerate() {
+                zc[i] = road.height_m(x_cg + c.x_m) - self.start_heights[i];
+                rate[i] = road.slope(x_cg + c.x_m) * self.uv;
             }
-        };
-        let coupling = road_coupling(sys);
-        let road_force = |zc: &[f64], rate: &[f64], out: &mut [f64]| {
-            out.fill(0.0);
-            for &(r, i, k, c) in &coupling {
-                out[r] += k * zc[i] + c * rate[i];
-            }
-        };
-        let sideslip = |force_n: f64| self.sideslip_coefficient * force_n.max(0.0) / uv;
-
-        let mut integrator = self.integrator.clone();
-        let mut zc = vec![0.0; nc];
-        let mut rate = vec![0.0; nc];
-        let mut zc1 = vec![0.0; nc];
-        let mut rate1 = vec![0.0; nc];
-        road_inputs(first_step, &mut zc, &mut rate);
-        // From rest in static equilibrium (SPEC §7), or from a trajectory's state.
-        let (mut state, mut forces) = match spec.start {
-            Some(s) => (s.state.clone(), s.forces_n.clone()),
-            None => at_rest(sys, &zc, &rate),
-        };
-        let mut trial_forces = forces.clone();
-        let mut coeffs: Vec<f64> = forces.iter().map(|f| sideslip(*f)).collect();
-        // Road forces at both ends of the step; the one at the end becomes the next start.
-        let mut road_t = vec![0.0; n];
-        let mut road_t1 = vec![0.0; n];
-        road_force(&zc, &rate, &mut road_t);
-        let mut load_t = vec![0.0; n];
-        let mut load_t1 = vec![0.0; n];
-
-        let mut summary = Summary::before_the_run(nc, entry, &relative);
-        let mut run_in_loads = LoadStatistics::new(nc);
-        let mut window_loads = LoadStatistics::new(nc);
-        // A run-in's loads count when the run starts from rest and has a gust: a wind-free
-        // trajectory (the sampler's hot path) keeps only its states.
-        let count_run_in = spec.start.is_none() && spec.entry.is_some();
-        let mut lifted_samples = 0usize;
-        let time = |sample: usize| (sample as f64 - entry as f64) * dt;
-        if count_run_in {
-            run_in_loads.add(&forces, &self.static_loads_n);
         }
-        observe(first_step, time(first_step), &state, &forces);
-        for step in first_step..total {
-            if step % 64 == 0 && self.cancel.is_cancelled() {
-                return Err(ModelError::Cancelled);
+    }
+}
+
+/// The most runs advanced together in one batch: 32 lanes keep a step's arrays (about 40 kB
+/// for the truck) in the first-level cache.
+pub(super) const MAX_LANES: usize = 32;
+
+/// The fewest runs a batch is cut to when spreading runs over threads: below 8 the loops
+/// over lanes are too short to gain from SIMD.
+const MIN_LANES: usize = 8;
+
+/// Runs every spec, in batches of up to [`MAX_LANES`] spread over rayon's threads; returns
+/// each run's summary and what `observer(index)` made of its samples, in the specs' order.
+pub(super) fn run_all<O, T>(
+    specs: &[LaneSpec<'_>],
+    observer: impl Fn(usize) -> O + Sync,
+) -> Result<Vec<(Summary, T)>, ModelError>
+where
+    O: Observer<Output = T>,
+    T: Send,
+{
+    use rayon::prelude::*;
+    let threads = rayon::current_num_threads().max(1);
+    let per_batch = specs.len().div_ceil(threads).clamp(MIN_LANES, MAX_LANES);
+    let batches: Vec<Vec<(Summary, T)>> = specs
+        .par_chunks(per_batch)
+        .enumerate()
+        .map(|(b, chunk)| {
+            let mut observers: Vec<O> = (0..chunk.len()).map(|i| observer(b * per_batch + i)).collect();
+            // A run alone is a group of one: it pays for no lanes it does not use.
+            let summaries = if chunk.len() == 1 {
+                run_lanes::<1, _>(chunk, |lane, sample, t, s| observers[lane].observe(sample, t, s))?
+            } else {
+                run_group_lanes(chunk, |lane, sample, t, s| observers[lane].observe(sample, t, s))?
+            };
+            Ok(summaries
+                .into_iter()
+                .zip(observers.into_iter().map(O::finish))
+                .collect())
+        })
+        .collect::<Result<_, ModelError>>()?;
+    Ok(batches.into_iter().flatten().collect())
+}
+
+/// [`run_lanes`] in groups of [`GROUP`] lanes, with the 256-bit vector instructions of AVX2
+/// where the processor has them: a group's quantity is then one register instead of two.
+/// AVX2 alone adds no fused multiply-add, so every operation rounds as it does without it and
+/// the answers are the same to the last bit.
+fn run_group_lanes<F>(specs: &[LaneSpec<'_>], observe: F) -> Result<Vec<Summary>, ModelError>
+where
+    F: FnMut(usize, usize, f64, &Sample<'_, GROUP>),
+{
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has just been seen to support AVX2, the only feature the
+        // function is compiled for beyond the baseline.
+        return unsafe { run_lanes_avx2(specs, observe) };
+    }
+    run_lanes::<GROUP, F>(specs, observe)
+}
+
+/// [`run_lanes`] compiled for AVX2 ([`run_group_lanes`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_lanes_avx2<F>(specs: &[LaneSpec<'_>], observe: F) -> Result<Vec<Summary>, ModelError>
+where
+    F: FnMut(usize, usize, f64, &Sample<'_, GROUP>),
+{
+    run_lanes::<GROUP, F>(specs, observe)
+}
+
+/// What watches one run's samples and what it makes of them.
+pub(super) trait Observer {
+    type Output;
+    fn observe<const W: usize>(&mut self, sample: usize, time_s: f64, s: &Sample<'_, W>);
+    fn finish(self) -> Self::Output;
+}
+
+/// An observer that keeps nothing.
+pub(super) struct Unobserved;
+
+impl Observer for Unobserved {
+    type Output = ();
+    fn observe<const W: usize>(&mut self, _: usize, _: f64, _: &Sample<'_, W>) {}
+    fn finish(self) {}
+}
+
+/// The time-stepping loop of SPEC §7 for a batch of runs of one vehicle (every spec's
+/// model the same vehicle and integrator, on its own road, at its own speeds, gust and
+/// window), advanced together so that the integrator's algebra runs across them;
+/// `observe(lane, n, t, sample)` sees every sample of every run. Returns the summaries in the
+/// specs' order. A run's answer is the same in any batch: this is also the single run.
+/// Inlined into its callers, so that [`run_lanes_avx2`] compiles all of it for AVX2.
+#[inline(always)]
+pub(super) fn run_lanes<const W: usize, F>(specs: &[LaneSpec<'_>], mut observe: F) -> Result<Vec<Summary>, ModelError>
+where
+    F: FnMut(usize, usize, f64, &Sample<'_, W>),
+{
+    let Some(first) = specs.first() else {
+        return Ok(Vec::new());
+    };
+    let model0 = first.model;
+    let sys = &model0.system;
+    let integrator = &model0.integrator;
+    let (n, nc) = (sys.dofs(), sys.contacts.len());
+    let settings = integrator.settings();
+    let dt = settings.dt_s;
+    for spec in specs {
+        check_run_inputs(spec.speed_kmh, spec.gust_ms)?;
+        let m = spec.model;
+        let shared =
+            std::ptr::eq(m, model0) || (m.integrator.same_system(integrator) && m.system.contacts == sys.contacts);
+        if !shared {
+            return Err(ModelError::InvalidVehicle(
+                "the runs of one batch must share the vehicle and the integrator".into(),
+            ));
+        }
+    }
+    let coupling = road_coupling(sys);
+    let capacity = specs.len();
+    let mut lanes = Lanes::<W>::new(integrator, capacity);
+    // Per lane: the road inputs at the end of the coming step, the contact forces (trial
+    // ones while a step iterates), and the sideslip damping per newton of contact force.
+    let mut zc1 = LaneArray::<W>::new(nc, capacity);
+    let mut rate1 = LaneArray::<W>::new(nc, capacity);
+    let mut forces = LaneArray::<W>::new(nc, capacity);
+    let mut slip_per_n = LaneArray::<W>::new(1, capacity);
+    let mut runs: Vec<LaneRun<'_>> = Vec::with_capacity(capacity);
+    let mut results: Vec<Option<Summary>> = vec![None; capacity];
+    let mut zc = [0.0; MAX_VARIABLE];
+    let mut rate = [0.0; MAX_VARIABLE];
+    for (index, spec) in specs.iter().enumerate() {
+        let model = spec.model;
+        let uv = spec.speed_kmh / 3.6;
+        let gust = spec.run.gust;
+        // No entry: a wind-free trajectory, whose "entry" lies beyond its last sample.
+        let entry = spec.run.entry.unwrap_or(usize::MAX);
+        let first_sample = spec.run.start.map_or(0, |s| s.sample);
+        // Wind: the generalised force vector once the gust acts (SPEC §8).
+        let (wind, relative) = model.wind_vector(uv, spec.gust_ms, gust.direction_rad)?;
+        let mut start_heights = [0.0; MAX_VARIABLE];
+        if let Some(road) = &model.road {
+            for (i, c) in sys.contacts.iter().enumerate() {
+                start_heights[i] = road.height_m(-model.run_in_m + c.x_m);
             }
-            road_inputs(step + 1, &mut zc1, &mut rate1);
-            road_force(&zc1, &rate1, &mut road_t1);
-            let (f_t, f_t1) = share(step);
+        }
+        let count_run_in = spec.run.start.is_none() && spec.run.entry.is_some();
+        let mut run = LaneRun {
+            index,
+            model,
+            uv,
+            gust_ms: spec.gust_ms,
+            gust,
+            entry,
+            last: spec.run.last,
+            sample: first_sample,
+            stop_at_accident: spec.run.stop_at_accident,
+            wind,
+            start_heights,
+            road_t: vec![0.0; n],
+            road_t1: vec![0.0; n],
+            summary: Summary::before_the_run(nc, entry, &relative),
+            run_in_loads: LoadStatistics::new(nc),
+            window_loads: LoadStatistics::new(nc),
+            count_run_in,
+            lifted_samples: 0,
+            done: first_sample >= spec.run.last,
+        };
+        run.road_inputs(first_sample, dt, &mut zc, &mut rate);
+        // From rest in static equilibrium (SPEC §7), or from a trajectory's state.
+        let (state, start_forces) = match spec.run.start {
+            Some(s) => (s.state.clone(), s.forces_n.clone()),
+            None => at_rest(sys, &zc[..nc], &rate[..nc]),
+        };
+        let slip = model.sideslip_coefficient / uv;
+        let coeffs: Vec<f64> = start_forces.iter().map(|f| slip * f.max(0.0)).collect();
+        road_force(&coupling, &zc[..nc], &rate[..nc], &mut run.road_t);
+        let slot = lanes.push(&state, &coeffs);
+        slip_per_n.set(slot, 0, slip);
+        for (c, f) in start_forces.iter().enumerate() {
+            forces.set(slot, c, *f);
+        }
+        if run.count_run_in {
+            run.run_in_loads.add(&start_forces, &model.static_loads_n);
+        }
+        let sample = Sample {
+            lanes: &lanes,
+            slot,
+            forces: &forces,
+            contacts: nc,
+        };
+        observe(index, first_sample, run.time_s(first_sample, dt), &sample);
+        runs.push(run);
+    }
+    let mut step_count = 0usize;
+    let mut lane_forces = [0.0; MAX_VARIABLE];
+    loop {
+        // Runs that have ended leave the batch: the last lane moves into their slot.
+        let mut slot = lanes.len();
+        while slot > 0 {
+            slot -= 1;
+            if runs[slot].done {
+                let last = lanes.len() - 1;
+                for array in [&mut zc1, &mut rate1, &mut forces, &mut slip_per_n] {
+                    array.move_lane(last, slot);
+                }
+                lanes.swap_remove(slot);
+                let mut run = runs.swap_remove(slot);
+                run.summary.dynamic_load_coefficient =
+                    run.model
+                        .dynamic_load(&run.run_in_loads, &run.window_loads, run.count_run_in);
+                results[run.index] = Some(run.summary);
+            }
+        }
+        if lanes.is_empty() {
+            break;
+        }
+        if step_count.is_multiple_of(64) && runs.iter().any(|r| r.model.cancel.is_cancelled()) {
+            return Err(ModelError::Cancelled);
+        }
+        step_count += 1;
+        for (slot, run) in runs.iter_mut().enumerate() {
+            let step = run.sample;
+            run.road_inputs(step + 1, dt, &mut zc, &mut rate);
+            for c in 0..nc {
+                zc1.set(slot, c, zc[c]);
+                rate1.set(slot, c, rate[c]);
+            }
+            road_force(&coupling, &zc[..nc], &rate[..nc], &mut run.road_t1);
+            // The gust's share at a sample: the step of SPEC §7 is full from n_e on, with
+            // the state at n_e the one reached before the gust, so a step n → n+1 has it at
+            // both ends when n ≥ n_e; a rising gust follows its shape sample by sample.
+            let (f_t, f_t1) = gust_share(run.gust.shape, run.entry, dt, step);
             if f_t.fract() == 0.0 && f_t1.fract() == 0.0 {
                 for r in 0..n {
-                    load_t[r] = road_t[r] + f_t * wind[r];
-                    load_t1[r] = road_t1[r] + f_t1 * wind[r];
+                    lanes.set_loads(
+                        slot,
+                        r,
+                        run.road_t[r] + f_t * run.wind[r],
+                        run.road_t1[r] + f_t1 * run.wind[r],
+                    );
                 }
             } else {
-                self.rising_loads(
-                    uv,
-                    gust_ms,
-                    gust.direction_rad,
-                    (f_t, f_t1),
-                    (&road_t, &road_t1),
-                    (&mut load_t, &mut load_t1),
-                )?;
+                let (w_t, w_t1) = run
+                    .model
+                    .rising_loads(run.uv, run.gust_ms, run.gust.direction_rad, (f_t, f_t1))?;
+                for r in 0..n {
+                    lanes.set_loads(slot, r, run.road_t[r] + w_t[r], run.road_t1[r] + w_t1[r]);
+                }
             }
             // Without wind at either end of the step nothing moves sideways: the first solve
             // stands once the sideslip damping's force is seen not to move (the integrator's
             // `accept_unmoved`), which halves the cost of a rough road's run-in.
-            let wind_free = f_t == 0.0 && f_t1 == 0.0;
-            let iterations = integrator.step(
-                &mut state,
-                &load_t,
-                &load_t1,
-                &mut coeffs,
-                time(step + 1),
-                wind_free,
-                |trial, c| {
-                    let mut change: f64 = 0.0;
-                    for (i, contact) in sys.contacts.iter().enumerate() {
-                        let f = contact.force_n(&trial.u, &trial.v, zc1[i], rate1[i]);
-                        change = change.max((f - trial_forces[i]).abs());
-                        trial_forces[i] = f;
-                        c[i] = sideslip(f);
-                    }
-                    change
+            lanes.set_accept_unmoved(slot, f_t == 0.0 && f_t1 == 0.0);
+        }
+        integrator
+            .step(&mut lanes, |group, trial, new_coeffs, change| {
+                let (zc, rate) = (zc1.group(group), rate1.group(group));
+                let slip = slip_per_n.group(group)[0];
+                let lane_f = forces.group_mut(group);
+                for (c, contact) in sys.contacts.iter().enumerate() {
+                    contact_forces(
+                        contact,
+                        trial,
+                        (zc[c], rate[c]),
+                        &mut lane_f[c],
+                        &mut new_coeffs[c],
+                        slip,
+                        change,
+                    );
+                }
+            })
+            .map_err(|failure| match failure {
+                StepFailure::Singular { .. } => ModelError::SingularSystem {
+                    dt_s: dt,
+                    theta: settings.theta,
                 },
-            )?;
-            summary.steps += 1;
-            summary.max_iterations_per_step = summary.max_iterations_per_step.max(iterations.count);
-            summary.unconverged_steps += usize::from(!iterations.converged);
-            forces.copy_from_slice(&trial_forces);
-            std::mem::swap(&mut zc, &mut zc1);
-            std::mem::swap(&mut rate, &mut rate1);
-            std::mem::swap(&mut road_t, &mut road_t1);
-            let sample = step + 1;
-            observe(sample, time(sample), &state, &forces);
-            if sample <= entry {
-                if count_run_in {
-                    run_in_loads.add(&forces, &self.static_loads_n);
+                StepFailure::NonFinite { lane } => ModelError::NonFinite {
+                    time_s: runs[lane].time_s(runs[lane].sample + 1, dt),
+                },
+            })?;
+        for (slot, run) in runs.iter_mut().enumerate() {
+            let iterations = lanes.iterations(slot);
+            let s = &mut run.summary;
+            s.steps += 1;
+            s.max_iterations_per_step = s.max_iterations_per_step.max(iterations.count);
+            s.unconverged_steps += usize::from(!iterations.converged);
+            std::mem::swap(&mut run.road_t, &mut run.road_t1);
+            run.sample += 1;
+            let sample = run.sample;
+            for (c, f) in lane_forces[..nc].iter_mut().enumerate() {
+                *f = forces.get(slot, c);
+            }
+            let view = Sample {
+                lanes: &lanes,
+                slot,
+                forces: &forces,
+                contacts: nc,
+            };
+            observe(run.index, sample, run.time_s(sample, dt), &view);
+            let static_loads = &run.model.static_loads_n;
+            if sample <= run.entry {
+                if run.count_run_in {
+                    run.run_in_loads.add(&lane_forces[..nc], static_loads);
                 }
             } else {
-                window_loads.add(&forces, &self.static_loads_n);
-                if self.check(&state, &forces, time(sample), &mut lifted_samples, &mut summary) && spec.stop_at_accident
-                {
-                    break;
+                run.window_loads.add(&lane_forces[..nc], static_loads);
+                let t = run.time_s(sample, dt);
+                let accident = run.model.check(
+                    &lanes,
+                    slot,
+                    &lane_forces[..nc],
+                    t,
+                    &mut run.lifted_samples,
+                    &mut run.summary,
+                );
+                if accident && run.stop_at_accident {
+                    run.done = true;
                 }
             }
+            run.done |= sample >= run.last;
         }
-        summary.dynamic_load_coefficient = self.dynamic_load(&run_in_loads, &window_loads, count_run_in);
-        Ok(summary)
     }
+    Ok(results.into_iter().map(|s| s.expect("every run ends")).collect())
+}
 
+/// The vertical contact force of one contact in every lane of a group's trial (SPEC §4), its
+/// change from the last trial into `change`, and the sideslip damping it implies into
+/// `coeffs`; a lane's force is kept only while it is pending.
+#[inline(always)]
+fn contact_forces<const W: usize>(
+    contact: &AssembledContact,
+    trial: &GroupTrial<'_, W>,
+    (zc, rate): (Lane<W>, Lane<W>),
+    forces: &mut Lane<W>,
+    coeffs: &mut Lane<W>,
+    slip_per_n: Lane<W>,
+    change: &mut Lane<W>,
+) {
+    let mut d = [0.0; W];
+    let mut dd = [0.0; W];
+    for q in 0..W {
+        d[q] = contact.support_road * zc[q];
+        dd[q] = contact.support_road * rate[q];
+    }
+    for &(i, b) in &contact.support_b {
+        for q in 0..W {
+            d[q] += b * trial.u[i][q];
+            dd[q] += b * trial.v[i][q];
+        }
+    }
+    for q in 0..W {
+        let f = contact.static_load_n - contact.support_k * d[q] - contact.support_c * dd[q];
+        change[q] = change[q].max((f - forces[q]).abs());
+        if trial.pending[q] {
+            forces[q] = f;
+        }
+        coeffs[q] = slip_per_n[q] * f.max(0.0);
+    }
+}
+
+impl Model {
     /// The dynamic load coefficients of a run: of its run-in on a rough road when counted, and
     /// of its window.
     fn dynamic_load(&self, run_in: &LoadStatistics, window: &LoadStatistics, run_in_counted: bool) -> DynamicLoad {
@@ -220,8 +519,9 @@ impl Model {
         Ok((wind, w))
     }
 
-    /// Loads at both ends of a step while a gust rises: its speed, not its load, scales (the
-    /// dynamic pressure and the yaw angle both change). Kept out of the stepping loop.
+    /// The wind's generalised forces at both ends of a step while a gust rises: its speed,
+    /// not its load, scales (the dynamic pressure and the yaw angle both change). Kept out of
+    /// the stepping loop.
     #[inline(never)]
     fn rising_loads(
         &self,
@@ -229,27 +529,29 @@ impl Model {
         gust_ms: f64,
         direction_rad: f64,
         (f_t, f_t1): (f64, f64),
-        (road_t, road_t1): (&[f64], &[f64]),
-        (load_t, load_t1): (&mut [f64], &mut [f64]),
-    ) -> Result<(), ModelError> {
+    ) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         let (w_t, _) = self.wind_vector(uv, f_t * gust_ms, direction_rad)?;
         let (w_t1, _) = self.wind_vector(uv, f_t1 * gust_ms, direction_rad)?;
-        for r in 0..load_t.len() {
-            load_t[r] = road_t[r] + w_t[r];
-            load_t1[r] = road_t1[r] + w_t1[r];
-        }
-        Ok(())
+        Ok((w_t, w_t1))
     }
 
     /// Updates the summary with one window sample; returns whether an accident has occurred.
     /// `lifted_samples` counts the consecutive window samples the overturning condition has
     /// held (the `min_lift_s` rule).
-    fn check(&self, state: &State, forces: &[f64], t: f64, lifted_samples: &mut usize, s: &mut Summary) -> bool {
+    fn check<const W: usize>(
+        &self,
+        lanes: &Lanes<W>,
+        slot: usize,
+        forces: &[f64],
+        t: f64,
+        lifted_samples: &mut usize,
+        s: &mut Summary,
+    ) -> bool {
         let sys = &self.system;
         let c = &self.criteria;
-        let yv = sys.body.sway.map_or(0.0, |i| state.u[i]);
-        let yaw = sys.body.yaw.map_or(0.0, |i| state.u[i]);
-        let zv = sys.body.heave.map_or(0.0, |i| state.u[i]);
+        let yv = sys.body.sway.map_or(0.0, |i| lanes.u(slot, i));
+        let yaw = sys.body.yaw.map_or(0.0, |i| lanes.u(slot, i));
+        let zv = sys.body.heave.map_or(0.0, |i| lanes.u(slot, i));
         for (m, f) in s.min_contact_force_kn.iter_mut().zip(forces) {
             *m = m.min(f / 1000.0);
         }
@@ -310,6 +612,14 @@ fn check_run_inputs(speed_kmh: f64, gust_ms: f64) -> Result<(), ModelError> {
         });
     }
     Ok(())
+}
+
+/// The road's generalised force from the tyres' road inputs (`coupling`: [`road_coupling`]).
+fn road_force(coupling: &[(usize, usize, f64, f64)], zc: &[f64], rate: &[f64], out: &mut [f64]) {
+    out.fill(0.0);
+    for &(r, i, k, c) in coupling {
+        out[r] += k * zc[i] + c * rate[i];
+    }
 }
 
 /// The road coupling's non-zero entries: (DOF, contact, per metre, per m/s).
