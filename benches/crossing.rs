@@ -18,9 +18,10 @@ use gustlimit::api::error::parse;
 use gustlimit::api::{Context, decision};
 use gustlimit::model::accident::Criteria;
 use gustlimit::model::aero::Aero;
+use gustlimit::model::crossing::{GustCase, Sampling, estimate_at_speed};
 use gustlimit::model::integrator::WilsonSettings;
-use gustlimit::model::road::{RoadClass, RoadSpec, generate};
-use gustlimit::model::simulate::{Cancel, DEFAULT_RUN_IN_M, Model};
+use gustlimit::model::road::{RoadClass, RoadProfile, RoadSpec, generate};
+use gustlimit::model::simulate::{Cancel, DEFAULT_RUN_IN_M, Model, Window, run_windows};
 use gustlimit::model::vehicle::TruckBuilder;
 use gustlimit::service::config::Config;
 use gustlimit::service::{AppState, app};
@@ -79,6 +80,22 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(decision::run_crossing_probability(&curve, &Cancel::new()).unwrap()))
     });
 
+    // (l) again with 2,000 entries per speed: the default limits may refuse its worst case,
+    // so it is planned under a budget large enough to admit it.
+    let generous = Context::with_limits(gustlimit::api::Limits {
+        max_steps_per_request: 1e9,
+        ..gustlimit::api::Limits::default()
+    });
+    let curve_2000 = decision::plan_crossing_probability(
+        &parse(br#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 2.5, "step_kmh": 2.5, "count": 40}, "sampling": {"max_entries": 2000}}"#)
+            .unwrap(),
+        &generous,
+    )
+    .unwrap();
+    group.bench_function("l_crossing_probability_good_road_20ms_40_speeds_2000_entries", |b| {
+        b.iter(|| black_box(decision::run_crossing_probability(&curve_2000, &Cancel::new()).unwrap()))
+    });
+
     let road = generate(&RoadSpec {
         roughness_coefficient_m3: RoadClass::Good.roughness_coefficient_m3(),
         ..RoadSpec::default()
@@ -105,12 +122,71 @@ fn bench(c: &mut Criterion) {
             }
         })
     });
+    group.bench_function("m_50_windows_batched_from_one_trajectory", |b| {
+        b.iter(|| {
+            let snapshots = model.wind_free_snapshots(speed, &entries).unwrap();
+            let gust = model.gust();
+            let windows: Vec<Window<'_>> = snapshots
+                .iter()
+                .map(|from| Window {
+                    model: &model,
+                    from,
+                    speed_kmh: speed,
+                    gust_ms: 20.0,
+                    gust: &gust,
+                })
+                .collect();
+            black_box(run_windows(&windows).unwrap())
+        })
+    });
     group.bench_function("m_50_windows_as_straight_runs", |b| {
         b.iter(|| {
             for &n in &entries {
                 black_box(model.outcome_entering_at(speed, 20.0, n).unwrap());
             }
         })
+    });
+    // (o) Windows per second on one core: 2,000 gust windows at 60 km/h on `good` roads
+    // (34 realisations of up to 59 entries 2 s apart, all that each holds), every window run to
+    // its end or its accident (sequential stop off), each road's profile already generated.
+    let profiles: Vec<Arc<RoadProfile>> = (0..40)
+        .map(|seed| {
+            Arc::new(
+                generate(&RoadSpec {
+                    roughness_coefficient_m3: RoadClass::Good.roughness_coefficient_m3(),
+                    seed,
+                    ..RoadSpec::default()
+                })
+                .unwrap(),
+            )
+        })
+        .collect();
+    let truck = TruckBuilder::new().build().unwrap();
+    let on_road = |r: u64| {
+        Model::new(
+            &truck,
+            Aero::default(),
+            Some(profiles[r as usize].clone()),
+            Criteria::default(),
+            WilsonSettings::default(),
+            DEFAULT_RUN_IN_M,
+        )
+    };
+    let sampling = Sampling {
+        max_entries: 2000,
+        entries_per_road: 100,
+        sequential: false,
+        ..Sampling::default()
+    };
+    let case = GustCase {
+        gust_ms: 15.0,
+        gust: model.gust(),
+    };
+    let one_core = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let check = one_core.install(|| estimate_at_speed(&on_road, 60.0, &[case], &sampling).unwrap());
+    assert_eq!((check[0].entries, check[0].roads), (2000, 34));
+    group.bench_function("o_2000_windows_60kmh_good_roads_one_core", |b| {
+        b.iter(|| one_core.install(|| black_box(estimate_at_speed(&on_road, 60.0, &[case], &sampling).unwrap())))
     });
     group.finish();
 }

@@ -57,7 +57,7 @@ use serde::{Deserialize, Serialize};
 
 use super::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use super::error::ModelError;
-use super::simulate::{Gust, Model, RoadModels};
+use super::simulate::{Gust, Model, RoadModels, Trajectory, Window, run_trajectories, run_windows};
 
 /// The normal quantile of a two-sided 95 % interval.
 pub const Z_95: f64 = 1.959_963_984_540_054;
@@ -382,6 +382,14 @@ fn distinct_cases(cases: &[GustCase], mirror_symmetric: bool) -> (Vec<GustCase>,
 }
 
 /// [`estimate_at_speed`] for cases known to differ; `first` is road 0's model.
+///
+/// The roads are run in rounds of 1, 2, 4, … roads (at most as many as the entries still
+/// wanted need): a round's wind-free trajectories advance together as one batch, and then
+/// every window of the round (each road's entries × the gusts still sampled) as batches of
+/// their own ([`run_windows`]). The outcomes are counted road by road in order, with the
+/// sequential stop checked after each road, so the answer is the road-by-road sampler's: a
+/// round only runs ahead, and a gust decided part-way through a round leaves the rest of its
+/// windows uncounted. Rounds that double keep the work run ahead below the work counted.
 fn estimate_distinct<F: RoadModels>(
     road: &F,
     first: Model,
@@ -392,64 +400,120 @@ fn estimate_distinct<F: RoadModels>(
     let p0 = sampling.acceptable_probability;
     let mut estimates: Vec<CrossingEstimate> = cases.iter().map(|_| CrossingEstimate::empty(speed_kmh)).collect();
     let mut active: Vec<usize> = (0..cases.len()).collect();
-    let mut first = Some(first);
-    let mut r = 0u64;
-    while !active.is_empty() {
-        let model = match first.take() {
-            Some(m) => m,
-            None => road(r)?,
-        };
-        let n_e = model.gust_entry_sample(speed_kmh);
-        if !model.is_rough() {
-            // Every entry point is the same: one window per gust, P exactly 0 or 1.
-            let start = model.wind_free_snapshots(speed_kmh, &[n_e])?;
-            for &c in &active {
-                let s = model.branch(&start[0], speed_kmh, cases[c].gust_ms, &cases[c].gust)?;
-                let e = &mut estimates[c];
-                e.deterministic = true;
-                e.roads = 1;
-                e.count(s.accident_type, paper_entry(r));
-                e.settle(p0);
-            }
-            break;
-        }
-        let done = estimates[active[0]].entries;
-        let spacing = sampling.spacing_samples(model.solver().dt_s, model.window_samples());
-        let last = model.last_entry_sample(speed_kmh);
-        let fit = (last - n_e) / spacing + 1;
-        let count = fit.min(sampling.entries_per_road).min(sampling.max_entries - done);
-        let samples: Vec<usize> = (0..count).map(|j| n_e + j * spacing).collect();
-        let snapshots = model.wind_free_snapshots(speed_kmh, &samples)?;
-        // Every (gust, entry) window of this road, in parallel; counted in order.
-        let outcomes: Vec<Option<AccidentType>> = active
+    if !first.is_rough() {
+        // Every entry point is the same: one window per gust, P exactly 0 or 1.
+        let n_e = first.gust_entry_sample(speed_kmh);
+        let start = first.wind_free_snapshots(speed_kmh, &[n_e])?;
+        let windows: Vec<Window<'_>> = active
             .iter()
-            .flat_map(|&c| snapshots.iter().map(move |s| (c, s)))
-            .collect::<Vec<_>>()
-            .into_par_iter()
-            .map(|(c, s)| {
-                model
-                    .branch(s, speed_kmh, cases[c].gust_ms, &cases[c].gust)
-                    .map(|o| o.accident_type)
+            .map(|&c| Window {
+                model: &first,
+                from: &start[0],
+                speed_kmh,
+                gust_ms: cases[c].gust_ms,
+                gust: &cases[c].gust,
             })
-            .collect::<Result<_, _>>()?;
-        let step_m = speed_kmh / 3.6 * model.solver().dt_s * spacing as f64;
-        for (i, &c) in active.iter().enumerate() {
+            .collect();
+        for (&c, s) in active.iter().zip(run_windows(&windows)?) {
             let e = &mut estimates[c];
-            e.roads += 1;
-            for (j, o) in outcomes[i * count..(i + 1) * count].iter().enumerate() {
-                let at = EntryPoint {
-                    road: r,
-                    entry: j,
-                    distance_m: j as f64 * step_m,
-                };
-                e.count(*o, at);
-            }
+            e.deterministic = true;
+            e.roads = 1;
+            e.count(s.accident_type, paper_entry(0));
             e.settle(p0);
         }
-        let full = done + count >= sampling.max_entries;
-        let decided = |c: usize| sampling.sequential && estimates[c].verdict != Verdict::Undecided;
-        active.retain(|&c| !(full || decided(c)));
-        r += 1;
+        return Ok(estimates);
+    }
+    let spacing = sampling.spacing_samples(first.solver().dt_s, first.window_samples());
+    let n_e = first.gust_entry_sample(speed_kmh);
+    let last = first.last_entry_sample(speed_kmh);
+    let per_road = ((last - n_e) / spacing + 1).min(sampling.entries_per_road);
+    let step_m = speed_kmh / 3.6 * first.solver().dt_s * spacing as f64;
+    let mut first = Some(first);
+    let mut next_road = 0u64;
+    let mut done = 0usize;
+    let mut round = 1usize;
+    while !active.is_empty() && done < sampling.max_entries {
+        let wanted = (sampling.max_entries - done).div_ceil(per_road);
+        let roads: Vec<u64> = (next_road..next_road + round.min(wanted) as u64).collect();
+        let models: Vec<Model> = roads
+            .par_iter()
+            .map(|&r| match (r, &first) {
+                (0, Some(m)) => Ok(m.clone()),
+                _ => road(r),
+            })
+            .collect::<Result<_, _>>()?;
+        first = None;
+        // Each road's entries: as many as fit, up to the entries still wanted.
+        let mut counts = Vec::with_capacity(roads.len());
+        let mut running = done;
+        for _ in &roads {
+            let count = per_road.min(sampling.max_entries - running);
+            counts.push(count);
+            running += count;
+        }
+        let samples: Vec<Vec<usize>> = counts
+            .iter()
+            .map(|&k| (0..k).map(|j| n_e + j * spacing).collect())
+            .collect();
+        let trajectories: Vec<Trajectory<'_>> = models
+            .iter()
+            .zip(&samples)
+            .map(|(model, samples)| Trajectory {
+                model,
+                speed_kmh,
+                samples,
+            })
+            .collect();
+        let snapshots = run_trajectories(&trajectories)?;
+        let windows: Vec<Window<'_>> = models
+            .iter()
+            .zip(&snapshots)
+            .flat_map(|(model, road_snapshots)| {
+                active.iter().flat_map(move |&c| {
+                    road_snapshots.iter().map(move |from| Window {
+                        model,
+                        from,
+                        speed_kmh,
+                        gust_ms: cases[c].gust_ms,
+                        gust: &cases[c].gust,
+                    })
+                })
+            })
+            .collect();
+        let outcomes = run_windows(&windows)?;
+        // Counted in order, road by road, as the road-by-road sampler would.
+        let mut at = 0;
+        let mut counting = active.clone();
+        for (&r, &count) in roads.iter().zip(&counts) {
+            for &c in &active {
+                let road_outcomes = &outcomes[at..at + count];
+                at += count;
+                if !counting.contains(&c) {
+                    continue;
+                }
+                let e = &mut estimates[c];
+                e.roads += 1;
+                for (j, o) in road_outcomes.iter().enumerate() {
+                    let point = EntryPoint {
+                        road: r,
+                        entry: j,
+                        distance_m: j as f64 * step_m,
+                    };
+                    e.count(o.accident_type, point);
+                }
+                e.settle(p0);
+            }
+            done += count;
+            let full = done >= sampling.max_entries;
+            let decided = |c: usize| sampling.sequential && estimates[c].verdict != Verdict::Undecided;
+            counting.retain(|&c| !(full || decided(c)));
+            next_road = r + 1;
+            if counting.is_empty() {
+                break;
+            }
+        }
+        active = counting;
+        round *= 2;
     }
     Ok(estimates)
 }

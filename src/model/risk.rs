@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 
 use super::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use super::error::ModelError;
-use super::simulate::{Model, RoadModels};
+use super::simulate::{Model, RoadModels, StraightRun, run_outcomes};
 
 /// The accident speed of one road realisation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -70,6 +70,57 @@ pub struct MonteCarlo {
     /// The search that ran (`auto` resolved).
     pub method: SearchMethod,
 }
+
+/// The paper's climb on every road of `seeds` at once: at each grid speed, the roads still
+/// climbing run together as one set of batches ([`run_outcomes`]), and a road leaves at its
+/// first accident. Each road's answer is its own climb's ([`accident_speed`] with
+/// [`SearchMethod::Climb`]). Roads are taken [`CLIMBING_TOGETHER`] at a time, so the models
+/// (and their road profiles) held at once stay bounded whatever the number of seeds.
+fn climb_together<F: RoadModels>(
+    seeds: &[u64],
+    make_model: &F,
+    gust_ms: f64,
+    grid: &SpeedGrid,
+) -> Result<Vec<(u64, AccidentSpeed)>, ModelError> {
+    let mut answers = Vec::with_capacity(seeds.len());
+    for chunk in seeds.chunks(CLIMBING_TOGETHER) {
+        let models: Vec<Model> = chunk.par_iter().map(|&s| make_model(s)).collect::<Result<_, _>>()?;
+        let mut found: Vec<Option<AccidentSpeed>> = vec![None; chunk.len()];
+        let mut climbing: Vec<usize> = (0..chunk.len()).collect();
+        for k in 0..grid.len() {
+            if climbing.is_empty() {
+                break;
+            }
+            let speed_kmh = grid.speed_kmh(k);
+            let runs: Vec<StraightRun<'_>> = climbing
+                .iter()
+                .map(|&i| StraightRun {
+                    model: &models[i],
+                    speed_kmh,
+                    gust_ms,
+                    entry: models[i].gust_entry_sample(speed_kmh),
+                })
+                .collect();
+            for (&i, s) in climbing.iter().zip(run_outcomes(&runs)?) {
+                if s.accident_type.is_some() {
+                    let hit = Some((k, s.accident_type, s.accident_time_s));
+                    found[i] = Some(AccidentSpeed::on_grid(grid, SearchMethod::Climb, k + 1, hit));
+                }
+            }
+            climbing.retain(|&i| found[i].is_none());
+        }
+        for (i, &seed) in chunk.iter().enumerate() {
+            let a = found[i]
+                .take()
+                .unwrap_or_else(|| AccidentSpeed::on_grid(grid, SearchMethod::Climb, grid.len(), None));
+            answers.push((seed, a));
+        }
+    }
+    Ok(answers)
+}
+
+/// The most roads a Monte Carlo climbs together ([`climb_together`]).
+pub const CLIMBING_TOGETHER: usize = 64;
 
 /// The lower empirical `q`-quantile of accident speeds (`None` counts as +∞): the `k`-th
 /// smallest, `k = ⌈qN⌉` (at least 1). `None` when that one is +∞ or there are no values.
@@ -109,18 +160,29 @@ pub fn monte_carlo<F: RoadModels>(
     let len = grid.len();
     let (per_seed, at_speed, evaluations, method_used): (Vec<SeedAccident>, Option<Vec<usize>>, usize, SearchMethod) =
         if outcomes_at_each_speed {
-            // Every grid speed on every road. Each road's model lives only while its speeds run
-            // (nested parallelism), so memory stays bounded by the threads, not the seeds.
-            let rows = seeds
-                .par_iter()
-                .map(|&s| {
-                    let model = make_model(s)?;
-                    (0..len)
-                        .into_par_iter()
-                        .map(|k| model.outcome(grid.speed_kmh(k), gust_ms).map(|o| o.accident_type))
-                        .collect::<Result<Vec<_>, _>>()
-                })
-                .collect::<Result<Vec<_>, _>>()?;
+            // Every grid speed on every road, the runs of up to CLIMBING_TOGETHER roads advanced
+            // together; only those roads' models are held at once.
+            let mut rows: Vec<Vec<Option<AccidentType>>> = Vec::with_capacity(n);
+            for chunk in seeds.chunks(CLIMBING_TOGETHER) {
+                let models: Vec<Model> = chunk.par_iter().map(|&s| make_model(s)).collect::<Result<_, _>>()?;
+                let runs: Vec<StraightRun<'_>> = models
+                    .iter()
+                    .flat_map(|model| {
+                        (0..len).map(move |k| StraightRun {
+                            model,
+                            speed_kmh: grid.speed_kmh(k),
+                            gust_ms,
+                            entry: model.gust_entry_sample(grid.speed_kmh(k)),
+                        })
+                    })
+                    .collect();
+                let outcomes = run_outcomes(&runs)?;
+                rows.extend(
+                    outcomes
+                        .chunks(len)
+                        .map(|row| row.iter().map(|o| o.accident_type).collect()),
+                );
+            }
             let mut counts = vec![0usize; len];
             let per_seed = (0..n)
                 .map(|i| {
@@ -143,13 +205,17 @@ pub fn monte_carlo<F: RoadModels>(
                 SearchMethod::Auto if n > 1 => SearchMethod::Climb,
                 m => m,
             };
-            let answers: Vec<(u64, AccidentSpeed)> = seeds
-                .par_iter()
-                .map(|&s| {
-                    let model = make_model(s)?;
-                    accident_speed(&model, gust_ms, grid, method).map(|a| (s, a))
-                })
-                .collect::<Result<_, _>>()?;
+            let answers: Vec<(u64, AccidentSpeed)> = if method == SearchMethod::Climb && n > 1 {
+                climb_together(seeds, &make_model, gust_ms, grid)?
+            } else {
+                seeds
+                    .par_iter()
+                    .map(|&s| {
+                        let model = make_model(s)?;
+                        accident_speed(&model, gust_ms, grid, method).map(|a| (s, a))
+                    })
+                    .collect::<Result<_, _>>()?
+            };
             let evaluations = answers.iter().map(|(_, a)| a.evaluations).sum();
             let method_used = answers.first().map_or(method, |(_, a)| a.method);
             let per_seed = answers
