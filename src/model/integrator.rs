@@ -115,8 +115,6 @@ pub struct WilsonTheta {
     damping: SparseRows,
     /// `K̂₀⁻¹`, row-major n×n.
     p: Vec<f64>,
-    /// The same, column-major (column k at `p_columns[k*n..]`).
-    p_columns: Vec<f64>,
     /// `W = P E`, column j at `w[j*n..]`.
     w: Vec<f64>,
     /// `S = Eᵀ P E`, row-major m×m.
@@ -196,7 +194,6 @@ impl WilsonTheta {
             mass,
             damping: SparseRows::new(damping),
             p: row_major(&p),
-            p_columns: p.iter().copied().collect(),
             w,
             s,
             variable_dofs: variable_dofs.to_vec(),
@@ -360,17 +357,22 @@ impl WilsonTheta {
             }
             fhat[i] = f;
         }
-        // y₀ = P F̂, column by column: each y₀_i still sums its terms in the order k = 0, 1, …,
-        // but the n sums advance side by side instead of one after another, so the adds do
-        // not wait on each other (a row-by-row dot product is bound by the add's latency).
-        y0.fill([0.0; W]);
-        for (column, f) in self.p_columns.chunks_exact(n).zip(fhat.iter()) {
-            for (y, pik) in y0.iter_mut().zip(column) {
+        // y₀ = P F̂, row by row, each row's sums held in registers across the group's lanes
+        // (column by column, each partial sum would pass through memory n times).
+        for (y, row) in y0.iter_mut().zip(self.p.chunks_exact(n)) {
+            let mut sum = [0.0; W];
+            for (pik, f) in row.iter().zip(fhat.iter()) {
                 for q in 0..W {
-                    y[q] += pik * f[q];
+                    sum[q] += pik * f[q];
                 }
             }
+            *y = sum;
         }
+        // The accepted states start as the present ones: a lane beyond `in_use` keeps its
+        // own (zero) state, and the whole group is copied back at the end as whole lanes.
+        su.copy_from_slice(u);
+        sv.copy_from_slice(v);
+        sa.copy_from_slice(a);
         let mut pending = [false; W];
         pending[..in_use].fill(true);
         let accept_unmoved = b.accept_unmoved[group];
@@ -458,11 +460,9 @@ impl WilsonTheta {
             }
         }
         let (u, v, a) = (b.u.group_mut(group), b.v.group_mut(group), b.a.group_mut(group));
-        for i in 0..n {
-            u[i][..in_use].copy_from_slice(&su[i][..in_use]);
-            v[i][..in_use].copy_from_slice(&sv[i][..in_use]);
-            a[i][..in_use].copy_from_slice(&sa[i][..in_use]);
-        }
+        u[..n].copy_from_slice(su);
+        v[..n].copy_from_slice(sv);
+        a[..n].copy_from_slice(sa);
         Ok(())
     }
 

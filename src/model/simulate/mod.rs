@@ -29,7 +29,7 @@ mod run;
 
 pub use gust::{Gust, GustShape};
 pub use outcome::{Crossings, DynamicLoad, Histories, Recording, Simulation, Snapshot, Summary};
-use run::{LaneSpec, Observer, RunSpec, Sample, Unobserved, run_all, run_lanes};
+use run::{LaneSpec, Observer, RunSpec, Sample, Unobserved, run_all, run_alone};
 
 /// Distance of the centre of gravity from the gust at the start of a run on a rough road (m).
 pub const DEFAULT_RUN_IN_M: f64 = 50.0;
@@ -304,7 +304,7 @@ impl Model {
                 stop_at_accident: false,
             },
         };
-        let mut summaries = run_lanes::<1, _>(&[spec], |_, n, t, s| {
+        let mut summaries = run_alone(&[spec], |_, n, t, s| {
             if n >= first && ((n - first) % decimation == 0 || n == last) {
                 h.time_s.push(t);
                 for (j, series) in h.dofs.iter_mut().enumerate() {
@@ -334,7 +334,7 @@ impl Model {
             gust_ms,
             entry,
         };
-        Ok(run_lanes::<1, _>(&[run.spec()], |_, _, _, _| {})?.remove(0))
+        Ok(run_alone(&[run.spec()], |_, _, _, _| {})?.remove(0))
     }
 
     /// The wind-free trajectory at a vehicle speed, from rest at sample 0 to the last of
@@ -361,7 +361,7 @@ impl Model {
             gust_ms,
             gust,
         };
-        Ok(run_lanes::<1, _>(&[window.spec()], |_, _, _, _| {})?.remove(0))
+        Ok(run_alone(&[window.spec()], |_, _, _, _| {})?.remove(0))
     }
 }
 
@@ -496,6 +496,7 @@ impl Observer for Snapshots<'_> {
 mod tests {
     use super::*;
     use crate::model::road::{RoadSpec, generate};
+    use crate::model::simulate::run::run_lanes;
     use crate::model::vehicle::{TruckBuilder, TruckDof};
 
     fn model(road: Option<Arc<RoadProfile>>) -> Model {

@@ -146,7 +146,7 @@ where
             let mut observers: Vec<O> = (0..chunk.len()).map(|i| observer(b * per_batch + i)).collect();
             // A run alone is a group of one: it pays for no lanes it does not use.
             let summaries = if chunk.len() == 1 {
-                run_lanes::<1, _>(chunk, |lane, sample, t, s| observers[lane].observe(sample, t, s))?
+                run_alone(chunk, |lane, sample, t, s| observers[lane].observe(sample, t, s))?
             } else {
                 run_group_lanes(chunk, |lane, sample, t, s| observers[lane].observe(sample, t, s))?
             };
@@ -174,6 +174,31 @@ where
         return unsafe { run_lanes_avx2(specs, observe) };
     }
     run_lanes::<GROUP, F>(specs, observe)
+}
+
+/// [`run_lanes`] for a run alone (a group of one), with AVX2 where the processor has it:
+/// its three-operand instructions save the copies between registers that SSE2's two-operand
+/// ones need (no fused multiply-add: the same roundings).
+pub(super) fn run_alone<F>(specs: &[LaneSpec<'_>], observe: F) -> Result<Vec<Summary>, ModelError>
+where
+    F: FnMut(usize, usize, f64, &Sample<'_, 1>),
+{
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: as in `run_group_lanes`.
+        return unsafe { run_alone_avx2(specs, observe) };
+    }
+    run_lanes::<1, F>(specs, observe)
+}
+
+/// [`run_lanes`] of one lane compiled for AVX2 ([`run_alone`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_alone_avx2<F>(specs: &[LaneSpec<'_>], observe: F) -> Result<Vec<Summary>, ModelError>
+where
+    F: FnMut(usize, usize, f64, &Sample<'_, 1>),
+{
+    run_lanes::<1, F>(specs, observe)
 }
 
 /// [`run_lanes`] compiled for AVX2 ([`run_group_lanes`]).
