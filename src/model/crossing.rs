@@ -383,13 +383,12 @@ fn distinct_cases(cases: &[GustCase], mirror_symmetric: bool) -> (Vec<GustCase>,
 
 /// [`estimate_at_speed`] for cases known to differ; `first` is road 0's model.
 ///
-/// The roads are run in rounds of 1, 2, 4, … roads (at most as many as the entries still
-/// wanted need): a round's wind-free trajectories advance together as one batch, and then
-/// every window of the round (each road's entries × the gusts still sampled) as batches of
-/// their own ([`run_windows`]). The outcomes are counted road by road in order, with the
-/// sequential stop checked after each road, so the answer is the road-by-road sampler's: a
-/// round only runs ahead, and a gust decided part-way through a round leaves the rest of its
-/// windows uncounted. Rounds that double keep the work run ahead below the work counted.
+/// The roads are run in rounds: a round's wind-free trajectories advance together as one
+/// batch, and then every window of the round (each road's entries × the gusts still sampled)
+/// as batches of their own ([`run_windows`]). The outcomes are counted road by road in order,
+/// with the sequential stop checked after each road, so the answer is the road-by-road
+/// sampler's. A round holds only roads the road-by-road sampler would certainly run
+/// ([`roads_before_a_verdict`]): no window is run ahead and thrown away.
 fn estimate_distinct<F: RoadModels>(
     road: &F,
     first: Model,
@@ -431,10 +430,15 @@ fn estimate_distinct<F: RoadModels>(
     let mut first = Some(first);
     let mut next_road = 0u64;
     let mut done = 0usize;
-    let mut round = 1usize;
     while !active.is_empty() && done < sampling.max_entries {
-        let wanted = (sampling.max_entries - done).div_ceil(per_road);
-        let roads: Vec<u64> = (next_road..next_road + round.min(wanted) as u64).collect();
+        let left = sampling.max_entries - done;
+        let round = if sampling.sequential {
+            let before = |c: &usize| roads_before_a_verdict(&estimates[*c], per_road, left, p0);
+            active.iter().map(before).min().unwrap_or(1)
+        } else {
+            left.div_ceil(per_road)
+        };
+        let roads: Vec<u64> = (next_road..next_road + round.min(MAX_ROADS_A_ROUND) as u64).collect();
         let models: Vec<Model> = roads
             .par_iter()
             .map(|&r| match (r, &first) {
@@ -513,9 +517,34 @@ fn estimate_distinct<F: RoadModels>(
             }
         }
         active = counting;
-        round *= 2;
     }
     Ok(estimates)
+}
+
+/// The most roads a round holds: their models (each with its road profile) and snapshots are
+/// held together.
+const MAX_ROADS_A_ROUND: usize = 32;
+
+/// How many more roads of `per_road` entries (at most `left` entries in all) the road-by-road
+/// sampler certainly runs for `e` before it can reach a verdict: the first road after which
+/// some outcome of the entries to come would decide it. Both bounds of the Wilson interval
+/// grow with the accidents counted, so no accident in the entries to come is the quickest way
+/// to `Acceptable` and an accident in every one the quickest to `Unacceptable`: when neither
+/// decides after a road, nothing does. At least 1; with no verdict possible before the entries
+/// run out, the roads they take.
+fn roads_before_a_verdict(e: &CrossingEstimate, per_road: usize, left: usize, p0: f64) -> usize {
+    let (accidents, entries) = (e.accidents, e.entries);
+    let (mut roads, mut added) = (0, 0);
+    while added < left {
+        roads += 1;
+        added += per_road.min(left - added);
+        let (_, hi_none) = wilson_interval(accidents, entries + added, Z_95);
+        let (lo_all, _) = wilson_interval(accidents + added, entries + added, Z_95);
+        if hi_none <= p0 || lo_all > p0 {
+            break;
+        }
+    }
+    roads.max(1)
 }
 
 /// The paper's entry point on road `r`.
@@ -659,6 +688,51 @@ pub fn safe_speeds<F: RoadModels>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The first road after which some count of accidents among the entries added would
+    /// settle a verdict, by trying every count (no monotonicity assumed).
+    fn first_road_a_verdict_is_possible(
+        accidents: usize,
+        entries: usize,
+        per_road: usize,
+        left: usize,
+        p0: f64,
+    ) -> usize {
+        let mut added = 0;
+        for road in 1.. {
+            added += per_road.min(left - added);
+            let n = entries + added;
+            let possible = (accidents..=accidents + added).any(|a| {
+                let mut e = CrossingEstimate::empty(50.0);
+                (e.accidents, e.entries) = (a, n);
+                e.settle(p0);
+                e.verdict != Verdict::Undecided
+            });
+            if possible || added == left {
+                return road;
+            }
+        }
+        unreachable!()
+    }
+
+    #[test]
+    fn a_round_holds_only_roads_the_sampler_certainly_runs() {
+        for (accidents, entries) in [(0, 0), (0, 59), (1, 59), (3, 118), (2, 400), (30, 59), (5, 236)] {
+            for per_road in [1, 7, 59, 100] {
+                for left in [1, 60, 400, 2000 - entries] {
+                    for p0 in [0.01, 0.05, 0.3] {
+                        let mut e = CrossingEstimate::empty(50.0);
+                        (e.accidents, e.entries) = (accidents, entries);
+                        assert_eq!(
+                            roads_before_a_verdict(&e, per_road, left, p0),
+                            first_road_a_verdict_is_possible(accidents, entries, per_road, left, p0),
+                            "{accidents}/{entries}, {per_road} a road, {left} left, p0 {p0}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn wilson_matches_its_closed_form_at_the_ends_and_in_the_middle() {
