@@ -1,4 +1,4 @@
-//! The rough-road speed targets (issue 10), measured with criterion.
+//! The rough-road speed targets, measured with criterion.
 //!
 //! (k) the README's worked example, a restriction table of 9 gust bands, both directions, the
 //!     paper's truck on a `good` road, from a cold cache through the service (a fresh state and
@@ -6,7 +6,10 @@
 //! (l) P(v) on the `good` road at 20 m/s over 40 grid speeds (2.5–100 km/h) with at most 400
 //!     entry points per speed (the default sampling, sequential);
 //! (m) branching against straight runs: 50 gust windows 2 s apart at 60 km/h on one `good` road
-//!     (all its 2 km hold), from one wind-free trajectory, and the same 50 as straight runs from rest.
+//!     (all its 2 km hold), from one wind-free trajectory, and the same 50 as straight runs from rest;
+//!     also (l) at 2,000 entries and the 50 windows as one batch;
+//! (q) windows per second on one core: 2,000 windows at 60 km/h on 34 `good` roads, 15 m/s,
+//!     every window run to its end or its accident (the sequential stop off).
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -146,7 +149,7 @@ fn bench(c: &mut Criterion) {
             }
         })
     });
-    // (o) Windows per second on one core: 2,000 gust windows at 60 km/h on `good` roads
+    // (q) Windows per second on one core: 2,000 gust windows at 60 km/h on `good` roads
     // (34 realisations of up to 59 entries 2 s apart, all that each holds), every window run to
     // its end or its accident (sequential stop off), each road's profile already generated.
     let profiles: Vec<Arc<RoadProfile>> = (0..40)
@@ -185,7 +188,7 @@ fn bench(c: &mut Criterion) {
     let one_core = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let check = one_core.install(|| estimate_at_speed(&on_road, 60.0, &[case], &sampling).unwrap());
     assert_eq!((check[0].entries, check[0].roads), (2000, 34));
-    group.bench_function("o_2000_windows_60kmh_good_roads_one_core", |b| {
+    group.bench_function("q_2000_windows_60kmh_good_roads_one_core", |b| {
         b.iter(|| one_core.install(|| black_box(estimate_at_speed(&on_road, 60.0, &[case], &sampling).unwrap())))
     });
     group.finish();
