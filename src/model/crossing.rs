@@ -427,6 +427,9 @@ fn estimate_distinct<F: RoadModels>(
     let last = first.last_entry_sample(speed_kmh);
     let per_road = ((last - n_e) / spacing + 1).min(sampling.entries_per_road);
     let step_m = speed_kmh / 3.6 * first.solver().dt_s * spacing as f64;
+    // A round's profiles are held together: no more of them than a solver job's road memo
+    // keeps (docs/reliability.md, section 8).
+    let most_roads = roads_a_round(first.road_bytes());
     let mut first = Some(first);
     let mut next_road = 0u64;
     let mut done = 0usize;
@@ -438,7 +441,7 @@ fn estimate_distinct<F: RoadModels>(
         } else {
             left.div_ceil(per_road)
         };
-        let roads: Vec<u64> = (next_road..next_road + round.min(MAX_ROADS_A_ROUND) as u64).collect();
+        let roads: Vec<u64> = (next_road..next_road + round.min(most_roads) as u64).collect();
         let models: Vec<Model> = roads
             .par_iter()
             .map(|&r| match (r, &first) {
@@ -521,9 +524,17 @@ fn estimate_distinct<F: RoadModels>(
     Ok(estimates)
 }
 
-/// The most roads a round holds: their models (each with its road profile) and snapshots are
-/// held together.
+/// The most roads a round holds: their models and snapshots are held together.
 const MAX_ROADS_A_ROUND: usize = 32;
+
+/// The most bytes of road profiles a round holds: 32 roads at the default 16,384 points, 4 at
+/// 2²⁰.
+const ROUND_PROFILE_BYTES: usize = 64 << 20;
+
+/// The most roads a round holds when each profile holds `road_bytes`.
+fn roads_a_round(road_bytes: usize) -> usize {
+    (ROUND_PROFILE_BYTES / road_bytes.max(1)).clamp(1, MAX_ROADS_A_ROUND)
+}
 
 /// How many more roads of `per_road` entries (at most `left` entries in all) the road-by-road
 /// sampler certainly runs for `e` before it can reach a verdict: the first road after which
@@ -713,6 +724,27 @@ mod tests {
             }
         }
         unreachable!()
+    }
+
+    #[test]
+    fn a_rounds_profiles_stay_within_their_bytes() {
+        use crate::model::road::{RoadSpec, generate};
+        for points in [1 << 10, 16_384, 1 << 18, 1 << 20] {
+            let profile = generate(&RoadSpec {
+                points,
+                ..RoadSpec::default()
+            })
+            .unwrap();
+            assert_eq!(profile.bytes(), 16 * points, "a height and a slope a point");
+            let roads = roads_a_round(profile.bytes());
+            assert!((1..=32).contains(&roads), "{points} points: {roads} roads");
+            assert!(
+                roads == 1 || roads * profile.bytes() <= 64 << 20,
+                "{points} points: {roads} roads"
+            );
+        }
+        assert_eq!(roads_a_round(16 * 16_384), 32);
+        assert_eq!(roads_a_round(16 << 20), 4);
     }
 
     #[test]

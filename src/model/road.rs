@@ -352,6 +352,11 @@ impl RoadProfile {
         }
     }
 
+    /// The bytes its points hold (a height and a slope each).
+    pub fn bytes(&self) -> usize {
+        (self.heights_m.len() + self.slopes.len()) * std::mem::size_of::<f64>()
+    }
+
     /// The length after which the profile repeats, `N·Δx` (m).
     pub fn period_m(&self) -> f64 {
         self.heights_m.len() as f64 * self.spacing_m

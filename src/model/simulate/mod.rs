@@ -201,6 +201,11 @@ impl Model {
         self
     }
 
+    /// The bytes its road profile holds (heights and slopes; 0 for a smooth road).
+    pub fn road_bytes(&self) -> usize {
+        self.road.as_ref().map_or(0, |r| r.bytes())
+    }
+
     /// Whether the road is rough (a run-in is simulated).
     pub fn is_rough(&self) -> bool {
         self.road.is_some()
