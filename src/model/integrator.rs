@@ -256,7 +256,7 @@ impl WilsonTheta {
     /// DOFs by no more than the tolerance: the coefficients act on the state only through
     /// that force, so a further iteration would repeat the solve to round-off. This is the
     /// case of a vehicle on a road without wind, where the tyres do not move sideways (both
-    /// tracks see one profile, SPEC §6) and the contact forces, though they change from step
+    /// tracks see one profile: the road model has one profile for both wheel tracks) and the contact forces, though they change from step
     /// to step, change nothing else.
     ///
     /// Every operation on a lane is the same whatever the other lanes hold, so a lane's

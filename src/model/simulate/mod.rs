@@ -382,18 +382,38 @@ pub struct StraightRun<'a> {
 
 impl<'a> StraightRun<'a> {
     fn spec(&self) -> LaneSpec<'a> {
-        LaneSpec {
-            model: self.model,
-            speed_kmh: self.speed_kmh,
-            gust_ms: self.gust_ms,
-            run: RunSpec {
-                gust: &self.model.gust,
-                entry: Some(self.entry),
-                last: self.entry + self.model.window_samples(),
-                start: None,
-                stop_at_accident: true,
-            },
-        }
+        gust_run(
+            self.model,
+            self.speed_kmh,
+            self.gust_ms,
+            &self.model.gust,
+            self.entry,
+            None,
+        )
+    }
+}
+
+/// A run that the gust enters at `entry` and that stops at the first accident or at the end
+/// of its window: from rest, or from the trajectory state `start` (at `entry`).
+fn gust_run<'a>(
+    model: &'a Model,
+    speed_kmh: f64,
+    gust_ms: f64,
+    gust: &'a Gust,
+    entry: usize,
+    start: Option<&'a Snapshot>,
+) -> LaneSpec<'a> {
+    LaneSpec {
+        model,
+        speed_kmh,
+        gust_ms,
+        run: RunSpec {
+            gust,
+            entry: Some(entry),
+            last: entry + model.window_samples(),
+            start,
+            stop_at_accident: true,
+        },
     }
 }
 
@@ -409,18 +429,15 @@ pub struct Window<'a> {
 
 impl<'a> Window<'a> {
     fn spec(&self) -> LaneSpec<'a> {
-        LaneSpec {
-            model: self.model,
-            speed_kmh: self.speed_kmh,
-            gust_ms: self.gust_ms,
-            run: RunSpec {
-                gust: self.gust,
-                entry: Some(self.from.sample),
-                last: self.from.sample + self.model.window_samples(),
-                start: Some(self.from),
-                stop_at_accident: true,
-            },
-        }
+        let from = self.from;
+        gust_run(
+            self.model,
+            self.speed_kmh,
+            self.gust_ms,
+            self.gust,
+            from.sample,
+            Some(from),
+        )
     }
 }
 

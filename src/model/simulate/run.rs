@@ -227,7 +227,7 @@ impl Observer for Unobserved {
     fn finish(self) {}
 }
 
-/// The time-stepping loop of SPEC §7 for a batch of runs of one vehicle (every spec's
+/// The time-stepping loop (Wilson-θ steps, the contact forces iterated each step) for a batch of runs of one vehicle (every spec's
 /// model the same vehicle and integrator, on its own road, at its own speeds, gust and
 /// window), advanced together so that the integrator's algebra runs across them;
 /// `observe(lane, n, t, sample)` sees every sample of every run. Returns the summaries in the
@@ -278,7 +278,7 @@ where
         // No entry: a wind-free trajectory, whose "entry" lies beyond its last sample.
         let entry = spec.run.entry.unwrap_or(usize::MAX);
         let first_sample = spec.run.start.map_or(0, |s| s.sample);
-        // Wind: the generalised force vector once the gust acts (SPEC §8).
+        // Wind: the generalised force vector once the gust acts (the aerodynamic loads on the body's DOFs).
         let (wind, relative) = model.wind_vector(uv, spec.gust_ms, gust.direction_rad)?;
         let mut start_heights = [0.0; MAX_VARIABLE];
         if let Some(road) = &model.road {
@@ -369,7 +369,7 @@ where
                 rate1.set(slot, c, rate[c]);
             }
             road_force(&coupling, &zc[..nc], &rate[..nc], &mut run.road_t1);
-            // The gust's share at a sample: the step of SPEC §7 is full from n_e on, with
+            // The gust's share at a sample: the gust's load is full from the entry sample n_e on, with
             // the state at n_e the one reached before the gust, so a step n → n+1 has it at
             // both ends when n ≥ n_e; a rising gust follows its shape sample by sample.
             let (f_t, f_t1) = gust_share(run.gust.shape, run.entry, dt, step);
@@ -466,7 +466,7 @@ where
     Ok(results.into_iter().map(|s| s.expect("every run ends")).collect())
 }
 
-/// The vertical contact force of one contact in every lane of a group's trial (SPEC §4), its
+/// The vertical contact force of one contact in every lane of a group's trial (the tyre's linear spring and damper on its support's deflection), its
 /// change from the last trial into `change`, and the sideslip damping it implies into
 /// `coeffs`; a lane's force is kept only while it is pending.
 #[inline(always)]
