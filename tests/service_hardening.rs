@@ -457,3 +457,41 @@ async fn every_solver_request_over_the_budget_is_refused_before_it_runs() {
     let metrics = String::from_utf8(send(&state, "GET", "/metrics", &[], "").await.2).unwrap();
     assert!(!metrics.contains("gustlimit_solver_runs_total{"), "{metrics}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sequential_sampler_is_admitted_and_held_to_the_budget_as_it_runs() {
+    // The README's crossing-probability example (5 speeds on the good road at 20 m/s) runs
+    // about 1,100 windows and 17 roads' trajectories, some 600,000 steps; its worst case, every
+    // speed to 2,000 entries, about 5 million.
+    let body = r#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 50, "step_kmh": 5, "count": 5}}"#;
+    let every_entry = body.replace(r#""speeds""#, r#""sampling": {"sequential": false}, "speeds""#);
+    let with_budget = |steps: f64| {
+        let mut config = Config::default();
+        config.limits.max_steps_per_request = steps;
+        AppState::new(config)
+    };
+    // Over the budget as it runs: stopped, with the budget's refusal.
+    let state = with_budget(300_000.0);
+    let (status, _, bytes) = post_json(&state, "/crossing-probability", body).await;
+    let p: Value = serde_json::from_slice(&bytes).unwrap();
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert_eq!(p["type"], "urn:gustlimit:problem:over-budget", "{p}");
+    assert_eq!(p["field"], "sampling.max_entries", "{p}");
+    let detail = p["detail"].as_str().unwrap();
+    assert!(detail.contains("was stopped after"), "{detail}");
+    assert!(
+        p["allowed"].as_str().unwrap().contains("limits.max_steps_per_request"),
+        "{p}"
+    );
+    let metrics = String::from_utf8(send(&state, "GET", "/metrics", &[], "").await.2).unwrap();
+    assert!(metrics.contains("gustlimit_solver_runs_total{"), "it ran: {metrics}");
+    // The same sampling without the sequential stop is refused before it runs.
+    let (status, _, bytes) = post_json(&state, "/crossing-probability", &every_entry).await;
+    let p: Value = serde_json::from_slice(&bytes).unwrap();
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{p}");
+    assert!(p["detail"].as_str().unwrap().contains("needs up to"), "{p}");
+    // Within the budget it answers, though its worst case is over it.
+    let state = with_budget(2_000_000.0);
+    let (status, _, bytes) = post_json(&state, "/crossing-probability", body).await;
+    assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&bytes));
+}

@@ -23,8 +23,16 @@ pub fn budget(limits: &Limits) -> Budget {
 
 /// `plan` if its worst-case work is within the budget, else the refusal naming the fields
 /// that make it large.
+///
+/// A [`Plan::metered`] plan (sequential sampling) is admitted whatever its worst-case steps:
+/// its sampler stops each speed at its verdict, so it does far less as a rule (the README's
+/// worked example at 2,000 entries takes less than a tenth of its worst case), and its run is held
+/// to the budget instead ([`allowance`], [`spent`]). Its road points are checked as any plan's.
 pub fn admit<P: Plan>(plan: P, limits: &Limits) -> Result<P, ApiError> {
-    let work = plan.work();
+    let mut work = plan.work();
+    if plan.metered() {
+        work.steps = work.steps.min(limits.max_steps_per_request);
+    }
     match budget(limits).exceeded_by(&work) {
         None => Ok(plan),
         Some(exceeded) => Err(ApiError::OverBudget(Box::new(OverBudget::new(
@@ -34,6 +42,26 @@ pub fn admit<P: Plan>(plan: P, limits: &Limits) -> Result<P, ApiError> {
             plan.large_by(),
         )))),
     }
+}
+
+/// The integration steps a run of `plan` may take, and the weight the solver pool gives it:
+/// its worst case, or the budget if that is smaller (a [`Plan::metered`] plan).
+pub fn allowance<P: Plan>(plan: &P, limits: &Limits) -> f64 {
+    plan.work().steps.min(limits.max_steps_per_request)
+}
+
+/// The refusal of a metered run stopped after `taken` steps, past its budget.
+pub fn spent<P: Plan>(plan: &P, limits: &Limits, taken: u64) -> ApiError {
+    ApiError::OverBudget(Box::new(OverBudget {
+        stopped: true,
+        ..OverBudget::size(
+            "integration steps",
+            "limits.max_steps_per_request",
+            limits.max_steps_per_request,
+            taken as f64,
+            plan.large_by(),
+        )
+    }))
 }
 
 /// Refuses a size over a cost bound other than the step and road-point budget, with the
@@ -272,6 +300,9 @@ impl Plan for CrossingProbabilityPlan {
         d.push(("road.points", self.setup.road.points as f64));
         d
     }
+    fn metered(&self) -> bool {
+        self.setup.road.roughness_coefficient_m3 > 0.0 && self.sampling.sequential
+    }
 }
 
 impl SpeedLimitsPlan {
@@ -323,6 +354,9 @@ impl Plan for SpeedLimitsPlan {
         ];
         d.extend(run_dimensions(&self.classes[0].1));
         d
+    }
+    fn metered(&self) -> bool {
+        self.classes[0].1.road.roughness_coefficient_m3 > 0.0 && self.sampling.sequential
     }
 }
 

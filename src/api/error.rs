@@ -180,7 +180,8 @@ impl ApiError {
 /// size another cost limit ([`OverBudget::size`]): the one refusal a schema-valid body can get.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error(
-    "this request needs up to {needed:.0} {what}; the bound is {limit:.0} ({limit_name}). It is large by {}",
+    "this request {} {needed:.0} {what}; the bound is {limit:.0} ({limit_name}). It is large by {}",
+    if *stopped { "was stopped after" } else { "needs up to" },
     dimensions_text(dimensions)
 )]
 pub struct OverBudget {
@@ -193,6 +194,9 @@ pub struct OverBudget {
     /// The request fields that make it large, with their values (a count for a list or a
     /// grid, else the field's value), the first the most direct to change.
     pub dimensions: Vec<(&'static str, f64)>,
+    /// Whether the request ran and was stopped after `needed` (a metered run past its budget)
+    /// rather than refused before it ran.
+    pub stopped: bool,
 }
 
 fn dimensions_text(d: &[(&'static str, f64)]) -> String {
@@ -245,6 +249,7 @@ impl OverBudget {
             limit,
             needed,
             dimensions,
+            stopped: false,
         }
     }
 
@@ -274,7 +279,7 @@ pub fn model_error_field(e: &ModelError) -> Option<String> {
         ModelError::UnstableTheta { .. } => "solver.theta",
         ModelError::CoefficientTableRange { .. } => "aero.coefficients",
         ModelError::BisectOnRoughRoad { .. } => "search.method",
-        ModelError::Cancelled => return None,
+        ModelError::Cancelled | ModelError::StepAllowanceSpent { .. } => return None,
     };
     Some(field.to_string())
 }

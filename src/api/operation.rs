@@ -8,7 +8,8 @@ use serde::de::DeserializeOwned;
 
 use super::ops::Plan;
 use super::render::{self, Renderers};
-use super::{ApiError, Context, decision, ops, request, response};
+use super::{ApiError, Context, Limits, budget, decision, ops, request, response};
+use crate::model::ModelError;
 use crate::model::simulate::Cancel;
 
 /// An operation of the service and the command line.
@@ -79,10 +80,21 @@ impl OperationInfo {
     }
 }
 
-/// Parses, validates and runs `body` as operation `O`.
+/// Parses, validates and runs `body` as operation `O` ([`run_within`]).
 pub fn answer<O: Operation>(body: &[u8], ctx: &Context, cancel: &Cancel) -> Result<O::Answer, ApiError> {
     let request: O::Request = super::error::parse(body)?;
-    O::run(&O::plan(&request, ctx)?, cancel)
+    run_within::<O>(&O::plan(&request, ctx)?, &ctx.limits, cancel)
+}
+
+/// Runs `plan` held to the steps it was admitted for ([`budget::allowance`]): a run that
+/// takes more, a metered plan's past the budget, is stopped with the budget's refusal
+/// ([`budget::spent`]). The command line and the service run every plan through here.
+pub fn run_within<O: Operation>(plan: &O::Plan, limits: &Limits, cancel: &Cancel) -> Result<O::Answer, ApiError> {
+    cancel.allow_steps(budget::allowance(plan, limits));
+    O::run(plan, cancel).map_err(|e| match e {
+        ApiError::Model(ModelError::StepAllowanceSpent { .. }) => budget::spent(plan, limits, cancel.steps_taken()),
+        e => e,
+    })
 }
 
 /// Defines each operation as a unit struct implementing [`Operation`] from its plan and run

@@ -50,7 +50,8 @@ pub struct Limits {
     /// Most road seeds in one Monte Carlo or rough-road advisory.
     pub max_seeds: usize,
     /// Most runs a Monte Carlo that runs every grid speed on every road may make, and most
-    /// gust windows of a `/crossing-probability` request (grid speeds × `sampling.max_entries`).
+    /// gust windows of a `/crossing-probability` request that samples every entry
+    /// (`sampling.sequential: false`; grid speeds × `sampling.max_entries`).
     pub max_runs_per_request: usize,
     /// Most gust entry points at one speed (`sampling.max_entries`).
     pub max_entries_per_speed: usize,

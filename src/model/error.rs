@@ -51,6 +51,11 @@ pub enum ModelError {
     #[error("the run was cancelled")]
     Cancelled,
 
+    /// The runs sharing a [`crate::model::simulate::Cancel`] took more integration steps than
+    /// it allows (a request held to its budget).
+    #[error("the runs took more than the {allowed_steps} integration steps allowed")]
+    StepAllowanceSpent { allowed_steps: f64 },
+
     /// Any other argument outside its range (the name says which).
     #[error("{name} = {value} is outside {allowed}")]
     OutOfRange {

@@ -45,15 +45,19 @@ pub fn plan_crossing_probability(
     let speeds = resolve::search(&block, GridBlock::Speeds, limits)?;
     check_run_length(&setup, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
     resolve::check_trajectory_length(&setup, &sampling, speeds.min_speed_kmh, "speeds.min_speed_kmh", limits)?;
-    let windows = speeds.grid().len() * sampling.max_entries;
-    runs_per_request(
-        windows,
-        limits,
-        vec![
-            ("sampling.max_entries", sampling.max_entries as f64),
-            ("speeds.count", speeds.count as f64),
-        ],
-    )?;
+    // The windows of a sampler that runs every entry are bounded here; a sequential one is
+    // held to the step budget as it runs (`budget::admit`), and a smooth road runs one window
+    // a speed.
+    if setup.road.roughness_coefficient_m3 > 0.0 && !sampling.sequential {
+        runs_per_request(
+            speeds.grid().len() * sampling.max_entries,
+            limits,
+            vec![
+                ("sampling.max_entries", sampling.max_entries as f64),
+                ("speeds.count", speeds.count as f64),
+            ],
+        )?;
+    }
     admit(
         CrossingProbabilityPlan {
             setup,

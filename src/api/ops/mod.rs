@@ -34,6 +34,13 @@ pub trait Plan: Serialize {
 
     /// The request fields that make the work large, with their values, the most direct first.
     fn large_by(&self) -> Vec<super::budget::Dimension>;
+
+    /// Whether the plan's run does far less than its worst case as a rule: a sampler that
+    /// stops each speed at its verdict. Such a plan is not refused for its worst-case steps;
+    /// its run is held to the budget instead ([`super::budget::admit`]).
+    fn metered(&self) -> bool {
+        false
+    }
 }
 
 /// Checks a gust speed (m/s) named `field`.

@@ -184,6 +184,9 @@ impl Site {
             return Ok(t.clone());
         }
         self.set_status(TableStatus::Computing);
+        // Within the table's budget: a worst case over it (a rough deck's sequential
+        // sampling) is held to it here, as it runs.
+        self.cancel.allow_steps(ctx.limits.max_steps_per_site_table);
         let t = match table::compute(&self.file, ctx, &self.cancel) {
             Ok(t) => Arc::new(t),
             Err(e) => {
@@ -412,7 +415,9 @@ fn validate(
     let plan = table::plan(site, ctx)?;
     let work = table::work(site, &plan);
     let limits = &ctx.limits;
-    if work.steps > limits.max_steps_per_site_table {
+    // A rough deck sampled sequentially does far less than its worst case: its computation is
+    // held to the budget as it runs instead (`Site::compute`).
+    if work.steps > limits.max_steps_per_site_table && !crate::api::ops::Plan::metered(&plan) {
         return Err(FieldError::new(
             "direction_sector_deg",
             format!(
@@ -449,7 +454,8 @@ pub struct SiteInfo {
     /// `computing`, `ready`, `failed` or `cancelled`.
     pub table_status: TableStatus,
     /// The worst-case work of computing the table (integration steps), within
-    /// `limits.max_steps_per_site_table`.
+    /// `limits.max_steps_per_site_table` unless the deck is rough and sampled sequentially
+    /// (its computation is then held to that budget as it runs).
     pub table_work_steps: f64,
 }
 
@@ -519,10 +525,17 @@ mod tests {
 
     #[test]
     fn a_rough_deck_with_narrow_sectors_is_refused_at_start_up_for_its_whole_table() {
+        // Sampling every entry: the worst case is what it would run (a sequential sampler is
+        // held to the budget as it runs instead).
         let text = EMBEDDED_FILES[0]
             .1
             .replacen("road_class = \"none\"", "road_class = \"average\"", 1)
-            .replacen("direction_sector_deg = 30.0", "direction_sector_deg = 10.0", 1);
+            .replacen("direction_sector_deg = 30.0", "direction_sector_deg = 10.0", 1)
+            .replacen(
+                "[[vehicle_classes]]",
+                "[sampling]\nsequential = false\nmax_entries = 400\n\n[[vehicle_classes]]",
+                1,
+            );
         let ctx = Context::default();
         let e = Sites::from_files([("rough.toml".to_string(), text.clone())], &ctx)
             .unwrap_err()

@@ -14,7 +14,7 @@
 //! `outcome` what a run gives back (histories, the window's summary, dynamic load coefficients).
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use super::accident::{AccidentType, Criteria, OverturningRule};
 use super::aero::{Aero, WindLoads};
@@ -64,27 +64,88 @@ pub struct Model {
     mirror_symmetric: bool,
 }
 
-/// A flag that stops runs in progress, shared between the caller and the runs.
+/// A flag that stops runs in progress, shared between the caller and the runs, and the
+/// integration steps they may take between them.
 ///
-/// A run checks it every 64 steps and ends with [`ModelError::Cancelled`]: this is how a
-/// service frees a worker whose request has run out of time.
+/// A run checks both every 64 steps: it ends with [`ModelError::Cancelled`] once the flag is
+/// set (this is how a service frees a worker whose request has run out of time), and with
+/// [`ModelError::StepAllowanceSpent`] once the runs sharing it have taken more steps than
+/// [`Cancel::allow_steps`] allows (this is how a request whose worst case is far above what it
+/// does, a sequential sampler's, is held to its budget). Steps are counted 64 at a time per
+/// run in progress, so the count never exceeds the steps really taken.
 #[derive(Debug, Clone, Default)]
-pub struct Cancel(Arc<AtomicBool>);
+pub struct Cancel(Arc<CancelState>);
+
+#[derive(Debug)]
+struct CancelState {
+    cancelled: AtomicBool,
+    /// Steps counted so far, and the most allowed (`u64::MAX`: no bound).
+    steps: AtomicU64,
+    allowed_steps: AtomicU64,
+}
+
+impl Default for CancelState {
+    fn default() -> Self {
+        Self {
+            cancelled: AtomicBool::new(false),
+            steps: AtomicU64::new(0),
+            allowed_steps: AtomicU64::new(u64::MAX),
+        }
+    }
+}
 
 impl Cancel {
-    /// A flag that is not set.
+    /// A flag that is not set, with no bound on the steps.
     pub fn new() -> Self {
         Self::default()
     }
 
     /// Asks every run that shares this flag to stop.
     pub fn cancel(&self) {
-        self.0.store(true, Ordering::Relaxed);
+        self.0.cancelled.store(true, Ordering::Relaxed);
     }
 
     /// Whether the flag is set.
     pub fn is_cancelled(&self) -> bool {
-        self.0.load(Ordering::Relaxed)
+        self.0.cancelled.load(Ordering::Relaxed)
+    }
+
+    /// Allows the runs sharing this flag `steps` integration steps from now on, counted from
+    /// zero (rounded down to a whole step; a negative or NaN allowance allows none).
+    pub fn allow_steps(&self, steps: f64) {
+        // `as` saturates: past `u64::MAX` is no bound, below zero and NaN none.
+        self.0.allowed_steps.store(steps as u64, Ordering::Relaxed);
+        self.0.steps.store(0, Ordering::Relaxed);
+    }
+
+    /// The integration steps counted so far.
+    pub fn steps_taken(&self) -> u64 {
+        self.0.steps.load(Ordering::Relaxed)
+    }
+
+    /// Counts `steps` more; `Err` with the allowance once the count is over it.
+    fn take_steps(&self, steps: u64) -> Result<(), ModelError> {
+        let allowed = self.0.allowed_steps.load(Ordering::Relaxed);
+        let taken = self.0.steps.fetch_add(steps, Ordering::Relaxed).saturating_add(steps);
+        if taken > allowed {
+            return Err(ModelError::StepAllowanceSpent {
+                allowed_steps: allowed as f64,
+            });
+        }
+        Ok(())
+    }
+
+    /// Whether `other` is this very flag (a clone of it).
+    pub(super) fn same_as(&self, other: &Cancel) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+
+    /// Ends a run: `Cancelled` once the flag is set, else counts `steps` more.
+    pub(super) fn check(&self, steps: u64) -> Result<(), ModelError> {
+        if self.is_cancelled() {
+            return Err(ModelError::Cancelled);
+        }
+        self.take_steps(steps)
     }
 }
 
@@ -685,6 +746,31 @@ mod tests {
         assert!(m.outcome(100.0, 20.0).is_ok());
         cancel.cancel();
         assert_eq!(m.outcome(100.0, 20.0).unwrap_err(), ModelError::Cancelled);
+    }
+
+    #[test]
+    fn a_run_past_its_step_allowance_stops_and_its_steps_are_counted_from_below() {
+        let road = generate(&RoadSpec {
+            roughness_coefficient_m3: crate::model::road::RoadClass::Good.roughness_coefficient_m3(),
+            ..RoadSpec::default()
+        })
+        .unwrap();
+        let counted = Cancel::new();
+        let m = model(Some(Arc::new(road))).with_cancel(counted.clone());
+        // A 5 m/s gust at 30 km/h has no accident: the run is its run-in, 50 m at 30 km/h in
+        // steps of 5 ms (1,200), then the 100-step window.
+        assert!(m.outcome(30.0, 5.0).unwrap().accident_type.is_none());
+        let steps = 1_200 + 100;
+        let taken = counted.steps_taken();
+        assert!(taken <= steps && steps - taken < 64, "{taken} counted of {steps}");
+        let held = Cancel::new();
+        held.allow_steps(500.0);
+        let m = m.with_cancel(held.clone());
+        assert_eq!(
+            m.outcome(30.0, 5.0).unwrap_err(),
+            ModelError::StepAllowanceSpent { allowed_steps: 500.0 }
+        );
+        assert!(held.steps_taken() <= 500 + 64, "{}", held.steps_taken());
     }
 
     /// Every DOF and contact force at every sample of a run, as an observer keeps them.

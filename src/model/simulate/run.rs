@@ -357,8 +357,17 @@ where
         if lanes.is_empty() {
             break;
         }
-        if step_count.is_multiple_of(64) && runs.iter().any(|r| r.model.cancel.is_cancelled()) {
-            return Err(ModelError::Cancelled);
+        if step_count.is_multiple_of(64) {
+            // The batch's runs usually share one flag: each flag counts the steps its own runs
+            // took since the last check (none before the first step).
+            let per_run = if step_count == 0 { 0 } else { 64 };
+            for (i, run) in runs.iter().enumerate() {
+                let flag = &run.model.cancel;
+                if runs[..i].iter().all(|r| !r.model.cancel.same_as(flag)) {
+                    let sharing = runs[i..].iter().filter(|r| r.model.cancel.same_as(flag)).count();
+                    flag.check(per_run * sharing as u64)?;
+                }
+            }
         }
         step_count += 1;
         for (slot, run) in runs.iter_mut().enumerate() {

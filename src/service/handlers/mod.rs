@@ -28,8 +28,9 @@ use super::error::{AppError, Problem};
 use super::format::{self, FormatQuery, OutputFormat, Renderers};
 use super::pool::PoolError;
 use crate::api::ApiError;
+use crate::api::budget;
 use crate::api::error::parse;
-use crate::api::operation::Operation;
+use crate::api::operation::{self, Operation};
 use crate::api::ops::Plan;
 use crate::model::simulate::Cancel;
 
@@ -182,7 +183,7 @@ where
     F: FnOnce(&P, &Cancel) -> Result<T, ApiError> + Send + 'static,
 {
     let key = format!("{operation}:{}", plan.canonical_key());
-    let cost = plan.work().steps;
+    let cost = budget::allowance(&plan, &state.ctx.limits);
     let lookup = state.cache.get_or_compute(
         key,
         solve(state, operation, deadline, cost, move |cancel| run(&plan, cancel)),
@@ -277,13 +278,16 @@ where
     }
     let request: O::Request = parse(&body)?;
     let plan = O::plan(&request, &state.ctx)?;
+    let limits = state.ctx.limits;
     if O::CACHED {
-        let (json, lookup) = cached(state, O::LABEL, deadline, plan, O::run).await?;
+        let run = move |plan: &O::Plan, cancel: &Cancel| operation::run_within::<O>(plan, &limits, cancel);
+        let (json, lookup) = cached(state, O::LABEL, deadline, plan, run).await?;
         state.cache.remember_request(O::LABEL, body, json.clone()).await;
         answer(state, deadline, json, Some(lookup), format, renderers).await
     } else {
-        let cost = plan.work().steps;
-        let json = solve(state, O::LABEL, deadline, cost, move |cancel| O::run(&plan, cancel)).await?;
+        let cost = budget::allowance(&plan, &limits);
+        let run = move |cancel: &Cancel| operation::run_within::<O>(&plan, &limits, cancel);
+        let json = solve(state, O::LABEL, deadline, cost, run).await?;
         answer(state, deadline, json, None, format, renderers).await
     }
 }
