@@ -1,10 +1,11 @@
 //! The rough-road speed targets, measured with criterion.
 //!
 //! (k) the README's worked example, a restriction table of 9 gust bands, both directions, the
-//!     paper's truck on a `good` road, from a cold cache through the service (a fresh state and
-//!     router every iteration), and the solver's work alone;
+//!     paper's truck on a `good` road at the default 2,000 entries per speed, from a cold cache
+//!     through the service (a fresh state and router every iteration), and the solver's work
+//!     alone;
 //! (l) P(v) on the `good` road at 20 m/s over 40 grid speeds (2.5–100 km/h) with at most 400
-//!     entry points per speed (the default sampling, sequential);
+//!     entry points per speed (sequential; the default was 400 before it became 2,000);
 //! (m) branching against straight runs: 50 gust windows 2 s apart at 60 km/h on one `good` road
 //!     (all its 2 km hold), from one wind-free trajectory, and the same 50 as straight runs from rest;
 //!     also (l) at 2,000 entries and the 50 windows as one batch;
@@ -73,7 +74,7 @@ fn bench(c: &mut Criterion) {
     });
 
     let curve = decision::plan_crossing_probability(
-        &parse(br#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 2.5, "step_kmh": 2.5, "count": 40}}"#)
+        &parse(br#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 2.5, "step_kmh": 2.5, "count": 40}, "sampling": {"max_entries": 400}}"#)
             .unwrap(),
         &ctx,
     )
@@ -83,16 +84,11 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(decision::run_crossing_probability(&curve, &Cancel::new()).unwrap()))
     });
 
-    // (l) again with 2,000 entries per speed: the default limits may refuse its worst case,
-    // so it is planned under a budget large enough to admit it.
-    let generous = Context::with_limits(gustlimit::api::Limits {
-        max_steps_per_request: 1e9,
-        ..gustlimit::api::Limits::default()
-    });
+    // (l) again with 2,000 entries per speed, the default.
     let curve_2000 = decision::plan_crossing_probability(
         &parse(br#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 2.5, "step_kmh": 2.5, "count": 40}, "sampling": {"max_entries": 2000}}"#)
             .unwrap(),
-        &generous,
+        &ctx,
     )
     .unwrap();
     group.bench_function("l_crossing_probability_good_road_20ms_40_speeds_2000_entries", |b| {

@@ -149,7 +149,10 @@ async fn the_worked_example_table_is_the_advisory_on_both_roads() {
     let start = README.find(marker).unwrap();
     let (route, body) = curl_request(&README[start..]).unwrap();
     assert_eq!(route, "/speed-limits");
+    // The default sampling: 2,000 entries per speed.
+    assert!(!body.contains("max_entries"), "{body}");
     let good = post(&route, &body).await;
+    assert_eq!(good["sampling"]["max_entries"], 2000);
     let smooth_body = body.replace(r#""road": {"class": "good"}"#, r#""road": {"class": "none"}"#);
     assert_ne!(smooth_body, body);
     let smooth = post(&route, &smooth_body).await;
@@ -181,6 +184,12 @@ async fn the_worked_example_table_is_the_advisory_on_both_roads() {
             _ => l["limit_kmh"].as_f64().unwrap_or(f64::INFINITY),
         };
         assert!(rank(l) <= rank(&s["limits"][0]), "{row:?}");
+        // From 10 to 20 m/s no good-road limit is more than two 10 km/h signs below the
+        // smooth road's.
+        let top = g["gust_up_to"].as_f64().unwrap();
+        if (10.0..=20.0).contains(&top) {
+            assert!(rank(l) >= rank(&s["limits"][0]) - 20.0, "{row:?}");
+        }
     }
 }
 

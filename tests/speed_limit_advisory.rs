@@ -263,7 +263,7 @@ fn on_a_rough_road_the_limit_rests_on_the_accident_probability_per_crossing() {
         "margin": {"speed_margin_kmh": 5},
     }));
     assert_eq!(r.margin.acceptable_probability, 0.01);
-    assert_eq!(r.sampling.unwrap().max_entries, 400);
+    assert_eq!(r.sampling.unwrap().max_entries, 2000);
     // The same road seeds and sampling through /crossing-probability on the advisory's grid
     // (from one sign step): the rule read off that curve is the advisory's safe speed.
     let body = json!({"gust_speed_ms": 20, "road": {"class": "good", "seed": 3},

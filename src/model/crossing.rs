@@ -100,13 +100,13 @@ pub struct Sampling {
 }
 
 impl Default for Sampling {
-    /// 2 s apart, at most 100 entries a road and 400 a speed (enough to show `P ≤ 1 %` with no
-    /// accident), `p₀ = 1 %`, sequential.
+    /// 2 s apart, at most 100 entries a road and 2,000 a speed (enough to tell a few per mille
+    /// from 1 %: 11 accidents in 2,000 still show `P ≤ 1 %`), `p₀ = 1 %`, sequential.
     fn default() -> Self {
         Self {
             entry_spacing_s: 2.0,
             entries_per_road: 100,
-            max_entries: 400,
+            max_entries: 2000,
             acceptable_probability: 0.01,
             sequential: true,
         }
@@ -786,7 +786,10 @@ mod tests {
 
     #[test]
     fn the_worst_case_counts_run_ins_trajectory_and_windows() {
-        let s = Sampling::default();
+        let s = Sampling {
+            max_entries: 400,
+            ..Sampling::default()
+        };
         // 36 km/h = 10 m/s, Δt = 5 ms: 0.05 m a step; spacing 400 steps = 20 m; run-in
         // 50 m = 1000 steps; 1990 m of road holds (39800 − 100)/400 + 1 = 100 entries.
         let steps = worst_case_steps(&s, 36.0, 2, 50.0, 1990.0, 100, 0.005);
