@@ -44,8 +44,8 @@ pub fn admit<P: Plan>(plan: P, limits: &Limits) -> Result<P, ApiError> {
     }
 }
 
-/// The integration steps a run of `plan` may take, and the weight the solver pool gives it:
-/// its worst case, or the budget if that is smaller (a [`Plan::metered`] plan).
+/// The weight the solver pool gives a run of `plan`, in integration steps: its worst case, or
+/// the budget a [`Plan::metered`] plan is held to if that is smaller.
 pub fn allowance<P: Plan>(plan: &P, limits: &Limits) -> f64 {
     plan.work().steps.min(limits.max_steps_per_request)
 }

@@ -86,11 +86,14 @@ pub fn answer<O: Operation>(body: &[u8], ctx: &Context, cancel: &Cancel) -> Resu
     run_within::<O>(&O::plan(&request, ctx)?, &ctx.limits, cancel)
 }
 
-/// Runs `plan` held to the steps it was admitted for ([`budget::allowance`]): a run that
-/// takes more, a metered plan's past the budget, is stopped with the budget's refusal
-/// ([`budget::spent`]). The command line and the service run every plan through here.
+/// Runs `plan`, a [`Plan::metered`] one held to `limits.max_steps_per_request` as it runs: past
+/// it, the run stops with the budget's refusal ([`budget::spent`]). Any other plan was admitted
+/// for its worst case and runs unmetered. The command line and the service run every plan
+/// through here.
 pub fn run_within<O: Operation>(plan: &O::Plan, limits: &Limits, cancel: &Cancel) -> Result<O::Answer, ApiError> {
-    cancel.allow_steps(budget::allowance(plan, limits));
+    if plan.metered() {
+        cancel.allow_steps(limits.max_steps_per_request);
+    }
     O::run(plan, cancel).map_err(|e| match e {
         ApiError::Model(ModelError::StepAllowanceSpent { .. }) => budget::spent(plan, limits, cancel.steps_taken()),
         e => e,

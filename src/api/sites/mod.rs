@@ -184,9 +184,11 @@ impl Site {
             return Ok(t.clone());
         }
         self.set_status(TableStatus::Computing);
-        // Within the table's budget: a worst case over it (a rough deck's sequential
-        // sampling) is held to it here, as it runs.
-        self.cancel.allow_steps(ctx.limits.max_steps_per_site_table);
+        // A rough deck sampled sequentially, whose worst case may be over the table's budget,
+        // is held to it as it runs; any other table was checked for its worst case at start-up.
+        if table::plan(&self.file, ctx).is_ok_and(|p| crate::api::ops::Plan::metered(&p)) {
+            self.cancel.allow_steps(ctx.limits.max_steps_per_site_table);
+        }
         let t = match table::compute(&self.file, ctx, &self.cancel) {
             Ok(t) => Arc::new(t),
             Err(e) => {
