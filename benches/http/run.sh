@@ -14,7 +14,9 @@ cargo build --release --quiet
 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEVEL=warn target/release/gustlimit serve &
 pid=$!
 trap 'kill -TERM $pid 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
-for _ in $(seq 50); do curl -fs "http://127.0.0.1:$PORT/healthz" >/dev/null && break; sleep 0.1; done
+# Ready, not only alive: the sites' tables are computed in the background at start-up, and a
+# load run that starts before they are ready measures the service beside them.
+for _ in $(seq 600); do curl -fs "http://127.0.0.1:$PORT/readyz" >/dev/null && break; sleep 0.1; done
 url="http://127.0.0.1:$PORT/accident-speed"
 body='{"gust_speed_ms": 20}'
 curl -fs -H 'content-type: application/json' -d "$body" "$url" >/dev/null # warm the cache entry
