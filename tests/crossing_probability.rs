@@ -147,6 +147,61 @@ fn a_fixed_seed_gives_the_same_estimate_and_the_sample_stops_once_clear() {
     assert_eq!((full[0].entries, full[0].roads), (60, 3));
 }
 
+/// The road-by-road sampler, written plainly: each road's trajectory run alone, each window
+/// branched from it alone, the sequential stop checked after each road.
+fn road_by_road(speed_kmh: f64, case: &GustCase, sampling: &Sampling) -> (usize, usize, usize) {
+    let (mut accidents, mut entries, mut roads) = (0, 0, 0);
+    while entries < sampling.max_entries {
+        let m = model(RoadClass::Good, 1 + roads as u64);
+        let n_e = m.gust_entry_sample(speed_kmh);
+        let spacing = sampling.spacing_samples(m.solver().dt_s, m.window_samples());
+        let fit = (m.last_entry_sample(speed_kmh) - n_e) / spacing + 1;
+        let count = fit.min(sampling.entries_per_road).min(sampling.max_entries - entries);
+        let samples: Vec<usize> = (0..count).map(|j| n_e + j * spacing).collect();
+        for s in m.wind_free_snapshots(speed_kmh, &samples).unwrap() {
+            let outcome = m.branch(&s, speed_kmh, case.gust_ms, &case.gust).unwrap();
+            accidents += usize::from(outcome.accident_type.is_some());
+        }
+        entries += count;
+        roads += 1;
+        let (lo, hi) = wilson_interval(accidents, entries, Z_95);
+        if sampling.sequential && (hi <= sampling.acceptable_probability || lo > sampling.acceptable_probability) {
+            break;
+        }
+    }
+    (entries, accidents, roads)
+}
+
+#[test]
+fn the_sampler_in_rounds_is_the_road_by_road_sampler() {
+    let road = |r: u64| Ok(model(RoadClass::Good, 1 + r));
+    let case = GustCase {
+        gust_ms: 20.0,
+        gust: crosswind(90.0),
+    };
+    let mut most_roads = 0;
+    for (speed, p0, sequential) in [
+        (55.0, 0.05, true),
+        (60.0, 0.03, true),
+        (65.0, 0.1, true),
+        (60.0, 0.03, false),
+    ] {
+        let sampling = Sampling {
+            entries_per_road: 6,
+            max_entries: 90,
+            acceptable_probability: p0,
+            sequential,
+            ..Sampling::default()
+        };
+        let e = &estimate_at_speed(&road, speed, &[case], &sampling).unwrap()[0];
+        let plain = road_by_road(speed, &case, &sampling);
+        assert_eq!((e.entries, e.accidents, e.roads), plain, "{speed} km/h, p0 {p0}: {e:?}");
+        most_roads = most_roads.max(e.roads);
+    }
+    // Some case ran on past a group's roads, so the trajectories run ahead were used.
+    assert!(most_roads > 8, "{most_roads}");
+}
+
 /// Pearson's correlation of successive values.
 fn lag_one_correlation(x: &[f64]) -> f64 {
     let n = x.len() as f64;

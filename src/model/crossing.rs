@@ -52,12 +52,15 @@
 //! and the rule is the accident-speed search: `u` is the last safe speed and the accident speed
 //! binds.
 
+use std::collections::VecDeque;
+
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use super::error::ModelError;
-use super::simulate::{Gust, Model, RoadModels, Trajectory, Window, run_trajectories, run_windows};
+use super::integrator::GROUP;
+use super::simulate::{Gust, Model, RoadModels, Snapshot, Trajectory, Window, run_trajectories, run_windows};
 
 /// The normal quantile of a two-sided 95 % interval.
 pub const Z_95: f64 = 1.959_963_984_540_054;
@@ -383,12 +386,14 @@ fn distinct_cases(cases: &[GustCase], mirror_symmetric: bool) -> (Vec<GustCase>,
 
 /// [`estimate_at_speed`] for cases known to differ; `first` is road 0's model.
 ///
-/// The roads are run in rounds: a round's wind-free trajectories advance together as one
-/// batch, and then every window of the round (each road's entries × the gusts still sampled)
-/// as batches of their own ([`run_windows`]). The outcomes are counted road by road in order,
-/// with the sequential stop checked after each road, so the answer is the road-by-road
-/// sampler's. A round holds only roads the road-by-road sampler would certainly run
-/// ([`roads_before_a_verdict`]): no window is run ahead and thrown away.
+/// The roads are run in rounds: every window of a round (each road's entries × the gusts
+/// still sampled) runs as batches ([`run_windows`]) from its road's wind-free trajectory. The
+/// outcomes are counted road by road in order, with the sequential stop checked after each
+/// road, so the answer is the road-by-road sampler's. A round holds only roads the
+/// road-by-road sampler would certainly run ([`roads_before_a_verdict`]): no window is run
+/// ahead and thrown away. Trajectories run as batches too, of at least a group of lanes
+/// ([`GROUP`]) when that many roads may still be needed: at most three roads' trajectories are
+/// run ahead and thrown away, for the cost of about one run alone.
 fn estimate_distinct<F: RoadModels>(
     road: &F,
     first: Model,
@@ -431,6 +436,12 @@ fn estimate_distinct<F: RoadModels>(
     // keeps (docs/reliability.md, section 8).
     let most_roads = roads_a_round(first.road_bytes());
     let mut first = Some(first);
+    // Roads whose trajectories have run, in order from `next_road`, with their entries'
+    // snapshots. Trajectories run ahead of the roads a round certainly needs, up to a group of
+    // lanes: a group advances four for about the cost of two runs alone, and a sampler that
+    // goes on (near `p₀` it goes on for tens of roads, one certain road a round) finds the
+    // next roads' trajectories here. Only windows of the roads a round needs are run.
+    let mut ahead: VecDeque<(Model, Vec<Snapshot>)> = VecDeque::new();
     let mut next_road = 0u64;
     let mut done = 0usize;
     while !active.is_empty() && done < sampling.max_entries {
@@ -441,40 +452,48 @@ fn estimate_distinct<F: RoadModels>(
         } else {
             left.div_ceil(per_road)
         };
-        let roads: Vec<u64> = (next_road..next_road + round.min(most_roads) as u64).collect();
-        let models: Vec<Model> = roads
-            .par_iter()
-            .map(|&r| match (r, &first) {
-                (0, Some(m)) => Ok(m.clone()),
-                _ => road(r),
-            })
-            .collect::<Result<_, _>>()?;
-        first = None;
-        // Each road's entries: as many as fit, up to the entries still wanted.
-        let mut counts = Vec::with_capacity(roads.len());
-        let mut running = done;
-        for _ in &roads {
-            let count = per_road.min(sampling.max_entries - running);
-            counts.push(count);
-            running += count;
+        let round = round.min(most_roads);
+        if ahead.len() < round {
+            // The roads still possible: as many as the entries left fill.
+            let possible = left.div_ceil(per_road);
+            let wanted = round.max(GROUP.min(possible)).min(most_roads);
+            let from = next_road + ahead.len() as u64;
+            let roads: Vec<u64> = (from..next_road + wanted as u64).collect();
+            let models: Vec<Model> = roads
+                .par_iter()
+                .map(|&r| match (r, &first) {
+                    (0, Some(m)) => Ok(m.clone()),
+                    _ => road(r),
+                })
+                .collect::<Result<_, _>>()?;
+            first = None;
+            // Each road's entries: as many as fit, up to the entries still wanted after the
+            // roads before it (each of which takes its `per_road`).
+            let samples: Vec<Vec<usize>> = roads
+                .iter()
+                .map(|&r| {
+                    let before = done + (r - next_road) as usize * per_road;
+                    let count = per_road.min(sampling.max_entries - before);
+                    (0..count).map(|j| n_e + j * spacing).collect()
+                })
+                .collect();
+            let trajectories: Vec<Trajectory<'_>> = models
+                .iter()
+                .zip(&samples)
+                .map(|(model, samples)| Trajectory {
+                    model,
+                    speed_kmh,
+                    samples,
+                })
+                .collect();
+            let snapshots = run_trajectories(&trajectories)?;
+            ahead.extend(models.into_iter().zip(snapshots));
         }
-        let samples: Vec<Vec<usize>> = counts
+        let taken: Vec<(Model, Vec<Snapshot>)> = ahead.drain(..round).collect();
+        let roads: Vec<u64> = (next_road..next_road + round as u64).collect();
+        let counts: Vec<usize> = taken.iter().map(|(_, s)| s.len()).collect();
+        let windows: Vec<Window<'_>> = taken
             .iter()
-            .map(|&k| (0..k).map(|j| n_e + j * spacing).collect())
-            .collect();
-        let trajectories: Vec<Trajectory<'_>> = models
-            .iter()
-            .zip(&samples)
-            .map(|(model, samples)| Trajectory {
-                model,
-                speed_kmh,
-                samples,
-            })
-            .collect();
-        let snapshots = run_trajectories(&trajectories)?;
-        let windows: Vec<Window<'_>> = models
-            .iter()
-            .zip(&snapshots)
             .flat_map(|(model, road_snapshots)| {
                 active.iter().flat_map(move |&c| {
                     road_snapshots.iter().map(move |from| Window {
