@@ -14,13 +14,15 @@ EXAMPLES=${EXAMPLES:-150}
 HOGS=${HOGS:-0}
 source .ci/venv.sh
 ci_tool schemathesis 'schemathesis>=4,<5'
-# Every solver request's worst-case work is bounded at validation (limits.max_steps_per_request);
-# here the budget is half a million steps, about 0.2 s of one idle core: the solver's threads run
-# at nice 10, so beside a busy loop at nice 0 they get about a tenth of a core, and an admitted
-# request still finishes within about 2 s, inside the script's 5 s time limit. Larger requests
-# are refused with the documented 422 over-budget problem, which is part of what is fuzzed.
+# Every solver request's work is bounded by limits.max_steps_per_request: its worst case at
+# validation, or (sequential rough-road sampling) its steps as it runs. Here the budget is a
+# quarter of a million steps, at most about 0.3 s of one idle core: the solver's threads run at
+# nice 10, so beside a busy loop at nice 0 they get about a tenth of a core, and an admitted
+# request still finishes within about 3 s, inside the script's 5 s time limit (at half a million
+# steps a characteristic-wind request of 0.56 CPU-s did not). Larger requests are refused, or
+# stopped, with the documented 422 over-budget problem, which is part of what is fuzzed.
 GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEVEL=error \
-  GUSTLIMIT_SERVER__REQUEST_TIMEOUT_S=5 GUSTLIMIT_LIMITS__MAX_STEPS_PER_REQUEST=500000.0 \
+  GUSTLIMIT_SERVER__REQUEST_TIMEOUT_S=5 GUSTLIMIT_LIMITS__MAX_STEPS_PER_REQUEST=250000.0 \
   target/release/gustlimit serve &
 pid=$!
 hogs=()
