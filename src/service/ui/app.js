@@ -124,11 +124,15 @@ async function assess(event) {
     const e = mine.binding_example;
     const seeded = !e || (mine.binding_crossings && mine.binding_crossings.deterministic) ? road
       : { ...road, seed: e.road_seed, start_m: e.road_start_m, run_in_m: e.road_run_in_m };
+    // The curve's speeds start at 10 km/h, the advisory's lowest sign: below it a run on the
+    // binding road, whose run-in reaches that accident's entry point (up to the road's whole
+    // usable length), can take more steps than one run may (limits.max_steps_per_run).
     const curveRequest = {
       gust_speeds_ms: CURVE_GUSTS_MS,
       vehicle: { preset },
       road: seeded,
       gust: { direction_deg: direction },
+      search: { min_speed_kmh: 10 },
     };
     const speed = mine.binding_speed_kmh ?? mine.limit_kmh ?? 100;
     const historyRequest = {
