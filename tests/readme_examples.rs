@@ -9,6 +9,7 @@ use gustlimit::service::AppState;
 use serde_json::Value;
 
 const README: &str = include_str!("../README.md");
+const ROUGH_ROADS: &str = include_str!("../docs/rough-roads.md");
 
 /// The fenced blocks of a Markdown text: (info string, body), in order.
 fn blocks(text: &str) -> Vec<(String, String)> {
@@ -190,6 +191,37 @@ async fn the_worked_example_table_is_the_advisory_on_both_roads() {
         if (10.0..=20.0).contains(&top) {
             assert!(rank(l) >= rank(&s["limits"][0]) - 20.0, "{row:?}");
         }
+    }
+    // docs/rough-roads.md repeats the good road's bands with their estimates and reruns.
+    let rows = table_after(ROUGH_ROADS, "| band | smooth / good limit |");
+    assert_eq!(rows.len(), table.len());
+    for (row, g) in rows.iter().zip(table) {
+        let l = &g["limits"][0];
+        let c = &l["binding_crossings"];
+        let e = &l["binding_example"];
+        assert_eq!(row[2], format!("{} km/h", number(&l["binding_speed_kmh"])), "{row:?}");
+        // `k of N (lo–hi %; roads)`: counts exact, the interval as rounded for the page.
+        let shown: Vec<&str> = row[3]
+            .split(|ch: char| !(ch.is_ascii_digit() || ch == '.' || ch == ','))
+            .filter(|t| !t.is_empty())
+            .collect();
+        let count = |t: &str| t.replace(',', "").parse::<f64>().unwrap();
+        assert_eq!(shown.len(), 5, "{row:?}");
+        assert_eq!(count(shown[0]), c["accidents"].as_f64().unwrap(), "{row:?}");
+        assert_eq!(count(shown[1]), c["entries"].as_f64().unwrap(), "{row:?}");
+        assert_eq!(count(shown[4]), c["roads"].as_f64().unwrap(), "{row:?}");
+        for (t, bound) in [(shown[2], &c["interval"][0]), (shown[3], &c["interval"][1])] {
+            let decimals = t.split('.').nth(1).map_or(0, str::len) as i32;
+            let percent = bound.as_f64().unwrap() * 100.0;
+            assert!(
+                (count(t) - percent).abs() <= 0.5 * 10f64.powi(-decimals) + 1e-9,
+                "{row:?}: {percent}"
+            );
+        }
+        // `seed, entry m`: the entry's distance beyond the paper's entry point, to the nearest metre.
+        let rerun: Vec<f64> = row[4].trim_end_matches(" m").split(", ").map(count).collect();
+        assert_eq!(rerun[0], e["road_seed"].as_f64().unwrap(), "{row:?}");
+        assert_eq!(rerun[1], e["entry_distance_m"].as_f64().unwrap().round(), "{row:?}");
     }
 }
 
