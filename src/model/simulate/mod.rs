@@ -135,11 +135,6 @@ impl Cancel {
         Ok(())
     }
 
-    /// Whether `other` is this very flag (a clone of it).
-    pub(super) fn same_as(&self, other: &Cancel) -> bool {
-        Arc::ptr_eq(&self.0, &other.0)
-    }
-
     /// Ends a run: `Cancelled` once the flag is set, else counts `steps` more.
     pub(super) fn check(&self, steps: u64) -> Result<(), ModelError> {
         if self.is_cancelled() {

@@ -358,15 +358,10 @@ where
             break;
         }
         if step_count.is_multiple_of(64) {
-            // The batch's runs usually share one flag: each flag counts the steps its own runs
-            // took since the last check (none before the first step).
+            // Each run counts the steps it took since the last check (none before the first).
             let per_run = if step_count == 0 { 0 } else { 64 };
-            for (i, run) in runs.iter().enumerate() {
-                let flag = &run.model.cancel;
-                if runs[..i].iter().all(|r| !r.model.cancel.same_as(flag)) {
-                    let sharing = runs[i..].iter().filter(|r| r.model.cancel.same_as(flag)).count();
-                    flag.check(per_run * sharing as u64)?;
-                }
+            for run in &runs {
+                run.model.cancel.check(per_run)?;
             }
         }
         step_count += 1;
