@@ -358,15 +358,22 @@ impl WilsonTheta {
             fhat[i] = f;
         }
         // y₀ = P F̂, row by row, each row's sums held in registers across the group's lanes
-        // (column by column, each partial sum would pass through memory n times).
-        for (y, row) in y0.iter_mut().zip(self.p.chunks_exact(n)) {
-            let mut sum = [0.0; W];
-            for (pik, f) in row.iter().zip(fhat.iter()) {
-                for q in 0..W {
-                    sum[q] += pik * f[q];
-                }
-            }
-            *y = sum;
+        // (column by column, each partial sum would pass through memory n times), and
+        // [`ROW_BLOCK`] rows at a time: one row's sum is a chain of n dependent additions,
+        // so rows summed side by side keep the adder busy. Each row still adds its terms in
+        // column order, so the sums are the same to the last bit.
+        let blocks = n / ROW_BLOCK;
+        for (ys, rows) in y0[..blocks * ROW_BLOCK]
+            .chunks_exact_mut(ROW_BLOCK)
+            .zip(self.p.chunks_exact(n * ROW_BLOCK))
+        {
+            rows_times::<W, ROW_BLOCK>(rows, fhat, ys);
+        }
+        for (y, row) in y0[blocks * ROW_BLOCK..]
+            .chunks_exact_mut(1)
+            .zip(self.p[blocks * ROW_BLOCK * n..].chunks_exact(n))
+        {
+            rows_times::<W, 1>(row, fhat, y);
         }
         // The accepted states start as the present ones: a lane beyond `in_use` keeps its
         // own (zero) state, and the whole group is copied back at the end as whole lanes.
@@ -531,6 +538,28 @@ impl WilsonTheta {
         }
         Ok(dz)
     }
+}
+
+/// The rows of `P` that [`WilsonTheta::step`] sums side by side: five independent chains of
+/// additions hide an addition's latency, and five divide the truck's 15 DOFs.
+const ROW_BLOCK: usize = 5;
+
+/// `out[r] = Σ_k rows[r·n + k] · x[k]` for the `R` rows of `rows` (row-major, `n = x.len()`
+/// columns) and every lane, each sum taken in column order.
+#[inline(always)]
+fn rows_times<const W: usize, const R: usize>(rows: &[f64], x: &[Lane<W>], out: &mut [Lane<W>]) {
+    let n = x.len();
+    let (rows, out) = (&rows[..R * n], &mut out[..R]);
+    let mut sums = [[0.0; W]; R];
+    for (k, xk) in x.iter().enumerate() {
+        for r in 0..R {
+            let p = rows[r * n + k];
+            for q in 0..W {
+                sums[r][q] += p * xk[q];
+            }
+        }
+    }
+    out.copy_from_slice(&sums);
 }
 
 /// Lanes in a group of a batch of many runs: the width of the loops its step is made of. Four
@@ -782,8 +811,17 @@ impl<const W: usize> Lanes<W> {
     /// Sets DOF `i`'s loads at both ends of the coming step for the lane in `slot`.
     #[inline]
     pub fn set_loads(&mut self, slot: usize, i: usize, load_t: f64, load_t1: f64) {
-        self.load_t.set(slot, i, load_t);
-        self.load_t1.set(slot, i, load_t1);
+        let (at_t, at_t1, q) = self.loads_mut(slot);
+        at_t[i][q] = load_t;
+        at_t1[i][q] = load_t1;
+    }
+
+    /// The loads at both ends of the coming step of the group holding the lane in `slot`, one
+    /// [`Lane`] per DOF, and the lane's place in them: the lane's loads are element `q` of each.
+    #[inline]
+    pub fn loads_mut(&mut self, slot: usize) -> (&mut [Lane<W>], &mut [Lane<W>], usize) {
+        let (group, q) = (slot / W, slot % W);
+        (self.load_t.group_mut(group), self.load_t1.group_mut(group), q)
     }
 
     /// Whether the lane in `slot` may accept a first solve that leaves the variable damping's
