@@ -391,7 +391,9 @@ fn interpolate(values: &[f64], position: f64) -> f64 {
     // rem_euclid can round up to n itself for a tiny negative position.
     let j = (p as usize).min(n - 1);
     let f = p - j as f64;
-    values[j] + f * (values[(j + 1) % n] - values[j])
+    // The next point, wrapping at the period's end (a compare, not an integer division).
+    let next = if j + 1 == n { 0 } else { j + 1 };
+    values[j] + f * (values[next] - values[j])
 }
 
 #[cfg(test)]

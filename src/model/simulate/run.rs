@@ -110,9 +110,18 @@ impl LaneRun<'_> {
     fn road_inputs(&self, sample: usize, dt: f64, zc: &mut [f64], rate: &mut [f64]) {
         if let Some(road) = &self.model.road {
             let x_cg = -self.model.run_in_m + self.uv * sample as f64 * dt;
+            // Both wheel tracks see the one profile, so a contact beside the one before it
+            // (the other end of its axle) reads the same height and slope.
+            let mut last: Option<(f64, f64, f64)> = None;
             for (i, c) in self.model.system.contacts.iter().enumerate() {
-                zc[i] = road.height_m(x_cg + c.x_m) - self.start_heights[i];
-                rate[i] = road.slope(x_cg + c.x_m) * self.uv;
+                let x = x_cg + c.x_m;
+                let (height, slope) = match last {
+                    Some((x_last, h, s)) if x_last == x => (h, s),
+                    _ => (road.height_m(x), road.slope(x)),
+                };
+                last = Some((x, height, slope));
+                zc[i] = height - self.start_heights[i];
+                rate[i] = slope * self.uv;
             }
         }
     }
@@ -377,21 +386,19 @@ where
             // the state at n_e the one reached before the gust, so a step n → n+1 has it at
             // both ends when n ≥ n_e; a rising gust follows its shape sample by sample.
             let (f_t, f_t1) = gust_share(run.gust.shape, run.entry, dt, step);
+            let (load_t, load_t1, q) = lanes.loads_mut(slot);
             if f_t.fract() == 0.0 && f_t1.fract() == 0.0 {
                 for r in 0..n {
-                    lanes.set_loads(
-                        slot,
-                        r,
-                        run.road_t[r] + f_t * run.wind[r],
-                        run.road_t1[r] + f_t1 * run.wind[r],
-                    );
+                    load_t[r][q] = run.road_t[r] + f_t * run.wind[r];
+                    load_t1[r][q] = run.road_t1[r] + f_t1 * run.wind[r];
                 }
             } else {
                 let (w_t, w_t1) = run
                     .model
                     .rising_loads(run.uv, run.gust_ms, run.gust.direction_rad, (f_t, f_t1))?;
                 for r in 0..n {
-                    lanes.set_loads(slot, r, run.road_t[r] + w_t[r], run.road_t1[r] + w_t1[r]);
+                    load_t[r][q] = run.road_t[r] + w_t[r];
+                    load_t1[r][q] = run.road_t1[r] + w_t1[r];
                 }
             }
             // Without wind at either end of the step nothing moves sideways: the first solve
