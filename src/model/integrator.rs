@@ -362,19 +362,7 @@ impl WilsonTheta {
         // [`ROW_BLOCK`] rows at a time: one row's sum is a chain of n dependent additions,
         // so rows summed side by side keep the adder busy. Each row still adds its terms in
         // column order, so the sums are the same to the last bit.
-        let blocks = n / ROW_BLOCK;
-        for (ys, rows) in y0[..blocks * ROW_BLOCK]
-            .chunks_exact_mut(ROW_BLOCK)
-            .zip(self.p.chunks_exact(n * ROW_BLOCK))
-        {
-            rows_times::<W, ROW_BLOCK>(rows, fhat, ys);
-        }
-        for (y, row) in y0[blocks * ROW_BLOCK..]
-            .chunks_exact_mut(1)
-            .zip(self.p[blocks * ROW_BLOCK * n..].chunks_exact(n))
-        {
-            rows_times::<W, 1>(row, fhat, y);
-        }
+        matrix_times(&self.p, fhat, y0);
         // The accepted states start as the present ones: a lane beyond `in_use` keeps its
         // own (zero) state, and the whole group is copied back at the end as whole lanes.
         su.copy_from_slice(u);
@@ -543,6 +531,26 @@ impl WilsonTheta {
 /// The rows of `P` that [`WilsonTheta::step`] sums side by side: five independent chains of
 /// additions hide an addition's latency, and five divide the truck's 15 DOFs.
 const ROW_BLOCK: usize = 5;
+
+/// `out = A x` for the square row-major matrix `a` (`n = x.len()`) and every lane, in blocks
+/// of [`ROW_BLOCK`] rows and the rest one by one, each sum taken in column order.
+#[inline(always)]
+fn matrix_times<const W: usize>(a: &[f64], x: &[Lane<W>], out: &mut [Lane<W>]) {
+    let n = x.len();
+    let blocks = n / ROW_BLOCK;
+    for (ys, rows) in out[..blocks * ROW_BLOCK]
+        .chunks_exact_mut(ROW_BLOCK)
+        .zip(a.chunks_exact(n * ROW_BLOCK))
+    {
+        rows_times::<W, ROW_BLOCK>(rows, x, ys);
+    }
+    for (y, row) in out[blocks * ROW_BLOCK..n]
+        .chunks_exact_mut(1)
+        .zip(a[blocks * ROW_BLOCK * n..].chunks_exact(n))
+    {
+        rows_times::<W, 1>(row, x, y);
+    }
+}
 
 /// `out[r] = Σ_k rows[r·n + k] · x[k]` for the `R` rows of `rows` (row-major, `n = x.len()`
 /// columns) and every lane, each sum taken in column order.
@@ -1075,6 +1083,31 @@ mod tests {
         // Once the damped DOF moves, changing its coefficient moves its force: no early stop.
         let (_, n_moving) = run([10.0, 5.0], true);
         assert!(n_moving > 20);
+    }
+
+    #[test]
+    fn the_blocked_product_is_the_plain_product_to_the_bit() {
+        // Every size from one row to three blocks and two more, so that both the blocks and
+        // the rows left over are met; values of mixed signs and magnitudes, where a sum taken
+        // in another order would round differently.
+        let value = |i: usize| (i as f64 * 0.7368).sin() * 10f64.powi((i % 7) as i32 - 3);
+        for n in 1..=17 {
+            let a: Vec<f64> = (0..n * n).map(value).collect();
+            let x: Vec<Lane<4>> = (0..n)
+                .map(|k| [value(3 * k + 1), value(5 * k + 2), -value(7 * k), value(k + 11)])
+                .collect();
+            let mut out = vec![[f64::NAN; 4]; n];
+            matrix_times(&a, &x, &mut out);
+            for i in 0..n {
+                for q in 0..4 {
+                    let mut plain = 0.0;
+                    for k in 0..n {
+                        plain += a[i * n + k] * x[k][q];
+                    }
+                    assert_eq!(out[i][q].to_bits(), plain.to_bits(), "n {n}, row {i}, lane {q}");
+                }
+            }
+        }
     }
 
     #[test]
