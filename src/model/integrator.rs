@@ -229,7 +229,7 @@ impl WilsonTheta {
     }
 
     /// Advances every lane of `batch` by one step from the loads at both ends of the step
-    /// ([`Lanes::set_loads`]).
+    /// ([`Lanes::loads_mut`]).
     ///
     /// Lanes are advanced in groups of `W`, each quantity of a group held as one
     /// `[f64; W]` per DOF, so that every product of the step is a loop over the group's
@@ -816,14 +816,6 @@ impl<const W: usize> Lanes<W> {
         }
     }
 
-    /// Sets DOF `i`'s loads at both ends of the coming step for the lane in `slot`.
-    #[inline]
-    pub fn set_loads(&mut self, slot: usize, i: usize, load_t: f64, load_t1: f64) {
-        let (at_t, at_t1, q) = self.loads_mut(slot);
-        at_t[i][q] = load_t;
-        at_t1[i][q] = load_t1;
-    }
-
     /// The loads at both ends of the coming step of the group holding the lane in `slot`, one
     /// [`Lane`] per DOF, and the lane's place in them: the lane's loads are element `q` of each.
     #[inline]
@@ -914,8 +906,10 @@ mod tests {
         let n = w.dofs();
         let mut lanes = Lanes::<1>::new(w, 1);
         lanes.push(state, coeffs);
+        let (at_t, at_t1, q) = lanes.loads_mut(0);
         for i in 0..n {
-            lanes.set_loads(0, i, load_t[i], load_t1[i]);
+            at_t[i][q] = load_t[i];
+            at_t1[i][q] = load_t1[i];
         }
         lanes.set_accept_unmoved(0, accept_unmoved);
         w.step(&mut lanes, |_, trial, new_coeffs, change| {
