@@ -270,58 +270,28 @@ impl WilsonTheta {
         let groups = batch.len.div_ceil(W);
         for group in 0..groups {
             let in_use = (batch.len - group * W).min(W);
-            self.step_group(batch, group, in_use, &mut refresh)?;
+            self.first_solve(batch, group);
+            if self.variable_dofs.is_empty() {
+                self.step_group_fixed(batch, group, in_use, &mut refresh)?;
+            } else {
+                self.step_group(batch, group, in_use, &mut refresh)?;
+            }
         }
         Ok(())
     }
 
-    /// [`WilsonTheta::step`] for one group, whose first `in_use` lanes are runs.
+    /// The first solve of a step for one group: `F̂` from the loads and the present state (its
+    /// inertia and damping terms kept in the work space's `tm`, `tc`) and `y₀ = P F̂`, the
+    /// end of the step's displacement at `t + θΔt` without the variable damping.
     #[inline(always)]
-    fn step_group<const W: usize, F>(
-        &self,
-        b: &mut Lanes<W>,
-        group: usize,
-        in_use: usize,
-        refresh: &mut F,
-    ) -> Result<(), StepFailure>
-    where
-        F: FnMut(usize, &GroupTrial<'_, W>, &mut [Lane<W>], &mut Lane<W>),
-    {
-        let (n, m) = (self.n, self.variable_dofs.len());
-        let [a0, a1, a2, a3, a4, a5, a6, a7, a8] = self.c;
+    fn first_solve<const W: usize>(&self, b: &mut Lanes<W>, group: usize) {
+        let n = self.n;
+        let [a0, a1, a2, a3, ..] = self.c;
         let theta = self.settings.theta;
-        let dt = self.settings.dt_s;
-        let tolerance = self.settings.tolerance;
         let (u, v, a) = (b.u.group(group), b.v.group(group), b.a.group(group));
         let (load_t, load_t1) = (b.load_t.group(group), b.load_t1.group(group));
-        // The work space as local slices of their exact lengths: their bounds live in
-        // registers, and the loops below index them without checks.
-        let Work {
-            tm,
-            tc,
-            fhat,
-            y0,
-            y,
-            tu,
-            tv,
-            ta,
-            su,
-            sv,
-            sa,
-            g,
-            new_coeffs,
-            system,
-        } = &mut b.work;
-        let (tm, tc, fhat, y0, y) = (&mut tm[..n], &mut tc[..n], &mut fhat[..n], &mut y0[..n], &mut y[..n]);
-        let (tu, tv, ta, su, sv, sa) = (
-            &mut tu[..n],
-            &mut tv[..n],
-            &mut ta[..n],
-            &mut su[..n],
-            &mut sv[..n],
-            &mut sa[..n],
-        );
-        let (g, new_coeffs) = (&mut g[..m], &mut new_coeffs[..m]);
+        let Work { tm, tc, fhat, y0, .. } = &mut b.work;
+        let (tm, tc, fhat, y0) = (&mut tm[..n], &mut tc[..n], &mut fhat[..n], &mut y0[..n]);
         let (u, v, a) = (&u[..n], &v[..n], &a[..n]);
         // The inertia and damping terms of F̂.
         for i in 0..n {
@@ -363,6 +333,107 @@ impl WilsonTheta {
         // so rows summed side by side keep the adder busy. Each row still adds its terms in
         // column order, so the sums are the same to the last bit.
         matrix_times(&self.p, fhat, y0);
+    }
+
+    /// [`WilsonTheta::step`] for one group of a system without variable damping: its first
+    /// solve is the step, nothing to iterate, and the new state is written in place. `refresh`
+    /// is shown it once (with no coefficients to write).
+    #[inline(always)]
+    fn step_group_fixed<const W: usize, F>(
+        &self,
+        b: &mut Lanes<W>,
+        group: usize,
+        in_use: usize,
+        refresh: &mut F,
+    ) -> Result<(), StepFailure>
+    where
+        F: FnMut(usize, &GroupTrial<'_, W>, &mut [Lane<W>], &mut Lane<W>),
+    {
+        let n = self.n;
+        let y0 = &b.work.y0[..n];
+        let (u, v, a) = (b.u.group_mut(group), b.v.group_mut(group), b.a.group_mut(group));
+        for i in 0..n {
+            for q in 0..W {
+                (a[i][q], v[i][q], u[i][q]) = self.end_of_step(y0[i][q], u[i][q], v[i][q], a[i][q]);
+            }
+        }
+        let mut pending = [false; W];
+        pending[..in_use].fill(true);
+        let mut change = [0.0; W];
+        let trial = GroupTrial {
+            u: &b.u.group(group)[..n],
+            v: &b.v.group(group)[..n],
+            pending,
+        };
+        refresh(group, &trial, &mut [], &mut change);
+        let a = &b.a.group(group)[..n];
+        for q in 0..in_use {
+            if !(change[q].is_finite() && a.iter().all(|x| x[q].is_finite())) {
+                return Err(StepFailure::NonFinite { lane: group * W + q });
+            }
+            b.iterations[group * W + q] = Iterations {
+                count: 1,
+                converged: true,
+                change: change[q],
+            };
+        }
+        Ok(())
+    }
+
+    /// The acceleration, velocity and displacement at `t + Δt` from the displacement `y` at
+    /// `t + θΔt` and the state at `t` (Wilson-θ: the acceleration varies linearly over the
+    /// extended step).
+    #[inline(always)]
+    fn end_of_step(&self, y: f64, u: f64, v: f64, a: f64) -> (f64, f64, f64) {
+        let [_, _, _, _, a4, a5, a6, a7, a8] = self.c;
+        let dt = self.settings.dt_s;
+        let acc = a4 * (y - u) + a5 * v + a6 * a;
+        (acc, v + a7 * (acc + a), u + dt * v + a8 * (acc + 2.0 * a))
+    }
+
+    /// [`WilsonTheta::step`] for one group, whose first `in_use` lanes are runs.
+    #[inline(always)]
+    fn step_group<const W: usize, F>(
+        &self,
+        b: &mut Lanes<W>,
+        group: usize,
+        in_use: usize,
+        refresh: &mut F,
+    ) -> Result<(), StepFailure>
+    where
+        F: FnMut(usize, &GroupTrial<'_, W>, &mut [Lane<W>], &mut Lane<W>),
+    {
+        let (n, m) = (self.n, self.variable_dofs.len());
+        let tolerance = self.settings.tolerance;
+        let (u, v, a) = (b.u.group(group), b.v.group(group), b.a.group(group));
+        // The work space as local slices of their exact lengths: their bounds live in
+        // registers, and the loops below index them without checks.
+        let Work {
+            tc,
+            y0,
+            y,
+            tu,
+            tv,
+            ta,
+            su,
+            sv,
+            sa,
+            g,
+            new_coeffs,
+            system,
+            ..
+        } = &mut b.work;
+        let (tc, y0, y) = (&tc[..n], &y0[..n], &mut y[..n]);
+        let (tu, tv, ta, su, sv, sa) = (
+            &mut tu[..n],
+            &mut tv[..n],
+            &mut ta[..n],
+            &mut su[..n],
+            &mut sv[..n],
+            &mut sa[..n],
+        );
+        let (g, new_coeffs) = (&mut g[..m], &mut new_coeffs[..m]);
+        let (u, v, a) = (&u[..n], &v[..n], &a[..n]);
         // The accepted states start as the present ones: a lane beyond `in_use` keeps its
         // own (zero) state, and the whole group is copied back at the end as whole lanes.
         su.copy_from_slice(u);
@@ -406,10 +477,7 @@ impl WilsonTheta {
             }
             for i in 0..n {
                 for q in 0..W {
-                    let acc = a4 * (y[i][q] - u[i][q]) + a5 * v[i][q] + a6 * a[i][q];
-                    ta[i][q] = acc;
-                    tv[i][q] = v[i][q] + a7 * (acc + a[i][q]);
-                    tu[i][q] = u[i][q] + dt * v[i][q] + a8 * (acc + 2.0 * a[i][q]);
+                    (ta[i][q], tv[i][q], tu[i][q]) = self.end_of_step(y[i][q], u[i][q], v[i][q], a[i][q]);
                 }
             }
             new_coeffs[..m].copy_from_slice(&coeffs[..m]);
@@ -983,6 +1051,33 @@ mod tests {
         let e2 = max_error(0.001);
         let order = (e1 / e2).log2();
         assert!((1.7..2.3).contains(&order), "observed order {order}");
+    }
+
+    #[test]
+    fn a_system_without_variable_damping_steps_as_one_with_it_at_zero() {
+        // Three coupled masses: the step that takes its first solve as the step (no variable
+        // damping) against the iterating one with zero coefficients, bit for bit.
+        let mass = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![2.0, 1.0, 0.5]));
+        let stiffness = DMatrix::from_row_slice(3, 3, &[900.0, -300.0, 0.0, -300.0, 500.0, -200.0, 0.0, -200.0, 200.0]);
+        let damping = &stiffness * 0.01;
+        let settings = WilsonSettings::default();
+        let fixed = WilsonTheta::new(&mass, &damping, &stiffness, &[], settings).unwrap();
+        let variable = WilsonTheta::new(&mass, &damping, &stiffness, &[1], settings).unwrap();
+        let (mut a, mut b) = (State::zeros(3), State::zeros(3));
+        let mut zero = [0.0];
+        for n in 0..200 {
+            let load = |n: usize| [(n as f64 * 0.05).sin() * 40.0, 0.0, 10.0];
+            let (l0, l1) = (load(n), load(n + 1));
+            let fixed_step = step(&fixed, &mut a, (&l0, &l1), &mut [], false, |_, _| 0.0).unwrap();
+            step(&variable, &mut b, (&l0, &l1), &mut zero, false, |_, _| 0.0).unwrap();
+            assert_eq!((fixed_step.count, fixed_step.converged), (1, true));
+            for (x, y) in [(&a.u, &b.u), (&a.v, &b.v), (&a.a, &b.a)] {
+                for (p, q) in x.iter().zip(y) {
+                    assert_eq!(p.to_bits(), q.to_bits(), "step {n}");
+                }
+            }
+        }
+        assert!(a.u.iter().all(|u| u.abs() > 1e-6));
     }
 
     #[test]
