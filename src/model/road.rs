@@ -374,6 +374,17 @@ impl RoadProfile {
     pub fn slope(&self, x_m: f64) -> f64 {
         interpolate(&self.slopes, (x_m - self.start_m) / self.spacing_m - 0.5)
     }
+
+    /// [`RoadProfile::height_m`] and [`RoadProfile::slope`] at x, the position in points
+    /// worked out once for both.
+    #[inline]
+    pub fn height_and_slope(&self, x_m: f64) -> (f64, f64) {
+        let position = (x_m - self.start_m) / self.spacing_m;
+        (
+            interpolate(&self.heights_m, position),
+            interpolate(&self.slopes, position - 0.5),
+        )
+    }
 }
 
 /// Linear interpolation in one period of `values` at `position` (in points), wrapping.
@@ -563,5 +574,24 @@ mod tests {
         let expected = (p.heights_m[0] - p.heights_m[255]) / p.spacing_m;
         assert!((p.slope(seam) - expected).abs() < 1e-12);
         assert!((p.period_m() - 32.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn height_and_slope_together_are_each_alone_to_the_bit() {
+        // A spacing that is not a power of two as well as the default's.
+        for (length_m, points) in [(2048.0, 16384), (1000.0, 4096)] {
+            let p = generate(&RoadSpec {
+                length_m,
+                points,
+                ..spec(20e-6, 4)
+            })
+            .unwrap();
+            for k in -3000..3000 {
+                let x = k as f64 * 0.7317 - 60.0;
+                let (h, r) = p.height_and_slope(x);
+                assert_eq!(h.to_bits(), p.height_m(x).to_bits(), "{x}");
+                assert_eq!(r.to_bits(), p.slope(x).to_bits(), "{x}");
+            }
+        }
     }
 }

@@ -26,10 +26,12 @@ use super::vehicle::{AssembledSystem, Vehicle};
 mod gust;
 mod outcome;
 mod run;
+mod wind_free;
 
 pub use gust::{Gust, GustShape};
 pub use outcome::{Crossings, DynamicLoad, Histories, Recording, Simulation, Snapshot, Summary};
 use run::{LaneSpec, Observer, RunSpec, Sample, Unobserved, run_all, run_alone};
+use wind_free::MovingPart;
 
 /// Distance of the centre of gravity from the gust at the start of a run on a rough road (m).
 pub const DEFAULT_RUN_IN_M: f64 = 50.0;
@@ -62,6 +64,9 @@ pub struct Model {
     /// Each contact's static share FG_i (N).
     static_loads_n: Vec<f64>,
     mirror_symmetric: bool,
+    /// On a rough road, the system restricted to the DOFs a wind-free run moves when that is
+    /// not all of them: what its wind-free trajectories run on (`wind_free`).
+    moving: Option<MovingPart>,
 }
 
 /// A flag that stops runs in progress, shared between the caller and the runs, and the
@@ -187,7 +192,14 @@ impl Model {
         };
         let sides = [side(false), side(true)];
         let static_loads_n = system.contacts.iter().map(|c| c.static_load_n).collect();
+        let road = road.filter(|r| r.heights_m.iter().any(|h| *h != 0.0));
+        // Only a rough road's runs have wind-free trajectories.
+        let moving = match road {
+            Some(_) => MovingPart::of(&system, &integrator)?,
+            None => None,
+        };
         Ok(Self {
+            moving,
             sides,
             static_loads_n,
             mirror_symmetric: vehicle.mirror_symmetric,
@@ -198,7 +210,7 @@ impl Model {
             reference_height_m: vehicle.reference_height_m,
             aero,
             criteria,
-            road: road.filter(|r| r.heights_m.iter().any(|h| *h != 0.0)),
+            road,
             run_in_m,
             cancel: Cancel::new(),
             gust: Gust::default(),
@@ -523,7 +535,23 @@ pub fn run_windows(windows: &[Window<'_>]) -> Result<Vec<Summary>, ModelError> {
 
 /// Wind-free trajectories of one vehicle (on several roads, at several speeds), advanced
 /// together in batches on all threads: each equals [`Model::wind_free_snapshots`]'s.
+///
+/// A vehicle whose wind-free runs move only some of its DOFs (the paper's truck: 6 of 15) runs
+/// them on those alone (`wind_free`), to round-off the same states at a fraction of the cost.
 pub fn run_trajectories(trajectories: &[Trajectory<'_>]) -> Result<Vec<Vec<Snapshot>>, ModelError> {
+    let part = trajectories.first().and_then(|t| t.model.moving.as_ref());
+    if let Some(part) = part
+        && trajectories
+            .iter()
+            .all(|t| t.model.moving.as_ref().is_some_and(|p| p.same_as(part)))
+    {
+        return wind_free::run_on_moving_part(part, trajectories);
+    }
+    run_whole_trajectories(trajectories)
+}
+
+/// [`run_trajectories`] on the whole system, every DOF integrated.
+fn run_whole_trajectories(trajectories: &[Trajectory<'_>]) -> Result<Vec<Vec<Snapshot>>, ModelError> {
     let specs: Vec<LaneSpec<'_>> = trajectories
         .iter()
         .map(|t| LaneSpec {

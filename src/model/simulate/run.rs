@@ -105,24 +105,50 @@ impl LaneRun<'_> {
         (sample as f64 - self.entry as f64) * dt
     }
 
-    /// Each tyre's road height relative to the start and its rate at `sample`, docs/model.md
-    /// (the road): into `zc` and `rate`, one entry per contact.
+    /// Each tyre's road height relative to the start and its rate at `sample` ([`road_inputs`]).
     fn road_inputs(&self, sample: usize, dt: f64, zc: &mut [f64], rate: &mut [f64]) {
-        if let Some(road) = &self.model.road {
-            let x_cg = -self.model.run_in_m + self.uv * sample as f64 * dt;
-            // Both wheel tracks see the one profile, so a contact beside the one before it
-            // (the other end of its axle) reads the same height and slope.
-            let mut last: Option<(f64, f64, f64)> = None;
-            for (i, c) in self.model.system.contacts.iter().enumerate() {
-                let x = x_cg + c.x_m;
-                let (height, slope) = match last {
-                    Some((x_last, h, s)) if x_last == x => (h, s),
-                    _ => (road.height_m(x), road.slope(x)),
-                };
-                last = Some((x, height, slope));
-                zc[i] = height - self.start_heights[i];
-                rate[i] = slope * self.uv;
-            }
+        road_inputs(self.model, self.uv, &self.start_heights, sample, dt, zc, rate);
+    }
+}
+
+/// Each tyre's road height at the start of a run, which its heights are measured from.
+pub(super) fn start_heights(model: &Model) -> [f64; MAX_VARIABLE] {
+    let mut heights = [0.0; MAX_VARIABLE];
+    if let Some(road) = &model.road {
+        for (i, c) in model.system.contacts.iter().enumerate() {
+            heights[i] = road.height_m(-model.run_in_m + c.x_m);
+        }
+    }
+    heights
+}
+
+/// Each tyre's road height relative to `start` ([`start_heights`]) and its rate at `sample`
+/// of a run at `uv` m/s with steps of `dt` s, docs/model.md (the road): into `zc` and `rate`,
+/// one entry per contact; left as they are on a smooth road.
+#[inline(always)]
+pub(super) fn road_inputs(
+    model: &Model,
+    uv: f64,
+    start: &[f64; MAX_VARIABLE],
+    sample: usize,
+    dt: f64,
+    zc: &mut [f64],
+    rate: &mut [f64],
+) {
+    if let Some(road) = &model.road {
+        let x_cg = -model.run_in_m + uv * sample as f64 * dt;
+        // Both wheel tracks see the one profile, so a contact beside the one before it
+        // (the other end of its axle) reads the same height and slope.
+        let mut last: Option<(f64, f64, f64)> = None;
+        for (i, c) in model.system.contacts.iter().enumerate() {
+            let x = x_cg + c.x_m;
+            let (height, slope) = match last {
+                Some((x_last, h, s)) if x_last == x => (h, s),
+                _ => road.height_and_slope(x),
+            };
+            last = Some((x, height, slope));
+            zc[i] = height - start[i];
+            rate[i] = slope * uv;
         }
     }
 }
@@ -133,7 +159,7 @@ pub(super) const MAX_LANES: usize = 32;
 
 /// The fewest runs a batch is cut to when spreading runs over threads: below 8 the loops
 /// over lanes are too short to gain from SIMD.
-const MIN_LANES: usize = 8;
+pub(super) const MIN_LANES: usize = 8;
 
 /// Runs every spec, in batches of up to [`MAX_LANES`] spread over rayon's threads; returns
 /// each run's summary and what `observer(index)` made of its samples, in the specs' order.
@@ -289,12 +315,7 @@ where
         let first_sample = spec.run.start.map_or(0, |s| s.sample);
         // Wind: the generalised force vector once the gust acts (the aerodynamic loads on the body's DOFs).
         let (wind, relative) = model.wind_vector(uv, spec.gust_ms, gust.direction_rad)?;
-        let mut start_heights = [0.0; MAX_VARIABLE];
-        if let Some(road) = &model.road {
-            for (i, c) in sys.contacts.iter().enumerate() {
-                start_heights[i] = road.height_m(-model.run_in_m + c.x_m);
-            }
-        }
+        let start_heights = start_heights(model);
         let count_run_in = spec.run.start.is_none() && spec.run.entry.is_some();
         let mut run = LaneRun {
             index,
@@ -632,7 +653,7 @@ impl Model {
 }
 
 /// Refuses a vehicle speed that is not positive or a gust speed that is negative.
-fn check_run_inputs(speed_kmh: f64, gust_ms: f64) -> Result<(), ModelError> {
+pub(super) fn check_run_inputs(speed_kmh: f64, gust_ms: f64) -> Result<(), ModelError> {
     if !(speed_kmh.is_finite() && speed_kmh > 0.0) {
         return Err(ModelError::OutOfRange {
             name: "vehicle_speed_kmh",
