@@ -61,6 +61,10 @@ pub struct Model {
     gust: Gust,
     /// The contacts on each side (y < 0, y > 0), for the `windward_side` overturning rule.
     sides: [Vec<usize>; 2],
+    /// Per contact, the first contact at its distance along the vehicle (itself if none comes
+    /// before it): both wheel tracks see the one profile, so the two ends of an axle read the
+    /// same road height and slope.
+    road_twin: [usize; MAX_VARIABLE],
     /// Each contact's static share FG_i (N).
     static_loads_n: Vec<f64>,
     mirror_symmetric: bool,
@@ -191,6 +195,10 @@ impl Model {
                 .collect()
         };
         let sides = [side(false), side(true)];
+        let mut road_twin = [0; MAX_VARIABLE];
+        for (i, c) in system.contacts.iter().enumerate() {
+            road_twin[i] = system.contacts.iter().position(|d| d.x_m == c.x_m).unwrap_or(i);
+        }
         let static_loads_n = system.contacts.iter().map(|c| c.static_load_n).collect();
         let road = road.filter(|r| r.heights_m.iter().any(|h| *h != 0.0));
         // Only a rough road's runs have wind-free trajectories.
@@ -200,6 +208,7 @@ impl Model {
         };
         Ok(Self {
             moving,
+            road_twin,
             sides,
             static_loads_n,
             mirror_symmetric: vehicle.mirror_symmetric,
@@ -633,6 +642,31 @@ mod tests {
             );
         }
         assert_eq!(s.summary.accident_type, None);
+    }
+
+    #[test]
+    fn the_two_ends_of_an_axle_share_one_road_input() {
+        let road = generate(&RoadSpec {
+            roughness_coefficient_m3: 80e-6,
+            ..RoadSpec::default()
+        })
+        .unwrap();
+        let m = model(Some(Arc::new(road)));
+        // The truck's contacts alternate front and rear along each side.
+        assert_eq!(m.road_twin[..4], [0, 1, 0, 1]);
+        let start = run::start_heights(&m);
+        let profile = m.road.as_ref().unwrap();
+        let uv = 60.0 / 3.6;
+        for sample in [0, 1, 977, 20_000] {
+            let (mut zc, mut rate) = ([0.0; 4], [0.0; 4]);
+            run::road_inputs(&m, uv, &start, sample, 0.005, &mut zc, &mut rate);
+            for (i, c) in m.system.contacts.iter().enumerate() {
+                // Each contact's own height and slope, read directly.
+                let x = -m.run_in_m + uv * sample as f64 * 0.005 + c.x_m;
+                assert_eq!(zc[i], profile.height_m(x) - profile.height_m(-m.run_in_m + c.x_m));
+                assert_eq!(rate[i], profile.slope(x) * uv);
+            }
+        }
     }
 
     #[test]

@@ -137,16 +137,15 @@ pub(super) fn road_inputs(
 ) {
     if let Some(road) = &model.road {
         let x_cg = -model.run_in_m + uv * sample as f64 * dt;
-        // Both wheel tracks see the one profile, so a contact beside the one before it
-        // (the other end of its axle) reads the same height and slope.
-        let mut last: Option<(f64, f64, f64)> = None;
         for (i, c) in model.system.contacts.iter().enumerate() {
-            let x = x_cg + c.x_m;
-            let (height, slope) = match last {
-                Some((x_last, h, s)) if x_last == x => (h, s),
-                _ => road.height_and_slope(x),
-            };
-            last = Some((x, height, slope));
+            let twin = model.road_twin[i];
+            if twin < i {
+                // The other end of an axle: the same height and slope, and the same height at
+                // the start ([`start_heights`] reads it at the same distance).
+                (zc[i], rate[i]) = (zc[twin], rate[twin]);
+                continue;
+            }
+            let (height, slope) = road.height_and_slope(x_cg + c.x_m);
             zc[i] = height - start[i];
             rate[i] = slope * uv;
         }
