@@ -152,6 +152,19 @@ pub(super) fn road_inputs(
     }
 }
 
+/// Before step `step_count` of a batch: every 64 steps, each run in progress counts the steps
+/// it took since the last check (none before the first) against its model's [`Cancel`], and
+/// stops on a cancelled flag or a spent allowance ([`Cancel`] says why 64 at a time).
+pub(super) fn check_cancel<'a>(step_count: usize, models: impl Iterator<Item = &'a Model>) -> Result<(), ModelError> {
+    if step_count.is_multiple_of(64) {
+        let per_run = if step_count == 0 { 0 } else { 64 };
+        for model in models {
+            model.cancel.check(per_run)?;
+        }
+    }
+    Ok(())
+}
+
 /// The most runs advanced together in one batch: 32 lanes keep a step's arrays (about 40 kB
 /// for the truck) in the first-level cache.
 pub(super) const MAX_LANES: usize = 32;
@@ -386,13 +399,7 @@ where
         if lanes.is_empty() {
             break;
         }
-        if step_count.is_multiple_of(64) {
-            // Each run counts the steps it took since the last check (none before the first).
-            let per_run = if step_count == 0 { 0 } else { 64 };
-            for run in &runs {
-                run.model.cancel.check(per_run)?;
-            }
-        }
+        check_cancel(step_count, runs.iter().map(|run| run.model))?;
         step_count += 1;
         for (slot, run) in runs.iter_mut().enumerate() {
             let step = run.sample;

@@ -25,7 +25,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::run::{MAX_LANES, MIN_LANES, check_run_inputs, road_inputs, start_heights};
+use super::run::{MAX_LANES, MIN_LANES, check_cancel, check_run_inputs, road_inputs, start_heights};
 use super::*;
 use crate::model::integrator::{GROUP, Lanes, StepFailure};
 
@@ -336,12 +336,7 @@ fn run_lanes<const W: usize>(
         if lanes.is_empty() {
             break;
         }
-        if step_count.is_multiple_of(64) {
-            let per_run = if step_count == 0 { 0 } else { 64 };
-            for run in &runs {
-                run.model.cancel.check(per_run)?;
-            }
-        }
+        check_cancel(step_count, runs.iter().map(|run| run.model))?;
         step_count += 1;
         for (slot, run) in runs.iter_mut().enumerate() {
             let nc = run.model.system.contacts.len();
