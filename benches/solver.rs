@@ -4,7 +4,7 @@
 //!     50 m run-in (1,000 steps), the road profile already generated;
 //! (b) road-profile generation for one seed (16384 points);
 //! (c) one accident-speed search, 20 m/s, normal suspension, smooth road, from the request;
-//! (d) the whole accident-speed table of SPEC §9: five suspensions × two conventions × seven
+//! (d) the whole accident-speed table of docs/model.md §9: five suspensions × two conventions × seven
 //!     gusts (70 searches, smooth road), in parallel on all cores.
 
 use std::hint::black_box;

@@ -1,4 +1,4 @@
-//! On a rough road the outcome is not monotonic in speed (SPEC §1): `auto` must still return
+//! On a rough road the outcome is not monotonic in speed (docs/model.md §1): `auto` must still return
 //! the paper's climb answer, seed after seed, and `bisect` is refused.
 
 use std::sync::Arc;
@@ -75,7 +75,7 @@ fn bisect_is_refused_on_a_rough_road() {
     let m = rough_model(RoadClass::Good, 1);
     let e = accident_speed(&m, 20.0, &SpeedGrid::default(), SearchMethod::Bisect).unwrap_err();
     // The error names the coefficient used: the good road's printed 20e-6 m³ read as the
-    // paper computed it, 2π weaker (SPEC §6).
+    // paper computed it, 2π weaker (docs/model.md §6).
     assert_eq!(
         e,
         ModelError::BisectOnRoughRoad {
@@ -92,7 +92,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 #[test]
 fn the_average_road_lowers_the_median_accident_speed_as_spec_section_6_says() {
-    // SPEC §6 (revision 2): over seeds 1–20 the median accident speed on the average road
+    // docs/model.md §6 (revision 2): over seeds 1–20 the median accident speed on the average road
     // lies 2.5–11 km/h below the smooth road under the paper's reading, and 34–51 km/h below
     // it with the printed coefficient read literally. The smooth road gives 80 km/h at 20 m/s.
     let grid = SpeedGrid::default();
@@ -110,7 +110,7 @@ fn the_average_road_lowers_the_median_accident_speed_as_spec_section_6_says() {
     let paper = median_drop(RoadClass::Average.roughness_coefficient_m3());
     let literal = median_drop(RoadClass::Average.printed_coefficient_m3());
     eprintln!("median drop: paper reading {paper} km/h, literal {literal} km/h");
-    // Our seeds are not the reference's roads (SPEC §6 draws phases from our own generator),
+    // Our seeds are not the reference's roads (docs/model.md §6 draws phases from our own generator),
     // so each range is widened by one grid step; the two stay far apart.
     assert!((0.0..=11.0 + 2.5).contains(&paper), "paper reading: {paper} km/h");
     assert!(

@@ -346,7 +346,7 @@ fn a_simulation_says_when_the_relative_wind_comes_from_behind() {
 fn names_in_labels_and_tables_are_the_wire_names() {
     use gustlimit::model::advisory::{GustUnit, LimitStatus, SignUnit};
     let wire = |v: serde_json::Value| v.as_str().unwrap().to_string();
-    // The names as the SPEC and the README spell them, read and written back.
+    // The names as docs/model.md and the README spell them, read and written back.
     let names = [
         "none",
         "very_good",

@@ -1,4 +1,4 @@
-//! The dynamic load coefficient of each tyre (σ(Fv)/FG), against the figures SPEC §6 quotes
+//! The dynamic load coefficient of each tyre (σ(Fv)/FG), against the figures docs/model.md §6 quotes
 //! for the paper's truck at 60 km/h over 10 s and 5 seeds, under both readings of the roads.
 
 mod common;
@@ -59,7 +59,7 @@ fn mean_and_rear_max(c: &[[f64; 4]]) -> (f64, f64) {
 
 #[test]
 fn the_dynamic_load_coefficients_are_those_spec_section_6_quotes() {
-    // SPEC §6: paper reading 0.04 / 0.075 / 0.15 on average (rear tyres up to 0.05 / 0.11 /
+    // docs/model.md §6: paper reading 0.04 / 0.075 / 0.15 on average (rear tyres up to 0.05 / 0.11 /
     // 0.22); literal reading 0.09 / 0.19 / 0.38 (rear up to 0.5 on the average road).
     for (class, mean_paper, rear_paper, mean_literal) in [
         (RoadClass::VeryGood, 0.04, 0.05, 0.09),

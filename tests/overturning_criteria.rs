@@ -1,7 +1,7 @@
 //! The overturning criterion as a choice (issue 10): `windward_side` (a whole side unloaded at
 //! once) and `min_lift_s` (unloaded for a time) can only make an accident harder to reach, so
 //! they never give a lower accident speed than the paper's `any_tyre`; the default is the
-//! paper's (SPEC §9's figures are checked under it in `xu_guo_2003_reproduction.rs`).
+//! paper's (docs/model.md §9's figures are checked under it in `xu_guo_2003_reproduction.rs`).
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! The road generator against its definition (SPEC §6): the one-sided PSD S(n) = Ar (n/n0)^-2.
+//! The road generator against its definition (docs/model.md §6): the one-sided PSD S(n) = Ar (n/n0)^-2.
 
 use gustlimit::model::road::{N0_CYCLES_PER_M, RoadClass, RoadSpec, generate};
 use rustfft::FftPlanner;
@@ -125,7 +125,7 @@ fn each_reading_of_the_road_classes_has_its_own_psd() {
     use gustlimit::api::resolve::{Limits, road};
     use std::f64::consts::PI;
     // The road classes as a request names them, resolved as the service resolves them, against
-    // the PSD each reading defines (SPEC §6 revision 2), with the printed numbers typed here.
+    // the PSD each reading defines (docs/model.md §6 revision 2), with the printed numbers typed here.
     let resolve = |class, coefficient| {
         let block = RoadBlock {
             class: Some(class),

@@ -1,4 +1,4 @@
-//! Every acceptance target of SPEC §9, asserted against the figures copied into
+//! Every acceptance target of docs/model.md §9, asserted against the figures copied into
 //! `tests/data/xu_guo_2003_reference.json` (the paper's Table 3 and the reference
 //! implementation's rows), with the tolerances the specification states.
 

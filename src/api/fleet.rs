@@ -239,7 +239,7 @@ pub const PARAMETERS: &[Parameter] = parameters![
     (rear_axle_to_cg_m, "m", "L2, rear axle behind the centre of gravity", 0.1, 30.0),
     (half_track_m, "m", "b1, half the track", 0.1, 5.0),
     (lateral_suspension_below_cg_m, "m", "h1, lateral suspension below the centre of gravity", -5.0, 5.0),
-    (sideslip_coefficient, "1", "tyre sideslip coefficient m (SPEC §4)", 0.01, 10.0),
+    (sideslip_coefficient, "1", "tyre sideslip coefficient m (docs/model.md §4)", 0.01, 10.0),
     (gravity_ms2, "m/s²", "gravitational acceleration g", 1.0, 30.0),
 ];
 

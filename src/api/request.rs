@@ -1,7 +1,7 @@
 //! Request bodies, shared by the command line and the HTTP service.
 //!
 //! Field names are snake_case with the unit in the name. Every block is optional and every
-//! field in it has the specification's default; unknown fields are refused.
+//! field in it has the model's default (docs/model.md); unknown fields are refused.
 
 use std::collections::BTreeMap;
 
@@ -107,7 +107,7 @@ pub struct VehicleBlock {
     pub parameters: Option<BTreeMap<String, f64>>,
 }
 
-/// The road: roughness class, seed and profile geometry (SPEC §6).
+/// The road: roughness class, seed and profile geometry (docs/model.md §6).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RoadBlock {
@@ -130,7 +130,7 @@ pub struct RoadBlock {
     pub run_in_m: Option<f64>,
 }
 
-/// Wind loads (SPEC §5, §8).
+/// Wind loads (docs/model.md §5, §8).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct AeroBlock {
@@ -144,7 +144,7 @@ pub struct AeroBlock {
 
 /// Coefficient curves as a table over the yaw angle of the relative wind, interpolated
 /// linearly: `n` rows at equally spaced angles from 0° to 90° (row `i` at `90·i/(n − 1)`°), the
-/// range the model reads (a wind from behind is read at the mirrored angle, SPEC §5), so that
+/// range the model reads (a wind from behind is read at the mirrored angle, docs/model.md §5), so that
 /// any table the schema allows covers every run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -213,7 +213,7 @@ pub struct GustBlock {
     pub rise_time_s: Option<f64>,
 }
 
-/// Accident criteria (SPEC §1).
+/// Accident criteria (docs/model.md §1).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CriteriaBlock {
@@ -233,7 +233,7 @@ pub struct CriteriaBlock {
     pub rotation_rad: Option<f64>,
 }
 
-/// The accident-speed search grid and method (SPEC §1): the speeds `min_speed_kmh + k·step_kmh`,
+/// The accident-speed search grid and method (docs/model.md §1): the speeds `min_speed_kmh + k·step_kmh`,
 /// `k = 0 … count − 1`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -250,7 +250,7 @@ pub struct SearchBlock {
     pub method: Option<SearchMethod>,
 }
 
-/// The Wilson-θ integrator (SPEC §7).
+/// The Wilson-θ integrator (docs/model.md §7).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SolverBlock {

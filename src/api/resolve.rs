@@ -121,7 +121,7 @@ pub struct VehicleSetup {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct RoadSetup {
     pub class: RoadClassName,
-    /// The Ar used (m³/cycle), in the literal form `S(n) = Ar·(n/n0)^−2` (SPEC §6): for the
+    /// The Ar used (m³/cycle), in the literal form `S(n) = Ar·(n/n0)^−2` (docs/model.md §6): for the
     /// paper's classes the printed value over 2π, for ISO classes `Gd·(0.2π)²`, or the custom value.
     pub roughness_coefficient_m3: f64,
     /// How the class's printed coefficient was read: `paper` (the paper's three classes and
@@ -143,7 +143,7 @@ pub struct RoadSetup {
 pub struct AeroSetup {
     pub convention: Convention,
     pub air_density_kgm3: f64,
-    /// `coleman_baker` (the formulas of SPEC §5) or `table`.
+    /// `coleman_baker` (the formulas of docs/model.md §5) or `table`.
     pub coefficient_source: String,
     pub coefficients: Option<CoefficientTable>,
 }
@@ -451,7 +451,7 @@ pub fn search(block: &SearchBlock, grid: GridBlock, limits: &Limits) -> Result<S
 }
 
 /// The default count of a speed grid: as many speeds as reach the top of the paper's grid
-/// (200 km/h, SPEC §1), at least one.
+/// (200 km/h, docs/model.md §1), at least one.
 pub fn default_count(min_speed_kmh: f64, step_kmh: f64) -> usize {
     let top = SpeedGrid::default().max_speed_kmh;
     ((top - min_speed_kmh) / step_kmh + 1e-9).floor().max(0.0) as usize + 1

@@ -1,4 +1,4 @@
-//! Accident criteria and the accident-speed search (SPEC §1).
+//! Accident criteria and the accident-speed search (docs/model.md §1).
 //!
 //! Within `T = 0.5 s` of entering the gust the driver does not react. An accident occurs if a
 //! tyre's contact force falls to the overturning threshold (0 kN), the body's centre of gravity
@@ -9,7 +9,7 @@
 //! Three searches:
 //! * [`SearchMethod::Climb`], the paper's: try the grid from the bottom until an accident.
 //! * [`SearchMethod::Bisect`]: binary search of the grid; valid only where the outcome is
-//!   monotonic in speed, which holds on a smooth road (SPEC §1) and fails on a rough one,
+//!   monotonic in speed, which holds on a smooth road (docs/model.md §1) and fails on a rough one,
 //!   where it is refused.
 //! * [`SearchMethod::Auto`], the default: bisection on a smooth road, and on a rough road a
 //!   climb that evaluates one batch of grid speeds in parallel at a time and stops at the first
@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use super::error::ModelError;
 use super::simulate::{Model, Summary};
 
-/// The kind of accident (SPEC §1).
+/// The kind of accident (docs/model.md §1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum AccidentType {
@@ -53,7 +53,7 @@ impl AccidentType {
     }
 }
 
-/// Which unloaded tyres make an overturning (issue 10; SPEC §1 gives the paper's).
+/// Which unloaded tyres make an overturning (issue 10; docs/model.md §1 gives the paper's).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum OverturningRule {
@@ -108,14 +108,14 @@ impl Default for Criteria {
 }
 
 /// `x` rounded to the nearest whole number, halves away from zero, with a guard of 1e-9 so
-/// that a ratio meant to be a half (0.5025/0.005 = 100.49999…) rounds as a half (SPEC §7).
+/// that a ratio meant to be a half (0.5025/0.005 = 100.49999…) rounds as a half (docs/model.md §7).
 fn round_half_away(x: f64) -> f64 {
     (x.abs() + 0.5 + 1e-9).floor().copysign(x)
 }
 
 impl Criteria {
     /// Number of samples in the window, `N = round(T/Δt)` with halves rounded away from zero
-    /// (SPEC §7, revision 2), and at least one.
+    /// (docs/model.md §7), and at least one.
     pub fn window_samples(&self, dt_s: f64) -> usize {
         round_half_away(self.window_s / dt_s).max(1.0) as usize
     }
@@ -193,7 +193,7 @@ impl SpeedGrid {
         self.len() == 0
     }
 
-    /// Speed `k`, computed from k rather than by repeated addition (SPEC §1).
+    /// Speed `k`, computed from k rather than by repeated addition (docs/model.md §1).
     pub fn speed_kmh(&self, k: usize) -> f64 {
         self.min_speed_kmh + k as f64 * self.step_kmh
     }
@@ -255,7 +255,7 @@ pub struct AccidentSpeed {
     pub evaluations: usize,
 }
 
-/// Finds the accident vehicle speed of a gust (SPEC §1).
+/// Finds the accident vehicle speed of a gust (docs/model.md §1).
 pub fn accident_speed(
     model: &Model,
     gust_ms: f64,

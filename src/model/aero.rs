@@ -1,4 +1,4 @@
-//! Wind loads of a crosswind gust (SPEC §5, §8).
+//! Wind loads of a crosswind gust (docs/model.md §5, §8).
 //!
 //! The vehicle at speed `Uv` meets a wind `Um` perpendicular to the road; the relative wind is
 //! `UR = sqrt(Um² + Uv²)` at yaw angle `ψw = atan(Um/Uv)`, and with `q = ½ ρ UR² Af` the loads are
@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::error::ModelError;
 
-/// Which sign convention the wind loads follow (SPEC §8).
+/// Which sign convention the wind loads follow (docs/model.md §8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema)]
 pub enum Convention {
     /// Every load acts in its physical sense; Coleman & Baker's `CR` is about the ground, so the
@@ -46,7 +46,7 @@ pub struct Coefficients {
     pub yaw: f64,
 }
 
-/// Coleman & Baker's coefficients for the paper's lorry, yaw angle in radians (SPEC §5).
+/// Coleman & Baker's coefficients for the paper's lorry, yaw angle in radians (docs/model.md §5).
 pub fn coleman_baker(yaw_rad: f64) -> Coefficients {
     let p = yaw_rad;
     Coefficients {
@@ -163,7 +163,7 @@ impl CoefficientTable {
 /// Below this vehicle speed (km/h) a gust of `gust_ms` blowing toward `direction_deg` (from the
 /// vehicle's heading toward its left) has a tailwind component that overtakes the vehicle, so
 /// the relative wind comes from behind and the coefficients are read at the mirrored yaw angle
-/// (SPEC §5 extended to any direction, [`Aero::coefficients_at`]); `None` without a tailwind
+/// (docs/model.md §5 extended to any direction, [`Aero::coefficients_at`]); `None` without a tailwind
 /// component.
 pub fn mirrored_yaw_below_kmh(gust_ms: f64, direction_deg: f64) -> Option<f64> {
     let tail_ms = gust_ms * direction_deg.to_radians().cos();
@@ -194,7 +194,7 @@ impl CoefficientModel {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Aero {
     pub convention: Convention,
-    /// Air density ρ (kg/m³); 1.225 by default (SPEC §7).
+    /// Air density ρ (kg/m³); 1.225 by default (docs/model.md §7).
     pub air_density_kgm3: f64,
     pub coefficients: CoefficientModel,
 }
@@ -209,7 +209,7 @@ impl Default for Aero {
     }
 }
 
-/// Generalised wind forces on the body's DOFs (SPEC §8), N and N·m.
+/// Generalised wind forces on the body's DOFs (docs/model.md §8), N and N·m.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct BodyLoads {
     /// On Yv.
@@ -234,7 +234,7 @@ pub struct RelativeWind {
 /// The paper's gust direction: across the road, blowing toward +y (the leeward side).
 pub const CROSSWIND_RAD: f64 = std::f64::consts::FRAC_PI_2;
 
-/// Relative wind for a gust perpendicular to the road (SPEC §5).
+/// Relative wind for a gust perpendicular to the road (docs/model.md §5).
 pub fn relative_wind(vehicle_speed_ms: f64, gust_speed_ms: f64) -> RelativeWind {
     relative_wind_at(vehicle_speed_ms, gust_speed_ms, CROSSWIND_RAD)
 }
@@ -266,7 +266,7 @@ pub struct WindLoads {
 }
 
 impl Aero {
-    /// The loads on the body once the paper's crosswind gust acts (SPEC §5, table of §8).
+    /// The loads on the body once the paper's crosswind gust acts (docs/model.md §5, table of §8).
     pub fn body_loads(
         &self,
         vehicle_speed_ms: f64,

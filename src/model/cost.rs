@@ -1,8 +1,8 @@
 //! The work a computation will take, known before it runs.
 //!
-//! A run of the model (SPEC §7) integrates the run-in on a rough road, `run_in_m / (v Δt)`
+//! A run of the model (docs/model.md §7) integrates the run-in on a rough road, `run_in_m / (v Δt)`
 //! steps, then the accident window, `window_s / Δt` steps; it may stop earlier (at an
-//! accident), never later. Generating a road (SPEC §6) costs one FFT of its points. So the
+//! accident), never later. Generating a road (docs/model.md §6) costs one FFT of its points. So the
 //! worst case of every procedure built on runs is a sum of run lengths, and of road points,
 //! that can be computed from the request alone: each search evaluates at most a known number
 //! of grid speeds ([`search_evaluations`]), each critical-gust search a known number of grid

@@ -10,7 +10,7 @@
 //! # The estimate
 //!
 //! On road realisation `r` (seed `s₀ + r`) the vehicle drives from rest at `x = −run_in` as in
-//! SPEC §7, without wind. Gust entry points are the samples
+//! docs/model.md §7, without wind. Gust entry points are the samples
 //!
 //! ```text
 //!     n_j = n_e + j·m,   j = 0, 1, …,   m = round(spacing / Δt),
@@ -48,7 +48,7 @@
 //!
 //! The rule of the advisory: the safe speed is the highest grid speed `u` such that at every
 //! grid speed up to `u` the upper bound of the interval is at most `p₀`; the next grid speed
-//! *binds*. On a smooth road `P` is exactly 0 or 1, the outcome is monotonic in speed (SPEC §1)
+//! *binds*. On a smooth road `P` is exactly 0 or 1, the outcome is monotonic in speed (docs/model.md §1)
 //! and the rule is the accident-speed search: `u` is the last safe speed and the accident speed
 //! binds.
 
@@ -657,7 +657,7 @@ impl SafeSpeed {
 /// On a rough road the gusts climb the grid together, a batch of speeds at a time in
 /// parallel, each speed sharing its roads' trajectories between the gusts still climbing; a
 /// gust stops at its first speed that is not acceptable. On a smooth road each gust is the
-/// accident-speed search of SPEC §1 with `smooth_method` (`auto` bisects), which is the rule's
+/// accident-speed search of docs/model.md §1 with `smooth_method` (`auto` bisects), which is the rule's
 /// answer there.
 pub fn safe_speeds<F: RoadModels>(
     road: &F,

@@ -9,7 +9,7 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ModelError {
     /// A vehicle description refers to a body, element or contact that does not exist, or is
-    /// otherwise inconsistent (SPEC §3: a vehicle is data, and data can be wrong).
+    /// otherwise inconsistent (docs/model.md §3: a vehicle is data, and data can be wrong).
     #[error("invalid vehicle description: {0}")]
     InvalidVehicle(String),
 
@@ -22,7 +22,7 @@ pub enum ModelError {
     #[error("the mass matrix with the tyres held is not positive definite")]
     MassNotPositiveDefinite,
 
-    /// Wilson-θ is unconditionally stable only for θ ≥ 1.37 (SPEC §7); smaller values diverge.
+    /// Wilson-θ is unconditionally stable only for θ ≥ 1.37 (docs/model.md §7); smaller values diverge.
     #[error("Wilson θ = {theta} is unstable; it must be at least 1.37")]
     UnstableTheta { theta: f64 },
 
@@ -43,7 +43,7 @@ pub enum ModelError {
     },
 
     /// Bisection is valid only where the outcome is monotonic in speed: on a smooth road
-    /// (SPEC §1). On a rough road it can skip the lowest accident speed.
+    /// (docs/model.md §1). On a rough road it can skip the lowest accident speed.
     #[error("the bisect search is valid only on a smooth road (roughness coefficient {roughness_coefficient_m3} m³)")]
     BisectOnRoughRoad { roughness_coefficient_m3: f64 },
 

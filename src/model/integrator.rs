@@ -1,4 +1,4 @@
-//! Wilson-θ time integration with a state-dependent diagonal damping (SPEC §4, §7).
+//! Wilson-θ time integration with a state-dependent diagonal damping (docs/model.md §4, §7).
 //!
 //! The equations are `M ü + (C₀ + Σ_i c_i e_i e_iᵀ) u̇ + K u = F(t)`, where the `c_i` act on a few
 //! chosen DOFs (the tyres' lateral motions, where the sideslip damping `m·Fv_i/Uv` acts) and
@@ -59,7 +59,7 @@ impl Default for WilsonSettings {
 }
 
 impl WilsonSettings {
-    /// Checks θ and Δt (SPEC §7).
+    /// Checks θ and Δt (docs/model.md §7).
     pub fn validate(&self) -> Result<(), ModelError> {
         if !(self.dt_s.is_finite() && self.dt_s > 0.0) {
             return Err(ModelError::InvalidTimeStep { dt_s: self.dt_s });

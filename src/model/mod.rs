@@ -1,6 +1,6 @@
 //! The physics: a plain, synchronous library (no async, no HTTP).
 //!
-//! The modules follow the sections of the specification: [`vehicle`] (§2–§3, the vehicle as
+//! The modules follow the sections of docs/model.md: [`vehicle`] (§2–§3, the vehicle as
 //! data and its assembly), [`road`] (§6), [`aero`] (§5, §8), [`integrator`] (§7, Wilson-θ),
 //! [`simulate`] (§7, one run through the gust) and [`accident`] (§1, criteria and the search).
 //! Beyond the paper: [`risk`] (Monte Carlo over road seeds, the characteristic wind curve),

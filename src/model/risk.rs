@@ -3,7 +3,7 @@
 //!
 //! # Road uncertainty (Monte Carlo over road seeds)
 //!
-//! The paper's accident speed is that of *one* realisation of the random road (SPEC §6). Over
+//! The paper's accident speed is that of *one* realisation of the random road (docs/model.md §6). Over
 //! `N` realisations (seeds `s₀, s₀+1, …`) the accident speed `v_a(s)` is a random variable. Two
 //! views of it:
 //!
@@ -14,7 +14,7 @@
 //!   `k`-th smallest accident speed with `k = ⌈qN⌉`; a seed with no accident on the grid counts
 //!   as +∞, and a quantile that falls on one is "above the grid".
 //! * the probability of an accident *at* a speed, `P(v) = #{s : accident at v} / N`. On a rough
-//!   road the outcome is not monotonic in speed (SPEC §1), so `P` is not `F`; it needs every
+//!   road the outcome is not monotonic in speed (docs/model.md §1), so `P` is not `F`; it needs every
 //!   grid speed run on every road and is computed only when asked.
 //!
 //! With one seed the answer is exactly [`accident_speed`] on that road.

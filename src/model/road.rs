@@ -1,4 +1,4 @@
-//! Road roughness (SPEC §6).
+//! Road roughness (docs/model.md §6).
 //!
 //! The road is a Gaussian random profile with the one-sided displacement PSD
 //!
@@ -35,7 +35,7 @@ use super::error::ModelError;
 /// The reference spatial frequency `n0 = 1/(2π)` cycle/m of the PSD.
 pub const N0_CYCLES_PER_M: f64 = 1.0 / (2.0 * PI);
 
-/// How a class's printed roughness coefficient is read (SPEC §6, revision 2).
+/// How a class's printed roughness coefficient is read (docs/model.md §6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RoadReading {
@@ -92,7 +92,7 @@ impl IsoClass {
         16e-6 * 4f64.powi(self.index())
     }
 
-    /// The class's `Ar` in the form `S(n) = Ar (n/n0)^−2`: `Gd · (0.2π)²` (SPEC §6).
+    /// The class's `Ar` in the form `S(n) = Ar (n/n0)^−2`: `Gd · (0.2π)²` (docs/model.md §6).
     pub fn roughness_coefficient_m3(self) -> f64 {
         self.geometric_mean_gd_m3() * GD_TO_AR
     }
@@ -180,7 +180,7 @@ impl RoadClass {
     }
 
     /// How the printed coefficient is read: the paper's classes as the paper computed them,
-    /// the ISO classes literally (SPEC §6, revision 2).
+    /// the ISO classes literally (docs/model.md §6).
     pub fn reading(self) -> RoadReading {
         match self {
             RoadClass::None | RoadClass::VeryGood | RoadClass::Good | RoadClass::Average => RoadReading::Paper,
@@ -192,9 +192,9 @@ impl RoadClass {
     ///
     /// The paper's three classes are read as the paper computed them, 2π weaker than printed
     /// (0.796e-6, 3.18e-6 and 12.7e-6 m³: ISO class A, A, and B by 0.8 % over the A/B bound,
-    /// which SPEC §6 rounds to "inside A"); the ISO 8608 classes give
+    /// which docs/model.md §6 rounds to "inside A"); the ISO 8608 classes give
     /// the geometric-mean PSD at n = 0.1 cycle/m, `Gd = 16e-6 · 4^k` for class k = 0 (A) … 7
-    /// (H), with waviness 2, which is `Ar = Gd · (0.2π)²` (SPEC §6).
+    /// (H), with waviness 2, which is `Ar = Gd · (0.2π)²` (docs/model.md §6).
     pub fn roughness_coefficient_m3(self) -> f64 {
         match self.reading() {
             RoadReading::Paper => self.printed_coefficient_m3() / (2.0 * PI),
@@ -284,7 +284,7 @@ impl RoadSpec {
 
 /// A generated road profile: heights at equally spaced points, and slopes at the midpoints.
 ///
-/// The profile is periodic with period `N·Δx` = `length_m`: SPEC §6's sum of harmonics
+/// The profile is periodic with period `N·Δx` = `length_m`: docs/model.md §6's sum of harmonics
 /// `n_k = k·Δn`, `Δn = 1/length`, repeats exactly after one length, and its points (one
 /// inverse FFT) are one period of it. So a run longer than the profile, or one that starts
 /// before `x0`, drives the same road again rather than leaving it: no run is refused for the
@@ -305,7 +305,7 @@ pub struct RoadProfile {
     pub roughness_coefficient_m3: Option<f64>,
 }
 
-/// The random phases θ_1 … θ_{count} of a seed, in draw order (SPEC §6).
+/// The random phases θ_1 … θ_{count} of a seed, in draw order (docs/model.md §6).
 pub fn phases(seed: u64, count: usize) -> Vec<f64> {
     let mut key = [0u8; 32];
     key[..8].copy_from_slice(&seed.to_le_bytes());
@@ -315,7 +315,7 @@ pub fn phases(seed: u64, count: usize) -> Vec<f64> {
     (0..count).map(|_| (rng.next_u64() >> 11) as f64 * scale).collect()
 }
 
-/// Generates the profile of SPEC §6 by one inverse FFT.
+/// Generates the profile of docs/model.md §6 by one inverse FFT.
 pub fn generate(spec: &RoadSpec) -> Result<RoadProfile, ModelError> {
     spec.validate()?;
     let n = spec.points;
@@ -369,7 +369,7 @@ impl RoadProfile {
     }
 
     /// Slope dr/dx at x: the finite-difference slopes sit at the segment midpoints and are
-    /// interpolated linearly between them (SPEC §6).
+    /// interpolated linearly between them (docs/model.md §6).
     #[inline]
     pub fn slope(&self, x_m: f64) -> f64 {
         interpolate(&self.slopes, (x_m - self.start_m) / self.spacing_m - 0.5)
@@ -419,7 +419,7 @@ mod tests {
         }
     }
 
-    /// SPEC §6's sum of harmonics evaluated directly at `x`, for a road `s` of 256 points with
+    /// docs/model.md §6's sum of harmonics evaluated directly at `x`, for a road `s` of 256 points with
     /// coefficient 20e-6 m³ and seed 7.
     fn cosine_sum(s: &RoadSpec, x: f64) -> f64 {
         let th = phases(7, 128);
@@ -443,7 +443,7 @@ mod tests {
 
     #[test]
     fn the_fft_equals_the_cosine_sum() {
-        // The direct sum of SPEC §6 at a few points, against the FFT.
+        // The direct sum of docs/model.md §6 at a few points, against the FFT.
         let s = short_road();
         let p = generate(&s).unwrap();
         for j in [0usize, 1, 17, 100, 255] {
@@ -513,8 +513,8 @@ mod tests {
 
     #[test]
     fn the_papers_classes_are_read_2pi_weaker_and_fall_in_iso_a() {
-        // SPEC §6 revision 2: 0.796e-6, 3.18e-6, 12.7e-6 m³.
-        // SPEC §6 calls all three "inside ISO class A"; by ISO 8608's bounds (half and twice the
+        // docs/model.md §6: 0.796e-6, 3.18e-6, 12.7e-6 m³.
+        // docs/model.md §6 calls all three "inside ISO class A"; by ISO 8608's bounds (half and twice the
         // geometric mean) the average road's Gd = 12.73e-6 / 0.3948 = 32.25e-6 m³ lies 0.8 %
         // above A's upper bound of 32e-6 m³, so it falls in B, at the boundary.
         for (class, expected, iso) in [
@@ -561,7 +561,7 @@ mod tests {
 
     #[test]
     fn the_profile_repeats_after_its_length_as_the_cosine_sum_does() {
-        // SPEC §6's sum evaluated directly beyond the generated stretch (behind x0 and after
+        // docs/model.md §6's sum evaluated directly beyond the generated stretch (behind x0 and after
         // its end) against the profile: n_k = k/L makes the sum L-periodic.
         let s = short_road();
         let p = generate(&s).unwrap();

@@ -1,6 +1,6 @@
-//! The paper's figures and the specification's reference results, read from the file the
-//! tests read (`tests/data/xu_guo_2003_reference.json`, a copy of SPEC §9's `reference.json`
-//! with the paper's printed values that the SPEC quotes). The file is compiled in, so the
+//! The paper's figures and the independent implementation's results (docs/model.md §9), read from the file the
+//! tests read (`tests/data/xu_guo_2003_reference.json`: the figures of docs/model.md §9, the
+//! independent implementation's and the paper's printed ones). The file is compiled in, so the
 //! reproduction needs nothing at run time, and one copy of each figure serves both.
 
 use std::collections::BTreeMap;
@@ -78,7 +78,7 @@ impl SmoothRoad {
     }
 }
 
-/// The paper's printed values that the SPEC quotes.
+/// The paper's printed values (docs/model.md §9).
 #[derive(Debug, Deserialize)]
 pub struct PaperPrinted {
     pub natural_frequencies_hz: PrintedFrequencies,

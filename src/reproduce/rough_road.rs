@@ -1,5 +1,5 @@
 //! The rough-road part of the reproduction: Table 2 (accident speeds over road seeds, under
-//! both readings of the paper's classes, SPEC §6) and Fig. 6 on rough roads.
+//! both readings of the paper's classes, docs/model.md §6) and Fig. 6 on rough roads.
 
 use super::*;
 
@@ -16,7 +16,7 @@ pub(super) fn table_2_rough_roads(
     put!(
         md,
         "Normal suspension; mean ± standard deviation (and range) over road seeds 1–{seeds}, climb search (`auto`). \
-         The class rows read the paper's classes as the paper computed them, 2π weaker than printed (SPEC §6, revision 2: \
+         The class rows read the paper's classes as the paper computed them, 2π weaker than printed (docs/model.md §6: \
          the service's reading); the `literal` rows use the same roads with the printed Ar in the literal form (a custom \
          roughness coefficient), 2π rougher.\n"
     );
@@ -195,7 +195,7 @@ pub(super) fn fig_6_rough_roads(
         "Drop of the lowest tyre-2 contact force in the window against the smooth road, 40 km/h, 20 m/s, normal suspension, \
          `physical`: mean and root-mean-square over road seeds 1–8 and over seeds 1–160, with the printed Ar read literally and \
          as the paper computed it (Ar/2π, the service's reading). The paper's Fig. 6 shows 0.1, 0.7 and 2.7 kN; the reference \
-         implementation of SPEC §6 reports 1.3, 3.1, 6.8 kN (literal) and 0.4, 1.0, 2.4 kN (Ar/2π) over its 8 seeds, and \
+         implementation of docs/model.md §6 reports 1.3, 3.1, 6.8 kN (literal) and 0.4, 1.0, 2.4 kN (Ar/2π) over its 8 seeds, and \
          over 100 seeds a mean drop of 0.53, 1.70, 4.83 kN (literal) and 0.12, 0.36, 1.17 kN (Ar/2π).\n"
     );
     let smooth_min = sims[0].1.summary.min_contact_force_kn[1];
@@ -281,7 +281,7 @@ pub(super) fn fig_6_rough_roads(
          root-mean-square drop; our mean drop is smaller. Our phases come from our own portable generator, so our seeds are not \
          the reference's roads and only the statistics can be compared. Summed over the three roads, our 8-seed figures miss \
          the paper's by {:.1} (mean) and {:.1} kN (rms) read literally, and by {:.1} and {:.1} kN read as Ar/2π: {}. This is \
-         one of the three reasons SPEC §6 (revision 2) gives for reading the paper's classes as the paper computed them; \
+         one of the three reasons docs/model.md §6 gives for reading the paper's classes as the paper computed them; \
          the ISO 8608 classes and custom coefficients keep the literal form, and a user who wants the literal reading of a \
          paper class passes `road: {{class: \"custom\", roughness_coefficient_m3: Ar}}` with the printed Ar.\n",
         miss[0],

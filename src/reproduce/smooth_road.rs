@@ -1,12 +1,12 @@
-//! The smooth-road part of the reproduction: natural frequencies and static loads (SPEC §3,
+//! The smooth-road part of the reproduction: natural frequencies and static loads (docs/model.md §3,
 //! §4), the time histories of Figs. 5–8, Table 3 and its trend with Figs. 9–10.
 
 use super::*;
 
-/// The natural frequencies of systems No. 1–5 and the static tyre loads (SPEC §3, §4).
+/// The natural frequencies of systems No. 1–5 and the static tyre loads (docs/model.md §3, §4).
 pub(super) fn frequencies_and_static_loads(md: &mut String, refs: &Reference) -> Result<(), ReproduceError> {
     // Natural frequencies and static loads.
-    put!(md, "## Natural frequencies and static loads (SPEC §3, §4)\n");
+    put!(md, "## Natural frequencies and static loads (docs/model.md §3, §4)\n");
     put!(
         md,
         "| system | scale | lateral, ours (Hz) | lateral, paper | vertical, ours (Hz) | vertical, paper |"
@@ -158,8 +158,8 @@ fn figs_5_to_8(
     put!(
         md,
         "Under `xu-guo-2003` the unloading tyres are 3 and 4, so the paper's \"tyre 2\" is our tyre 4. Against the paper's printed \
-         values: {}. These are the differences the specification's reference implementation shows too: they come from the model \
-         as specified (the paper prints neither its sideslip coefficient nor a legible sign figure; SPEC §7–§8).\n",
+         values: {}. These are the differences the independent reference implementation shows too: they come from the model \
+         as specified (the paper prints neither its sideslip coefficient nor a legible sign figure; docs/model.md §7–§8).\n",
         differences.join("; ")
     );
     let pairs: Vec<(&str, &Simulation)> = vec![("physical", p), ("xu-guo-2003", x)];
@@ -310,8 +310,8 @@ pub(super) fn table_3_smooth_road(md: &mut String, figures: &Path, refs: &Refere
     put!(
         md,
         "\nWhy they differ: the paper's sign figure did not survive, and no single sign convention reproduces all of its \
-         Table 3 (SPEC §8); `xu-guo-2003` is the convention closest to it. Doubling every damper roughly halves the miss \
-         (SPEC §8), which hints that the paper's damping differed from its printed Table 1; we keep Table 1 as printed. \
+         Table 3 (docs/model.md §8); `xu-guo-2003` is the convention closest to it. Doubling every damper roughly halves the miss \
+         (docs/model.md §8), which hints that the paper's damping differed from its printed Table 1; we keep Table 1 as printed. \
          `physical` applies every load in its physical sense and is the one for decisions.\n"
     );
     trend_and_figs_9_10(md, figures, refs, &table3)?;

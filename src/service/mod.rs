@@ -221,7 +221,7 @@ pub fn spawn_site_tables(
         .expect("the operating system starts a thread")
 }
 
-/// Serves until `shutdown` resolves, then drains (SPEC of the service issue: `/readyz` turns
+/// Serves until `shutdown` resolves, then drains: `/readyz` turns
 /// 503 first, for `readiness_grace_s`; then the listener closes and in-flight requests have
 /// `shutdown_drain_s` to finish).
 pub async fn serve_with<S>(config: Config, listener: tokio::net::TcpListener, shutdown: S) -> std::io::Result<()>

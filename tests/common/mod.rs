@@ -36,7 +36,7 @@ pub fn truck(road: Option<RoadSpec>, criteria: Criteria, run_in_m: f64) -> Model
     .unwrap()
 }
 
-/// The paper's truck on its road of `class` and `seed`, as SPEC §7 sets it up.
+/// The paper's truck on its road of `class` and `seed`, as docs/model.md §7 sets it up.
 pub fn truck_on(class: RoadClass, seed: u64) -> Model {
     truck(Some(road(class, seed)), Criteria::default(), DEFAULT_RUN_IN_M)
 }

@@ -1,4 +1,4 @@
-//! `/accident-speed`: the accident vehicle speed of one gust (SPEC §1).
+//! `/accident-speed`: the accident vehicle speed of one gust (docs/model.md §1).
 
 use serde::Serialize;
 

@@ -113,7 +113,7 @@ rules! {
         ""
     )
 
-    // The road (SPEC §6).
+    // The road (docs/model.md §6).
     (
         ROUGHNESS_COEFFICIENT,
         "road.roughness_coefficient_m3",
@@ -172,7 +172,7 @@ rules! {
         default = || DEFAULT_RUN_IN_M
     )
 
-    // The wind (SPEC §5).
+    // The wind (docs/model.md §5).
     (
         AIR_DENSITY,
         "aero.air_density_kgm3",
@@ -204,7 +204,7 @@ rules! {
         [exclusive]
     )
 
-    // The accident criteria (SPEC §1).
+    // The accident criteria (docs/model.md §1).
     (
         WINDOW_S,
         "criteria.window_s",
@@ -254,7 +254,7 @@ rules! {
         [exclusive]
     )
 
-    // The search grid (SPEC §1).
+    // The search grid (docs/model.md §1).
     (
         MIN_SPEED_KMH,
         "search.min_speed_kmh",
@@ -300,7 +300,7 @@ rules! {
         ""
     )
 
-    // The integrator (SPEC §7).
+    // The integrator (docs/model.md §7).
     (
         DT_S,
         "solver.dt_s",

@@ -1,10 +1,10 @@
-//! The gust's direction and how it arrives (SPEC §7: the paper's sharp-edged step; a ramp and a
+//! The gust's direction and how it arrives (docs/model.md §7: the paper's sharp-edged step; a ramp and a
 //! one-minus-cosine rise beyond it).
 
 /// How the gust arrives. The paper's is a sharp-edged step, which it notes is conservative.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum GustShape {
-    /// Full at once from the gust entry (SPEC §7).
+    /// Full at once from the gust entry (docs/model.md §7).
     #[default]
     Step,
     /// The gust speed rises linearly to full over `rise_s`.
@@ -46,7 +46,7 @@ impl Default for Gust {
 }
 
 /// The gust's share of its full load at both ends of the step `step → step + 1`. The step of
-/// SPEC §7 is full from `entry` on, with the state at `entry` the one reached before the gust,
+/// docs/model.md §7 is full from `entry` on, with the state at `entry` the one reached before the gust,
 /// so a step n → n+1 has it at both ends when n ≥ n_e; a rising gust follows its shape sample
 /// by sample.
 pub(super) fn gust_share(shape: GustShape, entry: usize, dt: f64, step: usize) -> (f64, f64) {

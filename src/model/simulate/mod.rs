@@ -1,4 +1,4 @@
-//! One run of the vehicle through the gust (SPEC §7).
+//! One run of the vehicle through the gust (docs/model.md §7).
 //!
 //! The centre of gravity starts `run_in_m` (50 m) before the gust at rest in static equilibrium
 //! and drives at constant speed over the road without wind; at sample
@@ -266,7 +266,7 @@ impl Model {
 
     /// Whether a gust toward direction β and one toward −β give mirrored motions and the same
     /// accidents: the vehicle is its own mirror image ([`Vehicle::mirror_symmetric`]), both
-    /// wheel tracks see the same road (SPEC §6), and the coefficients depend on |ψ| with the
+    /// wheel tracks see the same road (docs/model.md §6), and the coefficients depend on |ψ| with the
     /// side force, rolling and yawing moments taking the sign of ψ ([`Aero::coefficients_at`]).
     pub fn is_mirror_symmetric(&self) -> bool {
         self.mirror_symmetric
@@ -295,7 +295,7 @@ impl Model {
             .map_or(0.0, |r| r.roughness_coefficient_m3.unwrap_or(f64::NAN))
     }
 
-    /// The gust-entry sample at a vehicle speed (SPEC §7).
+    /// The gust-entry sample at a vehicle speed (docs/model.md §7).
     pub fn gust_entry_sample(&self, speed_kmh: f64) -> usize {
         if self.road.is_none() {
             return 0;
@@ -316,7 +316,7 @@ impl Model {
         self.integrator.settings()
     }
 
-    /// The samples in the accident window, `N = round(T/Δt)` (SPEC §7).
+    /// The samples in the accident window, `N = round(T/Δt)` (docs/model.md §7).
     pub fn window_samples(&self) -> usize {
         self.criteria.window_samples(self.integrator.settings().dt_s)
     }

@@ -1,5 +1,5 @@
 //! What a run gives: which samples it keeps, its time histories, the summary of its accident
-//! window (first crossing of each criterion, SPEC §1) and the tyres' dynamic load coefficients.
+//! window (first crossing of each criterion, docs/model.md §1) and the tyres' dynamic load coefficients.
 
 use serde::{Deserialize, Serialize};
 
@@ -97,7 +97,7 @@ pub struct Summary {
 }
 
 /// Dynamic load coefficients per tyre (tyre 1 first): `σ(Fv_i) / FG_i` over the samples of
-/// a stretch of the run, the figure road-vehicle engineers check first (SPEC §6 quotes
+/// a stretch of the run, the figure road-vehicle engineers check first (docs/model.md §6 quotes
 /// 0.04 / 0.075 / 0.15 for the paper's three roads at 60 km/h).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct DynamicLoad {

@@ -1,7 +1,7 @@
-//! The time-stepping loop of one run (SPEC §7): from rest (or from a wind-free trajectory's
+//! The time-stepping loop of one run (docs/model.md §7): from rest (or from a wind-free trajectory's
 //! state), Wilson-θ steps with the contact forces iterated to convergence each step, the gust's
 //! load from its entry sample on, and the accident criteria checked at each window sample
-//! (SPEC §1).
+//! (docs/model.md §1).
 
 // The lane loops `for q in 0..W` index several arrays by the same lane (see the integrator).
 #![allow(clippy::needless_range_loop)]
@@ -351,7 +351,7 @@ where
             done: first_sample >= spec.run.last,
         };
         run.road_inputs(first_sample, dt, &mut zc, &mut rate);
-        // From rest in static equilibrium (SPEC §7), or from a trajectory's state.
+        // From rest in static equilibrium (docs/model.md §7), or from a trajectory's state.
         let (state, start_forces) = match spec.run.start {
             Some(s) => (s.state.clone(), s.forces_n.clone()),
             None => at_rest(sys, &zc[..nc], &rate[..nc]),
@@ -551,7 +551,7 @@ impl Model {
         }
     }
 
-    /// The generalised force vector of a gust of `speed_ms` in the gust's direction (SPEC §8).
+    /// The generalised force vector of a gust of `speed_ms` in the gust's direction (docs/model.md §8).
     /// Also returns the loads and the relative wind they come from.
     fn wind_vector(&self, uv: f64, speed_ms: f64, direction_rad: f64) -> Result<(Vec<f64>, WindLoads), ModelError> {
         let sys = &self.system;
@@ -644,7 +644,7 @@ impl Model {
                 &mut s.first_crossing.rotation_s,
             ),
         ];
-        // The earliest criterion wins; at the same sample the order is o, s, r (SPEC §1).
+        // The earliest criterion wins; at the same sample the order is o, s, r (docs/model.md §1).
         for (kind, hit, first) in met {
             if hit && first.is_none() {
                 *first = Some(t);
@@ -695,7 +695,7 @@ fn road_coupling(sys: &AssembledSystem) -> Vec<(usize, usize, f64, f64)> {
         .collect()
 }
 
-/// The state at rest in static equilibrium (SPEC §7: every displacement zero) and its contact
+/// The state at rest in static equilibrium (docs/model.md §7: every displacement zero) and its contact
 /// forces on the road inputs `zc`, `rate`.
 fn at_rest(sys: &AssembledSystem, zc: &[f64], rate: &[f64]) -> (State, Vec<f64>) {
     let state = State::zeros(sys.dofs());

@@ -1,5 +1,5 @@
 //! Assembly of a [`Vehicle`] into mass, damping and stiffness matrices and the road coupling,
-//! by the element method of SPEC §3.
+//! by the element method of docs/model.md §3.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -36,7 +36,7 @@ pub struct AssembledContact {
 }
 
 impl AssembledContact {
-    /// Vertical contact force (N), SPEC §4: the static share minus the force in the tyre's
+    /// Vertical contact force (N), docs/model.md §4: the static share minus the force in the tyre's
     /// vertical spring–damper, all displacements measured from static equilibrium.
     #[inline]
     pub fn force_n(&self, u: &[f64], v: &[f64], zc_m: f64, zc_rate_ms: f64) -> f64 {
@@ -51,7 +51,7 @@ impl AssembledContact {
 }
 
 /// What one DOF of an assembled system moves: one body, or every member of a constraint (the
-/// two axle bodies joined by a rod sway as one, SPEC §3).
+/// two axle bodies joined by a rod sway as one, docs/model.md §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum DofOwner {
     /// A body, by its index in [`Vehicle::bodies`].
@@ -103,7 +103,7 @@ impl AssembledSystem {
 }
 
 impl Vehicle {
-    /// Assembles the matrices from the elements (SPEC §3).
+    /// Assembles the matrices from the elements (docs/model.md §3).
     pub fn assemble(&self) -> Result<AssembledSystem, ModelError> {
         let DofMap {
             full,
@@ -116,7 +116,7 @@ impl Vehicle {
         let n = names.len();
         let nc = self.contacts.len();
 
-        // 3. Mass matrix: a merged DOF carries the inertia of all its members (SPEC §3).
+        // 3. Mass matrix: a merged DOF carries the inertia of all its members (docs/model.md §3).
         let mut mass = DMatrix::zeros(n, n);
         for (i, &(b, m)) in full.iter().enumerate() {
             mass[(reduced[i], reduced[i])] += self.bodies[b].inertia(m);
@@ -143,7 +143,7 @@ impl Vehicle {
                             )));
                         }
                         let [x, y, z] = point_m;
-                        // Point displacement along the axis, SPEC §2.
+                        // Point displacement along the axis, docs/model.md §2.
                         let terms: &[(Motion, f64)] = match e.axis {
                             Axis::Vertical => &[(Motion::Heave, 1.0), (Motion::Roll, y), (Motion::Pitch, -x)],
                             Axis::Lateral => &[(Motion::Sway, 1.0), (Motion::Roll, -z), (Motion::Yaw, x)],
@@ -243,7 +243,7 @@ impl Vehicle {
     }
 
     /// Static contact loads `FG_i` from equilibrium under gravity, with the tyres held
-    /// laterally (SPEC §4 gives the closed form for the paper's truck: 21.58 and 15.21 kN).
+    /// laterally (docs/model.md §4 gives the closed form for the paper's truck: 21.58 and 15.21 kN).
     fn static_loads(
         &self,
         system: &mut AssembledSystem,

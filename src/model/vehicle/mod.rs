@@ -1,4 +1,4 @@
-//! The vehicle as data, and its assembly into matrices (SPEC §2–§3).
+//! The vehicle as data, and its assembly into matrices (docs/model.md §2–§3).
 //!
 //! A vehicle is a list of rigid [`Body`]s, each with the motions it may make (heave, sway,
 //! roll, pitch, yaw about its centre of gravity), spring–damper [`Element`]s between points of
@@ -6,7 +6,7 @@
 //! equality [`Constraint`]s that tie motions together (the rigid rod between the two axle
 //! bodies of one axle).
 //!
-//! Assembly follows the element method of SPEC §3. Each element `j` has an elongation that is
+//! Assembly follows the element method of docs/model.md §3. Each element `j` has an elongation that is
 //! linear in the DOF vector, `d_j = B_j·u + ρ_j·z_c` (the road term only for elements that end on
 //! the road), so that
 //!
@@ -15,7 +15,7 @@
 //! ```
 //!
 //! The displacement of a body point `(x, y, z)` (relative to the body's centre of gravity) is,
-//! with small rotations, `Δy = Y − z·φ + x·ψ` and `Δz = Z + y·φ − x·θ` (SPEC §2).
+//! with small rotations, `Δy = Y − z·φ + x·ψ` and `Δz = Z + y·φ − x·θ` (docs/model.md §2).
 //!
 //! [`TruckBuilder`] makes the paper's two-axle truck (Xu & Guo 2003, Table 1) from
 //! [`TruckParameters`].
@@ -48,7 +48,7 @@ pub enum Motion {
 
 impl Motion {
     /// Whether the motion belongs to the vertical family (heave, pitch) used to classify modes
-    /// (SPEC §3). The others (sway, roll, yaw) are lateral.
+    /// (docs/model.md §3). The others (sway, roll, yaw) are lateral.
     pub fn is_vertical(self) -> bool {
         matches!(self, Motion::Heave | Motion::Pitch)
     }
@@ -155,12 +155,12 @@ pub struct Element {
 /// Where a tyre meets the road.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactPoint {
-    /// The tyre body; its sway DOF carries the sideslip force of SPEC §4.
+    /// The tyre body; its sway DOF carries the sideslip force of docs/model.md §4.
     pub tyre_body: usize,
     /// Longitudinal position of the contact relative to the body's centre of gravity (m).
     pub x_m: f64,
     /// Lateral position of the contact (m, + to the left): which side of the vehicle it is on,
-    /// for the `windward_side` overturning rule (SPEC §1 and issue 10).
+    /// for the `windward_side` overturning rule (docs/model.md §1 and issue 10).
     pub y_m: f64,
     /// Index of the element that carries the vertical contact force (the tyre's vertical
     /// spring, which ends on the road).
@@ -168,7 +168,7 @@ pub struct ContactPoint {
 }
 
 /// Motions of different bodies held equal (e.g. the two axle bodies of one axle, joined by a
-/// rigid rod, move laterally as one: SPEC §3).
+/// rigid rod, move laterally as one: docs/model.md §3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Constraint {
     /// Symbol of the merged DOF's owner, e.g. `s_front` (its sway is labelled `y_s_front_m`).
@@ -186,7 +186,7 @@ pub struct Vehicle {
     pub constraints: Vec<Constraint>,
     /// The body the wind acts on (its centre of gravity is the vehicle's reference point).
     pub main_body: usize,
-    /// Sideslip coefficient `m` of the tyre–road contact (SPEC §4, §7).
+    /// Sideslip coefficient `m` of the tyre–road contact (docs/model.md §4, §7).
     pub sideslip_coefficient: f64,
     /// Reference area `Af` of the aerodynamic coefficients (m²).
     pub reference_area_m2: f64,
@@ -235,7 +235,7 @@ mod tests {
 
     #[test]
     fn static_tyre_loads_match_the_closed_form() {
-        // SPEC §4: FG = Mv g L2 / (2 (L1 + L2)) + Ms g, front; Mv g L1 / (2 (L1 + L2)) + Ms g, rear.
+        // docs/model.md §4: FG = Mv g L2 / (2 (L1 + L2)) + Ms g, front; Mv g L1 / (2 (L1 + L2)) + Ms g, rear.
         let s = truck(1.0);
         let front = 4480.0 * 9.81 * 5.0 / 16.0 + 800.0 * 9.81;
         let rear = 4480.0 * 9.81 * 3.0 / 16.0 + 710.0 * 9.81;

@@ -1,5 +1,5 @@
 //! Natural modes and frequencies of an assembled vehicle with its tyres held laterally
-//! (SPEC §3, the targets of SPEC §9).
+//! (docs/model.md §3, the targets of docs/model.md §9).
 
 use serde::{Deserialize, Serialize};
 
@@ -14,7 +14,7 @@ pub struct Mode {
     pub vertical_energy_share: f64,
 }
 
-/// The first lateral and first vertical natural frequencies (SPEC §3).
+/// The first lateral and first vertical natural frequencies (docs/model.md §3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct NaturalFrequencies {
     pub first_lateral_hz: f64,
@@ -58,7 +58,7 @@ pub fn modes(system: &AssembledSystem) -> Result<Vec<Mode>, ModelError> {
 }
 
 /// First lateral and first vertical natural frequency, each mode classed by where most of its
-/// kinetic energy lies (SPEC §3).
+/// kinetic energy lies (docs/model.md §3).
 pub fn natural_frequencies(system: &AssembledSystem) -> Result<NaturalFrequencies, ModelError> {
     let modes = modes(system)?;
     let first = |vertical: bool| {

@@ -1,4 +1,4 @@
-//! The paper's two-axle truck (Xu & Guo 2003, Table 1; SPEC §2): its parameters and the
+//! The paper's two-axle truck (Xu & Guo 2003, Table 1; docs/model.md §2): its parameters and the
 //! builder that makes a [`Vehicle`] of them.
 
 use serde::{Deserialize, Serialize};
@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::*;
 use crate::model::error::ModelError;
 
-/// A corner of the paper's truck (SPEC §2): tyres 1 and 2 on the side the paper's 90° gust
+/// A corner of the paper's truck (docs/model.md §2): tyres 1 and 2 on the side the paper's 90° gust
 /// comes from, 3 and 4 opposite; 1 and 3 on the front axle. Each corner has an axle body
 /// (`s1`…`s4`), a tyre body (`c1`…`c4`) and contact `number − 1`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -81,7 +81,7 @@ impl Corner {
 }
 
 /// An axle of the truck: its two axle bodies are joined by a rigid rod and sway as one
-/// (SPEC §3): the vehicle's constraint number `axle as usize`.
+/// (docs/model.md §3): the vehicle's constraint number `axle as usize`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Axle {
     Front = 0,
@@ -108,7 +108,7 @@ impl Axle {
     }
 }
 
-/// The fifteen DOFs of the paper's truck (SPEC §3), as a closed set: the body's five motions,
+/// The fifteen DOFs of the paper's truck (docs/model.md §3), as a closed set: the body's five motions,
 /// each axle body's heave, each axle's sway and each tyre's sway.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TruckDof {
@@ -178,7 +178,7 @@ fn tyre_symbol(c: Corner) -> String {
     format!("c{}", c.number())
 }
 
-/// The paper's truck parameters (Xu & Guo 2003, Table 1; SPEC §2), in SI units.
+/// The paper's truck parameters (Xu & Guo 2003, Table 1; docs/model.md §2), in SI units.
 ///
 /// Every field can be overridden by name in a request (`vehicle.parameters`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -226,7 +226,7 @@ pub struct TruckParameters {
     pub half_track_m: f64,
     /// h1, lateral suspension below the centre of gravity (m).
     pub lateral_suspension_below_cg_m: f64,
-    /// Sideslip coefficient m of the tyre–road contact (SPEC §4, §7; the paper does not print it).
+    /// Sideslip coefficient m of the tyre–road contact (docs/model.md §4, §7; the paper does not print it).
     pub sideslip_coefficient: f64,
     /// Gravitational acceleration g (m/s²).
     pub gravity_ms2: f64,
@@ -262,7 +262,7 @@ impl Default for TruckParameters {
     }
 }
 
-/// Builds the paper's two-axle truck as data (SPEC §2–§3).
+/// Builds the paper's two-axle truck as data (docs/model.md §2–§3).
 ///
 /// ```
 /// use gustlimit::model::vehicle::TruckBuilder;
@@ -296,7 +296,7 @@ impl TruckBuilder {
     }
 
     /// Multiplies every damping coefficient, upper and lower; defaults to the suspension scale.
-    /// The tyre sideslip term is never scaled (SPEC §4).
+    /// The tyre sideslip term is never scaled (docs/model.md §4).
     pub fn damping_scale(mut self, scale: f64) -> Self {
         self.damping_scale = Some(scale);
         self
@@ -425,7 +425,7 @@ impl TruckBuilder {
                 support_element: support,
             });
         }
-        // The rigid rod of each axle: the two axle bodies sway as one (SPEC §3).
+        // The rigid rod of each axle: the two axle bodies sway as one (docs/model.md §3).
         let constraints = [Axle::Front, Axle::Rear]
             .map(|axle| Constraint {
                 name: axle.symbol().into(),

@@ -54,7 +54,7 @@ macro_rules! operation_handlers {
 }
 
 operation_handlers! {
-    /// The accident vehicle speed of one gust speed (SPEC §1; Xu & Guo 2003).
+    /// The accident vehicle speed of one gust speed (docs/model.md §1; Xu & Guo 2003).
     accident_speed => ops::AccidentSpeed: POST "/accident-speed", tag "solver", AccidentSpeedRequest => AccidentSpeedResponse,
     "The lowest grid speed with an accident, its type, and every constant used. `cached` and the `x-cache` header say whether it came from the cache.";
 
