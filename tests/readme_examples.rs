@@ -1,7 +1,8 @@
-//! The README's examples are today's answers: every `curl … -d '…'` request whose answer the
-//! README shows as JSON is sent through the service's router and compared with it (a string
-//! holding "…" stands for what the README leaves out), and the worked example's restriction
-//! table is the advisory's answer for both roads it shows.
+//! The examples of the README and the docs are today's answers: every `curl … -d '…'` request
+//! whose answer the README, `docs/api.md`, `docs/decision-support.md` or `docs/operations.md`
+//! shows as JSON is sent through the service's router and compared with it (a string holding
+//! "…" stands for what a document leaves out), the worked example's restriction table is the
+//! advisory's answer for both roads it shows, and the yearly hours table is the replay's.
 
 mod common;
 
@@ -9,6 +10,9 @@ use gustlimit::service::AppState;
 use serde_json::Value;
 
 const README: &str = include_str!("../README.md");
+const API: &str = include_str!("../docs/api.md");
+const DECISION_SUPPORT: &str = include_str!("../docs/decision-support.md");
+const OPERATIONS: &str = include_str!("../docs/operations.md");
 const ROUGH_ROADS: &str = include_str!("../docs/rough-roads.md");
 
 /// The fenced blocks of a Markdown text: (info string, body), in order.
@@ -82,22 +86,24 @@ fn compare(shown: &Value, actual: &Value, path: &str) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_curl_example_with_an_answer_is_todays_answer() {
-    let blocks = blocks(README);
     let mut checked = Vec::new();
-    for pair in blocks.windows(2) {
-        let ((info, request), (answer_info, answer)) = (&pair[0], &pair[1]);
-        if info != "sh" || answer_info != "json" {
-            continue;
+    for text in [README, API, DECISION_SUPPORT, OPERATIONS] {
+        let blocks = blocks(text);
+        for pair in blocks.windows(2) {
+            let ((info, request), (answer_info, answer)) = (&pair[0], &pair[1]);
+            if info != "sh" || answer_info != "json" {
+                continue;
+            }
+            let Some((route, body)) = curl_request(request) else {
+                continue;
+            };
+            let shown: Value = serde_json::from_str(answer).unwrap_or_else(|e| panic!("{route}: the shown JSON: {e}"));
+            let actual = post(&route, &body).await;
+            compare(&shown, &actual, &route);
+            checked.push(route);
         }
-        let Some((route, body)) = curl_request(request) else {
-            continue;
-        };
-        let shown: Value = serde_json::from_str(answer).unwrap_or_else(|e| panic!("{route}: the README's JSON: {e}"));
-        let actual = post(&route, &body).await;
-        compare(&shown, &actual, &route);
-        checked.push(route);
     }
-    // The README's answered examples: a test that checks none shows nothing.
+    // The documents' answered examples: a test that checks none shows nothing.
     for route in [
         "/accident-speed",
         "/simulate",
@@ -115,9 +121,7 @@ async fn every_curl_example_with_an_answer_is_todays_answer() {
 
 /// The rows of the first Markdown table after `marker`.
 fn table_after(text: &str, marker: &str) -> Vec<Vec<String>> {
-    let start = text
-        .find(marker)
-        .unwrap_or_else(|| panic!("no `{marker}` in the README"));
+    let start = text.find(marker).unwrap_or_else(|| panic!("no `{marker}` in the text"));
     text[start..]
         .lines()
         .skip_while(|l| !l.starts_with('|'))
@@ -228,9 +232,9 @@ async fn the_worked_example_table_is_the_advisory_on_both_roads() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_yearly_hours_table_is_the_replay_of_the_record() {
     let marker = "checked by tests/readme_examples.rs: yearly hours worked example";
-    let at = README.find(marker).unwrap();
+    let at = OPERATIONS.find(marker).unwrap();
     // The curl above the marker names the route and the record.
-    let before = &README[..at];
+    let before = &OPERATIONS[..at];
     let curl = &before[before.rfind("curl -s localhost:8080/").unwrap()..];
     let route: String = curl["curl -s localhost:8080".len()..]
         .chars()
@@ -243,8 +247,8 @@ async fn the_yearly_hours_table_is_the_replay_of_the_record() {
     assert!(reply.status.is_success(), "{}", reply.status);
     let answer = reply.json();
     assert_eq!(answer["years"], 1.0);
-    let rows = table_after(&README[at..], "| posting |");
-    let header: Vec<String> = README[at..]
+    let rows = table_after(&OPERATIONS[at..], "| posting |");
+    let header: Vec<String> = OPERATIONS[at..]
         .lines()
         .find(|l| l.starts_with("| posting |"))
         .unwrap()

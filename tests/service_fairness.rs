@@ -11,7 +11,7 @@ use gustlimit::service::config::Config;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 
-/// The README's ladder on the average road: near the default budget (45 million steps).
+/// The nine-band ladder of the docs' speed-limit examples, on the average road: near the default budget (45 million steps).
 const LARGEST: &str = r#"{"gust_ladder": [10, 12.5, 15, 17.5, 20, 22.5, 25, 27.5, 30], "road": {"class": "average"}}"#;
 
 /// POSTs `body` to `path` on a new connection; the status and the time to the whole answer.

@@ -460,7 +460,7 @@ async fn every_solver_request_over_the_budget_is_refused_before_it_runs() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_sequential_sampler_is_admitted_and_held_to_the_budget_as_it_runs() {
-    // The README's crossing-probability example (5 speeds on the good road at 20 m/s) runs
+    // docs/decision-support.md's crossing-probability example (5 speeds on the good road at 20 m/s) runs
     // about 1,100 windows and 17 roads' trajectories, some 600,000 steps; its worst case, every
     // speed to 2,000 entries, about 5 million.
     let body = r#"{"gust_speed_ms": 20, "road": {"class": "good"}, "speeds": {"min_speed_kmh": 50, "step_kmh": 5, "count": 5}}"#;
