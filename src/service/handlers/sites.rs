@@ -120,48 +120,37 @@ where
     answer(state, deadline, json, None, format, route.renderers).await
 }
 
-/// A site route's handler: its OpenAPI description (a `#[utoipa::path]` attribute, which must
-/// sit on a function) and a body that hands the request to [`serve_site`] with its
-/// [`SiteRoute`]. What varies is written once per route: the path, the query parameters past
-/// `{name}`, the request body, the 200 answer, and the route.
-macro_rules! site_handler {
-    (
-        $(#[$doc:meta])*
-        $name:ident: POST $path:literal, params($($param:tt)*),
-        request_body($($request:tt)*), ok($($ok:tt)*), $route:expr
-    ) => {
-        $(#[$doc])*
-        #[utoipa::path(post, path = $path, tag = "sites",
-            params(("name" = String, Path, description = "The site (`GET /sites`)."), $($param)*),
-            request_body($($request)*),
-            responses((status = 200, $($ok)*), SiteErrors, SolverErrors))]
-        pub async fn $name(
-            State(state): State<AppState>,
-            name: SiteName,
-            query: Result<Query<FormatQuery>, QueryRejection>,
-            headers: HeaderMap,
-            body: Result<Bytes, BytesRejection>,
-        ) -> Result<Response, AppError> {
-            serve_site(&state, name, Incoming { query, headers, body }, $route).await
-        }
-    };
-}
+// Each site route's handler is its OpenAPI description (a `#[utoipa::path]` attribute, which
+// must sit on a function) and a body that hands the request to [`serve_site`] with its
+// [`SiteRoute`].
 
-site_handler! {
-    /// The postings in force after new readings: the live call of a bridge's control room. Stateless:
-    /// pass back the `state` of the last answer with the readings since.
-    site_postings: POST "/sites/{name}/postings", params(),
+/// The postings in force after new readings: the live call of a bridge's control room. Stateless:
+/// pass back the `state` of the last answer with the readings since.
+#[utoipa::path(post, path = "/sites/{name}/postings", tag = "sites",
+    params(("name" = String, Path, description = "The site (`GET /sites`).")),
     request_body(content = sites::PostingsRequest, content_type = "application/json"),
-    ok(description = "The posting in force per class, every change the readings caused, whether the feed was stale, and the state to pass back.", body = sites::PostingsResponse),
-    json_route("site_postings", |r: &sites::PostingsRequest| r.readings.len(), sites::postings)
+    responses((status = 200, description = "The posting in force per class, every change the readings caused, whether the feed was stale, and the state to pass back.", body = sites::PostingsResponse), SiteErrors, SolverErrors))]
+pub async fn site_postings(
+    State(state): State<AppState>,
+    name: SiteName,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let route = json_route(
+        "site_postings",
+        |r: &sites::PostingsRequest| r.readings.len(),
+        sites::postings,
+    );
+    serve_site(&state, name, Incoming { query, headers, body }, route).await
 }
 
-site_handler! {
-    /// A wind record replayed for a site: every change of posting per class, the hours at each
-    /// posting in all, per month and per year, and the gust trace; as JSON, an SVG chart or a CSV of
-    /// the changes. The record is JSON readings or a CSV file (`text/csv`: `time,gust_ms,
-    /// direction_from_deg`, `mean_ms` for a mean speed, or NREL's TMY3 columns).
-    site_replay: POST "/sites/{name}/replay", params(FormatQuery),
+/// A wind record replayed for a site: every change of posting per class, the hours at each
+/// posting in all, per month and per year, and the gust trace; as JSON, an SVG chart or a CSV of
+/// the changes. The record is JSON readings or a CSV file (`text/csv`: `time,gust_ms,
+/// direction_from_deg`, `mean_ms` for a mean speed, or NREL's TMY3 columns).
+#[utoipa::path(post, path = "/sites/{name}/replay", tag = "sites",
+    params(("name" = String, Path, description = "The site (`GET /sites`)."), FormatQuery),
     // The CSV form is stated in words: client generators (openapi-python-client) take no
     // `text/csv` body, and a CSV is a string to a schema anyway.
     request_body(
@@ -169,8 +158,15 @@ site_handler! {
         content_type = "application/json",
         description = "The readings as JSON; or the CSV file itself, sent as `text/csv`: a header `time,gust_ms,direction_from_deg` (or `mean_ms` for mean speeds), or NREL's TMY3 columns `date_mm_dd_yyyy,hour_ending_lst,wind_speed_ms,wind_direction_deg` (hourly means, local standard time). A bad header or row is a 422 naming the line."
     ),
-    ok(description = "Every change of posting per class, the hours at each posting (in all, per month, per year), the band tops and the gust trace.", content((sites::ReplayResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv"))),
-    SiteRoute {
+    responses((status = 200, description = "Every change of posting per class, the hours at each posting (in all, per month, per year), the band tops and the gust trace.", content((sites::ReplayResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv"))), SiteErrors, SolverErrors))]
+pub async fn site_replay(
+    State(state): State<AppState>,
+    name: SiteName,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let route = SiteRoute {
         operation: "site_replay",
         formats: ALL_FORMATS,
         renderers: Some(sites::replay_renderers()),
@@ -187,16 +183,29 @@ site_handler! {
             Record::Csv(text) => text.lines().count(),
         },
         run: sites::replay,
-    }
+    };
+    serve_site(&state, name, Incoming { query, headers, body }, route).await
 }
 
-site_handler! {
-    /// The expected hours per year at each posting per class from a wind climate: per direction
-    /// sector, its share of the hours and the Weibull distribution of its hourly mean. No
-    /// hysteresis (a statistical climate has no persistence): the stricter postings' hours are a
-    /// lower bound.
-    site_climate: POST "/sites/{name}/climate", params(),
+/// The expected hours per year at each posting per class from a wind climate: per direction
+/// sector, its share of the hours and the Weibull distribution of its hourly mean. No
+/// hysteresis (a statistical climate has no persistence): the stricter postings' hours are a
+/// lower bound.
+#[utoipa::path(post, path = "/sites/{name}/climate", tag = "sites",
+    params(("name" = String, Path, description = "The site (`GET /sites`).")),
     request_body(content = sites::ClimateRequest, content_type = "application/json"),
-    ok(description = "Per class, the expected hours per year at each posting, least strict first, with the gust factor used.", body = sites::ClimateResponse),
-    json_route("site_climate", |r: &sites::ClimateRequest| r.sectors.len(), sites::climate)
+    responses((status = 200, description = "Per class, the expected hours per year at each posting, least strict first, with the gust factor used.", body = sites::ClimateResponse), SiteErrors, SolverErrors))]
+pub async fn site_climate(
+    State(state): State<AppState>,
+    name: SiteName,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, AppError> {
+    let route = json_route(
+        "site_climate",
+        |r: &sites::ClimateRequest| r.sectors.len(),
+        sites::climate,
+    );
+    serve_site(&state, name, Incoming { query, headers, body }, route).await
 }
