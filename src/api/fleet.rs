@@ -200,47 +200,32 @@ pub struct Parameter {
     pub set: fn(&mut TruckParameters, f64),
 }
 
-/// The table of [`PARAMETERS`], from one line per field.
-macro_rules! parameters {
-    ($(($field:ident, $unit:expr, $description:expr, $min:expr, $max:expr $(,)?)),* $(,)?) => {
-        &[$(Parameter {
-            name: stringify!($field),
-            unit: $unit,
-            description: $description,
-            min: $min,
-            max: $max,
-            get: |p| p.$field,
-            set: |p, v| p.$field = v,
-        }),*]
-    };
-}
-
 /// Every truck parameter, in Table 1 order.
 #[rustfmt::skip] // one row per parameter, as Table 1 reads
-pub const PARAMETERS: &[Parameter] = parameters![
-    (full_length_m, "m", "full length L (reported only)", 1.0, 50.0),
-    (body_mass_kg, "kg", "body mass Mv", 100.0, 100_000.0),
-    (body_pitch_inertia_kgm2, "kg·m²", "body pitch inertia Jyv", 10.0, 1e7),
-    (body_roll_inertia_kgm2, "kg·m²", "body roll inertia Jxv", 10.0, 1e7),
-    (body_yaw_inertia_kgm2, "kg·m²", "body yaw inertia Jzv", 10.0, 1e8),
-    (front_axle_body_mass_kg, "kg", "front axle-body mass Ms1 = Ms3 (each side)", 1.0, 10_000.0),
-    (rear_axle_body_mass_kg, "kg", "rear axle-body mass Ms2 = Ms4 (each side)", 1.0, 10_000.0),
-    (tyre_mass_kg, "kg", "tyre mass Mc (the paper's are massless)", 0.0, 1_000.0),
-    (upper_vertical_stiffness_n_per_m, "N/m", "upper vertical spring Kuz", 1e2, 1e9),
-    (upper_lateral_stiffness_n_per_m, "N/m", "upper lateral spring Kuy", 1e2, 1e9),
-    (upper_damping_front_ns_per_m, "N·s/m", "upper vertical and lateral damper, front", 0.0, 1e8),
-    (upper_damping_rear_ns_per_m, "N·s/m", "upper vertical and lateral damper, rear", 0.0, 1e8),
-    (tyre_vertical_stiffness_n_per_m, "N/m", "tyre vertical spring Klz", 1e2, 1e9),
-    (tyre_lateral_stiffness_n_per_m, "N/m", "tyre lateral spring Kly", 1e2, 1e9),
-    (tyre_damping_ns_per_m, "N·s/m", "tyre vertical and lateral damper Clz = Cly", 1.0, 1e8),
-    (reference_area_m2, "m²", "aerodynamic reference area Af", 0.1, 200.0),
-    (reference_height_m, "m", "aerodynamic reference height hv", 0.1, 10.0),
-    (front_axle_to_cg_m, "m", "L1, front axle ahead of the centre of gravity", 0.1, 30.0),
-    (rear_axle_to_cg_m, "m", "L2, rear axle behind the centre of gravity", 0.1, 30.0),
-    (half_track_m, "m", "b1, half the track", 0.1, 5.0),
-    (lateral_suspension_below_cg_m, "m", "h1, lateral suspension below the centre of gravity", -5.0, 5.0),
-    (sideslip_coefficient, "1", "tyre sideslip coefficient m (docs/model.md §4)", 0.01, 10.0),
-    (gravity_ms2, "m/s²", "gravitational acceleration g", 1.0, 30.0),
+pub const PARAMETERS: &[Parameter] = &[
+    Parameter { name: "full_length_m", unit: "m", description: "full length L (reported only)", min: 1.0, max: 50.0, get: |p| p.full_length_m, set: |p, v| p.full_length_m = v },
+    Parameter { name: "body_mass_kg", unit: "kg", description: "body mass Mv", min: 100.0, max: 100_000.0, get: |p| p.body_mass_kg, set: |p, v| p.body_mass_kg = v },
+    Parameter { name: "body_pitch_inertia_kgm2", unit: "kg·m²", description: "body pitch inertia Jyv", min: 10.0, max: 1e7, get: |p| p.body_pitch_inertia_kgm2, set: |p, v| p.body_pitch_inertia_kgm2 = v },
+    Parameter { name: "body_roll_inertia_kgm2", unit: "kg·m²", description: "body roll inertia Jxv", min: 10.0, max: 1e7, get: |p| p.body_roll_inertia_kgm2, set: |p, v| p.body_roll_inertia_kgm2 = v },
+    Parameter { name: "body_yaw_inertia_kgm2", unit: "kg·m²", description: "body yaw inertia Jzv", min: 10.0, max: 1e8, get: |p| p.body_yaw_inertia_kgm2, set: |p, v| p.body_yaw_inertia_kgm2 = v },
+    Parameter { name: "front_axle_body_mass_kg", unit: "kg", description: "front axle-body mass Ms1 = Ms3 (each side)", min: 1.0, max: 10_000.0, get: |p| p.front_axle_body_mass_kg, set: |p, v| p.front_axle_body_mass_kg = v },
+    Parameter { name: "rear_axle_body_mass_kg", unit: "kg", description: "rear axle-body mass Ms2 = Ms4 (each side)", min: 1.0, max: 10_000.0, get: |p| p.rear_axle_body_mass_kg, set: |p, v| p.rear_axle_body_mass_kg = v },
+    Parameter { name: "tyre_mass_kg", unit: "kg", description: "tyre mass Mc (the paper's are massless)", min: 0.0, max: 1_000.0, get: |p| p.tyre_mass_kg, set: |p, v| p.tyre_mass_kg = v },
+    Parameter { name: "upper_vertical_stiffness_n_per_m", unit: "N/m", description: "upper vertical spring Kuz", min: 1e2, max: 1e9, get: |p| p.upper_vertical_stiffness_n_per_m, set: |p, v| p.upper_vertical_stiffness_n_per_m = v },
+    Parameter { name: "upper_lateral_stiffness_n_per_m", unit: "N/m", description: "upper lateral spring Kuy", min: 1e2, max: 1e9, get: |p| p.upper_lateral_stiffness_n_per_m, set: |p, v| p.upper_lateral_stiffness_n_per_m = v },
+    Parameter { name: "upper_damping_front_ns_per_m", unit: "N·s/m", description: "upper vertical and lateral damper, front", min: 0.0, max: 1e8, get: |p| p.upper_damping_front_ns_per_m, set: |p, v| p.upper_damping_front_ns_per_m = v },
+    Parameter { name: "upper_damping_rear_ns_per_m", unit: "N·s/m", description: "upper vertical and lateral damper, rear", min: 0.0, max: 1e8, get: |p| p.upper_damping_rear_ns_per_m, set: |p, v| p.upper_damping_rear_ns_per_m = v },
+    Parameter { name: "tyre_vertical_stiffness_n_per_m", unit: "N/m", description: "tyre vertical spring Klz", min: 1e2, max: 1e9, get: |p| p.tyre_vertical_stiffness_n_per_m, set: |p, v| p.tyre_vertical_stiffness_n_per_m = v },
+    Parameter { name: "tyre_lateral_stiffness_n_per_m", unit: "N/m", description: "tyre lateral spring Kly", min: 1e2, max: 1e9, get: |p| p.tyre_lateral_stiffness_n_per_m, set: |p, v| p.tyre_lateral_stiffness_n_per_m = v },
+    Parameter { name: "tyre_damping_ns_per_m", unit: "N·s/m", description: "tyre vertical and lateral damper Clz = Cly", min: 1.0, max: 1e8, get: |p| p.tyre_damping_ns_per_m, set: |p, v| p.tyre_damping_ns_per_m = v },
+    Parameter { name: "reference_area_m2", unit: "m²", description: "aerodynamic reference area Af", min: 0.1, max: 200.0, get: |p| p.reference_area_m2, set: |p, v| p.reference_area_m2 = v },
+    Parameter { name: "reference_height_m", unit: "m", description: "aerodynamic reference height hv", min: 0.1, max: 10.0, get: |p| p.reference_height_m, set: |p, v| p.reference_height_m = v },
+    Parameter { name: "front_axle_to_cg_m", unit: "m", description: "L1, front axle ahead of the centre of gravity", min: 0.1, max: 30.0, get: |p| p.front_axle_to_cg_m, set: |p, v| p.front_axle_to_cg_m = v },
+    Parameter { name: "rear_axle_to_cg_m", unit: "m", description: "L2, rear axle behind the centre of gravity", min: 0.1, max: 30.0, get: |p| p.rear_axle_to_cg_m, set: |p, v| p.rear_axle_to_cg_m = v },
+    Parameter { name: "half_track_m", unit: "m", description: "b1, half the track", min: 0.1, max: 5.0, get: |p| p.half_track_m, set: |p, v| p.half_track_m = v },
+    Parameter { name: "lateral_suspension_below_cg_m", unit: "m", description: "h1, lateral suspension below the centre of gravity", min: -5.0, max: 5.0, get: |p| p.lateral_suspension_below_cg_m, set: |p, v| p.lateral_suspension_below_cg_m = v },
+    Parameter { name: "sideslip_coefficient", unit: "1", description: "tyre sideslip coefficient m (docs/model.md §4)", min: 0.01, max: 10.0, get: |p| p.sideslip_coefficient, set: |p, v| p.sideslip_coefficient = v },
+    Parameter { name: "gravity_ms2", unit: "m/s²", description: "gravitational acceleration g", min: 1.0, max: 30.0, get: |p| p.gravity_ms2, set: |p, v| p.gravity_ms2 = v },
 ];
 
 /// The parameter named `name`.

@@ -577,46 +577,75 @@ pub struct ModelBlocks<'a> {
     pub solver: &'a SolverBlock,
 }
 
-/// A schema-only type for a number (the items of a list field); its bounds are stamped from
-/// [`super::rules`].
-macro_rules! number_schema {
-    ($(#[$doc:meta])* $name:ident, $description:literal) => {
-        $(#[$doc])*
-        #[allow(dead_code)] // a schema for the OpenAPI document only
-        pub struct $name;
-
-        impl utoipa::PartialSchema for $name {
-            fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
-                use utoipa::openapi::schema::{ObjectBuilder, Schema, Type};
-                let number = ObjectBuilder::new().schema_type(Type::Number).description(Some($description));
-                utoipa::openapi::RefOr::T(Schema::Object(number.build()))
-            }
-        }
-
-        impl ToSchema for $name {}
-    };
+/// The schema of a number described by `description`: the items of a list field, whose
+/// bounds are stamped from [`super::rules`].
+fn number_schema(description: &str) -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+    use utoipa::openapi::schema::{ObjectBuilder, Schema, Type};
+    let number = ObjectBuilder::new()
+        .schema_type(Type::Number)
+        .description(Some(description));
+    utoipa::openapi::RefOr::T(Schema::Object(number.build()))
 }
 
-number_schema!(
-    /// A gust speed (m/s), for the schema of `gust_speeds_ms`.
-    GustSpeed, "Gust speed (m/s)"
-);
-number_schema!(
-    /// A vehicle speed (km/h), for the schema of `vehicle_speeds_kmh`.
-    VehicleSpeed, "Vehicle speed (km/h)"
-);
-number_schema!(
-    /// A share in (0, 1], for the schema of `quantiles`.
-    Share, "A quantile, in (0, 1]"
-);
-number_schema!(
-    /// A gust reading in the request's unit, for the schema of `gust_ladder`.
-    GustReading, "Gust speed in gust_unit"
-);
-number_schema!(
-    /// A suspension scale, for the schema of `suspension_scales`.
-    SuspensionScale, "Suspension scale (multiplies every spring)"
-);
+/// A gust speed (m/s), for the schema of `gust_speeds_ms`.
+#[allow(dead_code)] // a schema for the OpenAPI document only
+pub struct GustSpeed;
+
+impl utoipa::PartialSchema for GustSpeed {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        number_schema("Gust speed (m/s)")
+    }
+}
+
+impl ToSchema for GustSpeed {}
+
+/// A vehicle speed (km/h), for the schema of `vehicle_speeds_kmh`.
+#[allow(dead_code)] // a schema for the OpenAPI document only
+pub struct VehicleSpeed;
+
+impl utoipa::PartialSchema for VehicleSpeed {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        number_schema("Vehicle speed (km/h)")
+    }
+}
+
+impl ToSchema for VehicleSpeed {}
+
+/// A share in (0, 1], for the schema of `quantiles`.
+#[allow(dead_code)] // a schema for the OpenAPI document only
+pub struct Share;
+
+impl utoipa::PartialSchema for Share {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        number_schema("A quantile, in (0, 1]")
+    }
+}
+
+impl ToSchema for Share {}
+
+/// A gust reading in the request's unit, for the schema of `gust_ladder`.
+#[allow(dead_code)] // a schema for the OpenAPI document only
+pub struct GustReading;
+
+impl utoipa::PartialSchema for GustReading {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        number_schema("Gust speed in gust_unit")
+    }
+}
+
+impl ToSchema for GustReading {}
+
+/// A suspension scale, for the schema of `suspension_scales`.
+#[allow(dead_code)] // a schema for the OpenAPI document only
+pub struct SuspensionScale;
+
+impl utoipa::PartialSchema for SuspensionScale {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        number_schema("Suspension scale (multiplies every spring)")
+    }
+}
+
+impl ToSchema for SuspensionScale {}
 
 /// Parameter overrides by name, for the schema of `vehicle.parameters`: every name with its
 /// unit, meaning and allowed range (the table validation uses) and no other names.

@@ -12,14 +12,12 @@ pub(super) fn table_2_rough_roads(
 ) -> Result<(), ReproduceError> {
     let grid = SpeedGrid::default();
     // Table 2: roughness.
-    put!(md, "## Table 2: accident vehicle speed on rough roads\n");
-    put!(
-        md,
-        "Normal suspension; mean ± standard deviation (and range) over road seeds 1–{seeds}, climb search (`auto`). \
+    md.put(format_args!("## Table 2: accident vehicle speed on rough roads\n"));
+    md.put(format_args!("Normal suspension; mean ± standard deviation (and range) over road seeds 1–{seeds}, climb search (`auto`). \
          The class rows read the paper's classes as the paper computed them, 2π weaker than printed (docs/model.md §6: \
          the service's reading); the `literal` rows use the same roads with the printed Ar in the literal form (a custom \
          roughness coefficient), 2π rougher.\n"
-    );
+    ));
     let classes = PAPER_CLASSES;
     gust_table_header(
         md,
@@ -29,12 +27,11 @@ pub(super) fn table_2_rough_roads(
     let mut class_means: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for c in CONVENTIONS {
         let smooth = table3_row(table3, c, 1.0);
-        put!(
-            md,
+        md.put(format_args!(
             "| `{}` | none | {} |",
             c.name(),
             smooth.iter().map(cell).collect::<Vec<_>>().join(" | ")
-        );
+        ));
         for literal in [false, true] {
             for class in classes {
                 let printed = class.printed_coefficient_m3();
@@ -87,7 +84,7 @@ pub(super) fn table_2_rough_roads(
                     means.push((mean, sd / (v.len() as f64).sqrt()));
                 }
                 let label = format!("{}{}", class.name(), if literal { ", literal" } else { "" });
-                put!(md, "| `{}` | {label} | {} |", c.name(), cells.join(" | "));
+                md.put(format_args!("| `{}` | {label} | {} |", c.name(), cells.join(" | ")));
                 class_means.push((format!("{} {label}", c.name()), means));
             }
         }
@@ -122,8 +119,7 @@ pub(super) fn table_2_rough_roads(
                 previous = m.clone();
                 previous_name = class.name();
             }
-            put!(
-                md,
+            md.put(format_args!(
                 "* Rougher road → lower mean accident speed, `{}`{suffix}: {}.",
                 c.name(),
                 verdict(
@@ -132,7 +128,7 @@ pub(super) fn table_2_rough_roads(
                     &exceptions,
                     "; "
                 )
-            );
+            ));
         }
     }
     shifts_from_the_smooth_road(md, table3, &class_means, &exception_classes);
@@ -167,9 +163,7 @@ fn shifts_from_the_smooth_road(
             }
         }
     }
-    put!(
-        md,
-        "\nMean accident speed minus the smooth road's, least to most over the seven gusts (km/h): {}.\n\n\
+    md.put(format_args!("\nMean accident speed minus the smooth road's, least to most over the seven gusts (km/h): {}.\n\n\
          On a rough road the accident speed depends on where the road's excitation stands at the moment of gust entry, so a \
          single seed says little: judge a road class by many seeds.{}\n",
         shifts.join("; "),
@@ -178,7 +172,7 @@ fn shifts_from_the_smooth_road(
         } else {
             ""
         }
-    );
+    ));
 }
 
 /// Fig. 6 on rough roads: the drop of the lowest tyre-2 contact force.
@@ -189,21 +183,17 @@ pub(super) fn fig_6_rough_roads(
     sims: &[(Convention, Simulation)],
 ) -> Result<(), ReproduceError> {
     // Fig. 6 on rough roads: the drop of the lowest tyre-2 force.
-    put!(md, "\n## Roughness and the lowest contact force (Fig. 6)\n");
-    put!(
-        md,
-        "Drop of the lowest tyre-2 contact force in the window against the smooth road, 40 km/h, 20 m/s, normal suspension, \
+    md.put(format_args!("\n## Roughness and the lowest contact force (Fig. 6)\n"));
+    md.put(format_args!("Drop of the lowest tyre-2 contact force in the window against the smooth road, 40 km/h, 20 m/s, normal suspension, \
          `physical`: mean and root-mean-square over road seeds 1–8 and over seeds 1–160, with the printed Ar read literally and \
          as the paper computed it (Ar/2π, the service's reading). The paper's Fig. 6 shows 0.1, 0.7 and 2.7 kN; the reference \
          implementation of docs/model.md §6 reports 1.3, 3.1, 6.8 kN (literal) and 0.4, 1.0, 2.4 kN (Ar/2π) over its 8 seeds, and \
          over 100 seeds a mean drop of 0.53, 1.70, 4.83 kN (literal) and 0.12, 0.36, 1.17 kN (Ar/2π).\n"
-    );
+    ));
     let smooth_min = sims[0].1.summary.min_contact_force_kn[1];
-    put!(
-        md,
-        "| road | literal: mean, 8 seeds | literal: rms, 8 | literal: mean, 160 | literal: rms, 160 | Ar/2π: mean, 8 | Ar/2π: rms, 8 | Ar/2π: mean, 160 | Ar/2π: rms, 160 | paper |"
-    );
-    put!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    md.put(format_args!("| road | literal: mean, 8 seeds | literal: rms, 8 | literal: mean, 160 | literal: rms, 160 | Ar/2π: mean, 8 | Ar/2π: rms, 8 | Ar/2π: mean, 160 | Ar/2π: rms, 160 | paper |"
+    ));
+    md.put(format_args!("|---|---|---|---|---|---|---|---|---|---|"));
     let mut fig6r = Chart {
         title: "Tyre 2 contact force on rough roads, seed 1, 40 km/h, 20 m/s".into(),
         x_label: "time after gust entry (s)".into(),
@@ -262,7 +252,7 @@ pub(super) fn fig_6_rough_roads(
                 }
             }
         }
-        put!(md, "| {} | {} | {paper} |", class.name(), cells.join(" | "));
+        md.put(format_args!("| {} | {} | {paper} |", class.name(), cells.join(" | ")));
         let sim = build(&setup(Convention::Physical, 1.0, RoadClassName::Class(*class), 1, None))
             .simulate(40.0, 20.0, Recording::default())
             .expect("runs");
@@ -274,9 +264,7 @@ pub(super) fn fig_6_rough_roads(
             ..Default::default()
         });
     }
-    put!(
-        md,
-        "\nThe change of the lowest force has both signs from seed to seed (the road may be lifting or pressing the tyre when the \
+    md.put(format_args!("\nThe change of the lowest force has both signs from seed to seed (the road may be lifting or pressing the tyre when the \
          gust arrives), so its mean is much smaller than its typical size. The reference's figures lie close to our \
          root-mean-square drop; our mean drop is smaller. Our phases come from our own portable generator, so our seeds are not \
          the reference's roads and only the statistics can be compared. Summed over the three roads, our 8-seed figures miss \
@@ -293,8 +281,8 @@ pub(super) fn fig_6_rough_roads(
         } else {
             "neither definition lies closer to the paper's trend by both measures"
         }
-    );
+    ));
     write_file(figures.join("fig6_rough_roads.svg"), fig6r.to_svg(860, 480)?)?;
-    put!(md, "![tyre 2 on rough roads](figures/fig6_rough_roads.svg)");
+    md.put(format_args!("![tyre 2 on rough roads](figures/fig6_rough_roads.svg)"));
     Ok(())
 }

@@ -6,26 +6,26 @@ use super::*;
 /// The natural frequencies of systems No. 1–5 and the static tyre loads (docs/model.md §3, §4).
 pub(super) fn frequencies_and_static_loads(md: &mut String, refs: &Reference) -> Result<(), ReproduceError> {
     // Natural frequencies and static loads.
-    put!(md, "## Natural frequencies and static loads (docs/model.md §3, §4)\n");
-    put!(
-        md,
+    md.put(format_args!(
+        "## Natural frequencies and static loads (docs/model.md §3, §4)\n"
+    ));
+    md.put(format_args!(
         "| system | scale | lateral, ours (Hz) | lateral, paper | vertical, ours (Hz) | vertical, paper |"
-    );
-    put!(md, "|---|---|---|---|---|---|");
+    ));
+    md.put(format_args!("|---|---|---|---|---|---|"));
     let paper = &refs.paper_printed.natural_frequencies_hz;
     for (i, scale) in refs.natural_frequencies_hz.suspension_scales.iter().enumerate() {
         let s = setup(Convention::Physical, *scale, RoadClassName::NONE, 1, None);
         let model = build(&s);
         let f = natural_frequencies(model.system())?;
-        put!(
-            md,
+        md.put(format_args!(
             "| No. {} | {scale}× | {:.2} | {:.2} | {:.2} | {:.2} |",
             i + 1,
             f.first_lateral_hz,
             paper.lateral_tyres_held[i],
             f.first_vertical_hz,
             paper.vertical[i]
-        );
+        ));
     }
     let model = build(&setup(Convention::Physical, 1.0, RoadClassName::NONE, 1, None));
     let loads: Vec<String> = model
@@ -34,15 +34,13 @@ pub(super) fn frequencies_and_static_loads(md: &mut String, refs: &Reference) ->
         .iter()
         .map(|c| format!("{:.3}", c.static_load_n / 1000.0))
         .collect();
-    put!(
-        md,
-        "\nThe paper prints 18.60 Hz for No. 1's vertical mode; the matrices give 18.06 (ten times No. 4's 1.806 Hz, as a \
+    md.put(format_args!("\nThe paper prints 18.60 Hz for No. 1's vertical mode; the matrices give 18.06 (ten times No. 4's 1.806 Hz, as a \
          100× scale of every spring must), so we read 18.60 as a transposition. Static tyre loads from equilibrium under \
          gravity (tyres 1–4): {} kN (paper: {} front, {} rear).\n",
         loads.join(", "),
         refs.paper_printed.static_tyre_loads_kn.front,
         refs.paper_printed.static_tyre_loads_kn.rear
-    );
+    ));
     Ok(())
 }
 
@@ -53,11 +51,12 @@ pub(super) fn time_histories(
     refs: &Reference,
 ) -> Result<Vec<(Convention, Simulation)>, ReproduceError> {
     // Time histories.
-    put!(md, "## Time histories at 40 km/h in a 20 m/s gust (Figs. 5–8)\n");
-    put!(
-        md,
+    md.put(format_args!(
+        "## Time histories at 40 km/h in a 20 m/s gust (Figs. 5–8)\n"
+    ));
+    md.put(format_args!(
         "Normal suspension, smooth road, at the end of the 0.5 s window (the paper's t = 5.0 s).\n"
-    );
+    ));
     let sims: Vec<(Convention, Simulation)> = CONVENTIONS
         .iter()
         .map(|c| {
@@ -65,11 +64,10 @@ pub(super) fn time_histories(
             (*c, m.simulate(40.0, 20.0, Recording::default()).expect("runs"))
         })
         .collect();
-    put!(
-        md,
+    md.put(format_args!(
         "| quantity | paper | reference `physical` | ours `physical` | reference `xu-guo-2003` | ours `xu-guo-2003` |"
-    );
-    put!(md, "|---|---|---|---|---|---|");
+    ));
+    md.put(format_args!("|---|---|---|---|---|---|"));
     let (p, x) = (&sims[0].1, &sims[1].1);
     let paper = &refs.paper_printed.time_history_40kmh_20ms_normal_smooth_end_of_window;
     let th = &refs.time_history_40kmh_20ms_normal_smooth_end_of_window;
@@ -99,19 +97,17 @@ pub(super) fn time_histories(
         [p.summary.peak_abs_zv_m * 1000.0, x.summary.peak_abs_zv_m * 1000.0],
     ));
     for (name, paper, reference, ours) in rows {
-        put!(
-            md,
+        md.put(format_args!(
             "| {name} | {} | {} | {:.4} | {} | {:.4} |",
             paper.map_or("–".to_string(), printed),
             printed(reference[0]),
             ours[0],
             printed(reference[1]),
             ours[1]
-        );
+        ));
     }
     let forces = |f: &[f64]| f.iter().map(|f| format!("{f:.3}")).collect::<Vec<_>>().join(", ");
-    put!(
-        md,
+    md.put(format_args!(
         "| min Fv tyres 1–4 (kN) | {} (tyre {}) | {} | {} | {} | {} |\n",
         paper.lowest_contact_force_kn,
         paper.lowest_contact_force_tyre,
@@ -119,7 +115,7 @@ pub(super) fn time_histories(
         forces(&p.summary.min_contact_force_kn),
         forces(&rx.min_contact_force_kn),
         forces(&x.summary.min_contact_force_kn)
-    );
+    ));
     figs_5_to_8(md, figures, refs, &sims)?;
     Ok(sims)
 }
@@ -155,13 +151,11 @@ fn figs_5_to_8(
             Ok(format!("`{tag}`: {}", parts.join(", ")))
         })
         .collect::<Result<Vec<String>, ReproduceError>>()?;
-    put!(
-        md,
-        "Under `xu-guo-2003` the unloading tyres are 3 and 4, so the paper's \"tyre 2\" is our tyre 4. Against the paper's printed \
+    md.put(format_args!("Under `xu-guo-2003` the unloading tyres are 3 and 4, so the paper's \"tyre 2\" is our tyre 4. Against the paper's printed \
          values: {}. These are the differences the independent reference implementation shows too: they come from the model \
          as specified (the paper prints neither its sideslip coefficient nor a legible sign figure; docs/model.md §7–§8).\n",
         differences.join("; ")
-    );
+    ));
     let pairs: Vec<(&str, &Simulation)> = vec![("physical", p), ("xu-guo-2003", x)];
     let charts = [
         (
@@ -212,7 +206,7 @@ fn figs_5_to_8(
     ];
     for (file, chart) in &charts {
         write_file(figures.join(file), chart.to_svg(860, 480)?)?;
-        put!(md, "![{}](figures/{file})\n", chart.title);
+        md.put(format_args!("![{}](figures/{file})\n", chart.title));
     }
     Ok(())
 }
@@ -221,11 +215,10 @@ fn figs_5_to_8(
 pub(super) fn table_3_smooth_road(md: &mut String, figures: &Path, refs: &Reference) -> Result<Table3, ReproduceError> {
     let grid = SpeedGrid::default();
     // Table 3.
-    put!(md, "## Table 3: accident vehicle speed on a smooth road\n");
-    put!(
-        md,
+    md.put(format_args!("## Table 3: accident vehicle speed on a smooth road\n"));
+    md.put(format_args!(
         "Accident speed (km/h) and type (o overturning, s sideslip, r rotation) on the 2.5 km/h grid, climb search.\n"
-    );
+    ));
     let mut table3: Table3 = Vec::new();
     for c in CONVENTIONS {
         for &scale in &refs.natural_frequencies_hz.suspension_scales {
@@ -245,22 +238,20 @@ pub(super) fn table_3_smooth_road(md: &mut String, figures: &Path, refs: &Refere
         &refs.accident_speed_smooth_road.gust_speeds_ms,
     );
     for (scale, row) in refs.accident_speed_smooth_road.paper_table3() {
-        put!(
-            md,
+        md.put(format_args!(
             "| paper | {scale}× | {} |",
             row.iter()
                 .map(|(v, t)| format!("{v:.1} {}", t.code()))
                 .collect::<Vec<_>>()
                 .join(" | ")
-        );
+        ));
     }
     for (c, scale, row) in &table3 {
-        put!(
-            md,
+        md.put(format_args!(
             "| ours, `{}` | {scale}× | {} |",
             c.name(),
             row.iter().map(cell).collect::<Vec<_>>().join(" | ")
-        );
+        ));
     }
     // Differences from the paper.
     md.push('\n');
@@ -275,18 +266,15 @@ pub(super) fn table_3_smooth_road(md: &mut String, figures: &Path, refs: &Refere
             }
         }
         let (mean, _) = mean_sd(&miss);
-        put!(
-            md,
-            "* `{}` against the paper's 14 points: mean |difference| {mean:.1} km/h, largest {:.1} km/h, {types} accident types differ.",
+        md.put(format_args!("* `{}` against the paper's 14 points: mean |difference| {mean:.1} km/h, largest {:.1} km/h, {types} accident types differ.",
             c.name(),
             miss.iter().cloned().fold(0.0, f64::max)
-        );
+        ));
     }
     // Ours minus the paper, point by point, with a mark where the accident type differs.
-    put!(
-        md,
+    md.put(format_args!(
         "\nOurs minus the paper (km/h; `*` where the accident type differs):\n"
-    );
+    ));
     gust_table_header(
         md,
         ["convention", "suspension"],
@@ -304,16 +292,14 @@ pub(super) fn table_3_smooth_road(md: &mut String, figures: &Path, refs: &Refere
                     format!("{d:+.1}{mark}")
                 })
                 .collect();
-            put!(md, "| `{}` | {scale}× | {} |", c.name(), cells.join(" | "));
+            md.put(format_args!("| `{}` | {scale}× | {} |", c.name(), cells.join(" | ")));
         }
     }
-    put!(
-        md,
-        "\nWhy they differ: the paper's sign figure did not survive, and no single sign convention reproduces all of its \
+    md.put(format_args!("\nWhy they differ: the paper's sign figure did not survive, and no single sign convention reproduces all of its \
          Table 3 (docs/model.md §8); `xu-guo-2003` is the convention closest to it. Doubling every damper roughly halves the miss \
          (docs/model.md §8), which hints that the paper's damping differed from its printed Table 1; we keep Table 1 as printed. \
          `physical` applies every load in its physical sense and is the one for decisions.\n"
-    );
+    ));
     trend_and_figs_9_10(md, figures, refs, &table3)?;
     Ok(table3)
 }
@@ -349,12 +335,11 @@ fn trend_and_figs_9_10(
                 }
             }
         }
-        put!(
-            md,
+        md.put(format_args!(
             "* Softer suspension → accident speed non-increasing, `{}`: {}.",
             c.name(),
             verdict("holds at every gust speed", "violated at", &violations, ", ")
-        );
+        ));
     }
     let mut fig9 = Chart {
         title: "Accident vehicle speed against gust speed, smooth road (cf. Figs. 9-10)".into(),
@@ -391,9 +376,8 @@ fn trend_and_figs_9_10(
     fig9.lines
         .retain(|l| ["100×", "1×", "0.5×"].iter().any(|p| l.label.starts_with(p)));
     write_file(figures.join("accident_speed_smooth.svg"), fig9.to_svg(860, 480)?)?;
-    put!(
-        md,
+    md.put(format_args!(
         "\n![accident speed against gust speed](figures/accident_speed_smooth.svg)\n"
-    );
+    ));
     Ok(())
 }

@@ -136,14 +136,6 @@ pub struct PoolGauges {
     pub answer_bytes_in_flight: u64,
 }
 
-/// Registers each `(name, help, metric)` with `registry` (a metric is a handle: the registry
-/// keeps a clone and reads what `Metrics` counts).
-macro_rules! register {
-    ($registry:ident, $(($name:literal, $help:literal, $metric:expr),)*) => {
-        $($registry.register($name, $help, $metric.clone());)*
-    };
-}
-
 impl Default for Metrics {
     #[rustfmt::skip] // the tables below read one metric a row
     fn default() -> Self {
@@ -170,55 +162,57 @@ impl Default for Metrics {
             answer_bytes_in_flight: Gauge::default(),
             registry: Registry::default(),
         };
-        // Every series, one row each: its name, its help and the metric it reads.
-        register!(
-            registry,
-            ("http_requests", "HTTP requests answered, by route, method and status", m.requests),
-            ("http_request_duration_seconds", "Time to answer a request, by route", m.latency),
-            ("gustlimit_solve_duration_seconds", "Time inside the model per solver job, by operation", m.solve_time),
-            ("gustlimit_cache_hits", "Results served from the cache or from a concurrent identical request", m.cache_hits),
-            ("gustlimit_cache_misses", "Results that had to be computed", m.cache_misses),
-            ("gustlimit_solver_runs", "Solver jobs run, by operation", m.solver_runs),
-            ("gustlimit_solver_rejected", "Requests refused because the queue was full", m.rejected),
-            ("gustlimit_solver_timeouts", "Requests that ran out of time", m.timed_out),
-            ("gustlimit_solver_panics", "Solver jobs that panicked", m.panicked),
-            ("gustlimit_answers_refused", "Answers replaced by a 503 because server.max_answer_bytes_in_flight were held", m.answers_refused),
-            ("gustlimit_connections_refused", "Connections closed on arrival because server.max_connections were open", m.connections_refused),
-            ("gustlimit_connections_accepted", "Client connections accepted", m.connections_accepted),
-            ("gustlimit_connections_open", "Client connections open now", m.connections_open),
-            ("gustlimit_solver_workers", "Small-lane solver workers", m.workers),
-            ("gustlimit_solver_running", "Solver jobs running now", m.running),
-            ("gustlimit_solver_queue_depth", "Requests waiting for a worker", m.queue_depth),
-            ("gustlimit_cache_entries", "Entries in the result cache", m.cache_entries),
-            ("gustlimit_cache_bytes", "Weight of the result cache: its bytes, each entry at least cache.max_bytes / cache.max_entries", m.cache_bytes),
-            ("gustlimit_answer_bytes_in_flight", "Bytes of answers held for clients still reading them (at most server.max_answer_bytes_in_flight)", m.answer_bytes_in_flight),
-        );
+        // Every series, one row each: its name, its help and the metric it reads (a metric is a
+        // handle: the registry keeps a clone and reads what `Metrics` counts).
+        registry.register("http_requests", "HTTP requests answered, by route, method and status", m.requests.clone());
+        registry.register("http_request_duration_seconds", "Time to answer a request, by route", m.latency.clone());
+        registry.register("gustlimit_solve_duration_seconds", "Time inside the model per solver job, by operation", m.solve_time.clone());
+        registry.register("gustlimit_cache_hits", "Results served from the cache or from a concurrent identical request", m.cache_hits.clone());
+        registry.register("gustlimit_cache_misses", "Results that had to be computed", m.cache_misses.clone());
+        registry.register("gustlimit_solver_runs", "Solver jobs run, by operation", m.solver_runs.clone());
+        registry.register("gustlimit_solver_rejected", "Requests refused because the queue was full", m.rejected.clone());
+        registry.register("gustlimit_solver_timeouts", "Requests that ran out of time", m.timed_out.clone());
+        registry.register("gustlimit_solver_panics", "Solver jobs that panicked", m.panicked.clone());
+        registry.register("gustlimit_answers_refused", "Answers replaced by a 503 because server.max_answer_bytes_in_flight were held", m.answers_refused.clone());
+        registry.register("gustlimit_connections_refused", "Connections closed on arrival because server.max_connections were open", m.connections_refused.clone());
+        registry.register("gustlimit_connections_accepted", "Client connections accepted", m.connections_accepted.clone());
+        registry.register("gustlimit_connections_open", "Client connections open now", m.connections_open.clone());
+        registry.register("gustlimit_solver_workers", "Small-lane solver workers", m.workers.clone());
+        registry.register("gustlimit_solver_running", "Solver jobs running now", m.running.clone());
+        registry.register("gustlimit_solver_queue_depth", "Requests waiting for a worker", m.queue_depth.clone());
+        registry.register("gustlimit_cache_entries", "Entries in the result cache", m.cache_entries.clone());
+        registry.register("gustlimit_cache_bytes", "Weight of the result cache: its bytes, each entry at least cache.max_bytes / cache.max_entries", m.cache_bytes.clone());
+        registry.register("gustlimit_answer_bytes_in_flight", "Bytes of answers held for clients still reading them (at most server.max_answer_bytes_in_flight)", m.answer_bytes_in_flight.clone());
         Metrics { registry, ..m }
     }
 }
 
 /// The events that only count up: one method each, named for what happened.
-macro_rules! counted {
-    ($($(#[$doc:meta])* $event:ident => $counter:ident;)*) => {
-        impl Metrics {
-            $($(#[$doc])* pub fn $event(&self) {
-                self.$counter.inc();
-            })*
-        }
-    };
-}
-
-counted! {
+impl Metrics {
     /// The queue was full.
-    rejected => rejected;
+    pub fn rejected(&self) {
+        self.rejected.inc();
+    }
+
     /// A request ran out of time.
-    timed_out => timed_out;
+    pub fn timed_out(&self) {
+        self.timed_out.inc();
+    }
+
     /// A solver job panicked.
-    panicked => panicked;
+    pub fn panicked(&self) {
+        self.panicked.inc();
+    }
+
     /// An answer could not be held within the answer budget.
-    answer_refused => answers_refused;
+    pub fn answer_refused(&self) {
+        self.answers_refused.inc();
+    }
+
     /// A connection arrived while the cap was reached, and was closed.
-    connection_refused => connections_refused;
+    pub fn connection_refused(&self) {
+        self.connections_refused.inc();
+    }
 }
 
 impl Metrics {
