@@ -3,566 +3,775 @@
 
 use super::*;
 
-// Every numeric rule, each once: `rules!` defines each (see `rule!`) and lists them all in
-// `RULES`, so that none can be defined and left out of the document.
-rules! {
-    // The gust and vehicle speeds.
-    (
-        GUST_SPEED_MS,
-        "gust_speed_ms",
-        [
-            ("SimulateRequest", "gust_speed_ms"),
-            ("AccidentSpeedRequest", "gust_speed_ms"),
-            ("AccidentProbabilityRequest", "gust_speed_ms"),
-            ("CrossingProbabilityRequest", "gust_speed_ms"),
-            ("GustSpeed", "")
-        ],
-        0.0,
-        fixed(80.0),
-        "m/s"
-    )
-    (
-        VEHICLE_SPEED_KMH,
-        "vehicle_speed_kmh",
-        [("SimulateRequest", "vehicle_speed_kmh"), ("VehicleSpeed", "")],
-        0.1,
-        fixed(300.0),
-        "km/h"
-    )
-    // A site's wind readings (issue 14): a gust or a mean speed, and where the wind blows from.
-    (
-        READING_SPEED_MS,
-        "readings[].gust_ms",
-        [("ReadingBlock", "gust_ms"), ("ReadingBlock", "mean_ms")],
-        0.0,
-        fixed(100.0),
-        "m/s"
-    )
-    (
-        DIRECTION_FROM_DEG,
-        "readings[].direction_from_deg",
-        [
-            ("ReadingBlock", "direction_from_deg"),
-            ("ClimateSector", "direction_from_deg")
-        ],
-        0.0,
-        fixed(360.0),
-        "degrees from north"
-    )
-    // A site's wind climate (issue 14): per direction sector, its share of the hours and the Weibull
-    // distribution of its hourly mean.
-    (
-        CLIMATE_SHARE,
-        "sectors[].share",
-        [("ClimateSector", "share")],
-        0.0,
-        fixed(1.0),
-        "",
-        [exclusive]
-    )
-    (
-        WEIBULL_K,
-        "sectors[].weibull_k",
-        [("ClimateSector", "weibull_k")],
-        0.5,
-        fixed(10.0),
-        ""
-    )
-    (
-        WEIBULL_C_MS,
-        "sectors[].weibull_c_ms",
-        [("ClimateSector", "weibull_c_ms")],
-        0.0,
-        fixed(50.0),
-        "m/s",
-        [exclusive]
-    )
-    // The most a gust reading of an advisory can be in any unit (80 m/s is 288 km/h); the reading
-    // is checked against 80 m/s in its own unit where the unit is known.
-    (
-        GUST_READING,
-        "gust_speed",
-        [("SpeedLimitsRequest", "gust_speed"), ("GustReading", "")],
-        0.0,
-        fixed(300.0),
-        ""
-    )
+// Every numeric rule, each once, and `RULES`, the list of them all (the test
+// `every_rule_is_in_the_list` checks that none is defined and left out of the document).
 
-    // The vehicle.
-    (
-        SUSPENSION_SCALE,
-        "vehicle.suspension_scale",
-        [
-            ("VehicleBlock", "suspension_scale"),
-            ("VehicleClassBlock", "suspension_scale"),
-            ("SuspensionScale", "")
-        ],
-        0.01,
-        fixed(1000.0),
-        ""
-    )
-    (
-        DAMPING_SCALE,
-        "vehicle.damping_scale",
-        [
-            ("VehicleBlock", "damping_scale"),
-            ("VehicleClassBlock", "damping_scale")
-        ],
-        0.0,
-        fixed(1000.0),
-        ""
-    )
+// The gust and vehicle speeds.
+/// The rule of `gust_speed_ms`.
+pub const GUST_SPEED_MS: Rule = Rule {
+    field: "gust_speed_ms",
+    at: &[
+        ("SimulateRequest", "gust_speed_ms"),
+        ("AccidentSpeedRequest", "gust_speed_ms"),
+        ("AccidentProbabilityRequest", "gust_speed_ms"),
+        ("CrossingProbabilityRequest", "gust_speed_ms"),
+        ("GustSpeed", ""),
+    ],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(80.0),
+    unit: "m/s",
+    integer: false,
+    default: None,
+};
 
-    // The road (docs/model.md §6).
-    (
-        ROUGHNESS_COEFFICIENT,
-        "road.roughness_coefficient_m3",
-        [("RoadBlock", "roughness_coefficient_m3")],
-        0.0,
-        fixed(0.01),
-        "m³"
-    )
-    // Seeds up to 2^53 − 1, the largest whole number every JSON client (JavaScript's included)
-    // holds exactly.
-    (
-        ROAD_SEED,
-        "road.seed",
-        [("RoadBlock", "seed")],
-        0.0,
-        fixed(9_007_199_254_740_991.0),
-        "",
-        default = || RoadSpec::default().seed as f64,
-        [integer]
-    )
-    (
-        ROAD_POINTS,
-        "road.points",
-        [("RoadBlock", "points")],
-        16.0,
-        Max::Limit(|l| l.max_road_points as f64),
-        "",
-        default = || RoadSpec::default().points as f64,
-        [integer]
-    )
-    (
-        ROAD_LENGTH_M,
-        "road.length_m",
-        [("RoadBlock", "length_m")],
-        10.0,
-        fixed(100_000.0),
-        "m",
-        default = || RoadSpec::default().length_m
-    )
-    (
-        ROAD_START_M,
-        "road.start_m",
-        [("RoadBlock", "start_m")],
-        -100_000.0,
-        fixed(100_000.0),
-        "m",
-        default = || RoadSpec::default().start_m
-    )
-    (
-        RUN_IN_M,
-        "road.run_in_m",
-        [("RoadBlock", "run_in_m")],
-        1.0,
-        fixed(10_000.0),
-        "m",
-        default = || DEFAULT_RUN_IN_M
-    )
+/// The rule of `vehicle_speed_kmh`.
+pub const VEHICLE_SPEED_KMH: Rule = Rule {
+    field: "vehicle_speed_kmh",
+    at: &[("SimulateRequest", "vehicle_speed_kmh"), ("VehicleSpeed", "")],
+    min: 0.1,
+    min_exclusive: false,
+    max: fixed(300.0),
+    unit: "km/h",
+    integer: false,
+    default: None,
+};
 
-    // The wind (docs/model.md §5).
-    (
-        AIR_DENSITY,
-        "aero.air_density_kgm3",
-        [("AeroBlock", "air_density_kgm3")],
-        0.5,
-        fixed(1.5),
-        "kg/m³",
-        default = || Aero::default().air_density_kgm3
-    )
-    (
-        GUST_DIRECTION_DEG,
-        "gust.direction_deg",
-        [
-            ("GustBlock", "direction_deg"),
-            ("SpeedLimitsRequest", "gust_direction_deg")
-        ],
-        -360.0,
-        fixed(360.0),
-        "°",
-        default = || 90.0
-    )
-    (
-        RISE_TIME_S,
-        "gust.rise_time_s",
-        [("GustBlock", "rise_time_s"), ("SpeedLimitsRequest", "gust_rise_time_s")],
-        0.0,
-        fixed(10.0),
-        "s",
-        [exclusive]
-    )
+// A site's wind readings (issue 14): a gust or a mean speed, and where the wind blows from.
+/// The rule of `readings[].gust_ms`.
+pub const READING_SPEED_MS: Rule = Rule {
+    field: "readings[].gust_ms",
+    at: &[("ReadingBlock", "gust_ms"), ("ReadingBlock", "mean_ms")],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(100.0),
+    unit: "m/s",
+    integer: false,
+    default: None,
+};
 
-    // The accident criteria (docs/model.md §1).
-    (
-        WINDOW_S,
-        "criteria.window_s",
-        [("CriteriaBlock", "window_s")],
-        0.0,
-        Max::Limit(|l| l.max_window_s),
-        "s",
-        default = || Criteria::default().window_s,
-        [exclusive]
-    )
-    (
-        OVERTURNING_KN,
-        "criteria.overturning_kn",
-        [("CriteriaBlock", "overturning_kn")],
-        -1000.0,
-        fixed(1000.0),
-        "kN",
-        default = || Criteria::default().overturning_kn
-    )
-    (
-        MIN_LIFT_S,
-        "criteria.min_lift_s",
-        [("CriteriaBlock", "min_lift_s")],
-        0.0,
-        fixed(10.0),
-        "s",
-        default = || Criteria::default().min_lift_s
-    )
-    (
-        SIDESLIP_M,
-        "criteria.sideslip_m",
-        [("CriteriaBlock", "sideslip_m")],
-        0.0,
-        fixed(100.0),
-        "m",
-        default = || Criteria::default().sideslip_m,
-        [exclusive]
-    )
-    (
-        ROTATION_RAD,
-        "criteria.rotation_rad",
-        [("CriteriaBlock", "rotation_rad")],
-        0.0,
-        fixed(std::f64::consts::PI),
-        "rad",
-        default = || Criteria::default().rotation_rad,
-        [exclusive]
-    )
+/// The rule of `readings[].direction_from_deg`.
+pub const DIRECTION_FROM_DEG: Rule = Rule {
+    field: "readings[].direction_from_deg",
+    at: &[
+        ("ReadingBlock", "direction_from_deg"),
+        ("ClimateSector", "direction_from_deg"),
+    ],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(360.0),
+    unit: "degrees from north",
+    integer: false,
+    default: None,
+};
 
-    // The search grid (docs/model.md §1).
-    (
-        MIN_SPEED_KMH,
-        "search.min_speed_kmh",
-        [("SearchBlock", "min_speed_kmh"), ("SpeedGridBlock", "min_speed_kmh")],
-        0.1,
-        fixed(300.0),
-        "km/h",
-        default = || SpeedGrid::default().min_speed_kmh
-    )
-    (
-        GRID_SPEEDS,
-        "search.count",
-        [("SearchBlock", "count"), ("SpeedGridBlock", "count")],
-        1.0,
-        Max::Limit(|l| l.max_grid_points as f64),
-        "",
-        [integer]
-    )
-    (
-        STEP_KMH,
-        "search.step_kmh",
-        [("SearchBlock", "step_kmh"), ("SpeedGridBlock", "step_kmh")],
-        0.01,
-        fixed(300.0),
-        "km/h",
-        default = || SpeedGrid::default().step_kmh
-    )
+// A site's wind climate (issue 14): per direction sector, its share of the hours and the Weibull
+// distribution of its hourly mean.
+/// The rule of `sectors[].share`.
+pub const CLIMATE_SHARE: Rule = Rule {
+    field: "sectors[].share",
+    at: &[("ClimateSector", "share")],
+    min: 0.0,
+    min_exclusive: true,
+    max: fixed(1.0),
+    unit: "",
+    integer: false,
+    default: None,
+};
 
-    // A coefficient table's values: about ten times the largest of Coleman & Baker's (CR reaches 8.3 at
-    // 90°), so that any real vehicle's curves fit and no load is absurd.
-    (
-        TABLE_COEFFICIENT,
-        "aero.coefficients.rows",
-        [
-            ("CoefficientRow", "side"),
-            ("CoefficientRow", "lift"),
-            ("CoefficientRow", "roll"),
-            ("CoefficientRow", "pitch"),
-            ("CoefficientRow", "yaw")
-        ],
-        -100.0,
-        fixed(100.0),
-        ""
-    )
+/// The rule of `sectors[].weibull_k`.
+pub const WEIBULL_K: Rule = Rule {
+    field: "sectors[].weibull_k",
+    at: &[("ClimateSector", "weibull_k")],
+    min: 0.5,
+    min_exclusive: false,
+    max: fixed(10.0),
+    unit: "",
+    integer: false,
+    default: None,
+};
 
-    // The integrator (docs/model.md §7).
-    (
-        DT_S,
-        "solver.dt_s",
-        [("SolverBlock", "dt_s")],
-        1e-5,
-        fixed(0.05),
-        "s",
-        default = || WilsonSettings::default().dt_s
-    )
-    (
-        THETA,
-        "solver.theta",
-        [("SolverBlock", "theta")],
-        1.37,
-        fixed(3.0),
-        "",
-        default = || WilsonSettings::default().theta
-    )
-    (
-        TOLERANCE_N,
-        "solver.tolerance_n",
-        [("SolverBlock", "tolerance_n")],
-        1e-9,
-        fixed(1e3),
-        "N",
-        default = || WilsonSettings::default().tolerance
-    )
-    (
-        MAX_ITERATIONS,
-        "solver.max_iterations",
-        [("SolverBlock", "max_iterations")],
-        1.0,
-        fixed(1000.0),
-        "",
-        default = || WilsonSettings::default().max_iterations as f64,
-        [integer]
-    )
+/// The rule of `sectors[].weibull_c_ms`.
+pub const WEIBULL_C_MS: Rule = Rule {
+    field: "sectors[].weibull_c_ms",
+    at: &[("ClimateSector", "weibull_c_ms")],
+    min: 0.0,
+    min_exclusive: true,
+    max: fixed(50.0),
+    unit: "m/s",
+    integer: false,
+    default: None,
+};
 
-    // What a simulation returns.
-    (
-        DECIMATION,
-        "output.decimation",
-        [("OutputBlock", "decimation")],
-        1.0,
-        fixed(100_000.0),
-        "",
-        default = || 1.0,
-        [integer]
-    )
+// The most a gust reading of an advisory can be in any unit (80 m/s is 288 km/h); the reading
+// is checked against 80 m/s in its own unit where the unit is known.
+/// The rule of `gust_speed`.
+pub const GUST_READING: Rule = Rule {
+    field: "gust_speed",
+    at: &[("SpeedLimitsRequest", "gust_speed"), ("GustReading", "")],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(300.0),
+    unit: "",
+    integer: false,
+    default: None,
+};
 
-    // Road uncertainty and the characteristic wind.
-    (
-        SEEDS,
-        "seeds",
-        [("AccidentProbabilityRequest", "seeds")],
-        1.0,
-        Max::Limit(|l| l.max_seeds as f64),
-        "",
-        default = || 20.0,
-        [integer]
-    )
-    (QUANTILE, "quantiles", [("Share", "")], 0.0, fixed(1.0), "", [exclusive])
-    (
-        GUSTS_MIN_MS,
-        "gusts.min_ms",
-        [("GustGridBlock", "min_ms")],
-        0.0,
-        fixed(80.0),
-        "m/s",
-        default = || GustGrid::default().min_ms
-    )
-    (
-        GUSTS_SPAN_MS,
-        "gusts.span_ms",
-        [("GustGridBlock", "span_ms")],
-        0.0,
-        fixed(80.0),
-        "m/s",
-        default = || GustGrid::default().max_ms - GustGrid::default().min_ms
-    )
-    (
-        GUSTS_RESOLUTION_MS,
-        "gusts.resolution_ms",
-        [("GustGridBlock", "resolution_ms")],
-        0.01,
-        fixed(80.0),
-        "m/s",
-        default = || GustGrid::default().resolution_ms
-    )
-    (
-        GUSTS_COARSE_STEP_MS,
-        "gusts.coarse_step_ms",
-        [("GustGridBlock", "coarse_step_ms")],
-        0.01,
-        fixed(80.0),
-        "m/s",
-        default = || GustGrid::default().coarse_step_ms
-    )
+// The vehicle.
+/// The rule of `vehicle.suspension_scale`.
+pub const SUSPENSION_SCALE: Rule = Rule {
+    field: "vehicle.suspension_scale",
+    at: &[
+        ("VehicleBlock", "suspension_scale"),
+        ("VehicleClassBlock", "suspension_scale"),
+        ("SuspensionScale", ""),
+    ],
+    min: 0.01,
+    min_exclusive: false,
+    max: fixed(1000.0),
+    unit: "",
+    integer: false,
+    default: None,
+};
 
-    // The advisory's margins, sampling and signs.
-    (
-        GUST_FACTOR,
-        "margin.gust_factor",
-        [("MarginBlock", "gust_factor")],
-        1.0,
-        fixed(3.0),
-        "",
-        default = || 1.0
-    )
-    (
-        SPEED_MARGIN_KMH,
-        "margin.speed_margin_kmh",
-        [("MarginBlock", "speed_margin_kmh")],
-        0.0,
-        fixed(100.0),
-        "km/h",
-        default = || 0.0
-    )
-    (
-        ACCEPTABLE_PROBABILITY,
-        "margin.acceptable_probability",
-        [
-            ("MarginBlock", "acceptable_probability"),
-            ("CrossingProbabilityRequest", "acceptable_probability")
-        ],
-        1e-4,
-        fixed(0.5),
-        "",
-        default = || Sampling::default().acceptable_probability
-    )
-    (
-        ENTRY_SPACING_S,
-        "sampling.entry_spacing_s",
-        [("SamplingBlock", "entry_spacing_s")],
-        0.5,
-        fixed(60.0),
-        "s",
-        default = || Sampling::default().entry_spacing_s
-    )
-    (
-        ENTRIES_PER_ROAD,
-        "sampling.entries_per_road",
-        [("SamplingBlock", "entries_per_road")],
-        1.0,
-        fixed(10_000.0),
-        "",
-        default = || Sampling::default().entries_per_road as f64,
-        [integer]
-    )
-    (
-        MAX_ENTRIES,
-        "sampling.max_entries",
-        [("SamplingBlock", "max_entries")],
-        1.0,
-        Max::Limit(|l| l.max_entries_per_speed as f64),
-        "",
-        default = || Sampling::default().max_entries as f64,
-        [integer]
-    )
-    (
-        SIGN_STEP,
-        "signage.step",
-        [("SignageBlock", "step")],
-        0.0,
-        fixed(50.0),
-        "",
-        [exclusive]
-    )
-    (
-        SIGN_MAX,
-        "signage.max",
-        [("SignageBlock", "max")],
-        0.0,
-        fixed(200.0),
-        "",
-        [exclusive]
-    )
-}
+/// The rule of `vehicle.damping_scale`.
+pub const DAMPING_SCALE: Rule = Rule {
+    field: "vehicle.damping_scale",
+    at: &[
+        ("VehicleBlock", "damping_scale"),
+        ("VehicleClassBlock", "damping_scale"),
+    ],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(1000.0),
+    unit: "",
+    integer: false,
+    default: None,
+};
 
-// Every list's length rule, each once, and `COUNTS`, the list of them all.
-counts! {
-    /// `gust_speeds_ms` of a sweep.
-    GUST_SPEEDS {
-        field: "gust_speeds_ms",
-        at: &[("SweepRequest", "gust_speeds_ms")],
-        min: 1,
-        max: None,
-    }
-    /// `road_classes` of a sweep.
-    ROAD_CLASSES {
-        field: "road_classes",
-        at: &[("SweepRequest", "road_classes")],
-        min: 1,
-        max: None,
-    }
-    /// `suspension_scales` of a sweep.
-    SUSPENSION_SCALES {
-        field: "suspension_scales",
-        at: &[("SweepRequest", "suspension_scales")],
-        min: 1,
-        max: None,
-    }
-    /// `quantiles` of a Monte Carlo.
-    QUANTILES {
-        field: "quantiles",
-        at: &[("AccidentProbabilityRequest", "quantiles")],
-        min: 1,
-        max: Some(Max::Fixed(100.0)),
-    }
-    /// `vehicle_speeds_kmh` of a characteristic wind curve.
-    VEHICLE_SPEEDS {
-        field: "vehicle_speeds_kmh",
-        at: &[("CharacteristicWindRequest", "vehicle_speeds_kmh")],
-        min: 1,
-        max: Some(Max::Limit(|l| l.max_grid_points as f64)),
-    }
-    /// `gust_ladder` of an advisory.
-    GUST_LADDER {
-        field: "gust_ladder",
-        at: &[("SpeedLimitsRequest", "gust_ladder")],
-        min: 1,
-        max: Some(Max::Fixed(50.0)),
-    }
-    /// `vehicle_classes` of an advisory.
-    VEHICLE_CLASSES {
-        field: "vehicle_classes",
-        at: &[("SpeedLimitsRequest", "vehicle_classes")],
-        min: 1,
-        max: Some(Max::Fixed(20.0)),
-    }
+// The road (docs/model.md §6).
+/// The rule of `road.roughness_coefficient_m3`.
+pub const ROUGHNESS_COEFFICIENT: Rule = Rule {
+    field: "road.roughness_coefficient_m3",
+    at: &[("RoadBlock", "roughness_coefficient_m3")],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(0.01),
+    unit: "m³",
+    integer: false,
+    default: None,
+};
 
-    /// The rows of a coefficient table.
-    TABLE_ROWS {
-        field: "aero.coefficients.rows",
-        at: &[("CoefficientRows", "rows")],
-        min: 2,
-        max: Some(Max::Limit(|l| l.max_table_rows as f64)),
-    }
+// Seeds up to 2^53 − 1, the largest whole number every JSON client (JavaScript's included)
+// holds exactly.
+/// The rule of `road.seed`.
+pub const ROAD_SEED: Rule = Rule {
+    field: "road.seed",
+    at: &[("RoadBlock", "seed")],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(9_007_199_254_740_991.0),
+    unit: "",
+    integer: true,
+    default: Some(|| RoadSpec::default().seed as f64),
+};
 
-    /// The readings of a site request (a replay needs at least one).
-    READINGS {
-        field: "readings",
-        at: &[("PostingsRequest", "readings")],
-        min: 0,
-        max: Some(Max::Limit(|l| l.max_readings_per_request as f64)),
-    }
-    /// The readings of a replay given as JSON.
-    REPLAY_READINGS {
-        field: "readings",
-        at: &[("ReplayRequest", "readings")],
-        min: 1,
-        max: Some(Max::Limit(|l| l.max_readings_per_request as f64)),
-    }
+/// The rule of `road.points`.
+pub const ROAD_POINTS: Rule = Rule {
+    field: "road.points",
+    at: &[("RoadBlock", "points")],
+    min: 16.0,
+    min_exclusive: false,
+    max: Max::Limit(|l| l.max_road_points as f64),
+    unit: "",
+    integer: true,
+    default: Some(|| RoadSpec::default().points as f64),
+};
 
-    /// The direction sectors of a wind climate.
-    CLIMATE_SECTORS {
-        field: "sectors",
-        at: &[("ClimateRequest", "sectors")],
-        min: 1,
-        max: Some(Max::Fixed(36.0)),
-    }
-}
+/// The rule of `road.length_m`.
+pub const ROAD_LENGTH_M: Rule = Rule {
+    field: "road.length_m",
+    at: &[("RoadBlock", "length_m")],
+    min: 10.0,
+    min_exclusive: false,
+    max: fixed(100_000.0),
+    unit: "m",
+    integer: false,
+    default: Some(|| RoadSpec::default().length_m),
+};
+
+/// The rule of `road.start_m`.
+pub const ROAD_START_M: Rule = Rule {
+    field: "road.start_m",
+    at: &[("RoadBlock", "start_m")],
+    min: -100_000.0,
+    min_exclusive: false,
+    max: fixed(100_000.0),
+    unit: "m",
+    integer: false,
+    default: Some(|| RoadSpec::default().start_m),
+};
+
+/// The rule of `road.run_in_m`.
+pub const RUN_IN_M: Rule = Rule {
+    field: "road.run_in_m",
+    at: &[("RoadBlock", "run_in_m")],
+    min: 1.0,
+    min_exclusive: false,
+    max: fixed(10_000.0),
+    unit: "m",
+    integer: false,
+    default: Some(|| DEFAULT_RUN_IN_M),
+};
+
+// The wind (docs/model.md §5).
+/// The rule of `aero.air_density_kgm3`.
+pub const AIR_DENSITY: Rule = Rule {
+    field: "aero.air_density_kgm3",
+    at: &[("AeroBlock", "air_density_kgm3")],
+    min: 0.5,
+    min_exclusive: false,
+    max: fixed(1.5),
+    unit: "kg/m³",
+    integer: false,
+    default: Some(|| Aero::default().air_density_kgm3),
+};
+
+/// The rule of `gust.direction_deg`.
+pub const GUST_DIRECTION_DEG: Rule = Rule {
+    field: "gust.direction_deg",
+    at: &[
+        ("GustBlock", "direction_deg"),
+        ("SpeedLimitsRequest", "gust_direction_deg"),
+    ],
+    min: -360.0,
+    min_exclusive: false,
+    max: fixed(360.0),
+    unit: "°",
+    integer: false,
+    default: Some(|| 90.0),
+};
+
+/// The rule of `gust.rise_time_s`.
+pub const RISE_TIME_S: Rule = Rule {
+    field: "gust.rise_time_s",
+    at: &[("GustBlock", "rise_time_s"), ("SpeedLimitsRequest", "gust_rise_time_s")],
+    min: 0.0,
+    min_exclusive: true,
+    max: fixed(10.0),
+    unit: "s",
+    integer: false,
+    default: None,
+};
+
+// The accident criteria (docs/model.md §1).
+/// The rule of `criteria.window_s`.
+pub const WINDOW_S: Rule = Rule {
+    field: "criteria.window_s",
+    at: &[("CriteriaBlock", "window_s")],
+    min: 0.0,
+    min_exclusive: true,
+    max: Max::Limit(|l| l.max_window_s),
+    unit: "s",
+    integer: false,
+    default: Some(|| Criteria::default().window_s),
+};
+
+/// The rule of `criteria.overturning_kn`.
+pub const OVERTURNING_KN: Rule = Rule {
+    field: "criteria.overturning_kn",
+    at: &[("CriteriaBlock", "overturning_kn")],
+    min: -1000.0,
+    min_exclusive: false,
+    max: fixed(1000.0),
+    unit: "kN",
+    integer: false,
+    default: Some(|| Criteria::default().overturning_kn),
+};
+
+/// The rule of `criteria.min_lift_s`.
+pub const MIN_LIFT_S: Rule = Rule {
+    field: "criteria.min_lift_s",
+    at: &[("CriteriaBlock", "min_lift_s")],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(10.0),
+    unit: "s",
+    integer: false,
+    default: Some(|| Criteria::default().min_lift_s),
+};
+
+/// The rule of `criteria.sideslip_m`.
+pub const SIDESLIP_M: Rule = Rule {
+    field: "criteria.sideslip_m",
+    at: &[("CriteriaBlock", "sideslip_m")],
+    min: 0.0,
+    min_exclusive: true,
+    max: fixed(100.0),
+    unit: "m",
+    integer: false,
+    default: Some(|| Criteria::default().sideslip_m),
+};
+
+/// The rule of `criteria.rotation_rad`.
+pub const ROTATION_RAD: Rule = Rule {
+    field: "criteria.rotation_rad",
+    at: &[("CriteriaBlock", "rotation_rad")],
+    min: 0.0,
+    min_exclusive: true,
+    max: fixed(std::f64::consts::PI),
+    unit: "rad",
+    integer: false,
+    default: Some(|| Criteria::default().rotation_rad),
+};
+
+// The search grid (docs/model.md §1).
+/// The rule of `search.min_speed_kmh`.
+pub const MIN_SPEED_KMH: Rule = Rule {
+    field: "search.min_speed_kmh",
+    at: &[("SearchBlock", "min_speed_kmh"), ("SpeedGridBlock", "min_speed_kmh")],
+    min: 0.1,
+    min_exclusive: false,
+    max: fixed(300.0),
+    unit: "km/h",
+    integer: false,
+    default: Some(|| SpeedGrid::default().min_speed_kmh),
+};
+
+/// The rule of `search.count`.
+pub const GRID_SPEEDS: Rule = Rule {
+    field: "search.count",
+    at: &[("SearchBlock", "count"), ("SpeedGridBlock", "count")],
+    min: 1.0,
+    min_exclusive: false,
+    max: Max::Limit(|l| l.max_grid_points as f64),
+    unit: "",
+    integer: true,
+    default: None,
+};
+
+/// The rule of `search.step_kmh`.
+pub const STEP_KMH: Rule = Rule {
+    field: "search.step_kmh",
+    at: &[("SearchBlock", "step_kmh"), ("SpeedGridBlock", "step_kmh")],
+    min: 0.01,
+    min_exclusive: false,
+    max: fixed(300.0),
+    unit: "km/h",
+    integer: false,
+    default: Some(|| SpeedGrid::default().step_kmh),
+};
+
+// A coefficient table's values: about ten times the largest of Coleman & Baker's (CR reaches 8.3 at
+// 90°), so that any real vehicle's curves fit and no load is absurd.
+/// The rule of `aero.coefficients.rows`.
+pub const TABLE_COEFFICIENT: Rule = Rule {
+    field: "aero.coefficients.rows",
+    at: &[
+        ("CoefficientRow", "side"),
+        ("CoefficientRow", "lift"),
+        ("CoefficientRow", "roll"),
+        ("CoefficientRow", "pitch"),
+        ("CoefficientRow", "yaw"),
+    ],
+    min: -100.0,
+    min_exclusive: false,
+    max: fixed(100.0),
+    unit: "",
+    integer: false,
+    default: None,
+};
+
+// The integrator (docs/model.md §7).
+/// The rule of `solver.dt_s`.
+pub const DT_S: Rule = Rule {
+    field: "solver.dt_s",
+    at: &[("SolverBlock", "dt_s")],
+    min: 1e-5,
+    min_exclusive: false,
+    max: fixed(0.05),
+    unit: "s",
+    integer: false,
+    default: Some(|| WilsonSettings::default().dt_s),
+};
+
+/// The rule of `solver.theta`.
+pub const THETA: Rule = Rule {
+    field: "solver.theta",
+    at: &[("SolverBlock", "theta")],
+    min: 1.37,
+    min_exclusive: false,
+    max: fixed(3.0),
+    unit: "",
+    integer: false,
+    default: Some(|| WilsonSettings::default().theta),
+};
+
+/// The rule of `solver.tolerance_n`.
+pub const TOLERANCE_N: Rule = Rule {
+    field: "solver.tolerance_n",
+    at: &[("SolverBlock", "tolerance_n")],
+    min: 1e-9,
+    min_exclusive: false,
+    max: fixed(1e3),
+    unit: "N",
+    integer: false,
+    default: Some(|| WilsonSettings::default().tolerance),
+};
+
+/// The rule of `solver.max_iterations`.
+pub const MAX_ITERATIONS: Rule = Rule {
+    field: "solver.max_iterations",
+    at: &[("SolverBlock", "max_iterations")],
+    min: 1.0,
+    min_exclusive: false,
+    max: fixed(1000.0),
+    unit: "",
+    integer: true,
+    default: Some(|| WilsonSettings::default().max_iterations as f64),
+};
+
+// What a simulation returns.
+/// The rule of `output.decimation`.
+pub const DECIMATION: Rule = Rule {
+    field: "output.decimation",
+    at: &[("OutputBlock", "decimation")],
+    min: 1.0,
+    min_exclusive: false,
+    max: fixed(100_000.0),
+    unit: "",
+    integer: true,
+    default: Some(|| 1.0),
+};
+
+// Road uncertainty and the characteristic wind.
+/// The rule of `seeds`.
+pub const SEEDS: Rule = Rule {
+    field: "seeds",
+    at: &[("AccidentProbabilityRequest", "seeds")],
+    min: 1.0,
+    min_exclusive: false,
+    max: Max::Limit(|l| l.max_seeds as f64),
+    unit: "",
+    integer: true,
+    default: Some(|| 20.0),
+};
+
+/// The rule of `quantiles`.
+pub const QUANTILE: Rule = Rule {
+    field: "quantiles",
+    at: &[("Share", "")],
+    min: 0.0,
+    min_exclusive: true,
+    max: fixed(1.0),
+    unit: "",
+    integer: false,
+    default: None,
+};
+
+/// The rule of `gusts.min_ms`.
+pub const GUSTS_MIN_MS: Rule = Rule {
+    field: "gusts.min_ms",
+    at: &[("GustGridBlock", "min_ms")],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(80.0),
+    unit: "m/s",
+    integer: false,
+    default: Some(|| GustGrid::default().min_ms),
+};
+
+/// The rule of `gusts.span_ms`.
+pub const GUSTS_SPAN_MS: Rule = Rule {
+    field: "gusts.span_ms",
+    at: &[("GustGridBlock", "span_ms")],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(80.0),
+    unit: "m/s",
+    integer: false,
+    default: Some(|| GustGrid::default().max_ms - GustGrid::default().min_ms),
+};
+
+/// The rule of `gusts.resolution_ms`.
+pub const GUSTS_RESOLUTION_MS: Rule = Rule {
+    field: "gusts.resolution_ms",
+    at: &[("GustGridBlock", "resolution_ms")],
+    min: 0.01,
+    min_exclusive: false,
+    max: fixed(80.0),
+    unit: "m/s",
+    integer: false,
+    default: Some(|| GustGrid::default().resolution_ms),
+};
+
+/// The rule of `gusts.coarse_step_ms`.
+pub const GUSTS_COARSE_STEP_MS: Rule = Rule {
+    field: "gusts.coarse_step_ms",
+    at: &[("GustGridBlock", "coarse_step_ms")],
+    min: 0.01,
+    min_exclusive: false,
+    max: fixed(80.0),
+    unit: "m/s",
+    integer: false,
+    default: Some(|| GustGrid::default().coarse_step_ms),
+};
+
+// The advisory's margins, sampling and signs.
+/// The rule of `margin.gust_factor`.
+pub const GUST_FACTOR: Rule = Rule {
+    field: "margin.gust_factor",
+    at: &[("MarginBlock", "gust_factor")],
+    min: 1.0,
+    min_exclusive: false,
+    max: fixed(3.0),
+    unit: "",
+    integer: false,
+    default: Some(|| 1.0),
+};
+
+/// The rule of `margin.speed_margin_kmh`.
+pub const SPEED_MARGIN_KMH: Rule = Rule {
+    field: "margin.speed_margin_kmh",
+    at: &[("MarginBlock", "speed_margin_kmh")],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(100.0),
+    unit: "km/h",
+    integer: false,
+    default: Some(|| 0.0),
+};
+
+/// The rule of `margin.acceptable_probability`.
+pub const ACCEPTABLE_PROBABILITY: Rule = Rule {
+    field: "margin.acceptable_probability",
+    at: &[
+        ("MarginBlock", "acceptable_probability"),
+        ("CrossingProbabilityRequest", "acceptable_probability"),
+    ],
+    min: 1e-4,
+    min_exclusive: false,
+    max: fixed(0.5),
+    unit: "",
+    integer: false,
+    default: Some(|| Sampling::default().acceptable_probability),
+};
+
+/// The rule of `sampling.entry_spacing_s`.
+pub const ENTRY_SPACING_S: Rule = Rule {
+    field: "sampling.entry_spacing_s",
+    at: &[("SamplingBlock", "entry_spacing_s")],
+    min: 0.5,
+    min_exclusive: false,
+    max: fixed(60.0),
+    unit: "s",
+    integer: false,
+    default: Some(|| Sampling::default().entry_spacing_s),
+};
+
+/// The rule of `sampling.entries_per_road`.
+pub const ENTRIES_PER_ROAD: Rule = Rule {
+    field: "sampling.entries_per_road",
+    at: &[("SamplingBlock", "entries_per_road")],
+    min: 1.0,
+    min_exclusive: false,
+    max: fixed(10_000.0),
+    unit: "",
+    integer: true,
+    default: Some(|| Sampling::default().entries_per_road as f64),
+};
+
+/// The rule of `sampling.max_entries`.
+pub const MAX_ENTRIES: Rule = Rule {
+    field: "sampling.max_entries",
+    at: &[("SamplingBlock", "max_entries")],
+    min: 1.0,
+    min_exclusive: false,
+    max: Max::Limit(|l| l.max_entries_per_speed as f64),
+    unit: "",
+    integer: true,
+    default: Some(|| Sampling::default().max_entries as f64),
+};
+
+/// The rule of `signage.step`.
+pub const SIGN_STEP: Rule = Rule {
+    field: "signage.step",
+    at: &[("SignageBlock", "step")],
+    min: 0.0,
+    min_exclusive: true,
+    max: fixed(50.0),
+    unit: "",
+    integer: false,
+    default: None,
+};
+
+/// The rule of `signage.max`.
+pub const SIGN_MAX: Rule = Rule {
+    field: "signage.max",
+    at: &[("SignageBlock", "max")],
+    min: 0.0,
+    min_exclusive: true,
+    max: fixed(200.0),
+    unit: "",
+    integer: false,
+    default: None,
+};
+
+/// Every numeric rule, for the document.
+pub const RULES: &[Rule] = &[
+    GUST_SPEED_MS,
+    VEHICLE_SPEED_KMH,
+    READING_SPEED_MS,
+    DIRECTION_FROM_DEG,
+    CLIMATE_SHARE,
+    WEIBULL_K,
+    WEIBULL_C_MS,
+    GUST_READING,
+    SUSPENSION_SCALE,
+    DAMPING_SCALE,
+    ROUGHNESS_COEFFICIENT,
+    ROAD_SEED,
+    ROAD_POINTS,
+    ROAD_LENGTH_M,
+    ROAD_START_M,
+    RUN_IN_M,
+    AIR_DENSITY,
+    GUST_DIRECTION_DEG,
+    RISE_TIME_S,
+    WINDOW_S,
+    OVERTURNING_KN,
+    MIN_LIFT_S,
+    SIDESLIP_M,
+    ROTATION_RAD,
+    MIN_SPEED_KMH,
+    GRID_SPEEDS,
+    STEP_KMH,
+    TABLE_COEFFICIENT,
+    DT_S,
+    THETA,
+    TOLERANCE_N,
+    MAX_ITERATIONS,
+    DECIMATION,
+    SEEDS,
+    QUANTILE,
+    GUSTS_MIN_MS,
+    GUSTS_SPAN_MS,
+    GUSTS_RESOLUTION_MS,
+    GUSTS_COARSE_STEP_MS,
+    GUST_FACTOR,
+    SPEED_MARGIN_KMH,
+    ACCEPTABLE_PROBABILITY,
+    ENTRY_SPACING_S,
+    ENTRIES_PER_ROAD,
+    MAX_ENTRIES,
+    SIGN_STEP,
+    SIGN_MAX,
+];
+
+// Every list's length rule, each once, and `COUNTS`, the list of them all (checked as
+// `RULES` is).
+/// `gust_speeds_ms` of a sweep.
+pub const GUST_SPEEDS: Count = Count {
+    field: "gust_speeds_ms",
+    at: &[("SweepRequest", "gust_speeds_ms")],
+    min: 1,
+    max: None,
+};
+
+/// `road_classes` of a sweep.
+pub const ROAD_CLASSES: Count = Count {
+    field: "road_classes",
+    at: &[("SweepRequest", "road_classes")],
+    min: 1,
+    max: None,
+};
+
+/// `suspension_scales` of a sweep.
+pub const SUSPENSION_SCALES: Count = Count {
+    field: "suspension_scales",
+    at: &[("SweepRequest", "suspension_scales")],
+    min: 1,
+    max: None,
+};
+
+/// `quantiles` of a Monte Carlo.
+pub const QUANTILES: Count = Count {
+    field: "quantiles",
+    at: &[("AccidentProbabilityRequest", "quantiles")],
+    min: 1,
+    max: Some(Max::Fixed(100.0)),
+};
+
+/// `vehicle_speeds_kmh` of a characteristic wind curve.
+pub const VEHICLE_SPEEDS: Count = Count {
+    field: "vehicle_speeds_kmh",
+    at: &[("CharacteristicWindRequest", "vehicle_speeds_kmh")],
+    min: 1,
+    max: Some(Max::Limit(|l| l.max_grid_points as f64)),
+};
+
+/// `gust_ladder` of an advisory.
+pub const GUST_LADDER: Count = Count {
+    field: "gust_ladder",
+    at: &[("SpeedLimitsRequest", "gust_ladder")],
+    min: 1,
+    max: Some(Max::Fixed(50.0)),
+};
+
+/// `vehicle_classes` of an advisory.
+pub const VEHICLE_CLASSES: Count = Count {
+    field: "vehicle_classes",
+    at: &[("SpeedLimitsRequest", "vehicle_classes")],
+    min: 1,
+    max: Some(Max::Fixed(20.0)),
+};
+
+/// The rows of a coefficient table.
+pub const TABLE_ROWS: Count = Count {
+    field: "aero.coefficients.rows",
+    at: &[("CoefficientRows", "rows")],
+    min: 2,
+    max: Some(Max::Limit(|l| l.max_table_rows as f64)),
+};
+
+/// The readings of a site request (a replay needs at least one).
+pub const READINGS: Count = Count {
+    field: "readings",
+    at: &[("PostingsRequest", "readings")],
+    min: 0,
+    max: Some(Max::Limit(|l| l.max_readings_per_request as f64)),
+};
+
+/// The readings of a replay given as JSON.
+pub const REPLAY_READINGS: Count = Count {
+    field: "readings",
+    at: &[("ReplayRequest", "readings")],
+    min: 1,
+    max: Some(Max::Limit(|l| l.max_readings_per_request as f64)),
+};
+
+/// The direction sectors of a wind climate.
+pub const CLIMATE_SECTORS: Count = Count {
+    field: "sectors",
+    at: &[("ClimateRequest", "sectors")],
+    min: 1,
+    max: Some(Max::Fixed(36.0)),
+};
+
+/// Every list rule, for the document.
+pub const COUNTS: &[Count] = &[
+    GUST_SPEEDS,
+    ROAD_CLASSES,
+    SUSPENSION_SCALES,
+    QUANTILES,
+    VEHICLE_SPEEDS,
+    GUST_LADDER,
+    VEHICLE_CLASSES,
+    TABLE_ROWS,
+    READINGS,
+    REPLAY_READINGS,
+    CLIMATE_SECTORS,
+];
 
 /// The longest vehicle class name of an advisory (characters).
 pub const CLASS_NAME_MAX_CHARS: usize = 100;

@@ -141,50 +141,6 @@ impl Count {
     }
 }
 
-macro_rules! rule {
-    ($name:ident, $field:literal, [$(($s:literal, $p:literal)),+], $min:expr, $max:expr, $unit:literal $(, default = $default:expr)? $(, [$($flag:ident)*])?) => {
-        #[doc = concat!("The rule of `", $field, "`.")]
-        pub const $name: Rule = Rule {
-            field: $field,
-            at: &[$(($s, $p)),+],
-            min: $min,
-            min_exclusive: rule!(@excl $($($flag)*)?),
-            max: $max,
-            unit: $unit,
-            integer: rule!(@int $($($flag)*)?),
-            default: rule!(@default $($default)?),
-        };
-    };
-    (@excl exclusive $($rest:ident)*) => { true };
-    (@excl $first:ident $($rest:ident)*) => { rule!(@excl $($rest)*) };
-    (@excl) => { false };
-    (@int integer $($rest:ident)*) => { true };
-    (@int $first:ident $($rest:ident)*) => { rule!(@int $($rest)*) };
-    (@int) => { false };
-    (@default $d:expr) => { Some($d) };
-    (@default) => { None };
-}
-
-/// Defines every rule (each as [`rule!`] would) and [`RULES`], the list of them all.
-macro_rules! rules {
-    ($( ($name:ident, $($rest:tt)*) )*) => {
-        $( rule!($name, $($rest)*); )*
-
-        /// Every numeric rule, for the document.
-        pub const RULES: &[Rule] = &[$($name),*];
-    };
-}
-
-/// Defines every list rule and [`COUNTS`], the list of them all.
-macro_rules! counts {
-    ($( $(#[$doc:meta])* $name:ident { $($count:tt)* } )*) => {
-        $( $(#[$doc])* pub const $name: Count = Count { $($count)* }; )*
-
-        /// Every list rule, for the document.
-        pub const COUNTS: &[Count] = &[$($name),*];
-    };
-}
-
 const fn fixed(v: f64) -> Max {
     Max::Fixed(v)
 }
@@ -198,6 +154,36 @@ pub use fields::*;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The `field` of every `pub const NAME: {kind} = {kind} {` in the source of `fields.rs`.
+    fn defined_fields(kind: &str) -> Vec<String> {
+        let source = include_str!("fields.rs");
+        let opening = format!(": {kind} = {kind} {{");
+        source
+            .split("pub const ")
+            .filter(|definition| definition.lines().next().is_some_and(|l| l.ends_with(&opening)))
+            .map(|definition| {
+                let field = definition
+                    .lines()
+                    .find_map(|l| l.trim().strip_prefix("field: \""))
+                    .unwrap();
+                field[..field.find('"').unwrap()].to_string()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_rule_is_in_the_list() {
+        // A rule defined and left out of `RULES` or `COUNTS` would be checked but not documented.
+        let rules = defined_fields("Rule");
+        let counts = defined_fields("Count");
+        // The source was read: every block has its rules.
+        assert!(rules.len() > 40 && counts.len() > 5, "{} rules, {} counts", rules.len(), counts.len());
+        let listed: Vec<&str> = RULES.iter().map(|r| r.field).collect();
+        assert_eq!(listed, rules.iter().map(String::as_str).collect::<Vec<_>>());
+        let listed: Vec<&str> = COUNTS.iter().map(|c| c.field).collect();
+        assert_eq!(listed, counts.iter().map(String::as_str).collect::<Vec<_>>());
+    }
 
     #[test]
     fn bounds_are_inclusive_or_exclusive_as_stated() {
