@@ -1,14 +1,14 @@
 //! One definition per operation (issue 13): its names, its request, plan and answer, how it
 //! validates and runs, and how its answer is drawn. The command line ([`crate::cli`]) and the
 //! service's handlers run any [`Operation`] the same way. Each operation's file (under `ops/` or
-//! `decision/`) holds its plan and run; the list at the end of this file registers them all.
+//! `decision/`) holds its plan and run and its `impl Operation`; [`all`] and [`visit`] list them.
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use super::ops::Plan;
-use super::render::{self, Renderers};
-use super::{ApiError, Context, Limits, budget, decision, ops, request, response};
+use super::render::Renderers;
+use super::{ApiError, Context, Limits, budget, decision, ops};
 use crate::model::ModelError;
 use crate::model::simulate::Cancel;
 
@@ -100,74 +100,32 @@ pub fn run_within<O: Operation>(plan: &O::Plan, limits: &Limits, cancel: &Cancel
     })
 }
 
-/// Defines each operation as a unit struct implementing [`Operation`] from its plan and run
-/// functions: the route (also the CLI subcommand), the label, whether the service caches it, its
-/// request, plan and answer types, and its SVG and CSV renderers (`[]`: JSON only).
-macro_rules! operations {
-    (@renderers) => { None };
-    (@renderers $svg:path, $csv:path) => { Some(Renderers { svg: $svg, csv: $csv }) };
-    ($(
-        $(#[doc = $about:literal])*
-        $name:ident $route:literal $label:literal, cached $cached:literal,
-        $request:ty => $plan:ty => $answer:ty, $plan_fn:path, $run_fn:path, [$($render:path),*];
-    )*) => {$(
-        #[doc = concat!("`/", $route, "` as an [`Operation`].")]
-        pub struct $name;
-
-        impl Operation for $name {
-            const NAME: &'static str = $route;
-            const ABOUT: &'static str = concat!($($about),*);
-            const LABEL: &'static str = $label;
-            const CACHED: bool = $cached;
-            type Request = $request;
-            type Plan = $plan;
-            type Answer = $answer;
-
-            fn plan(request: &$request, ctx: &Context) -> Result<$plan, ApiError> {
-                $plan_fn(request, ctx)
-            }
-
-            fn run(plan: &$plan, cancel: &Cancel) -> Result<$answer, ApiError> {
-                $run_fn(plan, cancel)
-            }
-
-            fn renderers() -> Option<Renderers<$answer>> {
-                operations!(@renderers $($render),*)
-            }
-        }
-    )*
-
-        /// Every operation, in the order of the list.
-        pub fn all() -> Vec<OperationInfo> {
-            vec![$(OperationInfo::of::<$name>()),*]
-        }
-
-        /// What `visitor` does with the operation named `name` ([`Operation::NAME`]); `None`
-        /// for a name that is no operation's.
-        pub fn visit<V: Visitor>(name: &str, visitor: V) -> Option<V::Output> {
-            match name {
-                $($route => Some(visitor.visit::<$name>()),)*
-                _ => None,
-            }
-        }
-    };
+/// Every operation, in the order of the service's routes and the command line's subcommands:
+/// the one list that names them (an operation is its file under `ops/` or `decision/`, a line
+/// here and in [`visit`], its handler and route in the service).
+pub fn all() -> Vec<OperationInfo> {
+    vec![
+        OperationInfo::of::<ops::Simulate>(),
+        OperationInfo::of::<ops::AccidentSpeed>(),
+        OperationInfo::of::<ops::Sweep>(),
+        OperationInfo::of::<decision::AccidentProbability>(),
+        OperationInfo::of::<decision::CrossingProbability>(),
+        OperationInfo::of::<decision::CharacteristicWind>(),
+        OperationInfo::of::<decision::SpeedLimits>(),
+    ]
 }
 
-// Every operation, registered once. Adding one: its file under `ops/` or `decision/` (plan and
-// run), a line here, its handler and route in the service, its CLI subcommand.
-operations! {
-    /// One run: time histories and summary (JSON request from FILE or standard input).
-    Simulate "simulate" "simulate", cached false, request::SimulateRequest => ops::SimulatePlan => response::SimulateResponse, ops::plan_simulate, ops::run_simulate, [render::simulate_svg, render::simulate_csv];
-    /// The accident vehicle speed of one gust speed.
-    AccidentSpeed "accident-speed" "accident_speed", cached true, request::AccidentSpeedRequest => ops::AccidentSpeedPlan => response::AccidentSpeedResponse, ops::plan_accident_speed, ops::run_accident_speed, [];
-    /// Accident speeds over gust speeds × road classes × suspension scales.
-    Sweep "sweep" "sweep", cached true, request::SweepRequest => ops::SweepPlan => response::SweepResponse, ops::plan_sweep, ops::run_sweep, [render::sweep_svg, render::sweep_csv];
-    /// Monte Carlo over road seeds: quantiles and distribution of the accident speed.
-    AccidentProbability "accident-probability" "accident_probability", cached true, request::AccidentProbabilityRequest => decision::AccidentProbabilityPlan => response::AccidentProbabilityResponse, decision::plan_accident_probability, decision::run_accident_probability, [render::accident_probability_svg, render::accident_probability_csv];
-    /// The accident probability per crossing at each grid speed, with its 95 % interval.
-    CrossingProbability "crossing-probability" "crossing_probability", cached true, request::CrossingProbabilityRequest => decision::CrossingProbabilityPlan => response::CrossingProbabilityResponse, decision::plan_crossing_probability, decision::run_crossing_probability, [render::crossing_probability_svg, render::crossing_probability_csv];
-    /// The characteristic wind curve: the lowest gust with an accident at each vehicle speed.
-    CharacteristicWind "characteristic-wind" "characteristic_wind", cached true, request::CharacteristicWindRequest => decision::CharacteristicWindPlan => response::CharacteristicWindResponse, decision::plan_characteristic_wind, decision::run_characteristic_wind, [render::characteristic_wind_svg, render::characteristic_wind_csv];
-    /// The speed limit per vehicle class for a gust, or the restriction table of a gust ladder.
-    SpeedLimits "speed-limits" "speed_limits", cached true, request::SpeedLimitsRequest => decision::SpeedLimitsPlan => response::SpeedLimitsResponse, decision::plan_speed_limits, decision::run_speed_limits, [render::speed_limits_svg, render::speed_limits_csv];
+/// What `visitor` does with the operation named `name` ([`Operation::NAME`]); `None` for a
+/// name that is no operation's.
+pub fn visit<V: Visitor>(name: &str, visitor: V) -> Option<V::Output> {
+    Some(match name {
+        n if n == ops::Simulate::NAME => visitor.visit::<ops::Simulate>(),
+        n if n == ops::AccidentSpeed::NAME => visitor.visit::<ops::AccidentSpeed>(),
+        n if n == ops::Sweep::NAME => visitor.visit::<ops::Sweep>(),
+        n if n == decision::AccidentProbability::NAME => visitor.visit::<decision::AccidentProbability>(),
+        n if n == decision::CrossingProbability::NAME => visitor.visit::<decision::CrossingProbability>(),
+        n if n == decision::CharacteristicWind::NAME => visitor.visit::<decision::CharacteristicWind>(),
+        n if n == decision::SpeedLimits::NAME => visitor.visit::<decision::SpeedLimits>(),
+        _ => return None,
+    })
 }

@@ -5,7 +5,9 @@ use serde::Serialize;
 
 use crate::api::budget::{admit, runs_per_request};
 use crate::api::error::{ApiError, FieldError};
+use crate::api::operation::Operation;
 use crate::api::ops::{check_bisect, gust};
+use crate::api::render::Renderers;
 use crate::api::request::AccidentProbabilityRequest;
 use crate::api::resolve::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{AccidentProbabilityResponse, QuantilePoint, SearchReport};
@@ -118,4 +120,32 @@ pub fn run_accident_probability(
         },
         model: plan.setup.clone(),
     })
+}
+
+/// `/accident-probability` as an [`Operation`].
+pub struct AccidentProbability;
+
+impl Operation for AccidentProbability {
+    const NAME: &'static str = "accident-probability";
+    const ABOUT: &'static str = "Monte Carlo over road seeds: quantiles and distribution of the accident speed.";
+    const LABEL: &'static str = "accident_probability";
+    const CACHED: bool = true;
+    type Request = crate::api::request::AccidentProbabilityRequest;
+    type Plan = crate::api::decision::AccidentProbabilityPlan;
+    type Answer = crate::api::response::AccidentProbabilityResponse;
+
+    fn plan(request: &Self::Request, ctx: &Context) -> Result<Self::Plan, ApiError> {
+        plan_accident_probability(request, ctx)
+    }
+
+    fn run(plan: &Self::Plan, cancel: &Cancel) -> Result<Self::Answer, ApiError> {
+        run_accident_probability(plan, cancel)
+    }
+
+    fn renderers() -> Option<Renderers<Self::Answer>> {
+        Some(Renderers {
+            svg: crate::api::render::accident_probability_svg,
+            csv: crate::api::render::accident_probability_csv,
+        })
+    }
 }

@@ -5,6 +5,8 @@ use serde::Serialize;
 
 use crate::api::budget::admit;
 use crate::api::error::ApiError;
+use crate::api::operation::Operation;
+use crate::api::render::Renderers;
 use crate::api::request::CharacteristicWindRequest;
 use crate::api::resolve::{Context, ModelSetup, check_run_length};
 use crate::api::response::CharacteristicWindResponse;
@@ -67,4 +69,33 @@ pub fn run_characteristic_wind(
         curve,
         model: plan.setup.clone(),
     })
+}
+
+/// `/characteristic-wind` as an [`Operation`].
+pub struct CharacteristicWind;
+
+impl Operation for CharacteristicWind {
+    const NAME: &'static str = "characteristic-wind";
+    const ABOUT: &'static str =
+        "The characteristic wind curve: the lowest gust with an accident at each vehicle speed.";
+    const LABEL: &'static str = "characteristic_wind";
+    const CACHED: bool = true;
+    type Request = crate::api::request::CharacteristicWindRequest;
+    type Plan = crate::api::decision::CharacteristicWindPlan;
+    type Answer = crate::api::response::CharacteristicWindResponse;
+
+    fn plan(request: &Self::Request, ctx: &Context) -> Result<Self::Plan, ApiError> {
+        plan_characteristic_wind(request, ctx)
+    }
+
+    fn run(plan: &Self::Plan, cancel: &Cancel) -> Result<Self::Answer, ApiError> {
+        run_characteristic_wind(plan, cancel)
+    }
+
+    fn renderers() -> Option<Renderers<Self::Answer>> {
+        Some(Renderers {
+            svg: crate::api::render::characteristic_wind_svg,
+            csv: crate::api::render::characteristic_wind_csv,
+        })
+    }
 }

@@ -6,7 +6,9 @@ use serde::Serialize;
 use super::roads::Roads;
 use crate::api::budget::{admit, runs_per_request};
 use crate::api::error::ApiError;
+use crate::api::operation::Operation;
 use crate::api::ops::gust;
+use crate::api::render::Renderers;
 use crate::api::request::{CrossingProbabilityRequest, SearchBlock};
 use crate::api::resolve::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{CrossingPoint, CrossingProbabilityResponse};
@@ -99,4 +101,32 @@ pub fn run_crossing_probability(
         speeds: plan.speeds,
         model: plan.setup.clone(),
     })
+}
+
+/// `/crossing-probability` as an [`Operation`].
+pub struct CrossingProbability;
+
+impl Operation for CrossingProbability {
+    const NAME: &'static str = "crossing-probability";
+    const ABOUT: &'static str = "The accident probability per crossing at each grid speed, with its 95 % interval.";
+    const LABEL: &'static str = "crossing_probability";
+    const CACHED: bool = true;
+    type Request = crate::api::request::CrossingProbabilityRequest;
+    type Plan = crate::api::decision::CrossingProbabilityPlan;
+    type Answer = crate::api::response::CrossingProbabilityResponse;
+
+    fn plan(request: &Self::Request, ctx: &Context) -> Result<Self::Plan, ApiError> {
+        plan_crossing_probability(request, ctx)
+    }
+
+    fn run(plan: &Self::Plan, cancel: &Cancel) -> Result<Self::Answer, ApiError> {
+        run_crossing_probability(plan, cancel)
+    }
+
+    fn renderers() -> Option<Renderers<Self::Answer>> {
+        Some(Renderers {
+            svg: crate::api::render::crossing_probability_svg,
+            csv: crate::api::render::crossing_probability_csv,
+        })
+    }
 }

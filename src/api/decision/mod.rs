@@ -13,10 +13,15 @@ mod crossing_probability;
 mod roads;
 mod speed_limits;
 
-pub use super::operation::{AccidentProbability, CharacteristicWind, CrossingProbability, SpeedLimits};
-pub use accident_probability::{AccidentProbabilityPlan, plan_accident_probability, run_accident_probability};
-pub use characteristic_wind::{CharacteristicWindPlan, plan_characteristic_wind, run_characteristic_wind};
-pub use crossing_probability::{CrossingProbabilityPlan, plan_crossing_probability, run_crossing_probability};
+pub use accident_probability::{
+    AccidentProbability, AccidentProbabilityPlan, plan_accident_probability, run_accident_probability,
+};
+pub use characteristic_wind::{
+    CharacteristicWind, CharacteristicWindPlan, plan_characteristic_wind, run_characteristic_wind,
+};
+pub use crossing_probability::{
+    CrossingProbability, CrossingProbabilityPlan, plan_crossing_probability, run_crossing_probability,
+};
 pub use speed_limits::{
-    SpeedLimitsPlan, plan_speed_limits, run_over_directions, run_speed_limits, validate_speed_limits,
+    SpeedLimits, SpeedLimitsPlan, plan_speed_limits, run_over_directions, run_speed_limits, validate_speed_limits,
 };

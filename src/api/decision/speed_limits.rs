@@ -7,7 +7,9 @@ use serde::Serialize;
 use super::roads::Roads;
 use crate::api::budget::{admit, within_bound};
 use crate::api::error::{ApiError, FieldError};
+use crate::api::operation::Operation;
 use crate::api::ops::check_bisect;
+use crate::api::render::Renderers;
 use crate::api::request::{GustBlock, ModelBlocks, SpeedLimitsRequest, VehicleBlock, VehicleClassBlock};
 use crate::api::resolve::{self, Context, GridBlock, Limits, ModelSetup, SearchSetup, check_run_length, within};
 use crate::api::response::{
@@ -404,4 +406,33 @@ pub fn run_over_directions(
             .collect(),
         search: plan.search,
     })
+}
+
+/// `/speed-limits` as an [`Operation`].
+pub struct SpeedLimits;
+
+impl Operation for SpeedLimits {
+    const NAME: &'static str = "speed-limits";
+    const ABOUT: &'static str =
+        "The speed limit per vehicle class for a gust, or the restriction table of a gust ladder.";
+    const LABEL: &'static str = "speed_limits";
+    const CACHED: bool = true;
+    type Request = crate::api::request::SpeedLimitsRequest;
+    type Plan = crate::api::decision::SpeedLimitsPlan;
+    type Answer = crate::api::response::SpeedLimitsResponse;
+
+    fn plan(request: &Self::Request, ctx: &Context) -> Result<Self::Plan, ApiError> {
+        plan_speed_limits(request, ctx)
+    }
+
+    fn run(plan: &Self::Plan, cancel: &Cancel) -> Result<Self::Answer, ApiError> {
+        run_speed_limits(plan, cancel)
+    }
+
+    fn renderers() -> Option<Renderers<Self::Answer>> {
+        Some(Renderers {
+            svg: crate::api::render::speed_limits_svg,
+            csv: crate::api::render::speed_limits_csv,
+        })
+    }
 }

@@ -5,6 +5,8 @@ use serde::Serialize;
 use super::{check_bisect, gust};
 use crate::api::budget::admit;
 use crate::api::error::ApiError;
+use crate::api::operation::Operation;
+use crate::api::render::Renderers;
 use crate::api::request::AccidentSpeedRequest;
 use crate::api::resolve::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{AccidentSpeedResponse, SearchReport};
@@ -56,4 +58,29 @@ pub fn run_accident_speed(plan: &AccidentSpeedPlan, cancel: &Cancel) -> Result<A
         },
         model: plan.setup.clone(),
     })
+}
+
+/// `/accident-speed` as an [`Operation`].
+pub struct AccidentSpeed;
+
+impl Operation for AccidentSpeed {
+    const NAME: &'static str = "accident-speed";
+    const ABOUT: &'static str = "The accident vehicle speed of one gust speed.";
+    const LABEL: &'static str = "accident_speed";
+    const CACHED: bool = true;
+    type Request = crate::api::request::AccidentSpeedRequest;
+    type Plan = crate::api::ops::AccidentSpeedPlan;
+    type Answer = crate::api::response::AccidentSpeedResponse;
+
+    fn plan(request: &Self::Request, ctx: &Context) -> Result<Self::Plan, ApiError> {
+        plan_accident_speed(request, ctx)
+    }
+
+    fn run(plan: &Self::Plan, cancel: &Cancel) -> Result<Self::Answer, ApiError> {
+        run_accident_speed(plan, cancel)
+    }
+
+    fn renderers() -> Option<Renderers<Self::Answer>> {
+        None
+    }
 }

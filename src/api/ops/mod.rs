@@ -9,10 +9,9 @@ mod accident_speed;
 mod simulate;
 mod sweep;
 
-pub use super::operation::{AccidentSpeed, Simulate, Sweep};
-pub use accident_speed::{AccidentSpeedPlan, plan_accident_speed, run_accident_speed};
-pub use simulate::{SimulatePlan, plan_simulate, run_simulate};
-pub use sweep::{SweepPlan, plan_sweep, run_sweep};
+pub use accident_speed::{AccidentSpeed, AccidentSpeedPlan, plan_accident_speed, run_accident_speed};
+pub use simulate::{Simulate, SimulatePlan, plan_simulate, run_simulate};
+pub use sweep::{Sweep, SweepPlan, plan_sweep, run_sweep};
 
 use serde::Serialize;
 

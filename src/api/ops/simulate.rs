@@ -7,6 +7,8 @@ use serde::Serialize;
 use super::gust;
 use crate::api::budget::{admit, within_bound};
 use crate::api::error::ApiError;
+use crate::api::operation::Operation;
+use crate::api::render::Renderers;
 use crate::api::request::SimulateRequest;
 use crate::api::resolve::{Context, ModelSetup, check_run_length};
 use crate::api::response::SimulateResponse;
@@ -94,4 +96,32 @@ pub fn run_simulate(plan: &SimulatePlan, cancel: &Cancel) -> Result<SimulateResp
         summary: sim.summary,
         model: plan.setup.clone(),
     })
+}
+
+/// `/simulate` as an [`Operation`].
+pub struct Simulate;
+
+impl Operation for Simulate {
+    const NAME: &'static str = "simulate";
+    const ABOUT: &'static str = "One run: time histories and summary (JSON request from FILE or standard input).";
+    const LABEL: &'static str = "simulate";
+    const CACHED: bool = false;
+    type Request = crate::api::request::SimulateRequest;
+    type Plan = crate::api::ops::SimulatePlan;
+    type Answer = crate::api::response::SimulateResponse;
+
+    fn plan(request: &Self::Request, ctx: &Context) -> Result<Self::Plan, ApiError> {
+        plan_simulate(request, ctx)
+    }
+
+    fn run(plan: &Self::Plan, cancel: &Cancel) -> Result<Self::Answer, ApiError> {
+        run_simulate(plan, cancel)
+    }
+
+    fn renderers() -> Option<Renderers<Self::Answer>> {
+        Some(Renderers {
+            svg: crate::api::render::simulate_svg,
+            csv: crate::api::render::simulate_csv,
+        })
+    }
 }

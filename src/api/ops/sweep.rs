@@ -8,6 +8,8 @@ use serde::Serialize;
 use super::{check_bisect, gust};
 use crate::api::budget::{admit, within_bound};
 use crate::api::error::{ApiError, FieldError};
+use crate::api::operation::Operation;
+use crate::api::render::Renderers;
 use crate::api::request::{ModelBlocks, RoadBlock, RoadClassName, SweepRequest};
 use crate::api::resolve::{self, Context, GridBlock, ModelSetup, RoadSetup, SearchSetup, check_run_length};
 use crate::api::response::{SweepResponse, SweepRow};
@@ -188,4 +190,32 @@ pub fn run_sweep(plan: &SweepPlan, cancel: &Cancel) -> Result<SweepResponse, Api
         search: plan.search,
         model: plan.setup.clone(),
     })
+}
+
+/// `/sweep` as an [`Operation`].
+pub struct Sweep;
+
+impl Operation for Sweep {
+    const NAME: &'static str = "sweep";
+    const ABOUT: &'static str = "Accident speeds over gust speeds × road classes × suspension scales.";
+    const LABEL: &'static str = "sweep";
+    const CACHED: bool = true;
+    type Request = crate::api::request::SweepRequest;
+    type Plan = crate::api::ops::SweepPlan;
+    type Answer = crate::api::response::SweepResponse;
+
+    fn plan(request: &Self::Request, ctx: &Context) -> Result<Self::Plan, ApiError> {
+        plan_sweep(request, ctx)
+    }
+
+    fn run(plan: &Self::Plan, cancel: &Cancel) -> Result<Self::Answer, ApiError> {
+        run_sweep(plan, cancel)
+    }
+
+    fn renderers() -> Option<Renderers<Self::Answer>> {
+        Some(Renderers {
+            svg: crate::api::render::sweep_svg,
+            csv: crate::api::render::sweep_csv,
+        })
+    }
 }

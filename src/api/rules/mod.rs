@@ -178,7 +178,12 @@ mod tests {
         let rules = defined_fields("Rule");
         let counts = defined_fields("Count");
         // The source was read: every block has its rules.
-        assert!(rules.len() > 40 && counts.len() > 5, "{} rules, {} counts", rules.len(), counts.len());
+        assert!(
+            rules.len() > 40 && counts.len() > 5,
+            "{} rules, {} counts",
+            rules.len(),
+            counts.len()
+        );
         let listed: Vec<&str> = RULES.iter().map(|r| r.field).collect();
         assert_eq!(listed, rules.iter().map(String::as_str).collect::<Vec<_>>());
         let listed: Vec<&str> = COUNTS.iter().map(|c| c.field).collect();
