@@ -107,21 +107,24 @@ const DEPENDENT: f64 = 1e-8;
 fn moving_dofs(system: &AssembledSystem, integrator: &WilsonTheta) -> Option<Vec<usize>> {
     let n = system.dofs();
     let no_slip = vec![0.0; integrator.variable_dofs().len()];
-    let step = |from: &DVector<f64>, load_t: &[f64], load_t1: &[f64]| -> Option<DVector<f64>> {
-        let mut lanes = Lanes::<1>::new(integrator, 1);
-        let state = State {
-            u: from.rows(0, n).iter().copied().collect(),
-            v: from.rows(n, n).iter().copied().collect(),
-            a: from.rows(2 * n, n).iter().copied().collect(),
-        };
+    // One lane and one state, reused by every step: the search runs for every rough-road
+    // model built, so its allocations would cost more than its arithmetic.
+    let mut lanes = Lanes::<1>::new(integrator, 1);
+    let mut state = State::zeros(n);
+    let mut step = |from: &DVector<f64>, load_t: &[f64], load_t1: &[f64]| -> Option<DVector<f64>> {
+        state.u.copy_from_slice(from.rows(0, n).as_slice());
+        state.v.copy_from_slice(from.rows(n, n).as_slice());
+        state.a.copy_from_slice(from.rows(2 * n, n).as_slice());
         lanes.push(&state, &no_slip);
         let (t, t1, q) = lanes.loads_mut(0);
         for i in 0..n {
             t[i][q] = load_t[i];
             t1[i][q] = load_t1[i];
         }
-        integrator.step(&mut lanes, |_, _, _, _| {}).ok()?;
+        let stepped = integrator.step(&mut lanes, |_, _, _, _| {});
         let s = lanes.state(0);
+        lanes.swap_remove(0);
+        stepped.ok()?;
         Some(DVector::from_iterator(3 * n, s.u.into_iter().chain(s.v).chain(s.a)))
     };
     // One road input per distance along the vehicle, its contacts' columns summed; its load
