@@ -167,11 +167,18 @@ pub(super) fn check_cancel<'a>(step_count: usize, models: impl Iterator<Item = &
 
 /// The most runs advanced together in one batch: 32 lanes keep a step's arrays (about 40 kB
 /// for the truck) in the first-level cache.
-pub(super) const MAX_LANES: usize = 32;
+const MAX_LANES: usize = 32;
 
 /// The fewest runs a batch is cut to when spreading runs over threads: below 8 the loops
 /// over lanes are too short to gain from SIMD.
-pub(super) const MIN_LANES: usize = 8;
+const MIN_LANES: usize = 8;
+
+/// How many of `runs` runs one batch takes: the runs spread evenly over rayon's threads, but
+/// at least [`MIN_LANES`] and at most [`MAX_LANES`] a batch.
+pub(super) fn lanes_per_batch(runs: usize) -> usize {
+    let threads = rayon::current_num_threads().max(1);
+    runs.div_ceil(threads).clamp(MIN_LANES, MAX_LANES)
+}
 
 /// Runs every spec, in batches of up to [`MAX_LANES`] spread over rayon's threads; returns
 /// each run's summary and what `observer(index)` made of its samples, in the specs' order.
@@ -184,8 +191,7 @@ where
     T: Send,
 {
     use rayon::prelude::*;
-    let threads = rayon::current_num_threads().max(1);
-    let per_batch = specs.len().div_ceil(threads).clamp(MIN_LANES, MAX_LANES);
+    let per_batch = lanes_per_batch(specs.len());
     let batches: Vec<Vec<(Summary, T)>> = specs
         .par_chunks(per_batch)
         .enumerate()
@@ -686,7 +692,7 @@ fn road_force(coupling: &[(usize, usize, f64, f64)], zc: &[f64], rate: &[f64], o
 }
 
 /// The road coupling's non-zero entries: (DOF, contact, per metre, per m/s).
-fn road_coupling(sys: &AssembledSystem) -> Vec<(usize, usize, f64, f64)> {
+pub(super) fn road_coupling(sys: &AssembledSystem) -> Vec<(usize, usize, f64, f64)> {
     let (n, nc) = (sys.dofs(), sys.contacts.len());
     (0..n)
         .flat_map(|r| (0..nc).map(move |i| (r, i)))

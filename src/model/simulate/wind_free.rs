@@ -25,7 +25,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::run::{MAX_LANES, MIN_LANES, check_cancel, check_run_inputs, road_inputs, start_heights};
+use super::run::{check_cancel, check_run_inputs, lanes_per_batch, road_coupling, road_inputs, start_heights};
 use super::*;
 use crate::model::integrator::{GROUP, Lanes, StepFailure};
 
@@ -57,12 +57,11 @@ impl MovingPart {
             &[],
             whole.settings(),
         )?;
-        let coupling = dofs
-            .iter()
-            .enumerate()
-            .flat_map(|(r, &dof)| (0..system.contacts.len()).map(move |i| (r, dof, i)))
-            .map(|(r, dof, i)| (r, i, system.road_stiffness[(dof, i)], system.road_damping[(dof, i)]))
-            .filter(|&(_, _, k, c)| k != 0.0 || c != 0.0)
+        // The whole system's road coupling on the restricted rows (its loads on the other DOFs
+        // cancel between the two ends of an axle, or those DOFs would move).
+        let coupling = road_coupling(system)
+            .into_iter()
+            .filter_map(|(dof, i, k, c)| dofs.iter().position(|&d| d == dof).map(|r| (r, i, k, c)))
             .collect();
         Ok(Some(Self {
             dofs,
@@ -188,8 +187,8 @@ fn moving_dofs(system: &AssembledSystem, integrator: &WilsonTheta) -> Option<Vec
     Some((0..n).filter(|&i| moves(i)).collect())
 }
 
-/// The wind-free trajectories of one vehicle on the moving part of its system, in batches of
-/// up to [`MAX_LANES`] spread over rayon's threads: each trajectory's states at its samples,
+/// The wind-free trajectories of one vehicle on the moving part of its system, in batches
+/// spread over rayon's threads as the whole system's runs are: each trajectory's states at its samples,
 /// in their order, the other DOFs at zero. Every trajectory's model must have `part` as its
 /// moving part (one vehicle, one integrator).
 pub(super) fn run_on_moving_part(
@@ -197,8 +196,7 @@ pub(super) fn run_on_moving_part(
     trajectories: &[Trajectory<'_>],
 ) -> Result<Vec<Vec<Snapshot>>, ModelError> {
     use rayon::prelude::*;
-    let threads = rayon::current_num_threads().max(1);
-    let per_batch = trajectories.len().div_ceil(threads).clamp(MIN_LANES, MAX_LANES);
+    let per_batch = lanes_per_batch(trajectories.len());
     let batches: Vec<Vec<Vec<Snapshot>>> = trajectories
         .par_chunks(per_batch)
         .map(|chunk| run_batch(part, chunk))
