@@ -205,3 +205,43 @@ fn table3_reference_rows_physical() {
 fn table3_reference_rows_xu_guo_2003() {
     check_table3(Convention::XuGuo2003, "xu-guo-2003");
 }
+
+#[test]
+fn the_accident_speed_table_of_docs_model_md_is_the_tests_data() {
+    // docs/model.md §9 shows the table these tests assert against: its rows are read back and
+    // compared with the data file, so the document cannot drift from it.
+    let doc = include_str!("../docs/model.md");
+    let data = &reference()["accident_speed_smooth_road"];
+    let code = |kind: &str| match kind {
+        "overturning" => "o",
+        "sideslip" => "s",
+        "rotation" => "r",
+        other => panic!("accident type {other}"),
+    };
+    let rows = [
+        ("paper, Table 3", "100×", &data["paper_table3"]["100"]),
+        ("paper, Table 3", "normal", &data["paper_table3"]["1"]),
+        ("independent, `physical`", "100×", &data["reference"]["physical"]["100"]),
+        ("independent, `physical`", "normal", &data["reference"]["physical"]["1"]),
+        (
+            "independent, `xu-guo-2003`",
+            "100×",
+            &data["reference"]["xu-guo-2003"]["100"],
+        ),
+        (
+            "independent, `xu-guo-2003`",
+            "normal",
+            &data["reference"]["xu-guo-2003"]["1"],
+        ),
+    ];
+    for (source, suspension, points) in rows {
+        let expected: Vec<String> = points
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| format!("{:.1} {}", p[0].as_f64().unwrap(), code(p[1].as_str().unwrap())))
+            .collect();
+        let line = format!("| {source} | {suspension} | {} |", expected.join(" | "));
+        assert!(doc.contains(&line), "docs/model.md lacks the row {line}");
+    }
+}
