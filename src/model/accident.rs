@@ -53,7 +53,7 @@ impl AccidentType {
     }
 }
 
-/// Which unloaded tyres make an overturning (issue 10; docs/model.md §1 gives the paper's).
+/// Which unloaded tyres make an overturning (docs/model.md §1 gives the paper's).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum OverturningRule {

@@ -1,4 +1,4 @@
-//! The accident probability per crossing, `P(v)` (issue 10), and the safe speed it gives.
+//! The accident probability per crossing, `P(v)`, and the safe speed it gives.
 //!
 //! # The question
 //!

@@ -1,4 +1,4 @@
-//! Operating a bridge over time (issue 14): from a stream of wind readings to the postings in
+//! Operating a bridge over time: from a stream of wind readings to the postings in
 //! force, with hysteresis, as one pure function of (site table, previous state, readings).
 //!
 //! A site's restriction table ([`SiteTable`]) gives, for each vehicle class, the posting of each

@@ -1,4 +1,4 @@
-//! Answers held for clients still reading them, bounded by bytes (issue 11, row 5).
+//! Answers held for clients still reading them, bounded by bytes.
 //!
 //! A 300-byte `/simulate` request can ask for a 19 MB answer; a hundred of them read by nobody
 //! pinned 1.9 GB until the clients left. Every answer of at least [`HELD_FROM_BYTES`] takes

@@ -1,4 +1,4 @@
-//! The listener's accept loop and each connection's limits (issue 11, row 2).
+//! The listener's accept loop and each connection's limits.
 //!
 //! `axum::serve` has no header, idle or write timeout and no connection cap: 20,000 idle
 //! sockets ran the process out of file descriptors. Here each accepted connection is served by

@@ -3,9 +3,8 @@
 //!
 //! Every label comes from a closed set, by type: the matched route (the router's own patterns,
 //! else `unmatched`), the method ([`MethodLabel`], else `other`), the status the service
-//! answered and the operation's name (`&'static str`). So no request can add a series: the
-//! hand-written exposition this replaces was keyed by raw strings, and 20,000 random methods
-//! grew `/metrics` 100-fold (issue 11, row 1).
+//! answered and the operation's name (`&'static str`). So no request can add a series: keyed
+//! by raw strings, 20,000 random methods would grow `/metrics` 100-fold.
 
 use std::sync::atomic::AtomicU64;
 use std::time::Duration;

@@ -37,7 +37,7 @@ pub const VEHICLE_SPEED_KMH: Rule = Rule {
     default: None,
 };
 
-// A site's wind readings (issue 14): a gust or a mean speed, and where the wind blows from.
+// A site's wind readings: a gust or a mean speed, and where the wind blows from.
 /// The rule of `readings[].gust_ms`.
 pub const READING_SPEED_MS: Rule = Rule {
     field: "readings[].gust_ms",
@@ -65,7 +65,7 @@ pub const DIRECTION_FROM_DEG: Rule = Rule {
     default: None,
 };
 
-// A site's wind climate (issue 14): per direction sector, its share of the hours and the Weibull
+// A site's wind climate: per direction sector, its share of the hours and the Weibull
 // distribution of its hourly mean.
 /// The rule of `sectors[].share`.
 pub const CLIMATE_SHARE: Rule = Rule {

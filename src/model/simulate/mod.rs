@@ -421,7 +421,7 @@ impl Model {
 
     /// The wind-free trajectory at a vehicle speed, from rest at sample 0 to the last of
     /// `samples` (ascending), with its state at each of them: the gust windows of every entry
-    /// point, gust speed and direction branch from these (issue 10).
+    /// point, gust speed and direction branch from these.
     pub fn wind_free_snapshots(&self, speed_kmh: f64, samples: &[usize]) -> Result<Vec<Snapshot>, ModelError> {
         let trajectory = Trajectory {
             model: self,

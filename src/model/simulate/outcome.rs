@@ -149,8 +149,8 @@ impl LoadStatistics {
     }
 }
 
-/// The state of a wind-free trajectory at one sample: where a gust window branches off
-/// (issue 10). The road inputs at that sample follow from the sample itself, and the sideslip
+/// The state of a wind-free trajectory at one sample: where a gust window branches off.
+/// The road inputs at that sample follow from the sample itself, and the sideslip
 /// damping from the contact forces, so this is all a run needs to go on exactly as a straight
 /// run would.
 #[derive(Debug, Clone, PartialEq)]

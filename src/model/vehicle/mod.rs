@@ -160,7 +160,7 @@ pub struct ContactPoint {
     /// Longitudinal position of the contact relative to the body's centre of gravity (m).
     pub x_m: f64,
     /// Lateral position of the contact (m, + to the left): which side of the vehicle it is on,
-    /// for the `windward_side` overturning rule (docs/model.md §1 and issue 10).
+    /// for the `windward_side` overturning rule (docs/model.md §1).
     pub y_m: f64,
     /// Index of the element that carries the vertical contact force (the tyre's vertical
     /// spring, which ends on the road).
