@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::api::catalog;
 use crate::api::operation::{self, Operation};
 use crate::api::render::Renderers;
 use crate::api::sites;
@@ -56,7 +57,7 @@ fn emit<T: Serialize>(value: &T, format: Format, renderers: Option<Renderers<T>>
 
 /// An operation's subcommand as given: which operation, its request file (standard input when
 /// absent or `-`) and the answer's format. The subcommands are made from
-/// [`operation::all`], one per operation, so that an operation added to that list is a
+/// [`catalog::all`], one per operation, so that an operation added to that list is a
 /// subcommand too.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct OperationArgs {
@@ -70,13 +71,13 @@ impl OperationArgs {
     /// Runs the operation on `body` and returns its answer in the chosen format.
     pub fn execute(&self, body: &[u8], ctx: &Context) -> Result<String, ApiError> {
         struct Execute<'a>(&'a [u8], &'a Context, Format);
-        impl operation::Visitor for Execute<'_> {
+        impl catalog::Visitor for Execute<'_> {
             type Output = Result<String, ApiError>;
             fn visit<O: Operation>(self) -> Self::Output {
                 execute::<O>(self.0, self.1, self.2)
             }
         }
-        operation::visit(self.name, Execute(body, ctx, self.format)).expect("parsed from the operations' names")
+        catalog::visit(self.name, Execute(body, ctx, self.format)).expect("parsed from the operations' names")
     }
 }
 
@@ -85,7 +86,7 @@ impl clap::FromArgMatches for OperationArgs {
         let (sub, args) = matches
             .subcommand()
             .ok_or_else(|| clap::Error::new(clap::error::ErrorKind::MissingSubcommand))?;
-        let name = operation::all()
+        let name = catalog::all()
             .into_iter()
             .map(|op| op.name)
             .find(|name| *name == sub)
@@ -105,7 +106,7 @@ impl clap::FromArgMatches for OperationArgs {
 
 impl clap::Subcommand for OperationArgs {
     fn augment_subcommands(cmd: clap::Command) -> clap::Command {
-        operation::all().into_iter().fold(cmd, |cmd, op| {
+        catalog::all().into_iter().fold(cmd, |cmd, op| {
             // As clap's derive reads a doc comment: without its final full stop.
             cmd.subcommand(
                 clap::Command::new(op.name)
@@ -132,7 +133,7 @@ impl clap::Subcommand for OperationArgs {
     }
 
     fn has_subcommand(name: &str) -> bool {
-        operation::all().iter().any(|op| op.name == name)
+        catalog::all().iter().any(|op| op.name == name)
     }
 }
 

@@ -1,8 +1,9 @@
 //! The request layer shared by the CLI and the service: defaults, validation errors that name
 //! the field and the allowed range, and the canonical key.
 
+use gustlimit::api::budget::Plan;
 use gustlimit::api::error::parse;
-use gustlimit::api::ops::{self, Plan};
+use gustlimit::api::ops;
 use gustlimit::api::request::{AccidentSpeedRequest, RoadClassName, SimulateRequest, SweepRequest};
 use gustlimit::api::{ApiError, Context, FieldError, Limits};
 use gustlimit::model::accident::{AccidentType, SearchMethod};

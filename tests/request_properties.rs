@@ -4,8 +4,9 @@
 
 use axum::body::{Body, to_bytes};
 use axum::http::Request;
+use gustlimit::api::budget::Plan;
 use gustlimit::api::error::parse;
-use gustlimit::api::ops::{self, Plan};
+use gustlimit::api::ops;
 use gustlimit::api::request::{AccidentSpeedRequest, SimulateRequest};
 use gustlimit::api::{ApiError, Context};
 use gustlimit::model::simulate::Cancel;

@@ -121,8 +121,9 @@ fn periodogram_matches(spec: &RoadSpec, expected: impl Fn(f64) -> f64) -> Result
 
 #[test]
 fn each_reading_of_the_road_classes_has_its_own_psd() {
+    use gustlimit::api::Limits;
     use gustlimit::api::request::{RoadBlock, RoadClassName};
-    use gustlimit::api::resolve::{Limits, road};
+    use gustlimit::api::resolve::road;
     use std::f64::consts::PI;
     // The road classes as a request names them, resolved as the service resolves them, against
     // the PSD each reading defines (docs/model.md §6 revision 2), with the printed numbers typed here.

@@ -5,6 +5,7 @@ use thiserror::Error;
 use utoipa::ToSchema;
 
 use crate::model::ModelError;
+use crate::plot::DrawError;
 
 /// A request field that is malformed or out of range.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema, Error)]
@@ -72,7 +73,7 @@ pub enum ApiError {
     OverBudget(Box<OverBudget>),
     /// An answer could not be drawn as a chart (a bug).
     #[error("the answer could not be drawn: {0}")]
-    Render(super::render::RenderError),
+    Render(RenderError),
     /// A reading of a live call is dated further ahead of the service's clock than
     /// `limits.max_reading_ahead_s` allows (a schema cannot say what the time is now).
     #[error("ahead of the clock: {0}")]
@@ -329,4 +330,56 @@ pub fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError>
     de.end()
         .map_err(|e| ApiError::Malformed(FieldError::new("body", e.to_string(), None)))?;
     Ok(value)
+}
+
+/// An answer that could not be drawn or tabulated (a bug: every answer can be).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RenderError {
+    /// The stored JSON is not the answer type it should be.
+    #[error("the answer to draw is not its type's JSON: {0}")]
+    NotTheAnswer(String),
+    /// A chart names a series the answer does not have.
+    #[error("the answer has no series `{0}` to draw")]
+    NoSeries(String),
+    #[error(transparent)]
+    Draw(#[from] DrawError),
+}
+
+/// Checks that a number is finite and within `[lo, hi]`.
+pub fn within(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<f64, FieldError> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(value)
+    } else {
+        Err(FieldError::range(
+            field,
+            value,
+            format!("[{lo}, {hi}]{}{unit}", if unit.is_empty() { "" } else { " " }),
+        ))
+    }
+}
+
+/// A request field and its value, as a dimension of a request's size.
+pub type Dimension = (&'static str, f64);
+
+/// Refuses a size over a cost bound other than the step and road-point budget, with the
+/// budget's problem type ([`OverBudget::size`]): `needed` of `what` where the configuration's
+/// `limit_name` allows `limit`; `dimensions` name the fields that make it large, the most
+/// direct first.
+pub fn within_bound(
+    what: &'static str,
+    limit_name: &'static str,
+    limit: usize,
+    needed: f64,
+    dimensions: Vec<Dimension>,
+) -> Result<(), ApiError> {
+    if needed <= limit as f64 {
+        return Ok(());
+    }
+    Err(ApiError::OverBudget(Box::new(OverBudget::size(
+        what,
+        limit_name,
+        limit as f64,
+        needed,
+        dimensions,
+    ))))
 }

@@ -268,7 +268,7 @@ pub fn apply_overrides(
         };
         (p.set)(
             &mut parameters,
-            super::resolve::within(&field, value, p.min, p.max, p.unit)?,
+            super::error::within(&field, value, p.min, p.max, p.unit)?,
         );
     }
     Ok(parameters)

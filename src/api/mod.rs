@@ -3,7 +3,7 @@
 //! disagree.
 //!
 //! A request flows: parse ([`error::parse`]) → validate into a plan ([`ops::plan_simulate`],
-//! [`ops::plan_accident_speed`], [`ops::plan_sweep`]) → canonical key ([`ops::Plan`]) → run
+//! [`ops::plan_accident_speed`], [`ops::plan_sweep`]) → canonical key ([`budget::Plan`]) → run
 //! ([`ops::run_simulate`], …) → response. The decision-support operations (Monte Carlo, the
 //! characteristic wind curve, the speed-limit advisory) follow the same shape in [`decision`].
 //! Each is an [`operation::Operation`], defined once in its own file, which the command line
@@ -11,10 +11,12 @@
 //! hours) are read from their files like the fleet ([`files`]).
 
 pub mod budget;
+pub mod catalog;
 pub mod decision;
 pub mod error;
 pub mod files;
 pub mod fleet;
+pub mod limits;
 pub mod operation;
 pub mod ops;
 pub mod render;
@@ -25,4 +27,4 @@ pub mod rules;
 pub mod sites;
 
 pub use error::{ApiError, FieldError};
-pub use resolve::{Context, Limits};
+pub use limits::{Context, Limits};

@@ -12,10 +12,11 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
+use crate::api::limits::Context;
 use crate::api::request::{
     AeroBlock, CriteriaBlock, GustBlock, ModelBlocks, RoadBlock, RoadClassName, SolverBlock, VehicleBlock,
 };
-use crate::api::resolve::{Context, ModelSetup};
+use crate::api::resolve::ModelSetup;
 use crate::model::ModelError;
 use crate::model::accident::{AccidentSpeed, AccidentType, SearchMethod, SpeedGrid, accident_speed};
 use crate::model::aero::Convention;

@@ -14,6 +14,7 @@ pub mod handlers;
 pub mod metrics;
 pub mod pool;
 pub mod router;
+pub mod stamp;
 pub mod ui;
 
 use std::sync::Arc;

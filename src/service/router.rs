@@ -72,11 +72,11 @@ fn api_router() -> OpenApiRouter<AppState> {
 }
 
 /// The object at `part` of an operation's `POST` in the generated document. Every operation of
-/// [`crate::api::operation::all`] has its handler and route (`/` + its name), so a miss is a
+/// [`crate::api::catalog::all`] has its handler and route (`/` + its name), so a miss is a
 /// handler written for another path: the document is not built.
 fn operation_part<'a>(
     doc: &'a mut serde_json::Value,
-    op: &crate::api::operation::OperationInfo,
+    op: &crate::api::catalog::OperationInfo,
     part: &str,
 ) -> &'a mut serde_json::Map<String, serde_json::Value> {
     let pointer = format!("/paths/~1{}/post{part}", op.name);
@@ -93,19 +93,19 @@ pub fn openapi() -> serde_json::Value {
 }
 
 /// The OpenAPI document of a service with `ctx` and `sites`, as JSON: the generated one, stamped
-/// with the request rules ([`crate::api::rules`]), whose configurable bounds follow `ctx.limits`,
+/// with the request rules ([`crate::api::rules`], by [`super::stamp`]), whose configurable bounds follow `ctx.limits`,
 /// whose presets are `ctx.fleet`'s classes and whose site names are `sites`'. (JSON rather
 /// than utoipa's types, which cannot hold a schema that is an object and an `allOf` at once.)
 pub fn openapi_for(ctx: &crate::api::Context, sites: &crate::api::sites::Sites) -> serde_json::Value {
     let mut doc = api_router().split_for_parts().1;
     doc.info.version = env!("CARGO_PKG_VERSION").to_string();
     let mut value = serde_json::to_value(&doc).expect("the generated document is JSON");
-    let missing = crate::api::rules::stamp(&mut value, &ctx.limits, &ctx.fleet.names());
+    let missing = super::stamp::stamp(&mut value, &ctx.limits, &ctx.fleet.names());
     assert!(
         missing.is_empty(),
         "rules for fields the document does not have: {missing:?}"
     );
-    let operations = crate::api::operation::all();
+    let operations = crate::api::catalog::all();
     // An operation that draws its answers gives them as SVG and CSV too.
     for op in operations.iter().filter(|op| op.renders) {
         let content = operation_part(&mut value, op, "/responses/200/content");

@@ -1,7 +1,11 @@
-//! The rules written into the OpenAPI document: each field's bounds and default from the running
-//! limits, the fleet's class names, and the rules that span fields (`cross_field`).
+//! The request rules ([`crate::api::rules`]) written into the OpenAPI document: each field's
+//! bounds and default from the running limits, the fleet's class names, and the rules that
+//! span fields (`cross_field`).
 
-use super::*;
+use serde_json::{Map, Value, json};
+
+use crate::api::limits::Limits;
+use crate::api::rules::*;
 
 /// The schema object of `(schema, property)` in an OpenAPI document (`property` empty: the
 /// schema itself).

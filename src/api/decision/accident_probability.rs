@@ -3,16 +3,18 @@
 
 use serde::Serialize;
 
-use crate::api::budget::{admit, runs_per_request};
-use crate::api::error::{ApiError, FieldError};
+use crate::api::budget::{self, Plan, admit, runs_per_request};
+use crate::api::error::{ApiError, Dimension, FieldError};
+use crate::api::limits::{Context, Limits};
 use crate::api::operation::Operation;
 use crate::api::ops::{check_bisect, gust};
 use crate::api::render::Renderers;
 use crate::api::request::AccidentProbabilityRequest;
-use crate::api::resolve::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
+use crate::api::resolve::{self, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{AccidentProbabilityResponse, QuantilePoint, SearchReport};
 use crate::api::rules;
 use crate::model::ModelError;
+use crate::model::cost::Work;
 use crate::model::risk;
 use crate::model::simulate::{Cancel, Model};
 
@@ -28,7 +30,7 @@ pub struct AccidentProbabilityPlan {
 }
 
 /// A number of road seeds: 20 by default, at most `limits.max_seeds`.
-fn seeds(value: Option<usize>, limits: &resolve::Limits) -> Result<usize, FieldError> {
+fn seeds(value: Option<usize>, limits: &Limits) -> Result<usize, FieldError> {
     rules::SEEDS.resolve_count(value, limits)
 }
 
@@ -147,5 +149,35 @@ impl Operation for AccidentProbability {
             svg: crate::api::render::accident_probability_svg,
             csv: crate::api::render::accident_probability_csv,
         })
+    }
+}
+
+impl Plan for AccidentProbabilityPlan {
+    fn work(&self) -> Work {
+        let s = &self.setup;
+        // A smooth road is one road whatever the seeds (the run is made once).
+        let roads = if s.road.roughness_coefficient_m3 > 0.0 {
+            self.seeds as f64
+        } else {
+            1.0
+        };
+        let mut per_road = budget::search(s, &self.search);
+        if self.outcomes_at_each_speed {
+            let every = SearchSetup {
+                method: crate::model::accident::SearchMethod::Climb,
+                ..self.search
+            };
+            per_road += budget::search(s, &every);
+        }
+        (budget::road(s) + per_road).times(roads)
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![
+            ("seeds", self.seeds as f64),
+            ("search.count", budget::grid_speeds(&self.search)),
+        ];
+        d.extend(budget::run_dimensions(&self.setup));
+        d.push(("road.points", self.setup.road.points as f64));
+        d
     }
 }

@@ -3,14 +3,16 @@
 
 use serde::Serialize;
 
-use crate::api::budget::admit;
-use crate::api::error::ApiError;
+use crate::api::budget::{self, Plan, admit};
+use crate::api::error::{ApiError, Dimension};
+use crate::api::limits::Context;
 use crate::api::operation::Operation;
 use crate::api::render::Renderers;
 use crate::api::request::CharacteristicWindRequest;
-use crate::api::resolve::{Context, ModelSetup, check_run_length};
+use crate::api::resolve::{ModelSetup, check_run_length};
 use crate::api::response::CharacteristicWindResponse;
 use crate::api::rules;
+use crate::model::cost::{self, Work};
 use crate::model::risk::{self, GustGrid};
 use crate::model::simulate::Cancel;
 
@@ -97,5 +99,26 @@ impl Operation for CharacteristicWind {
             svg: crate::api::render::characteristic_wind_svg,
             csv: crate::api::render::characteristic_wind_csv,
         })
+    }
+}
+
+impl Plan for CharacteristicWindPlan {
+    fn work(&self) -> Work {
+        let s = &self.setup;
+        let evaluations = cost::critical_gust_evaluations(&self.gusts) as f64;
+        let steps = self
+            .vehicle_speeds_kmh
+            .iter()
+            .map(|&v| evaluations * cost::run_steps(budget::run_in_m(s), v, s.solver.dt_s, budget::window(s)))
+            .sum();
+        budget::road(s) + Work::steps(steps)
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![
+            ("vehicle_speeds_kmh", self.vehicle_speeds_kmh.len() as f64),
+            ("gusts.resolution_ms", self.gusts.resolution_ms),
+        ];
+        d.extend(budget::run_dimensions(&self.setup));
+        d
     }
 }

@@ -4,14 +4,16 @@
 use serde::Serialize;
 
 use super::roads::Roads;
-use crate::api::budget::{admit, runs_per_request};
-use crate::api::error::ApiError;
+use crate::api::budget::{self, Plan, admit, runs_per_request};
+use crate::api::error::{ApiError, Dimension};
+use crate::api::limits::Context;
 use crate::api::operation::Operation;
 use crate::api::ops::gust;
 use crate::api::render::Renderers;
 use crate::api::request::{CrossingProbabilityRequest, SearchBlock};
-use crate::api::resolve::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
+use crate::api::resolve::{self, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{CrossingPoint, CrossingProbabilityResponse};
+use crate::model::cost::Work;
 use crate::model::crossing::{self, GustCase, Sampling};
 use crate::model::simulate::Cancel;
 
@@ -128,5 +130,33 @@ impl Operation for CrossingProbability {
             svg: crate::api::render::crossing_probability_svg,
             csv: crate::api::render::crossing_probability_csv,
         })
+    }
+}
+
+impl Plan for CrossingProbabilityPlan {
+    fn work(&self) -> Work {
+        let s = &self.setup;
+        if s.road.roughness_coefficient_m3 > 0.0 {
+            budget::sampling(s, &self.sampling, &self.speeds, 1)
+        } else {
+            // A smooth road: one run per grid speed.
+            let every = SearchSetup {
+                method: crate::model::accident::SearchMethod::Climb,
+                ..self.speeds
+            };
+            budget::search(s, &every)
+        }
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![
+            ("sampling.max_entries", self.sampling.max_entries as f64),
+            ("speeds.count", budget::grid_speeds(&self.speeds)),
+        ];
+        d.extend(budget::run_dimensions(&self.setup));
+        d.push(("road.points", self.setup.road.points as f64));
+        d
+    }
+    fn metered(&self) -> bool {
+        self.setup.road.roughness_coefficient_m3 > 0.0 && self.sampling.sequential
     }
 }

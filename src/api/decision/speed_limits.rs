@@ -5,13 +5,16 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::roads::Roads;
-use crate::api::budget::{admit, within_bound};
-use crate::api::error::{ApiError, FieldError};
+use crate::api::budget::{self, Plan, admit};
+use crate::api::error::within;
+use crate::api::error::within_bound;
+use crate::api::error::{ApiError, Dimension, FieldError};
+use crate::api::limits::{Context, Limits};
 use crate::api::operation::Operation;
 use crate::api::ops::check_bisect;
 use crate::api::render::Renderers;
 use crate::api::request::{GustBlock, ModelBlocks, SpeedLimitsRequest, VehicleBlock, VehicleClassBlock};
-use crate::api::resolve::{self, Context, GridBlock, Limits, ModelSetup, SearchSetup, check_run_length, within};
+use crate::api::resolve::{self, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{
     ClassLimit, ClassSetup, DirectionAssessment, GustBandRow, MarginSetup, SpeedLimitsResponse,
 };
@@ -19,6 +22,7 @@ use crate::api::rules;
 use crate::model::advisory::{
     GustUnit, Posting, SignUnit, Signage, binding_direction, never_above_the_band_below, post_limit, traffic_directions,
 };
+use crate::model::cost::{self, Work};
 use crate::model::crossing::{CrossingEstimate, Sampling};
 use crate::model::simulate::Cancel;
 use crate::model::worst_case::{self, Cell, CellSafeSpeed, RESOLUTION, Resolution};
@@ -434,5 +438,61 @@ impl Operation for SpeedLimits {
             svg: crate::api::render::speed_limits_svg,
             csv: crate::api::render::speed_limits_csv,
         })
+    }
+}
+
+impl SpeedLimitsPlan {
+    /// The worst-case work of the advisory with its traffic directions the ranges `directions`
+    /// (as [`super::decision::run_over_directions`] takes them): every band and range a cell
+    /// searched on the smooth road ([`worst_case::worst_case_runs`] runs of one window each);
+    /// on a rough road, also the probability at each cell's [`worst_case::rough_cases`], on
+    /// roads one seed makes for every class.
+    pub fn work_over(&self, directions: &[[f64; 2]]) -> Work {
+        let first = &self.classes[0].1;
+        let classes = self.classes.len() as f64;
+        let grid = self.search.grid();
+        let search_runs = cost::search_evaluations(grid.len(), self.search.method, false);
+        let cells = self.cells(directions, first.gust.model());
+        let runs: usize = cells
+            .iter()
+            .map(|c| worst_case::worst_case_runs(c, &self.resolution, grid.len(), search_runs))
+            .sum();
+        let scan = Work::steps(
+            runs as f64 * cost::run_steps(0.0, grid.min_speed_kmh, first.solver.dt_s, budget::window(first)),
+        );
+        if first.road.roughness_coefficient_m3 > 0.0 {
+            // A gust toward −β is the mirror image of one toward β (every class of the fleet is
+            // symmetric): the search and the sampler run a cell and its mirror image once.
+            let mut distinct: Vec<worst_case::Cell> = Vec::new();
+            for cell in &cells {
+                let (folded, _) = worst_case::mirrored(cell, true);
+                if !distinct.contains(&folded) {
+                    distinct.push(folded);
+                }
+            }
+            let cases: usize = distinct.iter().map(worst_case::rough_case_count).sum();
+            (scan + budget::sampling(first, &self.sampling, &self.search, cases)).times(classes)
+        } else {
+            scan.times(classes)
+        }
+    }
+}
+
+impl Plan for SpeedLimitsPlan {
+    fn work(&self) -> Work {
+        self.work_over(&self.traffic_directions())
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![
+            ("gust_ladder", self.readings.len() as f64),
+            ("vehicle_classes", self.classes.len() as f64),
+            ("sampling.max_entries", self.sampling.max_entries as f64),
+            ("search.count", budget::grid_speeds(&self.search)),
+        ];
+        d.extend(budget::run_dimensions(&self.classes[0].1));
+        d
+    }
+    fn metered(&self) -> bool {
+        self.classes[0].1.road.roughness_coefficient_m3 > 0.0 && self.sampling.sequential
     }
 }

@@ -3,15 +3,17 @@
 use serde::Serialize;
 
 use super::{check_bisect, gust};
-use crate::api::budget::admit;
-use crate::api::error::ApiError;
+use crate::api::budget::{self, Plan, admit};
+use crate::api::error::{ApiError, Dimension};
+use crate::api::limits::Context;
 use crate::api::operation::Operation;
 use crate::api::render::Renderers;
 use crate::api::request::AccidentSpeedRequest;
-use crate::api::resolve::{self, Context, GridBlock, ModelSetup, SearchSetup, check_run_length};
+use crate::api::resolve::{self, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{AccidentSpeedResponse, SearchReport};
 use crate::model::accident::accident_speed;
 use crate::model::aero;
+use crate::model::cost::Work;
 use crate::model::simulate::Cancel;
 
 /// A validated `accident-speed` request.
@@ -82,5 +84,17 @@ impl Operation for AccidentSpeed {
 
     fn renderers() -> Option<Renderers<Self::Answer>> {
         None
+    }
+}
+
+impl Plan for AccidentSpeedPlan {
+    fn work(&self) -> Work {
+        budget::road(&self.setup) + budget::search(&self.setup, &self.search)
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![("search.count", budget::grid_speeds(&self.search))];
+        d.extend(budget::run_dimensions(&self.setup));
+        d.push(("road.points", self.setup.road.points as f64));
+        d
     }
 }

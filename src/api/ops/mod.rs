@@ -1,7 +1,7 @@
 //! The three operations, each split into a validation that yields a plan and a run of the plan.
 //!
 //! A plan is fully resolved (every default filled in), so its canonical JSON
-//! ([`Plan::canonical_key`]) identifies the answer: the service caches on it.
+//! ([`crate::api::budget::Plan::canonical_key`]) identifies the answer: the service caches on it.
 //!
 //! One file per operation; this module holds what they share.
 
@@ -13,34 +13,10 @@ pub use accident_speed::{AccidentSpeed, AccidentSpeedPlan, plan_accident_speed, 
 pub use simulate::{Simulate, SimulatePlan, plan_simulate, run_simulate};
 pub use sweep::{Sweep, SweepPlan, plan_sweep, run_sweep};
 
-use serde::Serialize;
-
 use super::error::FieldError;
 use super::resolve::{ModelSetup, SearchSetup};
 use super::rules;
 use crate::model::accident::SearchMethod;
-
-/// A validated request: what runs and what identifies its answer.
-pub trait Plan: Serialize {
-    /// The canonical form of every input that changes the answer.
-    fn canonical_key(&self) -> String {
-        serde_json::to_string(self).unwrap_or_default()
-    }
-
-    /// The worst-case work of running the plan ([`crate::model::cost`]; each operation's in
-    /// [`super::budget`]).
-    fn work(&self) -> crate::model::cost::Work;
-
-    /// The request fields that make the work large, with their values, the most direct first.
-    fn large_by(&self) -> Vec<super::budget::Dimension>;
-
-    /// Whether the plan's run does far less than its worst case as a rule: a sampler that
-    /// stops each speed at its verdict. Such a plan is not refused for its worst-case steps;
-    /// its run is held to the budget instead ([`super::budget::admit`]).
-    fn metered(&self) -> bool {
-        false
-    }
-}
 
 /// Checks a gust speed (m/s) named `field`.
 pub(crate) fn gust(field: &str, value: f64) -> Result<f64, FieldError> {

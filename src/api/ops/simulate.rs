@@ -5,14 +5,17 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::gust;
-use crate::api::budget::{admit, within_bound};
-use crate::api::error::ApiError;
+use crate::api::budget::{self, Plan, admit};
+use crate::api::error::within_bound;
+use crate::api::error::{ApiError, Dimension};
+use crate::api::limits::Context;
 use crate::api::operation::Operation;
 use crate::api::render::Renderers;
 use crate::api::request::SimulateRequest;
-use crate::api::resolve::{Context, ModelSetup, check_run_length};
+use crate::api::resolve::{ModelSetup, check_run_length};
 use crate::api::response::SimulateResponse;
 use crate::api::rules;
+use crate::model::cost::{self, Work};
 use crate::model::simulate::{Cancel, Recording};
 use crate::model::vehicle::contact_force_label;
 
@@ -123,5 +126,26 @@ impl Operation for Simulate {
             svg: crate::api::render::simulate_svg,
             csv: crate::api::render::simulate_csv,
         })
+    }
+}
+
+impl Plan for SimulatePlan {
+    fn work(&self) -> Work {
+        let s = &self.setup;
+        budget::road(s)
+            + Work::steps(cost::run_steps(
+                budget::run_in_m(s),
+                self.vehicle_speed_kmh,
+                s.solver.dt_s,
+                budget::window(s),
+            ))
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = budget::run_dimensions(&self.setup).to_vec();
+        d.extend([
+            ("vehicle_speed_kmh", self.vehicle_speed_kmh),
+            ("road.points", self.setup.road.points as f64),
+        ]);
+        d
     }
 }

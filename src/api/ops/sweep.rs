@@ -6,16 +6,19 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{check_bisect, gust};
-use crate::api::budget::{admit, within_bound};
-use crate::api::error::{ApiError, FieldError};
+use crate::api::budget::{self, Plan, admit};
+use crate::api::error::within_bound;
+use crate::api::error::{ApiError, Dimension, FieldError};
+use crate::api::limits::Context;
 use crate::api::operation::Operation;
 use crate::api::render::Renderers;
 use crate::api::request::{ModelBlocks, RoadBlock, RoadClassName, SweepRequest};
-use crate::api::resolve::{self, Context, GridBlock, ModelSetup, RoadSetup, SearchSetup, check_run_length};
+use crate::api::resolve::{self, GridBlock, ModelSetup, RoadSetup, SearchSetup, check_run_length};
 use crate::api::response::{SweepResponse, SweepRow};
 use crate::api::rules;
 use crate::model::accident::accident_speed;
 use crate::model::aero;
+use crate::model::cost::Work;
 use crate::model::road::RoadProfile;
 use crate::model::simulate::Cancel;
 
@@ -217,5 +220,31 @@ impl Operation for Sweep {
             svg: crate::api::render::sweep_svg,
             csv: crate::api::render::sweep_csv,
         })
+    }
+}
+
+impl Plan for SweepPlan {
+    fn work(&self) -> Work {
+        let rows_per_road = (self.gust_speeds_ms.len() * self.suspension_scales.len()) as f64;
+        self.roads
+            .iter()
+            .map(|r| {
+                let s = ModelSetup {
+                    road: r.clone(),
+                    ..self.setup.clone()
+                };
+                budget::road(&s) + budget::search(&s, &self.search).times(rows_per_road)
+            })
+            .sum()
+    }
+    fn large_by(&self) -> Vec<Dimension> {
+        let mut d = vec![
+            ("gust_speeds_ms", self.gust_speeds_ms.len() as f64),
+            ("road_classes", self.roads.len() as f64),
+            ("suspension_scales", self.suspension_scales.len() as f64),
+            ("search.count", budget::grid_speeds(&self.search)),
+        ];
+        d.extend(budget::run_dimensions(&self.setup));
+        d
     }
 }

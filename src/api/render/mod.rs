@@ -8,24 +8,24 @@
 //!
 //! This file holds what every answer's drawing shares (the chart size, thinning, CSV cells and
 //! the accident marks); the drawings are by subject: `solver` (`/simulate`, `/sweep`),
-//! `decision` (the probability, wind-curve and speed-limit answers) and `sites` (a replay).
+//! and `decision` (the probability, wind-curve and speed-limit answers); a site's replay is drawn
+//! in `crate::api::sites`, with these pieces.
 
 mod decision;
-mod sites;
 mod solver;
 
 pub use decision::*;
-pub use sites::*;
 pub use solver::*;
 
 use super::response::{
     AccidentProbabilityResponse, CharacteristicWindResponse, CrossingPoint, CrossingProbabilityResponse,
     SimulateResponse, SpeedLimitsResponse, SweepResponse,
 };
+pub use crate::api::error::RenderError;
 use crate::model::accident::AccidentType;
 use crate::model::advisory::LimitStatus;
 use crate::model::vehicle::{self, Axle, Motion, TruckDof, contact_force_label};
-use crate::plot::{Chart, Corner, DrawError, Line, MarkShape, stack_svg};
+use crate::plot::{Chart, Corner, Line, MarkShape, stack_svg};
 
 /// How one response type is drawn and tabulated.
 pub struct Renderers<T> {
@@ -33,22 +33,10 @@ pub struct Renderers<T> {
     pub csv: fn(&T) -> String,
 }
 
-/// An answer that could not be drawn or tabulated (a bug: every answer can be).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum RenderError {
-    /// The stored JSON is not the answer type it should be.
-    #[error("the answer to draw is not its type's JSON: {0}")]
-    NotTheAnswer(String),
-    /// A chart names a series the answer does not have.
-    #[error("the answer has no series `{0}` to draw")]
-    NoSeries(String),
-    #[error(transparent)]
-    Draw(#[from] DrawError),
-}
-
 /// The width of every chart (px); panels are `PANEL_HEIGHT` high.
-const WIDTH: u32 = 860;
-const PANEL_HEIGHT: u32 = 420;
+pub const WIDTH: u32 = 860;
+/// The height of one panel of a chart (px).
+pub const PANEL_HEIGHT: u32 = 420;
 /// Points per line drawn: longer histories are thinned (every n-th sample, the last kept).
 const MAX_POINTS: usize = 2_000;
 
@@ -90,7 +78,7 @@ fn one_panel(chart: &Chart) -> Result<String, RenderError> {
 /// would run it as a formula (OWASP's rule: a cell that begins with `=`, `+`, `-`, `@`, a tab or
 /// a carriage return gets a leading `'`, which spreadsheets show as text). Numbers are written
 /// by [`num`], never through here; quoting is the [`Table`]'s.
-fn text(s: &str) -> String {
+pub fn text(s: &str) -> String {
     if s.starts_with(['=', '+', '-', '@', '\t', '\r']) {
         format!("'{s}")
     } else {
@@ -100,10 +88,11 @@ fn text(s: &str) -> String {
 
 /// A CSV table (RFC 4180, by the `csv` crate: a field holding a comma, a quote or a line break
 /// is quoted, quotes doubled), a header row and then one record at a time.
-struct Table(csv::Writer<Vec<u8>>);
+pub struct Table(csv::Writer<Vec<u8>>);
 
 impl Table {
-    fn new<S: AsRef<str>>(header: impl IntoIterator<Item = S>) -> Self {
+    /// A table whose header row is `header`.
+    pub fn new<S: AsRef<str>>(header: impl IntoIterator<Item = S>) -> Self {
         let mut t = Table(
             csv::WriterBuilder::new()
                 .terminator(csv::Terminator::Any(b'\n'))
@@ -114,16 +103,17 @@ impl Table {
     }
 
     /// A table whose header row is `header`, its names comma-separated as they will be written.
-    fn with_header(header: &str) -> Self {
+    pub fn with_header(header: &str) -> Self {
         Self::new(header.split(','))
     }
 
     /// Writing to memory cannot fail; a record that could not be written would be the writer's bug.
-    fn row<S: AsRef<str>>(&mut self, cells: impl IntoIterator<Item = S>) {
+    pub fn row<S: AsRef<str>>(&mut self, cells: impl IntoIterator<Item = S>) {
         let _ = self.0.write_record(cells.into_iter().map(|c| c.as_ref().to_string()));
     }
 
-    fn finish(self) -> String {
+    /// The table as text.
+    pub fn finish(self) -> String {
         self.0
             .into_inner()
             .ok()
@@ -132,7 +122,8 @@ impl Table {
     }
 }
 
-fn num(v: Option<f64>) -> String {
+/// A CSV number cell; empty for none.
+pub fn num(v: Option<f64>) -> String {
     v.map(|x| x.to_string()).unwrap_or_default()
 }
 

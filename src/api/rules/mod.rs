@@ -1,23 +1,21 @@
-//! The rules of the request fields, stated once (issue 12): each numeric field's range, unit
-//! and default, and each list's length. Validation checks values against them
-//! ([`Rule::check`], [`Count::check`]); the OpenAPI document is stamped with them ([`stamp`]),
+//! The rules of the request fields, stated once: each numeric field's range, unit and default,
+//! and each list's length. Validation checks values against them ([`Rule::check`],
+//! [`Count::check`]); the service stamps the OpenAPI document with them
+//! (`crate::service::stamp`),
 //! from the running configuration where a bound is a configurable limit, so that the document
 //! `/openapi.json` serves says what this service accepts; the committed `openapi/openapi.json`
 //! is the same stamped with the default limits. Defaults are the model's own `Default`s.
 //!
 //! A rule that spans fields is stated in the schema where JSON Schema can say it
-//! (`document::cross_field`: a coefficient exactly with class `custom`, a rise time exactly with a rising
+//! (`crate::service::stamp`'s `cross_field`: a coefficient exactly with class `custom`, a rise time exactly with a rising
 //! gust, bisection only on a smooth road, a gust reading within 80 m/s in its unit); the
 //! request is shaped so that no other is needed (a grid is a bottom, a step and a count, or a
 //! bottom and a span). What remains is the cost budget, one documented refusal.
 //!
-//! This file holds what a rule is ([`Rule`], [`Count`]); `fields` states every field's rule,
-//! and `document` writes them into the OpenAPI document.
-
-use serde_json::{Map, Value, json};
+//! This file holds what a rule is ([`Rule`], [`Count`]); `fields` states every field's rule.
 
 use super::FieldError;
-use super::resolve::Limits;
+use super::limits::Limits;
 use crate::model::accident::{Criteria, SpeedGrid};
 use crate::model::aero::Aero;
 use crate::model::crossing::Sampling;
@@ -34,7 +32,8 @@ pub enum Max {
 }
 
 impl Max {
-    fn value(self, limits: &Limits) -> f64 {
+    /// The bound under `limits`.
+    pub fn value(self, limits: &Limits) -> f64 {
         match self {
             Max::Fixed(v) => v,
             Max::Limit(f) => f(limits),
@@ -145,10 +144,8 @@ const fn fixed(v: f64) -> Max {
     Max::Fixed(v)
 }
 
-mod document;
 mod fields;
 
-pub use document::stamp;
 pub use fields::*;
 
 #[cfg(test)]

@@ -1,7 +1,9 @@
 //! A site's replay drawn: the gust trace with the band tops and each class's posted limit over
 //! the record, and its changes as CSV.
 
-use super::*;
+use crate::api::render::*;
+use crate::model::advisory::LimitStatus;
+use crate::plot::{Chart, Corner, Line, stack_svg};
 
 /// A posting as a chart plots it (km/h; closed is 0, open with no cap is `open_kmh`).
 fn posted_kmh(p: &crate::model::advisory::Posting, open_kmh: f64) -> f64 {
@@ -13,7 +15,7 @@ fn posted_kmh(p: &crate::model::advisory::Posting, open_kmh: f64) -> f64 {
 
 /// `/sites/{name}/replay` as a chart: the gust trace with the ladder's band tops, and the posted
 /// limit of each class as steps over the record.
-pub fn replay_svg(r: &crate::api::sites::ReplayResponse) -> Result<String, RenderError> {
+pub fn replay_svg(r: &super::ReplayResponse) -> Result<String, RenderError> {
     let gust = Chart {
         title: format!("{}: gust over the record ({} readings)", r.site, r.readings),
         x_label: "hours from the first reading".into(),
@@ -82,7 +84,7 @@ fn posting_cell(p: &crate::model::advisory::Posting) -> String {
 }
 
 /// `/sites/{name}/replay` as CSV: every change of posting, in order (the hours are in the JSON).
-pub fn replay_csv(r: &crate::api::sites::ReplayResponse) -> String {
+pub fn replay_csv(r: &super::ReplayResponse) -> String {
     let mut t = Table::with_header("class,time,time_s,from_kmh,to_kmh,gust_ms,direction_from_deg");
     for c in &r.changes {
         t.row([

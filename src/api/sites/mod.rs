@@ -1,4 +1,4 @@
-//! Bridges as configuration (issue 14): a site is a file under `config/sites/` (or `sites.dir`)
+//! Bridges as configuration: a site is a file under `config/sites/` (or `sites.dir`)
 //! naming a deck bearing, a road class, the classes it posts for, a gust ladder, signage and the
 //! hysteresis of [`crate::model::operating`]. Loaded and validated at start-up like the fleet.
 //!
@@ -7,6 +7,7 @@
 //! background at start-up, by the command line before it replays) and kept; [`postings`] and
 //! [`replay`] apply the rule of time to readings, and refuse while the table is not ready.
 
+mod chart;
 mod climate;
 mod postings;
 mod readings;
@@ -186,7 +187,7 @@ impl Site {
         self.set_status(TableStatus::Computing);
         // A rough deck sampled sequentially, whose worst case may be over the table's budget,
         // is held to it as it runs; any other table was checked for its worst case at start-up.
-        if table::plan(&self.file, ctx).is_ok_and(|p| crate::api::ops::Plan::metered(&p)) {
+        if table::plan(&self.file, ctx).is_ok_and(|p| crate::api::budget::Plan::metered(&p)) {
             self.cancel.allow_steps(ctx.limits.max_steps_per_site_table);
         }
         let t = match table::compute(&self.file, ctx, &self.cancel) {
@@ -419,7 +420,7 @@ fn validate(
     let limits = &ctx.limits;
     // A rough deck sampled sequentially does far less than its worst case: its computation is
     // held to the budget as it runs instead (`Site::compute`).
-    if work.steps > limits.max_steps_per_site_table && !crate::api::ops::Plan::metered(&plan) {
+    if work.steps > limits.max_steps_per_site_table && !crate::api::budget::Plan::metered(&plan) {
         return Err(FieldError::new(
             "direction_sector_deg",
             format!(

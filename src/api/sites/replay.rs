@@ -164,8 +164,8 @@ fn trace(readings: &[crate::model::operating::Reading]) -> Vec<TracePoint> {
 /// and tabulated (its changes), for the service's `?format=` and the command line's `--format`.
 pub fn replay_renderers() -> crate::api::render::Renderers<ReplayResponse> {
     crate::api::render::Renderers {
-        svg: crate::api::render::replay_svg,
-        csv: crate::api::render::replay_csv,
+        svg: super::chart::replay_svg,
+        csv: super::chart::replay_csv,
     }
 }
 

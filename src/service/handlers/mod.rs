@@ -29,9 +29,9 @@ use super::format::{self, FormatQuery, OutputFormat, Renderers};
 use super::pool::PoolError;
 use crate::api::ApiError;
 use crate::api::budget;
+use crate::api::budget::Plan;
 use crate::api::error::parse;
 use crate::api::operation::{self, Operation};
-use crate::api::ops::Plan;
 use crate::model::simulate::Cancel;
 
 /// Whether reading the body failed on `server.body_read_timeout_s`.

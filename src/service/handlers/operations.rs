@@ -3,7 +3,7 @@
 //! description of its 200 answer) and a body that hands the request to [`super::serve`]. What
 //! the operation's definition already says — whether it is cached (the `cached` flag and the
 //! `x-cache` header) and whether it draws SVG and CSV — `router::openapi_for` adds from
-//! [`crate::api::operation::all`].
+//! [`crate::api::catalog::all`].
 
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
