@@ -1,16 +1,14 @@
-//! The time-stepping loop of one run (docs/model.md §7): from rest (or from a wind-free trajectory's
-//! state), Wilson-θ steps with the contact forces iterated to convergence each step, the gust's
-//! load from its entry sample on, and the accident criteria checked at each window sample
-//! (docs/model.md §1).
+//! Runs of the model: what a run covers, what an observer sees of it, how runs are batched
+//! over threads and lanes (the loop itself is `batch`), and the model's loads and accident
+//! criteria at one sample.
 
 // The lane loops `for q in 0..W` index several arrays by the same lane (see the integrator).
 #![allow(clippy::needless_range_loop)]
 
-use super::gust::gust_share;
+use super::batch::run_lanes;
 use super::outcome::LoadStatistics;
 use super::*;
-use crate::model::integrator::{GROUP, GroupTrial, Lane, LaneArray, Lanes, StepFailure};
-use crate::model::vehicle::AssembledContact;
+use crate::model::integrator::{GROUP, LaneArray, Lanes};
 
 /// What one pass of the time-stepping loop covers.
 #[derive(Debug, Clone, Copy)]
@@ -39,11 +37,11 @@ pub(super) struct LaneSpec<'a> {
 
 /// What an observer sees of one run at one sample.
 pub(super) struct Sample<'a, const W: usize> {
-    lanes: &'a Lanes<W>,
-    slot: usize,
+    pub(super) lanes: &'a Lanes<W>,
+    pub(super) slot: usize,
     /// The contact forces of every lane.
-    forces: &'a LaneArray<W>,
-    contacts: usize,
+    pub(super) forces: &'a LaneArray<W>,
+    pub(super) contacts: usize,
 }
 
 impl<const W: usize> Sample<'_, W> {
@@ -65,49 +63,6 @@ impl<const W: usize> Sample<'_, W> {
     /// Every contact force (N).
     pub fn forces_n(&self) -> Vec<f64> {
         (0..self.contacts).map(|c| self.force_n(c)).collect()
-    }
-}
-
-/// The state of one run in a batch beside the integrator's lanes: where it is, its loads
-/// and what its window has shown so far.
-struct LaneRun<'a> {
-    /// Its index among the batch's specs.
-    index: usize,
-    model: &'a Model,
-    uv: f64,
-    gust_ms: f64,
-    gust: &'a Gust,
-    entry: usize,
-    last: usize,
-    /// The sample its state belongs to.
-    sample: usize,
-    stop_at_accident: bool,
-    /// The generalised force of the full gust.
-    wind: Vec<f64>,
-    /// Each tyre's road height at the start, which heights are measured from.
-    start_heights: [f64; MAX_VARIABLE],
-    /// The road's force at the start and at the end of the coming step.
-    road_t: Vec<f64>,
-    road_t1: Vec<f64>,
-    summary: Summary,
-    run_in_loads: LoadStatistics,
-    window_loads: LoadStatistics,
-    /// A run-in's loads count when the run starts from rest and has a gust: a wind-free
-    /// trajectory (the sampler's hot path) keeps only its states.
-    count_run_in: bool,
-    lifted_samples: usize,
-    done: bool,
-}
-
-impl LaneRun<'_> {
-    /// Time of a sample from the gust entry (s).
-    fn time_s(&self, sample: usize, dt: f64) -> f64 {
-        (sample as f64 - self.entry as f64) * dt
-    }
-
-    /// Each tyre's road height relative to the start and its rate at `sample` ([`road_inputs`]).
-    fn road_inputs(&self, sample: usize, dt: f64, zc: &mut [f64], rate: &mut [f64]) {
-        road_inputs(self.model, self.uv, &self.start_heights, sample, dt, zc, rate);
     }
 }
 
@@ -280,275 +235,15 @@ impl Observer for Unobserved {
     fn finish(self) {}
 }
 
-/// The time-stepping loop (Wilson-θ steps, the contact forces iterated each step) for a batch of runs of one vehicle (every spec's
-/// model the same vehicle and integrator, on its own road, at its own speeds, gust and
-/// window), advanced together so that the integrator's algebra runs across them;
-/// `observe(lane, n, t, sample)` sees every sample of every run. Returns the summaries in the
-/// specs' order. A run's answer is the same in any batch: this is also the single run.
-/// Inlined into its callers, so that [`run_lanes_avx2`] compiles all of it for AVX2.
-#[inline(always)]
-pub(super) fn run_lanes<const W: usize, F>(specs: &[LaneSpec<'_>], mut observe: F) -> Result<Vec<Summary>, ModelError>
-where
-    F: FnMut(usize, usize, f64, &Sample<'_, W>),
-{
-    let Some(first) = specs.first() else {
-        return Ok(Vec::new());
-    };
-    let model0 = first.model;
-    let sys = &model0.system;
-    let integrator = &model0.integrator;
-    let (n, nc) = (sys.dofs(), sys.contacts.len());
-    let settings = integrator.settings();
-    let dt = settings.dt_s;
-    for spec in specs {
-        check_run_inputs(spec.speed_kmh, spec.gust_ms)?;
-        let m = spec.model;
-        let shared =
-            std::ptr::eq(m, model0) || (m.integrator.same_system(integrator) && m.system.contacts == sys.contacts);
-        if !shared {
-            return Err(ModelError::InvalidVehicle(
-                "the runs of one batch must share the vehicle and the integrator".into(),
-            ));
-        }
-    }
-    let coupling = road_coupling(sys);
-    let capacity = specs.len();
-    let mut lanes = Lanes::<W>::new(integrator, capacity);
-    // Per lane: the road inputs at the end of the coming step, the contact forces (trial
-    // ones while a step iterates), and the sideslip damping per newton of contact force.
-    let mut zc1 = LaneArray::<W>::new(nc, capacity);
-    let mut rate1 = LaneArray::<W>::new(nc, capacity);
-    let mut forces = LaneArray::<W>::new(nc, capacity);
-    let mut slip_per_n = LaneArray::<W>::new(1, capacity);
-    let mut runs: Vec<LaneRun<'_>> = Vec::with_capacity(capacity);
-    let mut results: Vec<Option<Summary>> = vec![None; capacity];
-    let mut zc = [0.0; MAX_VARIABLE];
-    let mut rate = [0.0; MAX_VARIABLE];
-    for (index, spec) in specs.iter().enumerate() {
-        let model = spec.model;
-        let uv = spec.speed_kmh / 3.6;
-        let gust = spec.run.gust;
-        // No entry: a wind-free trajectory, whose "entry" lies beyond its last sample.
-        let entry = spec.run.entry.unwrap_or(usize::MAX);
-        let first_sample = spec.run.start.map_or(0, |s| s.sample);
-        // Wind: the generalised force vector once the gust acts (the aerodynamic loads on the body's DOFs).
-        let (wind, relative) = model.wind_vector(uv, spec.gust_ms, gust.direction_rad)?;
-        let start_heights = start_heights(model);
-        let count_run_in = spec.run.start.is_none() && spec.run.entry.is_some();
-        let mut run = LaneRun {
-            index,
-            model,
-            uv,
-            gust_ms: spec.gust_ms,
-            gust,
-            entry,
-            last: spec.run.last,
-            sample: first_sample,
-            stop_at_accident: spec.run.stop_at_accident,
-            wind,
-            start_heights,
-            road_t: vec![0.0; n],
-            road_t1: vec![0.0; n],
-            summary: Summary::before_the_run(nc, entry, &relative),
-            run_in_loads: LoadStatistics::new(nc),
-            window_loads: LoadStatistics::new(nc),
-            count_run_in,
-            lifted_samples: 0,
-            done: first_sample >= spec.run.last,
-        };
-        run.road_inputs(first_sample, dt, &mut zc, &mut rate);
-        // From rest in static equilibrium (docs/model.md §7), or from a trajectory's state.
-        let (state, start_forces) = match spec.run.start {
-            Some(s) => (s.state.clone(), s.forces_n.clone()),
-            None => at_rest(sys, &zc[..nc], &rate[..nc]),
-        };
-        let slip = model.sideslip_coefficient / uv;
-        let coeffs: Vec<f64> = start_forces.iter().map(|f| slip * f.max(0.0)).collect();
-        road_force(&coupling, &zc[..nc], &rate[..nc], &mut run.road_t);
-        let slot = lanes.push(&state, &coeffs);
-        slip_per_n.set(slot, 0, slip);
-        for (c, f) in start_forces.iter().enumerate() {
-            forces.set(slot, c, *f);
-        }
-        if run.count_run_in {
-            run.run_in_loads.add(&start_forces, &model.static_loads_n);
-        }
-        let sample = Sample {
-            lanes: &lanes,
-            slot,
-            forces: &forces,
-            contacts: nc,
-        };
-        observe(index, first_sample, run.time_s(first_sample, dt), &sample);
-        runs.push(run);
-    }
-    let mut step_count = 0usize;
-    let mut lane_forces = [0.0; MAX_VARIABLE];
-    loop {
-        // Runs that have ended leave the batch: the last lane moves into their slot.
-        let mut slot = lanes.len();
-        while slot > 0 {
-            slot -= 1;
-            if runs[slot].done {
-                let last = lanes.len() - 1;
-                for array in [&mut zc1, &mut rate1, &mut forces, &mut slip_per_n] {
-                    array.move_lane(last, slot);
-                }
-                lanes.swap_remove(slot);
-                let mut run = runs.swap_remove(slot);
-                run.summary.dynamic_load_coefficient =
-                    run.model
-                        .dynamic_load(&run.run_in_loads, &run.window_loads, run.count_run_in);
-                results[run.index] = Some(run.summary);
-            }
-        }
-        if lanes.is_empty() {
-            break;
-        }
-        check_cancel(step_count, runs.iter().map(|run| run.model))?;
-        step_count += 1;
-        for (slot, run) in runs.iter_mut().enumerate() {
-            let step = run.sample;
-            run.road_inputs(step + 1, dt, &mut zc, &mut rate);
-            for c in 0..nc {
-                zc1.set(slot, c, zc[c]);
-                rate1.set(slot, c, rate[c]);
-            }
-            road_force(&coupling, &zc[..nc], &rate[..nc], &mut run.road_t1);
-            // The gust's share at a sample: the gust's load is full from the entry sample n_e on, with
-            // the state at n_e the one reached before the gust, so a step n → n+1 has it at
-            // both ends when n ≥ n_e; a rising gust follows its shape sample by sample.
-            let (f_t, f_t1) = gust_share(run.gust.shape, run.entry, dt, step);
-            let (load_t, load_t1, q) = lanes.loads_mut(slot);
-            if f_t.fract() == 0.0 && f_t1.fract() == 0.0 {
-                for r in 0..n {
-                    load_t[r][q] = run.road_t[r] + f_t * run.wind[r];
-                    load_t1[r][q] = run.road_t1[r] + f_t1 * run.wind[r];
-                }
-            } else {
-                let (w_t, w_t1) = run
-                    .model
-                    .rising_loads(run.uv, run.gust_ms, run.gust.direction_rad, (f_t, f_t1))?;
-                for r in 0..n {
-                    load_t[r][q] = run.road_t[r] + w_t[r];
-                    load_t1[r][q] = run.road_t1[r] + w_t1[r];
-                }
-            }
-            // Without wind at either end of the step nothing moves sideways: the first solve
-            // stands once the sideslip damping's force is seen not to move (the integrator's
-            // `accept_unmoved`), which halves the cost of a rough road's run-in.
-            lanes.set_accept_unmoved(slot, f_t == 0.0 && f_t1 == 0.0);
-        }
-        integrator
-            .step(&mut lanes, |group, trial, new_coeffs, change| {
-                let (zc, rate) = (zc1.group(group), rate1.group(group));
-                let slip = slip_per_n.group(group)[0];
-                let lane_f = forces.group_mut(group);
-                for (c, contact) in sys.contacts.iter().enumerate() {
-                    contact_forces(
-                        contact,
-                        trial,
-                        (zc[c], rate[c]),
-                        &mut lane_f[c],
-                        &mut new_coeffs[c],
-                        slip,
-                        change,
-                    );
-                }
-            })
-            .map_err(|failure| match failure {
-                StepFailure::Singular { .. } => ModelError::SingularSystem {
-                    dt_s: dt,
-                    theta: settings.theta,
-                },
-                StepFailure::NonFinite { lane } => ModelError::NonFinite {
-                    time_s: runs[lane].time_s(runs[lane].sample + 1, dt),
-                },
-            })?;
-        for (slot, run) in runs.iter_mut().enumerate() {
-            let iterations = lanes.iterations(slot);
-            let s = &mut run.summary;
-            s.steps += 1;
-            s.max_iterations_per_step = s.max_iterations_per_step.max(iterations.count);
-            s.unconverged_steps += usize::from(!iterations.converged);
-            std::mem::swap(&mut run.road_t, &mut run.road_t1);
-            run.sample += 1;
-            let sample = run.sample;
-            for (c, f) in lane_forces[..nc].iter_mut().enumerate() {
-                *f = forces.get(slot, c);
-            }
-            let view = Sample {
-                lanes: &lanes,
-                slot,
-                forces: &forces,
-                contacts: nc,
-            };
-            observe(run.index, sample, run.time_s(sample, dt), &view);
-            let static_loads = &run.model.static_loads_n;
-            if sample <= run.entry {
-                if run.count_run_in {
-                    run.run_in_loads.add(&lane_forces[..nc], static_loads);
-                }
-            } else {
-                run.window_loads.add(&lane_forces[..nc], static_loads);
-                let t = run.time_s(sample, dt);
-                let accident = run.model.check(
-                    &lanes,
-                    slot,
-                    &lane_forces[..nc],
-                    t,
-                    &mut run.lifted_samples,
-                    &mut run.summary,
-                );
-                if accident && run.stop_at_accident {
-                    run.done = true;
-                }
-            }
-            run.done |= sample >= run.last;
-        }
-    }
-    Ok(results.into_iter().map(|s| s.expect("every run ends")).collect())
-}
-
-/// The vertical contact force of one contact in every lane of a group's trial (the tyre's linear spring and damper on its support's deflection), its
-/// change from the last trial into `change`, and the sideslip damping it implies into
-/// `coeffs`; a lane's force is kept only while it is pending.
-#[inline(always)]
-fn contact_forces<const W: usize>(
-    contact: &AssembledContact,
-    trial: &GroupTrial<'_, W>,
-    (zc, rate): (Lane<W>, Lane<W>),
-    forces: &mut Lane<W>,
-    coeffs: &mut Lane<W>,
-    slip_per_n: Lane<W>,
-    change: &mut Lane<W>,
-) {
-    let mut d = [0.0; W];
-    let mut dd = [0.0; W];
-    for q in 0..W {
-        d[q] = contact.support_road * zc[q];
-        dd[q] = contact.support_road * rate[q];
-    }
-    for &(i, b) in &contact.support_b {
-        for q in 0..W {
-            d[q] += b * trial.u[i][q];
-            dd[q] += b * trial.v[i][q];
-        }
-    }
-    for q in 0..W {
-        let f = contact.static_load_n - contact.support_k * d[q] - contact.support_c * dd[q];
-        change[q] = change[q].max((f - forces[q]).abs());
-        if trial.pending[q] {
-            forces[q] = f;
-        }
-        coeffs[q] = slip_per_n[q] * f.max(0.0);
-    }
-}
-
 impl Model {
     /// The dynamic load coefficients of a run: of its run-in on a rough road when counted, and
     /// of its window.
-    fn dynamic_load(&self, run_in: &LoadStatistics, window: &LoadStatistics, run_in_counted: bool) -> DynamicLoad {
+    pub(super) fn dynamic_load(
+        &self,
+        run_in: &LoadStatistics,
+        window: &LoadStatistics,
+        run_in_counted: bool,
+    ) -> DynamicLoad {
         DynamicLoad {
             run_in: (self.road.is_some() && run_in_counted)
                 .then(|| run_in.coefficients(&self.static_loads_n))
@@ -559,7 +254,12 @@ impl Model {
 
     /// The generalised force vector of a gust of `speed_ms` in the gust's direction (docs/model.md §8).
     /// Also returns the loads and the relative wind they come from.
-    fn wind_vector(&self, uv: f64, speed_ms: f64, direction_rad: f64) -> Result<(Vec<f64>, WindLoads), ModelError> {
+    pub(super) fn wind_vector(
+        &self,
+        uv: f64,
+        speed_ms: f64,
+        direction_rad: f64,
+    ) -> Result<(Vec<f64>, WindLoads), ModelError> {
         let sys = &self.system;
         let w = self.aero.wind_loads(
             uv,
@@ -592,7 +292,7 @@ impl Model {
     /// not its load, scales (the dynamic pressure and the yaw angle both change). Kept out of
     /// the stepping loop.
     #[inline(never)]
-    fn rising_loads(
+    pub(super) fn rising_loads(
         &self,
         uv: f64,
         gust_ms: f64,
@@ -607,7 +307,7 @@ impl Model {
     /// Updates the summary with one window sample; returns whether an accident has occurred.
     /// `lifted_samples` counts the consecutive window samples the overturning condition has
     /// held (the `min_lift_s` rule).
-    fn check<const W: usize>(
+    pub(super) fn check<const W: usize>(
         &self,
         lanes: &Lanes<W>,
         slot: usize,
@@ -683,14 +383,6 @@ pub(super) fn check_run_inputs(speed_kmh: f64, gust_ms: f64) -> Result<(), Model
     Ok(())
 }
 
-/// The road's generalised force from the tyres' road inputs (`coupling`: [`road_coupling`]).
-fn road_force(coupling: &[(usize, usize, f64, f64)], zc: &[f64], rate: &[f64], out: &mut [f64]) {
-    out.fill(0.0);
-    for &(r, i, k, c) in coupling {
-        out[r] += k * zc[i] + c * rate[i];
-    }
-}
-
 /// The road coupling's non-zero entries: (DOF, contact, per metre, per m/s).
 pub(super) fn road_coupling(sys: &AssembledSystem) -> Vec<(usize, usize, f64, f64)> {
     let (n, nc) = (sys.dofs(), sys.contacts.len());
@@ -699,17 +391,4 @@ pub(super) fn road_coupling(sys: &AssembledSystem) -> Vec<(usize, usize, f64, f6
         .map(|(r, i)| (r, i, sys.road_stiffness[(r, i)], sys.road_damping[(r, i)]))
         .filter(|&(_, _, k, c)| k != 0.0 || c != 0.0)
         .collect()
-}
-
-/// The state at rest in static equilibrium (docs/model.md §7: every displacement zero) and its contact
-/// forces on the road inputs `zc`, `rate`.
-fn at_rest(sys: &AssembledSystem, zc: &[f64], rate: &[f64]) -> (State, Vec<f64>) {
-    let state = State::zeros(sys.dofs());
-    let forces = sys
-        .contacts
-        .iter()
-        .enumerate()
-        .map(|(i, c)| c.force_n(&state.u, &state.v, zc[i], rate[i]))
-        .collect();
-    (state, forces)
 }
