@@ -112,7 +112,7 @@ impl Vehicle {
             names,
             vertical,
         } = self.dof_map()?;
-        let find = |b: usize, m: Motion| full.iter().position(|&x| x == (b, m));
+        let find = |b: usize, m: Motion| position_of(&full, b, m);
         let n = names.len();
         let nc = self.contacts.len();
 
@@ -128,43 +128,9 @@ impl Vehicle {
         let mut road_stiffness = DMatrix::zeros(n, nc);
         let mut road_damping = DMatrix::zeros(n, nc);
         // Each element's sparse B row and its road term (contact, ρ).
-        type ElementRow = (Vec<(usize, f64)>, Option<(usize, f64)>);
         let mut rows: Vec<ElementRow> = Vec::new();
         for e in &self.elements {
-            let mut b = vec![0.0; n];
-            let mut road: Option<(usize, f64)> = None;
-            for (anchor, sign) in [(&e.from, 1.0), (&e.to, -1.0)] {
-                match *anchor {
-                    Anchor::Body { body, point_m } => {
-                        if body >= self.bodies.len() {
-                            return Err(ModelError::InvalidVehicle(format!(
-                                "element {} names body {body}, which does not exist",
-                                e.name
-                            )));
-                        }
-                        let [x, y, z] = point_m;
-                        // Point displacement along the axis, docs/model.md §2.
-                        let terms: &[(Motion, f64)] = match e.axis {
-                            Axis::Vertical => &[(Motion::Heave, 1.0), (Motion::Roll, y), (Motion::Pitch, -x)],
-                            Axis::Lateral => &[(Motion::Sway, 1.0), (Motion::Roll, -z), (Motion::Yaw, x)],
-                        };
-                        for &(m, coef) in terms {
-                            if let Some(i) = find(body, m) {
-                                b[reduced[i]] += sign * coef;
-                            }
-                        }
-                    }
-                    Anchor::Road { contact } => {
-                        if e.axis != Axis::Vertical || contact >= nc {
-                            return Err(ModelError::InvalidVehicle(format!(
-                                "element {} must be vertical to end on the road under an existing contact",
-                                e.name
-                            )));
-                        }
-                        road = Some((contact, sign));
-                    }
-                }
-            }
+            let (b, road) = self.element_row(e, &full, &reduced, n)?;
             let (k, c) = (e.stiffness_n_per_m, e.damping_ns_per_m);
             for i in 0..n {
                 if b[i] == 0.0 {
@@ -189,9 +155,89 @@ impl Vehicle {
         }
 
         // 5. Contacts.
-        let mut contacts = Vec::with_capacity(nc);
+        let contacts = self.assembled_contacts(&rows, &full, &reduced)?;
+
+        let body = |m| find(self.main_body, m).map(|i| reduced[i]);
+        let mut system = AssembledSystem {
+            dof_ids: ids,
+            dof_names: names,
+            dof_vertical: vertical,
+            mass,
+            damping,
+            stiffness,
+            road_stiffness,
+            road_damping,
+            contacts,
+            body: BodyDofs {
+                heave: body(Motion::Heave),
+                sway: body(Motion::Sway),
+                roll: body(Motion::Roll),
+                pitch: body(Motion::Pitch),
+                yaw: body(Motion::Yaw),
+            },
+        };
+        self.static_loads(&mut system, &full, &reduced)?;
+        Ok(system)
+    }
+
+    /// Element `e`'s row of B, the displacement along its axis of its `from` end less that of
+    /// its `to` end over the `n` reduced DOFs (docs/model.md §2), and its road term (contact,
+    /// sign) when an end is on the road.
+    fn element_row(
+        &self,
+        e: &Element,
+        full: &[(usize, Motion)],
+        reduced: &[usize],
+        n: usize,
+    ) -> Result<(Vec<f64>, Option<RoadEnd>), ModelError> {
+        let mut b = vec![0.0; n];
+        let mut road: Option<RoadEnd> = None;
+        for (anchor, sign) in [(&e.from, 1.0), (&e.to, -1.0)] {
+            match *anchor {
+                Anchor::Body { body, point_m } => {
+                    if body >= self.bodies.len() {
+                        return Err(ModelError::InvalidVehicle(format!(
+                            "element {} names body {body}, which does not exist",
+                            e.name
+                        )));
+                    }
+                    let [x, y, z] = point_m;
+                    // Point displacement along the axis, docs/model.md §2.
+                    let terms: &[(Motion, f64)] = match e.axis {
+                        Axis::Vertical => &[(Motion::Heave, 1.0), (Motion::Roll, y), (Motion::Pitch, -x)],
+                        Axis::Lateral => &[(Motion::Sway, 1.0), (Motion::Roll, -z), (Motion::Yaw, x)],
+                    };
+                    for &(m, coef) in terms {
+                        if let Some(i) = position_of(full, body, m) {
+                            b[reduced[i]] += sign * coef;
+                        }
+                    }
+                }
+                Anchor::Road { contact } => {
+                    if e.axis != Axis::Vertical || contact >= self.contacts.len() {
+                        return Err(ModelError::InvalidVehicle(format!(
+                            "element {} must be vertical to end on the road under an existing contact",
+                            e.name
+                        )));
+                    }
+                    road = Some((contact, sign));
+                }
+            }
+        }
+        Ok((b, road))
+    }
+
+    /// The contacts as the run reads them: each one's sideslip DOF and its support element's
+    /// row (`rows`: each element's sparse B row and road term), static loads still zero.
+    fn assembled_contacts(
+        &self,
+        rows: &[ElementRow],
+        full: &[(usize, Motion)],
+        reduced: &[usize],
+    ) -> Result<Vec<AssembledContact>, ModelError> {
+        let mut contacts = Vec::with_capacity(self.contacts.len());
         for (ci, c) in self.contacts.iter().enumerate() {
-            let sway = find(c.tyre_body, Motion::Sway)
+            let sway = position_of(full, c.tyre_body, Motion::Sway)
                 .ok_or_else(|| ModelError::InvalidVehicle(format!("contact {ci}: its tyre body has no sway DOF")))?;
             let e = self
                 .elements
@@ -218,28 +264,7 @@ impl Vehicle {
                 static_load_n: 0.0,
             });
         }
-
-        let body = |m| find(self.main_body, m).map(|i| reduced[i]);
-        let mut system = AssembledSystem {
-            dof_ids: ids,
-            dof_names: names,
-            dof_vertical: vertical,
-            mass,
-            damping,
-            stiffness,
-            road_stiffness,
-            road_damping,
-            contacts,
-            body: BodyDofs {
-                heave: body(Motion::Heave),
-                sway: body(Motion::Sway),
-                roll: body(Motion::Roll),
-                pitch: body(Motion::Pitch),
-                yaw: body(Motion::Yaw),
-            },
-        };
-        self.static_loads(&mut system, &full, &reduced)?;
-        Ok(system)
+        Ok(contacts)
     }
 
     /// Static contact loads `FG_i` from equilibrium under gravity, with the tyres held
@@ -300,6 +325,17 @@ impl AssembledSystem {
 /// How a vehicle's motions become the DOFs of its matrices: every (body, motion), the reduced
 /// DOF each maps to (the members of a constraint share one), and each reduced DOF's id, label
 /// and whether it is vertical.
+/// An element's end on the road: (contact, sign).
+type RoadEnd = (usize, f64);
+
+/// An element's sparse row of B and its road term.
+type ElementRow = (Vec<(usize, f64)>, Option<RoadEnd>);
+
+/// The index in the full DOF list of body `b`'s motion `m`.
+fn position_of(full: &[(usize, Motion)], b: usize, m: Motion) -> Option<usize> {
+    full.iter().position(|&x| x == (b, m))
+}
+
 struct DofMap {
     full: Vec<(usize, Motion)>,
     reduced: Vec<usize>,

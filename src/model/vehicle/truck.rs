@@ -315,8 +315,6 @@ impl TruckBuilder {
     /// Lays out the bodies, elements, contacts and constraints.
     pub fn build(&self) -> Result<Vehicle, ModelError> {
         let p = &self.parameters;
-        let ks = self.stiffness_scale_value();
-        let cs = self.damping_scale_value();
         let mut bodies = vec![Body {
             symbol: BODY_SYMBOL.into(),
             mass_kg: p.body_mass_kg,
@@ -329,99 +327,19 @@ impl TruckBuilder {
         let mut contacts = Vec::new();
         // Corners 1..4: 1 front windward, 2 rear windward, 3 front leeward, 4 rear leeward.
         for corner in Corner::ALL {
-            let front = corner.is_front();
-            let side = corner.side();
-            let x = if front {
-                p.front_axle_to_cg_m
-            } else {
-                -p.rear_axle_to_cg_m
-            };
-            let y = side * p.half_track_m;
-            let axle = corner.axle_body();
-            debug_assert_eq!(axle, bodies.len());
-            bodies.push(Body {
-                symbol: axle_symbol(corner),
-                mass_kg: if front {
-                    p.front_axle_body_mass_kg
-                } else {
-                    p.rear_axle_body_mass_kg
-                },
-                roll_inertia_kgm2: 0.0,
-                pitch_inertia_kgm2: 0.0,
-                yaw_inertia_kgm2: 0.0,
-                motions: vec![Motion::Heave, Motion::Sway],
-            });
-            let tyre = corner.tyre_body();
-            debug_assert_eq!(tyre, bodies.len());
-            bodies.push(Body {
-                symbol: tyre_symbol(corner),
-                mass_kg: p.tyre_mass_kg,
-                roll_inertia_kgm2: 0.0,
-                pitch_inertia_kgm2: 0.0,
-                yaw_inertia_kgm2: 0.0,
-                motions: vec![Motion::Sway],
-            });
-            let upper_c = if front {
-                p.upper_damping_front_ns_per_m
-            } else {
-                p.upper_damping_rear_ns_per_m
-            };
-            let on_axle = Anchor::Body {
-                body: axle,
-                point_m: [0.0, 0.0, 0.0],
-            };
-            elements.push(Element {
-                name: format!("upper_vertical_{}", corner.number()),
-                group: ElementGroup::Upper,
-                axis: Axis::Vertical,
-                from: Anchor::Body {
-                    body: 0,
-                    point_m: [x, y, 0.0],
-                },
-                to: on_axle.clone(),
-                stiffness_n_per_m: ks * p.upper_vertical_stiffness_n_per_m,
-                damping_ns_per_m: cs * upper_c,
-            });
-            elements.push(Element {
-                name: format!("upper_lateral_{}", corner.number()),
-                group: ElementGroup::Upper,
-                axis: Axis::Lateral,
-                from: Anchor::Body {
-                    body: 0,
-                    point_m: [x, y, -p.lateral_suspension_below_cg_m],
-                },
-                to: on_axle.clone(),
-                stiffness_n_per_m: ks * p.upper_lateral_stiffness_n_per_m,
-                damping_ns_per_m: cs * upper_c,
-            });
+            debug_assert_eq!(corner.axle_body(), bodies.len());
+            debug_assert_eq!(corner.tyre_body(), bodies.len() + 1);
+            bodies.extend(self.corner_bodies(corner));
+            let [upper_vertical, upper_lateral, tyre_vertical, tyre_lateral] =
+                self.corner_elements(corner, contacts.len());
+            elements.extend([upper_vertical, upper_lateral]);
             let support = elements.len();
-            elements.push(Element {
-                name: format!("tyre_vertical_{}", corner.number()),
-                group: ElementGroup::Lower,
-                axis: Axis::Vertical,
-                from: on_axle.clone(),
-                to: Anchor::Road {
-                    contact: contacts.len(),
-                },
-                stiffness_n_per_m: ks * p.tyre_vertical_stiffness_n_per_m,
-                damping_ns_per_m: cs * p.tyre_damping_ns_per_m,
-            });
-            elements.push(Element {
-                name: format!("tyre_lateral_{}", corner.number()),
-                group: ElementGroup::Lower,
-                axis: Axis::Lateral,
-                from: on_axle,
-                to: Anchor::Body {
-                    body: tyre,
-                    point_m: [0.0, 0.0, 0.0],
-                },
-                stiffness_n_per_m: ks * p.tyre_lateral_stiffness_n_per_m,
-                damping_ns_per_m: cs * p.tyre_damping_ns_per_m,
-            });
+            elements.extend([tyre_vertical, tyre_lateral]);
+            let (x_m, y_m) = self.corner_position(corner);
             contacts.push(ContactPoint {
-                tyre_body: tyre,
-                x_m: x,
-                y_m: y,
+                tyre_body: corner.tyre_body(),
+                x_m,
+                y_m,
                 support_element: support,
             });
         }
@@ -444,5 +362,108 @@ impl TruckBuilder {
             gravity_ms2: p.gravity_ms2,
             mirror_symmetric: true,
         })
+    }
+
+    /// Where a corner's suspension meets the body: (x, y) from the centre of gravity (m).
+    fn corner_position(&self, corner: Corner) -> (f64, f64) {
+        let p = &self.parameters;
+        let x = if corner.is_front() {
+            p.front_axle_to_cg_m
+        } else {
+            -p.rear_axle_to_cg_m
+        };
+        (x, corner.side() * p.half_track_m)
+    }
+
+    /// A corner's axle body (heave and sway) and its tyre (sway).
+    fn corner_bodies(&self, corner: Corner) -> [Body; 2] {
+        let p = &self.parameters;
+        [
+            Body {
+                symbol: axle_symbol(corner),
+                mass_kg: if corner.is_front() {
+                    p.front_axle_body_mass_kg
+                } else {
+                    p.rear_axle_body_mass_kg
+                },
+                roll_inertia_kgm2: 0.0,
+                pitch_inertia_kgm2: 0.0,
+                yaw_inertia_kgm2: 0.0,
+                motions: vec![Motion::Heave, Motion::Sway],
+            },
+            Body {
+                symbol: tyre_symbol(corner),
+                mass_kg: p.tyre_mass_kg,
+                roll_inertia_kgm2: 0.0,
+                pitch_inertia_kgm2: 0.0,
+                yaw_inertia_kgm2: 0.0,
+                motions: vec![Motion::Sway],
+            },
+        ]
+    }
+
+    /// A corner's springs and dampers: the upper suspension's vertical and lateral ones from
+    /// the body to the axle, and the tyre's vertical one from the axle to the road (at
+    /// `contact`) and lateral one from the axle to the tyre.
+    fn corner_elements(&self, corner: Corner, contact: usize) -> [Element; 4] {
+        let p = &self.parameters;
+        let (ks, cs) = (self.stiffness_scale_value(), self.damping_scale_value());
+        let (x, y) = self.corner_position(corner);
+        let upper_c = if corner.is_front() {
+            p.upper_damping_front_ns_per_m
+        } else {
+            p.upper_damping_rear_ns_per_m
+        };
+        let on_axle = Anchor::Body {
+            body: corner.axle_body(),
+            point_m: [0.0, 0.0, 0.0],
+        };
+        [
+            Element {
+                name: format!("upper_vertical_{}", corner.number()),
+                group: ElementGroup::Upper,
+                axis: Axis::Vertical,
+                from: Anchor::Body {
+                    body: 0,
+                    point_m: [x, y, 0.0],
+                },
+                to: on_axle.clone(),
+                stiffness_n_per_m: ks * p.upper_vertical_stiffness_n_per_m,
+                damping_ns_per_m: cs * upper_c,
+            },
+            Element {
+                name: format!("upper_lateral_{}", corner.number()),
+                group: ElementGroup::Upper,
+                axis: Axis::Lateral,
+                from: Anchor::Body {
+                    body: 0,
+                    point_m: [x, y, -p.lateral_suspension_below_cg_m],
+                },
+                to: on_axle.clone(),
+                stiffness_n_per_m: ks * p.upper_lateral_stiffness_n_per_m,
+                damping_ns_per_m: cs * upper_c,
+            },
+            Element {
+                name: format!("tyre_vertical_{}", corner.number()),
+                group: ElementGroup::Lower,
+                axis: Axis::Vertical,
+                from: on_axle.clone(),
+                to: Anchor::Road { contact },
+                stiffness_n_per_m: ks * p.tyre_vertical_stiffness_n_per_m,
+                damping_ns_per_m: cs * p.tyre_damping_ns_per_m,
+            },
+            Element {
+                name: format!("tyre_lateral_{}", corner.number()),
+                group: ElementGroup::Lower,
+                axis: Axis::Lateral,
+                from: on_axle,
+                to: Anchor::Body {
+                    body: corner.tyre_body(),
+                    point_m: [0.0, 0.0, 0.0],
+                },
+                stiffness_n_per_m: ks * p.tyre_lateral_stiffness_n_per_m,
+                damping_ns_per_m: cs * p.tyre_damping_ns_per_m,
+            },
+        ]
     }
 }
