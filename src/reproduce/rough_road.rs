@@ -34,55 +34,14 @@ pub(super) fn table_2_rough_roads(
         ));
         for literal in [false, true] {
             for class in classes {
-                let printed = class.printed_coefficient_m3();
-                let cases: Vec<(u64, f64)> = (1..=seeds)
-                    .flat_map(|s| {
-                        refs.accident_speed_smooth_road
-                            .gust_speeds_ms
-                            .iter()
-                            .map(move |g| (s, *g))
-                    })
-                    .collect();
-                let models: Vec<Model> = (1..=seeds)
-                    .into_par_iter()
-                    .map(|seed| {
-                        let s = if literal {
-                            setup(c, 1.0, RoadClassName::Custom, seed, Some(printed))
-                        } else {
-                            setup(c, 1.0, RoadClassName::Class(class), seed, None)
-                        };
-                        build(&s)
-                    })
-                    .collect();
-                let results: Vec<(u64, f64, AccidentSpeed)> = cases
-                    .par_iter()
-                    .map(|(seed, g)| {
-                        (
-                            *seed,
-                            *g,
-                            accident_speed(&models[(*seed - 1) as usize], *g, &grid, SearchMethod::Auto).expect("runs"),
-                        )
-                    })
-                    .collect();
-                let mut cells = Vec::new();
-                let mut means = Vec::new();
-                for &g in &refs.accident_speed_smooth_road.gust_speeds_ms {
-                    let v: Vec<f64> = results
-                        .iter()
-                        .filter(|r| r.1 == g)
-                        .map(|r| r.2.accident_speed_kmh.unwrap_or(f64::NAN))
-                        .collect();
-                    let (mean, sd) = mean_sd(&v);
-                    let (lo, hi) = v
-                        .iter()
-                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
-                    let o = results
-                        .iter()
-                        .filter(|r| r.1 == g && r.2.accident_type == Some(AccidentType::Overturning))
-                        .count();
-                    cells.push(format!("{mean:.1} ± {sd:.1} ({lo:.1}–{hi:.1}; {o}/{} o)", v.len()));
-                    means.push((mean, sd / (v.len() as f64).sqrt()));
-                }
+                let (cells, means) = class_row(
+                    c,
+                    class,
+                    literal,
+                    seeds,
+                    &refs.accident_speed_smooth_road.gust_speeds_ms,
+                    &grid,
+                );
                 let label = format!("{}{}", class.name(), if literal { ", literal" } else { "" });
                 md.put(format_args!("| `{}` | {label} | {} |", c.name(), cells.join(" | ")));
                 class_means.push((format!("{} {label}", c.name()), means));
@@ -90,6 +49,77 @@ pub(super) fn table_2_rough_roads(
         }
     }
     md.push('\n');
+    let exception_classes = rougher_is_lower(md, refs, table3, &class_means);
+    shifts_from_the_smooth_road(md, table3, &class_means, &exception_classes);
+    Ok(())
+}
+
+/// One row of Table 2: class `class` read as the service does, or `literal`ly, over road seeds
+/// `1..=seeds` at each of `gusts_ms`; its cells, and each gust's (mean, standard error).
+fn class_row(
+    c: Convention,
+    class: RoadClass,
+    literal: bool,
+    seeds: u64,
+    gusts_ms: &[f64],
+    grid: &SpeedGrid,
+) -> (Vec<String>, Vec<(f64, f64)>) {
+    let printed = class.printed_coefficient_m3();
+    let cases: Vec<(u64, f64)> = (1..=seeds)
+        .flat_map(|s| gusts_ms.iter().map(move |g| (s, *g)))
+        .collect();
+    let models: Vec<Model> = (1..=seeds)
+        .into_par_iter()
+        .map(|seed| {
+            let s = if literal {
+                setup(c, 1.0, RoadClassName::Custom, seed, Some(printed))
+            } else {
+                setup(c, 1.0, RoadClassName::Class(class), seed, None)
+            };
+            build(&s)
+        })
+        .collect();
+    let results: Vec<(u64, f64, AccidentSpeed)> = cases
+        .par_iter()
+        .map(|(seed, g)| {
+            (
+                *seed,
+                *g,
+                accident_speed(&models[(*seed - 1) as usize], *g, grid, SearchMethod::Auto).expect("runs"),
+            )
+        })
+        .collect();
+    let mut cells = Vec::new();
+    let mut means = Vec::new();
+    for &g in gusts_ms {
+        let v: Vec<f64> = results
+            .iter()
+            .filter(|r| r.1 == g)
+            .map(|r| r.2.accident_speed_kmh.unwrap_or(f64::NAN))
+            .collect();
+        let (mean, sd) = mean_sd(&v);
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+        let o = results
+            .iter()
+            .filter(|r| r.1 == g && r.2.accident_type == Some(AccidentType::Overturning))
+            .count();
+        cells.push(format!("{mean:.1} ± {sd:.1} ({lo:.1}–{hi:.1}; {o}/{} o)", v.len()));
+        means.push((mean, sd / (v.len() as f64).sqrt()));
+    }
+    (cells, means)
+}
+
+/// The check that a rougher road gives a lower mean accident speed, for each convention and
+/// reading; returns the classes that break it somewhere.
+fn rougher_is_lower(
+    md: &mut String,
+    refs: &Reference,
+    table3: &Table3,
+    class_means: &[(String, Vec<(f64, f64)>)],
+) -> Vec<&'static str> {
+    let classes = PAPER_CLASSES;
     let mut exception_classes: Vec<&str> = Vec::new();
     for c in CONVENTIONS {
         for suffix in ["", ", literal"] {
@@ -131,8 +161,7 @@ pub(super) fn table_2_rough_roads(
             ));
         }
     }
-    shifts_from_the_smooth_road(md, table3, &class_means, &exception_classes);
-    Ok(())
+    exception_classes
 }
 
 /// How far each rough-road class moves the mean accident speed from the smooth road (Table 3),

@@ -234,18 +234,10 @@ impl Observer for EverySample {
     }
 }
 
-#[test]
-fn a_run_in_a_batch_is_the_run_alone() {
+/// The models of [`a_run_in_a_batch_is_the_run_alone`]: all five suspension systems, each on
+/// a smooth and a rough road, in both conventions.
+fn batch_test_models() -> Vec<Model> {
     use crate::model::aero::Convention;
-    use rand::{Rng, SeedableRng};
-    let uniform = |lo: f64, hi: f64, rng: &mut rand_chacha::ChaCha8Rng| {
-        lo + (hi - lo) * (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    };
-    // Random cases over all five suspension systems, smooth and rough roads, both
-    // conventions, step and rising gusts from several directions, straight runs and
-    // windows branched from trajectories at several speeds: every case run alone (a batch
-    // of one) and all of them together in batches of several lanes.
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(22);
     let road = Arc::new(
         generate(&RoadSpec {
             roughness_coefficient_m3: 20e-6,
@@ -273,6 +265,21 @@ fn a_run_in_a_batch_is_the_run_alone() {
             models.push(model);
         }
     }
+    models
+}
+
+#[test]
+fn a_run_in_a_batch_is_the_run_alone() {
+    use rand::{Rng, SeedableRng};
+    let uniform = |lo: f64, hi: f64, rng: &mut rand_chacha::ChaCha8Rng| {
+        lo + (hi - lo) * (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    };
+    // Random cases over all five suspension systems, smooth and rough roads, both
+    // conventions, step and rising gusts from several directions, straight runs and
+    // windows branched from trajectories at several speeds: every case run alone (a batch
+    // of one) and all of them together in batches of several lanes.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(22);
+    let models = batch_test_models();
     let shapes = [
         GustShape::Step,
         GustShape::Ramp { rise_s: 0.2 },

@@ -66,15 +66,15 @@ fn body_error(state: &AppState) -> impl Fn(BytesRejection) -> AppError + '_ {
     }
 }
 
+/// The opening of an answer that came from the cache, and of one that went into it: spliced
+/// in front of the stored object's fields.
+const CACHED_HIT: &[u8] = b"{\"cached\":true,";
+const CACHED_MISS: &[u8] = b"{\"cached\":false,";
+
 fn json_response(body: Bytes, cache: Option<Lookup>) -> Response {
     let mut response = match cache {
-        // `{"cached":…,` spliced in front of the stored object's fields.
-        Some(lookup) if body.first() == Some(&b'{') => {
-            let flag: &[u8] = if lookup == Lookup::Hit {
-                b"{\"cached\":true,"
-            } else {
-                b"{\"cached\":false,"
-            };
+        Some(lookup) if body.first() == CACHED_HIT.first() => {
+            let flag = if lookup == Lookup::Hit { CACHED_HIT } else { CACHED_MISS };
             let mut out = Vec::with_capacity(body.len() + flag.len());
             out.extend_from_slice(flag);
             out.extend_from_slice(&body[1..]);
