@@ -12,7 +12,8 @@
 //! request is shaped so that no other is needed (a grid is a bottom, a step and a count, or a
 //! bottom and a span). What remains is the cost budget, one documented refusal.
 //!
-//! This file holds what a rule is ([`Rule`], [`Count`]); `fields` states every field's rule.
+//! This file holds what a rule is ([`Rule`], [`Count`]); `model_fields` states the rule of
+//! every model block's field, `fields` every other's and the lists of them all.
 
 use super::FieldError;
 use super::limits::Limits;
@@ -145,16 +146,19 @@ const fn fixed(v: f64) -> Max {
 }
 
 mod fields;
+mod model_fields;
 
 pub use fields::*;
+pub use model_fields::*;
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The `field` of every `pub const NAME: {kind} = {kind} {` in the source of `fields.rs`.
+    /// The `field` of every `pub const NAME: {kind} = {kind} {` in the source of `fields.rs`
+    /// and `model_fields.rs`.
     fn defined_fields(kind: &str) -> Vec<String> {
-        let source = include_str!("fields.rs");
+        let source = [include_str!("fields.rs"), include_str!("model_fields.rs")].concat();
         let opening = format!(": {kind} = {kind} {{");
         source
             .split("pub const ")
