@@ -5,6 +5,10 @@
 //!
 //! Only what is compiled into the library counts: comments and `#[cfg(test)] mod tests` blocks
 //! are left out (a unit test may drive an operation from a module below it).
+//!
+//! The same reading holds the source to a size a reader takes in: no function over
+//! [`MAX_FUNCTION_LINES`] lines and no file over [`MAX_FILE_LINES`] (a module's unit tests go in
+//! its `tests.rs`, which is exempt).
 
 use std::collections::BTreeMap;
 use std::fs;
@@ -36,6 +40,12 @@ const API_LAYERS: &[&str] = &[
     "sites",
     "catalog",
 ];
+
+/// The longest function, in lines from its `fn` to its closing brace.
+const MAX_FUNCTION_LINES: usize = 120;
+
+/// The longest source file, in lines; a `tests.rs` of unit tests is exempt.
+const MAX_FILE_LINES: usize = 600;
 
 /// An import that breaks the layering.
 #[derive(Debug, PartialEq)]
@@ -418,4 +428,163 @@ fn a_unit_test_block_is_left_out() {
     let kept = compiled_text(text);
     assert!(!kept.contains("catalog"), "{kept}");
     assert!(kept.contains("fn g()"), "{kept}");
+}
+
+/// The text with every string, byte string and character literal emptied (`""`, `''`), so
+/// that the braces left are the code's.
+fn without_literals(text: &str) -> String {
+    let chars: Vec<char> = text.chars().collect();
+    let mut out = String::with_capacity(text.len());
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        // A raw string: r"…", r#"…"#, br"…".
+        if c == 'r' && (i == 0 || !(chars[i - 1].is_alphanumeric() || chars[i - 1] == '_') || chars[i - 1] == 'b') {
+            let mut j = i + 1;
+            while j < chars.len() && chars[j] == '#' {
+                j += 1;
+            }
+            if j < chars.len() && chars[j] == '"' {
+                let hashes = j - i - 1;
+                let mut k = j + 1;
+                while k < chars.len()
+                    && !(chars[k] == '"' && chars[k + 1..].iter().take(hashes).filter(|h| **h == '#').count() == hashes)
+                {
+                    k += 1;
+                }
+                out.push_str("\"\"");
+                i = k + 1 + hashes;
+                continue;
+            }
+        }
+        if c == '"' {
+            let mut k = i + 1;
+            while k < chars.len() && chars[k] != '"' {
+                k += if chars[k] == '\\' { 2 } else { 1 };
+            }
+            out.push_str("\"\"");
+            i = k + 1;
+            continue;
+        }
+        // A character literal ('x', '\n', '\u{…}'), not a lifetime ('a).
+        if c == '\'' {
+            let close = if chars.get(i + 1) == Some(&'\\') {
+                (i + 2..chars.len().min(i + 12)).find(|&k| chars[k] == '\'')
+            } else {
+                (chars.get(i + 2) == Some(&'\'')).then_some(i + 2)
+            };
+            if let Some(k) = close {
+                out.push_str("''");
+                i = k + 1;
+                continue;
+            }
+        }
+        out.push(c);
+        i += 1;
+    }
+    out
+}
+
+/// Whether a line opens a function: `fn`, after any of `pub(…)`, `const`, `async`, `unsafe`.
+fn opens_function(line: &str) -> bool {
+    let mut rest = line.trim_start();
+    loop {
+        if let Some(r) = rest.strip_prefix("pub(") {
+            rest = r.split_once(')').map_or("", |(_, after)| after).trim_start();
+        } else if let Some(r) = ["pub ", "const ", "async ", "unsafe ", "default "]
+            .iter()
+            .find_map(|k| rest.strip_prefix(k))
+        {
+            rest = r.trim_start();
+        } else {
+            break;
+        }
+    }
+    rest.strip_prefix("fn ")
+        .is_some_and(|r| r.starts_with(|c: char| c.is_alphabetic() || c == '_'))
+}
+
+/// The functions of `text` longer than `max` lines: (the line it opens on, its length).
+fn long_functions(text: &str, max: usize) -> Vec<(usize, usize)> {
+    let lines: Vec<String> = compiled_lines(text);
+    let mut found = Vec::new();
+    for (start, line) in lines.iter().enumerate() {
+        if !opens_function(line) {
+            continue;
+        }
+        let mut depth = 0i64;
+        let mut opened = false;
+        for (end, l) in lines.iter().enumerate().skip(start) {
+            if !opened && l.trim_end().ends_with(';') && !l.contains('{') {
+                break; // a declaration without a body
+            }
+            for c in l.chars() {
+                match c {
+                    '{' => {
+                        depth += 1;
+                        opened = true;
+                    }
+                    '}' => depth -= 1,
+                    _ => {}
+                }
+            }
+            if opened && depth == 0 {
+                let length = end - start + 1;
+                if length > max {
+                    found.push((start + 1, length));
+                }
+                break;
+            }
+        }
+    }
+    found
+}
+
+/// The lines of `text` without comments and literals, line for line.
+fn compiled_lines(text: &str) -> Vec<String> {
+    let mut lines = Vec::new();
+    for line in without_literals(text).lines() {
+        lines.push(match line.find("//") {
+            Some(i) => line[..i].to_string(),
+            None => line.to_string(),
+        });
+    }
+    lines
+}
+
+#[test]
+fn no_function_or_file_is_too_long() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    files.sort();
+    let mut found = Vec::new();
+    for path in files {
+        let text = fs::read_to_string(&path).expect("a source file");
+        let relative = path.strip_prefix(&src).expect("under src").display().to_string();
+        let lines = text.lines().count();
+        if lines > MAX_FILE_LINES && path.file_name().is_some_and(|n| n != "tests.rs") {
+            found.push(format!("  {relative}: {lines} lines (at most {MAX_FILE_LINES})"));
+        }
+        for (line, length) in long_functions(&text, MAX_FUNCTION_LINES) {
+            found.push(format!(
+                "  {relative}:{line}: a function of {length} lines (at most {MAX_FUNCTION_LINES})"
+            ));
+        }
+    }
+    assert!(found.is_empty(), "too long:\n{}", found.join("\n"));
+}
+
+#[test]
+fn a_long_function_is_found_and_literals_do_not_count() {
+    let body = "    let x = 1;\n".repeat(5);
+    let text = format!("pub(crate) fn long() {{\n{body}}}\nfn short() {{ let s = \"}}}}\"; let c = '}}'; }}\n");
+    assert_eq!(long_functions(&text, 6), vec![(1, 7)]);
+    assert_eq!(long_functions(&text, 7), vec![]);
+    // Braces in strings, raw strings and characters are not the code's; a lifetime is no literal.
+    let tricky = "fn f<'a>(x: &'a str) -> &'a str {\n    let _ = (\"{\", r#\"{\"#, '{', b'{');\n    x\n}\n";
+    assert_eq!(long_functions(tricky, 3), vec![(1, 4)]);
+    assert_eq!(long_functions(tricky, 4), vec![]);
+    assert!(opens_function("    pub(in crate::model) const unsafe fn g() {"));
+    assert!(!opens_function("    let fn_name = 1;"));
 }
