@@ -173,6 +173,11 @@ mod tests {
             .collect()
     }
 
+    fn sorted(mut v: Vec<&str>) -> Vec<&str> {
+        v.sort_unstable();
+        v
+    }
+
     #[test]
     fn every_rule_is_in_the_list() {
         // A rule defined and left out of `RULES` or `COUNTS` would be checked but not documented.
@@ -185,10 +190,12 @@ mod tests {
             rules.len(),
             counts.len()
         );
-        let listed: Vec<&str> = RULES.iter().map(|r| r.field).collect();
-        assert_eq!(listed, rules.iter().map(String::as_str).collect::<Vec<_>>());
-        let listed: Vec<&str> = COUNTS.iter().map(|c| c.field).collect();
-        assert_eq!(listed, counts.iter().map(String::as_str).collect::<Vec<_>>());
+        // As sorted lists: a rule missing or listed twice shows (the list's order is the
+        // document's, not the files').
+        let listed = sorted(RULES.iter().map(|r| r.field).collect());
+        assert_eq!(listed, sorted(rules.iter().map(String::as_str).collect()));
+        let listed = sorted(COUNTS.iter().map(|c| c.field).collect());
+        assert_eq!(listed, sorted(counts.iter().map(String::as_str).collect()));
     }
 
     #[test]
