@@ -264,6 +264,39 @@ pub fn never_above_the_band_below(posting: Posting, below: Option<&Posting>) -> 
     }
 }
 
+/// A class's posting in one band of a ladder ([`ladder_postings`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BandPosting {
+    /// The posting shown.
+    pub posting: Posting,
+    /// The traffic direction whose posting binds ([`binding_direction`]).
+    pub binding_direction: usize,
+    /// Whether the band below's posting was stricter and is shown instead
+    /// ([`never_above_the_band_below`]).
+    pub tightened_by_lower_band: bool,
+}
+
+/// The rule of a restriction table, for one class up a ladder of gust bands: `by_band[b][d]`
+/// is the class's posting in band `b` (ascending) for traffic direction `d`. Each band posts
+/// its binding direction's, never more lenient than the band below's. Every band has at
+/// least one direction.
+pub fn ladder_postings(by_band: &[Vec<Posting>]) -> Vec<BandPosting> {
+    let mut shown: Option<Posting> = None;
+    by_band
+        .iter()
+        .map(|directions| {
+            let d = binding_direction(directions).expect("every band has a traffic direction");
+            let (posting, tightened_by_lower_band) = never_above_the_band_below(directions[d], shown.as_ref());
+            shown = Some(posting);
+            BandPosting {
+                posting,
+                binding_direction: d,
+                tightened_by_lower_band,
+            }
+        })
+        .collect()
+}
+
 /// The gust direction as each carriageway's traffic meets it (degrees from the direction of
 /// travel): the deck's, and with both directions the same + 180°, kept within (−360°, 360°].
 pub fn traffic_directions(gust_direction_deg: f64, both_directions: bool) -> Vec<f64> {
@@ -384,5 +417,34 @@ mod tests {
             post_limit(Some(150.0), Some(147.5), 200.0, 0.0, &capped).limit,
             Some(110.0)
         );
+    }
+
+    #[test]
+    fn a_ladder_posts_its_strictest_direction_and_never_rises_with_the_gust() {
+        use LimitStatus::{Closed, Open, Restricted};
+        let r = |kmh: f64| posting(Restricted, Some(kmh));
+        let bands = vec![
+            vec![posting(Open, None), r(60.0)],
+            // The first direction binds (70), but the band below posts 60: 60 is shown.
+            vec![r(70.0), r(90.0)],
+            // Equal postings: the first direction binds.
+            vec![r(40.0), r(40.0)],
+            vec![r(30.0), posting(Closed, None)],
+        ];
+        let shown = ladder_postings(&bands);
+        let expected = [
+            (Restricted, Some(60.0), 1, false),
+            (Restricted, Some(60.0), 0, true),
+            (Restricted, Some(40.0), 0, false),
+            (Closed, None, 1, false),
+        ];
+        for (b, (band, (status, limit_kmh, direction, tightened))) in shown.iter().zip(expected).enumerate() {
+            assert_eq!(band.posting.status, status, "band {b}");
+            assert_eq!(band.posting.limit_kmh, limit_kmh, "band {b}");
+            assert_eq!(band.binding_direction, direction, "band {b}");
+            assert_eq!(band.tightened_by_lower_band, tightened, "band {b}");
+        }
+        // The safe speed shown stays the band's own, as the binding direction posted it.
+        assert_eq!(shown[1].posting.safe_speed_kmh, bands[1][0].safe_speed_kmh);
     }
 }

@@ -23,5 +23,6 @@ pub use crossing_probability::{
     CrossingProbability, CrossingProbabilityPlan, plan_crossing_probability, run_crossing_probability,
 };
 pub use speed_limits::{
-    SpeedLimits, SpeedLimitsPlan, plan_speed_limits, run_over_directions, run_speed_limits, validate_speed_limits,
+    Assessment, SpeedLimits, SpeedLimitsPlan, assess_over_directions, plan_speed_limits, run_over_directions,
+    run_speed_limits, validate_speed_limits,
 };

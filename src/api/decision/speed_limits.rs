@@ -20,7 +20,7 @@ use crate::api::response::{
 };
 use crate::api::rules;
 use crate::model::advisory::{
-    GustUnit, Posting, SignUnit, Signage, binding_direction, never_above_the_band_below, post_limit, traffic_directions,
+    BandPosting, GustUnit, Posting, SignUnit, Signage, ladder_postings, post_limit, traffic_directions,
 };
 use crate::model::cost::{self, Work};
 use crate::model::crossing::{CrossingEstimate, Sampling};
@@ -312,10 +312,32 @@ pub fn run_over_directions(
     directions: &[[f64; 2]],
     cancel: &Cancel,
 ) -> Result<SpeedLimitsResponse, ApiError> {
+    let assessment = assess_over_directions(plan, directions, cancel)?;
+    Ok(table_of(plan, assessment))
+}
+
+/// What the advisory finds for every class: each band's assessment of each traffic direction,
+/// and the posting the table shows.
+pub struct Assessment {
+    /// `directions[c][b][d]`: class `c` in band `b` for traffic direction `d`.
+    pub directions: Vec<Vec<Vec<DirectionAssessment>>>,
+    /// `postings[c][b]`: what class `c` posts in band `b` ([`ladder_postings`]).
+    pub postings: Vec<Vec<BandPosting>>,
+    /// Whether the road is rough (the answer then states its sampling).
+    pub rough: bool,
+}
+
+/// Assesses every class in every band toward every range of `directions`, each band over every
+/// gust in it ([`worst_case::safe_speeds_over`]), classes in parallel, and posts each class's
+/// table by the model's rule ([`ladder_postings`]).
+pub fn assess_over_directions(
+    plan: &SpeedLimitsPlan,
+    directions: &[[f64; 2]],
+    cancel: &Cancel,
+) -> Result<Assessment, ApiError> {
     let grid = plan.search.grid();
     let roads = Roads::new(&plan.classes[0].1);
     let rough = plan.classes[0].1.road.roughness_coefficient_m3 > 0.0;
-    let design: Vec<f64> = plan.band_gusts_ms().iter().map(|[_, top]| *top).collect();
     // Per class: one safe speed per (band, direction), band-major.
     let safe: Vec<Vec<CellSafeSpeed>> = plan
         .classes
@@ -332,72 +354,93 @@ pub fn run_over_directions(
         })
         .collect::<Result<_, _>>()?;
     let top = grid.speed_kmh(grid.len() - 1);
-    let mut table: Vec<GustBandRow> = Vec::with_capacity(design.len());
-    // Each class's posting in the band below, as shown: a limit never rises with the gust
-    // (`model::advisory::never_above_the_band_below`).
-    let mut shown: Vec<Option<Posting>> = vec![None; plan.classes.len()];
-    for (b, &design_gust_ms) in design.iter().enumerate() {
-        let mut limits = Vec::with_capacity(plan.classes.len());
-        for (c, (name, _)) in plan.classes.iter().enumerate() {
-            // This band's cases of the class, one per direction (the cases are band-major).
-            let band = &safe[c][b * directions.len()..(b + 1) * directions.len()];
-            let assessed: Vec<DirectionAssessment> = band
-                .iter()
-                .map(|cell| {
-                    let a = &cell.safe;
-                    let binding_speed_kmh = a.binding.as_ref().map(|e| e.vehicle_speed_kmh);
-                    DirectionAssessment {
-                        gust_direction_deg: cell.direction_deg,
-                        binding_design_gust_ms: binding_speed_kmh.map(|_| cell.gust_ms),
-                        binding_speed_kmh,
-                        accident_type: a.binding.as_ref().and_then(CrossingEstimate::dominant_type),
-                        safe_speed_kmh: a.safe_speed_kmh,
-                        example: roads.example(a.binding.as_ref().and_then(|e| e.first_accident)),
-                        crossings: a.binding.clone(),
-                        posting: post_limit(
-                            binding_speed_kmh,
-                            a.safe_speed_kmh,
-                            top,
-                            plan.margin.speed_margin_kmh,
-                            &plan.signage,
-                        ),
-                    }
-                })
-                .collect();
-            let postings: Vec<Posting> = assessed.iter().map(|a| a.posting).collect();
-            let binding = binding_direction(&postings)
-                .map(|d| assessed[d].clone())
-                .expect("one or two traffic directions are assessed, never none");
-            let below = shown[c];
-            let (posting, tightened_by_lower_band) = never_above_the_band_below(binding.posting, below.as_ref());
-            shown[c] = Some(posting);
-            limits.push(ClassLimit {
-                class: name.clone(),
-                status: posting.status,
-                limit: posting.limit,
-                limit_kmh: posting.limit_kmh,
-                binding_accident_type: binding.accident_type,
-                binding_speed_kmh: binding.binding_speed_kmh,
-                binding_gust_direction_deg: binding.gust_direction_deg,
-                binding_crossings: binding.crossings,
-                binding_example: binding.example,
-                tightened_by_lower_band,
-                directions: assessed,
-            });
+    let assess = |cell: &CellSafeSpeed| {
+        let a = &cell.safe;
+        let binding_speed_kmh = a.binding.as_ref().map(|e| e.vehicle_speed_kmh);
+        DirectionAssessment {
+            gust_direction_deg: cell.direction_deg,
+            binding_design_gust_ms: binding_speed_kmh.map(|_| cell.gust_ms),
+            binding_speed_kmh,
+            accident_type: a.binding.as_ref().and_then(CrossingEstimate::dominant_type),
+            safe_speed_kmh: a.safe_speed_kmh,
+            example: roads.example(a.binding.as_ref().and_then(|e| e.first_accident)),
+            crossings: a.binding.clone(),
+            posting: post_limit(
+                binding_speed_kmh,
+                a.safe_speed_kmh,
+                top,
+                plan.margin.speed_margin_kmh,
+                &plan.signage,
+            ),
         }
-        table.push(GustBandRow {
+    };
+    let by_class: Vec<Vec<Vec<DirectionAssessment>>> = safe
+        .iter()
+        .map(|cells| {
+            cells
+                .chunks(directions.len())
+                .map(|band| band.iter().map(assess).collect())
+                .collect()
+        })
+        .collect();
+    let postings = by_class
+        .iter()
+        .map(|bands| {
+            let by_band: Vec<Vec<Posting>> = bands
+                .iter()
+                .map(|band| band.iter().map(|a| a.posting).collect())
+                .collect();
+            ladder_postings(&by_band)
+        })
+        .collect();
+    Ok(Assessment {
+        directions: by_class,
+        postings,
+        rough,
+    })
+}
+
+/// The advisory's answer from its assessment: a row per band, a limit per class.
+fn table_of(plan: &SpeedLimitsPlan, assessment: Assessment) -> SpeedLimitsResponse {
+    let design: Vec<f64> = plan.band_gusts_ms().iter().map(|[_, top]| *top).collect();
+    let table = design
+        .iter()
+        .enumerate()
+        .map(|(b, &design_gust_ms)| GustBandRow {
             gust_above: (b > 0).then(|| plan.readings[b - 1]),
             gust_up_to: plan.readings[b],
             design_gust_ms,
-            limits,
-        });
-    }
-    Ok(SpeedLimitsResponse {
+            limits: plan
+                .classes
+                .iter()
+                .enumerate()
+                .map(|(c, (name, _))| {
+                    let shown = assessment.postings[c][b];
+                    let assessed = &assessment.directions[c][b];
+                    let binding = &assessed[shown.binding_direction];
+                    ClassLimit {
+                        class: name.clone(),
+                        status: shown.posting.status,
+                        limit: shown.posting.limit,
+                        limit_kmh: shown.posting.limit_kmh,
+                        binding_accident_type: binding.accident_type,
+                        binding_speed_kmh: binding.binding_speed_kmh,
+                        binding_gust_direction_deg: binding.gust_direction_deg,
+                        binding_crossings: binding.crossings.clone(),
+                        binding_example: binding.example,
+                        tightened_by_lower_band: shown.tightened_by_lower_band,
+                        directions: assessed.clone(),
+                    }
+                })
+                .collect(),
+        })
+        .collect();
+    SpeedLimitsResponse {
         gust_unit: plan.gust_unit,
         gust_direction_deg: plan.gust_direction_deg,
         both_directions: plan.both_directions,
         margin: plan.margin,
-        sampling: rough.then_some(plan.sampling),
+        sampling: assessment.rough.then_some(plan.sampling),
         signage: plan.signage,
         table,
         classes: plan
@@ -409,7 +452,7 @@ pub fn run_over_directions(
             })
             .collect(),
         search: plan.search,
-    })
+    }
 }
 
 /// `/speed-limits` as an [`Operation`].

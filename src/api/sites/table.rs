@@ -7,7 +7,7 @@
 //! it demands.
 
 use super::SiteFile;
-use crate::api::decision::{SpeedLimitsPlan, run_over_directions, validate_speed_limits};
+use crate::api::decision::{SpeedLimitsPlan, assess_over_directions, validate_speed_limits};
 use crate::api::request::{AeroBlock, CriteriaBlock, RoadBlock, SearchBlock, SolverBlock, SpeedLimitsRequest};
 use crate::api::{ApiError, Context};
 use crate::model::advisory::Posting;
@@ -68,20 +68,14 @@ pub(super) fn compute(site: &SiteFile, ctx: &Context, cancel: &Cancel) -> Result
     // classes[c][s][b]
     let mut table: Vec<Vec<Vec<Posting>>> = vec![Vec::with_capacity(sectors(site)); classes];
     for s in 0..sectors(site) {
-        let answer = run_over_directions(&plan, &sector_directions(s, site.direction_sector_deg), cancel)?;
-        for (c, by_sector) in table.iter_mut().enumerate() {
+        let assessment = assess_over_directions(&plan, &sector_directions(s, site.direction_sector_deg), cancel)?;
+        for (by_sector, bands) in table.iter_mut().zip(assessment.postings) {
             by_sector.push(
-                answer
-                    .table
-                    .iter()
-                    .map(|row| {
-                        let limit = &row.limits[c];
-                        Posting {
-                            status: limit.status,
-                            limit: limit.limit,
-                            limit_kmh: limit.limit_kmh,
-                            safe_speed_kmh: None,
-                        }
+                bands
+                    .into_iter()
+                    .map(|band| Posting {
+                        safe_speed_kmh: None,
+                        ..band.posting
                     })
                     .collect(),
             );
