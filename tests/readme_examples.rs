@@ -47,7 +47,7 @@ fn curl_request(block: &str) -> Option<(String, String)> {
 }
 
 fn state() -> AppState {
-    common::router::ready_state()
+    common::router::ready_state_unhurried()
 }
 
 async fn post(route: &str, body: &str) -> Value {

@@ -52,6 +52,15 @@ pub fn ready_state() -> AppState {
     AppState::new(config.clone())
 }
 
+/// [`ready_state`] with an hour for each request: for tests that check what an answer says,
+/// however busy the machine is, not how soon it comes (the 30 s default can pass on a busy
+/// two-core machine for a 2,000-entry advisory run beside other tests).
+pub fn ready_state_unhurried() -> AppState {
+    let mut config = (*ready_state().config).clone();
+    config.server.request_timeout_s = 3600.0;
+    AppState::new(config)
+}
+
 /// Sends `method uri` with `headers` and `body` to a router of `state`.
 pub async fn send(state: &AppState, method: &str, uri: &str, headers: &[(&str, &str)], body: &str) -> Reply {
     let mut request = Request::builder().method(method).uri(uri);
