@@ -1,6 +1,7 @@
 //! The speed-limit advisory (`/speed-limits`): its limits against independent accident-speed
 //! searches, its monotonicity in the gust, and when it closes the road.
 
+use gustlimit::api::budget::Plan;
 use gustlimit::api::error::parse;
 use gustlimit::api::response::{ClassLimit, SpeedLimitsResponse};
 use gustlimit::api::{Context, decision, ops};
@@ -185,6 +186,19 @@ fn gust_units_directions_and_bad_input() {
     // 20 m/s = 72 km/h = 38.877 knots: the same design gust, the same answer.
     let ms = advise(json!({"gust_speed": 20}));
     let kmh = advise(json!({"gust_speed": 72, "gust_unit": "km/h"}));
+    // `gust_speed_ms` is `gust_speed` in m/s: the same plan (one cache entry) and answer.
+    let in_ms = json!({"gust_speed_ms": 20, "gust_unit": "m/s"});
+    let plan = |body: Value| {
+        decision::plan_speed_limits(&parse(body.to_string().as_bytes()).unwrap(), &Context::default()).unwrap()
+    };
+    assert_eq!(
+        plan(in_ms.clone()).canonical_key(),
+        plan(json!({"gust_speed": 20})).canonical_key()
+    );
+    assert_eq!(
+        serde_json::to_value(advise(in_ms)).unwrap(),
+        serde_json::to_value(&ms).unwrap()
+    );
     assert!((kmh.table[0].design_gust_ms - 20.0).abs() < 1e-12);
     assert_eq!(ms.table[0].limits[0].limit, kmh.table[0].limits[0].limit);
     // A crosswind meets both carriageways mirrored: the same accident speed.
@@ -194,9 +208,15 @@ fn gust_units_directions_and_bad_input() {
 
     let ctx = Context::default();
     for (body, field) in [
-        (json!({}), "gust_speed"),
-        (json!({"gust_speed": 20, "gust_ladder": [20]}), "gust_speed"),
+        (json!({}), "gust_speed_ms"),
+        (json!({"gust_speed": 20, "gust_ladder": [20]}), "gust_speed_ms"),
+        (json!({"gust_speed_ms": 20, "gust_speed": 20}), "gust_speed_ms"),
         (json!({"gust_ladder": [20, 15, 20]}), "gust_ladder"),
+        (json!({"gust_ladder_ms": [20, 15, 20]}), "gust_ladder_ms"),
+        (json!({"gust_ladder_ms": [10, 90]}), "gust_ladder_ms[1]"),
+        (json!({"gust_speed_ms": 80.5}), "gust_speed_ms"),
+        // A gust in m/s has no other unit beside it.
+        (json!({"gust_speed_ms": 20, "gust_unit": "knots"}), "gust_unit"),
         (json!({"gust_speed": 200, "gust_unit": "mph"}), "gust_speed"),
         (
             json!({"gust_speed": 20, "vehicle_classes": [{"preset": "bus"}]}),

@@ -47,6 +47,7 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
             json!({"minLength": 1, "maxLength": CLASS_NAME_MAX_CHARS}),
         ),
         ("SpeedLimitsRequest", "gust_ladder", json!({"uniqueItems": true})),
+        ("SpeedLimitsRequest", "gust_ladder_ms", json!({"uniqueItems": true})),
     ];
     for (schema, property, words) in keywords {
         match (target(doc, schema, property), words) {
@@ -96,7 +97,8 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
 
 /// The rules that span fields and that JSON Schema can state, written into the document's
 /// request schemas: a road's coefficient exactly with class `custom`, a gust's rise time
-/// exactly with a rising shape, an advisory's gust now or its ladder (one of the two).
+/// exactly with a rising shape, an advisory's gust now or its ladder (one of the four spellings,
+/// and a unit other than m/s only with a reading in it).
 fn cross_field(doc: &mut Value) {
     // A field is given when it is present and not null (serde reads a null as left out).
     let given = |field: &str| json!({"required": [field], "properties": {field: {"not": {"type": "null"}}}});
@@ -111,7 +113,18 @@ fn cross_field(doc: &mut Value) {
     let road = together(is("class", &["custom"]), given("roughness_coefficient_m3"));
     let gust = together(is("shape", &["ramp", "one_minus_cos"]), given("rise_time_s"));
     let advisory_gust = together(is("gust_shape", &["ramp", "one_minus_cos"]), given("gust_rise_time_s"));
-    let reading = json!({"oneOf": [given("gust_speed"), given("gust_ladder")]});
+    let reading = json!({"oneOf": [
+        given("gust_speed_ms"),
+        given("gust_ladder_ms"),
+        given("gust_speed"),
+        given("gust_ladder")
+    ]});
+    // A gust in m/s has no other unit beside it.
+    let in_ms = json!({"anyOf": [
+        {"not": {"anyOf": [given("gust_speed_ms"), given("gust_ladder_ms")]}},
+        {"not": given("gust_unit")},
+        is("gust_unit", &["m/s"])
+    ]});
     let mut add = |schema: &str, rule: Value| {
         if let Some(t) = target(doc, schema, "") {
             let all = t.entry("allOf").or_insert_with(|| json!([]));
@@ -164,6 +177,7 @@ fn cross_field(doc: &mut Value) {
     add("SpeedLimitsRequest", gust_in_its_unit());
     add("SpeedLimitsRequest", advisory_gust);
     add("SpeedLimitsRequest", reading);
+    add("SpeedLimitsRequest", in_ms);
     add("ReadingBlock", json!({"oneOf": [given("gust_ms"), given("mean_ms")]}));
 }
 

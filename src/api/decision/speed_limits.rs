@@ -40,6 +40,10 @@ pub struct SpeedLimitsPlan {
     /// How finely each band (and a site's direction sector) is searched.
     pub resolution: Resolution,
     pub gust_unit: GustUnit,
+    /// The request field the readings came in (not part of the key: the spelling does not
+    /// change the answer).
+    #[serde(skip)]
+    pub reading_field: &'static str,
     pub gust_direction_deg: f64,
     pub both_directions: bool,
     pub margin: MarginSetup,
@@ -68,8 +72,12 @@ pub fn plan_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<Spee
 /// whole work (every sector) is bounded by `limits.max_steps_per_site_table` instead.
 pub fn validate_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
     let limits = &ctx.limits;
-    let gust_unit = req.gust_unit.unwrap_or_default();
-    let (readings, ladder) = readings(req, gust_unit, limits)?;
+    let Readings {
+        readings,
+        ladder,
+        gust_unit,
+        field,
+    } = readings(req, limits)?;
     // The design gust (factor × reading) is assessed as it is, above 80 m/s too: the readings
     // are bounded in their unit, the factor by its rule.
     let gust_factor = rules::GUST_FACTOR.resolve(req.margin.gust_factor, limits)?;
@@ -106,7 +114,7 @@ pub fn validate_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<
         limits.max_sweep_combinations,
         searches as f64,
         vec![
-            (if ladder { "gust_ladder" } else { "gust_speed" }, readings.len() as f64),
+            (field, readings.len() as f64),
             ("vehicle_classes", classes.len() as f64),
             ("both_directions", directions.len() as f64),
         ],
@@ -117,6 +125,7 @@ pub fn validate_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<
         ladder,
         resolution: RESOLUTION,
         gust_unit,
+        reading_field: field,
         gust_direction_deg,
         both_directions,
         margin: MarginSetup {
@@ -130,44 +139,78 @@ pub fn validate_speed_limits(req: &SpeedLimitsRequest, ctx: &Context) -> Result<
     })
 }
 
-/// The gust readings of an advisory in `gust_unit`, ascending, and whether they are a ladder:
-/// the gust now or the band tops, one of the two, each within the model's gust range in its
-/// unit.
-fn readings(req: &SpeedLimitsRequest, gust_unit: GustUnit, limits: &Limits) -> Result<(Vec<f64>, bool), ApiError> {
-    let top_allowed = rules::GUST_SPEED_MS.max_value(limits) / gust_unit.ms_per_unit();
-    let (mut readings, ladder) = match (&req.gust_speed, &req.gust_ladder) {
-        (Some(g), None) => (vec![*g], false),
-        (None, Some(l)) => (l.clone(), true),
-        _ => {
+/// An advisory's gust readings as validated.
+struct Readings {
+    /// The gust now, or the band tops ascending, in `gust_unit`.
+    readings: Vec<f64>,
+    /// Whether they are a ladder's band tops.
+    ladder: bool,
+    gust_unit: GustUnit,
+    /// The field they came in.
+    field: &'static str,
+}
+
+/// The gust readings of an advisory: the gust now or the band tops, exactly one of
+/// `gust_speed_ms`, `gust_ladder_ms` (m/s, as on every route) and, for a reading in another
+/// unit, `gust_speed` or `gust_ladder` in `gust_unit`; each within the model's gust range in
+/// its unit.
+fn readings(req: &SpeedLimitsRequest, limits: &Limits) -> Result<Readings, ApiError> {
+    let given = [
+        ("gust_speed_ms", req.gust_speed_ms.map(|g| vec![g]), false),
+        ("gust_ladder_ms", req.gust_ladder_ms.clone(), true),
+        ("gust_speed", req.gust_speed.map(|g| vec![g]), false),
+        ("gust_ladder", req.gust_ladder.clone(), true),
+    ];
+    let mut given = given
+        .into_iter()
+        .filter_map(|(field, r, ladder)| r.map(|r| (field, r, ladder)));
+    let (Some((field, mut readings, ladder)), None) = (given.next(), given.next()) else {
+        return Err(FieldError::new(
+            "gust_speed_ms",
+            "give exactly one of gust_speed_ms (the gust now) and gust_ladder_ms (band tops), or of \
+             gust_speed and gust_ladder in gust_unit",
+            None,
+        )
+        .into());
+    };
+    let in_ms = field.ends_with("_ms");
+    let gust_unit = match (in_ms, req.gust_unit) {
+        (true, Some(unit)) if unit != GustUnit::MetresPerSecond => {
             return Err(FieldError::new(
-                "gust_speed",
-                "give exactly one of gust_speed (the gust now) and gust_ladder (band tops)",
-                None,
+                "gust_unit",
+                format!(
+                    "{field} is in m/s; a reading in {} is gust_speed or gust_ladder",
+                    unit.symbol()
+                ),
+                Some("m/s, or left out".into()),
             )
             .into());
         }
+        (_, unit) => unit.unwrap_or_default(),
     };
-    rules::GUST_LADDER.check(readings.len(), limits)?;
+    let top_allowed = rules::GUST_SPEED_MS.max_value(limits) / gust_unit.ms_per_unit();
+    rules::GUST_LADDER.check_as(field, readings.len(), limits)?;
     for (i, g) in readings.iter().enumerate() {
-        let field = if ladder {
-            format!("gust_ladder[{i}]")
-        } else {
-            "gust_speed".into()
-        };
-        within(&field, *g, 0.0, top_allowed, gust_unit.symbol())?;
+        let item = if ladder { format!("{field}[{i}]") } else { field.into() };
+        within(&item, *g, 0.0, top_allowed, gust_unit.symbol())?;
     }
     // The ladder is a set of band tops (the schema says `uniqueItems`): the table lists them
     // ascending, whatever order they came in.
     readings.sort_by(f64::total_cmp);
     if let Some(w) = readings.windows(2).find(|w| w[0] == w[1]) {
         return Err(FieldError::new(
-            "gust_ladder",
+            field,
             format!("{} appears twice", w[0]),
             Some("distinct band tops".into()),
         )
         .into());
     }
-    Ok((readings, ladder))
+    Ok(Readings {
+        readings,
+        ladder,
+        gust_unit,
+        field,
+    })
 }
 
 /// How limits are posted: a step (10 km/h or 5 mph by default), the unit and a cap.
@@ -527,7 +570,7 @@ impl Plan for SpeedLimitsPlan {
     }
     fn large_by(&self) -> Vec<Dimension> {
         let mut d = vec![
-            ("gust_ladder", self.readings.len() as f64),
+            (self.reading_field, self.readings.len() as f64),
             ("vehicle_classes", self.classes.len() as f64),
             ("sampling.max_entries", self.sampling.max_entries as f64),
             ("search.count", budget::grid_speeds(&self.search)),

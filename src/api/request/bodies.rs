@@ -265,15 +265,23 @@ impl CrossingProbabilityRequest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SpeedLimitsRequest {
-    /// The gust speed now, in `gust_unit`. Give this or `gust_ladder`.
+    /// The gust speed now (m/s). Give exactly one of this, `gust_ladder_ms`, `gust_speed` and
+    /// `gust_ladder`.
     #[schema(example = 20.0)]
+    pub gust_speed_ms: Option<f64>,
+    /// The tops of the gust bands (m/s), each once, in any order: the table has one row per
+    /// band (previous top, top], ascending, each assessed over every gust in it.
+    #[schema(example = json!([10.0, 15.0, 20.0, 25.0, 30.0]), value_type = Option<Vec<GustSpeed>>)]
+    pub gust_ladder_ms: Option<Vec<f64>>,
+    /// The gust speed now as read in another unit, `gust_unit` (an anemometer's knots or mph):
+    /// `gust_speed_ms` in that unit.
     pub gust_speed: Option<f64>,
-    /// The tops of the gust bands in `gust_unit`, each once, in any order: the table has one
-    /// row per band (previous top, top], ascending, each assessed over every gust in it. Give this or
-    /// `gust_speed`.
-    #[schema(example = json!([10.0, 15.0, 20.0, 25.0, 30.0]), value_type = Option<Vec<GustReading>>)]
+    /// The band tops in `gust_unit`: `gust_ladder_ms` in that unit.
+    #[schema(value_type = Option<Vec<GustReading>>)]
     pub gust_ladder: Option<Vec<f64>>,
-    /// `m/s` (default), `km/h`, `mph` or `knots`.
+    /// The unit of `gust_speed` and `gust_ladder`: `m/s` (default), `km/h`, `mph` or `knots`
+    /// (with `gust_speed_ms` or `gust_ladder_ms`, left out or `m/s`). The answer's band tops are
+    /// in it.
     pub gust_unit: Option<GustUnit>,
     /// The direction the gust blows toward, from the deck's axis (degrees): 90 (default) is
     /// straight across. Traffic in the other direction meets it at this + 180°.

@@ -16,6 +16,7 @@ pub const GUST_SPEED_MS: Rule = Rule {
         ("AccidentSpeedRequest", "gust_speed_ms"),
         ("AccidentProbabilityRequest", "gust_speed_ms"),
         ("CrossingProbabilityRequest", "gust_speed_ms"),
+        ("SpeedLimitsRequest", "gust_speed_ms"),
         ("GustSpeed", ""),
     ],
     min: 0.0,
@@ -387,7 +388,10 @@ pub const VEHICLE_SPEEDS: Count = Count {
 /// `gust_ladder` of an advisory.
 pub const GUST_LADDER: Count = Count {
     field: "gust_ladder",
-    at: &[("SpeedLimitsRequest", "gust_ladder")],
+    at: &[
+        ("SpeedLimitsRequest", "gust_ladder"),
+        ("SpeedLimitsRequest", "gust_ladder_ms"),
+    ],
     min: 1,
     max: Some(Max::Fixed(50.0)),
 };

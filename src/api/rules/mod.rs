@@ -129,6 +129,11 @@ pub struct Count {
 impl Count {
     /// `n` if within the rule, else the error naming the list.
     pub fn check(&self, n: usize, limits: &Limits) -> Result<usize, FieldError> {
+        self.check_as(self.field, n, limits)
+    }
+
+    /// As [`Count::check`], naming `field` (the list under another name).
+    pub fn check_as(&self, field: &str, n: usize, limits: &Limits) -> Result<usize, FieldError> {
         let max = self.max.map(|m| m.value(limits));
         if n >= self.min && max.is_none_or(|m| n as f64 <= m) {
             return Ok(n);
@@ -137,7 +142,7 @@ impl Count {
             Some(m) => format!("{} to {m} items", self.min),
             None => format!("at least {} item", self.min),
         };
-        Err(FieldError::range(self.field, n as f64, allowed))
+        Err(FieldError::range(field, n as f64, allowed))
     }
 }
 

@@ -20,8 +20,10 @@ use crate::model::simulate::Cancel;
 /// (`limits.max_steps_per_site_table`, at start-up).
 pub(super) fn plan(site: &SiteFile, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
     let request = SpeedLimitsRequest {
+        gust_speed_ms: None,
+        gust_ladder_ms: Some(site.gust_ladder_ms.clone()),
         gust_speed: None,
-        gust_ladder: Some(site.gust_ladder_ms.clone()),
+        gust_ladder: None,
         gust_unit: None,
         gust_direction_deg: None,
         both_directions: Some(true),
