@@ -285,6 +285,13 @@ fn a_sweep_answers_one_row_per_combination() {
         "a size bound is the budget's refusal: {e}"
     );
     assert_eq!(field_of(e).field, "gust_speeds_ms");
+    // A `custom` row without a coefficient: the field is the road block's, the message says
+    // which row asked for it.
+    let custom_row: SweepRequest =
+        serde_json::from_str(r#"{"gust_speeds_ms": [20], "road_classes": ["none", "custom"]}"#).unwrap();
+    let f = field_of(ops::plan_sweep(&custom_row, &Context::default()).unwrap_err());
+    assert_eq!(f.field, "road.roughness_coefficient_m3");
+    assert!(f.message.contains("road_classes[1]"), "{f:?}");
 }
 
 #[test]

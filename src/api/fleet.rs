@@ -248,17 +248,19 @@ pub fn parameter_info(p: &TruckParameters) -> Vec<ParameterInfo> {
         .collect()
 }
 
-/// Applies overrides by name, checking each against its range.
+/// Applies overrides by name, checking each against its range; the field of override `name` is
+/// `{at}{name}` (`vehicle.parameters.` in a request's own vehicle block).
 pub fn apply_overrides(
     base: TruckParameters,
     overrides: Option<&BTreeMap<String, f64>>,
+    at: &str,
 ) -> Result<TruckParameters, FieldError> {
     let Some(overrides) = overrides else {
         return Ok(base);
     };
     let mut parameters = base;
     for (name, &value) in overrides {
-        let field = format!("vehicle.parameters.{name}");
+        let field = format!("{at}{name}");
         let Some(p) = parameter(name) else {
             return Err(FieldError::new(
                 field,
@@ -336,18 +338,18 @@ mod tests {
         let mut o = BTreeMap::new();
         o.insert("body_mass_kg".to_string(), 5000.0);
         assert_eq!(
-            apply_overrides(TruckParameters::default(), Some(&o))
+            apply_overrides(TruckParameters::default(), Some(&o), "vehicle.parameters.")
                 .unwrap()
                 .body_mass_kg,
             5000.0
         );
         o.insert("wheel_colour".to_string(), 1.0);
-        let e = apply_overrides(TruckParameters::default(), Some(&o)).unwrap_err();
+        let e = apply_overrides(TruckParameters::default(), Some(&o), "vehicle.parameters.").unwrap_err();
         assert_eq!(e.field, "vehicle.parameters.wheel_colour");
         let mut o = BTreeMap::new();
         o.insert("half_track_m".to_string(), -1.0);
         assert_eq!(
-            apply_overrides(TruckParameters::default(), Some(&o))
+            apply_overrides(TruckParameters::default(), Some(&o), "vehicle.parameters.")
                 .unwrap_err()
                 .allowed
                 .as_deref(),

@@ -94,29 +94,33 @@ impl GustSetup {
     }
 }
 
-/// Resolves the gust block.
-pub fn gust(block: &GustBlock) -> Result<GustSetup, FieldError> {
+/// Resolves the gust block, whose fields are named `{at}direction_deg`, … (`at`: [`BlockPaths`]).
+pub fn gust(block: &GustBlock, at: &str) -> Result<GustSetup, FieldError> {
     let shape = block.shape.unwrap_or_default();
     let rise_time_s = match (shape, block.rise_time_s) {
         (GustShapeName::Step, None) => None,
         (GustShapeName::Step, Some(_)) => {
             return Err(FieldError::new(
-                "gust.rise_time_s",
-                "is only allowed with shape `ramp` or `one_minus_cos`",
+                format!("{at}rise_time_s"),
+                format!("is only allowed with {at}shape `ramp` or `one_minus_cos`"),
                 None,
             ));
         }
         (_, None) => {
             return Err(FieldError::new(
-                "gust.rise_time_s",
+                format!("{at}rise_time_s"),
                 "is required with a rising gust",
                 Some(rules::RISE_TIME_S.allowed(&Limits::default())),
             ));
         }
-        (_, Some(t)) => Some(rules::RISE_TIME_S.check(t, &Limits::default())?),
+        (_, Some(t)) => Some(rules::RISE_TIME_S.check_as(&format!("{at}rise_time_s"), t, &Limits::default())?),
     };
     Ok(GustSetup {
-        direction_deg: rules::GUST_DIRECTION_DEG.resolve(block.direction_deg, &Limits::default())?,
+        direction_deg: rules::GUST_DIRECTION_DEG.resolve_as(
+            &format!("{at}direction_deg"),
+            block.direction_deg,
+            &Limits::default(),
+        )?,
         shape,
         rise_time_s,
     })
@@ -167,30 +171,35 @@ impl SearchSetup {
     }
 }
 
-/// Resolves the vehicle block against the fleet.
-pub fn vehicle(block: &VehicleBlock, fleet: &Fleet) -> Result<VehicleSetup, FieldError> {
+/// Resolves the vehicle block against the fleet; its fields are named `{at}preset`, …
+/// (`at`: [`BlockPaths`]).
+pub fn vehicle(block: &VehicleBlock, fleet: &Fleet, at: &str) -> Result<VehicleSetup, FieldError> {
     let preset = block.preset.clone().unwrap_or_else(|| PRESET_XU_GUO_TRUCK.to_string());
     let class = fleet.get(&preset).ok_or_else(|| {
         FieldError::new(
-            "vehicle.preset",
+            format!("{at}preset"),
             format!("unknown vehicle class `{preset}`"),
             Some(fleet.names().join(", ")),
         )
     })?;
     let base = class.parameters;
     let limits = Limits::default();
-    let suspension_scale =
-        rules::SUSPENSION_SCALE.check(block.suspension_scale.unwrap_or(class.suspension_scale), &limits)?;
+    let suspension_scale = rules::SUSPENSION_SCALE.check_as(
+        &format!("{at}suspension_scale"),
+        block.suspension_scale.unwrap_or(class.suspension_scale),
+        &limits,
+    )?;
     // A class's own damping scale holds only while the request keeps its suspension scale.
     let class_damping = match block.suspension_scale {
         None => class.damping_scale,
         Some(_) => None,
     };
-    let damping_scale = rules::DAMPING_SCALE.check(
+    let damping_scale = rules::DAMPING_SCALE.check_as(
+        &format!("{at}damping_scale"),
         block.damping_scale.or(class_damping).unwrap_or(suspension_scale),
         &limits,
     )?;
-    let parameters = fleet::apply_overrides(base, block.parameters.as_ref())?;
+    let parameters = fleet::apply_overrides(base, block.parameters.as_ref(), &format!("{at}parameters."))?;
     Ok(VehicleSetup {
         preset,
         suspension_scale,
@@ -461,10 +470,10 @@ impl ModelSetup {
         let limits = &ctx.limits;
         Ok(Self {
             source: SOURCE.into(),
-            vehicle: vehicle(blocks.vehicle, &ctx.fleet)?,
+            vehicle: vehicle(blocks.vehicle, &ctx.fleet, blocks.paths.vehicle)?,
             road: road(blocks.road, None, limits)?,
             aero: aero(blocks.aero, limits)?,
-            gust: gust(blocks.gust)?,
+            gust: gust(blocks.gust, blocks.paths.gust)?,
             criteria: criteria(blocks.criteria, limits)?,
             solver: solver(blocks.solver)?,
         })

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 use crate::api::limits::Context;
 use crate::api::request::{
-    AeroBlock, CriteriaBlock, GustBlock, ModelBlocks, RoadBlock, RoadClassName, SolverBlock, VehicleBlock,
+    AeroBlock, BlockPaths, CriteriaBlock, GustBlock, ModelBlocks, RoadBlock, RoadClassName, SolverBlock, VehicleBlock,
 };
 use crate::api::resolve::ModelSetup;
 use crate::model::ModelError;
@@ -148,6 +148,7 @@ pub fn setup(
         ..Default::default()
     };
     let blocks = ModelBlocks {
+        paths: BlockPaths::OWN,
         vehicle: &vehicle,
         road: &road,
         aero: &aero,

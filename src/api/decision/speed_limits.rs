@@ -13,7 +13,7 @@ use crate::api::limits::{Context, Limits};
 use crate::api::operation::Operation;
 use crate::api::ops::check_bisect;
 use crate::api::render::Renderers;
-use crate::api::request::{GustBlock, ModelBlocks, SpeedLimitsRequest, VehicleBlock, VehicleClassBlock};
+use crate::api::request::{BlockPaths, GustBlock, ModelBlocks, SpeedLimitsRequest, VehicleBlock, VehicleClassBlock};
 use crate::api::resolve::{self, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{
     ClassLimit, ClassSetup, DirectionAssessment, GustBandRow, MarginSetup, SpeedLimitsResponse,
@@ -51,16 +51,6 @@ pub struct SpeedLimitsPlan {
     pub sampling: Sampling,
     pub signage: Signage,
     pub search: SearchSetup,
-}
-
-/// Renames the gust block's fields to the advisory's own.
-fn advisory_field(e: FieldError) -> FieldError {
-    let field = match e.field.as_str() {
-        "gust.direction_deg" => "gust_direction_deg".to_string(),
-        "gust.rise_time_s" => "gust_rise_time_s".to_string(),
-        f => f.to_string(),
-    };
-    FieldError { field, ..e }
 }
 
 /// Validates a speed-limit request and admits it by its worst-case work.
@@ -259,11 +249,13 @@ fn classes(
             damping_scale: c.damping_scale,
             parameters: c.parameters.clone(),
         };
-        let prefix = |e: FieldError| FieldError {
-            field: format!("vehicle_classes[{i}].{}", e.field.trim_start_matches("vehicle.")),
-            ..e
-        };
+        // The class's vehicle fields sit under its place in the list; the gust's at the root.
+        let vehicle_at = format!("vehicle_classes[{i}].");
         let blocks = ModelBlocks {
+            paths: BlockPaths {
+                vehicle: &vehicle_at,
+                gust: "gust_",
+            },
             vehicle: &block,
             road: &req.road,
             aero: &req.aero,
@@ -271,13 +263,7 @@ fn classes(
             criteria: &req.criteria,
             solver: &req.solver,
         };
-        let setup = ModelSetup::resolve(blocks, ctx).map_err(|e| {
-            if e.field.starts_with("vehicle.") {
-                prefix(e)
-            } else {
-                advisory_field(e)
-            }
-        })?;
+        let setup = ModelSetup::resolve(blocks, ctx)?;
         let name = c.name.clone().unwrap_or_else(|| match c.suspension_scale {
             Some(s) => format!("{} ×{s}", setup.vehicle.preset),
             None => setup.vehicle.preset.clone(),

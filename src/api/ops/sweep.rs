@@ -63,8 +63,9 @@ pub fn plan_sweep(req: &SweepRequest, ctx: &Context) -> Result<SweepPlan, ApiErr
             if *class != RoadClassName::Custom {
                 block.roughness_coefficient_m3 = None;
             }
+            // The field is the road block's; the message says which row asked for it.
             resolve::road(&block, Some(*class), limits).map_err(|e| FieldError {
-                field: format!("{} (road_classes[{i}])", e.field),
+                message: format!("{} (the row of road_classes[{i}], `{}`)", e.message, class.name()),
                 ..e
             })
         })

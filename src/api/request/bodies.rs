@@ -8,7 +8,7 @@ use utoipa::ToSchema;
 
 use super::blocks::*;
 use super::schema::{GustReading, GustSpeed, Share, SuspensionScale, VehicleSpeed};
-use super::{ModelBlocks, RoadClassName, object, whole};
+use super::{BlockPaths, ModelBlocks, RoadClassName, object, whole};
 use crate::model::advisory::GustUnit;
 
 /// One run at one vehicle speed and gust speed: time histories and summary.
@@ -41,6 +41,7 @@ impl SimulateRequest {
     /// The request's model blocks.
     pub fn model_blocks(&self) -> ModelBlocks<'_> {
         ModelBlocks {
+            paths: BlockPaths::OWN,
             vehicle: &self.vehicle,
             road: &self.road,
             aero: &self.aero,
@@ -78,6 +79,7 @@ impl AccidentSpeedRequest {
     /// The request's model blocks.
     pub fn model_blocks(&self) -> ModelBlocks<'_> {
         ModelBlocks {
+            paths: BlockPaths::OWN,
             vehicle: &self.vehicle,
             road: &self.road,
             aero: &self.aero,
@@ -121,6 +123,7 @@ impl SweepRequest {
     /// The request's model blocks.
     pub fn model_blocks(&self) -> ModelBlocks<'_> {
         ModelBlocks {
+            paths: BlockPaths::OWN,
             vehicle: &self.vehicle,
             road: &self.road,
             aero: &self.aero,
@@ -169,6 +172,7 @@ impl AccidentProbabilityRequest {
     /// The request's model blocks.
     pub fn model_blocks(&self) -> ModelBlocks<'_> {
         ModelBlocks {
+            paths: BlockPaths::OWN,
             vehicle: &self.vehicle,
             road: &self.road,
             aero: &self.aero,
@@ -206,6 +210,7 @@ impl CharacteristicWindRequest {
     /// The request's model blocks.
     pub fn model_blocks(&self) -> ModelBlocks<'_> {
         ModelBlocks {
+            paths: BlockPaths::OWN,
             vehicle: &self.vehicle,
             road: &self.road,
             aero: &self.aero,
@@ -250,6 +255,7 @@ impl CrossingProbabilityRequest {
     /// The request's model blocks.
     pub fn model_blocks(&self) -> ModelBlocks<'_> {
         ModelBlocks {
+            paths: BlockPaths::OWN,
             vehicle: &self.vehicle,
             road: &self.road,
             aero: &self.aero,

@@ -92,10 +92,31 @@ impl utoipa::PartialSchema for RoadClassName {
 
 impl ToSchema for RoadClassName {}
 
+/// Where the model blocks' fields sit in a request, as errors name them: a prefix per block
+/// that is not at its own place. A request's own blocks are [`BlockPaths::OWN`]; an advisory's
+/// vehicle class `i` is `vehicle_classes[i].`, and its gust fields sit at its root as `gust_…`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BlockPaths<'a> {
+    /// The prefix of the vehicle block's fields (`vehicle.`).
+    pub vehicle: &'a str,
+    /// The prefix of the gust block's fields (`gust.`).
+    pub gust: &'a str,
+}
+
+impl BlockPaths<'static> {
+    /// Every block at its own place: `vehicle.preset`, `gust.direction_deg`.
+    pub const OWN: Self = BlockPaths {
+        vehicle: "vehicle.",
+        gust: "gust.",
+    };
+}
+
 /// The blocks every model needs, borrowed from a request, resolved together by
 /// [`super::resolve::ModelSetup::resolve`].
 #[derive(Debug, Clone, Copy)]
 pub struct ModelBlocks<'a> {
+    /// Where the blocks' fields sit in the request, as errors name them.
+    pub paths: BlockPaths<'a>,
     pub vehicle: &'a VehicleBlock,
     pub road: &'a RoadBlock,
     pub aero: &'a AeroBlock,
