@@ -96,6 +96,7 @@ impl GustSetup {
 
 /// Resolves the gust block, whose fields are named `{at}direction_deg`, … (`at`: [`BlockPaths`]).
 pub fn gust(block: &GustBlock, at: &str) -> Result<GustSetup, FieldError> {
+    const _: () = assert!(rules::RISE_TIME_S.is_fixed() && rules::GUST_DIRECTION_DEG.is_fixed());
     let shape = block.shape.unwrap_or_default();
     let rise_time_s = match (shape, block.rise_time_s) {
         (GustShapeName::Step, None) => None,
@@ -110,17 +111,13 @@ pub fn gust(block: &GustBlock, at: &str) -> Result<GustSetup, FieldError> {
             return Err(FieldError::new(
                 format!("{at}rise_time_s"),
                 "is required with a rising gust",
-                Some(rules::RISE_TIME_S.allowed(&Limits::default())),
+                Some(rules::RISE_TIME_S.allowed_fixed()),
             ));
         }
-        (_, Some(t)) => Some(rules::RISE_TIME_S.check_as(&format!("{at}rise_time_s"), t, &Limits::default())?),
+        (_, Some(t)) => Some(rules::RISE_TIME_S.check_fixed(&format!("{at}rise_time_s"), t)?),
     };
     Ok(GustSetup {
-        direction_deg: rules::GUST_DIRECTION_DEG.resolve_as(
-            &format!("{at}direction_deg"),
-            block.direction_deg,
-            &Limits::default(),
-        )?,
+        direction_deg: rules::GUST_DIRECTION_DEG.resolve_fixed(&format!("{at}direction_deg"), block.direction_deg)?,
         shape,
         rise_time_s,
     })
@@ -183,21 +180,19 @@ pub fn vehicle(block: &VehicleBlock, fleet: &Fleet, at: &str) -> Result<VehicleS
         )
     })?;
     let base = class.parameters;
-    let limits = Limits::default();
-    let suspension_scale = rules::SUSPENSION_SCALE.check_as(
+    const _: () = assert!(rules::SUSPENSION_SCALE.is_fixed() && rules::DAMPING_SCALE.is_fixed());
+    let suspension_scale = rules::SUSPENSION_SCALE.check_fixed(
         &format!("{at}suspension_scale"),
         block.suspension_scale.unwrap_or(class.suspension_scale),
-        &limits,
     )?;
     // A class's own damping scale holds only while the request keeps its suspension scale.
     let class_damping = match block.suspension_scale {
         None => class.damping_scale,
         Some(_) => None,
     };
-    let damping_scale = rules::DAMPING_SCALE.check_as(
+    let damping_scale = rules::DAMPING_SCALE.check_fixed(
         &format!("{at}damping_scale"),
         block.damping_scale.or(class_damping).unwrap_or(suspension_scale),
-        &limits,
     )?;
     let parameters = fleet::apply_overrides(base, block.parameters.as_ref(), &format!("{at}parameters."))?;
     Ok(VehicleSetup {
@@ -304,12 +299,14 @@ pub fn criteria(block: &CriteriaBlock, limits: &Limits) -> Result<Criteria, Fiel
 
 /// Resolves the solver block.
 pub fn solver(block: &SolverBlock) -> Result<SolverSetup, FieldError> {
-    let limits = Limits::default();
+    use rules::{DT_S, MAX_ITERATIONS, THETA, TOLERANCE_N};
+    const _: () = assert!(DT_S.is_fixed() && THETA.is_fixed() && TOLERANCE_N.is_fixed() && MAX_ITERATIONS.is_fixed());
     Ok(SolverSetup {
-        dt_s: rules::DT_S.resolve(block.dt_s, &limits)?,
-        theta: rules::THETA.resolve(block.theta, &limits)?,
-        tolerance_n: rules::TOLERANCE_N.resolve(block.tolerance_n, &limits)?,
-        max_iterations: rules::MAX_ITERATIONS.resolve_count(block.max_iterations, &limits)?,
+        dt_s: DT_S.resolve_fixed(DT_S.field, block.dt_s)?,
+        theta: THETA.resolve_fixed(THETA.field, block.theta)?,
+        tolerance_n: TOLERANCE_N.resolve_fixed(TOLERANCE_N.field, block.tolerance_n)?,
+        max_iterations: MAX_ITERATIONS.resolve_fixed(MAX_ITERATIONS.field, block.max_iterations.map(|v| v as f64))?
+            as usize,
     })
 }
 

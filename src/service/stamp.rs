@@ -185,7 +185,8 @@ fn cross_field(doc: &mut Value) {
 /// `gust_unit` is left out).
 fn gust_in_its_unit() -> Value {
     use crate::model::advisory::GustUnit;
-    let top_ms = GUST_SPEED_MS.max_value(&Limits::default());
+    const _: () = assert!(GUST_SPEED_MS.is_fixed());
+    let top_ms = GUST_SPEED_MS.max_fixed();
     let within = |unit: GustUnit| {
         let top = top_ms / unit.ms_per_unit();
         json!({"properties": {

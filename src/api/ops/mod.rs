@@ -20,7 +20,8 @@ use crate::model::accident::SearchMethod;
 
 /// Checks a gust speed (m/s) named `field`.
 pub(crate) fn gust(field: &str, value: f64) -> Result<f64, FieldError> {
-    rules::GUST_SPEED_MS.check_as(field, value, &super::Limits::default())
+    const _: () = assert!(rules::GUST_SPEED_MS.is_fixed());
+    rules::GUST_SPEED_MS.check_fixed(field, value)
 }
 
 /// Refuses a bisection on a rough road.

@@ -63,13 +63,17 @@ pub struct Rule {
 impl Rule {
     /// The allowed range as errors state it, e.g. `(0, 10] s`.
     pub fn allowed(&self, limits: &Limits) -> String {
+        self.allowed_up_to(self.max.value(limits))
+    }
+
+    fn allowed_up_to(&self, max: f64) -> String {
         let open = if self.min_exclusive { "(" } else { "[" };
         let unit = if self.unit.is_empty() {
             String::new()
         } else {
             format!(" {}", self.unit)
         };
-        format!("{open}{}, {}]{unit}", self.min, self.max.value(limits))
+        format!("{open}{}, {max}]{unit}", self.min)
     }
 
     /// `value` if it is finite and within the rule, else the error naming `self.field`.
@@ -79,15 +83,19 @@ impl Rule {
 
     /// As [`Rule::check`], naming `field` (an item of a list, or the field under another name).
     pub fn check_as(&self, field: &str, value: f64, limits: &Limits) -> Result<f64, FieldError> {
+        self.check_up_to(field, value, self.max.value(limits))
+    }
+
+    fn check_up_to(&self, field: &str, value: f64, max: f64) -> Result<f64, FieldError> {
         let above = if self.min_exclusive {
             value > self.min
         } else {
             value >= self.min
         };
-        if value.is_finite() && above && value <= self.max.value(limits) {
+        if value.is_finite() && above && value <= max {
             Ok(value)
         } else {
-            Err(FieldError::range(field, value, self.allowed(limits)))
+            Err(FieldError::range(field, value, self.allowed_up_to(max)))
         }
     }
 
@@ -104,15 +112,56 @@ impl Rule {
 
     /// As [`Rule::resolve`], naming `field` (the field under another block's name).
     pub fn resolve_as(&self, field: &str, value: Option<f64>, limits: &Limits) -> Result<f64, FieldError> {
+        self.resolve_up_to(field, value, self.max.value(limits))
+    }
+
+    fn resolve_up_to(&self, field: &str, value: Option<f64>, max: f64) -> Result<f64, FieldError> {
         match value.or_else(|| self.default.map(|d| d())) {
-            Some(v) => self.check_as(field, v, limits),
-            None => Err(FieldError::new(field, "is required", Some(self.allowed(limits)))),
+            Some(v) => self.check_up_to(field, v, max),
+            None => Err(FieldError::new(field, "is required", Some(self.allowed_up_to(max)))),
         }
     }
 
     /// A count given, or the default, checked.
     pub fn resolve_count(&self, value: Option<usize>, limits: &Limits) -> Result<usize, FieldError> {
         self.resolve(value.map(|v| v as f64), limits).map(|v| v as usize)
+    }
+
+    /// Whether no configuration changes the rule's bounds: such a rule is checked without the
+    /// limits ([`Rule::check_fixed`]). Callers state it at compile time
+    /// (`const _: () = assert!(RULE.is_fixed());`), so a rule that becomes configurable fails
+    /// to build where it is checked without them.
+    pub const fn is_fixed(&self) -> bool {
+        matches!(self.max, Max::Fixed(_))
+    }
+
+    /// The upper bound of a [`Rule::is_fixed`] rule.
+    fn fixed_max(&self) -> f64 {
+        match self.max {
+            Max::Fixed(v) => v,
+            // Ruled out at compile time where a fixed check is made (`is_fixed`).
+            Max::Limit(_) => f64::NAN,
+        }
+    }
+
+    /// As [`Rule::check_as`] for a rule no configuration changes ([`Rule::is_fixed`]).
+    pub fn check_fixed(&self, field: &str, value: f64) -> Result<f64, FieldError> {
+        self.check_up_to(field, value, self.fixed_max())
+    }
+
+    /// As [`Rule::resolve_as`] for a rule no configuration changes ([`Rule::is_fixed`]).
+    pub fn resolve_fixed(&self, field: &str, value: Option<f64>) -> Result<f64, FieldError> {
+        self.resolve_up_to(field, value, self.fixed_max())
+    }
+
+    /// As [`Rule::allowed`] for a rule no configuration changes ([`Rule::is_fixed`]).
+    pub fn allowed_fixed(&self) -> String {
+        self.allowed_up_to(self.fixed_max())
+    }
+
+    /// The upper bound of a rule no configuration changes ([`Rule::is_fixed`]).
+    pub fn max_fixed(&self) -> f64 {
+        self.fixed_max()
     }
 }
 
@@ -235,5 +284,37 @@ mod tests {
         assert_eq!(DT_S.resolve(None, &l), Ok(WilsonSettings::default().dt_s));
         assert_eq!(WINDOW_S.resolve(None, &l), Ok(Criteria::default().window_s));
         assert_eq!(MIN_SPEED_KMH.resolve(None, &l), Ok(SpeedGrid::default().min_speed_kmh));
+    }
+
+    #[test]
+    fn a_fixed_rule_checks_alike_with_or_without_the_limits() {
+        // Limits far from the defaults: a fixed rule does not see them.
+        let odd = Limits {
+            max_window_s: 1.0,
+            max_grid_points: 3,
+            max_seeds: 2,
+            ..Limits::default()
+        };
+        for rule in RULES.iter().filter(|r| r.is_fixed()) {
+            for value in [
+                rule.min - 1.0,
+                rule.min,
+                rule.min + 0.5,
+                rule.max_fixed(),
+                rule.max_fixed() + 1.0,
+                f64::NAN,
+            ] {
+                assert_eq!(
+                    rule.check_fixed(rule.field, value),
+                    rule.check(value, &odd),
+                    "{} at {value}",
+                    rule.field
+                );
+            }
+            assert_eq!(rule.allowed_fixed(), rule.allowed(&odd));
+        }
+        // A rule a limit bounds is never passed by the fixed check.
+        let configurable = RULES.iter().find(|r| !r.is_fixed()).expect("some rule is configurable");
+        assert!(configurable.check_fixed(configurable.field, configurable.min).is_err());
     }
 }

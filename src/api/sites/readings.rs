@@ -80,12 +80,10 @@ impl WindRecord {
                     Some("e.g. 2026-12-15T16:40:00Z".into()),
                 )
             })?;
-            let limits = &crate::api::Limits::default();
+            const _: () = assert!(rules::READING_SPEED_MS.is_fixed() && rules::DIRECTION_FROM_DEG.is_fixed());
             let gust_ms = match (b.gust_ms, b.mean_ms) {
-                (Some(g), None) => rules::READING_SPEED_MS.check_as(&at("gust_ms"), g, limits)?,
-                (None, Some(m)) => {
-                    rules::READING_SPEED_MS.check_as(&at("mean_ms"), m, limits)? * site.mean_to_gust_factor
-                }
+                (Some(g), None) => rules::READING_SPEED_MS.check_fixed(&at("gust_ms"), g)?,
+                (None, Some(m)) => rules::READING_SPEED_MS.check_fixed(&at("mean_ms"), m)? * site.mean_to_gust_factor,
                 _ => {
                     return Err(FieldError::new(
                         at("gust_ms"),
@@ -94,7 +92,7 @@ impl WindRecord {
                     ));
                 }
             };
-            let d = rules::DIRECTION_FROM_DEG.check_as(&at("direction_from_deg"), b.direction_from_deg, limits)?;
+            let d = rules::DIRECTION_FROM_DEG.check_fixed(&at("direction_from_deg"), b.direction_from_deg)?;
             record.readings.push(Reading {
                 time_s,
                 gust_ms,
