@@ -238,6 +238,15 @@ pub enum SearchMethod {
     Auto,
 }
 
+impl SearchMethod {
+    /// Whether the method may search a road, `rough` or smooth: bisection assumes the outcome
+    /// is monotonic in speed, which holds on a smooth road only (docs/model.md §1); on a rough
+    /// one it can skip the lowest accident speed.
+    pub fn suits(self, rough: bool) -> bool {
+        !(rough && self == SearchMethod::Bisect)
+    }
+}
+
 /// The answer of a search.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AccidentSpeed {
@@ -270,7 +279,7 @@ pub fn accident_speed(
     };
     let eval = |k: usize| model.outcome(grid.speed_kmh(k), gust_ms);
     match (method, resolved) {
-        (SearchMethod::Bisect, _) if model.is_rough() => Err(ModelError::BisectOnRoughRoad {
+        _ if !method.suits(model.is_rough()) => Err(ModelError::BisectOnRoughRoad {
             roughness_coefficient_m3: model.roughness_coefficient_m3(),
         }),
         (_, SearchMethod::Bisect) => bisect(grid, eval),

@@ -16,7 +16,6 @@ pub use sweep::{Sweep, SweepPlan, plan_sweep, run_sweep};
 use super::error::FieldError;
 use super::resolve::{ModelSetup, SearchSetup};
 use super::rules;
-use crate::model::accident::SearchMethod;
 
 /// Checks a gust speed (m/s) named `field`.
 pub(crate) fn gust(field: &str, value: f64) -> Result<f64, FieldError> {
@@ -24,9 +23,10 @@ pub(crate) fn gust(field: &str, value: f64) -> Result<f64, FieldError> {
     rules::GUST_SPEED_MS.check_fixed(field, value)
 }
 
-/// Refuses a bisection on a rough road.
+/// Refuses a bisection on a rough road ([`crate::model::accident::SearchMethod::suits`]), before
+/// anything runs.
 pub(crate) fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str) -> Result<(), FieldError> {
-    if search.method == SearchMethod::Bisect && setup.road.roughness_coefficient_m3 > 0.0 {
+    if !search.method.suits(setup.road.roughness_coefficient_m3 > 0.0) {
         return Err(FieldError::new(
             field,
             "bisect is valid only on a smooth road: on a rough road the outcome is not monotonic in speed and a bisection can skip the lowest accident speed",
