@@ -279,3 +279,38 @@ async fn the_yearly_hours_table_is_the_replay_of_the_record() {
     // Every hour of every class is in the table.
     assert_eq!(shown_total, 8760.0 * (header.len() - 1) as f64);
 }
+
+/// Plans a request body as the named operation, as the command line would before running it.
+struct PlanBody<'a>(&'a [u8]);
+
+impl gustlimit::api::catalog::Visitor for PlanBody<'_> {
+    type Output = Result<(), gustlimit::api::ApiError>;
+    fn visit<O: gustlimit::api::operation::Operation>(self) -> Self::Output {
+        let request: O::Request = gustlimit::api::error::parse(self.0)?;
+        O::plan(&request, &gustlimit::api::Context::default()).map(|_| ())
+    }
+}
+
+#[test]
+fn every_request_file_the_readme_runs_is_there_and_valid() {
+    let mut checked = 0;
+    for (_, block) in blocks(README) {
+        for line in block.lines() {
+            let Some(rest) = line.trim().strip_prefix("cargo run --release -- ") else {
+                continue;
+            };
+            let mut words = rest.split_whitespace();
+            let operation = words.next().unwrap_or_default();
+            let Some(file) = words.map(|w| w.trim_start_matches('<')).find(|w| w.ends_with(".json")) else {
+                continue;
+            };
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+            let body = std::fs::read(&path).unwrap_or_else(|e| panic!("{line}: {}: {e}", path.display()));
+            let planned = gustlimit::api::catalog::visit(operation, PlanBody(&body))
+                .unwrap_or_else(|| panic!("{line}: `{operation}` is no operation"));
+            assert!(planned.is_ok(), "{line}: {planned:?}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 3, "the README's command-line examples were read ({checked})");
+}
