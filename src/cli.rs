@@ -7,11 +7,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::api::catalog;
 use crate::api::operation::{self, Operation};
 use crate::api::render::Renderers;
-use crate::api::sites;
-use crate::api::{ApiError, Context};
+use crate::api::{ApiError, Context, catalog, sites};
 use crate::model::simulate::Cancel;
 
 /// Reads a request from a file, or from standard input when `path` is `None` or `-`.

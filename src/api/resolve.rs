@@ -9,8 +9,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::error::within_bound;
-use super::error::{ApiError, FieldError};
+use super::error::{ApiError, FieldError, within_bound};
 use super::fleet::{self, Fleet, PRESET_XU_GUO_TRUCK};
 use super::limits::{Context, Limits};
 use super::request::{

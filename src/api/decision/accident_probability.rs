@@ -13,10 +13,9 @@ use crate::api::request::AccidentProbabilityRequest;
 use crate::api::resolve::{self, GridBlock, ModelSetup, SearchSetup, check_run_length};
 use crate::api::response::{AccidentProbabilityResponse, QuantilePoint, SearchReport};
 use crate::api::rules;
-use crate::model::ModelError;
 use crate::model::cost::Work;
-use crate::model::risk;
 use crate::model::simulate::{Cancel, Model};
+use crate::model::{ModelError, risk};
 
 /// A validated Monte Carlo request.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -6,9 +6,7 @@ use serde::Serialize;
 
 use super::roads::Roads;
 use crate::api::budget::{self, Plan, admit};
-use crate::api::error::within;
-use crate::api::error::within_bound;
-use crate::api::error::{ApiError, Dimension, FieldError};
+use crate::api::error::{ApiError, Dimension, FieldError, within, within_bound};
 use crate::api::limits::{Context, Limits};
 use crate::api::operation::Operation;
 use crate::api::ops::check_bisect;

@@ -6,8 +6,7 @@ use serde::Serialize;
 
 use super::gust;
 use crate::api::budget::{self, Plan, admit};
-use crate::api::error::within_bound;
-use crate::api::error::{ApiError, Dimension};
+use crate::api::error::{ApiError, Dimension, within_bound};
 use crate::api::limits::Context;
 use crate::api::operation::Operation;
 use crate::api::render::Renderers;

@@ -7,8 +7,7 @@ use serde::Serialize;
 
 use super::{check_bisect, gust};
 use crate::api::budget::{self, Plan, admit};
-use crate::api::error::within_bound;
-use crate::api::error::{ApiError, Dimension, FieldError};
+use crate::api::error::{ApiError, Dimension, FieldError, within_bound};
 use crate::api::limits::Context;
 use crate::api::operation::Operation;
 use crate::api::render::Renderers;

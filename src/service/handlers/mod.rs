@@ -27,11 +27,10 @@ use super::cache::Lookup;
 use super::error::{AppError, Problem};
 use super::format::{self, FormatQuery, OutputFormat, Renderers};
 use super::pool::PoolError;
-use crate::api::ApiError;
-use crate::api::budget;
 use crate::api::budget::Plan;
 use crate::api::error::parse;
 use crate::api::operation::{self, Operation};
+use crate::api::{ApiError, budget};
 use crate::model::simulate::Cancel;
 
 /// Whether reading the body failed on `server.body_read_timeout_s`.
