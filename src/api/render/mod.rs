@@ -7,9 +7,9 @@
 //! restriction table of an advisory as a step chart.
 //!
 //! This file holds what every answer's drawing shares (the chart size, thinning, CSV cells and
-//! the accident marks); the drawings are by subject: `solver` (`/simulate`, `/sweep`),
-//! and `decision` (the probability, wind-curve and speed-limit answers); a site's replay is drawn
-//! in `crate::api::sites`, with these pieces.
+//! the accident marks); the drawings are by subject: `solver` (`/simulate`, `/sweep`) and
+//! `decision` (the probability, wind-curve and speed-limit answers). A site's replay is drawn
+//! in `crate::api::sites` with these pieces.
 
 mod decision;
 mod solver;
