@@ -105,7 +105,7 @@ pub fn window(setup: &ModelSetup) -> usize {
 
 /// The run-in of the model's runs (0 on a smooth road, where a run starts at the gust).
 pub fn run_in_m(setup: &ModelSetup) -> f64 {
-    if setup.road.roughness_coefficient_m3 > 0.0 {
+    if setup.road.is_rough() {
         setup.road.run_in_m
     } else {
         0.0
@@ -114,7 +114,7 @@ pub fn run_in_m(setup: &ModelSetup) -> f64 {
 
 /// One road profile, or none on a smooth road.
 pub fn road(setup: &ModelSetup) -> Work {
-    if setup.road.roughness_coefficient_m3 > 0.0 {
+    if setup.road.is_rough() {
         Work::road(setup.road.points as f64)
     } else {
         Work::default()

@@ -59,6 +59,14 @@ pub struct RoadSetup {
     pub run_in_m: f64,
 }
 
+impl RoadSetup {
+    /// Whether the road has a profile (a roughness above zero): its runs start at a run-in and
+    /// an accident is a probability over roads and entry points.
+    pub fn is_rough(&self) -> bool {
+        self.roughness_coefficient_m3 > 0.0
+    }
+}
+
 /// The wind loads as resolved.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct AeroSetup {
@@ -433,7 +441,7 @@ pub fn check_run_length(
     limits: &Limits,
 ) -> Result<(), ApiError> {
     let window = setup.criteria.window_samples(setup.solver.dt_s);
-    let run_in = if setup.road.roughness_coefficient_m3 > 0.0 {
+    let run_in = if setup.road.is_rough() {
         (setup.road.run_in_m / (speed_kmh / 3.6 * setup.solver.dt_s)).ceil()
     } else {
         0.0

@@ -155,11 +155,7 @@ impl Plan for AccidentProbabilityPlan {
     fn work(&self) -> Work {
         let s = &self.setup;
         // A smooth road is one road whatever the seeds (the run is made once).
-        let roads = if s.road.roughness_coefficient_m3 > 0.0 {
-            self.seeds as f64
-        } else {
-            1.0
-        };
+        let roads = if s.road.is_rough() { self.seeds as f64 } else { 1.0 };
         let mut per_road = budget::search(s, &self.search);
         if self.outcomes_at_each_speed {
             let every = SearchSetup {

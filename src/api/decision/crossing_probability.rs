@@ -52,7 +52,7 @@ pub fn plan_crossing_probability(
     // The windows of a sampler that runs every entry are bounded here; a sequential one is
     // held to the step budget as it runs (`budget::admit`), and a smooth road runs one window
     // a speed.
-    if setup.road.roughness_coefficient_m3 > 0.0 && !sampling.sequential {
+    if setup.road.is_rough() && !sampling.sequential {
         runs_per_request(
             speeds.grid().len() * sampling.max_entries,
             limits,
@@ -136,7 +136,7 @@ impl Operation for CrossingProbability {
 impl Plan for CrossingProbabilityPlan {
     fn work(&self) -> Work {
         let s = &self.setup;
-        if s.road.roughness_coefficient_m3 > 0.0 {
+        if s.road.is_rough() {
             budget::sampling(s, &self.sampling, &self.speeds, 1)
         } else {
             // A smooth road: one run per grid speed.
@@ -157,6 +157,6 @@ impl Plan for CrossingProbabilityPlan {
         d
     }
     fn metered(&self) -> bool {
-        self.setup.road.roughness_coefficient_m3 > 0.0 && self.sampling.sequential
+        self.setup.road.is_rough() && self.sampling.sequential
     }
 }

@@ -350,8 +350,6 @@ pub struct Assessment {
     pub directions: Vec<Vec<Vec<DirectionAssessment>>>,
     /// `postings[c][b]`: what class `c` posts in band `b` ([`ladder_postings`]).
     pub postings: Vec<Vec<BandPosting>>,
-    /// Whether the road is rough (the answer then states its sampling).
-    pub rough: bool,
 }
 
 /// Assesses every class in every band toward every range of `directions`, each band over every
@@ -364,7 +362,6 @@ pub fn assess_over_directions(
 ) -> Result<Assessment, ApiError> {
     let grid = plan.search.grid();
     let roads = Roads::new(&plan.classes[0].1);
-    let rough = plan.classes[0].1.road.roughness_coefficient_m3 > 0.0;
     // Per class: one safe speed per (band, direction), band-major.
     let safe: Vec<Vec<CellSafeSpeed>> = plan
         .classes
@@ -423,7 +420,6 @@ pub fn assess_over_directions(
     Ok(Assessment {
         directions: by_class,
         postings,
-        rough,
     })
 }
 
@@ -467,7 +463,7 @@ fn table_of(plan: &SpeedLimitsPlan, assessment: Assessment) -> SpeedLimitsRespon
         gust_direction_deg: plan.gust_direction_deg,
         both_directions: plan.both_directions,
         margin: plan.margin,
-        sampling: assessment.rough.then_some(plan.sampling),
+        sampling: plan.classes[0].1.road.is_rough().then_some(plan.sampling),
         signage: plan.signage,
         table,
         classes: plan
@@ -530,7 +526,7 @@ impl SpeedLimitsPlan {
         let scan = Work::steps(
             runs as f64 * cost::run_steps(0.0, grid.min_speed_kmh, first.solver.dt_s, budget::window(first)),
         );
-        if first.road.roughness_coefficient_m3 > 0.0 {
+        if first.road.is_rough() {
             // A gust toward −β is the mirror image of one toward β (every class of the fleet is
             // symmetric): the search and the sampler run a cell and its mirror image once.
             let mut distinct: Vec<worst_case::Cell> = Vec::new();
@@ -563,6 +559,6 @@ impl Plan for SpeedLimitsPlan {
         d
     }
     fn metered(&self) -> bool {
-        self.classes[0].1.road.roughness_coefficient_m3 > 0.0 && self.sampling.sequential
+        self.classes[0].1.road.is_rough() && self.sampling.sequential
     }
 }

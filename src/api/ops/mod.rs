@@ -26,7 +26,7 @@ pub(crate) fn gust(field: &str, value: f64) -> Result<f64, FieldError> {
 /// Refuses a bisection on a rough road ([`crate::model::accident::SearchMethod::suits`]), before
 /// anything runs.
 pub(crate) fn check_bisect(setup: &ModelSetup, search: &SearchSetup, field: &str) -> Result<(), FieldError> {
-    if !search.method.suits(setup.road.roughness_coefficient_m3 > 0.0) {
+    if !search.method.suits(setup.road.is_rough()) {
         return Err(FieldError::new(
             field,
             "bisect is valid only on a smooth road: on a rough road the outcome is not monotonic in speed and a bisection can skip the lowest accident speed",

@@ -38,7 +38,7 @@ pub fn plan_simulate(req: &SimulateRequest, ctx: &Context) -> Result<SimulatePla
     let decimation = rules::DECIMATION.resolve_count(req.output.decimation, limits)?;
     let include_run_in = req.output.include_run_in.unwrap_or(false);
     let window = setup.criteria.window_samples(setup.solver.dt_s);
-    let run_in = if include_run_in && setup.road.roughness_coefficient_m3 > 0.0 {
+    let run_in = if include_run_in && setup.road.is_rough() {
         (setup.road.run_in_m / (vehicle_speed_kmh / 3.6 * setup.solver.dt_s)).ceil() as usize
     } else {
         0

@@ -135,8 +135,8 @@ impl Rule {
         matches!(self.max, Max::Fixed(_))
     }
 
-    /// The upper bound of a [`Rule::is_fixed`] rule.
-    fn fixed_max(&self) -> f64 {
+    /// The upper bound of a rule no configuration changes ([`Rule::is_fixed`]).
+    pub fn max_fixed(&self) -> f64 {
         match self.max {
             Max::Fixed(v) => v,
             // Ruled out at compile time where a fixed check is made (`is_fixed`).
@@ -146,22 +146,17 @@ impl Rule {
 
     /// As [`Rule::check_as`] for a rule no configuration changes ([`Rule::is_fixed`]).
     pub fn check_fixed(&self, field: &str, value: f64) -> Result<f64, FieldError> {
-        self.check_up_to(field, value, self.fixed_max())
+        self.check_up_to(field, value, self.max_fixed())
     }
 
     /// As [`Rule::resolve_as`] for a rule no configuration changes ([`Rule::is_fixed`]).
     pub fn resolve_fixed(&self, field: &str, value: Option<f64>) -> Result<f64, FieldError> {
-        self.resolve_up_to(field, value, self.fixed_max())
+        self.resolve_up_to(field, value, self.max_fixed())
     }
 
     /// As [`Rule::allowed`] for a rule no configuration changes ([`Rule::is_fixed`]).
     pub fn allowed_fixed(&self) -> String {
-        self.allowed_up_to(self.fixed_max())
-    }
-
-    /// The upper bound of a rule no configuration changes ([`Rule::is_fixed`]).
-    pub fn max_fixed(&self) -> f64 {
-        self.fixed_max()
+        self.allowed_up_to(self.max_fixed())
     }
 }
 
