@@ -17,6 +17,7 @@ pub mod crossing;
 pub mod error;
 pub mod integrator;
 pub mod operating;
+pub mod policy;
 pub mod risk;
 pub mod road;
 pub mod simulate;
