@@ -5,7 +5,10 @@
 //!     service computes it in the background at start-up (the site loaded afresh each time);
 //! (o) a year of hourly readings (NREL's TMY3 at Sand Point, 8,760 rows of CSV) replayed for it,
 //!     the table computed (a request never computes it);
-//! (p) one live call with 10 readings, warm, from the state of a previous call.
+//! (p) one live call with 10 readings, warm, from the state of a previous call;
+//! (q) the audit of a published policy of 5 bands × 4 classes on a smooth deck: cold (the
+//!     site loaded afresh and the audit computed, as at start-up) and warm (the kept audit
+//!     written as the route's JSON).
 
 use std::hint::black_box;
 
@@ -32,6 +35,29 @@ fn five_class_site() -> String {
     format!("{head}{classes}")
 }
 
+/// The example site with 4 classes (suspension systems No. 1, 2, 4 and 5) and a policy of 5
+/// bands in m/s gusts.
+fn policy_site() -> String {
+    let example = include_str!("../config/sites/example-bridge.toml");
+    let head = &example[..example.find("[[vehicle_classes]]").unwrap()];
+    let classes: String = [100.0, 10.0, 1.0, 0.5]
+        .iter()
+        .map(|s| format!("[[vehicle_classes]]\nname = \"x{s}\"\npreset = \"xu-guo-truck\"\nsuspension_scale = {s}\n\n"))
+        .collect();
+    let policy = "[policy]\nname = \"a 5-band policy\"\nsource = \"the benchmark\"\ngust_unit = \"m/s\"\nspeed_unit = \"km/h\"\nsign_step = 10.0\nnormal_limit = 100.0\n";
+    let bands: String = [
+        (10.0, "\"open\""),
+        (14.0, "80.0"),
+        (18.0, "60.0"),
+        (22.0, "40.0"),
+        (26.0, "\"closed\""),
+    ]
+    .iter()
+    .map(|(top, p)| format!("\n[[policy.bands]]\nup_to = {top}\npostings = [{p}, {p}, {p}, {p}]\n"))
+    .collect();
+    format!("{head}{classes}{policy}{bands}")
+}
+
 fn load(ctx: &Context) -> Sites {
     Sites::from_files([("five-classes.toml".to_string(), five_class_site())], ctx).unwrap()
 }
@@ -48,7 +74,19 @@ fn bench(c: &mut Criterion) {
             black_box(site.compute(&ctx).unwrap())
         })
     });
+    tables.bench_function("q_audit_5_bands_4_classes_cold", |b| {
+        b.iter(|| {
+            let sites = Sites::from_files([("policy.toml".to_string(), policy_site())], &ctx).unwrap();
+            let site = sites.get("example-bridge").unwrap();
+            site.compute_audit(&ctx).unwrap();
+            black_box(site.audit().unwrap().unwrap())
+        })
+    });
     tables.finish();
+    let policy_sites = Sites::from_files([("policy.toml".to_string(), policy_site())], &ctx).unwrap();
+    let audited = policy_sites.get("example-bridge").unwrap();
+    audited.compute_audit(&ctx).unwrap();
+    assert_eq!(audited.audit().unwrap().unwrap().cells.len(), 20);
     let mut group = c.benchmark_group("sites");
     group.sample_size(20);
     let sites = load(&ctx);
@@ -91,6 +129,9 @@ fn bench(c: &mut Criterion) {
     };
     group.bench_function("p_live_call_10_readings_warm", |b| {
         b.iter(|| black_box(postings(site, &request, &ctx).unwrap()))
+    });
+    group.bench_function("q_audit_5_bands_4_classes_warm", |b| {
+        b.iter(|| black_box(serde_json::to_vec(&*audited.audit().unwrap().unwrap()).unwrap()))
     });
     group.finish();
 }

@@ -314,3 +314,49 @@ fn every_request_file_the_readme_runs_is_there_and_valid() {
     }
     assert!(checked >= 3, "the README's command-line examples were read ({checked})");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_published_policies_audit_table_is_todays_audit() {
+    let marker = "checked by tests/readme_examples.rs: policy audit";
+    let at = OPERATIONS.find(marker).unwrap();
+    let rows = table_after(&OPERATIONS[at..], "| site | band |");
+    let mut expected = Vec::new();
+    for site in ["queensferry-crossing", "incheon-bridge"] {
+        let route = format!("/sites/{site}/audit");
+        let reply = common::router::send(&state(), "GET", &route, &[], "").await;
+        assert!(reply.status.is_success(), "{route}: {}", reply.status);
+        let a = reply.json();
+        let (unit, speed) = (&a["policy"]["gust_unit"], &a["policy"]["speed_unit"]);
+        for c in a["cells"].as_array().unwrap() {
+            let posted = match &c["posted"] {
+                Value::String(word) => word.clone(),
+                limit => format!("{} {}", number(limit), speed.as_str().unwrap()),
+            };
+            let m = &c["model_posting"];
+            let gusts = &c["design_gust_ms"];
+            expected.push(vec![
+                site.to_string(),
+                format!(
+                    "{}–{} {}",
+                    number(&c["reading_above"]),
+                    number(&c["reading_up_to"]),
+                    unit.as_str().unwrap()
+                ),
+                format!("{:.1}–{:.1}", gusts[0].as_f64().unwrap(), gusts[1].as_f64().unwrap()),
+                c["class"].as_str().unwrap().to_string(),
+                posted,
+                c["verdict"].as_str().unwrap().to_string(),
+                c["probability"]
+                    .as_f64()
+                    .map_or("—".into(), |_| number(&c["probability"])),
+                c["model_safe_speed_kmh"]
+                    .as_f64()
+                    .map_or("none".into(), |s| format!("{s:.1}")),
+                m["limit_kmh"]
+                    .as_f64()
+                    .map_or_else(|| m["status"].as_str().unwrap().to_string(), |l| format!("{l:.0} km/h")),
+            ]);
+        }
+    }
+    assert_eq!(rows, expected);
+}

@@ -31,16 +31,58 @@ async fn sites_are_listed_with_the_example_marked() {
     let reply = send(&state(), "GET", "/sites", &[], "").await;
     assert!(reply.status.is_success());
     let sites = reply.json()["sites"].as_array().unwrap().clone();
-    assert_eq!(sites.len(), 1);
-    assert_eq!(sites[0]["site"]["name"], "example-bridge");
+    let names: Vec<&str> = sites.iter().map(|s| s["site"]["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["example-bridge", "incheon-bridge", "queensferry-crossing"]);
     assert_eq!(sites[0]["site"]["example"], true);
+    // The two published rules are real bridges' policies, not examples, and are audited.
+    for s in &sites[1..] {
+        assert_eq!(s["site"]["example"], false);
+        assert!(s["site"]["policy"]["source"].as_str().unwrap().contains("published"));
+        assert_eq!(s["audit_status"], "ready");
+    }
+    assert!(sites[0]["site"].get("policy").is_none());
+}
+
+#[tokio::test]
+async fn a_policy_s_audit_answers_json_svg_and_csv_and_a_site_without_one_is_a_404() {
+    let s = state();
+    let route = "/sites/queensferry-crossing/audit";
+    let json = send(&s, "GET", route, &[], "").await;
+    assert!(json.status.is_success(), "{}", json.text());
+    let a = json.json();
+    let cells = a["cells"].as_array().unwrap();
+    // 2 bands × 2 classes, each with a verdict; the counts add up.
+    assert_eq!(cells.len(), 4);
+    let counted: u64 = ["unsafe_cells", "safe_cells", "stricter_cells"]
+        .iter()
+        .map(|k| a[k].as_u64().unwrap())
+        .sum();
+    assert_eq!(counted, 4);
+    let svg = send(&s, "GET", &format!("{route}?format=svg"), &[], "").await;
+    assert_eq!(svg.content_type(), "image/svg+xml");
+    let text = svg.text();
+    assert!(text.starts_with("<svg") && text.contains("queensferry-crossing"), "{text:.200}");
+    // One coloured cell per band and class, and the legend's three.
+    assert_eq!(text.matches("<rect x=").count(), 4 + 3);
+    let csv = send(&s, "GET", &format!("{route}?format=csv"), &[], "").await;
+    let lines: Vec<String> = csv.text().lines().map(String::from).collect();
+    assert_eq!(lines.len(), 1 + 4);
+    assert!(lines[0].starts_with("reading_above_mph,reading_up_to_mph,"), "{}", lines[0]);
+    let none = send(&s, "GET", "/sites/example-bridge/audit", &[], "").await;
+    problem(&none, 404, "no-such-policy", "name");
+    assert_eq!(none.json()["allowed"], "incheon-bridge, queensferry-crossing");
+    let unknown = send(&s, "GET", "/sites/nowhere/audit", &[], "").await;
+    problem(&unknown, 404, "no-such-site", "name");
 }
 
 #[tokio::test]
 async fn an_unknown_site_is_a_404_naming_the_sites() {
     let reply = post_json(&state(), "/sites/nowhere/postings", r#"{"readings": []}"#).await;
     problem(&reply, 404, "no-such-site", "name");
-    assert_eq!(reply.json()["allowed"], "example-bridge");
+    assert_eq!(
+        reply.json()["allowed"],
+        "example-bridge, incheon-bridge, queensferry-crossing"
+    );
 }
 
 #[tokio::test]
@@ -367,4 +409,16 @@ async fn a_site_route_before_its_table_is_computed_answers_503_with_retry_after(
     assert_eq!(ready.status.as_u16(), 503);
     // No solver work was done for the call.
     assert!(!s.sites.get("example-bridge").unwrap().is_warm());
+    // A policy's audit before it is computed: the same 503, naming the audit.
+    let audit = send(&s, "GET", "/sites/incheon-bridge/audit", &[], "").await;
+    assert_eq!(audit.status.as_u16(), 503, "{}", audit.text());
+    assert!(audit.header("retry-after").is_some());
+    assert!(audit.json()["detail"].as_str().unwrap().contains("policy audit"));
+    // Every table computed, the audits not yet: still not ready.
+    for site in s.sites.iter() {
+        site.compute(&s.ctx).unwrap();
+    }
+    let ready = send(&s, "GET", "/readyz", &[], "").await;
+    assert_eq!(ready.status.as_u16(), 503);
+    assert!(ready.json()["detail"].as_str().unwrap().contains("policy audit"));
 }

@@ -120,3 +120,117 @@ data:
     name = "lorry, soft suspension"
     preset = "xu-guo-truck"
     suspension_scale = 0.5
+  incheon-bridge.toml: |
+    # THE PUBLISHED WIND RULE OF A REAL BRIDGE, ON AN ASSUMED DECK. The policy below is the Incheon
+    # Bridge's (Korea) as published, in 10-minute mean wind speeds; the deck is not surveyed: its
+    # bearing is taken as 45 degrees, its road as smooth, and no wind shielding is modelled. A
+    # 10-minute mean is made a gust by 1.4, an assumed ratio over open water at deck height (a site
+    # with its own anemometer statistics should use its own).
+
+    name = "incheon-bridge"
+    description = "The Incheon Bridge's published wind rule (10-minute mean speeds), on an assumed unshielded, smooth deck bearing 45 degrees"
+    deck_bearing_deg = 45.0
+    road_class = "none"
+    gust_ladder_ms = [10.0, 15.0, 20.0, 25.0, 30.0]
+    mean_to_gust_factor = 1.4
+    direction_sector_deg = 45.0
+
+    [margin]
+    speed_margin_kmh = 5.0
+
+    [signage]
+    step = 10.0
+    unit = "km/h"
+    max = 100.0
+
+    [hysteresis]
+    hold_s = 1200.0
+    margin_ms = 2.0
+    stale_after_s = 900.0
+
+    [[vehicle_classes]]
+    name = "lorry"
+    preset = "xu-guo-truck"
+
+    [[vehicle_classes]]
+    name = "lorry, soft suspension"
+    preset = "xu-guo-truck"
+    suspension_scale = 0.5
+
+    [policy]
+    name = "Incheon Bridge: 10-minute mean 14 to 21 m/s, 70 km/h; 21 to 25 m/s, 40 km/h; closed above 25 m/s"
+    source = "The operator's published wind rule as Kim et al. (2022, ASCE J. Struct. Eng. 148(10)) and the operator report it; the normal limit of 100 km/h and the gust factor of 1.4 are assumed"
+    gust_unit = "m/s"
+    speed_unit = "km/h"
+    sign_step = 10.0
+    normal_limit = 100.0
+
+    [policy.mean]
+    duration_s = 600.0
+    gust_factor = 1.4
+
+    [[policy.bands]]
+    up_to = 14.0
+    postings = ["open", "open"]
+
+    [[policy.bands]]
+    up_to = 21.0
+    postings = [70.0, 70.0]
+
+    [[policy.bands]]
+    up_to = 25.0
+    postings = [40.0, 40.0]
+  queensferry-crossing.toml: |
+    # THE PUBLISHED WIND RULE OF A REAL BRIDGE, ON AN ASSUMED DECK. The policy below is the
+    # Queensferry Crossing's (Firth of Forth, Scotland) as its operator publishes it; the deck is
+    # not surveyed: its bearing is taken as due north (the crossing runs roughly north-south), its
+    # road as smooth, and no wind shielding is modelled (the crossing has wind barriers, which lower
+    # the wind on the deck: the audit is of the rule against an unshielded deck). The classes are
+    # the fleet's lorry and a soft-sprung variant; both are high-sided vehicles in the rule's words.
+
+    name = "queensferry-crossing"
+    description = "The Queensferry Crossing's published wind rule for high-sided vehicles, on an assumed unshielded, smooth deck bearing north"
+    deck_bearing_deg = 0.0
+    road_class = "none"
+    # The site's own postings (the model's), by gust band in m/s.
+    gust_ladder_ms = [10.0, 15.0, 20.0, 25.0, 30.0]
+    mean_to_gust_factor = 1.5
+    direction_sector_deg = 45.0
+
+    [margin]
+    speed_margin_kmh = 5.0
+
+    [signage]
+    step = 10.0
+    unit = "mph"
+    max = 70.0
+
+    [hysteresis]
+    hold_s = 1200.0
+    margin_ms = 2.0
+    stale_after_s = 900.0
+
+    [[vehicle_classes]]
+    name = "lorry"
+    preset = "xu-guo-truck"
+
+    [[vehicle_classes]]
+    name = "lorry, soft suspension"
+    preset = "xu-guo-truck"
+    suspension_scale = 0.5
+
+    [policy]
+    name = "Queensferry Crossing: gusts over 50 mph, 40 mph; over 70 mph, closed to high-sided vehicles"
+    source = "The operator's published wind rule (Transport Scotland, Forth Bridges: 'gusts over 50 mph: 40 mph limit; over 70 mph: closed to high-sided vehicles, vans, trailers and motorcycles; over 100 mph: closed to all'); the normal limit of 70 mph (the national motorway limit) is assumed"
+    gust_unit = "mph"
+    speed_unit = "mph"
+    sign_step = 10.0
+    normal_limit = 70.0
+
+    [[policy.bands]]
+    up_to = 50.0
+    postings = ["open", "open"]
+
+    [[policy.bands]]
+    up_to = 70.0
+    postings = [40.0, 40.0]

@@ -78,10 +78,13 @@ pub enum ApiError {
     /// `limits.max_reading_ahead_s` allows (a schema cannot say what the time is now).
     #[error("ahead of the clock: {0}")]
     Ahead(FieldError),
-    /// A site's table is not computed (yet): the call can be made again after `retry_after_s`.
-    #[error("the table of site `{site}` is {status}")]
+    /// A site's table (or its policy's audit) is not computed (yet): the call can be made again
+    /// after `retry_after_s`.
+    #[error("the {what} of site `{site}` is {status}")]
     NotReady {
         site: String,
+        /// `table` or `policy audit`.
+        what: &'static str,
         /// `computing`, `failed` or `cancelled`.
         status: &'static str,
         retry_after_s: u64,

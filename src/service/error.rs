@@ -51,6 +51,8 @@ pub enum AppError {
     NotFound { path: String },
     /// A site route names no site of the service.
     NoSuchSite { name: String, allowed: String },
+    /// The audit route names a site that states no policy.
+    NoPolicy { name: String, allowed: String },
     /// The route exists but not with this method.
     MethodNotAllowed,
     /// The service is shutting down.
@@ -87,6 +89,31 @@ fn body_problem(status: StatusCode, (slug, title): (&str, &str), detail: String,
     }
 }
 
+/// The problem document of a request the model or the api refused (the kind names the status).
+fn api_problem(e: &ApiError) -> Problem {
+    use StatusCode as S;
+    let kind = e.kind();
+    let status = match kind {
+        ErrorKind::MalformedRequest => S::BAD_REQUEST,
+        ErrorKind::StateConflict => S::CONFLICT,
+        ErrorKind::TableNotReady => S::SERVICE_UNAVAILABLE,
+        _ => S::UNPROCESSABLE_ENTITY,
+    };
+    // The detail repeats the field for a field error, the whole message otherwise.
+    let detail = match e {
+        ApiError::Malformed(f) | ApiError::Invalid(f) | ApiError::Conflict(f) | ApiError::Ahead(f) => {
+            format!("{}: {}", f.field, f.message)
+        }
+        ApiError::NotReady { retry_after_s, .. } => {
+            format!("{e}; retry after {retry_after_s} s (GET /sites says when it is ready)")
+        }
+        ApiError::OverBudget(o) => o.to_string(),
+        ApiError::Model(m) => m.to_string(),
+        ApiError::Render(m) => m.to_string(),
+    };
+    problem(status, kind.slug(), kind.title(), detail, e.field().as_ref())
+}
+
 impl AppError {
     /// The status and problem document of this error.
     pub fn to_problem(&self) -> Problem {
@@ -96,28 +123,7 @@ impl AppError {
                 AppError::TimedOut { limit_s: f64::NAN }.to_problem()
             }
             AppError::Api(ApiError::Render(_)) => AppError::Internal.to_problem(),
-            AppError::Api(e) => {
-                let kind = e.kind();
-                let status = match kind {
-                    ErrorKind::MalformedRequest => S::BAD_REQUEST,
-                    ErrorKind::StateConflict => S::CONFLICT,
-                    ErrorKind::TableNotReady => S::SERVICE_UNAVAILABLE,
-                    _ => S::UNPROCESSABLE_ENTITY,
-                };
-                // The detail repeats the field for a field error, the whole message otherwise.
-                let detail = match e {
-                    ApiError::Malformed(f) | ApiError::Invalid(f) | ApiError::Conflict(f) | ApiError::Ahead(f) => {
-                        format!("{}: {}", f.field, f.message)
-                    }
-                    ApiError::NotReady { retry_after_s, .. } => {
-                        format!("{e}; retry after {retry_after_s} s (GET /sites says when it is ready)")
-                    }
-                    ApiError::OverBudget(o) => o.to_string(),
-                    ApiError::Model(m) => m.to_string(),
-                    ApiError::Render(m) => m.to_string(),
-                };
-                problem(status, kind.slug(), kind.title(), detail, e.field().as_ref())
-            }
+            AppError::Api(e) => api_problem(e),
             AppError::PayloadTooLarge { limit_bytes } => body_problem(
                 S::PAYLOAD_TOO_LARGE,
                 ("payload-too-large", "Request body too large"),
@@ -167,6 +173,21 @@ impl AppError {
                     "name",
                     "is not a site of this service",
                     Some(allowed.clone()),
+                )),
+            ),
+            AppError::NoPolicy { name, allowed } => problem(
+                S::NOT_FOUND,
+                "no-such-policy",
+                "No policy",
+                format!("site `{name}` states no wind policy to audit"),
+                Some(&FieldError::new(
+                    "name",
+                    "is not a site with a policy",
+                    Some(if allowed.is_empty() {
+                        "none: no site states a policy".into()
+                    } else {
+                        allowed.clone()
+                    }),
                 )),
             ),
             AppError::MethodNotAllowed => problem(

@@ -181,7 +181,7 @@ pub async fn shutdown_signal() {
     }
 }
 
-/// Computes every site's table on a thread of its own, with a rayon pool of its own at
+/// Computes every site's table (then its policy's audit) on a thread of its own, with a rayon pool of its own at
 /// [`pool::LARGE_NICE`] (`threads` threads): off the request lanes, so a table takes no
 /// worker and no permit of the solver pool, and the scheduler favours requests over it. Each
 /// site's table is logged when ready (or why not); [`crate::api::sites::Sites::cancel_all`]
@@ -215,7 +215,22 @@ pub fn spawn_site_tables(
                         seconds = started.elapsed().as_secs_f64(),
                         "site table ready"
                     ),
-                    Err(e) => tracing::error!(site = %site.file.name, "site table not computed: {e}"),
+                    Err(e) => {
+                        tracing::error!(site = %site.file.name, "site table not computed: {e}");
+                        continue;
+                    }
+                }
+                if site.file.policy.is_none() {
+                    continue;
+                }
+                let started = std::time::Instant::now();
+                match workers.install(|| site.compute_audit(&ctx)) {
+                    Ok(()) => tracing::info!(
+                        site = %site.file.name,
+                        seconds = started.elapsed().as_secs_f64(),
+                        "policy audit ready"
+                    ),
+                    Err(e) => tracing::error!(site = %site.file.name, "policy audit not computed: {e}"),
                 }
             }
         })

@@ -66,6 +66,7 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::site_postings))
         .routes(routes!(handlers::site_replay))
         .routes(routes!(handlers::site_climate))
+        .routes(routes!(handlers::site_audit))
         .routes(routes!(handlers::healthz))
         .routes(routes!(handlers::readyz))
         .routes(routes!(handlers::metrics))

@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::{Site, replay::class_name};
+use super::Site;
 use crate::api::{ApiError, Context, rules};
 use crate::model::advisory::Posting;
 use crate::model::operating::{WeibullSector, climate_hours};
@@ -87,7 +87,7 @@ pub fn climate(site: &Site, req: &ClimateRequest, ctx: &Context) -> Result<Clima
             // Each class's list comes least strict first (`climate_hours`).
             .flat_map(|(c, list)| {
                 list.into_iter().map(move |(posting, h)| ClimateHours {
-                    class: class_name(site, c),
+                    class: site.file.class_name(c),
                     posting,
                     hours_per_year: h,
                 })

@@ -7,15 +7,22 @@
 //! background at start-up, by the command line before it replays) and kept; [`postings`] and
 //! [`replay`] apply the rule of time to readings, and refuse while the table is not ready.
 
+mod audit_chart;
 mod chart;
 mod climate;
+mod policy;
 mod postings;
 mod readings;
 mod replay;
 mod state;
 mod table;
+mod validate;
 
+pub use audit_chart::{audit_csv, audit_renderers, audit_svg};
 pub use climate::{ClimateHours, ClimateRequest, ClimateResponse, ClimateSector, climate};
+pub use policy::{
+    AuditCell, AuditResponse, MAX_POLICY_BANDS, MeanReading, PolicyBand, PolicyCell, PolicyFile, PolicyWord,
+};
 pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, postings, postings_at};
 pub use readings::{ReadingBlock, WindRecord, parse_csv, parse_time};
 pub use replay::{
@@ -33,15 +40,25 @@ use sha2::Digest;
 use utoipa::ToSchema;
 
 use super::request::{MarginBlock, RoadClassName, SamplingBlock, SignageBlock, VehicleClassBlock};
-use super::{ApiError, Context, FieldError};
+use super::{ApiError, Context};
 use crate::model::operating::{Hysteresis, SiteTable};
 use crate::model::simulate::Cancel;
 
 /// The sites shipped in the binary: a copy of `config/sites/`.
-pub const EMBEDDED_FILES: &[(&str, &str)] = &[(
-    "config/sites/example-bridge.toml",
-    include_str!("../../../config/sites/example-bridge.toml"),
-)];
+pub const EMBEDDED_FILES: &[(&str, &str)] = &[
+    (
+        "config/sites/example-bridge.toml",
+        include_str!("../../../config/sites/example-bridge.toml"),
+    ),
+    (
+        "config/sites/incheon-bridge.toml",
+        include_str!("../../../config/sites/incheon-bridge.toml"),
+    ),
+    (
+        "config/sites/queensferry-crossing.toml",
+        include_str!("../../../config/sites/queensferry-crossing.toml"),
+    ),
+];
 
 /// A site file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -75,6 +92,21 @@ pub struct SiteFile {
     pub hysteresis: Hysteresis,
     /// The classes posted for, 1 to 10.
     pub vehicle_classes: Vec<VehicleClassBlock>,
+    /// The bridge's published wind rule, audited against the model (`GET /sites/{name}/audit`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<PolicyFile>,
+}
+
+impl SiteFile {
+    /// The label of class `c` (its `name`, else its preset).
+    pub fn class_name(&self, c: usize) -> String {
+        let block = &self.vehicle_classes[c];
+        block
+            .name
+            .clone()
+            .or_else(|| block.preset.clone())
+            .unwrap_or_else(|| format!("class {}", c + 1))
+    }
 }
 
 /// Why a site file was refused.
@@ -136,13 +168,18 @@ pub struct Site {
     pub(crate) key: StateKey,
     /// The worst-case work of computing the table (integration steps), counted at load.
     pub table_work_steps: f64,
+    /// The audit of the site's policy, once computed (after the table), and where it stands.
+    audit: OnceLock<Arc<AuditResponse>>,
+    audit_status: Mutex<TableStatus>,
+    /// The worst-case work of the audit (integration steps; 0 without a policy).
+    pub audit_work_steps: f64,
     /// How many times the table was computed (once, however many calls arrive together).
     #[cfg(test)]
     computed: std::sync::atomic::AtomicUsize,
 }
 
 impl Site {
-    fn new(file: SiteFile, plan: &crate::api::decision::SpeedLimitsPlan, table_work_steps: f64, key: StateKey) -> Self {
+    fn new(file: SiteFile, plan: &crate::api::decision::SpeedLimitsPlan, work: Work, key: StateKey) -> Self {
         let mut digest = sha2::Sha256::new();
         digest.update(TABLE_METHOD.as_bytes());
         digest.update(env!("CARGO_PKG_VERSION").as_bytes());
@@ -157,7 +194,10 @@ impl Site {
             computing: Mutex::new(()),
             cancel: Cancel::new(),
             key,
-            table_work_steps,
+            table_work_steps: work.table_steps,
+            audit: OnceLock::new(),
+            audit_status: Mutex::new(TableStatus::Computing),
+            audit_work_steps: work.audit_steps,
             #[cfg(test)]
             computed: Default::default(),
         }
@@ -168,6 +208,7 @@ impl Site {
     pub fn table(&self) -> Result<Arc<SiteTable>, ApiError> {
         self.table.get().cloned().ok_or_else(|| ApiError::NotReady {
             site: self.file.name.clone(),
+            what: "table",
             status: self.status().name(),
             retry_after_s: TABLE_RETRY_AFTER_S,
         })
@@ -227,6 +268,75 @@ impl Site {
     pub fn is_warm(&self) -> bool {
         self.table.get().is_some()
     }
+
+    /// The audit of the site's policy, if the site states one and it is computed; before then
+    /// refused with [`ApiError::NotReady`]. `None` for a site without a policy.
+    pub fn audit(&self) -> Option<Result<Arc<AuditResponse>, ApiError>> {
+        self.file.policy.as_ref()?;
+        Some(self.audit.get().cloned().ok_or_else(|| ApiError::NotReady {
+            site: self.file.name.clone(),
+            what: "policy audit",
+            status: self.audit_status().name(),
+            retry_after_s: TABLE_RETRY_AFTER_S,
+        }))
+    }
+
+    /// Where the audit stands (`ready` for a site without a policy: there is nothing to do).
+    pub fn audit_status(&self) -> TableStatus {
+        if self.file.policy.is_none() {
+            return TableStatus::Ready;
+        }
+        *self
+            .audit_status
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// Computes the audit of the site's policy once and keeps it (nothing without a policy):
+    /// after the table, on the same terms (a failure leaves it for the next call, a cancelled
+    /// one stays cancelled).
+    pub fn compute_audit(&self, ctx: &Context) -> Result<(), ApiError> {
+        let Some(policy) = &self.file.policy else {
+            return Ok(());
+        };
+        if self.audit.get().is_some() {
+            return Ok(());
+        }
+        let _computing = self.computing.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if self.audit.get().is_some() {
+            return Ok(());
+        }
+        let set = |status| {
+            *self
+                .audit_status
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner()) = status
+        };
+        set(TableStatus::Computing);
+        match policy::compute(&self.file, policy, ctx, &self.cancel) {
+            Ok(a) => {
+                let _ = self.audit.set(Arc::new(a));
+                set(TableStatus::Ready);
+                Ok(())
+            }
+            Err(e) => {
+                let cancelled = matches!(e, ApiError::Model(crate::model::ModelError::Cancelled));
+                set(if cancelled {
+                    TableStatus::Cancelled
+                } else {
+                    TableStatus::Failed
+                });
+                Err(e)
+            }
+        }
+    }
+}
+
+/// The worst-case work of a site (integration steps): its table's and its policy's audit's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Work {
+    table_steps: f64,
+    audit_steps: f64,
 }
 
 /// The sites, by name.
@@ -285,14 +395,11 @@ impl Sites {
                 figment::Figment::from(<figment::providers::Toml as figment::providers::Format>::string(&text))
                     .extract()
                     .map_err(|e| err(e.to_string()))?;
-            let (plan, work) = validate(&site, ctx).map_err(|e| err(e.to_string()))?;
+            let (plan, work) = validate::validate(&site, ctx).map_err(|e| err(e.to_string()))?;
             if sites.contains_key(&site.name) {
                 return Err(err(format!("the name `{}` is already used by another file", site.name)));
             }
-            sites.insert(
-                site.name.clone(),
-                Arc::new(Site::new(site, &plan, work.steps, key.clone())),
-            );
+            sites.insert(site.name.clone(), Arc::new(Site::new(site, &plan, work, key.clone())));
         }
         Ok(Self { sites })
     }
@@ -316,11 +423,12 @@ impl Sites {
         self.sites.values()
     }
 
-    /// Computes every site's table, one after another (the command line, tests and benches;
-    /// the service does this in the background at start-up).
+    /// Computes every site's table and its policy's audit, one after another (the command
+    /// line, tests and benches; the service does this in the background at start-up).
     pub fn compute_all(&self, ctx: &Context) -> Result<(), ApiError> {
         for site in self.iter() {
             site.compute(ctx)?;
+            site.compute_audit(ctx)?;
         }
         Ok(())
     }
@@ -331,113 +439,6 @@ impl Sites {
             site.cancel();
         }
     }
-}
-
-/// Why a site file's values were refused: a key out of its range, or a class, signage or road
-/// the advisory refuses (as it would a request's).
-#[derive(Debug, thiserror::Error)]
-enum Invalid {
-    #[error(transparent)]
-    Key(#[from] FieldError),
-    #[error(transparent)]
-    Advisory(#[from] ApiError),
-}
-
-/// The checks of a site file that its types do not make, naming the key; the advisory's plan
-/// of its table and the table's worst-case work.
-fn validate(
-    site: &SiteFile,
-    ctx: &Context,
-) -> Result<(crate::api::decision::SpeedLimitsPlan, crate::model::cost::Work), Invalid> {
-    if !super::files::is_config_name(&site.name) {
-        return Err(FieldError::new(
-            "name",
-            format!("`{}` is not a site name", site.name),
-            Some(super::files::NAME_ALLOWED.into()),
-        )
-        .into());
-    }
-    let within = |key: &str, v: f64, lo: f64, hi: f64, hi_open: bool| {
-        let ok = v.is_finite() && v >= lo && if hi_open { v < hi } else { v <= hi };
-        if ok {
-            Ok(())
-        } else {
-            Err(FieldError::range(
-                key,
-                v,
-                format!("[{lo}, {hi}{}", if hi_open { ")" } else { "]" }),
-            ))
-        }
-    };
-    within("deck_bearing_deg", site.deck_bearing_deg, 0.0, 360.0, true)?;
-    within("mean_to_gust_factor", site.mean_to_gust_factor, 1.0, 3.0, false)?;
-    within("hysteresis.hold_s", site.hysteresis.hold_s, 0.0, 86_400.0, false)?;
-    within("hysteresis.margin_ms", site.hysteresis.margin_ms, 0.0, 20.0, false)?;
-    within(
-        "hysteresis.stale_after_s",
-        site.hysteresis.stale_after_s,
-        1.0,
-        86_400.0,
-        false,
-    )?;
-    let sectors = 90.0 / site.direction_sector_deg;
-    if !(sectors.is_finite() && (sectors - sectors.round()).abs() < 1e-9 && (1.0..=9.0).contains(&sectors.round())) {
-        return Err(FieldError::range(
-            "direction_sector_deg",
-            site.direction_sector_deg,
-            "a divisor of 90° into 1 to 9 sectors (90, 45, 30, 22.5, 18, 15, …, 10)".into(),
-        )
-        .into());
-    }
-    let ladder = &site.gust_ladder_ms;
-    if ladder.is_empty() || ladder.len() > 20 {
-        return Err(FieldError::range("gust_ladder_ms", ladder.len() as f64, "1 to 20 band tops".into()).into());
-    }
-    for (i, top) in ladder.iter().enumerate() {
-        let key = format!("gust_ladder_ms[{i}]");
-        within(&key, *top, 0.1, 80.0, false)?;
-        if i > 0 && *top <= ladder[i - 1] {
-            return Err(FieldError::new(
-                key,
-                format!("{top} is not above the band below"),
-                Some("ascending tops".into()),
-            )
-            .into());
-        }
-    }
-    if site.vehicle_classes.is_empty() || site.vehicle_classes.len() > 10 {
-        return Err(FieldError::range(
-            "vehicle_classes",
-            site.vehicle_classes.len() as f64,
-            "1 to 10 classes".into(),
-        )
-        .into());
-    }
-    // The rest (classes, signage, margins, sampling, road) as the advisory checks it, and the
-    // whole table's worst-case work against its own budget.
-    let plan = table::plan(site, ctx)?;
-    let work = table::work(site, &plan);
-    let limits = &ctx.limits;
-    // A rough deck sampled sequentially does far less than its worst case: its computation is
-    // held to the budget as it runs instead (`Site::compute`).
-    if work.steps > limits.max_steps_per_site_table && !crate::api::budget::Plan::metered(&plan) {
-        return Err(FieldError::new(
-            "direction_sector_deg",
-            format!(
-                "the table needs up to {:.3e} integration steps over its {} sectors, {} bands and {} classes",
-                work.steps,
-                table::sectors(site),
-                site.gust_ladder_ms.len(),
-                site.vehicle_classes.len()
-            ),
-            Some(format!(
-                "at most {:.3e} (limits.max_steps_per_site_table): wider sectors, fewer bands or classes, or a smaller sampling.max_entries",
-                limits.max_steps_per_site_table
-            )),
-        )
-        .into());
-    }
-    Ok((plan, work))
 }
 
 /// The worst-case work (integration steps) of computing a site's table: the advisory over
@@ -460,6 +461,8 @@ pub struct SiteInfo {
     /// `limits.max_steps_per_site_table` unless the deck is rough and sampled sequentially
     /// (its computation is then held to that budget as it runs).
     pub table_work_steps: f64,
+    /// Where the audit of its policy stands (`ready` for a site without one).
+    pub audit_status: TableStatus,
 }
 
 /// `GET /sites`.
@@ -471,6 +474,7 @@ pub fn list(sites: &Sites) -> Vec<SiteInfo> {
             table_ready: s.is_warm(),
             table_status: s.status(),
             table_work_steps: s.table_work_steps,
+            audit_status: s.audit_status(),
         })
         .collect()
 }

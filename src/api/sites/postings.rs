@@ -139,7 +139,7 @@ pub fn postings_at(
         site: site.file.name.clone(),
         postings: (0..classes.len())
             .map(|c| ClassPosting {
-                class: super::replay::class_name(site, c),
+                class: site.file.class_name(c),
                 posting: a.in_force[c],
             })
             .collect(),

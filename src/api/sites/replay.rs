@@ -104,16 +104,6 @@ pub struct ReplayResponse {
     pub monthly: Vec<MonthRow>,
 }
 
-/// The label of class `c` of a site (its `name`, else its preset).
-pub(super) fn class_name(site: &Site, c: usize) -> String {
-    let block = &site.file.vehicle_classes[c];
-    block
-        .name
-        .clone()
-        .or_else(|| block.preset.clone())
-        .unwrap_or_else(|| format!("class {}", c + 1))
-}
-
 /// A refusal of the rule, naming the reading.
 pub(super) fn operating_error(e: OperatingError, field: &str) -> ApiError {
     match e {
@@ -133,7 +123,7 @@ pub(super) fn change_rows(site: &Site, record: &WindRecord, changes: &[Change]) 
     changes
         .iter()
         .map(|c| ChangeRow {
-            class: class_name(site, c.class),
+            class: site.file.class_name(c.class),
             time: record.times[c.reading].clone(),
             time_s: record.readings[c.reading].time_s,
             from: c.from,
@@ -221,7 +211,7 @@ pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayRespo
             .enumerate()
             .flat_map(|(c, list)| {
                 list.iter().map(move |(p, h)| HoursRow {
-                    class: class_name(site, c),
+                    class: site.file.class_name(c),
                     posting: *p,
                     hours: *h,
                     hours_per_year: if years > 0.0 { h / years } else { 0.0 },
@@ -234,7 +224,7 @@ pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayRespo
             .flat_map(|(c, months)| {
                 months.iter().enumerate().flat_map(move |(m, list)| {
                     list.iter().map(move |(p, h)| MonthRow {
-                        class: class_name(site, c),
+                        class: site.file.class_name(c),
                         month: m as u8 + 1,
                         posting: *p,
                         hours: *h,

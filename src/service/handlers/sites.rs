@@ -34,7 +34,8 @@ pub async fn list_sites(State(state): State<AppState>) -> axum::Json<SitesRespon
 #[derive(utoipa::IntoResponses)]
 #[allow(dead_code)] // a description for the OpenAPI document, never constructed
 enum SiteErrors {
-    /// No site of that name.
+    /// No site of that name (`urn:gustlimit:problem:no-such-site`), or, for the audit, a site
+    /// that states no policy (`urn:gustlimit:problem:no-such-policy`).
     #[response(status = 404, content_type = "application/problem+json")]
     NoSuchSite(Problem),
     /// The request conflicts with the state it carries (`urn:gustlimit:problem:state-conflict`):
@@ -208,4 +209,35 @@ pub async fn site_climate(
         sites::climate,
     );
     serve_site(&state, name, Incoming { query, headers, body }, route).await
+}
+
+/// The audit of a site's published wind policy: per band of the policy and per class, the
+/// model's verdict at the posted speed over every gust of the band and every wind direction
+/// (unsafe, safe or stricter than the model needs), the accident probability per crossing there,
+/// and the margin to the model's safe speed; as JSON, an SVG matrix or CSV. Computed once after
+/// the site's table and kept.
+#[utoipa::path(get, path = "/sites/{name}/audit", tag = "sites",
+    params(("name" = String, Path, description = "The site (`GET /sites`): one whose file states a `policy`."), FormatQuery),
+    responses((status = 200, description = "Every cell of the policy (band × class) with its verdict, the probability at the posted speed, the model's safe and accident speeds over the band, the margin, and the model's own posting.", content((sites::AuditResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv"))), SiteErrors, SolverErrors))]
+pub async fn site_audit(
+    State(state): State<AppState>,
+    name: SiteName,
+    query: Result<Query<FormatQuery>, QueryRejection>,
+    headers: HeaderMap,
+) -> Result<Response, AppError> {
+    let deadline = deadline_of(&state);
+    let site = site_of(&state, name)?;
+    let format = format_of(query, &headers, ALL_FORMATS)?;
+    let audit = site.audit().ok_or_else(|| AppError::NoPolicy {
+        name: site.file.name.clone(),
+        allowed: state
+            .sites
+            .iter()
+            .filter(|s| s.file.policy.is_some())
+            .map(|s| s.file.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+    })??;
+    let json = Bytes::from(serde_json::to_vec(&*audit).unwrap_or_default());
+    answer(&state, deadline, json, None, format, Some(sites::audit_renderers())).await
 }

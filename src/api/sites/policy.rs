@@ -1,0 +1,354 @@
+//! A site's published wind policy (`[policy]` of its file) and its audit: `GET
+//! /sites/{name}/audit`. The verdicts are [`crate::model::policy`]'s; the evidence is the
+//! advisory's over every wind direction of each of the policy's bands
+//! ([`crate::api::decision::audit_policy`]), computed once after the site's table and kept.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::SiteFile;
+use crate::api::decision::{SpeedLimitsPlan, audit_policy, validate_speed_limits};
+use crate::api::request::{
+    AeroBlock, CriteriaBlock, RoadBlock, RoadClassName, SearchBlock, SolverBlock, SpeedLimitsRequest,
+};
+use crate::api::{ApiError, Context, FieldError};
+use crate::model::accident::AccidentType;
+use crate::model::advisory::{GustUnit, Posting, SignUnit};
+use crate::model::policy::{CellVerdict, Posted};
+use crate::model::simulate::Cancel;
+
+/// A bridge's published wind rule: per band of its readings and per class of the site, what it
+/// posts. Above the last band's top the road is closed to every class of the site.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyFile {
+    /// What the policy is (1 to 200 characters).
+    pub name: String,
+    /// Where it is published, and what was assumed in writing it down (1 to 500 characters).
+    pub source: String,
+    /// The unit of the readings the bands are cut in.
+    pub gust_unit: GustUnit,
+    /// Readings are gusts unless this states a mean speed.
+    #[serde(default)]
+    pub mean: Option<MeanReading>,
+    /// The unit of the posted limits.
+    pub speed_unit: SignUnit,
+    /// The policy's sign step in `speed_unit`, (0, 50]: a cell is stricter than the model needs
+    /// when the model would allow at least one step more.
+    pub sign_step: f64,
+    /// The road's normal limit in `speed_unit`, what `open` means: (0, 200 km/h].
+    pub normal_limit: f64,
+    /// The bands, ascending, 1 to 20.
+    pub bands: Vec<PolicyBand>,
+}
+
+/// A reading that is a mean speed, and how the policy's readings become the site's gusts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MeanReading {
+    /// The averaging time (s), [1, 3600]: what the policy's reading is (e.g. 600 for a
+    /// 10-minute mean).
+    pub duration_s: f64,
+    /// The gust of a mean of that duration, as a multiple of it, [1, 3] (with the site's
+    /// `margin.gust_factor`, at most 3 in all).
+    pub gust_factor: f64,
+}
+
+/// One band of a policy: readings above the band below's top (0 for the first) up to `up_to`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyBand {
+    /// The band's top, in the policy's `gust_unit`.
+    pub up_to: f64,
+    /// One per class of the site, in its order.
+    pub postings: Vec<PolicyCell>,
+}
+
+/// What a policy posts for a class: a limit in its `speed_unit`, `"open"` or `"closed"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum PolicyCell {
+    Limit(f64),
+    Word(PolicyWord),
+}
+
+/// The words a policy cell may be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyWord {
+    /// No wind restriction: the road's normal limit.
+    Open,
+    /// Closed to the class.
+    Closed,
+}
+
+impl PolicyFile {
+    /// The factor from a reading to the site's gust (1 for a gust).
+    fn reading_to_gust(&self) -> f64 {
+        self.mean.map_or(1.0, |m| m.gust_factor)
+    }
+
+    /// Cell `cell` in km/h.
+    fn posted(&self, cell: PolicyCell) -> Posted {
+        let kmh = self.speed_unit.kmh_per_unit();
+        match cell {
+            PolicyCell::Limit(v) => Posted::Limit { limit_kmh: v * kmh },
+            PolicyCell::Word(PolicyWord::Open) => Posted::Open {
+                normal_limit_kmh: self.normal_limit * kmh,
+            },
+            PolicyCell::Word(PolicyWord::Closed) => Posted::Closed,
+        }
+    }
+}
+
+/// The most bands of a policy.
+pub const MAX_POLICY_BANDS: usize = 20;
+
+/// The checks of a site's policy its types do not make, naming the key (`policy.…`).
+pub(super) fn validate(site: &SiteFile, policy: &PolicyFile) -> Result<(), FieldError> {
+    let chars = |key: &str, s: &str, max: usize| {
+        if (1..=max).contains(&s.chars().count()) {
+            Ok(())
+        } else {
+            Err(FieldError::new(
+                format!("policy.{key}"),
+                format!("{} characters", s.chars().count()),
+                Some(format!("1 to {max} characters")),
+            ))
+        }
+    };
+    chars("name", &policy.name, 200)?;
+    chars("source", &policy.source, 500)?;
+    let range = |key: &str, v: f64, lo: f64, lo_open: bool, hi: f64, unit: &str| {
+        let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && v <= hi;
+        if ok {
+            Ok(())
+        } else {
+            Err(FieldError::range(
+                &format!("policy.{key}"),
+                v,
+                format!("{}{lo}, {hi}] {unit}", if lo_open { "(" } else { "[" }),
+            ))
+        }
+    };
+    let speed = policy.speed_unit.symbol();
+    range("sign_step", policy.sign_step, 0.0, true, 50.0, speed)?;
+    let top_kmh = 200.0 / policy.speed_unit.kmh_per_unit();
+    range("normal_limit", policy.normal_limit, 0.0, true, top_kmh, speed)?;
+    if let Some(m) = policy.mean {
+        range("mean.duration_s", m.duration_s, 1.0, false, 3600.0, "s")?;
+        range("mean.gust_factor", m.gust_factor, 1.0, false, 3.0, "")?;
+    }
+    let total = policy.reading_to_gust() * site.margin.gust_factor.unwrap_or(1.0);
+    if total > 3.0 {
+        return Err(FieldError::range(
+            "policy.mean.gust_factor",
+            policy.reading_to_gust(),
+            format!(
+                "at most 3 with the site's margin.gust_factor: {total} in all (the advisory's margin.gust_factor bound)"
+            ),
+        ));
+    }
+    if policy.bands.is_empty() || policy.bands.len() > MAX_POLICY_BANDS {
+        return Err(FieldError::range(
+            "policy.bands",
+            policy.bands.len() as f64,
+            format!("1 to {MAX_POLICY_BANDS} bands"),
+        ));
+    }
+    let unit = policy.gust_unit;
+    // A band's design gust at most 80 m/s, the model's gust range.
+    let top = 80.0 / unit.ms_per_unit() / total;
+    for (b, band) in policy.bands.iter().enumerate() {
+        let key = format!("bands[{b}].up_to");
+        range(&key, band.up_to, 0.0, true, top, unit.symbol())?;
+        if b > 0 && band.up_to <= policy.bands[b - 1].up_to {
+            return Err(FieldError::new(
+                format!("policy.{key}"),
+                format!("{} is not above the band below", band.up_to),
+                Some("ascending tops".into()),
+            ));
+        }
+        if band.postings.len() != site.vehicle_classes.len() {
+            return Err(FieldError::new(
+                format!("policy.bands[{b}].postings"),
+                format!(
+                    "{} postings for the site's {} classes",
+                    band.postings.len(),
+                    site.vehicle_classes.len()
+                ),
+                Some("one per class of `vehicle_classes`, in its order".into()),
+            ));
+        }
+        for (c, cell) in band.postings.iter().enumerate() {
+            if let PolicyCell::Limit(v) = cell {
+                range(
+                    &format!("bands[{b}].postings[{c}]"),
+                    *v,
+                    0.0,
+                    true,
+                    policy.normal_limit,
+                    &format!("{speed} (up to the normal limit), \"open\" or \"closed\""),
+                )?;
+            }
+        }
+    }
+    if site.road_class != RoadClassName::NONE {
+        return Err(FieldError::new(
+            "policy",
+            format!(
+                "the deck's road class is `{}`: a policy is audited on a smooth deck only (road_class = \"none\")",
+                site.road_class.name()
+            ),
+            Some("a site on a smooth deck".into()),
+        ));
+    }
+    Ok(())
+}
+
+/// The advisory's plan for the audit: the site's classes, margins, signage and road, the
+/// policy's band tops in its unit, each reading made a design gust by the mean's factor and the
+/// site's `margin.gust_factor`.
+pub(super) fn plan(site: &SiteFile, policy: &PolicyFile, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
+    let mut margin = site.margin.clone();
+    margin.gust_factor = Some(site.margin.gust_factor.unwrap_or(1.0) * policy.reading_to_gust());
+    let request = SpeedLimitsRequest {
+        gust_speed_ms: None,
+        gust_ladder_ms: None,
+        gust_speed: None,
+        gust_ladder: Some(policy.bands.iter().map(|b| b.up_to).collect()),
+        gust_unit: Some(policy.gust_unit),
+        gust_direction_deg: None,
+        both_directions: Some(true),
+        gust_shape: None,
+        gust_rise_time_s: None,
+        vehicle_classes: Some(site.vehicle_classes.clone()),
+        margin,
+        sampling: site.sampling.clone(),
+        signage: site.signage.clone(),
+        road: RoadBlock {
+            class: Some(site.road_class),
+            ..RoadBlock::default()
+        },
+        aero: AeroBlock::default(),
+        criteria: CriteriaBlock::default(),
+        search: SearchBlock::default(),
+        solver: SolverBlock::default(),
+    };
+    validate_speed_limits(&request, ctx)
+}
+
+/// One cell of the audit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct AuditCell {
+    /// The band's index, its bottom and its top in the policy's `gust_unit`.
+    pub band: usize,
+    pub reading_above: f64,
+    pub reading_up_to: f64,
+    /// The design gusts the band stands for (m/s): every gust between them was assessed.
+    pub design_gust_ms: [f64; 2],
+    pub class: String,
+    /// What the policy posts, as it states it.
+    pub posted: PolicyCell,
+    /// The same in km/h (the normal limit for `open`); null where closed.
+    pub posted_kmh: Option<f64>,
+    pub verdict: CellVerdict,
+    /// The accident probability per crossing at the posted speed, for the worst wind of the
+    /// band (every gust, every direction), and its 95 % interval (both ends equal on a smooth
+    /// deck); null where closed.
+    pub probability: Option<f64>,
+    pub interval: Option<[f64; 2]>,
+    /// The highest grid speed with no accident for any wind of the band; null when even the
+    /// lowest grid speed has one.
+    pub model_safe_speed_kmh: Option<f64>,
+    /// The lowest grid speed with an accident for some wind of the band; null when none has.
+    pub model_accident_speed_kmh: Option<f64>,
+    /// The model's safe speed less the posted speed (km/h; negative where unsafe); null where
+    /// closed or the model has no safe speed.
+    pub margin_kmh: Option<f64>,
+    /// What the site's own advisory posts for these winds (its margin and signage).
+    pub model_posting: Posting,
+    /// Where the worst wind is: the gust direction as the traffic meets it (degrees) and the
+    /// design gust (m/s), null when no grid speed has an accident; and the accident's type.
+    pub binding_gust_direction_deg: f64,
+    pub binding_design_gust_ms: Option<f64>,
+    pub accident_type: Option<AccidentType>,
+}
+
+/// `GET /sites/{name}/audit`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct AuditResponse {
+    pub site: String,
+    /// The policy as the site file states it.
+    pub policy: PolicyFile,
+    /// The factor from a reading of the policy to a design gust: the mean's and the site's
+    /// `margin.gust_factor`.
+    pub reading_to_design_gust: f64,
+    /// The acceptable probability per crossing a cell is judged against.
+    pub acceptable_probability: f64,
+    /// The site's speed margin (km/h), which its own postings keep below the accident speed.
+    pub speed_margin_kmh: f64,
+    /// Above this reading (the last band's top, `gust_unit`) the road is closed to every class.
+    pub closed_above: f64,
+    /// How many cells are unsafe, safe and stricter than the model needs.
+    pub unsafe_cells: usize,
+    pub safe_cells: usize,
+    pub stricter_cells: usize,
+    /// Band by band, each band's classes in the site's order.
+    pub cells: Vec<AuditCell>,
+}
+
+/// Audits `policy` for `site` (module docs).
+pub(super) fn compute(
+    site: &SiteFile,
+    policy: &PolicyFile,
+    ctx: &Context,
+    cancel: &Cancel,
+) -> Result<AuditResponse, ApiError> {
+    let plan = plan(site, policy, ctx)?;
+    let posted: Vec<Vec<Posted>> = policy
+        .bands
+        .iter()
+        .map(|b| b.postings.iter().map(|p| policy.posted(*p)).collect())
+        .collect();
+    let step_kmh = policy.sign_step * policy.speed_unit.kmh_per_unit();
+    let audit = audit_policy(&plan, &posted, step_kmh, cancel)?;
+    let design = plan.band_gusts_ms();
+    let mut cells = Vec::new();
+    for (b, row) in audit.into_iter().enumerate() {
+        for (c, a) in row.into_iter().enumerate() {
+            cells.push(AuditCell {
+                band: b,
+                reading_above: if b == 0 { 0.0 } else { policy.bands[b - 1].up_to },
+                reading_up_to: policy.bands[b].up_to,
+                design_gust_ms: design[b],
+                class: site.class_name(c),
+                posted: policy.bands[b].postings[c],
+                posted_kmh: a.posted.speed_kmh(),
+                verdict: a.judgement.verdict,
+                probability: a.probability,
+                interval: a.interval,
+                model_safe_speed_kmh: a.evidence.safe_speed_kmh,
+                model_accident_speed_kmh: a.evidence.accident_speed_kmh,
+                margin_kmh: a.judgement.margin_kmh,
+                model_posting: a.evidence.model_posting,
+                binding_gust_direction_deg: a.binding.gust_direction_deg,
+                binding_design_gust_ms: a.binding.binding_design_gust_ms,
+                accident_type: a.binding.accident_type,
+            });
+        }
+    }
+    let count = |v: CellVerdict| cells.iter().filter(|c| c.verdict == v).count();
+    Ok(AuditResponse {
+        site: site.name.clone(),
+        policy: policy.clone(),
+        reading_to_design_gust: plan.margin.gust_factor,
+        acceptable_probability: plan.margin.acceptable_probability,
+        speed_margin_kmh: plan.margin.speed_margin_kmh,
+        closed_above: policy.bands.last().map_or(0.0, |b| b.up_to),
+        unsafe_cells: count(CellVerdict::Unsafe),
+        safe_cells: count(CellVerdict::Safe),
+        stricter_cells: count(CellVerdict::Stricter),
+        cells,
+    })
+}

@@ -1,0 +1,137 @@
+//! The checks of a site file that its types do not make, naming the key, and the worst-case
+//! work of its table and its policy's audit.
+
+use super::{SiteFile, Work, policy, table};
+use crate::api::{ApiError, Context, FieldError};
+
+/// Why a site file's values were refused: a key out of its range, or a class, signage or road
+/// the advisory refuses (as it would a request's).
+#[derive(Debug, thiserror::Error)]
+pub(super) enum Invalid {
+    #[error(transparent)]
+    Key(#[from] FieldError),
+    #[error(transparent)]
+    Advisory(#[from] ApiError),
+}
+
+/// The checks of a site file that its types do not make, naming the key; the advisory's plan
+/// of its table and the table's worst-case work.
+pub(super) fn validate(
+    site: &SiteFile,
+    ctx: &Context,
+) -> Result<(crate::api::decision::SpeedLimitsPlan, Work), Invalid> {
+    if !crate::api::files::is_config_name(&site.name) {
+        return Err(FieldError::new(
+            "name",
+            format!("`{}` is not a site name", site.name),
+            Some(crate::api::files::NAME_ALLOWED.into()),
+        )
+        .into());
+    }
+    let within = |key: &str, v: f64, lo: f64, hi: f64, hi_open: bool| {
+        let ok = v.is_finite() && v >= lo && if hi_open { v < hi } else { v <= hi };
+        if ok {
+            Ok(())
+        } else {
+            Err(FieldError::range(
+                key,
+                v,
+                format!("[{lo}, {hi}{}", if hi_open { ")" } else { "]" }),
+            ))
+        }
+    };
+    within("deck_bearing_deg", site.deck_bearing_deg, 0.0, 360.0, true)?;
+    within("mean_to_gust_factor", site.mean_to_gust_factor, 1.0, 3.0, false)?;
+    within("hysteresis.hold_s", site.hysteresis.hold_s, 0.0, 86_400.0, false)?;
+    within("hysteresis.margin_ms", site.hysteresis.margin_ms, 0.0, 20.0, false)?;
+    within(
+        "hysteresis.stale_after_s",
+        site.hysteresis.stale_after_s,
+        1.0,
+        86_400.0,
+        false,
+    )?;
+    let sectors = 90.0 / site.direction_sector_deg;
+    if !(sectors.is_finite() && (sectors - sectors.round()).abs() < 1e-9 && (1.0..=9.0).contains(&sectors.round())) {
+        return Err(FieldError::range(
+            "direction_sector_deg",
+            site.direction_sector_deg,
+            "a divisor of 90° into 1 to 9 sectors (90, 45, 30, 22.5, 18, 15, …, 10)".into(),
+        )
+        .into());
+    }
+    let ladder = &site.gust_ladder_ms;
+    if ladder.is_empty() || ladder.len() > 20 {
+        return Err(FieldError::range("gust_ladder_ms", ladder.len() as f64, "1 to 20 band tops".into()).into());
+    }
+    for (i, top) in ladder.iter().enumerate() {
+        let key = format!("gust_ladder_ms[{i}]");
+        within(&key, *top, 0.1, 80.0, false)?;
+        if i > 0 && *top <= ladder[i - 1] {
+            return Err(FieldError::new(
+                key,
+                format!("{top} is not above the band below"),
+                Some("ascending tops".into()),
+            )
+            .into());
+        }
+    }
+    if site.vehicle_classes.is_empty() || site.vehicle_classes.len() > 10 {
+        return Err(FieldError::range(
+            "vehicle_classes",
+            site.vehicle_classes.len() as f64,
+            "1 to 10 classes".into(),
+        )
+        .into());
+    }
+    // The rest (classes, signage, margins, sampling, road) as the advisory checks it, and the
+    // whole table's worst-case work against its own budget.
+    let plan = table::plan(site, ctx)?;
+    let work = table::work(site, &plan);
+    let limits = &ctx.limits;
+    // A rough deck sampled sequentially does far less than its worst case: its computation is
+    // held to the budget as it runs instead (`Site::compute`).
+    if work.steps > limits.max_steps_per_site_table && !crate::api::budget::Plan::metered(&plan) {
+        return Err(FieldError::new(
+            "direction_sector_deg",
+            format!(
+                "the table needs up to {:.3e} integration steps over its {} sectors, {} bands and {} classes",
+                work.steps,
+                table::sectors(site),
+                site.gust_ladder_ms.len(),
+                site.vehicle_classes.len()
+            ),
+            Some(format!(
+                "at most {:.3e} (limits.max_steps_per_site_table): wider sectors, fewer bands or classes, or a smaller sampling.max_entries",
+                limits.max_steps_per_site_table
+            )),
+        )
+        .into());
+    }
+    let audit_steps = match &site.policy {
+        None => 0.0,
+        Some(p) => {
+            policy::validate(site, p)?;
+            let steps = crate::api::decision::audit_work(&policy::plan(site, p, ctx)?).steps;
+            if steps > limits.max_steps_per_site_table {
+                return Err(FieldError::new(
+                    "policy.bands",
+                    format!("the policy's audit needs up to {steps:.3e} integration steps"),
+                    Some(format!(
+                        "at most {:.3e} (limits.max_steps_per_site_table): fewer bands or classes",
+                        limits.max_steps_per_site_table
+                    )),
+                )
+                .into());
+            }
+            steps
+        }
+    };
+    Ok((
+        plan,
+        Work {
+            table_steps: work.steps,
+            audit_steps,
+        },
+    ))
+}
