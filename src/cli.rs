@@ -158,6 +158,14 @@ pub fn replay(site: &sites::Site, body: &[u8], ctx: &Context, format: Format) ->
     emit(&answer, format, Some(sites::replay_renderers()))
 }
 
+/// The audit of `site`'s policy, computed, in `format` (as the service's `?format=`).
+pub fn audit(site: &sites::Site, format: Format) -> Result<String, ApiError> {
+    let answer = site
+        .audit()
+        .ok_or_else(|| ApiError::Invalid(crate::api::FieldError::new("site", "states no wind policy", None)))??;
+    emit(&*answer, format, Some(sites::audit_renderers()))
+}
+
 /// The error as a JSON object for standard error: `{error, field, message, allowed}`, `error`
 /// the same name as the HTTP problem type's ([`ApiError::kind`]).
 pub fn error_json(e: &ApiError) -> String {

@@ -45,6 +45,19 @@ enum Command {
         #[arg(long, value_enum, default_value_t)]
         format: cli::Format,
     },
+    /// Audits a site's published wind policy: per band and class the model's verdict at the
+    /// posted speed over every gust of the band and every wind direction.
+    Audit {
+        /// The site's name (`GET /sites`): one whose file states a `policy`.
+        #[arg(long)]
+        site: String,
+        /// A folder of site files; the embedded `config/sites/` by default.
+        #[arg(long)]
+        sites: Option<PathBuf>,
+        /// json (default), svg (the matrix of bands × classes) or csv (a row per cell).
+        #[arg(long, value_enum, default_value_t)]
+        format: cli::Format,
+    },
     /// Prints the OpenAPI document (the one committed as openapi/openapi.json).
     Openapi,
     /// Asks a running service's /healthz (for container health checks; exit 0 when healthy).
@@ -102,6 +115,26 @@ fn serve(config: Option<PathBuf>) -> ExitCode {
     }
 }
 
+/// The configuration's context and the sites (of `dir`, or the embedded ones), or the exit
+/// code of why not (a message on standard error).
+fn load_sites(
+    config: Option<&std::path::Path>,
+    dir: Option<&std::path::Path>,
+) -> Result<(gustlimit::api::sites::Sites, gustlimit::api::Context), ExitCode> {
+    let ctx = load(config)?.context();
+    let sites = match dir {
+        Some(d) => gustlimit::api::sites::Sites::load_dir(d, &ctx, Default::default()),
+        None => gustlimit::api::sites::Sites::embedded(&ctx),
+    };
+    match sites {
+        Ok(s) => Ok((s, ctx)),
+        Err(e) => {
+            eprintln!("invalid site: {e}");
+            Err(ExitCode::from(2))
+        }
+    }
+}
+
 /// `gustlimit replay`: reads the record, loads the sites and prints the replay's answer.
 fn replay(
     config: Option<&std::path::Path>,
@@ -110,20 +143,9 @@ fn replay(
     file: Option<&std::path::Path>,
     format: cli::Format,
 ) -> ExitCode {
-    let ctx = match load(config) {
-        Ok(c) => c.context(),
-        Err(code) => return code,
-    };
-    let sites = match dir {
-        Some(d) => gustlimit::api::sites::Sites::load_dir(d, &ctx, Default::default()),
-        None => gustlimit::api::sites::Sites::embedded(&ctx),
-    };
-    let sites = match sites {
+    let (sites, ctx) = match load_sites(config, dir) {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("invalid site: {e}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     let Some(site) = sites.get(name) else {
         eprintln!("no site `{name}`");
@@ -141,6 +163,26 @@ fn replay(
         return answered(Err(e));
     }
     answered(cli::replay(site, &body, &ctx, format))
+}
+
+/// `gustlimit audit`: loads the sites, audits the site's policy and prints the answer.
+fn audit(config: Option<&std::path::Path>, name: &str, dir: Option<&std::path::Path>, format: cli::Format) -> ExitCode {
+    let (sites, ctx) = match load_sites(config, dir) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let Some(site) = sites.get(name) else {
+        eprintln!("no site `{name}`");
+        return ExitCode::from(2);
+    };
+    if site.file.policy.is_none() {
+        eprintln!("site `{name}` states no wind policy to audit");
+        return ExitCode::from(2);
+    }
+    if let Err(e) = site.compute_audit(&ctx) {
+        return answered(Err(e));
+    }
+    answered(cli::audit(site, format))
 }
 
 /// Prints an answer, or its error as JSON on standard error with the exit status: 2, the
@@ -184,6 +226,9 @@ fn main() -> ExitCode {
             format,
         } => {
             return replay(config.as_deref(), &site, sites.as_deref(), file.as_deref(), format);
+        }
+        Command::Audit { site, sites, format } => {
+            return audit(config.as_deref(), &site, sites.as_deref(), format);
         }
         Command::Openapi => {
             print_out(&serde_json::to_string_pretty(&service::openapi()).unwrap_or_default());

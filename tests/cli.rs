@@ -264,3 +264,28 @@ fn a_replay_from_the_command_line_in_each_format_and_a_bad_record_exits_2() {
         "{err}"
     );
 }
+
+#[test]
+fn an_audit_from_the_command_line_is_the_service_s_and_a_site_without_a_policy_exits_2() {
+    let (code, json, err) = run(&["audit", "--site", "incheon-bridge"], "");
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    // 3 bands × 2 classes; each verdict one of the three.
+    let cells = v["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 6);
+    for c in cells {
+        assert!(
+            ["unsafe", "safe", "stricter"].contains(&c["verdict"].as_str().unwrap()),
+            "{c}"
+        );
+    }
+    let (code, csv, _) = run(&["audit", "--site", "incheon-bridge", "--format", "csv"], "");
+    assert_eq!(code, 0);
+    assert_eq!(csv.lines().count(), 1 + 6, "{csv}");
+    let (code, svg, _) = run(&["audit", "--site", "incheon-bridge", "--format", "svg"], "");
+    assert_eq!(code, 0);
+    assert!(svg.starts_with("<svg") && svg.contains("incheon-bridge"), "{svg:.200}");
+    let (code, _, err) = run(&["audit", "--site", "example-bridge"], "");
+    assert_eq!(code, 2);
+    assert!(err.contains("no wind policy"), "{err}");
+}

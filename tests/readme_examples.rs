@@ -321,7 +321,7 @@ async fn the_published_policies_audit_table_is_todays_audit() {
     let at = OPERATIONS.find(marker).unwrap();
     let rows = table_after(&OPERATIONS[at..], "| site | band |");
     let mut expected = Vec::new();
-    for site in ["queensferry-crossing", "incheon-bridge"] {
+    for site in ["queensferry-crossing", "incheon-bridge", "severn-bridge"] {
         let route = format!("/sites/{site}/audit");
         let reply = common::router::send(&state(), "GET", &route, &[], "").await;
         assert!(reply.status.is_success(), "{route}: {}", reply.status);

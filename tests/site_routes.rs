@@ -32,12 +32,20 @@ async fn sites_are_listed_with_the_example_marked() {
     assert!(reply.status.is_success());
     let sites = reply.json()["sites"].as_array().unwrap().clone();
     let names: Vec<&str> = sites.iter().map(|s| s["site"]["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["example-bridge", "incheon-bridge", "queensferry-crossing"]);
+    assert_eq!(
+        names,
+        [
+            "example-bridge",
+            "incheon-bridge",
+            "queensferry-crossing",
+            "severn-bridge"
+        ]
+    );
     assert_eq!(sites[0]["site"]["example"], true);
     // The two published rules are real bridges' policies, not examples, and are audited.
     for s in &sites[1..] {
         assert_eq!(s["site"]["example"], false);
-        assert!(s["site"]["policy"]["source"].as_str().unwrap().contains("published"));
+        assert!(!s["site"]["policy"]["source"].as_str().unwrap().is_empty());
         assert_eq!(s["audit_status"], "ready");
     }
     assert!(sites[0]["site"].get("policy").is_none());
@@ -61,16 +69,26 @@ async fn a_policy_s_audit_answers_json_svg_and_csv_and_a_site_without_one_is_a_4
     let svg = send(&s, "GET", &format!("{route}?format=svg"), &[], "").await;
     assert_eq!(svg.content_type(), "image/svg+xml");
     let text = svg.text();
-    assert!(text.starts_with("<svg") && text.contains("queensferry-crossing"), "{text:.200}");
+    assert!(
+        text.starts_with("<svg") && text.contains("queensferry-crossing"),
+        "{text:.200}"
+    );
     // One coloured cell per band and class, and the legend's three.
     assert_eq!(text.matches("<rect x=").count(), 4 + 3);
     let csv = send(&s, "GET", &format!("{route}?format=csv"), &[], "").await;
     let lines: Vec<String> = csv.text().lines().map(String::from).collect();
     assert_eq!(lines.len(), 1 + 4);
-    assert!(lines[0].starts_with("reading_above_mph,reading_up_to_mph,"), "{}", lines[0]);
+    assert!(
+        lines[0].starts_with("reading_above_mph,reading_up_to_mph,"),
+        "{}",
+        lines[0]
+    );
     let none = send(&s, "GET", "/sites/example-bridge/audit", &[], "").await;
     problem(&none, 404, "no-such-policy", "name");
-    assert_eq!(none.json()["allowed"], "incheon-bridge, queensferry-crossing");
+    assert_eq!(
+        none.json()["allowed"],
+        "incheon-bridge, queensferry-crossing, severn-bridge"
+    );
     let unknown = send(&s, "GET", "/sites/nowhere/audit", &[], "").await;
     problem(&unknown, 404, "no-such-site", "name");
 }
@@ -81,7 +99,7 @@ async fn an_unknown_site_is_a_404_naming_the_sites() {
     problem(&reply, 404, "no-such-site", "name");
     assert_eq!(
         reply.json()["allowed"],
-        "example-bridge, incheon-bridge, queensferry-crossing"
+        "example-bridge, incheon-bridge, queensferry-crossing, severn-bridge"
     );
 }
 

@@ -67,6 +67,9 @@ data:
     name = "example-bridge"
     example = true
     description = "Example only: a bridge deck bearing 60 degrees, posting for the paper's truck and two variants"
+    # The site's time zone (IANA): a TMY3 record's local standard time is its standard offset, and
+    # a replay's months are its months. The example's is that of the test record (Sand Point, Alaska).
+    time_zone = "America/Anchorage"
     # The direction of travel of one carriageway, degrees clockwise from true north (the other
     # carriageway runs at this + 180).
     deck_bearing_deg = 60.0
@@ -129,6 +132,8 @@ data:
 
     name = "incheon-bridge"
     description = "The Incheon Bridge's published wind rule (10-minute mean speeds), on an assumed unshielded, smooth deck bearing 45 degrees"
+    # The site's time zone (IANA): a replay's months are its months.
+    time_zone = "Asia/Seoul"
     deck_bearing_deg = 45.0
     road_class = "none"
     gust_ladder_ms = [10.0, 15.0, 20.0, 25.0, 30.0]
@@ -190,6 +195,8 @@ data:
 
     name = "queensferry-crossing"
     description = "The Queensferry Crossing's published wind rule for high-sided vehicles, on an assumed unshielded, smooth deck bearing north"
+    # The site's time zone (IANA): a replay's months are its months.
+    time_zone = "Europe/London"
     deck_bearing_deg = 0.0
     road_class = "none"
     # The site's own postings (the model's), by gust band in m/s.
@@ -233,4 +240,74 @@ data:
 
     [[policy.bands]]
     up_to = 70.0
+    postings = [40.0, 40.0]
+  severn-bridge.toml: |
+    # THE PUBLISHED WIND RULE OF A REAL BRIDGE, ON AN ASSUMED DECK. The Severn Bridge (M48, England
+    # and Wales) as the UK Parliament's record of 13 November 2003 describes its rule: gusts of 30
+    # knots exceeded 6 times in 10 minutes bring a 40 mph limit; 40 knots 6 times in 10 minutes, a
+    # height restriction or closure; the restrictions are lifted only after no gust above 30 knots
+    # for 30 minutes. The deck is not surveyed: its bearing is taken as due east (the bridge crosses
+    # the estuary roughly east-west), its road as smooth, and no wind shielding is modelled.
+    #
+    # The site posts the model's limits (its ladder below, with the rule's thresholds among the band
+    # tops) under the rule's own timing: `hysteresis.tighten` and `hysteresis.relax`. Its `[policy]`
+    # is the published ladder, audited against the model.
+
+    name = "severn-bridge"
+    description = "The Severn Bridge's (M48) published wind rule: count trigger, relax rule and ladder, on an assumed unshielded, smooth deck bearing east"
+    time_zone = "Europe/London"
+    deck_bearing_deg = 90.0
+    road_class = "none"
+    # 30 knots = 15.4333 m/s and 40 knots = 20.5778 m/s (1 knot = 1,852 m per hour).
+    gust_ladder_ms = [10.0, 15.4333, 20.5778, 25.0, 30.0]
+    mean_to_gust_factor = 1.5
+    direction_sector_deg = 45.0
+
+    [margin]
+    speed_margin_kmh = 5.0
+
+    [signage]
+    step = 10.0
+    unit = "mph"
+    max = 70.0
+
+    [hysteresis]
+    # Unused with a relax rule (which replaces relaxing one step at a time), but part of the rule.
+    hold_s = 1800.0
+    margin_ms = 2.0
+    stale_after_s = 900.0
+
+    [hysteresis.tighten]
+    # A posting is put in force on the 6th reading within 10 minutes demanding it (or stricter).
+    count = 6
+    window_s = 600.0
+
+    [hysteresis.relax]
+    # ... and lifted once no gust has been above 30 knots for 30 minutes.
+    below_ms = 15.4333
+    hold_s = 1800.0
+
+    [[vehicle_classes]]
+    name = "lorry"
+    preset = "xu-guo-truck"
+
+    [[vehicle_classes]]
+    name = "lorry, soft suspension"
+    preset = "xu-guo-truck"
+    suspension_scale = 0.5
+
+    [policy]
+    name = "Severn Bridge: gusts over 30 knots, 40 mph; over 40 knots, closed to high-sided vehicles"
+    source = "The rule as the UK Parliament's record of 13 November 2003 describes it ('30 knots exceeded 6 times in 10 minutes: 40 mph; 40 knots 6 times in 10 minutes: a height restriction or closure'), the closure taken as the high-sided vehicles' restriction; the normal limit of 70 mph is assumed"
+    gust_unit = "knots"
+    speed_unit = "mph"
+    sign_step = 10.0
+    normal_limit = 70.0
+
+    [[policy.bands]]
+    up_to = 30.0
+    postings = ["open", "open"]
+
+    [[policy.bands]]
+    up_to = 40.0
     postings = [40.0, 40.0]

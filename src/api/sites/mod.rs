@@ -24,12 +24,12 @@ pub use policy::{
     AuditCell, AuditResponse, MAX_POLICY_BANDS, MeanReading, PolicyBand, PolicyCell, PolicyFile, PolicyWord,
 };
 pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, postings, postings_at};
-pub use readings::{ReadingBlock, WindRecord, parse_csv, parse_time};
+pub use readings::{ReadingBlock, WindRecord, month_in, parse_csv, parse_time, site_zone, standard_offset};
 pub use replay::{
     ChangeRow, HoursRow, MAX_TRACE_POINTS, MonthRow, Record, ReplayRequest, ReplayResponse, TracePoint, replay,
     replay_renderers,
 };
-pub use state::{STATE_KEY_MIN_BYTES, STATE_MAX_CHARS, STATE_PREFIX, ShortKey, SiteState, StateKey};
+pub use state::{STATE_KEY_MIN_BYTES, STATE_MAX_CHARS, STATE_PREFIX, ShortKey, SiteState, StateKey, worst_case_chars};
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -58,6 +58,10 @@ pub const EMBEDDED_FILES: &[(&str, &str)] = &[
         "config/sites/queensferry-crossing.toml",
         include_str!("../../../config/sites/queensferry-crossing.toml"),
     ),
+    (
+        "config/sites/severn-bridge.toml",
+        include_str!("../../../config/sites/severn-bridge.toml"),
+    ),
 ];
 
 /// A site file.
@@ -72,6 +76,10 @@ pub struct SiteFile {
     pub description: String,
     /// One carriageway's direction of travel, degrees clockwise from true north, [0, 360).
     pub deck_bearing_deg: f64,
+    /// The site's time zone, an IANA name (e.g. `Europe/London`); UTC when absent. A TMY3
+    /// record's local standard time is its standard offset, and a replay's months are its.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_zone: Option<String>,
     /// The deck's road class, as in requests' `road.class`.
     pub road_class: RoadClassName,
     /// The tops of the gust bands (m/s), ascending, 1 to 20 of them, each in (0, 80].

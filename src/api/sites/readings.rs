@@ -6,9 +6,15 @@
 //! a mean speed), or in the layout of NREL's TMY3 files as pvlib ships them
 //! (`date_mm_dd_yyyy,hour_ending_lst,wind_speed_ms,wind_direction_deg`: hourly means, local
 //! standard time). A TMY stitches months of different years into one typical year, so its year
-//! is ignored: its hours are placed in one common year (2001, not a leap year) at the station's
-//! offset, taken here as UTC−9 (Alaska standard time, the test record's); each hourly mean is
+//! is ignored: its hours are placed in one common year (2001, not a leap year) at the standard
+//! offset of the site's time zone (its `time_zone`, an IANA name; UTC when it states none): the
+//! zone's offset without daylight saving, as TMY3's local standard time is. Each hourly mean is
 //! placed at the start of the hour it was measured over.
+//!
+//! The month a reading counts in (a replay's monthly hours) is its month in the site's time zone,
+//! daylight saving included, whatever offset its time was written with. The zones are those of
+//! the IANA database built into the binary (jiff's bundle), so a container without
+//! `/usr/share/zoneinfo` reads them as any other machine does.
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -32,7 +38,50 @@ pub struct ReadingBlock {
     pub direction_from_deg: f64,
 }
 
-/// A record reduced for one site: the readings and the month (1–12) each falls in.
+/// A site's time zone: the IANA zone its file names, UTC when it names none; an unknown name is
+/// refused naming `time_zone`.
+pub fn site_zone(site: &SiteFile) -> Result<jiff::tz::TimeZone, FieldError> {
+    let Some(name) = &site.time_zone else {
+        return Ok(jiff::tz::TimeZone::UTC);
+    };
+    jiff::tz::TimeZone::get(name).map_err(|_| {
+        FieldError::new(
+            "time_zone",
+            format!(
+                "`{}` is not a time zone of the IANA database",
+                name.chars().take(64).collect::<String>()
+            ),
+            Some("an IANA name, e.g. Europe/London or America/Anchorage".into()),
+        )
+    })
+}
+
+/// The standard offset of `zone` (its offset without daylight saving) in 2001, the year a TMY3
+/// record is placed in, as `±HH:MM`: the offset in force on 1 January, or on 1 July where
+/// January keeps daylight saving (the southern hemisphere).
+pub fn standard_offset(zone: &jiff::tz::TimeZone) -> String {
+    // 2001-01-01T00:00Z and 2001-07-01T00:00Z.
+    let instants = [978_307_200, 993_945_600].map(|s| jiff::Timestamp::from_second(s).expect("a 2001 instant"));
+    let info = instants
+        .iter()
+        .map(|t| zone.to_offset_info(*t))
+        .find(|i| !i.dst().is_dst())
+        .unwrap_or_else(|| zone.to_offset_info(instants[0]));
+    let seconds = info.offset().seconds();
+    let sign = if seconds < 0 { '-' } else { '+' };
+    let minutes = seconds.unsigned_abs() / 60;
+    format!("{sign}{:02}:{:02}", minutes / 60, minutes % 60)
+}
+
+/// The calendar month (1–12) of the instant `time_s` (seconds since the Unix epoch) in `zone`.
+pub fn month_in(zone: &jiff::tz::TimeZone, time_s: f64) -> u8 {
+    jiff::Timestamp::from_second(time_s.floor() as i64)
+        .map(|t| zone.to_datetime(t).month() as u8)
+        .unwrap_or(1)
+}
+
+/// A record reduced for one site: the readings and the month (1–12, in the site's time zone)
+/// each falls in.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct WindRecord {
     pub readings: Vec<Reading>,
@@ -70,10 +119,11 @@ pub fn parse_time(s: &str) -> Option<(f64, u8)> {
 impl WindRecord {
     /// Reduces readings for `site`, refusing the first bad one by its field.
     pub fn from_blocks(site: &SiteFile, blocks: &[ReadingBlock], field: &str) -> Result<Self, FieldError> {
+        let zone = site_zone(site)?;
         let mut record = WindRecord::default();
         for (i, b) in blocks.iter().enumerate() {
             let at = |name: &str| format!("{field}[{i}].{name}");
-            let (time_s, month) = parse_time(&b.time).ok_or_else(|| {
+            let (time_s, _) = parse_time(&b.time).ok_or_else(|| {
                 FieldError::new(
                     at("time"),
                     "is not an RFC 3339 time",
@@ -98,7 +148,7 @@ impl WindRecord {
                 gust_ms,
                 deck_angle_deg: deck_angle_deg(d, site.deck_bearing_deg),
             });
-            record.months.push(month);
+            record.months.push(month_in(&zone, time_s));
             record.times.push(b.time.clone());
             record.directions_from_deg.push(d);
         }
@@ -113,8 +163,6 @@ const TMY3_HEADER: [&str; 4] = [
     "wind_speed_ms",
     "wind_direction_deg",
 ];
-/// The offset of the TMY3 record's local standard time (UTC−9).
-const TMY3_OFFSET: &str = "-09:00";
 
 /// Which columns of a CSV record hold what (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -151,8 +199,9 @@ impl Layout {
     }
 }
 
-/// Parses a CSV record into reading blocks (see the module docs for the layouts), at most `max`.
-pub fn parse_csv(text: &str, max: usize) -> Result<Vec<ReadingBlock>, FieldError> {
+/// Parses a CSV record into reading blocks (see the module docs for the layouts), at most `max`;
+/// a TMY3 record's local standard time is `standard_offset` (`±HH:MM`, [`standard_offset`]).
+pub fn parse_csv(text: &str, max: usize, standard_offset: &str) -> Result<Vec<ReadingBlock>, FieldError> {
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_reader(text.as_bytes());
@@ -218,7 +267,7 @@ pub fn parse_csv(text: &str, max: usize) -> Result<Vec<ReadingBlock>, FieldError
                         None,
                     ));
                 }
-                let time = format!("2001-{m}-{d}T{:02}:00:00{TMY3_OFFSET}", h - 1);
+                let time = format!("2001-{m}-{d}T{:02}:00:00{standard_offset}", h - 1);
                 ReadingBlock {
                     time,
                     gust_ms: None,
@@ -294,16 +343,26 @@ mod tests {
     fn each_csv_layout_reads_its_columns_in_any_order() {
         let t = "2025-12-15T16:40:00Z";
         assert_eq!(
-            parse_csv(&format!("direction_from_deg,time,gust_ms\n240,{t},21.5\n"), 10).unwrap(),
+            parse_csv(
+                &format!("direction_from_deg,time,gust_ms\n240,{t},21.5\n"),
+                10,
+                "+00:00"
+            )
+            .unwrap(),
             [block(t, Some(21.5), None, 240.0)]
         );
         assert_eq!(
-            parse_csv(&format!("mean_ms,direction_from_deg,time\n14,90,{t}\n"), 10).unwrap(),
+            parse_csv(&format!("mean_ms,direction_from_deg,time\n14,90,{t}\n"), 10, "+00:00").unwrap(),
             [block(t, None, Some(14.0), 90.0)]
         );
         // TMY3: the hour ending 01:00 local standard time is the hour from 00:00.
         assert_eq!(
-            parse_csv(&format!("{}\n01/02/1988,01:00,7.2,350\n", TMY3_HEADER.join(",")), 10).unwrap(),
+            parse_csv(
+                &format!("{}\n01/02/1988,01:00,7.2,350\n", TMY3_HEADER.join(",")),
+                10,
+                "-09:00"
+            )
+            .unwrap(),
             [block("2001-01-02T00:00:00-09:00", None, Some(7.2), 350.0)]
         );
     }
@@ -316,12 +375,35 @@ mod tests {
             "gust_ms,direction_from_deg",
             "time,gust_ms",
         ] {
-            let e = parse_csv(&format!("{header}\n"), 10).unwrap_err();
+            let e = parse_csv(&format!("{header}\n"), 10, "+00:00").unwrap_err();
             assert_eq!(
                 (e.field.as_str(), e.message.as_str()),
                 ("csv", "unknown header"),
                 "{header}"
             );
         }
+    }
+
+    #[test]
+    fn a_zone_s_standard_offset_has_no_daylight_saving() {
+        let zone = |name: &str| jiff::tz::TimeZone::get(name).unwrap();
+        assert_eq!(standard_offset(&zone("America/Anchorage")), "-09:00");
+        assert_eq!(standard_offset(&zone("Europe/London")), "+00:00");
+        assert_eq!(standard_offset(&zone("Asia/Kolkata")), "+05:30");
+        // The southern hemisphere keeps daylight saving in January: July's offset is standard.
+        assert_eq!(standard_offset(&zone("Australia/Sydney")), "+10:00");
+        assert_eq!(standard_offset(&zone("America/St_Johns")), "-03:30");
+        assert_eq!(standard_offset(&jiff::tz::TimeZone::UTC), "+00:00");
+    }
+
+    #[test]
+    fn a_month_is_the_site_zone_s_with_daylight_saving() {
+        let london = jiff::tz::TimeZone::get("Europe/London").unwrap();
+        // 2026-06-30T23:30:00Z is 00:30 on 1 July in London's summer time (UTC+1).
+        let (t, utc_month) = parse_time("2026-06-30T23:30:00Z").unwrap();
+        assert_eq!((utc_month, month_in(&london, t)), (6, 7));
+        // 2026-01-31T23:30:00Z is still January in London's winter (UTC+0).
+        let (t, _) = parse_time("2026-01-31T23:30:00Z").unwrap();
+        assert_eq!(month_in(&london, t), 1);
     }
 }

@@ -164,7 +164,10 @@ pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayRespo
     let max = ctx.limits.max_readings_per_request;
     let blocks = match record {
         Record::Readings(r) => r.clone(),
-        Record::Csv(text) => parse_csv(text, max).map_err(ApiError::Invalid)?,
+        Record::Csv(text) => {
+            let zone = super::site_zone(&site.file).map_err(ApiError::Invalid)?;
+            parse_csv(text, max, &super::standard_offset(&zone)).map_err(ApiError::Invalid)?
+        }
     };
     if blocks.len() > max || blocks.is_empty() {
         return Err(ApiError::Invalid(FieldError::new(

@@ -23,8 +23,18 @@ use crate::model::operating::State;
 /// The version of the state this build writes and reads: the token's prefix.
 pub const STATE_PREFIX: &str = "v2.";
 
-/// The longest state token (characters): a state holds a few numbers per class.
-pub const STATE_MAX_CHARS: usize = 8192;
+/// The longest state token (characters): a state holds a few numbers per class, and under a
+/// count trigger the readings that may still count ([`worst_case_chars`] bounds a site's).
+pub const STATE_MAX_CHARS: usize = 32_768;
+
+/// The most characters a token of a site's state can take: `classes` classes, each holding at
+/// most `pending_per_class` readings that may still count toward a count trigger. In the JSON a
+/// class's fixed fields take at most 100 bytes and a reading 30 (`[time,step],` with the time
+/// as serde writes an f64, at most 24 characters); the site's and table's names and the frame
+/// take at most 200; the hex doubles every byte, and the tag and prefix add 67.
+pub fn worst_case_chars(classes: usize, pending_per_class: usize) -> usize {
+    2 * (200 + classes * (100 + 30 * pending_per_class)) + 67
+}
 
 /// The fewest bytes of a configured state key.
 pub const STATE_KEY_MIN_BYTES: usize = 32;
@@ -173,6 +183,7 @@ mod tests {
                 classes: vec![ClassState {
                     step: 3,
                     clear_since_s: None,
+                    ..ClassState::default()
                 }],
             },
         }
@@ -212,5 +223,35 @@ mod tests {
         let key = StateKey::from_secret("a-secret-of-at-least-thirty-two-bytes").unwrap();
         assert!(!format!("{key:?}").contains("secret"));
         assert!(StateKey::default().random && !key.random);
+    }
+
+    #[test]
+    fn the_worst_case_bounds_a_full_state_s_token() {
+        // Five classes, each at its strictest step with both runs in progress and 60 readings
+        // pending at the longest times and steps serde writes: the token fits the bound, and
+        // the bound the longest token taken.
+        let class = ClassState {
+            step: 21,
+            clear_since_s: Some(-1.234_567_890_123_456_7e-300),
+            pending: (0..60).map(|i| (-1.797_693_134_862_315_7e308 + i as f64, 99)).collect(),
+            clear_max: 21,
+        };
+        let state = SiteState {
+            site: "s".repeat(64),
+            table: "t".repeat(32),
+            memory: State {
+                last_time_s: Some(-1.797_693_134_862_315_7e308),
+                classes: vec![class; 5],
+            },
+        };
+        let key = StateKey::from_secret(&"k".repeat(32)).unwrap();
+        let token = encode(&state, &key);
+        assert!(
+            token.len() <= worst_case_chars(10, 60),
+            "{} > {}",
+            token.len(),
+            worst_case_chars(10, 60)
+        );
+        assert_eq!(decode(&token, &key, &state.site, &state.table), Ok(state));
     }
 }

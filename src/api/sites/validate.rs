@@ -14,6 +14,74 @@ pub(super) enum Invalid {
     Advisory(#[from] ApiError),
 }
 
+/// `value` within `[lo, hi]` (`[lo, hi)` when `hi_open`), or a range error naming `key`.
+fn within(key: &str, v: f64, lo: f64, hi: f64, hi_open: bool) -> Result<(), FieldError> {
+    let ok = v.is_finite() && v >= lo && if hi_open { v < hi } else { v <= hi };
+    if ok {
+        Ok(())
+    } else {
+        Err(FieldError::range(
+            key,
+            v,
+            format!("[{lo}, {hi}{}", if hi_open { ")" } else { "]" }),
+        ))
+    }
+}
+
+/// The rule of time's keys (`hysteresis.…`).
+fn hysteresis(h: &crate::model::operating::Hysteresis) -> Result<(), FieldError> {
+    within("hysteresis.hold_s", h.hold_s, 0.0, 86_400.0, false)?;
+    within("hysteresis.margin_ms", h.margin_ms, 0.0, 20.0, false)?;
+    within("hysteresis.stale_after_s", h.stale_after_s, 1.0, 86_400.0, false)?;
+    if let Some(t) = h.tighten {
+        if !(1..=10).contains(&t.count) {
+            return Err(FieldError::range(
+                "hysteresis.tighten.count",
+                f64::from(t.count),
+                "1 to 10 readings".into(),
+            ));
+        }
+        within("hysteresis.tighten.window_s", t.window_s, 0.0, 86_400.0, false)?;
+    }
+    if let Some(r) = h.relax {
+        if !(r.below_ms.is_finite() && r.below_ms > 0.0 && r.below_ms <= 80.0) {
+            return Err(FieldError::range(
+                "hysteresis.relax.below_ms",
+                r.below_ms,
+                "(0, 80] m/s".into(),
+            ));
+        }
+        within("hysteresis.relax.hold_s", r.hold_s, 0.0, 86_400.0, false)?;
+    }
+    Ok(())
+}
+
+/// A count trigger's state within the token's bound: each class keeps at most `count` readings
+/// per posting it may step to, at most one per table cell (band × sector) and closed.
+fn state_bound(site: &SiteFile) -> Result<(), FieldError> {
+    let Some(t) = site.hysteresis.tighten else {
+        return Ok(());
+    };
+    let cells = site.gust_ladder_ms.len() * table::sectors(site) + 1;
+    let pending = t.count as usize * cells;
+    let chars = super::state::worst_case_chars(site.vehicle_classes.len(), pending);
+    if chars > super::STATE_MAX_CHARS {
+        return Err(FieldError::new(
+            "hysteresis.tighten.count",
+            format!(
+                "a state could take {chars} characters under a count of {} with {} classes and {cells} postings each",
+                t.count,
+                site.vehicle_classes.len()
+            ),
+            Some(format!(
+                "at most {} characters of state: a smaller count, or fewer classes, bands or sectors",
+                super::STATE_MAX_CHARS
+            )),
+        ));
+    }
+    Ok(())
+}
+
 /// The checks of a site file that its types do not make, naming the key; the advisory's plan
 /// of its table and the table's worst-case work.
 pub(super) fn validate(
@@ -28,29 +96,10 @@ pub(super) fn validate(
         )
         .into());
     }
-    let within = |key: &str, v: f64, lo: f64, hi: f64, hi_open: bool| {
-        let ok = v.is_finite() && v >= lo && if hi_open { v < hi } else { v <= hi };
-        if ok {
-            Ok(())
-        } else {
-            Err(FieldError::range(
-                key,
-                v,
-                format!("[{lo}, {hi}{}", if hi_open { ")" } else { "]" }),
-            ))
-        }
-    };
+    super::site_zone(site)?;
     within("deck_bearing_deg", site.deck_bearing_deg, 0.0, 360.0, true)?;
     within("mean_to_gust_factor", site.mean_to_gust_factor, 1.0, 3.0, false)?;
-    within("hysteresis.hold_s", site.hysteresis.hold_s, 0.0, 86_400.0, false)?;
-    within("hysteresis.margin_ms", site.hysteresis.margin_ms, 0.0, 20.0, false)?;
-    within(
-        "hysteresis.stale_after_s",
-        site.hysteresis.stale_after_s,
-        1.0,
-        86_400.0,
-        false,
-    )?;
+    hysteresis(&site.hysteresis)?;
     let sectors = 90.0 / site.direction_sector_deg;
     if !(sectors.is_finite() && (sectors - sectors.round()).abs() < 1e-9 && (1.0..=9.0).contains(&sectors.round())) {
         return Err(FieldError::range(
@@ -84,6 +133,7 @@ pub(super) fn validate(
         )
         .into());
     }
+    state_bound(site)?;
     // The rest (classes, signage, margins, sampling, road) as the advisory checks it, and the
     // whole table's worst-case work against its own budget.
     let plan = table::plan(site, ctx)?;

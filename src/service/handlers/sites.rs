@@ -157,7 +157,7 @@ pub async fn site_postings(
     request_body(
         content = sites::ReplayRequest,
         content_type = "application/json",
-        description = "The readings as JSON; or the CSV file itself, sent as `text/csv`: a header `time,gust_ms,direction_from_deg` (or `mean_ms` for mean speeds), or NREL's TMY3 columns `date_mm_dd_yyyy,hour_ending_lst,wind_speed_ms,wind_direction_deg` (hourly means, local standard time). A bad header or row is a 422 naming the line."
+        description = "The readings as JSON; or the CSV file itself, sent as `text/csv`: a header `time,gust_ms,direction_from_deg` (or `mean_ms` for mean speeds), or NREL's TMY3 columns `date_mm_dd_yyyy,hour_ending_lst,wind_speed_ms,wind_direction_deg` (hourly means, local standard time: the standard offset of the site's `time_zone`). A bad header or row is a 422 naming the line."
     ),
     responses((status = 200, description = "Every change of posting per class, the hours at each posting (in all, per month, per year), the band tops and the gust trace.", content((sites::ReplayResponse = "application/json"), (String = "image/svg+xml"), (String = "text/csv"))), SiteErrors, SolverErrors))]
 pub async fn site_replay(

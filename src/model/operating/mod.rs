@@ -21,6 +21,18 @@
 //!   toward a relaxation (the hold starts again at the next reading) and the posting in force,
 //!   which is at least the strictest the hold window demanded, is held and reported as stale.
 //!
+//! Bridges also write their rules another way, as the Severn Bridge's does (30 knots exceeded 6
+//! times in 10 minutes: 40 mph; restrictions lifted only after no gust above 30 knots for 30
+//! minutes). A site may state either half:
+//!
+//! * a **count trigger** ([`CountTrigger`]) in place of tightening at once: a posting is put in
+//!   force on the `count`-th reading within `window_s` (that reading's time less the earliest's,
+//!   at most `window_s`) demanding it or a stricter one; one reading short, nothing tightens;
+//! * a **relax rule** ([`RelaxRule`]) in place of relaxing one step at a time: once no reading's
+//!   gust has been above `below_ms` for `hold_s`, the posting relaxes at once to the strictest any
+//!   reading of that clear run demanded (with `below_ms` the first band's top, that is the least
+//!   strict posting: the restriction is lifted). A stale gap breaks the run as above.
+//!
 //! [`advance`] is the whole rule; a replay and a sequence of live calls are the same fold of it
 //! over the readings, so they agree exactly.
 
@@ -47,6 +59,32 @@ pub struct Hysteresis {
     pub margin_ms: f64,
     /// A gap between readings longer than this makes the feed stale (s).
     pub stale_after_s: f64,
+    /// Tighten on the `count`-th demand within a window instead of at once (module docs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tighten: Option<CountTrigger>,
+    /// Relax after a clear run below a stated gust instead of one step at a time (module docs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relax: Option<RelaxRule>,
+}
+
+/// Tighten when `count` readings within `window_s` have demanded a posting (or a stricter one).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CountTrigger {
+    /// How many readings, 1 to 10 (1 is tightening at once).
+    pub count: u32,
+    /// Within how long (s), [0, 86,400]: the last reading's time less the first's.
+    pub window_s: f64,
+}
+
+/// Relax once no gust has been above `below_ms` for `hold_s`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RelaxRule {
+    /// The gust every reading of the clear run stays at or below (m/s), (0, 80].
+    pub below_ms: f64,
+    /// How long the run must last (s), [0, 86,400].
+    pub hold_s: f64,
 }
 
 /// The postings of one site: per class, per direction sector, per band.
@@ -237,13 +275,133 @@ pub struct State {
 }
 
 /// One class's memory.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct ClassState {
     /// The step in force (index into the class's steps; 0 is the least strict).
     pub step: usize,
     /// The time of the first of the unbroken run of readings clear of the step below (with the
     /// margin), if the last reading was clear of it.
     pub clear_since_s: Option<f64>,
+    /// Under a count trigger: the readings within the window that demanded more than the least
+    /// strict step, as (time, step demanded), oldest first; only those that can still count
+    /// (fewer than `count` newer ones demanded as much), so at most `count` per step.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pending: Vec<(f64, usize)>,
+    /// Under a relax rule: the strictest step any reading of the clear run demanded.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub clear_max: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+impl ClassState {
+    /// Takes one reading in by the rule of the module docs: at `time_s`, after a stale gap or
+    /// not, demanding step `demanded` with its gust `gust_ms`, and `with_margin()` with its gust
+    /// raised by the margin. Whether the step in force changed.
+    fn take_in(
+        &mut self,
+        rule: &Hysteresis,
+        time_s: f64,
+        gap_stale: bool,
+        (demanded, gust_ms): (usize, f64),
+        with_margin: impl FnOnce() -> usize,
+    ) -> bool {
+        if let Some(to) = self.tightened(rule.tighten, time_s, demanded) {
+            self.step = to;
+            self.clear_since_s = None;
+            self.clear_max = 0;
+            return true;
+        }
+        if self.step == 0 {
+            return false;
+        }
+        match rule.relax {
+            Some(relax) => self.lift(relax, time_s, gap_stale, (demanded, gust_ms)),
+            None => self.step_down(rule.hold_s, time_s, gap_stale, with_margin()),
+        }
+    }
+
+    /// The relax rule: lift to the clear run's strictest demand once it has lasted `hold_s`.
+    fn lift(&mut self, relax: RelaxRule, time_s: f64, gap_stale: bool, (demanded, gust_ms): (usize, f64)) -> bool {
+        if gust_ms > relax.below_ms {
+            self.clear_since_s = None;
+            self.clear_max = 0;
+            return false;
+        }
+        // A stale gap breaks the run: it starts again here.
+        let since = match self.clear_since_s {
+            Some(t) if !gap_stale => t,
+            _ => {
+                self.clear_max = 0;
+                time_s
+            }
+        };
+        self.clear_max = self.clear_max.max(demanded);
+        self.clear_since_s = Some(since);
+        if time_s - since >= relax.hold_s && self.clear_max < self.step {
+            self.step = self.clear_max;
+            // Relaxing further needs a clear run of its own, from this reading.
+            self.clear_since_s = Some(time_s);
+            self.clear_max = demanded;
+            return true;
+        }
+        false
+    }
+
+    /// The step rule: one step down once every reading for `hold_s` demanded, with its gust
+    /// raised by the margin, less than the step in force (`with_margin`: this reading's demand).
+    fn step_down(&mut self, hold_s: f64, time_s: f64, gap_stale: bool, with_margin: usize) -> bool {
+        if with_margin >= self.step {
+            self.clear_since_s = None;
+            return false;
+        }
+        // A stale gap breaks the run: the hold starts again here.
+        let since = match self.clear_since_s {
+            Some(t) if !gap_stale => t,
+            _ => time_s,
+        };
+        if time_s - since >= hold_s {
+            self.step -= 1;
+            // The next step down needs a hold of its own, from this reading if it is clear of it.
+            self.clear_since_s = (self.step > 0 && with_margin < self.step).then_some(time_s);
+            true
+        } else {
+            self.clear_since_s = Some(since);
+            false
+        }
+    }
+
+    /// The step a reading at `time_s` demanding `demanded` puts in force, if stricter than the
+    /// one in force: at once, or under `trigger` the strictest step demanded (or more) by
+    /// `count` readings within the window, this one included.
+    fn tightened(&mut self, trigger: Option<CountTrigger>, time_s: f64, demanded: usize) -> Option<usize> {
+        let Some(t) = trigger else {
+            return (demanded > self.step).then_some(demanded);
+        };
+        let n = t.count.max(1) as usize;
+        self.pending.retain(|(at, _)| time_s - at <= t.window_s);
+        if demanded > 0 {
+            self.pending.push((time_s, demanded));
+        }
+        // An entry that `n` newer ones match at its own step can never count again: they
+        // leave the window after it.
+        let mut keep = vec![true; self.pending.len()];
+        for i in (0..self.pending.len()).rev() {
+            let newer = self.pending[i + 1..]
+                .iter()
+                .filter(|(_, s)| *s >= self.pending[i].1)
+                .count();
+            keep[i] = newer < n;
+        }
+        let mut k = keep.into_iter();
+        self.pending.retain(|_| k.next().unwrap_or(true));
+        let strictest = self.pending.iter().map(|(_, s)| *s).max()?;
+        (self.step + 1..=strictest)
+            .rev()
+            .find(|&s| self.pending.iter().filter(|(_, p)| *p >= s).count() >= n)
+    }
 }
 
 /// A change of posting of one class.
@@ -340,46 +498,16 @@ pub fn advance_with(
         for (c, cs) in state.classes.iter_mut().enumerate() {
             let steps = &steps[c];
             let demanded = SiteTable::step_of(steps, &table.demanded(c, r.gust_ms, r.deck_angle_deg));
-            let from = steps[cs.step];
-            if demanded > cs.step {
-                // Tighten at once.
-                cs.step = demanded;
-                cs.clear_since_s = None;
-                changes.push(Change {
-                    class: c,
-                    reading: index,
-                    from,
-                    to: steps[cs.step],
-                });
-                continue;
-            }
-            if cs.step == 0 {
-                continue;
-            }
-            // Clear of the step below, with the margin?
             let with_margin =
-                SiteTable::step_of(steps, &table.demanded(c, r.gust_ms + rule.margin_ms, r.deck_angle_deg));
-            if with_margin >= cs.step {
-                cs.clear_since_s = None;
-                continue;
-            }
-            // A stale gap breaks the run: the hold starts again here.
-            let since = match cs.clear_since_s {
-                Some(t) if !gap_stale => t,
-                _ => r.time_s,
-            };
-            if r.time_s - since >= rule.hold_s {
-                cs.step -= 1;
+                || SiteTable::step_of(steps, &table.demanded(c, r.gust_ms + rule.margin_ms, r.deck_angle_deg));
+            let from = steps[cs.step];
+            if cs.take_in(rule, r.time_s, gap_stale, (demanded, r.gust_ms), with_margin) {
                 changes.push(Change {
                     class: c,
                     reading: index,
                     from,
                     to: steps[cs.step],
                 });
-                // The next step down needs a hold of its own, from this reading if it is clear of it.
-                cs.clear_since_s = (cs.step > 0 && with_margin < cs.step).then_some(r.time_s);
-            } else {
-                cs.clear_since_s = Some(since);
             }
         }
         for ((p, cs), s) in in_force.iter_mut().zip(&state.classes).zip(&steps) {
@@ -397,188 +525,4 @@ pub fn advance_with(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn limit(kmh: f64) -> Posting {
-        Posting {
-            status: LimitStatus::Restricted,
-            limit: Some(kmh),
-            limit_kmh: Some(kmh),
-            safe_speed_kmh: Some(kmh),
-        }
-    }
-
-    const OPEN: Posting = Posting {
-        status: LimitStatus::Open,
-        limit: None,
-        limit_kmh: None,
-        safe_speed_kmh: None,
-    };
-
-    /// Bands up to 10, 15, 20 m/s: open, 60, 40; one sector.
-    fn table() -> SiteTable {
-        SiteTable {
-            band_tops_ms: vec![10.0, 15.0, 20.0],
-            sector_deg: 90.0,
-            classes: vec![vec![vec![OPEN, limit(60.0), limit(40.0)]]],
-        }
-    }
-
-    const RULE: Hysteresis = Hysteresis {
-        hold_s: 1200.0,
-        margin_ms: 2.0,
-        stale_after_s: 600.0,
-    };
-
-    fn at(time_s: f64, gust_ms: f64) -> Reading {
-        Reading {
-            time_s,
-            gust_ms,
-            deck_angle_deg: 90.0,
-        }
-    }
-
-    #[test]
-    fn bands_and_sectors_are_cut_as_documented() {
-        let mut t = table();
-        assert_eq!(t.band(10.0), 0);
-        assert_eq!(t.band(10.01), 1);
-        assert_eq!(t.band(25.0), 3);
-        assert_eq!(t.demanded(0, 25.0, 90.0), CLOSED);
-        t.sector_deg = 30.0;
-        assert_eq!(t.sectors(), 3);
-        for (angle, sector) in [
-            (0.0, 0),
-            (30.0, 0),
-            (31.0, 1),
-            (90.0, 2),
-            (100.0, 2),
-            (179.0, 0),
-            (-45.0, 1),
-            (250.0, 2),
-        ] {
-            assert_eq!(t.sector(angle), sector, "{angle}°");
-        }
-    }
-
-    #[test]
-    fn steps_run_from_the_least_strict_to_closed() {
-        let steps = table().steps(0);
-        assert_eq!(steps, vec![OPEN, limit(60.0), limit(40.0), CLOSED]);
-    }
-
-    #[test]
-    fn a_gust_tightens_at_once_and_relaxes_after_the_hold() {
-        let t = table();
-        let mut readings = vec![at(0.0, 5.0), at(60.0, 18.0)];
-        readings.extend([120.0, 420.0, 720.0, 1020.0, 1320.0].map(|t| at(t, 12.0)));
-        readings.push(at(1380.0, 7.0));
-        let a = advance(&t, &RULE, &State::default(), &readings).unwrap();
-        // 18 m/s at 60 s: open → 40 at once. 12 m/s (+2 = 14, band 60) is clear of 40's band from
-        // 120 s; after 1200 s (at 1320 s) it relaxes to 60. 7 m/s (+2 = 9, open) starts the next hold.
-        let got: Vec<(usize, Posting, Posting)> = a.changes.iter().map(|c| (c.reading, c.from, c.to)).collect();
-        assert_eq!(got, vec![(1, OPEN, limit(40.0)), (6, limit(40.0), limit(60.0))]);
-        assert_eq!(a.in_force[0], limit(60.0));
-        assert_eq!(a.state.classes[0].clear_since_s, Some(1380.0));
-    }
-
-    #[test]
-    fn a_gust_within_the_margin_of_the_band_is_not_clear() {
-        let t = table();
-        // 14 m/s + 2 = 16 m/s: still the 40 band; no relaxation however long.
-        let readings: Vec<Reading> = (0..40)
-            .map(|i| at(i as f64 * 60.0, if i == 0 { 19.0 } else { 14.0 }))
-            .collect();
-        let a = advance(&t, &RULE, &State::default(), &readings).unwrap();
-        assert_eq!(a.changes.len(), 1);
-        assert_eq!(a.in_force[0], limit(40.0));
-    }
-
-    #[test]
-    fn a_stale_gap_restarts_the_hold() {
-        let t = table();
-        // Clear from 60 s, then nothing for 1000 s (> 600 s stale): the hold restarts at 1060 s.
-        let readings = [
-            at(0.0, 18.0),
-            at(60.0, 5.0),
-            at(1060.0, 5.0),
-            at(2200.0, 5.0),
-            at(2260.0, 5.0),
-        ];
-        let a = advance(&t, &RULE, &State::default(), &readings).unwrap();
-        assert_eq!(a.stale, vec![false, false, true, true, false]);
-        // 1060 s stale → hold starts at 1060; 2200 also follows a stale gap (1140 s) → restarts;
-        // 2260 − 2200 < 1200: still 40.
-        assert_eq!(a.changes.len(), 1);
-        assert_eq!(a.in_force[0], limit(40.0));
-    }
-
-    #[test]
-    fn a_record_s_readings_stand_until_the_next_and_its_spacing_is_not_stale() {
-        let (d, median) = durations_s(&[0.0, 3600.0, 7200.0, 18000.0]);
-        assert_eq!(median, 3600.0);
-        assert_eq!(d, vec![3600.0, 3600.0, 10800.0, 3600.0]);
-        assert_eq!(for_a_record(RULE, 3600.0).stale_after_s, 5400.0);
-        assert_eq!(for_a_record(RULE, 60.0).stale_after_s, RULE.stale_after_s);
-        assert_eq!(deck_angle_deg(330.0, 60.0), 90.0);
-        assert_eq!(deck_angle_deg(150.0, 60.0), 270.0);
-    }
-
-    #[test]
-    fn a_weibull_climate_puts_its_closed_form_hours_in_each_band() {
-        // One sector, k = 1 (exponential), c = 10 m/s, G = 1: P(U in (a, b]) = e^(−a/10) − e^(−b/10).
-        let t = table();
-        let sector = WeibullSector {
-            direction_from_deg: 330.0,
-            share: 3.0,
-            k: 1.0,
-            c_ms: 10.0,
-        };
-        let hours = climate_hours(&t, 60.0, 1.0, &[sector]);
-        let e = |u: f64| (-u / 10.0f64).exp();
-        let expected = [
-            (OPEN, 8760.0 * (1.0 - e(10.0))),
-            (limit(60.0), 8760.0 * (e(10.0) - e(15.0))),
-            (limit(40.0), 8760.0 * (e(15.0) - e(20.0))),
-            (CLOSED, 8760.0 * e(20.0)),
-        ];
-        assert_eq!(hours[0].len(), 4);
-        for ((p, h), (q, g)) in hours[0].iter().zip(expected) {
-            assert_eq!(*p, q);
-            assert!((h - g).abs() < 1e-9, "{p:?}: {h} vs {g}");
-        }
-    }
-
-    #[test]
-    fn readings_out_of_order_are_refused() {
-        let t = table();
-        let e = advance(&t, &RULE, &State::default(), &[at(10.0, 5.0), at(5.0, 5.0)]).unwrap_err();
-        assert_eq!(
-            e,
-            OperatingError::OutOfOrder {
-                index: 1,
-                time_s: 5.0,
-                previous_s: 10.0
-            }
-        );
-    }
-
-    #[test]
-    fn feeding_in_pieces_equals_feeding_at_once() {
-        let t = table();
-        let readings: Vec<Reading> = (0..200)
-            .map(|i| at(i as f64 * 90.0, 5.0 + 15.0 * ((i as f64) * 0.13).sin().abs()))
-            .collect();
-        let whole = advance(&t, &RULE, &State::default(), &readings).unwrap();
-        let mut state = State::default();
-        let mut changes = 0;
-        for chunk in readings.chunks(7) {
-            let a = advance(&t, &RULE, &state, chunk).unwrap();
-            changes += a.changes.len();
-            state = a.state;
-        }
-        assert_eq!(state, whole.state);
-        assert_eq!(changes, whole.changes.len());
-    }
-}
+mod tests;
