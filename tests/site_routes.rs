@@ -440,3 +440,39 @@ async fn a_site_route_before_its_table_is_computed_answers_503_with_retry_after(
     assert_eq!(ready.status.as_u16(), 503);
     assert!(ready.json()["detail"].as_str().unwrap().contains("policy audit"));
 }
+
+#[tokio::test]
+async fn a_site_s_table_is_what_a_first_live_call_posts_in_each_cell() {
+    let s = state();
+    let table = send(&s, "GET", "/sites/example-bridge/table", &[], "").await;
+    assert!(table.status.is_success(), "{}", table.text());
+    let t = table.json();
+    let tops: Vec<f64> = t["band_tops_ms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let sectors = t["sectors_deg"].as_array().unwrap();
+    assert_eq!(sectors.len(), 3);
+    // A reading in the middle of each band and sector, from a fresh state, posts the cell: the
+    // deck bears 60°, so a wind from `60° + 180° + angle` meets it at `angle`.
+    for (si, sector) in sectors.iter().enumerate() {
+        let angle = (sector[0].as_f64().unwrap() + sector[1].as_f64().unwrap()) / 2.0;
+        for (b, top) in tops.iter().enumerate() {
+            let gust = (top + if b == 0 { 0.0 } else { tops[b - 1] }) / 2.0;
+            let body = json!({"readings": [{"time": "2026-01-10T10:00:00Z", "gust_ms": gust,
+                "direction_from_deg": (60.0 + 180.0 + angle) % 360.0}]});
+            let live = post_json(&s, POSTINGS, &body.to_string()).await.json();
+            for (c, class) in t["classes"].as_array().unwrap().iter().enumerate() {
+                assert_eq!(
+                    live["postings"][c]["posting"], class["postings"][si][b],
+                    "{} in sector {si}, band {b}",
+                    class["class"]
+                );
+            }
+        }
+    }
+    let unknown = send(&s, "GET", "/sites/nowhere/table", &[], "").await;
+    problem(&unknown, 404, "no-such-site", "name");
+}

@@ -67,6 +67,7 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::site_replay))
         .routes(routes!(handlers::site_climate))
         .routes(routes!(handlers::site_audit))
+        .routes(routes!(handlers::site_table))
         .routes(routes!(handlers::healthz))
         .routes(routes!(handlers::readyz))
         .routes(routes!(handlers::metrics))

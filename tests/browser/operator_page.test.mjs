@@ -3,8 +3,9 @@
 // It loads the page from a running service (BASE_URL), changes the inputs with the keyboard,
 // waits for the limit and the charts, checks that the numbers shown are the API's own, that the
 // drawn accident-speed curve follows the API's numbers, that every request stayed on the
-// service's origin, that a wind record replayed at a site shows the API's hours, that the page
-// fits a phone screen, and saves a screenshot (SCREENSHOT).
+// service's origin, that a wind record replayed at a site shows the API's hours, that the
+// control-room board shows a site's table, postings and audit as the API gives them, that the
+// page fits a phone screen, and saves a screenshot (SCREENSHOT).
 // (playwright gives the browser a new, empty profile of its own.)
 import assert from "node:assert/strict";
 import { chromium } from "playwright-core";
@@ -99,6 +100,22 @@ try {
     }
   });
   assert.ok(expected.some((e) => e.status === "restricted"), "50 mph on a very good road posts a limit");
+  // P at the posted limit, beside P at the binding speed: the API's /crossing-probability at
+  // the limit, for the same gust, road and binding direction, and acceptable there.
+  const atLimit = await page.$$eval("#limits tbody td.at-limit", (tds) => tds.map((td) => ({
+    text: td.textContent, request: td.dataset.request,
+  })));
+  for (const [i, a] of atLimit.entries()) {
+    if (expected[i].status !== "restricted") continue;
+    const e = (await api("/crossing-probability", JSON.parse(a.request))).probability[0];
+    assert.equal(e.vehicle_speed_kmh, expected[i].limit_kmh);
+    assert.ok(a.text.startsWith((100 * e.probability).toFixed(e.probability < 0.1 ? 2 : 1) + " %"), a.text);
+    assert.ok(e.interval[1] <= answer.margin.acceptable_probability, `P at the limit: ${a.text}`);
+  }
+  // The time history at the posted limit is drawn beside the one at the binding speed.
+  await page.waitForSelector("#history-limit svg polyline", { state: "attached" });
+  const limitCaption = await page.textContent("#history-limit-caption");
+  assert.ok(limitCaption.includes(`${expected[0].limit_kmh} km/h`), limitCaption);
   assert.ok(answer.table[0].design_gust_ms > 22.3 && answer.table[0].design_gust_ms < 22.4, "50 mph = 22.352 m/s");
 
   // The drawn curve follows the API's accident speeds: one polyline point per gust with an
@@ -156,6 +173,70 @@ try {
   }
   const classes = new Set(replayed.hours.map((h) => h.class)).size;
   assert.equal(total, 8760 * classes, "every hour of every class is in the table");
+
+  // The control-room board, with the keyboard: step the site list to the Severn site; its
+  // matrix is the API's table; readings typed in two calls give the postings one call of them
+  // all gives (the page keeps the state: the 6th reading in 10 minutes tightens only with the
+  // 5 before it); the audit of its policy is drawn.
+  const sites = (await (await fetch(BASE + "/sites")).json()).sites.map((s) => s.site.name);
+  const target = "severn-bridge";
+  await page.focus("#board-site");
+  const from = sites.indexOf(await page.inputValue("#board-site"));
+  for (let i = from; i < sites.indexOf(target); i++) await page.keyboard.press("ArrowDown");
+  assert.equal(await page.inputValue("#board-site"), target);
+  await page.waitForFunction((t) => document.querySelector("#board-audit").dataset.site === t &&
+    document.querySelector("#board-matrix table") !== null, target, { timeout: 30_000 });
+  const table = await (await fetch(BASE + `/sites/${target}/table`)).json();
+  const matrix = await page.$$eval("#board-matrix table", (ts) => ts.map((t) => ({
+    klass: t.dataset.class,
+    cells: [...t.querySelectorAll("td[data-sector]")].map((td) => ({
+      s: Number(td.dataset.sector), b: Number(td.dataset.band), text: td.textContent,
+    })),
+  })));
+  assert.equal(matrix.length, table.classes.length);
+  matrix.forEach((m, c) => {
+    assert.equal(m.klass, table.classes[c].class);
+    assert.equal(m.cells.length, table.sectors_deg.length * table.band_tops_ms.length);
+    for (const x of m.cells) {
+      const p = table.classes[c].postings[x.s][x.b];
+      assert.equal(x.text, p.status === "closed" ? "closed" : p.limit === null ? "open" : `${p.limit} mph`,
+        `${m.klass}, sector ${x.s}, band ${x.b}`);
+    }
+  });
+  const line = (m, g) => `2026-01-10T10:${String(m).padStart(2, "0")}:00Z,${g},0`;
+  const typeAndPost = async (lines, n) => {
+    await page.focus("#board-readings");
+    await page.keyboard.press("Control+A");
+    await page.keyboard.type(lines.join("\n"));
+    await page.keyboard.press("Tab");
+    assert.equal(await page.evaluate(() => document.activeElement.id), "board-post");
+    await page.keyboard.press("Enter");
+    await page.waitForFunction((k) => document.body.dataset.postings === String(k), n, { timeout: 30_000 });
+  };
+  const first = [1, 2, 3, 4, 5].map((m) => line(m, 18));
+  await typeAndPost(first, 1);
+  assert.equal(await page.$$eval("#board-changes li", (li) => li.length), 0, "five readings tighten nothing");
+  await typeAndPost([line(6, 18)], 2);
+  const all = [...first, line(6, 18)].map((l) => {
+    const [time, gust, direction] = l.split(",");
+    return { time, gust_ms: Number(gust), direction_from_deg: Number(direction) };
+  });
+  const once = await api(`/sites/${target}/postings`, { readings: all });
+  const shownPostings = await page.$$eval("#board-postings tbody tr", (rows) => rows.map((r) => ({
+    klass: r.dataset.class, text: r.querySelector("td").textContent,
+  })));
+  assert.deepEqual(shownPostings.map((p) => p.klass), once.postings.map((p) => p.class));
+  once.postings.forEach((p, i) => {
+    const want = p.posting.status === "closed" ? "closed" : p.posting.limit === null ? "open" : `${p.posting.limit} mph`;
+    assert.equal(shownPostings[i].text, want, p.class);
+  });
+  const shownChanges = await page.$$eval("#board-changes li", (li) => li.map((x) => x.textContent));
+  assert.equal(shownChanges.length, once.changes.length);
+  assert.ok(once.changes.length > 0 && once.changes.every((c) => c.time === "2026-01-10T10:06:00Z"),
+    "the sixth reading tightens");
+  for (const c of once.changes) assert.ok(shownChanges.some((t) => t.startsWith(c.time + " — " + c.class + ":")), c.class);
+  const auditSvg = await page.textContent("#board-audit svg");
+  assert.ok(auditSvg.includes(target) && auditSvg.includes("unsafe"), "the audit matrix is drawn");
 
   // Nothing left the service's origin, and the page raised no error.
   assert.ok(requests.length >= 6, requests.join("\n"));

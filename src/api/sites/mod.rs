@@ -30,6 +30,7 @@ pub use replay::{
     replay_renderers,
 };
 pub use state::{STATE_KEY_MIN_BYTES, STATE_MAX_CHARS, STATE_PREFIX, ShortKey, SiteState, StateKey, worst_case_chars};
+pub use table::{ClassTable, TableResponse, table_of};
 
 use std::collections::BTreeMap;
 use std::path::Path;

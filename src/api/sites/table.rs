@@ -6,7 +6,10 @@
 //! searched ([`crate::model::worst_case`]), so a sector posts the strictest limit any wind in
 //! it demands.
 
-use super::SiteFile;
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::{Site, SiteFile};
 use crate::api::decision::{SpeedLimitsPlan, assess_over_directions, validate_speed_limits};
 use crate::api::request::{AeroBlock, CriteriaBlock, RoadBlock, SearchBlock, SolverBlock, SpeedLimitsRequest};
 use crate::api::{ApiError, Context};
@@ -87,5 +90,46 @@ pub(super) fn compute(site: &SiteFile, ctx: &Context, cancel: &Cancel) -> Result
         band_tops_ms: site.gust_ladder_ms.clone(),
         sector_deg: site.direction_sector_deg,
         classes: table,
+    })
+}
+
+/// One class's postings in a site's table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ClassTable {
+    pub class: String,
+    /// `postings[s][b]`: the posting in direction sector `s` and gust band `b`.
+    pub postings: Vec<Vec<Posting>>,
+}
+
+/// `GET /sites/{name}/table`: the restriction table the site's live calls and replays apply.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TableResponse {
+    pub site: String,
+    /// The tops of the gust bands (m/s), ascending; above the last the road is closed.
+    pub band_tops_ms: Vec<f64>,
+    /// Each direction sector's acute angles between the wind and the deck (degrees), `[from,
+    /// to]`: a wind at α, −α, 180° − α and 180° + α to the deck falls in the same one.
+    pub sectors_deg: Vec<[f64; 2]>,
+    pub classes: Vec<ClassTable>,
+}
+
+/// The site's table as `GET /sites/{name}/table` answers it (refused while not computed).
+pub fn table_of(site: &Site) -> Result<TableResponse, ApiError> {
+    let table = site.table()?;
+    Ok(TableResponse {
+        site: site.file.name.clone(),
+        band_tops_ms: table.band_tops_ms.clone(),
+        sectors_deg: (0..table.sectors())
+            .map(|s| [s as f64 * table.sector_deg, (s + 1) as f64 * table.sector_deg])
+            .collect(),
+        classes: table
+            .classes
+            .iter()
+            .enumerate()
+            .map(|(c, postings)| ClassTable {
+                class: site.file.class_name(c),
+                postings: postings.clone(),
+            })
+            .collect(),
     })
 }

@@ -5,7 +5,7 @@ use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
 use axum::extract::{Query, State};
 use axum::http::HeaderMap;
-use axum::response::Response;
+use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use utoipa::ToSchema;
 
@@ -240,4 +240,15 @@ pub async fn site_audit(
     })??;
     let json = Bytes::from(serde_json::to_vec(&*audit).unwrap_or_default());
     answer(&state, deadline, json, None, format, Some(sites::audit_renderers())).await
+}
+
+/// A site's restriction table: per class, the posting of each direction sector and gust band,
+/// as live calls and replays apply it (every wind of a cell searched). For a dashboard's matrix.
+#[utoipa::path(get, path = "/sites/{name}/table", tag = "sites",
+    params(("name" = String, Path, description = "The site (`GET /sites`).")),
+    responses((status = 200, description = "The band tops, the sectors' acute angles to the deck, and per class the posting of each sector and band.", body = sites::TableResponse), SiteErrors, SolverErrors))]
+pub async fn site_table(State(state): State<AppState>, name: SiteName) -> Result<Response, AppError> {
+    let site = site_of(&state, name)?;
+    let table = sites::table_of(&site)?;
+    Ok(axum::Json(table).into_response())
 }

@@ -1,6 +1,6 @@
 // The operator's page: every number and chart comes from this service's own endpoints
-// (/vehicles, /speed-limits, /sweep?format=svg, /simulate?format=svg, /sites and a site's
-// replay); nothing else is loaded.
+// (/vehicles, /speed-limits, /sweep?format=svg, /simulate?format=svg, /sites, a site's table,
+// live postings, audit and replay); nothing else is loaded.
 // On a rough road a limit rests on the accident probability per crossing (the share of gust
 // entry points with an accident); the table shows it at the speed that binds.
 "use strict";
@@ -85,6 +85,11 @@ function showLimits(answer, selected) {
     cell(tr, limitText(l, sign), "limit");
     cell(tr, l.binding_accident_type || "none on the grid");
     cell(tr, l.binding_speed_kmh === null ? "–" : l.binding_speed_kmh + " km/h");
+    // P at the limit: below the safe speed by construction, so 0 on a smooth road; on a rough
+    // one it is estimated by /crossing-probability once the table is shown (atLimit).
+    const smooth = !answer.sampling;
+    const atLimit = cell(tr, l.status !== "restricted" ? "–" : smooth ? "0 % (smooth road: exact)" : "…", "at-limit");
+    atLimit.dataset.limitKmh = l.status === "restricted" ? String(l.limit_kmh) : "";
     cell(tr, probabilityText(l.binding_crossings), "probability");
     body.appendChild(tr);
   });
@@ -143,12 +148,21 @@ async function assess(event) {
       gust: { direction_deg: direction },
       output: { decimation: 2 },
     };
-    const [curve, history] = await Promise.all([
+    // The same gust at the posted limit: a run without an accident there, beside the one at
+    // the binding speed (for a closed or open class, none).
+    const limitRequest = mine.status === "restricted" ? { ...historyRequest, vehicle_speed_kmh: mine.limit_kmh } : null;
+    const [curve, history, atLimit] = await Promise.all([
       post("/sweep?format=svg", curveRequest, signal),
       post("/simulate?format=svg", historyRequest, signal),
+      limitRequest ? post("/simulate?format=svg", limitRequest, signal) : Promise.resolve(""),
+      answer.sampling ? probabilitiesAtLimits(answer, limitsRequest, signal) : Promise.resolve(),
     ]);
     showSvg($("curve"), curve, curveRequest);
     showSvg($("history"), history, historyRequest);
+    showSvg($("history-limit"), atLimit, limitRequest);
+    $("history-limit-caption").textContent = limitRequest
+      ? "At the posted limit, " + limitRequest.vehicle_speed_kmh + " km/h, in the same gust and on the same road."
+      : "No posted limit for this class (" + mine.status + "): no run at a limit.";
     $("history-caption").textContent =
       "At " + speed + " km/h" + (mine.binding_speed_kmh === null ? "" : ", the speed that binds,") +
       " in the design gust of " + historyRequest.gust_speed_ms.toFixed(1) + " m/s" +
@@ -164,6 +178,26 @@ async function assess(event) {
   } finally {
     $("assess").disabled = false;
   }
+}
+
+// On a rough road, P per crossing at each restricted class's posted limit, from
+// /crossing-probability at that one speed with the same gust, road and binding direction.
+async function probabilitiesAtLimits(answer, limitsRequest, signal) {
+  const rows = $("limits").querySelectorAll("tbody tr");
+  await Promise.all(answer.table[0].limits.map(async (l, i) => {
+    if (l.status !== "restricted") return;
+    const request = {
+      gust_speed_ms: answer.table[0].design_gust_ms,
+      gust: { direction_deg: l.binding_gust_direction_deg },
+      vehicle: { preset: answer.classes[i].model.vehicle.preset },
+      road: limitsRequest.road,
+      speeds: { min_speed_kmh: l.limit_kmh, count: 1 },
+    };
+    const curve = JSON.parse(await post("/crossing-probability", request, signal));
+    const td = rows[i].querySelector("td.at-limit");
+    td.textContent = probabilityText(curve.probability[0]);
+    td.dataset.request = JSON.stringify(request);
+  }));
 }
 
 // A posting as the hours table labels it.
@@ -240,15 +274,179 @@ async function replay(event) {
   }
 }
 
+// The control-room board: the site's table as a matrix, the postings in force from typed
+// readings (the state of the last answer passed back with the next readings), the last changes,
+// and the audit of the site's policy.
+const board = { site: null, state: null, changes: [], units: {}, policies: {} };
+
+// A posting in the site's sign unit.
+function signText(p) {
+  if (p.status === "closed") return "closed";
+  if (p.limit === null) return "open";
+  return p.limit + " " + (board.units[board.site] || "km/h");
+}
+
+function boardSay(message, isError) {
+  $("board-status").textContent = message;
+  $("board-status").classList.toggle("error", Boolean(isError));
+}
+
+// The matrix of one class: bands down, sectors across.
+function matrixTable(table, klass) {
+  const t = document.createElement("table");
+  t.dataset.class = klass.class;
+  const caption = document.createElement("caption");
+  caption.textContent = klass.class + ": posting by gust band (m/s) and the wind's acute angle to the deck";
+  t.appendChild(caption);
+  const head = document.createElement("tr");
+  for (const text of ["Gust band", ...table.sectors_deg.map(([a, b]) => a + "°–" + b + "°")]) {
+    const th = document.createElement("th");
+    th.scope = "col";
+    th.textContent = text;
+    head.appendChild(th);
+  }
+  const thead = document.createElement("thead");
+  thead.appendChild(head);
+  t.appendChild(thead);
+  const body = document.createElement("tbody");
+  table.band_tops_ms.forEach((top, b) => {
+    const tr = document.createElement("tr");
+    const th = document.createElement("th");
+    th.scope = "row";
+    th.textContent = "(" + (b === 0 ? 0 : table.band_tops_ms[b - 1]) + ", " + top + "]";
+    tr.appendChild(th);
+    table.sectors_deg.forEach((_, s) => {
+      const p = klass.postings[s][b];
+      const td = cell(tr, signText(p), p.status === "closed" ? "closed" : "");
+      td.dataset.sector = String(s);
+      td.dataset.band = String(b);
+    });
+    body.appendChild(tr);
+  });
+  const above = document.createElement("tr");
+  const th = document.createElement("th");
+  th.scope = "row";
+  th.textContent = "above " + table.band_tops_ms[table.band_tops_ms.length - 1];
+  above.appendChild(th);
+  table.sectors_deg.forEach(() => cell(above, "closed", "closed"));
+  body.appendChild(above);
+  t.appendChild(body);
+  const wrap = document.createElement("div");
+  wrap.className = "scroll";
+  wrap.appendChild(t);
+  return wrap;
+}
+
+function showBoardPostings(answer) {
+  const body = $("board-postings").querySelector("tbody");
+  body.replaceChildren();
+  for (const p of answer.postings) {
+    const tr = document.createElement("tr");
+    tr.dataset.class = p.class;
+    const th = document.createElement("th");
+    th.scope = "row";
+    th.textContent = p.class;
+    tr.appendChild(th);
+    cell(tr, signText(p.posting) + (answer.stale ? " (feed stale: held)" : ""), "limit");
+    body.appendChild(tr);
+  }
+  board.changes = [...answer.changes.slice().reverse(), ...board.changes].slice(0, 10);
+  const list = $("board-changes");
+  list.replaceChildren();
+  for (const c of board.changes) {
+    const li = document.createElement("li");
+    li.textContent = c.time + " — " + c.class + ": " + signText(c.from) + " → " + signText(c.to) +
+      " (gust " + c.gust_ms + " m/s from " + c.direction_from_deg + "°)";
+    list.appendChild(li);
+  }
+}
+
+async function showBoard() {
+  const name = $("board-site").value;
+  board.site = name;
+  board.state = null;
+  board.changes = [];
+  $("board-postings").querySelector("tbody").replaceChildren();
+  $("board-changes").replaceChildren();
+  boardSay("Loading " + name + "…");
+  try {
+    const base = "/sites/" + encodeURIComponent(name);
+    const table = JSON.parse(await answerText(base + "/table", await fetch(base + "/table")));
+    if (board.site !== name) return;
+    $("board-matrix").replaceChildren(...table.classes.map((k) => matrixTable(table, k)));
+    // Only a site that states a policy has an audit (another answers 404).
+    const svg = board.policies[name]
+      ? await answerText(base + "/audit", await fetch(base + "/audit?format=svg")) : "";
+    if (board.site !== name) return;
+    $("board-audit").innerHTML = svg;
+    $("board-audit").dataset.site = svg ? name : "";
+    boardSay(name + ": " + table.classes.length + " classes, " + table.band_tops_ms.length + " bands, " +
+      table.sectors_deg.length + " sectors" + (svg ? "; its published policy audited below." : "."));
+    document.body.dataset.boards = String(Number(document.body.dataset.boards || 0) + 1);
+  } catch (e) {
+    boardSay(e.message, true);
+  }
+}
+
+// Readings as typed: `time,gust_ms,direction_from_deg` a line; blank lines are skipped.
+function typedReadings(text) {
+  return text.split("\n").map((l) => l.trim()).filter((l) => l.length > 0).map((line) => {
+    const [time, gust, direction] = line.split(",").map((x) => x.trim());
+    return { time, gust_ms: Number(gust), direction_from_deg: Number(direction) };
+  });
+}
+
+async function postReadings(event) {
+  event.preventDefault();
+  if (!$("board-inputs").reportValidity()) return;
+  const readings = typedReadings($("board-readings").value);
+  const path = "/sites/" + encodeURIComponent(board.site) + "/postings";
+  $("board-post").disabled = true;
+  try {
+    const answer = JSON.parse(await post(path, { state: board.state, readings }));
+    board.state = answer.state;
+    showBoardPostings(answer);
+    boardSay(readings.length + " reading" + (readings.length === 1 ? "" : "s") + " taken in; " +
+      answer.changes.length + " change" + (answer.changes.length === 1 ? "" : "s") + ".");
+    document.body.dataset.postings = String(Number(document.body.dataset.postings || 0) + 1);
+  } catch (e) {
+    boardSay(e.message, true);
+  } finally {
+    $("board-post").disabled = false;
+  }
+}
+
+function startBoard(sites) {
+  for (const s of sites) {
+    board.units[s.site.name] = (s.site.signage && s.site.signage.unit) || "km/h";
+    board.policies[s.site.name] = Boolean(s.site.policy);
+    const o = document.createElement("option");
+    o.value = s.site.name;
+    o.textContent = s.site.name + (s.site.policy ? " (published policy)" : s.site.example ? " (example)" : "");
+    o.title = s.site.description;
+    $("board-site").appendChild(o);
+  }
+  // A reading a minute ago, to start from: a crosswind gust of 18 m/s at the example's deck.
+  const minuteAgo = new Date(Date.now() - 60_000).toISOString().slice(0, 19) + "Z";
+  $("board-readings").value = minuteAgo + ",18,330";
+  $("board-site").addEventListener("change", showBoard);
+  $("board-inputs").addEventListener("submit", postReadings);
+  showBoard();
+}
+
 async function startReplay() {
   try {
     const sites = JSON.parse(await (await fetch("/sites")).text());
     for (const s of sites.sites) {
       const o = document.createElement("option");
       o.value = s.site.name;
-      o.textContent = s.site.name + (s.site.example ? " (example)" : "") + " — " + s.site.description;
+      // The name in the list (a description would be cut off by the control's width), the
+      // description on hover.
+      o.textContent = s.site.name + (s.site.example ? " (example)" : "");
+      o.title = s.site.description;
       $("site").appendChild(o);
     }
+    startBoard(sites.sites);
   } catch (e) {
     $("replay-status").textContent = "Cannot load the sites: " + e.message;
     return;
@@ -262,7 +460,8 @@ async function start() {
     for (const p of fleet.presets) {
       const o = document.createElement("option");
       o.value = p.name;
-      o.textContent = p.name + " — " + p.description;
+      o.textContent = p.name;
+      o.title = p.description;
       $("vehicle").appendChild(o);
     }
   } catch (e) {
