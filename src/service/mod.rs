@@ -216,7 +216,11 @@ pub fn spawn_site_tables(
                         "site table ready"
                     ),
                     Err(e) => {
-                        tracing::error!(site = %site.file.name, "site table not computed: {e}");
+                        if is_cancelled(&e) {
+                            tracing::info!(site = %site.file.name, "site table cancelled (shutting down)");
+                        } else {
+                            tracing::error!(site = %site.file.name, "site table not computed: {e}");
+                        }
                         continue;
                     }
                 }
@@ -230,11 +234,19 @@ pub fn spawn_site_tables(
                         seconds = started.elapsed().as_secs_f64(),
                         "policy audit ready"
                     ),
+                    Err(e) if is_cancelled(&e) => {
+                        tracing::info!(site = %site.file.name, "policy audit cancelled (shutting down)")
+                    }
                     Err(e) => tracing::error!(site = %site.file.name, "policy audit not computed: {e}"),
                 }
             }
         })
         .expect("the operating system starts a thread")
+}
+
+/// Whether a site's computation stopped because the service is shutting down.
+fn is_cancelled(e: &crate::api::ApiError) -> bool {
+    matches!(e, crate::api::ApiError::Model(crate::model::ModelError::Cancelled))
 }
 
 /// Serves until `shutdown` resolves, then drains: `/readyz` turns

@@ -135,13 +135,24 @@ pub fn openapi_for(ctx: &crate::api::Context, sites: &crate::api::sites::Sites) 
                 }),
             );
     }
-    // Every route with a `{name}` in its path is a site's: the parameter takes the service's sites.
+    // Every route with a `{name}` in its path is a site's: the parameter takes the service's
+    // sites, and the audit's those that state a policy.
     let names: Vec<&str> = sites.iter().map(|s| s.file.name.as_str()).collect();
+    let audited: Vec<&str> = sites
+        .iter()
+        .filter(|s| s.file.policy.is_some())
+        .map(|s| s.file.name.as_str())
+        .collect();
     if let Some(paths) = value.get_mut("paths").and_then(|p| p.as_object_mut()) {
-        for (_, item) in paths.iter_mut().filter(|(path, _)| path.contains("{name}")) {
-            let parameters = item.pointer_mut("/post/parameters").and_then(|p| p.as_array_mut());
-            for p in parameters.into_iter().flatten().filter(|p| p["name"] == "name") {
-                p["schema"] = serde_json::json!({"type": "string", "enum": names});
+        for (path, item) in paths.iter_mut().filter(|(path, _)| path.contains("{name}")) {
+            let allowed = if path.ends_with("/audit") { &audited } else { &names };
+            for method in ["get", "post"] {
+                let parameters = item
+                    .pointer_mut(&format!("/{method}/parameters"))
+                    .and_then(|p| p.as_array_mut());
+                for p in parameters.into_iter().flatten().filter(|p| p["name"] == "name") {
+                    p["schema"] = serde_json::json!({"type": "string", "enum": allowed});
+                }
             }
         }
     }

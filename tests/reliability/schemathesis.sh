@@ -26,14 +26,21 @@ GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEV
   target/release/gustlimit serve &
 pid=$!
 hogs=()
+trap 'kill -TERM $pid ${hogs[*]:-} 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
+# Ready once its sites' tables and policy audits are computed (about 10 s of both cores after
+# start-up). The busy loops start after that: they stand for a busy machine under the requests,
+# and beside them the tables' low-priority thread would take minutes.
+ready=0
+for _ in $(seq 3000); do
+  curl -fs "http://127.0.0.1:$PORT/readyz" >/dev/null 2>&1 && { ready=1; break; }
+  sleep 0.1
+done
+[ "$ready" -eq 1 ] || { echo "schemathesis: the service was not ready within 300 s"; exit 1; }
 for _ in $(seq "$HOGS"); do
   timeout 1800 python3 -c 'while True: pass' &
   hogs+=($!)
 done
 [ "$HOGS" -gt 0 ] && echo "schemathesis: $HOGS busy loops beside the service"
-trap 'kill -TERM $pid ${hogs[*]:-} 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
-# Ready once its sites' tables are computed (a few seconds after start-up).
-for _ in $(seq 600); do curl -fs "http://127.0.0.1:$PORT/readyz" >/dev/null 2>&1 && break; sleep 0.1; done
 out=$(mktemp)
 status=0
 SCHEMATHESIS_HOOKS=tests/reliability/schemathesis_hooks.py \

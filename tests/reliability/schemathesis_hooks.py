@@ -6,8 +6,10 @@ the cost budget (422 `urn:gustlimit:problem:over-budget`), a live reading dated 
 service's clock (422 `urn:gustlimit:problem:time-ahead`: a schema cannot say what time it is)
 and, on a site's routes, a conflict with the state or the order of the readings (409
 `urn:gustlimit:problem:state-conflict`: a schema cannot say that times ascend or that a token
-was issued by this service). Any other refusal of a body the schema allows means the schema
-promises what the service does not do.
+was issued by this service), and the audit of a site that states no policy (404
+`urn:gustlimit:problem:no-such-policy`, reached by the stateful phase with a name from
+`GET /sites`). Any other refusal of a body the schema allows means the schema promises what the
+service does not do.
 """
 
 import json
@@ -17,7 +19,8 @@ import schemathesis
 BUDGET = "urn:gustlimit:problem:over-budget"
 AHEAD = "urn:gustlimit:problem:time-ahead"
 CONFLICT = "urn:gustlimit:problem:state-conflict"
-ALLOWED = {422: {BUDGET, AHEAD}, 409: {CONFLICT}}
+NO_POLICY = "urn:gustlimit:problem:no-such-policy"
+ALLOWED = {422: {BUDGET, AHEAD}, 409: {CONFLICT}, 404: {NO_POLICY}}
 
 
 @schemathesis.check
