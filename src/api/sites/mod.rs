@@ -180,15 +180,13 @@ pub struct Site {
     /// The audit of the site's policy, once computed (after the table), and where it stands.
     audit: OnceLock<Arc<AuditResponse>>,
     audit_status: Mutex<TableStatus>,
-    /// The worst-case work of the audit (integration steps; 0 without a policy).
-    pub audit_work_steps: f64,
     /// How many times the table was computed (once, however many calls arrive together).
     #[cfg(test)]
     computed: std::sync::atomic::AtomicUsize,
 }
 
 impl Site {
-    fn new(file: SiteFile, plan: &crate::api::decision::SpeedLimitsPlan, work: Work, key: StateKey) -> Self {
+    fn new(file: SiteFile, plan: &crate::api::decision::SpeedLimitsPlan, table_work_steps: f64, key: StateKey) -> Self {
         let mut digest = sha2::Sha256::new();
         digest.update(TABLE_METHOD.as_bytes());
         digest.update(env!("CARGO_PKG_VERSION").as_bytes());
@@ -203,10 +201,9 @@ impl Site {
             computing: Mutex::new(()),
             cancel: Cancel::new(),
             key,
-            table_work_steps: work.table_steps,
+            table_work_steps,
             audit: OnceLock::new(),
             audit_status: Mutex::new(TableStatus::Computing),
-            audit_work_steps: work.audit_steps,
             #[cfg(test)]
             computed: Default::default(),
         }
@@ -339,13 +336,6 @@ impl Site {
             }
         }
     }
-}
-
-/// The worst-case work of a site (integration steps): its table's and its policy's audit's.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Work {
-    table_steps: f64,
-    audit_steps: f64,
 }
 
 /// The sites, by name.

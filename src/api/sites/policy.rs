@@ -8,9 +8,7 @@ use utoipa::ToSchema;
 
 use super::SiteFile;
 use crate::api::decision::{SpeedLimitsPlan, audit_policy, validate_speed_limits};
-use crate::api::request::{
-    AeroBlock, CriteriaBlock, RoadBlock, RoadClassName, SearchBlock, SolverBlock, SpeedLimitsRequest,
-};
+use crate::api::request::RoadClassName;
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::accident::AccidentType;
 use crate::model::advisory::{GustUnit, Posting, SignUnit};
@@ -206,35 +204,15 @@ pub(super) fn validate(site: &SiteFile, policy: &PolicyFile) -> Result<(), Field
     Ok(())
 }
 
-/// The advisory's plan for the audit: the site's classes, margins, signage and road, the
-/// policy's band tops in its unit, each reading made a design gust by the mean's factor and the
-/// site's `margin.gust_factor`.
+/// The advisory's plan for the audit: the site's table request ([`super::table::request`]) with
+/// the policy's band tops in its unit, each reading made a design gust by the mean's factor and
+/// the site's `margin.gust_factor`.
 pub(super) fn plan(site: &SiteFile, policy: &PolicyFile, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
-    let mut margin = site.margin.clone();
-    margin.gust_factor = Some(site.margin.gust_factor.unwrap_or(1.0) * policy.reading_to_gust());
-    let request = SpeedLimitsRequest {
-        gust_speed_ms: None,
-        gust_ladder_ms: None,
-        gust_speed: None,
-        gust_ladder: Some(policy.bands.iter().map(|b| b.up_to).collect()),
-        gust_unit: Some(policy.gust_unit),
-        gust_direction_deg: None,
-        both_directions: Some(true),
-        gust_shape: None,
-        gust_rise_time_s: None,
-        vehicle_classes: Some(site.vehicle_classes.clone()),
-        margin,
-        sampling: site.sampling.clone(),
-        signage: site.signage.clone(),
-        road: RoadBlock {
-            class: Some(site.road_class),
-            ..RoadBlock::default()
-        },
-        aero: AeroBlock::default(),
-        criteria: CriteriaBlock::default(),
-        search: SearchBlock::default(),
-        solver: SolverBlock::default(),
-    };
+    let mut request = super::table::request(site);
+    request.gust_ladder_ms = None;
+    request.gust_ladder = Some(policy.bands.iter().map(|b| b.up_to).collect());
+    request.gust_unit = Some(policy.gust_unit);
+    request.margin.gust_factor = Some(site.margin.gust_factor.unwrap_or(1.0) * policy.reading_to_gust());
     validate_speed_limits(&request, ctx)
 }
 

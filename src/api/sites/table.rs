@@ -18,11 +18,11 @@ use crate::model::cost::Work;
 use crate::model::operating::SiteTable;
 use crate::model::simulate::Cancel;
 
-/// The advisory's plan for the site (its own gust direction is not used: each sector gives the
-/// directions). Not admitted by a request's budget: the whole table's work is bounded by its own
-/// (`limits.max_steps_per_site_table`, at start-up).
-pub(super) fn plan(site: &SiteFile, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
-    let request = SpeedLimitsRequest {
+/// The advisory's request for the site: its ladder (in m/s), classes, margins, sampling,
+/// signage and road, both traffic directions (its own gust direction is not used: each sector,
+/// or the audit's every direction, gives the directions).
+pub(super) fn request(site: &SiteFile) -> SpeedLimitsRequest {
+    SpeedLimitsRequest {
         gust_speed_ms: None,
         gust_ladder_ms: Some(site.gust_ladder_ms.clone()),
         gust_speed: None,
@@ -44,8 +44,14 @@ pub(super) fn plan(site: &SiteFile, ctx: &Context) -> Result<SpeedLimitsPlan, Ap
         criteria: CriteriaBlock::default(),
         search: SearchBlock::default(),
         solver: SolverBlock::default(),
-    };
-    validate_speed_limits(&request, ctx)
+    }
+}
+
+/// The advisory's plan for the site's table ([`request`]). Not admitted by a request's budget:
+/// the whole table's work is bounded by its own (`limits.max_steps_per_site_table`, at
+/// start-up).
+pub(super) fn plan(site: &SiteFile, ctx: &Context) -> Result<SpeedLimitsPlan, ApiError> {
+    validate_speed_limits(&request(site), ctx)
 }
 
 /// The gust-direction ranges of sector `s` of width `sector_deg`, one per carriageway.

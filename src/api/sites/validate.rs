@@ -1,7 +1,7 @@
 //! The checks of a site file that its types do not make, naming the key, and the worst-case
 //! work of its table and its policy's audit.
 
-use super::{SiteFile, Work, policy, table};
+use super::{SiteFile, policy, table};
 use crate::api::{ApiError, Context, FieldError};
 
 /// Why a site file's values were refused: a key out of its range, or a class, signage or road
@@ -87,7 +87,7 @@ fn state_bound(site: &SiteFile) -> Result<(), FieldError> {
 pub(super) fn validate(
     site: &SiteFile,
     ctx: &Context,
-) -> Result<(crate::api::decision::SpeedLimitsPlan, Work), Invalid> {
+) -> Result<(crate::api::decision::SpeedLimitsPlan, f64), Invalid> {
     if !crate::api::files::is_config_name(&site.name) {
         return Err(FieldError::new(
             "name",
@@ -158,30 +158,20 @@ pub(super) fn validate(
         )
         .into());
     }
-    let audit_steps = match &site.policy {
-        None => 0.0,
-        Some(p) => {
-            policy::validate(site, p)?;
-            let steps = crate::api::decision::audit_work(&policy::plan(site, p, ctx)?).steps;
-            if steps > limits.max_steps_per_site_table {
-                return Err(FieldError::new(
-                    "policy.bands",
-                    format!("the policy's audit needs up to {steps:.3e} integration steps"),
-                    Some(format!(
-                        "at most {:.3e} (limits.max_steps_per_site_table): fewer bands or classes",
-                        limits.max_steps_per_site_table
-                    )),
-                )
-                .into());
-            }
-            steps
+    if let Some(p) = &site.policy {
+        policy::validate(site, p)?;
+        let steps = crate::api::decision::audit_work(&policy::plan(site, p, ctx)?).steps;
+        if steps > limits.max_steps_per_site_table {
+            return Err(FieldError::new(
+                "policy.bands",
+                format!("the policy's audit needs up to {steps:.3e} integration steps"),
+                Some(format!(
+                    "at most {:.3e} (limits.max_steps_per_site_table): fewer bands or classes",
+                    limits.max_steps_per_site_table
+                )),
+            )
+            .into());
         }
-    };
-    Ok((
-        plan,
-        Work {
-            table_steps: work.steps,
-            audit_steps,
-        },
-    ))
+    }
+    Ok((plan, work.steps))
 }
