@@ -115,21 +115,26 @@ fn serve(config: Option<PathBuf>) -> ExitCode {
     }
 }
 
-/// The configuration's context and the sites (of `dir`, or the embedded ones), or the exit
-/// code of why not (a message on standard error).
-fn load_sites(
+/// The configuration's context and the site `name` (of the folder `dir`, or of the embedded
+/// sites), or the exit code of why not (a message on standard error).
+fn load_site(
     config: Option<&std::path::Path>,
     dir: Option<&std::path::Path>,
-) -> Result<(gustlimit::api::sites::Sites, gustlimit::api::Context), ExitCode> {
+    name: &str,
+) -> Result<(std::sync::Arc<gustlimit::api::sites::Site>, gustlimit::api::Context), ExitCode> {
     let ctx = load(config)?.context();
     let sites = match dir {
         Some(d) => gustlimit::api::sites::Sites::load_dir(d, &ctx, Default::default()),
         None => gustlimit::api::sites::Sites::embedded(&ctx),
     };
-    match sites {
-        Ok(s) => Ok((s, ctx)),
-        Err(e) => {
-            eprintln!("invalid site: {e}");
+    let sites = sites.map_err(|e| {
+        eprintln!("invalid site: {e}");
+        ExitCode::from(2)
+    })?;
+    match sites.get(name) {
+        Some(site) => Ok((site.clone(), ctx)),
+        None => {
+            eprintln!("no site `{name}`");
             Err(ExitCode::from(2))
         }
     }
@@ -143,13 +148,9 @@ fn replay(
     file: Option<&std::path::Path>,
     format: cli::Format,
 ) -> ExitCode {
-    let (sites, ctx) = match load_sites(config, dir) {
+    let (site, ctx) = match load_site(config, dir, name) {
         Ok(s) => s,
         Err(code) => return code,
-    };
-    let Some(site) = sites.get(name) else {
-        eprintln!("no site `{name}`");
-        return ExitCode::from(2);
     };
     let body = match cli::read_input(file) {
         Ok(b) => b,
@@ -162,18 +163,14 @@ fn replay(
     if let Err(e) = site.compute(&ctx) {
         return answered(Err(e));
     }
-    answered(cli::replay(site, &body, &ctx, format))
+    answered(cli::replay(&site, &body, &ctx, format))
 }
 
 /// `gustlimit audit`: loads the sites, audits the site's policy and prints the answer.
 fn audit(config: Option<&std::path::Path>, name: &str, dir: Option<&std::path::Path>, format: cli::Format) -> ExitCode {
-    let (sites, ctx) = match load_sites(config, dir) {
+    let (site, ctx) = match load_site(config, dir, name) {
         Ok(s) => s,
         Err(code) => return code,
-    };
-    let Some(site) = sites.get(name) else {
-        eprintln!("no site `{name}`");
-        return ExitCode::from(2);
     };
     if site.file.policy.is_none() {
         eprintln!("site `{name}` states no wind policy to audit");
@@ -182,7 +179,7 @@ fn audit(config: Option<&std::path::Path>, name: &str, dir: Option<&std::path::P
     if let Err(e) = site.compute_audit(&ctx) {
         return answered(Err(e));
     }
-    answered(cli::audit(site, format))
+    answered(cli::audit(&site, format))
 }
 
 /// Prints an answer, or its error as JSON on standard error with the exit status: 2, the
