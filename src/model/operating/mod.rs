@@ -386,21 +386,21 @@ impl ClassState {
             self.pending.push((time_s, demanded));
         }
         // An entry that `n` newer ones match at its own step can never count again: they
-        // leave the window after it.
+        // leave the window after it. One pass from the newest, `at_least[s]` counting the kept
+        // entries with step `s` or stricter (a dropped one never decides an older one: its `n`
+        // newer ones match that one too), so a reading costs entries × steps, not entries².
+        let strictest = self.pending.iter().map(|(_, s)| *s).max()?;
+        let mut at_least = vec![0usize; strictest + 1];
         let mut keep = vec![true; self.pending.len()];
-        for i in (0..self.pending.len()).rev() {
-            let newer = self.pending[i + 1..]
-                .iter()
-                .filter(|(_, s)| *s >= self.pending[i].1)
-                .count();
-            keep[i] = newer < n;
+        for (i, &(_, step)) in self.pending.iter().enumerate().rev() {
+            keep[i] = at_least[step] < n;
+            if keep[i] {
+                at_least[..=step].iter_mut().for_each(|c| *c += 1);
+            }
         }
         let mut k = keep.into_iter();
         self.pending.retain(|_| k.next().unwrap_or(true));
-        let strictest = self.pending.iter().map(|(_, s)| *s).max()?;
-        (self.step + 1..=strictest)
-            .rev()
-            .find(|&s| self.pending.iter().filter(|(_, p)| *p >= s).count() >= n)
+        (self.step + 1..=strictest).rev().find(|&s| at_least[s] >= n)
     }
 }
 

@@ -314,3 +314,40 @@ fn under_the_severn_rule_feeding_in_pieces_equals_feeding_at_once() {
         assert_eq!(got, changes(&whole), "chunks of {size}");
     }
 }
+
+#[test]
+fn the_pruned_count_trigger_tightens_as_a_count_over_every_reading_does() {
+    // A plain count over the whole history (no relaxing: the hold is longer than the record):
+    // at each reading, the strictest step that `count` readings within the window demanded.
+    let t = table();
+    let rule = Hysteresis {
+        hold_s: 1e9,
+        relax: None,
+        ..SEVERN
+    };
+    let gusts = [5.0, 12.0, 18.0, 22.0, 12.0, 18.0, 5.0, 22.0];
+    let readings: Vec<Reading> = (0..500)
+        .map(|i| at(37.0 * i as f64, gusts[(i * 7 + i / 13) % gusts.len()]))
+        .collect();
+    let a = advance(&t, &rule, &State::default(), &readings).unwrap();
+    let steps = t.steps(0);
+    let demand = |r: &Reading| SiteTable::step_of(&steps, &t.demanded(0, r.gust_ms, r.deck_angle_deg));
+    let mut step = 0;
+    let mut expected = Vec::new();
+    for (i, r) in readings.iter().enumerate() {
+        let window: Vec<usize> = readings[..=i]
+            .iter()
+            .filter(|q| r.time_s - q.time_s <= 600.0)
+            .map(demand)
+            .collect();
+        if let Some(s) = (step + 1..steps.len())
+            .rev()
+            .find(|&s| window.iter().filter(|&&d| d >= s).count() >= 6)
+        {
+            expected.push((i, steps[step], steps[s]));
+            step = s;
+        }
+    }
+    assert!(expected.len() >= 2, "{expected:?}");
+    assert_eq!(changes(&a), expected);
+}
