@@ -206,7 +206,7 @@ fn an_audit_flags_the_cell_above_the_accident_speed_and_the_cells_stricter_than_
 }
 
 #[test]
-fn a_posted_speed_between_two_grid_speeds_is_searched_at_that_speed() {
+fn a_posted_speed_between_two_grid_speeds_is_answered_conservatively() {
     // A band whose posted speed lies strictly between the safe and the accident grid speeds: the
     // smooth road's two speeds do not settle it, and the audit searches the band at it.
     let probe = audit_of(&site_text(["\"closed\""; 4]));
