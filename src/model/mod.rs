@@ -7,7 +7,9 @@
 //! [`crossing`] (the accident probability per crossing and the safe speed it gives),
 //! [`cost`] (the worst-case work of a computation, known before it runs) and
 //! [`advisory`] (units, margins and the posted limit), [`operating`] (a bridge's postings over
-//! time: the hysteresis of tightening and relaxing as readings arrive).
+//! time: the hysteresis of tightening and relaxing as readings arrive), [`policy`] (a published
+//! wind rule judged cell by cell) and [`exposure`] (what a policy costs in accidents, closures and
+//! slowed traffic a year).
 
 pub mod accident;
 pub mod advisory;
@@ -15,6 +17,7 @@ pub mod aero;
 pub mod cost;
 pub mod crossing;
 pub mod error;
+pub mod exposure;
 pub mod integrator;
 pub mod operating;
 pub mod policy;

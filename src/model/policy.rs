@@ -72,13 +72,13 @@ pub struct Evidence {
     pub model_posting: Posting,
 }
 
-/// The probability of an accident per crossing at `speed_kmh` on a smooth road, when the
-/// search's two grid speeds settle it (module docs): 0 at or below the safe speed, 1 at or above
-/// the accident speed; none between them, where the cell must be searched at that speed.
-pub fn smooth_probability(speed_kmh: f64, evidence: &Evidence) -> Option<f64> {
-    if evidence.safe_speed_kmh.is_some_and(|s| speed_kmh <= s) {
+/// The probability of an accident per crossing at `speed_kmh` on a smooth road, when a cell's
+/// two grid speeds settle it (module docs): 0 at or below the safe speed, 1 at or above the
+/// accident speed; none between them, where the cell must be searched at that speed.
+pub fn smooth_probability(speed_kmh: f64, safe_speed_kmh: Option<f64>, accident_speed_kmh: Option<f64>) -> Option<f64> {
+    if safe_speed_kmh.is_some_and(|s| speed_kmh <= s) {
         Some(0.0)
-    } else if evidence.accident_speed_kmh.is_some_and(|a| speed_kmh >= a) {
+    } else if accident_speed_kmh.is_some_and(|a| speed_kmh >= a) {
         Some(1.0)
     } else {
         // Between the two grid speeds, or above a grid whose every speed was safe.
@@ -189,19 +189,37 @@ mod tests {
     #[test]
     fn the_smooth_road_probability_is_settled_outside_the_grid_step() {
         let e = evidence();
-        assert_eq!(smooth_probability(40.0, &e), Some(0.0));
-        assert_eq!(smooth_probability(70.0, &e), Some(0.0));
-        assert_eq!(smooth_probability(71.0, &e), None);
-        assert_eq!(smooth_probability(72.5, &e), Some(1.0));
-        assert_eq!(smooth_probability(112.7, &e), Some(1.0));
+        assert_eq!(
+            smooth_probability(40.0, e.safe_speed_kmh, e.accident_speed_kmh),
+            Some(0.0)
+        );
+        assert_eq!(
+            smooth_probability(70.0, e.safe_speed_kmh, e.accident_speed_kmh),
+            Some(0.0)
+        );
+        assert_eq!(smooth_probability(71.0, e.safe_speed_kmh, e.accident_speed_kmh), None);
+        assert_eq!(
+            smooth_probability(72.5, e.safe_speed_kmh, e.accident_speed_kmh),
+            Some(1.0)
+        );
+        assert_eq!(
+            smooth_probability(112.7, e.safe_speed_kmh, e.accident_speed_kmh),
+            Some(1.0)
+        );
         // Closed from the lowest grid speed: every speed has an accident.
         let closed = Evidence {
             safe_speed_kmh: None,
             accident_speed_kmh: Some(10.0),
             ..e
         };
-        assert_eq!(smooth_probability(10.0, &closed), Some(1.0));
-        assert_eq!(smooth_probability(5.0, &closed), None);
+        assert_eq!(
+            smooth_probability(10.0, closed.safe_speed_kmh, closed.accident_speed_kmh),
+            Some(1.0)
+        );
+        assert_eq!(
+            smooth_probability(5.0, closed.safe_speed_kmh, closed.accident_speed_kmh),
+            None
+        );
     }
 
     #[test]
@@ -268,7 +286,10 @@ mod tests {
             16.09,
         );
         assert_eq!(j.verdict, CellVerdict::Safe);
-        assert_eq!(smooth_probability(112.7, &open_model), Some(0.0));
+        assert_eq!(
+            smooth_probability(112.7, open_model.safe_speed_kmh, open_model.accident_speed_kmh),
+            Some(0.0)
+        );
     }
 
     #[test]

@@ -65,14 +65,16 @@ pub fn audit_policy(
             };
             let probability = match posting.speed_kmh() {
                 None => None,
-                Some(v) => Some(match smooth_probability(v, &evidence) {
-                    Some(p) => p,
-                    None => {
-                        let (_, class) = &plan.classes[c];
-                        let model = roads.model(class, 0, cancel)?.without_road();
-                        accident_at(&model, plan, v, bands[b], class.gust.model())?
-                    }
-                }),
+                Some(v) => Some(
+                    match smooth_probability(v, evidence.safe_speed_kmh, evidence.accident_speed_kmh) {
+                        Some(p) => p,
+                        None => {
+                            let (_, class) = &plan.classes[c];
+                            let model = roads.model(class, 0, cancel)?.without_road();
+                            accident_at(&model, plan, v, bands[b], class.gust.model(), &EVERY_DIRECTION)?
+                        }
+                    },
+                ),
             };
             let interval = probability.map(|p| [p, p]);
             let judgement = judge(
@@ -97,7 +99,7 @@ pub fn audit_policy(
 }
 
 /// The lowest of some optional speeds, where none is below every speed.
-fn lowest(speeds: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+pub fn lowest(speeds: impl Iterator<Item = Option<f64>>) -> Option<f64> {
     speeds
         .reduce(|a, b| match (a, b) {
             (Some(a), Some(b)) => Some(a.min(b)),
@@ -106,22 +108,23 @@ fn lowest(speeds: impl Iterator<Item = Option<f64>>) -> Option<f64> {
         .flatten()
 }
 
-/// 1 when some wind of the band (`gust_ms`, every direction) has an accident at `speed_kmh` on
-/// the smooth road, else 0: the cell searched on a grid of that one speed
-/// ([`worst_case::smooth_worst_case`] stops at the first point with an accident).
-fn accident_at(
+/// 1 when some wind of the cell (design gusts `gust_ms`, gust directions `directions`) has an
+/// accident at `speed_kmh` on the smooth road, else 0: the cell searched on a grid of that one
+/// speed ([`worst_case::smooth_worst_case`] stops at the first point with an accident).
+pub fn accident_at(
     model: &crate::model::simulate::Model,
     plan: &SpeedLimitsPlan,
     speed_kmh: f64,
     gust_ms: [f64; 2],
     gust: crate::model::simulate::Gust,
+    directions: &[[f64; 2]],
 ) -> Result<f64, ApiError> {
     let grid = SpeedGrid {
         min_speed_kmh: speed_kmh,
         max_speed_kmh: speed_kmh,
         step_kmh: plan.search.step_kmh,
     };
-    for range in EVERY_DIRECTION {
+    for &range in directions {
         let cell = Cell {
             directions_deg: vec![range],
             gust_ms,

@@ -141,6 +141,18 @@ pub struct WeibullSector {
     pub c_ms: f64,
 }
 
+impl WeibullSector {
+    /// The share of the sector's hours whose mean is above `mean_ms`, `exp(−(u/c)^k)` (0 at
+    /// infinity).
+    pub fn exceedance(&self, mean_ms: f64) -> f64 {
+        if mean_ms.is_infinite() {
+            0.0
+        } else {
+            (-(mean_ms / self.c_ms).powf(self.k)).exp()
+        }
+    }
+}
+
 /// The expected hours per year at each posting of each class (least strict first) for a climate
 /// of equal sectors: a sector's hours in gust band `(a, b]` are
 /// `8,760 × share × (exp(−(a/(G c))^k) − exp(−(b/(G c))^k))` with `G` the mean-to-gust factor, at
@@ -153,13 +165,6 @@ pub fn climate_hours(
     gust_factor: f64,
     sectors: &[WeibullSector],
 ) -> Vec<Vec<(Posting, f64)>> {
-    let exceed = |u: f64, s: &WeibullSector| {
-        if u.is_infinite() {
-            0.0
-        } else {
-            (-(u / s.c_ms).powf(s.k)).exp()
-        }
-    };
     let total: f64 = sectors.iter().map(|s| s.share).sum();
     let width = 360.0 / sectors.len().max(1) as f64;
     let mut hours: Vec<Vec<(Posting, f64)>> = vec![Vec::new(); table.classes.len()];
@@ -175,7 +180,7 @@ pub fn climate_hours(
         let mut lower = 0.0;
         for band in 0..=table.band_tops_ms.len() {
             let upper = table.band_tops_ms.get(band).copied().unwrap_or(f64::INFINITY);
-            let h = 8760.0 * share * (exceed(lower / gust_factor, s) - exceed(upper / gust_factor, s));
+            let h = 8760.0 * share * (s.exceedance(lower / gust_factor) - s.exceedance(upper / gust_factor));
             lower = upper;
             for (c, list) in hours.iter_mut().enumerate() {
                 let posting = directions
@@ -209,28 +214,44 @@ pub const CLOSED: Posting = Posting {
     safe_speed_kmh: None,
 };
 
+/// The band of a gust among bands of tops `band_tops_ms` (ascending, each band `(previous top,
+/// top]`): the first whose top is at or above it; `band_tops_ms.len()` above the last.
+pub fn band_of(band_tops_ms: &[f64], gust_ms: f64) -> usize {
+    band_tops_ms
+        .iter()
+        .position(|top| gust_ms <= *top)
+        .unwrap_or(band_tops_ms.len())
+}
+
+/// The number of direction sectors of width `sector_deg` in [0°, 90°].
+pub fn sectors_of(sector_deg: f64) -> usize {
+    (90.0 / sector_deg).round().max(1.0) as usize
+}
+
+/// The sector (of width `sector_deg`) of a wind at `angle_deg` to the deck: its acute angle to
+/// the deck axis, cut into sectors; an edge belongs to the sector below it (0° to the first).
+pub fn sector_of(sector_deg: f64, angle_deg: f64) -> usize {
+    let a = angle_deg.rem_euclid(180.0);
+    let acute = if a > 90.0 { 180.0 - a } else { a };
+    let s = (acute / sector_deg - 1e-9).ceil().max(1.0) as usize - 1;
+    s.min(sectors_of(sector_deg) - 1)
+}
+
 impl SiteTable {
     /// The band of a gust: the first whose top is at or above it; `band_tops_ms.len()` above
     /// the ladder.
     pub fn band(&self, gust_ms: f64) -> usize {
-        self.band_tops_ms
-            .iter()
-            .position(|top| gust_ms <= *top)
-            .unwrap_or(self.band_tops_ms.len())
+        band_of(&self.band_tops_ms, gust_ms)
     }
 
     /// The number of direction sectors.
     pub fn sectors(&self) -> usize {
-        (90.0 / self.sector_deg).round().max(1.0) as usize
+        sectors_of(self.sector_deg)
     }
 
-    /// The sector of a wind at `angle_deg` to the deck: its acute angle to the deck axis, cut
-    /// into sectors; an edge belongs to the sector below it (0° to the first).
+    /// The sector of a wind at `angle_deg` to the deck ([`sector_of`]).
     pub fn sector(&self, angle_deg: f64) -> usize {
-        let a = angle_deg.rem_euclid(180.0);
-        let acute = if a > 90.0 { 180.0 - a } else { a };
-        let s = (acute / self.sector_deg - 1e-9).ceil().max(1.0) as usize - 1;
-        s.min(self.sectors() - 1)
+        sector_of(self.sector_deg, angle_deg)
     }
 
     /// The posting a gust at an angle demands of class `class`.

@@ -1,0 +1,450 @@
+//! What a wind policy costs a bridge over a record or a climate: the expected accidents per
+//! year, and the hours and vehicles it closes out or slows.
+//!
+//! # The expected accidents
+//!
+//! Over a span of time at one posting, a class's expected accidents are its crossings in the
+//! span times the accident probability per crossing at the speed the posting lets it drive, for
+//! the wind of the span:
+//!
+//! ```text
+//! E[accidents] = Σ over spans  n(span) × P(v(posting), gust, direction)
+//! ```
+//!
+//! with `n` from the traffic ([`Traffic`]: crossings per hour, a 24-hour profile on weekdays and
+//! at weekends, in local time) and `v` the posted limit, or the road's normal speed
+//! where the posting lets the class drive unrestricted ([`driven_kmh`]); a closed road has no
+//! crossings at risk. It assumes what the model assumes of one crossing (one gust front at the
+//! span's gust, made a design gust by the site's factor), and a driver who obeys the sign. It
+//! leaves out every other way to crash, and traffic that stays away in a storm.
+//!
+//! # The probability, read conservatively
+//!
+//! `P` comes from [`Exposure`]: per class, the model's evidence over *cells* of gust band ×
+//! direction sector, each searched over every wind it holds as a site's table is
+//! ([`super::worst_case`]). A span is read at its cell's worst wind, so the figure is an upper
+//! estimate of the model's for the span's own wind. On a smooth road `P` is 0 at or below the
+//! cell's safe speed and 1 at or above its accident speed ([`super::policy::smooth_probability`]);
+//! a posted speed between the two was searched at that speed. Both ends of its interval are then
+//! equal. A span no evidence covers (a gust above every band assessed, where a rule of time
+//! still lets traffic cross) counts at 1, its interval `[0, 1]`.
+
+use serde::{Deserialize, Serialize};
+
+use super::advisory::{LimitStatus, Posting};
+use super::operating::{
+    CLOSED, Hysteresis, OperatingError, Reading, SiteTable, State, WeibullSector, advance_with, band_of,
+    deck_angle_deg, sector_of,
+};
+use super::policy::smooth_probability;
+
+/// Seconds in a week, a day and an hour.
+const WEEK_S: f64 = 604_800.0;
+const DAY_S: f64 = 86_400.0;
+const HOUR_S: f64 = 3_600.0;
+
+/// One class's traffic over the bridge, in crossings per hour of the local day (index 0 is
+/// 00:00–01:00), Monday to Friday and at weekends.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Traffic {
+    pub weekday: [f64; 24],
+    pub weekend: [f64; 24],
+}
+
+impl Traffic {
+    /// The same traffic every hour.
+    pub fn constant(per_hour: f64) -> Self {
+        Traffic {
+            weekday: [per_hour; 24],
+            weekend: [per_hour; 24],
+        }
+    }
+
+    /// The crossings per hour in local hour `hour` (0–23) of a weekday or a weekend day.
+    pub fn per_hour(&self, hour: usize, weekend: bool) -> f64 {
+        let day = if weekend { &self.weekend } else { &self.weekday };
+        day[hour.min(23)]
+    }
+
+    /// The mean over a week (5 weekdays and 2 weekend days) of the crossings per hour.
+    pub fn mean_per_hour(&self) -> f64 {
+        (5.0 * self.weekday.iter().sum::<f64>() + 2.0 * self.weekend.iter().sum::<f64>()) / 168.0
+    }
+
+    /// The crossings from `local_start_s` for `duration_s` (s), where local time is seconds since
+    /// 1970-01-01T00:00 on the site's clocks (a Thursday): whole weeks at the week's total, the
+    /// rest hour by hour.
+    pub fn crossings(&self, local_start_s: f64, duration_s: f64) -> f64 {
+        if duration_s.is_nan() || duration_s <= 0.0 {
+            return 0.0;
+        }
+        let weeks = (duration_s / WEEK_S).floor();
+        let mut total = weeks * self.mean_per_hour() * 168.0;
+        let end = local_start_s + duration_s;
+        let mut t = local_start_s + weeks * WEEK_S;
+        // At most a week's 168 hours and the two part hours at its ends.
+        while t < end {
+            let next = (((t / HOUR_S).floor() + 1.0) * HOUR_S).min(end);
+            if next <= t {
+                break;
+            }
+            let day = (t / DAY_S).floor();
+            // 1970-01-01 was a Thursday: day 0 is weekday index 3 (Monday 0).
+            let weekend = (day as i64 + 3).rem_euclid(7) >= 5;
+            let hour = ((t - day * DAY_S) / HOUR_S).floor() as usize;
+            total += self.per_hour(hour, weekend) * (next - t) / HOUR_S;
+            t = next;
+        }
+        total
+    }
+}
+
+/// The tops of an exposure's bands (m/s, ascending): `tops` (the policies' own, every one
+/// kept, each band of a policy then whole bands of the exposure), with the widest band halved
+/// until there are `bands` (0 is the first band's bottom): a span is read at its band's top, so
+/// narrower bands read it closer to its own gust.
+pub fn refined_tops(tops: &[f64], bands: usize) -> Vec<f64> {
+    let mut out: Vec<f64> = tops.iter().copied().filter(|t| t.is_finite() && *t > 0.0).collect();
+    out.sort_by(f64::total_cmp);
+    out.dedup();
+    while out.len() < bands && !out.is_empty() {
+        // The widest band, the lowest of equals; its bottom is 0 for the first.
+        let (i, _) = out
+            .iter()
+            .enumerate()
+            .map(|(i, top)| (i, top - if i == 0 { 0.0 } else { out[i - 1] }))
+            .fold(
+                (0, f64::MIN),
+                |best, (i, w)| if w > best.1 + 1e-9 { (i, w) } else { best },
+            );
+        let bottom = if i == 0 { 0.0 } else { out[i - 1] };
+        out.insert(i, (bottom + out[i]) / 2.0);
+    }
+    out
+}
+
+/// The speed a posting lets a class drive (km/h): its limit, or where it leaves the road open
+/// without one, `open_kmh` (the road's normal speed); none where it closes the road.
+pub fn driven_kmh(posting: &Posting, open_kmh: f64) -> Option<f64> {
+    match posting.status {
+        LimitStatus::Closed => None,
+        LimitStatus::Restricted => posting.limit_kmh,
+        LimitStatus::Open => Some(posting.limit_kmh.unwrap_or(open_kmh)),
+    }
+}
+
+/// The model's evidence over one cell (a gust band × a direction sector, every wind of it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellEvidence {
+    /// The highest grid speed with no accident for any wind of the cell; none when even the
+    /// lowest grid speed has one.
+    pub safe_speed_kmh: Option<f64>,
+    /// The lowest grid speed with an accident for some wind of the cell; none when none has.
+    pub accident_speed_kmh: Option<f64>,
+    /// Speeds between those two, searched at the speed itself: (speed, an accident for some
+    /// wind of the cell).
+    pub searched: Vec<(f64, bool)>,
+}
+
+impl CellEvidence {
+    /// The accident probability per crossing at `speed_kmh` for the cell's worst wind, where
+    /// the evidence settles it.
+    pub fn probability(&self, speed_kmh: f64) -> Option<f64> {
+        smooth_probability(speed_kmh, self.safe_speed_kmh, self.accident_speed_kmh).or_else(|| {
+            self.searched
+                .iter()
+                .find(|(v, _)| (v - speed_kmh).abs() <= 1e-9)
+                .map(|(_, accident)| if *accident { 1.0 } else { 0.0 })
+        })
+    }
+}
+
+/// The evidence of every cell, per class: what [`Tally`] reads each span's probability from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Exposure {
+    /// The tops of the gust bands (m/s, the readings' gusts), ascending.
+    pub band_tops_ms: Vec<f64>,
+    /// The width of a direction sector (degrees in [0°, 90°], the acute angle to the deck).
+    pub sector_deg: f64,
+    /// `cells[c][s][b]`: class `c`'s evidence in sector `s` and band `b`.
+    pub cells: Vec<Vec<Vec<CellEvidence>>>,
+    /// The speed an open posting without a limit lets traffic drive (km/h): the road's normal
+    /// speed ([`driven_kmh`]).
+    pub open_speed_kmh: f64,
+}
+
+impl Exposure {
+    /// The accident probability per crossing of class `class` driving at `speed_kmh` (none: the
+    /// road is closed to it) through a gust at an angle to the deck, and its interval (module
+    /// docs): `[p, p]` from the evidence, `[0, 1]` (read as 1) where none covers the wind.
+    pub fn probability(&self, class: usize, gust_ms: f64, angle_deg: f64, speed_kmh: Option<f64>) -> (f64, [f64; 2]) {
+        let Some(v) = speed_kmh else {
+            return (0.0, [0.0, 0.0]);
+        };
+        let cell = self.cells[class][sector_of(self.sector_deg, angle_deg)].get(band_of(&self.band_tops_ms, gust_ms));
+        match cell.and_then(|c| c.probability(v)) {
+            Some(p) => (p, [p, p]),
+            None => (1.0, [0.0, 1.0]),
+        }
+    }
+
+    /// [`Exposure::probability`] for a class under `posting` ([`driven_kmh`]).
+    pub fn under(&self, class: usize, gust_ms: f64, angle_deg: f64, posting: &Posting) -> (f64, [f64; 2]) {
+        self.probability(class, gust_ms, angle_deg, driven_kmh(posting, self.open_speed_kmh))
+    }
+}
+
+/// The costs of a policy (`policy`: its postings as a table, applied with the rule of time
+/// `rule`) over a record, per class: each reading's posting, once it is taken in, stands for
+/// `durations_s` (the replay's [`super::operating::durations_s`]), at that reading's wind;
+/// `local_offsets_s` are the site's clocks' offsets from UTC at each reading (s), for the
+/// traffic's hours.
+pub fn record_costs(
+    policy: &SiteTable,
+    rule: &Hysteresis,
+    exposure: &Exposure,
+    readings: &[Reading],
+    (local_offsets_s, durations_s): (&[f64], &[f64]),
+    traffic: &[Traffic],
+) -> Result<Vec<Tally>, OperatingError> {
+    let mut tallies = vec![Tally::default(); traffic.len()];
+    advance_with(policy, rule, &State::default(), readings, |i, in_force| {
+        let r = &readings[i];
+        for (c, (tally, posting)) in tallies.iter_mut().zip(in_force).enumerate() {
+            let n = traffic[c].crossings(r.time_s + local_offsets_s[i], durations_s[i]);
+            let p = exposure.under(c, r.gust_ms, r.deck_angle_deg, posting);
+            tally.add(posting, p, n, durations_s[i] / HOUR_S);
+        }
+    })?;
+    Ok(tallies)
+}
+
+/// The costs of a policy (its postings as a table) per year over a climate of equal sectors
+/// ([`super::operating::climate_hours`]'s, without hysteresis), per class: each sector's hours
+/// in each band of the exposure (`gust_factor` making hourly means gusts) at the strictest
+/// posting of the directions it spans, read at the worst evidence of those directions, with the
+/// traffic's mean crossings per hour (a climate knows no hour of the day).
+pub fn climate_costs(
+    policy: &SiteTable,
+    exposure: &Exposure,
+    (deck_bearing_deg, gust_factor): (f64, f64),
+    sectors: &[WeibullSector],
+    traffic: &[Traffic],
+) -> Vec<Tally> {
+    let total: f64 = sectors.iter().map(|s| s.share).sum();
+    let width = 360.0 / sectors.len().max(1) as f64;
+    let mut tallies = vec![Tally::default(); traffic.len()];
+    for s in sectors {
+        let share = if total > 0.0 { s.share / total } else { 0.0 };
+        // Every degree and both ends, as `climate_hours` spans a sector.
+        let angles: Vec<f64> = super::worst_case::lattice(
+            s.direction_from_deg - width / 2.0,
+            s.direction_from_deg + width / 2.0,
+            1.0,
+        )
+        .into_iter()
+        .map(|d| deck_angle_deg(d, deck_bearing_deg))
+        .collect();
+        let mut lower = 0.0;
+        for band in 0..=exposure.band_tops_ms.len() {
+            let upper = exposure.band_tops_ms.get(band).copied().unwrap_or(f64::INFINITY);
+            let hours = 8760.0 * share * (s.exceedance(lower / gust_factor) - s.exceedance(upper / gust_factor));
+            // The band's top stands for it: the policy's bands and the model's each hold whole
+            // bands of the exposure (above the last, every one closes).
+            let gust_ms = if upper.is_finite() { upper } else { lower + 1.0 };
+            lower = upper;
+            for (c, tally) in tallies.iter_mut().enumerate() {
+                let posting = angles
+                    .iter()
+                    .map(|a| policy.demanded(c, gust_ms, *a))
+                    .reduce(Posting::stricter)
+                    .unwrap_or(CLOSED);
+                let p = angles
+                    .iter()
+                    .map(|a| exposure.under(c, gust_ms, *a, &posting))
+                    .reduce(|x, y| (x.0.max(y.0), [x.1[0].max(y.1[0]), x.1[1].max(y.1[1])]))
+                    .unwrap_or((0.0, [0.0, 0.0]));
+                tally.add(&posting, p, hours * traffic[c].mean_per_hour(), hours);
+            }
+        }
+    }
+    tallies
+}
+
+/// One class's costs under one policy, summed span by span ([`Tally::add`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Tally {
+    /// The crossings the traffic offers.
+    pub crossings: f64,
+    /// The expected accidents and their interval.
+    pub accidents: f64,
+    pub accidents_interval: [f64; 2],
+    /// Hours closed to the class, and the crossings offered in them (vehicles turned away).
+    pub closed_hours: f64,
+    pub closed_crossings: f64,
+    /// Hours under a posted limit, and the crossings made under it.
+    pub slowed_hours: f64,
+    pub slowed_crossings: f64,
+    /// Hours read at `P` = 1 for want of evidence (module docs).
+    pub uncovered_hours: f64,
+}
+
+impl Tally {
+    /// Adds a span of `hours` holding `crossings` at `posting`, with the probability per
+    /// crossing `(p, interval)` ([`Exposure::probability`]).
+    pub fn add(&mut self, posting: &Posting, (p, interval): (f64, [f64; 2]), crossings: f64, hours: f64) {
+        self.crossings += crossings;
+        match posting.status {
+            LimitStatus::Closed => {
+                self.closed_hours += hours;
+                self.closed_crossings += crossings;
+                return;
+            }
+            LimitStatus::Restricted => {
+                self.slowed_hours += hours;
+                self.slowed_crossings += crossings;
+            }
+            LimitStatus::Open => {}
+        }
+        if interval[0] < interval[1] {
+            self.uncovered_hours += hours;
+        }
+        self.accidents += crossings * p;
+        self.accidents_interval[0] += crossings * interval[0];
+        self.accidents_interval[1] += crossings * interval[1];
+    }
+
+    /// The sum of two tallies (the classes in all).
+    pub fn plus(self, other: Tally) -> Tally {
+        Tally {
+            crossings: self.crossings + other.crossings,
+            accidents: self.accidents + other.accidents,
+            accidents_interval: [
+                self.accidents_interval[0] + other.accidents_interval[0],
+                self.accidents_interval[1] + other.accidents_interval[1],
+            ],
+            closed_hours: self.closed_hours + other.closed_hours,
+            closed_crossings: self.closed_crossings + other.closed_crossings,
+            slowed_hours: self.slowed_hours + other.slowed_hours,
+            slowed_crossings: self.slowed_crossings + other.slowed_crossings,
+            uncovered_hours: self.uncovered_hours + other.uncovered_hours,
+        }
+    }
+
+    /// The tally divided by `years` (a record's length), every figure per year.
+    pub fn per_year(self, years: f64) -> Tally {
+        let f = if years > 0.0 { 1.0 / years } else { 0.0 };
+        Tally {
+            crossings: self.crossings * f,
+            accidents: self.accidents * f,
+            accidents_interval: [self.accidents_interval[0] * f, self.accidents_interval[1] * f],
+            closed_hours: self.closed_hours * f,
+            closed_crossings: self.closed_crossings * f,
+            slowed_hours: self.slowed_hours * f,
+            slowed_crossings: self.slowed_crossings * f,
+            uncovered_hours: self.uncovered_hours * f,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn daily() -> Traffic {
+        let mut weekday = [10.0; 24];
+        weekday[8] = 100.0;
+        Traffic {
+            weekday,
+            weekend: [5.0; 24],
+        }
+    }
+
+    #[test]
+    fn crossings_follow_the_local_hour_and_the_day_of_the_week() {
+        let t = daily();
+        // 1970-01-05 was a Monday: 08:00–09:00 that day is the rush hour.
+        let monday_8 = 4.0 * DAY_S + 8.0 * HOUR_S;
+        assert!((t.crossings(monday_8, HOUR_S) - 100.0).abs() < 1e-9);
+        // Half of 07:00–08:00 and half of the rush hour.
+        assert!((t.crossings(monday_8 - 1800.0, HOUR_S) - 55.0).abs() < 1e-9);
+        // 1970-01-03 was a Saturday.
+        assert!((t.crossings(2.0 * DAY_S + 8.0 * HOUR_S, HOUR_S) - 5.0).abs() < 1e-9);
+        // A week from any instant is the week's total, counted hour by hour or whole.
+        let week = 5.0 * (23.0 * 10.0 + 100.0) + 2.0 * 24.0 * 5.0;
+        assert!((t.crossings(1234.5, WEEK_S) - week).abs() < 1e-6);
+        assert!((t.crossings(1234.5, 3.0 * WEEK_S + 1800.0) - 3.0 * week - t.crossings(1234.5, 1800.0)).abs() < 1e-6);
+        assert_eq!(t.crossings(0.0, 0.0), 0.0);
+        assert!((Traffic::constant(3.0).crossings(-7.0 * DAY_S, 2.5 * HOUR_S) - 7.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_widest_band_is_halved_and_every_given_top_kept() {
+        // (0, 10] is halved, then the lowest of four 5 m/s bands.
+        assert_eq!(refined_tops(&[10.0, 15.0, 20.0], 5), vec![2.5, 5.0, 10.0, 15.0, 20.0]);
+        let r = refined_tops(&[22.35, 10.0, 30.0, 10.0], 8);
+        assert_eq!(r.len(), 8);
+        for t in [10.0, 22.35, 30.0] {
+            assert!(r.contains(&t));
+        }
+        assert!(r.windows(2).all(|w| w[0] < w[1]));
+        // No band wider than the widest of the given ones halved.
+        let widest = r
+            .iter()
+            .zip(std::iter::once(&0.0).chain(&r))
+            .map(|(t, b)| t - b)
+            .fold(0.0, f64::max);
+        assert!(widest <= 10.0 / 2.0 + 1e-9, "{r:?}");
+        assert_eq!(refined_tops(&[5.0, 6.0], 1), vec![5.0, 6.0]);
+    }
+
+    #[test]
+    fn a_span_reads_its_cell_and_no_evidence_counts_at_one() {
+        let cell = |safe, accident| CellEvidence {
+            safe_speed_kmh: Some(safe),
+            accident_speed_kmh: Some(accident),
+            searched: vec![(64.0, true)],
+        };
+        let e = Exposure {
+            band_tops_ms: vec![10.0, 20.0],
+            sector_deg: 45.0,
+            cells: vec![vec![
+                vec![cell(120.0, 130.0), cell(60.0, 70.0)],
+                vec![cell(100.0, 110.0), cell(40.0, 50.0)],
+            ]],
+            open_speed_kmh: 112.0,
+        };
+        // Band 1, sector 0 (a wind along the deck), at 65 km/h: between 60 and 70, unsearched.
+        assert_eq!(e.probability(0, 15.0, 10.0, Some(65.0)), (1.0, [0.0, 1.0]));
+        assert_eq!(e.probability(0, 15.0, 10.0, Some(64.0)), (1.0, [1.0, 1.0]));
+        assert_eq!(e.probability(0, 15.0, 170.0, Some(60.0)), (0.0, [0.0, 0.0]));
+        // Sector 1 (a cross wind) and above the bands.
+        assert_eq!(e.probability(0, 15.0, 80.0, Some(55.0)), (1.0, [1.0, 1.0]));
+        assert_eq!(e.probability(0, 25.0, 80.0, Some(10.0)), (1.0, [0.0, 1.0]));
+        assert_eq!(e.probability(0, 25.0, 80.0, None), (0.0, [0.0, 0.0]));
+    }
+
+    #[test]
+    fn a_tally_counts_closures_limits_and_accidents() {
+        let restricted = Posting {
+            status: LimitStatus::Restricted,
+            limit: Some(40.0),
+            limit_kmh: Some(64.4),
+            safe_speed_kmh: None,
+        };
+        let closed = super::super::operating::CLOSED;
+        let mut t = Tally::default();
+        t.add(&restricted, (1.0, [1.0, 1.0]), 30.0, 1.0);
+        t.add(&closed, (0.0, [0.0, 0.0]), 20.0, 2.0);
+        t.add(&restricted, (1.0, [0.0, 1.0]), 10.0, 0.5);
+        assert_eq!((t.accidents, t.accidents_interval), (40.0, [30.0, 40.0]));
+        assert_eq!((t.closed_hours, t.closed_crossings), (2.0, 20.0));
+        assert_eq!(
+            (t.slowed_hours, t.slowed_crossings, t.uncovered_hours),
+            (1.5, 40.0, 0.5)
+        );
+        assert_eq!(t.per_year(2.0).accidents, 20.0);
+        assert_eq!(driven_kmh(&restricted, 112.0), Some(64.4));
+        assert_eq!(driven_kmh(&closed, 112.0), None);
+    }
+}
