@@ -145,16 +145,30 @@ pub fn execute<O: Operation>(body: &[u8], ctx: &Context, format: Format) -> Resu
 }
 
 /// A replay of `body` (a CSV record, or JSON: a `ReplayRequest`) for `site`, in `format` (as
-/// the service's `?format=`).
-pub fn replay(site: &sites::Site, body: &[u8], ctx: &Context, format: Format) -> Result<String, ApiError> {
+/// the service's `?format=`); `traffic` (a JSON list of `ClassTraffic`, as a request's
+/// `traffic`) adds what the site's policies cost, in place of any the JSON body states.
+pub fn replay(
+    site: &sites::Site,
+    body: &[u8],
+    traffic: Option<&[u8]>,
+    ctx: &Context,
+    format: Format,
+) -> Result<String, ApiError> {
     let text = String::from_utf8_lossy(body);
-    let record = if text.trim_start().starts_with('{') {
+    let (record, in_body) = if text.trim_start().starts_with('{') {
         let request: sites::ReplayRequest = crate::api::error::parse(body)?;
-        sites::Record::Readings(request.readings)
+        (sites::Record::Readings(request.readings), request.traffic)
     } else {
-        sites::Record::Csv(text.into_owned())
+        (sites::Record::Csv(text.into_owned()), None)
     };
-    let answer = sites::replay(site, &record, ctx)?;
+    let traffic = match traffic {
+        Some(t) => Some(
+            serde_json::from_slice::<Vec<sites::ClassTraffic>>(t)
+                .map_err(|e| ApiError::Malformed(crate::api::FieldError::new("traffic", e.to_string(), None)))?,
+        ),
+        None => in_body,
+    };
+    let answer = sites::replay_with(site, &record, traffic.as_deref(), ctx)?;
     emit(&answer, format, Some(sites::replay_renderers()))
 }
 

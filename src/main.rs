@@ -41,6 +41,10 @@ enum Command {
         sites: Option<PathBuf>,
         /// The record; standard input by default.
         file: Option<PathBuf>,
+        /// A JSON file of the traffic (one entry per class, as a request's `traffic`): the
+        /// answer then says what the site's postings and its published policy cost a year.
+        #[arg(long)]
+        traffic: Option<PathBuf>,
         /// json (default), svg (the gust trace and the postings) or csv (the changes).
         #[arg(long, value_enum, default_value_t)]
         format: cli::Format,
@@ -140,12 +144,13 @@ fn load_site(
     }
 }
 
-/// `gustlimit replay`: reads the record, loads the sites and prints the replay's answer.
+/// `gustlimit replay`: reads the record (and the traffic, if given), loads the sites and prints
+/// the replay's answer.
 fn replay(
     config: Option<&std::path::Path>,
     name: &str,
     dir: Option<&std::path::Path>,
-    file: Option<&std::path::Path>,
+    (file, traffic): (Option<&std::path::Path>, Option<&std::path::Path>),
     format: cli::Format,
 ) -> ExitCode {
     let (site, ctx) = match load_site(config, dir, name) {
@@ -159,11 +164,19 @@ fn replay(
             return ExitCode::from(2);
         }
     };
-    // The table first (the service computes it in the background at start-up).
-    if let Err(e) = site.compute(&ctx) {
+    let traffic = match traffic.map(std::fs::read).transpose() {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("cannot read the traffic: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    // The table, and the exposure the costs read (the service computes both in the background
+    // at start-up).
+    if let Err(e) = site.compute_after_table(&ctx) {
         return answered(Err(e));
     }
-    answered(cli::replay(&site, &body, &ctx, format))
+    answered(cli::replay(&site, &body, traffic.as_deref(), &ctx, format))
 }
 
 /// `gustlimit audit`: loads the sites, audits the site's policy and prints the answer.
@@ -176,7 +189,7 @@ fn audit(config: Option<&std::path::Path>, name: &str, dir: Option<&std::path::P
         eprintln!("site `{name}` states no wind policy to audit");
         return ExitCode::from(2);
     }
-    if let Err(e) = site.compute_audit(&ctx) {
+    if let Err(e) = site.compute_after_table(&ctx) {
         return answered(Err(e));
     }
     answered(cli::audit(&site, format))
@@ -220,9 +233,11 @@ fn main() -> ExitCode {
             site,
             sites,
             file,
+            traffic,
             format,
         } => {
-            return replay(config.as_deref(), &site, sites.as_deref(), file.as_deref(), format);
+            let files = (file.as_deref(), traffic.as_deref());
+            return replay(config.as_deref(), &site, sites.as_deref(), files, format);
         }
         Command::Audit { site, sites, format } => {
             return audit(config.as_deref(), &site, sites.as_deref(), format);

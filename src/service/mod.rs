@@ -224,20 +224,17 @@ pub fn spawn_site_tables(
                         continue;
                     }
                 }
-                if site.file.policy.is_none() {
-                    continue;
-                }
                 let started = std::time::Instant::now();
-                match workers.install(|| site.compute_audit(&ctx)) {
+                match workers.install(|| site.compute_after_table(&ctx)) {
                     Ok(()) => tracing::info!(
                         site = %site.file.name,
                         seconds = started.elapsed().as_secs_f64(),
-                        "policy audit ready"
+                        "policy audit and exposure ready"
                     ),
                     Err(e) if is_cancelled(&e) => {
-                        tracing::info!(site = %site.file.name, "policy audit cancelled (shutting down)")
+                        tracing::info!(site = %site.file.name, "policy audit or exposure cancelled (shutting down)")
                     }
-                    Err(e) => tracing::error!(site = %site.file.name, "policy audit not computed: {e}"),
+                    Err(e) => tracing::error!(site = %site.file.name, "policy audit or exposure not computed: {e}"),
                 }
             }
         })

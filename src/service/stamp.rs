@@ -27,6 +27,14 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
     let mut names: Vec<Value> = presets.iter().map(|p| json!(p)).collect();
     names.push(Value::Null);
     let state_prefix = crate::api::sites::STATE_PREFIX.replace('.', "\\.");
+    // A traffic profile: an hour's crossings as `traffic[].per_hour`'s rule.
+    let per_hour = crate::api::rules::TRAFFIC_PER_HOUR;
+    let hours = crate::api::sites::PROFILE_HOURS;
+    let profile = json!({
+        "minItems": hours,
+        "maxItems": hours,
+        "items": {"type": "number", "minimum": per_hour.min, "maximum": per_hour.max.value(limits)},
+    });
     // Keywords of string and list fields that no numeric rule states.
     let keywords = [
         ("VehicleBlock", "preset", json!({"enum": names})),
@@ -46,6 +54,8 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
             "name",
             json!({"minLength": 1, "maxLength": CLASS_NAME_MAX_CHARS}),
         ),
+        ("ClassTraffic", "weekday", profile.clone()),
+        ("ClassTraffic", "weekend", profile),
         ("SpeedLimitsRequest", "gust_ladder", json!({"uniqueItems": true})),
         ("SpeedLimitsRequest", "gust_ladder_ms", json!({"uniqueItems": true})),
     ];
@@ -136,6 +146,14 @@ fn cross_field(doc: &mut Value) {
     // A road's coefficient exactly with class `custom` (the rule inside the block: code
     // generators cannot merge a rule on a property with the property's own schema) ...
     add("RoadBlock", road);
+    // A class's traffic: `per_hour`, or both profiles.
+    add(
+        "ClassTraffic",
+        json!({"oneOf": [
+            {"allOf": [given("per_hour"), {"not": {"anyOf": [given("weekday"), given("weekend")]}}]},
+            {"allOf": [{"not": given("per_hour")}, given("weekday"), given("weekend")]}
+        ]}),
+    );
     // ... and in a sweep whose `road_classes` are given, a coefficient exactly when one of them
     // is `custom`.
     let custom_row = json!({"required": ["road_classes"], "properties": {"road_classes": {"type": "array", "contains": {"const": "custom"}}}});

@@ -4,9 +4,9 @@
 this check narrows them: a schema-valid body may be refused only with the documented refusals,
 the cost budget (422 `urn:gustlimit:problem:over-budget`), a live reading dated ahead of the
 service's clock (422 `urn:gustlimit:problem:time-ahead`: a schema cannot say what time it is)
-and, on a site's routes, a conflict with the state or the order of the readings (409
-`urn:gustlimit:problem:state-conflict`: a schema cannot say that times ascend or that a token
-was issued by this service), and the audit of a site that states no policy (404
+and, on a site's routes, a conflict with the state, the order of the readings or the site's
+classes (409 `urn:gustlimit:problem:state-conflict`: a schema cannot say that times ascend, that
+a token was issued by this service or how many classes a site has), and the audit of a site that states no policy (404
 `urn:gustlimit:problem:no-such-policy`, reached by the stateful phase with a name from
 `GET /sites`). Any other refusal of a body the schema allows means the schema promises what the
 service does not do.

@@ -10,6 +10,7 @@
 mod accident_probability;
 mod characteristic_wind;
 mod crossing_probability;
+mod exposure_evidence;
 mod policy_audit;
 mod roads;
 mod speed_limits;
@@ -23,7 +24,8 @@ pub use characteristic_wind::{
 pub use crossing_probability::{
     CrossingProbability, CrossingProbabilityPlan, plan_crossing_probability, run_crossing_probability,
 };
-pub use policy_audit::{CellAudit, EVERY_DIRECTION, audit_policy, audit_work};
+pub use exposure_evidence::{evidence_over, evidence_work};
+pub use policy_audit::{CellAudit, EVERY_DIRECTION, accident_at, audit_policy, audit_work, lowest};
 pub use speed_limits::{
     Assessment, SpeedLimits, SpeedLimitsPlan, assess_over_directions, plan_speed_limits, run_over_directions,
     run_speed_limits, validate_speed_limits,

@@ -81,6 +81,19 @@ pub const CLIMATE_SHARE: Rule = Rule {
     default: None,
 };
 
+/// The rule of a class's traffic: `traffic[].per_hour`, and each hour of `weekday` and
+/// `weekend` (crossings per hour).
+pub const TRAFFIC_PER_HOUR: Rule = Rule {
+    field: "traffic[].per_hour",
+    at: &[("ClassTraffic", "per_hour")],
+    min: 0.0,
+    min_exclusive: false,
+    max: fixed(20_000.0),
+    unit: "crossings per hour",
+    integer: false,
+    default: None,
+};
+
 /// The rule of `sectors[].weibull_k`.
 pub const WEIBULL_K: Rule = Rule {
     field: "sectors[].weibull_k",
@@ -299,6 +312,7 @@ pub const RULES: &[Rule] = &[
     READING_SPEED_MS,
     DIRECTION_FROM_DEG,
     CLIMATE_SHARE,
+    TRAFFIC_PER_HOUR,
     WEIBULL_K,
     WEIBULL_C_MS,
     GUST_READING,
@@ -436,6 +450,14 @@ pub const CLIMATE_SECTORS: Count = Count {
     max: Some(Max::Fixed(36.0)),
 };
 
+/// The traffic of a replay or a climate: one entry per class of a site (at most 10), or one.
+pub const TRAFFIC_CLASSES: Count = Count {
+    field: "traffic",
+    at: &[("ReplayRequest", "traffic"), ("ClimateRequest", "traffic")],
+    min: 1,
+    max: Some(Max::Fixed(10.0)),
+};
+
 /// Every list rule, for the document.
 pub const COUNTS: &[Count] = &[
     GUST_SPEEDS,
@@ -449,6 +471,7 @@ pub const COUNTS: &[Count] = &[
     READINGS,
     REPLAY_READINGS,
     CLIMATE_SECTORS,
+    TRAFFIC_CLASSES,
 ];
 
 /// The longest vehicle class name of an advisory (characters).

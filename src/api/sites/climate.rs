@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::Site;
+use super::exposure::{ClassTraffic, Costs};
 use crate::api::{ApiError, Context, rules};
 use crate::model::advisory::Posting;
 use crate::model::operating::{WeibullSector, climate_hours};
@@ -32,6 +33,11 @@ pub struct ClimateSector {
 pub struct ClimateRequest {
     /// 1 to 36 sectors of equal width.
     pub sectors: Vec<ClimateSector>,
+    /// The traffic, for what the site's policies cost (`costs` in the answer): one entry per
+    /// class of the site, in its order, or one for every class. A climate has no hour of the
+    /// day: each class's mean crossings per hour over a week is taken.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub traffic: Option<Vec<ClassTraffic>>,
 }
 
 /// Expected hours per year at one posting of one class.
@@ -52,6 +58,10 @@ pub struct ClimateResponse {
     pub hysteresis_applied: bool,
     /// Per class, least strict first.
     pub hours: Vec<ClimateHours>,
+    /// With `traffic`: what the site's own postings and its published policy cost a year, side
+    /// by side (without hysteresis, as the hours).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub costs: Option<Costs>,
 }
 
 /// The expected hours (`model::operating::climate_hours`).
@@ -74,9 +84,17 @@ pub fn climate(site: &Site, req: &ClimateRequest, ctx: &Context) -> Result<Clima
             c_ms: rules::WEIBULL_C_MS.check_as(&at("weibull_c_ms"), s.weibull_c_ms, limits)?,
         });
     }
+    let traffic = req
+        .traffic
+        .as_deref()
+        .map(|t| super::exposure::traffic_of(&site.file, t, ctx))
+        .transpose()?;
     let table = site.table()?;
     let g = site.file.mean_to_gust_factor;
     let hours = climate_hours(&table, site.file.deck_bearing_deg, g, &sectors);
+    let costs = traffic
+        .map(|t| super::exposure::of_climate(site, &sectors, &t))
+        .transpose()?;
     Ok(ClimateResponse {
         site: site.file.name.clone(),
         mean_to_gust_factor: g,
@@ -93,5 +111,6 @@ pub fn climate(site: &Site, req: &ClimateRequest, ctx: &Context) -> Result<Clima
                 })
             })
             .collect(),
+        costs,
     })
 }

@@ -10,6 +10,8 @@
 mod audit_chart;
 mod chart;
 mod climate;
+mod exposure;
+mod kept;
 mod policy;
 mod postings;
 mod readings;
@@ -20,6 +22,7 @@ mod validate;
 
 pub use audit_chart::{audit_csv, audit_renderers, audit_svg};
 pub use climate::{ClimateHours, ClimateRequest, ClimateResponse, ClimateSector, climate};
+pub use exposure::{ClassCost, ClassTraffic, Costs, PROFILE_HOURS, PolicyCost, PolicyKind};
 pub use policy::{
     AuditCell, AuditResponse, MAX_POLICY_BANDS, MeanReading, PolicyBand, PolicyCell, PolicyFile, PolicyWord,
 };
@@ -27,7 +30,7 @@ pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, postings, po
 pub use readings::{ReadingBlock, WindRecord, month_in, parse_csv, parse_time, site_zone, standard_offset};
 pub use replay::{
     ChangeRow, HoursRow, MAX_TRACE_POINTS, MonthRow, Record, ReplayRequest, ReplayResponse, TracePoint, replay,
-    replay_renderers,
+    replay_renderers, replay_with,
 };
 pub use state::{STATE_KEY_MIN_BYTES, STATE_MAX_CHARS, STATE_PREFIX, ShortKey, SiteState, StateKey, worst_case_chars};
 pub use table::{ClassTable, TableResponse, table_of};
@@ -178,8 +181,9 @@ pub struct Site {
     /// The worst-case work of computing the table (integration steps), counted at load.
     pub table_work_steps: f64,
     /// The audit of the site's policy, once computed (after the table), and where it stands.
-    audit: OnceLock<Arc<AuditResponse>>,
-    audit_status: Mutex<TableStatus>,
+    audit: kept::Kept<AuditResponse>,
+    /// The model's evidence for the costs of a policy with traffic, computed after the table.
+    exposure: kept::Kept<crate::model::exposure::Exposure>,
     /// How many times the table was computed (once, however many calls arrive together).
     #[cfg(test)]
     computed: std::sync::atomic::AtomicUsize,
@@ -202,8 +206,8 @@ impl Site {
             cancel: Cancel::new(),
             key,
             table_work_steps,
-            audit: OnceLock::new(),
-            audit_status: Mutex::new(TableStatus::Computing),
+            audit: kept::Kept::new("policy audit"),
+            exposure: kept::Kept::new("exposure"),
             #[cfg(test)]
             computed: Default::default(),
         }
@@ -279,12 +283,7 @@ impl Site {
     /// refused with [`ApiError::NotReady`]. `None` for a site without a policy.
     pub fn audit(&self) -> Option<Result<Arc<AuditResponse>, ApiError>> {
         self.file.policy.as_ref()?;
-        Some(self.audit.get().cloned().ok_or_else(|| ApiError::NotReady {
-            site: self.file.name.clone(),
-            what: "policy audit",
-            status: self.audit_status().name(),
-            retry_after_s: TABLE_RETRY_AFTER_S,
-        }))
+        Some(self.audit.get(&self.file.name))
     }
 
     /// Where the audit stands (`ready` for a site without a policy: there is nothing to do).
@@ -292,49 +291,54 @@ impl Site {
         if self.file.policy.is_none() {
             return TableStatus::Ready;
         }
-        *self
-            .audit_status
-            .lock()
-            .unwrap_or_else(|poisoned| poisoned.into_inner())
+        self.audit.status()
     }
 
-    /// Computes the audit of the site's policy once and keeps it (nothing without a policy):
-    /// after the table, on the same terms (a failure leaves it for the next call, a cancelled
-    /// one stays cancelled).
+    /// The evidence the costs of a policy with traffic read ([`exposure`]), once computed;
+    /// before then refused with [`ApiError::NotReady`]. A site on a rough deck has none
+    /// ([`exposure::on_a_smooth_deck`]).
+    pub fn exposure(&self) -> Result<Arc<crate::model::exposure::Exposure>, ApiError> {
+        exposure::on_a_smooth_deck(&self.file)?;
+        self.exposure.get(&self.file.name)
+    }
+
+    /// Where the exposure stands (`ready` on a rough deck: there is nothing to do).
+    pub fn exposure_status(&self) -> TableStatus {
+        if exposure::on_a_smooth_deck(&self.file).is_err() {
+            return TableStatus::Ready;
+        }
+        self.exposure.status()
+    }
+
+    /// Computes, once each and after the table, the audit of the site's policy and the
+    /// exposure ([`Self::compute_audit`], [`Self::compute_exposure`]).
+    pub fn compute_after_table(&self, ctx: &Context) -> Result<(), ApiError> {
+        self.compute_audit(ctx)?;
+        self.compute_exposure(ctx)
+    }
+
+    /// Computes the audit of the site's policy once, after the table, and keeps it (nothing
+    /// without a policy): a failure leaves it for the next call, a cancelled one stays cancelled.
     pub fn compute_audit(&self, ctx: &Context) -> Result<(), ApiError> {
         let Some(policy) = &self.file.policy else {
             return Ok(());
         };
-        if self.audit.get().is_some() {
-            return Ok(());
-        }
+        self.compute(ctx)?;
         let _computing = self.computing.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        if self.audit.get().is_some() {
+        self.audit
+            .compute(|| policy::compute(&self.file, policy, ctx, &self.cancel))
+    }
+
+    /// Computes the exposure once, after the table, and keeps it, on the same terms (nothing on
+    /// a rough deck).
+    pub fn compute_exposure(&self, ctx: &Context) -> Result<(), ApiError> {
+        if exposure::on_a_smooth_deck(&self.file).is_err() {
             return Ok(());
         }
-        let set = |status| {
-            *self
-                .audit_status
-                .lock()
-                .unwrap_or_else(|poisoned| poisoned.into_inner()) = status
-        };
-        set(TableStatus::Computing);
-        match policy::compute(&self.file, policy, ctx, &self.cancel) {
-            Ok(a) => {
-                let _ = self.audit.set(Arc::new(a));
-                set(TableStatus::Ready);
-                Ok(())
-            }
-            Err(e) => {
-                let cancelled = matches!(e, ApiError::Model(crate::model::ModelError::Cancelled));
-                set(if cancelled {
-                    TableStatus::Cancelled
-                } else {
-                    TableStatus::Failed
-                });
-                Err(e)
-            }
-        }
+        let table = self.compute(ctx)?;
+        let _computing = self.computing.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        self.exposure
+            .compute(|| exposure::compute(&self.file, &table, ctx, &self.cancel))
     }
 }
 
@@ -426,8 +430,7 @@ impl Sites {
     /// line, tests and benches; the service does this in the background at start-up).
     pub fn compute_all(&self, ctx: &Context) -> Result<(), ApiError> {
         for site in self.iter() {
-            site.compute(ctx)?;
-            site.compute_audit(ctx)?;
+            site.compute_after_table(ctx)?;
         }
         Ok(())
     }
@@ -462,6 +465,9 @@ pub struct SiteInfo {
     pub table_work_steps: f64,
     /// Where the audit of its policy stands (`ready` for a site without one).
     pub audit_status: TableStatus,
+    /// Where the evidence for the costs of a policy with traffic stands (a replay or climate
+    /// with `traffic` answers 503 until it is ready).
+    pub exposure_status: TableStatus,
 }
 
 /// `GET /sites`.
@@ -474,6 +480,7 @@ pub fn list(sites: &Sites) -> Vec<SiteInfo> {
             table_status: s.status(),
             table_work_steps: s.table_work_steps,
             audit_status: s.audit_status(),
+            exposure_status: s.exposure_status(),
         })
         .collect()
 }

@@ -11,7 +11,8 @@ use crate::api::decision::{SpeedLimitsPlan, audit_policy, validate_speed_limits}
 use crate::api::request::RoadClassName;
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::accident::AccidentType;
-use crate::model::advisory::{GustUnit, Posting, SignUnit};
+use crate::model::advisory::{GustUnit, LimitStatus, Posting, SignUnit};
+use crate::model::operating::{CLOSED, SiteTable};
 use crate::model::policy::{CellVerdict, Posted};
 use crate::model::simulate::Cancel;
 
@@ -84,6 +85,52 @@ impl PolicyFile {
     /// The factor from a reading to the site's gust (1 for a gust).
     fn reading_to_gust(&self) -> f64 {
         self.mean.map_or(1.0, |m| m.gust_factor)
+    }
+
+    /// A band top (`up_to`, in `gust_unit`) as the site's readings' gust (m/s): a mean's top
+    /// made a gust by the mean's factor.
+    pub(super) fn top_gust_ms(&self, up_to: f64) -> f64 {
+        up_to * self.gust_unit.ms_per_unit() * self.reading_to_gust()
+    }
+
+    /// The policy as a site's table, for the rule of time: its bands as the readings' gusts
+    /// ([`Self::top_gust_ms`]), one sector (the policy reads no direction), per class its
+    /// postings (a limit is restricted, `open` is open without a limit, `closed` closed).
+    pub(super) fn as_table(&self) -> SiteTable {
+        let kmh = self.speed_unit.kmh_per_unit();
+        let classes = self.bands.first().map_or(0, |b| b.postings.len());
+        let posting = |cell: PolicyCell| match cell {
+            PolicyCell::Limit(v) => Posting {
+                status: LimitStatus::Restricted,
+                limit: Some(v),
+                limit_kmh: Some(v * kmh),
+                safe_speed_kmh: None,
+            },
+            PolicyCell::Word(PolicyWord::Open) => Posting {
+                status: LimitStatus::Open,
+                limit: None,
+                limit_kmh: None,
+                safe_speed_kmh: None,
+            },
+            PolicyCell::Word(PolicyWord::Closed) => CLOSED,
+        };
+        SiteTable {
+            band_tops_ms: self.bands.iter().map(|b| self.top_gust_ms(b.up_to)).collect(),
+            sector_deg: 90.0,
+            classes: (0..classes)
+                .map(|c| vec![self.bands.iter().map(|b| posting(b.postings[c])).collect()])
+                .collect(),
+        }
+    }
+
+    /// Every speed the policy lets a class drive (km/h): its limits and its normal limit.
+    pub(super) fn speeds_kmh(&self) -> Vec<f64> {
+        let kmh = self.speed_unit.kmh_per_unit();
+        let limits = self.bands.iter().flat_map(|b| &b.postings).filter_map(|p| match p {
+            PolicyCell::Limit(v) => Some(v * kmh),
+            PolicyCell::Word(_) => None,
+        });
+        limits.chain([self.normal_limit * kmh]).collect()
     }
 
     /// Cell `cell` in km/h.

@@ -80,6 +80,13 @@ pub fn month_in(zone: &jiff::tz::TimeZone, time_s: f64) -> u8 {
         .unwrap_or(1)
 }
 
+/// The offset from UTC (s) of the zone's clocks at `time_s` (seconds since the Unix epoch).
+pub fn offset_in(zone: &jiff::tz::TimeZone, time_s: f64) -> f64 {
+    jiff::Timestamp::from_second(time_s.floor() as i64)
+        .map(|t| f64::from(zone.to_offset(t).seconds()))
+        .unwrap_or(0.0)
+}
+
 /// A record reduced for one site: the readings and the month (1–12, in the site's time zone)
 /// each falls in.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -90,6 +97,8 @@ pub struct WindRecord {
     pub times: Vec<String>,
     /// Each reading's direction as given (degrees from north).
     pub directions_from_deg: Vec<f64>,
+    /// The site's clocks' offset from UTC at each reading (s): local time is `time_s` plus it.
+    pub offsets_s: Vec<f64>,
 }
 
 /// Parses an RFC 3339 time into (seconds since the Unix epoch, month 1–12 in its own offset),
@@ -149,6 +158,7 @@ impl WindRecord {
                 deck_angle_deg: deck_angle_deg(d, site.deck_bearing_deg),
             });
             record.months.push(month_in(&zone, time_s));
+            record.offsets_s.push(offset_in(&zone, time_s));
             record.times.push(b.time.clone());
             record.directions_from_deg.push(d);
         }

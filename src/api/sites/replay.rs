@@ -12,6 +12,7 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use super::exposure::{ClassTraffic, Costs};
 use super::{ReadingBlock, Site, WindRecord, parse_csv};
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
@@ -25,6 +26,10 @@ use crate::model::operating::{
 pub struct ReplayRequest {
     /// The readings, oldest first.
     pub readings: Vec<ReadingBlock>,
+    /// The traffic, for what the site's policies cost (`costs` in the answer): one entry per
+    /// class of the site, in its order, or one for every class.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub traffic: Option<Vec<ClassTraffic>>,
 }
 
 /// A record as it arrives: readings, or the text of a CSV file (see the layouts of
@@ -102,6 +107,10 @@ pub struct ReplayResponse {
     /// Per class, the hours at each posting, least strict first.
     pub hours: Vec<HoursRow>,
     pub monthly: Vec<MonthRow>,
+    /// With `traffic`: what the site's own postings and its published policy cost a year
+    /// (expected accidents, hours and vehicles closed out or slowed), side by side.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub costs: Option<Costs>,
 }
 
 /// A refusal of the rule, naming the reading.
@@ -161,6 +170,20 @@ pub fn replay_renderers() -> crate::api::render::Renderers<ReplayResponse> {
 
 /// The replay.
 pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayResponse, ApiError> {
+    replay_with(site, record, None, ctx)
+}
+
+/// The replay, and with `traffic` what the site's policies cost over the record
+/// ([`super::exposure`]).
+pub fn replay_with(
+    site: &Site,
+    record: &Record,
+    traffic: Option<&[ClassTraffic]>,
+    ctx: &Context,
+) -> Result<ReplayResponse, ApiError> {
+    let traffic = traffic
+        .map(|t| super::exposure::traffic_of(&site.file, t, ctx))
+        .transpose()?;
     let max = ctx.limits.max_readings_per_request;
     let blocks = match record {
         Record::Readings(r) => r.clone(),
@@ -198,6 +221,9 @@ pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayRespo
     let (changes, stale_gaps) = (a.changes, a.stale.iter().filter(|s| **s).count());
     let record_hours: f64 = gaps.iter().sum::<f64>() / 3600.0;
     let years = record_hours / 8760.0;
+    let costs = traffic
+        .map(|t| super::exposure::of_record(site, &record, (&rule, &gaps, years), &t))
+        .transpose()?;
     Ok(ReplayResponse {
         site: site.file.name.clone(),
         readings: r.len(),
@@ -235,5 +261,6 @@ pub fn replay(site: &Site, record: &Record, ctx: &Context) -> Result<ReplayRespo
                 })
             })
             .collect(),
+        costs,
     })
 }

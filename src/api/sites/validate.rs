@@ -160,6 +160,15 @@ pub(super) fn validate(
     }
     if let Some(p) = &site.policy {
         policy::validate(site, p)?;
+        // The exposure's bands are the ladder's and the policy's together.
+        if let Err(e) = super::exposure::plan(site, ctx) {
+            return Err(FieldError::new(
+                "policy.bands",
+                format!("the site's ladder and the policy's bands together are refused: {e}"),
+                Some("at most 20 band tops in all, the ladder's and the policy's".into()),
+            )
+            .into());
+        }
         let steps = crate::api::decision::audit_work(&policy::plan(site, p, ctx)?).steps;
         if steps > limits.max_steps_per_site_table {
             return Err(FieldError::new(

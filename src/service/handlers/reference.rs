@@ -63,14 +63,14 @@ pub async fn healthz() -> axum::Json<Status> {
 /// Readiness: 503 until every site's table is computed, and once shutdown has begun.
 #[utoipa::path(get, path = "/readyz", tag = "operations", responses(
     (status = 200, description = "Ready for traffic.", body = Status),
-    (status = 503, description = "A site's table or its policy's audit is still computing (`table-not-ready`, with Retry-After), or shutting down.", body = Problem, content_type = "application/problem+json"),
+    (status = 503, description = "A site's table, its policy's audit or its exposure is still computing (`table-not-ready`, with Retry-After), or shutting down.", body = Problem, content_type = "application/problem+json"),
 ))]
 pub async fn readyz(State(state): State<AppState>) -> Result<axum::Json<Status>, AppError> {
     if !state.is_ready() {
         return Err(AppError::ShuttingDown);
     }
-    // A replica takes traffic once it can answer every route: its sites' tables computed, and
-    // their policies' audits.
+    // A replica takes traffic once it can answer every route: its sites' tables computed, their
+    // policies' audits and their exposures.
     if let Some(site) = state.sites.iter().find(|s| !s.is_warm()) {
         return Err(AppError::Api(crate::api::ApiError::NotReady {
             site: site.file.name.clone(),
@@ -85,6 +85,14 @@ pub async fn readyz(State(state): State<AppState>) -> Result<axum::Json<Status>,
             site: site.file.name.clone(),
             what: "policy audit",
             status: site.audit_status().name(),
+            retry_after_s: crate::api::sites::TABLE_RETRY_AFTER_S,
+        }));
+    }
+    if let Some(site) = state.sites.iter().find(|s| s.exposure_status() != audited) {
+        return Err(AppError::Api(crate::api::ApiError::NotReady {
+            site: site.file.name.clone(),
+            what: "exposure",
+            status: site.exposure_status().name(),
             retry_after_s: crate::api::sites::TABLE_RETRY_AFTER_S,
         }));
     }

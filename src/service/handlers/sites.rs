@@ -173,17 +173,22 @@ pub async fn site_replay(
         renderers: Some(sites::replay_renderers()),
         read: |body, headers| {
             Ok(if crate::service::router::declares_csv(headers) {
-                Record::Csv(String::from_utf8_lossy(body).into_owned())
+                (Record::Csv(String::from_utf8_lossy(body).into_owned()), None)
             } else {
-                Record::Readings(parse::<sites::ReplayRequest>(body)?.readings)
+                let request = parse::<sites::ReplayRequest>(body)?;
+                (Record::Readings(request.readings), request.traffic)
             })
         },
-        // A CSV row is at least `t,g,d\n`: its lines bound its readings.
-        readings: |record| match record {
-            Record::Readings(r) => r.len(),
-            Record::Csv(text) => text.lines().count(),
+        // A CSV row is at least `t,g,d\n`: its lines bound its readings. With traffic each
+        // reading is taken in twice more (the site's postings and its published policy, costed).
+        readings: |(record, traffic)| {
+            let n = match record {
+                Record::Readings(r) => r.len(),
+                Record::Csv(text) => text.lines().count(),
+            };
+            if traffic.is_some() { 3 * n } else { n }
         },
-        run: sites::replay,
+        run: |site, (record, traffic), ctx| sites::replay_with(site, record, traffic.as_deref(), ctx),
     };
     serve_site(&state, name, Incoming { query, headers, body }, route).await
 }

@@ -1,0 +1,361 @@
+//! What a site's policies cost with traffic (`costs` of a replay and of a climate), checked
+//! against a plain implementation inside this test: its own hours, its own traffic (hour by
+//! hour in UTC, the day of the week from the epoch), its own postings (from `GET
+//! /sites/{name}/table` and the policy's bands as written), and its own probabilities, from the
+//! model run directly over every wind of each reading's cell on a lattice finer than the
+//! service's.
+
+use gustlimit::api::error::parse;
+use gustlimit::api::sites::{ClassTraffic, Costs, PolicyKind, ReadingBlock, Record, Sites, replay_with, table_of};
+use gustlimit::api::{ApiError, Context, ops};
+use gustlimit::model::simulate::{Gust, Model};
+use rayon::prelude::*;
+use serde_json::json;
+
+/// A smooth-deck site with one class, UTC clocks, one direction sector in its own table, and a
+/// policy in m/s: open to 12, 60 km/h to 20, closed to 22 (and above).
+const SITE: &str = r#"
+name = "costs-bridge"
+description = "A test site"
+deck_bearing_deg = 90.0
+road_class = "none"
+gust_ladder_ms = [10.0, 20.0]
+mean_to_gust_factor = 1.5
+direction_sector_deg = 90.0
+
+[margin]
+speed_margin_kmh = 5.0
+
+[hysteresis]
+hold_s = 600.0
+margin_ms = 1.0
+stale_after_s = 7200.0
+
+[[vehicle_classes]]
+name = "lorry"
+preset = "xu-guo-truck"
+
+[policy]
+name = "a test policy"
+source = "this test"
+gust_unit = "m/s"
+speed_unit = "km/h"
+sign_step = 10.0
+normal_limit = 100.0
+
+[[policy.bands]]
+up_to = 12.0
+postings = ["open"]
+
+[[policy.bands]]
+up_to = 20.0
+postings = [60.0]
+
+[[policy.bands]]
+up_to = 22.0
+postings = ["closed"]
+"#;
+
+/// 2026-12-18 (a Friday) 20:00 UTC.
+const START_S: f64 = 1_797_624_000.0;
+
+/// The record: 30 readings, each gust above the last (so no posting ever relaxes and the one in
+/// force is the one the reading demands), every direction, spaced 30 minutes apart and by 0, 5
+/// or 10 minutes more, across Friday night into Saturday.
+fn record() -> Vec<(f64, f64, f64)> {
+    (0..30)
+        .map(|i| {
+            let t = START_S + i as f64 * 1800.0 + (i % 3) as f64 * 300.0;
+            (t, 2.0 + i as f64 * 0.6, (i * 37 % 360) as f64)
+        })
+        .collect()
+}
+
+fn blocks() -> Vec<ReadingBlock> {
+    record()
+        .iter()
+        .map(|&(t, g, d)| {
+            let time = jiff::Timestamp::from_second(t as i64).unwrap().to_string();
+            serde_json::from_value(json!({"time": time, "gust_ms": g, "direction_from_deg": d})).unwrap()
+        })
+        .collect()
+}
+
+/// Weekday hour h: 10 + h crossings; weekend hour h: 50 − h.
+fn weekday(h: usize) -> f64 {
+    10.0 + h as f64
+}
+fn weekend(h: usize) -> f64 {
+    50.0 - h as f64
+}
+
+fn traffic() -> Vec<ClassTraffic> {
+    vec![ClassTraffic {
+        per_hour: None,
+        weekday: Some((0..24).map(weekday).collect()),
+        weekend: Some((0..24).map(weekend).collect()),
+    }]
+}
+
+/// The crossings in `[t, t + d)`, minute by minute (every time here is a whole minute).
+fn crossings(t: f64, d: f64) -> f64 {
+    let mut n = 0.0;
+    let mut m = t;
+    while m < t + d {
+        let day = (m / 86_400.0).floor() as i64;
+        let hour = ((m as i64).rem_euclid(86_400) / 3600) as usize;
+        // 1970-01-01 was a Thursday.
+        let saturday_or_sunday = matches!((day + 3).rem_euclid(7), 5 | 6);
+        n += if saturday_or_sunday {
+            weekend(hour)
+        } else {
+            weekday(hour)
+        } / 60.0;
+        m += 60.0;
+    }
+    n
+}
+
+/// The exposure's band tops as its docs state them: the site's ladder and the policy's tops,
+/// the widest band halved (the lowest of equals) until there are 20.
+fn exposure_tops() -> Vec<f64> {
+    let mut tops = vec![10.0, 12.0, 20.0, 22.0];
+    while tops.len() < 20 {
+        let widths: Vec<f64> = (0..tops.len())
+            .map(|i| tops[i] - if i == 0 { 0.0 } else { tops[i - 1] })
+            .collect();
+        let widest = widths.iter().cloned().fold(0.0, f64::max);
+        let i = widths.iter().position(|w| *w > widest - 1e-9).unwrap();
+        let bottom = if i == 0 { 0.0 } else { tops[i - 1] };
+        tops.insert(i, (bottom + tops[i]) / 2.0);
+    }
+    tops
+}
+
+fn truck() -> Model {
+    let req = parse(json!({"gust_speed_ms": 10}).to_string().as_bytes()).unwrap();
+    ops::plan_accident_speed(&req, &Context::default())
+        .unwrap()
+        .setup
+        .build()
+        .unwrap()
+}
+
+/// 1 when some wind of the cell holding a gust from `from_deg` has an accident at `speed_kmh`:
+/// every gust of its band at 0.25 m/s (both ends), every gust direction of its 10° sector on
+/// both carriageways at 0.5°.
+fn cell_probability(model: &Model, gust_ms: f64, from_deg: f64, speed_kmh: f64) -> f64 {
+    let tops = exposure_tops();
+    let b = tops
+        .iter()
+        .position(|t| gust_ms <= *t)
+        .expect("a gust within the bands");
+    let (lo, hi) = (if b == 0 { 0.0 } else { tops[b - 1] }, tops[b]);
+    // The wind blows toward from + 180°; the deck runs at 90°.
+    let angle = (from_deg + 180.0 - 90.0).rem_euclid(180.0);
+    let acute = if angle > 90.0 { 180.0 - angle } else { angle };
+    let s = ((acute / 10.0 - 1e-9).ceil().max(1.0) as usize - 1).min(8);
+    let (a0, a1) = (s as f64 * 10.0, s as f64 * 10.0 + 10.0);
+    let gusts: Vec<f64> = (0..)
+        .map(|j| lo + j as f64 * 0.25)
+        .take_while(|g| *g < hi)
+        .chain([hi])
+        .collect();
+    let directions: Vec<f64> = (0..=20)
+        .map(|k| a0 + k as f64 * 0.5)
+        .flat_map(|d| [d, 180.0 - d])
+        .filter(|d| *d <= a1 || *d >= 180.0 - a1)
+        .collect();
+    let any = directions.par_iter().any(|&d| {
+        let m = model
+            .clone()
+            .with_gust(Gust {
+                direction_rad: d.to_radians(),
+                ..Gust::default()
+            })
+            .unwrap();
+        gusts
+            .iter()
+            .any(|&g| g > 0.0 && m.outcome(speed_kmh, g).unwrap().accident_type.is_some())
+    });
+    if any { 1.0 } else { 0.0 }
+}
+
+/// (accidents, crossings, closed hours, slowed hours) of a policy, the plain way: `posted(g)` is
+/// the speed (km/h) the policy lets the lorry drive in a gust `g`, none where closed.
+fn plain(posted: impl Fn(f64) -> Option<f64>) -> [f64; 4] {
+    let model = truck();
+    let r = record();
+    let mut gaps: Vec<f64> = r.windows(2).map(|w| w[1].0 - w[0].0).collect();
+    let mut sorted = gaps.clone();
+    sorted.sort_by(f64::total_cmp);
+    gaps.push(sorted[sorted.len() / 2]);
+    let mut out = [0.0; 4];
+    for (&(t, g, d), &dt) in r.iter().zip(&gaps) {
+        let n = crossings(t, dt);
+        out[1] += n;
+        match posted(g) {
+            None => out[2] += dt / 3600.0,
+            Some(v) => out[0] += n * cell_probability(&model, g, d, v),
+        }
+    }
+    out
+}
+
+fn replayed() -> (Costs, f64, Vec<Vec<gustlimit::model::advisory::Posting>>) {
+    let ctx = Context::default();
+    let sites = Sites::from_files([("costs.toml".to_string(), SITE.to_string())], &ctx).unwrap();
+    sites.compute_all(&ctx).unwrap();
+    let site = sites.get("costs-bridge").unwrap();
+    let answer = replay_with(site, &Record::Readings(blocks()), Some(&traffic()), &ctx).unwrap();
+    let table = table_of(site).unwrap();
+    (answer.costs.unwrap(), answer.years, table.classes[0].postings.clone())
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-6 * (1.0 + b.abs())
+}
+
+#[test]
+fn the_costs_of_a_record_agree_with_a_plain_implementation() {
+    let (costs, years, table) = replayed();
+    assert_eq!(costs.policies.len(), 2);
+    // The site's own postings: the table's one sector, by its ladder; open is driven at the
+    // policy's normal limit.
+    let model_posting = |g: f64| {
+        let band = [10.0, 20.0].iter().position(|t| g <= *t).unwrap_or(2);
+        table[0].get(band).copied()
+    };
+    let model_speed = |g: f64| {
+        let p = model_posting(g)?;
+        match p.status {
+            gustlimit::model::advisory::LimitStatus::Closed => None,
+            gustlimit::model::advisory::LimitStatus::Restricted => p.limit_kmh,
+            gustlimit::model::advisory::LimitStatus::Open => Some(p.limit_kmh.unwrap_or(100.0)),
+        }
+    };
+    let published_speed = |g: f64| match g {
+        g if g <= 12.0 => Some(100.0),
+        g if g <= 20.0 => Some(60.0),
+        _ => None,
+    };
+    let mut accidents = Vec::new();
+    for (kind, speed) in [
+        (PolicyKind::Model, &model_speed as &dyn Fn(f64) -> Option<f64>),
+        (PolicyKind::Published, &published_speed),
+    ] {
+        let got = costs.policies.iter().find(|p| p.policy == kind).unwrap();
+        let [acc, n, closed, _] = plain(speed);
+        let c = &got.classes[0];
+        assert!(
+            close(c.crossings_per_year * years, n),
+            "{kind:?}: {} vs {n}",
+            c.crossings_per_year * years
+        );
+        assert!(
+            close(c.expected_accidents_per_year * years, acc),
+            "{kind:?}: {} vs {acc}",
+            c.expected_accidents_per_year * years
+        );
+        assert!(
+            close(c.hours_closed_per_year * years, closed),
+            "{kind:?}: closed {}",
+            c.hours_closed_per_year
+        );
+        // A smooth deck's probabilities are exact: the interval is the point, and every wind
+        // here is within the bands.
+        assert_eq!(c.accidents_interval_per_year, [c.expected_accidents_per_year; 2]);
+        assert_eq!(c.hours_without_evidence_per_year, 0.0);
+        assert_eq!(got.all.expected_accidents_per_year, c.expected_accidents_per_year);
+        accidents.push(acc);
+    }
+    // The figure tells the two apart: the published policy drives 60 km/h into gusts of 20 m/s.
+    assert!(accidents[1] > 0.0 && accidents[0] == 0.0, "{accidents:?}");
+}
+
+#[test]
+fn a_climate_s_costs_take_its_hours_at_the_mean_traffic() {
+    let ctx = Context::default();
+    let sites = Sites::from_files([("costs.toml".to_string(), SITE.to_string())], &ctx).unwrap();
+    sites.compute_all(&ctx).unwrap();
+    let site = sites.get("costs-bridge").unwrap();
+    let request = json!({
+        "sectors": [{"direction_from_deg": 0, "share": 1, "weibull_k": 2, "weibull_c_ms": 6}],
+        "traffic": [{"per_hour": 30}],
+    });
+    let req: gustlimit::api::sites::ClimateRequest = parse(request.to_string().as_bytes()).unwrap();
+    let answer = gustlimit::api::sites::climate(site, &req, &ctx).unwrap();
+    let costs = answer.costs.unwrap();
+    let published = costs
+        .policies
+        .iter()
+        .find(|p| p.policy == PolicyKind::Published)
+        .unwrap();
+    let c = &published.classes[0];
+    // Closed above 20 m/s of gust, a mean of 20/1.5: 8,760 × exp(−(u/6)²) hours.
+    let closed_h = 8760.0 * (-(20.0f64 / 1.5 / 6.0).powi(2)).exp();
+    assert!(
+        close(c.hours_closed_per_year, closed_h),
+        "{} vs {closed_h}",
+        c.hours_closed_per_year
+    );
+    assert!(close(c.vehicles_closed_out_per_year, 30.0 * closed_h));
+    assert!(close(c.crossings_per_year, 30.0 * 8760.0));
+    // Slowed from 12 to 20 m/s.
+    let slowed_h = 8760.0 * ((-(12.0f64 / 1.5 / 6.0).powi(2)).exp() - (-(20.0f64 / 1.5 / 6.0).powi(2)).exp());
+    assert!(
+        close(c.hours_slowed_per_year, slowed_h),
+        "{} vs {slowed_h}",
+        c.hours_slowed_per_year
+    );
+    // The expected accidents are crossings in hours whose band's worst wind has one: at most
+    // every crossing the policy lets through, and none under the model's own postings.
+    assert!(c.expected_accidents_per_year <= 30.0 * (8760.0 - closed_h) + 1e-6);
+    let model = costs.policies.iter().find(|p| p.policy == PolicyKind::Model).unwrap();
+    assert_eq!(model.classes[0].expected_accidents_per_year, 0.0);
+}
+
+#[test]
+fn traffic_that_does_not_fit_the_site_is_refused_naming_the_entry() {
+    let ctx = Context::default();
+    let sites = Sites::from_files([("costs.toml".to_string(), SITE.to_string())], &ctx).unwrap();
+    let site = sites.get("costs-bridge").unwrap();
+    let record = Record::Readings(blocks());
+    let bad = |t: serde_json::Value| {
+        let t: Vec<ClassTraffic> = serde_json::from_value(t).unwrap();
+        replay_with(site, &record, Some(&t), &ctx).unwrap_err()
+    };
+    let two = bad(json!([{"per_hour": 1}, {"per_hour": 2}]));
+    assert!(matches!(&two, ApiError::Conflict(f) if f.field == "traffic"), "{two:?}");
+    let short = bad(json!([{"weekday": vec![1.0; 23], "weekend": vec![1.0; 24]}]));
+    assert!(
+        matches!(&short, ApiError::Invalid(f) if f.field == "traffic[0].weekday"),
+        "{short:?}"
+    );
+    let negative = bad(json!([{"per_hour": -1}]));
+    assert!(
+        matches!(&negative, ApiError::Invalid(f) if f.field == "traffic[0].per_hour"),
+        "{negative:?}"
+    );
+    let both = bad(json!([{"per_hour": 1, "weekday": vec![1.0; 24], "weekend": vec![1.0; 24]}]));
+    assert!(
+        matches!(&both, ApiError::Invalid(f) if f.field == "traffic[0]"),
+        "{both:?}"
+    );
+}
+
+#[test]
+fn traffic_on_a_rough_deck_is_refused_as_a_conflict_with_the_site() {
+    let ctx = Context::default();
+    let rough = SITE.replace("road_class = \"none\"", "road_class = \"good\"");
+    // A policy is audited on a smooth deck only: the rough site states none.
+    let rough = &rough[..rough.find("[policy]").unwrap()];
+    let sites = Sites::from_files([("rough.toml".to_string(), rough.to_string())], &ctx).unwrap();
+    let site = sites.get("costs-bridge").unwrap();
+    assert_eq!(site.exposure_status(), gustlimit::api::sites::TableStatus::Ready);
+    let refused = replay_with(site, &Record::Readings(blocks()), Some(&traffic()), &ctx).unwrap_err();
+    assert!(
+        matches!(&refused, ApiError::Conflict(f) if f.field == "traffic" && f.message.contains("smooth deck")),
+        "{refused:?}"
+    );
+}
