@@ -8,13 +8,18 @@
 //! (p) one live call with 10 readings, warm, from the state of a previous call;
 //! (q) the audit of a published policy of 5 bands × 4 classes on a smooth deck: cold (the
 //!     site loaded afresh and the audit computed, as at start-up) and warm (the kept audit
-//!     written as the route's JSON).
+//!     written as the route's JSON);
+//! (r) a year's replay with traffic for 5 classes (the record of (o), a weekday and weekend
+//!     profile for every class): what the site's postings and the published policy of (q)
+//!     cost; cold (the exposure computed on a site whose table is, as at start-up) and warm.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gustlimit::api::Context;
-use gustlimit::api::sites::{PostingsRequest, ReadingBlock, Record, Sites, postings, replay};
+use gustlimit::api::sites::{
+    ClassTraffic, PostingsRequest, ReadingBlock, Record, Sites, postings, replay, replay_with,
+};
 
 const RECORD: &str = include_str!("../tests/data/tmy3-703165-sand-point-ak-wind.csv");
 
@@ -36,11 +41,16 @@ fn five_class_site() -> String {
 }
 
 /// The example site with 4 classes (suspension systems No. 1, 2, 4 and 5) and a policy of 5
-/// bands in m/s gusts.
-fn policy_site() -> String {
+/// bands in m/s gusts; with `five`, all 5 classes.
+fn policy_site(five: bool) -> String {
     let example = include_str!("../config/sites/example-bridge.toml");
     let head = &example[..example.find("[[vehicle_classes]]").unwrap()];
-    let classes: String = [100.0, 10.0, 1.0, 0.5]
+    let scales: &[f64] = if five {
+        &[100.0, 10.0, 2.0, 1.0, 0.5]
+    } else {
+        &[100.0, 10.0, 1.0, 0.5]
+    };
+    let classes: String = scales
         .iter()
         .map(|s| format!("[[vehicle_classes]]\nname = \"x{s}\"\npreset = \"xu-guo-truck\"\nsuspension_scale = {s}\n\n"))
         .collect();
@@ -53,7 +63,12 @@ fn policy_site() -> String {
         (26.0, "\"closed\""),
     ]
     .iter()
-    .map(|(top, p)| format!("\n[[policy.bands]]\nup_to = {top}\npostings = [{p}, {p}, {p}, {p}]\n"))
+    .map(|(top, p)| {
+        format!(
+            "\n[[policy.bands]]\nup_to = {top}\npostings = [{}]\n",
+            vec![*p; scales.len()].join(", ")
+        )
+    })
     .collect();
     format!("{head}{classes}{policy}{bands}")
 }
@@ -76,14 +91,45 @@ fn bench(c: &mut Criterion) {
     });
     tables.bench_function("q_audit_5_bands_4_classes_cold", |b| {
         b.iter(|| {
-            let sites = Sites::from_files([("policy.toml".to_string(), policy_site())], &ctx).unwrap();
+            let sites = Sites::from_files([("policy.toml".to_string(), policy_site(false))], &ctx).unwrap();
             let site = sites.get("example-bridge").unwrap();
             site.compute_audit(&ctx).unwrap();
             black_box(site.audit().unwrap().unwrap())
         })
     });
+    // A weekday rush at 08:00 and 17:00, a flat weekend.
+    let weekday: Vec<f64> = (0..24).map(|h| if h == 8 || h == 17 { 120.0 } else { 30.0 }).collect();
+    let traffic = vec![ClassTraffic {
+        per_hour: None,
+        weekday: Some(weekday),
+        weekend: Some(vec![20.0; 24]),
+    }];
+    let five_policy = || Sites::from_files([("policy5.toml".to_string(), policy_site(true))], &ctx).unwrap();
+    tables.bench_function("r_costs_year_5_classes_cold", |b| {
+        b.iter_batched(
+            || {
+                let sites = five_policy();
+                sites.get("example-bridge").unwrap().compute(&ctx).unwrap();
+                sites
+            },
+            |sites| {
+                let site = sites.get("example-bridge").unwrap();
+                site.compute_exposure(&ctx).unwrap();
+                black_box(replay_with(site, &record, Some(&traffic), &ctx).unwrap())
+            },
+            criterion::BatchSize::PerIteration,
+        )
+    });
     tables.finish();
-    let policy_sites = Sites::from_files([("policy.toml".to_string(), policy_site())], &ctx).unwrap();
+    let costed_sites = five_policy();
+    let costed = costed_sites.get("example-bridge").unwrap();
+    costed.compute_exposure(&ctx).unwrap();
+    let costs = replay_with(costed, &record, Some(&traffic), &ctx)
+        .unwrap()
+        .costs
+        .unwrap();
+    assert_eq!((costs.policies.len(), costs.policies[1].classes.len()), (2, 5));
+    let policy_sites = Sites::from_files([("policy.toml".to_string(), policy_site(false))], &ctx).unwrap();
     let audited = policy_sites.get("example-bridge").unwrap();
     audited.compute_audit(&ctx).unwrap();
     assert_eq!(audited.audit().unwrap().unwrap().cells.len(), 20);
@@ -132,6 +178,9 @@ fn bench(c: &mut Criterion) {
     });
     group.bench_function("q_audit_5_bands_4_classes_warm", |b| {
         b.iter(|| black_box(serde_json::to_vec(&*audited.audit().unwrap().unwrap()).unwrap()))
+    });
+    group.bench_function("r_costs_year_5_classes_warm", |b| {
+        b.iter(|| black_box(replay_with(costed, &record, Some(&traffic), &ctx).unwrap()))
     });
     group.finish();
 }

@@ -289,3 +289,32 @@ fn an_audit_from_the_command_line_is_the_service_s_and_a_site_without_a_policy_e
     assert_eq!(code, 2);
     assert!(err.contains("no wind policy"), "{err}");
 }
+
+#[test]
+fn a_replay_with_the_docs_traffic_file_answers_its_costs() {
+    // Two hours on a Saturday at the docs' 20 an hour for each of the site's two classes.
+    let record = concat!(
+        "time,gust_ms,direction_from_deg\n",
+        "2026-12-19T10:00:00Z,8,270\n",
+        "2026-12-19T11:00:00Z,9,270\n",
+    );
+    let traffic = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/examples/lorry-traffic.json");
+    let (code, json, err) = run(
+        &["replay", "--site", "queensferry-crossing", "--traffic", traffic],
+        record,
+    );
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let policies = v["costs"]["policies"].as_array().unwrap();
+    assert_eq!(policies.len(), 2, "{json:.400}");
+    for p in policies {
+        // Crossings a year: 2 hours × 20 × 2 classes, over the record's 2 hours of 8,760.
+        let per_year = p["all"]["crossings_per_year"].as_f64().unwrap();
+        assert!((per_year - 80.0 * 8760.0 / 2.0).abs() < 1e-6, "{p}");
+    }
+    let (code, _, err) = run(
+        &["replay", "--site", "queensferry-crossing", "--traffic", "/no/such/file"],
+        record,
+    );
+    assert_eq!(code, 2, "{err}");
+}

@@ -360,3 +360,35 @@ async fn the_published_policies_audit_table_is_todays_audit() {
     }
     assert_eq!(rows, expected);
 }
+
+#[test]
+fn the_published_policies_costs_table_is_today_s_replay() {
+    use gustlimit::api::sites::{ClassTraffic, Record, Sites, replay_with};
+    let marker = "checked by tests/readme_examples.rs: policy costs";
+    let at = OPERATIONS.find(marker).unwrap();
+    let rows = table_after(&OPERATIONS[at..], "| site | policy |");
+    let traffic: Vec<ClassTraffic> = serde_json::from_str(include_str!("../docs/examples/lorry-traffic.json")).unwrap();
+    let record = Record::Csv(include_str!("data/tmy3-703165-sand-point-ak-wind.csv").to_string());
+    let ctx = gustlimit::api::Context::default();
+    let sites = Sites::embedded(&ctx).unwrap();
+    let mut expected = Vec::new();
+    for name in ["queensferry-crossing", "incheon-bridge", "severn-bridge"] {
+        let site = sites.get(name).unwrap();
+        site.compute_exposure(&ctx).unwrap();
+        let costs = replay_with(site, &record, Some(&traffic), &ctx).unwrap().costs.unwrap();
+        for p in &costs.policies {
+            let a = &p.all;
+            expected.push(vec![
+                name.to_string(),
+                serde_json::to_value(p.policy).unwrap().as_str().unwrap().to_string(),
+                format!("{:.0}", a.crossings_per_year),
+                format!("{:.0}", a.expected_accidents_per_year),
+                format!("{:.0}", a.hours_closed_per_year),
+                format!("{:.0}", a.vehicles_closed_out_per_year),
+                format!("{:.0}", a.hours_slowed_per_year),
+                format!("{:.0}", a.vehicles_slowed_per_year),
+            ]);
+        }
+    }
+    assert_eq!(rows, expected);
+}
