@@ -140,7 +140,7 @@ impl ErrorKind {
             ErrorKind::ModelCannotAnswer => "The model cannot answer these inputs",
             ErrorKind::Internal => "Internal error",
             ErrorKind::TimeAhead => "A reading is dated ahead of the clock",
-            ErrorKind::TableNotReady => "The site's table is not ready",
+            ErrorKind::TableNotReady => "The site's table, audit or exposure is not ready",
         }
     }
 }

@@ -43,32 +43,35 @@ const WEEK_S: f64 = 604_800.0;
 const DAY_S: f64 = 86_400.0;
 const HOUR_S: f64 = 3_600.0;
 
+/// The hours of a day's traffic profile.
+pub const HOURS_A_DAY: usize = 24;
+
 /// One class's traffic over the bridge, in crossings per hour of the local day (index 0 is
 /// 00:00–01:00), Monday to Friday and at weekends.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Traffic {
-    pub weekday: [f64; 24],
-    pub weekend: [f64; 24],
+    pub weekday: [f64; HOURS_A_DAY],
+    pub weekend: [f64; HOURS_A_DAY],
 }
 
 impl Traffic {
     /// The same traffic every hour.
     pub fn constant(per_hour: f64) -> Self {
         Traffic {
-            weekday: [per_hour; 24],
-            weekend: [per_hour; 24],
+            weekday: [per_hour; HOURS_A_DAY],
+            weekend: [per_hour; HOURS_A_DAY],
         }
     }
 
     /// The crossings per hour in local hour `hour` (0–23) of a weekday or a weekend day.
     pub fn per_hour(&self, hour: usize, weekend: bool) -> f64 {
         let day = if weekend { &self.weekend } else { &self.weekday };
-        day[hour.min(23)]
+        day[hour.min(HOURS_A_DAY - 1)]
     }
 
     /// The mean over a week (5 weekdays and 2 weekend days) of the crossings per hour.
     pub fn mean_per_hour(&self) -> f64 {
-        (5.0 * self.weekday.iter().sum::<f64>() + 2.0 * self.weekend.iter().sum::<f64>()) / 168.0
+        (5.0 * self.weekday.iter().sum::<f64>() + 2.0 * self.weekend.iter().sum::<f64>()) / (WEEK_S / HOUR_S)
     }
 
     /// The crossings from `local_start_s` for `duration_s` (s), where local time is seconds since
@@ -79,7 +82,7 @@ impl Traffic {
             return 0.0;
         }
         let weeks = (duration_s / WEEK_S).floor();
-        let mut total = weeks * self.mean_per_hour() * 168.0;
+        let mut total = weeks * self.mean_per_hour() * (WEEK_S / HOUR_S);
         let end = local_start_s + duration_s;
         let mut t = local_start_s + weeks * WEEK_S;
         // At most a week's 168 hours and the two part hours at its ends.

@@ -37,7 +37,7 @@ pub struct ClassTraffic {
 }
 
 /// The hours of a traffic profile.
-pub const PROFILE_HOURS: usize = 24;
+pub use crate::model::exposure::HOURS_A_DAY as PROFILE_HOURS;
 
 /// The traffic of a request, one entry per class of the site in its order, or one entry for
 /// every class; refused naming the entry, and on a rough deck ([`on_a_smooth_deck`]).
@@ -62,7 +62,7 @@ pub(super) fn traffic_of(site: &SiteFile, traffic: &[ClassTraffic], ctx: &Contex
     for c in 0..classes {
         let i = if traffic.len() == 1 { 0 } else { c };
         let t = &traffic[i];
-        let profile = |name: &str, hours: &[f64]| -> Result<[f64; 24], ApiError> {
+        let profile = |name: &str, hours: &[f64]| -> Result<[f64; PROFILE_HOURS], ApiError> {
             let mut day = [0.0; PROFILE_HOURS];
             if hours.len() != PROFILE_HOURS {
                 return Err(ApiError::Invalid(FieldError::new(
@@ -243,7 +243,7 @@ pub struct PolicyCost {
     pub name: String,
     /// Per class, in the site's order.
     pub classes: Vec<ClassCost>,
-    /// Every class summed.
+    /// Every class summed (its hours are class-hours: two classes closed for an hour count 2).
     pub all: ClassCost,
 }
 
