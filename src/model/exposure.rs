@@ -379,6 +379,10 @@ mod tests {
         assert!((t.crossings(1234.5, 3.0 * WEEK_S + 1800.0) - 3.0 * week - t.crossings(1234.5, 1800.0)).abs() < 1e-6);
         assert_eq!(t.crossings(0.0, 0.0), 0.0);
         assert!((Traffic::constant(3.0).crossings(-7.0 * DAY_S, 2.5 * HOUR_S) - 7.5).abs() < 1e-9);
+        // A gap of about 3,170 years is whole weeks and at most a week's hours, not 28 million.
+        let span_s = 1e11;
+        assert!((Traffic::constant(1.0).crossings(0.0, span_s) - span_s / HOUR_S).abs() < 1e-3 * span_s / HOUR_S);
+        assert!((t.crossings(0.0, span_s) / (span_s / WEEK_S) - week).abs() < 1e-3 * week);
     }
 
     #[test]
