@@ -308,11 +308,60 @@ fn a_climate_s_costs_take_its_hours_at_the_mean_traffic() {
         "{} vs {slowed_h}",
         c.hours_slowed_per_year
     );
-    // The expected accidents are crossings in hours whose band's worst wind has one: at most
-    // every crossing the policy lets through, and none under the model's own postings.
     assert!(c.expected_accidents_per_year <= 30.0 * (8760.0 - closed_h) + 1e-6);
     let model = costs.policies.iter().find(|p| p.policy == PolicyKind::Model).unwrap();
     assert_eq!(model.classes[0].expected_accidents_per_year, 0.0);
+}
+
+#[test]
+fn a_climate_s_expected_accidents_agree_with_a_plain_implementation() {
+    let ctx = Context::default();
+    let sites = Sites::from_files([("costs.toml".to_string(), SITE.to_string())], &ctx).unwrap();
+    sites.compute_all(&ctx).unwrap();
+    let site = sites.get("costs-bridge").unwrap();
+    // 36 sectors of 10°: the wind from north (across the deck, which runs east) holds nearly all
+    // the hours; the rest hold a share of 1e-12 each.
+    let sectors: Vec<_> = (0..36)
+        .map(|i| {
+            let share = if i == 0 { 1.0 } else { 1e-12 };
+            json!({"direction_from_deg": i as f64 * 10.0, "share": share, "weibull_k": 2, "weibull_c_ms": 6})
+        })
+        .collect();
+    let request = json!({"sectors": sectors, "traffic": [{"per_hour": 30}]});
+    let req: gustlimit::api::sites::ClimateRequest = parse(request.to_string().as_bytes()).unwrap();
+    let costs = gustlimit::api::sites::climate(site, &req, &ctx).unwrap().costs.unwrap();
+    let got = costs
+        .policies
+        .iter()
+        .find(|p| p.policy == PolicyKind::Published)
+        .unwrap();
+    // The plain way: each exposure band's Weibull hours (gusts of 1.5 × the hourly mean) at the
+    // published posting of its top, its P that of the cell of a wind from north (acute angles 85°
+    // to 90°, where every direction of the sector falls) at its top.
+    let model = truck();
+    let tops = exposure_tops();
+    let exceed = |gust_ms: f64| (-(gust_ms / 1.5 / 6.0).powi(2)).exp();
+    let mut accidents = 0.0;
+    let mut bottom = 0.0;
+    for top in tops {
+        let hours = 8760.0 * (exceed(bottom) - exceed(top));
+        let speed = match top {
+            g if g <= 12.0 => Some(100.0),
+            g if g <= 20.0 => Some(60.0),
+            _ => None,
+        };
+        if let Some(v) = speed {
+            accidents += 30.0 * hours * cell_probability(&model, top, 0.0, v);
+        }
+        bottom = top;
+    }
+    let c = &got.classes[0];
+    assert!(
+        (c.expected_accidents_per_year - accidents).abs() <= 1e-6 * accidents.max(1.0),
+        "{} vs {accidents}",
+        c.expected_accidents_per_year
+    );
+    assert!(accidents > 0.0);
 }
 
 #[test]
