@@ -408,3 +408,40 @@ fn traffic_on_a_rough_deck_is_refused_as_a_conflict_with_the_site() {
         "{refused:?}"
     );
 }
+
+#[test]
+fn the_exposure_is_held_to_the_table_s_budget_as_it_runs() {
+    let ctx = Context::default();
+    let sites = Sites::from_files([("costs.toml".to_string(), SITE.to_string())], &ctx).unwrap();
+    let site = sites.get("costs-bridge").unwrap();
+    site.compute(&ctx).unwrap();
+    // The same site computed under a budget of 10,000 integration steps: spent long before the
+    // exposure's 9 sectors × 20 bands are searched.
+    let mut small = Context::default();
+    small.limits.max_steps_per_site_table = 10_000.0;
+    let spent = site.compute_exposure(&small).unwrap_err();
+    assert!(
+        matches!(
+            spent,
+            ApiError::Model(gustlimit::model::ModelError::StepAllowanceSpent { .. })
+        ),
+        "{spent:?}"
+    );
+    assert_eq!(site.exposure_status(), gustlimit::api::sites::TableStatus::Failed);
+    // A call with traffic is told the exposure is not ready, and why it stands.
+    let refused = replay_with(site, &Record::Readings(blocks()), Some(&traffic()), &ctx).unwrap_err();
+    assert!(
+        matches!(
+            &refused,
+            ApiError::NotReady {
+                what: "exposure",
+                status: "failed",
+                ..
+            }
+        ),
+        "{refused:?}"
+    );
+    // The allowance is lifted afterwards: the next computation under the default budget runs.
+    site.compute_exposure(&ctx).unwrap();
+    assert!(replay_with(site, &Record::Readings(blocks()), Some(&traffic()), &ctx).is_ok());
+}
