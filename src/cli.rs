@@ -168,6 +168,10 @@ pub fn replay(
         ),
         None => in_body,
     };
+    if traffic.is_some() {
+        // The evidence the costs read (the service computes it in the background at start-up).
+        site.compute_exposure(ctx)?;
+    }
     let answer = sites::replay_with(site, &record, traffic.as_deref(), ctx)?;
     emit(&answer, format, Some(sites::replay_renderers()))
 }

@@ -171,9 +171,8 @@ fn replay(
             return ExitCode::from(2);
         }
     };
-    // The table, and the exposure the costs read (the service computes both in the background
-    // at start-up).
-    if let Err(e) = site.compute_after_table(&ctx) {
+    // The table first (the service computes it in the background at start-up).
+    if let Err(e) = site.compute(&ctx) {
         return answered(Err(e));
     }
     answered(cli::replay(&site, &body, traffic.as_deref(), &ctx, format))
@@ -189,7 +188,7 @@ fn audit(config: Option<&std::path::Path>, name: &str, dir: Option<&std::path::P
         eprintln!("site `{name}` states no wind policy to audit");
         return ExitCode::from(2);
     }
-    if let Err(e) = site.compute_after_table(&ctx) {
+    if let Err(e) = site.compute_audit(&ctx) {
         return answered(Err(e));
     }
     answered(cli::audit(&site, format))

@@ -432,13 +432,29 @@ async fn a_site_route_before_its_table_is_computed_answers_503_with_retry_after(
     assert_eq!(audit.status.as_u16(), 503, "{}", audit.text());
     assert!(audit.header("retry-after").is_some());
     assert!(audit.json()["detail"].as_str().unwrap().contains("policy audit"));
-    // Every table computed, the audits not yet: still not ready.
+    // Every table computed, the exposures and audits not yet: still not ready, naming the
+    // first site's exposure; then the exposures, naming a policy's audit; then ready.
     for site in s.sites.iter() {
         site.compute(&s.ctx).unwrap();
     }
-    let ready = send(&s, "GET", "/readyz", &[], "").await;
-    assert_eq!(ready.status.as_u16(), 503);
-    assert!(ready.json()["detail"].as_str().unwrap().contains("policy audit"));
+    let waiting = |detail: &'static str| {
+        let s = &s;
+        async move {
+            let ready = send(s, "GET", "/readyz", &[], "").await;
+            assert_eq!(ready.status.as_u16(), 503);
+            let text = ready.json()["detail"].as_str().unwrap().to_string();
+            assert!(text.contains(detail), "{text}");
+        }
+    };
+    waiting("exposure").await;
+    for site in s.sites.iter() {
+        site.compute_exposure(&s.ctx).unwrap();
+    }
+    waiting("policy audit").await;
+    for site in s.sites.iter() {
+        site.compute_audit(&s.ctx).unwrap();
+    }
+    assert_eq!(send(&s, "GET", "/readyz", &[], "").await.status.as_u16(), 200);
 }
 
 #[tokio::test]

@@ -310,6 +310,21 @@ impl Site {
         self.exposure.status()
     }
 
+    /// What the site still computes, as the refusal of a call that waits on it (its table, its
+    /// policy's audit, its exposure, in that order); none once everything is ready.
+    pub fn not_ready(&self) -> Option<ApiError> {
+        if let Err(e) = self.table() {
+            return Some(e);
+        }
+        if let Some(Err(e)) = self.audit() {
+            return Some(e);
+        }
+        if self.exposure_status() != TableStatus::Ready {
+            return self.exposure().err();
+        }
+        None
+    }
+
     /// Computes, once each and after the table, the audit of the site's policy and the
     /// exposure ([`Self::compute_audit`], [`Self::compute_exposure`]).
     pub fn compute_after_table(&self, ctx: &Context) -> Result<(), ApiError> {

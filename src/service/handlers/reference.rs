@@ -71,30 +71,8 @@ pub async fn readyz(State(state): State<AppState>) -> Result<axum::Json<Status>,
     }
     // A replica takes traffic once it can answer every route: its sites' tables computed, their
     // policies' audits and their exposures.
-    if let Some(site) = state.sites.iter().find(|s| !s.is_warm()) {
-        return Err(AppError::Api(crate::api::ApiError::NotReady {
-            site: site.file.name.clone(),
-            what: "table",
-            status: site.status().name(),
-            retry_after_s: crate::api::sites::TABLE_RETRY_AFTER_S,
-        }));
-    }
-    let audited = crate::api::sites::TableStatus::Ready;
-    if let Some(site) = state.sites.iter().find(|s| s.audit_status() != audited) {
-        return Err(AppError::Api(crate::api::ApiError::NotReady {
-            site: site.file.name.clone(),
-            what: "policy audit",
-            status: site.audit_status().name(),
-            retry_after_s: crate::api::sites::TABLE_RETRY_AFTER_S,
-        }));
-    }
-    if let Some(site) = state.sites.iter().find(|s| s.exposure_status() != audited) {
-        return Err(AppError::Api(crate::api::ApiError::NotReady {
-            site: site.file.name.clone(),
-            what: "exposure",
-            status: site.exposure_status().name(),
-            retry_after_s: crate::api::sites::TABLE_RETRY_AFTER_S,
-        }));
+    if let Some(waiting) = state.sites.iter().find_map(|s| s.not_ready()) {
+        return Err(AppError::Api(waiting));
     }
     Ok(axum::Json(Status { status: "ready".into() }))
 }
