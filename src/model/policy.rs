@@ -188,38 +188,18 @@ mod tests {
 
     #[test]
     fn the_smooth_road_probability_is_settled_outside_the_grid_step() {
-        let e = evidence();
+        // Safe at 70, an accident at 72.5 for some wind.
+        let p = |v| smooth_probability(v, Some(70.0), Some(72.5));
         assert_eq!(
-            smooth_probability(40.0, e.safe_speed_kmh, e.accident_speed_kmh),
-            Some(0.0)
+            (p(40.0), p(70.0), p(71.0), p(72.5), p(112.7)),
+            (Some(0.0), Some(0.0), None, Some(1.0), Some(1.0))
         );
-        assert_eq!(
-            smooth_probability(70.0, e.safe_speed_kmh, e.accident_speed_kmh),
-            Some(0.0)
-        );
-        assert_eq!(smooth_probability(71.0, e.safe_speed_kmh, e.accident_speed_kmh), None);
-        assert_eq!(
-            smooth_probability(72.5, e.safe_speed_kmh, e.accident_speed_kmh),
-            Some(1.0)
-        );
-        assert_eq!(
-            smooth_probability(112.7, e.safe_speed_kmh, e.accident_speed_kmh),
-            Some(1.0)
-        );
-        // Closed from the lowest grid speed: every speed has an accident.
-        let closed = Evidence {
-            safe_speed_kmh: None,
-            accident_speed_kmh: Some(10.0),
-            ..e
-        };
-        assert_eq!(
-            smooth_probability(10.0, closed.safe_speed_kmh, closed.accident_speed_kmh),
-            Some(1.0)
-        );
-        assert_eq!(
-            smooth_probability(5.0, closed.safe_speed_kmh, closed.accident_speed_kmh),
-            None
-        );
+        // Closed from the lowest grid speed: every speed on the grid has an accident.
+        let closed = |v| smooth_probability(v, None, Some(10.0));
+        assert_eq!((closed(10.0), closed(5.0)), (Some(1.0), None));
+        // Open: every grid speed up to 200 is safe.
+        assert_eq!(smooth_probability(112.7, Some(200.0), None), Some(0.0));
+        assert_eq!(smooth_probability(201.0, Some(200.0), None), None);
     }
 
     #[test]
@@ -286,10 +266,6 @@ mod tests {
             16.09,
         );
         assert_eq!(j.verdict, CellVerdict::Safe);
-        assert_eq!(
-            smooth_probability(112.7, open_model.safe_speed_kmh, open_model.accident_speed_kmh),
-            Some(0.0)
-        );
     }
 
     #[test]

@@ -1,5 +1,5 @@
-//! A result a site computes once, after its table, and keeps: the audit of its policy and its
-//! exposure. Where it stands is a [`TableStatus`]; a call before it is ready is refused with
+//! A result a site computes once and keeps: its table, and after it the audit of its policy and
+//! its exposure. Where it stands is a [`TableStatus`]; a call before it is ready is refused with
 //! [`ApiError::NotReady`] naming what it waits for.
 
 use std::sync::{Arc, Mutex, OnceLock};
@@ -10,7 +10,7 @@ use crate::api::ApiError;
 /// One kept result and where it stands.
 #[derive(Debug)]
 pub(super) struct Kept<T> {
-    /// What it is, as the refusal names it (`policy audit`, `exposure`).
+    /// What it is, as the refusal names it (`table`, `policy audit`, `exposure`).
     what: &'static str,
     value: OnceLock<Arc<T>>,
     status: Mutex<TableStatus>,
@@ -43,18 +43,24 @@ impl<T> Kept<T> {
         *self.status.lock().unwrap_or_else(|poisoned| poisoned.into_inner()) = status;
     }
 
-    /// Computes the result with `compute` unless it is kept already (the caller holds the site's
-    /// computing lock). A failure leaves it for the next call, a cancellation marks it cancelled.
-    pub(super) fn compute(&self, compute: impl FnOnce() -> Result<T, ApiError>) -> Result<(), ApiError> {
-        if self.value.get().is_some() {
-            return Ok(());
+    /// Whether the result is kept.
+    pub(super) fn is_kept(&self) -> bool {
+        self.value.get().is_some()
+    }
+
+    /// The kept result, or computes it with `compute` (the caller holds the site's computing
+    /// lock) and keeps it. A failure leaves it for the next call, a cancellation marks it
+    /// cancelled.
+    pub(super) fn compute(&self, compute: impl FnOnce() -> Result<T, ApiError>) -> Result<Arc<T>, ApiError> {
+        if let Some(v) = self.value.get() {
+            return Ok(v.clone());
         }
         self.set_status(TableStatus::Computing);
         match compute() {
             Ok(v) => {
-                let _ = self.value.set(Arc::new(v));
+                let v = self.value.get_or_init(|| Arc::new(v)).clone();
                 self.set_status(TableStatus::Ready);
-                Ok(())
+                Ok(v)
             }
             Err(e) => {
                 let cancelled = matches!(e, ApiError::Model(crate::model::ModelError::Cancelled));

@@ -37,7 +37,7 @@ pub use table::{ClassTable, TableResponse, table_of};
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, Mutex};
 
 use serde::{Deserialize, Serialize};
 use sha2::Digest;
@@ -170,8 +170,7 @@ pub struct Site {
     /// resolution), the way the table is computed and this build's version. Every state token
     /// names it, so a table changed by any of them refuses the states issued for the old one.
     pub table_id: String,
-    table: OnceLock<Arc<SiteTable>>,
-    status: Mutex<TableStatus>,
+    table: kept::Kept<SiteTable>,
     /// Held while the table is computed: a second caller waits for that one computation.
     computing: Mutex<()>,
     /// Stops the computation (shutdown): every run checks it every 64 steps.
@@ -200,8 +199,7 @@ impl Site {
         Site {
             file,
             table_id,
-            table: OnceLock::new(),
-            status: Mutex::new(TableStatus::Computing),
+            table: kept::Kept::new("table"),
             computing: Mutex::new(()),
             cancel: Cancel::new(),
             key,
@@ -216,48 +214,29 @@ impl Site {
     /// The site's restriction table, if it is computed; a live call, replay or climate before
     /// then is refused with [`ApiError::NotReady`].
     pub fn table(&self) -> Result<Arc<SiteTable>, ApiError> {
-        self.table.get().cloned().ok_or_else(|| ApiError::NotReady {
-            site: self.file.name.clone(),
-            what: "table",
-            status: self.status().name(),
-            retry_after_s: TABLE_RETRY_AFTER_S,
-        })
+        self.table.get(&self.file.name)
     }
 
     /// Computes the table once (a second caller waits for the first), then keeps it: the
     /// advisory over every wind of each direction sector. A computation that failed leaves the
     /// table for the next call to try; one cancelled stays cancelled.
     pub fn compute(&self, ctx: &Context) -> Result<Arc<SiteTable>, ApiError> {
-        if let Some(t) = self.table.get() {
-            return Ok(t.clone());
+        if let Ok(t) = self.table() {
+            return Ok(t);
         }
         let _computing = self.computing.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        if let Some(t) = self.table.get() {
-            return Ok(t.clone());
-        }
-        self.set_status(TableStatus::Computing);
-        // A rough deck sampled sequentially, whose worst case may be over the table's budget,
-        // is held to it as it runs; any other table was checked for its worst case at start-up.
-        if table::plan(&self.file, ctx).is_ok_and(|p| crate::api::budget::Plan::metered(&p)) {
-            self.cancel.allow_steps(ctx.limits.max_steps_per_site_table);
-        }
-        let t = match table::compute(&self.file, ctx, &self.cancel) {
-            Ok(t) => Arc::new(t),
-            Err(e) => {
-                let cancelled = matches!(e, ApiError::Model(crate::model::ModelError::Cancelled));
-                self.set_status(if cancelled {
-                    TableStatus::Cancelled
-                } else {
-                    TableStatus::Failed
-                });
-                return Err(e);
+        self.table.compute(|| {
+            // A rough deck sampled sequentially, whose worst case may be over the table's
+            // budget, is held to it as it runs; any other table was checked for its worst case
+            // at start-up.
+            if table::plan(&self.file, ctx).is_ok_and(|p| crate::api::budget::Plan::metered(&p)) {
+                self.cancel.allow_steps(ctx.limits.max_steps_per_site_table);
             }
-        };
-        #[cfg(test)]
-        self.computed.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        let t = self.table.get_or_init(|| t).clone();
-        self.set_status(TableStatus::Ready);
-        Ok(t)
+            let t = table::compute(&self.file, ctx, &self.cancel)?;
+            #[cfg(test)]
+            self.computed.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            Ok(t)
+        })
     }
 
     /// Stops a computation in progress (and any later one) within 64 steps of each run.
@@ -267,16 +246,12 @@ impl Site {
 
     /// Where the table stands.
     pub fn status(&self) -> TableStatus {
-        *self.status.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
-    }
-
-    fn set_status(&self, status: TableStatus) {
-        *self.status.lock().unwrap_or_else(|poisoned| poisoned.into_inner()) = status;
+        self.table.status()
     }
 
     /// Whether the table has been computed.
     pub fn is_warm(&self) -> bool {
-        self.table.get().is_some()
+        self.table.is_kept()
     }
 
     /// The audit of the site's policy, if the site states one and it is computed; before then
@@ -342,6 +317,7 @@ impl Site {
         let _computing = self.computing.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         self.audit
             .compute(|| policy::compute(&self.file, policy, ctx, &self.cancel))
+            .map(drop)
     }
 
     /// Computes the exposure once, after the table, and keeps it, on the same terms (nothing on
@@ -354,6 +330,7 @@ impl Site {
         let _computing = self.computing.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         self.exposure
             .compute(|| exposure::compute(&self.file, &table, ctx, &self.cancel))
+            .map(drop)
     }
 }
 
