@@ -212,11 +212,9 @@ pub fn record_costs(
 ) -> Result<Vec<Tally>, OperatingError> {
     let mut tallies = vec![Tally::default(); traffic.len()];
     advance_with(policy, rule, &State::default(), readings, |i, in_force| {
-        let r = &readings[i];
+        let span = (&readings[i], local_offsets_s[i], durations_s[i]);
         for (c, (tally, posting)) in tallies.iter_mut().zip(in_force).enumerate() {
-            let n = traffic[c].crossings(r.time_s + local_offsets_s[i], durations_s[i]);
-            let p = exposure.under(c, r.gust_ms, r.deck_angle_deg, posting);
-            tally.add(posting, p, n, durations_s[i] / HOUR_S);
+            tally.add_reading(exposure, c, &traffic[c], posting, span);
         }
     })?;
     Ok(tallies)
@@ -315,6 +313,22 @@ impl Tally {
         self.accidents += crossings * p;
         self.accidents_interval[0] += crossings * interval[0];
         self.accidents_interval[1] += crossings * interval[1];
+    }
+
+    /// Adds a reading's span for class `class` at `posting` (the one in force once the reading
+    /// is taken in): `(reading, the site's clocks' offset from UTC then (s), how long it stands
+    /// (s))`, its crossings from `traffic`, its probability from `exposure` at its wind.
+    pub fn add_reading(
+        &mut self,
+        exposure: &Exposure,
+        class: usize,
+        traffic: &Traffic,
+        posting: &Posting,
+        (reading, local_offset_s, duration_s): (&Reading, f64, f64),
+    ) {
+        let n = traffic.crossings(reading.time_s + local_offset_s, duration_s);
+        let p = exposure.under(class, reading.gust_ms, reading.deck_angle_deg, posting);
+        self.add(posting, p, n, duration_s / HOUR_S);
     }
 
     /// The sum of two tallies (the classes in all).

@@ -287,18 +287,21 @@ fn costs(site: &Site, exposure: &Exposure, each: Vec<(PolicyKind, String, Vec<Ta
 }
 
 /// The costs of a record replayed with `rule` (each reading standing for `durations_s`), over
-/// `years`.
+/// `years`: the site's own postings' tallies are the replay's (`model`, summed in its one fold of
+/// the rule, [`Tally::add_reading`]), the published policy's are folded here.
 pub(super) fn of_record(
     site: &Site,
     record: &WindRecord,
     (rule, durations_s, years): (&Hysteresis, &[f64], f64),
     traffic: &[Traffic],
+    model: Vec<Tally>,
 ) -> Result<Costs, ApiError> {
     let exposure = site.exposure()?;
-    let mut each = Vec::new();
-    for (kind, name, table) in policies(site)? {
+    let per_year = |tallies: Vec<Tally>| tallies.into_iter().map(|t| t.per_year(years)).collect();
+    let mut each = vec![(PolicyKind::Model, site.file.description.clone(), per_year(model))];
+    if let Some(p) = &site.file.policy {
         let tallies = record_costs(
-            &table,
+            &p.as_table(),
             rule,
             &exposure,
             &record.readings,
@@ -306,7 +309,7 @@ pub(super) fn of_record(
             traffic,
         )
         .map_err(|e| super::replay::operating_error(e, "readings"))?;
-        each.push((kind, name, tallies.into_iter().map(|t| t.per_year(years)).collect()));
+        each.push((PolicyKind::Published, p.name.clone(), per_year(tallies)));
     }
     Ok(costs(site, &exposure, each))
 }

@@ -16,6 +16,7 @@ use super::exposure::{ClassTraffic, Costs};
 use super::{ReadingBlock, Site, WindRecord, parse_csv};
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
+use crate::model::exposure::Tally;
 use crate::model::operating::{
     Change, OperatingError, State, add_hours as add, advance_with, durations_s, for_a_record,
 };
@@ -209,12 +210,18 @@ pub fn replay_with(
     let rule = for_a_record(rule, spacing_s);
     let mut hours = vec![Vec::new(); classes];
     let mut monthly = vec![vec![Vec::new(); 12]; classes];
+    // With traffic, the site's own postings are costed in the same fold.
+    let exposure = traffic.as_ref().map(|_| site.exposure()).transpose()?;
+    let mut model_costs = vec![Tally::default(); classes];
     let a = advance_with(&table, &rule, &State::default(), r, |i, in_force| {
         let h = gaps[i] / 3600.0;
         let month = usize::from(record.months[i].clamp(1, 12)) - 1;
         for (c, p) in in_force.iter().enumerate() {
             add(&mut hours[c], *p, h);
             add(&mut monthly[c][month], *p, h);
+            if let (Some(e), Some(t)) = (&exposure, &traffic) {
+                model_costs[c].add_reading(e, c, &t[c], p, (&r[i], record.offsets_s[i], gaps[i]));
+            }
         }
     })
     .map_err(|e| operating_error(e, "readings"))?;
@@ -222,7 +229,7 @@ pub fn replay_with(
     let record_hours: f64 = gaps.iter().sum::<f64>() / 3600.0;
     let years = record_hours / 8760.0;
     let costs = traffic
-        .map(|t| super::exposure::of_record(site, &record, (&rule, &gaps, years), &t))
+        .map(|t| super::exposure::of_record(site, &record, (&rule, &gaps, years), &t, model_costs))
         .transpose()?;
     Ok(ReplayResponse {
         site: site.file.name.clone(),

@@ -180,13 +180,13 @@ pub async fn site_replay(
             })
         },
         // A CSV row is at least `t,g,d\n`: its lines bound its readings. With traffic each
-        // reading is taken in twice more (the site's postings and its published policy, costed).
+        // reading is taken in once more (the published policy's fold) and costed.
         readings: |(record, traffic)| {
             let n = match record {
                 Record::Readings(r) => r.len(),
                 Record::Csv(text) => text.lines().count(),
             };
-            if traffic.is_some() { 3 * n } else { n }
+            if traffic.is_some() { 2 * n } else { n }
         },
         run: |site, (record, traffic), ctx| sites::replay_with(site, record, traffic.as_deref(), ctx),
     };
