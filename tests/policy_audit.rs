@@ -6,9 +6,11 @@ use gustlimit::api::error::parse;
 use gustlimit::api::sites::{AuditResponse, Sites};
 use gustlimit::api::{Context, decision, ops};
 use gustlimit::model::policy::CellVerdict;
-use gustlimit::model::simulate::{Cancel, Gust, Model};
+use gustlimit::model::simulate::{Cancel, Model};
 use rayon::prelude::*;
 use serde_json::json;
+
+mod common;
 
 /// The audit's search grid step (km/h), from one sign step (10 km/h).
 const GRID_STEP_KMH: f64 = 2.5;
@@ -61,16 +63,6 @@ fn audit_of(text: &str) -> AuditResponse {
     (*site.audit().unwrap().unwrap()).clone()
 }
 
-/// The paper's truck on a smooth road, as the audit's class is.
-fn truck() -> Model {
-    let req = parse(json!({"gust_speed_ms": 10}).to_string().as_bytes()).unwrap();
-    ops::plan_accident_speed(&req, &Context::default())
-        .unwrap()
-        .setup
-        .build()
-        .unwrap()
-}
-
 /// Winds of a band twice as fine as the audit's lattice: every gust direction from 0° to 180°
 /// at 0.5° and every design gust of `[lo, hi]` at 0.25 m/s, at which some give an accident at
 /// `speed_kmh`.
@@ -81,16 +73,7 @@ fn accidents_in_band(model: &Model, gust_ms: [f64; 2], speed_kmh: f64) -> Vec<(f
         .collect();
     winds
         .into_par_iter()
-        .filter(|&(d, g)| {
-            let m = model
-                .clone()
-                .with_gust(Gust {
-                    direction_rad: d.to_radians(),
-                    ..Gust::default()
-                })
-                .unwrap();
-            m.outcome(speed_kmh, g).unwrap().accident_type.is_some()
-        })
+        .filter(|&(d, g)| common::has_accident(model, d, g, speed_kmh))
         .collect()
 }
 
@@ -167,7 +150,7 @@ fn an_audit_flags_the_cell_above_the_accident_speed_and_the_cells_stricter_than_
         ]
     );
     assert_eq!((audit.unsafe_cells, audit.safe_cells, audit.stricter_cells), (1, 1, 2));
-    let model = truck();
+    let model = common::service_truck();
     for (b, cell) in audit.cells.iter().enumerate() {
         assert_eq!(
             cell.design_gust_ms,
@@ -219,7 +202,7 @@ fn a_posted_speed_between_two_grid_speeds_is_answered_conservatively() {
     let cell = &audit.cells[2];
     // Conservative: where the model, run on a lattice twice as fine, has an accident at that
     // speed, the audit says P = 1.
-    let found = accidents_in_band(&truck(), cell.design_gust_ms, between);
+    let found = accidents_in_band(&common::service_truck(), cell.design_gust_ms, between);
     assert!(matches!(cell.probability, Some(p) if p == 0.0 || p == 1.0), "{cell:?}");
     if !found.is_empty() {
         assert_eq!(cell.probability, Some(1.0), "accidents at {between} km/h: {found:?}");

@@ -7,10 +7,12 @@
 
 use gustlimit::api::error::parse;
 use gustlimit::api::sites::{ClassTraffic, Costs, PolicyKind, ReadingBlock, Record, Sites, replay_with, table_of};
-use gustlimit::api::{ApiError, Context, ops};
-use gustlimit::model::simulate::{Gust, Model};
+use gustlimit::api::{ApiError, Context};
+use gustlimit::model::simulate::Model;
 use rayon::prelude::*;
 use serde_json::json;
+
+mod common;
 
 /// A smooth-deck site with one class, UTC clocks, one direction sector in its own table, and a
 /// policy in m/s: open to 12, 60 km/h to 20, closed to 22 (and above).
@@ -132,15 +134,6 @@ fn exposure_tops() -> Vec<f64> {
     tops
 }
 
-fn truck() -> Model {
-    let req = parse(json!({"gust_speed_ms": 10}).to_string().as_bytes()).unwrap();
-    ops::plan_accident_speed(&req, &Context::default())
-        .unwrap()
-        .setup
-        .build()
-        .unwrap()
-}
-
 /// 1 when some wind of the cell holding a gust from `from_deg` has an accident at `speed_kmh`:
 /// every gust of its band at 0.25 m/s (both ends), every gust direction of its 10° sector on
 /// both carriageways at 0.5°.
@@ -167,16 +160,9 @@ fn cell_probability(model: &Model, gust_ms: f64, from_deg: f64, speed_kmh: f64) 
         .filter(|d| *d <= a1 || *d >= 180.0 - a1)
         .collect();
     let any = directions.par_iter().any(|&d| {
-        let m = model
-            .clone()
-            .with_gust(Gust {
-                direction_rad: d.to_radians(),
-                ..Gust::default()
-            })
-            .unwrap();
         gusts
             .iter()
-            .any(|&g| g > 0.0 && m.outcome(speed_kmh, g).unwrap().accident_type.is_some())
+            .any(|&g| g > 0.0 && common::has_accident(model, d, g, speed_kmh))
     });
     if any { 1.0 } else { 0.0 }
 }
@@ -184,7 +170,7 @@ fn cell_probability(model: &Model, gust_ms: f64, from_deg: f64, speed_kmh: f64) 
 /// (accidents, crossings, closed hours, slowed hours) of a policy, the plain way: `posted(g)` is
 /// the speed (km/h) the policy lets the lorry drive in a gust `g`, none where closed.
 fn plain(posted: impl Fn(f64) -> Option<f64>) -> [f64; 4] {
-    let model = truck();
+    let model = common::service_truck();
     let r = record();
     let mut gaps: Vec<f64> = r.windows(2).map(|w| w[1].0 - w[0].0).collect();
     let mut sorted = gaps.clone();
@@ -338,7 +324,7 @@ fn a_climate_s_expected_accidents_agree_with_a_plain_implementation() {
     // The plain way: each exposure band's Weibull hours (gusts of 1.5 × the hourly mean) at the
     // published posting of its top, its P that of the cell of a wind from north (acute angles 85°
     // to 90°, where every direction of the sector falls) at its top.
-    let model = truck();
+    let model = common::service_truck();
     let tops = exposure_tops();
     let exceed = |gust_ms: f64| (-(gust_ms / 1.5 / 6.0).powi(2)).exp();
     let mut accidents = 0.0;

@@ -16,8 +16,10 @@ use gustlimit::api::decision::plan_speed_limits;
 use gustlimit::api::request::SpeedLimitsRequest;
 use gustlimit::api::sites::{PostingsRequest, ReadingBlock, Site, Sites, postings_at};
 use gustlimit::model::advisory::{LimitStatus, Posting};
-use gustlimit::model::simulate::{Gust, Model};
+use gustlimit::model::simulate::Model;
 use rayon::prelude::*;
+
+mod common;
 
 /// The grid step of the advisory's search (km/h).
 const GRID_STEP_KMH: f64 = 2.5;
@@ -62,16 +64,9 @@ fn winds(top_ms: f64) -> Vec<(f64, f64)> {
 /// Whether the class has an accident at `speed_kmh` with the design gust at `acute_deg` to the
 /// deck, met by either carriageway (the gust direction `a` or `180° − a`).
 fn accident(model: &Model, acute_deg: f64, design_ms: f64, speed_kmh: f64) -> Option<f64> {
-    [acute_deg, 180.0 - acute_deg].into_iter().find(|d| {
-        let m = model
-            .clone()
-            .with_gust(Gust {
-                direction_rad: d.to_radians(),
-                ..Gust::default()
-            })
-            .unwrap();
-        m.outcome(speed_kmh, design_ms).unwrap().accident_type.is_some()
-    })
+    [acute_deg, 180.0 - acute_deg]
+        .into_iter()
+        .find(|d| common::has_accident(model, *d, design_ms, speed_kmh))
 }
 
 #[test]
@@ -207,16 +202,7 @@ fn an_advisory_band_holds_for_every_gust_in_it() {
                 // The advisory's two traffic directions: the gust's and the same + 180°.
                 [direction, direction + 180.0_f64]
                     .into_iter()
-                    .find(|d| {
-                        let m = model
-                            .clone()
-                            .with_gust(Gust {
-                                direction_rad: d.to_radians(),
-                                ..Gust::default()
-                            })
-                            .unwrap();
-                        m.outcome(speed, g).unwrap().accident_type.is_some()
-                    })
+                    .find(|d| common::has_accident(&model, *d, g, speed))
                     .map(|d| format!("{d}°, {g} m/s: posted {:?}, accident at {speed} km/h", limit.limit_kmh))
             })
             .collect();

@@ -40,3 +40,28 @@ pub fn truck(road: Option<RoadSpec>, criteria: Criteria, run_in_m: f64) -> Model
 pub fn truck_on(class: RoadClass, seed: u64) -> Model {
     truck(Some(road(class, seed)), Criteria::default(), DEFAULT_RUN_IN_M)
 }
+
+/// The paper's truck on a smooth road as the service resolves its default class: the model of an
+/// `/accident-speed` request that states nothing but a gust.
+pub fn service_truck() -> Model {
+    let req = gustlimit::api::error::parse(br#"{"gust_speed_ms": 10}"#).unwrap();
+    gustlimit::api::ops::plan_accident_speed(&req, &gustlimit::api::Context::default())
+        .unwrap()
+        .setup
+        .build()
+        .unwrap()
+}
+
+/// Whether `model` has an accident at `speed_kmh` in a gust of `gust_ms` blowing toward
+/// `direction_deg` as the traffic meets it: the model run directly, the plain check the tests of
+/// posted limits, audits and costs scan with.
+pub fn has_accident(model: &Model, direction_deg: f64, gust_ms: f64, speed_kmh: f64) -> bool {
+    let m = model
+        .clone()
+        .with_gust(gustlimit::model::simulate::Gust {
+            direction_rad: direction_deg.to_radians(),
+            ..Default::default()
+        })
+        .unwrap();
+    m.outcome(speed_kmh, gust_ms).unwrap().accident_type.is_some()
+}
