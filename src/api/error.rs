@@ -48,7 +48,38 @@ impl FieldError {
 
     /// A value outside its range.
     pub fn range(field: &str, value: f64, allowed: String) -> Self {
-        Self::new(field, format!("{value} is out of range"), Some(allowed))
+        Self::new(field, format!("{} is out of range", short_number(value)), Some(allowed))
+    }
+
+    /// The same error, naming `field` instead.
+    pub fn renamed(self, field: String) -> Self {
+        Self {
+            field: shorten(field, MAX_ECHO_CHARS),
+            ..self
+        }
+    }
+}
+
+/// A number as an error writes it: the shortest digits that read back to it, in exponent form
+/// when it is very large or very small (so `1e308` is 5 characters, not 309).
+pub fn short_number(x: f64) -> String {
+    if x.is_finite() && x != 0.0 && !(1e-6..1e9).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+impl ApiError {
+    /// The same error, its field named `field` (an error of a field; any other unchanged).
+    pub fn renamed(self, field: String) -> Self {
+        match self {
+            ApiError::Malformed(f) => ApiError::Malformed(f.renamed(field)),
+            ApiError::Invalid(f) => ApiError::Invalid(f.renamed(field)),
+            ApiError::Conflict(f) => ApiError::Conflict(f.renamed(field)),
+            ApiError::Ahead(f) => ApiError::Ahead(f.renamed(field)),
+            other => other,
+        }
     }
 }
 

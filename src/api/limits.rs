@@ -43,8 +43,13 @@ pub struct Limits {
     /// Most integration steps a site's whole restriction table may need in the worst case
     /// (every sector, band and class): a site over it is refused at start-up.
     pub max_steps_per_site_table: f64,
-    /// How far ahead of the service's clock a live call's reading (or `as_of`) may be dated (s).
+    /// How far ahead of the service's clock a live call's reading (or `as_of`) may be dated (s):
+    /// a clock skew of seconds, not minutes, so that a reading from the future cannot hold the
+    /// state ahead of the real readings after it.
     pub max_reading_ahead_s: f64,
+    /// The oldest state token a live call takes (s since the service issued it); an older one
+    /// is not taken, and the call starts strict.
+    pub max_state_age_s: f64,
 }
 
 impl Default for Limits {
@@ -64,7 +69,8 @@ impl Default for Limits {
             max_road_points_per_request: 64e6,
             max_readings_per_request: 100_000,
             max_steps_per_site_table: 450e6,
-            max_reading_ahead_s: 300.0,
+            max_reading_ahead_s: 10.0,
+            max_state_age_s: 86_400.0,
         }
     }
 }

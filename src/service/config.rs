@@ -252,6 +252,8 @@ impl Config {
             ("cache.ttl_s", self.cache.ttl_s, false),
             ("solver.small_request_steps", self.solver.small_request_steps, false),
             ("solver.large_steps_in_flight", self.solver.large_steps_in_flight, false),
+            ("limits.max_reading_ahead_s", self.limits.max_reading_ahead_s, false),
+            ("limits.max_state_age_s", self.limits.max_state_age_s, false),
         ] {
             let (ok, allowed) = if above_zero {
                 (v > 0.0, "a finite number above 0")

@@ -308,7 +308,7 @@ pub(super) fn of_record(
             (&record.offsets_s, durations_s),
             traffic,
         )
-        .map_err(|e| super::replay::operating_error(e, "readings"))?;
+        .map_err(|e| super::replay::operating_error(e, super::readings::ReadingNames::Json("readings")))?;
         each.push((PolicyKind::Published, p.name.clone(), per_year(tallies)));
     }
     Ok(costs(site, &exposure, each))

@@ -125,13 +125,52 @@ pub fn parse_time(s: &str) -> Option<(f64, u8)> {
     Some((seconds, u8::from(t.month())))
 }
 
+/// How an answer names reading `i` of a request: by its index in the JSON array (`readings[3]`)
+/// or by its line in the CSV file it came from (`csv line 5`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReadingNames<'a> {
+    /// The JSON array's name (`readings`).
+    Json(&'a str),
+    /// The CSV file's line of each reading.
+    Csv(&'a [u64]),
+}
+
+impl ReadingNames<'_> {
+    /// Reading `i`: `readings[i]` or `csv line N`.
+    pub fn reading(&self, i: usize) -> String {
+        match self {
+            ReadingNames::Json(array) => format!("{array}[{i}]"),
+            ReadingNames::Csv(lines) => format!("csv line {}", lines.get(i).copied().unwrap_or(0)),
+        }
+    }
+
+    /// A field of reading `i`: `readings[i].time` or `csv line N: time`.
+    pub fn field(&self, i: usize, name: &str) -> String {
+        match self {
+            ReadingNames::Json(_) => format!("{}.{name}", self.reading(i)),
+            ReadingNames::Csv(_) => format!("{}: {name}", self.reading(i)),
+        }
+    }
+}
+
 impl WindRecord {
-    /// Reduces readings for `site`, refusing the first bad one by its field.
-    pub fn from_blocks(site: &SiteFile, blocks: &[ReadingBlock], field: &str) -> Result<Self, FieldError> {
+    /// The readings at `indices` (ascending), in that order.
+    pub fn select(&self, indices: &[usize]) -> WindRecord {
+        WindRecord {
+            readings: indices.iter().map(|&i| self.readings[i]).collect(),
+            months: indices.iter().map(|&i| self.months[i]).collect(),
+            times: indices.iter().map(|&i| self.times[i].clone()).collect(),
+            directions_from_deg: indices.iter().map(|&i| self.directions_from_deg[i]).collect(),
+            offsets_s: indices.iter().map(|&i| self.offsets_s[i]).collect(),
+        }
+    }
+
+    /// Reduces readings for `site`, refusing the first bad one by its field, named by `names`.
+    pub fn from_blocks(site: &SiteFile, blocks: &[ReadingBlock], names: ReadingNames) -> Result<Self, FieldError> {
         let zone = site_zone(site)?;
         let mut record = WindRecord::default();
         for (i, b) in blocks.iter().enumerate() {
-            let at = |name: &str| format!("{field}[{i}].{name}");
+            let at = |name: &str| names.field(i, name);
             let (time_s, _) = parse_time(&b.time).ok_or_else(|| {
                 FieldError::new(
                     at("time"),
@@ -209,9 +248,17 @@ impl Layout {
     }
 }
 
+/// The readings of a CSV file and the line each came from.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CsvRecord {
+    pub blocks: Vec<ReadingBlock>,
+    /// The line of the file each reading is on (1 is the header).
+    pub lines: Vec<u64>,
+}
+
 /// Parses a CSV record into reading blocks (see the module docs for the layouts), at most `max`;
 /// a TMY3 record's local standard time is `standard_offset` (`±HH:MM`, [`standard_offset`]).
-pub fn parse_csv(text: &str, max: usize, standard_offset: &str) -> Result<Vec<ReadingBlock>, FieldError> {
+pub fn parse_csv(text: &str, max: usize, standard_offset: &str) -> Result<CsvRecord, FieldError> {
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_reader(text.as_bytes());
@@ -232,9 +279,15 @@ pub fn parse_csv(text: &str, max: usize, standard_offset: &str) -> Result<Vec<Re
         ));
     };
     let mut blocks = Vec::new();
+    let mut lines = Vec::new();
     for (i, row) in reader.records().enumerate() {
-        let line = i + 2;
+        // The csv reader skips blank lines: the line is its own count, not the row's.
+        let line = match &row {
+            Ok(r) => r.position().map_or(i as u64 + 2, csv::Position::line),
+            Err(e) => e.position().map_or(i as u64 + 2, csv::Position::line),
+        };
         let row = row.map_err(|e| FieldError::new(format!("csv line {line}"), e.to_string(), None))?;
+        lines.push(line);
         if blocks.len() == max {
             return Err(FieldError::new(
                 "csv",
@@ -301,7 +354,7 @@ pub fn parse_csv(text: &str, max: usize, standard_offset: &str) -> Result<Vec<Re
             }
         });
     }
-    Ok(blocks)
+    Ok(CsvRecord { blocks, lines })
 }
 
 #[cfg(test)]
@@ -358,11 +411,14 @@ mod tests {
                 10,
                 "+00:00"
             )
-            .unwrap(),
+            .unwrap()
+            .blocks,
             [block(t, Some(21.5), None, 240.0)]
         );
         assert_eq!(
-            parse_csv(&format!("mean_ms,direction_from_deg,time\n14,90,{t}\n"), 10, "+00:00").unwrap(),
+            parse_csv(&format!("mean_ms,direction_from_deg,time\n14,90,{t}\n"), 10, "+00:00")
+                .unwrap()
+                .blocks,
             [block(t, None, Some(14.0), 90.0)]
         );
         // TMY3: the hour ending 01:00 local standard time is the hour from 00:00.
@@ -372,7 +428,8 @@ mod tests {
                 10,
                 "-09:00"
             )
-            .unwrap(),
+            .unwrap()
+            .blocks,
             [block("2001-01-02T00:00:00-09:00", None, Some(7.2), 350.0)]
         );
     }

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::exposure::{ClassTraffic, Costs};
+use super::readings::ReadingNames;
 use super::{ReadingBlock, Site, WindRecord, parse_csv};
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
@@ -114,11 +115,11 @@ pub struct ReplayResponse {
     pub costs: Option<Costs>,
 }
 
-/// A refusal of the rule, naming the reading.
-pub(super) fn operating_error(e: OperatingError, field: &str) -> ApiError {
+/// A refusal of the rule, naming the reading by `names`.
+pub(super) fn operating_error(e: OperatingError, names: ReadingNames) -> ApiError {
     match e {
         OperatingError::OutOfOrder { index, .. } => ApiError::Conflict(FieldError::new(
-            format!("{field}[{index}].time"),
+            names.field(index, "time"),
             e.to_string(),
             Some("readings in time order, none older than the state's last".into()),
         )),
@@ -186,12 +187,17 @@ pub fn replay_with(
         .map(|t| super::exposure::traffic_of(&site.file, t, ctx))
         .transpose()?;
     let max = ctx.limits.max_readings_per_request;
-    let blocks = match record {
-        Record::Readings(r) => r.clone(),
+    let (blocks, lines) = match record {
+        Record::Readings(r) => (r.clone(), None),
         Record::Csv(text) => {
             let zone = super::site_zone(&site.file).map_err(ApiError::Invalid)?;
-            parse_csv(text, max, &super::standard_offset(&zone)).map_err(ApiError::Invalid)?
+            let csv = parse_csv(text, max, &super::standard_offset(&zone)).map_err(ApiError::Invalid)?;
+            (csv.blocks, Some(csv.lines))
         }
+    };
+    let names = match &lines {
+        None => ReadingNames::Json("readings"),
+        Some(lines) => ReadingNames::Csv(lines),
     };
     if blocks.len() > max || blocks.is_empty() {
         return Err(ApiError::Invalid(FieldError::new(
@@ -200,7 +206,7 @@ pub fn replay_with(
             Some(format!("1 to {max} (limits.max_readings_per_request)")),
         )));
     }
-    let record = WindRecord::from_blocks(&site.file, &blocks, "readings").map_err(ApiError::Invalid)?;
+    let record = WindRecord::from_blocks(&site.file, &blocks, names).map_err(ApiError::Invalid)?;
     let table = site.table()?;
     let rule = site.file.hysteresis;
     let classes = site.file.vehicle_classes.len();
@@ -224,7 +230,19 @@ pub fn replay_with(
             }
         }
     })
-    .map_err(|e| operating_error(e, "readings"))?;
+    .map_err(|e| operating_error(e, names))?;
+    // A record is one account of the wind: two readings of one instant that disagree are an
+    // error in it, named both.
+    if let Some(r) = a.refused.first() {
+        return Err(ApiError::Conflict(FieldError::new(
+            names.reading(r.index),
+            format!(
+                "is at the time of {} with other values",
+                names.reading(r.taken_index.unwrap_or(r.index))
+            ),
+            Some("one reading per instant (an exact repeat counts once)".into()),
+        )));
+    }
     let (changes, stale_gaps) = (a.changes, a.stale.iter().filter(|s| **s).count());
     let record_hours: f64 = gaps.iter().sum::<f64>() / 3600.0;
     let years = record_hours / 8760.0;
