@@ -228,8 +228,12 @@ fn every_route_of_the_service_is_a_subcommand_with_its_help() {
 
 #[test]
 fn a_replay_from_the_command_line_in_each_format_and_a_bad_record_exits_2() {
+    // A record starts strict: calm readings settle it after the site's 20-minute hold.
     let record = concat!(
         "time,gust_ms,direction_from_deg\n",
+        "2025-12-15T09:30:00Z,8,330\n",
+        "2025-12-15T09:40:00Z,8,330\n",
+        "2025-12-15T09:50:00Z,8,330\n",
         "2025-12-15T10:00:00Z,8,330\n",
         "2025-12-15T10:10:00Z,22,330\n",
         "2025-12-15T10:20:00Z,31,330\n",

@@ -3,7 +3,8 @@
 //! answering, the connection cap closes the excess on arrival, and an answer nobody reads is
 //! freed by the write timeout, its bytes held against a budget meanwhile; one client at its own
 //! bound leaves the slots to the others, and a reader slower than the minimum rate loses its
-//! connection and the bytes it held.
+//! connection and the bytes it held; a client flooding replays never starves another's live
+//! calls.
 //!
 //! Every loop is bounded in count and time; only loopback addresses are used (127.0.0.1, and
 //! 127.0.0.2 as a second client).
@@ -434,4 +435,136 @@ async fn a_reader_slower_than_the_minimum_rate_loses_its_connection_and_its_byte
         assert!(Instant::now() < deadline, "the slow reader's bytes stay held");
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
+}
+
+/// One request on connection `s` (kept alive): the status code, or `None` when the connection
+/// failed or no answer came within 10 s.
+async fn exchange(s: &mut TcpStream, method: &str, path: &str, content_type: &str, body: &str) -> Option<u16> {
+    let head = format!(
+        "{method} {path} HTTP/1.1\r\nHost: t\r\ncontent-type: {content_type}\r\ncontent-length: {}\r\n\r\n",
+        body.len()
+    );
+    let answer = async {
+        s.write_all(head.as_bytes()).await.ok()?;
+        s.write_all(body.as_bytes()).await.ok()?;
+        // Read the head, then exactly the body its content-length states.
+        let mut got = Vec::new();
+        let mut buf = [0u8; 16 * 1024];
+        let (end, length) = loop {
+            let n = s.read(&mut buf).await.ok()?;
+            if n == 0 {
+                return None;
+            }
+            got.extend_from_slice(&buf[..n]);
+            if let Some(end) = got.windows(4).position(|w| w == b"\r\n\r\n") {
+                let head = String::from_utf8_lossy(&got[..end]).to_ascii_lowercase();
+                let length: usize = head
+                    .lines()
+                    .find_map(|l| l.strip_prefix("content-length:"))
+                    .and_then(|v| v.trim().parse().ok())
+                    .unwrap_or(0);
+                break (end + 4, length);
+            }
+        };
+        while got.len() < end + length {
+            let n = s.read(&mut buf).await.ok()?;
+            if n == 0 {
+                return None;
+            }
+            got.extend_from_slice(&buf[..n]);
+        }
+        std::str::from_utf8(got.get(9..12)?).ok()?.parse::<u16>().ok()
+    };
+    tokio::time::timeout(Duration::from_secs(10), answer).await.ok()?
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn live_calls_are_answered_while_another_client_floods_replays() {
+    // One site, its table computed before the service starts (a live call needs nothing else).
+    let ctx = gustlimit::api::Context::default();
+    let example = gustlimit::api::sites::EMBEDDED_FILES
+        .iter()
+        .find(|(f, _)| f.ends_with("example-bridge.toml"))
+        .map(|(f, t)| (f.to_string(), t.to_string()))
+        .unwrap();
+    let sites = gustlimit::api::sites::Sites::from_files([example], &ctx).unwrap();
+    sites.get("example-bridge").unwrap().compute(&ctx).unwrap();
+    let (addr, _stop) = start(config(|c| {
+        c.site_list = std::sync::Arc::new(sites);
+        c.server.request_timeout_s = 60.0;
+    }))
+    .await;
+    // A stranger at 127.0.0.2 holds 60 connections (under its bound of 64), each replaying a
+    // day of minute readings as CSV again and again: far more than the solver lane's 2 workers
+    // and 32 places.
+    let mut day = String::from("time,gust_ms,direction_from_deg\n");
+    for m in 0..1440 {
+        day.push_str(&format!(
+            "2026-01-10T{:02}:{:02}:00Z,{},{}\n",
+            m / 60,
+            m % 60,
+            5 + m % 20,
+            (m * 7) % 360
+        ));
+    }
+    let day = std::sync::Arc::new(day);
+    let stop_flood = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let refused = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let mut flood = Vec::new();
+    for _ in 0..60 {
+        let (day, stop, refused) = (day.clone(), stop_flood.clone(), refused.clone());
+        flood.push(tokio::spawn(async move {
+            let started = Instant::now();
+            let mut s = connect_from("127.0.0.2", addr).await.unwrap();
+            // Bounded in count and time.
+            for _ in 0..2000 {
+                if stop.load(std::sync::atomic::Ordering::SeqCst) || started.elapsed() > Duration::from_secs(60) {
+                    break;
+                }
+                match exchange(&mut s, "POST", "/sites/example-bridge/replay", "text/csv", &day).await {
+                    Some(503) => {
+                        refused.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    }
+                    Some(_) => {}
+                    None => s = connect_from("127.0.0.2", addr).await.unwrap(),
+                }
+            }
+        }));
+    }
+    // Once the flood is refused for want of places, a control room at 127.0.0.1 sends a live
+    // reading a second apart: every one is answered.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while refused.load(std::sync::atomic::Ordering::SeqCst) < 20 {
+        assert!(Instant::now() < deadline, "the flood never filled the solver lane");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let mut s = TcpStream::connect(addr).await.unwrap();
+    let mut codes = Vec::new();
+    for i in 0..40 {
+        let body = format!(
+            r#"{{"state": null, "readings": [{{"time": "2026-01-10T12:00:{:02}Z", "gust_ms": 12, "direction_from_deg": 330}}]}}"#,
+            i
+        );
+        let code = exchange(
+            &mut s,
+            "POST",
+            "/sites/example-bridge/postings",
+            "application/json",
+            &body,
+        )
+        .await;
+        codes.push(code);
+        if code.is_none() {
+            s = TcpStream::connect(addr).await.unwrap();
+        }
+    }
+    stop_flood.store(true, std::sync::atomic::Ordering::SeqCst);
+    let flooded = refused.load(std::sync::atomic::Ordering::SeqCst);
+    for f in flood {
+        f.await.unwrap();
+    }
+    assert!(
+        codes.iter().all(|c| *c == Some(200)),
+        "live calls beside a flood of replays ({flooded} of its replays refused): {codes:?}"
+    );
 }

@@ -61,9 +61,9 @@ postings = ["closed"]
 /// 2026-12-18 (a Friday) 20:00 UTC.
 const START_S: f64 = 1_797_624_000.0;
 
-/// The record: 30 readings, each gust above the last (so no posting ever relaxes and the one in
-/// force is the one the reading demands), every direction, spaced 30 minutes apart and by 0, 5
-/// or 10 minutes more, across Friday night into Saturday.
+/// The record: 30 readings, each gust above the last (so no posting ever relaxes), every
+/// direction, spaced 30 minutes apart and by 0, 5 or 10 minutes more, across Friday night into
+/// Saturday.
 fn record() -> Vec<(f64, f64, f64)> {
     (0..30)
         .map(|i| {
@@ -167,8 +167,17 @@ fn cell_probability(model: &Model, gust_ms: f64, from_deg: f64, speed_kmh: f64) 
     if any { 1.0 } else { 0.0 }
 }
 
+/// The stricter of two speeds a policy lets the lorry drive (none: closed).
+fn stricter(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    Some(a?.min(b?))
+}
+
 /// (accidents, crossings, closed hours, slowed hours) of a policy, the plain way: `posted(g)` is
-/// the speed (km/h) the policy lets the lorry drive in a gust `g`, none where closed.
+/// the speed (km/h) the policy lets the lorry drive in a gust `g`, none where closed. The rule of
+/// time as docs/operations.md states it, on this record whose gusts only rise: the first reading
+/// starts strict (closed); the second, 30 minutes on, covers the 10-minute hold, so the run's
+/// strictest demand with the 1 m/s margin is put in force; from then each reading tightens at
+/// once and nothing relaxes.
 fn plain(posted: impl Fn(f64) -> Option<f64>) -> [f64; 4] {
     let model = common::service_truck();
     let r = record();
@@ -176,11 +185,18 @@ fn plain(posted: impl Fn(f64) -> Option<f64>) -> [f64; 4] {
     let mut sorted = gaps.clone();
     sorted.sort_by(f64::total_cmp);
     gaps.push(sorted[sorted.len() / 2]);
+    let margin_ms = 1.0;
     let mut out = [0.0; 4];
-    for (&(t, g, d), &dt) in r.iter().zip(&gaps) {
+    let mut in_force = None;
+    for (i, (&(t, g, d), &dt)) in r.iter().zip(&gaps).enumerate() {
+        in_force = match i {
+            0 => None,
+            1 => stricter(posted(r[0].1 + margin_ms), posted(g + margin_ms)),
+            _ => stricter(in_force, posted(g)),
+        };
         let n = crossings(t, dt);
         out[1] += n;
-        match posted(g) {
+        match in_force {
             None => out[2] += dt / 3600.0,
             Some(v) => out[0] += n * cell_probability(&model, g, d, v),
         }

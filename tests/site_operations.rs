@@ -83,15 +83,23 @@ fn a_year_at_sand_point_spends_the_hours_a_plain_count_gives() {
         steps.sort_by_key(rank);
         steps.dedup_by_key(|p| rank(p));
         let step_of = |p: &Posting| steps.iter().position(|s| rank(s) == rank(p)).unwrap();
-        // Plain hysteresis, hour by hour: tighten at once; relax one step when the last
-        // `hold_h` hours (each an hour apart, the hold being within them) all demanded, with
-        // the margin, at most the step below.
-        let mut step = 0usize;
+        // Plain hysteresis, hour by hour: a strict start (closed for the first hour; the second,
+        // an hour on, covers the hold and puts in force the stricter of the two hours' demands
+        // with the margin); then tighten at once, and relax one step when the last `hold_h`
+        // hours (each an hour apart, the hold being within them) all demanded, with the margin,
+        // at most the step below.
+        let mut step = steps.len() - 1;
         let mut clear_run = 0usize; // hours in a row clear of the step below
         let mut counted: Vec<(Posting, f64)> = Vec::new();
-        for &(g, acute) in &hours {
+        for (i, &(g, acute)) in hours.iter().enumerate() {
             let d = step_of(&demanded(c, g, acute));
-            if d > step {
+            let with_margin = |(g, acute): (f64, f64)| step_of(&demanded(c, g + f.hysteresis.margin_ms, acute));
+            if i < 2 {
+                // Settling: closed, then the run's strictest demand with the margin.
+                if i == 1 {
+                    step = with_margin(hours[0]).max(with_margin((g, acute)));
+                }
+            } else if d > step {
                 step = d;
                 clear_run = 0;
             } else if step > 0 {
@@ -142,6 +150,32 @@ fn reading(time: &str, gust_ms: f64) -> ReadingBlock {
     }
 }
 
+/// A calm feed before a storm: 8 m/s every 5 minutes from 09:35 to 09:55, which settles a new
+/// state (the site's hold is 20 minutes) on 8 + 2 m/s's posting.
+fn calm() -> Vec<ReadingBlock> {
+    (35..60)
+        .step_by(5)
+        .map(|m| reading(&format!("2026-01-10T09:{m:02}:00Z"), 8.0))
+        .collect()
+}
+
+/// The state [`calm`] leaves.
+fn calm_state(sites: &Sites, ctx: &Context) -> String {
+    let site = sites.get("example-bridge").unwrap();
+    let a = postings(
+        site,
+        &PostingsRequest {
+            state: None,
+            readings: calm(),
+            as_of: None,
+        },
+        ctx,
+    )
+    .unwrap();
+    assert!(!a.settling);
+    a.state
+}
+
 /// A storm over one hour, a reading every 5 minutes.
 fn storm(gusts: &[f64]) -> Vec<ReadingBlock> {
     gusts
@@ -162,14 +196,15 @@ fn a_synthetic_storm_follows_the_timeline_written_out() {
     let site = sites.get("example-bridge").unwrap();
     let table = site.compute(&ctx).unwrap();
     let lorry = |g: f64| table.classes[0][2][table.band(g)];
-    // 10:00 8 m/s, 10:05 17 (band 20: tighten), 10:10–10:30 12 m/s (+2 = 14, band 15: clear of
+    assert_eq!(lorry(8.0), lorry(10.0), "the calm feed settles on 8 m/s's posting");
+    // After a calm feed: 10:00 8 m/s, 10:05 17 (band 20: tighten), 10:10–10:30 12 m/s (+2 = 14, band 15: clear of
     // band 20 from 10:10; the 20-minute hold passes at 10:30), 10:35 26 (band 30: tighten),
     // 10:40 5.
     let gusts = [8.0, 17.0, 12.0, 12.0, 12.0, 12.0, 12.0, 26.0, 5.0];
     let answer = postings(
         site,
         &PostingsRequest {
-            state: None,
+            state: Some(calm_state(&sites, &ctx)),
             readings: storm(&gusts),
             as_of: None,
         },
@@ -212,12 +247,23 @@ fn a_storm_that_only_rises_only_tightens_and_live_calls_equal_the_replay() {
     let (sites, ctx) = site_and_ctx();
     let site = sites.get("example-bridge").unwrap();
     let rising: Vec<f64> = (0..12).map(|i| 6.0 + 2.2 * i as f64).collect();
-    let readings = storm(&rising);
+    let mut readings = calm();
+    readings.extend(storm(&rising));
     let whole = replay(site, &Record::Readings(readings.clone()), &ctx).unwrap();
-    for c in &whole.changes {
+    // The calm feed settles from the strict start (at 09:55); from then the rise only tightens.
+    let (settled, storm_changes) = whole
+        .changes
+        .split_at(whole.changes.iter().filter(|c| c.time_s < 1_768_039_200.0).count());
+    assert!(
+        settled
+            .iter()
+            .all(|c| c.from.status == LimitStatus::Closed && c.time == "2026-01-10T09:55:00Z"),
+        "{settled:?}"
+    );
+    for c in storm_changes {
         assert!(rank(&c.to) > rank(&c.from), "a rise relaxed: {c:?}");
     }
-    assert!(!whole.changes.is_empty());
+    assert!(!storm_changes.is_empty());
     // The same readings one live call at a time, the state passed along.
     let mut state = None;
     let mut changes = Vec::new();
@@ -245,7 +291,7 @@ fn a_stale_feed_holds_and_an_old_reading_is_refused() {
     let first = postings(
         site,
         &PostingsRequest {
-            state: None,
+            state: Some(calm_state(&sites, &ctx)),
             readings: vec![reading("2026-01-10T10:00:00Z", 27.0)],
             as_of: None,
         },
@@ -253,7 +299,8 @@ fn a_stale_feed_holds_and_an_old_reading_is_refused() {
     )
     .unwrap();
     let held = first.postings.clone();
-    // Two hours of silence, then a calm reading: stale, so the posting is held.
+    // Two hours of silence, then a calm reading: stale, so the next reading starts strict: at
+    // least as strict as the posting held.
     let later = postings(
         site,
         &PostingsRequest {
@@ -264,8 +311,10 @@ fn a_stale_feed_holds_and_an_old_reading_is_refused() {
         &ctx,
     )
     .unwrap();
-    assert!(later.stale);
-    assert_eq!(later.postings, held);
+    assert!(later.stale && later.settling);
+    for (now, before) in later.postings.iter().zip(&held) {
+        assert!(rank(&now.posting) >= rank(&before.posting), "{now:?} after {before:?}");
+    }
     // A reading older than the state's last is refused naming it.
     let e = postings(
         site,

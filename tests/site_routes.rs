@@ -26,6 +26,26 @@ fn reading(time: &str, gust: f64) -> Value {
     json!({"time": time, "gust_ms": gust, "direction_from_deg": 330})
 }
 
+/// The state a calm feed from `direction_from_deg` reaches by 10:00 on 2026-01-10: a reading of
+/// 0 m/s a minute from 09:39, long enough (the site's 20-minute hold) for a new state, which
+/// starts at the strictest posting, to settle.
+async fn calm_state(s: &AppState, direction_from_deg: f64) -> String {
+    let readings: Vec<Value> = (39..=60)
+        .map(|m| {
+            let time = if m == 60 {
+                "2026-01-10T10:00:00Z".to_string()
+            } else {
+                format!("2026-01-10T09:{m:02}:00Z")
+            };
+            json!({"time": time, "gust_ms": 0.0, "direction_from_deg": direction_from_deg})
+        })
+        .collect();
+    let reply = post_json(s, POSTINGS, &json!({"readings": readings}).to_string()).await;
+    assert!(reply.status.is_success(), "{}", reply.text());
+    assert_eq!(reply.json()["settling"], false, "{}", reply.text());
+    reply.json()["state"].as_str().unwrap().to_string()
+}
+
 #[tokio::test]
 async fn sites_are_listed_with_the_example_marked() {
     let reply = send(&state(), "GET", "/sites", &[], "").await;
@@ -106,20 +126,22 @@ async fn an_unknown_site_is_a_404_naming_the_sites() {
 #[tokio::test]
 async fn live_calls_pass_the_state_along_and_conflicts_are_409() {
     let s = state();
+    let calm = calm_state(&s, 330.0).await;
+    assert!(calm.starts_with("v3."));
     let first = post_json(
         &s,
         POSTINGS,
-        &json!({"readings": [reading("2026-01-10T10:00:00Z", 18.0)]}).to_string(),
+        &json!({"state": calm, "readings": [reading("2026-01-10T10:01:00Z", 18.0)]}).to_string(),
     )
     .await;
     assert!(first.status.is_success(), "{}", first.text());
+    assert_eq!(first.json()["changes"].as_array().unwrap().len(), 3, "{}", first.text());
     let token = first.json()["state"].as_str().unwrap().to_string();
-    assert!(token.starts_with("v2."));
     // The next call with the state: a clear reading five minutes later holds (the hold is 20 min).
     let next = post_json(
         &s,
         POSTINGS,
-        &json!({"state": token, "readings": [reading("2026-01-10T10:05:00Z", 3.0)]}).to_string(),
+        &json!({"state": token, "readings": [reading("2026-01-10T10:06:00Z", 3.0)]}).to_string(),
     )
     .await;
     assert!(next.status.is_success());
@@ -133,16 +155,33 @@ async fn live_calls_pass_the_state_along_and_conflicts_are_409() {
     )
     .await;
     problem(&old, 409, "state-conflict", "readings[0].time");
-    // A state this service did not issue (tests/site_state_tokens.rs alters genuine ones).
+    // A state this service did not issue (tests/site_state_tokens.rs alters genuine ones), or
+    // of the previous versions: not taken, with one message, and the call starts strict.
     let tag = "00".repeat(32);
-    for forged in ["v2.7b7d", "v2.", &format!("v2.7b7d.{tag}"), &format!("v2..{tag}")] {
-        let reply = post_json(&s, POSTINGS, &json!({"state": forged, "readings": []}).to_string()).await;
-        problem(&reply, 409, "state-conflict", "state");
+    let mut messages = std::collections::BTreeSet::new();
+    for forged in [
+        "v3.7b7d",
+        "v3.",
+        &format!("v3.7b7d.{tag}"),
+        &format!("v3..{tag}"),
+        "v2.7b7d",
+        "v1.7b7d",
+    ] {
+        let reply = post_json(
+            &s,
+            POSTINGS,
+            &json!({"state": forged, "readings": [reading("2026-01-10T10:01:00Z", 3.0)]}).to_string(),
+        )
+        .await;
+        assert!(reply.status.is_success(), "{forged}: {}", reply.text());
+        let answer = reply.json();
+        assert_eq!(answer["settling"], true);
+        for p in answer["postings"].as_array().unwrap() {
+            assert_eq!(p["posting"]["status"], "closed", "{forged}: {answer}");
+        }
+        messages.insert(answer["state_refused"].as_str().unwrap().to_string());
     }
-    // A state of the previous version (plain JSON, no tag) is refused by the schema's pattern and
-    // by the service.
-    let other = post_json(&s, POSTINGS, &json!({"state": "v1.7b7d", "readings": []}).to_string()).await;
-    problem(&other, 409, "state-conflict", "state");
+    assert_eq!(messages.len(), 1, "{messages:?}");
 }
 
 #[tokio::test]
@@ -210,15 +249,22 @@ async fn the_readings_of_a_request_are_bounded_by_the_configured_limit() {
 #[tokio::test]
 async fn a_replay_answers_json_svg_and_csv() {
     let s = state();
-    let csv = "time,gust_ms,direction_from_deg\n2026-01-10T10:00:00Z,5,330\n2026-01-10T10:05:00Z,18,330\n2026-01-10T10:10:00Z,27,330\n";
+    // A record starts strict: five calm readings 5 minutes apart settle it after 20 minutes.
+    let csv = "time,gust_ms,direction_from_deg\n2026-01-10T09:40:00Z,5,330\n2026-01-10T09:45:00Z,5,330\n2026-01-10T09:50:00Z,5,330\n2026-01-10T09:55:00Z,5,330\n2026-01-10T10:00:00Z,5,330\n2026-01-10T10:05:00Z,18,330\n2026-01-10T10:10:00Z,27,330\n";
     let headers = [("content-type", "text/csv")];
     let json_reply = send(&s, "POST", REPLAY, &headers, csv).await;
     assert!(json_reply.status.is_success(), "{}", json_reply.text());
     let answer = json_reply.json();
-    assert_eq!(answer["readings"], 3);
+    assert_eq!(answer["readings"], 7);
     let changes = answer["changes"].as_array().unwrap();
-    // Three classes tighten at 10:05 and again at 10:10 (27 m/s is the 30 m/s band).
-    assert_eq!(changes.len(), 6);
+    // Three classes settle at 10:00, tighten at 10:05 and again at 10:10 (27 m/s is the 30 m/s
+    // band).
+    assert_eq!(changes.len(), 9, "{answer}");
+    for (i, time) in ["10:00", "10:05", "10:10"].iter().enumerate() {
+        for c in &changes[3 * i..3 * i + 3] {
+            assert_eq!(c["time"], format!("2026-01-10T{time}:00Z"));
+        }
+    }
     let svg = send(&s, "POST", &format!("{REPLAY}?format=svg"), &headers, csv).await;
     assert!(svg.content_type().starts_with("image/svg+xml"));
     assert!(svg.text().contains("<svg"));
@@ -378,13 +424,14 @@ async fn a_live_reading_dated_far_ahead_is_refused_and_later_real_ones_still_tak
         &json!({"readings": [reading("9999-12-31T23:59:59Z", 10.0)]}).to_string(),
     )
     .await;
-    problem(&far, 422, "time-ahead", "readings[0].time");
-    assert!(
-        far.json()["allowed"]
-            .as_str()
-            .unwrap()
-            .contains("limits.max_reading_ahead_s")
-    );
+    // Left out and named, not a refusal of the call: one bad reading refuses only itself.
+    assert!(far.status.is_success(), "{}", far.text());
+    let refused = &far.json()["refused"][0];
+    assert_eq!(refused["field"], "readings[0].time");
+    let message = refused["message"].as_str().unwrap();
+    assert!(message.contains("limits.max_reading_ahead_s"), "{message}");
+    // The number is short: 2.5e11 s, not 12 digits.
+    assert!(message.contains("e11 s ahead"), "{message}");
     let as_of = post_json(
         &s,
         POSTINGS,
@@ -458,7 +505,7 @@ async fn a_site_route_before_its_table_is_computed_answers_503_with_retry_after(
 }
 
 #[tokio::test]
-async fn a_site_s_table_is_what_a_first_live_call_posts_in_each_cell() {
+async fn a_site_s_table_is_what_a_live_call_posts_in_each_cell_after_a_calm_feed() {
     let s = state();
     let table = send(&s, "GET", "/sites/example-bridge/table", &[], "").await;
     assert!(table.status.is_success(), "{}", table.text());
@@ -471,14 +518,17 @@ async fn a_site_s_table_is_what_a_first_live_call_posts_in_each_cell() {
         .collect();
     let sectors = t["sectors_deg"].as_array().unwrap();
     assert_eq!(sectors.len(), 3);
-    // A reading in the middle of each band and sector, from a fresh state, posts the cell: the
-    // deck bears 60°, so a wind from `60° + 180° + angle` meets it at `angle`.
+    // A reading in the middle of each band and sector, after a calm feed from its direction,
+    // posts the cell: the deck bears 60°, so a wind from `60° + 180° + angle` meets it at
+    // `angle`.
     for (si, sector) in sectors.iter().enumerate() {
         let angle = (sector[0].as_f64().unwrap() + sector[1].as_f64().unwrap()) / 2.0;
+        let direction = (60.0 + 180.0 + angle) % 360.0;
+        let calm = calm_state(&s, direction).await;
         for (b, top) in tops.iter().enumerate() {
             let gust = (top + if b == 0 { 0.0 } else { tops[b - 1] }) / 2.0;
-            let body = json!({"readings": [{"time": "2026-01-10T10:00:00Z", "gust_ms": gust,
-                "direction_from_deg": (60.0 + 180.0 + angle) % 360.0}]});
+            let body = json!({"state": calm, "readings": [{"time": "2026-01-10T10:01:00Z", "gust_ms": gust,
+                "direction_from_deg": direction}]});
             let live = post_json(&s, POSTINGS, &body.to_string()).await.json();
             for (c, class) in t["classes"].as_array().unwrap().iter().enumerate() {
                 assert_eq!(

@@ -1,9 +1,11 @@
 //! The live state is authenticated: a token altered in any way, re-encoded with other numbers,
-//! of another site or of another version of the site's table is refused (409 naming `state`),
-//! and a genuine token works on every replica that shares the key.
+//! of another site, of another version of the site's table or older than the age limit is not
+//! taken, with one message that confirms nothing, and the call starts strict (closed); a genuine
+//! token works on every replica that shares the key.
 
-use gustlimit::api::sites::{PostingsRequest, ReadingBlock, Sites, StateKey, postings_at};
-use gustlimit::api::{ApiError, Context};
+use gustlimit::api::Context;
+use gustlimit::api::sites::{PostingsRequest, PostingsResponse, ReadingBlock, Sites, StateKey, postings_at};
+use gustlimit::model::operating::CLOSED;
 
 /// A small site (one class, one sector, two bands): its table is quick to compute for each of
 /// the replicas below.
@@ -54,7 +56,13 @@ fn replica(key: StateKey, example: &str) -> Sites {
     sites
 }
 
-fn call(sites: &Sites, site: &str, state: Option<String>, time: &str, gust_ms: f64) -> Result<String, ApiError> {
+fn call_at(
+    sites: &Sites,
+    site: &str,
+    state: Option<String>,
+    (time, gust_ms): (&str, f64),
+    now_s: f64,
+) -> PostingsResponse {
     let req = PostingsRequest {
         state,
         readings: vec![ReadingBlock {
@@ -65,17 +73,20 @@ fn call(sites: &Sites, site: &str, state: Option<String>, time: &str, gust_ms: f
         }],
         as_of: None,
     };
-    postings_at(sites.get(site).unwrap(), &req, &Context::default(), NOW_S).map(|a| a.state)
+    postings_at(sites.get(site).unwrap(), &req, &Context::default(), now_s).unwrap()
 }
 
-fn refused(answer: Result<String, ApiError>, why: &str) {
-    match answer {
-        Err(ApiError::Conflict(f)) => {
-            assert_eq!(f.field, "state");
-            assert!(f.message.contains(why), "{}", f.message);
-        }
-        other => panic!("not refused: {other:?}"),
-    }
+fn call(sites: &Sites, site: &str, state: Option<String>, time: &str, gust_ms: f64) -> PostingsResponse {
+    call_at(sites, site, state, (time, gust_ms), NOW_S)
+}
+
+/// The state was not taken: the answer says so, in the one message every refusal gives, and
+/// posts closed for every class (a 5 m/s reading posts the calm posting from a state it took).
+fn refused(answer: PostingsResponse) {
+    let why = answer.state_refused.as_deref().expect("the state was not taken");
+    assert!(why.starts_with("not a state this service issued"), "{why}");
+    assert!(answer.settling);
+    assert!(answer.postings.iter().all(|p| p.posting == CLOSED), "{answer:?}");
 }
 
 fn hex(bytes: &[u8]) -> String {
@@ -85,24 +96,32 @@ fn hex(bytes: &[u8]) -> String {
 #[test]
 fn an_altered_or_foreign_token_is_refused_and_a_genuine_one_works_on_a_replica() {
     let a = replica(key('k'), EXAMPLE);
-    // A 27 m/s gust closes the bridge; the token carries that.
-    let token = call(&a, "example-bridge", None, "2026-12-15T16:40:00Z", 27.0).unwrap();
-    assert!(token.starts_with("v2."));
-    // A second replica with the same key takes it: a 5 m/s reading a minute later holds.
+    // Twenty minutes of calm readings settle a new state, which starts closed.
+    let mut token = None;
+    for m in 20..=40 {
+        token = Some(call(&a, "example-bridge", token, &format!("2026-12-15T16:{m:02}:00Z"), 3.0).state);
+    }
+    let token = token.unwrap();
+    assert!(token.starts_with("v3."));
+    // A second replica with the same key takes it: a 5 m/s reading a minute later posts the
+    // calm posting, not closed.
     let b = replica(key('k'), EXAMPLE);
-    assert!(call(&b, "example-bridge", Some(token.clone()), "2026-12-15T16:41:00Z", 5.0).is_ok());
-    // A flipped byte anywhere in the payload or the tag.
+    let taken = call(&b, "example-bridge", Some(token.clone()), "2026-12-15T16:41:00Z", 5.0);
+    assert_eq!(taken.state_refused, None);
+    assert!(taken.postings.iter().all(|p| p.posting != CLOSED), "{taken:?}");
+    // A flipped byte anywhere in the payload or the tag, or a digit in upper case.
     for at in [5, token.len() / 2, token.len() - 3] {
         let mut bytes = token.clone().into_bytes();
         bytes[at] = if bytes[at] == b'a' { b'b' } else { b'a' };
         let flipped = String::from_utf8(bytes).unwrap();
-        refused(
-            call(&a, "example-bridge", Some(flipped), "2026-12-15T16:41:00Z", 5.0),
-            "not a state",
-        );
+        refused(call(&a, "example-bridge", Some(flipped), "2026-12-15T16:41:00Z", 5.0));
     }
-    // The payload re-encoded with the steps set to 0 (open) and the hold cleared, the tag kept.
-    let (payload, tag) = token["v2.".len()..].split_once('.').unwrap();
+    let upper = format!("v3.{}", token["v3.".len()..].to_ascii_uppercase());
+    refused(call(&a, "example-bridge", Some(upper), "2026-12-15T16:41:00Z", 5.0));
+    // The payload of a closed state re-encoded with the steps set to 0 (open) and the hold
+    // cleared, the tag kept.
+    let closed = call(&a, "example-bridge", Some(token.clone()), "2026-12-15T16:41:00Z", 27.0).state;
+    let (payload, tag) = closed["v3.".len()..].split_once('.').unwrap();
     let bytes: Vec<u8> = (0..payload.len())
         .step_by(2)
         .map(|i| u8::from_str_radix(&payload[i..i + 2], 16).unwrap())
@@ -113,26 +132,39 @@ fn an_altered_or_foreign_token_is_refused_and_a_genuine_one_works_on_a_replica()
         class["step"] = 0.into();
         class["clear_since_s"] = serde_json::Value::Null;
     }
-    state["memory"]["last_time_s"] = serde_json::Value::Null;
-    let forged = format!("v2.{}.{tag}", hex(&serde_json::to_vec(&state).unwrap()));
-    refused(
-        call(&a, "example-bridge", Some(forged), "2026-12-15T16:41:00Z", 5.0),
-        "not a state",
-    );
-    // Another key (a replica not configured alike), another site, another table.
+    let forged = format!("v3.{}.{tag}", hex(&serde_json::to_vec(&state).unwrap()));
+    refused(call(&a, "example-bridge", Some(forged), "2026-12-15T16:42:00Z", 5.0));
+    // Another key (a replica not configured alike), another site, another table, too old.
     let c = replica(key('j'), EXAMPLE);
-    refused(
-        call(&c, "example-bridge", Some(token.clone()), "2026-12-15T16:41:00Z", 5.0),
-        "not a state",
-    );
-    refused(
-        call(&a, "other-bridge", Some(token.clone()), "2026-12-15T16:41:00Z", 5.0),
-        "another site",
-    );
+    refused(call(
+        &c,
+        "example-bridge",
+        Some(token.clone()),
+        "2026-12-15T16:41:00Z",
+        5.0,
+    ));
+    refused(call(
+        &a,
+        "other-bridge",
+        Some(token.clone()),
+        "2026-12-15T16:41:00Z",
+        5.0,
+    ));
     let edited = EXAMPLE.replace("hold_s = 1200.0", "hold_s = 600.0");
     let d = replica(key('k'), &edited);
-    refused(
-        call(&d, "example-bridge", Some(token), "2026-12-15T16:41:00Z", 5.0),
-        "another version",
-    );
+    refused(call(
+        &d,
+        "example-bridge",
+        Some(token.clone()),
+        "2026-12-15T16:41:00Z",
+        5.0,
+    ));
+    let a_day = Context::default().limits.max_state_age_s;
+    refused(call_at(
+        &a,
+        "example-bridge",
+        Some(token),
+        ("2026-12-15T16:41:00Z", 5.0),
+        NOW_S + a_day + 1.0,
+    ));
 }

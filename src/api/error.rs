@@ -92,8 +92,8 @@ pub enum ApiError {
     /// A field is out of its allowed range.
     #[error("invalid request: {0}")]
     Invalid(FieldError),
-    /// The request conflicts with the state it carries: a reading older than the state's last,
-    /// or a state of another site, version or set of classes (`/sites/{name}/postings`).
+    /// The request conflicts with the state it carries: a reading older than the state's last
+    /// (`/sites/{name}/postings`), or two readings of one instant with other values in a record.
     #[error("conflicts with the state: {0}")]
     Conflict(FieldError),
     /// The model refused the inputs or could not complete the run.

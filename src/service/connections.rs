@@ -235,14 +235,16 @@ where
         let busy = Arc::new(AtomicUsize::new(0));
         let io = TokioIo::new(GuardedIo::new(tcp, limits, busy.clone()));
         let app = app.clone();
+        // Each request runs as its client's: the pool keeps every client to its share of a lane.
+        let client_ip = client_of(peer.ip());
         let service = hyper::service::service_fn(move |request: hyper::Request<Incoming>| {
             let app = app.clone();
             let in_flight = InFlight::new(busy.clone());
-            async move {
+            super::pool::CLIENT.scope(client_ip, async move {
                 let response = app.oneshot(request.map(axum::body::Body::new)).await;
                 drop(in_flight);
                 response
-            }
+            })
         });
         let connection = graceful.watch(http.serve_connection(io, service));
         let metrics = metrics.clone();

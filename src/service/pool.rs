@@ -16,14 +16,28 @@
 //! small lane about three to one. tokio's semaphores are fair (first come, first served) within
 //! a lane; a large request waiting for steps never holds up a small one.
 //!
+//! A third lane, **live**, takes the live calls of a bridge's control room
+//! (`/sites/{name}/postings`, [`Work::Live`]): they cost microseconds, so they never
+//! wait behind solver work. It has as many workers as the small lane and
+//! [`LIVE_QUEUE_FACTOR`] times its queue.
+//!
+//! **No client holds more than its share of a lane**: half its places (workers and queue; for
+//! the large lane, `large_workers` and its queue), at least one. A client is the connection's
+//! address (an IPv6 client's /64, as the connection cap counts it), which the server sets for
+//! each request ([`CLIENT`]); past its share a client is refused at once (503) while others
+//! still find places. A request with no client (a test driving the router directly) has no
+//! share to keep.
+//!
 //! A queue counter per lane bounds the requests waiting for permits: past it the pool refuses
 //! at once (the handler answers 503 with `Retry-After`) instead of queueing without bound. The
 //! permit moves into the blocking job and is released when the job really ends, so a request
 //! that times out cannot free a slot its run still occupies; it sets the run's cancellation
 //! flag instead, and the run stops within 64 steps.
 
-use std::sync::Arc;
+use std::collections::HashMap;
+use std::net::IpAddr;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
@@ -82,24 +96,85 @@ impl PoolSettings {
 /// Permits of the large lane are counted in thousands of steps (a semaphore holds `u32`s).
 const STEPS_PER_PERMIT: f64 = 1000.0;
 
-/// One lane: its permits and its waiting count.
+/// The live lane's queue is this many times the small lane's.
+pub const LIVE_QUEUE_FACTOR: usize = 8;
+
+tokio::task_local! {
+    /// The client of the request being served (set by the server for each request).
+    pub static CLIENT: IpAddr;
+}
+
+/// How many places of a lane each client holds.
+type Holders = Arc<Mutex<HashMap<IpAddr, usize>>>;
+
+/// A client's place in a lane, given back when dropped.
+#[derive(Debug)]
+struct Place(Option<(Holders, IpAddr)>);
+
+impl Drop for Place {
+    fn drop(&mut self) {
+        if let Some((holders, client)) = self.0.take() {
+            let mut held = holders.lock().unwrap_or_else(|p| p.into_inner());
+            if let Some(n) = held.get_mut(&client) {
+                *n -= 1;
+                if *n == 0 {
+                    held.remove(&client);
+                }
+            }
+        }
+    }
+}
+
+/// What a job holds while it runs: its permits and its client's place.
+#[derive(Debug)]
+struct Admission(#[allow(dead_code)] OwnedSemaphorePermit, #[allow(dead_code)] Place);
+
+/// One lane: its permits, its waiting count, and each client's places.
 #[derive(Debug)]
 struct Lane {
     permits: Arc<Semaphore>,
     capacity: u32,
     queue_capacity: usize,
     waiting: AtomicUsize,
+    holders: Holders,
+    /// The most places (running or waiting) one client may hold.
+    share: usize,
 }
 
 impl Lane {
-    fn new(capacity: u32, queue_capacity: usize) -> Self {
+    /// A lane of `capacity` permits and `queue_capacity` waiting places, whose jobs run at most
+    /// `places` at once (with the queue: the places a client takes half of).
+    fn new(capacity: u32, queue_capacity: usize, places: usize) -> Self {
         let capacity = capacity.max(1);
         Self {
             permits: Arc::new(Semaphore::new(capacity as usize)),
             capacity,
             queue_capacity,
             waiting: AtomicUsize::new(0),
+            holders: Arc::default(),
+            share: ((places + queue_capacity) / 2).max(1),
         }
+    }
+
+    /// A place for the current request's client, or `Full` when it holds its share.
+    fn place(&self) -> Result<Place, PoolError> {
+        let Ok(client) = CLIENT.try_with(|c| *c) else {
+            return Ok(Place(None));
+        };
+        let mut held = self.holders.lock().unwrap_or_else(|p| p.into_inner());
+        let n = held.entry(client).or_insert(0);
+        if *n >= self.share {
+            return Err(PoolError::Full);
+        }
+        *n += 1;
+        Ok(Place(Some((self.holders.clone(), client))))
+    }
+
+    /// `n` permits (at most the lane's capacity) by `deadline`, or at once if free; `Full` when
+    /// the queue is full or the client holds its share.
+    async fn admit(&self, n: u32, deadline: Instant) -> Result<Admission, PoolError> {
+        let place = self.place()?;
+        Ok(Admission(self.acquire(n, deadline).await?, place))
     }
 
     /// `n` permits (at most the lane's capacity) by `deadline`, or at once if free; `Full` when
@@ -122,13 +197,23 @@ impl Lane {
     }
 }
 
-/// Bounded solver concurrency in two lanes.
+/// Bounded solver concurrency in two lanes, and a lane of its own for live calls.
 #[derive(Debug)]
 pub struct SolverPool {
     small: Lane,
     large: Lane,
+    live: Lane,
     settings: PoolSettings,
     running: Arc<AtomicUsize>,
+}
+
+/// Which lane a job takes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Work {
+    /// Solver work of this many worst-case steps (the small or the large lane).
+    Solver(f64),
+    /// A live call (the live lane).
+    Live,
 }
 
 impl SolverPool {
@@ -147,9 +232,15 @@ impl SolverPool {
         let large_permits = (settings.large_steps_in_flight / STEPS_PER_PERMIT)
             .ceil()
             .clamp(1.0, u32::MAX as f64) as u32;
+        let small_workers = settings.small_workers.max(1);
         Self {
-            small: Lane::new(settings.small_workers.max(1) as u32, settings.small_queue),
-            large: Lane::new(large_permits, settings.large_queue),
+            small: Lane::new(small_workers as u32, settings.small_queue, small_workers),
+            large: Lane::new(large_permits, settings.large_queue, settings.large_workers.max(1)),
+            live: Lane::new(
+                small_workers as u32,
+                LIVE_QUEUE_FACTOR * settings.small_queue,
+                small_workers,
+            ),
             settings,
             running: Arc::new(AtomicUsize::new(0)),
         }
@@ -160,9 +251,12 @@ impl SolverPool {
         self.small.capacity as usize
     }
 
-    /// Requests waiting for a worker now (both lanes).
+    /// Requests waiting for a worker now (every lane).
     pub fn queue_depth(&self) -> usize {
-        self.small.waiting.load(Ordering::Relaxed) + self.large.waiting.load(Ordering::Relaxed)
+        [&self.small, &self.large, &self.live]
+            .iter()
+            .map(|l| l.waiting.load(Ordering::Relaxed))
+            .sum()
     }
 
     /// Jobs running now (both lanes).
@@ -185,16 +279,28 @@ impl SolverPool {
         F: FnOnce(Cancel) -> T + Send + 'static,
         T: Send + 'static,
     {
+        self.run_on(Work::Solver(cost_steps), timeout, job).await
+    }
+
+    /// Runs `job` on the lane `work` takes (a live call's never waits behind solver work),
+    /// within `timeout` of now.
+    pub async fn run_on<T, F>(&self, work: Work, timeout: Duration, job: F) -> Result<T, PoolError>
+    where
+        F: FnOnce(Cancel) -> T + Send + 'static,
+        T: Send + 'static,
+    {
         let deadline = Instant::now() + timeout;
-        let large = self.is_large(cost_steps);
-        let permit = if large {
-            // At least 1/large_workers of the lane, so that at most that many run at once.
-            let floor = self.large.capacity / self.settings.large_workers.max(1) as u32;
-            let n = (cost_steps / STEPS_PER_PERMIT).ceil().min(u32::MAX as f64) as u32;
-            let n = n.max(floor);
-            self.large.acquire(n, deadline).await?
-        } else {
-            self.small.acquire(1, deadline).await?
+        let large = matches!(work, Work::Solver(cost_steps) if self.is_large(cost_steps));
+        let permit = match work {
+            Work::Solver(cost_steps) if large => {
+                // At least 1/large_workers of the lane, so that at most that many run at once.
+                let floor = self.large.capacity / self.settings.large_workers.max(1) as u32;
+                let n = (cost_steps / STEPS_PER_PERMIT).ceil().min(u32::MAX as f64) as u32;
+                let n = n.max(floor);
+                self.large.admit(n, deadline).await?
+            }
+            Work::Solver(_) => self.small.admit(1, deadline).await?,
+            Work::Live => self.live.admit(1, deadline).await?,
         };
         let threads = self.settings.threads_per_large_job.max(1);
         let cancel = Cancel::new();
@@ -281,8 +387,9 @@ impl Drop for CancelOnDrop {
     }
 }
 
-/// Holds a worker's permit and its place in the running count until the job ends.
-struct SlotGuard(#[allow(dead_code)] OwnedSemaphorePermit, Arc<AtomicUsize>);
+/// Holds a worker's permit, its client's place and its place in the running count until the
+/// job ends.
+struct SlotGuard(#[allow(dead_code)] Admission, Arc<AtomicUsize>);
 
 impl Drop for SlotGuard {
     fn drop(&mut self) {
@@ -318,6 +425,54 @@ mod tests {
         assert_eq!(first.await.unwrap(), Ok(Some(())));
         assert_eq!(second.await.unwrap(), Ok(2));
         assert_eq!(pool.run(0.0, Duration::from_secs(1), |_| 4).await, Ok(4));
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_client_holds_at_most_half_of_a_lane_and_live_calls_never_wait_behind_solver_work() {
+        // 1 worker and 5 places: a client's share is (1 + 5) / 2 = 3.
+        let pool = Arc::new(SolverPool::new(1, 5));
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let rx = Arc::new(std::sync::Mutex::new(rx));
+        let stranger: IpAddr = "127.0.0.2".parse().unwrap();
+        let mut held = Vec::new();
+        for _ in 0..3 {
+            let (p, rx) = (pool.clone(), rx.clone());
+            held.push(tokio::spawn(CLIENT.scope(stranger, async move {
+                p.run(0.0, Duration::from_secs(10), move |_| rx.lock().unwrap().recv().ok())
+                    .await
+            })));
+        }
+        while pool.running() + pool.queue_depth() < 3 {
+            tokio::task::yield_now().await;
+        }
+        // Its fourth is refused at once; another client's is taken (it waits for the worker).
+        let fourth = CLIENT
+            .scope(stranger, pool.run(0.0, Duration::from_secs(10), |_| 0))
+            .await;
+        assert_eq!(fourth, Err(PoolError::Full));
+        let p = pool.clone();
+        let other = tokio::spawn(CLIENT.scope("127.0.0.1".parse().unwrap(), async move {
+            p.run(0.0, Duration::from_secs(10), |_| 5).await
+        }));
+        // A live call runs while the solver lane is full, for either client.
+        let live = CLIENT
+            .scope(stranger, pool.run_on(Work::Live, Duration::from_secs(1), |_| 6))
+            .await;
+        assert_eq!(live, Ok(6));
+        for _ in 0..3 {
+            tx.send(()).unwrap();
+        }
+        for h in held {
+            assert_eq!(h.await.unwrap(), Ok(Some(())));
+        }
+        assert_eq!(other.await.unwrap(), Ok(5));
+        // Its places given back, the stranger is taken again.
+        assert_eq!(
+            CLIENT
+                .scope(stranger, pool.run(0.0, Duration::from_secs(1), |_| 7))
+                .await,
+            Ok(7)
+        );
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

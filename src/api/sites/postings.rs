@@ -8,9 +8,10 @@ use super::readings::ReadingNames;
 use super::replay::{ChangeRow, change_rows, operating_error};
 use super::state::{Issuer, SiteState, decode, encode};
 use super::{ReadingBlock, Site, WindRecord, parse_time};
+use crate::api::error::short_number;
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
-use crate::model::operating::{State, advance};
+use crate::model::operating::{Refusal, State, advance};
 
 /// A live call: the previous state (none for the first call) and the readings since.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -105,27 +106,14 @@ pub fn postings_at(
             Some(format!("at most {max} (limits.max_readings_per_request)")),
         )));
     }
-    let issuer = Issuer {
-        key: &site.key,
-        site: &site.file.name,
-        table: &site.table_id,
-        now_s,
-        max_age_s: ctx.limits.max_state_age_s,
-    };
-    // A state not taken is never an error: the call goes on from a new state, which starts
-    // strict, so that losing or forging a state can only make a posting stricter.
-    let (memory, state_refused) = match req.state.as_deref().map(|token| decode(token, &issuer)) {
-        None => (State::default(), None),
-        Some(Ok(s)) => (s.memory, None),
-        Some(Err(e)) => (State::default(), Some(e.to_string())),
-    };
+    let (memory, state_refused) = taken_state(site, req.state.as_deref(), ctx, now_s);
     let given = WindRecord::from_blocks(&site.file, &req.readings, ReadingNames::Json("readings"))
         .map_err(ApiError::Invalid)?;
     let ahead = ctx.limits.max_reading_ahead_s;
     let ahead_message = |time_s: f64| {
         format!(
             "is {} s ahead of the service's clock; at most {ahead} s ahead (limits.max_reading_ahead_s): left out (replay a historical or planned record with /sites/{{name}}/replay)",
-            crate::api::error::short_number(time_s - now_s)
+            short_number(time_s - now_s)
         )
     };
     // A reading from the future refuses only itself: the state never holds a time ahead of the
@@ -153,10 +141,7 @@ pub fn postings_at(
             if as_of_s > now_s + ahead {
                 return Err(ApiError::Ahead(FieldError::new(
                     "as_of",
-                    format!(
-                        "is {} s ahead of the service's clock",
-                        crate::api::error::short_number(as_of_s - now_s)
-                    ),
+                    format!("is {} s ahead of the service's clock", short_number(as_of_s - now_s)),
                     Some(format!("at most {ahead} s ahead (limits.max_reading_ahead_s)")),
                 )));
             }
@@ -172,20 +157,7 @@ pub fn postings_at(
         }
         _ => operating_error(e, ReadingNames::Json("readings")),
     })?;
-    refused.extend(a.refused.iter().map(|r| {
-        let taken = match r.taken_index {
-            Some(j) => format!("readings[{}]", kept[j]),
-            None => "the state's last reading".to_string(),
-        };
-        RefusedReading {
-            field: format!("readings[{}]", kept[r.index]),
-            message: format!(
-                "is at the time of {taken} (gust {} m/s, {}° to the deck) with other values: left out; one reading per instant",
-                crate::api::error::short_number(r.taken.gust_ms),
-                crate::api::error::short_number(r.taken.deck_angle_deg),
-            ),
-        }
-    }));
+    refused.extend(a.refused.iter().map(|r| conflict(r, &kept)));
     refused.sort_by_key(|r| reading_index(&r.field));
     // A feed that has gone quiet: no reading for longer than the hold of staleness up to now.
     let quiet = match (as_of_s, a.state.last_time_s()) {
@@ -224,6 +196,41 @@ pub fn postings_at(
             &site.key,
         ),
     })
+}
+
+/// The state a token carries, if the service takes it. A state not taken is never an error:
+/// the call goes on from a new state, which starts strict, so that losing or forging a state can
+/// only make a posting stricter; the second value says why it was not taken.
+fn taken_state(site: &Site, token: Option<&str>, ctx: &Context, now_s: f64) -> (State, Option<String>) {
+    let issuer = Issuer {
+        key: &site.key,
+        site: &site.file.name,
+        table: &site.table_id,
+        now_s,
+        max_age_s: ctx.limits.max_state_age_s,
+    };
+    match token.map(|token| decode(token, &issuer)) {
+        None => (State::default(), None),
+        Some(Ok(s)) => (s.memory, None),
+        Some(Err(e)) => (State::default(), Some(e.to_string())),
+    }
+}
+
+/// The refusal of a reading at the time of one already taken, with other values: `kept` maps
+/// the rule's indices back to the request's.
+fn conflict(r: &Refusal, kept: &[usize]) -> RefusedReading {
+    let taken = match r.taken_index {
+        Some(j) => format!("readings[{}]", kept[j]),
+        None => "the state's last reading".to_string(),
+    };
+    RefusedReading {
+        field: format!("readings[{}]", kept[r.index]),
+        message: format!(
+            "is at the time of {taken} (gust {} m/s, {}° to the deck) with other values: left out; one reading per instant",
+            short_number(r.taken.gust_ms),
+            short_number(r.taken.deck_angle_deg),
+        ),
+    }
 }
 
 /// The index of `readings[i]…` (for the order of the refusals).

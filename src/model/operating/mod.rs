@@ -58,7 +58,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::advisory::{LimitStatus, Posting};
+use super::advisory::Posting;
+
+mod climate;
+mod table;
+
+pub use climate::{WeibullSector, add_hours, climate_hours};
+pub use table::{CLOSED, SiteTable, band_of, deck_angle_deg, sector_of, sectors_of};
 
 /// One reading reduced to what the rule needs: when, the gust (m/s, already multiplied by a
 /// gust factor if it was a mean speed), and the wind's angle to the deck (degrees, any value).
@@ -135,24 +141,6 @@ impl CountTrigger {
     }
 }
 
-/// The postings of one site: per class, per direction sector, per band.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SiteTable {
-    /// The tops of the gust bands (m/s), ascending.
-    pub band_tops_ms: Vec<f64>,
-    /// The width of a direction sector (degrees; 90 / width sectors).
-    pub sector_deg: f64,
-    /// `classes[c][s][b]`: class `c`'s posting in sector `s` and band `b`.
-    pub classes: Vec<Vec<Vec<Posting>>>,
-}
-
-/// The wind's angle to the deck as the advisory reads it (the direction it blows toward, from
-/// the deck's axis, degrees in [0, 360)): a wind from `from_deg` (meteorological) blows toward
-/// `from_deg + 180°`, and the deck's carriageway runs at `deck_bearing_deg`.
-pub fn deck_angle_deg(from_deg: f64, deck_bearing_deg: f64) -> f64 {
-    (from_deg + 180.0 - deck_bearing_deg).rem_euclid(360.0)
-}
-
 /// How long each reading of a record stands (s): until the next one; the last for the record's
 /// median spacing, which is returned too.
 pub fn durations_s(times_s: &[f64]) -> (Vec<f64>, f64) {
@@ -178,162 +166,6 @@ pub fn for_a_record(rule: Hysteresis, median_spacing_s: f64) -> Hysteresis {
     }
 }
 
-/// One direction sector of a wind climate: its centre (degrees from north, where the wind blows
-/// from), its share of the hours (a weight), and the Weibull shape `k` and scale `c` (m/s) of its
-/// hourly mean, `P(U > u) = exp(−(u/c)^k)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WeibullSector {
-    pub direction_from_deg: f64,
-    pub share: f64,
-    pub k: f64,
-    pub c_ms: f64,
-}
-
-impl WeibullSector {
-    /// The share of the sector's hours whose mean is above `mean_ms`, `exp(−(u/c)^k)` (0 at
-    /// infinity).
-    pub fn exceedance(&self, mean_ms: f64) -> f64 {
-        if mean_ms.is_infinite() {
-            0.0
-        } else {
-            (-(mean_ms / self.c_ms).powf(self.k)).exp()
-        }
-    }
-}
-
-/// The expected hours per year at each posting of each class (least strict first) for a climate
-/// of equal sectors: a sector's hours in gust band `(a, b]` are
-/// `8,760 × share × (exp(−(a/(G c))^k) − exp(−(b/(G c))^k))` with `G` the mean-to-gust factor, at
-/// the strictest posting of every table sector the climate sector's directions touch. No
-/// hysteresis: a statistical
-/// climate has no persistence, so the stricter postings' hours are a lower bound.
-pub fn climate_hours(
-    table: &SiteTable,
-    deck_bearing_deg: f64,
-    gust_factor: f64,
-    sectors: &[WeibullSector],
-) -> Vec<Vec<(Posting, f64)>> {
-    let total: f64 = sectors.iter().map(|s| s.share).sum();
-    let width = 360.0 / sectors.len().max(1) as f64;
-    let mut hours: Vec<Vec<(Posting, f64)>> = vec![Vec::new(); table.classes.len()];
-    for s in sectors {
-        let share = if total > 0.0 { s.share / total } else { 0.0 };
-        // Every degree and both ends: a table sector is at least 10° wide, so each one the
-        // climate sector touches is met.
-        let directions = super::worst_case::lattice(
-            s.direction_from_deg - width / 2.0,
-            s.direction_from_deg + width / 2.0,
-            1.0,
-        );
-        let mut lower = 0.0;
-        for band in 0..=table.band_tops_ms.len() {
-            let upper = table.band_tops_ms.get(band).copied().unwrap_or(f64::INFINITY);
-            let h = 8760.0 * share * (s.exceedance(lower / gust_factor) - s.exceedance(upper / gust_factor));
-            lower = upper;
-            for (c, list) in hours.iter_mut().enumerate() {
-                let posting = directions
-                    .iter()
-                    .map(|d| table.posting(c, band, deck_angle_deg(*d, deck_bearing_deg)))
-                    .reduce(Posting::stricter)
-                    .unwrap_or(CLOSED);
-                add_hours(list, posting, h);
-            }
-        }
-    }
-    hours
-}
-
-/// Adds `hours` at `posting` to a list kept least strict first.
-pub fn add_hours(list: &mut Vec<(Posting, f64)>, posting: Posting, hours: f64) {
-    match list.iter_mut().find(|(p, _)| p.strictness() == posting.strictness()) {
-        Some((_, h)) => *h += hours,
-        None => {
-            list.push((posting, hours));
-            list.sort_by(|a, b| Posting::least_strict_first(&a.0, &b.0));
-        }
-    }
-}
-
-/// The posting for a gust above the ladder's top: the road is closed to the class.
-pub const CLOSED: Posting = Posting {
-    status: LimitStatus::Closed,
-    limit: None,
-    limit_kmh: None,
-    safe_speed_kmh: None,
-};
-
-/// The band of a gust among bands of tops `band_tops_ms` (ascending, each band `(previous top,
-/// top]`): the first whose top is at or above it; `band_tops_ms.len()` above the last.
-pub fn band_of(band_tops_ms: &[f64], gust_ms: f64) -> usize {
-    band_tops_ms
-        .iter()
-        .position(|top| gust_ms <= *top)
-        .unwrap_or(band_tops_ms.len())
-}
-
-/// The number of direction sectors of width `sector_deg` in [0°, 90°].
-pub fn sectors_of(sector_deg: f64) -> usize {
-    (90.0 / sector_deg).round().max(1.0) as usize
-}
-
-/// The sector (of width `sector_deg`) of a wind at `angle_deg` to the deck: its acute angle to
-/// the deck axis, cut into sectors; an edge belongs to the sector below it (0° to the first).
-pub fn sector_of(sector_deg: f64, angle_deg: f64) -> usize {
-    let a = angle_deg.rem_euclid(180.0);
-    let acute = if a > 90.0 { 180.0 - a } else { a };
-    let s = (acute / sector_deg - 1e-9).ceil().max(1.0) as usize - 1;
-    s.min(sectors_of(sector_deg) - 1)
-}
-
-impl SiteTable {
-    /// The band of a gust: the first whose top is at or above it; `band_tops_ms.len()` above
-    /// the ladder.
-    pub fn band(&self, gust_ms: f64) -> usize {
-        band_of(&self.band_tops_ms, gust_ms)
-    }
-
-    /// The number of direction sectors.
-    pub fn sectors(&self) -> usize {
-        sectors_of(self.sector_deg)
-    }
-
-    /// The sector of a wind at `angle_deg` to the deck ([`sector_of`]).
-    pub fn sector(&self, angle_deg: f64) -> usize {
-        sector_of(self.sector_deg, angle_deg)
-    }
-
-    /// The posting a gust at an angle demands of class `class`.
-    pub fn demanded(&self, class: usize, gust_ms: f64, angle_deg: f64) -> Posting {
-        self.posting(class, self.band(gust_ms), angle_deg)
-    }
-
-    /// Class `class`'s posting in gust band `band` for a wind at `angle_deg` to the deck; above
-    /// the ladder (`band == band_tops_ms.len()`) the road is closed to it.
-    pub fn posting(&self, class: usize, band: usize, angle_deg: f64) -> Posting {
-        self.classes[class][self.sector(angle_deg)]
-            .get(band)
-            .copied()
-            .unwrap_or(CLOSED)
-    }
-
-    /// Class `class`'s steps: its distinct postings, least strict first, closed last.
-    pub fn steps(&self, class: usize) -> Vec<Posting> {
-        let mut steps: Vec<Posting> = self.classes[class].iter().flatten().copied().collect();
-        steps.push(CLOSED);
-        steps.sort_by(Posting::least_strict_first);
-        steps.dedup_by(|a, b| a.strictness() == b.strictness());
-        steps
-    }
-
-    /// The step index of a posting of class `class` (its position among [`Self::steps`]).
-    fn step_of(steps: &[Posting], posting: &Posting) -> usize {
-        steps
-            .iter()
-            .position(|s| s.strictness() == posting.strictness())
-            .unwrap_or(steps.len() - 1)
-    }
-}
-
 /// What the rule remembers between readings: per class, the step in force and since when every
 /// reading has been clear of it; and the last reading taken in. The default is a new state: no
 /// reading yet, every class starting strict (module docs).
@@ -350,9 +182,10 @@ impl State {
         self.last.map(|r| r.time_s)
     }
 
-    /// Whether any class is still settling after a strict start (module docs).
+    /// Whether the state is still settling after a strict start (module docs): no reading yet,
+    /// or a class whose run does not cover the hold yet.
     pub fn settling(&self) -> bool {
-        self.classes.iter().any(|c| c.settling.is_some())
+        self.last.is_none() || self.classes.iter().any(|c| c.settling.is_some())
     }
 }
 

@@ -1,6 +1,7 @@
 //! The rule of time, on hand-written tables and timelines.
 
 use super::*;
+use crate::model::advisory::LimitStatus;
 
 fn limit(kmh: f64) -> Posting {
     Posting {

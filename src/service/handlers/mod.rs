@@ -26,7 +26,7 @@ use super::AppState;
 use super::cache::Lookup;
 use super::error::{AppError, Problem};
 use super::format::{self, FormatQuery, OutputFormat, Renderers};
-use super::pool::PoolError;
+use super::pool::{PoolError, Work};
 use crate::api::budget::Plan;
 use crate::api::error::parse;
 use crate::api::operation::{self, Operation};
@@ -117,7 +117,7 @@ async fn pooled<R, F>(
     state: &AppState,
     what: &'static str,
     deadline: Instant,
-    cost_steps: f64,
+    work: Work,
     job: F,
 ) -> Result<R, AppError>
 where
@@ -125,7 +125,7 @@ where
     F: FnOnce(Cancel) -> R + Send + 'static,
 {
     let timeout = deadline.saturating_duration_since(Instant::now());
-    match state.pool.run(cost_steps, timeout, job).await {
+    match state.pool.run_on(work, timeout, job).await {
         Ok(value) => Ok(value),
         Err(PoolError::Full) => {
             state.metrics.rejected();
@@ -140,13 +140,13 @@ where
     }
 }
 
-/// Runs a solver job of worst-case `cost_steps` in the pool by the request's `deadline` and
-/// serialises its answer, counting what happened.
+/// Runs a job on the lane `work` takes (solver work of its worst-case steps, or a live call) by
+/// the request's `deadline` and serialises its answer, counting what happened.
 async fn solve<T, F>(
     state: &AppState,
     operation: &'static str,
     deadline: Instant,
-    cost_steps: f64,
+    work: Work,
     job: F,
 ) -> Result<Bytes, AppError>
 where
@@ -154,7 +154,7 @@ where
     F: FnOnce(&Cancel) -> Result<T, ApiError> + Send + 'static,
 {
     let fault = state.fault.clone();
-    let (answer, solve) = pooled(state, operation, deadline, cost_steps, move |cancel| {
+    let (answer, solve) = pooled(state, operation, deadline, work, move |cancel| {
         fault.fire(operation);
         let started = std::time::Instant::now();
         let answer = job(&cancel);
@@ -185,7 +185,9 @@ where
     let cost = budget::allowance(&plan, &state.ctx.limits);
     let lookup = state.cache.get_or_compute(
         key,
-        solve(state, operation, deadline, cost, move |cancel| run(&plan, cancel)),
+        solve(state, operation, deadline, Work::Solver(cost), move |cancel| {
+            run(&plan, cancel)
+        }),
     );
     let (body, lookup) = tokio::time::timeout_at(deadline.into(), lookup)
         .await
@@ -238,7 +240,7 @@ where
     let (OutputFormat::Svg | OutputFormat::Csv, Some(renderers)) = (format, renderers) else {
         return Ok(json_response(json, cache));
     };
-    let drawn = pooled(state, "render", deadline, 0.0, move |_| {
+    let drawn = pooled(state, "render", deadline, Work::Solver(0.0), move |_| {
         format::draw(&json, format, &renderers)
     })
     .await?;
@@ -286,7 +288,7 @@ where
     } else {
         let cost = budget::allowance(&plan, &limits);
         let run = move |cancel: &Cancel| operation::run_within::<O>(&plan, &limits, cancel);
-        let json = solve(state, O::LABEL, deadline, cost, run).await?;
+        let json = solve(state, O::LABEL, deadline, Work::Solver(cost), run).await?;
         answer(state, deadline, json, None, format, renderers).await
     }
 }

@@ -15,6 +15,7 @@ use super::{
 };
 use crate::api::error::parse;
 use crate::api::sites::{self, Record};
+use crate::service::pool::Work;
 
 /// The sites (`GET /sites`).
 #[derive(Debug, Clone, Serialize, ToSchema)]
@@ -39,8 +40,9 @@ enum SiteErrors {
     #[response(status = 404, content_type = "application/problem+json")]
     NoSuchSite(Problem),
     /// The request conflicts with the state it carries (`urn:gustlimit:problem:state-conflict`):
-    /// a reading older than the one before it, or a state this service did not issue for this
-    /// site.
+    /// a reading older than the one before it, or, in a replay, two readings of one instant
+    /// with other values. (A state this service did not issue is not a conflict: the live call
+    /// starts strict and says so in `state_refused`.)
     #[response(status = 409, content_type = "application/problem+json")]
     Conflict(Problem),
 }
@@ -66,6 +68,11 @@ fn site_cost(site: &sites::Site, readings: usize) -> f64 {
     readings as f64 * site.file.vehicle_classes.len() as f64
 }
 
+/// The most readings × classes a live call may hold and still take the live lane (about a
+/// millisecond of the rule): a day of minute readings for ten classes. A larger batch is solver
+/// work, queued with the replays.
+const LIVE_MAX_READING_CLASSES: f64 = 14_400.0;
+
 /// A site route's `{name}` as it arrived.
 type SiteName = Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>;
 
@@ -73,6 +80,8 @@ type SiteName = Result<axum::extract::Path<String>, axum::extract::rejection::Pa
 /// it holds for the cost, the operation it runs, and the formats it answers in.
 struct SiteRoute<R, A> {
     operation: &'static str,
+    /// A live call (the live lane, while its readings are at most [`LIVE_MAX_READING_CLASSES`]).
+    live: bool,
     formats: &'static [OutputFormat],
     renderers: Option<Renderers<A>>,
     read: fn(&Bytes, &HeaderMap) -> Result<R, ApiError>,
@@ -88,6 +97,7 @@ fn json_route<R: serde::de::DeserializeOwned, A>(
 ) -> SiteRoute<R, A> {
     SiteRoute {
         operation,
+        live: false,
         formats: JSON_ONLY,
         renderers: None,
         read: |body, _| parse(body),
@@ -113,8 +123,15 @@ where
     let body = incoming.body.map_err(body_error(state))?;
     let request = (route.read)(&body, &incoming.headers)?;
     let cost = site_cost(&site, (route.readings)(&request));
+    // A live call of a control room's size takes the live lane; a batch as large as a record's
+    // is solver work like a replay.
+    let work = if route.live && cost <= LIVE_MAX_READING_CLASSES {
+        Work::Live
+    } else {
+        Work::Solver(cost)
+    };
     let (ctx, run) = (state.ctx.clone(), route.run);
-    let json = solve(state, route.operation, deadline, cost, move |_| {
+    let json = solve(state, route.operation, deadline, work, move |_| {
         run(&site, &request, &ctx)
     })
     .await?;
@@ -138,11 +155,14 @@ pub async fn site_postings(
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, AppError> {
-    let route = json_route(
-        "site_postings",
-        |r: &sites::PostingsRequest| r.readings.len(),
-        sites::postings,
-    );
+    let route = SiteRoute {
+        live: true,
+        ..json_route(
+            "site_postings",
+            |r: &sites::PostingsRequest| r.readings.len(),
+            sites::postings,
+        )
+    };
     serve_site(&state, name, Incoming { query, headers, body }, route).await
 }
 
@@ -169,6 +189,7 @@ pub async fn site_replay(
 ) -> Result<Response, AppError> {
     let route = SiteRoute {
         operation: "site_replay",
+        live: false,
         formats: ALL_FORMATS,
         renderers: Some(sites::replay_renderers()),
         read: |body, headers| {
