@@ -447,3 +447,53 @@ fn the_exposure_is_held_to_the_table_s_budget_as_it_runs() {
     site.compute_exposure(&ctx).unwrap();
     assert!(replay_with(site, &Record::Readings(blocks()), Some(&traffic()), &ctx).is_ok());
 }
+
+#[test]
+fn severn_s_own_postings_cost_no_more_than_tightening_at_once_on_two_real_years() {
+    // The shipped Severn site, and the same site tightening at once (its count trigger taken
+    // out): the span rule must leave the count trigger no room below what the readings demand
+    // on an hourly record.
+    let ctx = Context::default();
+    let severn = include_str!("../config/sites/severn-bridge.toml");
+    let (from, to) = (
+        severn.find("[hysteresis.tighten]").unwrap(),
+        severn.find("[hysteresis.relax]").unwrap(),
+    );
+    let at_once = format!("{}{}", &severn[..from], &severn[to..])
+        .replace("name = \"severn-bridge\"", "name = \"severn-at-once\"");
+    let sites = Sites::from_files(
+        [
+            ("severn-bridge.toml".to_string(), severn.to_string()),
+            ("severn-at-once.toml".to_string(), at_once),
+        ],
+        &ctx,
+    )
+    .unwrap();
+    assert!(sites.get("severn-at-once").unwrap().file.hysteresis.tighten.is_none());
+    sites.compute_all(&ctx).unwrap();
+    let traffic: Vec<ClassTraffic> = serde_json::from_str(include_str!("../docs/examples/lorry-traffic.json")).unwrap();
+    let model_accidents = |site: &str, record: &str| {
+        let answer = replay_with(
+            sites.get(site).unwrap(),
+            &Record::Csv(record.to_string()),
+            Some(&traffic),
+            &ctx,
+        )
+        .unwrap();
+        let costs = answer.costs.unwrap();
+        let model = costs.policies.iter().find(|p| p.policy == PolicyKind::Model).unwrap();
+        (model.all.expected_accidents_per_year, model.all.crossings_per_year)
+    };
+    for (name, record) in [
+        ("Sand Point", include_str!("data/tmy3-703165-sand-point-ak-wind.csv")),
+        ("Greensboro", include_str!("data/tmy3-723170-greensboro-nc-wind.csv")),
+    ] {
+        let (own, crossings) = model_accidents("severn-bridge", record);
+        let (once, _) = model_accidents("severn-at-once", record);
+        assert!(crossings > 500_000.0, "{name}: {crossings} crossings");
+        assert!(
+            own <= once,
+            "{name}: {own} expected accidents a year against {once} tightening at once"
+        );
+    }
+}

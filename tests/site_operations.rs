@@ -331,3 +331,38 @@ fn a_stale_feed_holds_and_an_old_reading_is_refused() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn a_month_without_readings_is_its_own_line_and_a_short_record_says_it_is_scaled() {
+    let (sites, ctx) = site_and_ctx();
+    let site = sites.get("example-bridge").unwrap();
+    // The calm feed, one storm reading at 10:00, and the next reading 30 days later.
+    let mut readings = calm();
+    readings.push(reading("2026-01-10T10:00:00Z", 27.0));
+    readings.push(reading("2026-02-09T10:00:00Z", 3.0));
+    let r = replay(site, &Record::Readings(readings), &ctx).unwrap();
+    // The record's spacing is 5 minutes, so the rule's staleness stays the site's 15 minutes:
+    // the storm reading is evidence for 15 minutes, and the rest of the 30 days is no reading's.
+    let stale_after_h = site.file.hysteresis.stale_after_s / 3600.0;
+    assert_eq!(r.hours_without_readings, 30.0 * 24.0 - stale_after_h);
+    for (c, class) in site.file.vehicle_classes.iter().enumerate() {
+        let name = class.name.clone().unwrap_or_else(|| site.file.class_name(c));
+        let at_postings: f64 = r.hours.iter().filter(|h| h.class == name).map(|h| h.hours).sum();
+        assert!(
+            (at_postings + r.hours_without_readings - r.record_hours).abs() < 1e-9,
+            "{name}: {at_postings} + {} vs {}",
+            r.hours_without_readings,
+            r.record_hours
+        );
+        let closed: f64 = r
+            .hours
+            .iter()
+            .filter(|h| h.class == name && h.posting.status == LimitStatus::Closed)
+            .map(|h| h.hours)
+            .sum();
+        assert!(closed < 1.0, "{name}: {closed} h closed, not the month");
+    }
+    // About 30 days: every per-year figure is scaled by about 12, and the answer says so.
+    let note = r.scaled_to_a_year.expect("a month's record says it is scaled");
+    assert!(note.contains("× 12.1"), "{note}");
+}

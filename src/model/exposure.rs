@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 use super::advisory::{LimitStatus, Posting};
 use super::operating::{
     CLOSED, Hysteresis, OperatingError, Reading, SiteTable, State, WeibullSector, advance_with, band_of,
-    deck_angle_deg, sector_of,
+    deck_angle_deg, read_and_unread_s, sector_of,
 };
 use super::policy::smooth_probability;
 
@@ -214,7 +214,7 @@ pub fn record_costs(
     advance_with(policy, rule, &State::default(), readings, |i, in_force| {
         let span = (&readings[i], local_offsets_s[i], durations_s[i]);
         for (c, (tally, posting)) in tallies.iter_mut().zip(in_force).enumerate() {
-            tally.add_reading(exposure, c, &traffic[c], posting, span);
+            tally.add_reading((exposure, rule), c, &traffic[c], posting, span);
         }
     })?;
     Ok(tallies)
@@ -288,6 +288,12 @@ pub struct Tally {
     pub slowed_crossings: f64,
     /// Hours read at `P` = 1 for want of evidence (module docs).
     pub uncovered_hours: f64,
+    /// Hours without a fresh reading (a gap longer than the rule's `stale_after_s`, past that
+    /// time), and the crossings offered in them: the posting is held but no reading says what
+    /// the wind was, so they add nothing to `accidents` and each crossing the posting lets
+    /// through adds 1 to the interval's upper end (P unknown, from 0 to 1).
+    pub unread_hours: f64,
+    pub unread_crossings: f64,
 }
 
 impl Tally {
@@ -317,18 +323,34 @@ impl Tally {
 
     /// Adds a reading's span for class `class` at `posting` (the one in force once the reading
     /// is taken in): `(reading, the site's clocks' offset from UTC then (s), how long it stands
-    /// (s))`, its crossings from `traffic`, its probability from `exposure` at its wind.
+    /// (s))`, its crossings from `traffic`, its probability from `exposure` at its wind, for as
+    /// long as the reading is evidence under `rule`; the rest of the span is time without a
+    /// fresh reading ([`super::operating::read_and_unread_s`]).
     pub fn add_reading(
         &mut self,
-        exposure: &Exposure,
+        (exposure, rule): (&Exposure, &Hysteresis),
         class: usize,
         traffic: &Traffic,
         posting: &Posting,
         (reading, local_offset_s, duration_s): (&Reading, f64, f64),
     ) {
-        let n = traffic.crossings(reading.time_s + local_offset_s, duration_s);
+        let (read_s, unread_s) = read_and_unread_s(rule, duration_s);
+        let local_s = reading.time_s + local_offset_s;
+        let n = traffic.crossings(local_s, read_s);
         let p = exposure.under(class, reading.gust_ms, reading.deck_angle_deg, posting);
-        self.add(posting, p, n, duration_s / HOUR_S);
+        self.add(posting, p, n, read_s / HOUR_S);
+        if unread_s > 0.0 {
+            let n = traffic.crossings(local_s + read_s, unread_s);
+            self.crossings += n;
+            self.unread_hours += unread_s / HOUR_S;
+            self.unread_crossings += n;
+            if posting.status == LimitStatus::Closed {
+                self.closed_hours += unread_s / HOUR_S;
+                self.closed_crossings += n;
+            } else {
+                self.accidents_interval[1] += n;
+            }
+        }
     }
 
     /// The sum of two tallies (the classes in all).
@@ -345,6 +367,8 @@ impl Tally {
             slowed_hours: self.slowed_hours + other.slowed_hours,
             slowed_crossings: self.slowed_crossings + other.slowed_crossings,
             uncovered_hours: self.uncovered_hours + other.uncovered_hours,
+            unread_hours: self.unread_hours + other.unread_hours,
+            unread_crossings: self.unread_crossings + other.unread_crossings,
         }
     }
 
@@ -360,6 +384,8 @@ impl Tally {
             slowed_hours: self.slowed_hours * f,
             slowed_crossings: self.slowed_crossings * f,
             uncovered_hours: self.uncovered_hours * f,
+            unread_hours: self.unread_hours * f,
+            unread_crossings: self.unread_crossings * f,
         }
     }
 }
@@ -443,6 +469,45 @@ mod tests {
         assert_eq!(e.probability(0, 15.0, 80.0, Some(55.0)), (1.0, [1.0, 1.0]));
         assert_eq!(e.probability(0, 25.0, 80.0, Some(10.0)), (1.0, [0.0, 1.0]));
         assert_eq!(e.probability(0, 25.0, 80.0, None), (0.0, [0.0, 0.0]));
+        // A reading standing 10 hours under a rule stale after 1 hour: 1 hour of evidence (an
+        // accident at 65 km/h in band 1, sector 1: P = 1) and 9 hours without a reading, at 6
+        // crossings an hour, in the interval's upper end only.
+        let rule = Hysteresis {
+            hold_s: 600.0,
+            margin_ms: 0.0,
+            stale_after_s: HOUR_S,
+            tighten: None,
+            relax: None,
+        };
+        let restricted = Posting {
+            status: LimitStatus::Restricted,
+            limit: Some(55.0),
+            limit_kmh: Some(55.0),
+            safe_speed_kmh: None,
+        };
+        let reading = Reading {
+            time_s: 0.0,
+            gust_ms: 15.0,
+            deck_angle_deg: 80.0,
+        };
+        for (posting, accidents, interval, closed_h) in [
+            (restricted, 6.0, [6.0, 60.0], 0.0),
+            (super::super::operating::CLOSED, 0.0, [0.0, 0.0], 10.0),
+        ] {
+            let mut t = Tally::default();
+            t.add_reading(
+                (&e, &rule),
+                0,
+                &Traffic::constant(6.0),
+                &posting,
+                (&reading, 0.0, 10.0 * HOUR_S),
+            );
+            assert_eq!((t.crossings, t.unread_hours, t.unread_crossings), (60.0, 9.0, 54.0));
+            assert_eq!(
+                (t.accidents, t.accidents_interval, t.closed_hours),
+                (accidents, interval, closed_h)
+            );
+        }
     }
 
     #[test]

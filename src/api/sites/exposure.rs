@@ -217,6 +217,11 @@ pub struct ClassCost {
     /// Hours a year whose wind no evidence covers (a gust above every band assessed while the
     /// rule of time still let the class cross), counted at P = 1.
     pub hours_without_evidence_per_year: f64,
+    /// Hours a year without a fresh reading (a gap past the rule's staleness), and the
+    /// crossings offered in them: not in the expected accidents (no reading says what the wind
+    /// was); each crossing the held posting lets through adds 1 to the interval's upper end.
+    pub hours_without_readings_per_year: f64,
+    pub vehicles_without_readings_per_year: f64,
 }
 
 impl ClassCost {
@@ -231,6 +236,8 @@ impl ClassCost {
             hours_slowed_per_year: t.slowed_hours,
             vehicles_slowed_per_year: t.slowed_crossings,
             hours_without_evidence_per_year: t.uncovered_hours,
+            hours_without_readings_per_year: t.unread_hours,
+            vehicles_without_readings_per_year: t.unread_crossings,
         }
     }
 }

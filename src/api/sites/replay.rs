@@ -15,11 +15,12 @@ use utoipa::ToSchema;
 use super::exposure::{ClassTraffic, Costs};
 use super::readings::ReadingNames;
 use super::{ReadingBlock, Site, WindRecord, parse_csv};
+use crate::api::error::short_number;
 use crate::api::{ApiError, Context, FieldError};
 use crate::model::advisory::Posting;
 use crate::model::exposure::Tally;
 use crate::model::operating::{
-    Change, OperatingError, State, add_hours as add, advance_with, durations_s, for_a_record,
+    Change, OperatingError, State, add_hours as add, advance_with, durations_s, for_a_record, read_and_unread_s,
 };
 
 /// A record to replay, as JSON (the service also takes the text of a CSV file as `text/csv`).
@@ -100,6 +101,14 @@ pub struct ReplayResponse {
     pub mean_to_gust_factor: f64,
     /// Readings that followed a gap longer than `hysteresis.stale_after_s`.
     pub stale_gaps: usize,
+    /// Hours without a fresh reading: of each gap longer than the rule's staleness, the time
+    /// past it. They are in none of `hours` and `monthly` (no reading says what the wind was),
+    /// and the same for every class.
+    pub hours_without_readings: f64,
+    /// Where the record is shorter than a year: that every per-year figure is the record's
+    /// figure scaled up to a year (× 1 / `years`), and by how much.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scaled_to_a_year: Option<String>,
     pub changes: Vec<ChangeRow>,
     /// The site's gust bands (their tops, m/s).
     pub band_tops_ms: Vec<f64>,
@@ -219,14 +228,18 @@ pub fn replay_with(
     // With traffic, the site's own postings are costed in the same fold.
     let exposure = traffic.as_ref().map(|_| site.exposure()).transpose()?;
     let mut model_costs = vec![Tally::default(); classes];
+    let mut unread_hours = 0.0;
     let a = advance_with(&table, &rule, &State::default(), r, |i, in_force| {
-        let h = gaps[i] / 3600.0;
+        // Past the rule's staleness a reading is no evidence: that time is its own line.
+        let (read_s, unread_s) = read_and_unread_s(&rule, gaps[i]);
+        let h = read_s / 3600.0;
+        unread_hours += unread_s / 3600.0;
         let month = usize::from(record.months[i].clamp(1, 12)) - 1;
         for (c, p) in in_force.iter().enumerate() {
             add(&mut hours[c], *p, h);
             add(&mut monthly[c][month], *p, h);
             if let (Some(e), Some(t)) = (&exposure, &traffic) {
-                model_costs[c].add_reading(e, c, &t[c], p, (&r[i], record.offsets_s[i], gaps[i]));
+                model_costs[c].add_reading((e, &rule), c, &t[c], p, (&r[i], record.offsets_s[i], gaps[i]));
             }
         }
     })
@@ -257,6 +270,15 @@ pub fn replay_with(
         years,
         mean_to_gust_factor: site.file.mean_to_gust_factor,
         stale_gaps,
+        hours_without_readings: unread_hours,
+        scaled_to_a_year: (years < 1.0 && years > 0.0).then(|| {
+            format!(
+                "the record covers {} years ({} hours): every per-year figure is its figure × {}",
+                short_number(years),
+                short_number(record_hours),
+                short_number(1.0 / years)
+            )
+        }),
         changes: change_rows(site, &record, &changes),
         band_tops_ms: table.band_tops_ms.clone(),
         trace: trace(r),

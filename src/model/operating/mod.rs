@@ -156,6 +156,14 @@ pub fn durations_s(times_s: &[f64]) -> (Vec<f64>, f64) {
     (gaps, median)
 }
 
+/// How a reading's span of `duration_s` splits (s): the part its evidence stands for, at most
+/// the rule's `stale_after_s`, and the rest, time without a fresh reading ("no evidence": the
+/// posting is held, but no reading says what the wind was).
+pub fn read_and_unread_s(rule: &Hysteresis, duration_s: f64) -> (f64, f64) {
+    let read_s = duration_s.min(rule.stale_after_s).max(0.0);
+    (read_s, duration_s - read_s)
+}
+
 /// The rule for replaying a record of spacing `median_spacing_s`: its own spacing is not a
 /// stale feed (an hourly record is not stale between its hours), so a gap is stale only when
 /// longer than the site's `stale_after_s` and than 1.5 × the spacing.
