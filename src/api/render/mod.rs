@@ -75,15 +75,24 @@ fn one_panel(chart: &Chart) -> Result<String, RenderError> {
 }
 
 /// A CSV text cell from the client's words (a class name), neutralised when a spreadsheet
-/// would run it as a formula (OWASP's rule: a cell that begins with `=`, `+`, `-`, `@`, a tab or
-/// a carriage return gets a leading `'`, which spreadsheets show as text). Numbers are written
-/// by [`num`], never through here; quoting is the [`Table`]'s.
+/// would run it as a formula. OWASP's CSV injection guidance: a cell that begins with `=`, `+`,
+/// `-`, `@`, a tab or a carriage return gets a leading `'`, which spreadsheets show as text.
+/// Spreadsheets also trim what comes first and read other forms of those characters, so the
+/// cell is judged by its first character after any white space (spaces, NBSP, line feeds),
+/// quotes and fullwidth forms folded: a cell beginning ` =`, `\u{a0}=`, `\n=`, `"=` or `＝`
+/// (U+FF1D; likewise `＋`, `－`, `＠`) is neutralised too. Numbers are written by [`num`], never
+/// through here; quoting is the [`Table`]'s.
 pub fn text(s: &str) -> String {
-    if s.starts_with(['=', '+', '-', '@', '\t', '\r']) {
-        format!("'{s}")
-    } else {
-        s.to_string()
-    }
+    let first = s
+        .chars()
+        .find(|c| !(c.is_whitespace() || matches!(c, '"' | '\'')) || matches!(c, '\t' | '\r'));
+    let runs = match first {
+        Some('=' | '+' | '-' | '@' | '\t' | '\r') => true,
+        // The fullwidth forms (U+FF1D, U+FF0B, U+FF0D, U+FF20) and the minus sign.
+        Some('\u{ff1d}' | '\u{ff0b}' | '\u{ff0d}' | '\u{ff20}' | '\u{2212}') => true,
+        _ => false,
+    };
+    if runs { format!("'{s}") } else { s.to_string() }
 }
 
 /// A CSV table (RFC 4180, by the `csv` crate: a field holding a comma, a quote or a line break
@@ -157,6 +166,21 @@ mod tests {
         assert_eq!(text("+x"), "'+x");
         assert_eq!(text("\tx"), "'\tx");
         assert_eq!(text("lorry = 1"), "lorry = 1");
+        // Led by white space, a quote, or in fullwidth form: a spreadsheet still runs them.
+        for formula in [
+            " =1+1",
+            "\u{a0}=1",
+            "\n=1",
+            "\"=1",
+            "'=1",
+            "\u{ff1d}1+1",
+            "\u{ff0b}1",
+            "\u{ff20}A1",
+            "  \t x",
+        ] {
+            assert_eq!(text(formula), format!("'{formula}"), "{formula:?}");
+        }
+        assert_eq!(text(" lorry"), " lorry");
         // Quoted as well when it holds a quote or a comma.
         assert_eq!(
             one_row(&["=HYPERLINK(\"http://x\",\"y\")", "x"]),

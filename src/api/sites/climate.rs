@@ -8,9 +8,10 @@ use utoipa::ToSchema;
 
 use super::Site;
 use super::exposure::{ClassTraffic, Costs};
-use crate::api::{ApiError, Context, rules};
+use crate::api::error::short_number;
+use crate::api::{ApiError, Context, FieldError, rules};
 use crate::model::advisory::Posting;
-use crate::model::operating::{WeibullSector, climate_hours};
+use crate::model::operating::{WeibullSector, climate_hours, partition_the_circle};
 
 /// One direction sector of a wind climate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -84,6 +85,19 @@ pub fn climate(site: &Site, req: &ClimateRequest, ctx: &Context) -> Result<Clima
             c_ms: rules::WEIBULL_C_MS.check_as(&at("weibull_c_ms"), s.weibull_c_ms, limits)?,
         });
     }
+    let directions: Vec<f64> = sectors.iter().map(|s| s.direction_from_deg).collect();
+    partition_the_circle(&directions).map_err(|(i, j)| {
+        ApiError::Invalid(FieldError::new(
+            format!("sectors[{i}].direction_from_deg"),
+            format!(
+                "is {}° from sectors[{j}]: {} sectors of equal width are {}° apart",
+                short_number((directions[i] - directions[j]).rem_euclid(360.0)),
+                directions.len(),
+                short_number(360.0 / directions.len() as f64)
+            ),
+            Some("centres that cut the circle into equal sectors, each once, in any order".into()),
+        ))
+    })?;
     let traffic = req
         .traffic
         .as_deref()

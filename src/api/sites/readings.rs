@@ -120,6 +120,14 @@ pub fn parse_time(s: &str) -> Option<(f64, u8)> {
     if s.as_bytes().get(17..19) == Some(b"60") {
         return None;
     }
+    // At most nine digits of fraction (nanoseconds), as the schema's pattern says: the `time`
+    // crate would read any number of them.
+    if s.as_bytes().get(19) == Some(&b'.') {
+        let digits = s.as_bytes()[20..].iter().take_while(|b| b.is_ascii_digit()).count();
+        if !(1..=9).contains(&digits) {
+            return None;
+        }
+    }
     let t = time::OffsetDateTime::parse(s, &Rfc3339).ok()?;
     let seconds = t.unix_timestamp() as f64 + f64::from(t.nanosecond()) * 1e-9;
     Some((seconds, u8::from(t.month())))
@@ -388,6 +396,9 @@ mod tests {
             "２026-12-15T16:40:00Z",
             "1376-02-29T07:44:60z",
             "2016-12-31T23:59:60Z",
+            // Ten digits of fraction, and three hundred.
+            "2026-12-15T16:40:00.1234567890Z",
+            &format!("2026-12-15T16:40:00.{}Z", "1".repeat(300)),
         ] {
             assert_eq!(parse_time(bad), None, "{bad}");
         }

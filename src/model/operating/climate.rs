@@ -78,3 +78,34 @@ pub fn add_hours(list: &mut Vec<(Posting, f64)>, posting: Posting, hours: f64) {
         }
     }
 }
+
+/// How far a climate sector's centre may lie from its place among sectors of equal width
+/// (degrees): a centre written with a few decimals (e.g. 22.5°) is on its place.
+pub const SECTOR_CENTRE_TOLERANCE_DEG: f64 = 1e-6;
+
+/// Whether sectors centred at `directions_from_deg` (equal widths, `360 / n` each) cut the circle
+/// into `n` pieces with no overlap and no gap: their centres, taken round the circle, are all
+/// `360 / n` apart. Otherwise the two neighbours (indices into `directions_from_deg`) that are
+/// not: the first of them is refused. [`climate_hours`] reads them as such a partition.
+pub fn partition_the_circle(directions_from_deg: &[f64]) -> Result<(), (usize, usize)> {
+    let n = directions_from_deg.len();
+    if n < 2 {
+        return Ok(());
+    }
+    let width = 360.0 / n as f64;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        directions_from_deg[a]
+            .rem_euclid(360.0)
+            .total_cmp(&directions_from_deg[b].rem_euclid(360.0))
+    });
+    for k in 0..n {
+        let (a, b) = (order[k], order[(k + 1) % n]);
+        let apart = (directions_from_deg[b] - directions_from_deg[a]).rem_euclid(360.0);
+        // One sector alone would be 360° from itself; n ≥ 2 sectors are each `width` apart.
+        if (apart - width).abs() > SECTOR_CENTRE_TOLERANCE_DEG {
+            return Err((b.max(a), b.min(a)));
+        }
+    }
+    Ok(())
+}

@@ -63,7 +63,7 @@ use super::advisory::Posting;
 mod climate;
 mod table;
 
-pub use climate::{WeibullSector, add_hours, climate_hours};
+pub use climate::{SECTOR_CENTRE_TOLERANCE_DEG, WeibullSector, add_hours, climate_hours, partition_the_circle};
 pub use table::{CLOSED, SiteTable, band_of, deck_angle_deg, sector_of, sectors_of};
 
 /// One reading reduced to what the rule needs: when, the gust (m/s, already multiplied by a

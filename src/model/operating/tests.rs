@@ -497,3 +497,18 @@ fn the_pruned_count_trigger_tightens_as_a_count_over_every_reading_does() {
     assert!(expected.len() >= 2, "{expected:?}");
     assert_eq!(changes(&a), expected);
 }
+
+#[test]
+fn climate_sectors_must_cut_the_circle_into_equal_pieces() {
+    assert_eq!(partition_the_circle(&[0.0, 90.0, 180.0, 270.0]), Ok(()));
+    assert_eq!(partition_the_circle(&[315.0, 45.0, 135.0, 225.0]), Ok(()));
+    assert_eq!(
+        partition_the_circle(&(0..16).map(|i| 22.5 * i as f64).rev().collect::<Vec<_>>()),
+        Ok(())
+    );
+    assert_eq!(partition_the_circle(&[10.0]), Ok(()));
+    // 36 sectors all at 0°; two sectors the same; a gap.
+    assert!(partition_the_circle(&[0.0; 36]).is_err());
+    assert_eq!(partition_the_circle(&[0.0, 90.0, 90.0, 270.0]), Err((2, 1)));
+    assert!(partition_the_circle(&[0.0, 90.0, 180.0, 260.0]).is_err());
+}
