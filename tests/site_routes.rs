@@ -547,7 +547,14 @@ async fn a_site_s_table_is_what_a_live_call_posts_in_each_cell_after_a_calm_feed
 async fn the_table_answers_json_only_and_climate_sectors_must_cut_the_circle() {
     let s = state();
     for format in ["svg", "csv"] {
-        let reply = send(&s, "GET", &format!("/sites/example-bridge/table?format={format}"), &[], "").await;
+        let reply = send(
+            &s,
+            "GET",
+            &format!("/sites/example-bridge/table?format={format}"),
+            &[],
+            "",
+        )
+        .await;
         assert_eq!(reply.status.as_u16(), 406, "{format}: {}", reply.text());
     }
     // 36 sectors all from 0°: not a partition of the circle.
@@ -560,6 +567,11 @@ async fn the_table_answers_json_only_and_climate_sectors_must_cut_the_circle() {
         .iter()
         .map(|d| json!({"direction_from_deg": d, "share": 1, "weibull_k": 2, "weibull_c_ms": 8}))
         .collect();
-    let reply = post_json(&s, "/sites/example-bridge/climate", &json!({"sectors": sectors}).to_string()).await;
+    let reply = post_json(
+        &s,
+        "/sites/example-bridge/climate",
+        &json!({"sectors": sectors}).to_string(),
+    )
+    .await;
     assert!(reply.status.is_success(), "{}", reply.text());
 }

@@ -39,7 +39,7 @@ fn key(secret: char) -> StateKey {
     StateKey::from_secret(&secret.to_string().repeat(40)).unwrap()
 }
 
-/// A replica: the example site and a copy of it named `other-bridge`, with the tables computed.
+/// A replica: the example site and a copy of it named `other-bridge`, with their tables computed.
 fn replica(key: StateKey, example: &str) -> Sites {
     let ctx = Context::default();
     let other = example.replace("name = \"example-bridge\"", "name = \"other-bridge\"");
@@ -52,7 +52,10 @@ fn replica(key: StateKey, example: &str) -> Sites {
         key,
     )
     .unwrap();
-    sites.compute_all(&ctx).unwrap();
+    // A live call needs the table only (not the exposure a replay's costs read).
+    for site in sites.iter() {
+        site.compute(&ctx).unwrap();
+    }
     sites
 }
 
@@ -167,4 +170,39 @@ fn an_altered_or_foreign_token_is_refused_and_a_genuine_one_works_on_a_replica()
         ("2026-12-15T16:41:00Z", 5.0),
         NOW_S + a_day + 1.0,
     ));
+}
+
+#[test]
+fn a_key_kept_in_a_file_survives_a_restart() {
+    let dir = std::env::temp_dir().join(format!(
+        "gustlimit-state-key-{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("state.key");
+    // The first start makes the file, readable by its owner only; the second reads it.
+    let first = replica(gustlimit::service::config::state_key_from_file(&file).unwrap(), EXAMPLE);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        assert_eq!(std::fs::metadata(&file).unwrap().permissions().mode() & 0o777, 0o600);
+    }
+    let token = call(&first, "example-bridge", None, "2026-12-15T16:40:00Z", 27.0).state;
+    let restarted = replica(gustlimit::service::config::state_key_from_file(&file).unwrap(), EXAMPLE);
+    let taken = call(
+        &restarted,
+        "example-bridge",
+        Some(token.clone()),
+        "2026-12-15T16:41:00Z",
+        5.0,
+    );
+    assert_eq!(taken.state_refused, None);
+    // A key of its own (the random default) refuses it.
+    let other = replica(StateKey::default(), EXAMPLE);
+    refused(call(&other, "example-bridge", Some(token), "2026-12-15T16:41:00Z", 5.0));
+    std::fs::remove_dir_all(&dir).unwrap();
 }

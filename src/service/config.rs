@@ -1,7 +1,7 @@
 //! Service configuration: `config/default.toml` (embedded), then an optional file, then
 //! `GUSTLIMIT_<SECTION>__<KEY>` environment variables.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use figment::Figment;
@@ -45,6 +45,11 @@ pub struct SitesConfig {
     /// replica; empty: a random key made at start-up, and then no other instance accepts this
     /// one's states. Best set from the environment (`GUSTLIMIT_SITES__STATE_KEY`).
     pub state_key: String,
+    /// A file that keeps the state key across restarts, where `state_key` is empty: read at
+    /// start-up, or made (a random key, readable by the service's user only) when it does not
+    /// exist yet, so that a restart does not void every state. Empty: no file.
+    #[serde(default)]
+    pub state_key_file: String,
 }
 
 /// Shows whether a state key is set, never the key.
@@ -53,6 +58,7 @@ impl std::fmt::Debug for SitesConfig {
         f.debug_struct("SitesConfig")
             .field("dir", &self.dir)
             .field("state_key", &if self.state_key.is_empty() { "(none)" } else { "(set)" })
+            .field("state_key_file", &self.state_key_file)
             .finish()
     }
 }
@@ -175,6 +181,9 @@ pub enum ConfigError {
     /// `sites.state_key` is too short.
     #[error(transparent)]
     StateKey(#[from] crate::api::sites::ShortKey),
+    /// `sites.state_key_file` could not be read or made.
+    #[error("sites.state_key_file {path}: {message}")]
+    StateKeyFile { path: PathBuf, message: String },
 }
 
 fn invalid(key: &'static str, value: impl std::fmt::Display, allowed: &'static str) -> ConfigError {
@@ -183,6 +192,32 @@ fn invalid(key: &'static str, value: impl std::fmt::Display, allowed: &'static s
         value: value.to_string(),
         allowed,
     }
+}
+
+/// The state key kept in `path`: its text (trimmed) if the file exists, else a new random key
+/// written there first (64 hex digits; created, never overwritten, readable by its owner only).
+pub fn state_key_from_file(path: &Path) -> Result<StateKey, ConfigError> {
+    let failed = |e: std::io::Error| ConfigError::StateKeyFile {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    if !path.exists() {
+        let mut bytes = [0u8; 32];
+        getrandom::fill(&mut bytes).map_err(|e| failed(std::io::Error::other(e.to_string())))?;
+        let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+        let mut options = std::fs::OpenOptions::new();
+        options.write(true).create_new(true);
+        #[cfg(unix)]
+        std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
+        match options.open(path) {
+            Ok(mut f) => std::io::Write::write_all(&mut f, format!("{hex}\n").as_bytes()).map_err(failed)?,
+            // Another instance made it first: read that one.
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+            Err(e) => return Err(failed(e)),
+        }
+    }
+    let text = std::fs::read_to_string(path).map_err(failed)?;
+    Ok(StateKey::from_secret(text.trim())?)
 }
 
 impl Default for Config {
@@ -221,10 +256,10 @@ impl Config {
             config.vehicles = Arc::new(fleet);
         }
         let ctx = config.context();
-        let key = if config.sites.state_key.is_empty() {
-            StateKey::default()
-        } else {
-            StateKey::from_secret(&config.sites.state_key)?
+        let key = match (config.sites.state_key.as_str(), config.sites.state_key_file.as_str()) {
+            ("", "") => StateKey::default(),
+            ("", file) => state_key_from_file(Path::new(file))?,
+            (secret, _) => StateKey::from_secret(secret)?,
         };
         let sites = if config.sites.dir.is_empty() {
             Sites::embedded_keyed(&ctx, key)

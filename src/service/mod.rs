@@ -254,9 +254,10 @@ where
     S: std::future::Future<Output = ()> + Send + 'static,
 {
     let state = AppState::new(config);
-    if state.config.sites.state_key.is_empty() && state.sites.iter().next().is_some() {
+    let sites = &state.config.sites;
+    if sites.state_key.is_empty() && sites.state_key_file.is_empty() && state.sites.iter().next().is_some() {
         tracing::warn!(
-            "sites.state_key is not set: a random key was made, so live states issued here are refused by every other instance (set GUSTLIMIT_SITES__STATE_KEY, the same on every replica)"
+            "sites.state_key is not set: a random key was made, so live states issued here are refused by every other instance and after a restart (set GUSTLIMIT_SITES__STATE_KEY, the same on every replica, or sites.state_key_file)"
         );
     }
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
