@@ -396,3 +396,30 @@ fn a_reading_from_the_future_refuses_only_itself() {
     assert!(a.refused.is_empty(), "{:?}", a.refused);
     assert_eq!(a.postings[0].posting, site.table().unwrap().demanded(0, 27.0, 90.0));
 }
+
+#[test]
+fn a_gust_of_exactly_thirty_knots_is_not_over_thirty_knots() {
+    let (sites, ctx) = sites();
+    let site = sites.get("severn-bridge").unwrap();
+    let thirty = gustlimit::model::advisory::GustUnit::Knots.to_ms(30.0);
+    assert_eq!(thirty, THIRTY_KNOTS_MS);
+    // The site file writes its thresholds in knots: the ladder's top and the relax rule's are
+    // 30 knots itself, not a rounded 15.4333 m/s below it.
+    assert_eq!(site.file.gust_ladder_ms[1], thirty);
+    assert_eq!(site.file.hysteresis.relax.unwrap().below_ms, thirty);
+    let table = site.table().unwrap();
+    assert_eq!(table.band(thirty), 1);
+    assert_eq!(table.band(thirty.next_up()), 2);
+    // A storm, then gusts of exactly 30 knots every minute: a clear run, lifted after 30 minutes.
+    let storm = table.demanded(0, 27.0, 90.0);
+    let mut readings: Vec<ReadingBlock> = (0..6).map(|m| at(m as f64, 27.0)).collect();
+    readings.extend((6..=36).map(|m| at(m as f64, thirty)));
+    let (changes, _, now) = call(&sites, &ctx, Some(calm(&sites, &ctx)), readings);
+    assert_eq!(changes.first().map(|c| c.2), Some(storm));
+    assert_eq!(
+        changes.last().map(|c| c.0.as_str()),
+        Some("2026-01-10T10:36:00Z"),
+        "{changes:?}"
+    );
+    assert_eq!(now, table.demanded(0, thirty, 90.0));
+}

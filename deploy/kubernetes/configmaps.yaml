@@ -251,15 +251,17 @@ data:
     #
     # The site posts the model's limits (its ladder below, with the rule's thresholds among the band
     # tops) under the rule's own timing: `hysteresis.tighten` and `hysteresis.relax`. Its `[policy]`
-    # is the published ladder, audited against the model.
+    # is the published ladder, audited against the model. The thresholds are written in knots, as
+    # the rule is, and converted exactly at load (1 knot = 1,852 m per hour): a gust of exactly 30
+    # knots is not over 30 knots.
 
     name = "severn-bridge"
     description = "The Severn Bridge's (M48) published wind rule: count trigger, relax rule and ladder, on an assumed unshielded, smooth deck bearing east"
     time_zone = "Europe/London"
     deck_bearing_deg = 90.0
     road_class = "none"
-    # 30 knots = 15.4333 m/s and 40 knots = 20.5778 m/s (1 knot = 1,852 m per hour).
-    gust_ladder_ms = [10.0, 15.4333, 20.5778, 25.0, 30.0]
+    # Bands of 10 knots, the rule's 30 and 40 among them.
+    gust_ladder_knots = [20.0, 30.0, 40.0, 50.0, 60.0]
     mean_to_gust_factor = 1.5
     direction_sector_deg = 45.0
 
@@ -284,7 +286,7 @@ data:
 
     [hysteresis.relax]
     # ... and lifted once no gust has been above 30 knots for 30 minutes.
-    below_ms = 15.4333
+    below_knots = 30.0
     hold_s = 1800.0
 
     [[vehicle_classes]]

@@ -87,7 +87,14 @@ pub struct SiteFile {
     /// The deck's road class, as in requests' `road.class`.
     pub road_class: RoadClassName,
     /// The tops of the gust bands (m/s), ascending, 1 to 20 of them, each in (0, 80].
+    #[serde(default)]
     pub gust_ladder_ms: Vec<f64>,
+    /// The same in knots, for a bridge whose rule is written in knots (give one of the two): the
+    /// tops are converted exactly when the site is loaded (`GustUnit::Knots`, as a policy's
+    /// knots are), so a threshold of 30 knots is compared with 30 knots, not with a rounded m/s
+    /// literal. Once loaded the site shows both.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gust_ladder_knots: Option<Vec<f64>>,
     /// Multiplies a reading of a mean speed into a gust, [1, 3].
     pub mean_to_gust_factor: f64,
     /// The width of a direction sector (degrees), dividing 90 into 1 to 9 sectors.
@@ -110,6 +117,29 @@ pub struct SiteFile {
 }
 
 impl SiteFile {
+    /// The site with its thresholds in knots (`gust_ladder_knots`, `hysteresis.relax.below_knots`)
+    /// converted exactly to the m/s the rule compares readings with; refused naming the key
+    /// where both forms, or neither, are given.
+    pub fn in_ms(mut self) -> Result<Self, String> {
+        use crate::model::advisory::GustUnit;
+        match (&self.gust_ladder_knots, self.gust_ladder_ms.is_empty()) {
+            (Some(knots), true) => self.gust_ladder_ms = knots.iter().map(|k| GustUnit::Knots.to_ms(*k)).collect(),
+            (Some(_), false) => return Err("give one of gust_ladder_ms and gust_ladder_knots, not both".into()),
+            (None, true) => return Err("missing field `gust_ladder_ms` (or `gust_ladder_knots`)".into()),
+            (None, false) => {}
+        }
+        if let Some(relax) = &mut self.hysteresis.relax {
+            match (relax.below_knots, relax.below_ms) {
+                (Some(knots), 0.0) => relax.below_ms = GustUnit::Knots.to_ms(knots),
+                (Some(_), _) => {
+                    return Err("hysteresis.relax: give one of below_ms and below_knots, not both".into());
+                }
+                (None, _) => {}
+            }
+        }
+        Ok(self)
+    }
+
     /// The label of class `c` (its `name`, else its preset).
     pub fn class_name(&self, c: usize) -> String {
         let block = &self.vehicle_classes[c];
@@ -390,6 +420,7 @@ impl Sites {
                 figment::Figment::from(<figment::providers::Toml as figment::providers::Format>::string(&text))
                     .extract()
                     .map_err(|e| err(e.to_string()))?;
+            let site = site.in_ms().map_err(err)?;
             let (plan, work) = validate::validate(&site, ctx).map_err(|e| err(e.to_string()))?;
             if sites.contains_key(&site.name) {
                 return Err(err(format!("the name `{}` is already used by another file", site.name)));

@@ -107,8 +107,15 @@ pub struct CountTrigger {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RelaxRule {
-    /// The gust every reading of the clear run stays at or below (m/s), (0, 80].
+    /// The gust every reading of the clear run stays at or below (m/s), (0, 80]. A site file
+    /// may give `below_knots` instead, for a rule written in knots: it is converted exactly
+    /// when the site is loaded (`GustUnit::Knots`), so that 30 knots is 30 knots, not a rounded
+    /// m/s literal a hair below it.
+    #[serde(default)]
     pub below_ms: f64,
+    /// The same in knots, as the bridge's rule writes it (site files only; none once loaded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub below_knots: Option<f64>,
     /// How long the run must last (s), [0, 86,400].
     pub hold_s: f64,
 }

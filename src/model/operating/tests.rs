@@ -262,6 +262,7 @@ const SEVERN: Hysteresis = Hysteresis {
     }),
     relax: Some(RelaxRule {
         below_ms: 10.0,
+        below_knots: None,
         hold_s: 1800.0,
     }),
     ..RULE
