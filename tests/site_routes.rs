@@ -575,3 +575,16 @@ async fn the_table_answers_json_only_and_climate_sectors_must_cut_the_circle() {
     .await;
     assert!(reply.status.is_success(), "{}", reply.text());
 }
+
+#[tokio::test]
+async fn a_body_over_the_limit_is_a_413_naming_the_limit_before_its_readings_are_counted() {
+    // 100,000 readings (the readings limit itself) are some 7 MB of JSON: the body limit
+    // (256 KiB by default) answers first, and says which key bounds it.
+    let s = state();
+    let one = reading("2026-01-10T10:00:00Z", 5.0).to_string();
+    let body = format!(r#"{{"readings": [{}]}}"#, vec![one.as_str(); 100_000].join(","));
+    let reply = post_json(&s, POSTINGS, &body).await;
+    problem(&reply, 413, "payload-too-large", "body");
+    let allowed = reply.json()["allowed"].as_str().unwrap().to_string();
+    assert!(allowed.contains("server.body_limit_bytes"), "{allowed}");
+}

@@ -128,7 +128,9 @@ impl AppError {
                 S::PAYLOAD_TOO_LARGE,
                 ("payload-too-large", "Request body too large"),
                 format!("the body exceeds {limit_bytes} bytes"),
-                format!("at most {limit_bytes} bytes"),
+                format!(
+                    "at most {limit_bytes} bytes (server.body_limit_bytes), whatever the readings or rows it holds: a longer record is sent in parts, or the limit raised"
+                ),
             ),
             AppError::BodyTimedOut { limit_s } => body_problem(
                 S::REQUEST_TIMEOUT,
