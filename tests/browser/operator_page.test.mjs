@@ -175,9 +175,10 @@ try {
   assert.equal(total, 8760 * classes, "every hour of every class is in the table");
 
   // The control-room board, with the keyboard: step the site list to the Severn site; its
-  // matrix is the API's table; readings typed in two calls give the postings one call of them
-  // all gives (the page keeps the state: the 6th reading in 10 minutes tightens only with the
-  // 5 before it); the audit of its policy is drawn.
+  // matrix is the API's table; readings typed in three calls give the postings one call of them
+  // all gives (the page keeps the state: a new state starts closed and settles on half an hour
+  // of calm readings; then the 6th reading in 10 minutes tightens only with the 5 before it);
+  // the audit of its policy is drawn.
   const sites = (await (await fetch(BASE + "/sites")).json()).sites.map((s) => s.site.name);
   const target = "severn-bridge";
   await page.focus("#board-site");
@@ -213,11 +214,15 @@ try {
     await page.keyboard.press("Enter");
     await page.waitForFunction((k) => document.body.dataset.postings === String(k), n, { timeout: 30_000 });
   };
+  const calm = Array.from({ length: 31 }, (_, i) => `2026-01-10T09:${String(29 + i).padStart(2, "0")}:00Z,8,0`);
+  await typeAndPost(calm, 1);
+  assert.ok((await page.textContent("#board-postings tbody")).includes("closed") === false, "settled on the calm feed");
+  const settled = await page.$$eval("#board-changes li", (li) => li.length);
   const first = [1, 2, 3, 4, 5].map((m) => line(m, 18));
-  await typeAndPost(first, 1);
-  assert.equal(await page.$$eval("#board-changes li", (li) => li.length), 0, "five readings tighten nothing");
-  await typeAndPost([line(6, 18)], 2);
-  const all = [...first, line(6, 18)].map((l) => {
+  await typeAndPost(first, 2);
+  assert.equal(await page.$$eval("#board-changes li", (li) => li.length), settled, "five readings tighten nothing");
+  await typeAndPost([line(6, 18)], 3);
+  const all = [...calm, ...first, line(6, 18)].map((l) => {
     const [time, gust, direction] = l.split(",");
     return { time, gust_ms: Number(gust), direction_from_deg: Number(direction) };
   });
@@ -232,7 +237,8 @@ try {
   });
   const shownChanges = await page.$$eval("#board-changes li", (li) => li.map((x) => x.textContent));
   assert.equal(shownChanges.length, once.changes.length);
-  assert.ok(once.changes.length > 0 && once.changes.every((c) => c.time === "2026-01-10T10:06:00Z"),
+  const tightened = once.changes.filter((c) => c.time.startsWith("2026-01-10T10:"));
+  assert.ok(tightened.length > 0 && tightened.every((c) => c.time === "2026-01-10T10:06:00Z"),
     "the sixth reading tightens");
   for (const c of once.changes) assert.ok(shownChanges.some((t) => t.startsWith(c.time + " — " + c.class + ":")), c.class);
   const auditSvg = await page.textContent("#board-audit svg");

@@ -32,7 +32,8 @@ pub struct ClimateSector {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ClimateRequest {
-    /// 1 to 36 sectors of equal width.
+    /// 1 to 36 sectors of equal width, their centres cutting the circle into equal pieces (in
+    /// any order; 422 naming the sector otherwise).
     pub sectors: Vec<ClimateSector>,
     /// The traffic, for what the site's policies cost (`costs` in the answer): one entry per
     /// class of the site, in its order, or one for every class. A climate has no hour of the

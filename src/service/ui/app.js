@@ -347,7 +347,9 @@ function showBoardPostings(answer) {
     th.scope = "row";
     th.textContent = p.class;
     tr.appendChild(th);
-    cell(tr, signText(p.posting) + (answer.stale ? " (feed stale: held)" : ""), "limit");
+    const note = answer.settling ? " (new state: the strictest until readings cover the hold)"
+      : answer.stale ? " (feed stale: held)" : "";
+    cell(tr, signText(p.posting) + note, "limit");
     body.appendChild(tr);
   }
   board.changes = [...answer.changes.slice().reverse(), ...board.changes].slice(0, 10);
@@ -406,8 +408,11 @@ async function postReadings(event) {
     const answer = JSON.parse(await post(path, { state: board.state, readings }));
     board.state = answer.state;
     showBoardPostings(answer);
-    boardSay(readings.length + " reading" + (readings.length === 1 ? "" : "s") + " taken in; " +
-      answer.changes.length + " change" + (answer.changes.length === 1 ? "" : "s") + ".");
+    const left = (answer.refused || []).map((r) => r.field + " " + r.message);
+    boardSay(readings.length + " reading" + (readings.length === 1 ? "" : "s") + " sent; " +
+      answer.changes.length + " change" + (answer.changes.length === 1 ? "" : "s") + "." +
+      (answer.state_refused ? " The state was not taken: " + answer.state_refused + "." : "") +
+      (left.length ? " Left out: " + left.join("; ") : ""));
     document.body.dataset.postings = String(Number(document.body.dataset.postings || 0) + 1);
   } catch (e) {
     boardSay(e.message, true);
