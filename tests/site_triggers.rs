@@ -55,15 +55,19 @@ fn calm_every(sites: &Sites, ctx: &Context, spacing_min: i32) -> String {
     state
 }
 
-/// The live call for `readings` from `state`, at a clock just after the last.
-fn call(
+/// 2026-01-10T23:00:00Z: a clock after every reading of these timelines.
+const AFTER_EVERY_READING_S: f64 = 1_768_086_000.0;
+
+/// The live call's whole answer for `readings` from `state`, with the clock at `now_s`.
+fn answer(
     sites: &Sites,
     ctx: &Context,
     state: Option<String>,
     readings: Vec<ReadingBlock>,
-) -> (Vec<(String, Posting, Posting)>, String, Posting) {
+    now_s: f64,
+) -> gustlimit::api::sites::PostingsResponse {
     let site = sites.get("severn-bridge").unwrap();
-    let a = postings_at(
+    postings_at(
         site,
         &PostingsRequest {
             state,
@@ -71,10 +75,20 @@ fn call(
             as_of: None,
         },
         ctx,
-        // 2026-01-10T23:00:00Z: after every reading of these timelines.
-        1_768_086_000.0,
+        now_s,
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// The live call for `readings` from `state`, at a clock after every reading: the lorry's
+/// changes, the state, and the lorry's posting.
+fn call(
+    sites: &Sites,
+    ctx: &Context,
+    state: Option<String>,
+    readings: Vec<ReadingBlock>,
+) -> (Vec<(String, Posting, Posting)>, String, Posting) {
+    let a = answer(sites, ctx, state, readings, AFTER_EVERY_READING_S);
     let lorry: Vec<(String, Posting, Posting)> = a
         .changes
         .iter()
@@ -157,17 +171,7 @@ fn live_calls_in_pieces_equal_one_replay() {
         let mut state = None;
         let mut changes = Vec::new();
         for chunk in readings.chunks(size) {
-            let a = postings_at(
-                site,
-                &PostingsRequest {
-                    state: state.take(),
-                    readings: chunk.to_vec(),
-                    as_of: None,
-                },
-                &ctx,
-                1_768_086_000.0,
-            )
-            .unwrap();
+            let a = answer(&sites, &ctx, state.take(), chunk.to_vec(), AFTER_EVERY_READING_S);
             changes.extend(a.changes);
             state = Some(a.state);
         }
@@ -276,7 +280,6 @@ fn a_three_hour_storm_read_every_ten_minutes_or_every_hour_tightens_at_its_first
 #[test]
 fn a_new_or_refused_state_in_a_storm_answers_closed_and_says_why() {
     let (sites, ctx) = sites();
-    let site = sites.get("severn-bridge").unwrap();
     // One reading of 27 m/s with no state: the strictest posting, settling, for every class.
     let storm = vec![at(0.0, 27.0)];
     let other_key = gustlimit::api::sites::StateKey::from_secret(&"x".repeat(32)).unwrap();
@@ -288,17 +291,7 @@ fn a_new_or_refused_state_in_a_storm_answers_closed_and_says_why() {
         (Some(foreign), true),
         (Some("v2.00.00".to_string()), true),
     ] {
-        let a = postings_at(
-            site,
-            &PostingsRequest {
-                state,
-                readings: storm.clone(),
-                as_of: None,
-            },
-            &ctx,
-            1_768_086_000.0,
-        )
-        .unwrap();
+        let a = answer(&sites, &ctx, state, storm.clone(), AFTER_EVERY_READING_S);
         assert!(
             a.postings
                 .iter()
@@ -339,19 +332,7 @@ fn one_gust_sent_six_times_counts_once_and_a_conflict_names_both_readings() {
     let site = sites.get("severn-bridge").unwrap();
     let table = site.table().unwrap();
     let calm_posting = table.demanded(0, 8.0, 90.0);
-    let ask = |state: String, readings: Vec<ReadingBlock>| {
-        postings_at(
-            site,
-            &PostingsRequest {
-                state: Some(state),
-                readings,
-                as_of: None,
-            },
-            &ctx,
-            1_768_086_000.0,
-        )
-        .unwrap()
-    };
+    let ask = |state: String, readings| answer(&sites, &ctx, Some(state), readings, AFTER_EVERY_READING_S);
     let a = ask(calm(&sites, &ctx), vec![at(0.0, 27.0); 6]);
     assert_eq!((a.postings[0].posting, a.duplicates), (calm_posting, 5));
     let mut other = at(0.0, 27.0);
@@ -374,19 +355,7 @@ fn a_reading_from_the_future_refuses_only_itself() {
     assert!(skew_s <= 60.0, "a skew of seconds, not minutes: {skew_s}");
     // The clock at 10:10: a reading dated 290 s ahead among real ones.
     let now_s = 1_768_039_200.0 + 600.0;
-    let ask = |state: String, readings: Vec<ReadingBlock>| {
-        postings_at(
-            site,
-            &PostingsRequest {
-                state: Some(state),
-                readings,
-                as_of: None,
-            },
-            &ctx,
-            now_s,
-        )
-        .unwrap()
-    };
+    let ask = |state: String, readings| answer(&sites, &ctx, Some(state), readings, now_s);
     let ahead = at(10.0 + 290.0 / 60.0, 27.0);
     let a = ask(calm(&sites, &ctx), vec![at(9.0, 8.0), ahead]);
     assert_eq!(a.refused.len(), 1);
