@@ -588,3 +588,18 @@ async fn a_body_over_the_limit_is_a_413_naming_the_limit_before_its_readings_are
     let allowed = reply.json()["allowed"].as_str().unwrap().to_string();
     assert!(allowed.contains("server.body_limit_bytes"), "{allowed}");
 }
+
+#[tokio::test]
+async fn a_csv_record_s_errors_name_its_line_and_a_huge_number_is_written_short() {
+    let s = state();
+    let headers = [("content-type", "text/csv")];
+    // A blank line before the bad row: the line is the file's, not the row's count.
+    let csv = "time,gust_ms,direction_from_deg\n2026-01-10T10:00:00Z,5,330\n\n2026-01-10T25:00:00Z,5,330\n";
+    let reply = send(&s, "POST", REPLAY, &headers, csv).await;
+    problem(&reply, 422, "invalid-field", "csv line 4: time");
+    let csv = "time,gust_ms,direction_from_deg\n2026-01-10T10:00:00Z,1e308,330\n";
+    let reply = send(&s, "POST", REPLAY, &headers, csv).await;
+    problem(&reply, 422, "invalid-field", "csv line 2: gust_ms");
+    let detail = reply.json()["detail"].as_str().unwrap().to_string();
+    assert!(detail.ends_with("1e308 is out of range"), "{detail}");
+}

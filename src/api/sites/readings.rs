@@ -256,6 +256,27 @@ impl Layout {
     }
 }
 
+/// Where a file's line count stands: at byte `byte`, line `line` (1-based).
+struct LineCursor {
+    byte: usize,
+    line: u64,
+}
+
+impl LineCursor {
+    /// The line of the first character at or after `byte` that ends no line (a record after
+    /// blank lines starts on the first line that is not blank), counted on from where the
+    /// cursor stands; `byte` is at or after it.
+    fn line_at(&mut self, text: &[u8], byte: usize) -> u64 {
+        let mut at = byte.min(text.len()).max(self.byte);
+        while matches!(text.get(at), Some(b'\n' | b'\r')) {
+            at += 1;
+        }
+        self.line += text[self.byte..at].iter().filter(|b| **b == b'\n').count() as u64;
+        self.byte = at;
+        self.line
+    }
+}
+
 /// The readings of a CSV file and the line each came from.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct CsvRecord {
@@ -288,11 +309,18 @@ pub fn parse_csv(text: &str, max: usize, standard_offset: &str) -> Result<CsvRec
     };
     let mut blocks = Vec::new();
     let mut lines = Vec::new();
+    let mut cursor = LineCursor { byte: 0, line: 1 };
     for (i, row) in reader.records().enumerate() {
-        // The csv reader skips blank lines: the line is its own count, not the row's.
-        let line = match &row {
-            Ok(r) => r.position().map_or(i as u64 + 2, csv::Position::line),
-            Err(e) => e.position().map_or(i as u64 + 2, csv::Position::line),
+        // The csv reader skips blank lines and does not count them: the line is the file's,
+        // from the record's byte offset (which stands before the blank lines it skipped),
+        // counted on from the last record's so that the file is read once.
+        let position = match &row {
+            Ok(r) => r.position(),
+            Err(e) => e.position(),
+        };
+        let line = match position {
+            Some(p) => cursor.line_at(text.as_bytes(), p.byte() as usize),
+            None => i as u64 + 2,
         };
         let row = row.map_err(|e| FieldError::new(format!("csv line {line}"), e.to_string(), None))?;
         lines.push(line);
