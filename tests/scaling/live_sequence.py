@@ -51,8 +51,15 @@ assert len(through) == len(alone) == 30, (len(through), len(alone))
 assert set(upstreams) == {upstream_a, upstream_b}, set(upstreams)
 switches = sum(1 for x, y in zip(upstreams, upstreams[1:]) if x != y)
 assert switches == len(upstreams) - 1, upstreams
+
+def without_token(answer):
+    # The token carries its issue time (the service's clock), which differs between the runs;
+    # the rest of the answer must be equal.
+    return {k: v for k, v in answer.items() if k != "state"}
+
+
 for i, (x, y) in enumerate(zip(through, alone)):
-    assert x == y, f"call {i}: through the balancer {x} but alone {y}"
+    assert without_token(x) == without_token(y), f"call {i}: through the balancer {x} but alone {y}"
 changes = sum(len(a["changes"]) for a in through)
 assert changes > 0, "the storm changed no posting"
 final = [p["posting"] for p in through[-1]["postings"]]
