@@ -154,6 +154,31 @@ pub(super) fn change_rows(site: &Site, record: &WindRecord, changes: &[Change]) 
         .collect()
 }
 
+/// The refusal of a record holding two readings of one instant with other values.
+fn disagreeing(r: &crate::model::operating::Refusal, names: ReadingNames) -> ApiError {
+    ApiError::Conflict(FieldError::new(
+        names.reading(r.index),
+        format!(
+            "is at the time of {} with other values",
+            names.reading(r.taken_index.unwrap_or(r.index))
+        ),
+        Some("one reading per instant (an exact repeat counts once)".into()),
+    ))
+}
+
+/// What a record of `years` (`record_hours`) shorter than a year says of its per-year figures
+/// (none for a year or more).
+fn scaled_to_a_year(years: f64, record_hours: f64) -> Option<String> {
+    (years < 1.0 && years > 0.0).then(|| {
+        format!(
+            "the record covers {} years ({} hours): every per-year figure is its figure × {}",
+            short_number(years),
+            short_number(record_hours),
+            short_number(1.0 / years)
+        )
+    })
+}
+
 /// The gust trace, thinned to [`MAX_TRACE_POINTS`] by keeping each stretch's highest gust.
 fn trace(readings: &[crate::model::operating::Reading]) -> Vec<TracePoint> {
     let Some(first) = readings.first() else {
@@ -247,14 +272,7 @@ pub fn replay_with(
     // A record is one account of the wind: two readings of one instant that disagree are an
     // error in it, named both.
     if let Some(r) = a.refused.first() {
-        return Err(ApiError::Conflict(FieldError::new(
-            names.reading(r.index),
-            format!(
-                "is at the time of {} with other values",
-                names.reading(r.taken_index.unwrap_or(r.index))
-            ),
-            Some("one reading per instant (an exact repeat counts once)".into()),
-        )));
+        return Err(disagreeing(r, names));
     }
     let (changes, stale_gaps) = (a.changes, a.stale.iter().filter(|s| **s).count());
     let record_hours: f64 = gaps.iter().sum::<f64>() / 3600.0;
@@ -271,14 +289,7 @@ pub fn replay_with(
         mean_to_gust_factor: site.file.mean_to_gust_factor,
         stale_gaps,
         hours_without_readings: unread_hours,
-        scaled_to_a_year: (years < 1.0 && years > 0.0).then(|| {
-            format!(
-                "the record covers {} years ({} hours): every per-year figure is its figure × {}",
-                short_number(years),
-                short_number(record_hours),
-                short_number(1.0 / years)
-            )
-        }),
+        scaled_to_a_year: scaled_to_a_year(years, record_hours),
         changes: change_rows(site, &record, &changes),
         band_tops_ms: table.band_tops_ms.clone(),
         trace: trace(r),
