@@ -182,6 +182,10 @@ async fn live_calls_pass_the_state_along_and_conflicts_are_409() {
         messages.insert(answer["state_refused"].as_str().unwrap().to_string());
     }
     assert_eq!(messages.len(), 1, "{messages:?}");
+    // Longer than any token the service issues: refused as the schema says.
+    let long = "v3.".to_string() + &"0".repeat(40_000);
+    let reply = post_json(&s, POSTINGS, &json!({"state": long, "readings": []}).to_string()).await;
+    problem(&reply, 422, "invalid-field", "state");
 }
 
 #[tokio::test]

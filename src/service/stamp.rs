@@ -26,7 +26,6 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
     let mut missing = Vec::new();
     let mut names: Vec<Value> = presets.iter().map(|p| json!(p)).collect();
     names.push(Value::Null);
-    let state_prefix = crate::api::sites::STATE_PREFIX.replace('.', "\\.");
     // A traffic profile: an hour's crossings as `traffic[].per_hour`'s rule.
     let per_hour = crate::api::rules::TRAFFIC_PER_HOUR;
     let hours = crate::api::sites::PROFILE_HOURS;
@@ -41,13 +40,12 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
         ("VehicleClassBlock", "preset", json!({"enum": names})),
         ("ReadingBlock", "time", json!({"pattern": READING_TIME_PATTERN})),
         ("PostingsRequest", "as_of", json!({"pattern": READING_TIME_PATTERN})),
+        // Any string up to the longest token is a state: one the service cannot take (another
+        // version, key or site) is not an error but a strict start, so no pattern refuses it.
         (
             "PostingsRequest",
             "state",
-            json!({
-                "pattern": format!("^{state_prefix}(?:[0-9a-f]{{2}})*\\.[0-9a-f]{{64}}$"),
-                "maxLength": crate::api::sites::STATE_MAX_CHARS,
-            }),
+            json!({"maxLength": crate::api::sites::STATE_MAX_CHARS}),
         ),
         (
             "VehicleClassBlock",

@@ -6,7 +6,7 @@ use utoipa::ToSchema;
 
 use super::readings::ReadingNames;
 use super::replay::{ChangeRow, change_rows, operating_error};
-use super::state::{Issuer, SiteState, decode, encode};
+use super::state::{Issuer, STATE_MAX_CHARS, SiteState, decode, encode};
 use super::{ReadingBlock, Site, WindRecord, parse_time};
 use crate::api::error::short_number;
 use crate::api::{ApiError, Context, FieldError};
@@ -19,8 +19,9 @@ use crate::model::operating::{Refusal, State, advance};
 pub struct PostingsRequest {
     /// The `state` of the last answer, unchanged; none for the first call. A state this service
     /// did not issue for this site and its current table within `limits.max_state_age_s` (or
-    /// altered in any way) is not taken: the call goes on from a new state, which starts at the
-    /// strictest posting, and the answer says so in `state_refused`.
+    /// altered in any way, or of another version) is not taken: the call goes on from a new
+    /// state, which starts at the strictest posting, and the answer says so in `state_refused`.
+    /// Longer than the longest token (32,768 characters) is a 422.
     #[schema(example = json!(null))]
     pub state: Option<String>,
     /// New readings, oldest first, none older than the state's last (409). A reading dated more
@@ -104,6 +105,17 @@ pub fn postings_at(
             "readings",
             format!("{} readings", req.readings.len()),
             Some(format!("at most {max} (limits.max_readings_per_request)")),
+        )));
+    }
+    if let Some(token) = &req.state
+        && token.chars().count() > STATE_MAX_CHARS
+    {
+        return Err(ApiError::Invalid(FieldError::new(
+            "state",
+            format!("{} characters", token.chars().count()),
+            Some(format!(
+                "at most {STATE_MAX_CHARS} (the longest token this service issues)"
+            )),
         )));
     }
     let (memory, state_refused) = taken_state(site, req.state.as_deref(), ctx, now_s);

@@ -271,8 +271,8 @@ pub async fn site_audit(
 /// A site's restriction table: per class, the posting of each direction sector and gust band,
 /// as live calls and replays apply it (every wind of a cell searched). For a dashboard's matrix.
 #[utoipa::path(get, path = "/sites/{name}/table", tag = "sites",
-    params(("name" = String, Path, description = "The site (`GET /sites`)."), FormatQuery),
-    responses((status = 200, description = "The band tops, the sectors' acute angles to the deck, and per class the posting of each sector and band (JSON only: another `format` or `Accept` is a 406).", body = sites::TableResponse), SiteErrors, SolverErrors))]
+    params(("name" = String, Path, description = "The site (`GET /sites`).")),
+    responses((status = 200, description = "The band tops, the sectors' acute angles to the deck, and per class the posting of each sector and band (JSON only: a `format` or `Accept` of another is a 406).", body = sites::TableResponse), SiteErrors, SolverErrors))]
 pub async fn site_table(
     State(state): State<AppState>,
     name: SiteName,
