@@ -214,7 +214,10 @@ try {
     await page.keyboard.press("Enter");
     await page.waitForFunction((k) => document.body.dataset.postings === String(k), n, { timeout: 30_000 });
   };
-  const calm = Array.from({ length: 31 }, (_, i) => `2026-01-10T09:${String(29 + i).padStart(2, "0")}:00Z,8,0`);
+  // A reading a minute from 09:30 to 10:00 (30 minutes, the relax rule's hold), then the storm
+  // a minute apart: each storm reading stands for one minute, one exceedance.
+  const calm = [...Array.from({ length: 30 }, (_, i) => `2026-01-10T09:${String(30 + i).padStart(2, "0")}:00Z,8,0`),
+    "2026-01-10T10:00:00Z,8,0"];
   await typeAndPost(calm, 1);
   assert.ok((await page.textContent("#board-postings tbody")).includes("closed") === false, "settled on the calm feed");
   const settled = await page.$$eval("#board-changes li", (li) => li.length);
@@ -237,7 +240,8 @@ try {
   });
   const shownChanges = await page.$$eval("#board-changes li", (li) => li.map((x) => x.textContent));
   assert.equal(shownChanges.length, once.changes.length);
-  const tightened = once.changes.filter((c) => c.time.startsWith("2026-01-10T10:"));
+  // After the calm feed settled (at 10:00), the storm's changes.
+  const tightened = once.changes.filter((c) => c.time > "2026-01-10T10:00:00Z");
   assert.ok(tightened.length > 0 && tightened.every((c) => c.time === "2026-01-10T10:06:00Z"),
     "the sixth reading tightens");
   for (const c of once.changes) assert.ok(shownChanges.some((t) => t.startsWith(c.time + " — " + c.class + ":")), c.class);
