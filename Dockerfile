@@ -29,12 +29,16 @@ COPY config/default.toml /etc/gustlimit/config.toml
 COPY config/vehicles /etc/gustlimit/vehicles
 # The sites: mount a folder of site files over this one (a Kubernetes ConfigMap, deploy/).
 COPY config/sites /etc/gustlimit/sites
+# The system of record's SQLite file lives on a volume the service's user owns.
+RUN mkdir -p /var/lib/gustlimit && chown 10001:10001 /var/lib/gustlimit
+VOLUME ["/var/lib/gustlimit"]
 # No shell tools needed at run time: the health check is the binary itself.
 USER 10001:10001
 EXPOSE 8080
 ENV GUSTLIMIT_LOG__FORMAT=json \
     GUSTLIMIT_FLEET__DIR=/etc/gustlimit/vehicles \
-    GUSTLIMIT_SITES__DIR=/etc/gustlimit/sites
+    GUSTLIMIT_SITES__DIR=/etc/gustlimit/sites \
+    GUSTLIMIT_STORE__PATH=/var/lib/gustlimit/gustlimit.sqlite3
 HEALTHCHECK --interval=10s --timeout=3s --start-period=5s --retries=3 \
     CMD ["/usr/local/bin/gustlimit", "healthcheck", "--config", "/etc/gustlimit/config.toml"]
 ENTRYPOINT ["/usr/local/bin/gustlimit"]

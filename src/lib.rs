@@ -20,6 +20,8 @@
 //! * [`model`]: the physics, synchronous and free of any I/O.
 //! * [`api`]: the request and response bodies shared by the command line and the service,
 //!   their defaults and validation, the fleet, and the SVG/CSV renderings of answers.
+//! * [`store`]: the system of record (a site's readings, its postings in force and their log),
+//!   in SQLite; it knows the model's types, nothing of requests or HTTP.
 //! * [`service`]: the HTTP shell (axum), the operator's page at `/`.
 //! * [`plot`]: SVG charts shared by the service and the reproduction document ([`reproduce`]).
 
@@ -29,3 +31,4 @@ pub mod model;
 pub mod plot;
 pub mod reproduce;
 pub mod service;
+pub mod store;

@@ -62,6 +62,16 @@ enum Command {
         #[arg(long, value_enum, default_value_t)]
         format: cli::Format,
     },
+    /// Makes an API key for a client: prints the key (give it to the client, once) and the
+    /// entry of `auth.keys` that holds only its SHA-256.
+    Key {
+        /// Who holds it (for the log).
+        #[arg(long)]
+        name: String,
+        /// `ingest` (posts readings) or `read`.
+        #[arg(long, value_enum)]
+        role: KeyRole,
+    },
     /// Prints the OpenAPI document (the one committed as openapi/openapi.json).
     Openapi,
     /// Asks a running service's /healthz (for container health checks; exit 0 when healthy).
@@ -79,6 +89,34 @@ enum Command {
         #[arg(long, default_value_t = 20)]
         seeds: u64,
     },
+}
+
+/// A key's role, as `gustlimit key --role` takes it.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum KeyRole {
+    Ingest,
+    Read,
+}
+
+/// `gustlimit key`: a new key on standard output's first line, its `auth.keys` entry after.
+fn key(name: &str, role: KeyRole) -> ExitCode {
+    let Ok(key) = service::auth::new_key() else {
+        eprintln!("error: no randomness from the operating system");
+        return ExitCode::FAILURE;
+    };
+    let role = match role {
+        KeyRole::Ingest => "ingest",
+        KeyRole::Read => "read",
+    };
+    let entry = format!(
+        "{{ name = {}, role = \"{role}\", sha256 = \"{}\" }}",
+        serde_json::to_string(name).unwrap_or_default(),
+        service::auth::digest_hex(&key)
+    );
+    print_out(&format!(
+        "{key}\n# auth.keys entry (the key itself is not kept):\n{entry}"
+    ));
+    ExitCode::SUCCESS
 }
 
 /// Writes an answer ending in one line break (a CSV table already ends in its last record's;
@@ -241,6 +279,7 @@ fn main() -> ExitCode {
         Command::Audit { site, sites, format } => {
             return audit(config.as_deref(), &site, sites.as_deref(), format);
         }
+        Command::Key { name, role } => return key(&name, role),
         Command::Openapi => {
             print_out(&serde_json::to_string_pretty(&service::openapi()).unwrap_or_default());
             return ExitCode::SUCCESS;

@@ -1,5 +1,5 @@
-//! The crate's layers, checked from its source text: `model` imports neither `api` nor
-//! `service`, `api` never imports `service`, and within `api` every module imports only modules
+//! The crate's layers, checked from its source text: `model` imports neither `api`, `store`
+//! nor `service`, `store` neither `api` nor `service`, `api` never imports `service`, and within `api` every module imports only modules
 //! below it in [`API_LAYERS`]. A strict order has no cycle, so an import that points up or
 //! closes a cycle fails here, naming the file, the module it reaches and both layers.
 //!
@@ -256,9 +256,13 @@ fn check_file(file: &str, module: &[String], text: &str, reexports: &BTreeMap<St
             }
         };
         match (top, target) {
-            ("model", "api" | "service") => {
-                violation(target.into(), "the model imports neither api nor service".into())
+            ("model", "api" | "service" | "store") => {
+                violation(target.into(), "the model imports neither api, store nor service".into())
             }
+            ("store", "api" | "service") => violation(
+                target.into(),
+                "the store knows the model only, not requests or HTTP".into(),
+            ),
             ("api", "service") => violation(target.into(), "api never imports service".into()),
             ("api", "api") if module.len() >= 2 => {
                 let Some(head) = path.get(1) else { continue };
@@ -417,6 +421,20 @@ fn the_model_and_api_do_not_reach_up() {
         "api/error.rs",
         &api(&["api", "error"]),
         "fn f() { crate::service::metrics::count(); }",
+        &none,
+    );
+    assert_eq!(found.len(), 1);
+    let found = check_file(
+        "store/sqlite.rs",
+        &api(&["store", "sqlite"]),
+        "use crate::api::sites::Site;",
+        &none,
+    );
+    assert_eq!(found.len(), 1);
+    let found = check_file(
+        "model/operating/window.rs",
+        &api(&["model", "operating", "window"]),
+        "use crate::store::Store;",
         &none,
     );
     assert_eq!(found.len(), 1);

@@ -37,6 +37,8 @@ fn serve(addr: SocketAddr, env: &[(&str, &str)], stdout: Stdio) -> std::process:
         .arg("serve")
         .env("GUSTLIMIT_SERVER__BIND", "127.0.0.1")
         .env("GUSTLIMIT_SERVER__PORT", addr.port().to_string())
+        // No system of record: these tests are of the shutdown, and keep no file.
+        .env("GUSTLIMIT_STORE__PATH", "")
         .envs(env.iter().copied())
         .env_remove("RUST_LOG")
         .stdout(stdout)

@@ -43,6 +43,11 @@ spec:
               value: /etc/gustlimit/vehicles
             - name: GUSTLIMIT_SITES__DIR
               value: /etc/gustlimit/sites
+            # No system of record in these replicas: each keeping its own SQLite file would see
+            # only the readings the Service sent it, and post from sparse readings. Its routes
+            # answer 503 here; run one instance with a volume for it (docs/operations.md).
+            - name: GUSTLIMIT_STORE__PATH
+              value: ""
             # Every replica shares the key of the live state tokens (a token issued by one is
             # taken by the others): a Secret made once, never committed, e.g.
             #   kubectl create secret generic gustlimit-state-key \

@@ -120,6 +120,10 @@ pub enum ApiError {
         status: &'static str,
         retry_after_s: u64,
     },
+    /// The system of record failed (I/O, a lock held too long): nothing of the request was kept.
+    /// The message is for the log, not the client.
+    #[error("the system of record failed: {0}")]
+    Store(String),
 }
 
 /// What kind of failure an [`ApiError`] is, named once for every transport: the HTTP problem
@@ -143,11 +147,13 @@ pub enum ErrorKind {
     TimeAhead,
     /// A site's table is not computed yet.
     TableNotReady,
+    /// The system of record failed; nothing of the request was kept.
+    StoreUnavailable,
 }
 
 impl ErrorKind {
     /// The name: `malformed-request`, `invalid-field`, `over-budget`, `state-conflict`,
-    /// `model-cannot-answer`, `internal`, `time-ahead`, `table-not-ready`.
+    /// `model-cannot-answer`, `internal`, `time-ahead`, `table-not-ready`, `store-unavailable`.
     pub fn slug(self) -> &'static str {
         match self {
             ErrorKind::MalformedRequest => "malformed-request",
@@ -158,6 +164,7 @@ impl ErrorKind {
             ErrorKind::Internal => "internal",
             ErrorKind::TimeAhead => "time-ahead",
             ErrorKind::TableNotReady => "table-not-ready",
+            ErrorKind::StoreUnavailable => "store-unavailable",
         }
     }
 
@@ -172,6 +179,7 @@ impl ErrorKind {
             ErrorKind::Internal => "Internal error",
             ErrorKind::TimeAhead => "A reading is dated ahead of the clock",
             ErrorKind::TableNotReady => "The site's table, audit or exposure is not ready",
+            ErrorKind::StoreUnavailable => "The system of record is unavailable",
         }
     }
 }
@@ -188,6 +196,7 @@ impl ApiError {
             ApiError::Render(_) => ErrorKind::Internal,
             ApiError::Ahead(_) => ErrorKind::TimeAhead,
             ApiError::NotReady { .. } => ErrorKind::TableNotReady,
+            ApiError::Store(_) => ErrorKind::StoreUnavailable,
         }
     }
 
@@ -205,7 +214,7 @@ impl ApiError {
                 };
                 FieldError::new(f, m.to_string(), allowed)
             }),
-            ApiError::Render(_) | ApiError::NotReady { .. } => None,
+            ApiError::Render(_) | ApiError::NotReady { .. } | ApiError::Store(_) => None,
         }
     }
 }

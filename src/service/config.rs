@@ -25,6 +25,8 @@ pub struct Config {
     pub limits: Limits,
     pub fleet: FleetConfig,
     pub sites: SitesConfig,
+    pub store: StoreConfig,
+    pub auth: AuthConfig,
     pub log: LogConfig,
     /// The vehicle classes, loaded from `fleet.dir` (or the embedded `config/vehicles/`).
     #[serde(skip)]
@@ -50,6 +52,74 @@ pub struct SitesConfig {
     /// exist yet, so that a restart does not void every state. Empty: no file.
     #[serde(default)]
     pub state_key_file: String,
+}
+
+/// The system of record (`src/store`): each site's readings, postings in force and log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StoreConfig {
+    /// The SQLite database file, its folder made if missing (relative paths from the working
+    /// directory). Empty: this instance keeps no system of record, and its routes answer 503
+    /// (replicas that cannot share one database must not each keep their own: each would see
+    /// only the readings the balancer sent it).
+    pub path: String,
+    /// How late a reading may arrive, behind the latest kept, and still be put in its place (s),
+    /// [0, 3600]; an older one is refused naming itself.
+    pub late_window_s: f64,
+}
+
+/// Who may do what: API keys, each with a role.
+#[derive(Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuthConfig {
+    /// The clients' keys (`gustlimit key` makes one). None: no client may post readings.
+    #[serde(default)]
+    pub keys: Vec<ApiKey>,
+    /// Whether reading the postings in force, the log and the live stream needs a key.
+    pub reads: ReadAccess,
+}
+
+/// One client's key, kept as its digest: the key itself is never configured, logged or stored.
+#[derive(Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ApiKey {
+    /// Who holds it (for the log), 1 to 64 characters.
+    pub name: String,
+    pub role: Role,
+    /// The SHA-256 of the key, 64 hex digits. A key is at least 32 random characters, so a
+    /// plain digest cannot be searched back to it.
+    pub sha256: String,
+}
+
+/// What a key may do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    /// Read the postings in force, the log and the live stream.
+    Read,
+    /// Post readings (and read).
+    Ingest,
+}
+
+/// Whether the reads of the system of record need a key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReadAccess {
+    /// Anyone may read.
+    Open,
+    /// A key of either role.
+    Keyed,
+}
+
+/// Shows the keys' names and roles, never their digests.
+impl std::fmt::Debug for AuthConfig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let keys: Vec<(&str, Role)> = self.keys.iter().map(|k| (k.name.as_str(), k.role)).collect();
+        f.debug_struct("AuthConfig")
+            .field("keys", &keys)
+            .field("reads", &self.reads)
+            .finish()
+    }
 }
 
 /// Shows whether a state key is set, never the key.
@@ -324,6 +394,22 @@ impl Config {
                     "server.cors_allowed_origins",
                     format!("{origin:?}"),
                     "origins: scheme://host[:port], no path, no wildcard",
+                ));
+            }
+        }
+        let late = self.store.late_window_s;
+        if !(late.is_finite() && (0.0..=3600.0).contains(&late)) {
+            return Err(invalid("store.late_window_s", late, "0 to 3600"));
+        }
+        for (i, k) in self.auth.keys.iter().enumerate() {
+            if k.name.is_empty() || k.name.chars().count() > 64 {
+                return Err(invalid("auth.keys.name", format!("{:?}", k.name), "1 to 64 characters"));
+            }
+            if k.sha256.len() != 64 || !k.sha256.bytes().all(|b| b.is_ascii_hexdigit()) {
+                return Err(invalid(
+                    "auth.keys.sha256",
+                    format!("key {i} ({})", k.name),
+                    "64 hex digits: the SHA-256 of the key (`gustlimit key` prints it)",
                 ));
             }
         }

@@ -61,6 +61,12 @@ pub enum AppError {
     NotAcceptable { asked: String, allowed: String },
     /// A solver request whose body is not declared `application/json`.
     UnsupportedMediaType { got: String },
+    /// A route that needs a key was called without one, or with one the service does not know.
+    Unauthorized { why: &'static str },
+    /// This instance keeps no system of record (`store.path` is empty).
+    NoStore,
+    /// The key is known, but its role may not do this.
+    Forbidden { key: String, needed: &'static str },
 }
 
 impl From<ApiError> for AppError {
@@ -96,7 +102,7 @@ fn api_problem(e: &ApiError) -> Problem {
     let status = match kind {
         ErrorKind::MalformedRequest => S::BAD_REQUEST,
         ErrorKind::StateConflict => S::CONFLICT,
-        ErrorKind::TableNotReady => S::SERVICE_UNAVAILABLE,
+        ErrorKind::TableNotReady | ErrorKind::StoreUnavailable => S::SERVICE_UNAVAILABLE,
         _ => S::UNPROCESSABLE_ENTITY,
     };
     // The detail repeats the field for a field error, the whole message otherwise.
@@ -110,8 +116,39 @@ fn api_problem(e: &ApiError) -> Problem {
         ApiError::OverBudget(o) => o.to_string(),
         ApiError::Model(m) => m.to_string(),
         ApiError::Render(m) => m.to_string(),
+        ApiError::Store(_) => "the system of record failed and kept nothing of the request; the error is logged".into(),
     };
     problem(status, kind.slug(), kind.title(), detail, e.field().as_ref())
+}
+
+/// The problem document of a request refused for its key (401 or 403).
+fn access_problem(e: &AppError) -> Problem {
+    use StatusCode as S;
+    match e {
+        AppError::Unauthorized { why } => problem(
+            S::UNAUTHORIZED,
+            "unauthorized",
+            "A key is needed",
+            format!("{why}: send `Authorization: Bearer <key>` with a key of the service's auth.keys"),
+            Some(&FieldError::new(
+                "authorization",
+                *why,
+                Some("Bearer and a key the service knows".into()),
+            )),
+        ),
+        AppError::Forbidden { key, needed } => problem(
+            S::FORBIDDEN,
+            "forbidden",
+            "The key may not do this",
+            format!("the key `{key}` may not do this: it needs the role `{needed}`"),
+            Some(&FieldError::new(
+                "authorization",
+                "a key of another role",
+                Some(format!("a key of role `{needed}`")),
+            )),
+        ),
+        _ => AppError::Internal.to_problem(),
+    }
 }
 
 impl AppError {
@@ -217,6 +254,14 @@ impl AppError {
                     Some("application/json".into()),
                 )),
             ),
+            AppError::Unauthorized { .. } | AppError::Forbidden { .. } => access_problem(self),
+            AppError::NoStore => problem(
+                S::SERVICE_UNAVAILABLE,
+                "no-store",
+                "No system of record",
+                "this instance keeps no system of record (store.path is empty): ask an instance that does".into(),
+                None,
+            ),
             AppError::ShuttingDown => problem(
                 S::SERVICE_UNAVAILABLE,
                 "shutting-down",
@@ -246,6 +291,12 @@ impl IntoResponse for AppError {
         };
         if let Some(s) = retry {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(s));
+        }
+        if matches!(self, AppError::Unauthorized { .. }) {
+            headers.insert(
+                header::WWW_AUTHENTICATE,
+                HeaderValue::from_static("Bearer realm=\"gustlimit\""),
+            );
         }
         response
     }

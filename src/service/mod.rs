@@ -5,6 +5,7 @@
 //! `/readyz` turns 503 first, then the listener closes and in-flight requests drain.
 
 pub mod answers;
+pub mod auth;
 pub mod cache;
 pub mod config;
 pub mod connections;
@@ -75,8 +76,16 @@ pub struct Shared {
     pub answers: Arc<answers::AnswerBudget>,
     /// Fault injection for tests.
     pub fault: FaultHook,
+    /// The system of record, once opened ([`serve_with`] opens `store.path`; a test attaches
+    /// its own with [`AppState::with_store`]). Without one its routes answer 503.
+    pub store: Option<Arc<dyn crate::store::Store>>,
+    /// Every log row this instance writes, as it is written: the live streams follow it.
+    pub log_rows: tokio::sync::broadcast::Sender<Arc<crate::store::LogRow>>,
     ready: AtomicBool,
 }
+
+/// How many log rows a live stream may fall behind before it reads the rest from the store.
+pub const LOG_ROWS_IN_FLIGHT: usize = 1024;
 
 impl std::ops::Deref for AppState {
     type Target = Shared;
@@ -105,6 +114,8 @@ impl AppState {
             metrics: Arc::new(Metrics::default()),
             answers,
             fault: FaultHook::default(),
+            store: None,
+            log_rows: tokio::sync::broadcast::channel(LOG_ROWS_IN_FLIGHT).0,
             ready: AtomicBool::new(true),
         }))
     }
@@ -117,6 +128,17 @@ impl AppState {
         Arc::get_mut(&mut self.0)
             .expect("a fault hook is set before the state is shared")
             .fault = FaultHook(Some(Arc::new(hook)));
+        self
+    }
+
+    /// The same state with a system of record.
+    ///
+    /// # Panics
+    /// When the state has already been shared (cloned).
+    pub fn with_store(mut self, store: Arc<dyn crate::store::Store>) -> Self {
+        Arc::get_mut(&mut self.0)
+            .expect("a store is attached before the state is shared")
+            .store = Some(store);
         self
     }
 
@@ -253,7 +275,16 @@ pub async fn serve_with<S>(config: Config, listener: tokio::net::TcpListener, sh
 where
     S: std::future::Future<Output = ()> + Send + 'static,
 {
-    let state = AppState::new(config);
+    let state = if config.store.path.is_empty() {
+        tracing::warn!("store.path is empty: no system of record; /sites/{{name}}/readings, postings (GET), changes and events answer 503");
+        AppState::new(config)
+    } else {
+        let path = std::path::PathBuf::from(&config.store.path);
+        let store = crate::store::sqlite::SqliteStore::open(&path)
+            .map_err(|e| std::io::Error::other(format!("store.path {}: {e}", path.display())))?;
+        tracing::info!(path = %path.display(), "system of record open");
+        AppState::new(config).with_store(Arc::new(store))
+    };
     let sites = &state.config.sites;
     if sites.state_key.is_empty() && sites.state_key_file.is_empty() && state.sites.iter().next().is_some() {
         tracing::warn!(

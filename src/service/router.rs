@@ -49,6 +49,7 @@ use super::metrics::MethodLabel;
     // `#[utoipa::path]` registers the schemas of bodies and responses but not of parameters:
     // the `format` query parameter's enum is registered here, or its `$ref` dangles.
     components(schemas(super::format::OutputFormat)),
+    modifiers(&KeySecurity),
     tags(
         (name = "solver", description = "Simulations and accident-speed searches"),
         (name = "decision", description = "Road uncertainty, the accident probability per crossing, the characteristic wind curve and speed-limit advisories"),
@@ -59,11 +60,36 @@ use super::metrics::MethodLabel;
 )]
 struct ApiDoc;
 
+/// The API keys of `auth.keys` as the document's security scheme `api_key` (HTTP bearer), which
+/// the routes that need one name.
+struct KeySecurity;
+
+impl utoipa::Modify for KeySecurity {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+        let components = openapi.components.get_or_insert_with(Default::default);
+        components.add_security_scheme(
+            "api_key",
+            SecurityScheme::Http(
+                HttpBuilder::new()
+                    .scheme(HttpAuthScheme::Bearer)
+                    .description(Some(
+                        "A key of `auth.keys` (`gustlimit key` makes one): `Authorization: Bearer <key>`.",
+                    ))
+                    .build(),
+            ),
+        );
+    }
+}
+
 fn api_router() -> OpenApiRouter<AppState> {
     handlers::operation_routes(OpenApiRouter::with_openapi(ApiDoc::openapi()))
         .routes(routes!(handlers::list_vehicles))
         .routes(routes!(handlers::list_sites))
-        .routes(routes!(handlers::site_postings))
+        .routes(routes!(handlers::site_postings, handlers::site_postings_in_force))
+        .routes(routes!(handlers::site_readings))
+        .routes(routes!(handlers::site_changes))
+        .routes(routes!(handlers::site_events))
         .routes(routes!(handlers::site_replay))
         .routes(routes!(handlers::site_climate))
         .routes(routes!(handlers::site_audit))

@@ -82,6 +82,22 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
             }
         }
     }
+    // Query parameters: a time as a reading's.
+    for (path, parameter) in [("/sites/{name}/changes", "since")] {
+        let pointer = format!("/paths/{}/get/parameters", path.replace('/', "~1"));
+        let found = doc
+            .pointer_mut(&pointer)
+            .and_then(Value::as_array_mut)
+            .and_then(|ps| ps.iter_mut().find(|p| p["name"] == parameter))
+            .and_then(|p| p.get_mut("schema"))
+            .and_then(Value::as_object_mut);
+        match found {
+            Some(schema) => {
+                schema.insert("pattern".into(), json!(READING_TIME_PATTERN));
+            }
+            None => missing.push(format!("{path} ?{parameter}")),
+        }
+    }
     cross_field(doc);
     for c in COUNTS {
         for (schema, property) in c.at {

@@ -16,10 +16,12 @@ if [ ! -x /usr/bin/chromium ]; then
 fi
 (cd tests/browser && { [ -d node_modules/playwright-core ] || npm ci --no-audit --no-fund --silent; })
 mkdir -p "$(dirname "$SCREENSHOT")"
+data=$(mktemp -d)
 GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEVEL=warn \
+  GUSTLIMIT_STORE__PATH="$data/store.sqlite3" \
   target/release/gustlimit serve &
 pid=$!
-trap 'kill -TERM $pid 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
+trap 'kill -TERM $pid 2>/dev/null; wait $pid 2>/dev/null || true; rm -rf "$data"' EXIT
 # Ready once its sites' tables are computed (a few seconds after start-up).
 for _ in $(seq 600); do curl -fs "http://127.0.0.1:$PORT/readyz" >/dev/null 2>&1 && break; sleep 0.1; done
 BASE_URL="http://127.0.0.1:$PORT" SCREENSHOT="$(pwd)/$SCREENSHOT" node tests/browser/operator_page.test.mjs

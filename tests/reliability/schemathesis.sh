@@ -24,13 +24,21 @@ ci_tool schemathesis 'schemathesis>=4,<5'
 # road points a request may generate are cut in the same proportion (64 million to 500,000):
 # a rough road of 2^20 points (its FFT and interpolation, whatever the steps) took over the 5 s
 # beside the busy loops.
+# The system of record in a folder of its own, and a key of role ingest that every request
+# carries, so that the readings route is fuzzed past its credential (its refusals without one
+# are tested in tests/system_of_record.rs).
+data=$(mktemp -d)
+KEY=schemathesis-key-0123456789abcdef0123456789abcdef
+SHA=$(printf %s "$KEY" | sha256sum | cut -d' ' -f1)
 GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEVEL=error \
   GUSTLIMIT_SERVER__REQUEST_TIMEOUT_S=5 GUSTLIMIT_LIMITS__MAX_STEPS_PER_REQUEST=250000.0 \
   GUSTLIMIT_LIMITS__MAX_ROAD_POINTS_PER_REQUEST=500000.0 \
+  GUSTLIMIT_STORE__PATH="$data/store.sqlite3" \
+  GUSTLIMIT_AUTH__KEYS="[{name=\"schemathesis\",role=\"ingest\",sha256=\"$SHA\"}]" \
   target/release/gustlimit serve &
 pid=$!
 hogs=()
-trap 'kill -TERM $pid ${hogs[*]:-} 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
+trap 'kill -TERM $pid ${hogs[*]:-} 2>/dev/null; wait $pid 2>/dev/null || true; rm -rf "$data"' EXIT
 # Ready once its sites' tables and policy audits are computed (about 10 s of both cores after
 # start-up). The busy loops start after that: they stand for a busy machine under the requests,
 # and beside them the tables' low-priority thread would take minutes.
@@ -50,6 +58,7 @@ status=0
 SCHEMATHESIS_HOOKS=tests/reliability/schemathesis_hooks.py \
   schemathesis --config-file tests/reliability/schemathesis.toml \
   run openapi/openapi.json --url "http://127.0.0.1:$PORT" --checks all \
+  --header "Authorization: Bearer $KEY" \
   --max-examples "$EXAMPLES" --seed 1 \
   --request-timeout 20 --continue-on-failure >"$out" 2>&1 || status=$?
 # The whole report when something failed (each failure with its curl), the summary otherwise.

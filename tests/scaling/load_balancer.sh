@@ -31,6 +31,7 @@ key=$(python3 -c 'import secrets; print(secrets.token_hex(32))')
 for port in $A $B; do
   GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$port GUSTLIMIT_LOG__LEVEL=warn \
     GUSTLIMIT_SITES__STATE_KEY=$key GUSTLIMIT_SERVER__MAX_CONNECTIONS_PER_CLIENT=0 \
+    GUSTLIMIT_STORE__PATH="$work/store.sqlite3" \
     target/release/gustlimit serve &
   pids+=($!)
 done

@@ -442,7 +442,7 @@ pub const TABLE_ROWS: Count = Count {
 /// The readings of a site request (a replay needs at least one).
 pub const READINGS: Count = Count {
     field: "readings",
-    at: &[("PostingsRequest", "readings")],
+    at: &[("PostingsRequest", "readings"), ("ReadingsRequest", "readings")],
     min: 0,
     max: Some(Max::Limit(|l| l.max_readings_per_request as f64)),
 };

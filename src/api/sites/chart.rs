@@ -74,7 +74,7 @@ pub fn replay_svg(r: &super::ReplayResponse) -> Result<String, RenderError> {
 }
 
 /// A posting as a CSV cell: `closed`, `open`, or the limit in km/h.
-fn posting_cell(p: &crate::model::advisory::Posting) -> String {
+pub(super) fn posting_cell(p: &crate::model::advisory::Posting) -> String {
     match (p.status, p.limit_kmh) {
         (LimitStatus::Closed, _) => "closed".into(),
         (LimitStatus::Open, None) => "open".into(),

@@ -11,6 +11,8 @@ mod audit_chart;
 mod chart;
 mod climate;
 mod exposure;
+mod in_force;
+mod ingest;
 mod kept;
 mod policy;
 mod postings;
@@ -23,11 +25,16 @@ mod validate;
 pub use audit_chart::{audit_csv, audit_renderers, audit_svg};
 pub use climate::{ClimateHours, ClimateRequest, ClimateResponse, ClimateSector, climate};
 pub use exposure::{ClassCost, ClassTraffic, CostAssumptions, Costs, PROFILE_HOURS, PolicyCost, PolicyKind};
+pub use in_force::{
+    ChangesResponse, ClassInForce, InForceResponse, LogChange, LogKind, MAX_CHANGES_PER_ANSWER, changes, changes_csv,
+    postings_in_force, rfc3339,
+};
+pub use ingest::{Keeping, ReadingsRequest, ReadingsResponse, ingest};
 pub use policy::{
     AuditCell, AuditCrossing, AuditResponse, MAX_POLICY_BANDS, MeanReading, PolicyBand, PolicyCell, PolicyFile,
     PolicyWord,
 };
-pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, postings, postings_at};
+pub use postings::{ClassPosting, PostingsRequest, PostingsResponse, RefusedReading, postings, postings_at};
 pub use readings::{ReadingBlock, WindRecord, month_in, parse_csv, parse_time, site_zone, standard_offset};
 pub use replay::{
     ChangeRow, HoursRow, MAX_TRACE_POINTS, MonthRow, Record, ReplayRequest, ReplayResponse, TracePoint, replay,

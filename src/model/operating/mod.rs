@@ -62,11 +62,15 @@ use serde::{Deserialize, Serialize};
 
 use super::advisory::Posting;
 
+mod change;
 mod climate;
 mod table;
+mod window;
 
+pub use change::{Change, ChangeRule};
 pub use climate::{SECTOR_CENTRE_TOLERANCE_DEG, WeibullSector, add_hours, climate_hours, partition_the_circle};
 pub use table::{CLOSED, SiteTable, band_of, deck_angle_deg, sector_of, sectors_of};
+pub use window::{Arrival, Refold, Window, arrival, refold};
 
 /// One reading reduced to what the rule needs: when, the gust (m/s, already multiplied by a
 /// gust factor if it was a mean speed), and the wind's angle to the deck (degrees, any value).
@@ -256,7 +260,8 @@ fn is_zero(n: &usize) -> bool {
 impl ClassState {
     /// Takes one reading in by the rule of the module docs: at `time_s`, standing for `span`,
     /// demanding step `demanded` with its gust `gust_ms`, and `with_margin()` with its gust raised
-    /// by the margin; `closed` is the class's strictest step. Whether the step in force changed.
+    /// by the margin; `closed` is the class's strictest step. The rule that changed the step in
+    /// force, if it changed.
     fn take_in(
         &mut self,
         rule: &Hysteresis,
@@ -264,7 +269,7 @@ impl ClassState {
         (demanded, gust_ms): (usize, f64),
         with_margin: impl FnOnce() -> usize,
         closed: usize,
-    ) -> bool {
+    ) -> Option<ChangeRule> {
         // What a relaxation reads of this reading: under the relax rule its demand, under the
         // step rule its demand with the margin.
         let relaxing_demand = if rule.relax.is_some() { demanded } else { with_margin() };
@@ -286,26 +291,37 @@ impl ClassState {
         let tightened = self.tightened(rule.tighten, time_s, weight, demanded);
         if let Some(settling) = &mut self.settling {
             settling.strictest = settling.strictest.max(relaxing_demand);
-            if time_s - settling.since_s >= rule.settle_hold_s() {
+            let why = if time_s - settling.since_s >= rule.settle_hold_s() {
                 // Settled: the run's strictest demand is in force, and relaxing below it needs a
                 // clear run of its own, from the next reading.
                 self.step = settling.strictest;
                 self.settling = None;
-            }
-            return self.step != from;
+                ChangeRule::Settled
+            } else {
+                ChangeRule::StrictStart
+            };
+            return (self.step != from).then_some(why);
         }
         if let Some(to) = tightened {
             self.step = to;
             self.clear_since_s = None;
             self.clear_max = 0;
-            return true;
+            return Some(if rule.tighten.is_some() {
+                ChangeRule::CountTrigger
+            } else {
+                ChangeRule::Tightened
+            });
         }
         if self.step == 0 {
-            return false;
+            return None;
         }
         match rule.relax {
-            Some(relax) => self.lift(relax, time_s, (demanded, gust_ms)),
-            None => self.step_down(rule.hold_s, time_s, relaxing_demand),
+            Some(relax) => self
+                .lift(relax, time_s, (demanded, gust_ms))
+                .then_some(ChangeRule::Lifted),
+            None => self
+                .step_down(rule.hold_s, time_s, relaxing_demand)
+                .then_some(ChangeRule::SteppedDown),
         }
     }
 
@@ -394,16 +410,6 @@ impl ClassState {
         self.pending.retain(|_| k.next().unwrap_or(true));
         (self.step + 1..=strictest).rev().find(|&s| at_least[s] >= n)
     }
-}
-
-/// A change of posting of one class.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Change {
-    pub class: usize,
-    /// The reading that caused it (its index among those given to [`advance`]).
-    pub reading: usize,
-    pub from: Posting,
-    pub to: Posting,
 }
 
 /// Why a reading could not be taken in.
@@ -539,7 +545,7 @@ pub fn advance_with(
             let with_margin =
                 || SiteTable::step_of(steps, &table.demanded(c, r.gust_ms + rule.margin_ms, r.deck_angle_deg));
             let from = steps[cs.step];
-            if cs.take_in(
+            if let Some(why) = cs.take_in(
                 rule,
                 (r.time_s, span),
                 (demanded, r.gust_ms),
@@ -551,6 +557,7 @@ pub fn advance_with(
                     reading: index,
                     from,
                     to: steps[cs.step],
+                    rule: why,
                 });
             }
         }

@@ -6,10 +6,12 @@
 //! the bridge sites (`sites`), and the fleet, health and metrics (`reference`).
 
 mod operations;
+mod record;
 mod reference;
 mod sites;
 
 pub use operations::*;
+pub use record::*;
 pub use reference::*;
 pub use sites::*;
 

@@ -34,7 +34,7 @@ pub async fn list_sites(State(state): State<AppState>) -> axum::Json<SitesRespon
 /// The error answers the site routes add to the solver routes'.
 #[derive(utoipa::IntoResponses)]
 #[allow(dead_code)] // a description for the OpenAPI document, never constructed
-enum SiteErrors {
+pub(super) enum SiteErrors {
     /// No site of that name (`urn:gustlimit:problem:no-such-site`), or, for the audit, a site
     /// that states no policy (`urn:gustlimit:problem:no-such-policy`).
     #[response(status = 404, content_type = "application/problem+json")]
@@ -48,7 +48,7 @@ enum SiteErrors {
 }
 
 /// The site a path names, or 404.
-fn site_of(state: &AppState, name: SiteName) -> Result<std::sync::Arc<sites::Site>, AppError> {
+pub(super) fn site_of(state: &AppState, name: SiteName) -> Result<std::sync::Arc<sites::Site>, AppError> {
     let name = name.map(|p| p.0).unwrap_or_default();
     state.sites.get(&name).cloned().ok_or_else(|| AppError::NoSuchSite {
         name: crate::service::router::echo(&name.chars().take(64).collect::<String>()),
@@ -74,7 +74,7 @@ fn site_cost(site: &sites::Site, readings: usize) -> f64 {
 const LIVE_MAX_READING_CLASSES: f64 = 14_400.0;
 
 /// A site route's `{name}` as it arrived.
-type SiteName = Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>;
+pub(super) type SiteName = Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>;
 
 /// What a site route does with a request: how it reads the body, how many readings (or sectors)
 /// it holds for the cost, the operation it runs, and the formats it answers in.

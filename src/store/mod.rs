@@ -1,0 +1,135 @@
+//! The system of record: each site's readings, the rule's checkpoint and the postings in force,
+//! and the log of changes, in a real database (docs/operations.md, "The system of record").
+//!
+//! [`Store`] is what the operations see; [`sqlite::SqliteStore`] keeps it in an embedded SQLite
+//! database (WAL), the default. A write goes through a [`SiteWriter`], which holds the site's
+//! lock from [`Store::writer`] until [`SiteWriter::commit`]: two writers of one site serialise,
+//! so any interleaving of their batches is some order of whole batches, and a writer dropped
+//! without committing (an error, a panic, a kill) leaves nothing of its batch.
+//!
+//! The log is append-only. A change the rule made on readings still open to a late one
+//! (`model::operating::window`) may be undone by a late reading; it is then *retracted* by a
+//! row of its own, never deleted, so that the log says what was in force when, as announced.
+//! The store knows nothing of the rule: it keeps what the operation gives it.
+
+pub mod sqlite;
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::advisory::Posting;
+use crate::model::operating::{ChangeRule, Reading, State};
+
+/// A failure of the database (I/O, a corrupt file, a lock held too long).
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// The database refused or failed an operation.
+    #[error("the store failed: {0}")]
+    Database(String),
+    /// A value read back does not decode (a file written by another program or version).
+    #[error("the store holds a value this build cannot read: {0}")]
+    Decode(String),
+}
+
+/// A reading as kept: the rule's reading and what the client sent beside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoredReading {
+    pub reading: Reading,
+    /// Its time as the client wrote it (RFC 3339).
+    pub time: String,
+    /// Where the wind blew from (degrees from north), as sent.
+    pub direction_from_deg: f64,
+}
+
+/// What the store keeps of a site beside its readings and its log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SiteRecord {
+    /// The identity of the table the states below were folded with.
+    pub table_id: String,
+    /// The rule's state after every reading up to its last one: final.
+    pub checkpoint: State,
+    /// A reading at or before this time is behind the window (s since the Unix epoch): the
+    /// checkpoint's last reading, or, after a new table started the rule afresh, the last
+    /// reading the old table's rule took in.
+    pub through_s: Option<f64>,
+    /// The rule's state after every reading kept: the postings in force.
+    pub state: State,
+    /// The time of the latest reading kept (s since the Unix epoch).
+    pub latest_s: Option<f64>,
+}
+
+/// What a log row says.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Entry {
+    /// A change of posting.
+    Change(ChangeEntry),
+    /// A change written before was undone by a late reading (the rule in time order no longer
+    /// makes it).
+    Retraction {
+        /// The id of the change undone.
+        retracts: i64,
+        /// Its class's index.
+        class: usize,
+    },
+}
+
+/// A change of posting as the log keeps it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChangeEntry {
+    /// The class's index among the site's classes.
+    pub class: usize,
+    pub from: Posting,
+    pub to: Posting,
+    pub rule: ChangeRule,
+    /// The reading that caused it.
+    pub reading: StoredReading,
+    /// The identity of the table the rule used.
+    pub table_id: String,
+}
+
+/// A row of the log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogRow {
+    /// Ascending in the order rows were written, across every site of the store.
+    pub id: i64,
+    pub site: String,
+    /// When it was written (s since the Unix epoch, the service's clock).
+    pub recorded_s: f64,
+    /// Per class, the posting in force once the batch that wrote this row was taken in.
+    pub in_force: Vec<Posting>,
+    pub entry: Entry,
+}
+
+/// The system of record (module docs).
+pub trait Store: Send + Sync + std::fmt::Debug {
+    /// Opens `site` for writing: its lock is held until the writer commits or is dropped.
+    fn writer(&self, site: &str) -> Result<Box<dyn SiteWriter + '_>, StoreError>;
+    /// What is kept of `site`, if any reading was ever taken.
+    fn site(&self, site: &str) -> Result<Option<SiteRecord>, StoreError>;
+    /// The log of `site` after row `after_id`, oldest first, at most `limit` rows.
+    fn log(&self, site: &str, after_id: i64, limit: usize) -> Result<Vec<LogRow>, StoreError>;
+    /// The changes of `site` not retracted, caused by readings at or after `since_s`, oldest
+    /// reading first (then class), at most `limit`.
+    fn changes(&self, site: &str, since_s: f64, limit: usize) -> Result<Vec<LogRow>, StoreError>;
+    /// Per class of `site`, the last change not retracted, if any.
+    fn last_changes(&self, site: &str) -> Result<Vec<LogRow>, StoreError>;
+}
+
+/// One site's write (module docs): read what is kept, add readings and log rows, commit.
+pub trait SiteWriter {
+    /// What is kept of the site, if any reading was ever taken.
+    fn record(&mut self) -> Result<Option<SiteRecord>, StoreError>;
+    /// The reading kept at `time_s`, if any.
+    fn reading_at(&mut self, time_s: f64) -> Result<Option<StoredReading>, StoreError>;
+    /// The readings kept after `after_s` (every one for none), in time order.
+    fn readings_after(&mut self, after_s: Option<f64>) -> Result<Vec<StoredReading>, StoreError>;
+    /// Keeps a reading (its time is not kept yet).
+    fn insert_reading(&mut self, reading: &StoredReading) -> Result<(), StoreError>;
+    /// The changes not retracted caused by readings after `after_s` (every one for none).
+    fn open_changes(&mut self, after_s: Option<f64>) -> Result<Vec<LogRow>, StoreError>;
+    /// Appends a log row (its id and time are the store's); returns its id.
+    fn append(&mut self, entry: &Entry, in_force: &[Posting], recorded_s: f64) -> Result<i64, StoreError>;
+    /// Replaces what is kept of the site.
+    fn set_record(&mut self, record: &SiteRecord) -> Result<(), StoreError>;
+    /// Makes the write durable; until then nothing of it is seen by anyone else.
+    fn commit(self: Box<Self>) -> Result<(), StoreError>;
+}

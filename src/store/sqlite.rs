@@ -1,0 +1,376 @@
+//! [`super::Store`] in an embedded SQLite database: one file in the data folder, WAL, every
+//! commit synced before it returns (`synchronous = FULL`), so that an answer is only given for
+//! what a crash or a power cut cannot take back.
+//!
+//! A writer starts with `BEGIN IMMEDIATE`, which takes the database's write lock at once: two
+//! writers (threads or processes on one file) serialise, the second waiting up to
+//! [`BUSY_TIMEOUT`]. Readers read the last commit, beside a writer (WAL).
+
+use std::path::Path;
+use std::sync::{Mutex, MutexGuard};
+use std::time::Duration;
+
+use rusqlite::{Connection, OptionalExtension, Row, params};
+
+use super::{ChangeEntry, Entry, LogRow, SiteRecord, SiteWriter, Store, StoreError, StoredReading};
+use crate::model::advisory::Posting;
+use crate::model::operating::{ChangeRule, Reading};
+
+/// The migrations, in order: the database's `user_version` is how many have run.
+const MIGRATIONS: &[&str] = &[include_str!("../../migrations/sqlite/0001_system_of_record.sql")];
+
+/// How long a writer waits for another's lock before it fails.
+pub const BUSY_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// The store in one SQLite file (module docs).
+#[derive(Debug)]
+pub struct SqliteStore {
+    /// The connection writers use, one at a time.
+    write: Mutex<Connection>,
+    /// The connection reads use, beside a writer.
+    read: Mutex<Connection>,
+}
+
+fn db(e: rusqlite::Error) -> StoreError {
+    StoreError::Database(e.to_string())
+}
+
+fn decode(e: serde_json::Error) -> StoreError {
+    StoreError::Decode(e.to_string())
+}
+
+fn lock(m: &Mutex<Connection>) -> MutexGuard<'_, Connection> {
+    // A panic inside a writer rolls its transaction back (its drop), so the connection is sound.
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+fn connect(path: &Path) -> Result<Connection, StoreError> {
+    let conn = Connection::open(path).map_err(db)?;
+    conn.busy_timeout(BUSY_TIMEOUT).map_err(db)?;
+    let mode: String = conn
+        .query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))
+        .map_err(db)?;
+    if !mode.eq_ignore_ascii_case("wal") && path != Path::new(":memory:") {
+        return Err(StoreError::Database(format!(
+            "{} would not take the WAL journal (it answered {mode})",
+            path.display()
+        )));
+    }
+    conn.execute_batch("PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;")
+        .map_err(db)?;
+    Ok(conn)
+}
+
+impl SqliteStore {
+    /// Opens (or creates) the database at `path`, its folder made if missing, and runs the
+    /// migrations it has not run yet.
+    pub fn open(path: &Path) -> Result<Self, StoreError> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| StoreError::Database(format!("{}: {e}", dir.display())))?;
+        }
+        let write = connect(path)?;
+        migrate(&write)?;
+        let read = connect(path)?;
+        Ok(Self {
+            write: Mutex::new(write),
+            read: Mutex::new(read),
+        })
+    }
+}
+
+/// Runs the migrations past the database's `user_version`, each in its own transaction.
+fn migrate(conn: &Connection) -> Result<(), StoreError> {
+    let done: usize = conn
+        .query_row("PRAGMA user_version", [], |r| r.get::<_, i64>(0))
+        .map_err(db)?
+        .try_into()
+        .unwrap_or(0);
+    if done > MIGRATIONS.len() {
+        return Err(StoreError::Decode(format!(
+            "the database has run {done} migrations; this build knows {}: it was written by a newer build",
+            MIGRATIONS.len()
+        )));
+    }
+    for (i, sql) in MIGRATIONS.iter().enumerate().skip(done) {
+        conn.execute_batch(&format!(
+            "BEGIN IMMEDIATE; {sql}; PRAGMA user_version = {}; COMMIT;",
+            i + 1
+        ))
+        .map_err(db)?;
+    }
+    Ok(())
+}
+
+/// The columns of a log row, in the order [`log_row`] reads them.
+const LOG_COLUMNS: &str = "id, site, recorded_s, in_force, kind, class, retracts, from_posting, to_posting, rule, \
+                           table_id, time_s, time, gust_ms, deck_angle_deg, direction_from_deg";
+
+fn json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, StoreError> {
+    serde_json::from_str(text).map_err(decode)
+}
+
+/// A log row from its columns ([`LOG_COLUMNS`]).
+fn log_row(r: &Row) -> Result<Result<LogRow, StoreError>, rusqlite::Error> {
+    let kind: String = r.get(4)?;
+    let class = r.get::<_, i64>(5)? as usize;
+    let in_force: String = r.get(3)?;
+    let (id, site, recorded_s) = (r.get(0)?, r.get(1)?, r.get(2)?);
+    let entry = if kind == "retraction" {
+        Ok(Entry::Retraction {
+            retracts: r.get(6)?,
+            class,
+        })
+    } else {
+        let texts: [String; 3] = [r.get(7)?, r.get(8)?, r.get(9)?];
+        let reading = StoredReading {
+            reading: Reading {
+                time_s: r.get(11)?,
+                gust_ms: r.get(13)?,
+                deck_angle_deg: r.get(14)?,
+            },
+            time: r.get(12)?,
+            direction_from_deg: r.get(15)?,
+        };
+        let table_id: String = r.get(10)?;
+        (|| {
+            Ok(Entry::Change(ChangeEntry {
+                class,
+                from: json::<Posting>(&texts[0])?,
+                to: json::<Posting>(&texts[1])?,
+                rule: json::<ChangeRule>(&format!("\"{}\"", texts[2]))?,
+                reading,
+                table_id,
+            }))
+        })()
+    };
+    Ok((|| {
+        Ok(LogRow {
+            id,
+            site,
+            recorded_s,
+            in_force: json(&in_force)?,
+            entry: entry?,
+        })
+    })())
+}
+
+/// The rows a query of the log answers.
+fn log_rows(conn: &Connection, sql: &str, params: impl rusqlite::Params) -> Result<Vec<LogRow>, StoreError> {
+    let mut statement = conn.prepare_cached(sql).map_err(db)?;
+    let rows = statement.query_map(params, log_row).map_err(db)?;
+    rows.map(|r| r.map_err(db)?).collect()
+}
+
+/// A log row is a change of `site` not retracted.
+const STANDING: &str = "kind = 'change' AND NOT EXISTS (SELECT 1 FROM log AS r WHERE r.retracts = log.id)";
+
+fn site_record(conn: &Connection, site: &str) -> Result<Option<SiteRecord>, StoreError> {
+    conn.prepare_cached("SELECT record FROM sites WHERE site = ?1")
+        .map_err(db)?
+        .query_row([site], |r| r.get::<_, String>(0))
+        .optional()
+        .map_err(db)?
+        .map(|text| json(&text))
+        .transpose()
+}
+
+impl Store for SqliteStore {
+    fn writer(&self, site: &str) -> Result<Box<dyn SiteWriter + '_>, StoreError> {
+        let conn = lock(&self.write);
+        conn.execute_batch("BEGIN IMMEDIATE").map_err(db)?;
+        Ok(Box::new(SqliteWriter {
+            conn,
+            site: site.to_string(),
+            done: false,
+        }))
+    }
+
+    fn site(&self, site: &str) -> Result<Option<SiteRecord>, StoreError> {
+        site_record(&lock(&self.read), site)
+    }
+
+    fn log(&self, site: &str, after_id: i64, limit: usize) -> Result<Vec<LogRow>, StoreError> {
+        log_rows(
+            &lock(&self.read),
+            &format!("SELECT {LOG_COLUMNS} FROM log WHERE site = ?1 AND id > ?2 ORDER BY id LIMIT ?3"),
+            params![site, after_id, limit as i64],
+        )
+    }
+
+    fn changes(&self, site: &str, since_s: f64, limit: usize) -> Result<Vec<LogRow>, StoreError> {
+        log_rows(
+            &lock(&self.read),
+            &format!(
+                "SELECT {LOG_COLUMNS} FROM log WHERE site = ?1 AND time_s >= ?2 AND {STANDING} \
+                 ORDER BY time_s, class, id LIMIT ?3"
+            ),
+            params![site, since_s, limit as i64],
+        )
+    }
+
+    fn last_changes(&self, site: &str) -> Result<Vec<LogRow>, StoreError> {
+        log_rows(
+            &lock(&self.read),
+            &format!(
+                "SELECT {LOG_COLUMNS} FROM log WHERE id IN (SELECT max(id) FROM log WHERE site = ?1 AND {STANDING} \
+                 GROUP BY class) ORDER BY class"
+            ),
+            params![site],
+        )
+    }
+}
+
+/// A write in progress: the write connection, inside `BEGIN IMMEDIATE`.
+struct SqliteWriter<'a> {
+    conn: MutexGuard<'a, Connection>,
+    site: String,
+    done: bool,
+}
+
+impl Drop for SqliteWriter<'_> {
+    fn drop(&mut self) {
+        if !self.done {
+            // Nothing of an uncommitted write survives it.
+            let _ = self.conn.execute_batch("ROLLBACK");
+        }
+    }
+}
+
+impl SiteWriter for SqliteWriter<'_> {
+    fn record(&mut self) -> Result<Option<SiteRecord>, StoreError> {
+        site_record(&self.conn, &self.site)
+    }
+
+    fn reading_at(&mut self, time_s: f64) -> Result<Option<StoredReading>, StoreError> {
+        self.conn
+            .prepare_cached(
+                "SELECT time_s, gust_ms, deck_angle_deg, time, direction_from_deg FROM readings \
+                 WHERE site = ?1 AND time_s = ?2",
+            )
+            .map_err(db)?
+            .query_row(params![self.site, time_s], stored_reading)
+            .optional()
+            .map_err(db)
+    }
+
+    fn readings_after(&mut self, after_s: Option<f64>) -> Result<Vec<StoredReading>, StoreError> {
+        let mut statement = self
+            .conn
+            .prepare_cached(
+                "SELECT time_s, gust_ms, deck_angle_deg, time, direction_from_deg FROM readings \
+                 WHERE site = ?1 AND time_s > ?2 ORDER BY time_s",
+            )
+            .map_err(db)?;
+        let rows = statement
+            .query_map(params![self.site, after_s.unwrap_or(f64::NEG_INFINITY)], stored_reading)
+            .map_err(db)?;
+        rows.map(|r| r.map_err(db)).collect()
+    }
+
+    fn insert_reading(&mut self, r: &StoredReading) -> Result<(), StoreError> {
+        self.conn
+            .prepare_cached(
+                "INSERT INTO readings (site, time_s, gust_ms, deck_angle_deg, direction_from_deg, time) \
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+            )
+            .map_err(db)?
+            .execute(params![
+                self.site,
+                r.reading.time_s,
+                r.reading.gust_ms,
+                r.reading.deck_angle_deg,
+                r.direction_from_deg,
+                r.time
+            ])
+            .map_err(db)
+            .map(drop)
+    }
+
+    fn open_changes(&mut self, after_s: Option<f64>) -> Result<Vec<LogRow>, StoreError> {
+        log_rows(
+            &self.conn,
+            &format!("SELECT {LOG_COLUMNS} FROM log WHERE site = ?1 AND time_s > ?2 AND {STANDING} ORDER BY id"),
+            params![self.site, after_s.unwrap_or(f64::NEG_INFINITY)],
+        )
+    }
+
+    fn append(&mut self, entry: &Entry, in_force: &[Posting], recorded_s: f64) -> Result<i64, StoreError> {
+        let in_force = serde_json::to_string(in_force).map_err(decode)?;
+        let mut statement = self
+            .conn
+            .prepare_cached(
+                "INSERT INTO log (site, recorded_s, in_force, kind, class, retracts, from_posting, to_posting, rule, \
+                 table_id, time_s, time, gust_ms, deck_angle_deg, direction_from_deg) \
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15)",
+            )
+            .map_err(db)?;
+        match entry {
+            Entry::Retraction { retracts, class } => statement.execute(params![
+                self.site,
+                recorded_s,
+                in_force,
+                "retraction",
+                *class as i64,
+                retracts,
+                None::<String>,
+                None::<String>,
+                None::<String>,
+                None::<String>,
+                None::<f64>,
+                None::<String>,
+                None::<f64>,
+                None::<f64>,
+                None::<f64>
+            ]),
+            Entry::Change(c) => statement.execute(params![
+                self.site,
+                recorded_s,
+                in_force,
+                "change",
+                c.class as i64,
+                None::<i64>,
+                serde_json::to_string(&c.from).map_err(decode)?,
+                serde_json::to_string(&c.to).map_err(decode)?,
+                c.rule.name(),
+                c.table_id,
+                c.reading.reading.time_s,
+                c.reading.time,
+                c.reading.reading.gust_ms,
+                c.reading.reading.deck_angle_deg,
+                c.reading.direction_from_deg
+            ]),
+        }
+        .map_err(db)?;
+        Ok(self.conn.last_insert_rowid())
+    }
+
+    fn set_record(&mut self, record: &SiteRecord) -> Result<(), StoreError> {
+        let text = serde_json::to_string(record).map_err(decode)?;
+        self.conn
+            .prepare_cached(
+                "INSERT INTO sites (site, record) VALUES (?1, ?2) ON CONFLICT (site) DO UPDATE SET record = excluded.record",
+            )
+            .map_err(db)?
+            .execute(params![self.site, text])
+            .map_err(db)
+            .map(drop)
+    }
+
+    fn commit(mut self: Box<Self>) -> Result<(), StoreError> {
+        self.conn.execute_batch("COMMIT").map_err(db)?;
+        self.done = true;
+        Ok(())
+    }
+}
+
+fn stored_reading(r: &Row) -> Result<StoredReading, rusqlite::Error> {
+    Ok(StoredReading {
+        reading: Reading {
+            time_s: r.get(0)?,
+            gust_ms: r.get(1)?,
+            deck_angle_deg: r.get(2)?,
+        },
+        time: r.get(3)?,
+        direction_from_deg: r.get(4)?,
+    })
+}
