@@ -36,6 +36,8 @@ fn config(edit: impl FnOnce(&mut Config)) -> Config {
     c.log.level = "warn".into();
     // No sites: these tests need no site table computed beside them.
     c.site_list = Default::default();
+    // No system of record: these tests keep no file.
+    c.store.path = String::new();
     edit(&mut c);
     c
 }

@@ -28,6 +28,8 @@ fn http(addr: std::net::SocketAddr, method: &str, path: &str, body: &str) -> (u1
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn serves_on_a_bound_port_and_drains_on_shutdown() {
     let mut config = Config::default();
+    // No system of record: these tests keep no file.
+    config.store.path = String::new();
     config.server.readiness_grace_s = 0.5;
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();

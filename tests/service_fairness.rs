@@ -32,6 +32,8 @@ async fn post(addr: SocketAddr, path: &str, body: &str) -> (u16, Duration) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_small_request_answers_within_50_ms_at_p99_beside_the_largest_admitted_one() {
     let mut config = Config::default();
+    // No system of record: these tests keep no file.
+    config.store.path = String::new();
     config.log.level = "warn".into();
     config.server.request_timeout_s = 120.0;
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();

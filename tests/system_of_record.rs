@@ -19,6 +19,7 @@ use gustlimit::model::operating::{ChangeRule, Reading, State, Window, advance, d
 use gustlimit::service::AppState;
 use gustlimit::service::config::{ApiKey, Config, ReadAccess, Role};
 use gustlimit::store::Store;
+use gustlimit::store::postgres::PostgresStore;
 use gustlimit::store::sqlite::SqliteStore;
 use proptest::prelude::*;
 
@@ -281,13 +282,35 @@ fn deliveries(readings: &[Sent], how: &Arrivals, late_s: f64) -> Vec<(bool, Vec<
     sent
 }
 
+/// The readings delivered `how` to two writers `a` and `b` sharing one database: the postings
+/// and the standing changes each reads back are the rule's over the readings in time order, and
+/// every reading was kept once.
+fn two_writers_give_the_rule_in_time_order(
+    (a, b): (&dyn Store, &dyn Store),
+    site: &Site,
+    readings: &[Sent],
+    (how, late_s): (&Arrivals, f64),
+) -> Result<(), TestCaseError> {
+    let now_s = (readings.last().unwrap().time_s + 60) as f64;
+    let mut taken = 0;
+    for (to_a, batch_readings) in deliveries(readings, how, late_s) {
+        let store = if to_a { a } else { b };
+        let (answer, _) = ingest(site, keeping(store, late_s, now_s), &batch(&batch_readings), &ctx()).unwrap();
+        prop_assert!(answer.refused.is_empty(), "{:?}", answer.refused);
+        taken += answer.taken;
+    }
+    prop_assert_eq!(taken, readings.len(), "each reading kept once");
+    let expected = folded(site, readings);
+    prop_assert_eq!(kept(site, a, now_s), expected.clone());
+    prop_assert_eq!(kept(site, b, now_s), expected);
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
 
-    /// Two writers (two connections to one database, as two replicas) taking the same readings
-    /// in batches, out of time order within the window, with retries: the postings and the
-    /// standing changes are the rule's over the readings in time order, and every reading is
-    /// kept once.
+    /// Two writers (two connections to one SQLite file, as two processes on one host) taking the
+    /// same readings in batches, out of time order within the window, with retries.
     #[test]
     fn any_interleaving_of_two_writers_gives_the_rule_in_time_order(
         readings in readings(),
@@ -298,19 +321,81 @@ proptest! {
         let site = site(if triggered { "triggered-bridge" } else { "stepped-bridge" });
         let db = TempDb::new("interleave");
         let (a, b) = (db.open(), db.open());
-        let now_s = (readings.last().unwrap().time_s + 60) as f64;
-        let mut taken = 0;
-        for (to_a, batch_readings) in deliveries(&readings, &how, late_s) {
-            let store: &dyn Store = if to_a { &a } else { &b };
-            let (answer, _) = ingest(&site, keeping(store, late_s, now_s), &batch(&batch_readings), &ctx()).unwrap();
-            prop_assert!(answer.refused.is_empty(), "{:?}", answer.refused);
-            taken += answer.taken;
-        }
-        prop_assert_eq!(taken, readings.len(), "each reading kept once");
-        let expected = folded(&site, &readings);
-        prop_assert_eq!(kept(&site, &a, now_s), expected.clone());
-        prop_assert_eq!(kept(&site, &b, now_s), expected);
+        two_writers_give_the_rule_in_time_order((&a, &b), &site, &readings, (&how, late_s))?;
     }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 12, .. ProptestConfig::default() })]
+
+    /// The same, two replicas sharing one PostgreSQL database (tests/store/postgres.sh).
+    #[test]
+    #[ignore = "needs PostgreSQL: tests/store/postgres.sh starts one and runs it"]
+    fn postgres_any_interleaving_of_two_replicas_gives_the_rule_in_time_order(
+        readings in readings(),
+        how in arrivals(),
+        triggered in any::<bool>(),
+        late_s in prop_oneof![Just(600.0), Just(1e9)],
+    ) {
+        let site = site(if triggered { "triggered-bridge" } else { "stepped-bridge" });
+        let url = postgres_schema("interleave");
+        let (a, b) = (PostgresStore::connect(&url).unwrap(), PostgresStore::connect(&url).unwrap());
+        two_writers_give_the_rule_in_time_order((&a, &b), &site, &readings, (&how, late_s))?;
+    }
+}
+
+/// A schema of its own in the test database of `GUSTLIMIT_TEST_POSTGRES_URL`, as a URL whose
+/// connections use it.
+fn postgres_schema(tag: &str) -> String {
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let url = std::env::var("GUSTLIMIT_TEST_POSTGRES_URL")
+        .expect("GUSTLIMIT_TEST_POSTGRES_URL: tests/store/postgres.sh starts a database and sets it");
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    let schema = format!("t_{tag}_{}_{n}", std::process::id());
+    let mut client = postgres::Client::connect(&url, postgres::NoTls).expect("the test database answers");
+    client.batch_execute(&format!("CREATE SCHEMA {schema}")).unwrap();
+    format!("{url}?options=-csearch_path%3D{schema}")
+}
+
+#[test]
+#[ignore = "needs PostgreSQL: tests/store/postgres.sh starts one and runs it"]
+fn postgres_a_retry_adds_nothing_a_reconnected_store_gives_the_same_postings_and_a_dropped_write_leaves_nothing() {
+    let site = site("stepped-bridge");
+    let url = postgres_schema("retry");
+    let readings: Vec<Sent> = (0..40)
+        .map(|i| Sent {
+            time_s: T0_S + 120 * i,
+            gust_ms: if (20..24).contains(&i) { 31.0 } else { 12.0 },
+            from_deg: 150.0,
+        })
+        .collect();
+    let now_s = (T0_S + 120 * 40) as f64;
+    let before = {
+        let store = PostgresStore::connect(&url).unwrap();
+        for chunk in readings.chunks(7) {
+            ingest(&site, keeping(&store, 300.0, now_s), &batch(chunk), &ctx()).unwrap();
+        }
+        let (again, rows) = ingest(&site, keeping(&store, 300.0, now_s), &batch(&readings), &ctx()).unwrap();
+        assert_eq!((again.taken, again.duplicates, rows.len()), (0, readings.len(), 0));
+        // A write dropped before its commit (an error, a panic, a kill) leaves nothing.
+        let mut w = store.writer(&site.file.name).unwrap();
+        let late = Sent {
+            time_s: T0_S + 120 * 40,
+            gust_ms: 33.0,
+            from_deg: 150.0,
+        };
+        w.insert_reading(&gustlimit::store::StoredReading {
+            reading: late.reading(&site),
+            time: rfc3339(late.time_s),
+            direction_from_deg: 150.0,
+        })
+        .unwrap();
+        drop(w);
+        kept(&site, &store, now_s)
+    };
+    let store = PostgresStore::connect(&url).unwrap();
+    assert_eq!(kept(&site, &store, now_s), before);
+    assert_eq!(before, folded(&site, &readings));
 }
 
 #[test]
@@ -668,5 +753,384 @@ async fn the_log_answers_json_and_csv_and_bounds_its_size() {
         let r = send(&state, "GET", &format!("/sites/stepped-bridge/changes?{bad}"), &[], "").await;
         assert!(r.status.is_client_error(), "{bad}: {}", r.status);
         assert_eq!(r.content_type(), "application/problem+json", "{bad}");
+    }
+}
+
+// The live stream.
+
+/// The frames of an event stream until `want` events have come (within 20 s), as (id, name,
+/// data) in order.
+async fn events_of(body: &mut axum::body::Body, want: usize) -> Vec<(i64, String, serde_json::Value)> {
+    use http_body_util::BodyExt;
+    let mut text = String::new();
+    let mut got = Vec::new();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while got.len() < want {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        let frame = tokio::time::timeout(left, body.frame())
+            .await
+            .unwrap_or_else(|_| panic!("{} of {want} events within 20 s: {text}", got.len()))
+            .expect("the stream goes on")
+            .unwrap();
+        let Some(data) = frame.data_ref() else { continue };
+        text.push_str(std::str::from_utf8(data).unwrap());
+        // Events end with a blank line.
+        while let Some(end) = text.find("\n\n") {
+            let event: String = text.drain(..end + 2).collect();
+            let field = |name: &str| {
+                event
+                    .lines()
+                    .find_map(|l| l.strip_prefix(&format!("{name}:")))
+                    .map(|v| v.trim().to_string())
+            };
+            if let (Some(id), Some(name), Some(data)) = (field("id"), field("event"), field("data")) {
+                got.push((id.parse().unwrap(), name, serde_json::from_str(&data).unwrap()));
+            }
+        }
+    }
+    got
+}
+
+async fn open_events(state: &AppState, query: &str, last_event_id: Option<i64>) -> axum::body::Body {
+    use tower::ServiceExt;
+    let mut request = axum::http::Request::get(format!("/sites/stepped-bridge/events{query}"));
+    if let Some(id) = last_event_id {
+        request = request.header("last-event-id", id.to_string());
+    }
+    let response = gustlimit::service::app(state.clone())
+        .oneshot(request.body(axum::body::Body::empty()).unwrap())
+        .await
+        .unwrap();
+    assert_eq!(response.status(), 200);
+    assert_eq!(response.headers()["content-type"], "text/event-stream");
+    response.into_body()
+}
+
+/// Readings that change the postings: a calm half hour (a strict start that settles), a storm,
+/// calm again; `offset_s` before now.
+fn storm_body(offset_s: i64) -> String {
+    let readings: Vec<String> = (0..40)
+        .map(|i| {
+            let gust = if (25..30).contains(&i) { 33.0 } else { 8.0 };
+            format!(
+                r#"{{"time":"{}","gust_ms":{gust},"direction_from_deg":150}}"#,
+                now_rfc3339(-offset_s + 60 * i)
+            )
+        })
+        .collect();
+    format!(r#"{{"readings":[{}]}}"#, readings.join(","))
+}
+
+#[tokio::test]
+async fn the_live_stream_sends_each_log_row_and_a_resumed_one_misses_none() {
+    let db = TempDb::new("events");
+    let state = service(&db, ReadAccess::Open);
+    let [(ingest_key, _), _] = keys();
+    // A stream from now on, open before the readings.
+    let mut live = open_events(&state, "", None).await;
+    let r = post_readings(&state, Some(&ingest_key), &storm_body(3 * 3600)).await;
+    assert_eq!(r.status.as_u16(), 200, "{}", r.text());
+    let logged: Vec<i64> = r.json()["logged"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["id"].as_i64().unwrap())
+        .collect();
+    assert!(logged.len() >= 4, "{}", r.text());
+    let sent = events_of(&mut live, logged.len()).await;
+    assert_eq!(
+        sent.iter().map(|e| e.0).collect::<Vec<_>>(),
+        logged,
+        "every row, in the order written"
+    );
+    assert!(
+        sent.iter()
+            .all(|(_, name, data)| name == "change" && data["kind"] == "change")
+    );
+    // A client that saw the first row reconnects with Last-Event-ID: the rest, none missed.
+    let mut resumed = open_events(&state, "", Some(logged[0])).await;
+    let rest = events_of(&mut resumed, logged.len() - 1).await;
+    assert_eq!(rest.iter().map(|e| e.0).collect::<Vec<_>>(), logged[1..]);
+    // ?after=0 replays the whole log; a row written after the replay follows it.
+    let mut replay = open_events(&state, "?after=0", None).await;
+    let all = events_of(&mut replay, logged.len()).await;
+    assert_eq!(all.iter().map(|e| e.0).collect::<Vec<_>>(), logged);
+    let more = post_readings(&state, Some(&ingest_key), &storm_body(3600)).await;
+    let next: Vec<i64> = more.json()["logged"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["id"].as_i64().unwrap())
+        .collect();
+    assert!(!next.is_empty(), "{}", more.text());
+    let after = events_of(&mut replay, next.len()).await;
+    assert_eq!(after.iter().map(|e| e.0).collect::<Vec<_>>(), next);
+    // A bad Last-Event-ID is a 400 naming it.
+    let bad = send(
+        &state,
+        "GET",
+        "/sites/stepped-bridge/events",
+        &[("last-event-id", "yesterday")],
+        "",
+    )
+    .await;
+    assert_eq!(bad.status.as_u16(), 400);
+    assert_eq!(bad.json()["field"], "last-event-id");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_live_stream_outlives_the_idle_timeout_of_a_real_connection() {
+    // Through the service's own connection handling: a stream sends nothing between events,
+    // and the idle timer (here 1 s) must not close it.
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let db = TempDb::new("idle");
+    let mut c = config().clone();
+    c.auth.keys = keys().into_iter().map(|(_, k)| k).collect();
+    c.server.keep_alive_idle_s = 1.0;
+    c.server.readiness_grace_s = 0.0;
+    c.store.path = db.path().to_string_lossy().into_owned();
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    tokio::spawn(gustlimit::service::serve_with(c, listener, async move {
+        let _ = stopped.await;
+    }));
+    let mut stream = tokio::net::TcpStream::connect(addr).await.unwrap();
+    stream
+        .write_all(b"GET /sites/stepped-bridge/events HTTP/1.1\r\nHost: t\r\n\r\n")
+        .await
+        .unwrap();
+    let mut head = vec![0u8; 4096];
+    let n = stream.read(&mut head).await.unwrap();
+    assert!(
+        String::from_utf8_lossy(&head[..n]).starts_with("HTTP/1.1 200"),
+        "{}",
+        String::from_utf8_lossy(&head[..n])
+    );
+    tokio::time::sleep(std::time::Duration::from_secs(3)).await;
+    // Three idle timeouts later, a reading posted on another connection reaches the stream.
+    let [(ingest_key, _), _] = keys();
+    let body = storm_body(3 * 3600);
+    let mut post = tokio::net::TcpStream::connect(addr).await.unwrap();
+    post.write_all(
+        format!(
+            "POST /sites/stepped-bridge/readings HTTP/1.1\r\nHost: t\r\nauthorization: Bearer {ingest_key}\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{body}",
+            body.len()
+        )
+        .as_bytes(),
+    )
+    .await
+    .unwrap();
+    let mut answer = String::new();
+    post.read_to_string(&mut answer).await.unwrap();
+    assert!(answer.starts_with("HTTP/1.1 200"), "{answer}");
+    let mut got = String::new();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while !got.contains("event: change") {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        let n = tokio::time::timeout(left, stream.read(&mut head))
+            .await
+            .expect("an event within 20 s")
+            .unwrap();
+        assert!(n > 0, "the stream was closed: {got}");
+        got.push_str(&String::from_utf8_lossy(&head[..n]));
+    }
+    let _ = stop.send(());
+}
+
+// The service as a process.
+
+/// The release binary serving `sites_dir`'s sites with `db`'s store and the keys of [`keys`],
+/// its log to `log`, once `/readyz` answers.
+fn spawn_service(port: u16, sites_dir: &std::path::Path, db: &TempDb, log: &std::path::Path) -> std::process::Child {
+    let keys: Vec<String> = keys()
+        .iter()
+        .map(|(_, k)| {
+            let role = if k.role == Role::Ingest { "ingest" } else { "read" };
+            format!(r#"{{name="{}",role="{role}",sha256="{}"}}"#, k.name, k.sha256)
+        })
+        .collect();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_gustlimit"))
+        .arg("serve")
+        .env("GUSTLIMIT_SERVER__BIND", "127.0.0.1")
+        .env("GUSTLIMIT_SERVER__PORT", port.to_string())
+        .env("GUSTLIMIT_SITES__DIR", sites_dir)
+        .env("GUSTLIMIT_STORE__PATH", db.path())
+        .env("GUSTLIMIT_AUTH__KEYS", format!("[{}]", keys.join(",")))
+        .env("GUSTLIMIT_LOG__LEVEL", "debug")
+        .env_remove("RUST_LOG")
+        .stdout(std::fs::File::create(log).unwrap())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while http(port, "GET", "/readyz", "", None).map(|(s, _)| s) != Some(200) {
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(120),
+            "the service was not ready"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child
+}
+
+/// One HTTP/1.1 exchange on a new connection: the status and the body, or none when the
+/// connection failed.
+fn http(port: u16, method: &str, path: &str, body: &str, key: Option<&str>) -> Option<(u16, String)> {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).ok()?;
+    s.set_read_timeout(Some(std::time::Duration::from_secs(30))).ok()?;
+    let auth = key
+        .map(|k| format!("authorization: Bearer {k}\r\n"))
+        .unwrap_or_default();
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: t\r\n{auth}content-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{body}",
+        body.len()
+    )
+    .ok()?;
+    let mut text = String::new();
+    s.read_to_string(&mut text).ok()?;
+    let status = text.get(9..12)?.parse().ok()?;
+    let body = text
+        .split_once("\r\n\r\n")
+        .map(|(_, b)| b.to_string())
+        .unwrap_or_default();
+    Some((status, body))
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn a_service_killed_mid_batch_loses_and_doubles_nothing_and_no_key_reaches_its_log() {
+    let db = TempDb::new("kill");
+    let sites = db.0.join("sites");
+    std::fs::create_dir_all(&sites).unwrap();
+    std::fs::write(sites.join("stepped.toml"), stepped_bridge()).unwrap();
+    let port = free_port();
+    let log = db.0.join("service.log");
+    let [(ingest_key, ingest), (read_key, read)] = keys();
+    let mut child = spawn_service(port, &sites, &db, &log);
+    // Batches of 50 readings a minute apart, ending an hour ago, posted one after another
+    // from another thread; the service is killed (SIGKILL) while they arrive.
+    const MAX_BATCHES: i64 = 2000;
+    let base = jiff::Timestamp::now().as_second() - 3600 - 60 * 50 * MAX_BATCHES;
+    let body_of = move |k: i64| {
+        let readings: Vec<String> = (0..50)
+            .map(|i| {
+                let n = k * 50 + i;
+                let gust = if n % 97 < 10 { 31.0 } else { 9.0 };
+                format!(
+                    r#"{{"time":"{}","gust_ms":{gust},"direction_from_deg":150}}"#,
+                    rfc3339(base + 60 * n)
+                )
+            })
+            .collect();
+        format!(r#"{{"readings":[{}]}}"#, readings.join(","))
+    };
+    let poster = {
+        let key = ingest_key.clone();
+        std::thread::spawn(move || {
+            let mut answered = 0;
+            for k in 0..MAX_BATCHES {
+                match http(port, "POST", "/sites/stepped-bridge/readings", &body_of(k), Some(&key)) {
+                    Some((200, _)) => answered += 1,
+                    _ => break,
+                }
+            }
+            answered
+        })
+    };
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let answered = poster.join().unwrap();
+    assert!(
+        (1..MAX_BATCHES).contains(&answered),
+        "the kill came mid-stream: {answered} answered"
+    );
+    // Restarted on the same file: every answered batch is kept whole, and at most the one in
+    // flight besides (kept whole or not at all, never in part).
+    let mut child = spawn_service(port, &sites, &db, &log);
+    let store = db.open();
+    let kept_count = {
+        let mut w = store.writer("stepped-bridge").unwrap();
+        let n = w.readings_after(None).unwrap().len();
+        drop(w);
+        n
+    };
+    let kept_batches = kept_count as i64 / 50;
+    assert!(
+        kept_count % 50 == 0 && (answered..=answered + 1).contains(&kept_batches),
+        "{kept_count} kept, {answered} batches answered"
+    );
+    // Every batch again and the one in flight, as a client retrying after the crash: nothing
+    // doubles, the rest is taken.
+    for k in 0..=answered {
+        let (status, body) = http(
+            port,
+            "POST",
+            "/sites/stepped-bridge/readings",
+            &body_of(k),
+            Some(&ingest_key),
+        )
+        .unwrap();
+        assert_eq!(status, 200, "{body}");
+    }
+    let site = site("stepped-bridge");
+    let all: Vec<Sent> = (0..(answered + 1) * 50)
+        .map(|n| Sent {
+            time_s: base + 60 * n,
+            gust_ms: if n % 97 < 10 { 31.0 } else { 9.0 },
+            from_deg: 150.0,
+        })
+        .collect();
+    let now_s = jiff::Timestamp::now().as_second() as f64;
+    assert_eq!(
+        kept(&site, &store, now_s),
+        folded(&site, &all),
+        "the postings and the log of every reading once"
+    );
+    // The refusals of a wrong and a read-only key, then the log: names, never keys or digests.
+    assert_eq!(
+        http(
+            port,
+            "POST",
+            "/sites/stepped-bridge/readings",
+            &body_of(0),
+            Some("a-wrong-key-of-forty-characters-0000000")
+        )
+        .unwrap()
+        .0,
+        401
+    );
+    assert_eq!(
+        http(
+            port,
+            "POST",
+            "/sites/stepped-bridge/readings",
+            &body_of(0),
+            Some(&read_key)
+        )
+        .unwrap()
+        .0,
+        403
+    );
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        text.contains("readings in") && text.contains(&ingest.name),
+        "the log names the key: {}",
+        &text[..text.len().min(2000)]
+    );
+    for secret in [&ingest_key, &read_key, &ingest.sha256, &read.sha256] {
+        assert!(!text.contains(secret.as_str()), "a key or its digest reached the log");
     }
 }

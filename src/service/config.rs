@@ -55,9 +55,14 @@ pub struct SitesConfig {
 }
 
 /// The system of record (`src/store`): each site's readings, postings in force and log.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StoreConfig {
+    /// A PostgreSQL database shared by replicas (`postgres://user@host:port/db`); it takes the
+    /// place of `path` when set. Best from the environment (`GUSTLIMIT_STORE__POSTGRES_URL`):
+    /// it may hold a password.
+    #[serde(default)]
+    pub postgres_url: String,
     /// The SQLite database file, its folder made if missing (relative paths from the working
     /// directory). Empty: this instance keeps no system of record, and its routes answer 503
     /// (replicas that cannot share one database must not each keep their own: each would see
@@ -66,6 +71,24 @@ pub struct StoreConfig {
     /// How late a reading may arrive, behind the latest kept, and still be put in its place (s),
     /// [0, 3600]; an older one is refused naming itself.
     pub late_window_s: f64,
+}
+
+/// Shows the SQLite path and whether a PostgreSQL URL is set, never the URL.
+impl std::fmt::Debug for StoreConfig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StoreConfig")
+            .field(
+                "postgres_url",
+                &if self.postgres_url.is_empty() {
+                    "(none)"
+                } else {
+                    "(set)"
+                },
+            )
+            .field("path", &self.path)
+            .field("late_window_s", &self.late_window_s)
+            .finish()
+    }
 }
 
 /// Who may do what: API keys, each with a role.

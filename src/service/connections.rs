@@ -242,8 +242,19 @@ where
             let in_flight = InFlight::new(busy.clone());
             super::pool::CLIENT.scope(client_ip, async move {
                 let response = app.oneshot(request.map(axum::body::Body::new)).await;
-                drop(in_flight);
-                response
+                // A live stream (Server-Sent Events) is in flight for as long as its body: it
+                // sends nothing between events and heartbeats, and the idle timer must not take
+                // it for a connection waiting on nothing.
+                Ok::<_, std::convert::Infallible>(match response {
+                    Ok(r) if is_event_stream(&r) => r.map(|inner| {
+                        axum::body::Body::new(HeldBody {
+                            inner,
+                            _in_flight: in_flight,
+                        })
+                    }),
+                    Ok(r) => r,
+                    Err(never) => match never {},
+                })
             })
         });
         let connection = graceful.watch(http.serve_connection(io, service));
@@ -261,6 +272,40 @@ where
     drop(listener);
     graceful.shutdown().await;
     Ok(())
+}
+
+/// Whether an answer is a live stream (`text/event-stream`).
+fn is_event_stream(response: &axum::http::Response<axum::body::Body>) -> bool {
+    response
+        .headers()
+        .get(axum::http::header::CONTENT_TYPE)
+        .is_some_and(|v| v.as_bytes().starts_with(b"text/event-stream"))
+}
+
+/// An answer's body that keeps its request counted in flight until it ends or is dropped.
+struct HeldBody {
+    inner: axum::body::Body,
+    _in_flight: InFlight,
+}
+
+impl http_body::Body for HeldBody {
+    type Data = axum::body::Bytes;
+    type Error = axum::Error;
+
+    fn poll_frame(
+        self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+    ) -> Poll<Option<Result<http_body::Frame<Self::Data>, Self::Error>>> {
+        Pin::new(&mut self.get_mut().inner).poll_frame(cx)
+    }
+
+    fn is_end_stream(&self) -> bool {
+        self.inner.is_end_stream()
+    }
+
+    fn size_hint(&self) -> http_body::SizeHint {
+        self.inner.size_hint()
+    }
 }
 
 /// Counts a request in flight on its connection while alive.

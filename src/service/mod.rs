@@ -275,15 +275,9 @@ pub async fn serve_with<S>(config: Config, listener: tokio::net::TcpListener, sh
 where
     S: std::future::Future<Output = ()> + Send + 'static,
 {
-    let state = if config.store.path.is_empty() {
-        tracing::warn!("store.path is empty: no system of record; /sites/{{name}}/readings, postings (GET), changes and events answer 503");
-        AppState::new(config)
-    } else {
-        let path = std::path::PathBuf::from(&config.store.path);
-        let store = crate::store::sqlite::SqliteStore::open(&path)
-            .map_err(|e| std::io::Error::other(format!("store.path {}: {e}", path.display())))?;
-        tracing::info!(path = %path.display(), "system of record open");
-        AppState::new(config).with_store(Arc::new(store))
+    let state = match open_store(&config.store).await? {
+        Some(store) => AppState::new(config).with_store(store),
+        None => AppState::new(config),
     };
     let sites = &state.config.sites;
     if sites.state_key.is_empty() && sites.state_key_file.is_empty() && state.sites.iter().next().is_some() {
@@ -320,6 +314,33 @@ where
             Ok(())
         }
     }
+}
+
+/// The system of record of `store`: PostgreSQL where `postgres_url` is set, else the SQLite
+/// file at `path`, else none (logged). Opened off the async workers (the PostgreSQL client
+/// blocks).
+async fn open_store(store: &config::StoreConfig) -> std::io::Result<Option<Arc<dyn crate::store::Store>>> {
+    let (url, path) = (store.postgres_url.clone(), store.path.clone());
+    tokio::task::spawn_blocking(move || -> std::io::Result<Option<Arc<dyn crate::store::Store>>> {
+        if !url.is_empty() {
+            let s = crate::store::postgres::PostgresStore::connect(&url)
+                .map_err(|e| std::io::Error::other(format!("store.postgres_url: {e}")))?;
+            tracing::info!("system of record open in PostgreSQL");
+            return Ok(Some(Arc::new(s)));
+        }
+        if path.is_empty() {
+            tracing::warn!(
+                "store.path is empty: no system of record; /sites/{{name}}/readings, postings (GET), changes and events answer 503"
+            );
+            return Ok(None);
+        }
+        let s = crate::store::sqlite::SqliteStore::open(std::path::Path::new(&path))
+            .map_err(|e| std::io::Error::other(format!("store.path {path}: {e}")))?;
+        tracing::info!(path = %path, "system of record open in SQLite");
+        Ok(Some(Arc::new(s)))
+    })
+    .await
+    .map_err(|e| std::io::Error::other(e.to_string()))?
 }
 
 /// Binds the configured address and serves until SIGTERM or Ctrl-C.

@@ -82,21 +82,18 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
             }
         }
     }
-    // Query parameters: a time as a reading's.
-    for (path, parameter) in [("/sites/{name}/changes", "since")] {
-        let pointer = format!("/paths/{}/get/parameters", path.replace('/', "~1"));
-        let found = doc
-            .pointer_mut(&pointer)
-            .and_then(Value::as_array_mut)
-            .and_then(|ps| ps.iter_mut().find(|p| p["name"] == parameter))
-            .and_then(|p| p.get_mut("schema"))
-            .and_then(Value::as_object_mut);
-        match found {
-            Some(schema) => {
-                schema.insert("pattern".into(), json!(READING_TIME_PATTERN));
-            }
-            None => missing.push(format!("{path} ?{parameter}")),
+    // A query parameter that is a time, as a reading's: the log's `since`.
+    let since = doc
+        .pointer_mut("/paths/~1sites~1{name}~1changes/get/parameters")
+        .and_then(Value::as_array_mut)
+        .and_then(|ps| ps.iter_mut().find(|p| p["name"] == "since"))
+        .and_then(|p| p.get_mut("schema"))
+        .and_then(Value::as_object_mut);
+    match since {
+        Some(schema) => {
+            schema.insert("pattern".into(), json!(READING_TIME_PATTERN));
         }
+        None => missing.push("/sites/{name}/changes ?since".into()),
     }
     cross_field(doc);
     for c in COUNTS {

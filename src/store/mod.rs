@@ -12,6 +12,7 @@
 //! row of its own, never deleted, so that the log says what was in force when, as announced.
 //! The store knows nothing of the rule: it keeps what the operation gives it.
 
+pub mod postgres;
 pub mod sqlite;
 
 use serde::{Deserialize, Serialize};
@@ -110,6 +111,9 @@ pub trait Store: Send + Sync + std::fmt::Debug {
     /// The changes of `site` not retracted, caused by readings at or after `since_s`, oldest
     /// reading first (then class), at most `limit`.
     fn changes(&self, site: &str, since_s: f64, limit: usize) -> Result<Vec<LogRow>, StoreError>;
+    /// The `limit` changes of `site` not retracted caused by the latest readings at or after
+    /// `since_s`, oldest reading first (then class).
+    fn latest_changes(&self, site: &str, since_s: f64, limit: usize) -> Result<Vec<LogRow>, StoreError>;
     /// Per class of `site`, the last change not retracted, if any.
     fn last_changes(&self, site: &str) -> Result<Vec<LogRow>, StoreError>;
 }
@@ -132,4 +136,127 @@ pub trait SiteWriter {
     fn set_record(&mut self, record: &SiteRecord) -> Result<(), StoreError>;
     /// Makes the write durable; until then nothing of it is seen by anyone else.
     fn commit(self: Box<Self>) -> Result<(), StoreError>;
+}
+
+/// The columns of a log row, in the order [`LogColumns`] holds them (both databases' tables).
+pub(crate) const LOG_COLUMNS: &str = "id, site, recorded_s, in_force, kind, class, retracts, from_posting, \
+                                      to_posting, rule, table_id, time_s, time, gust_ms, deck_angle_deg, \
+                                      direction_from_deg";
+
+/// A log row is a change not retracted (SQL both databases read alike).
+pub(crate) const STANDING: &str = "kind = 'change' AND NOT EXISTS (SELECT 1 FROM log AS r WHERE r.retracts = log.id)";
+
+/// A log row's columns as read ([`LOG_COLUMNS`]), before they are decoded.
+pub(crate) struct LogColumns {
+    pub id: i64,
+    pub site: String,
+    pub recorded_s: f64,
+    pub in_force: String,
+    pub kind: String,
+    pub class: i64,
+    pub retracts: Option<i64>,
+    pub from: Option<String>,
+    pub to: Option<String>,
+    pub rule: Option<String>,
+    pub table_id: Option<String>,
+    pub time_s: Option<f64>,
+    pub time: Option<String>,
+    pub gust_ms: Option<f64>,
+    pub deck_angle_deg: Option<f64>,
+    pub direction_from_deg: Option<f64>,
+}
+
+fn json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, StoreError> {
+    serde_json::from_str(text).map_err(|e| StoreError::Decode(e.to_string()))
+}
+
+impl LogColumns {
+    /// The row these columns hold.
+    pub fn decode(self) -> Result<LogRow, StoreError> {
+        let class = usize::try_from(self.class).map_err(|_| StoreError::Decode(format!("class {}", self.class)))?;
+        let missing = |what: &str| StoreError::Decode(format!("log row {} has no {what}", self.id));
+        let entry = if self.kind == "retraction" {
+            Entry::Retraction {
+                retracts: self.retracts.ok_or_else(|| missing("retracts"))?,
+                class,
+            }
+        } else {
+            Entry::Change(ChangeEntry {
+                class,
+                from: json(self.from.as_deref().ok_or_else(|| missing("from_posting"))?)?,
+                to: json(self.to.as_deref().ok_or_else(|| missing("to_posting"))?)?,
+                rule: json(&format!("\"{}\"", self.rule.as_deref().ok_or_else(|| missing("rule"))?))?,
+                reading: StoredReading {
+                    reading: Reading {
+                        time_s: self.time_s.ok_or_else(|| missing("time_s"))?,
+                        gust_ms: self.gust_ms.ok_or_else(|| missing("gust_ms"))?,
+                        deck_angle_deg: self.deck_angle_deg.ok_or_else(|| missing("deck_angle_deg"))?,
+                    },
+                    time: self.time.ok_or_else(|| missing("time"))?,
+                    direction_from_deg: self.direction_from_deg.ok_or_else(|| missing("direction_from_deg"))?,
+                },
+                table_id: self.table_id.ok_or_else(|| missing("table_id"))?,
+            })
+        };
+        Ok(LogRow {
+            id: self.id,
+            site: self.site,
+            recorded_s: self.recorded_s,
+            in_force: json(&self.in_force)?,
+            entry,
+        })
+    }
+}
+
+/// The columns of a log row to write, in [`LOG_COLUMNS`]' order after `id` (both databases).
+pub(crate) struct NewLogColumns {
+    pub kind: &'static str,
+    pub class: i64,
+    pub retracts: Option<i64>,
+    pub from: Option<String>,
+    pub to: Option<String>,
+    pub rule: Option<&'static str>,
+    pub table_id: Option<String>,
+    pub time_s: Option<f64>,
+    pub time: Option<String>,
+    pub gust_ms: Option<f64>,
+    pub deck_angle_deg: Option<f64>,
+    pub direction_from_deg: Option<f64>,
+}
+
+impl NewLogColumns {
+    /// The columns of `entry`.
+    pub fn of(entry: &Entry) -> Result<Self, StoreError> {
+        let text = |p: &Posting| serde_json::to_string(p).map_err(|e| StoreError::Decode(e.to_string()));
+        Ok(match entry {
+            Entry::Retraction { retracts, class } => NewLogColumns {
+                kind: "retraction",
+                class: *class as i64,
+                retracts: Some(*retracts),
+                from: None,
+                to: None,
+                rule: None,
+                table_id: None,
+                time_s: None,
+                time: None,
+                gust_ms: None,
+                deck_angle_deg: None,
+                direction_from_deg: None,
+            },
+            Entry::Change(c) => NewLogColumns {
+                kind: "change",
+                class: c.class as i64,
+                retracts: None,
+                from: Some(text(&c.from)?),
+                to: Some(text(&c.to)?),
+                rule: Some(c.rule.name()),
+                table_id: Some(c.table_id.clone()),
+                time_s: Some(c.reading.reading.time_s),
+                time: Some(c.reading.time.clone()),
+                gust_ms: Some(c.reading.reading.gust_ms),
+                deck_angle_deg: Some(c.reading.reading.deck_angle_deg),
+                direction_from_deg: Some(c.reading.direction_from_deg),
+            },
+        })
+    }
 }

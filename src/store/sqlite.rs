@@ -12,9 +12,12 @@ use std::time::Duration;
 
 use rusqlite::{Connection, OptionalExtension, Row, params};
 
-use super::{ChangeEntry, Entry, LogRow, SiteRecord, SiteWriter, Store, StoreError, StoredReading};
+use super::{
+    Entry, LOG_COLUMNS, LogColumns, LogRow, NewLogColumns, STANDING, SiteRecord, SiteWriter, Store, StoreError,
+    StoredReading,
+};
 use crate::model::advisory::Posting;
-use crate::model::operating::{ChangeRule, Reading};
+use crate::model::operating::Reading;
 
 /// The migrations, in order: the database's `user_version` is how many have run.
 const MIGRATIONS: &[&str] = &[include_str!("../../migrations/sqlite/0001_system_of_record.sql")];
@@ -29,6 +32,11 @@ pub struct SqliteStore {
     write: Mutex<Connection>,
     /// The connection reads use, beside a writer.
     read: Mutex<Connection>,
+}
+
+/// Whether SQLite's message says another connection holds the lock.
+fn is_locked(message: &str) -> bool {
+    message.contains("locked") || message.contains("busy")
 }
 
 fn db(e: rusqlite::Error) -> StoreError {
@@ -68,6 +76,20 @@ impl SqliteStore {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| StoreError::Database(format!("{}: {e}", dir.display())))?;
         }
+        // Two instances starting at once on a new file race to make it WAL and migrate it; the
+        // loser is told the database is locked, at once, without the busy handler: it tries again.
+        let started = std::time::Instant::now();
+        loop {
+            match Self::connect_both(path) {
+                Err(StoreError::Database(m)) if is_locked(&m) && started.elapsed() < BUSY_TIMEOUT => {
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+                other => return other,
+            }
+        }
+    }
+
+    fn connect_both(path: &Path) -> Result<Self, StoreError> {
         let write = connect(path)?;
         migrate(&write)?;
         let read = connect(path)?;
@@ -78,91 +100,77 @@ impl SqliteStore {
     }
 }
 
-/// Runs the migrations past the database's `user_version`, each in its own transaction.
+/// Runs the migrations past the database's `user_version`, each in its own transaction, which
+/// reads the version under the write lock: an instance starting beside another runs none twice.
 fn migrate(conn: &Connection) -> Result<(), StoreError> {
-    let done: usize = conn
-        .query_row("PRAGMA user_version", [], |r| r.get::<_, i64>(0))
-        .map_err(db)?
-        .try_into()
-        .unwrap_or(0);
-    if done > MIGRATIONS.len() {
-        return Err(StoreError::Decode(format!(
-            "the database has run {done} migrations; this build knows {}: it was written by a newer build",
-            MIGRATIONS.len()
-        )));
+    loop {
+        conn.execute_batch("BEGIN IMMEDIATE").map_err(db)?;
+        let step = (|| {
+            let done: usize = conn
+                .query_row("PRAGMA user_version", [], |r| r.get::<_, i64>(0))
+                .map_err(db)?
+                .try_into()
+                .unwrap_or(0);
+            match MIGRATIONS.get(done) {
+                None if done > MIGRATIONS.len() => Err(StoreError::Decode(format!(
+                    "the database has run {done} migrations; this build knows {}: it was written by a newer build",
+                    MIGRATIONS.len()
+                ))),
+                None => Ok(false),
+                Some(sql) => {
+                    conn.execute_batch(&format!("{sql}; PRAGMA user_version = {};", done + 1))
+                        .map_err(db)?;
+                    Ok(true)
+                }
+            }
+        })();
+        match step {
+            Ok(more) => {
+                conn.execute_batch("COMMIT").map_err(db)?;
+                if !more {
+                    return Ok(());
+                }
+            }
+            Err(e) => {
+                let _ = conn.execute_batch("ROLLBACK");
+                return Err(e);
+            }
+        }
     }
-    for (i, sql) in MIGRATIONS.iter().enumerate().skip(done) {
-        conn.execute_batch(&format!(
-            "BEGIN IMMEDIATE; {sql}; PRAGMA user_version = {}; COMMIT;",
-            i + 1
-        ))
-        .map_err(db)?;
-    }
-    Ok(())
 }
 
-/// The columns of a log row, in the order [`log_row`] reads them.
-const LOG_COLUMNS: &str = "id, site, recorded_s, in_force, kind, class, retracts, from_posting, to_posting, rule, \
-                           table_id, time_s, time, gust_ms, deck_angle_deg, direction_from_deg";
-
-fn json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, StoreError> {
-    serde_json::from_str(text).map_err(decode)
-}
-
-/// A log row from its columns ([`LOG_COLUMNS`]).
-fn log_row(r: &Row) -> Result<Result<LogRow, StoreError>, rusqlite::Error> {
-    let kind: String = r.get(4)?;
-    let class = r.get::<_, i64>(5)? as usize;
-    let in_force: String = r.get(3)?;
-    let (id, site, recorded_s) = (r.get(0)?, r.get(1)?, r.get(2)?);
-    let entry = if kind == "retraction" {
-        Ok(Entry::Retraction {
-            retracts: r.get(6)?,
-            class,
-        })
-    } else {
-        let texts: [String; 3] = [r.get(7)?, r.get(8)?, r.get(9)?];
-        let reading = StoredReading {
-            reading: Reading {
-                time_s: r.get(11)?,
-                gust_ms: r.get(13)?,
-                deck_angle_deg: r.get(14)?,
-            },
-            time: r.get(12)?,
-            direction_from_deg: r.get(15)?,
-        };
-        let table_id: String = r.get(10)?;
-        (|| {
-            Ok(Entry::Change(ChangeEntry {
-                class,
-                from: json::<Posting>(&texts[0])?,
-                to: json::<Posting>(&texts[1])?,
-                rule: json::<ChangeRule>(&format!("\"{}\"", texts[2]))?,
-                reading,
-                table_id,
-            }))
-        })()
-    };
-    Ok((|| {
-        Ok(LogRow {
-            id,
-            site,
-            recorded_s,
-            in_force: json(&in_force)?,
-            entry: entry?,
-        })
-    })())
+/// A log row's columns ([`LOG_COLUMNS`]).
+fn log_row(r: &Row) -> Result<LogColumns, rusqlite::Error> {
+    Ok(LogColumns {
+        id: r.get(0)?,
+        site: r.get(1)?,
+        recorded_s: r.get(2)?,
+        in_force: r.get(3)?,
+        kind: r.get(4)?,
+        class: r.get(5)?,
+        retracts: r.get(6)?,
+        from: r.get(7)?,
+        to: r.get(8)?,
+        rule: r.get(9)?,
+        table_id: r.get(10)?,
+        time_s: r.get(11)?,
+        time: r.get(12)?,
+        gust_ms: r.get(13)?,
+        deck_angle_deg: r.get(14)?,
+        direction_from_deg: r.get(15)?,
+    })
 }
 
 /// The rows a query of the log answers.
 fn log_rows(conn: &Connection, sql: &str, params: impl rusqlite::Params) -> Result<Vec<LogRow>, StoreError> {
     let mut statement = conn.prepare_cached(sql).map_err(db)?;
     let rows = statement.query_map(params, log_row).map_err(db)?;
-    rows.map(|r| r.map_err(db)?).collect()
+    rows.map(|r| r.map_err(db)?.decode()).collect()
 }
 
-/// A log row is a change of `site` not retracted.
-const STANDING: &str = "kind = 'change' AND NOT EXISTS (SELECT 1 FROM log AS r WHERE r.retracts = log.id)";
+fn json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, StoreError> {
+    serde_json::from_str(text).map_err(decode)
+}
 
 fn site_record(conn: &Connection, site: &str) -> Result<Option<SiteRecord>, StoreError> {
     conn.prepare_cached("SELECT record FROM sites WHERE site = ?1")
@@ -206,6 +214,19 @@ impl Store for SqliteStore {
             ),
             params![site, since_s, limit as i64],
         )
+    }
+
+    fn latest_changes(&self, site: &str, since_s: f64, limit: usize) -> Result<Vec<LogRow>, StoreError> {
+        let mut rows = log_rows(
+            &lock(&self.read),
+            &format!(
+                "SELECT {LOG_COLUMNS} FROM log WHERE site = ?1 AND time_s >= ?2 AND {STANDING} \
+                 ORDER BY time_s DESC, class DESC, id DESC LIMIT ?3"
+            ),
+            params![site, since_s, limit as i64],
+        )?;
+        rows.reverse();
+        Ok(rows)
     }
 
     fn last_changes(&self, site: &str) -> Result<Vec<LogRow>, StoreError> {
@@ -296,51 +317,32 @@ impl SiteWriter for SqliteWriter<'_> {
 
     fn append(&mut self, entry: &Entry, in_force: &[Posting], recorded_s: f64) -> Result<i64, StoreError> {
         let in_force = serde_json::to_string(in_force).map_err(decode)?;
-        let mut statement = self
-            .conn
+        let c = NewLogColumns::of(entry)?;
+        self.conn
             .prepare_cached(
                 "INSERT INTO log (site, recorded_s, in_force, kind, class, retracts, from_posting, to_posting, rule, \
                  table_id, time_s, time, gust_ms, deck_angle_deg, direction_from_deg) \
                  VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15)",
             )
-            .map_err(db)?;
-        match entry {
-            Entry::Retraction { retracts, class } => statement.execute(params![
+            .map_err(db)?
+            .execute(params![
                 self.site,
                 recorded_s,
                 in_force,
-                "retraction",
-                *class as i64,
-                retracts,
-                None::<String>,
-                None::<String>,
-                None::<String>,
-                None::<String>,
-                None::<f64>,
-                None::<String>,
-                None::<f64>,
-                None::<f64>,
-                None::<f64>
-            ]),
-            Entry::Change(c) => statement.execute(params![
-                self.site,
-                recorded_s,
-                in_force,
-                "change",
-                c.class as i64,
-                None::<i64>,
-                serde_json::to_string(&c.from).map_err(decode)?,
-                serde_json::to_string(&c.to).map_err(decode)?,
-                c.rule.name(),
+                c.kind,
+                c.class,
+                c.retracts,
+                c.from,
+                c.to,
+                c.rule,
                 c.table_id,
-                c.reading.reading.time_s,
-                c.reading.time,
-                c.reading.reading.gust_ms,
-                c.reading.reading.deck_angle_deg,
-                c.reading.direction_from_deg
-            ]),
-        }
-        .map_err(db)?;
+                c.time_s,
+                c.time,
+                c.gust_ms,
+                c.deck_angle_deg,
+                c.direction_from_deg
+            ])
+            .map_err(db)?;
         Ok(self.conn.last_insert_rowid())
     }
 

@@ -4,7 +4,8 @@
 // waits for the limit and the charts, checks that the numbers shown are the API's own, that the
 // drawn accident-speed curve follows the API's numbers, that every request stayed on the
 // service's origin, that a wind record replayed at a site shows the API's hours, that the
-// control-room board shows a site's table, postings and audit as the API gives them, that the
+// control-room board shows a site's table, the postings the service keeps, its live stream and
+// the audit as the API gives them, that a reload shows the same board, that the
 // page fits a phone screen, and saves a screenshot (SCREENSHOT).
 // (playwright gives the browser a new, empty profile of its own.)
 import assert from "node:assert/strict";
@@ -12,6 +13,9 @@ import { chromium } from "playwright-core";
 
 const BASE = process.env.BASE_URL ?? "http://127.0.0.1:18210";
 const SCREENSHOT = process.env.SCREENSHOT ?? "operator-page.png";
+// A key of role ingest the service was started with (tests/browser/run.sh).
+const KEY = process.env.BOARD_KEY ?? "";
+assert.ok(KEY.length >= 32, "BOARD_KEY: the service's ingest key");
 
 async function api(path, body) {
   const r = await fetch(BASE + path, {
@@ -175,18 +179,24 @@ try {
   assert.equal(total, 8760 * classes, "every hour of every class is in the table");
 
   // The control-room board, with the keyboard: step the site list to the Severn site; its
-  // matrix is the API's table; readings typed in three calls give the postings one call of them
-  // all gives (the page keeps the state: a new state starts closed and settles on half an hour
-  // of calm readings; then the 6th reading in 10 minutes tightens only with the 5 before it);
-  // the audit of its policy is drawn.
+  // matrix is the API's table; readings typed in three calls (with a key of role ingest) go
+  // into the service's system of record, and the board shows the postings the service keeps,
+  // which are those one stateless call of them all gives (a new site starts closed and settles
+  // on half an hour of calm readings; then the 6th reading in 10 minutes tightens only with the
+  // 5 before it); a reload shows the same board; a reading sent by another client reaches the
+  // board by the live stream; the audit of its policy is drawn.
   const sites = (await (await fetch(BASE + "/sites")).json()).sites.map((s) => s.site.name);
   const target = "severn-bridge";
-  await page.focus("#board-site");
-  const from = sites.indexOf(await page.inputValue("#board-site"));
-  for (let i = from; i < sites.indexOf(target); i++) await page.keyboard.press("ArrowDown");
-  assert.equal(await page.inputValue("#board-site"), target);
-  await page.waitForFunction((t) => document.querySelector("#board-audit").dataset.site === t &&
-    document.querySelector("#board-matrix table") !== null, target, { timeout: 30_000 });
+  const chooseTarget = async () => {
+    await page.focus("#board-site");
+    const from = sites.indexOf(await page.inputValue("#board-site"));
+    for (let i = from; i < sites.indexOf(target); i++) await page.keyboard.press("ArrowDown");
+    assert.equal(await page.inputValue("#board-site"), target);
+    await page.waitForFunction((t) => document.querySelector("#board-audit").dataset.site === t &&
+      document.querySelector("#board-matrix table") !== null &&
+      document.querySelector("#board-postings").dataset.site === t, target, { timeout: 30_000 });
+  };
+  await chooseTarget();
   const table = await (await fetch(BASE + `/sites/${target}/table`)).json();
   const matrix = await page.$$eval("#board-matrix table", (ts) => ts.map((t) => ({
     klass: t.dataset.class,
@@ -204,39 +214,48 @@ try {
         `${m.klass}, sector ${x.s}, band ${x.b}`);
     }
   });
+  // Before any reading the site is closed, and says it is stale.
+  assert.ok((await page.textContent("#board-postings tbody")).includes("closed"), "a site without readings is closed");
+  await page.focus("#board-key");
+  await page.keyboard.type(KEY);
   const line = (m, g) => `2026-01-10T10:${String(m).padStart(2, "0")}:00Z,${g},0`;
-  const typeAndPost = async (lines, n) => {
+  const posted = () => page.evaluate(() => Number(document.body.dataset.postings || 0));
+  const typeAndPost = async (lines) => {
+    const before = await posted();
     await page.focus("#board-readings");
     await page.keyboard.press("Control+A");
     await page.keyboard.type(lines.join("\n"));
     await page.keyboard.press("Tab");
     assert.equal(await page.evaluate(() => document.activeElement.id), "board-post");
     await page.keyboard.press("Enter");
-    await page.waitForFunction((k) => document.body.dataset.postings === String(k), n, { timeout: 30_000 });
+    await page.waitForFunction((k) => Number(document.body.dataset.postings || 0) > k, before, { timeout: 30_000 });
   };
   // A reading a minute from 09:30 to 10:00 (30 minutes, the relax rule's hold), then the storm
   // a minute apart: each storm reading stands for one minute, one exceedance.
   const calm = [...Array.from({ length: 30 }, (_, i) => `2026-01-10T09:${String(30 + i).padStart(2, "0")}:00Z,8,0`),
     "2026-01-10T10:00:00Z,8,0"];
-  await typeAndPost(calm, 1);
+  await typeAndPost(calm);
   assert.ok((await page.textContent("#board-postings tbody")).includes("closed") === false, "settled on the calm feed");
   const settled = await page.$$eval("#board-changes li", (li) => li.length);
   const first = [1, 2, 3, 4, 5].map((m) => line(m, 18));
-  await typeAndPost(first, 2);
+  await typeAndPost(first);
   assert.equal(await page.$$eval("#board-changes li", (li) => li.length), settled, "five readings tighten nothing");
-  await typeAndPost([line(6, 18)], 3);
+  await typeAndPost([line(6, 18)]);
   const all = [...calm, ...first, line(6, 18)].map((l) => {
     const [time, gust, direction] = l.split(",");
     return { time, gust_ms: Number(gust), direction_from_deg: Number(direction) };
   });
   const once = await api(`/sites/${target}/postings`, { readings: all });
-  const shownPostings = await page.$$eval("#board-postings tbody tr", (rows) => rows.map((r) => ({
+  const kept = await (await fetch(BASE + `/sites/${target}/postings`)).json();
+  const signOf = (p) => p.status === "closed" ? "closed" : p.limit === null ? "open" : `${p.limit} mph`;
+  const boardShown = async () => page.$$eval("#board-postings tbody tr", (rows) => rows.map((r) => ({
     klass: r.dataset.class, text: r.querySelector("td").textContent,
   })));
+  const shownPostings = await boardShown();
   assert.deepEqual(shownPostings.map((p) => p.klass), once.postings.map((p) => p.class));
   once.postings.forEach((p, i) => {
-    const want = p.posting.status === "closed" ? "closed" : p.posting.limit === null ? "open" : `${p.posting.limit} mph`;
-    assert.equal(shownPostings[i].text, want, p.class);
+    assert.equal(shownPostings[i].text.split(" (")[0], signOf(p.posting), p.class);
+    assert.deepEqual(kept.postings[i].posting, p.posting, `the service keeps what one call gives: ${p.class}`);
   });
   const shownChanges = await page.$$eval("#board-changes li", (li) => li.map((x) => x.textContent));
   assert.equal(shownChanges.length, once.changes.length);
@@ -245,6 +264,25 @@ try {
   assert.ok(tightened.length > 0 && tightened.every((c) => c.time === "2026-01-10T10:06:00Z"),
     "the sixth reading tightens");
   for (const c of once.changes) assert.ok(shownChanges.some((t) => t.startsWith(c.time + " — " + c.class + ":")), c.class);
+  // A reload: nothing lived only in the page.
+  await page.reload();
+  await chooseTarget();
+  assert.deepEqual(await boardShown(), shownPostings, "a reload shows the same board");
+  assert.equal(await page.$$eval("#board-changes li", (li) => li.length), shownChanges.length);
+  // Another client (a logger) posts a reading after two quiet hours, longer than the site's
+  // stale limit: a strict start closes the bridge, and the board follows the live stream, with
+  // no reload and no click.
+  const sent = Date.now();
+  const storm = await fetch(BASE + `/sites/${target}/readings`, {
+    method: "POST",
+    headers: { "content-type": "application/json", authorization: `Bearer ${KEY}` },
+    body: JSON.stringify({ readings: [{ time: "2026-01-10T12:00:00Z", gust_ms: 40, direction_from_deg: 0 }] }),
+  });
+  assert.equal(storm.status, 200, await storm.clone().text());
+  const answered = Date.now();
+  await page.waitForFunction(() => [...document.querySelectorAll("#board-postings tbody td")]
+    .every((td) => td.textContent.startsWith("closed")), null, { timeout: 10_000 });
+  console.log(`the board showed the logger's reading ${Date.now() - answered} ms after its answer (${answered - sent} ms to answer)`);
   const auditSvg = await page.textContent("#board-audit svg");
   assert.ok(auditSvg.includes(target) && auditSvg.includes("unsafe"), "the audit matrix is drawn");
 

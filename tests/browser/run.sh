@@ -17,11 +17,15 @@ fi
 (cd tests/browser && { [ -d node_modules/playwright-core ] || npm ci --no-audit --no-fund --silent; })
 mkdir -p "$(dirname "$SCREENSHOT")"
 data=$(mktemp -d)
+# The board posts readings with a key of role ingest, as a control room's operator would.
+BOARD_KEY=board-key-$(python3 -c 'import secrets; print(secrets.token_hex(24))')
+SHA=$(printf %s "$BOARD_KEY" | sha256sum | cut -d' ' -f1)
 GUSTLIMIT_SERVER__BIND=127.0.0.1 GUSTLIMIT_SERVER__PORT=$PORT GUSTLIMIT_LOG__LEVEL=warn \
   GUSTLIMIT_STORE__PATH="$data/store.sqlite3" \
+  GUSTLIMIT_AUTH__KEYS="[{name=\"board\",role=\"ingest\",sha256=\"$SHA\"}]" \
   target/release/gustlimit serve &
 pid=$!
 trap 'kill -TERM $pid 2>/dev/null; wait $pid 2>/dev/null || true; rm -rf "$data"' EXIT
 # Ready once its sites' tables are computed (a few seconds after start-up).
 for _ in $(seq 600); do curl -fs "http://127.0.0.1:$PORT/readyz" >/dev/null 2>&1 && break; sleep 0.1; done
-BASE_URL="http://127.0.0.1:$PORT" SCREENSHOT="$(pwd)/$SCREENSHOT" node tests/browser/operator_page.test.mjs
+BOARD_KEY="$BOARD_KEY" BASE_URL="http://127.0.0.1:$PORT" SCREENSHOT="$(pwd)/$SCREENSHOT" node tests/browser/operator_page.test.mjs

@@ -197,21 +197,45 @@ pub fn postings_in_force(site: &Site, keeping: Keeping) -> Result<InForceRespons
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ChangesResponse {
     pub site: String,
-    /// The changes caused by readings at or after `since`, oldest reading first.
+    /// The changes caused by readings at or after `since` (or the `last` latest), oldest
+    /// reading first.
     pub changes: Vec<LogChange>,
-    /// Whether there are more than `limit`: ask again from the last one's time.
+    /// Whether there are more than `limit`: ask again from the last one's time (never with
+    /// `last`).
     pub truncated: bool,
 }
 
-/// `GET /sites/{name}/changes?since=…&limit=…`: `since` an RFC 3339 time (24 hours before now
-/// when absent), `limit` 1 to [`MAX_CHANGES_PER_ANSWER`] (1,000 when absent).
-pub fn changes(
-    site: &Site,
-    keeping: Keeping,
-    since: Option<&str>,
-    limit: Option<usize>,
-) -> Result<ChangesResponse, ApiError> {
-    let since_s = match since {
+/// Which changes `GET /sites/{name}/changes` answers.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ChangesWanted {
+    /// Those caused by readings at or after this RFC 3339 time: 24 hours before now when absent,
+    /// any time with `last`.
+    pub since: Option<String>,
+    /// The oldest this many, 1 to [`MAX_CHANGES_PER_ANSWER`] (1,000 when absent).
+    pub limit: Option<usize>,
+    /// The latest this many instead, 1 to [`MAX_CHANGES_PER_ANSWER`] (a board's recent changes;
+    /// `limit` then does not apply).
+    pub last: Option<usize>,
+}
+
+/// Checks a count of changes named `field`.
+fn count_of(field: &str, n: usize) -> Result<usize, ApiError> {
+    if (1..=MAX_CHANGES_PER_ANSWER).contains(&n) {
+        Ok(n)
+    } else {
+        Err(ApiError::Invalid(FieldError::new(
+            field,
+            format!("is {n}"),
+            Some(format!("1 to {MAX_CHANGES_PER_ANSWER}")),
+        )))
+    }
+}
+
+/// `GET /sites/{name}/changes` ([`ChangesWanted`]).
+pub fn changes(site: &Site, keeping: Keeping, wanted: &ChangesWanted) -> Result<ChangesResponse, ApiError> {
+    let store_error = |e: crate::store::StoreError| ApiError::Store(e.to_string());
+    let since_s = match wanted.since.as_deref() {
+        None if wanted.last.is_some() => f64::NEG_INFINITY,
         None => keeping.now_s - 86_400.0,
         Some(t) => {
             super::parse_time(t)
@@ -225,18 +249,22 @@ pub fn changes(
                 .0
         }
     };
-    let limit = limit.unwrap_or(1000);
-    if !(1..=MAX_CHANGES_PER_ANSWER).contains(&limit) {
-        return Err(ApiError::Invalid(FieldError::new(
-            "limit",
-            format!("is {limit}"),
-            Some(format!("1 to {MAX_CHANGES_PER_ANSWER}")),
-        )));
+    if let Some(last) = wanted.last {
+        let rows = keeping
+            .store
+            .latest_changes(&site.file.name, since_s, count_of("last", last)?)
+            .map_err(store_error)?;
+        return Ok(ChangesResponse {
+            site: site.file.name.clone(),
+            changes: rows.iter().map(|r| LogChange::of(site, r)).collect(),
+            truncated: false,
+        });
     }
+    let limit = count_of("limit", wanted.limit.unwrap_or(1000))?;
     let mut rows = keeping
         .store
         .changes(&site.file.name, since_s, limit + 1)
-        .map_err(|e| ApiError::Store(e.to_string()))?;
+        .map_err(store_error)?;
     let truncated = rows.len() > limit;
     rows.truncate(limit);
     Ok(ChangesResponse {

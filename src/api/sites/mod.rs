@@ -26,8 +26,8 @@ pub use audit_chart::{audit_csv, audit_renderers, audit_svg};
 pub use climate::{ClimateHours, ClimateRequest, ClimateResponse, ClimateSector, climate};
 pub use exposure::{ClassCost, ClassTraffic, CostAssumptions, Costs, PROFILE_HOURS, PolicyCost, PolicyKind};
 pub use in_force::{
-    ChangesResponse, ClassInForce, InForceResponse, LogChange, LogKind, MAX_CHANGES_PER_ANSWER, changes, changes_csv,
-    postings_in_force, rfc3339,
+    ChangesResponse, ChangesWanted, ClassInForce, InForceResponse, LogChange, LogKind, MAX_CHANGES_PER_ANSWER, changes,
+    changes_csv, postings_in_force, rfc3339,
 };
 pub use ingest::{Keeping, ReadingsRequest, ReadingsResponse, ingest};
 pub use policy::{

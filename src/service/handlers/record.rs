@@ -156,11 +156,16 @@ pub async fn site_postings_in_force(
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
 pub struct ChangesQuery {
-    /// The changes caused by readings at or after this time (RFC 3339); 24 hours ago when absent.
+    /// The changes caused by readings at or after this time (RFC 3339); 24 hours ago when absent
+    /// (any time with `last`).
     pub since: Option<String>,
     /// At most this many, 1 to 10,000 (1,000 when absent).
     #[param(minimum = 1, maximum = 10000)]
     pub limit: Option<usize>,
+    /// The latest this many instead (of those since `since`, any time when it is absent), 1 to
+    /// 10,000: a board's recent changes; `limit` then does not apply.
+    #[param(minimum = 1, maximum = 10000)]
+    pub last: Option<usize>,
     /// `json` (the default) or `csv`; or the `Accept` header.
     pub format: Option<OutputFormat>,
 }
@@ -198,8 +203,11 @@ pub async fn site_changes(
                 window,
                 now_s: now_s(),
             },
-            query.since.as_deref(),
-            query.limit,
+            &sites::ChangesWanted {
+                since: query.since,
+                limit: query.limit,
+                last: query.last,
+            },
         )
     })
     .await?

@@ -279,10 +279,11 @@ async function replay(event) {
   }
 }
 
-// The control-room board: the site's table as a matrix, the postings in force from typed
-// readings (the state of the last answer passed back with the next readings), the last changes,
-// and the audit of the site's policy.
-const board = { site: null, state: null, changes: [], units: {}, policies: {} };
+// The control-room board: the site's table as a matrix, the postings in force as the service
+// keeps them (GET …/postings), followed live (the …/events stream), the last changes from the
+// service's log, readings posted into it with a key, and the audit of the site's policy.
+// Nothing of a site's state lives in the page: a reload shows the same board.
+const board = { site: null, units: {}, policies: {}, source: null };
 
 // A posting in the site's sign unit.
 function signText(p) {
@@ -342,38 +343,65 @@ function matrixTable(table, klass) {
   return wrap;
 }
 
-function showBoardPostings(answer) {
+// The postings in force, as `GET /sites/{name}/postings` answers them.
+function showBoardPostings(inForce) {
   const body = $("board-postings").querySelector("tbody");
   body.replaceChildren();
-  for (const p of answer.postings) {
+  const note = inForce.settling ? " (settling: the strictest until readings cover the hold)"
+    : inForce.stale ? " (stale: no reading for longer than the site's stale limit; held)" : "";
+  for (const p of inForce.postings) {
     const tr = document.createElement("tr");
     tr.dataset.class = p.class;
     const th = document.createElement("th");
     th.scope = "row";
     th.textContent = p.class;
     tr.appendChild(th);
-    const note = answer.settling ? " (new state: the strictest until readings cover the hold)"
-      : answer.stale ? " (feed stale: held)" : "";
     cell(tr, signText(p.posting) + note, "limit");
     body.appendChild(tr);
   }
-  board.changes = [...answer.changes.slice().reverse(), ...board.changes].slice(0, 10);
+  $("board-postings").dataset.site = inForce.site;
+  $("board-postings").dataset.stale = String(inForce.stale);
+}
+
+// The last changes of the log, newest first.
+function showBoardChanges(changes) {
   const list = $("board-changes");
   list.replaceChildren();
-  for (const c of board.changes) {
+  for (const c of changes.slice().reverse()) {
     const li = document.createElement("li");
     li.textContent = c.time + " — " + c.class + ": " + signText(c.from) + " → " + signText(c.to) +
-      " (gust " + c.gust_ms + " m/s from " + c.direction_from_deg + "°)";
+      " (" + c.rule.replace("_", " ") + "; gust " + c.gust_ms + " m/s from " + c.direction_from_deg + "°)";
     list.appendChild(li);
   }
+}
+
+// The board of `name` from the service: the postings in force and the ten last changes.
+async function refreshBoard(name) {
+  const base = "/sites/" + encodeURIComponent(name);
+  const [inForce, log] = await Promise.all([
+    answerText(base + "/postings", await fetch(base + "/postings")),
+    answerText(base + "/changes", await fetch(base + "/changes?last=10")),
+  ]);
+  if (board.site !== name) return;
+  showBoardPostings(JSON.parse(inForce));
+  showBoardChanges(JSON.parse(log).changes);
+}
+
+// Follows the site's log: each row written (here or by a logger) refreshes the board.
+function followBoard(name) {
+  if (board.source) board.source.close();
+  const source = new EventSource("/sites/" + encodeURIComponent(name) + "/events");
+  const changed = () => refreshBoard(name).catch((e) => boardSay(e.message, true));
+  source.addEventListener("change", changed);
+  source.addEventListener("retraction", changed);
+  board.source = source;
 }
 
 async function showBoard() {
   const name = $("board-site").value;
   board.site = name;
-  board.state = null;
-  board.changes = [];
   $("board-postings").querySelector("tbody").replaceChildren();
+  $("board-postings").dataset.site = "";
   $("board-changes").replaceChildren();
   boardSay("Loading " + name + "…");
   try {
@@ -381,6 +409,8 @@ async function showBoard() {
     const table = JSON.parse(await answerText(base + "/table", await fetch(base + "/table")));
     if (board.site !== name) return;
     $("board-matrix").replaceChildren(...table.classes.map((k) => matrixTable(table, k)));
+    followBoard(name);
+    await refreshBoard(name);
     // Only a site that states a policy has an audit (another answers 404).
     const svg = board.policies[name]
       ? await answerText(base + "/audit", await fetch(base + "/audit?format=svg")) : "";
@@ -403,20 +433,28 @@ function typedReadings(text) {
   });
 }
 
+// Posts the typed readings into the service's system of record, with the key typed (kept in
+// the page only while it is open).
 async function postReadings(event) {
   event.preventDefault();
   if (!$("board-inputs").reportValidity()) return;
   const readings = typedReadings($("board-readings").value);
-  const path = "/sites/" + encodeURIComponent(board.site) + "/postings";
+  const name = board.site;
+  const path = "/sites/" + encodeURIComponent(name) + "/readings";
   $("board-post").disabled = true;
   try {
-    const answer = JSON.parse(await post(path, { state: board.state, readings }));
-    board.state = answer.state;
-    showBoardPostings(answer);
+    const response = await fetch(path, {
+      method: "POST",
+      headers: { "content-type": "application/json", authorization: "Bearer " + $("board-key").value.trim() },
+      body: JSON.stringify({ readings }),
+    });
+    const answer = JSON.parse(await answerText(path, response));
+    await refreshBoard(name);
+    const changes = answer.logged.filter((r) => r.kind === "change").length;
     const left = (answer.refused || []).map((r) => r.field + " " + r.message);
-    boardSay(readings.length + " reading" + (readings.length === 1 ? "" : "s") + " sent; " +
-      answer.changes.length + " change" + (answer.changes.length === 1 ? "" : "s") + "." +
-      (answer.state_refused ? " The state was not taken: " + answer.state_refused + "." : "") +
+    boardSay(answer.taken + " reading" + (answer.taken === 1 ? "" : "s") + " kept" +
+      (answer.duplicates ? ", " + answer.duplicates + " already kept" : "") + "; " +
+      changes + " change" + (changes === 1 ? "" : "s") + "." +
       (left.length ? " Left out: " + left.join("; ") : ""));
     document.body.dataset.postings = String(Number(document.body.dataset.postings || 0) + 1);
   } catch (e) {
