@@ -128,10 +128,13 @@ fn reading_to_event(c: &mut Criterion, (site, _): &(Arc<Site>, gustlimit::api::C
                     let started = Instant::now();
                     let answer = gustlimit::service::app(state.clone()).oneshot(request).await.unwrap();
                     assert_eq!(answer.status(), 200);
-                    // The first frame of a change event (a comment is a heartbeat).
+                    // The first frame holding a change event (a comment is a heartbeat).
                     loop {
                         let frame = events.frame().await.unwrap().unwrap();
-                        if frame.data_ref().is_some_and(|d| d.starts_with(b"event: change")) {
+                        if frame
+                            .data_ref()
+                            .is_some_and(|d| d.windows(13).any(|w| w == b"event: change"))
+                        {
                             break;
                         }
                     }

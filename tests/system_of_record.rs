@@ -153,6 +153,17 @@ impl Sent {
     }
 }
 
+/// `n` readings `step_s` apart from [`T0_S`], the `i`-th with gust `gust(i)`, from 150°.
+fn series(n: i64, step_s: i64, gust: impl Fn(i64) -> f64) -> Vec<Sent> {
+    (0..n)
+        .map(|i| Sent {
+            time_s: T0_S + step_s * i,
+            gust_ms: gust(i),
+            from_deg: 150.0,
+        })
+        .collect()
+}
+
 fn batch(readings: &[Sent]) -> ReadingsRequest {
     ReadingsRequest {
         readings: readings.iter().map(Sent::block).collect(),
@@ -362,13 +373,7 @@ fn postgres_schema(tag: &str) -> String {
 fn postgres_a_retry_adds_nothing_a_reconnected_store_gives_the_same_postings_and_a_dropped_write_leaves_nothing() {
     let site = site("stepped-bridge");
     let url = postgres_schema("retry");
-    let readings: Vec<Sent> = (0..40)
-        .map(|i| Sent {
-            time_s: T0_S + 120 * i,
-            gust_ms: if (20..24).contains(&i) { 31.0 } else { 12.0 },
-            from_deg: 150.0,
-        })
-        .collect();
+    let readings = series(40, 120, |i| if (20..24).contains(&i) { 31.0 } else { 12.0 });
     let now_s = (T0_S + 120 * 40) as f64;
     let before = {
         let store = PostgresStore::connect(&url).unwrap();
@@ -403,13 +408,7 @@ fn a_retry_adds_nothing_and_a_reopened_store_gives_the_same_postings() {
     let site = site("stepped-bridge");
     let db = TempDb::new("retry");
     // Calm (settled after the strict start's 20 minutes), a storm, calm again.
-    let readings: Vec<Sent> = (0..40)
-        .map(|i| Sent {
-            time_s: T0_S + 120 * i,
-            gust_ms: if (20..24).contains(&i) { 31.0 } else { 12.0 },
-            from_deg: 150.0,
-        })
-        .collect();
+    let readings = series(40, 120, |i| if (20..24).contains(&i) { 31.0 } else { 12.0 });
     let now_s = (T0_S + 120 * 40) as f64;
     let before = {
         let store = db.open();
@@ -486,13 +485,7 @@ fn when_readings_stop_the_posting_holds_and_the_site_says_it_is_stale() {
     let db = TempDb::new("stale");
     let store = db.open();
     // A storm: a strict start, then 25 minutes of 33 m/s (above the ladder): closed, settled.
-    let storm: Vec<Sent> = (0..26)
-        .map(|i| Sent {
-            time_s: T0_S + 60 * i,
-            gust_ms: 33.0,
-            from_deg: 150.0,
-        })
-        .collect();
+    let storm = series(26, 60, |_| 33.0);
     let last_s = (T0_S + 60 * 25) as f64;
     ingest(&site, keeping(&store, 300.0, last_s), &batch(&storm), &ctx()).unwrap();
     for hours in [0.0, 1.0, 24.0] {
@@ -520,13 +513,7 @@ fn a_new_table_starts_the_rule_strict() {
     let site = site("stepped-bridge");
     let db = TempDb::new("table");
     let store = db.open();
-    let calm: Vec<Sent> = (0..40)
-        .map(|i| Sent {
-            time_s: T0_S + 60 * i,
-            gust_ms: 5.0,
-            from_deg: 150.0,
-        })
-        .collect();
+    let calm = series(40, 60, |_| 5.0);
     let now_s = (T0_S + 60 * 40) as f64;
     ingest(&site, keeping(&store, 300.0, now_s), &batch(&calm), &ctx()).unwrap();
     let open = postings_in_force(&site, keeping(&store, 300.0, now_s)).unwrap();

@@ -1,4 +1,5 @@
-# gustlimit as a Deployment: stateless replicas (a site's live state travels with each call), so
+# gustlimit as a Deployment: replicas that keep no state of their own (a live token travels with
+# each call; the system of record, when configured, is the shared PostgreSQL database), so
 # it scales by running more copies behind the Service. Image: build it from the Dockerfile and
 # push it where the cluster pulls from; `gustlimit:0.1.0` is a placeholder.
 apiVersion: apps/v1
@@ -43,11 +44,21 @@ spec:
               value: /etc/gustlimit/vehicles
             - name: GUSTLIMIT_SITES__DIR
               value: /etc/gustlimit/sites
-            # No system of record in these replicas: each keeping its own SQLite file would see
-            # only the readings the Service sent it, and post from sparse readings. Its routes
-            # answer 503 here; run one instance with a volume for it (docs/operations.md).
+            # The system of record: replicas share one PostgreSQL database, its URL from a
+            # Secret made once (never committed), e.g.
+            #   kubectl create secret generic gustlimit-store \
+            #     --from-literal=postgres_url='postgres://gustlimit:…@db:5432/gustlimit'
+            # Without that Secret the replicas keep none (no SQLite file: each would see only the
+            # readings the Service sent it, and post from sparse readings), and its routes answer
+            # 503 (docs/operations.md).
             - name: GUSTLIMIT_STORE__PATH
               value: ""
+            - name: GUSTLIMIT_STORE__POSTGRES_URL
+              valueFrom:
+                secretKeyRef:
+                  name: gustlimit-store
+                  key: postgres_url
+                  optional: true
             # Every replica shares the key of the live state tokens (a token issued by one is
             # taken by the others): a Secret made once, never committed, e.g.
             #   kubectl create secret generic gustlimit-state-key \

@@ -40,4 +40,5 @@ CREATE TABLE log (
 );
 CREATE INDEX log_by_site ON log (site, id);
 CREATE INDEX log_by_reading ON log (site, time_s);
+CREATE INDEX log_by_class ON log (site, class, id);
 CREATE UNIQUE INDEX log_retracted ON log (retracts) WHERE retracts IS NOT NULL;

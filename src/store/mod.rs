@@ -114,8 +114,9 @@ pub trait Store: Send + Sync + std::fmt::Debug {
     /// The `limit` changes of `site` not retracted caused by the latest readings at or after
     /// `since_s`, oldest reading first (then class).
     fn latest_changes(&self, site: &str, since_s: f64, limit: usize) -> Result<Vec<LogRow>, StoreError>;
-    /// Per class of `site`, the last change not retracted, if any.
-    fn last_changes(&self, site: &str) -> Result<Vec<LogRow>, StoreError>;
+    /// The last change not retracted of each of the `classes` classes of `site` that has one:
+    /// from the end of the class's log, so its cost does not grow with the log.
+    fn last_changes(&self, site: &str, classes: usize) -> Result<Vec<LogRow>, StoreError>;
 }
 
 /// One site's write (module docs): read what is kept, add readings and log rows, commit.

@@ -229,15 +229,20 @@ impl Store for SqliteStore {
         Ok(rows)
     }
 
-    fn last_changes(&self, site: &str) -> Result<Vec<LogRow>, StoreError> {
-        log_rows(
-            &lock(&self.read),
-            &format!(
-                "SELECT {LOG_COLUMNS} FROM log WHERE id IN (SELECT max(id) FROM log WHERE site = ?1 AND {STANDING} \
-                 GROUP BY class) ORDER BY class"
-            ),
-            params![site],
-        )
+    fn last_changes(&self, site: &str, classes: usize) -> Result<Vec<LogRow>, StoreError> {
+        let conn = lock(&self.read);
+        let mut rows = Vec::new();
+        for class in 0..classes as i64 {
+            rows.extend(log_rows(
+                &conn,
+                &format!(
+                    "SELECT {LOG_COLUMNS} FROM log WHERE site = ?1 AND class = ?2 AND {STANDING} \
+                     ORDER BY id DESC LIMIT 1"
+                ),
+                params![site, class],
+            )?);
+        }
+        Ok(rows)
     }
 }
 

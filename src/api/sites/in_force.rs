@@ -158,7 +158,7 @@ pub fn in_force_of(
     let last = if current.is_some() {
         keeping
             .store
-            .last_changes(&site.file.name)
+            .last_changes(&site.file.name, classes)
             .map_err(|e| ApiError::Store(e.to_string()))?
     } else {
         Vec::new()
@@ -174,9 +174,14 @@ pub fn in_force_of(
             .map(|c| ClassInForce {
                 class: site.file.class_name(c),
                 posting: posting(c),
+                // The change that put this posting in force under this table (a class the new
+                // table's strict start left where it was has none).
                 since: last
                     .iter()
-                    .find(|row| matches!(&row.entry, Entry::Change(ch) if ch.class == c))
+                    .find(|row| {
+                        matches!(&row.entry, Entry::Change(ch)
+                            if ch.class == c && ch.table_id == site.table_id && ch.to == posting(c))
+                    })
                     .map(|row| LogChange::of(site, row)),
             })
             .collect(),

@@ -12,7 +12,7 @@ use super::readings::ReadingNames;
 use super::replay::operating_error;
 use super::{ReadingBlock, Site, WindRecord};
 use crate::api::error::short_number;
-use crate::api::{ApiError, Context, FieldError};
+use crate::api::{ApiError, Context};
 use crate::model::operating::{Arrival, Change, ChangeRule, Refold, State, Window, arrival, refold};
 use crate::store::{ChangeEntry, Entry, LogRow, SiteRecord, SiteWriter, Store, StoreError, StoredReading};
 
@@ -65,14 +65,9 @@ pub fn ingest(
     req: &ReadingsRequest,
     ctx: &Context,
 ) -> Result<(ReadingsResponse, Vec<LogRow>), ApiError> {
-    let max = ctx.limits.max_readings_per_request;
-    if req.readings.len() > max {
-        return Err(ApiError::Invalid(FieldError::new(
-            "readings",
-            format!("{} readings", req.readings.len()),
-            Some(format!("at most {max} (limits.max_readings_per_request)")),
-        )));
-    }
+    crate::api::rules::READINGS
+        .check(req.readings.len(), &ctx.limits)
+        .map_err(ApiError::Invalid)?;
     let given = WindRecord::from_blocks(&site.file, &req.readings, ReadingNames::Json("readings"))
         .map_err(ApiError::Invalid)?;
     let table = site.table()?;
