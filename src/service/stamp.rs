@@ -95,6 +95,17 @@ pub fn stamp(doc: &mut Value, limits: &Limits, presets: &[&str]) -> Vec<String> 
         }
         None => missing.push("/sites/{name}/changes ?since".into()),
     }
+    // The log answers JSON or CSV, not a chart: its `format` names only those.
+    let format = doc
+        .pointer_mut("/paths/~1sites~1{name}~1changes/get/parameters")
+        .and_then(Value::as_array_mut)
+        .and_then(|ps| ps.iter_mut().find(|p| p["name"] == "format"));
+    match format {
+        Some(parameter) => {
+            parameter["schema"] = json!({"type": "string", "enum": ["json", "csv"]});
+        }
+        None => missing.push("/sites/{name}/changes ?format".into()),
+    }
     cross_field(doc);
     for c in COUNTS {
         for (schema, property) in c.at {

@@ -254,6 +254,8 @@ pub fn changes(site: &Site, keeping: Keeping, wanted: &ChangesWanted) -> Result<
                 .0
         }
     };
+    // Each count is checked when given, `limit` even beside `last` (where it does not apply).
+    let limit = count_of("limit", wanted.limit.unwrap_or(1000))?;
     if let Some(last) = wanted.last {
         let rows = keeping
             .store
@@ -265,7 +267,6 @@ pub fn changes(site: &Site, keeping: Keeping, wanted: &ChangesWanted) -> Result<
             truncated: false,
         });
     }
-    let limit = count_of("limit", wanted.limit.unwrap_or(1000))?;
     let mut rows = keeping
         .store
         .changes(&site.file.name, since_s, limit + 1)

@@ -1,5 +1,5 @@
 //! Readings that arrive a little late, put in time order: what a system of record keeps of a
-//! site's rule between batches (docs/operations.md, "Readings in").
+//! site's rule between batches (docs/operations.md, "The system of record").
 //!
 //! A logger's readings reach the service through gateways, queues and retries, so they may
 //! arrive out of time order by a little, or twice. The rule of time is a fold over readings in
