@@ -62,6 +62,10 @@ enum Command {
         #[arg(long, value_enum, default_value_t)]
         format: cli::Format,
     },
+    /// Computes every site's table, exposure and policy audit into the store (`store.path`, or
+    /// `store.postgres_url`) ahead of a rollout: a replica of this build then loads them and is
+    /// ready in seconds. What the store already holds is loaded, not computed again.
+    Tables,
     /// Makes an API key for a client: prints the key (give it to the client, once) and the
     /// entry of `auth.keys` that holds only its SHA-256.
     Key {
@@ -117,6 +121,51 @@ fn key(name: &str, role: KeyRole) -> ExitCode {
         "{key}\n# auth.keys entry (the key itself is not kept):\n{entry}"
     ));
     ExitCode::SUCCESS
+}
+
+/// `gustlimit tables`: prepares every configured site in the store, one line per site (its name,
+/// the kinds loaded, the kinds computed, the seconds); exit 2 without a store, 3 when a site's
+/// computation fails.
+fn tables(config: Option<&std::path::Path>) -> ExitCode {
+    let config = match load(config) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    service::init_logging(&config);
+    let store = match service::open_store_blocking(&config.store) {
+        Ok(Some(s)) => s,
+        Ok(None) => {
+            eprintln!("no store: set store.path or store.postgres_url");
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            eprintln!("cannot open the store: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if gustlimit::api::sites::build_digest().is_none() {
+        eprintln!("the executable cannot be read, so nothing it computes can be kept for it");
+        return ExitCode::FAILURE;
+    }
+    let ctx = config.context();
+    let mut failed = false;
+    for site in config.site_list.iter() {
+        let started = std::time::Instant::now();
+        match site.prepare(&ctx, Some(store.as_ref())) {
+            Ok(p) => print_out(&format!(
+                "{}\tloaded {}\tcomputed {}\t{:.1} s",
+                site.file.name,
+                p.loaded,
+                p.computed,
+                started.elapsed().as_secs_f64()
+            )),
+            Err(e) => {
+                eprintln!("{}: {}", site.file.name, cli::error_json(&e));
+                failed = true;
+            }
+        }
+    }
+    if failed { ExitCode::from(3) } else { ExitCode::SUCCESS }
 }
 
 /// Writes an answer ending in one line break (a CSV table already ends in its last record's;
@@ -280,6 +329,7 @@ fn main() -> ExitCode {
             return audit(config.as_deref(), &site, sites.as_deref(), format);
         }
         Command::Key { name, role } => return key(&name, role),
+        Command::Tables => return tables(config.as_deref()),
         Command::Openapi => {
             print_out(&serde_json::to_string_pretty(&service::openapi()).unwrap_or_default());
             return ExitCode::SUCCESS;

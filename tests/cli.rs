@@ -332,3 +332,43 @@ fn a_replay_with_the_docs_traffic_file_answers_its_costs() {
     );
     assert_eq!(code, 2, "{err}");
 }
+
+#[test]
+fn tables_computes_a_site_into_the_store_once_and_a_second_run_loads_it() {
+    let dir = std::env::temp_dir().join(format!("gustlimit-cli-tables-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("sites")).unwrap();
+    // The shipped example bridge, its tables only (no policy): the smallest shipped site.
+    let example = gustlimit::api::sites::EMBEDDED_FILES
+        .iter()
+        .find(|(f, _)| f.ends_with("example-bridge.toml"))
+        .unwrap()
+        .1;
+    std::fs::write(dir.join("sites/example.toml"), example).unwrap();
+    let tables = |store: &std::path::Path| {
+        let out = Command::new(env!("CARGO_BIN_EXE_gustlimit"))
+            .arg("tables")
+            .env("GUSTLIMIT_SITES__DIR", dir.join("sites"))
+            .env("GUSTLIMIT_STORE__PATH", store)
+            .env("GUSTLIMIT_LOG__LEVEL", "warn")
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).to_string(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let store = dir.join("data/store.sqlite3");
+    let (code, first, err) = tables(&store);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(first.starts_with("example-bridge\tloaded 0\tcomputed 2\t"), "{first}");
+    let (code, second, err) = tables(&store);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(second.starts_with("example-bridge\tloaded 2\tcomputed 0\t"), "{second}");
+    // Without a store there is nowhere to compute into.
+    let (code, _, err) = tables(std::path::Path::new(""));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("store.path"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -10,6 +10,7 @@ use gustlimit::service::config::Config;
 
 const CONFIGMAPS: &str = include_str!("../deploy/kubernetes/configmaps.yaml");
 const DEPLOYMENT: &str = include_str!("../deploy/kubernetes/deployment.yaml");
+const TABLES_JOB: &str = include_str!("../deploy/kubernetes/job-tables.yaml");
 
 /// The block `  name: |` of a ConfigMap's data, unindented by 4 spaces.
 fn data_entry(yaml: &str, name: &str) -> Option<String> {
@@ -69,4 +70,46 @@ async fn the_probes_ask_routes_the_service_answers_on_its_port() {
         assert!(DEPLOYMENT.contains(&format!("- name: {variable}\n              value: {mount}")));
         assert!(DEPLOYMENT.contains(&format!("mountPath: {mount}")));
     }
+}
+
+/// The value after `key: ` on the first line that has it.
+fn value_of<'a>(yaml: &'a str, key: &str) -> Option<&'a str> {
+    yaml.lines().find_map(|l| l.trim().strip_prefix(&format!("{key}: ")))
+}
+
+#[test]
+fn the_tables_job_runs_the_deployment_s_image_on_its_files_and_database() {
+    // The same image: what the Job keeps is under the executable's identity.
+    assert_eq!(value_of(TABLES_JOB, "image"), value_of(DEPLOYMENT, "image"));
+    assert_eq!(
+        value_of(TABLES_JOB, "args"),
+        Some(r#"["tables", "--config", "/etc/gustlimit/config.toml"]"#)
+    );
+    let help = std::process::Command::new(env!("CARGO_BIN_EXE_gustlimit"))
+        .args(["tables", "--help"])
+        .output()
+        .unwrap();
+    assert!(help.status.success(), "`gustlimit tables` is a subcommand");
+    // The same files and the same database as the replicas.
+    for (variable, value) in [
+        ("GUSTLIMIT_FLEET__DIR", "/etc/gustlimit/vehicles"),
+        ("GUSTLIMIT_SITES__DIR", "/etc/gustlimit/sites"),
+    ] {
+        let env = format!("- name: {variable}\n              value: {value}");
+        assert!(TABLES_JOB.contains(&env) && DEPLOYMENT.contains(&env), "{variable}");
+        assert!(TABLES_JOB.contains(&format!("mountPath: {value}")));
+    }
+    for configmap in [
+        "name: gustlimit-vehicles",
+        "name: gustlimit-sites",
+        "name: gustlimit-store",
+    ] {
+        assert!(
+            TABLES_JOB.contains(configmap) && DEPLOYMENT.contains(configmap),
+            "{configmap}"
+        );
+    }
+    // The database is required: the Job has nothing to compute into without it.
+    let secret = &TABLES_JOB[TABLES_JOB.find("name: gustlimit-store").unwrap()..];
+    assert!(!secret.lines().take(3).any(|l| l.contains("optional: true")));
 }

@@ -13,14 +13,14 @@ use std::sync::{Arc, OnceLock};
 
 use common::router::{Reply, send};
 use gustlimit::api::Context;
-use gustlimit::api::sites::{Keeping, ReadingBlock, ReadingsRequest, Site, Sites, ingest, postings_in_force};
+use gustlimit::api::sites::{Keeping, Prepared, ReadingBlock, ReadingsRequest, Site, Sites, ingest, postings_in_force};
 use gustlimit::model::advisory::Posting;
 use gustlimit::model::operating::{ChangeRule, Reading, State, Window, advance, deck_angle_deg};
 use gustlimit::service::AppState;
 use gustlimit::service::config::{ApiKey, Config, ReadAccess, Role};
-use gustlimit::store::Store;
 use gustlimit::store::postgres::PostgresStore;
 use gustlimit::store::sqlite::SqliteStore;
+use gustlimit::store::{Computed, ComputedKind, Store};
 use proptest::prelude::*;
 
 /// The example bridge with a count trigger (3 exceedances in 10 minutes) and a relax rule (no
@@ -65,6 +65,28 @@ fn stepped_bridge() -> String {
         .replace("triggered-bridge", "stepped-bridge")
         .replace("[hysteresis.tighten]\ncount = 3\nwindow_s = 600.0\n", "")
         .replace("[hysteresis.relax]\nbelow_ms = 15.0\nhold_s = 900.0\n", "")
+}
+
+/// The triggered bridge with a published policy: a table, an exposure and an audit to keep.
+fn policied_bridge() -> String {
+    TRIGGERED_BRIDGE.replace("triggered-bridge", "policied-bridge")
+        + r#"
+[policy]
+name = "a test policy"
+source = "this test"
+gust_unit = "m/s"
+speed_unit = "km/h"
+sign_step = 10.0
+normal_limit = 100.0
+
+[[policy.bands]]
+up_to = 15.0
+postings = ["open", "open"]
+
+[[policy.bands]]
+up_to = 25.0
+postings = [40.0, 40.0]
+"#
 }
 
 /// A configuration with the two bridges, their tables computed once per test binary.
@@ -401,6 +423,22 @@ fn postgres_a_retry_adds_nothing_a_reconnected_store_gives_the_same_postings_and
     let store = PostgresStore::connect(&url).unwrap();
     assert_eq!(kept(&site, &store, now_s), before);
     assert_eq!(before, folded(&site, &readings));
+}
+
+#[test]
+#[ignore = "needs PostgreSQL: tests/store/postgres.sh starts one and runs it"]
+fn postgres_a_table_kept_by_one_replica_is_loaded_by_another() {
+    let url = postgres_schema("computed");
+    let computed = site("stepped-bridge");
+    // Two replicas keeping the same results: the second changes nothing.
+    computed.keep_stored(&PostgresStore::connect(&url).unwrap()).unwrap();
+    computed.keep_stored(&PostgresStore::connect(&url).unwrap()).unwrap();
+    let fresh = Sites::from_files([("stepped.toml".to_string(), stepped_bridge())], &ctx()).unwrap();
+    let fresh = fresh.get("stepped-bridge").unwrap();
+    assert_eq!(fresh.load_stored(&PostgresStore::connect(&url).unwrap()).unwrap(), 2);
+    assert!(fresh.not_ready().is_none());
+    assert_eq!(*fresh.table().unwrap(), *computed.table().unwrap());
+    assert_eq!(*fresh.exposure().unwrap(), *computed.exposure().unwrap());
 }
 
 #[test]
@@ -925,6 +963,114 @@ async fn a_live_stream_outlives_the_idle_timeout_of_a_real_connection() {
     let _ = stop.send(());
 }
 
+// Tables computed once.
+
+#[test]
+fn a_site_s_table_exposure_and_audit_are_kept_and_a_restart_loads_them_instead_of_computing() {
+    let db = TempDb::new("computed");
+    let ctx = ctx();
+    let files = |text: String| [("policied.toml".to_string(), text)];
+    let first = Sites::from_files(files(policied_bridge()), &ctx).unwrap();
+    let first = first.get("policied-bridge").unwrap();
+    let prepared = first.prepare(&ctx, Some(&db.open())).unwrap();
+    assert_eq!(prepared, Prepared { loaded: 0, computed: 3 });
+    // A restart, or another replica: new sites from the same file, on the same database. They
+    // are ready from the store alone, and what they load is what was computed, to the bit.
+    let second = Sites::from_files(files(policied_bridge()), &ctx).unwrap();
+    let second = second.get("policied-bridge").unwrap();
+    assert!(second.not_ready().is_some());
+    assert_eq!(second.load_stored(&db.open()).unwrap(), 3);
+    assert!(second.not_ready().is_none(), "ready without computing");
+    assert_eq!(*second.table().unwrap(), *first.table().unwrap());
+    assert_eq!(*second.exposure().unwrap(), *first.exposure().unwrap());
+    assert_eq!(*second.audit().unwrap().unwrap(), *first.audit().unwrap().unwrap());
+    assert_eq!(
+        second.prepare(&ctx, Some(&db.open())).unwrap(),
+        Prepared { loaded: 0, computed: 0 }
+    );
+    // A file changed in anything the table depends on (here a margin) loads nothing of it.
+    let changed = policied_bridge().replace("speed_margin_kmh = 5.0", "speed_margin_kmh = 10.0");
+    let changed = Sites::from_files(files(changed), &ctx).unwrap();
+    let changed = changed.get("policied-bridge").unwrap();
+    assert_ne!(changed.stored_identity(), first.stored_identity());
+    assert_eq!(changed.load_stored(&db.open()).unwrap(), 0);
+    assert!(changed.table().is_err());
+}
+
+#[test]
+fn a_kept_value_that_is_not_the_site_s_is_computed_instead_and_the_first_kept_stays() {
+    let db = TempDb::new("foreign");
+    let store = db.open();
+    let ctx = ctx();
+    let computed = site("stepped-bridge");
+    let identity = computed.stored_identity().expect("the test binary can be read");
+    let table = serde_json::to_value(&*computed.table().unwrap()).unwrap();
+    // A table with a class too few, and text that is no table, under the site's identity.
+    let mut short = table.clone();
+    short["classes"].as_array_mut().unwrap().pop();
+    for (kind, value) in [
+        (ComputedKind::Table, short.to_string()),
+        (ComputedKind::Exposure, "{}".to_string()),
+    ] {
+        store
+            .keep_computed(&Computed {
+                identity: identity.clone(),
+                kind,
+                site: "stepped-bridge".into(),
+                value,
+                recorded_s: 0.0,
+            })
+            .unwrap();
+    }
+    let fresh = Sites::from_files([("stepped.toml".to_string(), stepped_bridge())], &ctx).unwrap();
+    let fresh = fresh.get("stepped-bridge").unwrap();
+    assert_eq!(fresh.load_stored(&store).unwrap(), 0);
+    assert!(fresh.table().is_err() && fresh.exposure().is_err());
+    // The first value kept under an identity stays: the whole table kept after it is not.
+    store
+        .keep_computed(&Computed {
+            identity: identity.clone(),
+            kind: ComputedKind::Table,
+            site: "stepped-bridge".into(),
+            value: table.to_string(),
+            recorded_s: 1.0,
+        })
+        .unwrap();
+    assert_eq!(
+        store.computed(&identity, ComputedKind::Table).unwrap(),
+        Some(short.to_string())
+    );
+}
+
+#[tokio::test]
+async fn a_warm_store_makes_a_new_replica_ready_at_once_and_a_cold_one_computes() {
+    let fresh_state = |db: &TempDb| {
+        let mut c = config().clone();
+        let files = [
+            ("triggered.toml".to_string(), TRIGGERED_BRIDGE.to_string()),
+            ("stepped.toml".to_string(), stepped_bridge()),
+        ];
+        c.site_list = Arc::new(Sites::from_files(files, &c.context()).unwrap());
+        AppState::new(c).with_store(Arc::new(db.open()))
+    };
+    let warm = TempDb::new("warm");
+    for site in config().site_list.iter() {
+        site.keep_stored(&warm.open()).unwrap();
+    }
+    for (db, want) in [(&warm, 200), (&TempDb::new("cold"), 503)] {
+        let state = fresh_state(db);
+        let tables =
+            gustlimit::service::spawn_site_tables(state.sites.clone(), state.ctx.clone(), state.store.clone(), 1);
+        let ready = send(&state, "GET", "/readyz", &[], "").await;
+        assert_eq!(ready.status.as_u16(), want, "{}", ready.text());
+        if want == 503 {
+            assert_eq!(ready.json()["type"], "urn:gustlimit:problem:table-not-ready");
+        }
+        state.sites.cancel_all();
+        tables.join().unwrap();
+    }
+}
+
 // The service as a process.
 
 /// The release binary serving `sites_dir`'s sites with `db`'s store and the keys of [`keys`],
@@ -1004,6 +1150,21 @@ fn a_service_killed_mid_batch_loses_and_doubles_nothing_and_no_key_reaches_its_l
     let log = db.0.join("service.log");
     let [(ingest_key, ingest), (read_key, read)] = keys();
     let mut child = spawn_service(port, &sites, &db, &log);
+    // Its table and exposure, computed at this first start, are in the store once it says so
+    // (twice: after the table, after the exposure).
+    let started = std::time::Instant::now();
+    while std::fs::read_to_string(&log)
+        .unwrap()
+        .matches("kept in the store")
+        .count()
+        < 2
+    {
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(60),
+            "the table was not kept"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
     // Batches of 50 readings a minute apart, ending an hour ago, posted one after another
     // from another thread; the service is killed (SIGKILL) while they arrive.
     const MAX_BATCHES: i64 = 2000;
@@ -1120,4 +1281,9 @@ fn a_service_killed_mid_batch_loses_and_doubles_nothing_and_no_key_reaches_its_l
     for secret in [&ingest_key, &read_key, &ingest.sha256, &read.sha256] {
         assert!(!text.contains(secret.as_str()), "a key or its digest reached the log");
     }
+    // The restart loaded the table the first start computed, and computed nothing.
+    assert!(
+        text.contains("loaded from the store") && !text.contains("kept in the store"),
+        "{text}"
+    );
 }

@@ -1,6 +1,7 @@
 # gustlimit as a Deployment: replicas that keep no state of their own (a live token travels with
 # each call; the system of record, when configured, is the shared PostgreSQL database), so
-# it scales by running more copies behind the Service. Image: build it from the Dockerfile and
+# it scales by running more copies behind the Service. A replica loads the sites' tables the
+# database keeps (job-tables.yaml computes them ahead of a rollout) and computes only the rest. Image: build it from the Dockerfile and
 # push it where the cluster pulls from; `gustlimit:0.1.0` is a placeholder.
 apiVersion: apps/v1
 kind: Deployment

@@ -203,16 +203,22 @@ pub async fn shutdown_signal() {
     }
 }
 
-/// Computes every site's table (then its policy's audit) on a thread of its own, with a rayon pool of its own at
-/// [`pool::LARGE_NICE`] (`threads` threads): off the request lanes, so a table takes no
-/// worker and no permit of the solver pool, and the scheduler favours requests over it. Each
-/// site's table is logged when ready (or why not); [`crate::api::sites::Sites::cancel_all`]
-/// stops the work within 64 steps of each run.
+/// Loads what the store keeps of every site's table, exposure and audit (so that a warm store
+/// is ready at once), then computes the rest on a thread of its own, with a rayon pool of its
+/// own at [`pool::LARGE_NICE`] (`threads` threads): off the request lanes, so a table takes no
+/// worker and no permit of the solver pool, and the scheduler favours requests over it. What is
+/// computed is kept in the store for the next start and the other replicas. Each site's table is
+/// logged when ready (or why not); [`crate::api::sites::Sites::cancel_all`] stops the work
+/// within 64 steps of each run.
 pub fn spawn_site_tables(
     sites: Arc<crate::api::sites::Sites>,
     ctx: Arc<crate::api::Context>,
+    store: Option<Arc<dyn crate::store::Store>>,
     threads: usize,
 ) -> std::thread::JoinHandle<()> {
+    if let Some(store) = &store {
+        load_site_tables(&sites, store.as_ref());
+    }
     std::thread::Builder::new()
         .name("site-tables".into())
         .spawn(move || {
@@ -229,7 +235,16 @@ pub fn spawn_site_tables(
                     return;
                 }
             };
+            let keep = |site: &crate::api::sites::Site| {
+                if let Some(store) = &store {
+                    match site.keep_stored(store.as_ref()) {
+                        Ok(()) => tracing::debug!(site = %site.file.name, "kept in the store"),
+                        Err(e) => tracing::warn!(site = %site.file.name, "computed, but not kept in the store: {e}"),
+                    }
+                }
+            };
             for site in sites.iter() {
+                let (loaded_table, loaded_all) = (site.is_warm(), site.not_ready().is_none());
                 let started = std::time::Instant::now();
                 match workers.install(|| site.compute(&ctx)) {
                     Ok(_) => tracing::info!(
@@ -246,6 +261,9 @@ pub fn spawn_site_tables(
                         continue;
                     }
                 }
+                if !loaded_table {
+                    keep(site);
+                }
                 let started = std::time::Instant::now();
                 match workers.install(|| site.compute_after_table(&ctx)) {
                     Ok(()) => tracing::info!(
@@ -258,9 +276,29 @@ pub fn spawn_site_tables(
                     }
                     Err(e) => tracing::error!(site = %site.file.name, "policy audit or exposure not computed: {e}"),
                 }
+                if !loaded_all {
+                    keep(site);
+                }
             }
         })
         .expect("the operating system starts a thread")
+}
+
+/// Loads what `store` keeps of every site (logged per site); a store that fails leaves the
+/// sites to compute.
+fn load_site_tables(sites: &crate::api::sites::Sites, store: &dyn crate::store::Store) {
+    if crate::api::sites::build_digest().is_none() {
+        tracing::warn!("the executable cannot be read: site tables are computed, not loaded from the store");
+    }
+    for site in sites.iter() {
+        match site.load_stored(store) {
+            Ok(0) => {}
+            Ok(n) => {
+                tracing::info!(site = %site.file.name, kinds = n, "site's table, exposure or audit loaded from the store")
+            }
+            Err(e) => tracing::warn!(site = %site.file.name, "the store's tables could not be read: {e}"),
+        }
+    }
 }
 
 /// Whether a site's computation stopped because the service is shutting down.
@@ -286,7 +324,11 @@ where
         );
     }
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let _tables = spawn_site_tables(state.sites.clone(), state.ctx.clone(), threads);
+    // Loading reads the database, which may block (PostgreSQL): off the async workers.
+    let (sites, ctx, store) = (state.sites.clone(), state.ctx.clone(), state.store.clone());
+    let _tables = tokio::task::spawn_blocking(move || spawn_site_tables(sites, ctx, store, threads))
+        .await
+        .map_err(|e| std::io::Error::other(e.to_string()))?;
     let grace = Duration::from_secs_f64(state.config.server.readiness_grace_s);
     let drain = Duration::from_secs_f64(state.config.server.shutdown_drain_s);
     let draining = Arc::new(tokio::sync::Notify::new());
@@ -316,31 +358,34 @@ where
     }
 }
 
-/// The system of record of `store`: PostgreSQL where `postgres_url` is set, else the SQLite
-/// file at `path`, else none (logged). Opened off the async workers (the PostgreSQL client
-/// blocks).
+/// The system of record of `store`, opened off the async workers ([`open_store_blocking`]).
 async fn open_store(store: &config::StoreConfig) -> std::io::Result<Option<Arc<dyn crate::store::Store>>> {
-    let (url, path) = (store.postgres_url.clone(), store.path.clone());
-    tokio::task::spawn_blocking(move || -> std::io::Result<Option<Arc<dyn crate::store::Store>>> {
-        if !url.is_empty() {
-            let s = crate::store::postgres::PostgresStore::connect(&url)
-                .map_err(|e| std::io::Error::other(format!("store.postgres_url: {e}")))?;
-            tracing::info!("system of record open in PostgreSQL");
-            return Ok(Some(Arc::new(s)));
-        }
-        if path.is_empty() {
-            tracing::warn!(
-                "store.path is empty: no system of record; /sites/{{name}}/readings, postings (GET), changes and events answer 503"
-            );
-            return Ok(None);
-        }
-        let s = crate::store::sqlite::SqliteStore::open(std::path::Path::new(&path))
-            .map_err(|e| std::io::Error::other(format!("store.path {path}: {e}")))?;
-        tracing::info!(path = %path, "system of record open in SQLite");
-        Ok(Some(Arc::new(s)))
-    })
-    .await
-    .map_err(|e| std::io::Error::other(e.to_string()))?
+    let store = store.clone();
+    tokio::task::spawn_blocking(move || open_store_blocking(&store))
+        .await
+        .map_err(|e| std::io::Error::other(e.to_string()))?
+}
+
+/// The system of record of `store`: PostgreSQL where `postgres_url` is set, else the SQLite
+/// file at `path`, else none (logged). It blocks (the PostgreSQL client does).
+pub fn open_store_blocking(store: &config::StoreConfig) -> std::io::Result<Option<Arc<dyn crate::store::Store>>> {
+    let (url, path) = (&store.postgres_url, &store.path);
+    if !url.is_empty() {
+        let s = crate::store::postgres::PostgresStore::connect(url)
+            .map_err(|e| std::io::Error::other(format!("store.postgres_url: {e}")))?;
+        tracing::info!("system of record open in PostgreSQL");
+        return Ok(Some(Arc::new(s)));
+    }
+    if path.is_empty() {
+        tracing::warn!(
+            "store.path is empty: no system of record; /sites/{{name}}/readings, postings (GET), changes and events answer 503"
+        );
+        return Ok(None);
+    }
+    let s = crate::store::sqlite::SqliteStore::open(std::path::Path::new(path))
+        .map_err(|e| std::io::Error::other(format!("store.path {path}: {e}")))?;
+    tracing::info!(path = %path, "system of record open in SQLite");
+    Ok(Some(Arc::new(s)))
 }
 
 /// Binds the configured address and serves until SIGTERM or Ctrl-C.

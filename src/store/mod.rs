@@ -117,6 +117,52 @@ pub trait Store: Send + Sync + std::fmt::Debug {
     /// The last change not retracted of each of the `classes` classes of `site` that has one:
     /// from the end of the class's log, so its cost does not grow with the log.
     fn last_changes(&self, site: &str, classes: usize) -> Result<Vec<LogRow>, StoreError>;
+    /// The value of `kind` kept under `identity`, if any ([`Computed`]).
+    fn computed(&self, identity: &str, kind: ComputedKind) -> Result<Option<String>, StoreError>;
+    /// Keeps a computed value; one already kept under its identity and kind stays as it is (two
+    /// replicas computing the same table at once both succeed).
+    fn keep_computed(&self, computed: &Computed) -> Result<(), StoreError>;
+}
+
+/// What a site's file computes, and the store keeps so that a restart or another replica loads
+/// it rather than computing it again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ComputedKind {
+    /// The restriction table.
+    Table,
+    /// The evidence for the costs of a policy with traffic.
+    Exposure,
+    /// The audit of the site's published policy.
+    Audit,
+}
+
+impl ComputedKind {
+    /// Every kind, in the order a site computes them.
+    pub const ALL: [ComputedKind; 3] = [ComputedKind::Table, ComputedKind::Exposure, ComputedKind::Audit];
+
+    /// The kind as the `computed` table's `kind` column holds it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ComputedKind::Table => "table",
+            ComputedKind::Exposure => "exposure",
+            ComputedKind::Audit => "audit",
+        }
+    }
+}
+
+/// A computed value as kept. The store does not read `value`: the operation encodes it and
+/// decodes it, and `identity` names everything it was computed from, so that a value is only
+/// ever loaded by a build computing it from the same inputs in the same way.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Computed {
+    pub identity: String,
+    pub kind: ComputedKind,
+    /// The site it was computed for (for an operator reading the table).
+    pub site: String,
+    /// The value, encoded by the operation (JSON).
+    pub value: String,
+    /// When it was kept (s since the Unix epoch).
+    pub recorded_s: f64,
 }
 
 /// One site's write (module docs): read what is kept, add readings and log rows, commit.

@@ -16,14 +16,17 @@ use std::sync::{Mutex, MutexGuard};
 use postgres::{Client, NoTls, Row};
 
 use super::{
-    Entry, LOG_COLUMNS, LogColumns, LogRow, NewLogColumns, STANDING, SiteRecord, SiteWriter, Store, StoreError,
-    StoredReading,
+    Computed, ComputedKind, Entry, LOG_COLUMNS, LogColumns, LogRow, NewLogColumns, STANDING, SiteRecord, SiteWriter,
+    Store, StoreError, StoredReading,
 };
 use crate::model::advisory::Posting;
 use crate::model::operating::Reading;
 
 /// The migrations, in order; `schema_migrations` records those run.
-const MIGRATIONS: &[&str] = &[include_str!("../../migrations/postgres/0001_system_of_record.sql")];
+const MIGRATIONS: &[&str] = &[
+    include_str!("../../migrations/postgres/0001_system_of_record.sql"),
+    include_str!("../../migrations/postgres/0002_computed.sql"),
+];
 
 /// The advisory lock migrations run under (any fixed number; a site's lock is its name's hash).
 const MIGRATION_LOCK: i64 = 0x6775_7374_6c69_6d74; // "gustlimt"
@@ -212,6 +215,27 @@ impl Store for PostgresStore {
             )?);
         }
         Ok(rows)
+    }
+
+    fn computed(&self, identity: &str, kind: ComputedKind) -> Result<Option<String>, StoreError> {
+        lock(&self.read)
+            .query_opt(
+                "SELECT value FROM computed WHERE identity = $1 AND kind = $2",
+                &[&identity, &kind.name()],
+            )
+            .map(|row| row.map(|r| r.get(0)))
+            .map_err(db)
+    }
+
+    fn keep_computed(&self, c: &Computed) -> Result<(), StoreError> {
+        lock(&self.write)
+            .execute(
+                "INSERT INTO computed (identity, kind, site, value, recorded_s) VALUES ($1, $2, $3, $4, $5) \
+                 ON CONFLICT (identity, kind) DO NOTHING",
+                &[&c.identity, &c.kind.name(), &c.site, &c.value, &c.recorded_s],
+            )
+            .map(drop)
+            .map_err(db)
     }
 }
 

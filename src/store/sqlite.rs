@@ -13,14 +13,17 @@ use std::time::Duration;
 use rusqlite::{Connection, OptionalExtension, Row, params};
 
 use super::{
-    Entry, LOG_COLUMNS, LogColumns, LogRow, NewLogColumns, STANDING, SiteRecord, SiteWriter, Store, StoreError,
-    StoredReading,
+    Computed, ComputedKind, Entry, LOG_COLUMNS, LogColumns, LogRow, NewLogColumns, STANDING, SiteRecord, SiteWriter,
+    Store, StoreError, StoredReading,
 };
 use crate::model::advisory::Posting;
 use crate::model::operating::Reading;
 
 /// The migrations, in order: the database's `user_version` is how many have run.
-const MIGRATIONS: &[&str] = &[include_str!("../../migrations/sqlite/0001_system_of_record.sql")];
+const MIGRATIONS: &[&str] = &[
+    include_str!("../../migrations/sqlite/0001_system_of_record.sql"),
+    include_str!("../../migrations/sqlite/0002_computed.sql"),
+];
 
 /// How long a writer waits for another's lock before it fails.
 pub const BUSY_TIMEOUT: Duration = Duration::from_secs(10);
@@ -243,6 +246,28 @@ impl Store for SqliteStore {
             )?);
         }
         Ok(rows)
+    }
+
+    fn computed(&self, identity: &str, kind: ComputedKind) -> Result<Option<String>, StoreError> {
+        lock(&self.read)
+            .query_row(
+                "SELECT value FROM computed WHERE identity = ?1 AND kind = ?2",
+                params![identity, kind.name()],
+                |r| r.get(0),
+            )
+            .optional()
+            .map_err(db)
+    }
+
+    fn keep_computed(&self, c: &Computed) -> Result<(), StoreError> {
+        lock(&self.write)
+            .execute(
+                "INSERT INTO computed (identity, kind, site, value, recorded_s) VALUES (?1, ?2, ?3, ?4, ?5) \
+                 ON CONFLICT (identity, kind) DO NOTHING",
+                params![c.identity, c.kind.name(), c.site, c.value, c.recorded_s],
+            )
+            .map(drop)
+            .map_err(db)
     }
 }
 

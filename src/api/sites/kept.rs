@@ -43,6 +43,17 @@ impl<T> Kept<T> {
         *self.status.lock().unwrap_or_else(|poisoned| poisoned.into_inner()) = status;
     }
 
+    /// The result, if it is kept.
+    pub(super) fn value(&self) -> Option<Arc<T>> {
+        self.value.get().cloned()
+    }
+
+    /// Keeps a result loaded from the store (one computed meanwhile stays).
+    pub(super) fn keep(&self, value: T) {
+        let _ = self.value.set(Arc::new(value));
+        self.set_status(TableStatus::Ready);
+    }
+
     /// Whether the result is kept.
     pub(super) fn is_kept(&self) -> bool {
         self.value.get().is_some()

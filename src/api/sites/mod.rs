@@ -19,6 +19,7 @@ mod postings;
 mod readings;
 mod replay;
 mod state;
+mod stored;
 mod table;
 mod validate;
 
@@ -41,6 +42,7 @@ pub use replay::{
     replay_costed, replay_renderers, replay_with,
 };
 pub use state::{STATE_KEY_MIN_BYTES, STATE_MAX_CHARS, STATE_PREFIX, ShortKey, SiteState, StateKey, worst_case_chars};
+pub use stored::{Prepared, build_digest};
 pub use table::{ClassTable, TableResponse, table_of};
 
 use std::collections::BTreeMap;

@@ -4,7 +4,7 @@
 use super::super::advisory::{LimitStatus, Posting};
 
 /// The postings of one site: per class, per direction sector, per band.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SiteTable {
     /// The tops of the gust bands (m/s), ascending.
     pub band_tops_ms: Vec<f64>,
