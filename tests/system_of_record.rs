@@ -828,6 +828,8 @@ async fn open_events(state: &AppState, query: &str, last_event_id: Option<i64>) 
         .unwrap();
     assert_eq!(response.status(), 200);
     assert_eq!(response.headers()["content-type"], "text/event-stream");
+    // Passed through a buffering proxy (nginx) as each event comes.
+    assert_eq!(response.headers()["x-accel-buffering"], "no");
     response.into_body()
 }
 
@@ -901,6 +903,13 @@ async fn the_live_stream_sends_each_log_row_and_a_resumed_one_misses_none() {
     .await;
     assert_eq!(bad.status.as_u16(), 400);
     assert_eq!(bad.json()["field"], "last-event-id");
+    // So is a bad `after`, or a negative one, rather than a stream from now on.
+    for (query, field) in [("?after=abc", "after"), ("?after=-1", "after"), ("?after=1.5", "after")] {
+        let bad = send(&state, "GET", &format!("/sites/stepped-bridge/events{query}"), &[], "").await;
+        assert_eq!(bad.status.as_u16(), 400, "{query}");
+        assert_eq!(bad.json()["field"], field, "{query}: {}", bad.text());
+        assert!(bad.json()["allowed"].as_str().unwrap().contains("0 or more"), "{}", bad.text());
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -4,10 +4,19 @@
 # passed from answer to call, and the same sequence sent to one instance alone. Every call must
 # alternate instances through the balancer, and both runs must give the same answers, byte for
 # byte but for nothing: the state travels with the calls, so any replica can answer any call.
-# Installs nginx-light when missing.
+# Then replicas sharing one PostgreSQL database behind the same balancer (tests/scaling/replicas.py):
+# readings alternated between them, one killed mid-stream, both restarted in a gale. Installs
+# nginx-light when missing; runs itself under tests/store/postgres.sh (Debian's server on a
+# loopback port) when no database is given.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-A=${PORT_A:-18221}; B=${PORT_B:-18222}; LB=${PORT_LB:-18220}
+if [ -z "${GUSTLIMIT_TEST_POSTGRES_URL:-}" ]; then
+  exec bash tests/store/postgres.sh bash tests/scaling/load_balancer.sh
+fi
+# Not for the instances: they would read a GUSTLIMIT_ variable as configuration and refuse it.
+PG_URL=$GUSTLIMIT_TEST_POSTGRES_URL
+unset GUSTLIMIT_TEST_POSTGRES_URL
+A=${PORT_A:-18221}; B=${PORT_B:-18222}; LB=${PORT_LB:-18220}; R=${PORT_REF:-18223}
 if ! command -v nginx >/dev/null 2>&1; then
   export DEBIAN_FRONTEND=noninteractive
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
@@ -69,3 +78,9 @@ for port in $A $B $LB; do
   for _ in $(seq 600); do curl -fs "http://127.0.0.1:$port/readyz" >/dev/null 2>&1 && break; sleep 0.1; done
 done
 python3 tests/scaling/live_sequence.py "http://127.0.0.1:$LB" "http://127.0.0.1:$A" "127.0.0.1:$A" "127.0.0.1:$B"
+# The replicas of the live sequence stop; replicas.py starts its own on the same ports.
+kill -TERM "${pids[@]}"
+wait "${pids[@]}" 2>/dev/null || true
+pids=()
+python3 tests/scaling/replicas.py target/release/gustlimit "http://127.0.0.1:$LB" $A $B $R \
+  "$PG_URL" "$work"

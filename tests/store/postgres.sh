@@ -2,7 +2,8 @@
 # The system of record in PostgreSQL: Debian's server (installed when missing) started in a
 # folder of its own as an unprivileged user on a loopback port, then the store's tests that need
 # it (tests/system_of_record.rs, `--ignored`: `cargo test --release` alone needs no database)
-# against it. Leaves nothing behind.
+# against it; or, given a command, that command instead (tests/scaling/replicas.py: replicas
+# sharing the database). Leaves nothing behind.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PORT=${PORT:-18260}
@@ -32,4 +33,8 @@ trap cleanup EXIT
 "$BIN/createdb" -h 127.0.0.1 -p "$PORT" -U gustlimit gustlimit_test
 export GUSTLIMIT_TEST_POSTGRES_URL="postgres://gustlimit@127.0.0.1:$PORT/gustlimit_test"
 echo "postgres: $("$BIN/postgres" --version) on 127.0.0.1:$PORT"
-cargo test --release --test system_of_record -- --ignored
+if [ "$#" -gt 0 ]; then
+  "$@"
+else
+  cargo test --release --test system_of_record -- --ignored
+fi

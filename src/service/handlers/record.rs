@@ -9,7 +9,7 @@ use std::time::Duration;
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
 use axum::extract::{Query, State};
-use axum::http::{HeaderMap, HeaderValue, header};
+use axum::http::{HeaderMap, HeaderName, HeaderValue, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
@@ -252,27 +252,33 @@ pub async fn site_events(
     authorize(&state.config.auth, &headers, Role::Read)?;
     let site = site_of(&state, name)?;
     let store = store_of(&state)?;
-    let query_after = query.ok().and_then(|Query(q)| q.after);
+    let not_an_id = |field: &str, message: String| {
+        AppError::Api(crate::api::ApiError::Malformed(crate::api::FieldError::new(
+            field,
+            message,
+            Some("a log row's id: an integer, 0 or more".into()),
+        )))
+    };
+    let Query(query) = query.map_err(|r| not_an_id("after", r.body_text()))?;
+    let query_after = match query.after {
+        Some(id) if id < 0 => return Err(not_an_id("after", format!("{id} is below 0"))),
+        after => after,
+    };
     let header_after = match headers.get("last-event-id") {
         None => None,
         Some(v) => Some(
             v.to_str()
                 .ok()
                 .and_then(|t| t.trim().parse::<i64>().ok())
-                .ok_or_else(|| {
-                    AppError::Api(crate::api::ApiError::Malformed(crate::api::FieldError::new(
-                        "last-event-id",
-                        "is not a log row's id",
-                        Some("an integer, 0 or more".into()),
-                    )))
-                })?,
+                .filter(|id| *id >= 0)
+                .ok_or_else(|| not_an_id("last-event-id", "is not a log row's id".into()))?,
         ),
     };
     // Subscribe before reading the backlog, so that no row written in between is missed; a row
     // both read and received is sent once (by its id).
     let live = state.log_rows.subscribe();
     let after = match header_after.or(query_after) {
-        Some(id) => id.max(0),
+        Some(id) => id,
         None => {
             let deadline = deadline_of(&state);
             let (s, name) = (store.clone(), site.file.name.clone());
@@ -296,8 +302,12 @@ pub async fn site_events(
         let event = s.next().await?;
         Some((Ok::<Event, std::convert::Infallible>(event), s))
     });
-    Ok(Sse::new(events)
-        .keep_alive(KeepAlive::new().interval(Duration::from_secs(HEARTBEAT_S)))
+    // A proxy that buffers answers (nginx does by default) would hold each event back until its
+    // buffer fills: `X-Accel-Buffering: no` tells nginx to pass this one through as it comes.
+    Ok((
+        [(HeaderName::from_static("x-accel-buffering"), HeaderValue::from_static("no"))],
+        Sse::new(events).keep_alive(KeepAlive::new().interval(Duration::from_secs(HEARTBEAT_S))),
+    )
         .into_response())
 }
 
