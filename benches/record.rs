@@ -5,8 +5,9 @@
 //!     and the log written, as `POST /sites/{name}/readings` does after its key check;
 //! (t) the same into PostgreSQL, when `GUSTLIMIT_BENCH_POSTGRES_URL` names a database (the
 //!     script that ran it says which server);
-//! (u) a reading to its Server-Sent Event: a batch through the router (`oneshot`) to the event
-//!     read from an open `GET /sites/{name}/events` stream of the same service.
+//! (u) a reading to its Server-Sent Event: a batch through the router (`oneshot`, the router
+//!     built once) to the event read from an open `GET /sites/{name}/events` stream of the
+//!     same service; and, apart, to the POST's answer, which splits the time in two.
 //!
 //! The site is the example bridge with a hold of 0 and a stale limit of a minute, readings two
 //! minutes apart alternating a calm and a stormy gust: every reading is a strict start that
@@ -112,41 +113,68 @@ fn reading_to_event(c: &mut Criterion, (site, _): &(Arc<Site>, gustlimit::api::C
             .unwrap()
             .into_body()
     });
+    // The router is built once, as the service builds it (building it costs milliseconds: the
+    // OpenAPI document's routes are assembled), and cloned per request as axum serves it.
+    let app = gustlimit::service::app(state.clone());
     let mut next = 0u64;
-    c.bench_function("(u) a reading to its Server-Sent Event", |b| {
-        b.iter_custom(|iters| {
-            runtime.block_on(async {
-                let mut total = Duration::ZERO;
-                for _ in 0..iters {
-                    let body = serde_json::to_string(&readings(next, 1)).unwrap();
-                    next += 1;
-                    let request = axum::http::Request::post(format!("/sites/{name}/readings"))
-                        .header("content-type", "application/json")
-                        .header("authorization", format!("Bearer {key}"))
-                        .body(Body::from(body))
-                        .unwrap();
-                    let started = Instant::now();
-                    let answer = gustlimit::service::app(state.clone()).oneshot(request).await.unwrap();
-                    assert_eq!(answer.status(), 200);
-                    // The first frame holding a change event (a comment is a heartbeat).
-                    loop {
-                        let frame = events.frame().await.unwrap().unwrap();
-                        if frame
-                            .data_ref()
-                            .is_some_and(|d| d.windows(13).any(|w| w == b"event: change"))
-                        {
-                            break;
+    for until in [Until::Answer, Until::Event] {
+        c.bench_function(until.name(), |b| {
+            b.iter_custom(|iters| {
+                runtime.block_on(async {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        let body = serde_json::to_string(&readings(next, 1)).unwrap();
+                        next += 1;
+                        let request = axum::http::Request::post(format!("/sites/{name}/readings"))
+                            .header("content-type", "application/json")
+                            .header("authorization", format!("Bearer {key}"))
+                            .body(Body::from(body))
+                            .unwrap();
+                        let started = Instant::now();
+                        let answer = app.clone().oneshot(request).await.unwrap();
+                        assert_eq!(answer.status(), 200);
+                        let answered = started.elapsed();
+                        // The first frame holding a change event (a comment is a heartbeat).
+                        loop {
+                            let frame = events.frame().await.unwrap().unwrap();
+                            if frame
+                                .data_ref()
+                                .is_some_and(|d| d.windows(13).any(|w| w == b"event: change"))
+                            {
+                                break;
+                            }
                         }
+                        total += match until {
+                            Until::Answer => answered,
+                            Until::Event => started.elapsed(),
+                        };
+                        // The other classes' events of the same reading.
+                        drain(&mut events).await;
                     }
-                    total += started.elapsed();
-                    // The other classes' events of the same reading.
-                    drain(&mut events).await;
-                }
-                total
+                    total
+                })
             })
-        })
-    });
+        });
+    }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Where (u)'s clock stops.
+#[derive(Clone, Copy)]
+enum Until {
+    /// The POST's answer (its status and headers: the batch is committed).
+    Answer,
+    /// The first `change` event read from the stream.
+    Event,
+}
+
+impl Until {
+    fn name(self) -> &'static str {
+        match self {
+            Until::Answer => "(u) a reading posted, until its answer",
+            Until::Event => "(u) a reading posted, until its Server-Sent Event",
+        }
+    }
 }
 
 /// Reads the frames already sent (within a few milliseconds).

@@ -41,7 +41,15 @@ fn readyz(port: u16) -> Option<u16> {
 fn time_to_ready(bin: &Path, store: &Path) -> Duration {
     let port = free_port();
     let started = Instant::now();
-    let mut child: Child = Command::new(bin)
+    let mut command = Command::new(bin);
+    // The instance reads every GUSTLIMIT_ variable as configuration, and refuses one it does not
+    // know (this bench's own among them).
+    for (name, _) in std::env::vars_os() {
+        if name.to_string_lossy().starts_with("GUSTLIMIT_") {
+            command.env_remove(name);
+        }
+    }
+    let mut child: Child = command
         .arg("serve")
         .env("GUSTLIMIT_SERVER__BIND", "127.0.0.1")
         .env("GUSTLIMIT_SERVER__PORT", port.to_string())
@@ -53,6 +61,7 @@ fn time_to_ready(bin: &Path, store: &Path) -> Duration {
         .spawn()
         .expect("the binary starts");
     while readyz(port) != Some(200) {
+        assert!(child.try_wait().unwrap().is_none(), "the instance exited");
         assert!(started.elapsed() < Duration::from_secs(600), "not ready in 10 minutes");
         std::thread::sleep(Duration::from_millis(10));
     }
@@ -96,7 +105,11 @@ fn startup(c: &mut Criterion) {
         })
     });
     group.bench_function("warm store", |b| {
-        b.iter_custom(|iters| (0..iters).map(|_| time_to_ready(&bin, &warm.join("store.sqlite3"))).sum())
+        b.iter_custom(|iters| {
+            (0..iters)
+                .map(|_| time_to_ready(&bin, &warm.join("store.sqlite3")))
+                .sum()
+        })
     });
     if let Some(previous) = std::env::var_os("GUSTLIMIT_BENCH_PREVIOUS_BIN") {
         let previous = PathBuf::from(previous);

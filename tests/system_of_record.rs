@@ -908,7 +908,11 @@ async fn the_live_stream_sends_each_log_row_and_a_resumed_one_misses_none() {
         let bad = send(&state, "GET", &format!("/sites/stepped-bridge/events{query}"), &[], "").await;
         assert_eq!(bad.status.as_u16(), 400, "{query}");
         assert_eq!(bad.json()["field"], field, "{query}: {}", bad.text());
-        assert!(bad.json()["allowed"].as_str().unwrap().contains("0 or more"), "{}", bad.text());
+        assert!(
+            bad.json()["allowed"].as_str().unwrap().contains("0 or more"),
+            "{}",
+            bad.text()
+        );
     }
 }
 
@@ -1049,6 +1053,35 @@ fn a_kept_value_that_is_not_the_site_s_is_computed_instead_and_the_first_kept_st
         store.computed(&identity, ComputedKind::Table).unwrap(),
         Some(short.to_string())
     );
+    // What an older build kept goes once a newer one keeps, 30 days on; a recent one stays (a
+    // rollback finds it).
+    let now_s = 1_800_000_000.0;
+    let day_s = 86_400.0;
+    for (old, recorded_s) in [
+        ("build-of-last-year", now_s - 365.0 * day_s),
+        ("build-of-yesterday", now_s - day_s),
+    ] {
+        store
+            .keep_computed(&Computed {
+                identity: old.into(),
+                kind: ComputedKind::Table,
+                site: "stepped-bridge".into(),
+                value: table.to_string(),
+                recorded_s,
+            })
+            .unwrap();
+    }
+    store
+        .keep_computed(&Computed {
+            identity: "build-of-today".into(),
+            kind: ComputedKind::Table,
+            site: "stepped-bridge".into(),
+            value: table.to_string(),
+            recorded_s: now_s,
+        })
+        .unwrap();
+    let kept = |identity: &str| store.computed(identity, ComputedKind::Table).unwrap().is_some();
+    assert!(!kept("build-of-last-year") && kept("build-of-yesterday") && kept("build-of-today"));
 }
 
 #[tokio::test]

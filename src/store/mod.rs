@@ -120,9 +120,15 @@ pub trait Store: Send + Sync + std::fmt::Debug {
     /// The value of `kind` kept under `identity`, if any ([`Computed`]).
     fn computed(&self, identity: &str, kind: ComputedKind) -> Result<Option<String>, StoreError>;
     /// Keeps a computed value; one already kept under its identity and kind stays as it is (two
-    /// replicas computing the same table at once both succeed).
+    /// replicas computing the same table at once both succeed). The site's values kept under
+    /// other identities more than [`COMPUTED_KEPT_S`] before this one go: what the store keeps of
+    /// old builds and old files stays bounded.
     fn keep_computed(&self, computed: &Computed) -> Result<(), StoreError>;
 }
+
+/// How long the store keeps a site's computed values of another identity (an older build or
+/// file) after a newer one is kept (s): 30 days, for a rollback to find its tables.
+pub const COMPUTED_KEPT_S: f64 = 30.0 * 86_400.0;
 
 /// What a site's file computes, and the store keeps so that a restart or another replica loads
 /// it rather than computing it again.

@@ -16,8 +16,8 @@ use std::sync::{Mutex, MutexGuard};
 use postgres::{Client, NoTls, Row};
 
 use super::{
-    Computed, ComputedKind, Entry, LOG_COLUMNS, LogColumns, LogRow, NewLogColumns, STANDING, SiteRecord, SiteWriter,
-    Store, StoreError, StoredReading,
+    COMPUTED_KEPT_S, Computed, ComputedKind, Entry, LOG_COLUMNS, LogColumns, LogRow, NewLogColumns, STANDING,
+    SiteRecord, SiteWriter, Store, StoreError, StoredReading,
 };
 use crate::model::advisory::Posting;
 use crate::model::operating::Reading;
@@ -228,11 +228,18 @@ impl Store for PostgresStore {
     }
 
     fn keep_computed(&self, c: &Computed) -> Result<(), StoreError> {
-        lock(&self.write)
+        let mut client = lock(&self.write);
+        client
             .execute(
                 "INSERT INTO computed (identity, kind, site, value, recorded_s) VALUES ($1, $2, $3, $4, $5) \
                  ON CONFLICT (identity, kind) DO NOTHING",
                 &[&c.identity, &c.kind.name(), &c.site, &c.value, &c.recorded_s],
+            )
+            .map_err(db)?;
+        client
+            .execute(
+                "DELETE FROM computed WHERE site = $1 AND identity <> $2 AND recorded_s < $3",
+                &[&c.site, &c.identity, &(c.recorded_s - COMPUTED_KEPT_S)],
             )
             .map(drop)
             .map_err(db)

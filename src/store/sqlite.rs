@@ -13,8 +13,8 @@ use std::time::Duration;
 use rusqlite::{Connection, OptionalExtension, Row, params};
 
 use super::{
-    Computed, ComputedKind, Entry, LOG_COLUMNS, LogColumns, LogRow, NewLogColumns, STANDING, SiteRecord, SiteWriter,
-    Store, StoreError, StoredReading,
+    COMPUTED_KEPT_S, Computed, ComputedKind, Entry, LOG_COLUMNS, LogColumns, LogRow, NewLogColumns, STANDING,
+    SiteRecord, SiteWriter, Store, StoreError, StoredReading,
 };
 use crate::model::advisory::Posting;
 use crate::model::operating::Reading;
@@ -260,14 +260,19 @@ impl Store for SqliteStore {
     }
 
     fn keep_computed(&self, c: &Computed) -> Result<(), StoreError> {
-        lock(&self.write)
-            .execute(
-                "INSERT INTO computed (identity, kind, site, value, recorded_s) VALUES (?1, ?2, ?3, ?4, ?5) \
-                 ON CONFLICT (identity, kind) DO NOTHING",
-                params![c.identity, c.kind.name(), c.site, c.value, c.recorded_s],
-            )
-            .map(drop)
-            .map_err(db)
+        let conn = lock(&self.write);
+        conn.execute(
+            "INSERT INTO computed (identity, kind, site, value, recorded_s) VALUES (?1, ?2, ?3, ?4, ?5) \
+             ON CONFLICT (identity, kind) DO NOTHING",
+            params![c.identity, c.kind.name(), c.site, c.value, c.recorded_s],
+        )
+        .map_err(db)?;
+        conn.execute(
+            "DELETE FROM computed WHERE site = ?1 AND identity <> ?2 AND recorded_s < ?3",
+            params![c.site, c.identity, c.recorded_s - COMPUTED_KEPT_S],
+        )
+        .map(drop)
+        .map_err(db)
     }
 }
 

@@ -305,7 +305,10 @@ pub async fn site_events(
     // A proxy that buffers answers (nginx does by default) would hold each event back until its
     // buffer fills: `X-Accel-Buffering: no` tells nginx to pass this one through as it comes.
     Ok((
-        [(HeaderName::from_static("x-accel-buffering"), HeaderValue::from_static("no"))],
+        [(
+            HeaderName::from_static("x-accel-buffering"),
+            HeaderValue::from_static("no"),
+        )],
         Sse::new(events).keep_alive(KeepAlive::new().interval(Duration::from_secs(HEARTBEAT_S))),
     )
         .into_response())

@@ -60,10 +60,11 @@ pub async fn healthz() -> axum::Json<Status> {
     axum::Json(Status { status: "ok".into() })
 }
 
-/// Readiness: 503 until every site's table is computed, and once shutdown has begun.
+/// Readiness: 503 until every site's table, exposure and policy audit is ready (loaded from the
+/// store, or computed), and once shutdown has begun.
 #[utoipa::path(get, path = "/readyz", tag = "operations", responses(
     (status = 200, description = "Ready for traffic.", body = Status),
-    (status = 503, description = "A site's table, its policy's audit or its exposure is still computing (`table-not-ready`, with Retry-After), or shutting down.", body = Problem, content_type = "application/problem+json"),
+    (status = 503, description = "A site's table, its policy's audit or its exposure is still computing, the store holding none of this build's (`table-not-ready`, with Retry-After), or shutting down.", body = Problem, content_type = "application/problem+json"),
 ))]
 pub async fn readyz(State(state): State<AppState>) -> Result<axum::Json<Status>, AppError> {
     if !state.is_ready() {
