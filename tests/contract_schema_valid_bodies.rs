@@ -4,7 +4,7 @@
 //! outside validator (the `jsonschema` crate, JSON Schema 2020-12) says whether the document
 //! allows it, and the router gives the answer.
 
-mod common;
+use crate::common;
 
 use axum::http::StatusCode;
 use gustlimit::service::AppState;

@@ -2,7 +2,7 @@
 //! smooth road's P is the step of the accident-speed search, the sample is reproducible,
 //! successive entries are independent and the Wilson interval covers as it should.
 
-mod common;
+use crate::common;
 
 use gustlimit::model::accident::{Criteria, SearchMethod, SpeedGrid, accident_speed};
 use gustlimit::model::crossing::{

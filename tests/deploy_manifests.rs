@@ -3,9 +3,8 @@
 //! and the container port is the configured one. (CI validates the manifests against the
 //! Kubernetes schemas with kubernetes-validate; this checks what a schema cannot.)
 
-mod common;
+use crate::common;
 
-use gustlimit::service::AppState;
 use gustlimit::service::config::Config;
 
 const CONFIGMAPS: &str = include_str!("../deploy/kubernetes/configmaps.yaml");
@@ -52,9 +51,8 @@ fn the_configmaps_hold_the_shipped_fleet_and_sites() {
 
 #[tokio::test]
 async fn the_probes_ask_routes_the_service_answers_on_its_port() {
-    let state = AppState::new(Config::default());
     // Ready once the sites' tables are computed (the service does it in the background).
-    state.sites.compute_all(&state.ctx).unwrap();
+    let state = common::router::ready_state();
     for path in ["/healthz", "/readyz"] {
         assert!(DEPLOYMENT.contains(&format!("path: {path}")), "no probe of {path}");
         let reply = common::router::send(&state, "GET", path, &[], "").await;

@@ -1,7 +1,7 @@
 //! The dynamic load coefficient of each tyre (σ(Fv)/FG), against the figures docs/model.md §6 quotes
 //! for the paper's truck at 60 km/h over 10 s and 5 seeds, under both readings of the roads.
 
-mod common;
+use crate::common;
 
 use gustlimit::model::accident::Criteria;
 use gustlimit::model::road::{RoadClass, RoadSpec};

@@ -3,7 +3,7 @@
 //! subcommand exists, and its answer's schema states the `cached` flag exactly when the
 //! service, asked the same request twice, answers the second time from its cache.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

@@ -3,7 +3,7 @@
 //! they never give a lower accident speed than the paper's `any_tyre`; the default is the
 //! paper's (docs/model.md §9's figures are checked under it in `xu_guo_2003_reproduction.rs`).
 
-mod common;
+use crate::common;
 
 use gustlimit::model::accident::{Criteria, OverturningRule, SearchMethod, SpeedGrid, accident_speed};
 use gustlimit::model::road::RoadClass;

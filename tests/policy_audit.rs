@@ -10,7 +10,7 @@ use gustlimit::model::simulate::{Cancel, Model};
 use rayon::prelude::*;
 use serde_json::json;
 
-mod common;
+use crate::common;
 
 /// The audit's search grid step (km/h), from one sign step (10 km/h).
 const GRID_STEP_KMH: f64 = 2.5;
@@ -256,9 +256,7 @@ fn a_posted_speed_between_two_grid_speeds_is_answered_conservatively() {
 
 #[test]
 fn readings_in_another_unit_and_of_a_mean_are_made_design_gusts() {
-    let ctx = Context::default();
-    let sites = Sites::embedded(&ctx).unwrap();
-    sites.compute_all(&ctx).unwrap();
+    let (sites, _) = common::router::ready_sites();
     // Queensferry: gusts in mph (1 mph = 0.44704 m/s); Incheon: 10-minute means times 1.4.
     let q = sites.get("queensferry-crossing").unwrap().audit().unwrap().unwrap();
     assert_eq!(q.cells[0].design_gust_ms, [0.0, 50.0 * 0.44704]);

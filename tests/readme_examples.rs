@@ -4,7 +4,7 @@
 //! "…" stands for what a document leaves out), the worked example's restriction table is the
 //! advisory's answer for both roads it shows, and the yearly hours table is the replay's.
 
-mod common;
+use crate::common;
 
 use gustlimit::service::AppState;
 use serde_json::Value;
@@ -393,13 +393,12 @@ fn the_published_example() -> (Vec<gustlimit::api::sites::ClassTraffic>, gustlim
 
 #[test]
 fn the_published_policies_costs_table_is_today_s_replay() {
-    use gustlimit::api::sites::{Sites, replay_with};
+    use gustlimit::api::sites::replay_with;
     let marker = "checked by tests/readme_examples.rs: policy costs";
     let at = OPERATIONS.find(marker).unwrap();
     let rows = table_after(&OPERATIONS[at..], "| site | policy |");
     let (traffic, record) = the_published_example();
-    let ctx = gustlimit::api::Context::default();
-    let sites = Sites::embedded(&ctx).unwrap();
+    let (sites, ctx) = common::router::ready_sites();
     let mut expected = Vec::new();
     for name in ["queensferry-crossing", "incheon-bridge", "severn-bridge"] {
         let site = sites.get(name).unwrap();

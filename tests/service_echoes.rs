@@ -10,7 +10,7 @@ use std::sync::{Arc, Mutex};
 use gustlimit::service::config::Config;
 use gustlimit::service::{AppState, router::MAX_URI_ECHO_CHARS};
 
-mod common;
+use crate::common;
 use common::router::send;
 
 #[derive(Clone, Default)]
@@ -30,11 +30,15 @@ impl Write for Captured {
 async fn a_huge_or_hostile_uri_is_logged_and_echoed_cut_and_escaped() {
     let captured = Captured::default();
     let writer = captured.clone();
-    tracing_subscriber::fmt()
-        .with_env_filter("info")
-        .with_ansi(false)
-        .with_writer(move || writer.clone())
-        .init();
+    // For this thread only (the test's runtime is on it, and so is the request's logging): the
+    // other tests of the binary log elsewhere.
+    let _logging = tracing::subscriber::set_default(
+        tracing_subscriber::fmt()
+            .with_env_filter("info")
+            .with_ansi(false)
+            .with_writer(move || writer.clone())
+            .finish(),
+    );
     let state = AppState::new(Config {
         site_list: Default::default(),
         ..Config::default()

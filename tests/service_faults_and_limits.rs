@@ -1,7 +1,7 @@
 //! Faults and limits through the router: a panicking solver job, and every kind of oversized or
 //! absurd input, each answered 4xx problem+json naming the problem.
 
-mod common;
+use crate::common;
 
 use axum::http::StatusCode;
 use gustlimit::service::AppState;

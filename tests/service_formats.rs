@@ -1,7 +1,7 @@
 //! Answers as SVG charts and CSV tables: content negotiation, units in the axes and headers,
 //! and the numbers equal to the JSON answer's.
 
-mod common;
+use crate::common;
 
 use axum::http::StatusCode;
 use gustlimit::service::AppState;

@@ -2,7 +2,7 @@
 //! whatever methods arrive, a client's request id is echoed only when short and of a safe
 //! alphabet, and echoed values in errors are cut short.
 
-mod common;
+use crate::common;
 
 use axum::http::StatusCode;
 use gustlimit::service::AppState;

@@ -2,7 +2,7 @@
 //! body that differs only in spacing still finds its answer by the canonical key, failures
 //! are not remembered, and the index is bounded as the cache is.
 
-mod common;
+use crate::common;
 
 use common::router::post_json;
 use gustlimit::service::AppState;

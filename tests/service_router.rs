@@ -7,7 +7,7 @@ use axum::http::StatusCode;
 use gustlimit::service::AppState;
 use gustlimit::service::config::Config;
 
-mod common;
+use crate::common;
 
 use common::router::send_json as send;
 

@@ -15,7 +15,7 @@ use gustlimit::model::simulate::Model;
 use rayon::prelude::*;
 use serde_json::json;
 
-mod common;
+use crate::common;
 
 /// A smooth-deck site with one class, UTC clocks, one direction sector in its own table, and a
 /// policy in m/s: open to 12, 80 km/h to 20, closed to 22 (and above).

@@ -12,16 +12,9 @@ use gustlimit::model::advisory::{LimitStatus, Posting};
 
 const TMY3: &str = include_str!("data/tmy3-703165-sand-point-ak-wind.csv");
 
-/// The example site with its table computed (once for the whole test binary).
+/// The embedded sites with their tables computed (once for the whole run).
 fn site_and_ctx() -> (Sites, Context) {
-    static SITES: std::sync::OnceLock<Sites> = std::sync::OnceLock::new();
-    let ctx = Context::default();
-    let sites = SITES.get_or_init(|| {
-        let sites = Sites::embedded(&ctx).expect("the example site is valid");
-        sites.compute_all(&ctx).unwrap();
-        sites
-    });
-    (sites.clone(), ctx)
+    crate::common::router::ready_sites()
 }
 
 /// Strictness rank: larger is stricter (closed > lower limit > higher limit > open).

@@ -20,7 +20,7 @@ use gustlimit::model::advisory::{LimitStatus, Posting};
 use gustlimit::model::simulate::Model;
 use rayon::prelude::*;
 
-mod common;
+use crate::common;
 
 /// The grid step of the advisory's search (km/h).
 const GRID_STEP_KMH: f64 = 2.5;

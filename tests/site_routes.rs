@@ -1,7 +1,7 @@
 //! The site routes through the router: what a control room's client sees, and every refusal
 //! with its status, problem type and field.
 
-mod common;
+use crate::common;
 
 use common::router::{Reply, post_json, send};
 use gustlimit::service::AppState;

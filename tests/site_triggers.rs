@@ -13,15 +13,7 @@ use gustlimit::model::advisory::Posting;
 const THIRTY_KNOTS_MS: f64 = 30.0 * 1852.0 / 3600.0;
 
 fn sites() -> (Sites, Context) {
-    static SITES: std::sync::OnceLock<Sites> = std::sync::OnceLock::new();
-    let ctx = Context::default();
-    let sites = SITES.get_or_init(|| {
-        let sites = Sites::embedded(&ctx).unwrap();
-        let severn = sites.get("severn-bridge").unwrap();
-        severn.compute(&ctx).unwrap();
-        sites
-    });
-    (sites.clone(), ctx)
+    crate::common::router::ready_sites()
 }
 
 /// A reading `minute` minutes after 10:00 (from −600, 00:00), a gust from the north (straight

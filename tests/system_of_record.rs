@@ -6,7 +6,7 @@
 //! window. Whatever order, split and retries the readings arrive in, the store must give that
 //! fold's postings and changes.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::sync::{Arc, OnceLock};

@@ -3,8 +3,6 @@
 //! here apart from the model's), the refusals of a file that cannot be derived, and that the load
 //! moves the model the way a load moves a lorry.
 
-mod common;
-
 use gustlimit::api::fleet::Fleet;
 use gustlimit::model::accident::{Criteria, OverturningRule};
 use gustlimit::model::aero::Aero;

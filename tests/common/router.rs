@@ -52,6 +52,13 @@ pub fn ready_state() -> AppState {
     AppState::new(config.clone())
 }
 
+/// The embedded sites of [`ready_state`], their tables, exposures and audits computed (once for
+/// the whole run), and the context they were computed in.
+pub fn ready_sites() -> (gustlimit::api::sites::Sites, gustlimit::api::Context) {
+    let state = ready_state();
+    ((*state.sites).clone(), (*state.ctx).clone())
+}
+
 /// [`ready_state`] with an hour for each request: for tests that check what an answer says,
 /// however busy the machine is, not how soon it comes (the 30 s default can pass on a busy
 /// two-core machine for a 2,000-entry advisory run beside other tests).

@@ -36,5 +36,5 @@ echo "postgres: $("$BIN/postgres" --version) on 127.0.0.1:$PORT"
 if [ "$#" -gt 0 ]; then
   "$@"
 else
-  cargo test --release --test system_of_record -- --ignored
+  cargo test --release --test integration -- system_of_record:: --ignored
 fi
