@@ -125,7 +125,7 @@ fn key(name: &str, role: KeyRole) -> ExitCode {
 
 /// `gustlimit tables`: prepares every configured site in the store, one line per site (its name,
 /// the kinds loaded, the kinds computed, the seconds); exit 2 without a store, 3 when a site's
-/// computation fails.
+/// computation fails or what it computed could not be kept.
 fn tables(config: Option<&std::path::Path>) -> ExitCode {
     let config = match load(config) {
         Ok(c) => c,
@@ -152,13 +152,20 @@ fn tables(config: Option<&std::path::Path>) -> ExitCode {
     for site in config.site_list.iter() {
         let started = std::time::Instant::now();
         match site.prepare(&ctx, Some(store.as_ref())) {
-            Ok(p) => print_out(&format!(
-                "{}\tloaded {}\tcomputed {}\t{:.1} s",
-                site.file.name,
-                p.loaded,
-                p.computed,
-                started.elapsed().as_secs_f64()
-            )),
+            Ok(p) => {
+                print_out(&format!(
+                    "{}\tloaded {}\tcomputed {}\t{:.1} s",
+                    site.file.name,
+                    p.loaded,
+                    p.computed,
+                    started.elapsed().as_secs_f64()
+                ));
+                // Computed but not kept is what this command exists to prevent.
+                if let Some(e) = p.not_kept {
+                    eprintln!("{}: not kept in the store: {e}", site.file.name);
+                    failed = true;
+                }
+            }
             Err(e) => {
                 eprintln!("{}: {}", site.file.name, cli::error_json(&e));
                 failed = true;

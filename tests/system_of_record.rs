@@ -986,7 +986,14 @@ fn a_site_s_table_exposure_and_audit_are_kept_and_a_restart_loads_them_instead_o
     let first = Sites::from_files(files(policied_bridge()), &ctx).unwrap();
     let first = first.get("policied-bridge").unwrap();
     let prepared = first.prepare(&ctx, Some(&db.open())).unwrap();
-    assert_eq!(prepared, Prepared { loaded: 0, computed: 3 });
+    assert_eq!(
+        prepared,
+        Prepared {
+            loaded: 0,
+            computed: 3,
+            not_kept: None
+        }
+    );
     // A restart, or another replica: new sites from the same file, on the same database. They
     // are ready from the store alone, and what they load is what was computed, to the bit.
     let second = Sites::from_files(files(policied_bridge()), &ctx).unwrap();
@@ -999,7 +1006,11 @@ fn a_site_s_table_exposure_and_audit_are_kept_and_a_restart_loads_them_instead_o
     assert_eq!(*second.audit().unwrap().unwrap(), *first.audit().unwrap().unwrap());
     assert_eq!(
         second.prepare(&ctx, Some(&db.open())).unwrap(),
-        Prepared { loaded: 0, computed: 0 }
+        Prepared {
+            loaded: 0,
+            computed: 0,
+            not_kept: None
+        }
     );
     // A file changed in anything the table depends on (here a margin) loads nothing of it.
     let changed = policied_bridge().replace("speed_margin_kmh = 5.0", "speed_margin_kmh = 10.0");

@@ -207,8 +207,8 @@ pub async fn shutdown_signal() {
 /// is ready at once), then computes the rest on a thread of its own, with a rayon pool of its
 /// own at [`pool::LARGE_NICE`] (`threads` threads): off the request lanes, so a table takes no
 /// worker and no permit of the solver pool, and the scheduler favours requests over it. What is
-/// computed is kept in the store for the next start and the other replicas. Each site's table is
-/// logged when ready (or why not); [`crate::api::sites::Sites::cancel_all`] stops the work
+/// computed is kept in the store for the next start and the other replicas
+/// ([`crate::api::sites::Site::compute_and_keep`]). Each site is logged when ready (or why not); [`crate::api::sites::Sites::cancel_all`] stops the work
 /// within 64 steps of each run.
 pub fn spawn_site_tables(
     sites: Arc<crate::api::sites::Sites>,
@@ -235,49 +235,24 @@ pub fn spawn_site_tables(
                     return;
                 }
             };
-            let keep = |site: &crate::api::sites::Site| {
-                if let Some(store) = &store {
-                    match site.keep_stored(store.as_ref()) {
-                        Ok(()) => tracing::debug!(site = %site.file.name, "kept in the store"),
-                        Err(e) => tracing::warn!(site = %site.file.name, "computed, but not kept in the store: {e}"),
-                    }
-                }
-            };
             for site in sites.iter() {
-                let (loaded_table, loaded_all) = (site.is_warm(), site.not_ready().is_none());
                 let started = std::time::Instant::now();
-                match workers.install(|| site.compute(&ctx)) {
-                    Ok(_) => tracing::info!(
-                        site = %site.file.name,
-                        seconds = started.elapsed().as_secs_f64(),
-                        "site table ready"
-                    ),
-                    Err(e) => {
-                        if is_cancelled(&e) {
-                            tracing::info!(site = %site.file.name, "site table cancelled (shutting down)");
-                        } else {
-                            tracing::error!(site = %site.file.name, "site table not computed: {e}");
+                match workers.install(|| site.compute_and_keep(&ctx, store.as_deref())) {
+                    Ok(prepared) => {
+                        if let Some(e) = &prepared.not_kept {
+                            tracing::warn!(site = %site.file.name, "computed, but not kept in the store: {e}");
                         }
-                        continue;
+                        tracing::info!(
+                            site = %site.file.name,
+                            computed = prepared.computed,
+                            seconds = started.elapsed().as_secs_f64(),
+                            "site's table, exposure and policy audit ready"
+                        )
                     }
-                }
-                if !loaded_table {
-                    keep(site);
-                }
-                let started = std::time::Instant::now();
-                match workers.install(|| site.compute_after_table(&ctx)) {
-                    Ok(()) => tracing::info!(
-                        site = %site.file.name,
-                        seconds = started.elapsed().as_secs_f64(),
-                        "policy audit and exposure ready"
-                    ),
                     Err(e) if is_cancelled(&e) => {
-                        tracing::info!(site = %site.file.name, "policy audit or exposure cancelled (shutting down)")
+                        tracing::info!(site = %site.file.name, "site's table, exposure or audit cancelled (shutting down)")
                     }
-                    Err(e) => tracing::error!(site = %site.file.name, "policy audit or exposure not computed: {e}"),
-                }
-                if !loaded_all {
-                    keep(site);
+                    Err(e) => tracing::error!(site = %site.file.name, "site's table, exposure or audit not computed: {e}"),
                 }
             }
         })

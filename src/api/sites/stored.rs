@@ -38,12 +38,14 @@ pub fn build_digest() -> Option<&'static str> {
 }
 
 /// What a site found in the store and what it computed ([`Site::prepare`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Prepared {
     /// The kinds loaded from the store.
     pub loaded: usize,
     /// The kinds computed here (and kept in the store, where there is one).
     pub computed: usize,
+    /// Why what was computed could not be kept, if it could not.
+    pub not_kept: Option<String>,
 }
 
 impl Site {
@@ -125,25 +127,43 @@ impl Site {
         Ok(())
     }
 
-    /// Loads what `store` keeps, computes the rest (table, exposure, audit) and keeps it: how a
-    /// site gets ready, in the service and in `gustlimit tables`.
+    /// Loads what `store` keeps, then [`Self::compute_and_keep`]: how `gustlimit tables` gets a
+    /// site ready (the service loads every site before it listens, then computes the rest).
     pub fn prepare(&self, ctx: &Context, store: Option<&dyn Store>) -> Result<Prepared, ApiError> {
         let loaded = match store {
             Some(s) => self.load_stored(s).map_err(|e| ApiError::Store(e.to_string()))?,
             None => 0,
         };
-        let before = self.kinds_kept();
-        self.compute(ctx)?;
-        if let Some(s) = store {
-            self.keep_stored(s)?;
-        }
-        self.compute_after_table(ctx)?;
-        if let Some(s) = store {
-            self.keep_stored(s)?;
-        }
         Ok(Prepared {
             loaded,
+            ..self.compute_and_keep(ctx, store)?
+        })
+    }
+
+    /// Computes what is not kept yet (the table, then the exposure and the audit) and keeps in
+    /// `store` what each step computed. A store that fails to keep leaves the site ready all the
+    /// same: the failure is in [`Prepared::not_kept`], for the caller to report.
+    pub fn compute_and_keep(&self, ctx: &Context, store: Option<&dyn Store>) -> Result<Prepared, ApiError> {
+        let before = self.kinds_kept();
+        let mut not_kept = None;
+        let mut keep_new = |since: usize| {
+            let Some(s) = store.filter(|_| self.kinds_kept() > since) else {
+                return;
+            };
+            match self.keep_stored(s) {
+                Ok(()) => tracing::debug!(site = %self.file.name, "kept in the store"),
+                Err(e) => not_kept = Some(e.to_string()),
+            }
+        };
+        self.compute(ctx)?;
+        keep_new(before);
+        let after_table = self.kinds_kept();
+        self.compute_after_table(ctx)?;
+        keep_new(after_table);
+        Ok(Prepared {
+            loaded: 0,
             computed: self.kinds_kept() - before,
+            not_kept,
         })
     }
 

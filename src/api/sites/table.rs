@@ -62,7 +62,7 @@ pub(super) fn sector_directions(s: usize, sector_deg: f64) -> [[f64; 2]; 2] {
 
 /// The number of direction sectors of a site.
 pub(super) fn sectors(site: &SiteFile) -> usize {
-    (90.0 / site.direction_sector_deg).round() as usize
+    crate::model::operating::sectors_of(site.direction_sector_deg)
 }
 
 /// The worst-case work of the whole table: every sector's advisory.
